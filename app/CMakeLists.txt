@@ -1,0 +1,6 @@
+add_library(vical_app_commands STATIC commands.cc progress_printer.cc)
+target_include_directories(vical_app_commands PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vical_app_commands PUBLIC vical_plugins vical_simulation)
+add_executable(vical main.cc)
+target_link_libraries(vical PRIVATE vical_app_commands)
+install(TARGETS vical RUNTIME DESTINATION bin)

@@ -1,0 +1,161 @@
+#include "app/commands.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "app/progress_printer.h"
+#include "core/pipeline/controller.h"
+#include "core/pipeline/plugin_abi.h"
+#include "core/simulation/study.h"
+#include "core/util/error.h"
+#include "plugins/register_builtins.h"
+
+namespace vical {
+
+std::string Args::Get(const std::string& k, const std::string& fallback) const {
+  const auto it = options.find(k);
+  return it == options.end() ? fallback : it->second;
+}
+
+Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
+               const std::vector<std::string>& flags, const std::string& command) {
+  Args out;
+  auto known = [&]() {
+    std::string s;
+    for (const auto& k : with_value) s += (s.empty() ? "" : ", ") + k;
+    for (const auto& k : flags) s += (s.empty() ? "" : ", ") + k;
+    return s;
+  };
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a.rfind("--", 0) != 0) {
+      out.positional.push_back(a);
+      continue;
+    }
+    if (std::find(flags.begin(), flags.end(), a) != flags.end()) {
+      out.options[a] = "1";
+    } else if (std::find(with_value.begin(), with_value.end(), a) != with_value.end()) {
+      if (i + 1 >= args.size()) VICAL_THROW("option " << a << " needs a value");
+      out.options[a] = args[++i];
+    } else {
+      VICAL_THROW("unknown option '" << a << "' for '" << command << "' (valid: " << known() << ")");
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// The registry with built-ins and the plugins on VICAL_PLUGIN_PATH and the profile's path.
+void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& extra_path) {
+  RegisterBuiltinPlugins(registry);
+  if (const char* env = std::getenv("VICAL_PLUGIN_PATH")) LoadPluginPath(env, registry);
+  for (const auto& dir : extra_path) LoadPluginPath(dir, registry);
+}
+
+}  // namespace
+
+int CmdCalibrate(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--plugin-path"}, {"--quiet"}, "calibrate");
+  if (!a.Has("--out")) VICAL_THROW("calibrate needs --out DIR");
+  Profile profile;
+  if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
+  if (a.Has("--data")) profile.data.path = a.Get("--data");
+  std::vector<std::string> plugin_path = profile.plugin_path;
+  if (a.Has("--plugin-path")) plugin_path.push_back(a.Get("--plugin-path"));
+  PluginRegistry registry;
+  SetUpRegistry(&registry, plugin_path);
+
+  ProgressPrinter printer(a.Has("--quiet"));
+  RunCallbacks cb;
+  cb.progress = [&](const ProgressEvent& e) { printer(e); };
+  cb.warn = [&](const std::string& w) { printer.Warn(w); };
+  cb.progress({"load", 0.0, profile.data.path});
+  const Dataset dataset = LoadDataset(profile, registry, cb);
+  cb.progress({"load", 1.0, ""});
+  const CalibrationReport report = CalibrateDataset(dataset, profile, registry, cb);
+  WriteCalibrationOutputs(report, a.Get("--out"));
+  std::printf("%s", FormatSummary(report).c_str());
+  const std::string out = std::filesystem::absolute(a.Get("--out")).lexically_normal().string();
+  std::printf("\nresults written to %s (results.json, camchain-imucam.yaml, imu.yaml, summary.txt)\n",
+              out.c_str());
+  return 0;
+}
+
+int CmdPlugins(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--plugin-path"}, {}, "plugins");
+  PluginRegistry registry;
+  std::vector<std::string> path;
+  if (a.Has("--plugin-path")) path.push_back(a.Get("--plugin-path"));
+  SetUpRegistry(&registry, path);
+  for (const auto& info : registry.List())
+    std::printf("%-13s %-20s %s%s\n", PluginKindName(info.kind), info.name.c_str(), info.description.c_str(),
+                info.origin == "built-in" ? "" : ("  [" + info.origin + "]").c_str());
+  return 0;
+}
+
+int CmdProfile(const std::vector<std::string>& argv) {
+  if (argv.size() != 2 || argv[0] != "check") VICAL_THROW("usage: vical profile check FILE");
+  const Profile p = LoadProfile(argv[1]);
+  PluginRegistry registry;
+  SetUpRegistry(&registry, p.plugin_path);
+  // Names are checked against the registry, so a typo fails here and not after loading data.
+  registry.CreateImuModel(p.model.imu_model);
+  registry.CreateCameraError(p.model.camera_error);
+  registry.CreateDataSource(p.data.source);
+  std::printf("# %s is valid; effective values:\n%s", argv[1].c_str(), ProfileToYaml(p).c_str());
+  return 0;
+}
+
+}  // namespace vical
+
+namespace vical {
+
+int CmdSimulate(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--scenario", "--out", "--trial"}, {}, "simulate");
+  if (!a.Has("--scenario") || !a.Has("--out")) VICAL_THROW("simulate needs --scenario FILE and --out DIR");
+  const Scenario sc = LoadScenario(a.Get("--scenario"));
+  PluginRegistry registry;
+  SetUpRegistry(&registry, {});
+  SimulationTruth truth;
+  const int trial = a.Has("--trial") ? std::stoi(a.Get("--trial")) : 0;
+  const Dataset d = Simulate(sc, registry, trial, &truth);
+  WriteSimulation(sc, d, truth, a.Get("--out"));
+  std::printf("simulated %.1f s: %d IMU samples, %d frames (%d with the target, %d corners), "
+              "mean angular rate %.1f deg/s, mean acceleration %.2f m/s^2\n",
+              sc.duration_s, truth.imu_samples, truth.frames, truth.frames_with_target, truth.corners,
+              truth.mean_angular_rate_deg_s, truth.mean_acceleration_m_s2);
+  std::printf("dataset written to %s (truth.json beside the data)\n",
+              std::filesystem::absolute(a.Get("--out")).lexically_normal().string().c_str());
+  return 0;
+}
+
+int CmdStudy(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--scenario", "--trials", "--out", "--profile"}, {}, "study");
+  if (!a.Has("--scenario")) VICAL_THROW("study needs --scenario FILE");
+  const Scenario sc = LoadScenario(a.Get("--scenario"));
+  const int trials = std::stoi(a.Get("--trials", "10"));
+  if (trials < 1) VICAL_THROW("--trials must be at least 1");
+  Profile profile;
+  if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
+  PluginRegistry registry;
+  SetUpRegistry(&registry, profile.plugin_path);
+  ProgressPrinter printer;
+  const StudyResult r = RunStudy(sc, profile, registry, trials, [&](const TrialResult& t) {
+    printer({"study", static_cast<double>(t.trial + 1) / trials,
+             "trial " + std::to_string(t.trial) + (t.ok ? " ok" : " FAILED: " + t.error)});
+  });
+  std::printf("%s", FormatStudyTable(r).c_str());
+  if (a.Has("--out")) {
+    std::filesystem::create_directories(a.Get("--out"));
+    const std::string path = (std::filesystem::path(a.Get("--out")) / "study.json").string();
+    WriteStudyJson(r, path);
+    std::printf("study written to %s\n", path.c_str());
+  }
+  return r.failures == 0 ? 0 : 1;
+}
+
+}  // namespace vical

@@ -1,0 +1,25 @@
+#pragma once
+#include <map>
+#include <string>
+#include <vector>
+
+namespace vical {
+
+// Parsed "--key value" and "--flag" options; positional arguments in `positional`.
+struct Args {
+  std::map<std::string, std::string> options;
+  std::vector<std::string> positional;
+  bool Has(const std::string& k) const { return options.count(k) > 0; }
+  std::string Get(const std::string& k, const std::string& fallback = "") const;
+};
+// `flags` are options without a value. Unknown options are errors listing the valid ones.
+Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
+               const std::vector<std::string>& flags, const std::string& command);
+
+int CmdCalibrate(const std::vector<std::string>& args);
+int CmdSimulate(const std::vector<std::string>& args);
+int CmdStudy(const std::vector<std::string>& args);
+int CmdPlugins(const std::vector<std::string>& args);
+int CmdProfile(const std::vector<std::string>& args);
+
+}  // namespace vical

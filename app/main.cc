@@ -1,0 +1,55 @@
+// vical: the headless runner. Subcommands:
+//   calibrate  --data D --out O [--profile P]    calibrate a dataset folder
+//   simulate   --scenario S --out D [--seed N]   write a simulated dataset with truth.json
+//   study      --scenario S --trials N [--out O] Monte Carlo study of the estimator
+//   plugins                                      list registered plugins
+//   profile check P                              validate a profile and print effective values
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "app/commands.h"
+#include "core/util/error.h"
+
+namespace {
+
+void Usage() {
+  std::fprintf(stderr,
+               "usage: vical <command> [options]\n"
+               "commands:\n"
+               "  calibrate --data DIR --out DIR [--profile FILE] [--quiet]\n"
+               "  simulate  --scenario FILE --out DIR [--seed N]\n"
+               "  study     --scenario FILE --trials N [--out DIR] [--profile FILE] [--seed N]\n"
+               "  plugins   [--plugin-path DIRS]\n"
+               "  profile check FILE\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    Usage();
+    return 2;
+  }
+  const std::string cmd = argv[1];
+  std::vector<std::string> args(argv + 2, argv + argc);
+  try {
+    if (cmd == "calibrate") return vical::CmdCalibrate(args);
+    if (cmd == "simulate") return vical::CmdSimulate(args);
+    if (cmd == "study") return vical::CmdStudy(args);
+    if (cmd == "plugins") return vical::CmdPlugins(args);
+    if (cmd == "profile") return vical::CmdProfile(args);
+    if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+      Usage();
+      return 0;
+    }
+    std::fprintf(stderr, "vical: unknown command '%s'\n", cmd.c_str());
+    Usage();
+    return 2;
+  } catch (const vical::Error& e) {
+    std::fprintf(stderr, "vical %s: error: %s\n", cmd.c_str(), e.what());
+    return 1;
+  }
+}

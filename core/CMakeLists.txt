@@ -1,0 +1,11 @@
+# Core layers, one library target each; dependencies as in README.md ("Layers").
+add_subdirectory(util)
+add_subdirectory(geometry)
+add_subdirectory(spline)
+add_subdirectory(sensors)
+add_subdirectory(data)
+add_subdirectory(io)
+add_subdirectory(estimator)
+add_subdirectory(solver)
+add_subdirectory(pipeline)
+add_subdirectory(simulation)

@@ -1,0 +1,51 @@
+#include "core/data/dataset.h"
+
+#include <cmath>
+
+#include "core/util/error.h"
+#include "core/util/time.h"
+
+namespace vical {
+
+double ImuNoise::accel_sigma() const { return accelerometer_noise_density * std::sqrt(update_rate); }
+double ImuNoise::gyro_sigma() const { return gyroscope_noise_density * std::sqrt(update_rate); }
+
+void CheckDataset(const Dataset& d, const DatasetCheckOptions& options) {
+  const auto& imu = d.imu.samples;
+  if (imu.size() < 2) VICAL_THROW(d.source << ": IMU stream '" << d.imu.name << "' has "
+                                          << imu.size() << " samples; at least 2 are needed");
+  if (d.cameras.empty()) VICAL_THROW(d.source << ": no camera stream");
+  if (!d.target) VICAL_THROW(d.source << ": no calibration target");
+  for (const auto& cam : d.cameras) {
+    if (!cam.model) VICAL_THROW(d.source << ": camera '" << cam.name << "' has no camera model");
+    int usable = 0;
+    for (size_t i = 0; i < cam.frames.size(); ++i) {
+      const auto& f = cam.frames[i];
+      if (i > 0 && f.t_ns <= cam.frames[i - 1].t_ns)
+        VICAL_THROW(d.source << ": camera '" << cam.name << "' timestamps are not strictly "
+                             << "increasing at frame " << i << " (t = " << f.t_ns << " ns)");
+      for (const auto& c : f.corners) {
+        if (!d.target->HasPoint(c.point_id))
+          VICAL_THROW(d.source << ": camera '" << cam.name << "' frame t = " << f.t_ns
+                               << " ns has corner id " << c.point_id << " outside the target ("
+                               << d.target->Describe() << ", ids 0.." << d.target->num_points() - 1
+                               << ")");
+      }
+      if (static_cast<int>(f.corners.size()) >= options.min_corners_per_frame) ++usable;
+    }
+    if (usable < options.min_frames_with_target)
+      VICAL_THROW(d.source << ": camera '" << cam.name << "' has only " << usable
+                           << " frames with at least " << options.min_corners_per_frame
+                           << " target corners; at least " << options.min_frames_with_target
+                           << " are needed");
+    const int64_t cam_begin = cam.frames.front().t_ns, cam_end = cam.frames.back().t_ns;
+    const double shift = cam.timeshift_cam_imu_s.value_or(0.0);
+    const int64_t begin = cam_begin + SecondsToNs(shift), end = cam_end + SecondsToNs(shift);
+    if (end < imu.front().t_ns || begin > imu.back().t_ns)
+      VICAL_THROW(d.source << ": camera '" << cam.name << "' time range [" << cam_begin << ", "
+                           << cam_end << "] ns does not overlap the IMU time range ["
+                           << imu.front().t_ns << ", " << imu.back().t_ns << "] ns");
+  }
+}
+
+}  // namespace vical

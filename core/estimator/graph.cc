@@ -1,0 +1,43 @@
+#include "core/estimator/graph.h"
+
+#include "core/util/error.h"
+
+namespace vical {
+
+double* EstimatorGraph::Allocate(int size, double fill) {
+  storage_.emplace_back(static_cast<size_t>(size), fill);
+  return storage_.back().data();
+}
+
+int EstimatorGraph::AddVariable(Variable v) {
+  VICAL_CHECK(v.data && v.size > 0);
+  VICAL_CHECK_MSG(by_name_.count(v.name) == 0, "duplicate variable " << v.name);
+  const int index = static_cast<int>(variables_.size());
+  by_name_[v.name] = index;
+  by_data_[v.data] = index;
+  variables_.push_back(std::move(v));
+  return index;
+}
+
+void EstimatorGraph::AddSplineVariables(const std::string& group, UniformBSpline* spline) {
+  for (int i = 0; i < spline->num_knots(); ++i) {
+    Variable v;
+    v.name = group + "[" + std::to_string(i) + "]";
+    v.group = group;
+    v.data = spline->knot(i);
+    v.size = spline->dim();
+    AddVariable(std::move(v));
+  }
+}
+
+const Variable* EstimatorGraph::Find(const std::string& name) const {
+  const auto it = by_name_.find(name);
+  return it == by_name_.end() ? nullptr : &variables_[it->second];
+}
+
+const Variable* EstimatorGraph::FindByData(const double* data) const {
+  const auto it = by_data_.find(data);
+  return it == by_data_.end() ? nullptr : &variables_[it->second];
+}
+
+}  // namespace vical

@@ -1,0 +1,79 @@
+#pragma once
+// The estimator graph: named variables (parameter blocks with their manifold), factors contributed
+// by plugins, and a fix/free configuration. It speaks variable names, factors and manifolds; only
+// core/solver turns it into a Ceres problem.
+#include <ceres/cost_function.h>
+#include <ceres/loss_function.h>
+
+#include <deque>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/spline/uniform_bspline.h"
+
+namespace vical {
+
+enum class ManifoldKind { kEuclidean, kRotation, kFixedNorm };
+
+struct Variable {
+  std::string name;   // unique: "T_cam_imu.rotation", "pose.rotation[12]"
+  std::string group;  // what the fix/free configuration and reports refer to: "T_cam_imu.rotation",
+                      // "pose_spline", "gyro_bias_spline", ...
+  double* data = nullptr;
+  int size = 0;
+  ManifoldKind manifold = ManifoldKind::kEuclidean;
+  int tangent_size() const { return manifold == ManifoldKind::kEuclidean ? size : size - 1; }
+  bool calibration = false;  // a calibration parameter: reported with its sigma
+  bool has_bounds = false;   // scalar bounds (time offset padding)
+  double lower = 0, upper = 0;
+};
+
+struct Factor {
+  std::string kind;  // "reprojection", "gyroscope", "accelerometer", "gyro_bias_walk", ...
+  std::shared_ptr<ceres::CostFunction> cost;
+  std::vector<double*> blocks;  // parameter blocks in the order of `cost`
+  int num_measurements = 1;     // corners in a frame, 1 for an IMU sample, 0 for priors
+  int measurement_dim = 0;      // residual components per measurement (2 corner, 3 IMU)
+  double sigma = 1.0;           // physical units per whitened residual unit (px, rad/s, m/s^2)
+  std::shared_ptr<ceres::LossFunction> loss;  // null: plain least squares
+};
+
+// Which variable groups are held constant.
+struct FixFreeConfig {
+  std::set<std::string> fixed_groups;
+  bool IsFixed(const std::string& group) const { return fixed_groups.count(group) > 0; }
+};
+
+class EstimatorGraph {
+ public:
+  // Parameter storage owned by the graph (stable addresses).
+  double* Allocate(int size, double fill = 0.0);
+  // Registers a variable; returns its index. Names must be unique.
+  int AddVariable(Variable v);
+  // Registers every knot of a spline as a variable of `group` (name "group[i]").
+  void AddSplineVariables(const std::string& group, UniformBSpline* spline);
+  void AddFactor(Factor f) { factors_.push_back(std::move(f)); }
+
+  const std::vector<Variable>& variables() const { return variables_; }
+  std::vector<Variable>& mutable_variables() { return variables_; }
+  const std::vector<Factor>& factors() const { return factors_; }
+  const Variable* Find(const std::string& name) const;
+  const Variable* FindByData(const double* data) const;
+
+  FixFreeConfig& config() { return config_; }
+  const FixFreeConfig& config() const { return config_; }
+  bool IsFree(const Variable& v) const { return !config_.IsFixed(v.group); }
+
+ private:
+  std::deque<std::vector<double>> storage_;
+  std::vector<Variable> variables_;
+  std::map<std::string, int> by_name_;
+  std::map<const double*, int> by_data_;
+  std::vector<Factor> factors_;
+  FixFreeConfig config_;
+};
+
+}  // namespace vical

@@ -1,0 +1,67 @@
+#pragma once
+// Initialisation from data (2017 paper, section II-H):
+//  1. per-frame PnP on the target corners -> T_target_cam(t_k);
+//  2. an orientation spline through the camera orientations -> camera angular velocity;
+//  3. time offset by cross-correlating angular-velocity magnitudes of camera and gyroscope over
+//     the whole plausible lag range (eq. 45), refined to sub-sample resolution by a parabola;
+//  4. R_cam_imu and a constant gyro bias from the aligned angular velocities (eq. 44), by
+//     alternating a closed-form rotation fit (Kabsch) and the bias mean;
+//  5. gravity from the mean specific force in the target frame (eqs. 46-47; the sign follows from
+//     the accelerometer model f = R^T (a - g), so g = -g0 * mean / |mean|);
+//  6. the pose spline fitted to T_target_imu = T_target_cam * T_cam_imu (translation of
+//     T_cam_imu zero unless given).
+// Any of T_cam_imu and the time offset may be given instead (profile or camchain), in which
+// case that step is skipped.
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/data/dataset.h"
+#include "core/estimator/pose_spline.h"
+#include "core/geometry/pose.h"
+#include "core/util/progress.h"
+
+namespace vical {
+
+struct InitializerOptions {
+  int min_corners = 8;                 // frames with fewer corners are not used for PnP
+  double max_pnp_rms_px = 5.0;         // frames whose PnP reprojection RMS exceeds this are outliers
+  double max_time_offset_s = -1;       // lag search range; <= 0: the whole plausible range
+                                       // (half the camera time span each way)
+  double gravity_magnitude = 9.80655;  // [m/s^2]
+  std::optional<Pose> T_cam_imu;       // given: skip the rotation alignment
+  std::optional<double> timeshift_cam_imu_s;  // given: skip the cross-correlation
+  void Check() const;
+};
+
+struct FramePose {
+  int frame_index = 0;  // index into CameraStream::frames
+  int64_t t_ns = 0;     // camera clock
+  Pose T_target_cam;
+  double rms_px = 0;
+};
+
+struct InitialEstimate {
+  std::vector<FramePose> frame_poses;
+  Pose T_cam_imu;
+  double timeshift_cam_imu_s = 0;
+  Eigen::Vector3d gravity_target = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
+  double xcorr_peak = 0;           // normalised correlation at the chosen lag (0..1)
+  double gyro_alignment_rms = 0;   // rad/s, residual of eq. 44 at the solution
+  int pnp_outliers = 0;
+};
+
+InitialEstimate Initialize(const Dataset& dataset, int camera_index,
+                           const InitializerOptions& options, const WarningCallback& warn);
+
+// Per-frame camera pose from corners by PnP; false if it fails or the RMS is above max_rms_px.
+bool EstimateFramePose(const CameraModel& camera, const Target& target, const CameraFrame& frame,
+                       double max_rms_px, Pose* T_target_cam, double* rms_px);
+
+// Fits `pose` (its knot layout already set) to IMU poses T_target_imu at IMU times.
+void FitPoseSpline(const std::vector<int64_t>& t_imu_ns, const std::vector<Pose>& T_target_imu,
+                   PoseSpline* pose);
+
+}  // namespace vical

@@ -1,0 +1,76 @@
+#pragma once
+// Plugin interfaces for measurement models that contribute factors to the estimator graph:
+// IMU models (gyroscope and accelerometer factors, their own parameters) and camera errors
+// (factors from camera frames: corner reprojection now, a direct photometric error later —
+// it receives the whole frame stream, so an error working on image intensities fits the same
+// interface).
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "core/data/dataset.h"
+#include "core/estimator/graph.h"
+#include "core/estimator/pose_spline.h"
+
+namespace vical {
+
+// Parameters shared by all models, owned by the graph.
+struct CalibrationVariables {
+  PoseSpline* pose = nullptr;              // T_target_imu(t)
+  UniformBSpline* gyro_bias = nullptr;     // b_g(t)
+  UniformBSpline* accel_bias = nullptr;    // b_a(t)
+  double* gravity_target = nullptr;        // g in the target frame (3, fixed norm)
+  double* q_cam_imu = nullptr;             // R_cam_imu as quaternion (x, y, z, w)
+  double* t_cam_imu = nullptr;             // translation of T_cam_imu
+  double* timeshift_cam_imu = nullptr;     // d [s]: t_imu = t_cam + d
+  double timeshift_center_s = 0;           // initial d: centre of the padded interval
+  double timeshift_padding_s = 0.03;
+};
+
+// Kinematics of the IMU frame at one time, for simulation and residual analysis.
+struct ImuKinematics {
+  Eigen::Matrix3d R_target_imu = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d omega_imu = Eigen::Vector3d::Zero();      // [rad/s], IMU frame
+  Eigen::Vector3d omega_dot_imu = Eigen::Vector3d::Zero();  // [rad/s^2], IMU frame
+  Eigen::Vector3d a_target = Eigen::Vector3d::Zero();       // [m/s^2], target frame
+  Eigen::Vector3d g_target = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
+};
+
+// One estimated quantity of a model, for results.json "parameters".
+struct ModelParameter {
+  std::string name;      // "T_cam_imu.translation", "imu.accel_M", ...
+  double* data = nullptr;
+  int size = 0;
+};
+
+class ImuModel {
+ public:
+  virtual ~ImuModel() = default;
+  virtual std::string name() const = 0;
+  // The effects of ../shared/formats.md this model estimates (beyond the basic model).
+  virtual std::vector<std::string> effects() const = 0;
+  // Adds the model's parameters and one gyroscope and one accelerometer factor per sample.
+  virtual void AddFactors(const ImuStream& imu, const CalibrationVariables& vars,
+                          EstimatorGraph* graph) = 0;
+  // The same measurement model as the factors, for the simulator: noise-free measurements.
+  virtual void Predict(const ImuKinematics& k, Eigen::Vector3d* gyro,
+                       Eigen::Vector3d* accel) const = 0;
+};
+
+struct CameraErrorOptions {
+  double sigma_px = 1.0;  // isotropic corner noise [px]
+};
+
+class CameraError {
+ public:
+  virtual ~CameraError() = default;
+  virtual std::string name() const = 0;
+  // Adds the factors of one camera stream; returns the number of frames used. Frames whose padded
+  // time range falls outside the pose spline are skipped and counted in *skipped_frames.
+  virtual int AddFactors(const CameraStream& camera, const Target& target,
+                         const CalibrationVariables& vars, const CameraErrorOptions& options,
+                         EstimatorGraph* graph, int* skipped_frames) = 0;
+};
+
+}  // namespace vical

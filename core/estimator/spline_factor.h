@@ -1,0 +1,74 @@
+#pragma once
+// SplineFactor: a ceres::CostFunction over spline knots, built from an "inner" cost function that
+// sees only the evaluated spline quantities (values and derivatives at one time) and any static
+// parameter blocks. Because the splines are linear in their knots, the Jacobian with respect to
+// knot c_{i+j} is the inner Jacobian with respect to derivative m times the weight B_j^(m)(u),
+// summed over m — the chain rule is done once here, for every measurement model.
+//
+// Time offsets (2013 paper, eqs. 2-5): a term marked `shifted` is evaluated at t + d, where d is
+// the time-offset parameter block (seconds); its Jacobian with respect to d is the inner
+// Jacobian times the next time derivative of the evaluated quantities. Shifted terms depend on
+// the knots of every segment that t + d can reach within +-padding around the offset's initial
+// value (2013 paper, section IV), so the sparsity pattern stays fixed while d changes; the solver
+// bounds d to that interval.
+//
+// Parameter blocks of the resulting cost function, in order:
+//   [knots of term 0] [knots of term 1] ... [static blocks] [time offset, if any term is shifted]
+// Inner cost function parameter blocks, in order:
+//   [state of term 0] [state of term 1] ... [static blocks]
+// where the state of a term is its spline's derivatives `derivatives[0], derivatives[1], ...`,
+// each `dim` values, concatenated.
+#include <ceres/cost_function.h>
+
+#include <memory>
+#include <vector>
+
+#include "core/spline/uniform_bspline.h"
+
+namespace vical {
+
+struct SplineTerm {
+  UniformBSpline* spline = nullptr;
+  int64_t t_ns = 0;              // measurement time on the spline's (IMU) clock, before offset
+  std::vector<int> derivatives;  // e.g. {0, 1}: value and first derivative
+  bool shifted = false;          // evaluated at t + time offset
+};
+
+struct SplineFactorSpec {
+  std::vector<SplineTerm> terms;
+  std::vector<std::pair<double*, int>> static_blocks;  // (pointer, size) passed to the inner cost
+  double* time_offset = nullptr;  // required if any term is shifted
+  double offset_center_s = 0;     // initial value of the offset: centre of the padded interval
+  double offset_padding_s = 0;    // half-width of the padded interval
+  std::unique_ptr<ceres::CostFunction> inner;
+};
+
+class SplineFactor final : public ceres::CostFunction {
+ public:
+  // Returns null if a term's (padded) time range is not inside its spline; callers drop such
+  // measurements and report them.
+  static std::unique_ptr<SplineFactor> Create(SplineFactorSpec spec);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+  // The parameter block pointers in the order of this cost function's parameter blocks.
+  const std::vector<double*>& blocks() const { return blocks_; }
+
+ private:
+  struct Term {
+    SplineTerm spec;
+    double t_rel_s = 0;  // time relative to the spline's t0
+    int first_segment = 0, num_knots = 0, first_block = 0;
+    int state_size = 0, state_block = 0;  // inner block index
+    int max_derivative = 0;
+  };
+  SplineFactor() = default;
+  std::vector<Term> terms_;
+  std::vector<std::pair<double*, int>> static_blocks_;
+  int first_static_block_ = 0, offset_block_ = -1;
+  std::unique_ptr<ceres::CostFunction> inner_;
+  std::vector<double*> blocks_;
+};
+
+}  // namespace vical

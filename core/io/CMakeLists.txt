@@ -1,0 +1,2 @@
+vical_add_library(io SOURCES csv.cc yaml_util.cc kalibr_yaml.cc json_writer.cc asl_writer.cc
+  PUBLIC_LINK vical_data yaml-cpp)

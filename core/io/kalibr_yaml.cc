@@ -1,0 +1,174 @@
+#include "core/io/kalibr_yaml.h"
+
+#include <fstream>
+
+#include "core/io/yaml_util.h"
+#include "core/util/error.h"
+
+namespace vical {
+namespace {
+
+Eigen::Matrix4d ReadMatrix4(const YamlDoc& doc, const YAML::Node& n, const std::string& what) {
+  if (!n.IsSequence() || n.size() != 4) VICAL_THROW(Where(doc, n) << ": '" << what << "' must be a 4x4 matrix");
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r) {
+    const auto row = ReadDoubles(doc, n[r], what, 4);
+    for (int c = 0; c < 4; ++c) T(r, c) = row[c];
+  }
+  return T;
+}
+
+void EmitMatrix(YAML::Emitter& out, const Eigen::MatrixXd& M) {
+  out << YAML::BeginSeq;
+  for (int r = 0; r < M.rows(); ++r) {
+    out << YAML::Flow << YAML::BeginSeq;
+    for (int c = 0; c < M.cols(); ++c) out << M(r, c);
+    out << YAML::EndSeq;
+  }
+  out << YAML::EndSeq;
+}
+
+void EmitVector(YAML::Emitter& out, const std::vector<double>& v) {
+  out << YAML::Flow << YAML::BeginSeq;
+  for (double x : v) out << x;
+  out << YAML::EndSeq;
+}
+
+void WriteFile(const std::string& path, const YAML::Emitter& out) {
+  std::ofstream f(path);
+  if (!f) VICAL_THROW(path << ": cannot write file");
+  f << out.c_str() << "\n";
+}
+
+}  // namespace
+
+std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path) {
+  const YamlDoc doc = LoadYamlFile(path);
+  if (!doc.root.IsMap() || doc.root.size() == 0)
+    VICAL_THROW(path << ": a camchain must map camera names (cam0, cam1, ...) to camera entries");
+  std::vector<KalibrCamera> cams;
+  for (const auto& kv : doc.root) {
+    KalibrCamera c;
+    c.name = kv.first.as<std::string>();
+    const YAML::Node& n = kv.second;
+    const std::string ctx = "camera '" + c.name + "'";
+    c.camera_model = ReadString(doc, Require(doc, n, "camera_model", ctx), "camera_model");
+    c.intrinsics = ReadDoubles(doc, Require(doc, n, "intrinsics", ctx), "intrinsics");
+    c.distortion_model = ReadString(doc, Require(doc, n, "distortion_model", ctx), "distortion_model");
+    c.distortion_coeffs = ReadDoubles(doc, Require(doc, n, "distortion_coeffs", ctx), "distortion_coeffs");
+    const auto res = ReadDoubles(doc, Require(doc, n, "resolution", ctx), "resolution", 2);
+    c.width = static_cast<int>(res[0]);
+    c.height = static_cast<int>(res[1]);
+    if (n["rostopic"]) c.rostopic = ReadString(doc, n["rostopic"], "rostopic");
+    if (n["T_cam_imu"]) c.T_cam_imu = ReadMatrix4(doc, n["T_cam_imu"], "T_cam_imu");
+    if (n["timeshift_cam_imu"]) c.timeshift_cam_imu = ReadDouble(doc, n["timeshift_cam_imu"], "timeshift_cam_imu");
+    cams.push_back(std::move(c));
+  }
+  return cams;
+}
+
+KalibrImu ReadKalibrImu(const std::string& path) {
+  const YamlDoc doc = LoadYamlFile(path);
+  const YAML::Node& n = doc.root;
+  const std::string ctx = "imu.yaml";
+  KalibrImu imu;
+  auto num = [&](const char* key) {
+    const double v = ReadDouble(doc, Require(doc, n, key, ctx), key);
+    if (!(v > 0)) VICAL_THROW(Where(doc, n[key]) << ": '" << key << "' must be positive, got " << v);
+    return v;
+  };
+  imu.noise.accelerometer_noise_density = num("accelerometer_noise_density");
+  imu.noise.accelerometer_random_walk = num("accelerometer_random_walk");
+  imu.noise.gyroscope_noise_density = num("gyroscope_noise_density");
+  imu.noise.gyroscope_random_walk = num("gyroscope_random_walk");
+  imu.noise.update_rate = num("update_rate");
+  if (n["rostopic"]) imu.rostopic = ReadString(doc, n["rostopic"], "rostopic");
+  return imu;
+}
+
+double KalibrTarget::Get(const std::string& key) const {
+  const auto it = values.find(key);
+  if (it == values.end()) VICAL_THROW(path << ": target '" << target_type << "' is missing key '" << key << "'");
+  return it->second;
+}
+
+KalibrTarget ReadKalibrTarget(const std::string& path) {
+  const YamlDoc doc = LoadYamlFile(path);
+  KalibrTarget t;
+  t.path = path;
+  t.target_type = ReadString(doc, Require(doc, doc.root, "target_type", "target.yaml"), "target_type");
+  for (const auto& kv : doc.root) {
+    const std::string key = kv.first.as<std::string>();
+    if (key == "target_type") continue;
+    if (kv.second.IsScalar()) {
+      try {
+        t.values[key] = kv.second.as<double>();
+      } catch (const YAML::Exception&) {
+        // Non-numeric keys (e.g. Kalibr's "tagFamily") are kept out of the numeric table.
+      }
+    }
+  }
+  return t;
+}
+
+void WriteKalibrCamchain(const std::string& path, const std::vector<KalibrCamera>& cameras) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(15);
+  out << YAML::BeginMap;
+  for (const auto& c : cameras) {
+    out << YAML::Key << c.name << YAML::Value << YAML::BeginMap;
+    if (c.T_cam_imu) {
+      out << YAML::Key << "T_cam_imu" << YAML::Value;
+      EmitMatrix(out, *c.T_cam_imu);
+    }
+    out << YAML::Key << "camera_model" << YAML::Value << c.camera_model;
+    out << YAML::Key << "distortion_coeffs" << YAML::Value;
+    EmitVector(out, c.distortion_coeffs);
+    out << YAML::Key << "distortion_model" << YAML::Value << c.distortion_model;
+    out << YAML::Key << "intrinsics" << YAML::Value;
+    EmitVector(out, c.intrinsics);
+    out << YAML::Key << "resolution" << YAML::Value << YAML::Flow << YAML::BeginSeq << c.width
+        << c.height << YAML::EndSeq;
+    if (!c.rostopic.empty()) out << YAML::Key << "rostopic" << YAML::Value << c.rostopic;
+    if (c.timeshift_cam_imu) out << YAML::Key << "timeshift_cam_imu" << YAML::Value << *c.timeshift_cam_imu;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndMap;
+  WriteFile(path, out);
+}
+
+void WriteKalibrImu(const std::string& path, const KalibrImuResult& r) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(15);
+  out << YAML::BeginMap << YAML::Key << "imu0" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "model" << YAML::Value << r.model;
+  out << YAML::Key << "accelerometer_noise_density" << YAML::Value << r.imu.noise.accelerometer_noise_density;
+  out << YAML::Key << "accelerometer_random_walk" << YAML::Value << r.imu.noise.accelerometer_random_walk;
+  out << YAML::Key << "gyroscope_noise_density" << YAML::Value << r.imu.noise.gyroscope_noise_density;
+  out << YAML::Key << "gyroscope_random_walk" << YAML::Value << r.imu.noise.gyroscope_random_walk;
+  out << YAML::Key << "update_rate" << YAML::Value << r.imu.noise.update_rate;
+  if (!r.imu.rostopic.empty()) out << YAML::Key << "rostopic" << YAML::Value << r.imu.rostopic;
+  out << YAML::Key << "accelerometers" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "M" << YAML::Value;
+  EmitMatrix(out, r.accel_M);
+  auto vec = [&](const char* k, const Eigen::Vector3d& v) {
+    out << YAML::Key << k << YAML::Value;
+    EmitVector(out, {v.x(), v.y(), v.z()});
+  };
+  vec("rx_i", r.rx_i);
+  vec("ry_i", r.ry_i);
+  vec("rz_i", r.rz_i);
+  out << YAML::EndMap;
+  out << YAML::Key << "gyroscopes" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "A" << YAML::Value;
+  EmitMatrix(out, r.gyro_A);
+  out << YAML::Key << "C_gyro_i" << YAML::Value;
+  EmitMatrix(out, r.C_gyro_i);
+  out << YAML::Key << "M" << YAML::Value;
+  EmitMatrix(out, r.gyro_M);
+  out << YAML::EndMap;
+  out << YAML::EndMap << YAML::EndMap;
+  WriteFile(path, out);
+}
+
+}  // namespace vical

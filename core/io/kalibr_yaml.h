@@ -1,0 +1,56 @@
+#pragma once
+// Kalibr's YAML formats: camchain (cameras), imu (noise), target; and the result files
+// camchain-imucam.yaml and imu.yaml. Readers return plain structs; camera models and targets are
+// created from them by the plugin registry.
+#include <Eigen/Core>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/data/dataset.h"
+
+namespace vical {
+
+struct KalibrCamera {
+  std::string name;  // "cam0"
+  std::string camera_model, distortion_model;
+  std::vector<double> intrinsics, distortion_coeffs;
+  int width = 0, height = 0;
+  std::string rostopic;
+  std::optional<Eigen::Matrix4d> T_cam_imu;
+  std::optional<double> timeshift_cam_imu;
+};
+
+struct KalibrImu {
+  ImuNoise noise;
+  std::string rostopic;
+};
+
+struct KalibrTarget {
+  std::string path;
+  std::string target_type;               // "aprilgrid", "checkerboard", ...
+  std::map<std::string, double> values;  // the numeric keys (tagRows, tagSize, ...)
+  double Get(const std::string& key) const;  // throws naming the file and key
+};
+
+std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path);
+KalibrImu ReadKalibrImu(const std::string& path);
+KalibrTarget ReadKalibrTarget(const std::string& path);
+
+// camchain-imucam.yaml: the input camchain with T_cam_imu and timeshift_cam_imu per camera.
+void WriteKalibrCamchain(const std::string& path, const std::vector<KalibrCamera>& cameras);
+
+// imu.yaml result: noise keys plus the model's estimated intrinsics (Kalibr's keys).
+struct KalibrImuResult {
+  std::string model = "calibrated";
+  KalibrImu imu;
+  Eigen::Matrix3d accel_M = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d rx_i = Eigen::Vector3d::Zero(), ry_i = Eigen::Vector3d::Zero(),
+                  rz_i = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d gyro_M = Eigen::Matrix3d::Identity(), gyro_A = Eigen::Matrix3d::Zero(),
+                  C_gyro_i = Eigen::Matrix3d::Identity();
+};
+void WriteKalibrImu(const std::string& path, const KalibrImuResult& result);
+
+}  // namespace vical

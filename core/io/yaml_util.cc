@@ -1,0 +1,110 @@
+#include "core/io/yaml_util.h"
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include "core/util/error.h"
+
+namespace vical {
+namespace {
+
+std::string KeysOf(const YAML::Node& map) {
+  std::ostringstream os;
+  bool first = true;
+  if (map.IsMap()) {
+    for (const auto& kv : map) {
+      os << (first ? "" : ", ") << kv.first.as<std::string>();
+      first = false;
+    }
+  }
+  return first ? "none" : os.str();
+}
+
+std::string Join(const std::vector<std::string>& v) {
+  std::ostringstream os;
+  for (size_t i = 0; i < v.size(); ++i) os << (i ? ", " : "") << v[i];
+  return os.str();
+}
+
+}  // namespace
+
+YamlDoc LoadYamlFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) VICAL_THROW(path << ": cannot open file");
+  try {
+    return {path, YAML::Load(in)};
+  } catch (const YAML::ParserException& e) {
+    VICAL_THROW(path << ":" << e.mark.line + 1 << ": YAML syntax error: " << e.msg);
+  }
+}
+
+std::string Where(const YamlDoc& doc, const YAML::Node& node) {
+  const YAML::Mark m = node.Mark();
+  if (m.is_null()) return doc.path;
+  return doc.path + ":" + std::to_string(m.line + 1);
+}
+
+YAML::Node Require(const YamlDoc& doc, const YAML::Node& map, const std::string& key,
+                   const std::string& context) {
+  if (!map.IsMap())
+    VICAL_THROW(Where(doc, map) << ": " << context << " must be a map with key '" << key << "'");
+  YAML::Node n = map[key];
+  if (!n.IsDefined() || n.IsNull())
+    VICAL_THROW(Where(doc, map) << ": " << context << " is missing key '" << key
+                                << "' (present keys: " << KeysOf(map) << ")");
+  return n;
+}
+
+double ReadDouble(const YamlDoc& doc, const YAML::Node& node, const std::string& what) {
+  try {
+    return node.as<double>();
+  } catch (const YAML::Exception&) {
+    VICAL_THROW(Where(doc, node) << ": '" << what << "' must be a number");
+  }
+}
+
+int ReadInt(const YamlDoc& doc, const YAML::Node& node, const std::string& what) {
+  try {
+    return node.as<int>();
+  } catch (const YAML::Exception&) {
+    VICAL_THROW(Where(doc, node) << ": '" << what << "' must be an integer");
+  }
+}
+
+std::string ReadString(const YamlDoc& doc, const YAML::Node& node, const std::string& what) {
+  if (!node.IsScalar()) VICAL_THROW(Where(doc, node) << ": '" << what << "' must be a string");
+  return node.as<std::string>();
+}
+
+bool ReadBool(const YamlDoc& doc, const YAML::Node& node, const std::string& what) {
+  try {
+    return node.as<bool>();
+  } catch (const YAML::Exception&) {
+    VICAL_THROW(Where(doc, node) << ": '" << what << "' must be true or false");
+  }
+}
+
+std::vector<double> ReadDoubles(const YamlDoc& doc, const YAML::Node& node, const std::string& what,
+                                int expected_size) {
+  if (!node.IsSequence()) VICAL_THROW(Where(doc, node) << ": '" << what << "' must be a list");
+  std::vector<double> v;
+  for (const auto& x : node) v.push_back(ReadDouble(doc, x, what));
+  if (expected_size >= 0 && static_cast<int>(v.size()) != expected_size)
+    VICAL_THROW(Where(doc, node) << ": '" << what << "' needs " << expected_size << " values, got "
+                                 << v.size());
+  return v;
+}
+
+void RejectUnknownKeys(const YamlDoc& doc, const YAML::Node& map,
+                       const std::vector<std::string>& known, const std::string& context) {
+  if (!map.IsMap()) VICAL_THROW(Where(doc, map) << ": " << context << " must be a map");
+  for (const auto& kv : map) {
+    const std::string key = kv.first.as<std::string>();
+    if (std::find(known.begin(), known.end(), key) == known.end())
+      VICAL_THROW(Where(doc, kv.first) << ": unknown key '" << key << "' in " << context
+                                       << " (valid keys: " << Join(known) << ")");
+  }
+}
+
+}  // namespace vical

@@ -1,0 +1,227 @@
+#include "core/pipeline/controller.h"
+
+#include <Eigen/Geometry>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "core/estimator/calibration_problem.h"
+#include "core/util/error.h"
+
+namespace vical {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+class StageTimer {
+ public:
+  StageTimer(CalibrationReport* r, const RunCallbacks& cb, const std::string& stage)
+      : r_(r), cb_(cb), stage_(stage), t0_(Clock::now()) {
+    if (cb_.progress) cb_.progress({stage_, 0.0, ""});
+  }
+  ~StageTimer() {
+    r_->stage_wall_s[stage_] = std::chrono::duration<double>(Clock::now() - t0_).count();
+    if (cb_.progress) cb_.progress({stage_, 1.0, ""});
+  }
+
+ private:
+  CalibrationReport* r_;
+  const RunCallbacks& cb_;
+  std::string stage_;
+  Clock::time_point t0_;
+};
+
+std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& graph) {
+  const auto residuals = EvaluateResiduals(graph);
+  struct Acc {
+    double sq = 0, norm = 0, wsq = 0;
+    long n = 0, comps = 0;
+  };
+  std::map<std::string, Acc> acc;
+  for (size_t i = 0; i < graph.factors().size(); ++i) {
+    const Factor& f = graph.factors()[i];
+    if (f.measurement_dim == 0) continue;
+    Acc& a = acc[f.kind];
+    const auto& r = residuals[i];
+    for (size_t m = 0; m + f.measurement_dim <= r.size(); m += f.measurement_dim) {
+      double s = 0;
+      for (int c = 0; c < f.measurement_dim; ++c) s += r[m + c] * r[m + c];
+      a.wsq += s;
+      a.comps += f.measurement_dim;
+      s *= f.sigma * f.sigma;
+      a.sq += s;
+      a.norm += std::sqrt(s);
+      ++a.n;
+    }
+  }
+  std::map<std::string, ResidualStats> out;
+  for (const auto& [kind, a] : acc) {
+    ResidualStats st;
+    st.count = static_cast<int>(a.n);
+    if (a.n > 0) {
+      st.rms = std::sqrt(a.sq / a.n);
+      st.mean_norm = a.norm / a.n;
+      st.normalized_rms = std::sqrt(a.wsq / a.comps);
+    }
+    out[kind] = st;
+  }
+  return out;
+}
+
+}  // namespace
+
+Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb) {
+  if (profile.data.path.empty())
+    VICAL_THROW((profile.path.empty() ? std::string("profile") : profile.path)
+                << ": no dataset given (set data.path in the profile or pass --data)");
+  auto source = registry.CreateDataSource(profile.data.source);
+  DataSourceRequest req;
+  req.path = profile.data.path;
+  req.warn = cb.warn;
+  return source->Load(req);
+}
+
+CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
+                                   const PluginRegistry& registry, const RunCallbacks& cb) {
+  const auto t_start = Clock::now();
+  CalibrationReport report;
+  auto warn = [&](const std::string& w) {
+    report.warnings.push_back(w);
+    if (cb.warn) cb.warn(w);
+  };
+  report.dataset = dataset.source;
+  report.imu_model = profile.model.imu_model;
+  report.camera_error = profile.model.camera_error;
+  if (profile.model.time_offset) report.effects.push_back("time-offset");
+
+  int cam_index = -1;
+  for (size_t i = 0; i < dataset.cameras.size(); ++i)
+    if (dataset.cameras[i].name == profile.data.camera) cam_index = static_cast<int>(i);
+  if (cam_index < 0) {
+    std::string known;
+    for (const auto& c : dataset.cameras) known += (known.empty() ? "" : ", ") + c.name;
+    VICAL_THROW(dataset.source << ": no camera '" << profile.data.camera << "' (cameras: " << known << ")");
+  }
+  const CameraStream& cam = dataset.cameras[cam_index];
+  report.camera = cam.name;
+  report.frames_total = static_cast<int>(cam.frames.size());
+  {
+    StageTimer t(&report, cb, "check");
+    CheckDataset(dataset);
+  }
+
+  auto imu_model = registry.CreateImuModel(profile.model.imu_model);
+  auto camera_error = registry.CreateCameraError(profile.model.camera_error);
+
+  // The initial T_cam_imu and time offset come from data unless the profile gives them
+  // (a T_cam_imu already present in the input camchain is not used as a guess, as in Kalibr).
+  const InitializerOptions& init_options = profile.init;
+  {
+    StageTimer t(&report, cb, "initialise");
+    report.init = Initialize(dataset, cam_index, init_options, warn);
+  }
+
+  std::unique_ptr<CalibrationProblem> problem;
+  {
+    StageTimer t(&report, cb, "build");
+    problem = std::make_unique<CalibrationProblem>(dataset, cam_index, report.init, profile.estimation,
+                                                   imu_model.get(), camera_error.get());
+  }
+  report.frames_used = problem->frames_used();
+  report.frames_skipped = problem->frames_skipped();
+  report.imu_samples_used = problem->imu_samples_used();
+  if (report.frames_skipped > 0)
+    warn(std::to_string(report.frames_skipped) + " frames of '" + cam.name +
+         "' lie outside the IMU time range (with the time-offset padding) and were not used");
+
+  {
+    StageTimer t(&report, cb, "optimise");
+    report.solver = Solve(&problem->graph(), profile.solver, cb.progress);
+  }
+  if (!report.solver.converged)
+    warn("the optimiser stopped without converging (" + report.solver.termination + ": " +
+         report.solver.message + ")");
+
+  report.T_cam_imu = problem->T_cam_imu();
+  report.timeshift_cam_imu_s = problem->timeshift_cam_imu_s();
+  report.gravity_target = problem->gravity_target();
+  const auto& d_var = *problem->graph().Find("timeshift_cam_imu");
+  if (problem->graph().IsFree(d_var) &&
+      (report.timeshift_cam_imu_s <= d_var.lower + 1e-6 || report.timeshift_cam_imu_s >= d_var.upper - 1e-6))
+    warn("the time offset reached the edge of its padded interval (+-" +
+         std::to_string(profile.estimation.timeshift_padding_s) +
+         " s around the initial value): increase estimation.timeshift_padding_s");
+
+  CovarianceResult cov;
+  {
+    StageTimer t(&report, cb, "covariance");
+    cov = ComputeCovariance(problem->graph());
+  }
+  report.covariance_ok = cov.ok;
+  report.covariance_message = cov.message;
+  if (!cov.ok) warn("covariance not available: " + cov.message);
+
+  for (const Variable& v : problem->graph().variables()) {
+    if (!v.calibration) continue;
+    ParameterEstimate pe;
+    pe.name = v.name;
+    pe.value = Eigen::Map<const Eigen::VectorXd>(v.data, v.size);
+    const bool free = problem->graph().IsFree(v);
+    const int tangent = v.manifold == ManifoldKind::kFixedNorm ? v.size : v.tangent_size();
+    pe.sigma = Eigen::VectorXd::Zero(tangent);  // fixed: zero uncertainty by assumption
+    if (free) {
+      if (cov.ok) pe.sigma = cov.blocks.at(v.name).diagonal().cwiseMax(0.0).cwiseSqrt();
+      else pe.sigma.setConstant(NAN);
+    } else {
+      continue;  // only estimated quantities are listed in "parameters"
+    }
+    pe.unit = v.manifold == ManifoldKind::kRotation ? "rad" : (v.name == "timeshift_cam_imu" ? "s" : (v.name == "gravity_target" ? "m/s^2" : "m"));
+    if (v.name == "T_cam_imu.translation") report.sigma_translation_m = pe.sigma;
+    if (v.name == "T_cam_imu.rotation") report.sigma_rotation_rad = pe.sigma;
+    if (v.name == "timeshift_cam_imu") report.sigma_timeshift_s = pe.sigma[0];
+    report.parameters.push_back(std::move(pe));
+  }
+  // Poorly determined parameters (weak excitation): name them, from the covariance.
+  if (cov.ok) {
+    std::ostringstream weak;
+    const double trans_limit = 0.01, rot_limit = 0.5 * M_PI / 180.0, shift_limit = 0.002;
+    for (int i = 0; i < 3; ++i) {
+      if (report.sigma_translation_m[i] > trans_limit)
+        weak << " T_cam_imu translation " << "xyz"[i] << " (sigma " << report.sigma_translation_m[i] * 1e3 << " mm);";
+      if (report.sigma_rotation_rad[i] > rot_limit)
+        weak << " T_cam_imu rotation about " << "xyz"[i] << " (sigma " << report.sigma_rotation_rad[i] * 180 / M_PI << " deg);";
+    }
+    if (report.sigma_timeshift_s > shift_limit) weak << " time offset (sigma " << report.sigma_timeshift_s * 1e3 << " ms);";
+    if (!weak.str().empty())
+      warn("weak excitation: these parameters are poorly determined by this motion:" + weak.str() +
+           " record again with more rotation about all axes and more acceleration");
+  }
+
+  {
+    StageTimer t(&report, cb, "report");
+    report.residuals = ResidualStatistics(problem->graph());
+  }
+
+  // Output camchain: the input camera with the result.
+  for (const auto& c : dataset.cameras) {
+    KalibrCamera kc;
+    kc.name = c.name;
+    kc.camera_model = c.model->projection_name();
+    kc.distortion_model = c.model->distortion_name();
+    kc.intrinsics = c.model->intrinsics();
+    kc.distortion_coeffs = c.model->distortion();
+    kc.width = c.model->width();
+    kc.height = c.model->height();
+    if (c.name == cam.name) {
+      kc.T_cam_imu = report.T_cam_imu.Matrix();
+      kc.timeshift_cam_imu = report.timeshift_cam_imu_s;
+    }
+    report.camchain.push_back(kc);
+  }
+  report.imu.model = "calibrated";
+  report.imu.imu.noise = dataset.imu.noise;
+  report.total_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
+  return report;
+}
+
+}  // namespace vical

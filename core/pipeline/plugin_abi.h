@@ -1,0 +1,27 @@
+#pragma once
+// The out-of-tree plugin ABI. A plugin is a shared library exporting
+//
+//   extern "C" int vical_plugin_register(vical::PluginRegistry* registry, int api_version);
+//
+// which returns 0 after registering its plugins, or a non-zero value if it was built for another
+// API version (it must then register nothing). vical passes kPluginApiVersion. The library must be
+// built against the same vical headers and compiler ABI (the registry passes C++ objects).
+#include <string>
+#include <vector>
+
+#include "core/pipeline/registry.h"
+
+namespace vical {
+
+constexpr int kPluginApiVersion = 1;
+constexpr const char* kPluginEntryPoint = "vical_plugin_register";
+using PluginEntryPoint = int (*)(PluginRegistry*, int);
+
+// Loads one plugin library; throws vical::Error naming the file on failure (not found, missing
+// entry point, version mismatch).
+void LoadPluginLibrary(const std::string& path, PluginRegistry* registry);
+
+// Loads every lib*.so in each directory of a ':'-separated plugin path; returns the files loaded.
+std::vector<std::string> LoadPluginPath(const std::string& plugin_path, PluginRegistry* registry);
+
+}  // namespace vical

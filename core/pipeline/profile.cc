@@ -1,0 +1,210 @@
+#include "core/pipeline/profile.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+
+#include "core/io/yaml_util.h"
+#include "core/util/error.h"
+
+namespace vical {
+namespace {
+
+Pose ReadPose(const YamlDoc& doc, const YAML::Node& n, const std::string& what) {
+  if (!n.IsSequence() || n.size() != 4) VICAL_THROW(Where(doc, n) << ": '" << what << "' must be a 4x4 matrix");
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r) {
+    const auto row = ReadDoubles(doc, n[r], what, 4);
+    for (int c = 0; c < 4; ++c) T(r, c) = row[c];
+  }
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+    VICAL_THROW(Where(doc, n) << ": '" << what << "' is not a rigid transform (rotation block not orthonormal)");
+  return Pose::FromMatrix(T);
+}
+
+void EmitPose(YAML::Emitter& out, const Pose& p) {
+  const Eigen::Matrix4d T = p.Matrix();
+  out << YAML::BeginSeq;
+  for (int r = 0; r < 4; ++r) {
+    out << YAML::Flow << YAML::BeginSeq;
+    for (int c = 0; c < 4; ++c) out << T(r, c);
+    out << YAML::EndSeq;
+  }
+  out << YAML::EndSeq;
+}
+
+}  // namespace
+
+void Profile::Check() const {
+  if (schema_version != kProfileSchemaVersion)
+    VICAL_THROW((path.empty() ? "profile" : path) << ": schema_version " << schema_version
+                                                  << " is not supported (this vical reads "
+                                                  << kProfileSchemaVersion << ")");
+  estimation.Check();
+  init.Check();
+  solver.Check();
+}
+
+Profile LoadProfile(const std::string& path) {
+  const YamlDoc doc = LoadYamlFile(path);
+  Profile p;
+  p.path = path;
+  const YAML::Node& root = doc.root;
+  if (!root.IsMap()) VICAL_THROW(path << ": a profile must be a YAML map");
+  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "plugins"},
+                    "the profile");
+  p.schema_version = ReadInt(doc, Require(doc, root, "schema_version", "the profile"), "schema_version");
+  if (p.schema_version != kProfileSchemaVersion)
+    VICAL_THROW(Where(doc, root["schema_version"]) << ": schema_version " << p.schema_version
+                                                   << " is not supported (this vical reads "
+                                                   << kProfileSchemaVersion << ")");
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  auto resolve = [&](const std::string& rel) {
+    const std::filesystem::path q(rel);
+    return (q.is_absolute() || dir.empty()) ? rel : (std::filesystem::path(dir) / q).lexically_normal().string();
+  };
+
+  if (const YAML::Node n = root["data"]) {
+    RejectUnknownKeys(doc, n, {"source", "path", "camera"}, "'data'");
+    if (n["source"]) p.data.source = ReadString(doc, n["source"], "data.source");
+    if (n["path"]) p.data.path = resolve(ReadString(doc, n["path"], "data.path"));
+    if (n["camera"]) p.data.camera = ReadString(doc, n["camera"], "data.camera");
+  }
+  if (const YAML::Node n = root["model"]) {
+    RejectUnknownKeys(doc, n, {"imu_model", "camera_error", "effects"}, "'model'");
+    if (n["imu_model"]) p.model.imu_model = ReadString(doc, n["imu_model"], "model.imu_model");
+    if (n["camera_error"]) p.model.camera_error = ReadString(doc, n["camera_error"], "model.camera_error");
+    if (const YAML::Node e = n["effects"]) {
+      if (!e.IsSequence()) VICAL_THROW(Where(doc, e) << ": 'model.effects' must be a list of effect names");
+      p.model.time_offset = false;
+      for (const auto& x : e) {
+        const std::string name = ReadString(doc, x, "model.effects");
+        if (name == "time-offset") {
+          p.model.time_offset = true;
+        } else {
+          VICAL_THROW(Where(doc, x) << ": effect '" << name
+                                    << "' is not available in this version (known: time-offset); "
+                                       "IMU intrinsics come with the intrinsic and size-effect models");
+        }
+      }
+    }
+  }
+  p.estimation.estimate_timeshift = p.model.time_offset;
+  if (const YAML::Node n = root["estimation"]) {
+    RejectUnknownKeys(doc, n, {"pose_spline", "bias_spline", "timeshift_padding_s", "reprojection_sigma_px", "fixed"},
+                      "'estimation'");
+    auto spline = [&](const char* key, int* order, double* rate) {
+      if (const YAML::Node s = n[key]) {
+        RejectUnknownKeys(doc, s, {"order", "knots_per_second"}, std::string("'estimation.") + key + "'");
+        if (s["order"]) *order = ReadInt(doc, s["order"], std::string(key) + ".order");
+        if (s["knots_per_second"]) *rate = ReadDouble(doc, s["knots_per_second"], std::string(key) + ".knots_per_second");
+      }
+    };
+    spline("pose_spline", &p.estimation.pose_spline_order, &p.estimation.pose_knots_per_second);
+    spline("bias_spline", &p.estimation.bias_spline_order, &p.estimation.bias_knots_per_second);
+    if (n["timeshift_padding_s"]) p.estimation.timeshift_padding_s = ReadDouble(doc, n["timeshift_padding_s"], "timeshift_padding_s");
+    if (n["reprojection_sigma_px"]) p.estimation.camera.sigma_px = ReadDouble(doc, n["reprojection_sigma_px"], "reprojection_sigma_px");
+    if (const YAML::Node f = n["fixed"]) {
+      if (!f.IsSequence()) VICAL_THROW(Where(doc, f) << ": 'estimation.fixed' must be a list of variable groups");
+      const std::vector<std::string> groups = {"T_cam_imu.rotation", "T_cam_imu.translation", "timeshift_cam_imu",
+                                               "gravity_target", "gyro_bias", "accel_bias"};
+      for (const auto& x : f) {
+        const std::string g = ReadString(doc, x, "estimation.fixed");
+        if (std::find(groups.begin(), groups.end(), g) == groups.end()) {
+          std::string known;
+          for (const auto& k : groups) known += (known.empty() ? "" : ", ") + k;
+          VICAL_THROW(Where(doc, x) << ": unknown variable group '" << g << "' in estimation.fixed (valid: " << known << ")");
+        }
+        p.estimation.fixed_groups.insert(g);
+      }
+    }
+  }
+  if (const YAML::Node n = root["init"]) {
+    RejectUnknownKeys(doc, n, {"T_cam_imu", "timeshift_cam_imu", "max_time_offset_s", "min_corners", "max_pnp_rms_px", "gravity_magnitude"},
+                      "'init'");
+    if (n["T_cam_imu"]) p.init.T_cam_imu = ReadPose(doc, n["T_cam_imu"], "init.T_cam_imu");
+    if (n["timeshift_cam_imu"]) p.init.timeshift_cam_imu_s = ReadDouble(doc, n["timeshift_cam_imu"], "init.timeshift_cam_imu");
+    if (n["max_time_offset_s"]) p.init.max_time_offset_s = ReadDouble(doc, n["max_time_offset_s"], "init.max_time_offset_s");
+    if (n["min_corners"]) p.init.min_corners = ReadInt(doc, n["min_corners"], "init.min_corners");
+    if (n["max_pnp_rms_px"]) p.init.max_pnp_rms_px = ReadDouble(doc, n["max_pnp_rms_px"], "init.max_pnp_rms_px");
+    if (n["gravity_magnitude"]) p.init.gravity_magnitude = ReadDouble(doc, n["gravity_magnitude"], "init.gravity_magnitude");
+  }
+  if (const YAML::Node n = root["solver"]) {
+    RejectUnknownKeys(doc, n, {"max_iterations", "num_threads", "function_tolerance", "gradient_tolerance", "parameter_tolerance", "verbose"},
+                      "'solver'");
+    if (n["max_iterations"]) p.solver.max_iterations = ReadInt(doc, n["max_iterations"], "solver.max_iterations");
+    if (n["num_threads"]) p.solver.num_threads = ReadInt(doc, n["num_threads"], "solver.num_threads");
+    if (n["function_tolerance"]) p.solver.function_tolerance = ReadDouble(doc, n["function_tolerance"], "solver.function_tolerance");
+    if (n["gradient_tolerance"]) p.solver.gradient_tolerance = ReadDouble(doc, n["gradient_tolerance"], "solver.gradient_tolerance");
+    if (n["parameter_tolerance"]) p.solver.parameter_tolerance = ReadDouble(doc, n["parameter_tolerance"], "solver.parameter_tolerance");
+    if (n["verbose"]) p.solver.verbose = ReadBool(doc, n["verbose"], "solver.verbose");
+  }
+  if (const YAML::Node n = root["plugins"]) {
+    RejectUnknownKeys(doc, n, {"path"}, "'plugins'");
+    if (const YAML::Node pp = n["path"]) {
+      if (!pp.IsSequence()) VICAL_THROW(Where(doc, pp) << ": 'plugins.path' must be a list of directories");
+      for (const auto& x : pp) p.plugin_path.push_back(resolve(ReadString(doc, x, "plugins.path")));
+    }
+  }
+  try {
+    p.Check();
+  } catch (const Error& e) {
+    VICAL_THROW(path << ": " << e.what());
+  }
+  return p;
+}
+
+std::string ProfileToYaml(const Profile& p) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "schema_version" << YAML::Value << p.schema_version;
+  out << YAML::Key << "data" << YAML::Value << YAML::BeginMap << YAML::Key << "source" << YAML::Value
+      << p.data.source << YAML::Key << "path" << YAML::Value << p.data.path << YAML::Key << "camera"
+      << YAML::Value << p.data.camera << YAML::EndMap;
+  out << YAML::Key << "model" << YAML::Value << YAML::BeginMap << YAML::Key << "imu_model" << YAML::Value
+      << p.model.imu_model << YAML::Key << "camera_error" << YAML::Value << p.model.camera_error
+      << YAML::Key << "effects" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  if (p.model.time_offset) out << "time-offset";
+  out << YAML::EndSeq << YAML::EndMap;
+  const auto& e = p.estimation;
+  out << YAML::Key << "estimation" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "pose_spline" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "order"
+      << YAML::Value << e.pose_spline_order << YAML::Key << "knots_per_second" << YAML::Value
+      << e.pose_knots_per_second << YAML::EndMap;
+  out << YAML::Key << "bias_spline" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "order"
+      << YAML::Value << e.bias_spline_order << YAML::Key << "knots_per_second" << YAML::Value
+      << e.bias_knots_per_second << YAML::EndMap;
+  out << YAML::Key << "timeshift_padding_s" << YAML::Value << e.timeshift_padding_s;
+  out << YAML::Key << "reprojection_sigma_px" << YAML::Value << e.camera.sigma_px;
+  out << YAML::Key << "fixed" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& g : e.fixed_groups) out << g;
+  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::Key << "init" << YAML::Value << YAML::BeginMap;
+  if (p.init.T_cam_imu) {
+    out << YAML::Key << "T_cam_imu" << YAML::Value;
+    EmitPose(out, *p.init.T_cam_imu);
+  }
+  if (p.init.timeshift_cam_imu_s) out << YAML::Key << "timeshift_cam_imu" << YAML::Value << *p.init.timeshift_cam_imu_s;
+  out << YAML::Key << "max_time_offset_s" << YAML::Value << p.init.max_time_offset_s;
+  out << YAML::Key << "min_corners" << YAML::Value << p.init.min_corners;
+  out << YAML::Key << "max_pnp_rms_px" << YAML::Value << p.init.max_pnp_rms_px;
+  out << YAML::Key << "gravity_magnitude" << YAML::Value << p.init.gravity_magnitude;
+  out << YAML::EndMap;
+  out << YAML::Key << "solver" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "max_iterations" << YAML::Value << p.solver.max_iterations;
+  out << YAML::Key << "num_threads" << YAML::Value << p.solver.num_threads;
+  out << YAML::Key << "function_tolerance" << YAML::Value << p.solver.function_tolerance;
+  out << YAML::Key << "gradient_tolerance" << YAML::Value << p.solver.gradient_tolerance;
+  out << YAML::Key << "parameter_tolerance" << YAML::Value << p.solver.parameter_tolerance;
+  out << YAML::Key << "verbose" << YAML::Value << p.solver.verbose;
+  out << YAML::EndMap;
+  out << YAML::Key << "plugins" << YAML::Value << YAML::BeginMap << YAML::Key << "path" << YAML::Value
+      << YAML::Flow << YAML::BeginSeq;
+  for (const auto& d : p.plugin_path) out << d;
+  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+}  // namespace vical

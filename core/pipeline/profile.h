@@ -1,0 +1,46 @@
+#pragma once
+// Profiles: versioned YAML files that select data, models and settings. Each section maps 1:1 onto
+// an options struct; unknown keys are errors naming the file, line and key and listing the valid
+// keys. `vical profile check P` prints the effective values (ProfileToYaml).
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/estimator/calibration_problem.h"
+#include "core/estimator/initializer.h"
+#include "core/solver/solver.h"
+
+namespace vical {
+
+constexpr int kProfileSchemaVersion = 1;
+
+struct DataSection {
+  std::string source = "asl";  // data source plugin
+  std::string path;            // dataset folder; relative paths are relative to the profile file
+  std::string camera = "cam0"; // camera of the camchain to calibrate
+};
+
+struct ModelSection {
+  std::string imu_model = "basic";
+  std::string camera_error = "corner";
+  bool time_offset = true;     // effect "time-offset": estimate timeshift_cam_imu
+};
+
+struct Profile {
+  int schema_version = kProfileSchemaVersion;
+  std::string path;  // file it was loaded from (empty for defaults)
+  DataSection data;
+  ModelSection model;
+  CalibrationOptions estimation;
+  InitializerOptions init;
+  SolverOptions solver;
+  std::vector<std::string> plugin_path;
+  void Check() const;
+};
+
+// Loads and validates a profile; throws vical::Error naming file, line and key.
+Profile LoadProfile(const std::string& path);
+// The effective profile as YAML (every value, including defaults).
+std::string ProfileToYaml(const Profile& profile);
+
+}  // namespace vical

@@ -1,0 +1,96 @@
+#include "core/pipeline/registry.h"
+
+#include <sstream>
+
+#include "core/util/error.h"
+
+namespace vical {
+
+const char* PluginKindName(PluginKind kind) {
+  switch (kind) {
+    case PluginKind::kImuModel: return "imu model";
+    case PluginKind::kCameraError: return "camera error";
+    case PluginKind::kCameraModel: return "camera model";
+    case PluginKind::kTarget: return "target";
+    case PluginKind::kDataSource: return "data source";
+  }
+  return "?";
+}
+
+void PluginRegistry::Record(PluginKind kind, const std::string& name, const std::string& description) {
+  if (Has(kind, name)) VICAL_THROW(PluginKindName(kind) << " '" << name << "' is registered twice (" << origin_ << ")");
+  infos_.push_back({kind, name, description, origin_});
+}
+
+void PluginRegistry::AddImuModel(const std::string& n, const std::string& d, ImuModelFactory f) {
+  Record(PluginKind::kImuModel, n, d);
+  imu_models_[n] = std::move(f);
+}
+void PluginRegistry::AddCameraError(const std::string& n, const std::string& d, CameraErrorFactory f) {
+  Record(PluginKind::kCameraError, n, d);
+  camera_errors_[n] = std::move(f);
+}
+void PluginRegistry::AddCameraModel(const std::string& n, const std::string& d, CameraModelFactory f) {
+  Record(PluginKind::kCameraModel, n, d);
+  camera_models_[n] = std::move(f);
+}
+void PluginRegistry::AddTarget(const std::string& n, const std::string& d, TargetFactory f) {
+  Record(PluginKind::kTarget, n, d);
+  targets_[n] = std::move(f);
+}
+void PluginRegistry::AddDataSource(const std::string& n, const std::string& d, DataSourceFactory f) {
+  Record(PluginKind::kDataSource, n, d);
+  data_sources_[n] = std::move(f);
+}
+
+std::vector<std::string> PluginRegistry::Names(PluginKind kind) const {
+  std::vector<std::string> names;
+  for (const auto& i : infos_)
+    if (i.kind == kind) names.push_back(i.name);
+  return names;
+}
+
+bool PluginRegistry::Has(PluginKind kind, const std::string& name) const {
+  for (const auto& i : infos_)
+    if (i.kind == kind && i.name == name) return true;
+  return false;
+}
+
+void PluginRegistry::Unknown(PluginKind kind, const std::string& name) const {
+  std::ostringstream os;
+  const auto names = Names(kind);
+  for (size_t i = 0; i < names.size(); ++i) os << (i ? ", " : "") << names[i];
+  VICAL_THROW("unknown " << PluginKindName(kind) << " '" << name << "' (known: "
+                         << (names.empty() ? "none" : os.str()) << ")");
+}
+
+std::unique_ptr<ImuModel> PluginRegistry::CreateImuModel(const std::string& name) const {
+  const auto it = imu_models_.find(name);
+  if (it == imu_models_.end()) Unknown(PluginKind::kImuModel, name);
+  return it->second();
+}
+std::unique_ptr<CameraError> PluginRegistry::CreateCameraError(const std::string& name) const {
+  const auto it = camera_errors_.find(name);
+  if (it == camera_errors_.end()) Unknown(PluginKind::kCameraError, name);
+  return it->second();
+}
+CameraModelPtr PluginRegistry::CreateCameraModel(const KalibrCamera& camera) const {
+  const std::string name = camera.camera_model + "-" + camera.distortion_model;
+  const auto it = camera_models_.find(name);
+  if (it == camera_models_.end()) Unknown(PluginKind::kCameraModel, name);
+  return it->second(camera);
+}
+TargetPtr PluginRegistry::CreateTarget(const KalibrTarget& target) const {
+  const auto it = targets_.find(target.target_type);
+  if (it == targets_.end()) Unknown(PluginKind::kTarget, target.target_type);
+  return it->second(target);
+}
+std::unique_ptr<DataSource> PluginRegistry::CreateDataSource(const std::string& name) const {
+  const auto it = data_sources_.find(name);
+  if (it == data_sources_.end()) Unknown(PluginKind::kDataSource, name);
+  return it->second();
+}
+
+std::vector<PluginInfo> PluginRegistry::List() const { return infos_; }
+
+}  // namespace vical

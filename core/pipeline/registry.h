@@ -1,0 +1,71 @@
+#pragma once
+// Plugin registry keyed by the names used in profiles. Built-in plugins register explicitly from
+// RegisterBuiltinPlugins() (plugins/register_builtins.h), never from static initialisers.
+// Out-of-tree plugins are shared libraries exporting one versioned entry point (plugin_abi.h).
+// Unknown names fail with the list of known names.
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/data/data_source.h"
+#include "core/estimator/models.h"
+#include "core/io/kalibr_yaml.h"
+#include "core/sensors/camera_model.h"
+#include "core/sensors/target.h"
+
+namespace vical {
+
+enum class PluginKind { kImuModel, kCameraError, kCameraModel, kTarget, kDataSource };
+const char* PluginKindName(PluginKind kind);
+
+struct PluginInfo {
+  PluginKind kind;
+  std::string name;
+  std::string description;
+  std::string origin = "built-in";  // or the shared library's path
+};
+
+class PluginRegistry {
+ public:
+  using ImuModelFactory = std::function<std::unique_ptr<ImuModel>()>;
+  using CameraErrorFactory = std::function<std::unique_ptr<CameraError>()>;
+  using CameraModelFactory = std::function<CameraModelPtr(const KalibrCamera&)>;
+  using TargetFactory = std::function<TargetPtr(const KalibrTarget&)>;
+  using DataSourceFactory = std::function<std::unique_ptr<DataSource>()>;
+
+  void AddImuModel(const std::string& name, const std::string& description, ImuModelFactory f);
+  void AddCameraError(const std::string& name, const std::string& description, CameraErrorFactory f);
+  // Camera models are keyed "<camera_model>-<distortion_model>" (Kalibr's two keys).
+  void AddCameraModel(const std::string& name, const std::string& description, CameraModelFactory f);
+  void AddTarget(const std::string& name, const std::string& description, TargetFactory f);
+  void AddDataSource(const std::string& name, const std::string& description, DataSourceFactory f);
+
+  // Each throws vical::Error "unknown <kind> 'x' (known: a, b, c)" for a name not registered.
+  std::unique_ptr<ImuModel> CreateImuModel(const std::string& name) const;
+  std::unique_ptr<CameraError> CreateCameraError(const std::string& name) const;
+  CameraModelPtr CreateCameraModel(const KalibrCamera& camera) const;
+  TargetPtr CreateTarget(const KalibrTarget& target) const;
+  std::unique_ptr<DataSource> CreateDataSource(const std::string& name) const;
+
+  std::vector<PluginInfo> List() const;
+  std::vector<std::string> Names(PluginKind kind) const;
+  bool Has(PluginKind kind, const std::string& name) const;
+
+  // Origin recorded for plugins added while loading a shared library.
+  void set_current_origin(const std::string& origin) { origin_ = origin; }
+
+ private:
+  void Record(PluginKind kind, const std::string& name, const std::string& description);
+  [[noreturn]] void Unknown(PluginKind kind, const std::string& name) const;
+  std::map<std::string, ImuModelFactory> imu_models_;
+  std::map<std::string, CameraErrorFactory> camera_errors_;
+  std::map<std::string, CameraModelFactory> camera_models_;
+  std::map<std::string, TargetFactory> targets_;
+  std::map<std::string, DataSourceFactory> data_sources_;
+  std::vector<PluginInfo> infos_;
+  std::string origin_ = "built-in";
+};
+
+}  // namespace vical

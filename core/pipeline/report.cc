@@ -1,0 +1,171 @@
+#include "core/pipeline/report.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/geometry/so3.h"
+#include "core/io/json_writer.h"
+#include "core/util/error.h"
+
+namespace vical {
+
+void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("imu_model").Value(r.imu_model);
+  w.Key("camera_error").Value(r.camera_error);
+  w.Key("effects").Value(r.effects);
+  w.Key("camera").Value(r.camera);
+  w.Key("T_cam_imu").Value(Eigen::MatrixXd(r.T_cam_imu.Matrix()));
+  w.Key("timeshift_cam_imu").Value(r.timeshift_cam_imu_s);
+  w.Key("sigma").BeginObject();
+  w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(r.sigma_translation_m));
+  w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(r.sigma_rotation_rad));
+  w.Key("timeshift_cam_imu_s").Value(r.sigma_timeshift_s);
+  w.EndObject();
+  w.Key("imu").BeginObject();
+  w.Key("accelerometers").BeginObject();
+  w.Key("M").Value(Eigen::MatrixXd(r.imu.accel_M));
+  w.Key("rx_i").Value(Eigen::MatrixXd(r.imu.rx_i));
+  w.Key("ry_i").Value(Eigen::MatrixXd(r.imu.ry_i));
+  w.Key("rz_i").Value(Eigen::MatrixXd(r.imu.rz_i));
+  w.EndObject();
+  w.Key("gyroscopes").BeginObject();
+  w.Key("M").Value(Eigen::MatrixXd(r.imu.gyro_M));
+  w.Key("A").Value(Eigen::MatrixXd(r.imu.gyro_A));
+  w.Key("C_gyro_i").Value(Eigen::MatrixXd(r.imu.C_gyro_i));
+  w.EndObject();
+  w.EndObject();
+  w.Key("gravity_target").Value(Eigen::MatrixXd(r.gravity_target));
+  w.Key("parameters").BeginArray();
+  for (const auto& p : r.parameters) {
+    w.BeginObject();
+    w.Key("name").Value(p.name);
+    w.Key("value").Value(Eigen::MatrixXd(p.value));
+    w.Key("sigma").Value(Eigen::MatrixXd(p.sigma));
+    w.Key("unit").Value(p.unit);
+    w.EndObject();
+  }
+  w.EndArray();
+  auto get = [&](const char* kind) {
+    const auto it = r.residuals.find(kind);
+    return it == r.residuals.end() ? ResidualStats{} : it->second;
+  };
+  const ResidualStats rp = get("reprojection"), g = get("gyroscope"), a = get("accelerometer");
+  w.Key("residuals").BeginObject();
+  w.Key("reprojection_px_rms").Value(rp.rms);
+  w.Key("gyro_rad_s_rms").Value(g.rms);
+  w.Key("accel_m_s2_rms").Value(a.rms);
+  w.Key("reprojection_px_mean").Value(rp.mean_norm);
+  w.Key("gyro_rad_s_mean").Value(g.mean_norm);
+  w.Key("accel_m_s2_mean").Value(a.mean_norm);
+  w.Key("reprojection_normalized_rms").Value(rp.normalized_rms);
+  w.Key("gyro_normalized_rms").Value(g.normalized_rms);
+  w.Key("accel_normalized_rms").Value(a.normalized_rms);
+  w.Key("corners").Value(rp.count);
+  w.Key("imu_samples").Value(g.count);
+  w.EndObject();
+  w.Key("solver").BeginObject();
+  w.Key("iterations").Value(r.solver.iterations);
+  w.Key("wall_s").Value(r.solver.wall_s);
+  w.Key("initial_cost").Value(r.solver.initial_cost);
+  w.Key("final_cost").Value(r.solver.final_cost);
+  w.Key("converged").Value(r.solver.converged);
+  w.Key("termination").Value(r.solver.termination);
+  w.Key("linear_solver").Value(r.solver.linear_solver);
+  w.Key("num_parameters").Value(r.solver.num_parameters);
+  w.Key("num_residuals").Value(r.solver.num_residuals);
+  w.EndObject();
+  w.Key("initialization").BeginObject();
+  w.Key("T_cam_imu").Value(Eigen::MatrixXd(r.init.T_cam_imu.Matrix()));
+  w.Key("timeshift_cam_imu").Value(r.init.timeshift_cam_imu_s);
+  w.Key("xcorr_peak").Value(r.init.xcorr_peak);
+  w.Key("gyro_alignment_rms_rad_s").Value(r.init.gyro_alignment_rms);
+  w.Key("pnp_frames").Value(static_cast<int>(r.init.frame_poses.size()));
+  w.Key("pnp_rejected").Value(r.init.pnp_outliers);
+  w.EndObject();
+  w.Key("data").BeginObject();
+  w.Key("dataset").Value(r.dataset);
+  w.Key("frames_total").Value(r.frames_total);
+  w.Key("frames_used").Value(r.frames_used);
+  w.Key("frames_skipped").Value(r.frames_skipped);
+  w.Key("imu_samples_used").Value(r.imu_samples_used);
+  w.EndObject();
+  w.Key("timing_s").BeginObject();
+  for (const auto& [stage, s] : r.stage_wall_s) w.Key(stage).Value(s);
+  w.Key("total").Value(r.total_wall_s);
+  w.EndObject();
+  w.Key("warnings").Value(r.warnings);
+  w.EndObject();
+  w.WriteFile(path);
+}
+
+std::string FormatSummary(const CalibrationReport& r) {
+  std::ostringstream os;
+  char buf[256];
+  os << "vical calibration of " << r.camera << " / imu0 from " << r.dataset << "\n";
+  os << "models: imu " << r.imu_model << ", camera error " << r.camera_error << ", effects [";
+  for (size_t i = 0; i < r.effects.size(); ++i) os << (i ? ", " : "") << r.effects[i];
+  os << "]\n\nT_cam_imu (maps IMU to camera):\n";
+  const Eigen::Matrix4d T = r.T_cam_imu.Matrix();
+  for (int i = 0; i < 4; ++i) {
+    std::snprintf(buf, sizeof buf, "  [%12.8f %12.8f %12.8f %12.8f]\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
+    os << buf;
+  }
+  std::snprintf(buf, sizeof buf, "translation sigma [mm]: %.3f %.3f %.3f\n", r.sigma_translation_m.x() * 1e3,
+                r.sigma_translation_m.y() * 1e3, r.sigma_translation_m.z() * 1e3);
+  os << buf;
+  std::snprintf(buf, sizeof buf, "rotation sigma [deg]:   %.4f %.4f %.4f (about camera axes)\n",
+                r.sigma_rotation_rad.x() * 180 / M_PI, r.sigma_rotation_rad.y() * 180 / M_PI,
+                r.sigma_rotation_rad.z() * 180 / M_PI);
+  os << buf;
+  std::snprintf(buf, sizeof buf, "timeshift_cam_imu: %.6f s (sigma %.6f s)  [t_imu = t_cam + shift]\n",
+                r.timeshift_cam_imu_s, r.sigma_timeshift_s);
+  os << buf;
+  std::snprintf(buf, sizeof buf, "gravity_target: [%.4f %.4f %.4f] m/s^2\n\n", r.gravity_target.x(),
+                r.gravity_target.y(), r.gravity_target.z());
+  os << buf;
+  os << "residuals (rms / mean norm / normalised rms):\n";
+  for (const auto& [kind, st] : r.residuals) {
+    const char* unit = kind == "reprojection" ? "px" : (kind == "gyroscope" ? "rad/s" : "m/s^2");
+    std::snprintf(buf, sizeof buf, "  %-14s %10.5g / %10.5g %-6s  %.3f  (%d measurements)\n", kind.c_str(), st.rms,
+                  st.mean_norm, unit, st.normalized_rms, st.count);
+    os << buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "\nsolver: %d iterations, cost %.6g -> %.6g, %s, %.2f s (%s)\n", r.solver.iterations,
+                r.solver.initial_cost, r.solver.final_cost, r.solver.termination.c_str(), r.solver.wall_s,
+                r.solver.linear_solver.c_str());
+  os << buf;
+  std::snprintf(buf, sizeof buf, "data: %d of %d frames used, %d IMU samples; total %.2f s\n", r.frames_used,
+                r.frames_total, r.imu_samples_used, r.total_wall_s);
+  os << buf;
+  std::snprintf(buf, sizeof buf, "initialisation: time offset %.4f s (xcorr peak %.3f), rotation %.3f deg from the result\n",
+                r.init.timeshift_cam_imu_s, r.init.xcorr_peak,
+                RotationAngle(r.init.T_cam_imu.R.transpose() * r.T_cam_imu.R) * 180 / M_PI);
+  os << buf;
+  if (!r.warnings.empty()) {
+    os << "\nwarnings:\n";
+    for (const auto& w : r.warnings) os << "  - " << w << "\n";
+  }
+  return os.str();
+}
+
+void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) VICAL_THROW(out_dir << ": cannot create output folder: " << ec.message());
+  const std::filesystem::path dir(out_dir);
+  WriteResultsJson(r, (dir / "results.json").string());
+  WriteKalibrCamchain((dir / "camchain-imucam.yaml").string(), r.camchain);
+  WriteKalibrImu((dir / "imu.yaml").string(), r.imu);
+  std::ofstream f((dir / "summary.txt").string());
+  if (!f) VICAL_THROW((dir / "summary.txt").string() << ": cannot write file");
+  f << FormatSummary(r);
+}
+
+}  // namespace vical

@@ -1,0 +1,59 @@
+#pragma once
+// The result of a calibration as plain structs: what results.json, the Kalibr YAML files and
+// the text summary are written from (and what the UI will read).
+#include <Eigen/Core>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/estimator/initializer.h"
+#include "core/geometry/pose.h"
+#include "core/io/kalibr_yaml.h"
+#include "core/solver/solver.h"
+
+namespace vical {
+
+struct ParameterEstimate {
+  std::string name;       // "T_cam_imu.translation", "timeshift_cam_imu", ...
+  Eigen::VectorXd value;  // ambient value (quaternion x,y,z,w for rotations)
+  Eigen::VectorXd sigma;  // 1-sigma per tangent coordinate (radians for rotations)
+  std::string unit;
+};
+
+struct ResidualStats {
+  int count = 0;          // measurements (corners or samples)
+  double rms = 0;         // sqrt(mean |e|^2) per measurement, physical units
+  double mean_norm = 0;   // mean |e| (Kalibr's "mean" error)
+  double normalized_rms = 0;  // RMS of whitened residual components (1 if the noise model fits)
+};
+
+struct CalibrationReport {
+  std::string dataset, camera;
+  std::string imu_model, camera_error;
+  std::vector<std::string> effects;
+  Pose T_cam_imu;
+  double timeshift_cam_imu_s = 0;
+  Eigen::Vector3d gravity_target = Eigen::Vector3d::Zero();
+  bool covariance_ok = false;
+  std::string covariance_message;
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  double sigma_timeshift_s = NAN;
+  std::vector<ParameterEstimate> parameters;
+  std::map<std::string, ResidualStats> residuals;  // "reprojection", "gyroscope", "accelerometer"
+  SolverSummary solver;
+  std::map<std::string, double> stage_wall_s;
+  double total_wall_s = 0;
+  InitialEstimate init;
+  int frames_total = 0, frames_used = 0, frames_skipped = 0, imu_samples_used = 0;
+  std::vector<std::string> warnings;
+  std::vector<KalibrCamera> camchain;  // input camchain with the result added
+  KalibrImuResult imu;
+};
+
+// Writes results.json, camchain-imucam.yaml, imu.yaml and summary.txt into `out_dir` (created).
+void WriteCalibrationOutputs(const CalibrationReport& report, const std::string& out_dir);
+std::string FormatSummary(const CalibrationReport& report);
+void WriteResultsJson(const CalibrationReport& report, const std::string& path);
+
+}  // namespace vical

@@ -1,0 +1,28 @@
+#pragma once
+// A planar calibration target: the 3D position p_target of every point id, in the target frame
+// (z = 0 on the board). Point ids follow ../shared/formats.md.
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace vical {
+
+class Target {
+ public:
+  virtual ~Target() = default;
+  virtual std::string name() const = 0;  // registry name: "checkerboard", "aprilgrid"
+  // Rows and columns of the point grid.
+  virtual int point_rows() const = 0;
+  virtual int point_cols() const = 0;
+  int num_points() const { return point_rows() * point_cols(); }
+  bool HasPoint(int id) const { return id >= 0 && id < num_points(); }
+  // Position of point `id` in the target frame. Precondition: HasPoint(id).
+  virtual Eigen::Vector3d Point(int id) const = 0;
+  // Human-readable geometry for summaries ("aprilgrid 6x6, tag 0.088 m, spacing 0.3").
+  virtual std::string Describe() const = 0;
+};
+
+using TargetPtr = std::shared_ptr<const Target>;
+
+}  // namespace vical

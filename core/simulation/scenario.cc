@@ -1,0 +1,94 @@
+#include "core/simulation/scenario.h"
+
+#include "core/io/yaml_util.h"
+#include "core/util/error.h"
+
+namespace vical {
+
+Scenario LoadScenario(const std::string& path) {
+  const YamlDoc doc = LoadYamlFile(path);
+  const YAML::Node& root = doc.root;
+  Scenario s;
+  s.path = path;
+  RejectUnknownKeys(doc, root,
+                    {"schema_version", "duration_s", "seed", "imu", "camera", "target", "truth", "trajectory"},
+                    "the scenario");
+  const int version = ReadInt(doc, Require(doc, root, "schema_version", "the scenario"), "schema_version");
+  if (version != 1) VICAL_THROW(Where(doc, root["schema_version"]) << ": scenario schema_version " << version << " is not supported (1)");
+  if (root["duration_s"]) s.duration_s = ReadDouble(doc, root["duration_s"], "duration_s");
+  if (root["seed"]) s.seed = static_cast<uint64_t>(ReadInt(doc, root["seed"], "seed"));
+
+  const YAML::Node imu = Require(doc, root, "imu", "the scenario");
+  RejectUnknownKeys(doc, imu, {"rate_hz", "model", "accelerometer_noise_density", "accelerometer_random_walk",
+                               "gyroscope_noise_density", "gyroscope_random_walk", "gyro_bias", "accel_bias"}, "'imu'");
+  if (imu["rate_hz"]) s.imu_rate_hz = ReadDouble(doc, imu["rate_hz"], "imu.rate_hz");
+  if (imu["model"]) s.imu_model = ReadString(doc, imu["model"], "imu.model");
+  s.noise.accelerometer_noise_density = ReadDouble(doc, Require(doc, imu, "accelerometer_noise_density", "'imu'"), "accelerometer_noise_density");
+  s.noise.accelerometer_random_walk = ReadDouble(doc, Require(doc, imu, "accelerometer_random_walk", "'imu'"), "accelerometer_random_walk");
+  s.noise.gyroscope_noise_density = ReadDouble(doc, Require(doc, imu, "gyroscope_noise_density", "'imu'"), "gyroscope_noise_density");
+  s.noise.gyroscope_random_walk = ReadDouble(doc, Require(doc, imu, "gyroscope_random_walk", "'imu'"), "gyroscope_random_walk");
+  s.noise.update_rate = s.imu_rate_hz;
+  auto vec3 = [&](const YAML::Node& n, const char* what) {
+    const auto v = ReadDoubles(doc, n, what, 3);
+    return Eigen::Vector3d(v[0], v[1], v[2]);
+  };
+  if (imu["gyro_bias"]) s.gyro_bias = vec3(imu["gyro_bias"], "imu.gyro_bias");
+  if (imu["accel_bias"]) s.accel_bias = vec3(imu["accel_bias"], "imu.accel_bias");
+
+  const YAML::Node cam = Require(doc, root, "camera", "the scenario");
+  RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",
+                               "resolution", "pixel_noise_px"}, "'camera'");
+  if (cam["rate_hz"]) s.camera_rate_hz = ReadDouble(doc, cam["rate_hz"], "camera.rate_hz");
+  if (cam["pixel_noise_px"]) s.pixel_noise_px = ReadDouble(doc, cam["pixel_noise_px"], "camera.pixel_noise_px");
+  s.camera.name = "cam0";
+  s.camera.camera_model = ReadString(doc, Require(doc, cam, "camera_model", "'camera'"), "camera_model");
+  s.camera.intrinsics = ReadDoubles(doc, Require(doc, cam, "intrinsics", "'camera'"), "intrinsics");
+  s.camera.distortion_model = ReadString(doc, Require(doc, cam, "distortion_model", "'camera'"), "distortion_model");
+  s.camera.distortion_coeffs = ReadDoubles(doc, Require(doc, cam, "distortion_coeffs", "'camera'"), "distortion_coeffs");
+  const auto res = ReadDoubles(doc, Require(doc, cam, "resolution", "'camera'"), "resolution", 2);
+  s.camera.width = static_cast<int>(res[0]);
+  s.camera.height = static_cast<int>(res[1]);
+
+  const YAML::Node tgt = Require(doc, root, "target", "the scenario");
+  s.target.path = path;
+  s.target.target_type = ReadString(doc, Require(doc, tgt, "target_type", "'target'"), "target_type");
+  for (const auto& kv : tgt) {
+    const std::string k = kv.first.as<std::string>();
+    if (k != "target_type") s.target.values[k] = ReadDouble(doc, kv.second, "target." + k);
+  }
+
+  const YAML::Node truth = Require(doc, root, "truth", "the scenario");
+  RejectUnknownKeys(doc, truth, {"T_cam_imu", "timeshift_cam_imu", "gravity_target"}, "'truth'");
+  {
+    const YAML::Node T = Require(doc, truth, "T_cam_imu", "'truth'");
+    if (!T.IsSequence() || T.size() != 4) VICAL_THROW(Where(doc, T) << ": 'truth.T_cam_imu' must be a 4x4 matrix");
+    Eigen::Matrix4d M;
+    for (int r = 0; r < 4; ++r) {
+      const auto row = ReadDoubles(doc, T[r], "truth.T_cam_imu", 4);
+      for (int c = 0; c < 4; ++c) M(r, c) = row[c];
+    }
+    s.T_cam_imu = Pose::FromMatrix(M);
+  }
+  if (const YAML::Node d = truth["timeshift_cam_imu"]) {
+    s.timeshifts_cam_imu_s = d.IsSequence() ? ReadDoubles(doc, d, "truth.timeshift_cam_imu")
+                                            : std::vector<double>{ReadDouble(doc, d, "truth.timeshift_cam_imu")};
+    if (s.timeshifts_cam_imu_s.empty()) VICAL_THROW(Where(doc, d) << ": 'truth.timeshift_cam_imu' is empty");
+  }
+  if (truth["gravity_target"]) s.gravity_target = vec3(truth["gravity_target"], "truth.gravity_target");
+
+  if (const YAML::Node tr = root["trajectory"]) {
+    RejectUnknownKeys(doc, tr, {"distance_m", "translation_amplitude_m", "rotation_amplitude_deg", "frequencies_hz", "seed"},
+                      "'trajectory'");
+    auto& t = s.trajectory;
+    if (tr["distance_m"]) t.distance_m = ReadDouble(doc, tr["distance_m"], "trajectory.distance_m");
+    if (tr["translation_amplitude_m"]) t.translation_amplitude_m = vec3(tr["translation_amplitude_m"], "trajectory.translation_amplitude_m");
+    if (tr["rotation_amplitude_deg"]) t.rotation_amplitude_deg = vec3(tr["rotation_amplitude_deg"], "trajectory.rotation_amplitude_deg");
+    if (tr["frequencies_hz"]) t.frequencies_hz = ReadDoubles(doc, tr["frequencies_hz"], "trajectory.frequencies_hz");
+    if (tr["seed"]) t.seed = static_cast<uint64_t>(ReadInt(doc, tr["seed"], "trajectory.seed"));
+  }
+  if (!(s.duration_s > 2)) VICAL_THROW(path << ": duration_s must be more than 2 s");
+  if (!(s.imu_rate_hz > 0) || !(s.camera_rate_hz > 0)) VICAL_THROW(path << ": rates must be positive");
+  return s;
+}
+
+}  // namespace vical

@@ -1,0 +1,46 @@
+#pragma once
+// Simulation scenarios (YAML, schema_version 1): a smooth trajectory in front of a target, the
+// sensors, their noise and the true calibration. `vical simulate` turns one into a dataset folder.
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/data/dataset.h"
+#include "core/geometry/pose.h"
+#include "core/io/kalibr_yaml.h"
+
+namespace vical {
+
+// IMU trajectory T_target_imu(t) = (R_base Exp(phi(t)), p0 + dp(t)), each component of phi and
+// dp a sum of sinusoids; R_base and p0 put the camera `distance_m` in front of the target centre,
+// looking at it, at phi = 0.
+struct TrajectoryOptions {
+  double distance_m = 1.0;
+  Eigen::Vector3d translation_amplitude_m = Eigen::Vector3d(0.25, 0.2, 0.15);
+  Eigen::Vector3d rotation_amplitude_deg = Eigen::Vector3d(25, 25, 25);
+  std::vector<double> frequencies_hz = {0.21, 0.47, 0.83};  // one sinusoid each, amplitudes 1/(j+1)
+  uint64_t seed = 7;  // phases (the trajectory is the same for every noise seed)
+};
+
+struct Scenario {
+  std::string path;
+  double duration_s = 60;
+  double imu_rate_hz = 200;
+  ImuNoise noise;  // densities; update_rate = imu_rate_hz
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
+  double camera_rate_hz = 20;
+  KalibrCamera camera;
+  double pixel_noise_px = 0.5;
+  KalibrTarget target;
+  Pose T_cam_imu;
+  std::vector<double> timeshifts_cam_imu_s = {0.0};  // trial i uses entry i mod size
+  Eigen::Vector3d gravity_target = Eigen::Vector3d(0, 9.80655, 0);
+  std::string imu_model = "basic";
+  TrajectoryOptions trajectory;
+  uint64_t seed = 1;  // noise seed of trial 0
+};
+
+Scenario LoadScenario(const std::string& path);
+
+}  // namespace vical

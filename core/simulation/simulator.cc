@@ -1,0 +1,196 @@
+#include "core/simulation/simulator.h"
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "core/geometry/so3.h"
+#include "core/io/asl_writer.h"
+#include "core/io/json_writer.h"
+#include "core/util/error.h"
+#include "core/util/time.h"
+
+namespace vical {
+
+Trajectory::Trajectory(const TrajectoryOptions& o, const Pose& T_cam_imu, const Eigen::Vector3d& centre) {
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> phase(0.0, 2 * M_PI);
+  for (int axis = 0; axis < 6; ++axis) {
+    const double amp = axis < 3 ? o.rotation_amplitude_deg[axis] * M_PI / 180.0 : o.translation_amplitude_m[axis - 3];
+    double norm = 0;
+    for (size_t j = 0; j < o.frequencies_hz.size(); ++j) norm += 1.0 / (j + 1);
+    for (size_t j = 0; j < o.frequencies_hz.size(); ++j) {
+      // Axes get slightly different frequencies so that the motion is not degenerate.
+      const double f = o.frequencies_hz[j] * (1.0 + 0.11 * axis);
+      components_[axis].push_back({amp / (j + 1) / norm, 2 * M_PI * f, phase(rng)});
+    }
+  }
+  // At phi = 0 the camera sits distance_m in front of the target centre (target z = 0, camera on
+  // the negative z side), looking along +z: R_target_cam = I.
+  const Pose T_target_cam0(Eigen::Matrix3d::Identity(), centre - Eigen::Vector3d(0, 0, o.distance_m));
+  const Pose T_target_imu0 = T_target_cam0 * T_cam_imu;
+  R_base_ = T_target_imu0.R;
+  p0_ = T_target_imu0.t;
+}
+
+Trajectory::State Trajectory::Evaluate(double t) const {
+  State s;
+  Eigen::Matrix<double, 6, 1> v = Eigen::Matrix<double, 6, 1>::Zero(), d = v, dd = v;
+  for (int axis = 0; axis < 6; ++axis)
+    for (const auto& c : components_[axis]) {
+      const double arg = c.omega * t + c.phase;
+      v[axis] += c.amplitude * std::sin(arg);
+      d[axis] += c.amplitude * c.omega * std::cos(arg);
+      dd[axis] -= c.amplitude * c.omega * c.omega * std::sin(arg);
+    }
+  s.phi = v.head<3>();
+  s.phi_dot = d.head<3>();
+  s.phi_ddot = dd.head<3>();
+  s.p = p0_ + v.tail<3>();
+  s.p_dot = d.tail<3>();
+  s.p_ddot = dd.tail<3>();
+  return s;
+}
+
+Pose Trajectory::T_target_imu(double t) const {
+  const State s = Evaluate(t);
+  return Pose(R_base_ * ExpSO3<double>(s.phi), s.p);
+}
+
+ImuKinematics Trajectory::Kinematics(double t, const Eigen::Vector3d& g) const {
+  const State s = Evaluate(t);
+  ImuKinematics k;
+  k.R_target_imu = R_base_ * ExpSO3<double>(s.phi);
+  k.omega_imu = BodyAngularVelocity<double>(s.phi, s.phi_dot);
+  k.omega_dot_imu = BodyAngularAcceleration<double>(s.phi, s.phi_dot, s.phi_ddot);
+  k.a_target = s.p_ddot;
+  k.g_target = g;
+  return k;
+}
+
+Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, SimulationTruth* truth) {
+  Dataset d;
+  d.source = sc.path.empty() ? "simulation" : sc.path;
+  d.target = registry.CreateTarget(sc.target);
+  CameraModelPtr camera = registry.CreateCameraModel(sc.camera);
+  auto imu_model = registry.CreateImuModel(sc.imu_model);
+
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int i = 0; i < d.target->num_points(); ++i) centre += d.target->Point(i);
+  centre /= d.target->num_points();
+  const Trajectory traj(sc.trajectory, sc.T_cam_imu, centre);
+
+  const uint64_t seed = sc.seed + static_cast<uint64_t>(trial);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  auto noise3 = [&](double sigma) { return Eigen::Vector3d(normal(rng), normal(rng), normal(rng)) * sigma; };
+
+  const double shift = sc.timeshifts_cam_imu_s[static_cast<size_t>(trial) % sc.timeshifts_cam_imu_s.size()];
+  const int64_t t0_ns = 1'000'000'000'000;  // 1000 s: a non-zero clock like a real recording
+  const int64_t imu_dt_ns = SecondsToNs(1.0 / sc.imu_rate_hz);
+  const int n_imu = static_cast<int>(sc.duration_s * sc.imu_rate_hz) + 1;
+
+  // IMU samples with bias random walks (discrete: b += sigma_rw sqrt(dt) n).
+  d.imu.name = "imu0";
+  d.imu.noise = sc.noise;
+  d.imu.noise.update_rate = sc.imu_rate_hz;
+  Eigen::Vector3d bg = sc.gyro_bias, ba = sc.accel_bias;
+  const double dt = NsToSeconds(imu_dt_ns);
+  double rate_sum = 0, acc_sum = 0;
+  SimulationTruth tr;
+  for (int k = 0; k < n_imu; ++k) {
+    const int64_t t_ns = t0_ns + k * imu_dt_ns;
+    ImuKinematics kin = traj.Kinematics(NsToSeconds(t_ns - t0_ns), sc.gravity_target);
+    kin.gyro_bias = bg;
+    kin.accel_bias = ba;
+    ImuSample s;
+    s.t_ns = t_ns;
+    imu_model->Predict(kin, &s.gyro, &s.accel);
+    s.gyro += noise3(d.imu.noise.gyro_sigma());
+    s.accel += noise3(d.imu.noise.accel_sigma());
+    d.imu.samples.push_back(s);
+    tr.mean_gyro_bias += bg;
+    tr.mean_accel_bias += ba;
+    rate_sum += kin.omega_imu.norm();
+    acc_sum += kin.a_target.norm();
+    bg += noise3(sc.noise.gyroscope_random_walk * std::sqrt(dt));
+    ba += noise3(sc.noise.accelerometer_random_walk * std::sqrt(dt));
+  }
+
+  // Camera frames: exposure at IMU time t, stamped t - shift (t_imu = t_cam + shift). Frames
+  // start and end 0.5 s inside the IMU range so that any offset of the scenario is covered.
+  CameraStream cam;
+  cam.name = "cam0";
+  cam.model = camera;
+  const int64_t cam_dt_ns = SecondsToNs(1.0 / sc.camera_rate_hz);
+  const int64_t margin_ns = kNanosPerSecond / 2;
+  const Pose T_imu_cam = sc.T_cam_imu.Inverse();
+  for (int64_t t_true = t0_ns + margin_ns; t_true <= t0_ns + SecondsToNs(sc.duration_s) - margin_ns; t_true += cam_dt_ns) {
+    CameraFrame f;
+    f.t_ns = t_true - SecondsToNs(shift);
+    const Pose T_cam_target = (traj.T_target_imu(NsToSeconds(t_true - t0_ns)) * T_imu_cam).Inverse();
+    for (int id = 0; id < d.target->num_points(); ++id) {
+      const Eigen::Vector3d p_cam = T_cam_target * d.target->Point(id);
+      if (p_cam.z() < 0.05) continue;
+      Eigen::Vector2d uv;
+      if (!camera->Project(p_cam, &uv)) continue;
+      if (uv.x() < 0 || uv.y() < 0 || uv.x() > camera->width() - 1 || uv.y() > camera->height() - 1) continue;
+      uv += Eigen::Vector2d(normal(rng), normal(rng)) * sc.pixel_noise_px;
+      f.corners.push_back({id, uv});
+    }
+    tr.corners += static_cast<int>(f.corners.size());
+    if (!f.corners.empty()) ++tr.frames_with_target;
+    cam.frames.push_back(std::move(f));
+  }
+  tr.frames = static_cast<int>(cam.frames.size());
+  d.cameras.push_back(std::move(cam));
+
+  tr.scenario = sc.path;
+  tr.trial = trial;
+  tr.seed = seed;
+  tr.T_cam_imu = sc.T_cam_imu;
+  tr.timeshift_cam_imu_s = shift;
+  tr.gravity_target = sc.gravity_target;
+  tr.imu_model = sc.imu_model;
+  tr.mean_gyro_bias /= n_imu;
+  tr.mean_accel_bias /= n_imu;
+  tr.mean_angular_rate_deg_s = rate_sum / n_imu * 180 / M_PI;
+  tr.mean_acceleration_m_s2 = acc_sum / n_imu;
+  tr.imu_samples = n_imu;
+  if (truth) *truth = tr;
+  return d;
+}
+
+void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("scenario").Value(t.scenario);
+  w.Key("trial").Value(t.trial);
+  w.Key("seed").Value(static_cast<long long>(t.seed));
+  w.Key("imu_model").Value(t.imu_model);
+  w.Key("T_cam_imu").Value(Eigen::MatrixXd(t.T_cam_imu.Matrix()));
+  w.Key("timeshift_cam_imu").Value(t.timeshift_cam_imu_s);
+  w.Key("gravity_target").Value(Eigen::MatrixXd(t.gravity_target));
+  w.Key("mean_gyro_bias").Value(Eigen::MatrixXd(t.mean_gyro_bias));
+  w.Key("mean_accel_bias").Value(Eigen::MatrixXd(t.mean_accel_bias));
+  w.Key("mean_angular_rate_deg_s").Value(t.mean_angular_rate_deg_s);
+  w.Key("mean_acceleration_m_s2").Value(t.mean_acceleration_m_s2);
+  w.Key("frames").Value(t.frames);
+  w.Key("frames_with_target").Value(t.frames_with_target);
+  w.Key("corners").Value(t.corners);
+  w.Key("imu_samples").Value(t.imu_samples);
+  w.EndObject();
+  w.WriteFile(path);
+}
+
+void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth& truth, const std::string& dir) {
+  KalibrImu imu;
+  imu.noise = d.imu.noise;
+  imu.rostopic = "/imu0";
+  KalibrCamera cam = sc.camera;
+  cam.rostopic = "/cam0/image_raw";
+  WriteAslDataset(d, {cam}, imu, sc.target, dir);
+  WriteTruthJson(truth, (std::filesystem::path(dir) / "truth.json").string());
+}
+
+}  // namespace vical

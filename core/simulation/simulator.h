@@ -1,0 +1,58 @@
+#pragma once
+// The simulator: a dataset from a scenario, using the same measurement-model plugins as the
+// estimator (ImuModel::Predict, CameraModel::Project) with white noise, bias random walks, pixel
+// noise and a time offset. Part of the product: observability and Monte Carlo studies use it.
+#include <array>
+#include <cstdint>
+#include <vector>
+#include <string>
+
+#include "core/data/dataset.h"
+#include "core/estimator/models.h"
+#include "core/pipeline/registry.h"
+#include "core/simulation/scenario.h"
+
+namespace vical {
+
+// The scenario's trajectory with analytic derivatives.
+class Trajectory {
+ public:
+  Trajectory(const TrajectoryOptions& options, const Pose& T_cam_imu, const Eigen::Vector3d& target_centre);
+  struct State {
+    Eigen::Vector3d phi, phi_dot, phi_ddot, p, p_dot, p_ddot;
+  };
+  State Evaluate(double t_s) const;
+  Pose T_target_imu(double t_s) const;
+  ImuKinematics Kinematics(double t_s, const Eigen::Vector3d& g_target) const;
+
+ private:
+  struct Sinusoid {
+    double amplitude, omega, phase;  // a sin(w t + phase)
+  };
+  std::array<std::vector<Sinusoid>, 6> components_;  // phi x, y, z, p x, y, z
+  Eigen::Matrix3d R_base_;
+  Eigen::Vector3d p0_;
+};
+
+struct SimulationTruth {
+  std::string scenario;
+  int trial = 0;
+  uint64_t seed = 0;
+  Pose T_cam_imu;
+  double timeshift_cam_imu_s = 0;
+  Eigen::Vector3d gravity_target = Eigen::Vector3d::Zero();
+  std::string imu_model;
+  Eigen::Vector3d mean_gyro_bias = Eigen::Vector3d::Zero(), mean_accel_bias = Eigen::Vector3d::Zero();
+  double mean_angular_rate_deg_s = 0, mean_acceleration_m_s2 = 0;
+  int frames = 0, frames_with_target = 0, corners = 0, imu_samples = 0;
+};
+
+// Simulates trial `trial` (noise seed = scenario.seed + trial, time offset entry trial mod n).
+Dataset Simulate(const Scenario& scenario, const PluginRegistry& registry, int trial, SimulationTruth* truth);
+
+// Writes the dataset folder of ../shared/formats.md and truth.json beside its data.
+void WriteSimulation(const Scenario& scenario, const Dataset& dataset, const SimulationTruth& truth,
+                     const std::string& dir);
+void WriteTruthJson(const SimulationTruth& truth, const std::string& path);
+
+}  // namespace vical

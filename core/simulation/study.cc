@@ -1,0 +1,141 @@
+#include "core/simulation/study.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "core/geometry/so3.h"
+#include "core/io/json_writer.h"
+
+namespace vical {
+
+const std::vector<std::string>& StudyParameterNames() {
+  static const std::vector<std::string> names = {"t_x", "t_y", "t_z", "rot_x", "rot_y", "rot_z", "timeshift"};
+  return names;
+}
+
+void CompareToTruth(const CalibrationReport& r, const SimulationTruth& t, std::vector<double>* errors,
+                    std::vector<double>* sigmas) {
+  errors->clear();
+  sigmas->clear();
+  const Eigen::Vector3d dt = r.T_cam_imu.t - t.T_cam_imu.t;
+  const Eigen::Vector3d dr = LogSO3(r.T_cam_imu.R * t.T_cam_imu.R.transpose());  // left, camera frame
+  for (int i = 0; i < 3; ++i) {
+    errors->push_back(dt[i]);
+    sigmas->push_back(r.sigma_translation_m[i]);
+  }
+  for (int i = 0; i < 3; ++i) {
+    errors->push_back(dr[i]);
+    sigmas->push_back(r.sigma_rotation_rad[i]);
+  }
+  errors->push_back(r.timeshift_cam_imu_s - t.timeshift_cam_imu_s);
+  sigmas->push_back(r.sigma_timeshift_s);
+}
+
+StudyResult RunStudy(const Scenario& sc, const Profile& profile, const PluginRegistry& registry, int trials,
+                     const std::function<void(const TrialResult&)>& on_trial) {
+  StudyResult res;
+  res.trials = trials;
+  for (int i = 0; i < trials; ++i) {
+    TrialResult tr;
+    tr.trial = i;
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      SimulationTruth truth;
+      const Dataset d = Simulate(sc, registry, i, &truth);
+      const CalibrationReport r = CalibrateDataset(d, profile, registry, {});
+      CompareToTruth(r, truth, &tr.errors, &tr.sigmas);
+      tr.ok = r.solver.converged && r.covariance_ok;
+      if (!tr.ok) tr.error = r.solver.converged ? "covariance failed" : "did not converge: " + r.solver.termination;
+    } catch (const std::exception& e) {
+      tr.error = e.what();
+    }
+    tr.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!tr.ok) ++res.failures;
+    if (on_trial) on_trial(tr);
+    res.trial_results.push_back(std::move(tr));
+  }
+  const auto& names = StudyParameterNames();
+  for (size_t p = 0; p < names.size(); ++p) {
+    StudyRow row;
+    row.parameter = names[p];
+    row.unit = p < 3 ? "mm" : (p < 6 ? "deg" : "ms");
+    row.scale = p < 3 ? 1e3 : (p < 6 ? 180.0 / M_PI : 1e3);
+    double s = 0, ss = 0, sig = 0, z2 = 0, in4 = 0;
+    for (const auto& t : res.trial_results) {
+      if (!t.ok) continue;
+      const double e = t.errors[p], sg = t.sigmas[p];
+      s += e;
+      ss += e * e;
+      sig += sg;
+      z2 += (e / sg) * (e / sg);
+      in4 += std::abs(e) <= 4 * sg ? 1 : 0;
+      ++row.n;
+    }
+    if (row.n > 0) {
+      row.mean_error = s / row.n;
+      row.rms_error = std::sqrt(ss / row.n);
+      row.std_error = row.n > 1 ? std::sqrt(std::max(0.0, (ss - s * s / row.n) / (row.n - 1))) : 0.0;
+      row.mean_sigma = sig / row.n;
+      row.mean_squared_z = z2 / row.n;
+      row.within_4_sigma = in4 / row.n;
+    }
+    res.rows.push_back(row);
+  }
+  return res;
+}
+
+std::string FormatStudyTable(const StudyResult& r) {
+  std::ostringstream os;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%d trials, %d failed\n", r.trials, r.failures);
+  os << buf;
+  std::snprintf(buf, sizeof buf, "%-10s %-4s %12s %12s %12s %10s %9s\n", "parameter", "unit", "mean err", "std err",
+                "mean sigma", "mean z^2", "<=4 sig");
+  os << buf;
+  for (const auto& row : r.rows) {
+    std::snprintf(buf, sizeof buf, "%-10s %-4s %12.5f %12.5f %12.5f %10.3f %8.1f%%\n", row.parameter.c_str(),
+                  row.unit.c_str(), row.mean_error * row.scale, row.std_error * row.scale, row.mean_sigma * row.scale,
+                  row.mean_squared_z, 100 * row.within_4_sigma);
+    os << buf;
+  }
+  return os.str();
+}
+
+void WriteStudyJson(const StudyResult& r, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("trials").Value(r.trials);
+  w.Key("failures").Value(r.failures);
+  w.Key("parameters").BeginArray();
+  for (const auto& row : r.rows) {
+    w.BeginObject();
+    w.Key("name").Value(row.parameter);
+    w.Key("n").Value(row.n);
+    w.Key("mean_error").Value(row.mean_error);
+    w.Key("std_error").Value(row.std_error);
+    w.Key("rms_error").Value(row.rms_error);
+    w.Key("mean_sigma").Value(row.mean_sigma);
+    w.Key("mean_squared_z").Value(row.mean_squared_z);
+    w.Key("within_4_sigma").Value(row.within_4_sigma);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("trial_results").BeginArray();
+  for (const auto& t : r.trial_results) {
+    w.BeginObject();
+    w.Key("trial").Value(t.trial);
+    w.Key("ok").Value(t.ok);
+    if (!t.error.empty()) w.Key("error").Value(t.error);
+    w.Key("errors").Value(t.errors);
+    w.Key("sigmas").Value(t.sigmas);
+    w.Key("wall_s").Value(t.wall_s);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  w.WriteFile(path);
+}
+
+}  // namespace vical

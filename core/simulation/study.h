@@ -1,0 +1,50 @@
+#pragma once
+// Monte Carlo study: N seeded trials of simulate + calibrate, and per calibration parameter the
+// error statistics against the truth together with the estimator's reported sigma.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/pipeline/controller.h"
+#include "core/simulation/simulator.h"
+
+namespace vical {
+
+struct TrialResult {
+  int trial = 0;
+  bool ok = false;
+  std::string error;
+  std::vector<double> errors, sigmas;  // per parameter, in StudyParameterNames() order (SI units)
+  double wall_s = 0;
+};
+
+struct StudyRow {
+  std::string parameter, unit;  // display unit (mm, deg, ms)
+  double scale = 1;             // SI -> display unit
+  int n = 0;
+  double mean_error = 0, std_error = 0, rms_error = 0, mean_sigma = 0;
+  double mean_squared_z = 0;    // mean (error/sigma)^2: 1 if sigmas are consistent
+  double within_4_sigma = 0;    // fraction of trials with |error| <= 4 sigma
+};
+
+struct StudyResult {
+  int trials = 0, failures = 0;
+  std::vector<TrialResult> trial_results;
+  std::vector<StudyRow> rows;
+};
+
+// Parameter names in result order: translation x,y,z; rotation x,y,z (left perturbation, camera
+// frame); time offset.
+const std::vector<std::string>& StudyParameterNames();
+
+// Errors of a calibration against the truth, in StudyParameterNames() order.
+void CompareToTruth(const CalibrationReport& report, const SimulationTruth& truth, std::vector<double>* errors,
+                    std::vector<double>* sigmas);
+
+StudyResult RunStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry, int trials,
+                     const std::function<void(const TrialResult&)>& on_trial);
+
+std::string FormatStudyTable(const StudyResult& result);
+void WriteStudyJson(const StudyResult& result, const std::string& path);
+
+}  // namespace vical

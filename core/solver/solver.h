@@ -1,0 +1,56 @@
+#pragma once
+// The only code that includes Ceres' problem and solver headers. Turns an EstimatorGraph into a
+// ceres::Problem, runs Levenberg-Marquardt with sparse Cholesky (SuiteSparse/CHOLMOD) and
+// multi-threaded residual evaluation, and recovers the covariance of calibration parameters.
+#include <Eigen/Core>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/estimator/graph.h"
+#include "core/util/progress.h"
+
+namespace vical {
+
+struct SolverOptions {
+  int max_iterations = 50;
+  int num_threads = 2;
+  double function_tolerance = 1e-8;   // relative cost change at convergence
+  double gradient_tolerance = 1e-10;
+  double parameter_tolerance = 1e-8;
+  bool verbose = false;               // print Ceres' per-iteration log
+  void Check() const;
+};
+
+struct SolverSummary {
+  int iterations = 0;
+  double initial_cost = 0, final_cost = 0;  // 1/2 sum of squared whitened residuals
+  bool converged = false;
+  std::string termination;     // "CONVERGENCE", "NO_CONVERGENCE", "FAILURE", ...
+  std::string message;
+  std::string linear_solver;   // e.g. "SPARSE_NORMAL_CHOLESKY (SUITE_SPARSE)"
+  double wall_s = 0, evaluator_s = 0, linear_solver_s = 0;
+  int num_parameters = 0, num_residuals = 0;
+};
+
+SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
+                    const ProgressCallback& progress);
+
+// Evaluates every factor at the current parameters: whitened residuals per factor, in graph order.
+std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph);
+
+// Marginal covariance of the calibration variables (Variable::calibration), from the
+// Gauss-Newton information matrix H = J^T J of the whitened problem at the current estimate:
+// Sigma = (H^-1) restricted to these variables. Rotations are in their tangent space
+// (radians, left perturbation); fixed-norm vectors are mapped back to ambient coordinates.
+struct CovarianceResult {
+  bool ok = false;
+  std::string message;
+  std::vector<std::string> names;          // calibration variables, in order
+  std::map<std::string, Eigen::MatrixXd> blocks;  // marginal covariance per variable
+  Eigen::MatrixXd joint;                   // joint covariance, tangent coordinates
+  std::map<std::string, int> offsets;      // offset of each variable in `joint`
+};
+CovarianceResult ComputeCovariance(const EstimatorGraph& graph);
+
+}  // namespace vical

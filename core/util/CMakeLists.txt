@@ -1,0 +1,1 @@
+vical_add_library(util SOURCES error.cc)

@@ -1,0 +1,9 @@
+# Built-in plugins. Each plugin's autodiff instantiations are in its own translation unit.
+vical_add_library(plugins
+  SOURCES register_builtins.cc
+          imu_models/basic/basic_imu_model.cc
+          camera_errors/corner/corner_camera_error.cc
+          camera_models/pinhole/pinhole_camera.cc
+          targets/grid_targets.cc
+          data_sources/asl/asl_data_source.cc
+  PUBLIC_LINK vical_pipeline vical_estimator vical_io)

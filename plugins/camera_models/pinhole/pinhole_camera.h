@@ -1,0 +1,90 @@
+#pragma once
+// Pinhole projection with Kalibr's two distortion models:
+//  radtan (k1, k2, p1, p2): x_d = x (1 + k1 r^2 + k2 r^4) + 2 p1 x y + p2 (r^2 + 2 x^2), ...
+//  equidistant (k1..k4):   theta = atan(r), theta_d = theta (1 + k1 t^2 + k2 t^4 + k3 t^6 + k4 t^8),
+//                          x_d = (theta_d / r) x
+// followed by u = fu x_d + pu, v = fv y_d + pv. The projection is templated on the scalar; the
+// 2x3 Jacobian comes from 3-dimensional jets.
+#include <ceres/jet.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/sensors/camera_model.h"
+
+namespace vical {
+
+enum class Distortion { kNone, kRadtan, kEquidistant };
+
+template <typename T>
+bool DistortPoint(Distortion model, const double* k, const T& x, const T& y, T* xd, T* yd) {
+  using std::atan;
+  using std::sqrt;
+  switch (model) {
+    case Distortion::kNone:
+      *xd = x;
+      *yd = y;
+      return true;
+    case Distortion::kRadtan: {
+      const T r2 = x * x + y * y;
+      const T radial = T(1) + k[0] * r2 + k[1] * r2 * r2;
+      *xd = x * radial + T(2 * k[2]) * x * y + k[3] * (r2 + T(2) * x * x);
+      *yd = y * radial + k[2] * (r2 + T(2) * y * y) + T(2 * k[3]) * x * y;
+      return true;
+    }
+    case Distortion::kEquidistant: {
+      const T r2 = x * x + y * y;
+      if (r2 < T(1e-16)) {  // theta_d / r -> 1 at the centre
+        *xd = x;
+        *yd = y;
+        return true;
+      }
+      const T r = sqrt(r2);
+      const T th = atan(r), th2 = th * th;
+      const T thd = th * (T(1) + th2 * (k[0] + th2 * (k[1] + th2 * (k[2] + th2 * k[3]))));
+      const T s = thd / r;
+      *xd = s * x;
+      *yd = s * y;
+      return true;
+    }
+  }
+  return false;
+}
+
+class PinholeCamera final : public CameraModel {
+ public:
+  // intrinsics [fu, fv, pu, pv]; distortion "radtan" (4 coefficients), "equidistant" (4) or
+  // "none" (0). Throws vical::Error on a wrong number of values.
+  PinholeCamera(std::vector<double> intrinsics, const std::string& distortion,
+                std::vector<double> coeffs, int width, int height);
+
+  std::string name() const override { return "pinhole-" + distortion_name_; }
+  std::string projection_name() const override { return "pinhole"; }
+  std::string distortion_name() const override { return distortion_name_; }
+  bool Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv,
+               Eigen::Matrix<double, 2, 3>* J) const override;
+  bool Unproject(const Eigen::Vector2d& uv, Eigen::Vector3d* ray) const override;
+  const std::vector<double>& intrinsics() const override { return intrinsics_; }
+  const std::vector<double>& distortion() const override { return coeffs_; }
+
+  template <typename T>
+  bool ProjectT(const T* p, T* uv) const {
+    if (p[2] < T(kMinDepth)) return false;
+    const T x = p[0] / p[2], y = p[1] / p[2];
+    T xd, yd;
+    if (!DistortPoint(model_, coeffs_.data(), x, y, &xd, &yd)) return false;
+    uv[0] = intrinsics_[0] * xd + intrinsics_[2];
+    uv[1] = intrinsics_[1] * yd + intrinsics_[3];
+    return true;
+  }
+
+ private:
+  static constexpr double kMinDepth = 1e-6;
+  std::vector<double> intrinsics_, coeffs_;
+  std::string distortion_name_;
+  Distortion model_ = Distortion::kNone;
+};
+
+}  // namespace vical

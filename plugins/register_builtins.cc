@@ -1,0 +1,39 @@
+#include "plugins/register_builtins.h"
+
+#include "plugins/camera_errors/corner/corner_camera_error.h"
+#include "plugins/camera_models/pinhole/pinhole_camera.h"
+#include "plugins/data_sources/asl/asl_data_source.h"
+#include "plugins/imu_models/basic/basic_imu_model.h"
+#include "plugins/targets/grid_targets.h"
+
+namespace vical {
+
+void RegisterBuiltinPlugins(PluginRegistry* r) {
+  r->AddImuModel("basic", "perfectly calibrated IMU with spline biases (2013 paper, eqs. 9a-9b)",
+                 [] { return std::make_unique<BasicImuModel>(); });
+  r->AddCameraError("corner", "reprojection of detected target corners (2013 paper, eq. 11a)",
+                    [] { return std::make_unique<CornerCameraError>(); });
+  for (const std::string dist : {"radtan", "equidistant", "none"}) {
+    r->AddCameraModel("pinhole-" + dist, "pinhole projection, " + dist + " distortion",
+                      [dist](const KalibrCamera& c) -> CameraModelPtr {
+                        return std::make_shared<PinholeCamera>(c.intrinsics, dist, c.distortion_coeffs,
+                                                               c.width, c.height);
+                      });
+  }
+  r->AddTarget("checkerboard", "planar checkerboard, targetRows x targetCols inner corners",
+               [](const KalibrTarget& t) -> TargetPtr {
+                 return std::make_shared<CheckerboardTarget>(
+                     static_cast<int>(t.Get("targetRows")), static_cast<int>(t.Get("targetCols")),
+                     t.Get("rowSpacingMeters"), t.Get("colSpacingMeters"));
+               });
+  r->AddTarget("aprilgrid", "AprilGrid of tag36h11 tags, Kalibr layout",
+               [](const KalibrTarget& t) -> TargetPtr {
+                 return std::make_shared<AprilGridTarget>(
+                     static_cast<int>(t.Get("tagRows")), static_cast<int>(t.Get("tagCols")),
+                     t.Get("tagSize"), t.Get("tagSpacing"));
+               });
+  r->AddDataSource("asl", "ASL/EuRoC dataset folder with Kalibr YAML files and corners.csv",
+                   [r] { return std::make_unique<AslDataSource>(r); });
+}
+
+}  // namespace vical

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs vical's build and test dependencies from Debian 12 packages.
+# Idempotent: packages already present are skipped by apt; safe to run again.
+#
+# Usage: scripts/install-deps.sh [core|gui|lcm|all]...   (default: core)
+#   core  compiler, CMake, Ninja, ccache, Eigen, Ceres + SuiteSparse, yaml-cpp, OpenCV,
+#         GoogleTest/GoogleMock, Google Benchmark
+#   gui   Qt 5, VTK 9 with its Qt module, Xvfb (for VICAL_GUI=ON and UI tests)
+#   lcm   LCM library, lcm-gen, GLib (needed by lcm.pc)
+set -euo pipefail
+
+core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres-dev
+      libsuitesparse-dev libopencv-dev libyaml-cpp-dev libgtest-dev libgmock-dev
+      libbenchmark-dev)
+gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)
+lcm=(liblcm-dev liblcm-bin libglib2.0-dev)
+
+groups=("$@")
+[ ${#groups[@]} -eq 0 ] && groups=(core)
+pkgs=()
+for g in "${groups[@]}"; do
+  case "$g" in
+    core) pkgs+=("${core[@]}") ;;
+    gui) pkgs+=("${gui[@]}") ;;
+    lcm) pkgs+=("${lcm[@]}") ;;
+    all) pkgs+=("${core[@]}" "${gui[@]}" "${lcm[@]}") ;;
+    *) echo "install-deps: unknown group '$g' (known: core, gui, lcm, all)" >&2; exit 2 ;;
+  esac
+done
+
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#pkgs[@]} packages already installed"
+  exit 0
+fi
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO=sudo
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
