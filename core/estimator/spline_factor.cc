@@ -1,6 +1,7 @@
 #include "core/estimator/spline_factor.h"
 
 #include <Eigen/Core>
+#include <Eigen/QR>
 #include <cmath>
 
 #include "core/util/error.h"
@@ -42,8 +43,7 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
     block += t.num_knots;
     t.state_block = static_cast<int>(j);
     t.state_size = s->dim() * static_cast<int>(t.spec.derivatives.size());
-    VICAL_CHECK_MSG(inner_sizes[j] == t.state_size, "inner block " << j << " has size "
-                                                                     << inner_sizes[j]);
+    VICAL_CHECK_MSG(inner_sizes[j] == t.state_size, "inner block " << j << " has size " << inner_sizes[j]);
     for (int d : t.spec.derivatives) t.max_derivative = std::max(t.max_derivative, d);
     f->terms_.push_back(std::move(t));
   }
@@ -59,23 +59,23 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
     f->mutable_parameter_block_sizes()->push_back(1);
     f->blocks_.push_back(spec.time_offset);
   }
+  for (int s : inner_sizes) f->inner_cols_ += s;
+  f->compressed_ = spec.compress && spec.inner->num_residuals() > f->inner_cols_ + 1;
+  f->set_num_residuals(f->compressed_ ? f->inner_cols_ + 1 : spec.inner->num_residuals());
   f->static_blocks_ = std::move(spec.static_blocks);
-  f->set_num_residuals(spec.inner->num_residuals());
   f->inner_ = std::move(spec.inner);
   return f;
 }
 
-bool SplineFactor::Evaluate(double const* const* parameters, double* residuals,
-                            double** jacobians) const {
-  const int R = num_residuals();
+bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<std::vector<double>>* states,
+                                  std::vector<std::vector<double>>* rates, std::vector<std::vector<double>>* weights,
+                                  std::vector<int>* local_segment) const {
   const double d = offset_block_ >= 0 ? parameters[offset_block_][0] : 0.0;
   const size_t n_terms = terms_.size();
-
-  // Evaluated states, and for shifted terms their time derivatives (for d(state)/dd).
-  std::vector<std::vector<double>> states(n_terms), state_rates(n_terms);
-  // Weights per term: weights[j][m * order + i] for derivative m = 0..max_derivative+1.
-  std::vector<std::vector<double>> weights(n_terms);
-  std::vector<int> local_segment(n_terms);
+  states->resize(n_terms);
+  rates->resize(n_terms);
+  weights->resize(n_terms);
+  local_segment->resize(n_terms);
   for (size_t j = 0; j < n_terms; ++j) {
     const Term& t = terms_[j];
     const UniformBSpline& s = *t.spec.spline;
@@ -85,53 +85,112 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals,
     if (!s.Locate(t.t_rel_s + (t.spec.shifted ? d : 0.0), &seg, &u)) return false;
     const int local = seg - t.first_segment;
     if (local < 0 || local + k > t.num_knots) return false;  // offset left the padded interval
-    local_segment[j] = local;
+    (*local_segment)[j] = local;
     const int n_deriv = t.max_derivative + 2;
-    weights[j].resize(static_cast<size_t>(n_deriv) * k);
-    for (int m = 0; m < n_deriv; ++m) s.Weights(u, m, &weights[j][m * k]);
-    states[j].assign(t.state_size, 0.0);
-    if (t.spec.shifted) state_rates[j].assign(t.state_size, 0.0);
+    auto& w = (*weights)[j];
+    w.resize(static_cast<size_t>(n_deriv) * k);
+    for (int m = 0; m < n_deriv; ++m) s.Weights(u, m, &w[m * k]);
+    auto& x = (*states)[j];
+    auto& xr = (*rates)[j];
+    x.assign(t.state_size, 0.0);
+    if (t.spec.shifted) xr.assign(t.state_size, 0.0);
     for (size_t q = 0; q < t.spec.derivatives.size(); ++q) {
       const int m = t.spec.derivatives[q];
       for (int i = 0; i < k; ++i) {
         const double* c = parameters[t.first_block + local + i];
-        const double w = weights[j][m * k + i];
-        const double w1 = weights[j][(m + 1) * k + i];
+        const double w0 = w[m * k + i], w1 = w[(m + 1) * k + i];
         for (int a = 0; a < D; ++a) {
-          states[j][q * D + a] += w * c[a];
-          if (t.spec.shifted) state_rates[j][q * D + a] += w1 * c[a];
+          x[q * D + a] += w0 * c[a];
+          if (t.spec.shifted) xr[q * D + a] += w1 * c[a];
         }
       }
     }
   }
+  return true;
+}
 
-  std::vector<const double*> inner_params;
-  inner_params.reserve(n_terms + static_blocks_.size());
-  for (size_t j = 0; j < n_terms; ++j) inner_params.push_back(states[j].data());
-  for (size_t i = 0; i < static_blocks_.size(); ++i)
-    inner_params.push_back(parameters[first_static_block_ + i]);
+std::vector<const double*> SplineFactor::InnerParameters(double const* const* parameters,
+                                                         const std::vector<std::vector<double>>& states) const {
+  std::vector<const double*> p;
+  p.reserve(states.size() + static_blocks_.size());
+  for (const auto& s : states) p.push_back(s.data());
+  for (size_t i = 0; i < static_blocks_.size(); ++i) p.push_back(parameters[first_static_block_ + i]);
+  return p;
+}
 
-  if (!jacobians) return inner_->Evaluate(inner_params.data(), residuals, nullptr);
+bool SplineFactor::EvaluateRaw(double const* const* parameters, double* residuals) const {
+  std::vector<std::vector<double>> states, rates, weights;
+  std::vector<int> local;
+  if (!EvaluateStates(parameters, &states, &rates, &weights, &local)) return false;
+  const auto inner_params = InnerParameters(parameters, states);
+  return inner_->Evaluate(inner_params.data(), residuals, nullptr);
+}
 
-  // Inner Jacobians: state blocks always (needed for knots and the offset), static blocks
-  // straight into the output.
-  std::vector<std::vector<double>> inner_jac_storage(n_terms);
-  std::vector<double*> inner_jacs(n_terms + static_blocks_.size(), nullptr);
-  bool need_offset = offset_block_ >= 0 && jacobians[offset_block_];
-  for (size_t j = 0; j < n_terms; ++j) {
-    inner_jac_storage[j].resize(static_cast<size_t>(R) * terms_[j].state_size);
-    inner_jacs[j] = inner_jac_storage[j].data();
+bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  std::vector<std::vector<double>> states, rates, weights;
+  std::vector<int> local_segment;
+  if (!EvaluateStates(parameters, &states, &rates, &weights, &local_segment)) return false;
+  const auto inner_params = InnerParameters(parameters, states);
+  const size_t n_terms = terms_.size();
+  const int R_in = inner_->num_residuals();
+  const int R = num_residuals();
+
+  if (!jacobians && !compressed_) return inner_->Evaluate(inner_params.data(), residuals, nullptr);
+  std::vector<double> r_in_storage;
+  double* r_in = residuals;
+  if (compressed_) {
+    r_in_storage.resize(R_in);
+    r_in = r_in_storage.data();
   }
-  for (size_t i = 0; i < static_blocks_.size(); ++i)
-    inner_jacs[n_terms + i] = jacobians[first_static_block_ + i];
-  if (!inner_->Evaluate(inner_params.data(), residuals, inner_jacs.data())) return false;
+  if (!jacobians) {
+    // Only the cost is needed: any vector with the norm of the inner residual will do.
+    if (!inner_->Evaluate(inner_params.data(), r_in, nullptr)) return false;
+    residuals[0] = Eigen::Map<const Eigen::VectorXd>(r_in, R_in).norm();
+    std::fill(residuals + 1, residuals + R, 0.0);
+    return true;
+  }
 
+  // Inner Jacobian [J_states J_static], R_in x inner_cols_, row-major, block by block.
+  RowMajorMatrix J_in(R_in, inner_cols_);
+  std::vector<RowMajorMatrix> blocks_in(inner_params.size());
+  std::vector<double*> inner_jacs(inner_params.size());
+  for (size_t b = 0; b < inner_params.size(); ++b) {
+    blocks_in[b].resize(R_in, inner_->parameter_block_sizes()[b]);
+    inner_jacs[b] = blocks_in[b].data();
+  }
+  if (!inner_->Evaluate(inner_params.data(), r_in, inner_jacs.data())) return false;
+  int col = 0;
+  std::vector<int> col_of(inner_params.size());
+  for (size_t b = 0; b < inner_params.size(); ++b) {
+    col_of[b] = col;
+    J_in.middleCols(col, blocks_in[b].cols()) = blocks_in[b];
+    col += static_cast<int>(blocks_in[b].cols());
+  }
+
+  // J: the rows Ceres sees (compressed or not) with respect to the inner columns.
+  RowMajorMatrix J;
+  if (compressed_) {
+    const Eigen::Map<const Eigen::VectorXd> r(r_in, R_in);
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(J_in);
+    Eigen::VectorXd qtr = r;
+    qtr.applyOnTheLeft(qr.householderQ().transpose());
+    const int C = inner_cols_;
+    Eigen::Map<Eigen::VectorXd> out(residuals, R);
+    out.head(C) = qtr.head(C);
+    out[C] = std::sqrt(std::max(0.0, r.squaredNorm() - qtr.head(C).squaredNorm()));
+    J = RowMajorMatrix::Zero(R, C);
+    J.topRows(C) = qr.matrixQR().topRows(C).triangularView<Eigen::Upper>();
+  } else {
+    J = std::move(J_in);
+  }
+
+  const bool need_offset = offset_block_ >= 0 && jacobians[offset_block_];
   if (need_offset) std::fill(jacobians[offset_block_], jacobians[offset_block_] + R, 0.0);
   for (size_t j = 0; j < n_terms; ++j) {
     const Term& t = terms_[j];
     const UniformBSpline& s = *t.spec.spline;
     const int k = s.order(), D = s.dim();
-    const Eigen::Map<const RowMajorMatrix> J(inner_jac_storage[j].data(), R, t.state_size);
+    const auto Jj = J.middleCols(col_of[j], t.state_size);
     for (int b = 0; b < t.num_knots; ++b) {
       double* out = jacobians[t.first_block + b];
       if (!out) continue;
@@ -139,15 +198,19 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals,
       Jk.setZero();
       const int i = b - local_segment[j];
       if (i < 0 || i >= k) continue;  // padding knot outside the current support
-      for (size_t q = 0; q < t.spec.derivatives.size(); ++q) {
-        const double w = weights[j][t.spec.derivatives[q] * k + i];
-        Jk.noalias() += w * J.middleCols(q * D, D);
-      }
+      for (size_t q = 0; q < t.spec.derivatives.size(); ++q)
+        Jk.noalias() += weights[j][t.spec.derivatives[q] * k + i] * Jj.middleCols(q * D, D);
     }
     if (need_offset && t.spec.shifted) {
       Eigen::Map<Eigen::VectorXd> Jd(jacobians[offset_block_], R);
-      Jd.noalias() += J * Eigen::Map<const Eigen::VectorXd>(state_rates[j].data(), t.state_size);
+      Jd.noalias() += Jj * Eigen::Map<const Eigen::VectorXd>(rates[j].data(), t.state_size);
     }
+  }
+  for (size_t i = 0; i < static_blocks_.size(); ++i) {
+    double* out = jacobians[first_static_block_ + i];
+    if (!out) continue;
+    const size_t b = n_terms + i;
+    Eigen::Map<RowMajorMatrix>(out, R, blocks_in[b].cols()) = J.middleCols(col_of[b], blocks_in[b].cols());
   }
   return true;
 }

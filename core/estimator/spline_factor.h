@@ -12,6 +12,16 @@
 // value (2013 paper, section IV), so the sparsity pattern stays fixed while d changes; the solver
 // bounds d to that interval.
 //
+// Residual compression: a factor with many residual rows R (all corners of a frame) but few inner
+// columns C (the evaluated states and static blocks) is reported to Ceres as C+1 rows. With the
+// thin QR decomposition [J_states J_static] = Q R_c of the inner Jacobian, the rows are
+// Q^T r (Jacobian R_c times the knot weights) and one row |(I - Q Q^T) r| with a zero Jacobian.
+// This is exact for Levenberg-Marquardt: the cost 1/2|r|^2, the gradient J^T r, the Gauss-Newton
+// matrix J^T J and the model |r + J dx|^2 are unchanged, because J dx lies in range(Q). For a
+// per-block robust loss the same holds (it sees only |r|^2 and J^T r). It divides the Jacobian
+// memory and the cost of forming J^T J by about R/C. EvaluateRaw() gives the uncompressed
+// residuals for diagnostics.
+//
 // Parameter blocks of the resulting cost function, in order:
 //   [knots of term 0] [knots of term 1] ... [static blocks] [time offset, if any term is shifted]
 // Inner cost function parameter blocks, in order:
@@ -41,6 +51,7 @@ struct SplineFactorSpec {
   double offset_center_s = 0;     // initial value of the offset: centre of the padded interval
   double offset_padding_s = 0;    // half-width of the padded interval
   std::unique_ptr<ceres::CostFunction> inner;
+  bool compress = true;  // compress when the inner cost has more rows than columns + 1
 };
 
 class SplineFactor final : public ceres::CostFunction {
@@ -55,6 +66,11 @@ class SplineFactor final : public ceres::CostFunction {
   // The parameter block pointers in the order of this cost function's parameter blocks.
   const std::vector<double*>& blocks() const { return blocks_; }
 
+  // The inner (uncompressed) residuals, num_raw_residuals() values.
+  bool EvaluateRaw(double const* const* parameters, double* residuals) const;
+  int num_raw_residuals() const { return inner_->num_residuals(); }
+  bool compressed() const { return compressed_; }
+
  private:
   struct Term {
     SplineTerm spec;
@@ -64,11 +80,19 @@ class SplineFactor final : public ceres::CostFunction {
     int max_derivative = 0;
   };
   SplineFactor() = default;
+  // Evaluates the term states (and, for shifted terms, their rates) at the current parameters.
+  bool EvaluateStates(double const* const* parameters, std::vector<std::vector<double>>* states,
+                      std::vector<std::vector<double>>* rates, std::vector<std::vector<double>>* weights,
+                      std::vector<int>* local_segment) const;
+  std::vector<const double*> InnerParameters(double const* const* parameters,
+                                             const std::vector<std::vector<double>>& states) const;
   std::vector<Term> terms_;
   std::vector<std::pair<double*, int>> static_blocks_;
   int first_static_block_ = 0, offset_block_ = -1;
   std::unique_ptr<ceres::CostFunction> inner_;
   std::vector<double*> blocks_;
+  bool compressed_ = false;
+  int inner_cols_ = 0;  // sum of inner parameter block sizes
 };
 
 }  // namespace vical

@@ -50,7 +50,7 @@ JsonWriter& JsonWriter::EndArray() {
 
 JsonWriter& JsonWriter::Key(const std::string& key) {
   Separate();
-  Value(key);
+  WriteString(key);
   out_ += ": ";
   after_key_ = true;
   return *this;
@@ -79,6 +79,11 @@ JsonWriter& JsonWriter::Value(bool v) {
 }
 JsonWriter& JsonWriter::Value(const std::string& s) {
   Separate();
+  WriteString(s);
+  return *this;
+}
+
+void JsonWriter::WriteString(const std::string& s) {
   out_ += '"';
   for (char c : s) {
     switch (c) {
@@ -97,7 +102,6 @@ JsonWriter& JsonWriter::Value(const std::string& s) {
     }
   }
   out_ += '"';
-  return *this;
 }
 
 JsonWriter& JsonWriter::Value(const Eigen::MatrixXd& m) {

@@ -29,6 +29,7 @@ class JsonWriter {
  private:
   void Separate();
   void Close(char bracket);
+  void WriteString(const std::string& s);
   std::string out_;
   std::vector<bool> first_;  // per open container: nothing written yet
   bool after_key_ = false;

@@ -7,6 +7,7 @@
 
 #include "core/estimator/calibration_problem.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 namespace vical {
 namespace {
@@ -21,6 +22,7 @@ class StageTimer {
   }
   ~StageTimer() {
     r_->stage_wall_s[stage_] = std::chrono::duration<double>(Clock::now() - t0_).count();
+    r_->stage_peak_rss_mib[stage_] = PeakResidentMiB();
     if (cb_.progress) cb_.progress({stage_, 1.0, ""});
   }
 

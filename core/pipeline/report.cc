@@ -99,6 +99,9 @@ void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
   for (const auto& [stage, s] : r.stage_wall_s) w.Key(stage).Value(s);
   w.Key("total").Value(r.total_wall_s);
   w.EndObject();
+  w.Key("peak_rss_mib").BeginObject();
+  for (const auto& [stage, m] : r.stage_peak_rss_mib) w.Key(stage).Value(m);
+  w.EndObject();
   w.Key("warnings").Value(r.warnings);
   w.EndObject();
   w.WriteFile(path);

@@ -43,6 +43,7 @@ struct CalibrationReport {
   std::map<std::string, ResidualStats> residuals;  // "reprojection", "gyroscope", "accelerometer"
   SolverSummary solver;
   std::map<std::string, double> stage_wall_s;
+  std::map<std::string, double> stage_peak_rss_mib;  // process peak RSS at the end of each stage
   double total_wall_s = 0;
   InitialEstimate init;
   int frames_total = 0, frames_used = 0, frames_skipped = 0, imu_samples_used = 0;

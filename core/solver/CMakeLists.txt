@@ -1,1 +1,5 @@
 vical_add_library(solver SOURCES solver.cc PUBLIC_LINK vical_estimator Ceres::ceres)
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+target_include_directories(vical_solver SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(vical_solver PRIVATE ${CHOLMOD_LIBRARY})

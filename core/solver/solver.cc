@@ -2,11 +2,14 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/CholmodSupport>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <chrono>
+#include <cstdio>
 #include <unordered_map>
 
+#include "core/estimator/spline_factor.h"
 #include "core/geometry/manifolds.h"
 #include "core/util/error.h"
 
@@ -44,10 +47,10 @@ BuiltProblem Build(const EstimatorGraph& graph) {
   for (const Variable& v : graph.variables()) {
     if (!graph.IsFree(v)) {
       p.SetParameterBlockConstant(v.data);
-    } else if (v.has_bounds) {
-      p.SetParameterLowerBound(v.data, 0, v.lower);
-      p.SetParameterUpperBound(v.data, 0, v.upper);
     }
+    // Interval variables (the time offset) are not given to Ceres as bounds: bounded problems make
+    // Ceres project every step with an extra gradient evaluation. A step that leaves the padded
+    // interval fails to evaluate and is rejected like any other unsuccessful step.
   }
   return b;
 }
@@ -78,6 +81,7 @@ class ProgressForwarder : public ceres::IterationCallback {
 void SolverOptions::Check() const {
   if (max_iterations < 1) VICAL_THROW("solver.max_iterations must be at least 1");
   if (num_threads < 1) VICAL_THROW("solver.num_threads must be at least 1");
+  if (!(initial_trust_region_radius > 0)) VICAL_THROW("solver.initial_trust_region_radius must be positive");
   if (!(function_tolerance > 0) || !(gradient_tolerance > 0) || !(parameter_tolerance > 0))
     VICAL_THROW("solver tolerances must be positive");
 }
@@ -93,6 +97,7 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
   so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   so.num_threads = options.num_threads;
   so.max_num_iterations = options.max_iterations;
+  so.initial_trust_region_radius = options.initial_trust_region_radius;
   so.function_tolerance = options.function_tolerance;
   so.gradient_tolerance = options.gradient_tolerance;
   so.parameter_tolerance = options.parameter_tolerance;
@@ -103,6 +108,7 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
   ceres::Solver::Summary s;
   const auto t0 = std::chrono::steady_clock::now();
   ceres::Solve(so, b.problem.get(), &s);
+  if (options.verbose) std::printf("%s\n", s.FullReport().c_str());
   SolverSummary out;
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out.iterations = static_cast<int>(s.iterations.size()) - 1;
@@ -128,98 +134,83 @@ std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph) 
   for (const Factor& f : graph.factors()) {
     std::vector<double> r(f.cost->num_residuals(), std::numeric_limits<double>::quiet_NaN());
     params.assign(f.blocks.begin(), f.blocks.end());
-    f.cost->Evaluate(params.data(), r.data(), nullptr);
+    if (const auto* sf = dynamic_cast<const SplineFactor*>(f.cost.get())) {
+      r.assign(sf->num_raw_residuals(), std::numeric_limits<double>::quiet_NaN());
+      sf->EvaluateRaw(params.data(), r.data());
+    } else {
+      f.cost->Evaluate(params.data(), r.data(), nullptr);
+    }
     out.push_back(std::move(r));
   }
   return out;
 }
 
+CovarianceResult ComputeCovarianceReference(const EstimatorGraph& graph) {
+  CovarianceResult res;
+  BuiltProblem b = Build(graph);
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.num_threads = 2;
+  ceres::Covariance cov(co);
+  std::vector<const double*> blocks;
+  for (const Variable& v : graph.variables())
+    if (v.calibration && graph.IsFree(v)) blocks.push_back(v.data);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (auto* a : blocks)
+    for (auto* c : blocks) pairs.emplace_back(a, c);
+  if (!cov.Compute(pairs, b.problem.get())) {
+    res.message = "ceres covariance failed";
+    return res;
+  }
+  for (const Variable& v : graph.variables()) {
+    if (!v.calibration || !graph.IsFree(v)) continue;
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(v.tangent_size(), v.tangent_size());
+    cov.GetCovarianceBlockInTangentSpace(v.data, v.data, C.data());
+    res.blocks[v.name] = C;
+    res.names.push_back(v.name);
+  }
+  res.ok = true;
+  return res;
+}
+
 CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   CovarianceResult res;
-  // Tangent offsets of free variables.
-  std::unordered_map<const double*, int> offset, tangent;
+  BuiltProblem b = Build(graph);
+  // Free parameter blocks in graph order; Ceres evaluates the Jacobian in their tangent spaces.
+  ceres::Problem::EvaluateOptions eo;
+  eo.apply_loss_function = true;
+  eo.num_threads = 2;
+  std::unordered_map<const double*, int> offset;
   std::vector<std::unique_ptr<ceres::Manifold>> manifolds(graph.variables().size());
   int n = 0;
   for (size_t i = 0; i < graph.variables().size(); ++i) {
     const Variable& v = graph.variables()[i];
-    if (v.manifold == ManifoldKind::kRotation) manifolds[i] = MakeRotationManifold();
     if (v.manifold == ManifoldKind::kFixedNorm) manifolds[i] = MakeFixedNormManifold();
     if (!graph.IsFree(v)) continue;
+    eo.parameter_blocks.push_back(v.data);
     offset[v.data] = n;
-    tangent[v.data] = v.tangent_size();
     n += v.tangent_size();
   }
-  // Accumulate H = sum_f J_f^T J_f block by block (tangent Jacobians via the manifolds).
-  using Key = uint64_t;
-  std::unordered_map<Key, Eigen::MatrixXd> H_blocks;
-  std::vector<const double*> params;
-  for (const Factor& f : graph.factors()) {
-    const int R = f.cost->num_residuals();
-    const size_t nb = f.blocks.size();
-    std::vector<std::vector<double>> jac(nb);
-    std::vector<double*> jptr(nb, nullptr);
-    for (size_t b = 0; b < nb; ++b) {
-      if (!offset.count(f.blocks[b])) continue;
-      jac[b].resize(static_cast<size_t>(R) * f.cost->parameter_block_sizes()[b]);
-      jptr[b] = jac[b].data();
-    }
-    std::vector<double> r(R);
-    params.assign(f.blocks.begin(), f.blocks.end());
-    if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
-      res.message = "a factor of kind '" + f.kind + "' could not be evaluated";
-      return res;
-    }
-    std::vector<Eigen::MatrixXd> Jt(nb);
-    for (size_t b = 0; b < nb; ++b) {
-      if (!jptr[b]) continue;
-      const int amb = f.cost->parameter_block_sizes()[b];
-      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(jptr[b], R, amb);
-      const Variable* v = graph.FindByData(f.blocks[b]);
-      const size_t vi = static_cast<size_t>(v - graph.variables().data());
-      if (manifolds[vi]) {
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(amb, tangent[f.blocks[b]]);
-        manifolds[vi]->PlusJacobian(f.blocks[b], P.data());
-        Jt[b] = J * P;
-      } else {
-        Jt[b] = J;
-      }
-    }
-    for (size_t a = 0; a < nb; ++a) {
-      if (!jptr[a]) continue;
-      for (size_t b = a; b < nb; ++b) {
-        if (!jptr[b]) continue;
-        int oa = offset[f.blocks[a]], ob = offset[f.blocks[b]];
-        Eigen::MatrixXd blk = Jt[a].transpose() * Jt[b];
-        if (oa > ob) {
-          std::swap(oa, ob);
-          blk.transposeInPlace();
-        }
-        const Key key = (static_cast<Key>(oa) << 32) | static_cast<Key>(ob);
-        auto it = H_blocks.find(key);
-        if (it == H_blocks.end()) {
-          H_blocks.emplace(key, std::move(blk));
-        } else {
-          it->second += blk;
-        }
-      }
-    }
+  ceres::CRSMatrix crs;
+  if (!b.problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) {
+    res.message = "the Jacobian could not be evaluated at the estimate";
+    return res;
   }
-  std::vector<Eigen::Triplet<double>> trip;
-  for (const auto& [key, blk] : H_blocks) {
-    const int oa = static_cast<int>(key >> 32), ob = static_cast<int>(key & 0xffffffffu);
-    for (int i = 0; i < blk.rows(); ++i)
-      for (int j = 0; j < blk.cols(); ++j) {
-        if (oa == ob) {
-          if (j >= i) trip.emplace_back(oa + i, ob + j, blk(i, j));
-        } else {
-          trip.emplace_back(oa + i, ob + j, blk(i, j));
-        }
-      }
-  }
-  Eigen::SparseMatrix<double> H(n, n);
-  H.setFromTriplets(trip.begin(), trip.end());  // upper triangle
-  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper> llt(H);
-  if (llt.info() != Eigen::Success) {
+  const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor>> J(
+      crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()), crs.rows.data(), crs.cols.data(),
+      crs.values.data());
+  // CHOLMOD factors A A^T for an unsymmetric A (stype 0): with A = J^T that is H = J^T J,
+  // without forming H explicitly.
+  Eigen::SparseMatrix<double> Jt = J.transpose();  // column-major J^T, n x rows
+  cholmod_common cc;
+  cholmod_start(&cc);
+  cholmod_sparse A = Eigen::viewAsCholmod(Jt);
+  A.stype = 0;
+  cholmod_factor* L = cholmod_analyze(&A, &cc);
+  const bool factored = L && cholmod_factorize(&A, L, &cc) && L->minor == static_cast<size_t>(n);
+  if (!factored) {
+    if (L) cholmod_free_factor(&L, &cc);
+    cholmod_finish(&cc);
     res.message = "the information matrix is not positive definite: some estimated parameters "
                   "are not observable from this data";
     return res;
@@ -237,8 +228,13 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
     if (!v.calibration || !graph.IsFree(v)) continue;
     for (int i = 0; i < v.tangent_size(); ++i) E(offset[v.data] + i, res.offsets[v.name] + i) = 1.0;
   }
-  const Eigen::MatrixXd X = llt.solve(E);
+  cholmod_dense Ed = Eigen::viewAsCholmod(E);
+  cholmod_dense* Xd = cholmod_solve(CHOLMOD_A, L, &Ed, &cc);
+  const Eigen::Map<const Eigen::MatrixXd> X(static_cast<const double*>(Xd->x), n, m);
   res.joint = E.transpose() * X;
+  cholmod_free_dense(&Xd, &cc);
+  cholmod_free_factor(&L, &cc);
+  cholmod_finish(&cc);
   for (size_t i = 0; i < graph.variables().size(); ++i) {
     const Variable& v = graph.variables()[i];
     if (!v.calibration || !graph.IsFree(v)) continue;

@@ -18,6 +18,10 @@ struct SolverOptions {
   double function_tolerance = 1e-8;   // relative cost change at convergence
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
+  // Levenberg-Marquardt starts with damping diag(J^T J) / initial_trust_region_radius. The problem
+  // is well posed but badly conditioned (biases, gravity and orientation correlate), so a small
+  // initial radius costs many iterations; 1e9 starts close to Gauss-Newton.
+  double initial_trust_region_radius = 1e9;
   bool verbose = false;               // print Ceres' per-iteration log
   void Check() const;
 };
@@ -52,5 +56,9 @@ struct CovarianceResult {
   std::map<std::string, int> offsets;      // offset of each variable in `joint`
 };
 CovarianceResult ComputeCovariance(const EstimatorGraph& graph);
+
+// The same marginals from ceres::Covariance (SPARSE_QR): slower, kept as the reference the
+// covariance test compares against. Fills `blocks` and `names` only.
+CovarianceResult ComputeCovarianceReference(const EstimatorGraph& graph);
 
 }  // namespace vical
