@@ -83,7 +83,7 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
   const uint64_t seed = sc.seed + static_cast<uint64_t>(trial);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);
-  auto noise3 = [&](double sigma) { return Eigen::Vector3d(normal(rng), normal(rng), normal(rng)) * sigma; };
+  auto noise3 = [&](double sigma) -> Eigen::Vector3d { return Eigen::Vector3d(normal(rng), normal(rng), normal(rng)) * sigma; };
 
   const double shift = sc.timeshifts_cam_imu_s[static_cast<size_t>(trial) % sc.timeshifts_cam_imu_s.size()];
   const int64_t t0_ns = 1'000'000'000'000;  // 1000 s: a non-zero clock like a real recording

@@ -1,0 +1,225 @@
+// Jacobians of every cost functor against central differences, and the properties of the
+// SplineFactor adapter (chain rule through knots and time offset; exact residual compression).
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <random>
+
+#include "core/estimator/functors/accelerometer_error.h"
+#include "core/estimator/functors/bias_random_walk_error.h"
+#include "core/estimator/functors/corner_reprojection_error.h"
+#include "core/estimator/functors/gyroscope_error.h"
+#include "core/estimator/spline_factor.h"
+#include "plugins/camera_models/pinhole/pinhole_camera.h"
+#include "tests/support/jacobian_check.h"
+
+namespace vical {
+namespace {
+
+using testing::ExpectJacobiansMatchNumeric;
+
+std::vector<double> Random(int n, std::mt19937* rng, double scale = 1.0) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  std::vector<double> v(n);
+  for (double& x : v) x = u(*rng);
+  return v;
+}
+
+std::vector<double> Quaternion(double angle, const Eigen::Vector3d& axis) {
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(angle, axis.normalized()));
+  return {q.x(), q.y(), q.z(), q.w()};
+}
+
+const Eigen::Matrix3d kRef = Eigen::AngleAxisd(2.5, Eigen::Vector3d(0.2, 1, -0.3).normalized()).toRotationMatrix();
+
+TEST(GyroscopeError, JacobianMatchesNumeric) {
+  std::mt19937 rng(1);
+  std::unique_ptr<ceres::CostFunction> cost(GyroscopeError::Create({0.1, -0.2, 0.3}, 0.01));
+  ExpectJacobiansMatchNumeric(*cost, {Random(6, &rng), Random(3, &rng, 0.01)});
+  ExpectJacobiansMatchNumeric(*cost, {{1e-8, 2e-8, -1e-8, 0.5, 0.1, -0.3}, Random(3, &rng, 0.01)});
+}
+
+TEST(AccelerometerError, JacobianMatchesNumeric) {
+  std::mt19937 rng(2);
+  std::unique_ptr<ceres::CostFunction> cost(AccelerometerError::Create({0.1, 9.7, 0.3}, 0.02, kRef));
+  ExpectJacobiansMatchNumeric(*cost, {Random(3, &rng), Random(3, &rng, 2.0), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}});
+}
+
+TEST(AccelerometerError, ResidualIsZeroForTheModelledMeasurement) {
+  const Eigen::Vector3d phi(0.1, 0.2, -0.3), a(0.5, -0.2, 0.1), b(0.01, 0.02, 0.03), g(0, 9.81, 0);
+  const Eigen::Vector3d f = (kRef * ExpSO3<double>(phi)).transpose() * (a - g) + b;
+  AccelerometerError e(f, 0.02, kRef);
+  double r[3];
+  ASSERT_TRUE(e(phi.data(), a.data(), b.data(), g.data(), r));
+  EXPECT_NEAR(Eigen::Map<Eigen::Vector3d>(r).norm(), 0.0, 1e-12);
+}
+
+class CornerErrorTest : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(CornerErrorTest, JacobianMatchesNumeric) {
+  std::vector<double> coeffs =
+      GetParam() == "radtan" ? std::vector<double>{-0.28, 0.07, 2e-4, 2e-5} : std::vector<double>{0.02, -0.01, 0.003, -0.001};
+  auto cam = std::make_shared<PinholeCamera>(std::vector<double>{458, 457, 367, 248}, GetParam(), coeffs, 752, 480);
+  // The camera 0.8 m in front of a small board; T_target_imu near R_ref.
+  const Eigen::Matrix3d R_target_imu = Eigen::Matrix3d::Identity();
+  std::vector<Eigen::Vector3d> pts = {{0.0, 0.0, 0.0}, {0.1, 0.0, 0.0}, {0.0, 0.1, 0.0}, {0.12, 0.08, 0.0}};
+  std::vector<Eigen::Vector2d> uv = {{300, 200}, {350, 210}, {310, 260}, {360, 250}};
+  std::unique_ptr<ceres::CostFunction> cost(CornerReprojectionError::Create(cam, pts, uv, 0.5, R_target_imu));
+  // phi small, p places the IMU at z = -0.8 m; T_cam_imu close to identity.
+  ExpectJacobiansMatchNumeric(*cost, {{0.05, -0.03, 0.02}, {0.05, 0.04, -0.8}, Quaternion(0.1, {1, 2, 3}), {0.01, -0.02, 0.005}},
+                              1e-6);
+}
+
+INSTANTIATE_TEST_SUITE_P(Distortions, CornerErrorTest, ::testing::Values("radtan", "equidistant"));
+
+TEST(BiasRandomWalkError, JacobianMatchesNumericAndCostIsTheIntegral) {
+  UniformBSpline s(4, 3, 0, 100'000'000, 4);  // one segment, 10 Hz knots
+  std::mt19937 rng(4);
+  for (double& c : s.knot_storage()) c = std::uniform_real_distribution<double>(-1, 1)(rng);
+  const double sigma = 0.03;
+  BiasRandomWalkError cost(s, sigma);
+  std::vector<std::vector<double>> params;
+  for (int i = 0; i < 4; ++i) params.emplace_back(s.knot(i), s.knot(i) + 3);
+  ExpectJacobiansMatchNumeric(cost, params);
+  // 1/2 |r|^2 equals 1/2 integral |b_dot|^2 / sigma^2 over the segment (midpoint rule, fine grid).
+  std::vector<double> r(cost.num_residuals());
+  std::vector<const double*> ptr;
+  for (auto& p : params) ptr.push_back(p.data());
+  cost.Evaluate(ptr.data(), r.data(), nullptr);
+  double cost_r = 0;
+  for (double x : r) cost_r += 0.5 * x * x;
+  double integral = 0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const double t = (i + 0.5) / n * s.dt_s();
+    integral += s.EvaluateRelative(t, 1).squaredNorm() * s.dt_s() / n;
+  }
+  EXPECT_NEAR(cost_r, 0.5 * integral / (sigma * sigma), 1e-6 * cost_r);
+}
+
+// A spline pair like the pose spline, with random knots.
+struct TestSplines {
+  UniformBSpline rot{6, 3, 0, 10'000'000, 30}, pos{6, 3, 0, 10'000'000, 30};
+  TestSplines() {
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-0.3, 0.3);
+    for (double& c : rot.knot_storage()) c = u(rng);
+    for (double& c : pos.knot_storage()) c = u(rng);
+    for (int i = 0; i < pos.num_knots(); ++i) pos.knot(i)[2] -= 0.8;  // in front of the board
+  }
+};
+
+std::vector<std::vector<double>> Params(const SplineFactor& f) {
+  std::vector<std::vector<double>> p;
+  for (size_t b = 0; b < f.blocks().size(); ++b)
+    p.emplace_back(f.blocks()[b], f.blocks()[b] + f.parameter_block_sizes()[b]);
+  return p;
+}
+
+TEST(SplineFactor, GyroscopeFactorJacobianMatchesNumeric) {
+  TestSplines s;
+  UniformBSpline bias(4, 3, 0, 50'000'000, 8);
+  for (int i = 0; i < bias.num_knots(); ++i) bias.knot_vector(i) = Eigen::Vector3d(0.01 * i, -0.02, 0.005 * i);
+  SplineFactorSpec spec;
+  spec.terms = {{&s.rot, 73'000'000, {0, 1}, false}, {&bias, 73'000'000, {0}, false}};
+  spec.inner.reset(GyroscopeError::Create({0.3, -0.1, 0.2}, 0.01));
+  auto f = SplineFactor::Create(std::move(spec));
+  ASSERT_TRUE(f);
+  EXPECT_FALSE(f->compressed());
+  ExpectJacobiansMatchNumeric(*f, Params(*f));
+}
+
+std::unique_ptr<SplineFactor> MakeCornerFactor(TestSplines* s, double* q, double* t, double* d, bool compress) {
+  auto cam = std::make_shared<PinholeCamera>(std::vector<double>{458, 457, 367, 248}, "radtan",
+                                             std::vector<double>{-0.28, 0.07, 2e-4, 2e-5}, 752, 480);
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  for (int i = 0; i < 12; ++i) {
+    pts.emplace_back(0.03 * (i % 4), 0.04 * (i / 4), 0.0);
+    uv.emplace_back(300 + 20 * (i % 4), 200 + 25 * (i / 4));
+  }
+  SplineFactorSpec spec;
+  spec.terms = {{&s->rot, 120'000'000, {0}, true}, {&s->pos, 120'000'000, {0}, true}};
+  spec.static_blocks = {{q, 4}, {t, 3}};
+  spec.time_offset = d;
+  spec.offset_center_s = 0.0;
+  spec.offset_padding_s = 0.025;
+  spec.compress = compress;
+  spec.inner.reset(CornerReprojectionError::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
+  return SplineFactor::Create(std::move(spec));
+}
+
+TEST(SplineFactor, ShiftedCornerFactorJacobianMatchesNumericIncludingTimeOffset) {
+  TestSplines s;
+  std::vector<double> q = Quaternion(0.05, {0, 0, 1}), t = {0.01, 0.02, -0.01};
+  double d = 0.0043;
+  auto f = MakeCornerFactor(&s, q.data(), t.data(), &d, false);
+  ASSERT_TRUE(f);
+  // 2 x 12 (rotation, translation) knot blocks: 5 padded segments + order 6 = 11 knots each.
+  EXPECT_EQ(f->parameter_block_sizes().size(), 2u * 11u + 3u);
+  ExpectJacobiansMatchNumeric(*f, Params(*f), 1e-5);
+}
+
+TEST(SplineFactor, CompressionKeepsCostGradientAndGaussNewtonMatrix) {
+  TestSplines s;
+  std::vector<double> q = Quaternion(0.05, {0, 0, 1}), t = {0.01, 0.02, -0.01};
+  double d = -0.0071;
+  auto full = MakeCornerFactor(&s, q.data(), t.data(), &d, false);
+  auto comp = MakeCornerFactor(&s, q.data(), t.data(), &d, true);
+  ASSERT_TRUE(full && comp);
+  ASSERT_TRUE(comp->compressed());
+  EXPECT_EQ(comp->num_residuals(), 3 + 3 + 4 + 3 + 1);
+  const auto params = Params(*full);
+  std::vector<double> rf, rc;
+  const auto Jf = testing::AnalyticJacobians(*full, params, &rf);
+  const auto Jc = testing::AnalyticJacobians(*comp, params, &rc);
+  const Eigen::Map<Eigen::VectorXd> vf(rf.data(), rf.size()), vc(rc.data(), rc.size());
+  EXPECT_NEAR(vf.squaredNorm(), vc.squaredNorm(), 1e-9 * vf.squaredNorm());
+  // Stack the block Jacobians and compare J^T r and J^T J.
+  auto stack = [](const std::vector<testing::RowMajor>& J) {
+    int cols = 0;
+    for (const auto& b : J) cols += static_cast<int>(b.cols());
+    Eigen::MatrixXd S(J[0].rows(), cols);
+    int c = 0;
+    for (const auto& b : J) {
+      S.middleCols(c, b.cols()) = b;
+      c += static_cast<int>(b.cols());
+    }
+    return S;
+  };
+  const Eigen::MatrixXd Sf = stack(Jf), Sc = stack(Jc);
+  EXPECT_LE((Sf.transpose() * vf - Sc.transpose() * vc).norm(), 1e-8 * (Sf.transpose() * vf).norm());
+  const Eigen::MatrixXd Hf = Sf.transpose() * Sf, Hc = Sc.transpose() * Sc;
+  EXPECT_LE((Hf - Hc).norm(), 1e-9 * Hf.norm());
+  // Raw residuals are the uncompressed ones.
+  std::vector<double> raw(comp->num_raw_residuals());
+  std::vector<const double*> ptr;
+  for (auto& p : params) ptr.push_back(p.data());
+  ASSERT_TRUE(comp->EvaluateRaw(ptr.data(), raw.data()));
+  for (size_t i = 0; i < raw.size(); ++i) EXPECT_NEAR(raw[i], rf[i], 1e-12);
+}
+
+TEST(SplineFactor, OffsetOutsideThePaddingFailsToEvaluate) {
+  TestSplines s;
+  std::vector<double> q = Quaternion(0.05, {0, 0, 1}), t = {0.01, 0.02, -0.01};
+  double d = 0.0;
+  auto f = MakeCornerFactor(&s, q.data(), t.data(), &d, true);
+  auto params = Params(*f);
+  params.back()[0] = 0.06;  // beyond +-0.025 s
+  std::vector<const double*> ptr;
+  for (auto& p : params) ptr.push_back(p.data());
+  std::vector<double> r(f->num_residuals());
+  EXPECT_FALSE(f->Evaluate(ptr.data(), r.data(), nullptr));
+}
+
+TEST(SplineFactor, RefusesTermsOutsideTheSpline) {
+  TestSplines s;
+  SplineFactorSpec spec;
+  spec.terms = {{&s.rot, s.rot.end_ns() + 1, {0, 1}, false}, {&s.pos, 0, {0}, false}};
+  spec.inner.reset(new ceres::AutoDiffCostFunction<GyroscopeError, 3, 6, 3>(new GyroscopeError({0, 0, 0}, 1)));
+  EXPECT_EQ(SplineFactor::Create(std::move(spec)), nullptr);
+}
+
+}  // namespace
+}  // namespace vical

@@ -1,0 +1,70 @@
+#include "core/pipeline/profile.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "core/util/error.h"
+#include "tests/support/temp_dir.h"
+
+namespace vical {
+namespace {
+
+using ::testing::HasSubstr;
+
+class ProfileTest : public ::testing::Test {
+ protected:
+  std::string WriteProfile(const std::string& text) {
+    const std::string p = (dir_.path() / "p.yaml").string();
+    std::ofstream(p) << text;
+    return p;
+  }
+  std::string Error(const std::string& text) {
+    try {
+      LoadProfile(WriteProfile(text));
+    } catch (const vical::Error& e) {
+      return e.what();
+    }
+    return "";
+  }
+  testing::TempDir dir_;
+};
+
+TEST_F(ProfileTest, DefaultsAndOverrides) {
+  const Profile p = LoadProfile(WriteProfile(
+      "schema_version: 1\ndata:\n  path: data/x\nestimation:\n  pose_spline: {order: 6, knots_per_second: 50}\n"
+      "  fixed: [gravity_target]\nsolver:\n  max_iterations: 7\n"));
+  EXPECT_EQ(p.data.path, (dir_.path() / "data/x").string());  // relative to the profile
+  EXPECT_EQ(p.estimation.pose_knots_per_second, 50);
+  EXPECT_EQ(p.estimation.bias_knots_per_second, CalibrationOptions().bias_knots_per_second);
+  EXPECT_TRUE(p.estimation.fixed_groups.count("gravity_target"));
+  EXPECT_EQ(p.solver.max_iterations, 7);
+  EXPECT_THAT(ProfileToYaml(p), HasSubstr("knots_per_second: 50"));
+}
+
+TEST_F(ProfileTest, UnknownKeyNamesFileLineKeyAndValidKeys) {
+  const std::string e = Error("schema_version: 1\nsolver:\n  max_iterations: 3\n  max_iter: 4\n");
+  EXPECT_THAT(e, HasSubstr((dir_.path() / "p.yaml").string() + ":4: unknown key 'max_iter' in 'solver'"));
+  EXPECT_THAT(e, HasSubstr("valid keys: max_iterations, num_threads"));
+  EXPECT_THAT(Error("schema_version: 1\nmodle: {}\n"), HasSubstr(":2: unknown key 'modle' in the profile (valid keys: schema_version, data, model"));
+}
+
+TEST_F(ProfileTest, SchemaVersionIsRequiredAndChecked) {
+  EXPECT_THAT(Error("data: {path: x}\n"), HasSubstr("the profile is missing key 'schema_version'"));
+  EXPECT_THAT(Error("schema_version: 2\n"), HasSubstr(":1: schema_version 2 is not supported"));
+}
+
+TEST_F(ProfileTest, BadValuesAreNamed) {
+  EXPECT_THAT(Error("schema_version: 1\nsolver: {max_iterations: many}\n"), HasSubstr(":2: 'solver.max_iterations' must be an integer"));
+  EXPECT_THAT(Error("schema_version: 1\nestimation: {fixed: [gravity]}\n"),
+              HasSubstr("unknown variable group 'gravity' in estimation.fixed (valid: T_cam_imu.rotation"));
+  EXPECT_THAT(Error("schema_version: 1\nestimation: {pose_spline: {order: 12}}\n"), HasSubstr("pose_spline.order must be in [4, 8]"));
+  EXPECT_THAT(Error("schema_version: 1\nmodel: {effects: [size-effect]}\n"), HasSubstr("effect 'size-effect' is not available"));
+  EXPECT_THAT(Error("schema_version: 1\ninit: {T_cam_imu: [[1,0,0,0],[0,2,0,0],[0,0,1,0],[0,0,0,1]]}\n"),
+              HasSubstr("is not a rigid transform"));
+  EXPECT_THAT(Error("schema_version: 1\nsolver: [1, 2\n"), HasSubstr("YAML syntax error"));
+}
+
+}  // namespace
+}  // namespace vical

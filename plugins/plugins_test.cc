@@ -1,0 +1,208 @@
+// Built-in plugins: camera models, targets, the ASL data source (including bad input), registry.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/pipeline/registry.h"
+#include "plugins/camera_models/pinhole/pinhole_camera.h"
+#include "plugins/data_sources/asl/asl_data_source.h"
+#include "plugins/register_builtins.h"
+#include "plugins/targets/grid_targets.h"
+#include "tests/support/temp_dir.h"
+
+namespace vical {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(PinholeCamera, ProjectUnprojectRoundTripAndJacobian) {
+  for (const std::string dist : {"radtan", "equidistant", "none"}) {
+    const std::vector<double> coeffs = dist == "radtan" ? std::vector<double>{-0.28, 0.07, 2e-4, 2e-5}
+                                       : dist == "none" ? std::vector<double>{}
+                                                        : std::vector<double>{0.02, -0.01, 0.003, -0.001};
+    PinholeCamera cam({458.6, 457.3, 367.2, 248.4}, dist, coeffs, 752, 480);
+    for (const Eigen::Vector3d p : {Eigen::Vector3d(0.1, -0.2, 1.0), Eigen::Vector3d(-0.3, 0.25, 0.9)}) {
+      Eigen::Vector2d uv;
+      Eigen::Matrix<double, 2, 3> J;
+      ASSERT_TRUE(cam.Project(p, &uv, &J));
+      Eigen::Vector3d ray;
+      ASSERT_TRUE(cam.Unproject(uv, &ray));
+      EXPECT_LE((ray - p / p.z()).norm(), 1e-9) << dist;
+      const double h = 1e-7;
+      for (int i = 0; i < 3; ++i) {
+        Eigen::Vector2d up, um;
+        cam.Project(p + h * Eigen::Vector3d::Unit(i), &up);
+        cam.Project(p - h * Eigen::Vector3d::Unit(i), &um);
+        EXPECT_LE((J.col(i) - (up - um) / (2 * h)).norm(), 1e-4) << dist;
+      }
+    }
+    Eigen::Vector2d uv;
+    EXPECT_FALSE(cam.Project({0.1, 0.1, -1.0}, &uv)) << "behind the camera";
+  }
+}
+
+TEST(PinholeCamera, RejectsWrongCoefficientCounts) {
+  try {
+    PinholeCamera cam({1, 1, 0, 0}, "radtan", {0.1, 0.2}, 10, 10);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("needs 4 distortion_coeffs, got 2"));
+  }
+}
+
+TEST(AprilGridTarget, PointIdsFollowKalibrLayout) {
+  const AprilGridTarget t(6, 6, 0.088, 0.3);
+  EXPECT_EQ(t.num_points(), 144);
+  EXPECT_EQ(t.point_cols(), 12);
+  // id = r*12 + c; x = floor(c/2)*s*(1+spacing) + (c mod 2)*s.
+  EXPECT_LE((t.Point(0) - Eigen::Vector3d(0, 0, 0)).norm(), 1e-15);
+  EXPECT_LE((t.Point(1) - Eigen::Vector3d(0.088, 0, 0)).norm(), 1e-15);
+  EXPECT_LE((t.Point(2) - Eigen::Vector3d(0.088 * 1.3, 0, 0)).norm(), 1e-15);
+  EXPECT_LE((t.Point(12 * 3 + 5) - Eigen::Vector3d(2 * 0.088 * 1.3 + 0.088, 0.088 * 1.3 + 0.088, 0)).norm(), 1e-15);
+  // Tag 7 (row 1, col 1) owns rows 2-3 and columns 2-3.
+  const auto c = t.TagCorners(7);
+  EXPECT_EQ(c[0], 2 * 12 + 2);
+  EXPECT_EQ(c[2], 3 * 12 + 3);
+}
+
+TEST(CheckerboardTarget, PointIds) {
+  const CheckerboardTarget t(6, 7, 0.02, 0.03);
+  EXPECT_EQ(t.num_points(), 42);
+  EXPECT_LE((t.Point(7 * 2 + 3) - Eigen::Vector3d(3 * 0.03, 2 * 0.02, 0)).norm(), 1e-15);
+}
+
+TEST(PluginRegistry, UnknownNamesListTheKnownOnes) {
+  PluginRegistry r;
+  RegisterBuiltinPlugins(&r);
+  try {
+    r.CreateImuModel("sise-effect");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("unknown imu model 'sise-effect' (known: basic"));
+  }
+  KalibrCamera kc;
+  kc.camera_model = "omni";
+  kc.distortion_model = "radtan";
+  try {
+    r.CreateCameraModel(kc);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("unknown camera model 'omni-radtan' (known: pinhole-radtan, pinhole-equidistant"));
+  }
+  EXPECT_THROW(r.AddImuModel("basic", "again", [] { return nullptr; }), Error);
+}
+
+// --- ASL data source and bad input ---
+
+class AslTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    registry_.reset(new PluginRegistry());
+    RegisterBuiltinPlugins(registry_.get());
+    Write("camchain.yaml",
+          "cam0:\n  camera_model: pinhole\n  intrinsics: [458.654, 457.296, 367.215, 248.375]\n"
+          "  distortion_model: radtan\n  distortion_coeffs: [-0.28, 0.07, 0.0002, 0.00002]\n"
+          "  resolution: [752, 480]\n");
+    Write("imu.yaml",
+          "update_rate: 200.0\naccelerometer_noise_density: 2.0e-03\naccelerometer_random_walk: 3.0e-03\n"
+          "gyroscope_noise_density: 1.6968e-04\ngyroscope_random_walk: 1.9393e-05\n");
+    Write("target.yaml", "target_type: 'aprilgrid'\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\ntagSpacing: 0.3\n");
+    Write("mav0/imu0/data.csv", "#timestamp,wx,wy,wz,ax,ay,az\n1000,0.1,0.2,0.3,9.8,0,0\n6000,0.1,0.2,0.3,9.8,0,0\n");
+    Write("mav0/cam0/data.csv", "#timestamp,filename\n1000,1000.png\n2000,2000.png\n");
+    Write("mav0/cam0/corners.csv", "#timestamp,id,u,v\n1000,0,10.5,20.5\n1000,1,11.5,20.5\n2000,5,12,13\n");
+  }
+  void Write(const std::string& rel, const std::string& text) {
+    const auto p = dir_.path() / rel;
+    std::filesystem::create_directories(p.parent_path());
+    std::ofstream(p) << text;
+  }
+  std::string Path(const std::string& rel) const { return (dir_.path() / rel).string(); }
+  // Loads and returns the error message ("" if it loaded).
+  std::string LoadError() {
+    try {
+      AslDataSource(registry_.get()).Load({dir_.path().string(), nullptr});
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  }
+  testing::TempDir dir_;
+  std::unique_ptr<PluginRegistry> registry_;
+};
+
+TEST_F(AslTest, LoadsAWellFormedFolder) {
+  const Dataset d = AslDataSource(registry_.get()).Load({dir_.path().string(), nullptr});
+  ASSERT_EQ(d.imu.samples.size(), 2u);
+  EXPECT_EQ(d.imu.samples[1].t_ns, 6000);
+  EXPECT_DOUBLE_EQ(d.imu.noise.gyroscope_noise_density, 1.6968e-04);
+  ASSERT_EQ(d.cameras.size(), 1u);
+  ASSERT_EQ(d.cameras[0].frames.size(), 2u);
+  EXPECT_EQ(d.cameras[0].frames[0].corners.size(), 2u);
+  EXPECT_EQ(d.cameras[0].frames[1].corners[0].point_id, 5);
+  EXPECT_EQ(d.cameras[0].model->name(), "pinhole-radtan");
+}
+
+TEST_F(AslTest, TruncatedImuRowNamesFileAndLine) {
+  Write("mav0/imu0/data.csv", "#header\n1000,0.1,0.2,0.3,9.8,0,0\n2000,0.1,0.2\n");
+  const std::string e = LoadError();
+  EXPECT_THAT(e, HasSubstr(Path("mav0/imu0/data.csv") + ":3: expected 7 fields"));
+  EXPECT_THAT(e, HasSubstr("truncated"));
+}
+
+TEST_F(AslTest, NonNumericFieldNamesFileLineAndField) {
+  Write("mav0/imu0/data.csv", "1000,0.1,0.2,0.3,9.8,0,0\n2000,0.1,abc,0.3,9.8,0,0\n");
+  EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: field 3 ('w_y') is not a number: 'abc'"));
+}
+
+TEST_F(AslTest, NanValueIsRejected) {
+  Write("mav0/imu0/data.csv", "1000,0.1,0.2,0.3,9.8,0,0\n2000,0.1,0.2,0.3,nan,0,0\n");
+  EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: field 5 ('a_x') is not finite: 'nan'"));
+}
+
+TEST_F(AslTest, DuplicatedAndNonMonotonicTimestamps) {
+  Write("mav0/imu0/data.csv", "1000,0.1,0.2,0.3,9.8,0,0\n1000,0.1,0.2,0.3,9.8,0,0\n");
+  EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: timestamp 1000 ns is a duplicate of the previous sample's (line 1)"));
+  Write("mav0/imu0/data.csv", "2000,0.1,0.2,0.3,9.8,0,0\n1000,0.1,0.2,0.3,9.8,0,0\n");
+  EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: timestamp 1000 ns is earlier than the previous sample's"));
+  Write("mav0/cam0/data.csv", "1000,a.png\n1000,b.png\n");
+  EXPECT_THAT(LoadError(), HasSubstr("cam0/data.csv:2: timestamp 1000 ns is duplicated"));
+}
+
+TEST_F(AslTest, CornerIdOutsideTheTarget) {
+  Write("mav0/cam0/corners.csv", "1000,0,10,20\n1000,144,11,20\n");
+  EXPECT_THAT(LoadError(), HasSubstr("corners.csv:2: point_id 144 is outside the target (aprilgrid 6x6 tags"));
+}
+
+TEST_F(AslTest, CornerAtUnlistedTimestampOrTwice) {
+  Write("mav0/cam0/corners.csv", "1500,0,10,20\n");
+  EXPECT_THAT(LoadError(), HasSubstr("corners.csv:1: timestamp 1500 ns is not listed in"));
+  Write("mav0/cam0/corners.csv", "1000,3,10,20\n1000,3,11,20\n");
+  EXPECT_THAT(LoadError(), HasSubstr("corners.csv:2: point_id 3 appears twice"));
+}
+
+TEST_F(AslTest, MissingYamlKeyNamesFileLineAndPresentKeys) {
+  Write("imu.yaml", "update_rate: 200.0\naccelerometer_noise_density: 2.0e-03\n"
+                    "gyroscope_noise_density: 1.6968e-04\ngyroscope_random_walk: 1.9393e-05\n");
+  const std::string e = LoadError();
+  EXPECT_THAT(e, HasSubstr(Path("imu.yaml") + ":1: imu.yaml is missing key 'accelerometer_random_walk'"));
+  EXPECT_THAT(e, HasSubstr("present keys: update_rate, accelerometer_noise_density"));
+  Write("camchain.yaml", "cam0:\n  camera_model: pinhole\n  distortion_model: radtan\n");
+  EXPECT_THAT(LoadError(), HasSubstr("camera 'cam0' is missing key 'intrinsics'"));
+}
+
+TEST_F(AslTest, MissingFilesAreNamed) {
+  std::filesystem::remove(dir_.path() / "mav0/cam0/corners.csv");
+  EXPECT_THAT(LoadError(), HasSubstr("corners.csv: not found"));
+  std::filesystem::remove(dir_.path() / "target.yaml");
+  EXPECT_THAT(LoadError(), HasSubstr("target.yaml: cannot open file"));
+}
+
+TEST_F(AslTest, UnknownTargetTypeListsKnownTargets) {
+  Write("target.yaml", "target_type: 'circlegrid'\ntargetRows: 5\n");
+  EXPECT_THAT(LoadError(), HasSubstr("unknown target 'circlegrid' (known: checkerboard, aprilgrid)"));
+}
+
+}  // namespace
+}  // namespace vical
