@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "core/pipeline/registry.h"
+#include "core/util/error.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/register_builtins.h"
@@ -166,6 +167,7 @@ TEST_F(AslTest, DuplicatedAndNonMonotonicTimestamps) {
   EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: timestamp 1000 ns is a duplicate of the previous sample's (line 1)"));
   Write("mav0/imu0/data.csv", "2000,0.1,0.2,0.3,9.8,0,0\n1000,0.1,0.2,0.3,9.8,0,0\n");
   EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: timestamp 1000 ns is earlier than the previous sample's"));
+  Write("mav0/imu0/data.csv", "1000,0.1,0.2,0.3,9.8,0,0\n2000,0.1,0.2,0.3,9.8,0,0\n");
   Write("mav0/cam0/data.csv", "1000,a.png\n1000,b.png\n");
   EXPECT_THAT(LoadError(), HasSubstr("cam0/data.csv:2: timestamp 1000 ns is duplicated"));
 }
@@ -188,6 +190,7 @@ TEST_F(AslTest, MissingYamlKeyNamesFileLineAndPresentKeys) {
   const std::string e = LoadError();
   EXPECT_THAT(e, HasSubstr(Path("imu.yaml") + ":1: imu.yaml is missing key 'accelerometer_random_walk'"));
   EXPECT_THAT(e, HasSubstr("present keys: update_rate, accelerometer_noise_density"));
+  SetUp();  // a valid folder again
   Write("camchain.yaml", "cam0:\n  camera_model: pinhole\n  distortion_model: radtan\n");
   EXPECT_THAT(LoadError(), HasSubstr("camera 'cam0' is missing key 'intrinsics'"));
 }

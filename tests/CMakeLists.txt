@@ -1,1 +1,29 @@
+# Test executables. Heavy autodiff instantiations (the functor tests) are in their own executable
+# so that the others compile quickly.
 include(GoogleTest)
+
+set(VICAL_TEST_LINK vical_plugins vical_simulation GTest::gmock)
+
+vical_add_test(vical_unit_tests
+  SOURCES ${PROJECT_SOURCE_DIR}/core/spline/uniform_bspline_test.cc
+          ${PROJECT_SOURCE_DIR}/core/geometry/so3_test.cc
+          ${PROJECT_SOURCE_DIR}/core/geometry/manifolds_test.cc
+          ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
+          ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc
+  LINK ${VICAL_TEST_LINK} LABELS unit)
+
+vical_add_test(vical_functor_tests
+  SOURCES ${PROJECT_SOURCE_DIR}/core/estimator/functors/functors_test.cc
+  LINK ${VICAL_TEST_LINK} LABELS unit)
+
+add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examples/plugin)
+vical_add_test(vical_integration_tests
+  SOURCES integration/simulation_test.cc integration/euroc_test.cc integration/plugin_abi_test.cc
+  LINK ${VICAL_TEST_LINK} LABELS integration)
+add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin)
+target_compile_definitions(vical_integration_tests PRIVATE
+  VICAL_EXAMPLE_PLUGIN_DIR="${CMAKE_BINARY_DIR}/examples/plugin/example_plugin_dir"
+  VICAL_WRONG_VERSION_PLUGIN="$<TARGET_FILE:wrong_version_plugin>"
+  VICAL_NOT_A_PLUGIN="$<TARGET_FILE:not_a_plugin>")
+# Plugins resolve vical's symbols from the executable that loads them.
+set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)

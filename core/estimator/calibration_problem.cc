@@ -52,6 +52,7 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
       t.push_back(fp.t_ns + shift_ns);
       T.push_back(fp.T_target_cam * init.T_cam_imu);
     }
+    pose_.R_ref = T[T.size() / 2].R;  // fixed from here on: the factors hold it
     FitPoseSpline(t, T, &pose_);
   }
   for (int i = 0; i < gyro_bias_.num_knots(); ++i) gyro_bias_.knot_vector(i) = init.gyro_bias;

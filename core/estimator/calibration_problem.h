@@ -40,6 +40,9 @@ class CalibrationProblem {
   const EstimatorGraph& graph() const { return graph_; }
   const CalibrationVariables& variables() const { return vars_; }
   const PoseSpline& pose() const { return pose_; }
+  PoseSpline* mutable_pose() { return &pose_; }
+  UniformBSpline* mutable_gyro_bias() { return &gyro_bias_; }
+  UniformBSpline* mutable_accel_bias() { return &accel_bias_; }
   const UniformBSpline& gyro_bias() const { return gyro_bias_; }
   const UniformBSpline& accel_bias() const { return accel_bias_; }
 

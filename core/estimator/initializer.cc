@@ -89,16 +89,14 @@ bool EstimateFramePose(const CameraModel& camera, const Target& target, const Ca
 }
 
 void FitPoseSpline(const std::vector<int64_t>& t_imu_ns, const std::vector<Pose>& T_target_imu,
-                   PoseSpline* pose) {
+                   PoseSpline* pose, double smoothing) {
   VICAL_CHECK(t_imu_ns.size() == T_target_imu.size() && !t_imu_ns.empty());
-  pose->R_ref = T_target_imu[T_target_imu.size() / 2].R;
   std::vector<Eigen::Matrix3d> R;
   Eigen::MatrixXd p(3, T_target_imu.size());
   for (size_t k = 0; k < T_target_imu.size(); ++k) {
     R.push_back(T_target_imu[k].R);
     p.col(k) = T_target_imu[k].t;
   }
-  const double smoothing = 1e-4;
   FitSpline(t_imu_ns, ContinuousRotationVectors(pose->R_ref, R), smoothing, &pose->rotation);
   FitSpline(t_imu_ns, p, smoothing, &pose->translation);
 }
@@ -147,6 +145,7 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
       t.push_back(fp.t_ns);
       T.push_back(fp.T_target_cam);
     }
+    cam_spline.R_ref = T[T.size() / 2].R;
     FitPoseSpline(t, T, &cam_spline);
   }
   // Camera-clock times covered by detections (a frame pose within 2.5 frame intervals).

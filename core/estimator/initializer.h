@@ -60,8 +60,10 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
 bool EstimateFramePose(const CameraModel& camera, const Target& target, const CameraFrame& frame,
                        double max_rms_px, Pose* T_target_cam, double* rms_px);
 
-// Fits `pose` (its knot layout already set) to IMU poses T_target_imu at IMU times.
+// Fits `pose` (its knot layout and R_ref already set) to IMU poses T_target_imu at IMU times.
+// R_ref stays as it is: factors built on the spline hold it.
+// `smoothing` weighs the knot-difference regulariser of FitSpline (it fills knots without data).
 void FitPoseSpline(const std::vector<int64_t>& t_imu_ns, const std::vector<Pose>& T_target_imu,
-                   PoseSpline* pose);
+                   PoseSpline* pose, double smoothing = 1e-4);
 
 }  // namespace vical

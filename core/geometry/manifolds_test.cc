@@ -8,6 +8,9 @@
 namespace vical {
 namespace {
 
+// The invariant macros expect ceres' names (Vector, XPlusZeroIsXAt, ...) unqualified.
+using namespace ceres;  // NOLINT
+
 TEST(RotationManifold, InvariantsHold) {
   const RotationManifold m;
   for (const Eigen::Vector3d axis : {Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(-0.3, 0.1, 0.9)}) {
@@ -34,12 +37,14 @@ TEST(RotationManifold, TangentIsALeftPerturbationInRadians) {
 }
 
 TEST(FixedNormManifold, InvariantsHoldAndNormIsKept) {
-  const auto m = MakeFixedNormManifold();
-  const Eigen::Vector3d x(0.1, -9.7, 1.2), y(1.0, -9.0, -3.0);
+  const auto manifold = MakeFixedNormManifold();
+  const ceres::Manifold& m = *manifold;
+  const Eigen::Vector3d x(0.1, -9.7, 1.2);
+  const Eigen::Vector3d y = Eigen::Vector3d(1.0, -9.0, -3.0).normalized() * x.norm();
   const Eigen::Vector2d d(0.02, -0.01);
-  EXPECT_THAT_MANIFOLD_INVARIANTS_HOLD(*m, x, d, y.normalized() * x.norm(), 1e-9);
+  EXPECT_THAT_MANIFOLD_INVARIANTS_HOLD(m, x, d, y, 1e-9);
   Eigen::Vector3d out;
-  m->Plus(x.data(), d.data(), out.data());
+  m.Plus(x.data(), d.data(), out.data());
   EXPECT_NEAR(out.norm(), x.norm(), 1e-12);
 }
 

@@ -41,7 +41,7 @@ TEST_P(SplineOrderTest, DerivativesMatchNumericDifferentiation) {
   const UniformBSpline s = RandomSpline(GetParam(), 3, 2);
   const double h = 1e-6;
   const int max_m = std::min(3, s.order() - 1);
-  for (double t : {0.0123, 0.05, 0.0999, 0.1234}) {
+  for (double t : {0.0123, 0.0537, 0.0999, 0.1234}) {  // not on knots: the k-1'th derivative jumps there
     for (int m = 1; m <= max_m; ++m) {
       const Eigen::VectorXd analytic = s.EvaluateRelative(t, m);
       const Eigen::VectorXd numeric =

@@ -64,7 +64,7 @@ class PinholeCamera final : public CameraModel {
   std::string projection_name() const override { return "pinhole"; }
   std::string distortion_name() const override { return distortion_name_; }
   bool Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv,
-               Eigen::Matrix<double, 2, 3>* J) const override;
+               Eigen::Matrix<double, 2, 3>* J = nullptr) const override;
   bool Unproject(const Eigen::Vector2d& uv, Eigen::Vector3d* ray) const override;
   const std::vector<double>& intrinsics() const override { return intrinsics_; }
   const std::vector<double>& distortion() const override { return coeffs_; }

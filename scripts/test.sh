@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Installs dependencies, builds everything and runs the full test suite with CTest.
+# Tests that need ../shared/data skip with a message when it is absent.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh core
+scripts/build.sh
+command -v ccache >/dev/null && ccache -s | grep -E "Hits|Misses|hit rate" || true
+cd build
+ctest --output-on-failure -j "$(nproc 2>/dev/null || echo 2)"

@@ -1,0 +1,45 @@
+// Real data: EuRoC imu_april (../shared/data/euroc-imu-april), calibrated from data-driven
+// initialisation. Skipped when the folder is absent.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/geometry/so3.h"
+#include "core/pipeline/controller.h"
+#include "plugins/register_builtins.h"
+
+namespace vical {
+namespace {
+
+TEST(EuRoC, CalibratesImuAprilCloseToThePublishedExtrinsic) {
+  const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
+  if (!std::filesystem::exists(path + "/mav0/cam0/corners.csv"))
+    GTEST_SKIP() << "real data not found at " << path << " (../shared/data next to the source tree); skipping";
+  PluginRegistry registry;
+  RegisterBuiltinPlugins(&registry);
+  Profile profile;
+  profile.data.path = path;
+  const Dataset d = LoadDataset(profile, registry, {});
+  const CalibrationReport r = CalibrateDataset(d, profile, registry, {});
+  ASSERT_TRUE(r.solver.converged) << r.solver.message;
+  ASSERT_TRUE(r.covariance_ok);
+  // EuRoC's published T_imu_cam (body <- cam0); published estimates of this rig disagree by
+  // 3-8 mm and 0.2-0.35 deg, hence the 1 cm / 0.5 deg bounds of the issue.
+  Eigen::Matrix4d T_imu_cam;
+  T_imu_cam << 0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975,  //
+      0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768,                //
+      -0.0257744366974, 0.00375618835797, 0.999660727178, 0.00981073058949,            //
+      0, 0, 0, 1;
+  const Pose ref = Pose::FromMatrix(T_imu_cam).Inverse();
+  const Pose& est = r.T_cam_imu;
+  EXPECT_LT((est.t - ref.t).norm(), 0.01);
+  EXPECT_LT(RotationAngle(est.R * ref.R.transpose()) * 180 / M_PI, 0.5);
+  EXPECT_LT(std::abs(r.timeshift_cam_imu_s), 0.002);
+  EXPECT_LT(r.residuals.at("reprojection").rms, 1.0);
+  std::printf("EuRoC: |dt| = %.2f mm, rotation %.3f deg from EuRoC; timeshift %.3f ms; reprojection rms %.3f px\n",
+              (est.t - ref.t).norm() * 1e3, RotationAngle(est.R * ref.R.transpose()) * 180 / M_PI,
+              r.timeshift_cam_imu_s * 1e3, r.residuals.at("reprojection").rms);
+}
+
+}  // namespace
+}  // namespace vical

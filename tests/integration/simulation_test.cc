@@ -1,0 +1,196 @@
+// End-to-end tests on simulated data: the 2013 paper's simulation, the consistency of simulator
+// and estimator, weak excitation and inconsistent data.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/estimator/calibration_problem.h"
+#include "core/pipeline/controller.h"
+#include "core/simulation/simulator.h"
+#include "core/simulation/study.h"
+#include "core/solver/solver.h"
+#include "core/util/error.h"
+#include "core/util/time.h"
+#include "plugins/register_builtins.h"
+
+namespace vical {
+namespace {
+
+using ::testing::HasSubstr;
+
+const std::string kProfiles = std::string(VICAL_SOURCE_DIR) + "/profiles/";
+
+class SimulationTest : public ::testing::Test {
+ protected:
+  void SetUp() override { RegisterBuiltinPlugins(&registry_); }
+  PluginRegistry registry_;
+};
+
+// Section V-A of the 2013 paper: three seeded trials (offsets -8, 0 and +8 ms). Every estimate lies
+// within 4 of its reported sigmas, and the sigmas are no worse than the paper's:
+// translation [0.38, 0.98, 0.17] mm, rotation below 0.01 deg.
+TEST_F(SimulationTest, Paper2013SimulationRecoversExtrinsicsAndTimeOffset) {
+  const Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  const double paper_sigma_t_mm[3] = {0.38, 0.98, 0.17};
+  for (int trial : {0, 2, 4}) {
+    SimulationTruth truth;
+    const Dataset d = Simulate(sc, registry_, trial, &truth);
+    const CalibrationReport r = CalibrateDataset(d, profile, registry_, {});
+    ASSERT_TRUE(r.solver.converged) << r.solver.message;
+    ASSERT_TRUE(r.covariance_ok) << r.covariance_message;
+    std::vector<double> err, sigma;
+    CompareToTruth(r, truth, &err, &sigma);
+    for (size_t i = 0; i < err.size(); ++i) {
+      EXPECT_LE(std::abs(err[i]), 4 * sigma[i])
+          << "trial " << trial << " " << StudyParameterNames()[i] << " error " << err[i] << " sigma " << sigma[i];
+    }
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LE(r.sigma_translation_m[i] * 1e3, paper_sigma_t_mm[i]);
+      EXPECT_LT(r.sigma_rotation_rad[i] * 180 / M_PI, 0.01);
+    }
+    EXPECT_NEAR(truth.timeshift_cam_imu_s, -0.008 + 0.004 * trial, 1e-12);
+    // The initial time offset from cross-correlation is within one IMU period.
+    EXPECT_LE(std::abs(r.init.timeshift_cam_imu_s - truth.timeshift_cam_imu_s), 1.0 / sc.imu_rate_hz);
+  }
+}
+
+// The simulator and the estimator use the same measurement models: at the true trajectory and
+// calibration, the whitened residuals are the simulated noise, with unit variance. With N
+// components the sample variance has a standard deviation of sqrt(2/N); the bounds allow 5 of
+// those plus the spline's approximation of the sinusoidal trajectory.
+TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoise) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 20;
+  sc.noise.gyroscope_random_walk = 1e-12;  // constant biases, known to the test
+  sc.noise.accelerometer_random_walk = 1e-12;
+  SimulationTruth truth;
+  const Dataset d = Simulate(sc, registry_, 1, &truth);
+
+  KalibrCamera cam = sc.camera;
+  CameraModelPtr model = registry_.CreateCameraModel(cam);
+  Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  InitialEstimate init;
+  init.T_cam_imu = truth.T_cam_imu;
+  init.timeshift_cam_imu_s = truth.timeshift_cam_imu_s;
+  init.gravity_target = truth.gravity_target;
+  init.gyro_bias = sc.gyro_bias;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int i = 0; i < d.target->num_points(); ++i) centre += d.target->Point(i) / d.target->num_points();
+  const Trajectory traj(sc.trajectory, sc.T_cam_imu, centre);
+  const int64_t t0 = d.imu.samples.front().t_ns;
+  for (size_t i = 0; i < d.cameras[0].frames.size(); ++i) {
+    FramePose fp;
+    fp.frame_index = static_cast<int>(i);
+    fp.t_ns = d.cameras[0].frames[i].t_ns;
+    fp.T_target_cam = traj.T_target_imu(NsToSeconds(fp.t_ns + SecondsToNs(init.timeshift_cam_imu_s) - t0)) *
+                      truth.T_cam_imu.Inverse();
+    init.frame_poses.push_back(fp);
+  }
+  auto imu_model = registry_.CreateImuModel("basic");
+  auto cam_error = registry_.CreateCameraError("corner");
+  CalibrationProblem problem(d, 0, init, profile.estimation, imu_model.get(), cam_error.get());
+  // The pose spline through the true trajectory, sampled densely; the biases at their values.
+  std::vector<int64_t> t;
+  std::vector<Pose> T;
+  for (int64_t tn = problem.pose().rotation.t0_ns(); tn < problem.pose().rotation.end_ns(); tn += 1'000'000) {
+    t.push_back(tn);
+    T.push_back(traj.T_target_imu(NsToSeconds(tn - t0)));
+  }
+  // (keeps the R_ref the factors were built with; no smoothing: the samples determine every knot)
+  FitPoseSpline(t, T, problem.mutable_pose(), 1e-12);
+  for (int i = 0; i < problem.mutable_accel_bias()->num_knots(); ++i) problem.mutable_accel_bias()->knot_vector(i) = sc.accel_bias;
+  // (The gyro bias spline was set to init.gyro_bias by the problem.)
+
+  const auto residuals = EvaluateResiduals(problem.graph());
+  std::map<std::string, std::pair<double, long>> acc;
+  for (size_t i = 0; i < residuals.size(); ++i) {
+    const Factor& f = problem.graph().factors()[i];
+    if (f.measurement_dim == 0) continue;
+    for (double r : residuals[i]) {
+      acc[f.kind].first += r * r;
+      acc[f.kind].second += 1;
+    }
+  }
+  // The profile's corner sigma (0.5 px) equals the scenario's pixel noise.
+  for (const auto& [kind, a] : acc) {
+    const double var = a.first / a.second;
+    EXPECT_NEAR(var, 1.0, 5 * std::sqrt(2.0 / a.second) + 0.01) << kind << " (" << a.second << " components)";
+  }
+  EXPECT_EQ(acc.size(), 3u);
+}
+
+// Weak excitation: barely any rotation leaves the translation of T_cam_imu undetermined; the
+// run says which parameters are poorly determined instead of failing.
+TEST_F(SimulationTest, WeakMotionNamesThePoorlyDeterminedParameters) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 20;
+  sc.trajectory.rotation_amplitude_deg = Eigen::Vector3d(0.1, 0.1, 0.1);
+  SimulationTruth truth;
+  const Dataset d = Simulate(sc, registry_, 2, &truth);
+  Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  profile.init.T_cam_imu = truth.T_cam_imu;  // cross-correlation has too little rotation to work with
+  profile.init.timeshift_cam_imu_s = 0.0;
+  std::vector<std::string> warnings;
+  const CalibrationReport r = CalibrateDataset(d, profile, registry_, {nullptr, [&](const std::string& w) { warnings.push_back(w); }});
+  std::string all;
+  for (const auto& w : warnings) all += w + "\n";
+  std::printf("translation sigma [mm]: %.2f %.2f %.2f\n", r.sigma_translation_m.x() * 1e3, r.sigma_translation_m.y() * 1e3,
+              r.sigma_translation_m.z() * 1e3);
+  EXPECT_THAT(all, HasSubstr("weak excitation"));
+  EXPECT_THAT(all, HasSubstr("T_cam_imu translation"));
+}
+
+// vical's covariance (CHOLMOD on J^T) agrees with ceres::Covariance on the same problem.
+TEST_F(SimulationTest, CovarianceMatchesCeresCovariance) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 8;
+  SimulationTruth truth;
+  const Dataset d = Simulate(sc, registry_, 3, &truth);
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  const InitialEstimate init = Initialize(d, 0, profile.init, nullptr);
+  auto imu_model = registry_.CreateImuModel("basic");
+  auto cam_error = registry_.CreateCameraError("corner");
+  CalibrationProblem problem(d, 0, init, profile.estimation, imu_model.get(), cam_error.get());
+  Solve(&problem.graph(), profile.solver, nullptr);
+  const CovarianceResult mine = ComputeCovariance(problem.graph());
+  const CovarianceResult ref = ComputeCovarianceReference(problem.graph());
+  ASSERT_TRUE(mine.ok && ref.ok);
+  for (const char* name : {"T_cam_imu.rotation", "T_cam_imu.translation", "timeshift_cam_imu"}) {
+    const Eigen::MatrixXd& a = mine.blocks.at(name);
+    const Eigen::MatrixXd& b = ref.blocks.at(name);
+    EXPECT_LE((a - b).norm(), 1e-6 * b.norm()) << name << "\n" << a << "\nvs\n" << b;
+  }
+}
+
+TEST_F(SimulationTest, NonOverlappingTimeRangesAreRefused) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 10;
+  Dataset d = Simulate(sc, registry_, 0, nullptr);
+  for (auto& f : d.cameras[0].frames) f.t_ns += 3600LL * kNanosPerSecond;  // an hour later
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  try {
+    CalibrateDataset(d, profile, registry_, {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("does not overlap the IMU time range"));
+  }
+}
+
+TEST_F(SimulationTest, TooFewFramesWithTheTargetAreRefused) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 10;
+  Dataset d = Simulate(sc, registry_, 0, nullptr);
+  for (size_t i = 5; i < d.cameras[0].frames.size(); ++i) d.cameras[0].frames[i].corners.clear();
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  try {
+    CalibrateDataset(d, profile, registry_, {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("has only 5 frames with at least 6 target corners; at least 10 are needed"));
+  }
+}
+
+}  // namespace
+}  // namespace vical
