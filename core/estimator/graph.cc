@@ -1,6 +1,7 @@
 #include "core/estimator/graph.h"
 
 #include "core/util/error.h"
+#include "core/util/time.h"
 
 namespace vical {
 
@@ -26,6 +27,7 @@ void EstimatorGraph::AddSplineVariables(const std::string& group, UniformBSpline
     v.group = group;
     v.data = spline->knot(i);
     v.size = spline->dim();
+    v.order_key = NsToSeconds(spline->t0_ns()) + (i - 0.5 * (spline->order() - 1)) * spline->dt_s();
     AddVariable(std::move(v));
   }
 }

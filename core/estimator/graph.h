@@ -6,6 +6,7 @@
 #include <ceres/loss_function.h>
 
 #include <deque>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -27,6 +28,9 @@ struct Variable {
   ManifoldKind manifold = ManifoldKind::kEuclidean;
   int tangent_size() const { return manifold == ManifoldKind::kEuclidean ? size : size - 1; }
   bool calibration = false;  // a calibration parameter: reported with its sigma
+  // Elimination order for sparse factorisations: spline knots by the centre of their support
+  // (seconds), everything else last. Ordering by time keeps the information matrix banded.
+  double order_key = std::numeric_limits<double>::infinity();
   bool has_bounds = false;   // scalar bounds (time offset padding)
   double lower = 0, upper = 0;
 };

@@ -176,30 +176,43 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
       gyro_mag[k] = imu[k].gyro.norm();
       cam_mag[k] = covered(imu[k].t_ns) ? cam_omega(imu[k].t_ns).norm() : NAN;
     }
-    // corr(L): gyro sample k (IMU time t_k) against camera time t_k - d with d = L * dt, i.e.
-    // camera sample index k - L.
+    // corr(L): normalised correlation of gyro sample k (IMU time t_k) with the camera at time
+    // t_k - d, d = L * dt, i.e. camera sample k - L; every `stride`-th sample is used. Lags with
+    // less than a quarter of the samples overlapping are implausible and score -2.
     const int n = static_cast<int>(imu.size());
-    std::vector<double> corr(2 * max_lag + 1, -2.0);
-    for (int L = -max_lag; L <= max_lag; ++L) {
+    auto correlation = [&](int L, int stride) {
       double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
       int cnt = 0;
-      for (int k = std::max(0, L); k < std::min(n, n + L); ++k) {
+      for (int k = std::max(0, L); k < std::min(n, n + L); k += stride) {
         const double b = cam_mag[k - L];
         if (std::isnan(b)) continue;
         const double a = gyro_mag[k];
         sa += a, sb += b, saa += a * a, sbb += b * b, sab += a * b;
         ++cnt;
       }
-      if (cnt < n / 4) continue;  // too little overlap to be plausible
+      if (cnt * stride < n / 4) return -2.0;
       const double cov = sab / cnt - sa * sb / cnt / cnt;
       const double va = saa / cnt - sa * sa / cnt / cnt, vb = sbb / cnt - sb * sb / cnt / cnt;
-      if (va > 0 && vb > 0) corr[L + max_lag] = cov / std::sqrt(va * vb);
+      return (va > 0 && vb > 0) ? cov / std::sqrt(va * vb) : -2.0;
+    };
+    // Coarse search over the whole range in steps of `stride` samples (the camera rate limits the
+    // signal's bandwidth, so its correlation peak is several frame periods wide), then every lag
+    // around the coarse peak.
+    const int stride = std::max(1, static_cast<int>(NsToSeconds(frame_dt_ns) / NsToSeconds(imu_dt_ns) / 2));
+    int coarse = 0;
+    double coarse_best = -3;
+    for (int L = -max_lag; L <= max_lag; L += stride) {
+      const double c = correlation(L, stride);
+      if (c > coarse_best) coarse_best = c, coarse = L;
     }
-    const int best = static_cast<int>(std::max_element(corr.begin(), corr.end()) - corr.begin());
-    if (corr[best] < -1.5)
+    if (coarse_best < -1.5)
       VICAL_THROW(dataset.source << ": cannot correlate camera and gyroscope angular velocity: "
                                     "the camera and IMU recordings overlap too little");
-    double lag = best - max_lag;
+    const int lo = std::max(-max_lag, coarse - 2 * stride), hi = std::min(max_lag, coarse + 2 * stride);
+    std::vector<double> corr;
+    for (int L = lo; L <= hi; ++L) corr.push_back(correlation(L, 1));
+    const int best = static_cast<int>(std::max_element(corr.begin(), corr.end()) - corr.begin());
+    double lag = lo + best;
     if (best > 0 && best < static_cast<int>(corr.size()) - 1 && corr[best - 1] > -1.5 &&
         corr[best + 1] > -1.5) {
       const double cm = corr[best - 1], c0 = corr[best], cp = corr[best + 1];

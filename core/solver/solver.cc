@@ -7,6 +7,7 @@
 #include <Eigen/SparseCore>
 #include <chrono>
 #include <cstdio>
+#include <algorithm>
 #include <unordered_map>
 
 #include "core/estimator/spline_factor.h"
@@ -180,13 +181,23 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   ceres::Problem::EvaluateOptions eo;
   eo.apply_loss_function = true;
   eo.num_threads = 2;
+  // Columns in time order (knots by the centre of their support, calibration parameters last):
+  // H is then banded apart from the last rows and columns, and the natural ordering factors it
+  // with little fill, without the cost of a fill-reducing analysis.
   std::unordered_map<const double*, int> offset;
   std::vector<std::unique_ptr<ceres::Manifold>> manifolds(graph.variables().size());
-  int n = 0;
+  std::vector<size_t> order;
   for (size_t i = 0; i < graph.variables().size(); ++i) {
     const Variable& v = graph.variables()[i];
     if (v.manifold == ManifoldKind::kFixedNorm) manifolds[i] = MakeFixedNormManifold();
-    if (!graph.IsFree(v)) continue;
+    if (graph.IsFree(v)) order.push_back(i);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return graph.variables()[a].order_key < graph.variables()[b].order_key;
+  });
+  int n = 0;
+  for (size_t i : order) {
+    const Variable& v = graph.variables()[i];
     eo.parameter_blocks.push_back(v.data);
     offset[v.data] = n;
     n += v.tangent_size();
@@ -204,6 +215,8 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   Eigen::SparseMatrix<double> Jt = J.transpose();  // column-major J^T, n x rows
   cholmod_common cc;
   cholmod_start(&cc);
+  cc.nmethods = 1;
+  cc.method[0].ordering = CHOLMOD_NATURAL;
   cholmod_sparse A = Eigen::viewAsCholmod(Jt);
   A.stype = 0;
   cholmod_factor* L = cholmod_analyze(&A, &cc);
