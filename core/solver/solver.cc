@@ -174,51 +174,165 @@ CovarianceResult ComputeCovarianceReference(const EstimatorGraph& graph) {
   return res;
 }
 
+namespace {
+
+// The upper block triangle of the symmetric H = J^T J, stored column-compressed with full dense
+// blocks (CHOLMOD reads only the upper triangle of a symmetric matrix, so the lower half of the
+// diagonal blocks is ignored). Variables are blocks in elimination order.
+class BlockUpperMatrix {
+ public:
+  BlockUpperMatrix(std::vector<int> block_sizes, const std::vector<std::vector<int>>& factor_blocks)
+      : size_(std::move(block_sizes)), offset_(size_.size() + 1, 0) {
+    const size_t B = size_.size();
+    for (size_t b = 0; b < B; ++b) offset_[b + 1] = offset_[b] + size_[b];
+    rows_of_.resize(B);
+    for (const auto& ids : factor_blocks)
+      for (int a : ids)
+        for (int b : ids)
+          if (a <= b) rows_of_[b].push_back(a);
+    row_offset_.resize(B);
+    for (size_t b = 0; b < B; ++b) {
+      auto& r = rows_of_[b];
+      std::sort(r.begin(), r.end());
+      r.erase(std::unique(r.begin(), r.end()), r.end());
+      int off = 0;
+      for (int a : r) {
+        row_offset_[b].push_back(off);
+        off += size_[a];
+      }
+      column_height_.push_back(off);
+    }
+    colptr_.assign(offset_[B] + 1, 0);
+    for (size_t b = 0; b < B; ++b)
+      for (int c = 0; c < size_[b]; ++c) colptr_[offset_[b] + c + 1] = colptr_[offset_[b] + c] + column_height_[b];
+    rowidx_.resize(colptr_.back());
+    values_.assign(colptr_.back(), 0.0);
+    for (size_t b = 0; b < B; ++b)
+      for (int c = 0; c < size_[b]; ++c) {
+        int* out = &rowidx_[colptr_[offset_[b] + c]];
+        for (int a : rows_of_[b])
+          for (int r = 0; r < size_[a]; ++r) *out++ = offset_[a] + r;
+      }
+  }
+
+  // Adds Ja^T Jb (Ja: R x size[a], Jb: R x size[b], a <= b) to block (a, b).
+  void Add(int a, int b, const Eigen::MatrixXd& Ja, const Eigen::MatrixXd& Jb) {
+    const Eigen::MatrixXd blk = Ja.transpose() * Jb;
+    const auto& rows = rows_of_[b];
+    const int k = static_cast<int>(std::lower_bound(rows.begin(), rows.end(), a) - rows.begin());
+    for (int c = 0; c < size_[b]; ++c) {
+      double* v = &values_[colptr_[offset_[b] + c] + row_offset_[b][k]];
+      for (int r = 0; r < size_[a]; ++r) v[r] += blk(r, c);
+    }
+  }
+
+  int dim() const { return offset_.back(); }
+  int offset(int b) const { return offset_[b]; }
+  cholmod_sparse View() {
+    cholmod_sparse A{};
+    A.nrow = A.ncol = static_cast<size_t>(dim());
+    A.nzmax = values_.size();
+    A.p = colptr_.data();
+    A.i = rowidx_.data();
+    A.x = values_.data();
+    A.stype = 1;  // symmetric, upper triangle
+    A.itype = CHOLMOD_INT;
+    A.xtype = CHOLMOD_REAL;
+    A.dtype = CHOLMOD_DOUBLE;
+    A.sorted = 1;
+    A.packed = 1;
+    return A;
+  }
+
+ private:
+  std::vector<int> size_, offset_;
+  std::vector<std::vector<int>> rows_of_, row_offset_;
+  std::vector<int> column_height_, colptr_, rowidx_;
+  std::vector<double> values_;
+};
+
+}  // namespace
+
 CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   CovarianceResult res;
-  BuiltProblem b = Build(graph);
-  // Free parameter blocks in graph order; Ceres evaluates the Jacobian in their tangent spaces.
-  ceres::Problem::EvaluateOptions eo;
-  eo.apply_loss_function = true;
-  eo.num_threads = 2;
-  // Columns in time order (knots by the centre of their support, calibration parameters last):
-  // H is then banded apart from the last rows and columns, and the natural ordering factors it
-  // with little fill, without the cost of a fill-reducing analysis.
-  std::unordered_map<const double*, int> offset;
-  std::vector<std::unique_ptr<ceres::Manifold>> manifolds(graph.variables().size());
+  // Free variables in time order (knots by the centre of their support, calibration parameters
+  // last), so that H is banded apart from its last rows and columns.
+  const auto& vars = graph.variables();
   std::vector<size_t> order;
-  for (size_t i = 0; i < graph.variables().size(); ++i) {
-    const Variable& v = graph.variables()[i];
-    if (v.manifold == ManifoldKind::kFixedNorm) manifolds[i] = MakeFixedNormManifold();
-    if (graph.IsFree(v)) order.push_back(i);
-  }
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return graph.variables()[a].order_key < graph.variables()[b].order_key;
-  });
-  int n = 0;
+  for (size_t i = 0; i < vars.size(); ++i)
+    if (graph.IsFree(vars[i])) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return vars[a].order_key < vars[b].order_key; });
+  std::unordered_map<const double*, int> block_of;
+  std::vector<int> sizes;
+  std::vector<std::unique_ptr<ceres::Manifold>> manifolds;
   for (size_t i : order) {
-    const Variable& v = graph.variables()[i];
-    eo.parameter_blocks.push_back(v.data);
-    offset[v.data] = n;
-    n += v.tangent_size();
+    block_of[vars[i].data] = static_cast<int>(sizes.size());
+    sizes.push_back(vars[i].tangent_size());
+    if (vars[i].manifold == ManifoldKind::kRotation) manifolds.push_back(MakeRotationManifold());
+    else if (vars[i].manifold == ManifoldKind::kFixedNorm) manifolds.push_back(MakeFixedNormManifold());
+    else manifolds.push_back(nullptr);
   }
-  ceres::CRSMatrix crs;
-  if (!b.problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) {
-    res.message = "the Jacobian could not be evaluated at the estimate";
-    return res;
+  std::vector<std::vector<int>> factor_blocks;
+  factor_blocks.reserve(graph.factors().size());
+  for (const Factor& f : graph.factors()) {
+    std::vector<int> ids;
+    for (double* p : f.blocks) {
+      const auto it = block_of.find(p);
+      if (it != block_of.end()) ids.push_back(it->second);
+    }
+    factor_blocks.push_back(std::move(ids));
   }
-  const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor>> J(
-      crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()), crs.rows.data(), crs.cols.data(),
-      crs.values.data());
-  // CHOLMOD factors A A^T for an unsymmetric A (stype 0): with A = J^T that is H = J^T J,
-  // without forming H explicitly.
-  Eigen::SparseMatrix<double> Jt = J.transpose();  // column-major J^T, n x rows
+  BlockUpperMatrix H(sizes, factor_blocks);
+  const int n = H.dim();
+
+  // Accumulate J_f^T J_f factor by factor, with Jacobians in the tangent spaces.
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  std::vector<const double*> params;
+  for (const Factor& f : graph.factors()) {
+    const int R = f.cost->num_residuals();
+    const size_t nb = f.blocks.size();
+    std::vector<RowMajor> J(nb);
+    std::vector<double*> jptr(nb, nullptr);
+    std::vector<int> ids(nb, -1);
+    for (size_t b = 0; b < nb; ++b) {
+      const auto it = block_of.find(f.blocks[b]);
+      if (it == block_of.end()) continue;
+      ids[b] = it->second;
+      J[b].resize(R, f.cost->parameter_block_sizes()[b]);
+      jptr[b] = J[b].data();
+    }
+    std::vector<double> r(R);
+    params.assign(f.blocks.begin(), f.blocks.end());
+    if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
+      res.message = "a factor of kind '" + f.kind + "' could not be evaluated at the estimate";
+      return res;
+    }
+    std::vector<Eigen::MatrixXd> Jt(nb);
+    for (size_t b = 0; b < nb; ++b) {
+      if (ids[b] < 0) continue;
+      if (const auto& m = manifolds[ids[b]]) {
+        RowMajor P(m->AmbientSize(), m->TangentSize());
+        m->PlusJacobian(f.blocks[b], P.data());
+        Jt[b] = J[b] * P;
+      } else {
+        Jt[b] = J[b];
+      }
+    }
+    for (size_t a = 0; a < nb; ++a) {
+      if (ids[a] < 0) continue;
+      for (size_t b = 0; b < nb; ++b) {
+        if (ids[b] < 0 || ids[a] > ids[b]) continue;
+        H.Add(ids[a], ids[b], Jt[a], Jt[b]);
+      }
+    }
+  }
+
   cholmod_common cc;
   cholmod_start(&cc);
   cc.nmethods = 1;
-  cc.method[0].ordering = CHOLMOD_NATURAL;
-  cholmod_sparse A = Eigen::viewAsCholmod(Jt);
-  A.stype = 0;
+  cc.method[0].ordering = CHOLMOD_AMD;  // less fill than the time order (measured: 4.1M vs 7.6M)
+  cholmod_sparse A = H.View();
   cholmod_factor* L = cholmod_analyze(&A, &cc);
   const bool factored = L && cholmod_factorize(&A, L, &cc) && L->minor == static_cast<size_t>(n);
   if (!factored) {
@@ -228,6 +342,11 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
                   "are not observable from this data";
     return res;
   }
+  std::unordered_map<const double*, int> offset;
+  for (const auto& [p, b] : block_of) offset[p] = H.offset(b);
+  std::vector<std::unique_ptr<ceres::Manifold>> manifolds_by_var(vars.size());
+  for (size_t i = 0; i < vars.size(); ++i)
+    if (vars[i].manifold == ManifoldKind::kFixedNorm) manifolds_by_var[i] = MakeFixedNormManifold();
   // Columns of the calibration variables.
   int m = 0;
   for (const Variable& v : graph.variables()) {
@@ -255,7 +374,7 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
     Eigen::MatrixXd C = res.joint.block(o, o, t, t);
     if (v.manifold == ManifoldKind::kFixedNorm) {
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(v.size, t);
-      manifolds[i]->PlusJacobian(v.data, P.data());
+      manifolds_by_var[i]->PlusJacobian(v.data, P.data());
       C = P * C * P.transpose();
     }
     res.blocks[v.name] = C;
