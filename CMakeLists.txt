@@ -29,6 +29,10 @@ if(BUILD_TESTING)
   find_package(GTest REQUIRED)
 endif()
 
+if(VICAL_LCM)
+  message(FATAL_ERROR "VICAL_LCM=ON: the LCM data source and live ingest are not part of this version yet")
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(VicalHelpers)
 

@@ -31,7 +31,9 @@ struct Variable {
   // Elimination order for sparse factorisations: spline knots by the centre of their support
   // (seconds), everything else last. Ordering by time keeps the information matrix banded.
   double order_key = std::numeric_limits<double>::infinity();
-  bool has_bounds = false;   // scalar bounds (time offset padding)
+  // A scalar's admissible interval (the time offset's padding). Not a Ceres bound: factors fail
+  // to evaluate outside it; the controller warns when the estimate ends at an edge.
+  bool has_bounds = false;
   double lower = 0, upper = 0;
 };
 

@@ -4,6 +4,7 @@
 #include <Eigen/QR>
 #include <cmath>
 
+#include "core/estimator/graph.h"
 #include "core/util/error.h"
 
 namespace vical {
@@ -212,6 +213,21 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
     const size_t b = n_terms + i;
     Eigen::Map<RowMajorMatrix>(out, R, blocks_in[b].cols()) = J.middleCols(col_of[b], blocks_in[b].cols());
   }
+  return true;
+}
+
+bool AddSplineFactor(SplineFactorSpec spec, const std::string& kind, int num_measurements,
+                     int measurement_dim, double sigma, EstimatorGraph* graph) {
+  auto f = SplineFactor::Create(std::move(spec));
+  if (!f) return false;
+  Factor factor;
+  factor.kind = kind;
+  factor.num_measurements = num_measurements;
+  factor.measurement_dim = measurement_dim;
+  factor.sigma = sigma;
+  factor.blocks = f->blocks();
+  factor.cost = std::move(f);
+  graph->AddFactor(std::move(factor));
   return true;
 }
 

@@ -31,6 +31,7 @@
 #include <ceres/cost_function.h>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/spline/uniform_bspline.h"
@@ -94,5 +95,13 @@ class SplineFactor final : public ceres::CostFunction {
   bool compressed_ = false;
   int inner_cols_ = 0;  // sum of inner parameter block sizes
 };
+
+class EstimatorGraph;
+
+// Creates the SplineFactor of `spec` and adds it to the graph as a factor of `kind` with
+// `num_measurements` measurements of `measurement_dim` components whitened by `sigma`.
+// Returns false (adding nothing) if a term lies outside its spline.
+bool AddSplineFactor(SplineFactorSpec spec, const std::string& kind, int num_measurements,
+                     int measurement_dim, double sigma, EstimatorGraph* graph);
 
 }  // namespace vical

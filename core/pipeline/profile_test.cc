@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "core/util/error.h"
@@ -64,6 +65,17 @@ TEST_F(ProfileTest, BadValuesAreNamed) {
   EXPECT_THAT(Error("schema_version: 1\ninit: {T_cam_imu: [[1,0,0,0],[0,2,0,0],[0,0,1,0],[0,0,0,1]]}\n"),
               HasSubstr("is not a rigid transform"));
   EXPECT_THAT(Error("schema_version: 1\nsolver: [1, 2\n"), HasSubstr("YAML syntax error"));
+}
+
+// Every shipped profile is valid.
+TEST(ShippedProfiles, AllLoad) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(VICAL_SOURCE_DIR) + "/profiles")) {
+    if (e.path().extension() != ".yaml") continue;
+    EXPECT_NO_THROW(LoadProfile(e.path().string())) << e.path();
+    ++n;
+  }
+  EXPECT_GE(n, 2);
 }
 
 }  // namespace

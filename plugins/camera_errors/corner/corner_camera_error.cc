@@ -31,19 +31,10 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
     spec.inner.reset(CornerReprojectionError::Create(camera.model, std::move(p_target),
                                                      std::move(uv), options.sigma_px,
                                                      vars.pose->R_ref));
-    auto f = SplineFactor::Create(std::move(spec));
-    if (!f) {
-      ++*skipped_frames;
+    if (!AddSplineFactor(std::move(spec), "reprojection", n, 2, options.sigma_px, graph)) {
+      ++*skipped_frames;  // its padded time range leaves the pose spline
       continue;
     }
-    Factor factor;
-    factor.kind = "reprojection";
-    factor.num_measurements = n;
-    factor.measurement_dim = 2;
-    factor.sigma = options.sigma_px;
-    factor.blocks = f->blocks();
-    factor.cost = std::move(f);
-    graph->AddFactor(std::move(factor));
     ++used;
   }
   return used;

@@ -12,39 +12,20 @@ void BasicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariables&
                                EstimatorGraph* graph) {
   const double sigma_g = imu.noise.gyro_sigma(), sigma_a = imu.noise.accel_sigma();
   VICAL_CHECK(sigma_g > 0 && sigma_a > 0);
+  // The problem builder passes only samples inside the splines, so every factor can be built.
   for (const ImuSample& s : imu.samples) {
-    {
-      SplineFactorSpec spec;
-      spec.terms = {{&vars.pose->rotation, s.t_ns, {0, 1}, false},
-                    {vars.gyro_bias, s.t_ns, {0}, false}};
-      spec.inner.reset(GyroscopeError::Create(s.gyro, sigma_g));
-      auto f = SplineFactor::Create(std::move(spec));
-      if (!f) continue;  // outside the splines: the problem builder passes only samples inside
-      Factor factor;
-      factor.kind = "gyroscope";
-      factor.measurement_dim = 3;
-      factor.sigma = sigma_g;
-      factor.blocks = f->blocks();
-      factor.cost = std::move(f);
-      graph->AddFactor(std::move(factor));
-    }
-    {
-      SplineFactorSpec spec;
-      spec.terms = {{&vars.pose->rotation, s.t_ns, {0}, false},
-                    {&vars.pose->translation, s.t_ns, {2}, false},
-                    {vars.accel_bias, s.t_ns, {0}, false}};
-      spec.static_blocks = {{vars.gravity_target, 3}};
-      spec.inner.reset(AccelerometerError::Create(s.accel, sigma_a, vars.pose->R_ref));
-      auto f = SplineFactor::Create(std::move(spec));
-      if (!f) continue;
-      Factor factor;
-      factor.kind = "accelerometer";
-      factor.measurement_dim = 3;
-      factor.sigma = sigma_a;
-      factor.blocks = f->blocks();
-      factor.cost = std::move(f);
-      graph->AddFactor(std::move(factor));
-    }
+    SplineFactorSpec gyro;
+    gyro.terms = {{&vars.pose->rotation, s.t_ns, {0, 1}, false}, {vars.gyro_bias, s.t_ns, {0}, false}};
+    gyro.inner.reset(GyroscopeError::Create(s.gyro, sigma_g));
+    VICAL_CHECK(AddSplineFactor(std::move(gyro), "gyroscope", 1, 3, sigma_g, graph));
+
+    SplineFactorSpec accel;
+    accel.terms = {{&vars.pose->rotation, s.t_ns, {0}, false},
+                   {&vars.pose->translation, s.t_ns, {2}, false},
+                   {vars.accel_bias, s.t_ns, {0}, false}};
+    accel.static_blocks = {{vars.gravity_target, 3}};
+    accel.inner.reset(AccelerometerError::Create(s.accel, sigma_a, vars.pose->R_ref));
+    VICAL_CHECK(AddSplineFactor(std::move(accel), "accelerometer", 1, 3, sigma_a, graph));
   }
 }
 
