@@ -46,3 +46,14 @@ endif()
 if(VICAL_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# Installation: libraries, headers and a CMake package (find_package(vical), targets vical::*).
+include(CMakePackageConfigHelpers)
+install(DIRECTORY core plugins DESTINATION include FILES_MATCHING PATTERN "*.h"
+        PATTERN "*_test*" EXCLUDE)
+install(EXPORT vicalTargets NAMESPACE vical:: DESTINATION lib/cmake/vical)
+configure_package_config_file(cmake/vicalConfig.cmake.in ${CMAKE_BINARY_DIR}/vicalConfig.cmake
+                              INSTALL_DESTINATION lib/cmake/vical)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/vicalConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/vicalConfig.cmake ${CMAKE_BINARY_DIR}/vicalConfigVersion.cmake
+        DESTINATION lib/cmake/vical)

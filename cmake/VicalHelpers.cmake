@@ -10,6 +10,8 @@ function(vical_add_library name)
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
   target_link_libraries(vical_${name} PUBLIC ${ARG_PUBLIC_LINK} PRIVATE ${ARG_PRIVATE_LINK})
   target_compile_options(vical_${name} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  set_target_properties(vical_${name} PROPERTIES EXPORT_NAME ${name})  # vical::<layer> when installed
+  install(TARGETS vical_${name} EXPORT vicalTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 endfunction()
 
 # vical_add_test(NAME SOURCES ... LINK ...)
