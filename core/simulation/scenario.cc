@@ -1,5 +1,7 @@
 #include "core/simulation/scenario.h"
 
+#include <filesystem>
+
 #include "core/io/yaml_util.h"
 #include "core/util/error.h"
 
@@ -77,9 +79,16 @@ Scenario LoadScenario(const std::string& path) {
   if (truth["gravity_target"]) s.gravity_target = vec3(truth["gravity_target"], "truth.gravity_target");
 
   if (const YAML::Node tr = root["trajectory"]) {
-    RejectUnknownKeys(doc, tr, {"distance_m", "translation_amplitude_m", "rotation_amplitude_deg", "frequencies_hz", "seed"},
+    RejectUnknownKeys(doc, tr, {"distance_m", "translation_amplitude_m", "rotation_amplitude_deg", "frequencies_hz", "seed",
+                                "poses_csv", "spline_knots_per_second"},
                       "'trajectory'");
     auto& t = s.trajectory;
+    if (tr["poses_csv"]) {
+      const std::filesystem::path csv(ReadString(doc, tr["poses_csv"], "trajectory.poses_csv"));
+      t.poses_csv = csv.is_absolute() ? csv.string() : (std::filesystem::path(path).parent_path() / csv).string();
+    }
+    if (tr["spline_knots_per_second"])
+      t.spline_knots_per_second = ReadDouble(doc, tr["spline_knots_per_second"], "trajectory.spline_knots_per_second");
     if (tr["distance_m"]) t.distance_m = ReadDouble(doc, tr["distance_m"], "trajectory.distance_m");
     if (tr["translation_amplitude_m"]) t.translation_amplitude_m = vec3(tr["translation_amplitude_m"], "trajectory.translation_amplitude_m");
     if (tr["rotation_amplitude_deg"]) t.rotation_amplitude_deg = vec3(tr["rotation_amplitude_deg"], "trajectory.rotation_amplitude_deg");

@@ -14,8 +14,12 @@ namespace vical {
 
 // IMU trajectory T_target_imu(t) = (R_base Exp(phi(t)), p0 + dp(t)), each component of phi and
 // dp a sum of sinusoids; R_base and p0 put the camera `distance_m` in front of the target centre,
-// looking at it, at phi = 0.
+// looking at it, at phi = 0. Or, with `poses_csv`, a user-given trajectory: timestamped poses
+// T_target_imu ("t [s], p_x, p_y, p_z [m], q_x, q_y, q_z, q_w") through which an order-6 spline
+// is fitted; the sensors then follow that spline.
 struct TrajectoryOptions {
+  std::string poses_csv;                  // user-given trajectory (path relative to the scenario)
+  double spline_knots_per_second = 50.0;  // knot rate of the spline through the given poses
   double distance_m = 1.0;
   Eigen::Vector3d translation_amplitude_m = Eigen::Vector3d(0.25, 0.2, 0.15);
   Eigen::Vector3d rotation_amplitude_deg = Eigen::Vector3d(25, 25, 25);

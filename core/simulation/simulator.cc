@@ -5,14 +5,16 @@
 #include <random>
 
 #include "core/geometry/so3.h"
+#include "core/estimator/initializer.h"
 #include "core/io/asl_writer.h"
+#include "core/io/csv.h"
 #include "core/io/json_writer.h"
 #include "core/util/error.h"
 #include "core/util/time.h"
 
 namespace vical {
 
-Trajectory::Trajectory(const TrajectoryOptions& o, const Pose& T_cam_imu, const Eigen::Vector3d& centre) {
+SinusoidTrajectory::SinusoidTrajectory(const TrajectoryOptions& o, const Pose& T_cam_imu, const Eigen::Vector3d& centre) {
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> phase(0.0, 2 * M_PI);
   for (int axis = 0; axis < 6; ++axis) {
@@ -33,7 +35,7 @@ Trajectory::Trajectory(const TrajectoryOptions& o, const Pose& T_cam_imu, const 
   p0_ = T_target_imu0.t;
 }
 
-Trajectory::State Trajectory::Evaluate(double t) const {
+SinusoidTrajectory::State SinusoidTrajectory::Evaluate(double t) const {
   State s;
   Eigen::Matrix<double, 6, 1> v = Eigen::Matrix<double, 6, 1>::Zero(), d = v, dd = v;
   for (int axis = 0; axis < 6; ++axis)
@@ -52,12 +54,12 @@ Trajectory::State Trajectory::Evaluate(double t) const {
   return s;
 }
 
-Pose Trajectory::T_target_imu(double t) const {
+Pose SinusoidTrajectory::T_target_imu(double t) const {
   const State s = Evaluate(t);
   return Pose(R_base_ * ExpSO3<double>(s.phi), s.p);
 }
 
-ImuKinematics Trajectory::Kinematics(double t, const Eigen::Vector3d& g) const {
+ImuKinematics SinusoidTrajectory::Kinematics(double t, const Eigen::Vector3d& g) const {
   const State s = Evaluate(t);
   ImuKinematics k;
   k.R_target_imu = R_base_ * ExpSO3<double>(s.phi);
@@ -66,6 +68,47 @@ ImuKinematics Trajectory::Kinematics(double t, const Eigen::Vector3d& g) const {
   k.a_target = s.p_ddot;
   k.g_target = g;
   return k;
+}
+
+SplineTrajectory::SplineTrajectory(const std::string& path, double knots_per_second) {
+  std::vector<int64_t> t_ns;
+  std::vector<Pose> poses;
+  ReadCsv(path, [&](const CsvRow& row) {
+    CsvRequireFields(path, row, 8, "t [s], p_x, p_y, p_z [m], q_x, q_y, q_z, q_w");
+    double v[8];
+    static const char* names[8] = {"t", "p_x", "p_y", "p_z", "q_x", "q_y", "q_z", "q_w"};
+    for (int i = 0; i < 8; ++i) v[i] = CsvDouble(path, row, i, names[i]);
+    const int64_t t = SecondsToNs(v[0]);
+    if (!t_ns.empty() && t <= t_ns.back())
+      VICAL_THROW(path << ":" << row.line << ": times must increase");
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    if (std::abs(q.norm() - 1.0) > 1e-3) VICAL_THROW(path << ":" << row.line << ": quaternion is not unit length");
+    t_ns.push_back(t);
+    poses.emplace_back(q.normalized().toRotationMatrix(), Eigen::Vector3d(v[1], v[2], v[3]));
+  });
+  if (poses.size() < 10) VICAL_THROW(path << ": a trajectory needs at least 10 poses");
+  if (!(knots_per_second > 0)) VICAL_THROW(path << ": trajectory.spline_knots_per_second must be positive");
+  for (auto& t : t_ns) t -= t_ns.front();
+  duration_s_ = NsToSeconds(t_ns.back());
+  spline_ = PoseSpline(6, 0, t_ns.back(), SecondsToNs(1.0 / knots_per_second));
+  spline_.R_ref = poses[poses.size() / 2].R;
+  FitPoseSpline(t_ns, poses, &spline_, 1e-8);
+}
+
+ImuKinematics SplineTrajectory::Kinematics(double t, const Eigen::Vector3d& g) const {
+  ImuKinematics k;
+  k.R_target_imu = spline_.T_target_imu(t).R;
+  k.omega_imu = spline_.omega_imu(t);
+  k.omega_dot_imu = spline_.omega_dot_imu(t);
+  k.a_target = spline_.accel_target(t);
+  k.g_target = g;
+  return k;
+}
+
+std::unique_ptr<Trajectory> MakeTrajectory(const Scenario& sc, const Eigen::Vector3d& target_centre) {
+  if (!sc.trajectory.poses_csv.empty())
+    return std::make_unique<SplineTrajectory>(sc.trajectory.poses_csv, sc.trajectory.spline_knots_per_second);
+  return std::make_unique<SinusoidTrajectory>(sc.trajectory, sc.T_cam_imu, target_centre);
 }
 
 Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, SimulationTruth* truth) {
@@ -78,7 +121,11 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (int i = 0; i < d.target->num_points(); ++i) centre += d.target->Point(i);
   centre /= d.target->num_points();
-  const Trajectory traj(sc.trajectory, sc.T_cam_imu, centre);
+  const std::unique_ptr<Trajectory> trajectory = MakeTrajectory(sc, centre);
+  const Trajectory& traj = *trajectory;
+  if (sc.duration_s > traj.duration_s())
+    VICAL_THROW(sc.path << ": duration_s " << sc.duration_s << " s is longer than the given trajectory ("
+                        << traj.duration_s() << " s)");
 
   const uint64_t seed = sc.seed + static_cast<uint64_t>(trial);
   std::mt19937_64 rng(seed);

@@ -4,26 +4,39 @@
 // noise and a time offset. Part of the product: observability and Monte Carlo studies use it.
 #include <array>
 #include <cstdint>
+#include <limits>
+#include <memory>
 #include <vector>
 #include <string>
 
 #include "core/data/dataset.h"
 #include "core/estimator/models.h"
+#include "core/estimator/pose_spline.h"
 #include "core/pipeline/registry.h"
 #include "core/simulation/scenario.h"
 
 namespace vical {
 
-// The scenario's trajectory with analytic derivatives.
+// The IMU's motion in the target frame, with exact derivatives.
 class Trajectory {
  public:
-  Trajectory(const TrajectoryOptions& options, const Pose& T_cam_imu, const Eigen::Vector3d& target_centre);
+  virtual ~Trajectory() = default;
+  virtual double duration_s() const = 0;  // valid for t in [0, duration_s]
+  virtual Pose T_target_imu(double t_s) const = 0;
+  virtual ImuKinematics Kinematics(double t_s, const Eigen::Vector3d& g_target) const = 0;
+};
+
+// Sums of sinusoids (analytic derivatives).
+class SinusoidTrajectory final : public Trajectory {
+ public:
+  SinusoidTrajectory(const TrajectoryOptions& options, const Pose& T_cam_imu, const Eigen::Vector3d& target_centre);
   struct State {
     Eigen::Vector3d phi, phi_dot, phi_ddot, p, p_dot, p_ddot;
   };
   State Evaluate(double t_s) const;
-  Pose T_target_imu(double t_s) const;
-  ImuKinematics Kinematics(double t_s, const Eigen::Vector3d& g_target) const;
+  double duration_s() const override { return std::numeric_limits<double>::infinity(); }
+  Pose T_target_imu(double t_s) const override;
+  ImuKinematics Kinematics(double t_s, const Eigen::Vector3d& g_target) const override;
 
  private:
   struct Sinusoid {
@@ -33,6 +46,21 @@ class Trajectory {
   Eigen::Matrix3d R_base_;
   Eigen::Vector3d p0_;
 };
+
+// An order-6 pose spline fitted to user-given poses (time 0 = the first pose).
+class SplineTrajectory final : public Trajectory {
+ public:
+  SplineTrajectory(const std::string& poses_csv, double knots_per_second);
+  double duration_s() const override { return duration_s_; }
+  Pose T_target_imu(double t_s) const override { return spline_.T_target_imu(t_s); }
+  ImuKinematics Kinematics(double t_s, const Eigen::Vector3d& g_target) const override;
+
+ private:
+  PoseSpline spline_;
+  double duration_s_ = 0;
+};
+
+std::unique_ptr<Trajectory> MakeTrajectory(const Scenario& scenario, const Eigen::Vector3d& target_centre);
 
 struct SimulationTruth {
   std::string scenario;

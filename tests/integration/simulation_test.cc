@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 
 #include "core/estimator/calibration_problem.h"
 #include "core/pipeline/controller.h"
@@ -13,6 +14,7 @@
 #include "core/util/error.h"
 #include "core/util/time.h"
 #include "plugins/register_builtins.h"
+#include "tests/support/temp_dir.h"
 
 namespace vical {
 namespace {
@@ -78,7 +80,7 @@ TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoise) {
   init.gyro_bias = sc.gyro_bias;
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (int i = 0; i < d.target->num_points(); ++i) centre += d.target->Point(i) / d.target->num_points();
-  const Trajectory traj(sc.trajectory, sc.T_cam_imu, centre);
+  const SinusoidTrajectory traj(sc.trajectory, sc.T_cam_imu, centre);
   const int64_t t0 = d.imu.samples.front().t_ns;
   for (size_t i = 0; i < d.cameras[0].frames.size(); ++i) {
     FramePose fp;
@@ -142,7 +144,37 @@ TEST_F(SimulationTest, WeakMotionNamesThePoorlyDeterminedParameters) {
   EXPECT_THAT(all, HasSubstr("T_cam_imu translation"));
 }
 
-// vical's covariance (CHOLMOD on J^T) agrees with ceres::Covariance on the same problem.
+// A user-given trajectory (timestamped poses, fitted with a spline) drives the simulator as well.
+TEST_F(SimulationTest, UserGivenTrajectoryFromPoses) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 20;
+  testing::TempDir dir;
+  const std::string csv = (dir.path() / "poses.csv").string();
+  {
+    const SinusoidTrajectory source(sc.trajectory, sc.T_cam_imu, Eigen::Vector3d(0.3, 0.3, 0));
+    std::ofstream out(csv);
+    out << "# t [s], p_x, p_y, p_z [m], q_x, q_y, q_z, q_w (T_target_imu)\n";
+    for (int i = 0; i <= 25 * 100; ++i) {  // 25 s at 100 Hz
+      const double t = i * 0.01;
+      const Pose T = source.T_target_imu(t);
+      const Eigen::Quaterniond q(T.R);
+      out << t << "," << T.t.x() << "," << T.t.y() << "," << T.t.z() << "," << q.x() << "," << q.y() << "," << q.z()
+          << "," << q.w() << "\n";
+    }
+  }
+  sc.trajectory.poses_csv = csv;
+  SimulationTruth truth;
+  const Dataset d = Simulate(sc, registry_, 4, &truth);
+  EXPECT_GT(truth.mean_angular_rate_deg_s, 20.0);
+  const CalibrationReport r = CalibrateDataset(d, LoadProfile(kProfiles + "sim-paper-2013.yaml"), registry_, {});
+  std::vector<double> err, sigma;
+  CompareToTruth(r, truth, &err, &sigma);
+  for (size_t i = 0; i < err.size(); ++i) EXPECT_LE(std::abs(err[i]), 4 * sigma[i]) << StudyParameterNames()[i];
+  sc.duration_s = 30;  // longer than the poses
+  EXPECT_THROW(Simulate(sc, registry_, 0, nullptr), Error);
+}
+
+// vical's covariance (block-accumulated J^T J, CHOLMOD) agrees with ceres::Covariance on the same problem.
 TEST_F(SimulationTest, CovarianceMatchesCeresCovariance) {
   Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
   sc.duration_s = 8;
