@@ -103,7 +103,7 @@ int CmdProfile(const std::vector<std::string>& argv) {
   PluginRegistry registry;
   SetUpRegistry(&registry, p.plugin_path);
   // Names are checked against the registry, so a typo fails here and not after loading data.
-  registry.CreateImuModel(p.model.imu_model);
+  CreateImuModel(p, registry);
   registry.CreateCameraError(p.model.camera_error);
   registry.CreateDataSource(p.data.source);
   std::printf("# %s is valid; effective values:\n%s", argv[1].c_str(), ProfileToYaml(p).c_str());

@@ -2,6 +2,7 @@
 vical_add_library(plugins
   SOURCES register_builtins.cc
           imu_models/basic/basic_imu_model.cc
+          imu_models/intrinsic/intrinsic_imu_model.cc
           camera_errors/corner/corner_camera_error.cc
           camera_models/pinhole/pinhole_camera.cc
           targets/grid_targets.cc

@@ -4,6 +4,7 @@
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/imu_models/basic/basic_imu_model.h"
+#include "plugins/imu_models/intrinsic/intrinsic_imu_model.h"
 #include "plugins/targets/grid_targets.h"
 
 namespace vical {
@@ -11,6 +12,11 @@ namespace vical {
 void RegisterBuiltinPlugins(PluginRegistry* r) {
   r->AddImuModel("basic", "perfectly calibrated IMU with spline biases (2013 paper, eqs. 9a-9b)",
                  [] { return std::make_unique<BasicImuModel>(); });
+  r->AddImuModel("intrinsic",
+                 "scale/misalignment of both triads, gyro-accel rotation, g-sensitivity (2017 paper, eqs. 37, 40)",
+                 [] { return std::make_unique<IntrinsicImuModel>(false); });
+  r->AddImuModel("size-effect", "intrinsic plus the lever arms of the y and z accelerometers (eqs. 35-36)",
+                 [] { return std::make_unique<IntrinsicImuModel>(true); });
   r->AddCameraError("corner", "reprojection of detected target corners (2013 paper, eq. 11a)",
                     [] { return std::make_unique<CornerCameraError>(); });
   for (const std::string dist : {"radtan", "equidistant", "none"}) {

@@ -37,25 +37,40 @@ struct ImuKinematics {
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
 };
 
-// One estimated quantity of a model, for results.json "parameters".
-struct ModelParameter {
-  std::string name;      // "T_cam_imu.translation", "imu.accel_M", ...
-  double* data = nullptr;
-  int size = 0;
+// IMU intrinsics (core/estimator/imu_intrinsics.h); the ideal values are the defaults.
+struct ImuIntrinsics {
+  Eigen::Matrix3d M_a = Eigen::Matrix3d::Identity();       // accelerometer scale/misalignment
+  Eigen::Matrix3d M_g = Eigen::Matrix3d::Identity();       // gyroscope scale/misalignment
+  Eigen::Matrix3d C_gyro_i = Eigen::Matrix3d::Identity();  // gyro frame from IMU frame
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();             // g-sensitivity [(rad/s)/(m/s^2)]
+  Eigen::Vector3d r_y = Eigen::Vector3d::Zero(), r_z = Eigen::Vector3d::Zero();  // axis lever arms [m]
 };
 
 class ImuModel {
  public:
   virtual ~ImuModel() = default;
   virtual std::string name() const = 0;
-  // The effects of ../shared/formats.md this model estimates (beyond the basic model).
+  // The effects of ../shared/formats.md this model can estimate (beyond the basic model).
   virtual std::vector<std::string> effects() const = 0;
+  // Which of effects() are estimated; the others stay at their values (ideal by default).
+  // Throws vical::Error for an effect the model does not have, listing the ones it has.
+  virtual void SetEstimatedEffects(const std::vector<std::string>& effects);
+  const std::vector<std::string>& estimated_effects() const { return estimated_; }
+  // Values of the intrinsics: the truth in the simulator, the initial guess before a calibration,
+  // the estimate after it (read from the model's parameter blocks).
+  virtual void SetIntrinsics(const ImuIntrinsics& intrinsics) { (void)intrinsics; }
+  virtual ImuIntrinsics Intrinsics() const { return {}; }
+  // Kalibr's name for imu.yaml ("calibrated", "scale-misalignment", ...).
+  virtual std::string KalibrModelName() const { return "calibrated"; }
   // Adds the model's parameters and one gyroscope and one accelerometer factor per sample.
   virtual void AddFactors(const ImuStream& imu, const CalibrationVariables& vars,
                           EstimatorGraph* graph) = 0;
   // The same measurement model as the factors, for the simulator: noise-free measurements.
   virtual void Predict(const ImuKinematics& k, Eigen::Vector3d* gyro,
                        Eigen::Vector3d* accel) const = 0;
+
+ protected:
+  std::vector<std::string> estimated_;
 };
 
 struct CameraErrorOptions {

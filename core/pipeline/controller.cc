@@ -83,6 +83,17 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   return source->Load(req);
 }
 
+std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry) {
+  auto model = registry.CreateImuModel(profile.model.imu_model);
+  try {
+    model->SetEstimatedEffects(profile.model.imu_effects);
+  } catch (const Error& e) {
+    VICAL_THROW((profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where)
+                << ": model.effects: " << e.what());
+  }
+  return model;
+}
+
 CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
                                    const PluginRegistry& registry, const RunCallbacks& cb) {
   const auto t_start = Clock::now();
@@ -95,6 +106,7 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
   report.imu_model = profile.model.imu_model;
   report.camera_error = profile.model.camera_error;
   if (profile.model.time_offset) report.effects.push_back("time-offset");
+  for (const auto& e : profile.model.imu_effects) report.effects.push_back(e);
 
   int cam_index = -1;
   for (size_t i = 0; i < dataset.cameras.size(); ++i)
@@ -112,7 +124,7 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
     CheckDataset(dataset);
   }
 
-  auto imu_model = registry.CreateImuModel(profile.model.imu_model);
+  auto imu_model = CreateImuModel(profile, registry);
   auto camera_error = registry.CreateCameraError(profile.model.camera_error);
 
   // The initial T_cam_imu and time offset come from data unless the profile gives them
@@ -177,7 +189,12 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
     } else {
       continue;  // only estimated quantities are listed in "parameters"
     }
-    pe.unit = v.manifold == ManifoldKind::kRotation ? "rad" : (v.name == "timeshift_cam_imu" ? "s" : (v.name == "gravity_target" ? "m/s^2" : "m"));
+    pe.unit = v.manifold == ManifoldKind::kRotation            ? "rad"
+              : v.name == "timeshift_cam_imu"                 ? "s"
+              : v.name == "gravity_target"                    ? "m/s^2"
+              : v.name == "imu.accel_M" || v.name == "imu.gyro_M" ? "1"
+              : v.name == "imu.A"                             ? "(rad/s)/(m/s^2)"
+                                                              : "m";
     if (v.name == "T_cam_imu.translation") report.sigma_translation_m = pe.sigma;
     if (v.name == "T_cam_imu.rotation") report.sigma_rotation_rad = pe.sigma;
     if (v.name == "timeshift_cam_imu") report.sigma_timeshift_s = pe.sigma[0];
@@ -220,8 +237,15 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
     }
     report.camchain.push_back(kc);
   }
-  report.imu.model = "calibrated";
+  report.imu.model = imu_model->KalibrModelName();
   report.imu.imu.noise = dataset.imu.noise;
+  const ImuIntrinsics x = imu_model->Intrinsics();
+  report.imu.accel_M = x.M_a;
+  report.imu.gyro_M = x.M_g;
+  report.imu.C_gyro_i = x.C_gyro_i;
+  report.imu.gyro_A = x.A;
+  report.imu.ry_i = x.r_y;
+  report.imu.rz_i = x.r_z;
   report.total_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   return report;
 }

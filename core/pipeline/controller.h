@@ -18,6 +18,10 @@ struct RunCallbacks {
 // Loads the profile's dataset with its data source plugin.
 Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb);
 
+// Creates the profile's IMU model with its estimated effects; throws naming the profile for an
+// effect the model does not have.
+std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry);
+
 // Calibrates a loaded dataset as the profile says.
 CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
                                    const PluginRegistry& registry, const RunCallbacks& cb);

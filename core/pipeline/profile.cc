@@ -78,14 +78,13 @@ Profile LoadProfile(const std::string& path) {
     if (const YAML::Node e = n["effects"]) {
       if (!e.IsSequence()) VICAL_THROW(Where(doc, e) << ": 'model.effects' must be a list of effect names");
       p.model.time_offset = false;
+      p.model.effects_where = Where(doc, e);
       for (const auto& x : e) {
         const std::string name = ReadString(doc, x, "model.effects");
         if (name == "time-offset") {
           p.model.time_offset = true;
         } else {
-          VICAL_THROW(Where(doc, x) << ": effect '" << name
-                                    << "' is not available in this version (known: time-offset); "
-                                       "IMU intrinsics come with the intrinsic and size-effect models");
+          p.model.imu_effects.push_back(name);  // checked against the IMU model when it is created
         }
       }
     }
@@ -166,6 +165,7 @@ std::string ProfileToYaml(const Profile& p) {
       << p.model.imu_model << YAML::Key << "camera_error" << YAML::Value << p.model.camera_error
       << YAML::Key << "effects" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   if (p.model.time_offset) out << "time-offset";
+  for (const auto& e : p.model.imu_effects) out << e;
   out << YAML::EndSeq << YAML::EndMap;
   const auto& e = p.estimation;
   out << YAML::Key << "estimation" << YAML::Value << YAML::BeginMap;

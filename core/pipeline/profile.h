@@ -24,6 +24,8 @@ struct ModelSection {
   std::string imu_model = "basic";
   std::string camera_error = "corner";
   bool time_offset = true;     // effect "time-offset": estimate timeshift_cam_imu
+  std::vector<std::string> imu_effects;  // further effects, estimated by the IMU model
+  std::string effects_where;   // "file:line" of model.effects, for messages
 };
 
 struct Profile {

@@ -61,7 +61,6 @@ TEST_F(ProfileTest, BadValuesAreNamed) {
   EXPECT_THAT(Error("schema_version: 1\nestimation: {fixed: [gravity]}\n"),
               HasSubstr("unknown variable group 'gravity' in estimation.fixed (valid: T_cam_imu.rotation"));
   EXPECT_THAT(Error("schema_version: 1\nestimation: {pose_spline: {order: 12}}\n"), HasSubstr("pose_spline.order must be in [4, 8]"));
-  EXPECT_THAT(Error("schema_version: 1\nmodel: {effects: [size-effect]}\n"), HasSubstr("effect 'size-effect' is not available"));
   EXPECT_THAT(Error("schema_version: 1\ninit: {T_cam_imu: [[1,0,0,0],[0,2,0,0],[0,0,1,0],[0,0,0,1]]}\n"),
               HasSubstr("is not a rigid transform"));
   EXPECT_THAT(Error("schema_version: 1\nsolver: [1, 2\n"), HasSubstr("YAML syntax error"));

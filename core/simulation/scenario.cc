@@ -22,7 +22,8 @@ Scenario LoadScenario(const std::string& path) {
 
   const YAML::Node imu = Require(doc, root, "imu", "the scenario");
   RejectUnknownKeys(doc, imu, {"rate_hz", "model", "accelerometer_noise_density", "accelerometer_random_walk",
-                               "gyroscope_noise_density", "gyroscope_random_walk", "gyro_bias", "accel_bias"}, "'imu'");
+                               "gyroscope_noise_density", "gyroscope_random_walk", "gyro_bias", "accel_bias",
+                               "intrinsics"}, "'imu'");
   if (imu["rate_hz"]) s.imu_rate_hz = ReadDouble(doc, imu["rate_hz"], "imu.rate_hz");
   if (imu["model"]) s.imu_model = ReadString(doc, imu["model"], "imu.model");
   s.noise.accelerometer_noise_density = ReadDouble(doc, Require(doc, imu, "accelerometer_noise_density", "'imu'"), "accelerometer_noise_density");
@@ -36,6 +37,30 @@ Scenario LoadScenario(const std::string& path) {
   };
   if (imu["gyro_bias"]) s.gyro_bias = vec3(imu["gyro_bias"], "imu.gyro_bias");
   if (imu["accel_bias"]) s.accel_bias = vec3(imu["accel_bias"], "imu.accel_bias");
+  if (const YAML::Node in = imu["intrinsics"]) {
+    RejectUnknownKeys(doc, in, {"accel_M", "gyro_M", "C_gyro_i", "A", "ry_i", "rz_i"}, "'imu.intrinsics'");
+    auto mat3 = [&](const char* key, Eigen::Matrix3d* M) {
+      const YAML::Node n = in[key];
+      if (!n) return;
+      if (!n.IsSequence() || n.size() != 3) VICAL_THROW(Where(doc, n) << ": 'imu.intrinsics." << key << "' must be a 3x3 matrix");
+      for (int r = 0; r < 3; ++r) {
+        const auto row = ReadDoubles(doc, n[r], std::string("imu.intrinsics.") + key, 3);
+        for (int c = 0; c < 3; ++c) (*M)(r, c) = row[c];
+      }
+    };
+    auto& x = s.imu_intrinsics;
+    mat3("accel_M", &x.M_a);
+    mat3("gyro_M", &x.M_g);
+    mat3("C_gyro_i", &x.C_gyro_i);
+    mat3("A", &x.A);
+    if (in["ry_i"]) x.r_y = vec3(in["ry_i"], "imu.intrinsics.ry_i");
+    if (in["rz_i"]) x.r_z = vec3(in["rz_i"], "imu.intrinsics.rz_i");
+    for (const Eigen::Matrix3d* M : {&x.M_a, &x.M_g})
+      if (M->topRightCorner<1, 2>().norm() + std::abs((*M)(1, 2)) > 0)
+        VICAL_THROW(Where(doc, in) << ": accel_M and gyro_M are lower triangular (zeros above the diagonal)");
+    if ((x.C_gyro_i.transpose() * x.C_gyro_i - Eigen::Matrix3d::Identity()).norm() > 1e-6 || x.C_gyro_i.determinant() < 0)
+      VICAL_THROW(Where(doc, in["C_gyro_i"]) << ": 'imu.intrinsics.C_gyro_i' is not a rotation matrix");
+  }
 
   const YAML::Node cam = Require(doc, root, "camera", "the scenario");
   RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",

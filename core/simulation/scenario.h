@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/data/dataset.h"
+#include "core/estimator/models.h"
 #include "core/geometry/pose.h"
 #include "core/io/kalibr_yaml.h"
 
@@ -41,6 +42,7 @@ struct Scenario {
   std::vector<double> timeshifts_cam_imu_s = {0.0};  // trial i uses entry i mod size
   Eigen::Vector3d gravity_target = Eigen::Vector3d(0, 9.80655, 0);
   std::string imu_model = "basic";
+  ImuIntrinsics imu_intrinsics;  // true intrinsics (ideal by default)
   TrajectoryOptions trajectory;
   uint64_t seed = 1;  // noise seed of trial 0
 };

@@ -117,6 +117,7 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
   d.target = registry.CreateTarget(sc.target);
   CameraModelPtr camera = registry.CreateCameraModel(sc.camera);
   auto imu_model = registry.CreateImuModel(sc.imu_model);
+  imu_model->SetIntrinsics(sc.imu_intrinsics);
 
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (int i = 0; i < d.target->num_points(); ++i) centre += d.target->Point(i);
@@ -199,6 +200,7 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
   tr.timeshift_cam_imu_s = shift;
   tr.gravity_target = sc.gravity_target;
   tr.imu_model = sc.imu_model;
+  tr.imu_intrinsics = sc.imu_intrinsics;
   tr.mean_gyro_bias /= n_imu;
   tr.mean_accel_bias /= n_imu;
   tr.mean_angular_rate_deg_s = rate_sum / n_imu * 180 / M_PI;
@@ -218,6 +220,19 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
   w.Key("T_cam_imu").Value(Eigen::MatrixXd(t.T_cam_imu.Matrix()));
   w.Key("timeshift_cam_imu").Value(t.timeshift_cam_imu_s);
   w.Key("gravity_target").Value(Eigen::MatrixXd(t.gravity_target));
+  w.Key("imu").BeginObject();
+  w.Key("accelerometers").BeginObject();
+  w.Key("M").Value(Eigen::MatrixXd(t.imu_intrinsics.M_a));
+  w.Key("rx_i").Value(Eigen::MatrixXd(Eigen::Vector3d::Zero()));
+  w.Key("ry_i").Value(Eigen::MatrixXd(t.imu_intrinsics.r_y));
+  w.Key("rz_i").Value(Eigen::MatrixXd(t.imu_intrinsics.r_z));
+  w.EndObject();
+  w.Key("gyroscopes").BeginObject();
+  w.Key("M").Value(Eigen::MatrixXd(t.imu_intrinsics.M_g));
+  w.Key("A").Value(Eigen::MatrixXd(t.imu_intrinsics.A));
+  w.Key("C_gyro_i").Value(Eigen::MatrixXd(t.imu_intrinsics.C_gyro_i));
+  w.EndObject();
+  w.EndObject();
   w.Key("mean_gyro_bias").Value(Eigen::MatrixXd(t.mean_gyro_bias));
   w.Key("mean_accel_bias").Value(Eigen::MatrixXd(t.mean_accel_bias));
   w.Key("mean_angular_rate_deg_s").Value(t.mean_angular_rate_deg_s);

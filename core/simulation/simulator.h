@@ -70,6 +70,7 @@ struct SimulationTruth {
   double timeshift_cam_imu_s = 0;
   Eigen::Vector3d gravity_target = Eigen::Vector3d::Zero();
   std::string imu_model;
+  ImuIntrinsics imu_intrinsics;
   Eigen::Vector3d mean_gyro_bias = Eigen::Vector3d::Zero(), mean_accel_bias = Eigen::Vector3d::Zero();
   double mean_angular_rate_deg_s = 0, mean_acceleration_m_s2 = 0;
   int frames = 0, frames_with_target = 0, corners = 0, imu_samples = 0;

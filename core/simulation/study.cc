@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "core/estimator/imu_intrinsics.h"
 #include "core/geometry/so3.h"
 #include "core/io/json_writer.h"
 
@@ -31,6 +32,34 @@ void CompareToTruth(const CalibrationReport& r, const SimulationTruth& t, std::v
   }
   errors->push_back(r.timeshift_cam_imu_s - t.timeshift_cam_imu_s);
   sigmas->push_back(r.sigma_timeshift_s);
+}
+
+void CompareImuIntrinsics(const CalibrationReport& r, const SimulationTruth& t, std::vector<std::string>* names,
+                          std::vector<double>* errors, std::vector<double>* sigmas) {
+  names->clear();
+  errors->clear();
+  sigmas->clear();
+  const ImuIntrinsics& x = t.imu_intrinsics;
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> A = x.A;
+  for (const ParameterEstimate& p : r.parameters) {
+    Eigen::VectorXd e;
+    if (p.name == "imu.accel_M") e = p.value - LowerTriangularParameters(x.M_a);
+    else if (p.name == "imu.gyro_M") e = p.value - LowerTriangularParameters(x.M_g);
+    else if (p.name == "imu.A") e = p.value - Eigen::Map<const Eigen::VectorXd>(A.data(), 9);
+    else if (p.name == "imu.ry_i") e = p.value - x.r_y;
+    else if (p.name == "imu.rz_i") e = p.value - x.r_z;
+    else if (p.name == "imu.C_gyro_i") {
+      const Eigen::Quaterniond q(p.value[3], p.value[0], p.value[1], p.value[2]);
+      e = LogSO3(q.normalized().toRotationMatrix() * x.C_gyro_i.transpose());
+    } else {
+      continue;
+    }
+    for (int i = 0; i < e.size(); ++i) {
+      names->push_back(p.name + "[" + std::to_string(i) + "]");
+      errors->push_back(e[i]);
+      sigmas->push_back(p.sigma[i]);
+    }
+  }
 }
 
 StudyResult RunStudy(const Scenario& sc, const Profile& profile, const PluginRegistry& registry, int trials,

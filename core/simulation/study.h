@@ -41,6 +41,11 @@ const std::vector<std::string>& StudyParameterNames();
 void CompareToTruth(const CalibrationReport& report, const SimulationTruth& truth, std::vector<double>* errors,
                     std::vector<double>* sigmas);
 
+// Errors and sigmas of every estimated IMU intrinsic against the truth, one entry per scalar
+// ("imu.accel_M[3]", "imu.C_gyro_i[0]" (rotation error, left perturbation), ...).
+void CompareImuIntrinsics(const CalibrationReport& report, const SimulationTruth& truth, std::vector<std::string>* names,
+                          std::vector<double>* errors, std::vector<double>* sigmas);
+
 StudyResult RunStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry, int trials,
                      const std::function<void(const TrialResult&)>& on_trial);
 

@@ -5,8 +5,10 @@
 
 #include <cmath>
 #include <fstream>
+#include <random>
 
 #include "core/estimator/calibration_problem.h"
+#include "core/geometry/so3.h"
 #include "core/pipeline/controller.h"
 #include "core/simulation/simulator.h"
 #include "core/simulation/study.h"
@@ -61,18 +63,14 @@ TEST_F(SimulationTest, Paper2013SimulationRecoversExtrinsicsAndTimeOffset) {
 // The simulator and the estimator use the same measurement models: at the true trajectory and
 // calibration, the whitened residuals are the simulated noise, with unit variance. With N
 // components the sample variance has a standard deviation of sqrt(2/N); the bounds allow 5 of
-// those plus the spline's approximation of the sinusoidal trajectory.
-TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoise) {
-  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+// those plus 0.01 for the spline's approximation of the sinusoidal trajectory.
+void ExpectResidualsAtTheTruthArePureNoise(Scenario sc, Profile profile, const PluginRegistry& registry) {
   sc.duration_s = 20;
   sc.noise.gyroscope_random_walk = 1e-12;  // constant biases, known to the test
   sc.noise.accelerometer_random_walk = 1e-12;
   SimulationTruth truth;
-  const Dataset d = Simulate(sc, registry_, 1, &truth);
+  const Dataset d = Simulate(sc, registry, 1, &truth);
 
-  KalibrCamera cam = sc.camera;
-  CameraModelPtr model = registry_.CreateCameraModel(cam);
-  Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
   InitialEstimate init;
   init.T_cam_imu = truth.T_cam_imu;
   init.timeshift_cam_imu_s = truth.timeshift_cam_imu_s;
@@ -90,17 +88,19 @@ TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoise) {
                       truth.T_cam_imu.Inverse();
     init.frame_poses.push_back(fp);
   }
-  auto imu_model = registry_.CreateImuModel("basic");
-  auto cam_error = registry_.CreateCameraError("corner");
+  profile.model.imu_model = sc.imu_model;
+  auto imu_model = CreateImuModel(profile, registry);
+  imu_model->SetIntrinsics(truth.imu_intrinsics);
+  auto cam_error = registry.CreateCameraError("corner");
   CalibrationProblem problem(d, 0, init, profile.estimation, imu_model.get(), cam_error.get());
-  // The pose spline through the true trajectory, sampled densely; the biases at their values.
+  // The pose spline through the true trajectory, sampled densely (keeps the R_ref the factors
+  // were built with; no smoothing: the samples determine every knot); biases at their values.
   std::vector<int64_t> t;
   std::vector<Pose> T;
   for (int64_t tn = problem.pose().rotation.t0_ns(); tn < problem.pose().rotation.end_ns(); tn += 1'000'000) {
     t.push_back(tn);
     T.push_back(traj.T_target_imu(NsToSeconds(tn - t0)));
   }
-  // (keeps the R_ref the factors were built with; no smoothing: the samples determine every knot)
   FitPoseSpline(t, T, problem.mutable_pose(), 1e-12);
   for (int i = 0; i < problem.mutable_accel_bias()->num_knots(); ++i) problem.mutable_accel_bias()->knot_vector(i) = sc.accel_bias;
   // (The gyro bias spline was set to init.gyro_bias by the problem.)
@@ -118,9 +118,59 @@ TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoise) {
   // The profile's corner sigma (0.5 px) equals the scenario's pixel noise.
   for (const auto& [kind, a] : acc) {
     const double var = a.first / a.second;
-    EXPECT_NEAR(var, 1.0, 5 * std::sqrt(2.0 / a.second) + 0.01) << kind << " (" << a.second << " components)";
+    EXPECT_NEAR(var, 1.0, 5 * std::sqrt(2.0 / a.second) + 0.01) << sc.imu_model << " " << kind << " (" << a.second << " components)";
   }
   EXPECT_EQ(acc.size(), 3u);
+}
+
+TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoise) {
+  ExpectResidualsAtTheTruthArePureNoise(LoadScenario(kProfiles + "scenarios/paper-2013.yaml"),
+                                        LoadProfile(kProfiles + "sim-paper-2013.yaml"), registry_);
+}
+
+// The same with the size-effect model and random intrinsics of every group: if the simulator
+// and the factors disagreed on any term, the residuals would not be white noise of unit variance.
+TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoiseWithRandomIntrinsics) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.imu_model = "size-effect";
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  auto& x = sc.imu_intrinsics;
+  x.M_a << 1 + 0.02 * n(rng), 0, 0, 0.003 * n(rng), 1 + 0.02 * n(rng), 0, 0.003 * n(rng), 0.003 * n(rng), 1 + 0.02 * n(rng);
+  x.M_g << 1 + 0.02 * n(rng), 0, 0, 0.003 * n(rng), 1 + 0.02 * n(rng), 0, 0.003 * n(rng), 0.003 * n(rng), 1 + 0.02 * n(rng);
+  x.C_gyro_i = ExpSO3<double>(Eigen::Vector3d(n(rng), n(rng), n(rng)) * 0.005);
+  x.A = Eigen::Matrix3d::NullaryExpr([&] { return 1e-3 * n(rng); });
+  x.r_y = Eigen::Vector3d(n(rng), n(rng), n(rng)) * 0.01;
+  x.r_z = Eigen::Vector3d(n(rng), n(rng), n(rng)) * 0.01;
+  Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  profile.model.imu_effects = {"accel-scale-misalignment", "gyro-scale-misalignment", "gyro-accel-rotation",
+                               "g-sensitivity", "accel-axis-displacement"};
+  ExpectResidualsAtTheTruthArePureNoise(sc, profile, registry_);
+}
+
+// The size-effect model on the multi-sensor device recovers every parameter (extrinsics, time
+// offset and all five intrinsic groups) within 4 of its sigmas.
+TEST_F(SimulationTest, SizeEffectModelRecoversAllIntrinsics) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/nav-grade-multi-sensor.yaml");
+  sc.duration_s = 40;
+  SimulationTruth truth;
+  const Dataset d = Simulate(sc, registry_, 0, &truth);
+  const CalibrationReport r = CalibrateDataset(d, LoadProfile(kProfiles + "sim-size-effect.yaml"), registry_, {});
+  ASSERT_TRUE(r.solver.converged && r.covariance_ok);
+  std::vector<std::string> names = StudyParameterNames();
+  std::vector<double> err, sigma, e2, s2;
+  std::vector<std::string> n2;
+  CompareToTruth(r, truth, &err, &sigma);
+  CompareImuIntrinsics(r, truth, &n2, &e2, &s2);
+  EXPECT_EQ(n2.size(), 6u + 6u + 3u + 9u + 3u + 3u);
+  names.insert(names.end(), n2.begin(), n2.end());
+  err.insert(err.end(), e2.begin(), e2.end());
+  sigma.insert(sigma.end(), s2.begin(), s2.end());
+  for (size_t i = 0; i < err.size(); ++i)
+    EXPECT_LE(std::abs(err[i]), 4 * sigma[i]) << names[i] << " error " << err[i] << " sigma " << sigma[i];
+  // The lever arms are resolved to better than a millimetre.
+  for (const auto& p : r.parameters)
+    if (p.name == "imu.ry_i" || p.name == "imu.rz_i") EXPECT_LT(p.sigma.maxCoeff(), 1e-3) << p.name;
 }
 
 // Weak excitation: barely any rotation leaves the translation of T_cam_imu undetermined; the

@@ -10,6 +10,7 @@
 #include "core/estimator/functors/bias_random_walk_error.h"
 #include "core/estimator/functors/corner_reprojection_error.h"
 #include "core/estimator/functors/gyroscope_error.h"
+#include "core/estimator/functors/intrinsic_imu_errors.h"
 #include "core/estimator/spline_factor.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "tests/support/jacobian_check.h"
@@ -53,6 +54,42 @@ TEST(AccelerometerError, ResidualIsZeroForTheModelledMeasurement) {
   double r[3];
   ASSERT_TRUE(e(phi.data(), a.data(), b.data(), g.data(), r));
   EXPECT_NEAR(Eigen::Map<Eigen::Vector3d>(r).norm(), 0.0, 1e-12);
+}
+
+TEST(IntrinsicAccelerometerError, JacobianMatchesNumeric) {
+  std::mt19937 rng(7);
+  std::unique_ptr<ceres::CostFunction> cost(IntrinsicAccelerometerError::Create({0.1, 9.7, 0.3}, 0.02, kRef));
+  const std::vector<double> M_a = {1.01, 0.98, 1.02, 0.003, -0.002, 0.001};
+  ExpectJacobiansMatchNumeric(*cost, {Random(9, &rng), Random(3, &rng, 2.0), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}, M_a,
+                                      Random(3, &rng, 0.01), Random(3, &rng, 0.01)});
+}
+
+TEST(IntrinsicGyroscopeError, JacobianMatchesNumeric) {
+  std::mt19937 rng(8);
+  std::unique_ptr<ceres::CostFunction> cost(IntrinsicGyroscopeError::Create({0.1, -0.2, 0.3}, 0.01, kRef));
+  const std::vector<double> M_g = {0.99, 1.01, 1.0, -0.004, 0.002, 0.001};
+  ExpectJacobiansMatchNumeric(*cost, {Random(6, &rng), Random(3, &rng, 2.0), Random(3, &rng, 0.01), {0.1, 9.8, 0.2}, M_g,
+                                      Quaternion(0.01, {1, -1, 2}), Random(9, &rng, 1e-3)});
+}
+
+TEST(IntrinsicImuModel, IdealIntrinsicsReduceToTheBasicModel) {
+  // With identity scales, no misalignment, C = I, A = 0 and no lever arms the intrinsic model
+  // predicts what the basic model predicts.
+  const Eigen::Vector3d phi(0.1, -0.2, 0.3), phid(0.5, 0.1, -0.4), phidd(1.0, -2.0, 0.5), a(0.3, -0.2, 0.4),
+      g(0, 9.81, 0), bg(0.01, 0, -0.01), ba(0.05, 0.02, -0.03);
+  const auto k = ComputeImuFrameKinematics<double>(kRef, phi, phid, phidd, a, g);
+  const double ideal_M[6] = {1, 1, 1, 0, 0, 0}, q[4] = {0, 0, 0, 1}, A[9] = {0};
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  EXPECT_LE((PredictAccelerometer<double>(k, ideal_M, zero, zero, ba) -
+             ((kRef * ExpSO3<double>(phi)).transpose() * (a - g) + ba)).norm(), 1e-12);
+  EXPECT_LE((PredictGyroscope<double>(k, ideal_M, q, A, bg) - (BodyAngularVelocity<double>(phi, phid) + bg)).norm(), 1e-12);
+  // A lever arm adds the Euler and centripetal terms on its own axis only.
+  const Eigen::Vector3d r_y(0.01, 0.0, 0.0);
+  const Eigen::Vector3d d = PredictAccelerometer<double>(k, ideal_M, r_y, zero, ba) - PredictAccelerometer<double>(k, ideal_M, zero, zero, ba);
+  const Eigen::Vector3d expected = k.omega_dot.cross(r_y) + k.omega.cross(k.omega.cross(r_y));
+  EXPECT_NEAR(d.x(), 0.0, 1e-15);
+  EXPECT_NEAR(d.y(), expected.y(), 1e-15);
+  EXPECT_NEAR(d.z(), 0.0, 1e-15);
 }
 
 class CornerErrorTest : public ::testing::TestWithParam<std::string> {};
