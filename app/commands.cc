@@ -4,9 +4,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 
 #include "app/progress_printer.h"
+#include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/plugin_abi.h"
 #include "core/simulation/study.h"
@@ -156,6 +159,43 @@ int CmdStudy(const std::vector<std::string>& argv) {
     std::printf("study written to %s\n", path.c_str());
   }
   return r.failures == 0 ? 0 : 1;
+}
+
+int CmdCompare(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--models", "--plugin-path"}, {"--quiet"}, "compare");
+  if (!a.Has("--out")) VICAL_THROW("compare needs --out DIR");
+  Profile profile;
+  if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
+  if (a.Has("--data")) profile.data.path = a.Get("--data");
+  std::vector<std::string> plugin_path = profile.plugin_path;
+  if (a.Has("--plugin-path")) plugin_path.push_back(a.Get("--plugin-path"));
+  PluginRegistry registry;
+  SetUpRegistry(&registry, plugin_path);
+  std::vector<std::string> models;
+  {
+    std::stringstream ss(a.Get("--models", "basic,intrinsic,size-effect"));
+    std::string m;
+    while (std::getline(ss, m, ','))
+      if (!m.empty()) {
+        registry.CreateImuModel(m);  // unknown names fail here, before any work
+        models.push_back(m);
+      }
+  }
+  ProgressPrinter printer(a.Has("--quiet"));
+  RunCallbacks cb;
+  cb.progress = [&](const ProgressEvent& e) { printer(e); };
+  cb.warn = [&](const std::string& w) { printer.Warn(w); };
+  const Dataset dataset = LoadDataset(profile, registry, cb);
+  const ModelComparison c = CompareModels(dataset, profile, models, registry, cb);
+  const std::filesystem::path out(a.Get("--out"));
+  std::filesystem::create_directories(out);
+  WriteComparisonJson(c, (out / "comparison.json").string());
+  const std::string table = FormatComparisonTable(c);
+  std::ofstream((out / "comparison.txt").string()) << table;
+  for (const auto& row : c.rows) WriteCalibrationOutputs(row.report, (out / row.imu_model).string());
+  std::printf("%s\ncomparison written to %s (comparison.json, comparison.txt, one results folder per model)\n",
+              table.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
+  return 0;
 }
 
 }  // namespace vical

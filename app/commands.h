@@ -19,6 +19,7 @@ Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::stri
 int CmdCalibrate(const std::vector<std::string>& args);
 int CmdSimulate(const std::vector<std::string>& args);
 int CmdStudy(const std::vector<std::string>& args);
+int CmdCompare(const std::vector<std::string>& args);
 int CmdPlugins(const std::vector<std::string>& args);
 int CmdProfile(const std::vector<std::string>& args);
 

@@ -2,6 +2,7 @@
 //   calibrate  --data D --out O [--profile P]    calibrate a dataset folder
 //   simulate   --scenario S --out D [--seed N]   write a simulated dataset with truth.json
 //   study      --scenario S --trials N [--out O] Monte Carlo study of the estimator
+//   compare    --data D --out O --models a,b,c    the same data through several IMU models
 //   plugins                                      list registered plugins
 //   profile check P                              validate a profile and print effective values
 #include <cstdio>
@@ -21,7 +22,8 @@ void Usage() {
                "commands:\n"
                "  calibrate --data DIR --out DIR [--profile FILE] [--quiet]\n"
                "  simulate  --scenario FILE --out DIR [--seed N]\n"
-               "  study     --scenario FILE --trials N [--out DIR] [--profile FILE] [--seed N]\n"
+               "  study     --scenario FILE --trials N [--out DIR] [--profile FILE]\n"
+               "  compare   --data DIR --out DIR [--models basic,intrinsic,size-effect] [--profile FILE]\n"
                "  plugins   [--plugin-path DIRS]\n"
                "  profile check FILE\n");
 }
@@ -39,6 +41,7 @@ int main(int argc, char** argv) {
     if (cmd == "calibrate") return vical::CmdCalibrate(args);
     if (cmd == "simulate") return vical::CmdSimulate(args);
     if (cmd == "study") return vical::CmdStudy(args);
+    if (cmd == "compare") return vical::CmdCompare(args);
     if (cmd == "plugins") return vical::CmdPlugins(args);
     if (cmd == "profile") return vical::CmdProfile(args);
     if (cmd == "--help" || cmd == "-h" || cmd == "help") {

@@ -1,0 +1,121 @@
+#include "core/pipeline/compare.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "core/io/json_writer.h"
+
+namespace vical {
+
+ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,
+                              const PluginRegistry& registry, const RunCallbacks& cb) {
+  ModelComparison out;
+  for (const std::string& m : models) {
+    Profile p = profile;
+    p.model.imu_model = m;
+    p.model.imu_effects = registry.CreateImuModel(m)->effects();
+    if (cb.progress) cb.progress({"compare", 0.0, "model " + m});
+    ModelComparisonRow row;
+    row.imu_model = m;
+    row.report = CalibrateDataset(dataset, p, registry, cb);
+    row.num_parameters = row.report.solver.num_parameters;
+    for (const auto& [kind, st] : row.report.residuals)
+      row.num_measurements += static_cast<long>(st.count) * (kind == "reprojection" ? 2 : 3);
+    const double two_cost = 2.0 * row.report.solver.final_cost;
+    row.aic = two_cost + 2.0 * row.num_parameters;
+    row.bic = two_cost + row.num_parameters * std::log(static_cast<double>(row.num_measurements));
+    out.rows.push_back(std::move(row));
+  }
+  return out;
+}
+
+namespace {
+double Rms(const CalibrationReport& r, const char* kind) {
+  const auto it = r.residuals.find(kind);
+  return it == r.residuals.end() ? NAN : it->second.rms;
+}
+}  // namespace
+
+std::string FormatComparisonTable(const ModelComparison& c) {
+  std::ostringstream os;
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%-12s %12s %9s %10s %10s %7s %14s %14s %22s %18s %9s\n", "model", "final cost",
+                "reproj px", "gyro rad/s", "acc m/s^2", "params", "AIC", "BIC", "sigma t [mm]", "sigma rot [deg]",
+                "sigma d [ms]");
+  os << buf;
+  for (const auto& row : c.rows) {
+    const auto& r = row.report;
+    std::snprintf(buf, sizeof buf,
+                  "%-12s %12.1f %9.4f %10.6f %10.6f %7d %14.1f %14.1f %6.3f %6.3f %6.3f   %5.4f %5.4f %5.4f %9.5f\n",
+                  row.imu_model.c_str(), r.solver.final_cost, Rms(r, "reprojection"), Rms(r, "gyroscope"),
+                  Rms(r, "accelerometer"), row.num_parameters, row.aic, row.bic, r.sigma_translation_m.x() * 1e3,
+                  r.sigma_translation_m.y() * 1e3, r.sigma_translation_m.z() * 1e3,
+                  r.sigma_rotation_rad.x() * 180 / M_PI, r.sigma_rotation_rad.y() * 180 / M_PI,
+                  r.sigma_rotation_rad.z() * 180 / M_PI, r.sigma_timeshift_s * 1e3);
+    os << buf;
+  }
+  os << "\nestimated intrinsics (value +- sigma):\n";
+  for (const auto& row : c.rows) {
+    for (const auto& p : row.report.parameters) {
+      if (p.name.rfind("imu.", 0) != 0) continue;
+      os << "  " << row.imu_model << " " << p.name << ":";
+      for (int i = 0; i < p.value.size(); ++i) {
+        std::snprintf(buf, sizeof buf, " %.6g", p.value[i]);
+        os << buf;
+      }
+      os << "  +-";
+      for (int i = 0; i < p.sigma.size(); ++i) {
+        std::snprintf(buf, sizeof buf, " %.2g", p.sigma[i]);
+        os << buf;
+      }
+      os << "\n";
+    }
+  }
+  return os.str();
+}
+
+void WriteComparisonJson(const ModelComparison& c, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("models").BeginArray();
+  for (const auto& row : c.rows) {
+    const auto& r = row.report;
+    w.BeginObject();
+    w.Key("imu_model").Value(row.imu_model);
+    w.Key("effects").Value(r.effects);
+    w.Key("final_cost").Value(r.solver.final_cost);
+    w.Key("converged").Value(r.solver.converged);
+    w.Key("residual_rms").BeginObject();
+    w.Key("reprojection_px").Value(Rms(r, "reprojection"));
+    w.Key("gyro_rad_s").Value(Rms(r, "gyroscope"));
+    w.Key("accel_m_s2").Value(Rms(r, "accelerometer"));
+    w.EndObject();
+    w.Key("num_parameters").Value(row.num_parameters);
+    w.Key("num_measurements").Value(static_cast<long long>(row.num_measurements));
+    w.Key("aic").Value(row.aic);
+    w.Key("bic").Value(row.bic);
+    w.Key("T_cam_imu").Value(Eigen::MatrixXd(r.T_cam_imu.Matrix()));
+    w.Key("timeshift_cam_imu").Value(r.timeshift_cam_imu_s);
+    w.Key("sigma").BeginObject();
+    w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(r.sigma_translation_m));
+    w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(r.sigma_rotation_rad));
+    w.Key("timeshift_cam_imu_s").Value(r.sigma_timeshift_s);
+    w.EndObject();
+    w.Key("parameters").BeginArray();
+    for (const auto& p : r.parameters) {
+      w.BeginObject();
+      w.Key("name").Value(p.name);
+      w.Key("value").Value(Eigen::MatrixXd(p.value));
+      w.Key("sigma").Value(Eigen::MatrixXd(p.sigma));
+      w.EndObject();
+    }
+    w.EndArray();
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  w.WriteFile(path);
+}
+
+}  // namespace vical

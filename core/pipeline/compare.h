@@ -1,0 +1,33 @@
+#pragma once
+// Model comparison (the shape of the 2017 paper's Table IV): the same data calibrated with
+// several IMU models, each with all of its effects estimated, side by side with the final cost,
+// residual RMS per sensor, the number of estimated parameters, AIC and BIC, the extrinsic and
+// time-offset sigmas and the estimated intrinsics.
+#include <string>
+#include <vector>
+
+#include "core/pipeline/controller.h"
+
+namespace vical {
+
+struct ModelComparisonRow {
+  std::string imu_model;
+  CalibrationReport report;
+  int num_parameters = 0;        // estimated parameters (tangent dimensions), splines included
+  long num_measurements = 0;     // scalar residual components of the measurements
+  double aic = 0, bic = 0;       // 2 cost + 2 k,  2 cost + k ln n  (cost = 1/2 sum of whitened squares)
+};
+
+struct ModelComparison {
+  std::vector<ModelComparisonRow> rows;
+};
+
+// Calibrates `dataset` once per model; each run uses `profile` with the model replaced and every
+// effect of that model estimated (plus the profile's time-offset setting).
+ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,
+                              const PluginRegistry& registry, const RunCallbacks& callbacks);
+
+std::string FormatComparisonTable(const ModelComparison& comparison);
+void WriteComparisonJson(const ModelComparison& comparison, const std::string& path);
+
+}  // namespace vical
