@@ -122,7 +122,7 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
                       ceres::SparseLinearAlgebraLibraryTypeToString(s.sparse_linear_algebra_library_type) + ")";
   out.evaluator_s = s.residual_evaluation_time_in_seconds + s.jacobian_evaluation_time_in_seconds;
   out.linear_solver_s = s.linear_solver_time_in_seconds;
-  out.num_parameters = s.num_effective_parameters;
+  out.num_parameters = s.num_effective_parameters_reduced;  // estimated: constant blocks excluded
   out.num_residuals = s.num_residuals;
   if (s.termination_type == ceres::FAILURE) VICAL_THROW("optimisation failed: " << s.message);
   return out;

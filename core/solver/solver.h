@@ -34,7 +34,8 @@ struct SolverSummary {
   std::string message;
   std::string linear_solver;   // e.g. "SPARSE_NORMAL_CHOLESKY (SUITE_SPARSE)"
   double wall_s = 0, evaluator_s = 0, linear_solver_s = 0;
-  int num_parameters = 0, num_residuals = 0;
+  int num_parameters = 0;  // estimated parameters (tangent dimensions of the free blocks)
+  int num_residuals = 0;   // rows Ceres sees (compressed factors count C+1)
 };
 
 SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,

@@ -9,6 +9,7 @@
 
 #include "core/estimator/calibration_problem.h"
 #include "core/geometry/so3.h"
+#include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/simulation/simulator.h"
 #include "core/simulation/study.h"
@@ -171,6 +172,23 @@ TEST_F(SimulationTest, SizeEffectModelRecoversAllIntrinsics) {
   // The lever arms are resolved to better than a millimetre.
   for (const auto& p : r.parameters)
     if (p.name == "imu.ry_i" || p.name == "imu.rz_i") EXPECT_LT(p.sigma.maxCoeff(), 1e-3) << p.name;
+}
+
+// The comparison runs nested models: each adds parameters and cannot end at a higher cost.
+TEST_F(SimulationTest, CompareNestedModels) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/nav-grade-multi-sensor.yaml");
+  sc.duration_s = 15;
+  const Dataset d = Simulate(sc, registry_, 1, nullptr);
+  const ModelComparison c =
+      CompareModels(d, LoadProfile(kProfiles + "sim-paper-2013.yaml"), {"basic", "intrinsic", "size-effect"}, registry_, {});
+  ASSERT_EQ(c.rows.size(), 3u);
+  EXPECT_EQ(c.rows[1].num_parameters - c.rows[0].num_parameters, 6 + 6 + 3 + 9);
+  EXPECT_EQ(c.rows[2].num_parameters - c.rows[1].num_parameters, 6);
+  for (size_t i = 1; i < 3; ++i)
+    EXPECT_LE(c.rows[i].report.solver.final_cost, c.rows[i - 1].report.solver.final_cost * (1 + 1e-6)) << c.rows[i].imu_model;
+  // This device has 1 cm lever arms: modelling them is worth its 6 parameters by BIC.
+  EXPECT_LT(c.rows[2].bic, c.rows[1].bic);
+  EXPECT_NE(FormatComparisonTable(c).find("size-effect"), std::string::npos);
 }
 
 // Weak excitation: barely any rotation leaves the translation of T_cam_imu undetermined; the
