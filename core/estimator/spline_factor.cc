@@ -119,6 +119,21 @@ std::vector<const double*> SplineFactor::InnerParameters(double const* const* pa
   return p;
 }
 
+namespace {
+// Per-thread buffers for Evaluate (Ceres evaluates residual blocks from several threads); their
+// capacity is kept from call to call, so the hot path does not allocate.
+struct Scratch {
+  std::vector<std::vector<double>> states, rates, weights, blocks_in;
+  std::vector<int> local_segment, col_of;
+  std::vector<double> r_in, J_in;
+  std::vector<double*> inner_jacs;
+};
+Scratch& ThreadScratch() {
+  thread_local Scratch s;
+  return s;
+}
+}  // namespace
+
 bool SplineFactor::EvaluateRaw(double const* const* parameters, double* residuals) const {
   std::vector<std::vector<double>> states, rates, weights;
   std::vector<int> local;
@@ -128,8 +143,11 @@ bool SplineFactor::EvaluateRaw(double const* const* parameters, double* residual
 }
 
 bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
-  std::vector<std::vector<double>> states, rates, weights;
-  std::vector<int> local_segment;
+  Scratch& sc = ThreadScratch();
+  auto& states = sc.states;
+  auto& rates = sc.rates;
+  auto& weights = sc.weights;
+  auto& local_segment = sc.local_segment;
   if (!EvaluateStates(parameters, &states, &rates, &weights, &local_segment)) return false;
   const auto inner_params = InnerParameters(parameters, states);
   const size_t n_terms = terms_.size();
@@ -137,11 +155,10 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
   const int R = num_residuals();
 
   if (!jacobians && !compressed_) return inner_->Evaluate(inner_params.data(), residuals, nullptr);
-  std::vector<double> r_in_storage;
   double* r_in = residuals;
   if (compressed_) {
-    r_in_storage.resize(R_in);
-    r_in = r_in_storage.data();
+    sc.r_in.resize(R_in);
+    r_in = sc.r_in.data();
   }
   if (!jacobians) {
     // Only the cost is needed: any vector with the norm of the inner residual will do.
@@ -152,24 +169,30 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
   }
 
   // Inner Jacobian [J_states J_static], R_in x inner_cols_, row-major, block by block.
-  RowMajorMatrix J_in(R_in, inner_cols_);
-  std::vector<RowMajorMatrix> blocks_in(inner_params.size());
-  std::vector<double*> inner_jacs(inner_params.size());
-  for (size_t b = 0; b < inner_params.size(); ++b) {
-    blocks_in[b].resize(R_in, inner_->parameter_block_sizes()[b]);
+  const auto& sizes = inner_->parameter_block_sizes();
+  const size_t nb = inner_params.size();
+  auto& blocks_in = sc.blocks_in;
+  auto& inner_jacs = sc.inner_jacs;
+  auto& col_of = sc.col_of;
+  blocks_in.resize(nb);
+  inner_jacs.resize(nb);
+  col_of.resize(nb);
+  for (size_t b = 0; b < nb; ++b) {
+    blocks_in[b].resize(static_cast<size_t>(R_in) * sizes[b]);
     inner_jacs[b] = blocks_in[b].data();
   }
   if (!inner_->Evaluate(inner_params.data(), r_in, inner_jacs.data())) return false;
+  sc.J_in.resize(static_cast<size_t>(R_in) * inner_cols_);
+  Eigen::Map<RowMajorMatrix> J_in(sc.J_in.data(), R_in, inner_cols_);
   int col = 0;
-  std::vector<int> col_of(inner_params.size());
-  for (size_t b = 0; b < inner_params.size(); ++b) {
+  for (size_t b = 0; b < nb; ++b) {
     col_of[b] = col;
-    J_in.middleCols(col, blocks_in[b].cols()) = blocks_in[b];
-    col += static_cast<int>(blocks_in[b].cols());
+    J_in.middleCols(col, sizes[b]) = Eigen::Map<const RowMajorMatrix>(blocks_in[b].data(), R_in, sizes[b]);
+    col += sizes[b];
   }
 
   // J: the rows Ceres sees (compressed or not) with respect to the inner columns.
-  RowMajorMatrix J;
+  RowMajorMatrix J_compressed;
   if (compressed_) {
     const Eigen::Map<const Eigen::VectorXd> r(r_in, R_in);
     Eigen::HouseholderQR<Eigen::MatrixXd> qr(J_in);
@@ -179,11 +202,10 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
     Eigen::Map<Eigen::VectorXd> out(residuals, R);
     out.head(C) = qtr.head(C);
     out[C] = std::sqrt(std::max(0.0, r.squaredNorm() - qtr.head(C).squaredNorm()));
-    J = RowMajorMatrix::Zero(R, C);
-    J.topRows(C) = qr.matrixQR().topRows(C).triangularView<Eigen::Upper>();
-  } else {
-    J = std::move(J_in);
+    J_compressed = RowMajorMatrix::Zero(R, C);
+    J_compressed.topRows(C) = qr.matrixQR().topRows(C).triangularView<Eigen::Upper>();
   }
+  const Eigen::Map<const RowMajorMatrix> J(compressed_ ? J_compressed.data() : sc.J_in.data(), R, inner_cols_);
 
   const bool need_offset = offset_block_ >= 0 && jacobians[offset_block_];
   if (need_offset) std::fill(jacobians[offset_block_], jacobians[offset_block_] + R, 0.0);
@@ -211,7 +233,7 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
     double* out = jacobians[first_static_block_ + i];
     if (!out) continue;
     const size_t b = n_terms + i;
-    Eigen::Map<RowMajorMatrix>(out, R, blocks_in[b].cols()) = J.middleCols(col_of[b], blocks_in[b].cols());
+    Eigen::Map<RowMajorMatrix>(out, R, sizes[b]) = J.middleCols(col_of[b], sizes[b]);
   }
   return true;
 }
