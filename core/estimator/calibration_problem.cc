@@ -60,8 +60,7 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   graph_.config().fixed_groups = options.fixed_groups;
   if (!options.estimate_timeshift) graph_.config().fixed_groups.insert("timeshift_cam_imu");
 
-  graph_.AddSplineVariables("pose_spline.rotation", &pose_.rotation);
-  graph_.AddSplineVariables("pose_spline.translation", &pose_.translation);
+  graph_.AddSplineVariables("pose_spline", &pose_.spline);
   graph_.AddSplineVariables("gyro_bias", &gyro_bias_);
   graph_.AddSplineVariables("accel_bias", &accel_bias_);
 
@@ -100,7 +99,7 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   used_imu.name = dataset.imu.name;
   used_imu.noise = dataset.imu.noise;
   for (const auto& s : imu)
-    if (s.t_ns >= pose_.rotation.t0_ns() && s.t_ns < pose_.rotation.end_ns()) used_imu.samples.push_back(s);
+    if (s.t_ns >= pose_.spline.t0_ns() && s.t_ns < pose_.spline.end_ns()) used_imu.samples.push_back(s);
   imu_samples_used_ = static_cast<int>(used_imu.samples.size());
   imu_model->AddFactors(used_imu, vars_, &graph_);
 

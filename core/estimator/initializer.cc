@@ -97,8 +97,10 @@ void FitPoseSpline(const std::vector<int64_t>& t_imu_ns, const std::vector<Pose>
     R.push_back(T_target_imu[k].R);
     p.col(k) = T_target_imu[k].t;
   }
-  FitSpline(t_imu_ns, ContinuousRotationVectors(pose->R_ref, R), smoothing, &pose->rotation);
-  FitSpline(t_imu_ns, p, smoothing, &pose->translation);
+  Eigen::MatrixXd values(6, T_target_imu.size());
+  values.topRows(3) = ContinuousRotationVectors(pose->R_ref, R);
+  values.bottomRows(3) = p;
+  FitSpline(t_imu_ns, values, smoothing, &pose->spline);
 }
 
 InitialEstimate Initialize(const Dataset& dataset, int camera_index,
@@ -159,7 +161,7 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
     return gap <= 5 * frame_dt_ns / 2;
   };
   auto cam_omega = [&](int64_t t_cam_ns) {
-    return cam_spline.omega_imu(cam_spline.rotation.RelativeSeconds(t_cam_ns));
+    return cam_spline.omega_imu(cam_spline.RelativeSeconds(t_cam_ns));
   };
 
   // 3. Time offset: normalised cross-correlation of |omega| over lags of whole IMU samples.
@@ -267,7 +269,7 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
   Eigen::Vector3d mean_f = Eigen::Vector3d::Zero();
   for (size_t k : used) {
     const Eigen::Matrix3d R_target_cam =
-        cam_spline.T_target_imu(cam_spline.rotation.RelativeSeconds(imu[k].t_ns - shift_ns)).R;
+        cam_spline.T_target_imu(cam_spline.RelativeSeconds(imu[k].t_ns - shift_ns)).R;
     mean_f += R_target_cam * est.T_cam_imu.R * imu[k].accel;
   }
   mean_f /= static_cast<double>(used.size());

@@ -98,7 +98,7 @@ void ExpectResidualsAtTheTruthArePureNoise(Scenario sc, Profile profile, const P
   // were built with; no smoothing: the samples determine every knot); biases at their values.
   std::vector<int64_t> t;
   std::vector<Pose> T;
-  for (int64_t tn = problem.pose().rotation.t0_ns(); tn < problem.pose().rotation.end_ns(); tn += 1'000'000) {
+  for (int64_t tn = problem.pose().spline.t0_ns(); tn < problem.pose().spline.end_ns(); tn += 1'000'000) {
     t.push_back(tn);
     T.push_back(traj.T_target_imu(NsToSeconds(tn - t0)));
   }

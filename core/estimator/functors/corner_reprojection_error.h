@@ -4,7 +4,7 @@
 // with T_target_imu(t) = (R_ref Exp(phi(t)), p(t)). One residual block per image keeps the pose
 // evaluation shared by all its corners. The camera model is any CameraModel (projection and its
 // 2x3 Jacobian); the pose chain is templated on the scalar.
-// Inner cost for SplineFactor: blocks [phi] (3), [p] (3) (both shifted by the time offset),
+// Inner cost for SplineFactor: blocks pose state {0} = [phi, p] (6, shifted by the time offset),
 // q_cam_imu (4, Eigen x,y,z,w), t_cam_imu (3); 2 residuals per corner.
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/jet.h>
@@ -61,11 +61,10 @@ struct CornerReprojectionError {
         inv_sigma(1.0 / sigma_px), R_ref(R_ref) {}
 
   template <typename T>
-  bool operator()(const T* phi, const T* p, const T* q_cam_imu, const T* t_cam_imu,
-                  T* residual) const {
+  bool operator()(const T* pose, const T* q_cam_imu, const T* t_cam_imu, T* residual) const {
     Mat3<T> R;
     Vec3<T> t;
-    CamFromTarget<T>(R_ref, phi, p, q_cam_imu, t_cam_imu, &R, &t);
+    CamFromTarget<T>(R_ref, pose, pose + 3, q_cam_imu, t_cam_imu, &R, &t);
     for (size_t m = 0; m < p_target.size(); ++m) {
       const Vec3<T> p_cam = R * p_target[m].cast<T>() + t;
       T proj[2];
@@ -80,7 +79,7 @@ struct CornerReprojectionError {
                                      std::vector<Eigen::Vector2d> uv, double sigma_px,
                                      const Eigen::Matrix3d& R_ref) {
     const int n = static_cast<int>(p_target.size());
-    return new ceres::AutoDiffCostFunction<CornerReprojectionError, ceres::DYNAMIC, 3, 3, 4, 3>(
+    return new ceres::AutoDiffCostFunction<CornerReprojectionError, ceres::DYNAMIC, 6, 4, 3>(
         new CornerReprojectionError(std::move(camera), std::move(p_target), std::move(uv),
                                     sigma_px, R_ref),
         2 * n);

@@ -37,22 +37,23 @@ const Eigen::Matrix3d kRef = Eigen::AngleAxisd(2.5, Eigen::Vector3d(0.2, 1, -0.3
 TEST(GyroscopeError, JacobianMatchesNumeric) {
   std::mt19937 rng(1);
   std::unique_ptr<ceres::CostFunction> cost(GyroscopeError::Create({0.1, -0.2, 0.3}, 0.01));
-  ExpectJacobiansMatchNumeric(*cost, {Random(6, &rng), Random(3, &rng, 0.01)});
-  ExpectJacobiansMatchNumeric(*cost, {{1e-8, 2e-8, -1e-8, 0.5, 0.1, -0.3}, Random(3, &rng, 0.01)});
+  ExpectJacobiansMatchNumeric(*cost, {Random(12, &rng), Random(3, &rng, 0.01)});
+  ExpectJacobiansMatchNumeric(*cost, {{1e-8, 2e-8, -1e-8, 0.1, 0.2, 0.3, 0.5, 0.1, -0.3, 0, 0, 0}, Random(3, &rng, 0.01)});
 }
 
 TEST(AccelerometerError, JacobianMatchesNumeric) {
   std::mt19937 rng(2);
   std::unique_ptr<ceres::CostFunction> cost(AccelerometerError::Create({0.1, 9.7, 0.3}, 0.02, kRef));
-  ExpectJacobiansMatchNumeric(*cost, {Random(3, &rng), Random(3, &rng, 2.0), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}});
+  ExpectJacobiansMatchNumeric(*cost, {Random(12, &rng), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}});
 }
 
 TEST(AccelerometerError, ResidualIsZeroForTheModelledMeasurement) {
   const Eigen::Vector3d phi(0.1, 0.2, -0.3), a(0.5, -0.2, 0.1), b(0.01, 0.02, 0.03), g(0, 9.81, 0);
   const Eigen::Vector3d f = (kRef * ExpSO3<double>(phi)).transpose() * (a - g) + b;
   AccelerometerError e(f, 0.02, kRef);
+  double pose[12] = {phi.x(), phi.y(), phi.z(), 0, 0, 0, 0, 0, 0, a.x(), a.y(), a.z()};
   double r[3];
-  ASSERT_TRUE(e(phi.data(), a.data(), b.data(), g.data(), r));
+  ASSERT_TRUE(e(pose, b.data(), g.data(), r));
   EXPECT_NEAR(Eigen::Map<Eigen::Vector3d>(r).norm(), 0.0, 1e-12);
 }
 
@@ -60,7 +61,7 @@ TEST(IntrinsicAccelerometerError, JacobianMatchesNumeric) {
   std::mt19937 rng(7);
   std::unique_ptr<ceres::CostFunction> cost(IntrinsicAccelerometerError::Create({0.1, 9.7, 0.3}, 0.02, kRef));
   const std::vector<double> M_a = {1.01, 0.98, 1.02, 0.003, -0.002, 0.001};
-  ExpectJacobiansMatchNumeric(*cost, {Random(9, &rng), Random(3, &rng, 2.0), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}, M_a,
+  ExpectJacobiansMatchNumeric(*cost, {Random(18, &rng), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}, M_a,
                                       Random(3, &rng, 0.01), Random(3, &rng, 0.01)});
 }
 
@@ -68,7 +69,7 @@ TEST(IntrinsicGyroscopeError, JacobianMatchesNumeric) {
   std::mt19937 rng(8);
   std::unique_ptr<ceres::CostFunction> cost(IntrinsicGyroscopeError::Create({0.1, -0.2, 0.3}, 0.01, kRef));
   const std::vector<double> M_g = {0.99, 1.01, 1.0, -0.004, 0.002, 0.001};
-  ExpectJacobiansMatchNumeric(*cost, {Random(6, &rng), Random(3, &rng, 2.0), Random(3, &rng, 0.01), {0.1, 9.8, 0.2}, M_g,
+  ExpectJacobiansMatchNumeric(*cost, {Random(18, &rng), Random(3, &rng, 0.01), {0.1, 9.8, 0.2}, M_g,
                                       Quaternion(0.01, {1, -1, 2}), Random(9, &rng, 1e-3)});
 }
 
@@ -104,7 +105,7 @@ TEST_P(CornerErrorTest, JacobianMatchesNumeric) {
   std::vector<Eigen::Vector2d> uv = {{300, 200}, {350, 210}, {310, 260}, {360, 250}};
   std::unique_ptr<ceres::CostFunction> cost(CornerReprojectionError::Create(cam, pts, uv, 0.5, R_target_imu));
   // phi small, p places the IMU at z = -0.8 m; T_cam_imu close to identity.
-  ExpectJacobiansMatchNumeric(*cost, {{0.05, -0.03, 0.02}, {0.05, 0.04, -0.8}, Quaternion(0.1, {1, 2, 3}), {0.01, -0.02, 0.005}},
+  ExpectJacobiansMatchNumeric(*cost, {{0.05, -0.03, 0.02, 0.05, 0.04, -0.8}, Quaternion(0.1, {1, 2, 3}), {0.01, -0.02, 0.005}},
                               1e-6);
 }
 
@@ -135,15 +136,14 @@ TEST(BiasRandomWalkError, JacobianMatchesNumericAndCostIsTheIntegral) {
   EXPECT_NEAR(cost_r, 0.5 * integral / (sigma * sigma), 1e-6 * cost_r);
 }
 
-// A spline pair like the pose spline, with random knots.
+// A pose spline ([phi; p] knots, 100 Hz) with random knots.
 struct TestSplines {
-  UniformBSpline rot{6, 3, 0, 10'000'000, 30}, pos{6, 3, 0, 10'000'000, 30};
+  UniformBSpline pose{6, 6, 0, 10'000'000, 30};
   TestSplines() {
     std::mt19937 rng(5);
     std::uniform_real_distribution<double> u(-0.3, 0.3);
-    for (double& c : rot.knot_storage()) c = u(rng);
-    for (double& c : pos.knot_storage()) c = u(rng);
-    for (int i = 0; i < pos.num_knots(); ++i) pos.knot(i)[2] -= 0.8;  // in front of the board
+    for (double& c : pose.knot_storage()) c = u(rng);
+    for (int i = 0; i < pose.num_knots(); ++i) pose.knot(i)[5] -= 0.8;  // in front of the board
   }
 };
 
@@ -159,7 +159,7 @@ TEST(SplineFactor, GyroscopeFactorJacobianMatchesNumeric) {
   UniformBSpline bias(4, 3, 0, 50'000'000, 8);
   for (int i = 0; i < bias.num_knots(); ++i) bias.knot_vector(i) = Eigen::Vector3d(0.01 * i, -0.02, 0.005 * i);
   SplineFactorSpec spec;
-  spec.terms = {{&s.rot, 73'000'000, {0, 1}, false}, {&bias, 73'000'000, {0}, false}};
+  spec.terms = {{&s.pose, 73'000'000, {0, 1}, false}, {&bias, 73'000'000, {0}, false}};
   spec.inner.reset(GyroscopeError::Create({0.3, -0.1, 0.2}, 0.01));
   auto f = SplineFactor::Create(std::move(spec));
   ASSERT_TRUE(f);
@@ -177,7 +177,7 @@ std::unique_ptr<SplineFactor> MakeCornerFactor(TestSplines* s, double* q, double
     uv.emplace_back(300 + 20 * (i % 4), 200 + 25 * (i / 4));
   }
   SplineFactorSpec spec;
-  spec.terms = {{&s->rot, 120'000'000, {0}, true}, {&s->pos, 120'000'000, {0}, true}};
+  spec.terms = {{&s->pose, 120'000'000, {0}, true}};
   spec.static_blocks = {{q, 4}, {t, 3}};
   spec.time_offset = d;
   spec.offset_center_s = 0.0;
@@ -193,8 +193,8 @@ TEST(SplineFactor, ShiftedCornerFactorJacobianMatchesNumericIncludingTimeOffset)
   double d = 0.0043;
   auto f = MakeCornerFactor(&s, q.data(), t.data(), &d, false);
   ASSERT_TRUE(f);
-  // 2 x 12 (rotation, translation) knot blocks: 5 padded segments + order 6 = 11 knots each.
-  EXPECT_EQ(f->parameter_block_sizes().size(), 2u * 11u + 3u);
+  // 6-d pose knots: 5 padded segments + order 6 = 11 knots; then q, t and the offset.
+  EXPECT_EQ(f->parameter_block_sizes().size(), 11u + 3u);
   ExpectJacobiansMatchNumeric(*f, Params(*f), 1e-5);
 }
 
@@ -206,7 +206,7 @@ TEST(SplineFactor, CompressionKeepsCostGradientAndGaussNewtonMatrix) {
   auto comp = MakeCornerFactor(&s, q.data(), t.data(), &d, true);
   ASSERT_TRUE(full && comp);
   ASSERT_TRUE(comp->compressed());
-  EXPECT_EQ(comp->num_residuals(), 3 + 3 + 4 + 3 + 1);
+  EXPECT_EQ(comp->num_residuals(), 6 + 4 + 3 + 1);
   const auto params = Params(*full);
   std::vector<double> rf, rc;
   const auto Jf = testing::AnalyticJacobians(*full, params, &rf);
@@ -253,8 +253,9 @@ TEST(SplineFactor, OffsetOutsideThePaddingFailsToEvaluate) {
 TEST(SplineFactor, RefusesTermsOutsideTheSpline) {
   TestSplines s;
   SplineFactorSpec spec;
-  spec.terms = {{&s.rot, s.rot.end_ns() + 1, {0, 1}, false}, {&s.pos, 0, {0}, false}};
-  spec.inner.reset(new ceres::AutoDiffCostFunction<GyroscopeError, 3, 6, 3>(new GyroscopeError({0, 0, 0}, 1)));
+  UniformBSpline bias(4, 3, 0, 50'000'000, 8);
+  spec.terms = {{&s.pose, s.pose.end_ns() + 1, {0, 1}, false}, {&bias, 0, {0}, false}};
+  spec.inner.reset(GyroscopeError::Create({0, 0, 0}, 1));
   EXPECT_EQ(SplineFactor::Create(std::move(spec)), nullptr);
 }
 
