@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
+#include <thread>
 
 #include "core/geometry/so3.h"
 #include "core/util/error.h"
@@ -110,18 +111,30 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
   const auto& imu = dataset.imu.samples;
   InitialEstimate est;
 
-  // 1. PnP per frame.
-  for (size_t i = 0; i < cam.frames.size(); ++i) {
-    const auto& f = cam.frames[i];
-    if (static_cast<int>(f.corners.size()) < options.min_corners) continue;
-    FramePose fp;
-    fp.frame_index = static_cast<int>(i);
-    fp.t_ns = f.t_ns;
-    if (EstimateFramePose(*cam.model, *dataset.target, f, options.max_pnp_rms_px, &fp.T_target_cam,
-                          &fp.rms_px))
-      est.frame_poses.push_back(fp);
-    else
-      ++est.pnp_outliers;
+  // 1. PnP per frame, frames split over two threads.
+  {
+    const size_t n = cam.frames.size();
+    std::vector<FramePose> poses(n);
+    std::vector<char> state(n, 0);  // 0 skipped, 1 pose, 2 rejected
+    auto run = [&](size_t begin, size_t end) {
+      for (size_t i = begin; i < end; ++i) {
+        const auto& f = cam.frames[i];
+        if (static_cast<int>(f.corners.size()) < options.min_corners) continue;
+        poses[i].frame_index = static_cast<int>(i);
+        poses[i].t_ns = f.t_ns;
+        state[i] = EstimateFramePose(*cam.model, *dataset.target, f, options.max_pnp_rms_px,
+                                     &poses[i].T_target_cam, &poses[i].rms_px)
+                       ? 1
+                       : 2;
+      }
+    };
+    std::thread worker(run, n / 2, n);
+    run(0, n / 2);
+    worker.join();
+    for (size_t i = 0; i < n; ++i) {
+      if (state[i] == 1) est.frame_poses.push_back(poses[i]);
+      if (state[i] == 2) ++est.pnp_outliers;
+    }
   }
   if (est.frame_poses.size() < 10)
     VICAL_THROW(dataset.source << ": camera '" << cam.name << "': only " << est.frame_poses.size()

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <algorithm>
+#include <thread>
 #include <unordered_map>
 
 #include "core/estimator/spline_factor.h"
@@ -215,16 +216,18 @@ class BlockUpperMatrix {
       }
   }
 
-  // Adds Ja^T Jb (Ja: R x size[a], Jb: R x size[b], a <= b) to block (a, b).
-  void Add(int a, int b, const Eigen::MatrixXd& Ja, const Eigen::MatrixXd& Jb) {
+  // Adds Ja^T Jb (Ja: R x size[a], Jb: R x size[b], a <= b) to block (a, b) of `values` (this
+  // matrix's values or a same-sized buffer, so that threads can accumulate separately).
+  void Add(int a, int b, const Eigen::MatrixXd& Ja, const Eigen::MatrixXd& Jb, double* values) const {
     const Eigen::MatrixXd blk = Ja.transpose() * Jb;
     const auto& rows = rows_of_[b];
     const int k = static_cast<int>(std::lower_bound(rows.begin(), rows.end(), a) - rows.begin());
     for (int c = 0; c < size_[b]; ++c) {
-      double* v = &values_[colptr_[offset_[b] + c] + row_offset_[b][k]];
+      double* v = values + colptr_[offset_[b] + c] + row_offset_[b][k];
       for (int r = 0; r < size_[a]; ++r) v[r] += blk(r, c);
     }
   }
+  std::vector<double>& values() { return values_; }
 
   int dim() const { return offset_.back(); }
   int offset(int b) const { return offset_[b]; }
@@ -286,46 +289,61 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   BlockUpperMatrix H(sizes, factor_blocks);
   const int n = H.dim();
 
-  // Accumulate J_f^T J_f factor by factor, with Jacobians in the tangent spaces.
+  // Accumulate J_f^T J_f factor by factor, with Jacobians in the tangent spaces; two threads,
+  // each over half of the factors into its own buffer.
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  std::vector<const double*> params;
-  for (const Factor& f : graph.factors()) {
-    const int R = f.cost->num_residuals();
-    const size_t nb = f.blocks.size();
-    std::vector<RowMajor> J(nb);
-    std::vector<double*> jptr(nb, nullptr);
-    std::vector<int> ids(nb, -1);
-    for (size_t b = 0; b < nb; ++b) {
-      const auto it = block_of.find(f.blocks[b]);
-      if (it == block_of.end()) continue;
-      ids[b] = it->second;
-      J[b].resize(R, f.cost->parameter_block_sizes()[b]);
-      jptr[b] = J[b].data();
+  auto accumulate = [&](size_t begin, size_t end, double* values, std::string* error) {
+    std::vector<const double*> params;
+    for (size_t fi = begin; fi < end; ++fi) {
+      const Factor& f = graph.factors()[fi];
+      const int R = f.cost->num_residuals();
+      const size_t nb = f.blocks.size();
+      std::vector<RowMajor> J(nb);
+      std::vector<double*> jptr(nb, nullptr);
+      std::vector<int> ids(nb, -1);
+      for (size_t b = 0; b < nb; ++b) {
+        const auto it = block_of.find(f.blocks[b]);
+        if (it == block_of.end()) continue;
+        ids[b] = it->second;
+        J[b].resize(R, f.cost->parameter_block_sizes()[b]);
+        jptr[b] = J[b].data();
+      }
+      std::vector<double> r(R);
+      params.assign(f.blocks.begin(), f.blocks.end());
+      if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
+        *error = "a factor of kind '" + f.kind + "' could not be evaluated at the estimate";
+        return;
+      }
+      std::vector<Eigen::MatrixXd> Jt(nb);
+      for (size_t b = 0; b < nb; ++b) {
+        if (ids[b] < 0) continue;
+        if (const auto& m = manifolds[ids[b]]) {
+          RowMajor P(m->AmbientSize(), m->TangentSize());
+          m->PlusJacobian(f.blocks[b], P.data());
+          Jt[b] = J[b] * P;
+        } else {
+          Jt[b] = J[b];
+        }
+      }
+      for (size_t a = 0; a < nb; ++a) {
+        if (ids[a] < 0) continue;
+        for (size_t b = 0; b < nb; ++b)
+          if (ids[b] >= 0 && ids[a] <= ids[b]) H.Add(ids[a], ids[b], Jt[a], Jt[b], values);
+      }
     }
-    std::vector<double> r(R);
-    params.assign(f.blocks.begin(), f.blocks.end());
-    if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
-      res.message = "a factor of kind '" + f.kind + "' could not be evaluated at the estimate";
+  };
+  {
+    const size_t n_factors = graph.factors().size(), half = n_factors / 2;
+    std::vector<double> second(H.values().size(), 0.0);
+    std::string error1, error2;
+    std::thread worker(accumulate, half, n_factors, second.data(), &error2);
+    accumulate(0, half, H.values().data(), &error1);
+    worker.join();
+    if (!error1.empty() || !error2.empty()) {
+      res.message = error1.empty() ? error2 : error1;
       return res;
     }
-    std::vector<Eigen::MatrixXd> Jt(nb);
-    for (size_t b = 0; b < nb; ++b) {
-      if (ids[b] < 0) continue;
-      if (const auto& m = manifolds[ids[b]]) {
-        RowMajor P(m->AmbientSize(), m->TangentSize());
-        m->PlusJacobian(f.blocks[b], P.data());
-        Jt[b] = J[b] * P;
-      } else {
-        Jt[b] = J[b];
-      }
-    }
-    for (size_t a = 0; a < nb; ++a) {
-      if (ids[a] < 0) continue;
-      for (size_t b = 0; b < nb; ++b) {
-        if (ids[b] < 0 || ids[a] > ids[b]) continue;
-        H.Add(ids[a], ids[b], Jt[a], Jt[b]);
-      }
-    }
+    for (size_t i = 0; i < second.size(); ++i) H.values()[i] += second[i];
   }
 
   cholmod_common cc;
