@@ -59,23 +59,33 @@ void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& ext
   for (const auto& dir : extra_path) LoadPluginPath(dir, registry);
 }
 
-}  // namespace
-
-int CmdCalibrate(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--plugin-path"}, {"--quiet"}, "calibrate");
-  if (!a.Has("--out")) VICAL_THROW("calibrate needs --out DIR");
+// The profile (--profile, then --data) and the registry with its plugin path (--plugin-path).
+Profile SetUpRun(const Args& a, PluginRegistry* registry) {
   Profile profile;
   if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
   if (a.Has("--data")) profile.data.path = a.Get("--data");
   std::vector<std::string> plugin_path = profile.plugin_path;
   if (a.Has("--plugin-path")) plugin_path.push_back(a.Get("--plugin-path"));
-  PluginRegistry registry;
-  SetUpRegistry(&registry, plugin_path);
+  SetUpRegistry(registry, plugin_path);
+  return profile;
+}
 
-  ProgressPrinter printer(a.Has("--quiet"));
+RunCallbacks PrinterCallbacks(ProgressPrinter* printer) {
   RunCallbacks cb;
-  cb.progress = [&](const ProgressEvent& e) { printer(e); };
-  cb.warn = [&](const std::string& w) { printer.Warn(w); };
+  cb.progress = [printer](const ProgressEvent& e) { (*printer)(e); };
+  cb.warn = [printer](const std::string& w) { printer->Warn(w); };
+  return cb;
+}
+
+}  // namespace
+
+int CmdCalibrate(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--plugin-path"}, {"--quiet"}, "calibrate");
+  if (!a.Has("--out")) VICAL_THROW("calibrate needs --out DIR");
+  PluginRegistry registry;
+  const Profile profile = SetUpRun(a, &registry);
+  ProgressPrinter printer(a.Has("--quiet"));
+  const RunCallbacks cb = PrinterCallbacks(&printer);
   cb.progress({"load", 0.0, profile.data.path});
   const Dataset dataset = LoadDataset(profile, registry, cb);
   cb.progress({"load", 1.0, ""});
@@ -164,13 +174,8 @@ int CmdStudy(const std::vector<std::string>& argv) {
 int CmdCompare(const std::vector<std::string>& argv) {
   const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--models", "--plugin-path"}, {"--quiet"}, "compare");
   if (!a.Has("--out")) VICAL_THROW("compare needs --out DIR");
-  Profile profile;
-  if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
-  if (a.Has("--data")) profile.data.path = a.Get("--data");
-  std::vector<std::string> plugin_path = profile.plugin_path;
-  if (a.Has("--plugin-path")) plugin_path.push_back(a.Get("--plugin-path"));
   PluginRegistry registry;
-  SetUpRegistry(&registry, plugin_path);
+  const Profile profile = SetUpRun(a, &registry);
   std::vector<std::string> models;
   {
     std::stringstream ss(a.Get("--models", "basic,intrinsic,size-effect"));
@@ -182,9 +187,7 @@ int CmdCompare(const std::vector<std::string>& argv) {
       }
   }
   ProgressPrinter printer(a.Has("--quiet"));
-  RunCallbacks cb;
-  cb.progress = [&](const ProgressEvent& e) { printer(e); };
-  cb.warn = [&](const std::string& w) { printer.Warn(w); };
+  const RunCallbacks cb = PrinterCallbacks(&printer);
   const Dataset dataset = LoadDataset(profile, registry, cb);
   const ModelComparison c = CompareModels(dataset, profile, models, registry, cb);
   const std::filesystem::path out(a.Get("--out"));

@@ -95,22 +95,8 @@ void WriteComparisonJson(const ModelComparison& c, const std::string& path) {
     w.Key("num_measurements").Value(static_cast<long long>(row.num_measurements));
     w.Key("aic").Value(row.aic);
     w.Key("bic").Value(row.bic);
-    w.Key("T_cam_imu").Value(Eigen::MatrixXd(r.T_cam_imu.Matrix()));
-    w.Key("timeshift_cam_imu").Value(r.timeshift_cam_imu_s);
-    w.Key("sigma").BeginObject();
-    w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(r.sigma_translation_m));
-    w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(r.sigma_rotation_rad));
-    w.Key("timeshift_cam_imu_s").Value(r.sigma_timeshift_s);
-    w.EndObject();
-    w.Key("parameters").BeginArray();
-    for (const auto& p : r.parameters) {
-      w.BeginObject();
-      w.Key("name").Value(p.name);
-      w.Key("value").Value(Eigen::MatrixXd(p.value));
-      w.Key("sigma").Value(Eigen::MatrixXd(p.sigma));
-      w.EndObject();
-    }
-    w.EndArray();
+    WriteExtrinsicsJson(w, r);
+    WriteParametersJson(w, r.parameters);
     w.EndObject();
   }
   w.EndArray();

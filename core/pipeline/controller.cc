@@ -240,6 +240,7 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
   report.imu.model = imu_model->KalibrModelName();
   report.imu.imu.noise = dataset.imu.noise;
   const ImuIntrinsics x = imu_model->Intrinsics();
+  report.intrinsics = x;
   report.imu.accel_M = x.M_a;
   report.imu.gyro_M = x.M_g;
   report.imu.C_gyro_i = x.C_gyro_i;

@@ -13,13 +13,7 @@
 
 namespace vical {
 
-void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
-  JsonWriter w;
-  w.BeginObject();
-  w.Key("imu_model").Value(r.imu_model);
-  w.Key("camera_error").Value(r.camera_error);
-  w.Key("effects").Value(r.effects);
-  w.Key("camera").Value(r.camera);
+void WriteExtrinsicsJson(JsonWriter& w, const CalibrationReport& r) {
   w.Key("T_cam_imu").Value(Eigen::MatrixXd(r.T_cam_imu.Matrix()));
   w.Key("timeshift_cam_imu").Value(r.timeshift_cam_imu_s);
   w.Key("sigma").BeginObject();
@@ -27,22 +21,27 @@ void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
   w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(r.sigma_rotation_rad));
   w.Key("timeshift_cam_imu_s").Value(r.sigma_timeshift_s);
   w.EndObject();
+}
+
+void WriteImuIntrinsicsJson(JsonWriter& w, const ImuIntrinsics& x) {
   w.Key("imu").BeginObject();
   w.Key("accelerometers").BeginObject();
-  w.Key("M").Value(Eigen::MatrixXd(r.imu.accel_M));
-  w.Key("rx_i").Value(Eigen::MatrixXd(r.imu.rx_i));
-  w.Key("ry_i").Value(Eigen::MatrixXd(r.imu.ry_i));
-  w.Key("rz_i").Value(Eigen::MatrixXd(r.imu.rz_i));
+  w.Key("M").Value(Eigen::MatrixXd(x.M_a));
+  w.Key("rx_i").Value(Eigen::MatrixXd(Eigen::Vector3d::Zero()));  // the IMU frame is the x axis'
+  w.Key("ry_i").Value(Eigen::MatrixXd(x.r_y));
+  w.Key("rz_i").Value(Eigen::MatrixXd(x.r_z));
   w.EndObject();
   w.Key("gyroscopes").BeginObject();
-  w.Key("M").Value(Eigen::MatrixXd(r.imu.gyro_M));
-  w.Key("A").Value(Eigen::MatrixXd(r.imu.gyro_A));
-  w.Key("C_gyro_i").Value(Eigen::MatrixXd(r.imu.C_gyro_i));
+  w.Key("M").Value(Eigen::MatrixXd(x.M_g));
+  w.Key("A").Value(Eigen::MatrixXd(x.A));
+  w.Key("C_gyro_i").Value(Eigen::MatrixXd(x.C_gyro_i));
   w.EndObject();
   w.EndObject();
-  w.Key("gravity_target").Value(Eigen::MatrixXd(r.gravity_target));
+}
+
+void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& parameters) {
   w.Key("parameters").BeginArray();
-  for (const auto& p : r.parameters) {
+  for (const auto& p : parameters) {
     w.BeginObject();
     w.Key("name").Value(p.name);
     w.Key("value").Value(Eigen::MatrixXd(p.value));
@@ -51,6 +50,19 @@ void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
     w.EndObject();
   }
   w.EndArray();
+}
+
+void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("imu_model").Value(r.imu_model);
+  w.Key("camera_error").Value(r.camera_error);
+  w.Key("effects").Value(r.effects);
+  w.Key("camera").Value(r.camera);
+  WriteExtrinsicsJson(w, r);
+  WriteImuIntrinsicsJson(w, r.intrinsics);
+  w.Key("gravity_target").Value(Eigen::MatrixXd(r.gravity_target));
+  WriteParametersJson(w, r.parameters);
   auto get = [&](const char* kind) {
     const auto it = r.residuals.find(kind);
     return it == r.residuals.end() ? ResidualStats{} : it->second;

@@ -8,6 +8,8 @@
 
 #include "core/estimator/initializer.h"
 #include "core/geometry/pose.h"
+#include "core/estimator/models.h"
+#include "core/io/json_writer.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/solver/solver.h"
 
@@ -49,8 +51,15 @@ struct CalibrationReport {
   int frames_total = 0, frames_used = 0, frames_skipped = 0, imu_samples_used = 0;
   std::vector<std::string> warnings;
   std::vector<KalibrCamera> camchain;  // input camchain with the result added
+  ImuIntrinsics intrinsics;            // estimated, or the ideal values of effects not estimated
   KalibrImuResult imu;
 };
+
+// JSON fragments shared by results.json, comparison.json and truth.json: the T_cam_imu,
+// timeshift_cam_imu and sigma keys; and the "imu" object of ../shared/formats.md.
+void WriteExtrinsicsJson(JsonWriter& w, const CalibrationReport& report);
+void WriteImuIntrinsicsJson(JsonWriter& w, const ImuIntrinsics& intrinsics);
+void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& parameters);
 
 // Writes results.json, camchain-imucam.yaml, imu.yaml and summary.txt into `out_dir` (created).
 void WriteCalibrationOutputs(const CalibrationReport& report, const std::string& out_dir);

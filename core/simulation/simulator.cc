@@ -9,6 +9,7 @@
 #include "core/io/asl_writer.h"
 #include "core/io/csv.h"
 #include "core/io/json_writer.h"
+#include "core/pipeline/report.h"
 #include "core/util/error.h"
 #include "core/util/time.h"
 
@@ -220,19 +221,7 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
   w.Key("T_cam_imu").Value(Eigen::MatrixXd(t.T_cam_imu.Matrix()));
   w.Key("timeshift_cam_imu").Value(t.timeshift_cam_imu_s);
   w.Key("gravity_target").Value(Eigen::MatrixXd(t.gravity_target));
-  w.Key("imu").BeginObject();
-  w.Key("accelerometers").BeginObject();
-  w.Key("M").Value(Eigen::MatrixXd(t.imu_intrinsics.M_a));
-  w.Key("rx_i").Value(Eigen::MatrixXd(Eigen::Vector3d::Zero()));
-  w.Key("ry_i").Value(Eigen::MatrixXd(t.imu_intrinsics.r_y));
-  w.Key("rz_i").Value(Eigen::MatrixXd(t.imu_intrinsics.r_z));
-  w.EndObject();
-  w.Key("gyroscopes").BeginObject();
-  w.Key("M").Value(Eigen::MatrixXd(t.imu_intrinsics.M_g));
-  w.Key("A").Value(Eigen::MatrixXd(t.imu_intrinsics.A));
-  w.Key("C_gyro_i").Value(Eigen::MatrixXd(t.imu_intrinsics.C_gyro_i));
-  w.EndObject();
-  w.EndObject();
+  WriteImuIntrinsicsJson(w, t.imu_intrinsics);
   w.Key("mean_gyro_bias").Value(Eigen::MatrixXd(t.mean_gyro_bias));
   w.Key("mean_accel_bias").Value(Eigen::MatrixXd(t.mean_accel_bias));
   w.Key("mean_angular_rate_deg_s").Value(t.mean_angular_rate_deg_s);
