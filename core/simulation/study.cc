@@ -75,6 +75,13 @@ StudyResult RunStudy(const Scenario& sc, const Profile& profile, const PluginReg
       const Dataset d = Simulate(sc, registry, i, &truth);
       const CalibrationReport r = CalibrateDataset(d, profile, registry, {});
       CompareToTruth(r, truth, &tr.errors, &tr.sigmas);
+      tr.names = StudyParameterNames();
+      std::vector<std::string> n;
+      std::vector<double> e, s;
+      CompareImuIntrinsics(r, truth, &n, &e, &s);
+      tr.names.insert(tr.names.end(), n.begin(), n.end());
+      tr.errors.insert(tr.errors.end(), e.begin(), e.end());
+      tr.sigmas.insert(tr.sigmas.end(), s.begin(), s.end());
       tr.ok = r.solver.converged && r.covariance_ok;
       if (!tr.ok) tr.error = r.solver.converged ? "covariance failed" : "did not converge: " + r.solver.termination;
     } catch (const std::exception& e) {
@@ -85,15 +92,27 @@ StudyResult RunStudy(const Scenario& sc, const Profile& profile, const PluginReg
     if (on_trial) on_trial(tr);
     res.trial_results.push_back(std::move(tr));
   }
-  const auto& names = StudyParameterNames();
+  std::vector<std::string> names = StudyParameterNames();
+  for (const auto& t : res.trial_results)
+    if (t.ok) {
+      names = t.names;
+      break;
+    }
   for (size_t p = 0; p < names.size(); ++p) {
     StudyRow row;
     row.parameter = names[p];
-    row.unit = p < 3 ? "mm" : (p < 6 ? "deg" : "ms");
-    row.scale = p < 3 ? 1e3 : (p < 6 ? 180.0 / M_PI : 1e3);
+    // Display units: mm, deg, ms for the extrinsics and time offset; mm for lever arms, mrad
+    // for C_gyro_i, 1e-3 for scale/misalignment and g-sensitivity.
+    const std::string& nm = names[p];
+    if (p < 3) row.unit = "mm", row.scale = 1e3;
+    else if (p < 6) row.unit = "deg", row.scale = 180.0 / M_PI;
+    else if (p == 6) row.unit = "ms", row.scale = 1e3;
+    else if (nm.rfind("imu.ry_i", 0) == 0 || nm.rfind("imu.rz_i", 0) == 0) row.unit = "mm", row.scale = 1e3;
+    else if (nm.rfind("imu.C_gyro_i", 0) == 0) row.unit = "mrad", row.scale = 1e3;
+    else row.unit = "1e-3", row.scale = 1e3;
     double s = 0, ss = 0, sig = 0, z2 = 0, in4 = 0;
     for (const auto& t : res.trial_results) {
-      if (!t.ok) continue;
+      if (!t.ok || p >= t.errors.size()) continue;
       const double e = t.errors[p], sg = t.sigmas[p];
       s += e;
       ss += e * e;
@@ -120,11 +139,11 @@ std::string FormatStudyTable(const StudyResult& r) {
   char buf[256];
   std::snprintf(buf, sizeof buf, "%d trials, %d failed\n", r.trials, r.failures);
   os << buf;
-  std::snprintf(buf, sizeof buf, "%-10s %-4s %12s %12s %12s %10s %9s\n", "parameter", "unit", "mean err", "std err",
+  std::snprintf(buf, sizeof buf, "%-16s %-4s %12s %12s %12s %10s %9s\n", "parameter", "unit", "mean err", "std err",
                 "mean sigma", "mean z^2", "<=4 sig");
   os << buf;
   for (const auto& row : r.rows) {
-    std::snprintf(buf, sizeof buf, "%-10s %-4s %12.5f %12.5f %12.5f %10.3f %8.1f%%\n", row.parameter.c_str(),
+    std::snprintf(buf, sizeof buf, "%-16s %-4s %12.5f %12.5f %12.5f %10.3f %8.1f%%\n", row.parameter.c_str(),
                   row.unit.c_str(), row.mean_error * row.scale, row.std_error * row.scale, row.mean_sigma * row.scale,
                   row.mean_squared_z, 100 * row.within_4_sigma);
     os << buf;

@@ -14,7 +14,8 @@ struct TrialResult {
   int trial = 0;
   bool ok = false;
   std::string error;
-  std::vector<double> errors, sigmas;  // per parameter, in StudyParameterNames() order (SI units)
+  std::vector<std::string> names;      // StudyParameterNames(), then each estimated IMU intrinsic
+  std::vector<double> errors, sigmas;  // per parameter (SI units)
   double wall_s = 0;
 };
 
