@@ -1,5 +1,7 @@
 #include "core/pipeline/profile.h"
 
+#include "core/simulation/scenario.h"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -66,15 +68,21 @@ TEST_F(ProfileTest, BadValuesAreNamed) {
   EXPECT_THAT(Error("schema_version: 1\nsolver: [1, 2\n"), HasSubstr("YAML syntax error"));
 }
 
-// Every shipped profile is valid.
+// Every shipped profile and scenario is valid.
 TEST(ShippedProfiles, AllLoad) {
-  int n = 0;
-  for (const auto& e : std::filesystem::directory_iterator(std::string(VICAL_SOURCE_DIR) + "/profiles")) {
+  int profiles = 0, scenarios = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(VICAL_SOURCE_DIR) + "/profiles")) {
     if (e.path().extension() != ".yaml") continue;
-    EXPECT_NO_THROW(LoadProfile(e.path().string())) << e.path();
-    ++n;
+    if (e.path().string().find("/scenarios/") != std::string::npos) {
+      EXPECT_NO_THROW(LoadScenario(e.path().string())) << e.path();
+      ++scenarios;
+    } else {
+      EXPECT_NO_THROW(LoadProfile(e.path().string())) << e.path();
+      ++profiles;
+    }
   }
-  EXPECT_GE(n, 2);
+  EXPECT_GE(profiles, 8);
+  EXPECT_GE(scenarios, 8);
 }
 
 }  // namespace
