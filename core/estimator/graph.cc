@@ -15,7 +15,6 @@ int EstimatorGraph::AddVariable(Variable v) {
   VICAL_CHECK_MSG(by_name_.count(v.name) == 0, "duplicate variable " << v.name);
   const int index = static_cast<int>(variables_.size());
   by_name_[v.name] = index;
-  by_data_[v.data] = index;
   variables_.push_back(std::move(v));
   return index;
 }
@@ -37,9 +36,5 @@ const Variable* EstimatorGraph::Find(const std::string& name) const {
   return it == by_name_.end() ? nullptr : &variables_[it->second];
 }
 
-const Variable* EstimatorGraph::FindByData(const double* data) const {
-  const auto it = by_data_.find(data);
-  return it == by_data_.end() ? nullptr : &variables_[it->second];
-}
 
 }  // namespace vical

@@ -67,7 +67,6 @@ class EstimatorGraph {
   std::vector<Variable>& mutable_variables() { return variables_; }
   const std::vector<Factor>& factors() const { return factors_; }
   const Variable* Find(const std::string& name) const;
-  const Variable* FindByData(const double* data) const;
 
   FixFreeConfig& config() { return config_; }
   const FixFreeConfig& config() const { return config_; }
@@ -77,7 +76,6 @@ class EstimatorGraph {
   std::deque<std::vector<double>> storage_;
   std::vector<Variable> variables_;
   std::map<std::string, int> by_name_;
-  std::map<const double*, int> by_data_;
   std::vector<Factor> factors_;
   FixFreeConfig config_;
 };

@@ -28,11 +28,6 @@ struct PoseSpline {
       : spline(UniformBSpline::Covering(order, 6, t_begin_ns, t_end_ns, dt_ns)) {}
 
   double RelativeSeconds(int64_t t_ns) const { return spline.RelativeSeconds(t_ns); }
-  bool Contains(double t_rel_s) const {
-    int s;
-    double u;
-    return spline.Locate(t_rel_s, &s, &u);
-  }
   Eigen::Vector3d phi(double t_rel_s, int derivative = 0) const {
     return spline.EvaluateRelative(t_rel_s, derivative).head<3>();
   }

@@ -23,6 +23,5 @@ double ReadStatusKb(const char* key) {
 }  // namespace
 
 double PeakResidentMiB() { return ReadStatusKb("VmHWM:") / 1024.0; }
-double CurrentResidentMiB() { return ReadStatusKb("VmRSS:") / 1024.0; }
 
 }  // namespace vical
