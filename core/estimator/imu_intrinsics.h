@@ -34,15 +34,16 @@ struct ImuFrameKinematics {
   Vec3<T> omega_dot;  // angular acceleration
 };
 
+// phi_ddot may be null when the angular acceleration is not needed (omega_dot is then zero).
 template <typename T>
 ImuFrameKinematics<T> ComputeImuFrameKinematics(const Eigen::Matrix3d& R_ref, const Vec3<T>& phi,
-                                                const Vec3<T>& phi_dot, const Vec3<T>& phi_ddot,
+                                                const Vec3<T>& phi_dot, const Vec3<T>* phi_ddot,
                                                 const Vec3<T>& a_target, const Vec3<T>& g_target) {
   ImuFrameKinematics<T> k;
   const Mat3<T> R_target_imu = R_ref.cast<T>() * ExpSO3<T>(phi);
   k.f0 = R_target_imu.transpose() * (a_target - g_target);
   k.omega = BodyAngularVelocity<T>(phi, phi_dot);
-  k.omega_dot = BodyAngularAcceleration<T>(phi, phi_dot, phi_ddot);
+  k.omega_dot = phi_ddot ? BodyAngularAcceleration<T>(phi, phi_dot, *phi_ddot) : Vec3<T>(Vec3<T>::Zero());
   return k;
 }
 

@@ -12,12 +12,17 @@
 // (6 values per derivative). Body-frame kinematics follow from core/geometry/so3.h:
 //   omega_imu = J_r(phi) phi_dot, omega_dot_imu = d/dt omega_imu, a_target = p_ddot.
 #include <Eigen/Core>
+#include <vector>
 
 #include "core/geometry/pose.h"
 #include "core/geometry/so3.h"
 #include "core/spline/uniform_bspline.h"
 
 namespace vical {
+
+// Knot components of the pose spline, for SplineTerm::components.
+inline const std::vector<int> kPhiComponents = {0, 1, 2};
+inline const std::vector<int> kPositionComponents = {3, 4, 5};
 
 struct PoseSpline {
   UniformBSpline spline;  // knots [phi; p]

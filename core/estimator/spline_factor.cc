@@ -43,7 +43,18 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
     }
     block += t.num_knots;
     t.state_block = static_cast<int>(j);
-    t.state_size = s->dim() * static_cast<int>(t.spec.derivatives.size());
+    VICAL_CHECK(t.spec.components.empty() || t.spec.components.size() == t.spec.derivatives.size());
+    for (size_t q = 0; q < t.spec.derivatives.size(); ++q) {
+      if (t.spec.components.empty()) {
+        for (int a = 0; a < s->dim(); ++a) t.entries.push_back({t.spec.derivatives[q], a});
+      } else {
+        for (int a : t.spec.components[q]) {
+          VICAL_CHECK(a >= 0 && a < s->dim());
+          t.entries.push_back({t.spec.derivatives[q], a});
+        }
+      }
+    }
+    t.state_size = static_cast<int>(t.entries.size());
     VICAL_CHECK_MSG(inner_sizes[j] == t.state_size, "inner block " << j << " has size " << inner_sizes[j]);
     for (int d : t.spec.derivatives) t.max_derivative = std::max(t.max_derivative, d);
     f->terms_.push_back(std::move(t));
@@ -80,7 +91,7 @@ bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<s
   for (size_t j = 0; j < n_terms; ++j) {
     const Term& t = terms_[j];
     const UniformBSpline& s = *t.spec.spline;
-    const int k = s.order(), D = s.dim();
+    const int k = s.order();
     int seg;
     double u;
     if (!s.Locate(t.t_rel_s + (t.spec.shifted ? d : 0.0), &seg, &u)) return false;
@@ -95,15 +106,12 @@ bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<s
     auto& xr = (*rates)[j];
     x.assign(t.state_size, 0.0);
     if (t.spec.shifted) xr.assign(t.state_size, 0.0);
-    for (size_t q = 0; q < t.spec.derivatives.size(); ++q) {
-      const int m = t.spec.derivatives[q];
-      for (int i = 0; i < k; ++i) {
-        const double* c = parameters[t.first_block + local + i];
-        const double w0 = w[m * k + i], w1 = w[(m + 1) * k + i];
-        for (int a = 0; a < D; ++a) {
-          x[q * D + a] += w0 * c[a];
-          if (t.spec.shifted) xr[q * D + a] += w1 * c[a];
-        }
+    for (int i = 0; i < k; ++i) {
+      const double* c = parameters[t.first_block + local + i];
+      for (size_t e = 0; e < t.entries.size(); ++e) {
+        const int m = t.entries[e].derivative, a = t.entries[e].component;
+        x[e] += w[m * k + i] * c[a];
+        if (t.spec.shifted) xr[e] += w[(m + 1) * k + i] * c[a];
       }
     }
   }
@@ -221,8 +229,8 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
       Jk.setZero();
       const int i = b - local_segment[j];
       if (i < 0 || i >= k) continue;  // padding knot outside the current support
-      for (size_t q = 0; q < t.spec.derivatives.size(); ++q)
-        Jk.noalias() += weights[j][t.spec.derivatives[q] * k + i] * Jj.middleCols(q * D, D);
+      for (size_t e = 0; e < t.entries.size(); ++e)
+        Jk.col(t.entries[e].component) += weights[j][t.entries[e].derivative * k + i] * Jj.col(e);
     }
     if (need_offset && t.spec.shifted) {
       Eigen::Map<Eigen::VectorXd> Jd(jacobians[offset_block_], R);

@@ -27,7 +27,9 @@
 // Inner cost function parameter blocks, in order:
 //   [state of term 0] [state of term 1] ... [static blocks]
 // where the state of a term is its spline's derivatives `derivatives[0], derivatives[1], ...`,
-// each `dim` values, concatenated.
+// each `dim` values, concatenated — or, where `components[q]` is given, only those components of
+// derivative q (e.g. a gyroscope needs phi and phi_dot of the [phi; p] pose spline, not p and p_dot),
+// which keeps the inner cost's jets small.
 #include <ceres/cost_function.h>
 
 #include <memory>
@@ -43,6 +45,7 @@ struct SplineTerm {
   int64_t t_ns = 0;              // measurement time on the spline's (IMU) clock, before offset
   std::vector<int> derivatives;  // e.g. {0, 1}: value and first derivative
   bool shifted = false;          // evaluated at t + time offset
+  std::vector<std::vector<int>> components;  // optional, per derivative: the components used
 };
 
 struct SplineFactorSpec {
@@ -73,8 +76,12 @@ class SplineFactor final : public ceres::CostFunction {
   bool compressed() const { return compressed_; }
 
  private:
+  struct Entry {
+    int derivative, component;  // one state value: this component of this derivative
+  };
   struct Term {
     SplineTerm spec;
+    std::vector<Entry> entries;  // state layout
     double t_rel_s = 0;  // time relative to the spline's t0
     int first_segment = 0, num_knots = 0, first_block = 0;
     int state_size = 0, state_block = 0;  // inner block index

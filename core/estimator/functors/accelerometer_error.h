@@ -2,7 +2,7 @@
 // Accelerometer measurement of the basic IMU model (2013 paper, eqs. 9a / 11c):
 //   e = (R_target_imu(t)^T (a_target(t) - g_target) + b_a(t) - a_measured) / sigma_a,
 //   R_target_imu = R_ref Exp(phi).
-// Inner cost for SplineFactor: blocks pose state {0, 2} = [phi, p, phi_ddot, p_ddot] (12), [b_a] (3),
+// Inner cost for SplineFactor: blocks [phi, p_ddot] (6, from the pose spline), [b_a] (3),
 // gravity g_target (3).
 #include <ceres/autodiff_cost_function.h>
 
@@ -26,7 +26,7 @@ struct AccelerometerError {
 
   template <typename T>
   bool operator()(const T* pose, const T* bias_p, const T* gravity_p, T* residual) const {
-    const Eigen::Map<const Vec3<T>> phi(pose), a(pose + 9), b(bias_p), g(gravity_p);
+    const Eigen::Map<const Vec3<T>> phi(pose), a(pose + 3), b(bias_p), g(gravity_p);
     const Vec3<T> f = SpecificForce<T>(R_ref, phi, a, g);
     Eigen::Map<Vec3<T>> r(residual);
     r = (f + b - measured.cast<T>()) * T(inv_sigma);
@@ -35,7 +35,7 @@ struct AccelerometerError {
 
   static ceres::CostFunction* Create(const Eigen::Vector3d& measured, double sigma,
                                      const Eigen::Matrix3d& R_ref) {
-    return new ceres::AutoDiffCostFunction<AccelerometerError, 3, 12, 3, 3>(
+    return new ceres::AutoDiffCostFunction<AccelerometerError, 3, 6, 3, 3>(
         new AccelerometerError(measured, sigma, R_ref));
   }
 

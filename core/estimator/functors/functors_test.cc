@@ -11,6 +11,7 @@
 #include "core/estimator/functors/corner_reprojection_error.h"
 #include "core/estimator/functors/gyroscope_error.h"
 #include "core/estimator/functors/intrinsic_imu_errors.h"
+#include "core/estimator/pose_spline.h"
 #include "core/estimator/spline_factor.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "tests/support/jacobian_check.h"
@@ -37,21 +38,21 @@ const Eigen::Matrix3d kRef = Eigen::AngleAxisd(2.5, Eigen::Vector3d(0.2, 1, -0.3
 TEST(GyroscopeError, JacobianMatchesNumeric) {
   std::mt19937 rng(1);
   std::unique_ptr<ceres::CostFunction> cost(GyroscopeError::Create({0.1, -0.2, 0.3}, 0.01));
-  ExpectJacobiansMatchNumeric(*cost, {Random(12, &rng), Random(3, &rng, 0.01)});
-  ExpectJacobiansMatchNumeric(*cost, {{1e-8, 2e-8, -1e-8, 0.1, 0.2, 0.3, 0.5, 0.1, -0.3, 0, 0, 0}, Random(3, &rng, 0.01)});
+  ExpectJacobiansMatchNumeric(*cost, {Random(6, &rng), Random(3, &rng, 0.01)});
+  ExpectJacobiansMatchNumeric(*cost, {{1e-8, 2e-8, -1e-8, 0.5, 0.1, -0.3}, Random(3, &rng, 0.01)});
 }
 
 TEST(AccelerometerError, JacobianMatchesNumeric) {
   std::mt19937 rng(2);
   std::unique_ptr<ceres::CostFunction> cost(AccelerometerError::Create({0.1, 9.7, 0.3}, 0.02, kRef));
-  ExpectJacobiansMatchNumeric(*cost, {Random(12, &rng), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}});
+  ExpectJacobiansMatchNumeric(*cost, {Random(6, &rng), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}});
 }
 
 TEST(AccelerometerError, ResidualIsZeroForTheModelledMeasurement) {
   const Eigen::Vector3d phi(0.1, 0.2, -0.3), a(0.5, -0.2, 0.1), b(0.01, 0.02, 0.03), g(0, 9.81, 0);
   const Eigen::Vector3d f = (kRef * ExpSO3<double>(phi)).transpose() * (a - g) + b;
   AccelerometerError e(f, 0.02, kRef);
-  double pose[12] = {phi.x(), phi.y(), phi.z(), 0, 0, 0, 0, 0, 0, a.x(), a.y(), a.z()};
+  double pose[6] = {phi.x(), phi.y(), phi.z(), a.x(), a.y(), a.z()};
   double r[3];
   ASSERT_TRUE(e(pose, b.data(), g.data(), r));
   EXPECT_NEAR(Eigen::Map<Eigen::Vector3d>(r).norm(), 0.0, 1e-12);
@@ -61,7 +62,7 @@ TEST(IntrinsicAccelerometerError, JacobianMatchesNumeric) {
   std::mt19937 rng(7);
   std::unique_ptr<ceres::CostFunction> cost(IntrinsicAccelerometerError::Create({0.1, 9.7, 0.3}, 0.02, kRef));
   const std::vector<double> M_a = {1.01, 0.98, 1.02, 0.003, -0.002, 0.001};
-  ExpectJacobiansMatchNumeric(*cost, {Random(18, &rng), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}, M_a,
+  ExpectJacobiansMatchNumeric(*cost, {Random(12, &rng), Random(3, &rng, 0.1), {0.1, 9.8, 0.2}, M_a,
                                       Random(3, &rng, 0.01), Random(3, &rng, 0.01)});
 }
 
@@ -69,7 +70,7 @@ TEST(IntrinsicGyroscopeError, JacobianMatchesNumeric) {
   std::mt19937 rng(8);
   std::unique_ptr<ceres::CostFunction> cost(IntrinsicGyroscopeError::Create({0.1, -0.2, 0.3}, 0.01, kRef));
   const std::vector<double> M_g = {0.99, 1.01, 1.0, -0.004, 0.002, 0.001};
-  ExpectJacobiansMatchNumeric(*cost, {Random(18, &rng), Random(3, &rng, 0.01), {0.1, 9.8, 0.2}, M_g,
+  ExpectJacobiansMatchNumeric(*cost, {Random(9, &rng), Random(3, &rng, 0.01), {0.1, 9.8, 0.2}, M_g,
                                       Quaternion(0.01, {1, -1, 2}), Random(9, &rng, 1e-3)});
 }
 
@@ -78,7 +79,7 @@ TEST(IntrinsicImuModel, IdealIntrinsicsReduceToTheBasicModel) {
   // predicts what the basic model predicts.
   const Eigen::Vector3d phi(0.1, -0.2, 0.3), phid(0.5, 0.1, -0.4), phidd(1.0, -2.0, 0.5), a(0.3, -0.2, 0.4),
       g(0, 9.81, 0), bg(0.01, 0, -0.01), ba(0.05, 0.02, -0.03);
-  const auto k = ComputeImuFrameKinematics<double>(kRef, phi, phid, phidd, a, g);
+  const auto k = ComputeImuFrameKinematics<double>(kRef, phi, phid, &phidd, a, g);
   const double ideal_M[6] = {1, 1, 1, 0, 0, 0}, q[4] = {0, 0, 0, 1}, A[9] = {0};
   const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
   EXPECT_LE((PredictAccelerometer<double>(k, ideal_M, zero, zero, ba) -
@@ -159,7 +160,7 @@ TEST(SplineFactor, GyroscopeFactorJacobianMatchesNumeric) {
   UniformBSpline bias(4, 3, 0, 50'000'000, 8);
   for (int i = 0; i < bias.num_knots(); ++i) bias.knot_vector(i) = Eigen::Vector3d(0.01 * i, -0.02, 0.005 * i);
   SplineFactorSpec spec;
-  spec.terms = {{&s.pose, 73'000'000, {0, 1}, false}, {&bias, 73'000'000, {0}, false}};
+  spec.terms = {{&s.pose, 73'000'000, {0, 1}, false, {kPhiComponents, kPhiComponents}}, {&bias, 73'000'000, {0}, false}};
   spec.inner.reset(GyroscopeError::Create({0.3, -0.1, 0.2}, 0.01));
   auto f = SplineFactor::Create(std::move(spec));
   ASSERT_TRUE(f);
@@ -254,7 +255,7 @@ TEST(SplineFactor, RefusesTermsOutsideTheSpline) {
   TestSplines s;
   SplineFactorSpec spec;
   UniformBSpline bias(4, 3, 0, 50'000'000, 8);
-  spec.terms = {{&s.pose, s.pose.end_ns() + 1, {0, 1}, false}, {&bias, 0, {0}, false}};
+  spec.terms = {{&s.pose, s.pose.end_ns() + 1, {0, 1}, false, {kPhiComponents, kPhiComponents}}, {&bias, 0, {0}, false}};
   spec.inner.reset(GyroscopeError::Create({0, 0, 0}, 1));
   EXPECT_EQ(SplineFactor::Create(std::move(spec)), nullptr);
 }
