@@ -118,13 +118,11 @@ bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<s
   return true;
 }
 
-std::vector<const double*> SplineFactor::InnerParameters(double const* const* parameters,
-                                                         const std::vector<std::vector<double>>& states) const {
-  std::vector<const double*> p;
-  p.reserve(states.size() + static_blocks_.size());
-  for (const auto& s : states) p.push_back(s.data());
-  for (size_t i = 0; i < static_blocks_.size(); ++i) p.push_back(parameters[first_static_block_ + i]);
-  return p;
+void SplineFactor::InnerParameters(double const* const* parameters, const std::vector<std::vector<double>>& states,
+                                   std::vector<const double*>* out) const {
+  out->clear();
+  for (const auto& s : states) out->push_back(s.data());
+  for (size_t i = 0; i < static_blocks_.size(); ++i) out->push_back(parameters[first_static_block_ + i]);
 }
 
 namespace {
@@ -135,6 +133,7 @@ struct Scratch {
   std::vector<int> local_segment, col_of;
   std::vector<double> r_in, J_in;
   std::vector<double*> inner_jacs;
+  std::vector<const double*> inner_params;
 };
 Scratch& ThreadScratch() {
   thread_local Scratch s;
@@ -146,7 +145,8 @@ bool SplineFactor::EvaluateRaw(double const* const* parameters, double* residual
   std::vector<std::vector<double>> states, rates, weights;
   std::vector<int> local;
   if (!EvaluateStates(parameters, &states, &rates, &weights, &local)) return false;
-  const auto inner_params = InnerParameters(parameters, states);
+  std::vector<const double*> inner_params;
+  InnerParameters(parameters, states, &inner_params);
   return inner_->Evaluate(inner_params.data(), residuals, nullptr);
 }
 
@@ -157,7 +157,8 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
   auto& weights = sc.weights;
   auto& local_segment = sc.local_segment;
   if (!EvaluateStates(parameters, &states, &rates, &weights, &local_segment)) return false;
-  const auto inner_params = InnerParameters(parameters, states);
+  auto& inner_params = sc.inner_params;
+  InnerParameters(parameters, states, &inner_params);
   const size_t n_terms = terms_.size();
   const int R_in = inner_->num_residuals();
   const int R = num_residuals();

@@ -92,8 +92,9 @@ class SplineFactor final : public ceres::CostFunction {
   bool EvaluateStates(double const* const* parameters, std::vector<std::vector<double>>* states,
                       std::vector<std::vector<double>>* rates, std::vector<std::vector<double>>* weights,
                       std::vector<int>* local_segment) const;
-  std::vector<const double*> InnerParameters(double const* const* parameters,
-                                             const std::vector<std::vector<double>>& states) const;
+  // The inner cost's parameter pointers (states, then static blocks), written into `out`.
+  void InnerParameters(double const* const* parameters, const std::vector<std::vector<double>>& states,
+                       std::vector<const double*>* out) const;
   std::vector<Term> terms_;
   std::vector<std::pair<double*, int>> static_blocks_;
   int first_static_block_ = 0, offset_block_ = -1;
