@@ -206,8 +206,8 @@ TEST_F(SimulationTest, WeakMotionNamesThePoorlyDeterminedParameters) {
   const CalibrationReport r = CalibrateDataset(d, profile, registry_, {nullptr, [&](const std::string& w) { warnings.push_back(w); }});
   std::string all;
   for (const auto& w : warnings) all += w + "\n";
-  std::printf("translation sigma [mm]: %.2f %.2f %.2f\n", r.sigma_translation_m.x() * 1e3, r.sigma_translation_m.y() * 1e3,
-              r.sigma_translation_m.z() * 1e3);
+  // The warning is the covariance speaking: the translation sigma exceeds the 1 cm limit.
+  EXPECT_GT(r.sigma_translation_m.maxCoeff(), 0.01) << r.sigma_translation_m.transpose();
   EXPECT_THAT(all, HasSubstr("weak excitation"));
   EXPECT_THAT(all, HasSubstr("T_cam_imu translation"));
 }
