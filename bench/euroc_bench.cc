@@ -1,8 +1,10 @@
 // End-to-end calibration benchmark on the EuRoC imu_april sequence (../shared/data): load,
 // initialise, optimise, covariance. Reports wall time, peak resident memory, LM iterations and
-// time per iteration, and the time of each stage. Run it alone (one calibration per process) so
-// that the peak memory is this calibration's:
-//   build/bench/vical_bench_euroc [--benchmark_filter=...]
+// time per iteration, and the time of each stage, for the basic, intrinsic and size-effect IMU
+// models (all effects estimated). The three run one after the other in one process, so their
+// time ratio is measured under the same machine load; the peak memory counter is the process's
+// peak so far, so run one model alone for its own peak:
+//   build/bench/vical_bench_euroc [--benchmark_filter=SizeEffect]
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -15,7 +17,8 @@
 
 namespace {
 
-void BM_CalibrateEuRoC(benchmark::State& state) {
+// One calibration of the sequence with the named IMU model (all its effects estimated).
+void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model) {
   const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
   if (!std::filesystem::exists(path)) {
     state.SkipWithError(("EuRoC data not found at " + path).c_str());
@@ -25,6 +28,8 @@ void BM_CalibrateEuRoC(benchmark::State& state) {
   vical::RegisterBuiltinPlugins(&registry);
   vical::Profile profile;
   profile.data.path = path;
+  profile.model.imu_model = imu_model;
+  profile.model.imu_effects = registry.CreateImuModel(imu_model)->effects();
   vical::CalibrationReport report;
   double load_s = 0;
   for (auto _ : state) {
@@ -41,7 +46,13 @@ void BM_CalibrateEuRoC(benchmark::State& state) {
   state.counters["ceres_evaluator_s"] = report.solver.evaluator_s;
   state.counters["ceres_linear_solver_s"] = report.solver.linear_solver_s;
 }
+void BM_CalibrateEuRoC(benchmark::State& state) { CalibrateEuRoC(state, "basic"); }
+void BM_CalibrateEuRoCIntrinsic(benchmark::State& state) { CalibrateEuRoC(state, "intrinsic"); }
+void BM_CalibrateEuRoCSizeEffect(benchmark::State& state) { CalibrateEuRoC(state, "size-effect"); }
+// Interleaved repetitions so that a ratio of two models is measured under the same machine load.
 BENCHMARK(BM_CalibrateEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_CalibrateEuRoCIntrinsic)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_CalibrateEuRoCSizeEffect)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 }  // namespace
 

@@ -74,6 +74,33 @@ TEST(IntrinsicGyroscopeError, JacobianMatchesNumeric) {
                                       Quaternion(0.01, {1, -1, 2}), Random(9, &rng, 1e-3)});
 }
 
+TEST(ChainedCost, PartialJacobianRequestsMatchTheFullOnes) {
+  // Ceres asks for a subset of the Jacobians when blocks are constant; each requested block must
+  // be the same as when all are requested.
+  std::mt19937 rng(9);
+  std::unique_ptr<ceres::CostFunction> cost(IntrinsicAccelerometerError::Create({0.1, 9.7, 0.3}, 0.02, kRef));
+  std::vector<std::vector<double>> p = {Random(12, &rng), Random(3, &rng, 0.1), {0.1, 9.8, 0.2},
+                                        {1.01, 0.98, 1.02, 0.003, -0.002, 0.001}, Random(3, &rng, 0.01),
+                                        Random(3, &rng, 0.01)};
+  std::vector<const double*> ptr;
+  std::vector<std::vector<double>> full(p.size()), part(p.size());
+  std::vector<double*> jf, jp;
+  for (size_t b = 0; b < p.size(); ++b) {
+    ptr.push_back(p[b].data());
+    full[b].assign(3 * p[b].size(), 0.0);
+    part[b].assign(3 * p[b].size(), 0.0);
+    jf.push_back(full[b].data());
+    jp.push_back(b == 0 || b == 3 ? nullptr : part[b].data());  // pose state and M_a constant
+  }
+  double rf[3], rp[3];
+  ASSERT_TRUE(cost->Evaluate(ptr.data(), rf, jf.data()));
+  ASSERT_TRUE(cost->Evaluate(ptr.data(), rp, jp.data()));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(rf[i], rp[i]);
+  for (size_t b = 0; b < p.size(); ++b)
+    if (jp[b])
+      for (size_t i = 0; i < full[b].size(); ++i) EXPECT_EQ(full[b][i], part[b][i]) << "block " << b;
+}
+
 TEST(IntrinsicImuModel, IdealIntrinsicsReduceToTheBasicModel) {
   // With identity scales, no misalignment, C = I, A = 0 and no lever arms the intrinsic model
   // predicts what the basic model predicts.
