@@ -12,6 +12,7 @@
 #include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/plugin_abi.h"
+#include "core/pipeline/discovery.h"
 #include "core/simulation/study.h"
 #include "core/util/error.h"
 #include "plugins/register_builtins.h"
@@ -146,8 +147,24 @@ int CmdSimulate(const std::vector<std::string>& argv) {
   return 0;
 }
 
+namespace {
+// "a,b,c" -> {a, b, c}; every name must be a registered IMU model (checked before any work).
+std::vector<std::string> ParseModelList(const std::string& list, const PluginRegistry& registry) {
+  std::vector<std::string> models;
+  std::stringstream ss(list);
+  std::string m;
+  while (std::getline(ss, m, ','))
+    if (!m.empty()) {
+      registry.CreateImuModel(m);
+      models.push_back(m);
+    }
+  if (models.empty()) VICAL_THROW("--models lists no model");
+  return models;
+}
+}  // namespace
+
 int CmdStudy(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--scenario", "--trials", "--out", "--profile"}, {}, "study");
+  const Args a = ParseArgs(argv, {"--scenario", "--trials", "--out", "--profile", "--models"}, {}, "study");
   if (!a.Has("--scenario")) VICAL_THROW("study needs --scenario FILE");
   const Scenario sc = LoadScenario(a.Get("--scenario"));
   const int trials = std::stoi(a.Get("--trials", "10"));
@@ -157,6 +174,35 @@ int CmdStudy(const std::vector<std::string>& argv) {
   PluginRegistry registry;
   SetUpRegistry(&registry, profile.plugin_path);
   ProgressPrinter printer;
+  if (a.Has("--models")) {
+    // The same trials with each model: the Table IV repeatability comparison.
+    const std::vector<std::string> models = ParseModelList(a.Get("--models"), registry);
+    int done = 0;
+    const auto studies = RunModelStudy(sc, profile, models, registry, trials,
+                                       [&](const std::string& m, const TrialResult& t) {
+                                         ++done;
+                                         printer({"study", static_cast<double>(done) / (trials * models.size()),
+                                                  m + " trial " + std::to_string(t.trial) +
+                                                      (t.ok ? " ok" : " FAILED: " + t.error)});
+                                       });
+    int failures = 0;
+    for (const auto& st : studies) {
+      std::printf("== %s\n%s", st.imu_model.c_str(), FormatStudyTable(st.result).c_str());
+      failures += st.result.failures;
+    }
+    const std::string table = FormatModelStudyTable(studies);
+    std::printf("\n%s", table.c_str());
+    if (a.Has("--out")) {
+      const std::filesystem::path out(a.Get("--out"));
+      std::filesystem::create_directories(out);
+      for (const auto& st : studies) WriteStudyJson(st.result, (out / ("study-" + st.imu_model + ".json")).string());
+      WriteModelStudyJson(studies, (out / "model-study.json").string());
+      std::ofstream((out / "model-study.txt").string()) << table;
+      std::printf("studies written to %s (model-study.json, model-study.txt, study-<model>.json)\n",
+                  std::filesystem::absolute(out).lexically_normal().string().c_str());
+    }
+    return failures == 0 ? 0 : 1;
+  }
   const StudyResult r = RunStudy(sc, profile, registry, trials, [&](const TrialResult& t) {
     printer({"study", static_cast<double>(t.trial + 1) / trials,
              "trial " + std::to_string(t.trial) + (t.ok ? " ok" : " FAILED: " + t.error)});
@@ -171,21 +217,41 @@ int CmdStudy(const std::vector<std::string>& argv) {
   return r.failures == 0 ? 0 : 1;
 }
 
+int CmdDiscover(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--plugin-path", "--alpha", "--candidates"},
+                           {"--quiet"}, "discover");
+  if (!a.Has("--out")) VICAL_THROW("discover needs --out DIR");
+  PluginRegistry registry;
+  const Profile profile = SetUpRun(a, &registry);
+  DiscoveryOptions options;
+  if (a.Has("--alpha")) options.alpha = std::stod(a.Get("--alpha"));
+  if (a.Has("--candidates")) {
+    std::stringstream ss(a.Get("--candidates"));
+    std::string e;
+    while (std::getline(ss, e, ','))
+      if (!e.empty()) options.candidates.push_back(e);
+  }
+  ProgressPrinter printer(a.Has("--quiet"));
+  const RunCallbacks cb = PrinterCallbacks(&printer);
+  const Dataset dataset = LoadDataset(profile, registry, cb);
+  const DiscoveryResult r = Discover(dataset, profile, registry, options, cb);
+  const std::filesystem::path out(a.Get("--out"));
+  std::filesystem::create_directories(out);
+  WriteDiscoveryJson(r, (out / "discovery.json").string());
+  const std::string summary = FormatDiscoverySummary(r);
+  std::ofstream((out / "discovery.txt").string()) << summary;
+  WriteCalibrationOutputs(r.final_report, (out / "final").string());
+  std::printf("%s\ndiscovery written to %s (discovery.json, discovery.txt, final/ with the final model's results)\n",
+              summary.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
+  return 0;
+}
+
 int CmdCompare(const std::vector<std::string>& argv) {
   const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--models", "--plugin-path"}, {"--quiet"}, "compare");
   if (!a.Has("--out")) VICAL_THROW("compare needs --out DIR");
   PluginRegistry registry;
   const Profile profile = SetUpRun(a, &registry);
-  std::vector<std::string> models;
-  {
-    std::stringstream ss(a.Get("--models", "basic,intrinsic,size-effect"));
-    std::string m;
-    while (std::getline(ss, m, ','))
-      if (!m.empty()) {
-        registry.CreateImuModel(m);  // unknown names fail here, before any work
-        models.push_back(m);
-      }
-  }
+  const std::vector<std::string> models = ParseModelList(a.Get("--models", "basic,intrinsic,size-effect"), registry);
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
   const Dataset dataset = LoadDataset(profile, registry, cb);

@@ -20,6 +20,7 @@ int CmdCalibrate(const std::vector<std::string>& args);
 int CmdSimulate(const std::vector<std::string>& args);
 int CmdStudy(const std::vector<std::string>& args);
 int CmdCompare(const std::vector<std::string>& args);
+int CmdDiscover(const std::vector<std::string>& args);
 int CmdPlugins(const std::vector<std::string>& args);
 int CmdProfile(const std::vector<std::string>& args);
 

@@ -3,6 +3,7 @@
 //   simulate   --scenario S --out D [--seed N]   write a simulated dataset with truth.json
 //   study      --scenario S --trials N [--out O] Monte Carlo study of the estimator
 //   compare    --data D --out O --models a,b,c    the same data through several IMU models
+//   discover   --data D --out O                   find what the model gets wrong and extend it
 //   plugins                                      list registered plugins
 //   profile check P                              validate a profile and print effective values
 #include <cstdio>
@@ -22,8 +23,9 @@ void Usage() {
                "commands:\n"
                "  calibrate --data DIR --out DIR [--profile FILE] [--quiet]\n"
                "  simulate  --scenario FILE --out DIR [--seed N]\n"
-               "  study     --scenario FILE --trials N [--out DIR] [--profile FILE]\n"
+               "  study     --scenario FILE --trials N [--out DIR] [--profile FILE] [--models a,b,c]\n"
                "  compare   --data DIR --out DIR [--models basic,intrinsic,size-effect] [--profile FILE]\n"
+               "  discover  --data DIR --out DIR [--profile FILE] [--alpha 0.01] [--candidates a,b]\n"
                "  plugins   [--plugin-path DIRS]\n"
                "  profile check FILE\n");
 }
@@ -42,6 +44,7 @@ int main(int argc, char** argv) {
     if (cmd == "simulate") return vical::CmdSimulate(args);
     if (cmd == "study") return vical::CmdStudy(args);
     if (cmd == "compare") return vical::CmdCompare(args);
+    if (cmd == "discover") return vical::CmdDiscover(args);
     if (cmd == "plugins") return vical::CmdPlugins(args);
     if (cmd == "profile") return vical::CmdProfile(args);
     if (cmd == "--help" || cmd == "-h" || cmd == "help") {

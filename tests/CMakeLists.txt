@@ -9,6 +9,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/geometry/so3_test.cc
           ${PROJECT_SOURCE_DIR}/core/geometry/manifolds_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
+          ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc
   LINK ${VICAL_TEST_LINK} LABELS unit)
 
@@ -18,7 +19,8 @@ vical_add_test(vical_functor_tests
 
 add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examples/plugin)
 vical_add_test(vical_integration_tests
-  SOURCES integration/simulation_test.cc integration/euroc_test.cc integration/plugin_abi_test.cc
+  SOURCES integration/simulation_test.cc integration/discovery_test.cc integration/euroc_test.cc
+          integration/plugin_abi_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
 add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin)
 target_compile_definitions(vical_integration_tests PRIVATE

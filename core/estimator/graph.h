@@ -5,6 +5,7 @@
 #include <ceres/cost_function.h>
 #include <ceres/loss_function.h>
 
+#include <cstdint>
 #include <deque>
 #include <limits>
 #include <map>
@@ -44,6 +45,7 @@ struct Factor {
   int num_measurements = 1;     // corners in a frame, 1 for an IMU sample, 0 for priors
   int measurement_dim = 0;      // residual components per measurement (2 corner, 3 IMU)
   double sigma = 1.0;           // physical units per whitened residual unit (px, rad/s, m/s^2)
+  int64_t t_ns = 0;             // measurement time (IMU clock, before any offset); 0 for priors
   std::shared_ptr<ceres::LossFunction> loss;  // null: plain least squares
 };
 

@@ -46,12 +46,23 @@ struct ImuIntrinsics {
   Eigen::Vector3d r_y = Eigen::Vector3d::Zero(), r_z = Eigen::Vector3d::Zero();  // axis lever arms [m]
 };
 
+// An effect a model can add (model discovery lists these as candidates). Its parameters are the
+// model's calibration variables whose group is the effect's name.
+struct EffectInfo {
+  std::string name;        // as in ../shared/formats.md
+  std::string parameters;  // what is estimated, for people
+  std::string neutral;     // the parameters' values when the effect is absent
+  std::string signature;   // what the effect leaves in the residuals of a model without it
+};
+
 class ImuModel {
  public:
   virtual ~ImuModel() = default;
   virtual std::string name() const = 0;
   // The effects of ../shared/formats.md this model can estimate (beyond the basic model).
   virtual std::vector<std::string> effects() const = 0;
+  // The same effects with their descriptions.
+  virtual std::vector<EffectInfo> DescribeEffects() const { return {}; }
   // Which of effects() are estimated; the others stay at their values (ideal by default).
   // Throws vical::Error for an effect the model does not have, listing the ones it has.
   virtual void SetEstimatedEffects(const std::vector<std::string>& effects);

@@ -249,9 +249,11 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
 
 bool AddSplineFactor(SplineFactorSpec spec, const std::string& kind, int num_measurements,
                      int measurement_dim, double sigma, EstimatorGraph* graph) {
+  const int64_t t_ns = spec.terms.empty() ? 0 : spec.terms[0].t_ns;
   auto f = SplineFactor::Create(std::move(spec));
   if (!f) return false;
   Factor factor;
+  factor.t_ns = t_ns;
   factor.kind = kind;
   factor.num_measurements = num_measurements;
   factor.measurement_dim = measurement_dim;

@@ -77,6 +77,11 @@ JsonWriter& JsonWriter::Value(bool v) {
   out_ += v ? "true" : "false";
   return *this;
 }
+JsonWriter& JsonWriter::Null() {
+  Separate();
+  out_ += "null";
+  return *this;
+}
 JsonWriter& JsonWriter::Value(const std::string& s) {
   Separate();
   WriteString(s);

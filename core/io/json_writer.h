@@ -18,6 +18,7 @@ class JsonWriter {
   JsonWriter& Value(int v) { return Value(static_cast<long long>(v)); }
   JsonWriter& Value(long long v);
   JsonWriter& Value(bool v);
+  JsonWriter& Null();
   JsonWriter& Value(const std::string& v);
   JsonWriter& Value(const char* v) { return Value(std::string(v)); }
   JsonWriter& Value(const Eigen::MatrixXd& m);  // column vectors as flat arrays, else nested rows

@@ -8,13 +8,18 @@
 
 namespace vical {
 
+Profile WithImuModel(const Profile& profile, const std::string& imu_model, const PluginRegistry& registry) {
+  Profile p = profile;
+  p.model.imu_model = imu_model;
+  p.model.imu_effects = registry.CreateImuModel(imu_model)->effects();
+  return p;
+}
+
 ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,
                               const PluginRegistry& registry, const RunCallbacks& cb) {
   ModelComparison out;
   for (const std::string& m : models) {
-    Profile p = profile;
-    p.model.imu_model = m;
-    p.model.imu_effects = registry.CreateImuModel(m)->effects();
+    const Profile p = WithImuModel(profile, m, registry);
     if (cb.progress) cb.progress({"compare", 0.0, "model " + m});
     ModelComparisonRow row;
     row.imu_model = m;

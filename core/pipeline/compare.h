@@ -22,6 +22,9 @@ struct ModelComparison {
   std::vector<ModelComparisonRow> rows;
 };
 
+// `profile` with the IMU model replaced by `imu_model`, every effect of that model estimated.
+Profile WithImuModel(const Profile& profile, const std::string& imu_model, const PluginRegistry& registry);
+
 // Calibrates `dataset` once per model; each run uses `profile` with the model replaced and every
 // effect of that model estimated (plus the profile's time-offset setting).
 ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,

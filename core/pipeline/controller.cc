@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <sstream>
 
@@ -94,68 +95,15 @@ std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginReg
   return model;
 }
 
-CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
-                                   const PluginRegistry& registry, const RunCallbacks& cb) {
-  const auto t_start = Clock::now();
-  CalibrationReport report;
-  auto warn = [&](const std::string& w) {
-    report.warnings.push_back(w);
-    if (cb.warn) cb.warn(w);
-  };
-  report.dataset = dataset.source;
-  report.imu_model = profile.model.imu_model;
-  report.camera_error = profile.model.camera_error;
-  if (profile.model.time_offset) report.effects.push_back("time-offset");
-  for (const auto& e : profile.model.imu_effects) report.effects.push_back(e);
+namespace {
 
-  int cam_index = -1;
-  for (size_t i = 0; i < dataset.cameras.size(); ++i)
-    if (dataset.cameras[i].name == profile.data.camera) cam_index = static_cast<int>(i);
-  if (cam_index < 0) {
-    std::string known;
-    for (const auto& c : dataset.cameras) known += (known.empty() ? "" : ", ") + c.name;
-    VICAL_THROW(dataset.source << ": no camera '" << profile.data.camera << "' (cameras: " << known << ")");
-  }
-  const CameraStream& cam = dataset.cameras[cam_index];
-  report.camera = cam.name;
-  report.frames_total = static_cast<int>(cam.frames.size());
-  {
-    StageTimer t(&report, cb, "check");
-    CheckDataset(dataset);
-  }
-
-  auto imu_model = CreateImuModel(profile, registry);
-  auto camera_error = registry.CreateCameraError(profile.model.camera_error);
-
-  // The initial T_cam_imu and time offset come from data unless the profile gives them
-  // (a T_cam_imu already present in the input camchain is not used as a guess, as in Kalibr).
-  const InitializerOptions& init_options = profile.init;
-  {
-    StageTimer t(&report, cb, "initialise");
-    report.init = Initialize(dataset, cam_index, init_options, warn);
-  }
-
-  std::unique_ptr<CalibrationProblem> problem;
-  {
-    StageTimer t(&report, cb, "build");
-    problem = std::make_unique<CalibrationProblem>(dataset, cam_index, report.init, profile.estimation,
-                                                   imu_model.get(), camera_error.get());
-  }
-  report.frames_used = problem->frames_used();
-  report.frames_skipped = problem->frames_skipped();
-  report.imu_samples_used = problem->imu_samples_used();
-  if (report.frames_skipped > 0)
-    warn(std::to_string(report.frames_skipped) + " frames of '" + cam.name +
-         "' lie outside the IMU time range (with the time-offset padding) and were not used");
-
-  {
-    StageTimer t(&report, cb, "optimise");
-    report.solver = Solve(&problem->graph(), profile.solver, cb.progress);
-  }
-  if (!report.solver.converged)
-    warn("the optimiser stopped without converging (" + report.solver.termination + ": " +
-         report.solver.message + ")");
-
+// The report fields that come from the fitted problem and its covariance.
+void FillReport(const Dataset& dataset, FittedCalibration* fit, const CovarianceResult& cov, const RunCallbacks& cb,
+                const std::function<void(const std::string&)>& warn) {
+  CalibrationReport& report = fit->report;
+  const Profile& profile = fit->profile;
+  CalibrationProblem* problem = fit->problem.get();
+  const CameraStream& cam = dataset.cameras[fit->camera_index];
   report.T_cam_imu = problem->T_cam_imu();
   report.timeshift_cam_imu_s = problem->timeshift_cam_imu_s();
   report.gravity_target = problem->gravity_target();
@@ -166,29 +114,19 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
          std::to_string(profile.estimation.timeshift_padding_s) +
          " s around the initial value): increase estimation.timeshift_padding_s");
 
-  CovarianceResult cov;
-  {
-    StageTimer t(&report, cb, "covariance");
-    cov = ComputeCovariance(problem->graph());
-  }
   report.covariance_ok = cov.ok;
   report.covariance_message = cov.message;
   if (!cov.ok) warn("covariance not available: " + cov.message);
 
+  report.parameters.clear();
   for (const Variable& v : problem->graph().variables()) {
-    if (!v.calibration) continue;
+    if (!v.calibration || !problem->graph().IsFree(v)) continue;  // only estimated quantities are listed
     ParameterEstimate pe;
     pe.name = v.name;
     pe.value = Eigen::Map<const Eigen::VectorXd>(v.data, v.size);
-    const bool free = problem->graph().IsFree(v);
     const int tangent = v.manifold == ManifoldKind::kFixedNorm ? v.size : v.tangent_size();
-    pe.sigma = Eigen::VectorXd::Zero(tangent);  // fixed: zero uncertainty by assumption
-    if (free) {
-      if (cov.ok) pe.sigma = cov.blocks.at(v.name).diagonal().cwiseMax(0.0).cwiseSqrt();
-      else pe.sigma.setConstant(NAN);
-    } else {
-      continue;  // only estimated quantities are listed in "parameters"
-    }
+    pe.sigma = Eigen::VectorXd::Constant(tangent, NAN);
+    if (cov.ok) pe.sigma = cov.blocks.at(v.name).diagonal().cwiseMax(0.0).cwiseSqrt();
     pe.unit = v.manifold == ManifoldKind::kRotation            ? "rad"
               : v.name == "timeshift_cam_imu"                 ? "s"
               : v.name == "gravity_target"                    ? "m/s^2"
@@ -200,6 +138,7 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
     if (v.name == "timeshift_cam_imu") report.sigma_timeshift_s = pe.sigma[0];
     report.parameters.push_back(std::move(pe));
   }
+  if (!problem->graph().IsFree(d_var)) report.sigma_timeshift_s = 0;  // held: zero uncertainty by assumption
   // Poorly determined parameters (weak excitation): name them, from the covariance.
   if (cov.ok) {
     std::ostringstream weak;
@@ -222,6 +161,7 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
   }
 
   // Output camchain: the input camera with the result.
+  report.camchain.clear();
   for (const auto& c : dataset.cameras) {
     KalibrCamera kc;
     kc.name = c.name;
@@ -237,9 +177,9 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
     }
     report.camchain.push_back(kc);
   }
-  report.imu.model = imu_model->KalibrModelName();
+  report.imu.model = fit->imu_model->KalibrModelName();
   report.imu.imu.noise = dataset.imu.noise;
-  const ImuIntrinsics x = imu_model->Intrinsics();
+  const ImuIntrinsics x = fit->imu_model->Intrinsics();
   report.intrinsics = x;
   report.imu.accel_M = x.M_a;
   report.imu.gyro_M = x.M_g;
@@ -247,8 +187,121 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
   report.imu.gyro_A = x.A;
   report.imu.ry_i = x.r_y;
   report.imu.rz_i = x.r_z;
-  report.total_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
-  return report;
+}
+
+}  // namespace
+
+int CopyEstimate(const EstimatorGraph& from, EstimatorGraph* to) {
+  int copied = 0;
+  for (Variable& v : to->mutable_variables()) {
+    const Variable* w = from.Find(v.name);
+    if (!w || w->size != v.size) continue;
+    std::copy(w->data, w->data + v.size, v.data);
+    ++copied;
+  }
+  return copied;
+}
+
+std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, const Profile& profile,
+                                                    const PluginRegistry& registry, const RunCallbacks& cb,
+                                                    const FittedCalibration* warm_start) {
+  auto fit = std::make_unique<FittedCalibration>();
+  fit->profile = profile;
+  CalibrationReport& report = fit->report;
+  auto warn = [&](const std::string& w) {
+    report.warnings.push_back(w);
+    if (cb.warn) cb.warn(w);
+  };
+  report.dataset = dataset.source;
+  report.imu_model = profile.model.imu_model;
+  report.camera_error = profile.model.camera_error;
+  if (profile.model.time_offset) report.effects.push_back("time-offset");
+  for (const auto& e : profile.model.imu_effects) report.effects.push_back(e);
+
+  int cam_index = -1;
+  for (size_t i = 0; i < dataset.cameras.size(); ++i)
+    if (dataset.cameras[i].name == profile.data.camera) cam_index = static_cast<int>(i);
+  if (cam_index < 0) {
+    std::string known;
+    for (const auto& c : dataset.cameras) known += (known.empty() ? "" : ", ") + c.name;
+    VICAL_THROW(dataset.source << ": no camera '" << profile.data.camera << "' (cameras: " << known << ")");
+  }
+  fit->camera_index = cam_index;
+  const CameraStream& cam = dataset.cameras[cam_index];
+  report.camera = cam.name;
+  report.frames_total = static_cast<int>(cam.frames.size());
+  {
+    StageTimer t(&report, cb, "check");
+    CheckDataset(dataset);
+  }
+
+  fit->imu_model = CreateImuModel(profile, registry);
+  fit->camera_error = registry.CreateCameraError(profile.model.camera_error);
+
+  if (warm_start) {
+    // Same initial estimate, so the same spline layout, R_ref and time-offset padding.
+    report.init = warm_start->report.init;
+  } else {
+    // The initial T_cam_imu and time offset come from data unless the profile gives them (a
+    // T_cam_imu already present in the input camchain is not used as a guess, as in Kalibr).
+    // Without the time-offset effect the clocks are taken to agree (offset 0) unless the profile
+    // gives the offset.
+    InitializerOptions init_options = profile.init;
+    if (!profile.model.time_offset && !init_options.timeshift_cam_imu_s) init_options.timeshift_cam_imu_s = 0.0;
+    StageTimer t(&report, cb, "initialise");
+    report.init = Initialize(dataset, cam_index, init_options, warn);
+  }
+
+  {
+    StageTimer t(&report, cb, "build");
+    fit->problem = std::make_unique<CalibrationProblem>(dataset, cam_index, report.init, profile.estimation,
+                                                        fit->imu_model.get(), fit->camera_error.get());
+    if (warm_start) CopyEstimate(warm_start->problem->graph(), &fit->problem->graph());
+  }
+  report.frames_used = fit->problem->frames_used();
+  report.frames_skipped = fit->problem->frames_skipped();
+  report.imu_samples_used = fit->problem->imu_samples_used();
+  if (report.frames_skipped > 0)
+    warn(std::to_string(report.frames_skipped) + " frames of '" + cam.name +
+         "' lie outside the IMU time range (with the time-offset padding) and were not used");
+  return fit;
+}
+
+void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb) {
+  CalibrationReport& report = fit->report;
+  auto warn = [&](const std::string& w) {
+    report.warnings.push_back(w);
+    if (cb.warn) cb.warn(w);
+  };
+  {
+    StageTimer t(&report, cb, "optimise");
+    report.solver = Solve(&fit->problem->graph(), fit->profile.solver, cb.progress);
+  }
+  if (!report.solver.converged)
+    warn("the optimiser stopped without converging (" + report.solver.termination + ": " +
+         report.solver.message + ")");
+  CovarianceResult cov;
+  {
+    StageTimer t(&report, cb, "covariance");
+    cov = ComputeCovariance(fit->problem->graph());
+  }
+  FillReport(dataset, fit, cov, cb, warn);
+  fit->covariance = std::move(cov);
+}
+
+std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
+                                                  const PluginRegistry& registry, const RunCallbacks& cb,
+                                                  const FittedCalibration* warm_start) {
+  const auto t_start = Clock::now();
+  auto fit = BuildCalibration(dataset, profile, registry, cb, warm_start);
+  OptimiseCalibration(dataset, fit.get(), cb);
+  fit->report.total_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
+  return fit;
+}
+
+CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
+                                   const PluginRegistry& registry, const RunCallbacks& cb) {
+  return std::move(FitCalibration(dataset, profile, registry, cb)->report);
 }
 
 }  // namespace vical

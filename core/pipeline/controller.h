@@ -2,7 +2,10 @@
 // The calibration controller: the named stages of a run (load, check, initialise, build,
 // optimise, covariance, report) with progress callbacks. The headless runner calls it directly;
 // a UI runs it in a worker thread.
+#include <memory>
+
 #include "core/data/dataset.h"
+#include "core/estimator/calibration_problem.h"
 #include "core/pipeline/profile.h"
 #include "core/pipeline/registry.h"
 #include "core/pipeline/report.h"
@@ -21,6 +24,35 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
 // Creates the profile's IMU model with its estimated effects; throws naming the profile for an
 // effect the model does not have.
 std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry);
+
+// A calibration that stays inspectable after the fit: the problem (graph holding the estimate),
+// the models that built it, the covariance and the report. Model discovery builds on it.
+struct FittedCalibration {
+  Profile profile;
+  int camera_index = 0;
+  std::unique_ptr<ImuModel> imu_model;
+  std::unique_ptr<CameraError> camera_error;
+  std::unique_ptr<CalibrationProblem> problem;
+  CovarianceResult covariance;  // of the calibration variables, after OptimiseCalibration
+  CalibrationReport report;
+};
+
+// Checks the data, initialises (or, with `warm_start`, reuses its initial estimate) and builds the
+// problem. With `warm_start`, every variable of the same name and size starts from its estimate
+// (the others from the models' neutral values), so a refit of an extended model starts at the
+// previous optimum.
+std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, const Profile& profile,
+                                                    const PluginRegistry& registry, const RunCallbacks& cb,
+                                                    const FittedCalibration* warm_start = nullptr);
+// Optimises, computes the covariance and fills the report.
+void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb);
+// BuildCalibration + OptimiseCalibration.
+std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
+                                                  const PluginRegistry& registry, const RunCallbacks& cb,
+                                                  const FittedCalibration* warm_start = nullptr);
+// Copies the values of the variables of `from` into the same-named, same-sized variables of `to`;
+// returns how many were copied.
+int CopyEstimate(const EstimatorGraph& from, EstimatorGraph* to);
 
 // Calibrates a loaded dataset as the profile says.
 CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,

@@ -52,8 +52,7 @@ void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& pa
   w.EndArray();
 }
 
-void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
-  JsonWriter w;
+void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.BeginObject();
   w.Key("imu_model").Value(r.imu_model);
   w.Key("camera_error").Value(r.camera_error);
@@ -116,6 +115,11 @@ void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
   w.EndObject();
   w.Key("warnings").Value(r.warnings);
   w.EndObject();
+}
+
+void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
+  JsonWriter w;
+  WriteResultsJsonObject(w, r);
   w.WriteFile(path);
 }
 

@@ -65,5 +65,7 @@ void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& pa
 void WriteCalibrationOutputs(const CalibrationReport& report, const std::string& out_dir);
 std::string FormatSummary(const CalibrationReport& report);
 void WriteResultsJson(const CalibrationReport& report, const std::string& path);
+// The results.json object, written into `w` (for files that embed a result, e.g. discovery.json).
+void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& report);
 
 }  // namespace vical

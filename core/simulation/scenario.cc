@@ -105,7 +105,7 @@ Scenario LoadScenario(const std::string& path) {
 
   if (const YAML::Node tr = root["trajectory"]) {
     RejectUnknownKeys(doc, tr, {"distance_m", "translation_amplitude_m", "rotation_amplitude_deg", "frequencies_hz", "seed",
-                                "poses_csv", "spline_knots_per_second"},
+                                "vary_per_trial", "poses_csv", "spline_knots_per_second"},
                       "'trajectory'");
     auto& t = s.trajectory;
     if (tr["poses_csv"]) {
@@ -119,7 +119,10 @@ Scenario LoadScenario(const std::string& path) {
     if (tr["rotation_amplitude_deg"]) t.rotation_amplitude_deg = vec3(tr["rotation_amplitude_deg"], "trajectory.rotation_amplitude_deg");
     if (tr["frequencies_hz"]) t.frequencies_hz = ReadDoubles(doc, tr["frequencies_hz"], "trajectory.frequencies_hz");
     if (tr["seed"]) t.seed = static_cast<uint64_t>(ReadInt(doc, tr["seed"], "trajectory.seed"));
+    if (tr["vary_per_trial"]) t.vary_per_trial = ReadBool(doc, tr["vary_per_trial"], "trajectory.vary_per_trial");
   }
+  if (s.trajectory.vary_per_trial && !s.trajectory.poses_csv.empty())
+    VICAL_THROW(path << ": trajectory.vary_per_trial needs the sinusoid trajectory; it cannot vary a poses_csv");
   if (!(s.duration_s > 2)) VICAL_THROW(path << ": duration_s must be more than 2 s");
   if (!(s.imu_rate_hz > 0) || !(s.camera_rate_hz > 0)) VICAL_THROW(path << ": rates must be positive");
   return s;

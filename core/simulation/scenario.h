@@ -26,6 +26,9 @@ struct TrajectoryOptions {
   Eigen::Vector3d rotation_amplitude_deg = Eigen::Vector3d(25, 25, 25);
   std::vector<double> frequencies_hz = {0.21, 0.47, 0.83};  // one sinusoid each, amplitudes 1/(j+1)
   uint64_t seed = 7;  // phases (the trajectory is the same for every noise seed)
+  // Trial i of a study uses phase seed `seed + i`: a different motion per trial (repeatability over
+  // recordings, as in Table IV of the 2017 paper) instead of new noise on one motion.
+  bool vary_per_trial = false;
 };
 
 struct Scenario {

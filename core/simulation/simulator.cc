@@ -123,7 +123,9 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (int i = 0; i < d.target->num_points(); ++i) centre += d.target->Point(i);
   centre /= d.target->num_points();
-  const std::unique_ptr<Trajectory> trajectory = MakeTrajectory(sc, centre);
+  Scenario motion = sc;
+  if (sc.trajectory.vary_per_trial) motion.trajectory.seed += static_cast<uint64_t>(trial);
+  const std::unique_ptr<Trajectory> trajectory = MakeTrajectory(motion, centre);
   const Trajectory& traj = *trajectory;
   if (sc.duration_s > traj.duration_s())
     VICAL_THROW(sc.path << ": duration_s " << sc.duration_s << " s is longer than the given trajectory ("

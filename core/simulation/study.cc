@@ -8,6 +8,7 @@
 #include "core/estimator/imu_intrinsics.h"
 #include "core/geometry/so3.h"
 #include "core/io/json_writer.h"
+#include "core/pipeline/compare.h"
 
 namespace vical {
 
@@ -179,6 +180,82 @@ void WriteStudyJson(const StudyResult& r, const std::string& path) {
     w.Key("errors").Value(t.errors);
     w.Key("sigmas").Value(t.sigmas);
     w.Key("wall_s").Value(t.wall_s);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  w.WriteFile(path);
+}
+
+const StudyRow* ModelStudy::Row(const std::string& parameter) const {
+  for (const StudyRow& r : result.rows)
+    if (r.parameter == parameter) return &r;
+  return nullptr;
+}
+
+std::vector<ModelStudy> RunModelStudy(const Scenario& scenario, const Profile& profile,
+                                      const std::vector<std::string>& models, const PluginRegistry& registry,
+                                      int trials,
+                                      const std::function<void(const std::string&, const TrialResult&)>& on_trial) {
+  std::vector<ModelStudy> out;
+  for (const std::string& m : models) {
+    ModelStudy st;
+    st.imu_model = m;
+    st.result = RunStudy(scenario, WithImuModel(profile, m, registry), registry, trials,
+                         [&](const TrialResult& t) {
+                           if (on_trial) on_trial(m, t);
+                         });
+    out.push_back(std::move(st));
+  }
+  return out;
+}
+
+std::string FormatModelStudyTable(const std::vector<ModelStudy>& studies) {
+  std::ostringstream os;
+  char buf[320];
+  os << "RMS error against the truth over the trials [mean reported sigma]\n";
+  std::snprintf(buf, sizeof buf, "%-12s %6s  %-30s %-30s %-20s\n", "model", "ok", "translation x y z [mm]",
+                "rotation x y z [deg]", "time shift [ms]");
+  os << buf;
+  for (const ModelStudy& st : studies) {
+    std::snprintf(buf, sizeof buf, "%-12s %3d/%-3d", st.imu_model.c_str(), st.result.trials - st.result.failures,
+                  st.result.trials);
+    os << buf;
+    auto cell = [&](const char* name) {
+      const StudyRow* r = st.Row(name);
+      if (!r) return std::string(" -");
+      char c[64];
+      std::snprintf(c, sizeof c, " %.3f[%.3f]", r->rms_error * r->scale, r->mean_sigma * r->scale);
+      return std::string(c);
+    };
+    os << "  " << cell("t_x") << cell("t_y") << cell("t_z") << "  " << cell("rot_x") << cell("rot_y")
+       << cell("rot_z") << "  " << cell("timeshift") << "\n";
+  }
+  return os.str();
+}
+
+void WriteModelStudyJson(const std::vector<ModelStudy>& studies, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("models").BeginArray();
+  for (const ModelStudy& st : studies) {
+    w.BeginObject();
+    w.Key("imu_model").Value(st.imu_model);
+    w.Key("trials").Value(st.result.trials);
+    w.Key("failures").Value(st.result.failures);
+    w.Key("parameters").BeginArray();
+    for (const StudyRow& row : st.result.rows) {
+      w.BeginObject();
+      w.Key("name").Value(row.parameter);
+      w.Key("n").Value(row.n);
+      w.Key("mean_error").Value(row.mean_error);
+      w.Key("std_error").Value(row.std_error);
+      w.Key("rms_error").Value(row.rms_error);
+      w.Key("mean_sigma").Value(row.mean_sigma);
+      w.Key("mean_squared_z").Value(row.mean_squared_z);
+      w.EndObject();
+    }
+    w.EndArray();
     w.EndObject();
   }
   w.EndArray();

@@ -53,4 +53,19 @@ StudyResult RunStudy(const Scenario& scenario, const Profile& profile, const Plu
 std::string FormatStudyTable(const StudyResult& result);
 void WriteStudyJson(const StudyResult& result, const std::string& path);
 
+// The same trials (same seeds, so the same motions and noise) calibrated with several IMU models:
+// the repeatability comparison of the 2017 paper's Table IV, with the truth known. Per model, the
+// RMS error against the truth (bias and spread together) next to the mean reported sigma.
+struct ModelStudy {
+  std::string imu_model;
+  StudyResult result;
+  const StudyRow* Row(const std::string& parameter) const;  // null if absent
+};
+std::vector<ModelStudy> RunModelStudy(const Scenario& scenario, const Profile& profile,
+                                      const std::vector<std::string>& models, const PluginRegistry& registry,
+                                      int trials,
+                                      const std::function<void(const std::string&, const TrialResult&)>& on_trial);
+std::string FormatModelStudyTable(const std::vector<ModelStudy>& studies);
+void WriteModelStudyJson(const std::vector<ModelStudy>& studies, const std::string& path);
+
 }  // namespace vical

@@ -289,10 +289,22 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   BlockUpperMatrix H(sizes, factor_blocks);
   const int n = H.dim();
 
+  // Offsets of the calibration variables in the result (joint covariance and gradient), per H block.
+  std::vector<int> cal_offset(sizes.size(), -1);
+  int m = 0;
+  for (const Variable& v : graph.variables()) {
+    if (!v.calibration || !graph.IsFree(v)) continue;
+    res.names.push_back(v.name);
+    res.offsets[v.name] = m;
+    res.tangent_sizes[v.name] = v.tangent_size();
+    cal_offset[block_of.at(v.data)] = m;
+    m += v.tangent_size();
+  }
+
   // Accumulate J_f^T J_f factor by factor, with Jacobians in the tangent spaces; two threads,
   // each over half of the factors into its own buffer.
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  auto accumulate = [&](size_t begin, size_t end, double* values, std::string* error) {
+  auto accumulate = [&](size_t begin, size_t end, double* values, Eigen::VectorXd* gradient, std::string* error) {
     std::vector<const double*> params;
     for (size_t fi = begin; fi < end; ++fi) {
       const Factor& f = graph.factors()[fi];
@@ -325,6 +337,10 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
           Jt[b] = J[b];
         }
       }
+      const Eigen::Map<const Eigen::VectorXd> rv(r.data(), R);
+      for (size_t b = 0; b < nb; ++b)
+        if (ids[b] >= 0 && cal_offset[ids[b]] >= 0)
+          gradient->segment(cal_offset[ids[b]], Jt[b].cols()).noalias() += Jt[b].transpose() * rv;
       for (size_t a = 0; a < nb; ++a) {
         if (ids[a] < 0) continue;
         for (size_t b = 0; b < nb; ++b)
@@ -335,15 +351,17 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   {
     const size_t n_factors = graph.factors().size(), half = n_factors / 2;
     std::vector<double> second(H.values().size(), 0.0);
+    Eigen::VectorXd g1 = Eigen::VectorXd::Zero(m), g2 = Eigen::VectorXd::Zero(m);
     std::string error1, error2;
-    std::thread worker(accumulate, half, n_factors, second.data(), &error2);
-    accumulate(0, half, H.values().data(), &error1);
+    std::thread worker(accumulate, half, n_factors, second.data(), &g2, &error2);
+    accumulate(0, half, H.values().data(), &g1, &error1);
     worker.join();
     if (!error1.empty() || !error2.empty()) {
       res.message = error1.empty() ? error2 : error1;
       return res;
     }
     for (size_t i = 0; i < second.size(); ++i) H.values()[i] += second[i];
+    res.gradient = g1 + g2;
   }
 
   cholmod_common cc;
@@ -366,13 +384,6 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   for (size_t i = 0; i < vars.size(); ++i)
     if (vars[i].manifold == ManifoldKind::kFixedNorm) manifolds_by_var[i] = MakeFixedNormManifold();
   // Columns of the calibration variables.
-  int m = 0;
-  for (const Variable& v : graph.variables()) {
-    if (!v.calibration || !graph.IsFree(v)) continue;
-    res.names.push_back(v.name);
-    res.offsets[v.name] = m;
-    m += v.tangent_size();
-  }
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, m);
   for (const Variable& v : graph.variables()) {
     if (!v.calibration || !graph.IsFree(v)) continue;

@@ -55,6 +55,11 @@ struct CovarianceResult {
   std::map<std::string, Eigen::MatrixXd> blocks;  // marginal covariance per variable
   Eigen::MatrixXd joint;                   // joint covariance, tangent coordinates
   std::map<std::string, int> offsets;      // offset of each variable in `joint`
+  std::map<std::string, int> tangent_sizes;  // its number of coordinates in `joint`
+  // Gradient of the cost (J^T r of the whitened problem) with respect to the calibration
+  // variables, in the coordinates of `joint`: zero at an optimum for the free variables of the
+  // fitted model; the score test of a candidate effect reads it for the candidate's parameters.
+  Eigen::VectorXd gradient;
 };
 CovarianceResult ComputeCovariance(const EstimatorGraph& graph);
 

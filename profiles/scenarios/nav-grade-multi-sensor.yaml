@@ -48,3 +48,4 @@ trajectory:
   rotation_amplitude_deg: [26, 26, 17]
   frequencies_hz: [0.19, 0.43, 0.71]
   seed: 7
+  vary_per_trial: true   # `vical study` trial i moves differently (phase seed 7 + i)

@@ -10,11 +10,29 @@
 
 namespace vical {
 
-std::vector<std::string> IntrinsicImuModel::effects() const {
-  std::vector<std::string> e = {"accel-scale-misalignment", "gyro-scale-misalignment", "gyro-accel-rotation",
-                                "g-sensitivity"};
-  if (size_effect_) e.push_back("accel-axis-displacement");
+std::vector<EffectInfo> IntrinsicImuModel::DescribeEffects() const {
+  std::vector<EffectInfo> e = {
+      {"accel-scale-misalignment", "accelerometer scales and misalignments (lower-triangular M_a, 6)",
+       "M_a = I", "accelerometer residual proportional to the specific force"},
+      {"gyro-scale-misalignment", "gyroscope scales and misalignments (lower-triangular M_g, 6)", "M_g = I",
+       "gyroscope residual proportional to the angular rate"},
+      {"gyro-accel-rotation", "rotation C_gyro_i of the gyroscope frame from the accelerometer frame (3)",
+       "C_gyro_i = I", "gyroscope residual proportional to the angular rate, across axes (a small rotation)"},
+      {"g-sensitivity", "g-sensitivity of the gyroscopes (full 3x3 A)", "A = 0",
+       "gyroscope residual proportional to the specific force"},
+  };
+  if (size_effect_)
+    e.push_back({"accel-axis-displacement", "lever arms r_y, r_z of the y and z accelerometer axes (6)",
+                 "r_y = r_z = 0",
+                 "accelerometer y and z residuals proportional to the angular acceleration and the centripetal "
+                 "terms w x (w x r)"});
   return e;
+}
+
+std::vector<std::string> IntrinsicImuModel::effects() const {
+  std::vector<std::string> names;
+  for (const EffectInfo& e : DescribeEffects()) names.push_back(e.name);
+  return names;
 }
 
 bool IntrinsicImuModel::Estimated(const std::string& effect) const {

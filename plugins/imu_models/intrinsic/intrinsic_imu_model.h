@@ -15,6 +15,7 @@ class IntrinsicImuModel final : public ImuModel {
   explicit IntrinsicImuModel(bool size_effect) : size_effect_(size_effect) {}
   std::string name() const override { return size_effect_ ? "size-effect" : "intrinsic"; }
   std::vector<std::string> effects() const override;
+  std::vector<EffectInfo> DescribeEffects() const override;
   void SetIntrinsics(const ImuIntrinsics& intrinsics) override { initial_ = intrinsics; }
   ImuIntrinsics Intrinsics() const override;
   std::string KalibrModelName() const override;

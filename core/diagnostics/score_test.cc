@@ -1,0 +1,88 @@
+#include "core/diagnostics/score_test.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "core/diagnostics/statistics.h"
+#include "core/util/error.h"
+
+namespace vical {
+
+std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& ext, const std::vector<CandidateEffect>& candidates) {
+  VICAL_CHECK(ext.ok);
+  // Index set B: every candidate's tangent coordinates in `ext.joint`.
+  std::vector<int> B;
+  std::vector<std::vector<int>> local(candidates.size());  // positions of each candidate within B
+  std::map<std::string, std::pair<int, int>> var_range;      // variable -> (position in B, size)
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    for (const std::string& v : candidates[c].variables) {
+      const auto it = ext.offsets.find(v);
+      if (it == ext.offsets.end()) VICAL_THROW("score test: '" << v << "' is not a free calibration variable");
+      const int tangent = ext.tangent_sizes.at(v);
+      if (!var_range.count(v)) {
+        var_range[v] = {static_cast<int>(B.size()), tangent};
+        for (int i = 0; i < tangent; ++i) B.push_back(it->second + i);
+      }
+      for (int i = 0; i < tangent; ++i) local[c].push_back(var_range[v].first + i);
+    }
+  }
+  const int nB = static_cast<int>(B.size());
+  Eigen::MatrixXd C_BB(nB, nB);
+  for (int i = 0; i < nB; ++i)
+    for (int j = 0; j < nB; ++j) C_BB(i, j) = ext.joint(B[i], B[j]);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(C_BB);
+  const Eigen::MatrixXd S_B = ldlt.solve(Eigen::MatrixXd::Identity(nB, nB));
+
+  std::vector<ScoreTestResult> out;
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    ScoreTestResult r;
+    r.effect = candidates[c].effect;
+    r.variables = candidates[c].variables;
+    const auto& idx = local[c];
+    const int k = static_cast<int>(idx.size());
+    r.dof = k;
+    Eigen::MatrixXd S_e(k, k);
+    Eigen::VectorXd g(k);
+    for (int i = 0; i < k; ++i) {
+      g[i] = ext.gradient[B[idx[i]]];
+      for (int j = 0; j < k; ++j) S_e(i, j) = S_B(idx[i], idx[j]);
+    }
+    const Eigen::LDLT<Eigen::MatrixXd> s(S_e);
+    const Eigen::VectorXd step = -s.solve(g);
+    const Eigen::MatrixXd S_inv = s.solve(Eigen::MatrixXd::Identity(k, k));
+    r.statistic = std::max(0.0, -g.dot(step));
+    r.predicted_gain = 0.5 * r.statistic;
+    r.log10_p = Log10ChiSquareSurvival(r.statistic, k);
+    int pos = 0;
+    for (const std::string& v : r.variables) {
+      const int t = var_range[v].second;
+      r.predicted_step[v] = step.segment(pos, t);
+      r.step_sigma[v] = S_inv.diagonal().segment(pos, t).cwiseMax(0.0).cwiseSqrt();
+      pos += t;
+    }
+    out.push_back(std::move(r));
+  }
+  AdjustHolm(&out);
+  return out;
+}
+
+void AdjustHolm(std::vector<ScoreTestResult>* tests) {
+  // Holm's step-down adjustment: the i-th smallest p-value (i from 0) times (K - i), made monotone.
+  auto& out = *tests;
+  std::vector<size_t> order(out.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return out[a].log10_p < out[b].log10_p; });
+  double running = -std::numeric_limits<double>::infinity();
+  const size_t K = out.size();
+  for (size_t i = 0; i < K; ++i) {
+    ScoreTestResult& r = out[order[i]];
+    const double adjusted = std::min(0.0, r.log10_p + std::log10(static_cast<double>(K - i)));
+    running = std::max(running, adjusted);
+    r.log10_p_adjusted = running;
+  }
+}
+
+}  // namespace vical

@@ -1,0 +1,58 @@
+#include "core/diagnostics/statistics.h"
+
+#include <cmath>
+#include <limits>
+
+namespace vical {
+
+// Series for the lower function P when x < a + 1, Lentz's continued fraction for Q otherwise
+// (the standard pair of expansions of the incomplete gamma function).
+double LogUpperRegularizedGamma(double a, double x) {
+  if (x <= 0) return 0.0;  // Q(a, 0) = 1
+  const double log_prefactor = a * std::log(x) - x - std::lgamma(a);
+  constexpr double kEps = 1e-15;
+  if (x < a + 1.0) {
+    double term = 1.0 / a, sum = term;
+    for (int n = 1; n < 10000; ++n) {
+      term *= x / (a + n);
+      sum += term;
+      if (std::abs(term) < std::abs(sum) * kEps) break;
+    }
+    const double P = std::exp(log_prefactor) * sum;
+    return std::log1p(-std::min(P, 1.0 - 1e-300));
+  }
+  const double tiny = std::numeric_limits<double>::min() / kEps;
+  double b = x + 1.0 - a, c = 1.0 / tiny, d = 1.0 / b, h = d;
+  for (int i = 1; i < 10000; ++i) {
+    const double an = -i * (i - a);
+    b += 2.0;
+    d = an * d + b;
+    if (std::abs(d) < tiny) d = tiny;
+    c = b + an / c;
+    if (std::abs(c) < tiny) c = tiny;
+    d = 1.0 / d;
+    const double delta = d * c;
+    h *= delta;
+    if (std::abs(delta - 1.0) < kEps) break;
+  }
+  return log_prefactor + std::log(h);
+}
+
+double ChiSquareSurvival(double x, double dof) { return std::exp(LogUpperRegularizedGamma(0.5 * dof, 0.5 * x)); }
+
+double Log10ChiSquareSurvival(double x, double dof) {
+  return LogUpperRegularizedGamma(0.5 * dof, 0.5 * x) / std::log(10.0);
+}
+
+double ChiSquareQuantileUpper(double p, double dof) {
+  const double target = std::log(p);
+  double lo = 0.0, hi = dof + 10.0;
+  while (LogUpperRegularizedGamma(0.5 * dof, 0.5 * hi) > target) hi *= 2.0;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (LogUpperRegularizedGamma(0.5 * dof, 0.5 * mid) > target ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+}  // namespace vical

@@ -1,0 +1,16 @@
+#pragma once
+// Distribution functions the diagnostics need, in log space where p-values underflow.
+namespace vical {
+
+// ln Q(a, x): the regularised upper incomplete gamma function, Q(a, x) = Gamma(a, x) / Gamma(a).
+double LogUpperRegularizedGamma(double a, double x);
+
+// Upper tail of the chi-square distribution with `dof` degrees of freedom: P(X >= x), and its
+// base-10 logarithm (finite where the p-value itself underflows to 0).
+double ChiSquareSurvival(double x, double dof);
+double Log10ChiSquareSurvival(double x, double dof);
+
+// The chi-square quantile: the x with ChiSquareSurvival(x, dof) = p (bisection on the log tail).
+double ChiSquareQuantileUpper(double p, double dof);
+
+}  // namespace vical

@@ -1,0 +1,399 @@
+#include "core/pipeline/discovery.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+
+#include "core/io/json_writer.h"
+#include "core/util/error.h"
+
+namespace vical {
+
+void DiscoveryOptions::Check() const {
+  if (!(alpha > 0 && alpha < 1)) VICAL_THROW("discovery.alpha must be in (0, 1), got " << alpha);
+  if (!(min_relative_gain >= 0)) VICAL_THROW("discovery.min_relative_gain must be >= 0, got " << min_relative_gain);
+  if (max_steps < 1) VICAL_THROW("discovery.max_steps must be at least 1, got " << max_steps);
+}
+
+namespace {
+
+const char* kTimeOffset = "time-offset";
+
+EffectInfo TimeOffsetInfo() {
+  return {kTimeOffset, "time offset timeshift_cam_imu between the camera and IMU clocks (1)",
+          "the profile's init.timeshift_cam_imu (0 unless given)",
+          "IMU residuals proportional to the time derivative of the motion: the camera poses are early or late"};
+}
+
+ModelSnapshot Snapshot(const CalibrationReport& r) {
+  ModelSnapshot s;
+  s.imu_model = r.imu_model;
+  s.camera_error = r.camera_error;
+  s.effects = r.effects;
+  s.cost = r.solver.final_cost;
+  s.num_parameters = r.solver.num_parameters;
+  for (const auto& [kind, st] : r.residuals)
+    s.num_measurements += static_cast<long>(st.count) * (kind == "reprojection" ? 2 : 3);
+  s.bic = 2.0 * s.cost + s.num_parameters * std::log(static_cast<double>(std::max(1L, s.num_measurements)));
+  s.residuals = r.residuals;
+  s.sigma_translation_m = r.sigma_translation_m;
+  s.sigma_rotation_rad = r.sigma_rotation_rad;
+  s.sigma_timeshift_s = r.sigma_timeshift_s;
+  return s;
+}
+
+std::set<std::string> ModelEffects(const PluginRegistry& registry, const std::string& model) {
+  const auto e = registry.CreateImuModel(model)->effects();
+  return {e.begin(), e.end()};
+}
+
+bool Contains(const std::set<std::string>& a, const std::set<std::string>& b) {
+  return std::includes(a.begin(), a.end(), b.begin(), b.end());
+}
+
+// The registered IMU model with the fewest (fewest = true) or most effects that has all of `need`;
+// ties go to the first name. Empty if none has them.
+std::string ModelWith(const PluginRegistry& registry, const std::set<std::string>& need, bool fewest) {
+  std::string best;
+  size_t best_n = 0;
+  for (const std::string& m : registry.Names(PluginKind::kImuModel)) {
+    const auto e = ModelEffects(registry, m);
+    if (!Contains(e, need)) continue;
+    if (best.empty() || (fewest ? e.size() < best_n : e.size() > best_n)) best = m, best_n = e.size();
+  }
+  return best;
+}
+
+Profile ProfileWith(const Profile& base, const std::string& imu_model, bool time_offset,
+                    const std::set<std::string>& imu_effects) {
+  Profile p = base;
+  p.model.imu_model = imu_model;
+  p.model.time_offset = time_offset;
+  p.estimation.estimate_timeshift = time_offset;
+  p.model.imu_effects.assign(imu_effects.begin(), imu_effects.end());
+  return p;
+}
+
+// Score tests of `candidates` against the current fit, with one extended model holding them all;
+// if that model's information matrix is singular (some candidates not identifiable together),
+// each candidate is tested on its own extension.
+std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const FittedCalibration& fit,
+                                            const std::string& extended_model, const std::set<std::string>& current_imu,
+                                            const std::vector<std::string>& candidates, const PluginRegistry& registry,
+                                            std::vector<std::string>* notes) {
+  auto test = [&](const std::vector<std::string>& effects, bool* ok) {
+    std::set<std::string> imu = current_imu;
+    bool time_offset = fit.profile.model.time_offset;
+    for (const auto& e : effects) (e == kTimeOffset ? (void)(time_offset = true) : (void)imu.insert(e));
+    const Profile p = ProfileWith(fit.profile, extended_model, time_offset, imu);
+    const RunCallbacks quiet;  // the starting fit already gave this data's warnings
+    auto ext = BuildCalibration(dataset, p, registry, quiet, &fit);
+    const CovarianceResult cov = ComputeCovariance(ext->problem->graph());
+    *ok = cov.ok;
+    if (!cov.ok) return std::vector<ScoreTestResult>{};
+    std::vector<CandidateEffect> cands;
+    for (const auto& e : effects) {
+      CandidateEffect c;
+      c.effect = e;
+      for (const Variable& v : ext->problem->graph().variables())
+        if (v.calibration && (e == kTimeOffset ? v.name == "timeshift_cam_imu" : v.group == e)) c.variables.push_back(v.name);
+      VICAL_CHECK_MSG(!c.variables.empty(), "effect '" << e << "' has no variables in model " << extended_model);
+      cands.push_back(std::move(c));
+    }
+    return ScoreTests(cov, cands);
+  };
+  bool ok = false;
+  auto results = test(candidates, &ok);
+  if (ok) return results;
+  notes->push_back("the extended model with every candidate free is not identifiable from this data; "
+                   "each candidate was tested on its own");
+  results.clear();
+  for (const auto& e : candidates) {
+    auto r = test({e}, &ok);
+    if (ok) results.push_back(r.front());
+    else notes->push_back("candidate '" + e + "' is not identifiable from this data and was not tested");
+  }
+  AdjustHolm(&results);
+  return results;
+}
+
+}  // namespace
+
+DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const PluginRegistry& registry,
+                         const DiscoveryOptions& options, const RunCallbacks& cb) {
+  options.Check();
+  const auto t0 = std::chrono::steady_clock::now();
+  DiscoveryResult out;
+  out.effect_info[kTimeOffset] = TimeOffsetInfo();
+  for (const std::string& m : registry.Names(PluginKind::kImuModel))
+    for (const EffectInfo& e : registry.CreateImuModel(m)->DescribeEffects()) out.effect_info[e.name] = e;
+  for (const auto& c : options.candidates)
+    if (!out.effect_info.count(c)) {
+      std::string known;
+      for (const auto& [name, info] : out.effect_info) known += (known.empty() ? "" : ", ") + name;
+      VICAL_THROW("discovery: unknown candidate effect '" << c << "' (known: " << known << ")");
+    }
+
+  auto progress = [&](double f, const std::string& msg) {
+    if (cb.progress) cb.progress({"discover", f, msg});
+  };
+  // Warnings are passed on once each: refits of the same data repeat the data's warnings.
+  std::set<std::string> warned;
+  RunCallbacks fit_cb;
+  fit_cb.warn = [&](const std::string& w) {
+    if (warned.insert(w).second && cb.warn) cb.warn(w);
+  };
+  progress(0.0, "fitting the starting model");
+  std::unique_ptr<FittedCalibration> fit = FitCalibration(dataset, profile, registry, fit_cb);
+
+  for (int step = 0; step < options.max_steps; ++step) {
+    DiscoveryStep st;
+    st.model = Snapshot(fit->report);
+    const std::set<std::string> current_imu(fit->profile.model.imu_effects.begin(), fit->profile.model.imu_effects.end());
+    const std::string extended = ModelWith(registry, current_imu, /*fewest=*/false);
+    std::vector<std::string> candidates;
+    if (!fit->profile.model.time_offset) candidates.push_back(kTimeOffset);
+    if (!extended.empty())
+      for (const std::string& e : ModelEffects(registry, extended))
+        if (!current_imu.count(e)) candidates.push_back(e);
+    if (!options.candidates.empty())
+      candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
+                                      [&](const std::string& e) {
+                                        return std::find(options.candidates.begin(), options.candidates.end(), e) ==
+                                               options.candidates.end();
+                                      }),
+                       candidates.end());
+    if (candidates.empty()) {
+      st.decision = "no effect left to test: the model has every effect the registered plugins provide";
+      out.steps.push_back(std::move(st));
+      break;
+    }
+    progress(static_cast<double>(step) / options.max_steps,
+             "step " + std::to_string(step + 1) + ": testing " + std::to_string(candidates.size()) + " candidates");
+    std::vector<std::string> notes;
+    st.candidates = TestCandidates(dataset, *fit, extended.empty() ? fit->profile.model.imu_model : extended,
+                                   current_imu, candidates, registry, &notes);
+    std::sort(st.candidates.begin(), st.candidates.end(), [](const ScoreTestResult& a, const ScoreTestResult& b) {
+      return a.log10_p != b.log10_p ? a.log10_p < b.log10_p : a.statistic / a.dof > b.statistic / b.dof;
+    });
+    const double log10_alpha = std::log10(options.alpha);
+    const double min_gain = options.min_relative_gain * st.model.cost;
+    const ScoreTestResult* chosen = nullptr;
+    for (const auto& c : st.candidates)
+      if (c.log10_p_adjusted <= log10_alpha && c.predicted_gain >= min_gain) {
+        chosen = &c;
+        break;
+      }
+    std::ostringstream why;
+    for (const auto& n : notes) why << n << "; ";
+    if (!chosen) {
+      if (st.candidates.empty()) {
+        why << "no candidate could be tested";
+      } else {
+        const auto& b = st.candidates.front();
+        if (b.log10_p_adjusted > log10_alpha)
+          why << "no candidate is significant: the strongest, " << b.effect << ", has adjusted p = 10^"
+              << b.log10_p_adjusted << " > " << options.alpha;
+        else
+          why << "the significant candidates predict a gain below the practical minimum (" << min_gain
+              << " = " << options.min_relative_gain << " x cost): " << b.effect << " predicts " << b.predicted_gain;
+      }
+      st.decision = why.str();
+      out.steps.push_back(std::move(st));
+      break;
+    }
+    st.accepted = chosen->effect;
+    why << "accepted " << chosen->effect << ": statistic " << chosen->statistic << " on " << chosen->dof
+        << " dof, adjusted p = 10^" << chosen->log10_p_adjusted << ", predicted gain " << chosen->predicted_gain;
+    st.decision = why.str();
+
+    std::set<std::string> imu = current_imu;
+    bool time_offset = fit->profile.model.time_offset;
+    if (st.accepted == kTimeOffset) time_offset = true;
+    else imu.insert(st.accepted);
+    const std::string model = ModelWith(registry, imu, /*fewest=*/true);
+    VICAL_CHECK(!model.empty());
+    progress((step + 0.5) / options.max_steps, "step " + std::to_string(step + 1) + ": refitting with " + st.accepted);
+    auto next = FitCalibration(dataset, ProfileWith(fit->profile, model, time_offset, imu), registry, fit_cb, fit.get());
+    st.has_gain = true;
+    st.after = Snapshot(next->report);
+    st.delta_cost = st.after.cost - st.model.cost;
+    st.delta_bic = st.after.bic - st.model.bic;
+    out.causes.push_back(st.accepted);
+    out.steps.push_back(std::move(st));
+    fit = std::move(next);
+  }
+  out.final_report = fit->report;
+  out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  progress(1.0, "done");
+  return out;
+}
+
+namespace {
+
+void WriteResiduals(JsonWriter& w, const std::map<std::string, ResidualStats>& residuals) {
+  auto get = [&](const char* kind) {
+    const auto it = residuals.find(kind);
+    return it == residuals.end() ? ResidualStats{} : it->second;
+  };
+  const ResidualStats rp = get("reprojection"), g = get("gyroscope"), a = get("accelerometer");
+  w.BeginObject();
+  w.Key("reprojection_px_rms").Value(rp.rms);
+  w.Key("gyro_rad_s_rms").Value(g.rms);
+  w.Key("accel_m_s2_rms").Value(a.rms);
+  w.Key("reprojection_normalized_rms").Value(rp.normalized_rms);
+  w.Key("gyro_normalized_rms").Value(g.normalized_rms);
+  w.Key("accel_normalized_rms").Value(a.normalized_rms);
+  w.EndObject();
+}
+
+void WriteSigma(JsonWriter& w, const ModelSnapshot& s) {
+  w.BeginObject();
+  w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(s.sigma_translation_m));
+  w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(s.sigma_rotation_rad));
+  w.Key("timeshift_cam_imu_s").Value(s.sigma_timeshift_s);
+  w.EndObject();
+}
+
+void WriteModel(JsonWriter& w, const ModelSnapshot& s) {
+  w.BeginObject();
+  w.Key("imu_model").Value(s.imu_model);
+  w.Key("camera_error").Value(s.camera_error);
+  w.Key("effects").Value(s.effects);
+  w.EndObject();
+}
+
+}  // namespace
+
+void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("steps").BeginArray();
+  for (const DiscoveryStep& st : r.steps) {
+    w.BeginObject();
+    w.Key("model");
+    WriteModel(w, st.model);
+    w.Key("cost").Value(st.model.cost);
+    w.Key("bic").Value(st.model.bic);
+    w.Key("num_parameters").Value(st.model.num_parameters);
+    w.Key("residuals");
+    WriteResiduals(w, st.model.residuals);
+    w.Key("sigma");
+    WriteSigma(w, st.model);
+    w.Key("candidates").BeginArray();
+    for (const ScoreTestResult& c : st.candidates) {
+      w.BeginObject();
+      w.Key("effect").Value(c.effect);
+      w.Key("statistic").Value(c.statistic);
+      w.Key("dof").Value(c.dof);
+      w.Key("p_value").Value(std::pow(10.0, c.log10_p));
+      w.Key("log10_p_value").Value(c.log10_p);
+      w.Key("log10_p_adjusted").Value(c.log10_p_adjusted);
+      w.Key("predicted_gain").Value(c.predicted_gain);
+      w.Key("predicted_step").BeginObject();
+      for (const auto& [v, d] : c.predicted_step) w.Key(v).Value(Eigen::MatrixXd(d));
+      w.EndObject();
+      w.Key("predicted_step_sigma").BeginObject();
+      for (const auto& [v, d] : c.step_sigma) w.Key(v).Value(Eigen::MatrixXd(d));
+      w.EndObject();
+      w.EndObject();
+    }
+    w.EndArray();
+    w.Key("accepted");
+    if (st.accepted.empty()) w.Null();
+    else w.Value(st.accepted);
+    w.Key("decision").Value(st.decision);
+    if (st.has_gain) {
+      w.Key("measured_gain").BeginObject();
+      w.Key("delta_cost").Value(st.delta_cost);
+      w.Key("delta_bic").Value(st.delta_bic);
+      w.Key("rms_before");
+      WriteResiduals(w, st.model.residuals);
+      w.Key("rms_after");
+      WriteResiduals(w, st.after.residuals);
+      w.Key("sigma_before");
+      WriteSigma(w, st.model);
+      w.Key("sigma_after");
+      WriteSigma(w, st.after);
+      w.EndObject();
+    }
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("causes").Value(r.causes);
+  w.Key("wall_s").Value(r.wall_s);
+  w.Key("final");
+  WriteResultsJsonObject(w, r.final_report);
+  w.EndObject();
+  w.WriteFile(path);
+}
+
+namespace {
+
+double Rms(const ModelSnapshot& s, const char* kind) {
+  const auto it = s.residuals.find(kind);
+  return it == s.residuals.end() ? NAN : it->second.rms;
+}
+
+std::string Percent(double before, double after) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%+.1f %%", 100.0 * (after - before) / before);
+  return b;
+}
+
+}  // namespace
+
+std::string FormatDiscoverySummary(const DiscoveryResult& r) {
+  std::ostringstream os;
+  char buf[512];
+  os << "vical model discovery\n";
+  if (r.causes.empty()) {
+    os << "The starting model explains the data: no candidate effect is significant.\n";
+  } else {
+    os << "Causes found, in order:";
+    for (size_t i = 0; i < r.causes.size(); ++i) os << (i ? ", " : " ") << r.causes[i];
+    os << "\n";
+  }
+  for (size_t i = 0; i < r.steps.size(); ++i) {
+    const DiscoveryStep& st = r.steps[i];
+    os << "\nStep " << i + 1 << ": model " << st.model.imu_model << " [";
+    for (size_t k = 0; k < st.model.effects.size(); ++k) os << (k ? ", " : "") << st.model.effects[k];
+    std::snprintf(buf, sizeof buf, "], cost %.1f, BIC %.1f\n", st.model.cost, st.model.bic);
+    os << buf;
+    std::snprintf(buf, sizeof buf, "  %-26s %10s %4s %12s %12s %14s\n", "candidate", "statistic", "dof", "log10 p",
+                  "log10 p adj", "pred. gain");
+    os << buf;
+    for (const auto& c : st.candidates) {
+      std::snprintf(buf, sizeof buf, "  %-26s %10.1f %4d %12.2f %12.2f %14.1f%s\n", c.effect.c_str(), c.statistic, c.dof,
+                    c.log10_p, c.log10_p_adjusted, c.predicted_gain, c.effect == st.accepted ? "  <- accepted" : "");
+      os << buf;
+    }
+    os << "  " << st.decision << "\n";
+    if (st.has_gain) {
+      const auto it = r.effect_info.find(st.accepted);
+      if (it != r.effect_info.end())
+        os << "  Diagnosis: " << it->second.signature << "; modelling " << it->second.parameters << "\n";
+      std::snprintf(buf, sizeof buf, "  measured gain: cost %.1f -> %.1f (%.1f), BIC %.1f -> %.1f\n", st.model.cost,
+                    st.after.cost, st.delta_cost, st.model.bic, st.after.bic);
+      os << buf;
+      for (const char* kind : {"reprojection", "gyroscope", "accelerometer"}) {
+        const double b = Rms(st.model, kind), a = Rms(st.after, kind);
+        std::snprintf(buf, sizeof buf, "    %-13s RMS %.6g -> %.6g (%s)\n", kind, b, a, Percent(b, a).c_str());
+        os << buf;
+      }
+      std::snprintf(buf, sizeof buf, "    translation sigma [mm] %.3f %.3f %.3f -> %.3f %.3f %.3f\n",
+                    1e3 * st.model.sigma_translation_m.x(), 1e3 * st.model.sigma_translation_m.y(),
+                    1e3 * st.model.sigma_translation_m.z(), 1e3 * st.after.sigma_translation_m.x(),
+                    1e3 * st.after.sigma_translation_m.y(), 1e3 * st.after.sigma_translation_m.z());
+      os << buf;
+    }
+  }
+  std::snprintf(buf, sizeof buf, "\nwall time %.1f s\n", r.wall_s);
+  os << buf;
+  return os.str();
+}
+
+}  // namespace vical

@@ -1,0 +1,69 @@
+#pragma once
+// Model discovery (`vical discover`): start from the profile's model, test every effect the
+// registered plugins can add with the score test (core/diagnostics/score_test.h), accept the most
+// significant one if it is significant after Holm's correction and worth modelling, refit with
+// the plugin that models it, measure the gain, and repeat until no candidate passes.
+//
+// Candidates at each step: the effects of the registered IMU model with the most effects that
+// contains the current ones (the "extended model"), not yet estimated, and `time-offset` if it is
+// not estimated. One information matrix of the extended model at the current fit tests them all.
+// The refit uses the registered IMU model with the fewest effects that has all accepted ones,
+// warm-started from the current fit.
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/diagnostics/score_test.h"
+#include "core/pipeline/controller.h"
+
+namespace vical {
+
+struct DiscoveryOptions {
+  double alpha = 0.01;              // family-wise false-acceptance rate per step (Holm)
+  double min_relative_gain = 1e-4;  // predicted cost decrease / current cost below which an effect
+                                    // is significant but not worth modelling
+  int max_steps = 8;
+  std::vector<std::string> candidates;  // restrict the tested effects to these (empty: all)
+  void Check() const;
+};
+
+// What one fitted model looked like.
+struct ModelSnapshot {
+  std::string imu_model, camera_error;
+  std::vector<std::string> effects;
+  double cost = 0, bic = 0;
+  int num_parameters = 0;
+  long num_measurements = 0;
+  std::map<std::string, ResidualStats> residuals;
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  double sigma_timeshift_s = NAN;
+};
+
+struct DiscoveryStep {
+  ModelSnapshot model;                      // the model tested at this step
+  std::vector<ScoreTestResult> candidates;  // sorted, most significant first
+  std::string accepted;                     // empty: no candidate passed
+  std::string decision;                     // why it was accepted, or why the loop stopped
+  bool has_gain = false;
+  ModelSnapshot after;                      // the refitted model (has_gain)
+  double delta_cost = 0, delta_bic = 0;     // after - before (negative: better)
+};
+
+struct DiscoveryResult {
+  std::vector<DiscoveryStep> steps;
+  std::vector<std::string> causes;  // accepted effects in the order found
+  CalibrationReport final_report;
+  std::map<std::string, EffectInfo> effect_info;  // descriptions of every tested effect
+  double wall_s = 0;
+};
+
+DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const PluginRegistry& registry,
+                         const DiscoveryOptions& options, const RunCallbacks& callbacks);
+
+// discovery.json as in ../shared/formats.md.
+void WriteDiscoveryJson(const DiscoveryResult& result, const std::string& path);
+// An engineer's account of the run: what was found, in which order, the evidence, the gain.
+std::string FormatDiscoverySummary(const DiscoveryResult& result);
+
+}  // namespace vical
