@@ -164,7 +164,8 @@ std::vector<std::string> ParseModelList(const std::string& list, const PluginReg
 }  // namespace
 
 int CmdStudy(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--scenario", "--trials", "--out", "--profile", "--models"}, {}, "study");
+  const Args a = ParseArgs(argv, {"--scenario", "--trials", "--out", "--profile", "--models", "--expect", "--scales", "--alpha"},
+                           {"--discover"}, "study");
   if (!a.Has("--scenario")) VICAL_THROW("study needs --scenario FILE");
   const Scenario sc = LoadScenario(a.Get("--scenario"));
   const int trials = std::stoi(a.Get("--trials", "10"));
@@ -174,6 +175,43 @@ int CmdStudy(const std::vector<std::string>& argv) {
   PluginRegistry registry;
   SetUpRegistry(&registry, profile.plugin_path);
   ProgressPrinter printer;
+  auto split = [](const std::string& list) {
+    std::vector<std::string> out;
+    std::stringstream ss(list);
+    std::string e;
+    while (std::getline(ss, e, ','))
+      if (!e.empty()) out.push_back(e);
+    return out;
+  };
+  if (a.Has("--discover")) {
+    // Model discovery on every trial: false discoveries (null scenario) or detection rates.
+    DiscoveryOptions options;
+    if (a.Has("--alpha")) options.alpha = std::stod(a.Get("--alpha"));
+    const std::vector<std::string> expected = split(a.Get("--expect", ""));
+    std::vector<double> scales;
+    for (const auto& x : split(a.Get("--scales", "1"))) scales.push_back(std::stod(x));
+    int done = 0;
+    const DiscoveryStudy st = RunDiscoveryStudy(sc, profile, registry, options, expected, scales, trials,
+                                                [&](const DiscoveryTrial& t) {
+                                                  ++done;
+                                                  std::string causes;
+                                                  for (const auto& c : t.causes) causes += " " + c;
+                                                  printer({"study", static_cast<double>(done) / (trials * scales.size()),
+                                                           "scale " + std::to_string(t.scale) + " trial " +
+                                                               std::to_string(t.trial) +
+                                                               (t.ok ? " causes:" + (causes.empty() ? " none" : causes)
+                                                                     : " FAILED: " + t.error)});
+                                                });
+    const std::string table = FormatDiscoveryStudy(st);
+    std::printf("%s", table.c_str());
+    if (a.Has("--out")) {
+      const std::filesystem::path out(a.Get("--out"));
+      std::filesystem::create_directories(out);
+      WriteDiscoveryStudyJson(st, (out / "discovery-study.json").string());
+      std::ofstream((out / "discovery-study.txt").string()) << table;
+    }
+    return 0;
+  }
   if (a.Has("--models")) {
     // The same trials with each model: the Table IV repeatability comparison.
     const std::vector<std::string> models = ParseModelList(a.Get("--models"), registry);
@@ -241,7 +279,11 @@ int CmdDiscover(const std::vector<std::string>& argv) {
   const std::string summary = FormatDiscoverySummary(r);
   std::ofstream((out / "discovery.txt").string()) << summary;
   WriteCalibrationOutputs(r.final_report, (out / "final").string());
-  std::printf("%s\ndiscovery written to %s (discovery.json, discovery.txt, final/ with the final model's results)\n",
+  std::filesystem::create_directories(out / "plots");
+  if (!r.steps.empty()) WriteResidualPlots(r.steps.front().analysis, (out / "plots").string(), "start");
+  WriteResidualPlots(r.final_analysis, (out / "plots").string(), "final");
+  std::printf("%s\ndiscovery written to %s (discovery.json, discovery.txt, final/ with the final model's results,\n"
+              "plots/ with residual plots of the starting and the final model)\n",
               summary.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
   return 0;
 }

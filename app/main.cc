@@ -24,6 +24,7 @@ void Usage() {
                "  calibrate --data DIR --out DIR [--profile FILE] [--quiet]\n"
                "  simulate  --scenario FILE --out DIR [--seed N]\n"
                "  study     --scenario FILE --trials N [--out DIR] [--profile FILE] [--models a,b,c]\n"
+               "            [--discover [--expect effect,...] [--scales 1,0.5,...] [--alpha A]]\n"
                "  compare   --data DIR --out DIR [--models basic,intrinsic,size-effect] [--profile FILE]\n"
                "  discover  --data DIR --out DIR [--profile FILE] [--alpha 0.01] [--candidates a,b]\n"
                "  plugins   [--plugin-path DIRS]\n"

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "core/diagnostics/residual_analysis.h"
 #include "core/diagnostics/score_test.h"
 #include "core/pipeline/controller.h"
 
@@ -42,6 +43,7 @@ struct ModelSnapshot {
 
 struct DiscoveryStep {
   ModelSnapshot model;                      // the model tested at this step
+  ResidualAnalysis analysis;                // of that model's residuals
   std::vector<ScoreTestResult> candidates;  // sorted, most significant first
   std::string accepted;                     // empty: no candidate passed
   std::string decision;                     // why it was accepted, or why the loop stopped
@@ -54,6 +56,7 @@ struct DiscoveryResult {
   std::vector<DiscoveryStep> steps;
   std::vector<std::string> causes;  // accepted effects in the order found
   CalibrationReport final_report;
+  ResidualAnalysis final_analysis;
   std::map<std::string, EffectInfo> effect_info;  // descriptions of every tested effect
   double wall_s = 0;
 };
@@ -65,5 +68,13 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
 void WriteDiscoveryJson(const DiscoveryResult& result, const std::string& path);
 // An engineer's account of the run: what was found, in which order, the evidence, the gain.
 std::string FormatDiscoverySummary(const DiscoveryResult& result);
+// The residual analysis in JSON (discovery.json carries one per step).
+void WriteResidualAnalysisJson(JsonWriter& w, const ResidualAnalysis& analysis);
+// SVG plots of a residual analysis into `dir`, file names starting with `prefix`: residuals over
+// time, residual spectra, the whitened-residual histogram against a unit Gaussian, and predicted
+// versus measured signals (the first 10 s).
+void WriteResidualPlots(const ResidualAnalysis& analysis, const std::string& dir, const std::string& prefix);
+// Which physical signals explain each sensor's residual, as a sentence ("" if none does).
+std::string DescribeCorrelations(const ResidualAnalysis& analysis, const std::string& sensor);
 
 }  // namespace vical

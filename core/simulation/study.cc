@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <sstream>
 
 #include "core/estimator/imu_intrinsics.h"
@@ -256,6 +257,110 @@ void WriteModelStudyJson(const std::vector<ModelStudy>& studies, const std::stri
       w.EndObject();
     }
     w.EndArray();
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  w.WriteFile(path);
+}
+
+void ScaleScenarioEffects(Scenario* sc, double s) {
+  ImuIntrinsics& x = sc->imu_intrinsics;
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  x.M_a = I + s * (x.M_a - I);
+  x.M_g = I + s * (x.M_g - I);
+  x.C_gyro_i = ExpSO3<double>(s * LogSO3(x.C_gyro_i));
+  x.A *= s;
+  x.r_y *= s;
+  x.r_z *= s;
+  for (double& d : sc->timeshifts_cam_imu_s) d *= s;
+}
+
+DiscoveryStudy RunDiscoveryStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry,
+                                 const DiscoveryOptions& options, const std::vector<std::string>& expected,
+                                 const std::vector<double>& scales, int trials,
+                                 const std::function<void(const DiscoveryTrial&)>& on_trial) {
+  DiscoveryStudy st;
+  st.expected = expected;
+  const std::set<std::string> want(expected.begin(), expected.end());
+  for (double scale : scales) {
+    Scenario sc = scenario;
+    ScaleScenarioEffects(&sc, scale);
+    DiscoveryStudyRow row;
+    row.scale = scale;
+    row.trials = trials;
+    for (int i = 0; i < trials; ++i) {
+      DiscoveryTrial t;
+      t.trial = i;
+      t.scale = scale;
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        const Dataset d = Simulate(sc, registry, i, nullptr);
+        const DiscoveryResult r = Discover(d, profile, registry, options, {});
+        t.causes = r.causes;
+        t.ok = true;
+      } catch (const std::exception& e) {
+        t.error = e.what();
+      }
+      t.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (!t.ok) {
+        ++row.failures;
+      } else {
+        if (!t.causes.empty()) ++row.any_cause;
+        if (!t.causes.empty() && want.count(t.causes.front())) ++row.first_expected;
+        if (std::set<std::string>(t.causes.begin(), t.causes.end()) == want) ++row.exactly_expected;
+      }
+      if (on_trial) on_trial(t);
+      st.trials.push_back(std::move(t));
+    }
+    st.rows.push_back(row);
+  }
+  return st;
+}
+
+std::string FormatDiscoveryStudy(const DiscoveryStudy& st) {
+  std::ostringstream os;
+  os << "expected causes: [";
+  for (size_t i = 0; i < st.expected.size(); ++i) os << (i ? ", " : "") << st.expected[i];
+  os << "]\n";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%8s %7s %9s %12s %16s %18s\n", "scale", "trials", "failures", "any cause",
+                "first expected", "exactly expected");
+  os << buf;
+  for (const auto& r : st.rows) {
+    const int n = std::max(1, r.trials - r.failures);
+    std::snprintf(buf, sizeof buf, "%8.3f %7d %9d %11.0f%% %15.0f%% %17.0f%%\n", r.scale, r.trials, r.failures,
+                  100.0 * r.any_cause / n, 100.0 * r.first_expected / n, 100.0 * r.exactly_expected / n);
+    os << buf;
+  }
+  return os.str();
+}
+
+void WriteDiscoveryStudyJson(const DiscoveryStudy& st, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("expected").Value(st.expected);
+  w.Key("rows").BeginArray();
+  for (const auto& r : st.rows) {
+    w.BeginObject();
+    w.Key("scale").Value(r.scale);
+    w.Key("trials").Value(r.trials);
+    w.Key("failures").Value(r.failures);
+    w.Key("any_cause").Value(r.any_cause);
+    w.Key("first_expected").Value(r.first_expected);
+    w.Key("exactly_expected").Value(r.exactly_expected);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("trials").BeginArray();
+  for (const auto& t : st.trials) {
+    w.BeginObject();
+    w.Key("trial").Value(t.trial);
+    w.Key("scale").Value(t.scale);
+    w.Key("ok").Value(t.ok);
+    if (!t.error.empty()) w.Key("error").Value(t.error);
+    w.Key("causes").Value(t.causes);
+    w.Key("wall_s").Value(t.wall_s);
     w.EndObject();
   }
   w.EndArray();

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/pipeline/controller.h"
+#include "core/pipeline/discovery.h"
 #include "core/simulation/simulator.h"
 
 namespace vical {
@@ -65,6 +66,38 @@ std::vector<ModelStudy> RunModelStudy(const Scenario& scenario, const Profile& p
                                       const std::vector<std::string>& models, const PluginRegistry& registry,
                                       int trials,
                                       const std::function<void(const std::string&, const TrialResult&)>& on_trial);
+// Model discovery over seeded datasets of one scenario (false discoveries on a null scenario,
+// detection rates on a scenario with a hidden effect), at several magnitudes of its effects.
+struct DiscoveryTrial {
+  int trial = 0;
+  double scale = 1;
+  bool ok = false;
+  std::string error;
+  std::vector<std::string> causes;
+  double wall_s = 0;
+};
+struct DiscoveryStudyRow {
+  double scale = 1;
+  int trials = 0, failures = 0;
+  int any_cause = 0;       // datasets with at least one accepted cause
+  int first_expected = 0;  // datasets whose first cause is one of `expected`
+  int exactly_expected = 0;  // datasets whose causes are exactly `expected` (in any order)
+};
+struct DiscoveryStudy {
+  std::vector<std::string> expected;
+  std::vector<DiscoveryTrial> trials;
+  std::vector<DiscoveryStudyRow> rows;  // one per scale
+};
+// Multiplies every effect of the scenario by `scale`: M = I + s (M - I), C_gyro_i = Exp(s Log C),
+// A, lever arms and time offsets times s.
+void ScaleScenarioEffects(Scenario* scenario, double scale);
+DiscoveryStudy RunDiscoveryStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry,
+                                 const DiscoveryOptions& options, const std::vector<std::string>& expected,
+                                 const std::vector<double>& scales, int trials,
+                                 const std::function<void(const DiscoveryTrial&)>& on_trial);
+std::string FormatDiscoveryStudy(const DiscoveryStudy& study);
+void WriteDiscoveryStudyJson(const DiscoveryStudy& study, const std::string& path);
+
 std::string FormatModelStudyTable(const std::vector<ModelStudy>& studies);
 void WriteModelStudyJson(const std::vector<ModelStudy>& studies, const std::string& path);
 

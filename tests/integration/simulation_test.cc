@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include "core/estimator/calibration_problem.h"
@@ -189,6 +190,58 @@ TEST_F(SimulationTest, CompareNestedModels) {
   // This device has 1 cm lever arms: modelling them is worth its 6 parameters by BIC.
   EXPECT_LT(c.rows[2].bic, c.rows[1].bic);
   EXPECT_NE(FormatComparisonTable(c).find("size-effect"), std::string::npos);
+}
+
+// The directions of the 2017 paper's Table IV, which also follow from theory: an unmodelled effect
+// biases the extrinsics by far more than their sigma (a frame definition or a scale error does not
+// average out), and every parameter the device does not need widens the sigmas (nested models: the
+// marginal covariance can only grow). So the matching model is the most accurate one:
+//   navigation-grade multi-sensor IMU (1 cm axis displacement): size-effect; the others are biased;
+//   consumer single-chip IMU (1-3 % scales, no displacement): intrinsic; basic is biased and
+//     size-effect has a wider translation sigma;
+//   factory-calibrated IMU: basic, with the narrowest sigmas.
+TEST_F(SimulationTest, TheModelMatchingTheDeviceGivesTheMostAccurateExtrinsics) {
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  auto run = [&](const std::string& device) {
+    Scenario sc = LoadScenario(kProfiles + "scenarios/" + device + ".yaml");
+    sc.duration_s = 30;
+    SimulationTruth truth;
+    const Dataset d = Simulate(sc, registry_, 0, &truth);
+    const ModelComparison c = CompareModels(d, profile, {"basic", "intrinsic", "size-effect"}, registry_, {});
+    // Per model: the largest |error| / sigma over translation and rotation, and the sigmas.
+    std::map<std::string, double> worst_z;
+    std::map<std::string, Eigen::Vector3d> sigma_t;
+    for (const auto& row : c.rows) {
+      EXPECT_TRUE(row.report.solver.converged && row.report.covariance_ok) << device << " " << row.imu_model;
+      std::vector<double> e, s;
+      CompareToTruth(row.report, truth, &e, &s);
+      double z = 0;
+      for (int i = 0; i < 6; ++i) z = std::max(z, std::abs(e[i]) / s[i]);
+      worst_z[row.imu_model] = z;
+      sigma_t[row.imu_model] = row.report.sigma_translation_m;
+    }
+    return std::make_pair(worst_z, sigma_t);
+  };
+  {
+    const auto [z, sigma] = run("nav-grade-multi-sensor");
+    EXPECT_LE(z.at("size-effect"), 4.0);
+    EXPECT_GT(z.at("basic"), 10.0);
+    EXPECT_GT(z.at("intrinsic"), 10.0);
+  }
+  {
+    const auto [z, sigma] = run("consumer-single-chip");
+    EXPECT_LE(z.at("intrinsic"), 4.0);
+    EXPECT_GT(z.at("basic"), 10.0);
+    EXPECT_GT(sigma.at("size-effect").x(), sigma.at("intrinsic").x());
+  }
+  {
+    const auto [z, sigma] = run("factory-calibrated");
+    EXPECT_LE(z.at("basic"), 4.0);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(sigma.at("basic")[i], sigma.at("intrinsic")[i]) << i;
+      EXPECT_LT(sigma.at("intrinsic")[i], sigma.at("size-effect")[i]) << i;
+    }
+  }
 }
 
 // Weak excitation: barely any rotation leaves the translation of T_cam_imu undetermined; the

@@ -1,0 +1,24 @@
+#pragma once
+// Minimal line plots as SVG files, for the diagnostic report (no plotting dependency needed).
+#include <string>
+#include <vector>
+
+namespace vical {
+
+struct PlotSeries {
+  std::string label;
+  std::vector<double> x, y;  // non-finite points are skipped
+  std::string color = "#1f77b4";
+  bool steps = false;        // draw as a histogram-style step line
+};
+
+struct PlotOptions {
+  std::string title, x_label, y_label;
+  bool log_x = false, log_y = false;
+  int width = 900, height = 320;
+};
+
+// Writes the plot; throws vical::Error naming the file if it cannot be written.
+void WriteSvgPlot(const std::string& path, const std::vector<PlotSeries>& series, const PlotOptions& options);
+
+}  // namespace vical
