@@ -3,7 +3,8 @@
 // time per iteration, and the time of each stage, for the basic, intrinsic and size-effect IMU
 // models (all effects estimated). The three run one after the other in one process, so their
 // time ratio is measured under the same machine load; the peak memory counter is the process's
-// peak so far, so run one model alone for its own peak:
+// peak so far, so run one model alone for its own peak. BM_DiscoverEuRoC runs model discovery
+// from the basic model (compare its time with BM_CalibrateEuRoC of the same run):
 //   build/bench/vical_bench_euroc [--benchmark_filter=SizeEffect]
 #include <benchmark/benchmark.h>
 
@@ -12,6 +13,7 @@
 #include <filesystem>
 
 #include "core/pipeline/controller.h"
+#include "core/pipeline/discovery.h"
 #include "core/util/memory.h"
 #include "plugins/register_builtins.h"
 
@@ -49,10 +51,32 @@ void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model) {
 void BM_CalibrateEuRoC(benchmark::State& state) { CalibrateEuRoC(state, "basic"); }
 void BM_CalibrateEuRoCIntrinsic(benchmark::State& state) { CalibrateEuRoC(state, "intrinsic"); }
 void BM_CalibrateEuRoCSizeEffect(benchmark::State& state) { CalibrateEuRoC(state, "size-effect"); }
+// Model discovery from the basic model (issue target: at most 4 times one calibration).
+void BM_DiscoverEuRoC(benchmark::State& state) {
+  const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
+  if (!std::filesystem::exists(path)) {
+    state.SkipWithError(("EuRoC data not found at " + path).c_str());
+    return;
+  }
+  vical::PluginRegistry registry;
+  vical::RegisterBuiltinPlugins(&registry);
+  vical::Profile profile;
+  profile.data.path = path;
+  vical::DiscoveryResult r;
+  for (auto _ : state) {
+    const vical::Dataset d = vical::LoadDataset(profile, registry, {});
+    r = vical::Discover(d, profile, registry, {}, {});
+  }
+  state.counters["causes"] = static_cast<double>(r.causes.size());
+  state.counters["steps"] = static_cast<double>(r.steps.size());
+  state.counters["peak_rss_MiB"] = vical::PeakResidentMiB();
+}
+
 // Interleaved repetitions so that a ratio of two models is measured under the same machine load.
 BENCHMARK(BM_CalibrateEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCIntrinsic)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCSizeEffect)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_DiscoverEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 }  // namespace
 

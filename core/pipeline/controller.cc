@@ -267,7 +267,8 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   return fit;
 }
 
-void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb) {
+void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb,
+                         const CovarianceResult* covariance_from) {
   CalibrationReport& report = fit->report;
   auto warn = [&](const std::string& w) {
     report.warnings.push_back(w);
@@ -283,18 +284,37 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
   CovarianceResult cov;
   {
     StageTimer t(&report, cb, "covariance");
+    cov = covariance_from ? ConditionalCovariance(*covariance_from, fit->problem->graph())
+                          : ComputeCovariance(fit->problem->graph());
+  }
+  fit->covariance_exact = covariance_from == nullptr;
+  FillReport(dataset, fit, cov, cb, warn);
+  fit->covariance = std::move(cov);
+}
+
+void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb) {
+  CalibrationReport& report = fit->report;
+  auto warn = [&](const std::string& w) {
+    report.warnings.push_back(w);
+    if (cb.warn) cb.warn(w);
+  };
+  CovarianceResult cov;
+  {
+    StageTimer t(&report, cb, "covariance");
     cov = ComputeCovariance(fit->problem->graph());
   }
+  fit->covariance_exact = true;
   FillReport(dataset, fit, cov, cb, warn);
   fit->covariance = std::move(cov);
 }
 
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
-                                                  const FittedCalibration* warm_start) {
+                                                  const FittedCalibration* warm_start,
+                                                  const CovarianceResult* covariance_from) {
   const auto t_start = Clock::now();
   auto fit = BuildCalibration(dataset, profile, registry, cb, warm_start);
-  OptimiseCalibration(dataset, fit.get(), cb);
+  OptimiseCalibration(dataset, fit.get(), cb, covariance_from);
   fit->report.total_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   return fit;
 }

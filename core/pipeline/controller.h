@@ -34,6 +34,7 @@ struct FittedCalibration {
   std::unique_ptr<CameraError> camera_error;
   std::unique_ptr<CalibrationProblem> problem;
   CovarianceResult covariance;  // of the calibration variables, after OptimiseCalibration
+  bool covariance_exact = false;  // computed at this estimate (not conditioned from a larger model)
   CalibrationReport report;
 };
 
@@ -44,12 +45,18 @@ struct FittedCalibration {
 std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, const Profile& profile,
                                                     const PluginRegistry& registry, const RunCallbacks& cb,
                                                     const FittedCalibration* warm_start = nullptr);
-// Optimises, computes the covariance and fills the report.
-void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb);
+// Optimises, computes the covariance and fills the report. With `covariance_from`, the covariance is
+// not computed but conditioned from that joint covariance of a larger model (ConditionalCovariance);
+// fit->covariance_exact tells which.
+void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb,
+                         const CovarianceResult* covariance_from = nullptr);
+// Computes the exact covariance at the current estimate and refills the report from it.
+void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb);
 // BuildCalibration + OptimiseCalibration.
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
-                                                  const FittedCalibration* warm_start = nullptr);
+                                                  const FittedCalibration* warm_start = nullptr,
+                                                  const CovarianceResult* covariance_from = nullptr);
 // Copies the values of the variables of `from` into the same-named, same-sized variables of `to`;
 // returns how many were copied.
 int CopyEstimate(const EstimatorGraph& from, EstimatorGraph* to);

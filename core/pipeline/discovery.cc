@@ -78,43 +78,71 @@ Profile ProfileWith(const Profile& base, const std::string& imu_model, bool time
   return p;
 }
 
-// Score tests of `candidates` against the current fit, with one extended model holding them all;
-// if that model's information matrix is singular (some candidates not identifiable together),
-// each candidate is tested on its own extension.
+// The extended model (every candidate free) at the current fit. Its information matrix is
+// factorised once, at the first step; later steps copy the current estimate into it and evaluate
+// only the gradient. The score test needs the information at a consistent estimate, and the fits
+// of successive steps differ by far less than the information's own scale of variation.
+struct ExtendedModel {
+  std::string imu_model;
+  std::unique_ptr<FittedCalibration> problem;  // never optimised; candidates stay neutral
+  CovarianceResult cov;
+};
+
+std::vector<CandidateEffect> CandidateVariables(const FittedCalibration& ext, const std::vector<std::string>& effects) {
+  std::vector<CandidateEffect> cands;
+  for (const auto& e : effects) {
+    CandidateEffect c;
+    c.effect = e;
+    for (const Variable& v : ext.problem->graph().variables())
+      if (v.calibration && (e == kTimeOffset ? v.name == "timeshift_cam_imu" : v.group == e)) c.variables.push_back(v.name);
+    VICAL_CHECK_MSG(!c.variables.empty(), "effect '" << e << "' has no variables in the extended model");
+    cands.push_back(std::move(c));
+  }
+  return cands;
+}
+
+// Score tests of `candidates` against the current fit. If the extended model's information matrix
+// is singular (some candidates not identifiable together), each candidate is tested on its own
+// extension.
 std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const FittedCalibration& fit,
                                             const std::string& extended_model, const std::set<std::string>& current_imu,
                                             const std::vector<std::string>& candidates, const PluginRegistry& registry,
-                                            std::vector<std::string>* notes) {
-  auto test = [&](const std::vector<std::string>& effects, bool* ok) {
+                                            ExtendedModel* cache, std::vector<std::string>* notes) {
+  const RunCallbacks quiet;  // the starting fit already gave this data's warnings
+  auto build = [&](const std::vector<std::string>& effects) {
     std::set<std::string> imu = current_imu;
     bool time_offset = fit.profile.model.time_offset;
     for (const auto& e : effects) (e == kTimeOffset ? (void)(time_offset = true) : (void)imu.insert(e));
-    const Profile p = ProfileWith(fit.profile, extended_model, time_offset, imu);
-    const RunCallbacks quiet;  // the starting fit already gave this data's warnings
-    auto ext = BuildCalibration(dataset, p, registry, quiet, &fit);
-    const CovarianceResult cov = ComputeCovariance(ext->problem->graph());
-    *ok = cov.ok;
-    if (!cov.ok) return std::vector<ScoreTestResult>{};
-    std::vector<CandidateEffect> cands;
-    for (const auto& e : effects) {
-      CandidateEffect c;
-      c.effect = e;
-      for (const Variable& v : ext->problem->graph().variables())
-        if (v.calibration && (e == kTimeOffset ? v.name == "timeshift_cam_imu" : v.group == e)) c.variables.push_back(v.name);
-      VICAL_CHECK_MSG(!c.variables.empty(), "effect '" << e << "' has no variables in model " << extended_model);
-      cands.push_back(std::move(c));
-    }
-    return ScoreTests(cov, cands);
+    return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, time_offset, imu), registry, quiet, &fit);
   };
-  bool ok = false;
-  auto results = test(candidates, &ok);
-  if (ok) return results;
+  if (cache->problem && cache->imu_model == extended_model && cache->cov.ok) {
+    CopyEstimate(fit.problem->graph(), &cache->problem->problem->graph());
+    const auto cands = CandidateVariables(*cache->problem, candidates);
+    std::vector<std::string> names;
+    for (const auto& c : cands) names.insert(names.end(), c.variables.begin(), c.variables.end());
+    const auto g = ComputeGradient(cache->problem->problem->graph(), names);
+    CovarianceResult cov = cache->cov;
+    for (const auto& [name, grad] : g) cov.gradient.segment(cov.offsets.at(name), grad.size()) = grad;
+    return ScoreTests(cov, cands);
+  }
+  if (!cache->problem) {
+    // All effects of the extended model and the time offset free.
+    std::vector<std::string> all = candidates;
+    for (const auto& e : ModelEffects(registry, extended_model))
+      if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
+    if (std::find(all.begin(), all.end(), kTimeOffset) == all.end()) all.push_back(kTimeOffset);
+    cache->imu_model = extended_model;
+    cache->problem = build(all);
+    cache->cov = ComputeCovariance(cache->problem->problem->graph());
+    if (cache->cov.ok) return ScoreTests(cache->cov, CandidateVariables(*cache->problem, candidates));
+  }
   notes->push_back("the extended model with every candidate free is not identifiable from this data; "
                    "each candidate was tested on its own");
-  results.clear();
+  std::vector<ScoreTestResult> results;
   for (const auto& e : candidates) {
-    auto r = test({e}, &ok);
-    if (ok) results.push_back(r.front());
+    auto ext = build({e});
+    const CovarianceResult cov = ComputeCovariance(ext->problem->graph());
+    if (cov.ok) results.push_back(ScoreTests(cov, CandidateVariables(*ext, {e})).front());
     else notes->push_back("candidate '" + e + "' is not identifiable from this data and was not tested");
   }
   AdjustHolm(&results);
@@ -150,10 +178,16 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
   progress(0.0, "fitting the starting model");
   std::unique_ptr<FittedCalibration> fit = FitCalibration(dataset, profile, registry, fit_cb);
 
+  ExtendedModel extended_cache;
   for (int step = 0; step < options.max_steps; ++step) {
     DiscoveryStep st;
     st.model = Snapshot(fit->report);
+    auto since = [](std::chrono::steady_clock::time_point t) {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    };
+    auto t_stage = std::chrono::steady_clock::now();
     st.analysis = AnalyzeResiduals(*fit->problem, dataset.imu);
+    st.wall_s["analysis"] = since(t_stage);
     const std::set<std::string> current_imu(fit->profile.model.imu_effects.begin(), fit->profile.model.imu_effects.end());
     const std::string extended = ModelWith(registry, current_imu, /*fewest=*/false);
     std::vector<std::string> candidates;
@@ -176,8 +210,10 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     progress(static_cast<double>(step) / options.max_steps,
              "step " + std::to_string(step + 1) + ": testing " + std::to_string(candidates.size()) + " candidates");
     std::vector<std::string> notes;
+    t_stage = std::chrono::steady_clock::now();
     st.candidates = TestCandidates(dataset, *fit, extended.empty() ? fit->profile.model.imu_model : extended,
-                                   current_imu, candidates, registry, &notes);
+                                   current_imu, candidates, registry, &extended_cache, &notes);
+    st.wall_s["score tests"] = since(t_stage);
     std::sort(st.candidates.begin(), st.candidates.end(), [](const ScoreTestResult& a, const ScoreTestResult& b) {
       return a.log10_p != b.log10_p ? a.log10_p < b.log10_p : a.statistic / a.dof > b.statistic / b.dof;
     });
@@ -219,7 +255,15 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     const std::string model = ModelWith(registry, imu, /*fewest=*/true);
     VICAL_CHECK(!model.empty());
     progress((step + 0.5) / options.max_steps, "step " + std::to_string(step + 1) + ": refitting with " + st.accepted);
-    auto next = FitCalibration(dataset, ProfileWith(fit->profile, model, time_offset, imu), registry, fit_cb, fit.get());
+    t_stage = std::chrono::steady_clock::now();
+    // The refit's sigmas come from the extended model's covariance (conditioned on the candidates
+    // still held neutral); the final model's covariance is computed exactly below.
+    const CovarianceResult* cov_from =
+        extended_cache.problem && extended_cache.cov.ok && extended_cache.imu_model == extended ? &extended_cache.cov : nullptr;
+    auto next = FitCalibration(dataset, ProfileWith(fit->profile, model, time_offset, imu), registry, fit_cb, fit.get(),
+                               cov_from);
+    st.wall_s["refit"] = since(t_stage);
+    st.refit_iterations = next->report.solver.iterations;
     st.has_gain = true;
     st.after = Snapshot(next->report);
     st.delta_cost = st.after.cost - st.model.cost;
@@ -227,6 +271,12 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     out.causes.push_back(st.accepted);
     out.steps.push_back(std::move(st));
     fit = std::move(next);
+  }
+  if (!fit->covariance_exact) {
+    UpdateCovariance(dataset, fit.get(), fit_cb);
+    const ModelSnapshot exact = Snapshot(fit->report);
+    if (!out.steps.empty()) out.steps.back().model = exact;
+    if (out.steps.size() >= 2 && out.steps[out.steps.size() - 2].has_gain) out.steps[out.steps.size() - 2].after = exact;
   }
   out.final_report = fit->report;
   out.final_analysis = out.steps.empty() ? AnalyzeResiduals(*fit->problem, dataset.imu) : out.steps.back().analysis;
@@ -325,6 +375,9 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
       WriteSigma(w, st.after);
       w.EndObject();
     }
+    w.Key("wall_s").BeginObject();
+    for (const auto& [stage, t] : st.wall_s) w.Key(stage).Value(t);
+    w.EndObject();
     w.EndObject();
   }
   w.EndArray();
@@ -392,6 +445,13 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
       os << buf;
     }
     os << "  " << st.decision << "\n";
+    os << "  time:";
+    for (const auto& [stage, t] : st.wall_s) {
+      std::snprintf(buf, sizeof buf, " %s %.1f s", stage.c_str(), t);
+      os << buf;
+    }
+    if (st.has_gain) os << " (" << st.refit_iterations << " LM iterations)";
+    os << "\n";
     if (st.has_gain) {
       const auto it = r.effect_info.find(st.accepted);
       for (const char* sensor : {"gyroscope", "accelerometer"}) {

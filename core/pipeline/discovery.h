@@ -50,6 +50,8 @@ struct DiscoveryStep {
   bool has_gain = false;
   ModelSnapshot after;                      // the refitted model (has_gain)
   double delta_cost = 0, delta_bic = 0;     // after - before (negative: better)
+  std::map<std::string, double> wall_s;     // "analysis", "score tests", "refit"
+  int refit_iterations = 0;
 };
 
 struct DiscoveryResult {

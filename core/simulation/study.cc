@@ -214,8 +214,9 @@ std::vector<ModelStudy> RunModelStudy(const Scenario& scenario, const Profile& p
 std::string FormatModelStudyTable(const std::vector<ModelStudy>& studies) {
   std::ostringstream os;
   char buf[320];
-  os << "RMS error against the truth over the trials [mean reported sigma]\n";
-  std::snprintf(buf, sizeof buf, "%-12s %6s  %-30s %-30s %-20s\n", "model", "ok", "translation x y z [mm]",
+  os << "per parameter: RMS error against the truth / standard deviation over the trials (repeatability)\n"
+        "[mean reported sigma]\n";
+  std::snprintf(buf, sizeof buf, "%-12s %6s  %-54s %-54s %-20s\n", "model", "ok", "translation x y z [mm]",
                 "rotation x y z [deg]", "time shift [ms]");
   os << buf;
   for (const ModelStudy& st : studies) {
@@ -226,7 +227,8 @@ std::string FormatModelStudyTable(const std::vector<ModelStudy>& studies) {
       const StudyRow* r = st.Row(name);
       if (!r) return std::string(" -");
       char c[64];
-      std::snprintf(c, sizeof c, " %.3f[%.3f]", r->rms_error * r->scale, r->mean_sigma * r->scale);
+      std::snprintf(c, sizeof c, " %.3f/%.3f[%.3f]", r->rms_error * r->scale, r->std_error * r->scale,
+                    r->mean_sigma * r->scale);
       return std::string(c);
     };
     os << "  " << cell("t_x") << cell("t_y") << cell("t_z") << "  " << cell("rot_x") << cell("rot_y")

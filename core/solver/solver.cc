@@ -147,6 +147,108 @@ std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph) 
   return out;
 }
 
+CovarianceResult ConditionalCovariance(const CovarianceResult& joint, const EstimatorGraph& graph) {
+  CovarianceResult res;
+  if (!joint.ok) {
+    res.message = joint.message;
+    return res;
+  }
+  std::vector<int> a, b;  // coordinates in joint.joint: kept, held
+  std::vector<const Variable*> kept;
+  for (const Variable& v : graph.variables()) {
+    if (!v.calibration || !graph.IsFree(v)) continue;
+    const auto it = joint.offsets.find(v.name);
+    if (it == joint.offsets.end()) {
+      res.message = "variable '" + v.name + "' is not in the joint covariance";
+      return res;
+    }
+    kept.push_back(&v);
+    res.names.push_back(v.name);
+    res.offsets[v.name] = static_cast<int>(a.size());
+    res.tangent_sizes[v.name] = v.tangent_size();
+    for (int i = 0; i < v.tangent_size(); ++i) a.push_back(it->second + i);
+  }
+  for (const auto& [name, off] : joint.offsets)
+    if (!res.offsets.count(name))
+      for (int i = 0; i < joint.tangent_sizes.at(name); ++i) b.push_back(off + i);
+  auto sub = [&](const std::vector<int>& r, const std::vector<int>& c) {
+    Eigen::MatrixXd M(r.size(), c.size());
+    for (size_t i = 0; i < r.size(); ++i)
+      for (size_t j = 0; j < c.size(); ++j) M(i, j) = joint.joint(r[i], c[j]);
+    return M;
+  };
+  res.joint = sub(a, a);
+  if (!b.empty()) {
+    const Eigen::MatrixXd C_ab = sub(a, b);
+    res.joint -= C_ab * sub(b, b).ldlt().solve(C_ab.transpose());
+  }
+  const auto fixed_norm = MakeFixedNormManifold();
+  for (const Variable* v : kept) {
+    const int o = res.offsets[v->name], t = v->tangent_size();
+    Eigen::MatrixXd C = res.joint.block(o, o, t, t);
+    if (v->manifold == ManifoldKind::kFixedNorm) {
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(v->size, t);
+      fixed_norm->PlusJacobian(v->data, P.data());
+      C = P * C * P.transpose();
+    }
+    res.blocks[v->name] = C;
+  }
+  res.ok = true;
+  return res;
+}
+
+std::map<std::string, Eigen::VectorXd> ComputeGradient(const EstimatorGraph& graph,
+                                                       const std::vector<std::string>& variables) {
+  std::unordered_map<const double*, const Variable*> wanted;
+  std::map<std::string, Eigen::VectorXd> out;
+  for (const std::string& name : variables) {
+    const Variable* v = graph.Find(name);
+    if (!v) VICAL_THROW("gradient: no variable '" << name << "'");
+    wanted[v->data] = v;
+    out[name] = Eigen::VectorXd::Zero(v->tangent_size());
+  }
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const auto rotation = MakeRotationManifold();
+  const auto fixed_norm = MakeFixedNormManifold();
+  std::vector<const double*> params;
+  std::vector<double*> jptr;
+  std::vector<RowMajor> J;
+  std::vector<double> r;
+  for (const Factor& f : graph.factors()) {
+    const size_t nb = f.blocks.size();
+    bool touches = false;
+    jptr.assign(nb, nullptr);
+    J.resize(nb);
+    for (size_t b = 0; b < nb; ++b)
+      if (wanted.count(f.blocks[b])) {
+        touches = true;
+        J[b].resize(f.cost->num_residuals(), f.cost->parameter_block_sizes()[b]);
+        jptr[b] = J[b].data();
+      }
+    if (!touches) continue;
+    r.resize(f.cost->num_residuals());
+    params.assign(f.blocks.begin(), f.blocks.end());
+    if (!f.cost->Evaluate(params.data(), r.data(), jptr.data()))
+      VICAL_THROW("gradient: a factor of kind '" << f.kind << "' could not be evaluated");
+    const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<long>(r.size()));
+    for (size_t b = 0; b < nb; ++b) {
+      if (!jptr[b]) continue;
+      const Variable* v = wanted.at(f.blocks[b]);
+      const ceres::Manifold* m = v->manifold == ManifoldKind::kRotation    ? rotation.get()
+                                 : v->manifold == ManifoldKind::kFixedNorm ? fixed_norm.get()
+                                                                           : nullptr;
+      if (m) {
+        RowMajor P(m->AmbientSize(), m->TangentSize());
+        m->PlusJacobian(f.blocks[b], P.data());
+        out[v->name] += (J[b] * P).transpose() * rv;
+      } else {
+        out[v->name] += J[b].transpose() * rv;
+      }
+    }
+  }
+  return out;
+}
+
 CovarianceResult ComputeCovarianceReference(const EstimatorGraph& graph) {
   CovarianceResult res;
   BuiltProblem b = Build(graph);

@@ -56,12 +56,30 @@ struct CovarianceResult {
   Eigen::MatrixXd joint;                   // joint covariance, tangent coordinates
   std::map<std::string, int> offsets;      // offset of each variable in `joint`
   std::map<std::string, int> tangent_sizes;  // its number of coordinates in `joint`
-  // Gradient of the cost (J^T r of the whitened problem) with respect to the calibration
+  // The covariance of `graph`'s free calibration variables from the joint covariance of a larger
+// model on the same data (`joint`, e.g. with more effects free), holding the variables of `joint`
+// that are not free in `graph` at their values: C_aa - C_ab C_bb^-1 C_ba. Exact when both are
+// linearised at the same estimate; a first-order approximation near it. No gradient.
+CovarianceResult ConditionalCovariance(const CovarianceResult& joint, const EstimatorGraph& graph);
+
+// Gradient of the cost (J^T r of the whitened problem) with respect to the calibration
   // variables, in the coordinates of `joint`: zero at an optimum for the free variables of the
   // fitted model; the score test of a candidate effect reads it for the candidate's parameters.
   Eigen::VectorXd gradient;
 };
 CovarianceResult ComputeCovariance(const EstimatorGraph& graph);
+
+// The covariance of `graph`'s free calibration variables from the joint covariance of a larger
+// model on the same data (`joint`, e.g. with more effects free), holding the variables of `joint`
+// that are not free in `graph` at their values: C_aa - C_ab C_bb^-1 C_ba. Exact when both are
+// linearised at the same estimate; a first-order approximation near it. No gradient.
+CovarianceResult ConditionalCovariance(const CovarianceResult& joint, const EstimatorGraph& graph);
+
+// Gradient of the cost (J^T r of the whitened problem) with respect to the named variables, in their
+// tangent coordinates (as in CovarianceResult::gradient), without forming the information matrix.
+// Throws vical::Error for a name that is not a variable of the graph.
+std::map<std::string, Eigen::VectorXd> ComputeGradient(const EstimatorGraph& graph,
+                                                       const std::vector<std::string>& variables);
 
 // The same marginals from ceres::Covariance (SPARSE_QR): slower, kept as the reference the
 // covariance test compares against. Fills `blocks` and `names` only.
