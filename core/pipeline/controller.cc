@@ -268,7 +268,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
 }
 
 void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb,
-                         const CovarianceResult* covariance_from) {
+                         const CovarianceResult* covariance_from, bool defer_covariance) {
   CalibrationReport& report = fit->report;
   auto warn = [&](const std::string& w) {
     report.warnings.push_back(w);
@@ -281,6 +281,7 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
   if (!report.solver.converged)
     warn("the optimiser stopped without converging (" + report.solver.termination + ": " +
          report.solver.message + ")");
+  if (defer_covariance) return;
   CovarianceResult cov;
   {
     StageTimer t(&report, cb, "covariance");
@@ -292,20 +293,25 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
   fit->covariance = std::move(cov);
 }
 
-void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb) {
+void SetCovariance(const Dataset& dataset, FittedCalibration* fit, CovarianceResult covariance, bool exact,
+                   const RunCallbacks& cb) {
   CalibrationReport& report = fit->report;
   auto warn = [&](const std::string& w) {
     report.warnings.push_back(w);
     if (cb.warn) cb.warn(w);
   };
+  fit->covariance_exact = exact;
+  FillReport(dataset, fit, covariance, cb, warn);
+  fit->covariance = std::move(covariance);
+}
+
+void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb) {
   CovarianceResult cov;
   {
-    StageTimer t(&report, cb, "covariance");
+    StageTimer t(&fit->report, cb, "covariance");
     cov = ComputeCovariance(fit->problem->graph());
   }
-  fit->covariance_exact = true;
-  FillReport(dataset, fit, cov, cb, warn);
-  fit->covariance = std::move(cov);
+  SetCovariance(dataset, fit, std::move(cov), true, cb);
 }
 
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,

@@ -48,8 +48,12 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
 // Optimises, computes the covariance and fills the report. With `covariance_from`, the covariance is
 // not computed but conditioned from that joint covariance of a larger model (ConditionalCovariance);
 // fit->covariance_exact tells which.
+// With `defer_covariance`, neither the covariance nor the report is made: call SetCovariance next.
 void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb,
-                         const CovarianceResult* covariance_from = nullptr);
+                         const CovarianceResult* covariance_from = nullptr, bool defer_covariance = false);
+// Sets the fit's covariance (computed elsewhere; `exact`: at this estimate) and fills the report.
+void SetCovariance(const Dataset& dataset, FittedCalibration* fit, CovarianceResult covariance, bool exact,
+                   const RunCallbacks& cb);
 // Computes the exact covariance at the current estimate and refills the report from it.
 void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb);
 // BuildCalibration + OptimiseCalibration.

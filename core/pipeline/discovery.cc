@@ -17,6 +17,7 @@ void DiscoveryOptions::Check() const {
   if (!(alpha > 0 && alpha < 1)) VICAL_THROW("discovery.alpha must be in (0, 1), got " << alpha);
   if (!(min_relative_gain >= 0)) VICAL_THROW("discovery.min_relative_gain must be >= 0, got " << min_relative_gain);
   if (max_steps < 1) VICAL_THROW("discovery.max_steps must be at least 1, got " << max_steps);
+  if (refit_iterations < 0) VICAL_THROW("discovery.refit_iterations must be >= 0, got " << refit_iterations);
 }
 
 namespace {
@@ -176,12 +177,30 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     if (warned.insert(w).second && cb.warn) cb.warn(w);
   };
   progress(0.0, "fitting the starting model");
-  std::unique_ptr<FittedCalibration> fit = FitCalibration(dataset, profile, registry, fit_cb);
+  ExtendedModel* extended_cache_ptr = nullptr;
+  // The starting fit's covariance is deferred: the extended model of the first score tests is
+  // linearised at the same estimate, so conditioning its covariance gives the starting model's
+  // covariance exactly, without a second factorisation.
+  std::unique_ptr<FittedCalibration> fit = BuildCalibration(dataset, profile, registry, fit_cb);
+  OptimiseCalibration(dataset, fit.get(), fit_cb, nullptr, /*defer_covariance=*/true);
+  out.start_fit_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  bool covariance_pending = true;
+  auto ensure_covariance = [&]() {
+    if (!covariance_pending) return;
+    covariance_pending = false;
+    const auto t0 = std::chrono::steady_clock::now();
+    CovarianceResult cov;
+    if (extended_cache_ptr && extended_cache_ptr->cov.ok)
+      cov = ConditionalCovariance(extended_cache_ptr->cov, fit->problem->graph());
+    if (!cov.ok) cov = ComputeCovariance(fit->problem->graph());
+    fit->report.stage_wall_s["covariance"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    SetCovariance(dataset, fit.get(), std::move(cov), true, fit_cb);
+  };
 
   ExtendedModel extended_cache;
+  extended_cache_ptr = &extended_cache;
   for (int step = 0; step < options.max_steps; ++step) {
     DiscoveryStep st;
-    st.model = Snapshot(fit->report);
     auto since = [](std::chrono::steady_clock::time_point t) {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     };
@@ -203,6 +222,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
                                       }),
                        candidates.end());
     if (candidates.empty()) {
+      ensure_covariance();
+      st.model = Snapshot(fit->report);
       st.decision = "no effect left to test: the model has every effect the registered plugins provide";
       out.steps.push_back(std::move(st));
       break;
@@ -214,6 +235,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     st.candidates = TestCandidates(dataset, *fit, extended.empty() ? fit->profile.model.imu_model : extended,
                                    current_imu, candidates, registry, &extended_cache, &notes);
     st.wall_s["score tests"] = since(t_stage);
+    ensure_covariance();
+    st.model = Snapshot(fit->report);
     std::sort(st.candidates.begin(), st.candidates.end(), [](const ScoreTestResult& a, const ScoreTestResult& b) {
       return a.log10_p != b.log10_p ? a.log10_p < b.log10_p : a.statistic / a.dof > b.statistic / b.dof;
     });
@@ -260,10 +283,17 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     // still held neutral); the final model's covariance is computed exactly below.
     const CovarianceResult* cov_from =
         extended_cache.problem && extended_cache.cov.ok && extended_cache.imu_model == extended ? &extended_cache.cov : nullptr;
-    auto next = FitCalibration(dataset, ProfileWith(fit->profile, model, time_offset, imu), registry, fit_cb, fit.get(),
-                               cov_from);
+    // Intermediate refits take options.refit_iterations Levenberg-Marquardt steps from the current fit
+    // (the trust region starts large, so the first is a Gauss-Newton step, which captures the gain to
+    // within a fraction of a percent); the final model is iterated to convergence below.
+    Profile refit_profile = ProfileWith(fit->profile, model, time_offset, imu);
+    if (options.refit_iterations > 0) refit_profile.solver.max_iterations = options.refit_iterations;
+    const RunCallbacks refit_cb;  // the data's warnings were given by the first fit
+    auto next = FitCalibration(dataset, refit_profile, registry, options.refit_iterations > 0 ? refit_cb : fit_cb,
+                               fit.get(), cov_from);
     st.wall_s["refit"] = since(t_stage);
     st.refit_iterations = next->report.solver.iterations;
+
     st.has_gain = true;
     st.after = Snapshot(next->report);
     st.delta_cost = st.after.cost - st.model.cost;
@@ -272,11 +302,28 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     out.steps.push_back(std::move(st));
     fit = std::move(next);
   }
-  if (!fit->covariance_exact) {
-    UpdateCovariance(dataset, fit.get(), fit_cb);
+  if (!fit->covariance_exact || fit->profile.solver.max_iterations != profile.solver.max_iterations) {
+    // The final model: iterated to convergence with the profile's solver settings, exact covariance.
+    fit->profile.solver = profile.solver;
+    progress(0.95, "converging the final model");
+    const auto t_final = std::chrono::steady_clock::now();
+    OptimiseCalibration(dataset, fit.get(), fit_cb);
+    out.final_fit_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_final).count();
     const ModelSnapshot exact = Snapshot(fit->report);
-    if (!out.steps.empty()) out.steps.back().model = exact;
-    if (out.steps.size() >= 2 && out.steps[out.steps.size() - 2].has_gain) out.steps[out.steps.size() - 2].after = exact;
+    auto set_after = [&](DiscoveryStep& st) {
+      st.after = exact;
+      st.delta_cost = st.after.cost - st.model.cost;
+      st.delta_bic = st.after.bic - st.model.bic;
+    };
+    if (!out.steps.empty()) {
+      DiscoveryStep& last = out.steps.back();
+      if (last.has_gain) {
+        set_after(last);  // stopped at max_steps
+      } else {
+        last.model = exact;
+        if (out.steps.size() >= 2 && out.steps[out.steps.size() - 2].has_gain) set_after(out.steps[out.steps.size() - 2]);
+      }
+    }
   }
   out.final_report = fit->report;
   out.final_analysis = out.steps.empty() ? AnalyzeResiduals(*fit->problem, dataset.imu) : out.steps.back().analysis;
@@ -392,6 +439,8 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
   }
   w.EndArray();
   w.Key("wall_s").Value(r.wall_s);
+  w.Key("start_fit_wall_s").Value(r.start_fit_wall_s);
+  w.Key("final_fit_wall_s").Value(r.final_fit_wall_s);
   w.Key("final");
   WriteResultsJsonObject(w, r.final_report);
   w.EndObject();
@@ -480,7 +529,8 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
     os << "\nOther findings (not model extensions), final model:\n";
     for (const auto& f : r.final_analysis.findings) os << "  " << f.cause << " (" << f.sensor << "): " << f.detail << "\n";
   }
-  std::snprintf(buf, sizeof buf, "\nwall time %.1f s\n", r.wall_s);
+  std::snprintf(buf, sizeof buf, "\nwall time %.1f s (starting fit %.1f s, converging the final model %.1f s)\n", r.wall_s,
+                r.start_fit_wall_s, r.final_fit_wall_s);
   os << buf;
   return os.str();
 }

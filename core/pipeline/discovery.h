@@ -24,6 +24,9 @@ struct DiscoveryOptions {
   double min_relative_gain = 1e-4;  // predicted cost decrease / current cost below which an effect
                                     // is significant but not worth modelling
   int max_steps = 8;
+  // Levenberg-Marquardt steps of the refit after accepting an effect (0: to convergence). The final
+  // model is always iterated to convergence.
+  int refit_iterations = 1;
   std::vector<std::string> candidates;  // restrict the tested effects to these (empty: all)
   void Check() const;
 };
@@ -61,6 +64,7 @@ struct DiscoveryResult {
   ResidualAnalysis final_analysis;
   std::map<std::string, EffectInfo> effect_info;  // descriptions of every tested effect
   double wall_s = 0;
+  double start_fit_wall_s = 0, final_fit_wall_s = 0;  // the starting fit; converging the final model
 };
 
 DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const PluginRegistry& registry,

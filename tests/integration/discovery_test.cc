@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "core/diagnostics/residual_analysis.h"
 #include "core/diagnostics/statistics.h"
 #include "core/pipeline/discovery.h"
 #include "core/simulation/simulator.h"
@@ -118,6 +119,73 @@ TEST_F(DiscoveryTest, NullDatasetYieldsNoCause) {
   for (const char* key : {"\"steps\"", "\"candidates\"", "\"statistic\"", "\"dof\"", "\"p_value\"", "\"predicted_gain\"",
                           "\"accepted\": null", "\"causes\": []", "\"final\""})
     EXPECT_NE(json.find(key), std::string::npos) << key;
+}
+
+// Residual analysis: the causes that are not model extensions, and the physical signature of an
+// unmodelled effect.
+class ResidualAnalysisTest : public DiscoveryTest {
+ protected:
+  ResidualAnalysis Analyze(Dataset d, const std::string& profile = "sim") {
+    const auto fit = FitCalibration(d, LoadProfile(kProfiles + "discover/" + profile + ".yaml"), registry_, {});
+    return AnalyzeResiduals(*fit->problem, d.imu);
+  }
+  static bool Has(const ResidualAnalysis& a, const std::string& cause, const std::string& sensor) {
+    for (const auto& f : a.findings)
+      if (f.cause == cause && f.sensor == sensor) return true;
+    return false;
+  }
+  Dataset Null() { return Simulate(LoadScenario(kProfiles + "scenarios/effects/none.yaml"), registry_, 0, nullptr); }
+};
+
+TEST_F(ResidualAnalysisTest, CorrectNoiseModelHasUnitPowerAboveTheSplineBandwidthAndNoFindings) {
+  const ResidualAnalysis a = Analyze(Null());
+  EXPECT_TRUE(a.findings.empty()) << a.findings.front().detail;
+  // The upper band averages about 1500 periodogram values (about 700 independent with the Hann
+  // window's overlap): its mean has a standard deviation of about 0.04 around 1.
+  for (const char* sensor : {"gyroscope", "accelerometer"})
+    for (const char* axis : {"x", "y", "z"}) {
+      const AxisResiduals* ax = a.Find(sensor, axis);
+      ASSERT_NE(ax, nullptr);
+      EXPECT_NEAR(ax->high_band_power, 1.0, 0.1) << sensor << " " << axis;
+      EXPECT_EQ(ax->outliers, 0);
+    }
+  EXPECT_NEAR(a.Find("reprojection", "u")->normalized_rms, 1.0, 0.05);
+}
+
+TEST_F(ResidualAnalysisTest, WrongNoiseDensitiesAreNamed) {
+  Dataset d = Null();
+  d.imu.noise.gyroscope_noise_density /= 3;  // optimistic: the real noise is 3 times larger
+  d.imu.noise.accelerometer_noise_density *= 3;  // pessimistic
+  const ResidualAnalysis a = Analyze(d);
+  EXPECT_TRUE(Has(a, "noise-model-optimistic", "gyroscope"));
+  EXPECT_TRUE(Has(a, "noise-model-pessimistic", "accelerometer"));
+  EXPECT_FALSE(Has(a, "noise-model-optimistic", "reprojection") || Has(a, "noise-model-pessimistic", "reprojection"));
+}
+
+TEST_F(ResidualAnalysisTest, OutliersAreNamed) {
+  Dataset d = Null();
+  for (size_t i = 100; i < d.imu.samples.size(); i += d.imu.samples.size() / 30) d.imu.samples[i].accel.y() += 2.0;
+  const ResidualAnalysis a = Analyze(d);
+  EXPECT_TRUE(Has(a, "outliers", "accelerometer"));
+  EXPECT_FALSE(Has(a, "outliers", "gyroscope"));
+}
+
+TEST_F(ResidualAnalysisTest, UnmodelledAxisDisplacementCorrelatesWithAngularAcceleration) {
+  const Dataset d = Simulate(LoadScenario(kProfiles + "scenarios/effects/accel-axis-displacement.yaml"), registry_, 0, nullptr);
+  auto explained = [](const ResidualAnalysis& a, const std::string& axis) {
+    for (const auto& c : a.Find("accelerometer", axis)->correlations)
+      if (c.signal == "angular acceleration") return c;
+    return SignalCorrelation{};
+  };
+  const ResidualAnalysis basic = Analyze(d);
+  const SignalCorrelation y = explained(basic, "y");
+  EXPECT_GT(y.r2, 0.01);
+  EXPECT_LT(y.log10_p, -10);
+  EXPECT_NE(DescribeCorrelations(basic, "accelerometer").find("angular acceleration"), std::string::npos);
+  // With the displacement modelled the relation is gone (no more than chance: r2 ~ 3 / n).
+  const auto fit = FitCalibration(d, LoadProfile(kProfiles + "effects/accel-axis-displacement.yaml"), registry_, {});
+  const ResidualAnalysis modelled = AnalyzeResiduals(*fit->problem, d.imu);
+  EXPECT_LT(explained(modelled, "y").r2, 0.002);
 }
 
 }  // namespace
