@@ -6,5 +6,8 @@ vical_add_library(plugins
           camera_errors/corner/corner_camera_error.cc
           camera_models/pinhole/pinhole_camera.cc
           targets/grid_targets.cc
+          detectors/grey_image.cc detectors/aprilgrid_detector.cc detectors/checkerboard_detector.cc
           data_sources/asl/asl_data_source.cc
-  PUBLIC_LINK vical_pipeline vical_estimator vical_io)
+  PUBLIC_LINK vical_pipeline vical_estimator vical_io
+  PRIVATE_LINK apriltag::apriltag opencv_core opencv_imgproc opencv_calib3d)
+target_include_directories(vical_plugins SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -5,6 +5,9 @@
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/imu_models/basic/basic_imu_model.h"
 #include "plugins/imu_models/intrinsic/intrinsic_imu_model.h"
+#include "core/util/error.h"
+#include "plugins/detectors/aprilgrid_detector.h"
+#include "plugins/detectors/checkerboard_detector.h"
 #include "plugins/targets/grid_targets.h"
 
 namespace vical {
@@ -38,6 +41,18 @@ void RegisterBuiltinPlugins(PluginRegistry* r) {
                      static_cast<int>(t.Get("tagRows")), static_cast<int>(t.Get("tagCols")),
                      t.Get("tagSize"), t.Get("tagSpacing"));
                });
+  r->AddTargetDetector("aprilgrid", "tag36h11 detection (libapriltag) with sub-pixel corners, Kalibr's layout",
+                       [](const TargetPtr& t) -> std::unique_ptr<TargetDetector> {
+                         auto grid = std::dynamic_pointer_cast<const AprilGridTarget>(t);
+                         if (!grid) VICAL_THROW("the aprilgrid detector needs an aprilgrid target, got " << t->Describe());
+                         return std::make_unique<AprilGridDetector>(grid);
+                       });
+  r->AddTargetDetector("checkerboard", "OpenCV sector-based checkerboard detection with sub-pixel corners",
+                       [](const TargetPtr& t) -> std::unique_ptr<TargetDetector> {
+                         auto board = std::dynamic_pointer_cast<const CheckerboardTarget>(t);
+                         if (!board) VICAL_THROW("the checkerboard detector needs a checkerboard target, got " << t->Describe());
+                         return std::make_unique<CheckerboardDetector>(board);
+                       });
   r->AddDataSource("asl", "ASL/EuRoC dataset folder with Kalibr YAML files and corners.csv",
                    [r] { return std::make_unique<AslDataSource>(r); });
 }

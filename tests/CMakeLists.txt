@@ -11,7 +11,9 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc
-  LINK ${VICAL_TEST_LINK} LABELS unit)
+          ${PROJECT_SOURCE_DIR}/plugins/detectors/detectors_test.cc
+  LINK ${VICAL_TEST_LINK} opencv_imgcodecs opencv_imgproc LABELS unit)
+target_include_directories(vical_unit_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 vical_add_test(vical_functor_tests
   SOURCES ${PROJECT_SOURCE_DIR}/core/estimator/functors/functors_test.cc

@@ -17,7 +17,7 @@ void DiscoveryOptions::Check() const {
   if (!(alpha > 0 && alpha < 1)) VICAL_THROW("discovery.alpha must be in (0, 1), got " << alpha);
   if (!(min_relative_gain >= 0)) VICAL_THROW("discovery.min_relative_gain must be >= 0, got " << min_relative_gain);
   if (max_steps < 1) VICAL_THROW("discovery.max_steps must be at least 1, got " << max_steps);
-  if (refit_iterations < 0) VICAL_THROW("discovery.refit_iterations must be >= 0, got " << refit_iterations);
+  if (!(refit_function_tolerance > 0)) VICAL_THROW("discovery.refit_function_tolerance must be positive");
 }
 
 namespace {
@@ -283,14 +283,11 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     // still held neutral); the final model's covariance is computed exactly below.
     const CovarianceResult* cov_from =
         extended_cache.problem && extended_cache.cov.ok && extended_cache.imu_model == extended ? &extended_cache.cov : nullptr;
-    // Intermediate refits take options.refit_iterations Levenberg-Marquardt steps from the current fit
-    // (the trust region starts large, so the first is a Gauss-Newton step, which captures the gain to
-    // within a fraction of a percent); the final model is iterated to convergence below.
+    // Intermediate refits stop at options.refit_function_tolerance; the final model is iterated to
+    // the profile's tolerance below.
     Profile refit_profile = ProfileWith(fit->profile, model, time_offset, imu);
-    if (options.refit_iterations > 0) refit_profile.solver.max_iterations = options.refit_iterations;
-    const RunCallbacks refit_cb;  // the data's warnings were given by the first fit
-    auto next = FitCalibration(dataset, refit_profile, registry, options.refit_iterations > 0 ? refit_cb : fit_cb,
-                               fit.get(), cov_from);
+    refit_profile.solver.function_tolerance = std::max(profile.solver.function_tolerance, options.refit_function_tolerance);
+    auto next = FitCalibration(dataset, refit_profile, registry, fit_cb, fit.get(), cov_from);
     st.wall_s["refit"] = since(t_stage);
     st.refit_iterations = next->report.solver.iterations;
 
@@ -302,7 +299,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     out.steps.push_back(std::move(st));
     fit = std::move(next);
   }
-  if (!fit->covariance_exact || fit->profile.solver.max_iterations != profile.solver.max_iterations) {
+  if (!fit->covariance_exact || fit->profile.solver.function_tolerance != profile.solver.function_tolerance) {
     // The final model: iterated to convergence with the profile's solver settings, exact covariance.
     fit->profile.solver = profile.solver;
     progress(0.95, "converging the final model");

@@ -24,9 +24,11 @@ struct DiscoveryOptions {
   double min_relative_gain = 1e-4;  // predicted cost decrease / current cost below which an effect
                                     // is significant but not worth modelling
   int max_steps = 8;
-  // Levenberg-Marquardt steps of the refit after accepting an effect (0: to convergence). The final
-  // model is always iterated to convergence.
-  int refit_iterations = 1;
+  // Relative cost change at which the refit after accepting an effect stops (the profile's solver
+  // tolerance applies to the final model). The score tests of the next step need the refit's
+  // gradient near zero: a single Gauss-Newton step is not enough where the effect is large (it
+  // left 16 % of the gain of a 1 cm lever arm), 1e-6 of the cost is.
+  double refit_function_tolerance = 1e-6;
   std::vector<std::string> candidates;  // restrict the tested effects to these (empty: all)
   void Check() const;
 };

@@ -13,6 +13,7 @@ const char* PluginKindName(PluginKind kind) {
     case PluginKind::kCameraModel: return "camera model";
     case PluginKind::kTarget: return "target";
     case PluginKind::kDataSource: return "data source";
+    case PluginKind::kTargetDetector: return "target detector";
   }
   return "?";
 }
@@ -41,6 +42,11 @@ void PluginRegistry::AddTarget(const std::string& n, const std::string& d, Targe
 void PluginRegistry::AddDataSource(const std::string& n, const std::string& d, DataSourceFactory f) {
   Record(PluginKind::kDataSource, n, d);
   data_sources_[n] = std::move(f);
+}
+
+void PluginRegistry::AddTargetDetector(const std::string& n, const std::string& d, TargetDetectorFactory f) {
+  Record(PluginKind::kTargetDetector, n, d);
+  detectors_[n] = std::move(f);
 }
 
 std::vector<std::string> PluginRegistry::Names(PluginKind kind) const {
@@ -89,6 +95,13 @@ std::unique_ptr<DataSource> PluginRegistry::CreateDataSource(const std::string& 
   const auto it = data_sources_.find(name);
   if (it == data_sources_.end()) Unknown(PluginKind::kDataSource, name);
   return it->second();
+}
+
+std::unique_ptr<TargetDetector> PluginRegistry::CreateTargetDetector(const TargetPtr& target) const {
+  VICAL_CHECK(target);
+  const auto it = detectors_.find(target->name());
+  if (it == detectors_.end()) Unknown(PluginKind::kTargetDetector, target->name());
+  return it->second(target);
 }
 
 std::vector<PluginInfo> PluginRegistry::List() const { return infos_; }

@@ -13,11 +13,12 @@
 #include "core/estimator/models.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/sensors/camera_model.h"
+#include "core/sensors/detector.h"
 #include "core/sensors/target.h"
 
 namespace vical {
 
-enum class PluginKind { kImuModel, kCameraError, kCameraModel, kTarget, kDataSource };
+enum class PluginKind { kImuModel, kCameraError, kCameraModel, kTarget, kDataSource, kTargetDetector };
 const char* PluginKindName(PluginKind kind);
 
 struct PluginInfo {
@@ -34,6 +35,7 @@ class PluginRegistry {
   using CameraModelFactory = std::function<CameraModelPtr(const KalibrCamera&)>;
   using TargetFactory = std::function<TargetPtr(const KalibrTarget&)>;
   using DataSourceFactory = std::function<std::unique_ptr<DataSource>()>;
+  using TargetDetectorFactory = std::function<std::unique_ptr<TargetDetector>(const TargetPtr&)>;
 
   void AddImuModel(const std::string& name, const std::string& description, ImuModelFactory f);
   void AddCameraError(const std::string& name, const std::string& description, CameraErrorFactory f);
@@ -41,6 +43,8 @@ class PluginRegistry {
   void AddCameraModel(const std::string& name, const std::string& description, CameraModelFactory f);
   void AddTarget(const std::string& name, const std::string& description, TargetFactory f);
   void AddDataSource(const std::string& name, const std::string& description, DataSourceFactory f);
+  // Target detectors are keyed by the name of the target they detect ("aprilgrid", ...).
+  void AddTargetDetector(const std::string& target_name, const std::string& description, TargetDetectorFactory f);
 
   // Each throws vical::Error "unknown <kind> 'x' (known: a, b, c)" for a name not registered.
   std::unique_ptr<ImuModel> CreateImuModel(const std::string& name) const;
@@ -48,6 +52,7 @@ class PluginRegistry {
   CameraModelPtr CreateCameraModel(const KalibrCamera& camera) const;
   TargetPtr CreateTarget(const KalibrTarget& target) const;
   std::unique_ptr<DataSource> CreateDataSource(const std::string& name) const;
+  std::unique_ptr<TargetDetector> CreateTargetDetector(const TargetPtr& target) const;
 
   std::vector<PluginInfo> List() const;
   std::vector<std::string> Names(PluginKind kind) const;
@@ -64,6 +69,7 @@ class PluginRegistry {
   std::map<std::string, CameraModelFactory> camera_models_;
   std::map<std::string, TargetFactory> targets_;
   std::map<std::string, DataSourceFactory> data_sources_;
+  std::map<std::string, TargetDetectorFactory> detectors_;
   std::vector<PluginInfo> infos_;
   std::string origin_ = "built-in";
 };

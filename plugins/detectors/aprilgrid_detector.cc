@@ -1,0 +1,168 @@
+#include "plugins/detectors/aprilgrid_detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <opencv2/imgproc.hpp>
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+}
+
+#include "core/util/error.h"
+#include "plugins/detectors/grey_image.h"
+
+namespace vical {
+namespace {
+
+// One libapriltag detector per thread: apriltag_detector_t is not safe for concurrent use, and
+// building the tag family's decode table costs more than detecting in a small image.
+struct ApriltagState {
+  apriltag_family_t* family = nullptr;
+  apriltag_detector_t* detector = nullptr;
+  ApriltagState() {
+    family = tag36h11_create();
+    // Kalibr's AprilGrid prints tag36h11 codes with a black border two bits wide, where
+    // libapriltag's family has one: the black square is 10 bits across instead of 8, with the 6x6
+    // data bits one bit further in. The codes (and libapriltag's decode table) are the same.
+    family->width_at_border += 2;
+    family->total_width += 2;
+    for (uint32_t i = 0; i < family->nbits; ++i) {
+      family->bit_x[i] += 1;
+      family->bit_y[i] += 1;
+    }
+    detector = apriltag_detector_create();
+    apriltag_detector_add_family_bits(detector, family, 2);
+    detector->nthreads = 1;  // frames are detected in parallel instead
+    detector->refine_edges = 1;
+  }
+  ~ApriltagState() {
+    apriltag_detector_destroy(detector);
+    tag36h11_destroy(family);
+  }
+};
+
+ApriltagState& ThreadState() {
+  thread_local ApriltagState s;
+  return s;
+}
+
+// libapriltag lists a tag's corners counter-clockwise in the image starting at the tag's
+// (-1, +1) corner; with the image's y axis pointing down that is Kalibr's lower-left corner,
+// followed by lower-right, upper-right, upper-left (checked against PnP on real EuRoC frames in
+// plugins_test.cc).
+constexpr int kCornerOrder[4] = {0, 1, 2, 3};
+
+}  // namespace
+
+AprilGridDetector::AprilGridDetector(std::shared_ptr<const AprilGridTarget> target, AprilGridDetectorOptions options)
+    : target_(std::move(target)), options_(options) {
+  VICAL_CHECK(target_);
+  if (target_->tag_rows() * target_->tag_cols() > 587)
+    VICAL_THROW("aprilgrid: " << target_->tag_rows() << "x" << target_->tag_cols()
+                              << " tags needs more ids than tag36h11 has (587)");
+}
+
+AprilGridDetector::~AprilGridDetector() = default;
+
+int AprilGridDetector::min_tags() const { return std::max(target_->tag_rows(), target_->tag_cols()) + 1; }
+
+TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
+  const cv::Mat grey = ToGrey8(image);
+  ApriltagState& st = ThreadState();
+  st.detector->quad_decimate = static_cast<float>(options_.quad_decimate);
+  TargetDetection out;
+  const int n_tags = target_->tag_rows() * target_->tag_cols();
+  // Two passes: the image itself, and the image with dark regions shrunk by one pixel. In an
+  // AprilGrid the small squares between tags touch the tags' corners; where blur joins them the
+  // tag's black border is no longer a quadrilateral and libapriltag's quad search misses it. The
+  // shrunk image separates them (its bits decode less reliably, so the first pass is preferred).
+  // Corners are refined on the original image either way.
+  cv::Mat shrunk;
+  cv::dilate(grey, shrunk, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
+  struct Found {
+    int hamming = 99;
+    std::vector<Eigen::Vector2d> corners;
+  };
+  std::map<int, Found> tags;  // id -> best detection, corners in Kalibr's order
+  std::map<int, int> seen;    // id -> detections in the pass that saw it most often
+  int bad_id = 0, bad_code = 0;
+  for (const cv::Mat* pass : std::initializer_list<const cv::Mat*>{&grey, &shrunk}) {
+    image_u8_t im{pass->cols, pass->rows, static_cast<int32_t>(pass->step[0]), pass->data};
+    zarray_t* found = apriltag_detector_detect(st.detector, &im);
+    std::map<int, int> seen_here;
+    int bad_id_here = 0, bad_code_here = 0;
+    for (int i = 0; i < zarray_size(found); ++i) {
+      apriltag_detection_t* det;
+      zarray_get(found, i, &det);
+      if (det->hamming > options_.max_hamming) {
+        ++bad_code_here;
+        continue;
+      }
+      if (det->id >= n_tags) {
+        ++bad_id_here;
+        continue;
+      }
+      ++seen_here[det->id];
+      Found& f = tags[det->id];
+      if (det->hamming < f.hamming) {
+        f.hamming = det->hamming;
+        f.corners.resize(4);
+        for (int k = 0; k < 4; ++k)
+          f.corners[k] = Eigen::Vector2d(det->p[kCornerOrder[k]][0], det->p[kCornerOrder[k]][1]);
+      }
+    }
+    apriltag_detections_destroy(found);
+    for (const auto& [id, n] : seen_here) seen[id] = std::max(seen[id], n);
+    bad_id = std::max(bad_id, bad_id_here);
+    bad_code = std::max(bad_code, bad_code_here);
+  }
+  for (const auto& [id, n] : seen) out.elements_found += n;
+  out.elements_found += bad_id + bad_code;
+  int duplicates = 0;
+  for (const auto& [id, count] : seen)
+    if (count > 1) {
+      tags.erase(id);
+      duplicates += count;
+    }
+  out.elements_rejected = bad_id + bad_code + duplicates;
+
+  // Sub-pixel refinement with a window a fraction of the tag's size in the image.
+  std::vector<cv::Point2f> pts;
+  std::vector<int> ids;
+  double edge_sum = 0;
+  for (const auto& [id, f] : tags) {
+    const auto& c = f.corners;
+    const auto corner_ids = target_->TagCorners(id);
+    for (int k = 0; k < 4; ++k) {
+      ids.push_back(corner_ids[k]);
+      pts.emplace_back(static_cast<float>(c[k].x()), static_cast<float>(c[k].y()));
+      edge_sum += (c[k] - c[(k + 1) % 4]).norm();
+    }
+  }
+  if (options_.refine_subpixel && !pts.empty()) {
+    const double edge = edge_sum / pts.size();
+    const int win = std::clamp(static_cast<int>(std::lround(edge / 8.0)), 2, 6);
+    cv::cornerSubPix(grey, pts, cv::Size(win, win), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
+  }
+  std::vector<size_t> order(ids.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ids[a] < ids[b]; });
+  for (size_t i : order) {
+    out.ids.push_back(ids[i]);
+    out.uv.emplace_back(pts[i].x, pts[i].y);
+  }
+  const int good = static_cast<int>(tags.size());
+  out.accepted = good >= min_tags();
+  std::string why;
+  if (!out.accepted) why = std::to_string(good) + " tags of the grid, fewer than the " + std::to_string(min_tags()) + " needed";
+  if (bad_id) why += std::string(why.empty() ? "" : "; ") + std::to_string(bad_id) + " tags with ids outside the grid";
+  if (duplicates) why += std::string(why.empty() ? "" : "; ") + std::to_string(duplicates) + " tags with a repeated id";
+  if (bad_code) why += std::string(why.empty() ? "" : "; ") + std::to_string(bad_code) + " tags with too many bit errors";
+  out.reason = why;
+  return out;
+}
+
+}  // namespace vical

@@ -1,0 +1,32 @@
+#pragma once
+// AprilGrid detection (tag36h11 with Kalibr's two-bit black border, Debian's libapriltag) with
+// Kalibr's point-id layout: each tag's
+// four corners become the grid points of plugins/targets/grid_targets.h, refined to sub-pixel
+// accuracy with OpenCV's cornerSubPix. Tags whose id is not in the grid, and ids seen twice, are
+// rejected; a frame needs at least max(tagRows, tagCols) + 1 tags (Kalibr's rule).
+#include <memory>
+
+#include "core/sensors/detector.h"
+#include "plugins/targets/grid_targets.h"
+
+namespace vical {
+
+struct AprilGridDetectorOptions {
+  double quad_decimate = 2.0;  // libapriltag's decimation of the quad search (corners are refined after)
+  int max_hamming = 1;         // bit errors corrected in a tag code
+  bool refine_subpixel = true;
+};
+
+class AprilGridDetector final : public TargetDetector {
+ public:
+  AprilGridDetector(std::shared_ptr<const AprilGridTarget> target, AprilGridDetectorOptions options = {});
+  ~AprilGridDetector() override;
+  TargetDetection Detect(const ImageView& image) const override;
+  int min_tags() const;
+
+ private:
+  std::shared_ptr<const AprilGridTarget> target_;
+  AprilGridDetectorOptions options_;
+};
+
+}  // namespace vical
