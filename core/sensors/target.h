@@ -21,6 +21,13 @@ class Target {
   virtual Eigen::Vector3d Point(int id) const = 0;
   // Human-readable geometry for summaries ("aprilgrid 6x6, tag 0.088 m, spacing 0.3").
   virtual std::string Describe() const = 0;
+  // The printed pattern, for rendering: reflectance at target-frame position (x, y) [m], 0 black to
+  // 1 white (white outside the pattern). Negative: this target cannot be rendered.
+  virtual double Reflectance(double x, double y) const {
+    (void)x;
+    (void)y;
+    return -1.0;
+  }
 };
 
 using TargetPtr = std::shared_ptr<const Target>;

@@ -22,21 +22,37 @@ TargetDetection CheckerboardDetector::Detect(const ImageView& image) const {
   const int rows = target_->point_rows(), cols = target_->point_cols();
   std::vector<cv::Point2f> corners;
   TargetDetection out;
+  // The sector-based detector refines its corners itself (CALIB_CB_ACCURACY); the classic quad-based
+  // one, which finds some strongly tilted boards the other misses, needs cornerSubPix.
   bool found = cv::findChessboardCornersSB(grey, cv::Size(cols, rows), corners,
                                            cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY);
-  // The classic quad-based detector finds some strongly tilted boards the sector-based one misses.
-  if (!found)
+  bool refine = false;
+  if (!found) {
     found = cv::findChessboardCorners(grey, cv::Size(cols, rows), corners,
                                       cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+    refine = true;
+  }
   if (!found || static_cast<int>(corners.size()) != rows * cols) {
     out.reason = "no " + std::to_string(rows) + "x" + std::to_string(cols) + " board found";
     return out;
   }
   out.elements_found = 1;
-  cv::cornerSubPix(grey, corners, cv::Size(3, 3), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
-  // Orientation: the square diagonally outside corner 0 is dark. It is the square centred at
-  // p0 - (p1 - p0) / 2 - (pc - p0) / 2 (p1 the next corner in the row, pc the next row's first).
+  if (refine)
+    cv::cornerSubPix(grey, corners, cv::Size(3, 3), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
+  // Handedness: the printed side is seen from the target's +z side, so in the image (y down) the
+  // cross product (p1 - p0) x (pc - p0) of the row direction (+x) and the column direction (+y) is
+  // negative. A board is its own mirror image and OpenCV may list the corners with the other
+  // handedness; then each row is reversed.
+  {
+    const cv::Point2f a = corners[1] - corners[0], b = corners[cols] - corners[0];
+    if (a.x * b.y - a.y * b.x > 0)
+      for (int r = 0; r < rows; ++r) std::reverse(corners.begin() + r * cols, corners.begin() + (r + 1) * cols);
+  }
+  // Orientation: the square diagonally outside corner 0 is dark. It is centred at
+  // p0 - (p1 - p0) / 2 - (pc - p0) / 2 (p1 the next corner in the row, pc the first of the next row);
+  // the square beside it, at p0 + (p1 - p0) / 2 - (pc - p0) / 2, has the other colour. After a half
+  // turn the roles of the two ends swap, so comparing the two decides the order.
   auto sample = [&](const cv::Point2f& p) {
     const int x = cvRound(p.x), y = cvRound(p.y);
     if (x < 0 || y < 0 || x >= grey.cols || y >= grey.rows) return -1.0;
@@ -44,11 +60,14 @@ TargetDetection CheckerboardDetector::Detect(const ImageView& image) const {
   };
   const cv::Point2f p0 = corners[0], p1 = corners[1], pc = corners[cols];
   const cv::Point2f outside = p0 - 0.5f * (p1 - p0) - 0.5f * (pc - p0);
+  const cv::Point2f beside = p0 + 0.5f * (p1 - p0) - 0.5f * (pc - p0);
+  // Where those fall off the image, the two inner squares at corner 0 decide (the one diagonally
+  // inside has the colour of the outside one).
   const cv::Point2f inside = p0 + 0.5f * (p1 - p0) + 0.5f * (pc - p0);
-  const double v_out = sample(outside), v_in = sample(inside);
-  // The inside square at corner 0 has the opposite colour: compare the two (the outside one may
-  // fall off the image, then the inside one alone decides).
-  const bool flip = v_out >= 0 ? v_out > v_in : v_in < 128;
+  const cv::Point2f inside_beside = p0 - 0.5f * (p1 - p0) + 0.5f * (pc - p0);
+  double dark = sample(outside), light = sample(beside);
+  if (dark < 0 || light < 0) dark = sample(inside), light = sample(inside_beside);
+  const bool flip = dark > light;
   if (flip) std::reverse(corners.begin(), corners.end());
   for (int i = 0; i < rows * cols; ++i) {
     out.ids.push_back(i);

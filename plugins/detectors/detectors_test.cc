@@ -4,12 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <filesystem>
 #include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/estimator/initializer.h"
+#include "core/simulation/render.h"
 #include "core/util/error.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/detectors/aprilgrid_detector.h"
@@ -174,6 +177,66 @@ TEST(TargetDetector, RefusesUnsupportedImages) {
   v.channels = 1;
   v.bytes_per_channel = 4;
   EXPECT_THROW(AprilGridDetector(EurocGrid()).Detect(v), Error);
+}
+
+// Rendered images with known corners: a target 0.7 m in front of EuRoC's cam0 (pinhole-radtan),
+// tilted, 4x4 anti-aliasing, noise of 2 grey levels; the detected corners against the projections
+// of the true points.
+struct CornerErrors {
+  size_t expected = 0, detected = 0;
+  double median = 0, p90 = 0;
+};
+
+CornerErrors RenderAndDetect(const Target& target, const TargetDetector& det, double blur) {
+  PinholeCamera cam({458.654, 457.296, 367.215, 248.375}, "radtan", {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05},
+                    752, 480);
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int i = 0; i < target.num_points(); ++i) centre += target.Point(i);
+  centre /= target.num_points();
+  // Seen from the +z side of the target frame, as Kalibr's printed targets are (the target's y axis
+  // points up in the image).
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.35, Eigen::Vector3d(1, 0.6, 0.1).normalized()).toRotationMatrix() *
+                            Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Pose T_cam_target(R, -R * centre + Eigen::Vector3d(0.01, -0.02, 0.7));
+  RenderOptions o;
+  o.blur_sigma_px = blur;
+  o.noise_sigma = 2.0;
+  const RenderedImage img = RenderTarget(cam, target, T_cam_target, o);
+  const TargetDetection d = det.Detect(img.view());
+  CornerErrors e;
+  e.expected = static_cast<size_t>(target.num_points());
+  e.detected = d.ids.size();
+  std::vector<double> err;
+  for (size_t i = 0; i < d.ids.size(); ++i) {
+    Eigen::Vector2d uv;
+    EXPECT_TRUE(cam.Project(T_cam_target * target.Point(d.ids[i]), &uv));
+    err.push_back((d.uv[i] - uv).norm());
+  }
+  std::sort(err.begin(), err.end());
+  if (!err.empty()) {
+    e.median = err[err.size() / 2];
+    e.p90 = err[err.size() * 9 / 10];
+  }
+  return e;
+}
+
+TEST(RenderedTargets, CornersAreSubPixelAccurateOnSharpImagesAndDegradeWithBlur) {
+  const auto grid = EurocGrid();
+  const auto board = std::make_shared<CheckerboardTarget>(6, 9, 0.04, 0.04);
+  const AprilGridDetector grid_det(grid);
+  const CheckerboardDetector board_det(board);
+  for (const double blur : {0.0, 0.5, 1.0, 1.5, 2.0}) {
+    const CornerErrors a = RenderAndDetect(*grid, grid_det, blur), c = RenderAndDetect(*board, board_det, blur);
+    std::printf("blur %.1f px: aprilgrid %zu/%zu corners, median %.3f px, 90%% %.3f px; checkerboard %zu/%zu, median "
+                "%.3f px, 90%% %.3f px\n",
+                blur, a.detected, a.expected, a.median, a.p90, c.detected, c.expected, c.median, c.p90);
+    if (blur == 0.0) {
+      EXPECT_EQ(a.detected, a.expected);
+      EXPECT_EQ(c.detected, c.expected);
+      EXPECT_LT(a.median, 0.1);
+      EXPECT_LT(c.median, 0.1);
+    }
+  }
 }
 
 }  // namespace

@@ -1,6 +1,14 @@
 #include "plugins/targets/grid_targets.h"
 
+#include <cmath>
+#include <mutex>
 #include <sstream>
+#include <vector>
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+}
 
 #include "core/util/error.h"
 
@@ -17,6 +25,12 @@ CheckerboardTarget::CheckerboardTarget(int rows, int cols, double row_spacing_m,
 Eigen::Vector3d CheckerboardTarget::Point(int id) const {
   VICAL_CHECK(HasPoint(id));
   return {(id % cols_) * col_spacing_m_, (id / cols_) * row_spacing_m_, 0.0};
+}
+
+double CheckerboardTarget::Reflectance(double x, double y) const {
+  const int a = static_cast<int>(std::floor(x / col_spacing_m_)), b = static_cast<int>(std::floor(y / row_spacing_m_));
+  if (a < -1 || a > cols_ - 1 || b < -1 || b > rows_ - 1) return 1.0;
+  return ((a + b) % 2 + 2) % 2 == 0 ? 0.0 : 1.0;
 }
 
 std::string CheckerboardTarget::Describe() const {
@@ -43,6 +57,45 @@ Eigen::Vector3d AprilGridTarget::Point(int id) const {
 std::array<int, 4> AprilGridTarget::TagCorners(int tag) const {
   const int r0 = 2 * (tag / tag_cols_), c0 = 2 * (tag % tag_cols_), n = point_cols();
   return {r0 * n + c0, r0 * n + c0 + 1, (r0 + 1) * n + c0 + 1, (r0 + 1) * n + c0};
+}
+
+namespace {
+
+// The 6x6 data bits of every tag36h11 code, bits[id][row * 6 + col] (1 = white), in the tag image's
+// own layout (libapriltag's bit positions).
+const std::vector<std::array<uint8_t, 36>>& Tag36h11Bits() {
+  static std::vector<std::array<uint8_t, 36>> bits;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    apriltag_family_t* f = tag36h11_create();
+    bits.resize(f->ncodes);
+    for (uint32_t id = 0; id < f->ncodes; ++id)
+      for (uint32_t k = 0; k < f->nbits; ++k) {
+        const int bx = static_cast<int>(f->bit_x[k]) - 1, by = static_cast<int>(f->bit_y[k]) - 1;  // 0..5
+        bits[id][by * 6 + bx] = static_cast<uint8_t>((f->codes[id] >> (f->nbits - 1 - k)) & 1);
+      }
+    tag36h11_destroy(f);
+  });
+  return bits;
+}
+
+}  // namespace
+
+double AprilGridTarget::Reflectance(double x, double y) const {
+  const double s = tag_size_m_, pitch = s * (1.0 + tag_spacing_), gap = s * tag_spacing_;
+  if (x < -gap || y < -gap || x > tag_cols_ * pitch || y > tag_rows_ * pitch) return 1.0;  // outside the grid
+  const int c = static_cast<int>(std::floor(x / pitch)), r = static_cast<int>(std::floor(y / pitch));
+  const double lx = x - c * pitch, ly = y - r * pitch;  // position within the pitch cell
+  // Corner squares sit in the last `gap` of each pitch cell in both directions (and before the first).
+  const bool in_gap_x = lx > s || x < 0, in_gap_y = ly > s || y < 0;
+  if (in_gap_x && in_gap_y) return 0.0;
+  if (in_gap_x || in_gap_y) return 1.0;
+  if (c < 0 || r < 0 || c >= tag_cols_ || r >= tag_rows_) return 1.0;
+  const int i = std::min(9, static_cast<int>(lx / (s / 10))), j = std::min(9, static_cast<int>(ly / (s / 10)));
+  if (i < 2 || i > 7 || j < 2 || j > 7) return 0.0;  // two-bit black border
+  // Target frame -> tag image: the printed tag's image rows run against the target's y axis.
+  const int col = i - 2, row = 7 - j;
+  return Tag36h11Bits()[r * tag_cols_ + c][row * 6 + col] ? 1.0 : 0.0;
 }
 
 std::string AprilGridTarget::Describe() const {

@@ -15,6 +15,8 @@ class CheckerboardTarget final : public Target {
   int point_cols() const override { return cols_; }
   Eigen::Vector3d Point(int id) const override;
   std::string Describe() const override;
+  // Squares of the board; the square diagonally outside corner 0 is black.
+  double Reflectance(double x, double y) const override;
 
  private:
   int rows_, cols_;
@@ -35,6 +37,9 @@ class AprilGridTarget final : public Target {
   int tag_cols() const { return tag_cols_; }
   // The four point ids of tag t (Kalibr's order: lower-left, lower-right, upper-right, upper-left).
   std::array<int, 4> TagCorners(int tag) const;
+  // Kalibr's printed grid: tag36h11 codes with a two-bit black border, tag t at grid position
+  // (t / tagCols, t mod tagCols), and black squares of side tagSpacing * tagSize at every tag corner.
+  double Reflectance(double x, double y) const override;
 
  private:
   int tag_rows_, tag_cols_;

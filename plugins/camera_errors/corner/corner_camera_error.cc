@@ -22,7 +22,7 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
     }
     const int n = static_cast<int>(uv.size());
     SplineFactorSpec spec;
-    spec.terms = {{&vars.pose->spline, frame.t_ns, {0}, true}};
+    spec.terms = {{&vars.pose->spline, frame.t_ns, {0}, true, {}}};
     spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3}};
     spec.time_offset = vars.timeshift_cam_imu;
     spec.offset_center_s = vars.timeshift_center_s;

@@ -1,0 +1,107 @@
+#include "core/simulation/render.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "core/util/error.h"
+
+namespace vical {
+
+void RenderOptions::Check() const {
+  if (supersampling < 1) VICAL_THROW("render: supersampling must be at least 1");
+  if (blur_sigma_px < 0 || noise_sigma < 0) VICAL_THROW("render: blur and noise must not be negative");
+}
+
+ImageView RenderedImage::view() const {
+  ImageView v;
+  v.width = width;
+  v.height = height;
+  v.stride = static_cast<size_t>(width);
+  v.data = pixels.data();
+  return v;
+}
+
+namespace {
+
+void GaussianBlur(std::vector<double>* img, int w, int h, double sigma) {
+  const int r = static_cast<int>(std::ceil(3 * sigma));
+  std::vector<double> k(2 * r + 1);
+  double sum = 0;
+  for (int i = -r; i <= r; ++i) sum += k[i + r] = std::exp(-0.5 * i * i / (sigma * sigma));
+  for (double& v : k) v /= sum;
+  std::vector<double> tmp(img->size());
+  auto at = [&](const std::vector<double>& a, int x, int y) {
+    return a[static_cast<size_t>(std::clamp(y, 0, h - 1)) * w + std::clamp(x, 0, w - 1)];
+  };
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double s = 0;
+      for (int i = -r; i <= r; ++i) s += k[i + r] * at(*img, x + i, y);
+      tmp[static_cast<size_t>(y) * w + x] = s;
+    }
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double s = 0;
+      for (int i = -r; i <= r; ++i) s += k[i + r] * at(tmp, x, y + i);
+      (*img)[static_cast<size_t>(y) * w + x] = s;
+    }
+}
+
+}  // namespace
+
+RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,
+                           const RenderOptions& o) {
+  o.Check();
+  if (target.Reflectance(0, 0) < 0) VICAL_THROW("render: target '" << target.name() << "' cannot be rendered");
+  const int w = camera.width(), h = camera.height();
+  // Rays through the pixel corners (u - 0.5, v - 0.5), bilinearly interpolated for the samples: the
+  // distortion is smooth on the scale of a pixel.
+  const int W = w + 1, H = h + 1;
+  std::vector<Eigen::Vector3d> rays(static_cast<size_t>(W) * H);
+  std::vector<uint8_t> ok(rays.size());
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      Eigen::Vector3d ray;
+      const size_t i = static_cast<size_t>(y) * W + x;
+      ok[i] = camera.Unproject(Eigen::Vector2d(x - 0.5, y - 0.5), &ray);
+      rays[i] = ray;
+    }
+  const Pose T_target_cam = T_cam_target.Inverse();
+  const Eigen::Vector3d origin = T_target_cam.t;  // camera centre in the target frame
+  const int n = o.supersampling;
+  std::vector<double> img(static_cast<size_t>(w) * h, o.background);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const size_t i00 = static_cast<size_t>(y) * W + x, i10 = i00 + 1, i01 = i00 + W, i11 = i01 + 1;
+      if (!(ok[i00] && ok[i10] && ok[i01] && ok[i11])) continue;
+      double sum = 0;
+      int hits = 0;
+      for (int b = 0; b < n; ++b)
+        for (int a = 0; a < n; ++a) {
+          const double fx = (a + 0.5) / n, fy = (b + 0.5) / n;
+          const Eigen::Vector3d ray_cam = (1 - fx) * (1 - fy) * rays[i00] + fx * (1 - fy) * rays[i10] +
+                                          (1 - fx) * fy * rays[i01] + fx * fy * rays[i11];
+          const Eigen::Vector3d d = T_target_cam.R * ray_cam;
+          if (std::abs(d.z()) < 1e-12) continue;
+          const double t = -origin.z() / d.z();  // intersection with the plane z = 0
+          if (t <= 0) continue;
+          const Eigen::Vector3d p = origin + t * d;
+          sum += o.black + (o.white - o.black) * target.Reflectance(p.x(), p.y());
+          ++hits;
+        }
+      if (hits > 0) img[static_cast<size_t>(y) * w + x] = (sum + (n * n - hits) * o.background) / (n * n);
+    }
+  if (o.blur_sigma_px > 0) GaussianBlur(&img, w, h, o.blur_sigma_px);
+  std::mt19937_64 rng(o.seed);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  RenderedImage out;
+  out.width = w;
+  out.height = h;
+  out.pixels.resize(img.size());
+  for (size_t i = 0; i < img.size(); ++i)
+    out.pixels[i] = static_cast<uint8_t>(std::clamp(std::lround(img[i] + o.noise_sigma * noise(rng)), 0L, 255L));
+  return out;
+}
+
+}  // namespace vical

@@ -1,0 +1,36 @@
+#pragma once
+// Renders a target's printed pattern through a camera model: for detector tests with known corners
+// and, later, simulated datasets with images. Each pixel averages n x n sub-pixel samples (box
+// anti-aliasing); then an optional Gaussian blur and Gaussian noise in grey levels.
+#include <cstdint>
+#include <vector>
+
+#include "core/geometry/pose.h"
+#include "core/sensors/camera_model.h"
+#include "core/sensors/image.h"
+#include "core/sensors/target.h"
+
+namespace vical {
+
+struct RenderOptions {
+  int supersampling = 4;       // n x n samples per pixel
+  double blur_sigma_px = 0.0;  // Gaussian blur after sampling (0: none)
+  double noise_sigma = 0.0;    // grey levels
+  double black = 20, white = 230;  // grey levels of the pattern's black and white
+  double background = 128;     // where a pixel's ray misses the target plane
+  uint64_t seed = 1;
+  void Check() const;
+};
+
+struct RenderedImage {
+  int width = 0, height = 0;
+  std::vector<uint8_t> pixels;  // row-major, 8-bit grey
+  ImageView view() const;
+};
+
+// T_cam_target maps target points into the camera frame. Throws vical::Error if the target cannot
+// be rendered (Target::Reflectance negative).
+RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,
+                           const RenderOptions& options = {});
+
+}  // namespace vical
