@@ -71,16 +71,23 @@ int AprilGridDetector::min_tags() const { return std::max(target_->tag_rows(), t
 TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
   const cv::Mat grey = ToGrey8(image);
   ApriltagState& st = ThreadState();
-  st.detector->quad_decimate = static_cast<float>(options_.quad_decimate);
   TargetDetection out;
   const int n_tags = target_->tag_rows() * target_->tag_cols();
-  // Two passes: the image itself, and the image with dark regions shrunk by one pixel. In an
-  // AprilGrid the small squares between tags touch the tags' corners; where blur joins them the
-  // tag's black border is no longer a quadrilateral and libapriltag's quad search misses it. The
-  // shrunk image separates them (its bits decode less reliably, so the first pass is preferred).
-  // Corners are refined on the original image either way.
+  // Up to three passes, stopping once every tag of the grid is found: the image itself (quad search
+  // decimated), then the image with dark regions shrunk by one pixel (a 3x3 cross) at full and at
+  // half resolution. In an AprilGrid the small squares between tags touch the tags' corners; where
+  // blur joins them the tag's black border is no longer a quadrilateral and libapriltag's quad
+  // search misses it. The shrunk image separates them (its bits decode less reliably, so an earlier
+  // pass's detection of a tag is preferred). Measured on the real images: the first pass alone finds
+  // 35 of 36 tags on euroc_0 and 13 / 0 on the TUM-VI frames, all passes 36 on each; the half
+  // resolution shrunk pass recovers blurred frames. Corners are refined on the original image.
   cv::Mat shrunk;
-  cv::dilate(grey, shrunk, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
+  cv::dilate(grey, shrunk, cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3)));
+  struct Pass {
+    const cv::Mat* image;
+    float decimate;
+  };
+  const Pass passes[] = {{&grey, static_cast<float>(options_.quad_decimate)}, {&shrunk, 1.0f}, {&shrunk, 2.0f}};
   struct Found {
     int hamming = 99;
     std::vector<Eigen::Vector2d> corners;
@@ -88,8 +95,10 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
   std::map<int, Found> tags;  // id -> best detection, corners in Kalibr's order
   std::map<int, int> seen;    // id -> detections in the pass that saw it most often
   int bad_id = 0, bad_code = 0;
-  for (const cv::Mat* pass : std::initializer_list<const cv::Mat*>{&grey, &shrunk}) {
-    image_u8_t im{pass->cols, pass->rows, static_cast<int32_t>(pass->step[0]), pass->data};
+  for (const Pass& pass : passes) {
+    if (static_cast<int>(tags.size()) == n_tags) break;
+    st.detector->quad_decimate = pass.decimate;
+    image_u8_t im{pass.image->cols, pass.image->rows, static_cast<int32_t>(pass.image->step[0]), pass.image->data};
     zarray_t* found = apriltag_detector_detect(st.detector, &im);
     std::map<int, int> seen_here;
     int bad_id_here = 0, bad_code_here = 0;

@@ -12,8 +12,8 @@
 namespace vical {
 
 struct AprilGridDetectorOptions {
-  double quad_decimate = 2.0;  // libapriltag's decimation of the quad search (corners are refined after)
-  int max_hamming = 1;         // bit errors corrected in a tag code
+  double quad_decimate = 2.0;  // libapriltag's decimation of the first pass's quad search
+  int max_hamming = 2;         // bit errors corrected in a tag code (tag36h11 codes differ in >= 11)
   bool refine_subpixel = true;
 };
 

@@ -98,17 +98,14 @@ TEST(AprilGridDetector, ReadsOtherEurocFrames) {
   }
 }
 
-// 16-bit input is read and the board found. Not yet all 36 tags: near the fisheye's edge the
-// tags' borders curve and merge with the grid's corner squares (measured: 35 of 36 on
-// tumvi_16bit_0, 25 of 36 on the 45-degree frame); the target stays open.
-TEST(AprilGridDetector, Reads16BitFisheyeFrames) {
+TEST(AprilGridDetector, FindsAll36TagsOn16BitFisheyeFrames) {
   for (const char* name : {"aprilgrid/tumvi_16bit_0.png", "aprilgrid/tumvi_16bit_r45.png"}) {
     const cv::Mat img = Load(name);
     SKIP_WITHOUT_IMAGES(img);
     ASSERT_EQ(img.elemSize1(), 2u) << name << " should be 16-bit";
     const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(View(img));
     EXPECT_TRUE(d.accepted) << name << ": " << d.reason;
-    std::printf("%s: %zu of 36 tags\n", name, d.ids.size() / 4);
+    EXPECT_EQ(d.ids.size(), 144u) << name << ": " << d.ids.size() / 4 << " of 36 tags";
   }
 }
 
