@@ -9,5 +9,5 @@ vical_add_library(plugins
           detectors/grey_image.cc detectors/aprilgrid_detector.cc detectors/checkerboard_detector.cc
           data_sources/asl/asl_data_source.cc
   PUBLIC_LINK vical_pipeline vical_estimator vical_io
-  PRIVATE_LINK apriltag::apriltag opencv_core opencv_imgproc opencv_calib3d)
+  PRIVATE_LINK apriltag::apriltag opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d)
 target_include_directories(vical_plugins SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -1,1 +1,4 @@
-vical_add_library(simulation SOURCES scenario.cc simulator.cc study.cc render.cc PUBLIC_LINK vical_pipeline vical_io)
+vical_add_library(simulation SOURCES scenario.cc simulator.cc study.cc render.cc
+  PUBLIC_LINK vical_pipeline vical_io
+  PRIVATE_LINK opencv_core opencv_imgcodecs)
+target_include_directories(vical_simulation SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

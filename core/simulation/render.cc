@@ -50,23 +50,33 @@ void GaussianBlur(std::vector<double>* img, int w, int h, double sigma) {
 
 }  // namespace
 
+PixelRays ComputePixelRays(const CameraModel& camera) {
+  PixelRays p;
+  p.width = camera.width();
+  p.height = camera.height();
+  const int W = p.width + 1, H = p.height + 1;
+  p.rays.resize(static_cast<size_t>(W) * H);
+  p.ok.resize(p.rays.size());
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t i = static_cast<size_t>(y) * W + x;
+      p.ok[i] = camera.Unproject(Eigen::Vector2d(x - 0.5, y - 0.5), &p.rays[i]);
+    }
+  return p;
+}
+
 RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,
+                           const RenderOptions& o) {
+  return RenderTarget(ComputePixelRays(camera), target, T_cam_target, o);
+}
+
+RenderedImage RenderTarget(const PixelRays& pixel_rays, const Target& target, const Pose& T_cam_target,
                            const RenderOptions& o) {
   o.Check();
   if (target.Reflectance(0, 0) < 0) VICAL_THROW("render: target '" << target.name() << "' cannot be rendered");
-  const int w = camera.width(), h = camera.height();
-  // Rays through the pixel corners (u - 0.5, v - 0.5), bilinearly interpolated for the samples: the
-  // distortion is smooth on the scale of a pixel.
-  const int W = w + 1, H = h + 1;
-  std::vector<Eigen::Vector3d> rays(static_cast<size_t>(W) * H);
-  std::vector<uint8_t> ok(rays.size());
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      Eigen::Vector3d ray;
-      const size_t i = static_cast<size_t>(y) * W + x;
-      ok[i] = camera.Unproject(Eigen::Vector2d(x - 0.5, y - 0.5), &ray);
-      rays[i] = ray;
-    }
+  const int w = pixel_rays.width, h = pixel_rays.height, W = w + 1;
+  const auto& rays = pixel_rays.rays;
+  const auto& ok = pixel_rays.ok;
   const Pose T_target_cam = T_cam_target.Inverse();
   const Eigen::Vector3d origin = T_target_cam.t;  // camera centre in the target frame
   const int n = o.supersampling;

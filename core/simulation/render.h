@@ -28,8 +28,19 @@ struct RenderedImage {
   ImageView view() const;
 };
 
+// Rays through the pixel corners (u - 0.5, v - 0.5) of a camera, computed once per camera: the
+// samples of a pixel interpolate them bilinearly (the distortion is smooth on a pixel's scale).
+struct PixelRays {
+  int width = 0, height = 0;
+  std::vector<Eigen::Vector3d> rays;  // (width + 1) x (height + 1), unit depth
+  std::vector<uint8_t> ok;            // undistortion converged
+};
+PixelRays ComputePixelRays(const CameraModel& camera);
+
 // T_cam_target maps target points into the camera frame. Throws vical::Error if the target cannot
 // be rendered (Target::Reflectance negative).
+RenderedImage RenderTarget(const PixelRays& rays, const Target& target, const Pose& T_cam_target,
+                           const RenderOptions& options = {});
 RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,
                            const RenderOptions& options = {});
 

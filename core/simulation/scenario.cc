@@ -64,9 +64,11 @@ Scenario LoadScenario(const std::string& path) {
 
   const YAML::Node cam = Require(doc, root, "camera", "the scenario");
   RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",
-                               "resolution", "pixel_noise_px"}, "'camera'");
+                               "resolution", "pixel_noise_px", "render_images", "render_blur_px"}, "'camera'");
   if (cam["rate_hz"]) s.camera_rate_hz = ReadDouble(doc, cam["rate_hz"], "camera.rate_hz");
   if (cam["pixel_noise_px"]) s.pixel_noise_px = ReadDouble(doc, cam["pixel_noise_px"], "camera.pixel_noise_px");
+  if (cam["render_images"]) s.render_images = ReadBool(doc, cam["render_images"], "camera.render_images");
+  if (cam["render_blur_px"]) s.render_blur_px = ReadDouble(doc, cam["render_blur_px"], "camera.render_blur_px");
   s.camera.name = "cam0";
   s.camera.camera_model = ReadString(doc, Require(doc, cam, "camera_model", "'camera'"), "camera_model");
   s.camera.intrinsics = ReadDoubles(doc, Require(doc, cam, "intrinsics", "'camera'"), "intrinsics");

@@ -40,6 +40,11 @@ struct Scenario {
   double camera_rate_hz = 20;
   KalibrCamera camera;
   double pixel_noise_px = 0.5;
+  // Write rendered images (mav0/cam0/data/<t>.png) instead of corners.csv: the dataset is then
+  // calibrated from detections, as a recording would be (core/simulation/render.h; blur in pixels,
+  // two grey levels of noise). pixel_noise_px then applies only to the in-memory corners.
+  bool render_images = false;
+  double render_blur_px = 0.5;
   KalibrTarget target;
   Pose T_cam_imu;
   std::vector<double> timeshifts_cam_imu_s = {0.0};  // trial i uses entry i mod size

@@ -1,5 +1,10 @@
 #include "core/simulation/simulator.h"
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/simulation/render.h"
+
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -28,9 +33,11 @@ SinusoidTrajectory::SinusoidTrajectory(const TrajectoryOptions& o, const Pose& T
       components_[axis].push_back({amp / (j + 1) / norm, 2 * M_PI * f, phase(rng)});
     }
   }
-  // At phi = 0 the camera sits distance_m in front of the target centre (target z = 0, camera on
-  // the negative z side), looking along +z: R_target_cam = I.
-  const Pose T_target_cam0(Eigen::Matrix3d::Identity(), centre - Eigen::Vector3d(0, 0, o.distance_m));
+  // At phi = 0 the camera sits distance_m in front of the target centre on the target's +z side
+  // (the printed side, as for real Kalibr targets: PnP on EuRoC's detections puts the camera at
+  // z ~ +1 m), looking along -z: R_target_cam = Rx(180 deg).
+  const Pose T_target_cam0(Eigen::Vector3d(1, -1, -1).asDiagonal().toDenseMatrix(),
+                           centre + Eigen::Vector3d(0, 0, o.distance_m));
   const Pose T_target_imu0 = T_target_cam0 * T_cam_imu;
   R_base_ = T_target_imu0.R;
   p0_ = T_target_imu0.t;
@@ -180,6 +187,7 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
     CameraFrame f;
     f.t_ns = t_true - SecondsToNs(shift);
     const Pose T_cam_target = (traj.T_target_imu(NsToSeconds(t_true - t0_ns)) * T_imu_cam).Inverse();
+    tr.T_cam_target.push_back(T_cam_target);
     for (int id = 0; id < d.target->num_points(); ++id) {
       const Eigen::Vector3d p_cam = T_cam_target * d.target->Point(id);
       if (p_cam.z() < 0.05) continue;
@@ -244,6 +252,25 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
   cam.rostopic = "/cam0/image_raw";
   WriteAslDataset(d, {cam}, imu, sc.target, dir);
   WriteTruthJson(truth, (std::filesystem::path(dir) / "truth.json").string());
+  if (!sc.render_images) return;
+  // Images instead of corners: one PNG per listed frame, named as in data.csv.
+  const auto& stream = d.cameras.at(0);
+  VICAL_CHECK(truth.T_cam_target.size() == stream.frames.size());
+  const std::filesystem::path cam_dir = std::filesystem::path(dir) / "mav0" / stream.name;
+  std::filesystem::remove(cam_dir / "corners.csv");
+  std::filesystem::create_directories(cam_dir / "data");
+  const PixelRays rays = ComputePixelRays(*stream.model);
+  RenderOptions o;
+  o.supersampling = 2;
+  o.blur_sigma_px = sc.render_blur_px;
+  o.noise_sigma = 2.0;
+  for (size_t i = 0; i < stream.frames.size(); ++i) {
+    o.seed = truth.seed * 100003 + i;
+    const RenderedImage img = RenderTarget(rays, *d.target, truth.T_cam_target[i], o);
+    const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
+    const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
+    if (!cv::imwrite(path, m)) VICAL_THROW(path << ": cannot write the rendered image");
+  }
 }
 
 }  // namespace vical

@@ -74,6 +74,7 @@ struct SimulationTruth {
   Eigen::Vector3d mean_gyro_bias = Eigen::Vector3d::Zero(), mean_accel_bias = Eigen::Vector3d::Zero();
   double mean_angular_rate_deg_s = 0, mean_acceleration_m_s2 = 0;
   int frames = 0, frames_with_target = 0, corners = 0, imu_samples = 0;
+  std::vector<Pose> T_cam_target;  // per camera frame (not in truth.json; for rendering)
 };
 
 // Simulates trial `trial` (noise seed = scenario.seed + trial, time offset entry trial mod n).

@@ -73,9 +73,9 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
   ApriltagState& st = ThreadState();
   TargetDetection out;
   const int n_tags = target_->tag_rows() * target_->tag_cols();
-  // Up to three passes, stopping once every tag of the grid is found: the image itself (quad search
-  // decimated), then the image with dark regions shrunk by one pixel (a 3x3 cross) at full and at
-  // half resolution. In an AprilGrid the small squares between tags touch the tags' corners; where
+  // Two or three passes: the image itself (quad search decimated), the image with dark regions
+  // shrunk by one pixel (a 3x3 cross) at full resolution, and, while tags are still missing, the
+  // shrunk image at half resolution. In an AprilGrid the small squares between tags touch the tags' corners; where
   // blur joins them the tag's black border is no longer a quadrilateral and libapriltag's quad
   // search misses it. The shrunk image separates them (its bits decode less reliably, so an earlier
   // pass's detection of a tag is preferred). Measured on the real images: the first pass alone finds
@@ -90,13 +90,16 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
   const Pass passes[] = {{&grey, static_cast<float>(options_.quad_decimate)}, {&shrunk, 1.0f}, {&shrunk, 2.0f}};
   struct Found {
     int hamming = 99;
+    bool from_shrunk = false;
     std::vector<Eigen::Vector2d> corners;
   };
   std::map<int, Found> tags;  // id -> best detection, corners in Kalibr's order
   std::map<int, int> seen;    // id -> detections in the pass that saw it most often
   int bad_id = 0, bad_code = 0;
   for (const Pass& pass : passes) {
-    if (static_cast<int>(tags.size()) == n_tags) break;
+    const bool shrunk_pass = pass.image == &shrunk;
+    // The half-resolution shrunk pass only while tags are missing.
+    if (shrunk_pass && pass.decimate > 1.0f && static_cast<int>(tags.size()) == n_tags) break;
     st.detector->quad_decimate = pass.decimate;
     image_u8_t im{pass.image->cols, pass.image->rows, static_cast<int32_t>(pass.image->step[0]), pass.image->data};
     zarray_t* found = apriltag_detector_detect(st.detector, &im);
@@ -115,8 +118,12 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
       }
       ++seen_here[det->id];
       Found& f = tags[det->id];
-      if (det->hamming < f.hamming) {
+      // Geometry from a shrunk pass wins: where a tag touches a corner square in the image, the
+      // first pass's quad can take in the square and put that tag corner at the square's far corner.
+      const bool better = (shrunk_pass && !f.from_shrunk) || (shrunk_pass == f.from_shrunk && det->hamming < f.hamming);
+      if (better) {
         f.hamming = det->hamming;
+        f.from_shrunk = shrunk_pass;
         f.corners.resize(4);
         for (int k = 0; k < 4; ++k)
           f.corners[k] = Eigen::Vector2d(det->p[kCornerOrder[k]][0], det->p[kCornerOrder[k]][1]);
@@ -151,10 +158,26 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
     }
   }
   if (options_.refine_subpixel && !pts.empty()) {
+    // The search window stays within a third of the corner squares' size in the image: the
+    // squares' other corners are as strong as the tag corner and a wider window drifts to them.
     const double edge = edge_sum / pts.size();
-    const int win = std::clamp(static_cast<int>(std::lround(edge / 8.0)), 2, 6);
+    const double square = target_->tag_spacing() > 0 ? edge * target_->tag_spacing() : edge / 3.0;
+    const int win = std::clamp(static_cast<int>(std::lround(square / 3.0)), 2, 6);
+    const std::vector<cv::Point2f> before = pts;
     cv::cornerSubPix(grey, pts, cv::Size(win, win), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
+    // A corner the refinement moved by more than a quarter of a corner square (at least 1.5 px)
+    // went to another image corner; it is dropped rather than trusted.
+    const double max_move = std::max(1.5, square / 4.0);
+    std::vector<cv::Point2f> kept_pts;
+    std::vector<int> kept_ids;
+    for (size_t k = 0; k < pts.size(); ++k)
+      if (std::hypot(pts[k].x - before[k].x, pts[k].y - before[k].y) <= max_move) {
+        kept_pts.push_back(pts[k]);
+        kept_ids.push_back(ids[k]);
+      }
+    pts.swap(kept_pts);
+    ids.swap(kept_ids);
   }
   std::vector<size_t> order(ids.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;

@@ -94,7 +94,11 @@ TEST(AprilGridDetector, ReadsOtherEurocFrames) {
     SKIP_WITHOUT_IMAGES(img);
     const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(View(img));
     EXPECT_TRUE(d.accepted) << name << ": " << d.reason;
-    EXPECT_EQ(d.ids.size(), 4u * (d.elements_found - d.elements_rejected)) << name;
+    // Four corners per accepted tag, less any the refinement guard dropped (a corner that moved to
+    // another image corner while being refined).
+    const size_t tags = static_cast<size_t>(d.elements_found - d.elements_rejected);
+    EXPECT_LE(d.ids.size(), 4 * tags) << name;
+    EXPECT_GE(d.ids.size(), 4 * tags - 4) << name;
   }
 }
 

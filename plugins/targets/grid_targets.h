@@ -35,6 +35,7 @@ class AprilGridTarget final : public Target {
   std::string Describe() const override;
   int tag_rows() const { return tag_rows_; }
   int tag_cols() const { return tag_cols_; }
+  double tag_spacing() const { return tag_spacing_; }
   // The four point ids of tag t (Kalibr's order: lower-left, lower-right, upper-right, upper-left).
   std::array<int, 4> TagCorners(int tag) const;
   // Kalibr's printed grid: tag36h11 codes with a two-bit black border, tag t at grid position

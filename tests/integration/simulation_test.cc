@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
@@ -242,6 +243,72 @@ TEST_F(SimulationTest, TheModelMatchingTheDeviceGivesTheMostAccurateExtrinsics) 
       EXPECT_LT(sigma.at("intrinsic")[i], sigma.at("size-effect")[i]) << i;
     }
   }
+}
+
+// Detected versus supplied corners: a simulated recording written as rendered images (no
+// corners.csv) is loaded by the asl data source, which detects the AprilGrid; calibrating from
+// those detections gives the T_cam_imu and time offset of calibrating from the true corners of the
+// same frames and points, within the reported sigma (the detector's ~0.07 px error against the
+// 0.5 px the profile assumes).
+TEST_F(SimulationTest, CalibratingFromRenderedImagesMatchesTheTrueCorners) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 15;
+  sc.pixel_noise_px = 0.0;  // the in-memory corners are the true projections
+  sc.render_images = true;
+  SimulationTruth truth;
+  const Dataset exact = Simulate(sc, registry_, 0, &truth);
+  testing::TempDir dir;
+  WriteSimulation(sc, exact, truth, dir.path().string());
+  ASSERT_FALSE(std::filesystem::exists(dir.path() / "mav0" / "cam0" / "corners.csv"));
+  std::vector<std::string> warnings;
+  const Dataset detected = LoadDataset([&] {
+    Profile p;
+    p.data.path = dir.path().string();
+    return p;
+  }(), registry_, {nullptr, [&](const std::string& w) { warnings.push_back(w); }});
+  EXPECT_TRUE(warnings.empty()) << warnings.front();
+  // The true corners of exactly the detected frames and points (a corner detected within a pixel of
+  // the image border that the simulator counts as outside is dropped from both).
+  Dataset detected_kept = detected;
+  Dataset truth_corners = detected;
+  const auto& ex = exact.cameras.at(0).frames;
+  auto& dk = detected_kept.cameras.at(0).frames;
+  auto& tc = truth_corners.cameras.at(0).frames;
+  ASSERT_EQ(ex.size(), tc.size());
+  size_t corners = 0, dropped = 0;
+  for (size_t i = 0; i < tc.size(); ++i) {
+    std::map<int, Eigen::Vector2d> exact_uv;
+    for (const auto& c : ex[i].corners) exact_uv[c.point_id] = c.uv;
+    dk[i].corners.clear();
+    tc[i].corners.clear();
+    for (const auto& c : detected.cameras.at(0).frames[i].corners) {
+      const auto it = exact_uv.find(c.point_id);
+      if (it == exact_uv.end()) {
+        ++dropped;
+        continue;
+      }
+      EXPECT_LT((c.uv - it->second).norm(), 1.0) << "frame " << i << " id " << c.point_id;
+      dk[i].corners.push_back(c);
+      tc[i].corners.push_back({c.point_id, it->second});
+      ++corners;
+    }
+  }
+  EXPECT_LE(dropped, corners / 1000 + 5);
+  EXPECT_GT(corners, 0.8 * truth.corners) << "most visible corners are detected";
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  const CalibrationReport a = CalibrateDataset(detected_kept, profile, registry_, {});
+  const CalibrationReport b = CalibrateDataset(truth_corners, profile, registry_, {});
+  ASSERT_TRUE(a.covariance_ok && b.covariance_ok);
+  const Eigen::Vector3d dt = a.T_cam_imu.t - b.T_cam_imu.t;
+  const Eigen::Vector3d dr = LogSO3(a.T_cam_imu.R * b.T_cam_imu.R.transpose());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LE(std::abs(dt[i]), a.sigma_translation_m[i]) << "translation " << i;
+    EXPECT_LE(std::abs(dr[i]), a.sigma_rotation_rad[i]) << "rotation " << i;
+  }
+  EXPECT_LE(std::abs(a.timeshift_cam_imu_s - b.timeshift_cam_imu_s), a.sigma_timeshift_s);
+  std::printf("detected %zu corners in %zu frames; translation difference %.4f %.4f %.4f mm (sigma %.3f %.3f %.3f)\n",
+              corners, tc.size(), dt.x() * 1e3, dt.y() * 1e3, dt.z() * 1e3, a.sigma_translation_m.x() * 1e3,
+              a.sigma_translation_m.y() * 1e3, a.sigma_translation_m.z() * 1e3);
 }
 
 // Weak excitation: barely any rotation leaves the translation of T_cam_imu undetermined; the

@@ -1,8 +1,14 @@
 #include "plugins/data_sources/asl/asl_data_source.h"
 
+#include <algorithm>
+#include <atomic>
 #include <filesystem>
 #include <map>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
+#include <thread>
 
 #include "core/io/csv.h"
 #include "core/io/kalibr_yaml.h"
@@ -84,6 +90,76 @@ std::vector<CameraFrame> ReadAslCameraFrames(const std::string& data_csv, const 
   return out;
 }
 
+std::vector<CameraFrame> DetectAslImages(const std::string& data_csv, const std::string& image_dir,
+                                         const TargetDetector& detector, int width, int height,
+                                         const WarningCallback& warn, int threads) {
+  std::vector<CameraFrame> frames;
+  std::vector<std::string> files;
+  ReadCsv(data_csv, [&](const CsvRow& row) {
+    CsvRequireFields(data_csv, row, 2, "timestamp [ns], filename");
+    const int64_t t = CsvInt64(data_csv, row, 0, "timestamp");
+    if (!frames.empty() && t <= frames.back().t_ns)
+      VICAL_THROW(data_csv << ":" << row.line << ": timestamp " << t << " ns is "
+                           << (t == frames.back().t_ns ? "a duplicate" : "earlier than the previous one"));
+    CameraFrame f;
+    f.t_ns = t;
+    frames.push_back(f);
+    files.push_back(row.fields[1]);
+  });
+  // Each worker decodes and detects one image at a time; only the corners are kept, so memory does
+  // not grow with the recording's length.
+  std::atomic<size_t> next{0};
+  std::mutex mutex;
+  std::vector<std::string> problems;
+  auto work = [&] {
+    for (size_t i = next++; i < frames.size(); i = next++) {
+      const std::string path = (fs::path(image_dir) / files[i]).string();
+      std::string problem;
+      try {
+        if (!fs::exists(path)) {
+          problem = path + ": listed in " + data_csv + " but missing";
+        } else {
+          const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
+          if (img.empty()) {
+            problem = path + ": cannot be decoded (corrupt or truncated image?)";
+          } else if (img.cols != width || img.rows != height) {
+            problem = path + ": " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
+                      ", the camchain says " + std::to_string(width) + "x" + std::to_string(height);
+          } else {
+            ImageView v;
+            v.width = img.cols;
+            v.height = img.rows;
+            v.channels = img.channels();
+            v.bytes_per_channel = static_cast<int>(img.elemSize1());
+            v.stride = img.step[0];
+            v.data = img.data;
+            const TargetDetection d = detector.Detect(v);
+            if (d.accepted)
+              for (size_t k = 0; k < d.ids.size(); ++k) frames[i].corners.push_back({d.ids[k], d.uv[k]});
+          }
+        }
+      } catch (const std::exception& e) {
+        problem = path + ": " + e.what();
+      }
+      if (!problem.empty()) {
+        std::lock_guard<std::mutex> lock(mutex);
+        problems.push_back(problem);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 1; k < threads; ++k) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (!problems.empty() && warn) {
+    std::sort(problems.begin(), problems.end());
+    for (size_t k = 0; k < problems.size() && k < 5; ++k) warn(problems[k] + " (frame skipped)");
+    warn(std::to_string(problems.size()) + " of " + std::to_string(frames.size()) + " images listed in " + data_csv +
+         " could not be used; those frames have no detections");
+  }
+  return frames;
+}
+
 Dataset AslDataSource::Load(const DataSourceRequest& request) const {
   const fs::path root(request.path);
   if (!fs::is_directory(root)) VICAL_THROW(request.path << ": not a dataset folder");
@@ -104,7 +180,15 @@ Dataset AslDataSource::Load(const DataSourceRequest& request) const {
     if (kc.T_cam_imu) cam.T_cam_imu = Pose::FromMatrix(*kc.T_cam_imu);
     cam.timeshift_cam_imu_s = kc.timeshift_cam_imu;
     const fs::path dir = root / "mav0" / kc.name;
-    cam.frames = ReadAslCameraFrames((dir / "data.csv").string(), (dir / "corners.csv").string(), *d.target);
+    if (!fs::exists(dir / "corners.csv") && fs::is_directory(dir / "data") && fs::exists(dir / "data.csv")) {
+      // No detections given: detect the target in the images.
+      const auto detector = registry_->CreateTargetDetector(d.target);
+      const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+      cam.frames = DetectAslImages((dir / "data.csv").string(), (dir / "data").string(), *detector, kc.width,
+                                   kc.height, request.warn, threads);
+    } else {
+      cam.frames = ReadAslCameraFrames((dir / "data.csv").string(), (dir / "corners.csv").string(), *d.target);
+    }
     d.cameras.push_back(std::move(cam));
   }
   return d;
