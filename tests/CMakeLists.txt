@@ -25,6 +25,8 @@ vical_add_test(vical_integration_tests
           integration/plugin_abi_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
 add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin)
+target_link_libraries(vical_integration_tests PRIVATE opencv_core opencv_imgcodecs)
+target_include_directories(vical_integration_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(vical_integration_tests PRIVATE
   VICAL_EXAMPLE_PLUGIN_DIR="${CMAKE_BINARY_DIR}/examples/plugin/example_plugin_dir"
   VICAL_WRONG_VERSION_PLUGIN="$<TARGET_FILE:wrong_version_plugin>"

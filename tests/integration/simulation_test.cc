@@ -3,6 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -309,6 +312,40 @@ TEST_F(SimulationTest, CalibratingFromRenderedImagesMatchesTheTrueCorners) {
   std::printf("detected %zu corners in %zu frames; translation difference %.4f %.4f %.4f mm (sigma %.3f %.3f %.3f)\n",
               corners, tc.size(), dt.x() * 1e3, dt.y() * 1e3, dt.z() * 1e3, a.sigma_translation_m.x() * 1e3,
               a.sigma_translation_m.y() * 1e3, a.sigma_translation_m.z() * 1e3);
+}
+
+// Bad images in a recording: a truncated PNG, a missing file and an image of the wrong size are each
+// named in a warning; their frames stay (without corners) and the other frames are detected.
+TEST_F(SimulationTest, BadImagesAreNamedAndSkipped) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 3;
+  sc.render_images = true;
+  SimulationTruth truth;
+  const Dataset d = Simulate(sc, registry_, 0, &truth);
+  testing::TempDir dir;
+  WriteSimulation(sc, d, truth, dir.path().string());
+  const auto& frames = d.cameras.at(0).frames;
+  ASSERT_GE(frames.size(), 10u);
+  const auto image = [&](size_t i) { return dir.path() / "mav0" / "cam0" / "data" / (std::to_string(frames[i].t_ns) + ".png"); };
+  std::filesystem::resize_file(image(2), 100);  // truncated
+  std::filesystem::remove(image(4));            // listed but missing
+  ASSERT_TRUE(cv::imwrite(image(6).string(), cv::Mat(100, 120, CV_8UC1, cv::Scalar(128))));  // another size
+  std::vector<std::string> warnings;
+  Profile p;
+  p.data.path = dir.path().string();
+  const Dataset loaded = LoadDataset(p, registry_, {nullptr, [&](const std::string& w) { warnings.push_back(w); }});
+  std::string all;
+  for (const auto& w : warnings) all += w + "\n";
+  EXPECT_THAT(all, HasSubstr(image(2).filename().string() + ": cannot be decoded"));
+  EXPECT_THAT(all, HasSubstr(image(4).filename().string() + ": listed in"));
+  EXPECT_THAT(all, HasSubstr(image(6).filename().string() + ": 120x100, the camchain says 752x480"));
+  EXPECT_THAT(all, HasSubstr("3 of " + std::to_string(frames.size()) + " images"));
+  const auto& got = loaded.cameras.at(0).frames;
+  ASSERT_EQ(got.size(), frames.size());
+  for (size_t i : {2u, 4u, 6u}) EXPECT_TRUE(got[i].corners.empty()) << i;
+  int detected = 0;
+  for (const auto& f : got) detected += f.corners.empty() ? 0 : 1;
+  EXPECT_GE(detected, static_cast<int>(frames.size()) - 3 - 2);
 }
 
 // Weak excitation: barely any rotation leaves the translation of T_cam_imu undetermined; the
