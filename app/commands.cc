@@ -148,16 +148,23 @@ int CmdSimulate(const std::vector<std::string>& argv) {
 }
 
 namespace {
+// "a,b,,c" -> {a, b, c}.
+std::vector<std::string> SplitList(const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  std::string e;
+  while (std::getline(ss, e, ','))
+    if (!e.empty()) out.push_back(e);
+  return out;
+}
+
 // "a,b,c" -> {a, b, c}; every name must be a registered IMU model (checked before any work).
 std::vector<std::string> ParseModelList(const std::string& list, const PluginRegistry& registry) {
   std::vector<std::string> models;
-  std::stringstream ss(list);
-  std::string m;
-  while (std::getline(ss, m, ','))
-    if (!m.empty()) {
-      registry.CreateImuModel(m);
-      models.push_back(m);
-    }
+  for (const std::string& m : SplitList(list)) {
+    registry.CreateImuModel(m);
+    models.push_back(m);
+  }
   if (models.empty()) VICAL_THROW("--models lists no model");
   return models;
 }
@@ -175,21 +182,13 @@ int CmdStudy(const std::vector<std::string>& argv) {
   PluginRegistry registry;
   SetUpRegistry(&registry, profile.plugin_path);
   ProgressPrinter printer;
-  auto split = [](const std::string& list) {
-    std::vector<std::string> out;
-    std::stringstream ss(list);
-    std::string e;
-    while (std::getline(ss, e, ','))
-      if (!e.empty()) out.push_back(e);
-    return out;
-  };
   if (a.Has("--discover")) {
     // Model discovery on every trial: false discoveries (null scenario) or detection rates.
     DiscoveryOptions options;
     if (a.Has("--alpha")) options.alpha = std::stod(a.Get("--alpha"));
-    const std::vector<std::string> expected = split(a.Get("--expect", ""));
+    const std::vector<std::string> expected = SplitList(a.Get("--expect", ""));
     std::vector<double> scales;
-    for (const auto& x : split(a.Get("--scales", "1"))) scales.push_back(std::stod(x));
+    for (const auto& x : SplitList(a.Get("--scales", "1"))) scales.push_back(std::stod(x));
     int done = 0;
     const DiscoveryStudy st = RunDiscoveryStudy(sc, profile, registry, options, expected, scales, trials,
                                                 [&](const DiscoveryTrial& t) {
@@ -263,12 +262,7 @@ int CmdDiscover(const std::vector<std::string>& argv) {
   const Profile profile = SetUpRun(a, &registry);
   DiscoveryOptions options;
   if (a.Has("--alpha")) options.alpha = std::stod(a.Get("--alpha"));
-  if (a.Has("--candidates")) {
-    std::stringstream ss(a.Get("--candidates"));
-    std::string e;
-    while (std::getline(ss, e, ','))
-      if (!e.empty()) options.candidates.push_back(e);
-  }
+  if (a.Has("--candidates")) options.candidates = SplitList(a.Get("--candidates"));
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
   const Dataset dataset = LoadDataset(profile, registry, cb);

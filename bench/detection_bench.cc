@@ -13,6 +13,7 @@
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/detectors/aprilgrid_detector.h"
 #include "plugins/detectors/checkerboard_detector.h"
+#include "plugins/detectors/grey_image.h"
 
 namespace {
 
@@ -21,15 +22,12 @@ using namespace vical;
 RenderedImage Frame(const Target& target) {
   PinholeCamera cam({458.654, 457.296, 367.215, 248.375}, "radtan", {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05},
                     752, 480);
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (int i = 0; i < target.num_points(); ++i) centre += target.Point(i);
-  centre /= target.num_points();
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.35, Eigen::Vector3d(1, 0.6, 0.1).normalized()).toRotationMatrix() *
-                            Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
   RenderOptions o;
   o.blur_sigma_px = 0.7;
   o.noise_sigma = 2.0;
-  return RenderTarget(cam, target, Pose(R, -R * centre + Eigen::Vector3d(0, 0, 0.7)), o);
+  return RenderTarget(cam, target,
+                      TargetFacingCamera(target, Eigen::Vector3d(0, 0, 0.7), 0.35 * Eigen::Vector3d(1, 0.6, 0.1).normalized()),
+                      o);
 }
 
 const std::shared_ptr<const AprilGridTarget> kGrid = std::make_shared<AprilGridTarget>(6, 6, 0.088, 0.3);
@@ -58,12 +56,7 @@ void BM_AprilGridEuroc(benchmark::State& state) {
     return;
   }
   static const AprilGridDetector det(kGrid);
-  ImageView v;
-  v.width = img.cols;
-  v.height = img.rows;
-  v.stride = img.step[0];
-  v.data = img.data;
-  Run(state, det, v);
+  Run(state, det, ViewOf(img));
 }
 
 void BM_CheckerboardRendered(benchmark::State& state) {

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery.h"
 #include "core/util/memory.h"
@@ -19,19 +20,24 @@
 
 namespace {
 
-// One calibration of the sequence with the named IMU model (all its effects estimated).
-void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model) {
+// The default profile on the EuRoC sequence; false (the benchmark marked skipped) without the data.
+bool EurocProfile(benchmark::State& state, vical::Profile* profile) {
   const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
   if (!std::filesystem::exists(path)) {
     state.SkipWithError(("EuRoC data not found at " + path).c_str());
-    return;
+    return false;
   }
+  profile->data.path = path;
+  return true;
+}
+
+// One calibration of the sequence with the named IMU model (all its effects estimated).
+void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model) {
   vical::PluginRegistry registry;
   vical::RegisterBuiltinPlugins(&registry);
-  vical::Profile profile;
-  profile.data.path = path;
-  profile.model.imu_model = imu_model;
-  profile.model.imu_effects = registry.CreateImuModel(imu_model)->effects();
+  vical::Profile base;
+  if (!EurocProfile(state, &base)) return;
+  const vical::Profile profile = vical::WithImuModel(base, imu_model, registry);
   vical::CalibrationReport report;
   double load_s = 0;
   for (auto _ : state) {
@@ -53,15 +59,10 @@ void BM_CalibrateEuRoCIntrinsic(benchmark::State& state) { CalibrateEuRoC(state,
 void BM_CalibrateEuRoCSizeEffect(benchmark::State& state) { CalibrateEuRoC(state, "size-effect"); }
 // Model discovery from the basic model (issue target: at most 4 times one calibration).
 void BM_DiscoverEuRoC(benchmark::State& state) {
-  const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
-  if (!std::filesystem::exists(path)) {
-    state.SkipWithError(("EuRoC data not found at " + path).c_str());
-    return;
-  }
   vical::PluginRegistry registry;
   vical::RegisterBuiltinPlugins(&registry);
   vical::Profile profile;
-  profile.data.path = path;
+  if (!EurocProfile(state, &profile)) return;
   vical::DiscoveryResult r;
   for (auto _ : state) {
     const vical::Dataset d = vical::LoadDataset(profile, registry, {});

@@ -177,7 +177,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     if (warned.insert(w).second && cb.warn) cb.warn(w);
   };
   progress(0.0, "fitting the starting model");
-  ExtendedModel* extended_cache_ptr = nullptr;
+  ExtendedModel extended_cache;
   // The starting fit's covariance is deferred: the extended model of the first score tests is
   // linearised at the same estimate, so conditioning its covariance gives the starting model's
   // covariance exactly, without a second factorisation.
@@ -190,15 +190,12 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     covariance_pending = false;
     const auto t0 = std::chrono::steady_clock::now();
     CovarianceResult cov;
-    if (extended_cache_ptr && extended_cache_ptr->cov.ok)
-      cov = ConditionalCovariance(extended_cache_ptr->cov, fit->problem->graph());
+    if (extended_cache.cov.ok) cov = ConditionalCovariance(extended_cache.cov, fit->problem->graph());
     if (!cov.ok) cov = ComputeCovariance(fit->problem->graph());
     fit->report.stage_wall_s["covariance"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     SetCovariance(dataset, fit.get(), std::move(cov), true, fit_cb);
   };
 
-  ExtendedModel extended_cache;
-  extended_cache_ptr = &extended_cache;
   for (int step = 0; step < options.max_steps; ++step) {
     DiscoveryStep st;
     auto since = [](std::chrono::steady_clock::time_point t) {
@@ -331,20 +328,16 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
 
 namespace {
 
-void WriteResiduals(JsonWriter& w, const std::map<std::string, ResidualStats>& residuals) {
-  auto get = [&](const char* kind) {
-    const auto it = residuals.find(kind);
-    return it == residuals.end() ? ResidualStats{} : it->second;
-  };
-  const ResidualStats rp = get("reprojection"), g = get("gyroscope"), a = get("accelerometer");
-  w.BeginObject();
-  w.Key("reprojection_px_rms").Value(rp.rms);
-  w.Key("gyro_rad_s_rms").Value(g.rms);
-  w.Key("accel_m_s2_rms").Value(a.rms);
-  w.Key("reprojection_normalized_rms").Value(rp.normalized_rms);
-  w.Key("gyro_normalized_rms").Value(g.normalized_rms);
-  w.Key("accel_normalized_rms").Value(a.normalized_rms);
-  w.EndObject();
+void WriteFindings(JsonWriter& w, const std::vector<ResidualFinding>& findings) {
+  w.BeginArray();
+  for (const auto& f : findings) {
+    w.BeginObject();
+    w.Key("cause").Value(f.cause);
+    w.Key("sensor").Value(f.sensor);
+    w.Key("detail").Value(f.detail);
+    w.EndObject();
+  }
+  w.EndArray();
 }
 
 void WriteSigma(JsonWriter& w, const ModelSnapshot& s) {
@@ -377,7 +370,7 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
     w.Key("bic").Value(st.model.bic);
     w.Key("num_parameters").Value(st.model.num_parameters);
     w.Key("residuals");
-    WriteResiduals(w, st.model.residuals);
+    WriteResidualsJson(w, st.model.residuals);
     w.Key("sigma");
     WriteSigma(w, st.model);
     w.Key("candidates").BeginArray();
@@ -410,9 +403,9 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
       w.Key("delta_cost").Value(st.delta_cost);
       w.Key("delta_bic").Value(st.delta_bic);
       w.Key("rms_before");
-      WriteResiduals(w, st.model.residuals);
+      WriteResidualsJson(w, st.model.residuals);
       w.Key("rms_after");
-      WriteResiduals(w, st.after.residuals);
+      WriteResidualsJson(w, st.after.residuals);
       w.Key("sigma_before");
       WriteSigma(w, st.model);
       w.Key("sigma_after");
@@ -426,15 +419,8 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
   }
   w.EndArray();
   w.Key("causes").Value(r.causes);
-  w.Key("other_findings").BeginArray();
-  for (const auto& f : r.final_analysis.findings) {
-    w.BeginObject();
-    w.Key("cause").Value(f.cause);
-    w.Key("sensor").Value(f.sensor);
-    w.Key("detail").Value(f.detail);
-    w.EndObject();
-  }
-  w.EndArray();
+  w.Key("other_findings");
+  WriteFindings(w, r.final_analysis.findings);
   w.Key("wall_s").Value(r.wall_s);
   w.Key("start_fit_wall_s").Value(r.start_fit_wall_s);
   w.Key("final_fit_wall_s").Value(r.final_fit_wall_s);
@@ -576,15 +562,8 @@ void WriteResidualAnalysisJson(JsonWriter& w, const ResidualAnalysis& a) {
     w.EndObject();
   }
   w.EndArray();
-  w.Key("findings").BeginArray();
-  for (const auto& f : a.findings) {
-    w.BeginObject();
-    w.Key("cause").Value(f.cause);
-    w.Key("sensor").Value(f.sensor);
-    w.Key("detail").Value(f.detail);
-    w.EndObject();
-  }
-  w.EndArray();
+  w.Key("findings");
+  WriteFindings(w, a.findings);
   w.EndObject();
 }
 

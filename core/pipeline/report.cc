@@ -52,22 +52,13 @@ void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& pa
   w.EndArray();
 }
 
-void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
-  w.BeginObject();
-  w.Key("imu_model").Value(r.imu_model);
-  w.Key("camera_error").Value(r.camera_error);
-  w.Key("effects").Value(r.effects);
-  w.Key("camera").Value(r.camera);
-  WriteExtrinsicsJson(w, r);
-  WriteImuIntrinsicsJson(w, r.intrinsics);
-  w.Key("gravity_target").Value(Eigen::MatrixXd(r.gravity_target));
-  WriteParametersJson(w, r.parameters);
+void WriteResidualsJson(JsonWriter& w, const std::map<std::string, ResidualStats>& residuals) {
   auto get = [&](const char* kind) {
-    const auto it = r.residuals.find(kind);
-    return it == r.residuals.end() ? ResidualStats{} : it->second;
+    const auto it = residuals.find(kind);
+    return it == residuals.end() ? ResidualStats{} : it->second;
   };
   const ResidualStats rp = get("reprojection"), g = get("gyroscope"), a = get("accelerometer");
-  w.Key("residuals").BeginObject();
+  w.BeginObject();
   w.Key("reprojection_px_rms").Value(rp.rms);
   w.Key("gyro_rad_s_rms").Value(g.rms);
   w.Key("accel_m_s2_rms").Value(a.rms);
@@ -80,6 +71,20 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.Key("corners").Value(rp.count);
   w.Key("imu_samples").Value(g.count);
   w.EndObject();
+}
+
+void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
+  w.BeginObject();
+  w.Key("imu_model").Value(r.imu_model);
+  w.Key("camera_error").Value(r.camera_error);
+  w.Key("effects").Value(r.effects);
+  w.Key("camera").Value(r.camera);
+  WriteExtrinsicsJson(w, r);
+  WriteImuIntrinsicsJson(w, r.intrinsics);
+  w.Key("gravity_target").Value(Eigen::MatrixXd(r.gravity_target));
+  WriteParametersJson(w, r.parameters);
+  w.Key("residuals");
+  WriteResidualsJson(w, r.residuals);
   w.Key("solver").BeginObject();
   w.Key("iterations").Value(r.solver.iterations);
   w.Key("wall_s").Value(r.solver.wall_s);

@@ -60,6 +60,8 @@ struct CalibrationReport {
 void WriteExtrinsicsJson(JsonWriter& w, const CalibrationReport& report);
 void WriteImuIntrinsicsJson(JsonWriter& w, const ImuIntrinsics& intrinsics);
 void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& parameters);
+// The "residuals" object of results.json (also per step in discovery.json).
+void WriteResidualsJson(JsonWriter& w, const std::map<std::string, ResidualStats>& residuals);
 
 // Writes results.json, camchain-imucam.yaml, imu.yaml and summary.txt into `out_dir` (created).
 void WriteCalibrationOutputs(const CalibrationReport& report, const std::string& out_dir);

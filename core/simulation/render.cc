@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/geometry/so3.h"
 #include "core/util/error.h"
 
 namespace vical {
@@ -63,6 +64,15 @@ PixelRays ComputePixelRays(const CameraModel& camera) {
       p.ok[i] = camera.Unproject(Eigen::Vector2d(x - 0.5, y - 0.5), &p.rays[i]);
     }
   return p;
+}
+
+Pose TargetFacingCamera(const Target& target, const Eigen::Vector3d& centre_cam, const Eigen::Vector3d& tilt) {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int i = 0; i < target.num_points(); ++i) centre += target.Point(i);
+  centre /= target.num_points();
+  // Rx(180 deg): the target's +z axis towards the camera, its y axis up in the image.
+  const Eigen::Matrix3d R = ExpSO3<double>(tilt) * Eigen::Vector3d(1, -1, -1).asDiagonal().toDenseMatrix();
+  return Pose(R, centre_cam - R * centre);
 }
 
 RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,

@@ -44,4 +44,8 @@ RenderedImage RenderTarget(const PixelRays& rays, const Target& target, const Po
 RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,
                            const RenderOptions& options = {});
 
+// T_cam_target with the target's point centroid at `centre_cam` in the camera frame and its printed
+// side (+z) facing the camera, then tilted by the rotation vector `tilt` [rad] (camera frame).
+Pose TargetFacingCamera(const Target& target, const Eigen::Vector3d& centre_cam, const Eigen::Vector3d& tilt);
+
 }  // namespace vical

@@ -153,13 +153,11 @@ std::string FormatStudyTable(const StudyResult& r) {
   return os.str();
 }
 
-void WriteStudyJson(const StudyResult& r, const std::string& path) {
-  JsonWriter w;
-  w.BeginObject();
-  w.Key("trials").Value(r.trials);
-  w.Key("failures").Value(r.failures);
+namespace {
+// The "parameters" array of study.json and model-study.json.
+void WriteStudyRows(JsonWriter& w, const std::vector<StudyRow>& rows) {
   w.Key("parameters").BeginArray();
-  for (const auto& row : r.rows) {
+  for (const auto& row : rows) {
     w.BeginObject();
     w.Key("name").Value(row.parameter);
     w.Key("n").Value(row.n);
@@ -172,6 +170,15 @@ void WriteStudyJson(const StudyResult& r, const std::string& path) {
     w.EndObject();
   }
   w.EndArray();
+}
+}  // namespace
+
+void WriteStudyJson(const StudyResult& r, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("trials").Value(r.trials);
+  w.Key("failures").Value(r.failures);
+  WriteStudyRows(w, r.rows);
   w.Key("trial_results").BeginArray();
   for (const auto& t : r.trial_results) {
     w.BeginObject();
@@ -246,19 +253,7 @@ void WriteModelStudyJson(const std::vector<ModelStudy>& studies, const std::stri
     w.Key("imu_model").Value(st.imu_model);
     w.Key("trials").Value(st.result.trials);
     w.Key("failures").Value(st.result.failures);
-    w.Key("parameters").BeginArray();
-    for (const StudyRow& row : st.result.rows) {
-      w.BeginObject();
-      w.Key("name").Value(row.parameter);
-      w.Key("n").Value(row.n);
-      w.Key("mean_error").Value(row.mean_error);
-      w.Key("std_error").Value(row.std_error);
-      w.Key("rms_error").Value(row.rms_error);
-      w.Key("mean_sigma").Value(row.mean_sigma);
-      w.Key("mean_squared_z").Value(row.mean_squared_z);
-      w.EndObject();
-    }
-    w.EndArray();
+    WriteStudyRows(w, st.result.rows);
     w.EndObject();
   }
   w.EndArray();

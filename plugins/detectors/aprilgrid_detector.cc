@@ -48,11 +48,10 @@ ApriltagState& ThreadState() {
   return s;
 }
 
-// libapriltag lists a tag's corners counter-clockwise in the image starting at the tag's
-// (-1, +1) corner; with the image's y axis pointing down that is Kalibr's lower-left corner,
-// followed by lower-right, upper-right, upper-left (checked against PnP on real EuRoC frames in
-// plugins_test.cc).
-constexpr int kCornerOrder[4] = {0, 1, 2, 3};
+// libapriltag lists a tag's corners p[0..3] counter-clockwise in the image starting at the tag's
+// (-1, +1) corner: Kalibr's lower-left, lower-right, upper-right, upper-left, i.e. the order of
+// AprilGridTarget::TagCorners (checked by PnP on a real EuRoC frame and on rendered targets in
+// detectors_test.cc).
 
 }  // namespace
 
@@ -126,7 +125,7 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
         f.from_shrunk = shrunk_pass;
         f.corners.resize(4);
         for (int k = 0; k < 4; ++k)
-          f.corners[k] = Eigen::Vector2d(det->p[kCornerOrder[k]][0], det->p[kCornerOrder[k]][1]);
+          f.corners[k] = Eigen::Vector2d(det->p[k][0], det->p[k][1]);
       }
     }
     apriltag_detections_destroy(found);

@@ -17,6 +17,7 @@
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/detectors/aprilgrid_detector.h"
 #include "plugins/detectors/checkerboard_detector.h"
+#include "plugins/detectors/grey_image.h"
 
 namespace vical {
 namespace {
@@ -31,16 +32,6 @@ cv::Mat Load(const std::string& name) {
   return m;
 }
 
-ImageView View(const cv::Mat& m) {
-  ImageView v;
-  v.width = m.cols;
-  v.height = m.rows;
-  v.channels = m.channels();
-  v.bytes_per_channel = static_cast<int>(m.elemSize1());
-  v.stride = m.step[0];
-  v.data = m.data;
-  return v;
-}
 
 #define SKIP_WITHOUT_IMAGES(m) \
   if ((m).empty()) GTEST_SKIP() << "real images not found under " << kImages << " (../shared/data absent)"
@@ -52,7 +43,7 @@ std::shared_ptr<const AprilGridTarget> EurocGrid() { return std::make_shared<Apr
 void ExpectIdsFollowAHalfTurn(const TargetDetector& det, const cv::Mat& image) {
   cv::Mat turned;
   cv::rotate(image, turned, cv::ROTATE_180);
-  const TargetDetection a = det.Detect(View(image)), b = det.Detect(View(turned));
+  const TargetDetection a = det.Detect(ViewOf(image)), b = det.Detect(ViewOf(turned));
   ASSERT_TRUE(a.accepted && b.accepted) << a.reason << " / " << b.reason;
   std::map<int, Eigen::Vector2d> pos;
   for (size_t i = 0; i < a.ids.size(); ++i) pos[a.ids[i]] = a.uv[i];
@@ -72,7 +63,7 @@ TEST(AprilGridDetector, FindsAll36TagsOnEurocWithIdsMatchingTheGeometry) {
   SKIP_WITHOUT_IMAGES(img);
   const auto grid = EurocGrid();
   AprilGridDetector det(grid);
-  const TargetDetection d = det.Detect(View(img));
+  const TargetDetection d = det.Detect(ViewOf(img));
   EXPECT_TRUE(d.accepted) << d.reason;
   EXPECT_EQ(d.ids.size(), 144u) << "all 36 tags";
   // With EuRoC's cam0 intrinsics, PnP on the detected ids reprojects to well under a pixel: a wrong
@@ -92,7 +83,7 @@ TEST(AprilGridDetector, ReadsOtherEurocFrames) {
   for (const char* name : {"aprilgrid/euroc_cam_april_cam0.png", "aprilgrid/euroc_cam_april_1.png"}) {
     const cv::Mat img = Load(name);
     SKIP_WITHOUT_IMAGES(img);
-    const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(View(img));
+    const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(ViewOf(img));
     EXPECT_TRUE(d.accepted) << name << ": " << d.reason;
     // Four corners per accepted tag, less any the refinement guard dropped (a corner that moved to
     // another image corner while being refined).
@@ -107,7 +98,7 @@ TEST(AprilGridDetector, FindsAll36TagsOn16BitFisheyeFrames) {
     const cv::Mat img = Load(name);
     SKIP_WITHOUT_IMAGES(img);
     ASSERT_EQ(img.elemSize1(), 2u) << name << " should be 16-bit";
-    const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(View(img));
+    const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(ViewOf(img));
     EXPECT_TRUE(d.accepted) << name << ": " << d.reason;
     EXPECT_EQ(d.ids.size(), 144u) << name << ": " << d.ids.size() / 4 << " of 36 tags";
   }
@@ -116,7 +107,7 @@ TEST(AprilGridDetector, FindsAll36TagsOn16BitFisheyeFrames) {
 TEST(AprilGridDetector, SeesBothBoardsOfThePhoneImage) {
   const cv::Mat img = Load("aprilgrid/phone_two_boards.png");
   SKIP_WITHOUT_IMAGES(img);
-  const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(View(img));
+  const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(ViewOf(img));
   EXPECT_EQ(d.elements_found, 72) << d.reason;
 }
 
@@ -125,7 +116,7 @@ TEST(AprilGridDetector, RejectsFramesWithTooFewTags) {
   SKIP_WITHOUT_IMAGES(img);
   // Keep the left sixth of the image: a column of tags, fewer than max(6, 6) + 1 = 7.
   img(cv::Rect(img.cols / 6, 0, img.cols - img.cols / 6, img.rows)).setTo(cv::Scalar::all(255));
-  const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(View(img));
+  const TargetDetection d = AprilGridDetector(EurocGrid()).Detect(ViewOf(img));
   EXPECT_FALSE(d.accepted);
   EXPECT_NE(d.reason.find("fewer than the 7 needed"), std::string::npos) << d.reason;
 }
@@ -139,7 +130,7 @@ TEST(CheckerboardDetector, FindsTheOpenCvAndKalibrBoards) {
     if (name.rfind("opencv_left", 0) != 0) continue;
     const cv::Mat img = Load("checkerboard/" + name);
     const TargetDetection d =
-        CheckerboardDetector(std::make_shared<CheckerboardTarget>(6, 9, 0.025, 0.025)).Detect(View(img));
+        CheckerboardDetector(std::make_shared<CheckerboardTarget>(6, 9, 0.025, 0.025)).Detect(ViewOf(img));
     EXPECT_TRUE(d.accepted) << name << ": " << d.reason;
     EXPECT_EQ(d.ids.size(), 54u) << name;
     ++images;
@@ -147,7 +138,7 @@ TEST(CheckerboardDetector, FindsTheOpenCvAndKalibrBoards) {
   if (images == 0) GTEST_SKIP() << "real images not found under " << kImages;
   const cv::Mat kalibr = Load("checkerboard/kalibr_9x8.jpg");
   const TargetDetection d =
-      CheckerboardDetector(std::make_shared<CheckerboardTarget>(8, 9, 0.02, 0.02)).Detect(View(kalibr));
+      CheckerboardDetector(std::make_shared<CheckerboardTarget>(8, 9, 0.02, 0.02)).Detect(ViewOf(kalibr));
   EXPECT_TRUE(d.accepted) << d.reason;
   EXPECT_EQ(d.ids.size(), 72u);
 }
@@ -191,14 +182,8 @@ struct CornerErrors {
 CornerErrors RenderAndDetect(const Target& target, const TargetDetector& det, double blur) {
   PinholeCamera cam({458.654, 457.296, 367.215, 248.375}, "radtan", {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05},
                     752, 480);
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (int i = 0; i < target.num_points(); ++i) centre += target.Point(i);
-  centre /= target.num_points();
-  // Seen from the +z side of the target frame, as Kalibr's printed targets are (the target's y axis
-  // points up in the image).
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.35, Eigen::Vector3d(1, 0.6, 0.1).normalized()).toRotationMatrix() *
-                            Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  const Pose T_cam_target(R, -R * centre + Eigen::Vector3d(0.01, -0.02, 0.7));
+  const Pose T_cam_target =
+      TargetFacingCamera(target, Eigen::Vector3d(0.01, -0.02, 0.7), 0.35 * Eigen::Vector3d(1, 0.6, 0.1).normalized());
   RenderOptions o;
   o.blur_sigma_px = blur;
   o.noise_sigma = 2.0;
@@ -231,11 +216,13 @@ TEST(RenderedTargets, CornersAreSubPixelAccurateOnSharpImagesAndDegradeWithBlur)
     std::printf("blur %.1f px: aprilgrid %zu/%zu corners, median %.3f px, 90%% %.3f px; checkerboard %zu/%zu, median "
                 "%.3f px, 90%% %.3f px\n",
                 blur, a.detected, a.expected, a.median, a.p90, c.detected, c.expected, c.median, c.p90);
-    if (blur == 0.0) {
-      EXPECT_EQ(a.detected, a.expected);
-      EXPECT_EQ(c.detected, c.expected);
-      EXPECT_LT(a.median, 0.1);
-      EXPECT_LT(c.median, 0.1);
+    // Up to 1 px of blur every corner is found to better than 0.1 px (median); beyond, AprilGrid
+    // tags start to be lost (the figures printed above).
+    if (blur <= 1.0) {
+      EXPECT_EQ(a.detected, a.expected) << "blur " << blur;
+      EXPECT_EQ(c.detected, c.expected) << "blur " << blur;
+      EXPECT_LT(a.median, 0.1) << "blur " << blur;
+      EXPECT_LT(c.median, 0.1) << "blur " << blur;
     }
   }
 }

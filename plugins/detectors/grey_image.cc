@@ -6,6 +6,17 @@
 
 namespace vical {
 
+ImageView ViewOf(const cv::Mat& m) {
+  ImageView v;
+  v.width = m.cols;
+  v.height = m.rows;
+  v.channels = m.channels();
+  v.bytes_per_channel = static_cast<int>(m.elemSize1());
+  v.stride = m.step[0];
+  v.data = m.data;
+  return v;
+}
+
 cv::Mat ToGrey8(const ImageView& im) {
   if (!im.data || im.width <= 0 || im.height <= 0) VICAL_THROW("empty image");
   if (im.bytes_per_channel != 1 && im.bytes_per_channel != 2)

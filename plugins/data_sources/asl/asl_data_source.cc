@@ -13,6 +13,7 @@
 #include "core/io/csv.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/util/error.h"
+#include "plugins/detectors/grey_image.h"
 
 namespace vical {
 namespace fs = std::filesystem;
@@ -126,14 +127,7 @@ std::vector<CameraFrame> DetectAslImages(const std::string& data_csv, const std:
             problem = path + ": " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
                       ", the camchain says " + std::to_string(width) + "x" + std::to_string(height);
           } else {
-            ImageView v;
-            v.width = img.cols;
-            v.height = img.rows;
-            v.channels = img.channels();
-            v.bytes_per_channel = static_cast<int>(img.elemSize1());
-            v.stride = img.step[0];
-            v.data = img.data;
-            const TargetDetection d = detector.Detect(v);
+            const TargetDetection d = detector.Detect(ViewOf(img));
             if (d.accepted)
               for (size_t k = 0; k < d.ids.size(); ++k) frames[i].corners.push_back({d.ids[k], d.uv[k]});
           }
