@@ -15,7 +15,13 @@
 #include "core/pipeline/discovery.h"
 #include "core/simulation/study.h"
 #include "core/util/error.h"
+#include "core/diagnostics/coverage.h"
+#include "core/io/json_writer.h"
+#include "plugins/detectors/image_output.h"
 #include "plugins/register_builtins.h"
+#ifdef VICAL_HAVE_ROSBAG
+#include "plugins/data_sources/rosbag/rosbag_data_source.h"
+#endif
 
 namespace vical {
 
@@ -65,6 +71,15 @@ Profile SetUpRun(const Args& a, PluginRegistry* registry) {
   Profile profile;
   if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
   if (a.Has("--data")) profile.data.path = a.Get("--data");
+  if (a.Has("--source")) {
+    profile.data.source = a.Get("--source");
+  } else if (a.Has("--data")) {
+    // Data given on the command line: the source follows from what it is.
+    const std::filesystem::path d(profile.data.path);
+    if (d.extension() == ".bag") profile.data.source = "rosbag";
+    else if (std::filesystem::exists(d / "mav0")) profile.data.source = "asl";
+    else if (std::filesystem::exists(d / "imu0.csv")) profile.data.source = "kalibr-folder";
+  }
   std::vector<std::string> plugin_path = profile.plugin_path;
   if (a.Has("--plugin-path")) plugin_path.push_back(a.Get("--plugin-path"));
   SetUpRegistry(registry, plugin_path);
@@ -78,17 +93,26 @@ RunCallbacks PrinterCallbacks(ProgressPrinter* printer) {
   return cb;
 }
 
+// Detections are cached in <--out>/detections (or the profile's data.detection_cache).
+LoadOptions LoadOptionsFor(const Args& a) {
+  LoadOptions o;
+  o.output_dir = a.Get("--out", "");
+  o.redetect = a.Has("--redetect");
+  return o;
+}
+
 }  // namespace
 
 int CmdCalibrate(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--plugin-path"}, {"--quiet"}, "calibrate");
+  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path"}, {"--quiet", "--redetect"},
+                           "calibrate");
   if (!a.Has("--out")) VICAL_THROW("calibrate needs --out DIR");
   PluginRegistry registry;
   const Profile profile = SetUpRun(a, &registry);
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
   cb.progress({"load", 0.0, profile.data.path});
-  const Dataset dataset = LoadDataset(profile, registry, cb);
+  const Dataset dataset = LoadDataset(profile, registry, cb, LoadOptionsFor(a));
   cb.progress({"load", 1.0, ""});
   const CalibrationReport report = CalibrateDataset(dataset, profile, registry, cb);
   WriteCalibrationOutputs(report, a.Get("--out"));
@@ -255,8 +279,8 @@ int CmdStudy(const std::vector<std::string>& argv) {
 }
 
 int CmdDiscover(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--plugin-path", "--alpha", "--candidates"},
-                           {"--quiet"}, "discover");
+  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path", "--alpha", "--candidates"},
+                           {"--quiet", "--redetect"}, "discover");
   if (!a.Has("--out")) VICAL_THROW("discover needs --out DIR");
   PluginRegistry registry;
   const Profile profile = SetUpRun(a, &registry);
@@ -265,7 +289,7 @@ int CmdDiscover(const std::vector<std::string>& argv) {
   if (a.Has("--candidates")) options.candidates = SplitList(a.Get("--candidates"));
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
-  const Dataset dataset = LoadDataset(profile, registry, cb);
+  const Dataset dataset = LoadDataset(profile, registry, cb, LoadOptionsFor(a));
   const DiscoveryResult r = Discover(dataset, profile, registry, options, cb);
   const std::filesystem::path out(a.Get("--out"));
   std::filesystem::create_directories(out);
@@ -283,14 +307,15 @@ int CmdDiscover(const std::vector<std::string>& argv) {
 }
 
 int CmdCompare(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--data", "--out", "--profile", "--models", "--plugin-path"}, {"--quiet"}, "compare");
+  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--models", "--plugin-path"},
+                           {"--quiet", "--redetect"}, "compare");
   if (!a.Has("--out")) VICAL_THROW("compare needs --out DIR");
   PluginRegistry registry;
   const Profile profile = SetUpRun(a, &registry);
   const std::vector<std::string> models = ParseModelList(a.Get("--models", "basic,intrinsic,size-effect"), registry);
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
-  const Dataset dataset = LoadDataset(profile, registry, cb);
+  const Dataset dataset = LoadDataset(profile, registry, cb, LoadOptionsFor(a));
   const ModelComparison c = CompareModels(dataset, profile, models, registry, cb);
   const std::filesystem::path out(a.Get("--out"));
   std::filesystem::create_directories(out);
@@ -301,6 +326,88 @@ int CmdCompare(const std::vector<std::string>& argv) {
   std::printf("%s\ncomparison written to %s (comparison.json, comparison.txt, one results folder per model)\n",
               table.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
   return 0;
+}
+
+int CmdDetect(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path", "--overlays"},
+                           {"--quiet", "--video"}, "detect");
+  if (!a.Has("--out")) VICAL_THROW("detect needs --out DIR");
+  PluginRegistry registry;
+  const Profile profile = SetUpRun(a, &registry);
+  const std::filesystem::path out(a.Get("--out"));
+  std::filesystem::create_directories(out);
+  ProgressPrinter printer(a.Has("--quiet"));
+  const RunCallbacks cb = PrinterCallbacks(&printer);
+  // Every --overlays'th image of each camera is written with its detection drawn on it.
+  const int every = std::stoi(a.Get("--overlays", a.Has("--video") ? "1" : "0"));
+  if (every < 0) VICAL_THROW("--overlays needs a number >= 0 (0: no overlays), got " << every);
+  LoadOptions load;
+  load.output_dir = out.string();
+  load.redetect = true;
+  if (every > 0)
+    load.on_image = [&](const std::string& camera, size_t index, int64_t t_ns, const ImageView& image,
+                        const TargetDetection& detection) {
+      if (index % every != 0) return;
+      const std::filesystem::path dir = out / "overlays" / camera;
+      std::error_code ec;
+      std::filesystem::create_directories(dir, ec);
+      WriteDetectionOverlay((dir / (std::to_string(t_ns) + ".png")).string(), image, detection);
+    };
+  const Dataset dataset = LoadDataset(profile, registry, cb, load);
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("dataset").Value(dataset.source);
+  w.Key("target").Value(dataset.target->Describe());
+  w.Key("cameras").BeginArray();
+  std::string text;
+  for (const CameraStream& cam : dataset.cameras) {
+    const CameraCoverage coverage = AnalyzeCoverage(cam, *dataset.target);
+    WriteCoverageJson(w, coverage);
+    text += FormatCoverage(coverage);
+    if (cam.detection)
+      text += "  " + std::to_string(cam.detection->skipped) + " of " + std::to_string(cam.detection->images) +
+              " images unusable; detections cached in " + cam.detection->cache_dir + "\n";
+    WriteCoverageHeatMap((out / (cam.name + "_coverage.png")).string(), coverage);
+    if (a.Has("--video")) {
+      std::vector<std::string> files;
+      const std::filesystem::path dir = out / "overlays" / cam.name;
+      if (std::filesystem::is_directory(dir))
+        for (const auto& e : std::filesystem::directory_iterator(dir))
+          if (e.path().extension() == ".png") files.push_back(e.path().string());
+      std::sort(files.begin(), files.end(), [](const std::string& x, const std::string& y) {
+        return std::filesystem::path(x).stem().string().size() != std::filesystem::path(y).stem().string().size()
+                   ? std::filesystem::path(x).stem().string().size() < std::filesystem::path(y).stem().string().size()
+                   : x < y;
+      });
+      const std::string video = (out / "overlays" / (cam.name + ".avi")).string();
+      if (!WriteVideo(video, files, 20.0)) printer.Warn(video + ": OpenCV could not write the overlay video here");
+    }
+  }
+  w.EndArray();
+  w.EndObject();
+  std::ofstream((out / "coverage.json").string()) << w.str() << "\n";
+  std::ofstream((out / "coverage.txt").string()) << text;
+  std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt,\n"
+              "<camera>_coverage.png%s)\n",
+              text.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str(),
+              every > 0 ? ", overlays/<camera>/" : "");
+  return 0;
+}
+
+int CmdConvert(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--data", "--to-bag", "--encoding"}, {"--quiet"}, "convert");
+  if (!a.Has("--data") || !a.Has("--to-bag")) VICAL_THROW("convert needs --data ASL_FOLDER --to-bag FILE.bag");
+#ifdef VICAL_HAVE_ROSBAG
+  RosbagWriteOptions options;
+  options.encoding = a.Get("--encoding", options.encoding);
+  ProgressPrinter printer(a.Has("--quiet"));
+  WriteAslAsRosbag(a.Get("--data"), a.Get("--to-bag"), options, [&](const ProgressEvent& e) { printer(e); });
+  std::printf("bag written to %s (/imu0, /camN/image_raw%s)\n", a.Get("--to-bag").c_str(),
+              options.encoding == "png" || options.encoding == "jpeg" ? "/compressed" : "");
+  return 0;
+#else
+  VICAL_THROW("this vical was built without the rosbag source (install librosbag-storage-dev and libsensor-msgs-dev)");
+#endif
 }
 
 }  // namespace vical

@@ -22,6 +22,8 @@ int CmdStudy(const std::vector<std::string>& args);
 int CmdCompare(const std::vector<std::string>& args);
 int CmdDiscover(const std::vector<std::string>& args);
 int CmdPlugins(const std::vector<std::string>& args);
+int CmdDetect(const std::vector<std::string>& args);
+int CmdConvert(const std::vector<std::string>& args);
 int CmdProfile(const std::vector<std::string>& args);
 
 }  // namespace vical

@@ -4,6 +4,8 @@
 //   study      --scenario S --trials N [--out O] Monte Carlo study of the estimator
 //   compare    --data D --out O --models a,b,c    the same data through several IMU models
 //   discover   --data D --out O                   find what the model gets wrong and extend it
+//   detect     --data D --out O [--overlays N]    detect the target only: cache, coverage, overlays
+//   convert    --data ASL --to-bag B.bag          write an ASL folder with images as a ROS1 bag
 //   plugins                                      list registered plugins
 //   profile check P                              validate a profile and print effective values
 #include <cstdio>
@@ -21,12 +23,14 @@ void Usage() {
   std::fprintf(stderr,
                "usage: vical <command> [options]\n"
                "commands:\n"
-               "  calibrate --data DIR --out DIR [--profile FILE] [--quiet]\n"
+               "  calibrate --data DIR|BAG --out DIR [--profile FILE] [--source NAME] [--redetect] [--quiet]\n"
                "  simulate  --scenario FILE --out DIR [--seed N]\n"
                "  study     --scenario FILE --trials N [--out DIR] [--profile FILE] [--models a,b,c]\n"
                "            [--discover [--expect effect,...] [--scales 1,0.5,...] [--alpha A]]\n"
                "  compare   --data DIR --out DIR [--models basic,intrinsic,size-effect] [--profile FILE]\n"
                "  discover  --data DIR --out DIR [--profile FILE] [--alpha 0.01] [--candidates a,b]\n"
+               "  detect    --data DIR|BAG --out DIR [--profile FILE] [--overlays N] [--video]\n"
+               "  convert   --data ASL_DIR --to-bag FILE.bag [--encoding mono8|mono16|rgb8|bgr8|png|jpeg]\n"
                "  plugins   [--plugin-path DIRS]\n"
                "  profile check FILE\n");
 }
@@ -47,6 +51,8 @@ int main(int argc, char** argv) {
     if (cmd == "compare") return vical::CmdCompare(args);
     if (cmd == "discover") return vical::CmdDiscover(args);
     if (cmd == "plugins") return vical::CmdPlugins(args);
+    if (cmd == "detect") return vical::CmdDetect(args);
+    if (cmd == "convert") return vical::CmdConvert(args);
     if (cmd == "profile") return vical::CmdProfile(args);
     if (cmd == "--help" || cmd == "-h" || cmd == "help") {
       Usage();
@@ -56,6 +62,10 @@ int main(int argc, char** argv) {
     Usage();
     return 2;
   } catch (const vical::Error& e) {
+    std::fprintf(stderr, "vical %s: error: %s\n", cmd.c_str(), e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    // From a library underneath (a bag reader, a decoder): still a message, not an abort.
     std::fprintf(stderr, "vical %s: error: %s\n", cmd.c_str(), e.what());
     return 1;
   }

@@ -7,3 +7,7 @@ add_executable(vical_bench_detection detection_bench.cc)
 target_link_libraries(vical_bench_detection PRIVATE vical_plugins vical_simulation benchmark::benchmark opencv_imgcodecs)
 target_include_directories(vical_bench_detection SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(vical_bench_detection PRIVATE VICAL_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+
+add_executable(vical_bench_streaming streaming_bench.cc)
+target_link_libraries(vical_bench_streaming PRIVATE vical_plugins vical_simulation benchmark::benchmark opencv_imgcodecs)
+target_include_directories(vical_bench_streaming SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

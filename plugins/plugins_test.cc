@@ -120,10 +120,15 @@ class AslTest : public ::testing::Test {
     std::ofstream(p) << text;
   }
   std::string Path(const std::string& rel) const { return (dir_.path() / rel).string(); }
+  DataSourceRequest Request() const {
+    DataSourceRequest r;
+    r.path = dir_.path().string();
+    return r;
+  }
   // Loads and returns the error message ("" if it loaded).
   std::string LoadError() {
     try {
-      AslDataSource(registry_.get()).Load({dir_.path().string(), nullptr});
+      AslDataSource(registry_.get()).Load(Request());
     } catch (const Error& e) {
       return e.what();
     }
@@ -134,7 +139,7 @@ class AslTest : public ::testing::Test {
 };
 
 TEST_F(AslTest, LoadsAWellFormedFolder) {
-  const Dataset d = AslDataSource(registry_.get()).Load({dir_.path().string(), nullptr});
+  const Dataset d = AslDataSource(registry_.get()).Load(Request());
   ASSERT_EQ(d.imu.samples.size(), 2u);
   EXPECT_EQ(d.imu.samples[1].t_ns, 6000);
   EXPECT_DOUBLE_EQ(d.imu.noise.gyroscope_noise_density, 1.6968e-04);

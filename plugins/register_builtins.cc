@@ -3,6 +3,10 @@
 #include "plugins/camera_errors/corner/corner_camera_error.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
+#include "plugins/data_sources/kalibr_folder/kalibr_folder_data_source.h"
+#ifdef VICAL_HAVE_ROSBAG
+#include "plugins/data_sources/rosbag/rosbag_data_source.h"
+#endif
 #include "plugins/imu_models/basic/basic_imu_model.h"
 #include "plugins/imu_models/intrinsic/intrinsic_imu_model.h"
 #include "core/util/error.h"
@@ -53,8 +57,14 @@ void RegisterBuiltinPlugins(PluginRegistry* r) {
                          if (!board) VICAL_THROW("the checkerboard detector needs a checkerboard target, got " << t->Describe());
                          return std::make_unique<CheckerboardDetector>(board);
                        });
-  r->AddDataSource("asl", "ASL/EuRoC dataset folder with Kalibr YAML files and corners.csv",
+  r->AddDataSource("asl", "ASL/EuRoC dataset folder with Kalibr YAML files, corners.csv or images",
                    [r] { return std::make_unique<AslDataSource>(r); });
+  r->AddDataSource("kalibr-folder", "Kalibr's bagcreater folder: imu0.csv and camN/<timestamp ns>.png",
+                   [r] { return std::make_unique<KalibrFolderDataSource>(r); });
+#ifdef VICAL_HAVE_ROSBAG
+  r->AddDataSource("rosbag", "ROS1 bag with sensor_msgs/Imu and Image or CompressedImage topics",
+                   [r] { return std::make_unique<RosbagDataSource>(r); });
+#endif
 }
 
 }  // namespace vical

@@ -22,6 +22,7 @@ vical_add_test(vical_functor_tests
 add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examples/plugin)
 vical_add_test(vical_integration_tests
   SOURCES integration/simulation_test.cc integration/discovery_test.cc integration/euroc_test.cc
+          integration/image_sources_test.cc
           integration/plugin_abi_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
 add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin)

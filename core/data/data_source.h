@@ -1,15 +1,35 @@
 #pragma once
 // Data source plugin interface: turns a recording (folder, bag, log) into a Dataset.
 #include <functional>
+#include <map>
 #include <string>
 
 #include "core/data/dataset.h"
+#include "core/sensors/detector.h"
+#include "core/sensors/image.h"
 #include "core/util/progress.h"
 
 namespace vical {
 
+// Called for every decoded image with what the detector found in it (e.g. to draw overlays); from
+// the detection worker threads, in no particular order. `index` is the frame's place in its stream.
+using ImageCallback = std::function<void(const std::string& camera, size_t index, int64_t t_ns,
+                                         const ImageView& image, const TargetDetection& detection)>;
+
 struct DataSourceRequest {
   std::string path;  // folder or file
+  // Kalibr's YAML files; empty: the source's default place (the folder's top, or beside the bag).
+  std::string camchain_yaml, imu_yaml, target_yaml;
+  // Bag topics by sensor name ("imu0", "cam0"); a sensor not named here takes the `rostopic` key
+  // of its YAML file.
+  std::map<std::string, std::string> topics;
+  TimeWindow window;  // part of the recording to load, like Kalibr's --bag-from-to
+  // Detections of image sources are cached in <detection_cache_dir>/<camera>/ (empty: no cache);
+  // a cache made from the same images, target and detector is read instead of detecting again.
+  std::string detection_cache_dir;
+  bool redetect = false;  // ignore an existing cache
+  ImageCallback on_image;
+  ProgressCallback progress;
   WarningCallback warn;
 };
 

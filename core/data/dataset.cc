@@ -10,6 +10,17 @@ namespace vical {
 double ImuNoise::accel_sigma() const { return accelerometer_noise_density * std::sqrt(update_rate); }
 double ImuNoise::gyro_sigma() const { return gyroscope_noise_density * std::sqrt(update_rate); }
 
+bool TimeWindow::Contains(int64_t t_ns, int64_t t0_ns) const {
+  const double t = NsToSeconds(t_ns - t0_ns);
+  return t >= from_s && (to_s < 0 || t <= to_s);
+}
+
+void TimeWindow::Check() const {
+  if (from_s < 0) VICAL_THROW("time window: start " << from_s << " s is negative");
+  if (to_s >= 0 && to_s <= from_s)
+    VICAL_THROW("time window: end " << to_s << " s is not after its start " << from_s << " s");
+}
+
 void CheckDataset(const Dataset& d, const DatasetCheckOptions& options) {
   const auto& imu = d.imu.samples;
   if (imu.size() < 2) VICAL_THROW(d.source << ": IMU stream '" << d.imu.name << "' has "

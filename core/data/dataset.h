@@ -46,12 +46,23 @@ struct CameraFrame {
   std::vector<CornerObservation> corners;
 };
 
+// How a camera's detections were obtained, when they came from images.
+struct DetectionStats {
+  bool from_cache = false;  // read from a detection cache instead of detecting
+  std::string cache_dir;    // where the cache is (empty: none)
+  int images = 0;           // images listed in the recording (within the time window)
+  int skipped = 0;          // of those, not usable (missing, corrupt, wrong size, unsupported encoding)
+  int with_target = 0;      // of those, frames where the detector accepted the target
+  std::vector<std::string> problems;  // what made frames unusable, each naming its file or topic
+};
+
 struct CameraStream {
   std::string name = "cam0";
   CameraModelPtr model;
   std::vector<CameraFrame> frames;  // every listed frame, also those without detections
   std::optional<Pose> T_cam_imu;    // prior from camchain.yaml, if given
   std::optional<double> timeshift_cam_imu_s;
+  std::optional<DetectionStats> detection;  // set when the corners were detected in images
 };
 
 struct Dataset {
@@ -59,6 +70,15 @@ struct Dataset {
   ImuStream imu;
   std::vector<CameraStream> cameras;
   TargetPtr target;
+};
+
+// A part of a recording in seconds from its first IMU sample (Kalibr's --bag-from-to).
+struct TimeWindow {
+  double from_s = 0;
+  double to_s = -1;  // < 0: to the end
+  bool all() const { return from_s <= 0 && to_s < 0; }
+  bool Contains(int64_t t_ns, int64_t t0_ns) const;
+  void Check() const;  // throws for from_s < 0 or to_s <= from_s (with to_s >= 0)
 };
 
 // Checks a dataset for problems that make calibration impossible or unreliable, throwing

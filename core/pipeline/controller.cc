@@ -73,13 +73,25 @@ std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& gr
 
 }  // namespace
 
-Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb) {
+Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb,
+                    const LoadOptions& options) {
   if (profile.data.path.empty())
     VICAL_THROW((profile.path.empty() ? std::string("profile") : profile.path)
                 << ": no dataset given (set data.path in the profile or pass --data)");
   auto source = registry.CreateDataSource(profile.data.source);
   DataSourceRequest req;
   req.path = profile.data.path;
+  req.camchain_yaml = profile.data.camchain;
+  req.imu_yaml = profile.data.imu;
+  req.target_yaml = profile.data.target;
+  req.topics = profile.data.topics;
+  req.window = profile.data.time_window;
+  req.detection_cache_dir = !profile.data.detection_cache.empty() ? profile.data.detection_cache
+                            : !options.output_dir.empty()        ? options.output_dir + "/detections"
+                                                                 : std::string();
+  req.redetect = options.redetect;
+  req.on_image = options.on_image;
+  req.progress = cb.progress;
   req.warn = cb.warn;
   return source->Load(req);
 }
@@ -258,6 +270,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
                                                         fit->imu_model.get(), fit->camera_error.get());
     if (warm_start) CopyEstimate(warm_start->problem->graph(), &fit->problem->graph());
   }
+  report.detection = cam.detection;
   report.frames_used = fit->problem->frames_used();
   report.frames_skipped = fit->problem->frames_skipped();
   report.imu_samples_used = fit->problem->imu_samples_used();

@@ -4,6 +4,7 @@
 // a UI runs it in a worker thread.
 #include <memory>
 
+#include "core/data/data_source.h"
 #include "core/data/dataset.h"
 #include "core/estimator/calibration_problem.h"
 #include "core/pipeline/profile.h"
@@ -18,8 +19,17 @@ struct RunCallbacks {
   WarningCallback warn;
 };
 
+// Where image detections are cached and what else the detection pass should do.
+struct LoadOptions {
+  std::string output_dir;     // a run's output: detections are cached in <output_dir>/detections
+                              // unless the profile's data.detection_cache names another folder
+  bool redetect = false;      // ignore cached detections
+  ImageCallback on_image;     // every decoded image with its detection (overlays)
+};
+
 // Loads the profile's dataset with its data source plugin.
-Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb);
+Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb,
+                    const LoadOptions& options = {});
 
 // Creates the profile's IMU model with its estimated effects; throws naming the profile for an
 // effect the model does not have.

@@ -36,11 +36,16 @@ void EmitPose(YAML::Emitter& out, const Pose& p) {
 
 }  // namespace
 
+void DataSection::Check() const {
+  time_window.Check();
+}
+
 void Profile::Check() const {
   if (schema_version != kProfileSchemaVersion)
     VICAL_THROW((path.empty() ? "profile" : path) << ": schema_version " << schema_version
                                                   << " is not supported (this vical reads "
                                                   << kProfileSchemaVersion << ")");
+  data.Check();
   estimation.Check();
   init.Check();
   solver.Check();
@@ -66,10 +71,32 @@ Profile LoadProfile(const std::string& path) {
   };
 
   if (const YAML::Node n = root["data"]) {
-    RejectUnknownKeys(doc, n, {"source", "path", "camera"}, "'data'");
+    RejectUnknownKeys(doc, n, {"source", "path", "camera", "camchain", "imu", "target", "topics", "time_window",
+                               "detection_cache"},
+                      "'data'");
     if (n["source"]) p.data.source = ReadString(doc, n["source"], "data.source");
     if (n["path"]) p.data.path = resolve(ReadString(doc, n["path"], "data.path"));
     if (n["camera"]) p.data.camera = ReadString(doc, n["camera"], "data.camera");
+    if (n["camchain"]) p.data.camchain = resolve(ReadString(doc, n["camchain"], "data.camchain"));
+    if (n["imu"]) p.data.imu = resolve(ReadString(doc, n["imu"], "data.imu"));
+    if (n["target"]) p.data.target = resolve(ReadString(doc, n["target"], "data.target"));
+    if (n["detection_cache"])
+      p.data.detection_cache = resolve(ReadString(doc, n["detection_cache"], "data.detection_cache"));
+    if (const YAML::Node t = n["topics"]) {
+      if (!t.IsMap()) VICAL_THROW(Where(doc, t) << ": 'data.topics' must map sensor names to topics (imu0: /imu0)");
+      for (const auto& kv : t)
+        p.data.topics[kv.first.as<std::string>()] = ReadString(doc, kv.second, "data.topics." + kv.first.as<std::string>());
+    }
+    if (const YAML::Node w = n["time_window"]) {
+      const auto v = ReadDoubles(doc, w, "data.time_window", 2);
+      p.data.time_window.from_s = v[0];
+      p.data.time_window.to_s = v[1];
+      try {
+        p.data.time_window.Check();
+      } catch (const Error& e) {
+        VICAL_THROW(Where(doc, w) << ": data.time_window: " << e.what());
+      }
+    }
   }
   if (const YAML::Node n = root["model"]) {
     RejectUnknownKeys(doc, n, {"imu_model", "camera_error", "effects"}, "'model'");
@@ -160,7 +187,20 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "schema_version" << YAML::Value << p.schema_version;
   out << YAML::Key << "data" << YAML::Value << YAML::BeginMap << YAML::Key << "source" << YAML::Value
       << p.data.source << YAML::Key << "path" << YAML::Value << p.data.path << YAML::Key << "camera"
-      << YAML::Value << p.data.camera << YAML::EndMap;
+      << YAML::Value << p.data.camera;
+  for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"camchain", &p.data.camchain},
+                                   {"imu", &p.data.imu}, {"target", &p.data.target},
+                                   {"detection_cache", &p.data.detection_cache}})
+    if (!value->empty()) out << YAML::Key << key << YAML::Value << *value;
+  if (!p.data.topics.empty()) {
+    out << YAML::Key << "topics" << YAML::Value << YAML::BeginMap;
+    for (const auto& [sensor, topic] : p.data.topics) out << YAML::Key << sensor << YAML::Value << topic;
+    out << YAML::EndMap;
+  }
+  if (!p.data.time_window.all())
+    out << YAML::Key << "time_window" << YAML::Value << YAML::Flow << YAML::BeginSeq << p.data.time_window.from_s
+        << p.data.time_window.to_s << YAML::EndSeq;
+  out << YAML::EndMap;
   out << YAML::Key << "model" << YAML::Value << YAML::BeginMap << YAML::Key << "imu_model" << YAML::Value
       << p.model.imu_model << YAML::Key << "camera_error" << YAML::Value << p.model.camera_error
       << YAML::Key << "effects" << YAML::Value << YAML::Flow << YAML::BeginSeq;

@@ -2,6 +2,7 @@
 // Profiles: versioned YAML files that select data, models and settings. Each section maps 1:1 onto
 // an options struct; unknown keys are errors naming the file, line and key and listing the valid
 // keys. `vical profile check P` prints the effective values (ProfileToYaml).
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,9 +16,16 @@ namespace vical {
 constexpr int kProfileSchemaVersion = 1;
 
 struct DataSection {
-  std::string source = "asl";  // data source plugin
-  std::string path;            // dataset folder; relative paths are relative to the profile file
+  std::string source = "asl";  // data source plugin: asl, kalibr-folder, rosbag
+  std::string path;            // dataset folder or bag; relative paths are relative to the profile file
   std::string camera = "cam0"; // camera of the camchain to calibrate
+  // Kalibr's YAML files; empty: the source's default (the folder's top, or beside the bag).
+  std::string camchain, imu, target;
+  // Bag topics by sensor name (imu0, cam0, ...); others from the YAML files' rostopic keys.
+  std::map<std::string, std::string> topics;
+  TimeWindow time_window;      // [from, to] s from the recording's start, like Kalibr's --bag-from-to
+  std::string detection_cache; // folder for cached detections; empty: <output>/detections
+  void Check() const;
 };
 
 struct ModelSection {

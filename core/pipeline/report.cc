@@ -110,6 +110,19 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.Key("frames_used").Value(r.frames_used);
   w.Key("frames_skipped").Value(r.frames_skipped);
   w.Key("imu_samples_used").Value(r.imu_samples_used);
+  if (r.detection) {
+    const DetectionStats& d = *r.detection;
+    w.Key("detection").BeginObject();
+    w.Key("images").Value(d.images);
+    w.Key("images_skipped").Value(d.skipped);
+    w.Key("frames_with_target").Value(d.with_target);
+    w.Key("from_cache").Value(d.from_cache);
+    w.Key("cache").Value(d.cache_dir);
+    w.Key("problems").BeginArray();
+    for (const auto& p : d.problems) w.Value(p);
+    w.EndArray();
+    w.EndObject();
+  }
   w.EndObject();
   w.Key("timing_s").BeginObject();
   for (const auto& [stage, s] : r.stage_wall_s) w.Key(stage).Value(s);
@@ -168,6 +181,13 @@ std::string FormatSummary(const CalibrationReport& r) {
   std::snprintf(buf, sizeof buf, "data: %d of %d frames used, %d IMU samples; total %.2f s\n", r.frames_used,
                 r.frames_total, r.imu_samples_used, r.total_wall_s);
   os << buf;
+  if (r.detection) {
+    std::snprintf(buf, sizeof buf, "detection: target in %d of %d images, %d images unusable%s%s\n",
+                  r.detection->with_target, r.detection->images, r.detection->skipped,
+                  r.detection->from_cache ? "; read from the cache " : "",
+                  r.detection->from_cache ? r.detection->cache_dir.c_str() : "");
+    os << buf;
+  }
   std::snprintf(buf, sizeof buf, "initialisation: time offset %.4f s (xcorr peak %.3f), rotation %.3f deg from the result\n",
                 r.init.timeshift_cam_imu_s, r.init.xcorr_peak,
                 RotationAngle(r.init.T_cam_imu.R.transpose() * r.T_cam_imu.R) * 180 / M_PI);

@@ -3,6 +3,7 @@
 // the text summary are written from (and what the UI will read).
 #include <Eigen/Core>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,7 @@ struct CalibrationReport {
   double total_wall_s = 0;
   InitialEstimate init;
   int frames_total = 0, frames_used = 0, frames_skipped = 0, imu_samples_used = 0;
+  std::optional<DetectionStats> detection;  // when the corners were detected in images
   std::vector<std::string> warnings;
   std::vector<KalibrCamera> camchain;  // input camchain with the result added
   ImuIntrinsics intrinsics;            // estimated, or the ideal values of effects not estimated

@@ -15,6 +15,8 @@ struct TargetDetection {
   std::vector<Eigen::Vector2d> uv;  // image positions [px], pixel centres at integer coordinates
   int elements_found = 0;           // tags (aprilgrid) or boards (checkerboard) seen, before checks
   int elements_rejected = 0;        // of those, rejected (ids not in the grid, duplicates)
+  int max_foreign_id = -1;          // largest tag id seen that is not in the grid (-1: none)
+  bool layout_mismatch = false;     // the elements seen do not lie where the target puts them
   bool accepted = false;            // enough of the target for the frame to be used
   std::string reason;               // why the frame was not accepted, or what was rejected
 };
@@ -24,6 +26,8 @@ class TargetDetector {
   virtual ~TargetDetector() = default;
   // Throws vical::Error for an image it cannot take (unsupported channels or depth).
   virtual TargetDetection Detect(const ImageView& image) const = 0;
+  // Name, version and settings: what the detections depend on besides the image (cache keys).
+  virtual std::string Describe() const = 0;
 };
 
 }  // namespace vical

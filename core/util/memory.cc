@@ -23,5 +23,13 @@ double ReadStatusKb(const char* key) {
 }  // namespace
 
 double PeakResidentMiB() { return ReadStatusKb("VmHWM:") / 1024.0; }
+double CurrentResidentMiB() { return ReadStatusKb("VmRSS:") / 1024.0; }
+
+bool ResetPeakResident() {
+  FILE* f = std::fopen("/proc/self/clear_refs", "w");
+  if (!f) return false;
+  const bool ok = std::fputs("5", f) >= 0;
+  return std::fclose(f) == 0 && ok;
+}
 
 }  // namespace vical

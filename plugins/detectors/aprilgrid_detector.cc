@@ -65,7 +65,55 @@ AprilGridDetector::AprilGridDetector(std::shared_ptr<const AprilGridTarget> targ
 
 AprilGridDetector::~AprilGridDetector() = default;
 
+bool AprilGridDetector::LayoutMatchesGrid(const std::map<int, std::vector<Eigen::Vector2d>>& tags) const {
+  // Each tag's four corners give the homography from the target plane to the image around that
+  // tag; it predicts where the tag's right and upper neighbours in the grid are. Over one tag pitch
+  // lens distortion and perspective change that prediction by a small fraction of a tag, while a
+  // grid of the wrong width puts the "neighbour" a whole tag away (vertically for every pair,
+  // horizontally where rows wrap). Correct grids give practically all pairs consistent.
+  const int cols = target_->tag_cols();
+  int tested[2] = {0, 0}, consistent[2] = {0, 0};
+  for (const auto& [id, corners] : tags) {
+    const auto ids_a = target_->TagCorners(id);
+    std::vector<cv::Point2f> plane(4), image(4);
+    double edge = 0;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d p = target_->Point(ids_a[k]);
+      plane[k] = cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y()));
+      image[k] = cv::Point2f(static_cast<float>(corners[k].x()), static_cast<float>(corners[k].y()));
+      edge += (corners[k] - corners[(k + 1) % 4]).norm() / 4;
+    }
+    const cv::Mat H = cv::getPerspectiveTransform(plane, image);
+    const int neighbours[2] = {(id % cols + 1 < cols) ? id + 1 : -1, id + cols};
+    for (int dir = 0; dir < 2; ++dir) {
+      const auto it = tags.find(neighbours[dir]);
+      if (neighbours[dir] < 0 || it == tags.end()) continue;
+      Eigen::Vector2d centre_plane = Eigen::Vector2d::Zero(), centre_image = Eigen::Vector2d::Zero();
+      for (int k = 0; k < 4; ++k) {
+        centre_plane += target_->Point(target_->TagCorners(it->first)[k]).head<2>() / 4;
+        centre_image += it->second[k] / 4;
+      }
+      const double x = centre_plane.x(), y = centre_plane.y();
+      const double w = H.at<double>(2, 0) * x + H.at<double>(2, 1) * y + H.at<double>(2, 2);
+      const Eigen::Vector2d predicted((H.at<double>(0, 0) * x + H.at<double>(0, 1) * y + H.at<double>(0, 2)) / w,
+                                      (H.at<double>(1, 0) * x + H.at<double>(1, 1) * y + H.at<double>(1, 2)) / w);
+      ++tested[dir];
+      if ((predicted - centre_image).norm() < 0.5 * edge) ++consistent[dir];
+    }
+  }
+  for (int dir = 0; dir < 2; ++dir)
+    if (tested[dir] >= 3 && 2 * consistent[dir] < tested[dir]) return false;
+  return true;
+}
+
 int AprilGridDetector::min_tags() const { return std::max(target_->tag_rows(), target_->tag_cols()) + 1; }
+
+std::string AprilGridDetector::Describe() const {
+  // Raise the version when the detection changes what it returns for the same image.
+  return "aprilgrid detector 2 (libapriltag tag36h11, 3 passes, quad_decimate " + std::to_string(options_.quad_decimate) +
+         ", max_hamming " + std::to_string(options_.max_hamming) + ", subpixel " +
+         std::to_string(options_.refine_subpixel) + ", layout check)";
+}
 
 TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
   const cv::Mat grey = ToGrey8(image);
@@ -113,6 +161,7 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
       }
       if (det->id >= n_tags) {
         ++bad_id_here;
+        out.max_foreign_id = std::max(out.max_foreign_id, det->id);
         continue;
       }
       ++seen_here[det->id];
@@ -142,6 +191,9 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
       duplicates += count;
     }
   out.elements_rejected = bad_id + bad_code + duplicates;
+  std::map<int, std::vector<Eigen::Vector2d>> tag_corners;
+  for (const auto& [id, f] : tags) tag_corners[id] = f.corners;
+  out.layout_mismatch = !LayoutMatchesGrid(tag_corners);
 
   // Sub-pixel refinement with a window a fraction of the tag's size in the image.
   std::vector<cv::Point2f> pts;
@@ -186,8 +238,12 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
     out.uv.emplace_back(pts[i].x, pts[i].y);
   }
   const int good = static_cast<int>(tags.size());
-  out.accepted = good >= min_tags();
+  out.accepted = good >= min_tags() && !out.layout_mismatch;
   std::string why;
+  if (out.layout_mismatch)
+    why = "the tags do not lie where a " + std::to_string(target_->tag_rows()) + "x" +
+          std::to_string(target_->tag_cols()) + " grid puts them (tagRows/tagCols of the target YAML wrong?)";
+  else
   if (!out.accepted) why = std::to_string(good) + " tags of the grid, fewer than the " + std::to_string(min_tags()) + " needed";
   if (bad_id) why += std::string(why.empty() ? "" : "; ") + std::to_string(bad_id) + " tags with ids outside the grid";
   if (duplicates) why += std::string(why.empty() ? "" : "; ") + std::to_string(duplicates) + " tags with a repeated id";

@@ -4,7 +4,9 @@
 // four corners become the grid points of plugins/targets/grid_targets.h, refined to sub-pixel
 // accuracy with OpenCV's cornerSubPix. Tags whose id is not in the grid, and ids seen twice, are
 // rejected; a frame needs at least max(tagRows, tagCols) + 1 tags (Kalibr's rule).
+#include <map>
 #include <memory>
+#include <vector>
 
 #include "core/sensors/detector.h"
 #include "plugins/targets/grid_targets.h"
@@ -22,9 +24,12 @@ class AprilGridDetector final : public TargetDetector {
   AprilGridDetector(std::shared_ptr<const AprilGridTarget> target, AprilGridDetectorOptions options = {});
   ~AprilGridDetector() override;
   TargetDetection Detect(const ImageView& image) const override;
+  std::string Describe() const override;
   int min_tags() const;
 
  private:
+  // False when neighbouring tags are not where the grid puts them (wrong tagRows/tagCols).
+  bool LayoutMatchesGrid(const std::map<int, std::vector<Eigen::Vector2d>>& tags) const;
   std::shared_ptr<const AprilGridTarget> target_;
   AprilGridDetectorOptions options_;
 };

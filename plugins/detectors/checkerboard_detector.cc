@@ -17,6 +17,10 @@ CheckerboardDetector::CheckerboardDetector(std::shared_ptr<const CheckerboardTar
                                    "its point ids are ambiguous; use a board with targetRows + targetCols odd");
 }
 
+std::string CheckerboardDetector::Describe() const {
+  return "checkerboard detector 1 (findChessboardCornersSB, classic fallback, cornerSubPix)";
+}
+
 TargetDetection CheckerboardDetector::Detect(const ImageView& image) const {
   const cv::Mat grey = ToGrey8(image);
   const int rows = target_->point_rows(), cols = target_->point_cols();

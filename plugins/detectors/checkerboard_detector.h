@@ -17,6 +17,7 @@ class CheckerboardDetector final : public TargetDetector {
   // Throws vical::Error for a board whose ids are ambiguous (rows + cols even).
   explicit CheckerboardDetector(std::shared_ptr<const CheckerboardTarget> target);
   TargetDetection Detect(const ImageView& image) const override;
+  std::string Describe() const override;
 
  private:
   std::shared_ptr<const CheckerboardTarget> target_;

@@ -1,19 +1,15 @@
 #include "plugins/data_sources/asl/asl_data_source.h"
 
 #include <algorithm>
-#include <atomic>
 #include <filesystem>
 #include <map>
-#include <mutex>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <set>
-#include <thread>
 
 #include "core/io/csv.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/util/error.h"
-#include "plugins/detectors/grey_image.h"
+#include "plugins/data_sources/detection_cache.h"
+#include "plugins/data_sources/kalibr_rig.h"
 
 namespace vical {
 namespace fs = std::filesystem;
@@ -59,8 +55,7 @@ std::vector<CameraFrame> ReadAslCameraFrames(const std::string& data_csv, const 
     });
   }
   if (!fs::exists(corners_csv))
-    VICAL_THROW(corners_csv << ": not found; detections are required (image detection comes with "
-                               "the image data sources)");
+    VICAL_THROW(corners_csv << ": not found, and there are no images (data/ with data.csv) to detect the target in");
   std::map<int64_t, std::set<int>> seen;
   int64_t previous = INT64_MIN;
   ReadCsv(corners_csv, [&](const CsvRow& row) {
@@ -91,97 +86,66 @@ std::vector<CameraFrame> ReadAslCameraFrames(const std::string& data_csv, const 
   return out;
 }
 
-std::vector<CameraFrame> DetectAslImages(const std::string& data_csv, const std::string& image_dir,
-                                         const TargetDetector& detector, int width, int height,
-                                         const WarningCallback& warn, int threads) {
-  std::vector<CameraFrame> frames;
-  std::vector<std::string> files;
+std::vector<AslImage> ReadAslImageList(const std::string& data_csv) {
+  std::vector<AslImage> list;
   ReadCsv(data_csv, [&](const CsvRow& row) {
     CsvRequireFields(data_csv, row, 2, "timestamp [ns], filename");
     const int64_t t = CsvInt64(data_csv, row, 0, "timestamp");
-    if (!frames.empty() && t <= frames.back().t_ns)
+    if (!list.empty() && t <= list.back().t_ns)
       VICAL_THROW(data_csv << ":" << row.line << ": timestamp " << t << " ns is "
-                           << (t == frames.back().t_ns ? "a duplicate" : "earlier than the previous one"));
-    CameraFrame f;
-    f.t_ns = t;
-    frames.push_back(f);
-    files.push_back(row.fields[1]);
+                           << (t == list.back().t_ns ? "a duplicate" : "earlier than the previous one"));
+    list.push_back({t, row.fields[1]});
   });
-  // Each worker decodes and detects one image at a time; only the corners are kept, so memory does
-  // not grow with the recording's length.
-  std::atomic<size_t> next{0};
-  std::mutex mutex;
-  std::vector<std::string> problems;
-  auto work = [&] {
-    for (size_t i = next++; i < frames.size(); i = next++) {
-      const std::string path = (fs::path(image_dir) / files[i]).string();
-      std::string problem;
-      try {
-        if (!fs::exists(path)) {
-          problem = path + ": listed in " + data_csv + " but missing";
-        } else {
-          const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
-          if (img.empty()) {
-            problem = path + ": cannot be decoded (corrupt or truncated image?)";
-          } else if (img.cols != width || img.rows != height) {
-            problem = path + ": " + std::to_string(img.cols) + "x" + std::to_string(img.rows) +
-                      ", the camchain says " + std::to_string(width) + "x" + std::to_string(height);
-          } else {
-            const TargetDetection d = detector.Detect(ViewOf(img));
-            if (d.accepted)
-              for (size_t k = 0; k < d.ids.size(); ++k) frames[i].corners.push_back({d.ids[k], d.uv[k]});
-          }
-        }
-      } catch (const std::exception& e) {
-        problem = path + ": " + e.what();
-      }
-      if (!problem.empty()) {
-        std::lock_guard<std::mutex> lock(mutex);
-        problems.push_back(problem);
-      }
-    }
+  return list;
+}
+
+ImageProducer ImageFileProducer(const std::vector<AslImage>& list, const std::string& image_dir,
+                                const std::string& listed_in) {
+  auto next = std::make_shared<size_t>(0);
+  return [&list, image_dir, listed_in, next](EncodedImage* out) {
+    if (*next >= list.size()) return false;
+    const AslImage& item = list[(*next)++];
+    out->t_ns = item.t_ns;
+    out->path = (fs::path(image_dir) / item.file).string();
+    out->label = out->path;
+    if (!fs::exists(out->path)) out->problem = "listed in " + listed_in + " but missing";
+    return true;
   };
-  std::vector<std::thread> pool;
-  for (int k = 1; k < threads; ++k) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (!problems.empty() && warn) {
-    std::sort(problems.begin(), problems.end());
-    for (size_t k = 0; k < problems.size() && k < 5; ++k) warn(problems[k] + " (frame skipped)");
-    warn(std::to_string(problems.size()) + " of " + std::to_string(frames.size()) + " images listed in " + data_csv +
-         " could not be used; those frames have no detections");
-  }
-  return frames;
 }
 
 Dataset AslDataSource::Load(const DataSourceRequest& request) const {
   const fs::path root(request.path);
   if (!fs::is_directory(root)) VICAL_THROW(request.path << ": not a dataset folder");
+  request.window.Check();
   Dataset d;
   d.source = request.path;
-  const KalibrImu imu = ReadKalibrImu((root / "imu.yaml").string());
-  d.imu.noise = imu.noise;
-  d.target = registry_->CreateTarget(ReadKalibrTarget((root / "target.yaml").string()));
+  const KalibrRig rig = ReadKalibrRig(request, root, *registry_);
+  d.imu.noise = rig.imu.noise;
+  d.target = rig.target;
   d.imu.samples = ReadAslImuCsv((root / "mav0" / "imu0" / "data.csv").string());
-  for (const KalibrCamera& kc : ReadKalibrCamchain((root / "camchain.yaml").string())) {
-    CameraStream cam;
-    cam.name = kc.name;
-    try {
-      cam.model = registry_->CreateCameraModel(kc);
-    } catch (const Error& e) {
-      VICAL_THROW((root / "camchain.yaml").string() << ": camera '" << kc.name << "': " << e.what());
-    }
-    if (kc.T_cam_imu) cam.T_cam_imu = Pose::FromMatrix(*kc.T_cam_imu);
-    cam.timeshift_cam_imu_s = kc.timeshift_cam_imu;
+  const int64_t t0 = d.imu.samples.front().t_ns;
+  KeepWindow(request.window, &d.imu.samples);
+  for (const KalibrCamera& kc : rig.cameras) {
+    CameraStream cam = MakeCameraStream(rig, kc, *registry_);
     const fs::path dir = root / "mav0" / kc.name;
-    if (!fs::exists(dir / "corners.csv") && fs::is_directory(dir / "data") && fs::exists(dir / "data.csv")) {
+    const std::string data_csv = (dir / "data.csv").string();
+    if (!fs::exists(dir / "corners.csv") && fs::is_directory(dir / "data") && fs::exists(data_csv)) {
       // No detections given: detect the target in the images.
+      std::vector<AslImage> list = ReadAslImageList(data_csv);
+      if (!request.window.all())
+        list.erase(std::remove_if(list.begin(), list.end(),
+                                  [&](const AslImage& im) { return !request.window.Contains(im.t_ns, t0); }),
+                   list.end());
       const auto detector = registry_->CreateTargetDetector(d.target);
-      const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-      cam.frames = DetectAslImages((dir / "data.csv").string(), (dir / "data").string(), *detector, kc.width,
-                                   kc.height, request.warn, threads);
+      const DetectionKey key{FileSignature(data_csv) + " " + FileSignature((dir / "data").string()),
+                             d.target->Describe(), detector->Describe(), WindowText(request.window)};
+      DetectionStats stats;
+      cam.frames = DetectCameraImages(request, kc.name, key, ImageFileProducer(list, (dir / "data").string(), data_csv),
+                                      list.size(), *detector, *d.target, kc.width, kc.height, data_csv, &stats);
+      cam.detection = stats;
     } else {
-      cam.frames = ReadAslCameraFrames((dir / "data.csv").string(), (dir / "corners.csv").string(), *d.target);
+      cam.frames = ReadAslCameraFrames(data_csv, (dir / "corners.csv").string(), *d.target);
+      KeepWindow(request.window, t0, &cam.frames);
     }
     d.cameras.push_back(std::move(cam));
   }

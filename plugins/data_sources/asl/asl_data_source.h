@@ -5,6 +5,7 @@
 // run on the images mav0/camN/data/<filename> listed in data.csv.
 #include "core/data/data_source.h"
 #include "core/pipeline/registry.h"
+#include "plugins/data_sources/image_stream.h"
 
 namespace vical {
 
@@ -20,12 +21,16 @@ class AslDataSource final : public DataSource {
 
 // The readers, exposed for tests.
 std::vector<ImuSample> ReadAslImuCsv(const std::string& path);
-// Frames listed in data.csv, with the detections of `detector` in their images (in `image_dir`), on
-// `threads` threads. Missing, undecodable or wrongly sized images leave their frame without
-// corners and are named through `warn`.
-std::vector<CameraFrame> DetectAslImages(const std::string& data_csv, const std::string& image_dir,
-                                         const TargetDetector& detector, int width, int height,
-                                         const WarningCallback& warn, int threads);
+// The images listed in data.csv (timestamp [ns], file name), time-ordered.
+struct AslImage {
+  int64_t t_ns = 0;
+  std::string file;
+};
+std::vector<AslImage> ReadAslImageList(const std::string& data_csv);
+// Hands over the listed images in order as files in `image_dir` (`list` must outlive it); a missing
+// file is handed over with its problem ("listed in <listed_in> but missing").
+ImageProducer ImageFileProducer(const std::vector<AslImage>& list, const std::string& image_dir,
+                                const std::string& listed_in);
 // Frames listed in data.csv (may be empty if `data_csv` does not exist) merged with corners.csv.
 std::vector<CameraFrame> ReadAslCameraFrames(const std::string& data_csv, const std::string& corners_csv,
                                              const Target& target);

@@ -1,0 +1,294 @@
+#include "plugins/data_sources/rosbag/rosbag_data_source.h"
+
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/Imu.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "core/util/error.h"
+#include "plugins/data_sources/asl/asl_data_source.h"
+#include "plugins/data_sources/detection_cache.h"
+#include "plugins/data_sources/image_stream.h"
+#include "plugins/data_sources/kalibr_rig.h"
+
+namespace vical {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr const char* kImuType = "sensor_msgs/Imu";
+constexpr const char* kImageType = "sensor_msgs/Image";
+constexpr const char* kCompressedType = "sensor_msgs/CompressedImage";
+
+int64_t StampNs(const ros::Time& t) { return static_cast<int64_t>(t.toNSec()); }
+
+// The topic of `sensor`: the profile's data.topics, else the YAML file's rostopic key, else the name
+// kalibr_bagcreater (and `vical convert`) gives it (/imu0, /cam0/image_raw[/compressed]) if the bag
+// has it.
+std::string TopicOf(const DataSourceRequest& request, const std::string& sensor, const std::string& yaml_topic,
+                    const std::string& yaml_path, const std::map<std::string, std::string>& types) {
+  const auto it = request.topics.find(sensor);
+  if (it != request.topics.end()) return it->second;
+  if (!yaml_topic.empty()) return yaml_topic;
+  for (const std::string& t : sensor.rfind("imu", 0) == 0
+                                  ? std::vector<std::string>{"/" + sensor}
+                                  : std::vector<std::string>{"/" + sensor + "/image_raw", "/" + sensor + "/image_raw/compressed"})
+    if (types.count(t)) return t;
+  VICAL_THROW("no topic for '" << sensor << "': set data.topics." << sensor << " in the profile or rostopic in "
+                               << yaml_path);
+}
+
+// Topic -> message type, from the bag's connections.
+std::map<std::string, std::string> TopicTypes(const rosbag::Bag& bag) {
+  rosbag::View all(bag);
+  std::map<std::string, std::string> types;
+  for (const rosbag::ConnectionInfo* c : all.getConnections()) types[c->topic] = c->datatype;
+  return types;
+}
+
+void RequireTopic(const std::map<std::string, std::string>& types, const std::string& bag_path,
+                  const std::string& topic, const std::vector<std::string>& allowed) {
+  const auto it = types.find(topic);
+  if (it == types.end()) {
+    std::ostringstream os;
+    for (const auto& [t, type] : types) os << (os.tellp() > 0 ? ", " : "") << t << " (" << type << ")";
+    VICAL_THROW(bag_path << ": no topic '" << topic << "'; the bag has " << (types.empty() ? "no topics" : os.str()));
+  }
+  if (std::find(allowed.begin(), allowed.end(), it->second) == allowed.end()) {
+    std::ostringstream os;
+    for (const auto& a : allowed) os << (os.tellp() > 0 ? " or " : "") << a;
+    VICAL_THROW(bag_path << ": topic '" << topic << "' holds " << it->second << ", expected " << os.str());
+  }
+}
+
+// The next image message of `view` as an EncodedImage; false at the end.
+bool NextImage(rosbag::View* view, rosbag::View::iterator* it, size_t* count, const std::string& topic, EncodedImage* out) {
+  if (*it == view->end()) return false;
+  const rosbag::MessageInstance& m = **it;
+  out->label = topic + ", message " + std::to_string(++*count);
+  if (const auto raw = m.instantiate<sensor_msgs::Image>()) {
+    out->t_ns = StampNs(raw->header.stamp);
+    out->raw_encoding = raw->encoding;
+    out->width = static_cast<int>(raw->width);
+    out->height = static_cast<int>(raw->height);
+    out->step = raw->step;
+    out->big_endian = raw->is_bigendian != 0;
+    out->bytes = std::move(raw->data);
+  } else if (const auto compressed = m.instantiate<sensor_msgs::CompressedImage>()) {
+    out->t_ns = StampNs(compressed->header.stamp);
+    out->bytes = std::move(compressed->data);
+  } else {
+    out->t_ns = StampNs(m.getTime());
+    out->problem = "message of type " + m.getDataType() + " is not an image";
+  }
+  ++*it;
+  return true;
+}
+
+}  // namespace
+
+Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
+  if (!fs::is_regular_file(request.path)) VICAL_THROW(request.path << ": not a bag file");
+  request.window.Check();
+  const fs::path dir = fs::path(request.path).parent_path();
+  const KalibrRig rig = ReadKalibrRig(request, dir.empty() ? fs::path(".") : dir, *registry_);
+  rosbag::Bag bag;
+  try {
+    bag.open(request.path, rosbag::bagmode::Read);
+  } catch (const rosbag::BagException& e) {
+    VICAL_THROW(request.path << ": cannot be read as a ROS1 bag (" << e.what()
+                             << "); a recording cut short can often be repaired with `rosbag reindex`");
+  }
+  const auto types = TopicTypes(bag);
+  ros::Time from = ros::TIME_MIN, to = ros::TIME_MAX;
+  if (!request.window.all()) {
+    rosbag::View all(bag);
+    const ros::Time begin = all.getBeginTime();
+    from = begin + ros::Duration(request.window.from_s);
+    if (request.window.to_s >= 0) to = begin + ros::Duration(request.window.to_s);
+  }
+
+  Dataset d;
+  d.source = request.path;
+  d.imu.noise = rig.imu.noise;
+  d.target = rig.target;
+  const std::string imu_topic = TopicOf(request, d.imu.name, rig.imu.rostopic, rig.imu_path, types);
+  RequireTopic(types, request.path, imu_topic, {kImuType});
+  {
+    rosbag::View view(bag, rosbag::TopicQuery(imu_topic), from, to);
+    for (const rosbag::MessageInstance& m : view) {
+      const auto msg = m.instantiate<sensor_msgs::Imu>();
+      if (!msg) continue;
+      ImuSample s;
+      s.t_ns = StampNs(msg->header.stamp);
+      s.gyro = {msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z};
+      s.accel = {msg->linear_acceleration.x, msg->linear_acceleration.y, msg->linear_acceleration.z};
+      d.imu.samples.push_back(s);
+    }
+  }
+  // Bag order is arrival order; measurements are ordered by their stamps, duplicates dropped.
+  std::stable_sort(d.imu.samples.begin(), d.imu.samples.end(),
+                   [](const ImuSample& a, const ImuSample& b) { return a.t_ns < b.t_ns; });
+  const size_t before = d.imu.samples.size();
+  d.imu.samples.erase(std::unique(d.imu.samples.begin(), d.imu.samples.end(),
+                                  [](const ImuSample& a, const ImuSample& b) { return a.t_ns == b.t_ns; }),
+                      d.imu.samples.end());
+  if (d.imu.samples.empty()) VICAL_THROW(request.path << ": topic '" << imu_topic << "' has no IMU messages"
+                                                      << (request.window.all() ? "" : " in the time window"));
+  if (before != d.imu.samples.size() && request.warn)
+    request.warn(request.path + ": " + std::to_string(before - d.imu.samples.size()) + " messages on '" + imu_topic +
+                 "' repeat an earlier stamp and were dropped");
+
+  for (const KalibrCamera& kc : rig.cameras) {
+    CameraStream cam = MakeCameraStream(rig, kc, *registry_);
+    const std::string topic = TopicOf(request, kc.name, kc.rostopic, rig.camchain_path, types);
+    RequireTopic(types, request.path, topic, {kImageType, kCompressedType});
+    const auto detector = registry_->CreateTargetDetector(d.target);
+    const DetectionKey key{FileSignature(request.path) + " " + topic, d.target->Describe(), detector->Describe(),
+                           WindowText(request.window)};
+    auto view = std::make_shared<rosbag::View>(bag, rosbag::TopicQuery(topic), from, to);
+    const size_t expected = view->size();
+    auto it = std::make_shared<rosbag::View::iterator>(view->begin());
+    auto count = std::make_shared<size_t>(0);
+    // Runs under the detection pass's source lock: one message at a time is deserialised here; its
+    // pixels move into the EncodedImage and are decoded by a worker.
+    const std::string bag_path = request.path;
+    const ImageProducer next = [view, it, count, topic, bag_path](EncodedImage* out) {
+      try {
+        return NextImage(view.get(), it.get(), count.get(), topic, out);
+      } catch (const rosbag::BagException& e) {
+        VICAL_THROW(bag_path << ": topic " << topic << ", message " << *count << ": the bag cannot be read on (" << e.what()
+                             << "); truncated?");
+      }
+    };
+    DetectionStats stats;
+    cam.frames = DetectCameraImages(request, kc.name, key, next, expected, *detector, *d.target, kc.width, kc.height,
+                                    request.path + " topic " + topic, &stats);
+    std::stable_sort(cam.frames.begin(), cam.frames.end(),
+                     [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns < b.t_ns; });
+    const size_t n = cam.frames.size();
+    cam.frames.erase(std::unique(cam.frames.begin(), cam.frames.end(),
+                                 [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns == b.t_ns; }),
+                     cam.frames.end());
+    if (n != cam.frames.size() && request.warn)
+      request.warn(request.path + ": " + std::to_string(n - cam.frames.size()) + " images on '" + topic +
+                   "' repeat an earlier stamp and were dropped");
+    cam.detection = stats;
+    d.cameras.push_back(std::move(cam));
+  }
+  return d;
+}
+
+void RosbagWriteOptions::Check() const {
+  static const char* known[] = {"mono8", "mono16", "rgb8", "bgr8", "png", "jpeg"};
+  if (std::find(std::begin(known), std::end(known), encoding) == std::end(known))
+    VICAL_THROW("bag image encoding '" << encoding << "' is not known (known: mono8, mono16, rgb8, bgr8, png, jpeg)");
+}
+
+void WriteAslAsRosbag(const std::string& asl_folder, const std::string& bag_path, const RosbagWriteOptions& options,
+                      const ProgressCallback& progress) {
+  options.Check();
+  const fs::path root(asl_folder);
+  const auto imu = ReadAslImuCsv((root / "mav0" / "imu0" / "data.csv").string());
+  const auto cameras = ReadKalibrCamchain((root / "camchain.yaml").string());
+  struct Item {
+    int64_t t_ns;
+    int camera;  // -1: IMU sample
+    size_t index;
+  };
+  std::vector<Item> items;
+  for (size_t i = 0; i < imu.size(); ++i) items.push_back({imu[i].t_ns, -1, i});
+  std::vector<std::vector<AslImage>> lists;
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    lists.push_back(ReadAslImageList((root / "mav0" / cameras[c].name / "data.csv").string()));
+    for (size_t i = 0; i < lists.back().size(); ++i) items.push_back({lists.back()[i].t_ns, static_cast<int>(c), i});
+  }
+  std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t_ns < b.t_ns; });
+  rosbag::Bag bag;
+  try {
+    bag.open(bag_path, rosbag::bagmode::Write);
+  } catch (const rosbag::BagException& e) {
+    VICAL_THROW(bag_path << ": cannot write a bag (" << e.what() << ")");
+  }
+  const bool compressed = options.encoding == "png" || options.encoding == "jpeg";
+  for (size_t k = 0; k < items.size(); ++k) {
+    const Item& item = items[k];
+    ros::Time stamp;
+    stamp.fromNSec(static_cast<uint64_t>(item.t_ns));
+    if (item.camera < 0) {
+      const ImuSample& s = imu[item.index];
+      sensor_msgs::Imu m;
+      m.header.stamp = stamp;
+      m.header.frame_id = "imu0";
+      m.angular_velocity.x = s.gyro.x(), m.angular_velocity.y = s.gyro.y(), m.angular_velocity.z = s.gyro.z();
+      m.linear_acceleration.x = s.accel.x(), m.linear_acceleration.y = s.accel.y(), m.linear_acceleration.z = s.accel.z();
+      bag.write("/imu0", stamp, m);
+      continue;
+    }
+    const std::string& name = cameras[item.camera].name;
+    const std::string file = (root / "mav0" / name / "data" / lists[item.camera][item.index].file).string();
+    const cv::Mat grey = cv::imread(file, cv::IMREAD_UNCHANGED);
+    if (grey.empty()) VICAL_THROW(file << ": cannot be decoded");
+    if (compressed) {
+      sensor_msgs::CompressedImage m;
+      m.header.stamp = stamp;
+      m.header.frame_id = name;
+      m.format = options.encoding;
+      cv::imencode(options.encoding == "png" ? ".png" : ".jpg", grey, m.data);
+      bag.write("/" + name + "/image_raw/compressed", stamp, m);
+      continue;
+    }
+    cv::Mat pixels = grey;
+    if (grey.channels() != 1 && options.encoding.rfind("mono", 0) == 0) cv::cvtColor(grey, pixels, cv::COLOR_BGR2GRAY);
+    if (options.encoding == "mono16" && pixels.depth() == CV_8U) pixels.convertTo(pixels, CV_16U, 257.0);
+    if (options.encoding == "mono8" && pixels.depth() == CV_16U) pixels.convertTo(pixels, CV_8U, 1.0 / 257.0);
+    if (options.encoding == "rgb8" || options.encoding == "bgr8") {
+      if (pixels.channels() == 1) cv::cvtColor(pixels, pixels, cv::COLOR_GRAY2BGR);
+      if (options.encoding == "rgb8") cv::cvtColor(pixels, pixels, cv::COLOR_BGR2RGB);
+    }
+    sensor_msgs::Image m;
+    m.header.stamp = stamp;
+    m.header.frame_id = name;
+    m.width = static_cast<uint32_t>(pixels.cols);
+    m.height = static_cast<uint32_t>(pixels.rows);
+    m.encoding = options.encoding;
+    m.is_bigendian = 0;
+    m.step = static_cast<uint32_t>(pixels.cols * pixels.elemSize());
+    m.data.resize(static_cast<size_t>(m.step) * m.height);
+    for (int r = 0; r < pixels.rows; ++r) std::memcpy(&m.data[r * m.step], pixels.ptr(r), m.step);
+    bag.write("/" + name + "/image_raw", stamp, m);
+    if (progress && k % 200 == 0) progress({"write bag", double(k) / items.size(), bag_path});
+  }
+  bag.close();
+  if (progress) progress({"write bag", 1.0, bag_path});
+}
+
+void AppendRawImages(const std::string& bag_path, const std::string& topic, const std::vector<RawImageMessage>& images) {
+  rosbag::Bag bag;
+  try {
+    bag.open(bag_path, fs::exists(bag_path) ? rosbag::bagmode::Append : rosbag::bagmode::Write);
+  } catch (const rosbag::BagException& e) {
+    VICAL_THROW(bag_path << ": cannot write a bag (" << e.what() << ")");
+  }
+  for (const RawImageMessage& im : images) {
+    sensor_msgs::Image m;
+    m.header.stamp.fromNSec(static_cast<uint64_t>(im.t_ns));
+    m.encoding = im.encoding;
+    m.width = static_cast<uint32_t>(im.width);
+    m.height = static_cast<uint32_t>(im.height);
+    m.step = static_cast<uint32_t>(im.step);
+    m.data = im.data;
+    bag.write(topic, m.header.stamp, m);
+  }
+  bag.close();
+}
+
+}  // namespace vical

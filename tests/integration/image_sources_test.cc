@@ -1,0 +1,376 @@
+// Image data sources end to end on a rendered simulated recording: the detection cache, the ROS1 bag
+// round trip (every image encoding), Kalibr's bagcreater folder, time windows, target YAMLs that do
+// not match the board, bad bags, and the coverage report.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "core/diagnostics/coverage.h"
+#include "core/io/asl_writer.h"
+#include "core/io/kalibr_yaml.h"
+#include "core/pipeline/controller.h"
+#include "core/simulation/simulator.h"
+#include "core/util/error.h"
+#include "core/util/time.h"
+#include "plugins/register_builtins.h"
+#include "tests/support/temp_dir.h"
+#ifdef VICAL_HAVE_ROSBAG
+#include "plugins/data_sources/rosbag/rosbag_data_source.h"
+#endif
+#include "plugins/data_sources/asl/asl_data_source.h"
+
+namespace vical {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const std::string kProfiles = std::string(VICAL_SOURCE_DIR) + "/profiles/";
+
+// One rendered recording (8 s of the 2013 paper's scenario, 161 images) shared by the tests.
+class ImageSourcesTest : public ::testing::Test {
+ protected:
+  // Rendered once per process (both suites use it); removed at exit.
+  static void SetUpTestSuite() {
+    if (dir_) return;
+    RegisterBuiltinPlugins(&registry_);
+    scenario_ = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+    scenario_.duration_s = 8;
+    scenario_.render_images = true;
+    static testing::TempDir dir;
+    dir_ = &dir;
+    const Dataset d = Simulate(scenario_, registry_, 0, &truth_);
+    WriteSimulation(scenario_, d, truth_, asl().string());
+  }
+  static fs::path asl() { return dir_->path() / "asl"; }
+  static fs::path scratch(const std::string& name) { return dir_->path() / name; }
+
+  struct Loaded {
+    Dataset dataset;
+    std::vector<std::string> warnings;
+    std::string all() const {
+      std::string s;
+      for (const auto& w : warnings) s += w + "\n";
+      return s;
+    }
+  };
+  static Loaded Load(const Profile& p, const std::string& output_dir = "") {
+    Loaded l;
+    LoadOptions o;
+    o.output_dir = output_dir;
+    l.dataset = LoadDataset(p, registry_, {nullptr, [&](const std::string& w) { l.warnings.push_back(w); }}, o);
+    return l;
+  }
+  static Profile ProfileFor(const fs::path& data, const std::string& source = "asl") {
+    Profile p;
+    p.data.path = data.string();
+    p.data.source = source;
+    return p;
+  }
+  static void ExpectSameFrames(const std::vector<CameraFrame>& a, const std::vector<CameraFrame>& b, double tol_px) {
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].t_ns, b[i].t_ns) << i;
+      ASSERT_EQ(a[i].corners.size(), b[i].corners.size()) << "frame " << i;
+      for (size_t k = 0; k < a[i].corners.size(); ++k) {
+        ASSERT_EQ(a[i].corners[k].point_id, b[i].corners[k].point_id) << "frame " << i;
+        if (tol_px == 0) {
+          ASSERT_EQ(a[i].corners[k].uv, b[i].corners[k].uv) << "frame " << i;
+        } else {
+          ASSERT_LE((a[i].corners[k].uv - b[i].corners[k].uv).norm(), tol_px) << "frame " << i;
+        }
+      }
+    }
+  }
+
+  static PluginRegistry registry_;
+  static Scenario scenario_;
+  static SimulationTruth truth_;
+  static testing::TempDir* dir_;
+};
+PluginRegistry ImageSourcesTest::registry_;  // NOLINT: shared by the suites
+Scenario ImageSourcesTest::scenario_;
+SimulationTruth ImageSourcesTest::truth_;
+testing::TempDir* ImageSourcesTest::dir_ = nullptr;
+
+// A second run reads the detections cached next to the first run's output instead of detecting; a
+// changed target YAML invalidates the cache.
+TEST_F(ImageSourcesTest, DetectionsAreCachedNextToTheOutput) {
+  const fs::path out = scratch("cache-run");
+  const Loaded first = Load(ProfileFor(asl()), out.string());
+  const auto& s1 = first.dataset.cameras.at(0).detection;
+  ASSERT_TRUE(s1.has_value());
+  EXPECT_FALSE(s1->from_cache);
+  EXPECT_EQ(s1->images, static_cast<int>(first.dataset.cameras[0].frames.size()));
+  EXPECT_GT(s1->with_target, s1->images * 9 / 10);
+  EXPECT_TRUE(fs::exists(out / "detections" / "cam0" / "corners.csv"));
+  EXPECT_TRUE(fs::exists(out / "detections" / "cam0" / "detection.yaml"));
+
+  const Loaded second = Load(ProfileFor(asl()), out.string());
+  const auto& s2 = second.dataset.cameras.at(0).detection;
+  ASSERT_TRUE(s2.has_value());
+  EXPECT_TRUE(s2->from_cache);
+  EXPECT_EQ(s2->with_target, s1->with_target);
+  ExpectSameFrames(first.dataset.cameras[0].frames, second.dataset.cameras[0].frames, 0.0);
+
+  // Another target description (after editing target.yaml): the cache is not trusted.
+  const fs::path copy = scratch("cache-edited");
+  fs::copy(asl(), copy, fs::copy_options::recursive);
+  Profile p = ProfileFor(copy);
+  p.data.time_window = {0, 1};
+  p.data.detection_cache = scratch("cache-edited-detections").string();
+  EXPECT_FALSE(Load(p).dataset.cameras.at(0).detection->from_cache);
+  EXPECT_TRUE(Load(p).dataset.cameras.at(0).detection->from_cache);
+  KalibrTarget t = scenario_.target;
+  t.values["tagSize"] = 0.09;
+  WriteKalibrTarget((copy / "target.yaml").string(), t);
+  const Loaded third = Load(p);
+  EXPECT_FALSE(third.dataset.cameras.at(0).detection->from_cache);
+  EXPECT_THAT(third.all(), HasSubstr("the target changed"));
+}
+
+// Kalibr's bagcreater layout (imu0.csv with its header row, cam0/<t_ns>.png) loads to the same
+// measurements as the ASL folder it was made from.
+TEST_F(ImageSourcesTest, KalibrFolderMatchesTheAslFolder) {
+  const fs::path kf = scratch("kalibr-folder");
+  fs::create_directories(kf / "cam0");
+  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(asl() / f, kf / f);
+  for (const auto& e : fs::directory_iterator(asl() / "mav0" / "cam0" / "data"))
+    fs::copy_file(e.path(), kf / "cam0" / e.path().filename());
+  {
+    std::ifstream in(asl() / "mav0" / "imu0" / "data.csv");
+    std::ofstream out(kf / "imu0.csv");
+    out << "timestamp,omega_x,omega_y,omega_z,alpha_x,alpha_y,alpha_z\n";
+    std::string line;
+    while (std::getline(in, line))
+      if (!line.empty() && line[0] != '#') out << line << "\n";
+  }
+  std::ofstream(kf / "cam0" / "notes.txt") << "not an image";
+  const Loaded a = Load(ProfileFor(asl()));
+  const Loaded k = Load(ProfileFor(kf, "kalibr-folder"));
+  EXPECT_THAT(k.all(), HasSubstr("notes.txt"));
+  ASSERT_EQ(a.dataset.imu.samples.size(), k.dataset.imu.samples.size());
+  for (size_t i = 0; i < a.dataset.imu.samples.size(); ++i) {
+    ASSERT_EQ(a.dataset.imu.samples[i].t_ns, k.dataset.imu.samples[i].t_ns);
+    ASSERT_EQ(a.dataset.imu.samples[i].accel, k.dataset.imu.samples[i].accel);
+  }
+  ExpectSameFrames(a.dataset.cameras.at(0).frames, k.dataset.cameras.at(0).frames, 0.0);
+}
+
+// A board with more tags than the YAML says, and a YAML whose grid is wider than the board: both are
+// named. (A wrong tag size cannot be seen in images: it only scales the board.)
+TEST_F(ImageSourcesTest, ATargetYamlThatDoesNotMatchTheBoardIsNamed) {
+  auto run = [&](int rows, int cols) {
+    const fs::path copy = scratch("mismatch-" + std::to_string(rows) + "x" + std::to_string(cols));
+    fs::copy(asl(), copy, fs::copy_options::recursive);
+    KalibrTarget t = scenario_.target;
+    t.values["tagRows"] = rows;
+    t.values["tagCols"] = cols;
+    WriteKalibrTarget((copy / "target.yaml").string(), t);
+    Profile p = ProfileFor(copy);
+    p.data.time_window = {0, 2};
+    return Load(p);
+  };
+  const Loaded smaller = run(5, 5);
+  EXPECT_THAT(smaller.all(), HasSubstr("outside the target YAML's aprilgrid 5x5"));
+  const Loaded wider = run(6, 7);
+  EXPECT_THAT(wider.all(), HasSubstr("do not lie where the target YAML's aprilgrid 6x7"));
+  // And the right YAML gives neither warning.
+  Profile p = ProfileFor(asl());
+  p.data.time_window = {0, 2};
+  const Loaded right = Load(p);
+  EXPECT_TRUE(right.warnings.empty()) << right.all();
+}
+
+// The coverage report's distances and viewing angles are those of the simulated trajectory.
+TEST_F(ImageSourcesTest, CoverageReportsTheTrueDistancesAndAngles) {
+  const Loaded l = Load(ProfileFor(asl()));
+  const CameraStream& cam = l.dataset.cameras.at(0);
+  const CameraCoverage c = AnalyzeCoverage(cam, *l.dataset.target);
+  EXPECT_EQ(c.frames, static_cast<int>(cam.frames.size()));
+  EXPECT_GT(c.frames_with_pose, c.frames_with_target * 9 / 10);
+  // The same figures from the truth, over the frames the detector used.
+  std::vector<double> distance, angle;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (int id = 0; id < l.dataset.target->num_points(); ++id) centre += l.dataset.target->Point(id) / l.dataset.target->num_points();
+  ASSERT_EQ(truth_.T_cam_target.size(), cam.frames.size());
+  for (size_t i = 0; i < cam.frames.size(); ++i) {
+    if (cam.frames[i].corners.empty()) continue;
+    const Pose T_target_cam = truth_.T_cam_target[i].Inverse();
+    distance.push_back((T_target_cam.t - centre).norm());
+    angle.push_back(std::acos(-T_target_cam.R.col(2).z()) * 180 / M_PI);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  // PnP on 0.5 px corners at ~1 m: distance to about a millimetre, angle to a fraction of a degree.
+  EXPECT_NEAR(median(c.distance_m), median(distance), 0.005);
+  EXPECT_NEAR(median(c.view_angle_deg), median(angle), 0.5);
+  EXPECT_GT(c.covered_fraction, 0.0);
+  EXPECT_LE(c.covered_fraction, 1.0);
+  long heat_total = 0;
+  for (int n : c.heat) heat_total += n;
+  EXPECT_EQ(heat_total, c.corners);
+}
+
+#ifdef VICAL_HAVE_ROSBAG
+
+class RosbagTest : public ImageSourcesTest {
+ protected:
+  static fs::path Bag(const std::string& encoding) {
+    const fs::path dir = scratch("bag-" + encoding);
+    const fs::path bag = dir / "recording.bag";
+    if (!fs::exists(bag)) {
+      fs::create_directories(dir);
+      // The YAML files beside the bag, with Kalibr's rostopic keys.
+      auto cams = ReadKalibrCamchain((asl() / "camchain.yaml").string());
+      cams[0].rostopic = encoding == "png" || encoding == "jpeg" ? "/cam0/image_raw/compressed" : "/cam0/image_raw";
+      WriteKalibrCamchain((dir / "camchain.yaml").string(), cams);
+      fs::copy_file(asl() / "imu.yaml", dir / "imu.yaml");
+      std::ofstream(dir / "imu.yaml", std::ios::app) << "\nrostopic: /imu0\n";
+      fs::copy_file(asl() / "target.yaml", dir / "target.yaml");
+      RosbagWriteOptions o;
+      o.encoding = encoding;
+      WriteAslAsRosbag(asl().string(), bag.string(), o);
+    }
+    return bag;
+  }
+};
+
+// The bag written from the ASL folder reads back to the same measurements and calibrates to the same
+// result.
+TEST_F(RosbagTest, RoundTripsTheAslFolderAndItsCalibration) {
+  const Loaded a = Load(ProfileFor(asl()));
+  const Loaded b = Load(ProfileFor(Bag("mono8"), "rosbag"));
+  EXPECT_TRUE(b.warnings.empty()) << b.all();
+  ASSERT_EQ(a.dataset.imu.samples.size(), b.dataset.imu.samples.size());
+  for (size_t i = 0; i < a.dataset.imu.samples.size(); ++i) {
+    ASSERT_EQ(a.dataset.imu.samples[i].t_ns, b.dataset.imu.samples[i].t_ns);
+    ASSERT_EQ(a.dataset.imu.samples[i].gyro, b.dataset.imu.samples[i].gyro);
+    ASSERT_EQ(a.dataset.imu.samples[i].accel, b.dataset.imu.samples[i].accel);
+  }
+  EXPECT_EQ(a.dataset.imu.noise.gyroscope_noise_density, b.dataset.imu.noise.gyroscope_noise_density);
+  ExpectSameFrames(a.dataset.cameras.at(0).frames, b.dataset.cameras.at(0).frames, 0.0);
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  const CalibrationReport ra = CalibrateDataset(a.dataset, profile, registry_, {});
+  const CalibrationReport rb = CalibrateDataset(b.dataset, profile, registry_, {});
+  ASSERT_TRUE(ra.covariance_ok && rb.covariance_ok);
+  EXPECT_EQ(ra.solver.final_cost, rb.solver.final_cost);
+  EXPECT_TRUE(ra.T_cam_imu.Matrix() == rb.T_cam_imu.Matrix());
+  EXPECT_EQ(ra.timeshift_cam_imu_s, rb.timeshift_cam_imu_s);
+}
+
+// Every supported encoding gives the mono8 detections: colour and PNG exactly (the same grey
+// values), mono16 (8-bit values x 257, stretched back by its percentiles) within 0.05 px.
+TEST_F(RosbagTest, EveryImageEncodingGivesTheSameDetections) {
+  auto load = [&](const std::string& encoding) {
+    Profile p = ProfileFor(Bag(encoding), "rosbag");
+    p.data.time_window = {0, 2};
+    return Load(p);
+  };
+  const Loaded mono8 = load("mono8");
+  const auto& ref = mono8.dataset.cameras.at(0).frames;
+  // The window counts from the bag's first message (an IMU sample): the frames of the first 2 s.
+  const int64_t begin = ReadAslImuCsv((asl() / "mav0" / "imu0" / "data.csv").string()).front().t_ns;
+  size_t expected = 0;
+  for (const AslImage& im : ReadAslImageList((asl() / "mav0" / "cam0" / "data.csv").string()))
+    expected += im.t_ns <= begin + 2'000'000'000;
+  EXPECT_EQ(ref.size(), expected);
+  EXPECT_GE(ref.size(), 20u);
+  for (const char* e : {"rgb8", "bgr8", "png"}) {
+    SCOPED_TRACE(e);
+    const Loaded l = load(e);
+    EXPECT_TRUE(l.warnings.empty()) << l.all();
+    ExpectSameFrames(ref, l.dataset.cameras.at(0).frames, 0.0);
+  }
+  const Loaded mono16 = load("mono16");
+  ExpectSameFrames(ref, mono16.dataset.cameras.at(0).frames, 0.05);
+}
+
+TEST_F(RosbagTest, BadBagsAreNamed) {
+  const fs::path bag = Bag("mono8");
+  // A topic the bag does not have: named, with the topics it has.
+  Profile p = ProfileFor(bag, "rosbag");
+  p.data.topics["cam0"] = "/camera/left";
+  try {
+    Load(p);
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("no topic '/camera/left'"));
+    EXPECT_THAT(e.what(), HasSubstr("/cam0/image_raw (sensor_msgs/Image)"));
+  }
+  // The IMU topic given as the image topic: the type is named.
+  p.data.topics["cam0"] = "/imu0";
+  try {
+    Load(p);
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("topic '/imu0' holds sensor_msgs/Imu"));
+  }
+  // Images in an encoding vical does not read: each counted, the first named with the topic, the
+  // other frames used.
+  const fs::path odd = scratch("odd-encoding") / "recording.bag";
+  fs::create_directories(odd.parent_path());
+  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, odd.parent_path() / f);
+  fs::copy_file(bag, odd);
+  const Loaded good = Load(ProfileFor(bag, "rosbag"));
+  std::vector<RawImageMessage> yuv(3);
+  for (size_t k = 0; k < yuv.size(); ++k) {
+    // Between the frames of the 2013 scenario's 20 Hz camera.
+    yuv[k].t_ns = good.dataset.cameras[0].frames[10 + k].t_ns + 25'000'000;
+    yuv[k].encoding = "yuv422";
+    yuv[k].width = 752;
+    yuv[k].height = 480;
+    yuv[k].step = 2 * 752;
+    yuv[k].data.assign(yuv[k].step * 480, 128);
+  }
+  AppendRawImages(odd.string(), "/cam0/image_raw", yuv);
+  const Loaded with_odd = Load(ProfileFor(odd, "rosbag"));
+  EXPECT_THAT(with_odd.all(), HasSubstr("/cam0/image_raw, message 12: encoding 'yuv422' is not supported"));
+  const size_t n = good.dataset.cameras[0].frames.size();
+  EXPECT_THAT(with_odd.all(), HasSubstr("3 of " + std::to_string(n + 3) + " images of " + odd.string() +
+                                        " topic /cam0/image_raw could not be used"));
+  const auto& det = with_odd.dataset.cameras[0].detection;
+  ASSERT_TRUE(det.has_value());
+  EXPECT_EQ(det->skipped, 3);
+  EXPECT_EQ(det->with_target, good.dataset.cameras[0].detection->with_target);
+  // A bag cut short (a recording that was killed): named, whatever part of it fails.
+  const fs::path cut = scratch("cut") / "recording.bag";
+  fs::create_directories(cut.parent_path());
+  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, cut.parent_path() / f);
+  fs::copy_file(bag, cut);
+  fs::resize_file(cut, fs::file_size(bag) / 2);
+  try {
+    Load(ProfileFor(cut, "rosbag"));
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(cut.string()));
+    std::printf("truncated bag: %s\n", e.what());
+  }
+  // Not a bag at all.
+  const fs::path junk = scratch("junk") / "recording.bag";
+  fs::create_directories(junk.parent_path());
+  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, junk.parent_path() / f);
+  std::ofstream(junk) << "this is not a bag";
+  try {
+    Load(ProfileFor(junk, "rosbag"));
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("cannot be read as a ROS1 bag"));
+  }
+}
+
+#else
+TEST(RosbagTest, Skipped) { GTEST_SKIP() << "vical was built without the rosbag source (librosbag-storage-dev missing)"; }
+#endif
+
+}  // namespace
+}  // namespace vical
