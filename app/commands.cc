@@ -22,6 +22,9 @@
 #ifdef VICAL_HAVE_ROSBAG
 #include "plugins/data_sources/rosbag/rosbag_data_source.h"
 #endif
+#ifdef VICAL_HAVE_LCM
+#include "plugins/lcm/register_lcm.h"
+#endif
 
 namespace vical {
 
@@ -62,11 +65,15 @@ namespace {
 // The registry with built-ins and the plugins on VICAL_PLUGIN_PATH and the profile's path.
 void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& extra_path) {
   RegisterBuiltinPlugins(registry);
+#ifdef VICAL_HAVE_LCM
+  RegisterLcmPlugins(registry);
+#endif
   if (const char* env = std::getenv("VICAL_PLUGIN_PATH")) LoadPluginPath(env, registry);
   for (const auto& dir : extra_path) LoadPluginPath(dir, registry);
 }
 
-// The profile (--profile, then --data) and the registry with its plugin path (--plugin-path).
+}  // namespace
+
 Profile SetUpRun(const Args& a, PluginRegistry* registry) {
   Profile profile;
   if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
@@ -77,6 +84,7 @@ Profile SetUpRun(const Args& a, PluginRegistry* registry) {
     // Data given on the command line: the source follows from what it is.
     const std::filesystem::path d(profile.data.path);
     if (d.extension() == ".bag") profile.data.source = "rosbag";
+    else if (d.extension() == ".lcmlog") profile.data.source = "lcm-log";
     else if (std::filesystem::exists(d / "mav0")) profile.data.source = "asl";
     else if (std::filesystem::exists(d / "imu0.csv")) profile.data.source = "kalibr-folder";
   }
@@ -85,6 +93,8 @@ Profile SetUpRun(const Args& a, PluginRegistry* registry) {
   SetUpRegistry(registry, plugin_path);
   return profile;
 }
+
+namespace {
 
 RunCallbacks PrinterCallbacks(ProgressPrinter* printer) {
   RunCallbacks cb;
@@ -153,9 +163,13 @@ int CmdProfile(const std::vector<std::string>& argv) {
 namespace vical {
 
 int CmdSimulate(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--scenario", "--out", "--trial"}, {}, "simulate");
+  const Args a = ParseArgs(argv, {"--scenario", "--out", "--trial", "--duration"}, {}, "simulate");
   if (!a.Has("--scenario") || !a.Has("--out")) VICAL_THROW("simulate needs --scenario FILE and --out DIR");
-  const Scenario sc = LoadScenario(a.Get("--scenario"));
+  Scenario sc = LoadScenario(a.Get("--scenario"));
+  if (a.Has("--duration")) {
+    sc.duration_s = std::stod(a.Get("--duration"));
+    if (!(sc.duration_s > 0)) VICAL_THROW("--duration must be positive, got " << a.Get("--duration"));
+  }
   PluginRegistry registry;
   SetUpRegistry(&registry, {});
   SimulationTruth truth;

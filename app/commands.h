@@ -24,6 +24,16 @@ int CmdDiscover(const std::vector<std::string>& args);
 int CmdPlugins(const std::vector<std::string>& args);
 int CmdDetect(const std::vector<std::string>& args);
 int CmdConvert(const std::vector<std::string>& args);
+// LCM commands (app/lcm_commands.cc, built with VICAL_LCM).
+int CmdIngest(const std::vector<std::string>& args);
+int CmdPublish(const std::vector<std::string>& args);
+int CmdLogInfo(const std::vector<std::string>& args);
+
+struct Profile;
+class PluginRegistry;
+// The profile (--profile, then --data, --source) and the registry with built-ins and the plugin
+// path (--plugin-path); shared by the commands.
+Profile SetUpRun(const Args& a, PluginRegistry* registry);
 int CmdProfile(const std::vector<std::string>& args);
 
 }  // namespace vical

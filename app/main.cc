@@ -24,13 +24,18 @@ void Usage() {
                "usage: vical <command> [options]\n"
                "commands:\n"
                "  calibrate --data DIR|BAG --out DIR [--profile FILE] [--source NAME] [--redetect] [--quiet]\n"
-               "  simulate  --scenario FILE --out DIR [--seed N]\n"
+               "  simulate  --scenario FILE --out DIR [--trial N] [--duration S]\n"
                "  study     --scenario FILE --trials N [--out DIR] [--profile FILE] [--models a,b,c]\n"
                "            [--discover [--expect effect,...] [--scales 1,0.5,...] [--alpha A]]\n"
                "  compare   --data DIR --out DIR [--models basic,intrinsic,size-effect] [--profile FILE]\n"
                "  discover  --data DIR --out DIR [--profile FILE] [--alpha 0.01] [--candidates a,b]\n"
                "  detect    --data DIR|BAG --out DIR [--profile FILE] [--overlays N] [--video]\n"
                "  convert   --data ASL_DIR --to-bag FILE.bag [--encoding mono8|mono16|rgb8|bgr8|png|jpeg]\n"
+#ifdef VICAL_HAVE_LCM
+               "  ingest    --profile FILE --out DIR [--url URL] [--duration S]   live LCM ingest, then calibrate\n"
+               "  publish   --data ASL_DIR (--url URL [--speed X] | --to-log FILE) [--encoding mono8|png]\n"
+               "  log-info  FILE.lcmlog\n"
+#endif
                "  plugins   [--plugin-path DIRS]\n"
                "  profile check FILE\n");
 }
@@ -53,6 +58,11 @@ int main(int argc, char** argv) {
     if (cmd == "plugins") return vical::CmdPlugins(args);
     if (cmd == "detect") return vical::CmdDetect(args);
     if (cmd == "convert") return vical::CmdConvert(args);
+#ifdef VICAL_HAVE_LCM
+    if (cmd == "ingest") return vical::CmdIngest(args);
+    if (cmd == "publish") return vical::CmdPublish(args);
+    if (cmd == "log-info") return vical::CmdLogInfo(args);
+#endif
     if (cmd == "profile") return vical::CmdProfile(args);
     if (cmd == "--help" || cmd == "-h" || cmd == "help") {
       Usage();

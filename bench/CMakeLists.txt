@@ -11,3 +11,9 @@ target_compile_definitions(vical_bench_detection PRIVATE VICAL_SHARED_DATA="${PR
 add_executable(vical_bench_streaming streaming_bench.cc)
 target_link_libraries(vical_bench_streaming PRIVATE vical_plugins vical_simulation benchmark::benchmark opencv_imgcodecs)
 target_include_directories(vical_bench_streaming SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+if(VICAL_HAVE_LCM)
+  add_executable(vical_bench_ingest ingest_bench.cc)
+  target_link_libraries(vical_bench_ingest PRIVATE vical_lcm vical_simulation benchmark::benchmark opencv_imgcodecs)
+  target_include_directories(vical_bench_ingest SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+endif()

@@ -59,6 +59,33 @@ void BM_AprilGridEuroc(benchmark::State& state) {
   Run(state, det, ViewOf(img));
 }
 
+// The same frames with the shrunk passes searching the whole image (AprilGridDetectorOptions::
+// search_board_region = false): the ratio to the runs above is what the board region saves.
+AprilGridDetectorOptions FullSearch() {
+  AprilGridDetectorOptions o;
+  o.search_board_region = false;
+  return o;
+}
+
+void BM_AprilGridRenderedFullSearch(benchmark::State& state) {
+  static const RenderedImage img = Frame(*kGrid);
+  static const AprilGridDetector det(kGrid, FullSearch());
+  Run(state, det, img.view());
+}
+
+void BM_AprilGridEurocFullSearch(benchmark::State& state) {
+  static const cv::Mat img = [] {
+    const std::string path = std::string(VICAL_SHARED_DATA) + "/images/aprilgrid/euroc_0.png";
+    return std::filesystem::exists(path) ? cv::imread(path, cv::IMREAD_GRAYSCALE) : cv::Mat();
+  }();
+  if (img.empty()) {
+    state.SkipWithError("euroc_0.png not found under ../shared/data/images");
+    return;
+  }
+  static const AprilGridDetector det(kGrid, FullSearch());
+  Run(state, det, ViewOf(img));
+}
+
 void BM_CheckerboardRendered(benchmark::State& state) {
   static const RenderedImage img = Frame(*kBoard);
   static const CheckerboardDetector det(kBoard);
@@ -67,6 +94,8 @@ void BM_CheckerboardRendered(benchmark::State& state) {
 
 BENCHMARK(BM_AprilGridRendered)->Unit(benchmark::kMillisecond)->UseRealTime()->Threads(1)->Threads(2);
 BENCHMARK(BM_AprilGridEuroc)->Unit(benchmark::kMillisecond)->UseRealTime()->Threads(1)->Threads(2);
+BENCHMARK(BM_AprilGridRenderedFullSearch)->Unit(benchmark::kMillisecond)->UseRealTime()->Threads(1)->Threads(2);
+BENCHMARK(BM_AprilGridEurocFullSearch)->Unit(benchmark::kMillisecond)->UseRealTime()->Threads(1)->Threads(2);
 BENCHMARK(BM_CheckerboardRendered)->Unit(benchmark::kMillisecond)->UseRealTime()->Threads(1)->Threads(2);
 
 }  // namespace

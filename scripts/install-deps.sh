@@ -7,14 +7,14 @@
 #         ROS1 bag storage and sensor_msgs (Debian's, no ROS installation), GoogleTest/GoogleMock,
 #         Google Benchmark
 #   gui   Qt 5, VTK 9 with its Qt module, Xvfb (for VICAL_GUI=ON and UI tests)
-#   lcm   LCM library, lcm-gen, GLib (needed by lcm.pc)
+#   lcm   LCM library, lcm-gen, GLib (needed by lcm.pc), iproute2 (the multicast test's namespace)
 set -euo pipefail
 
 core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres-dev
       libsuitesparse-dev libopencv-dev libyaml-cpp-dev libapriltag-dev librosbag-storage-dev
       libsensor-msgs-dev libgtest-dev libgmock-dev libbenchmark-dev)
 gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)
-lcm=(liblcm-dev liblcm-bin libglib2.0-dev)
+lcm=(liblcm-dev liblcm-bin libglib2.0-dev iproute2)
 
 groups=("$@")
 [ ${#groups[@]} -eq 0 ] && groups=(core)

@@ -3,7 +3,7 @@
 # Tests that need ../shared/data skip with a message when it is absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh core
+scripts/install-deps.sh core lcm
 scripts/build.sh
 command -v ccache >/dev/null && ccache -s | grep -E "Hits|Misses|hit rate" || true
 cd build

@@ -34,3 +34,16 @@ target_compile_definitions(vical_integration_tests PRIVATE
   VICAL_NOT_A_PLUGIN="$<TARGET_FILE:not_a_plugin>")
 # Plugins resolve vical's symbols from the executable that loads them.
 set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)
+
+if(VICAL_HAVE_LCM)
+  vical_add_test(vical_lcm_tests SOURCES integration/lcm_test.cc LINK vical_lcm ${VICAL_TEST_LINK} LABELS integration)
+endif()
+if(VICAL_HAVE_LCM)
+  # Separate processes: a killed ingest, and real UDP multicast in a private network namespace.
+  foreach(t kill_test udpm_netns_test)
+    add_test(NAME lcm.${t} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lcm/${t}.sh $<TARGET_FILE:vical> ${PROJECT_SOURCE_DIR}
+                                   ${CMAKE_BINARY_DIR}/lcm_${t})
+    # Alone: their pass criteria are wall-clock (a kill after 10 s, real-time multicast).
+    set_tests_properties(lcm.${t} PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+  endforeach()
+endif()

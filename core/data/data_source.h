@@ -28,6 +28,7 @@ struct DataSourceRequest {
   // a cache made from the same images, target and detector is read instead of detecting again.
   std::string detection_cache_dir;
   bool redetect = false;  // ignore an existing cache
+  size_t max_message_bytes = 16u << 20;  // message streams (LCM): larger messages are dropped
   ImageCallback on_image;
   ProgressCallback progress;
   WarningCallback warn;

@@ -10,6 +10,11 @@ namespace vical {
 double ImuNoise::accel_sigma() const { return accelerometer_noise_density * std::sqrt(update_rate); }
 double ImuNoise::gyro_sigma() const { return gyroscope_noise_density * std::sqrt(update_rate); }
 
+double ChannelStats::rate_hz() const {
+  const double span = static_cast<double>(last_t_ns - first_t_ns) * 1e-9;
+  return accepted > 1 && span > 0 ? (accepted - 1) / span : 0.0;
+}
+
 bool TimeWindow::Contains(int64_t t_ns, int64_t t0_ns) const {
   const double t = NsToSeconds(t_ns - t0_ns);
   return t >= from_s && (to_s < 0 || t <= to_s);

@@ -65,11 +65,25 @@ struct CameraStream {
   std::optional<DetectionStats> detection;  // set when the corners were detected in images
 };
 
+// What arrived on one channel of a message stream (LCM), and what of it was dropped and why.
+struct ChannelStats {
+  std::string channel;
+  long received = 0, accepted = 0;
+  long oversized = 0, malformed = 0, duplicates = 0, out_of_order = 0;
+  long lost = 0;            // sequence numbers skipped
+  long gaps = 0;            // time steps above 5x the usual period
+  double largest_gap_s = 0;
+  int64_t first_t_ns = 0, last_t_ns = 0;
+  double rate_hz() const;   // accepted messages per second of their timestamps
+  long dropped() const { return oversized + malformed + duplicates + out_of_order; }
+};
+
 struct Dataset {
   std::string source;  // folder or file it came from (for messages)
   ImuStream imu;
   std::vector<CameraStream> cameras;
   TargetPtr target;
+  std::vector<ChannelStats> channels;  // message streams it came from (empty for files)
 };
 
 // A part of a recording in seconds from its first IMU sample (Kalibr's --bag-from-to).

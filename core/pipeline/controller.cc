@@ -90,6 +90,7 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
                             : !options.output_dir.empty()        ? options.output_dir + "/detections"
                                                                  : std::string();
   req.redetect = options.redetect;
+  req.max_message_bytes = static_cast<size_t>(profile.ingest.max_message_mib * 1024 * 1024);
   req.on_image = options.on_image;
   req.progress = cb.progress;
   req.warn = cb.warn;
@@ -271,6 +272,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     if (warm_start) CopyEstimate(warm_start->problem->graph(), &fit->problem->graph());
   }
   report.detection = cam.detection;
+  report.channels = dataset.channels;
   report.frames_used = fit->problem->frames_used();
   report.frames_skipped = fit->problem->frames_skipped();
   report.imu_samples_used = fit->problem->imu_samples_used();

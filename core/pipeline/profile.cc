@@ -40,6 +40,16 @@ void DataSection::Check() const {
   time_window.Check();
 }
 
+void IngestSection::Check() const {
+  if (url.empty()) VICAL_THROW("ingest.url is empty");
+  if (!(max_message_mib > 0)) VICAL_THROW("ingest.max_message_mib must be positive, got " << max_message_mib);
+  if (duration_s < 0) VICAL_THROW("ingest.duration_s must be >= 0 (0: until stopped), got " << duration_s);
+  if (!(estimate_every_s > 0)) VICAL_THROW("ingest.estimate_every_s must be positive, got " << estimate_every_s);
+  if (min_data_s < 0 || !(sync_every_s > 0)) VICAL_THROW("ingest.min_data_s must be >= 0 and sync_every_s > 0");
+  if (target_sigma_translation_mm < 0 || target_sigma_rotation_deg < 0 || target_sigma_timeshift_ms < 0)
+    VICAL_THROW("ingest.target_sigma_* must be >= 0 (0: no target)");
+}
+
 void Profile::Check() const {
   if (schema_version != kProfileSchemaVersion)
     VICAL_THROW((path.empty() ? "profile" : path) << ": schema_version " << schema_version
@@ -49,6 +59,7 @@ void Profile::Check() const {
   estimation.Check();
   init.Check();
   solver.Check();
+  ingest.Check();
 }
 
 Profile LoadProfile(const std::string& path) {
@@ -57,7 +68,7 @@ Profile LoadProfile(const std::string& path) {
   p.path = path;
   const YAML::Node& root = doc.root;
   if (!root.IsMap()) VICAL_THROW(path << ": a profile must be a YAML map");
-  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "plugins"},
+  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "ingest", "plugins"},
                     "the profile");
   p.schema_version = ReadInt(doc, Require(doc, root, "schema_version", "the profile"), "schema_version");
   if (p.schema_version != kProfileSchemaVersion)
@@ -166,6 +177,25 @@ Profile LoadProfile(const std::string& path) {
     if (n["parameter_tolerance"]) p.solver.parameter_tolerance = ReadDouble(doc, n["parameter_tolerance"], "solver.parameter_tolerance");
     if (n["verbose"]) p.solver.verbose = ReadBool(doc, n["verbose"], "solver.verbose");
   }
+  if (const YAML::Node n = root["ingest"]) {
+    RejectUnknownKeys(doc, n, {"url", "max_message_mib", "duration_s", "estimate_every_s", "min_data_s", "sync_every_s",
+                               "target_sigma_translation_mm", "target_sigma_rotation_deg", "target_sigma_timeshift_ms"},
+                      "'ingest'");
+    IngestSection& g = p.ingest;
+    if (n["url"]) g.url = ReadString(doc, n["url"], "ingest.url");
+    for (const auto& [key, field] : {std::pair<const char*, double*>{"max_message_mib", &g.max_message_mib},
+                                     {"duration_s", &g.duration_s}, {"estimate_every_s", &g.estimate_every_s},
+                                     {"min_data_s", &g.min_data_s}, {"sync_every_s", &g.sync_every_s},
+                                     {"target_sigma_translation_mm", &g.target_sigma_translation_mm},
+                                     {"target_sigma_rotation_deg", &g.target_sigma_rotation_deg},
+                                     {"target_sigma_timeshift_ms", &g.target_sigma_timeshift_ms}})
+      if (n[key]) *field = ReadDouble(doc, n[key], std::string("ingest.") + key);
+    try {
+      g.Check();
+    } catch (const Error& e) {
+      VICAL_THROW(Where(doc, n) << ": " << e.what());
+    }
+  }
   if (const YAML::Node n = root["plugins"]) {
     RejectUnknownKeys(doc, n, {"path"}, "'plugins'");
     if (const YAML::Node pp = n["path"]) {
@@ -238,6 +268,16 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "gradient_tolerance" << YAML::Value << p.solver.gradient_tolerance;
   out << YAML::Key << "parameter_tolerance" << YAML::Value << p.solver.parameter_tolerance;
   out << YAML::Key << "verbose" << YAML::Value << p.solver.verbose;
+  out << YAML::EndMap;
+  const IngestSection& g = p.ingest;
+  out << YAML::Key << "ingest" << YAML::Value << YAML::BeginMap << YAML::Key << "url" << YAML::Value << g.url;
+  for (const auto& [key, value] : {std::pair<const char*, double>{"max_message_mib", g.max_message_mib},
+                                   {"duration_s", g.duration_s}, {"estimate_every_s", g.estimate_every_s},
+                                   {"min_data_s", g.min_data_s}, {"sync_every_s", g.sync_every_s},
+                                   {"target_sigma_translation_mm", g.target_sigma_translation_mm},
+                                   {"target_sigma_rotation_deg", g.target_sigma_rotation_deg},
+                                   {"target_sigma_timeshift_ms", g.target_sigma_timeshift_ms}})
+    out << YAML::Key << key << YAML::Value << value;
   out << YAML::EndMap;
   out << YAML::Key << "plugins" << YAML::Value << YAML::BeginMap << YAML::Key << "path" << YAML::Value
       << YAML::Flow << YAML::BeginSeq;

@@ -36,6 +36,21 @@ struct ModelSection {
   std::string effects_where;   // "file:line" of model.effects, for messages
 };
 
+// Live ingest over LCM (vical ingest). Plain settings: the core links no LCM.
+struct IngestSection {
+  std::string url = "udpm://239.255.76.67:7667?ttl=0";  // ttl=0: the loopback interface only
+  double max_message_mib = 16;   // larger messages are counted and dropped, never decoded
+  double duration_s = 0;         // stop after this long (0: on Ctrl-C or the sigma targets)
+  double estimate_every_s = 5;   // live estimate of the sigmas, on the data so far
+  double min_data_s = 10;        // before the first live estimate
+  double sync_every_s = 0.5;     // fsync of the log; every message is flushed as it is written
+  // Stop when every sigma is below its target (0: no target for that quantity; all 0: never).
+  double target_sigma_translation_mm = 0;
+  double target_sigma_rotation_deg = 0;
+  double target_sigma_timeshift_ms = 0;
+  void Check() const;
+};
+
 struct Profile {
   int schema_version = kProfileSchemaVersion;
   std::string path;  // file it was loaded from (empty for defaults)
@@ -44,6 +59,7 @@ struct Profile {
   CalibrationOptions estimation;
   InitializerOptions init;
   SolverOptions solver;
+  IngestSection ingest;
   std::vector<std::string> plugin_path;
   void Check() const;
 };

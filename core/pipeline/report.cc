@@ -110,6 +110,25 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.Key("frames_used").Value(r.frames_used);
   w.Key("frames_skipped").Value(r.frames_skipped);
   w.Key("imu_samples_used").Value(r.imu_samples_used);
+  if (!r.channels.empty()) {
+    w.Key("channels").BeginArray();
+    for (const ChannelStats& c : r.channels) {
+      w.BeginObject();
+      w.Key("channel").Value(c.channel);
+      w.Key("received").Value(static_cast<long long>(c.received));
+      w.Key("accepted").Value(static_cast<long long>(c.accepted));
+      w.Key("oversized").Value(static_cast<long long>(c.oversized));
+      w.Key("malformed").Value(static_cast<long long>(c.malformed));
+      w.Key("duplicates").Value(static_cast<long long>(c.duplicates));
+      w.Key("out_of_order").Value(static_cast<long long>(c.out_of_order));
+      w.Key("lost").Value(static_cast<long long>(c.lost));
+      w.Key("gaps").Value(static_cast<long long>(c.gaps));
+      w.Key("largest_gap_s").Value(c.largest_gap_s);
+      w.Key("rate_hz").Value(c.rate_hz());
+      w.EndObject();
+    }
+    w.EndArray();
+  }
   if (r.detection) {
     const DetectionStats& d = *r.detection;
     w.Key("detection").BeginObject();

@@ -51,6 +51,7 @@ struct CalibrationReport {
   InitialEstimate init;
   int frames_total = 0, frames_used = 0, frames_skipped = 0, imu_samples_used = 0;
   std::optional<DetectionStats> detection;  // when the corners were detected in images
+  std::vector<ChannelStats> channels;       // when the data came from a message stream
   std::vector<std::string> warnings;
   std::vector<KalibrCamera> camchain;  // input camchain with the result added
   ImuIntrinsics intrinsics;            // estimated, or the ideal values of effects not estimated

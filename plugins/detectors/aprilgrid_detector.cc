@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 extern "C" {
@@ -106,13 +107,54 @@ bool AprilGridDetector::LayoutMatchesGrid(const std::map<int, std::vector<Eigen:
   return true;
 }
 
+cv::Rect AprilGridDetector::BoardRegion(const std::map<int, Found>& tags, const cv::Size& size) const {
+  const cv::Rect all(0, 0, size.width, size.height);
+  if (tags.size() < 2) return all;
+  // The homography of the tags found so far maps the board's outline, grown by one tag on each
+  // side, into the image; its bounding box, with the found corners and a tag's margin, is searched.
+  std::vector<cv::Point2f> plane, image;
+  double edge = 0;
+  for (const auto& [id, f] : tags) {
+    const auto ids = target_->TagCorners(id);
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d p = target_->Point(ids[k]);
+      plane.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+      image.emplace_back(static_cast<float>(f.corners[k].x()), static_cast<float>(f.corners[k].y()));
+      edge += (f.corners[k] - f.corners[(k + 1) % 4]).norm();
+    }
+  }
+  edge /= static_cast<double>(image.size());
+  const cv::Mat H = cv::findHomography(plane, image, 0);
+  if (H.empty()) return all;
+  Eigen::Vector2d lo = target_->Point(0).head<2>(), hi = lo;
+  for (int id = 1; id < target_->num_points(); ++id) {
+    lo = lo.cwiseMin(target_->Point(id).head<2>());
+    hi = hi.cwiseMax(target_->Point(id).head<2>());
+  }
+  const double tag = (hi.x() - lo.x()) / target_->tag_cols();  // one tag pitch
+  lo.array() -= tag;
+  hi.array() += tag;
+  const std::vector<cv::Point2f> outline = {{float(lo.x()), float(lo.y())}, {float(hi.x()), float(lo.y())},
+                                            {float(hi.x()), float(hi.y())}, {float(lo.x()), float(hi.y())}};
+  std::vector<cv::Point2f> projected;
+  cv::perspectiveTransform(outline, projected, H);
+  for (const auto& p : projected)
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) return all;
+  projected.insert(projected.end(), image.begin(), image.end());
+  const cv::Rect box = cv::boundingRect(projected);
+  const int margin = static_cast<int>(std::ceil(2 * edge));
+  const cv::Rect grown(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin);
+  return grown & all;
+}
+
 int AprilGridDetector::min_tags() const { return std::max(target_->tag_rows(), target_->tag_cols()) + 1; }
 
 std::string AprilGridDetector::Describe() const {
   // Raise the version when the detection changes what it returns for the same image.
   return "aprilgrid detector 2 (libapriltag tag36h11, 3 passes, quad_decimate " + std::to_string(options_.quad_decimate) +
          ", max_hamming " + std::to_string(options_.max_hamming) + ", subpixel " +
-         std::to_string(options_.refine_subpixel) + ", layout check)";
+         std::to_string(options_.refine_subpixel) + ", board region " + std::to_string(options_.search_board_region) +
+         ", layout check)";
 }
 
 TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
@@ -135,11 +177,6 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
     float decimate;
   };
   const Pass passes[] = {{&grey, static_cast<float>(options_.quad_decimate)}, {&shrunk, 1.0f}, {&shrunk, 2.0f}};
-  struct Found {
-    int hamming = 99;
-    bool from_shrunk = false;
-    std::vector<Eigen::Vector2d> corners;
-  };
   std::map<int, Found> tags;  // id -> best detection, corners in Kalibr's order
   std::map<int, int> seen;    // id -> detections in the pass that saw it most often
   int bad_id = 0, bad_code = 0;
@@ -148,7 +185,11 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
     // The half-resolution shrunk pass only while tags are missing.
     if (shrunk_pass && pass.decimate > 1.0f && static_cast<int>(tags.size()) == n_tags) break;
     st.detector->quad_decimate = pass.decimate;
-    image_u8_t im{pass.image->cols, pass.image->rows, static_cast<int32_t>(pass.image->step[0]), pass.image->data};
+    // The shrunk passes search only where the board can be: around the tags found so far.
+    const cv::Rect roi = shrunk_pass && options_.search_board_region ? BoardRegion(tags, grey.size())
+                                                                      : cv::Rect(0, 0, grey.cols, grey.rows);
+    const cv::Mat searched = (*pass.image)(roi);
+    image_u8_t im{searched.cols, searched.rows, static_cast<int32_t>(searched.step[0]), searched.data};
     zarray_t* found = apriltag_detector_detect(st.detector, &im);
     std::map<int, int> seen_here;
     int bad_id_here = 0, bad_code_here = 0;
@@ -174,7 +215,7 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
         f.from_shrunk = shrunk_pass;
         f.corners.resize(4);
         for (int k = 0; k < 4; ++k)
-          f.corners[k] = Eigen::Vector2d(det->p[k][0], det->p[k][1]);
+          f.corners[k] = Eigen::Vector2d(det->p[k][0] + roi.x, det->p[k][1] + roi.y);
       }
     }
     apriltag_detections_destroy(found);

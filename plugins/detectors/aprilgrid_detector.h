@@ -5,6 +5,7 @@
 // accuracy with OpenCV's cornerSubPix. Tags whose id is not in the grid, and ids seen twice, are
 // rejected; a frame needs at least max(tagRows, tagCols) + 1 tags (Kalibr's rule).
 #include <map>
+#include <opencv2/core.hpp>
 #include <memory>
 #include <vector>
 
@@ -17,6 +18,7 @@ struct AprilGridDetectorOptions {
   double quad_decimate = 2.0;  // libapriltag's decimation of the first pass's quad search
   int max_hamming = 2;         // bit errors corrected in a tag code (tag36h11 codes differ in >= 11)
   bool refine_subpixel = true;
+  bool search_board_region = true;  // shrunk passes search only around the tags already found
 };
 
 class AprilGridDetector final : public TargetDetector {
@@ -28,6 +30,13 @@ class AprilGridDetector final : public TargetDetector {
   int min_tags() const;
 
  private:
+  struct Found {
+    int hamming = 99;
+    bool from_shrunk = false;
+    std::vector<Eigen::Vector2d> corners;
+  };
+  // The part of the image where the board lies, from the tags found so far (all of it for < 2).
+  cv::Rect BoardRegion(const std::map<int, Found>& tags, const cv::Size& size) const;
   // False when neighbouring tags are not where the grid puts them (wrong tagRows/tagCols).
   bool LayoutMatchesGrid(const std::map<int, std::vector<Eigen::Vector2d>>& tags) const;
   std::shared_ptr<const AprilGridTarget> target_;

@@ -136,6 +136,33 @@ TEST_F(ImageSourcesTest, DetectionsAreCachedNextToTheOutput) {
   EXPECT_THAT(third.all(), HasSubstr("the target changed"));
 }
 
+// A rig with two cameras: both are loaded and detected (each with its own cache), and data.camera
+// picks the one calibrated.
+TEST_F(ImageSourcesTest, EveryCameraOfTheRigIsLoaded) {
+  const fs::path two = scratch("two-cameras");
+  fs::copy(asl(), two, fs::copy_options::recursive);
+  auto cams = ReadKalibrCamchain((two / "camchain.yaml").string());
+  cams.push_back(cams[0]);
+  cams[1].name = "cam1";
+  WriteKalibrCamchain((two / "camchain.yaml").string(), cams);
+  fs::create_directories(two / "mav0" / "cam1");
+  fs::copy_file(two / "mav0" / "cam0" / "data.csv", two / "mav0" / "cam1" / "data.csv");
+  fs::create_directory_symlink(two / "mav0" / "cam0" / "data", two / "mav0" / "cam1" / "data");
+  Profile p = ProfileFor(two);
+  p.data.time_window = {0, 1.5};
+  const fs::path out = scratch("two-cameras-out");
+  const Loaded l = Load(p, out.string());
+  ASSERT_EQ(l.dataset.cameras.size(), 2u);
+  EXPECT_EQ(l.dataset.cameras[1].name, "cam1");
+  ExpectSameFrames(l.dataset.cameras[0].frames, l.dataset.cameras[1].frames, 0.0);
+  EXPECT_TRUE(fs::exists(out / "detections" / "cam0" / "detection.yaml"));
+  EXPECT_TRUE(fs::exists(out / "detections" / "cam1" / "detection.yaml"));
+  p.data.camera = "cam1";
+  p.model.time_offset = false;
+  const auto fit = BuildCalibration(l.dataset, p, registry_, {});
+  EXPECT_EQ(fit->camera_index, 1);
+}
+
 // Kalibr's bagcreater layout (imu0.csv with its header row, cam0/<t_ns>.png) loads to the same
 // measurements as the ASL folder it was made from.
 TEST_F(ImageSourcesTest, KalibrFolderMatchesTheAslFolder) {

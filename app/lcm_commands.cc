@@ -1,0 +1,222 @@
+// The LCM commands (built with VICAL_LCM): ingest, publish, log-info.
+#include <lcm/lcm-cpp.hpp>
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "app/commands.h"
+#include "app/progress_printer.h"
+#include "core/io/json_writer.h"
+#include "core/pipeline/controller.h"
+#include "core/util/error.h"
+#include "plugins/lcm/ingest.h"
+#include "plugins/lcm/publish.h"
+
+namespace vical {
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+void OnSigint(int) { g_interrupted = true; }
+
+std::string SigmaText(const LiveEstimate& e) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "t [mm] %.3f %.3f %.3f  rot [deg] %.4f %.4f %.4f  dt [ms] %.4f",
+                e.sigma_translation_m.x() * 1e3, e.sigma_translation_m.y() * 1e3, e.sigma_translation_m.z() * 1e3,
+                e.sigma_rotation_rad.x() * 180 / M_PI, e.sigma_rotation_rad.y() * 180 / M_PI,
+                e.sigma_rotation_rad.z() * 180 / M_PI, e.sigma_timeshift_s * 1e3);
+  return buf;
+}
+
+// The live view: one block, redrawn in place on a terminal, appended every 5 s otherwise.
+class LiveView {
+ public:
+  explicit LiveView(bool quiet) : tty_(isatty(fileno(stdout)) != 0), quiet_(quiet) {}
+  void operator()(const IngestStatus& s) {
+    if (quiet_ || (!tty_ && s.elapsed_s - last_print_ < 5)) return;
+    last_print_ = s.elapsed_s;
+    std::string text;
+    char buf[512];
+    std::snprintf(buf, sizeof buf, "ingest %.0f s: %ld messages logged (%.1f MiB); %ld images detected, %ld with the target%s\n",
+                  s.elapsed_s, s.logged_messages, s.logged_mib, s.images_detected, s.frames_with_target,
+                  s.images_not_detected_live ? (", " + std::to_string(s.images_not_detected_live) + " not detected live").c_str() : "");
+    text += buf;
+    for (const ChannelStats& c : s.channels) {
+      std::snprintf(buf, sizeof buf, "  %-16s %7.1f Hz  %7ld ok  dropped %ld (%ld malformed, %ld oversized, %ld dup, %ld out of order)  lost %ld  gaps %ld\n",
+                    c.channel.c_str(), c.rate_hz(), c.accepted, c.dropped(), c.malformed, c.oversized, c.duplicates,
+                    c.out_of_order, c.lost, c.gaps);
+      text += buf;
+    }
+    if (s.estimate) {
+      const LiveEstimate& e = *s.estimate;
+      if (e.ok) {
+        text += "  sigmas (" + std::to_string(static_cast<int>(e.data_s)) + " s of data): " + SigmaText(e) +
+                (e.targets_met ? "  [targets met]" : "") + "\n";
+        for (const auto& h : e.hints) text += "  hint: " + h + "\n";
+      } else {
+        text += "  sigmas: " + e.message + "\n";
+      }
+    }
+    if (tty_ && lines_ > 0) std::printf("\033[%dA\033[J", lines_);
+    std::fputs(text.c_str(), stdout);
+    std::fflush(stdout);
+    lines_ = static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+  }
+
+ private:
+  bool tty_, quiet_;
+  double last_print_ = -1e9;
+  int lines_ = 0;
+};
+
+void WriteIngestJson(const IngestResult& r, const std::string& path) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("log").Value(r.log_path);
+  w.Key("stop_reason").Value(r.stop_reason);
+  w.Key("elapsed_s").Value(r.status.elapsed_s);
+  w.Key("logged_messages").Value(static_cast<long long>(r.status.logged_messages));
+  w.Key("images_detected_live").Value(static_cast<long long>(r.status.images_detected));
+  w.Key("images_not_detected_live").Value(static_cast<long long>(r.status.images_not_detected_live));
+  w.Key("live_estimates").BeginArray();
+  for (const LiveEstimate& e : r.estimates) {
+    w.BeginObject();
+    w.Key("ok").Value(e.ok);
+    w.Key("data_s").Value(e.data_s);
+    w.Key("frames").Value(e.frames);
+    w.Key("sigma_translation_m").Value(Eigen::VectorXd(e.sigma_translation_m));
+    w.Key("sigma_rotation_rad").Value(Eigen::VectorXd(e.sigma_rotation_rad));
+    w.Key("sigma_timeshift_s").Value(e.sigma_timeshift_s);
+    w.Key("wall_s").Value(e.wall_s);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  std::ofstream(path) << w.str() << "\n";
+}
+
+}  // namespace
+
+int CmdIngest(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--profile", "--out", "--url", "--duration", "--plugin-path"}, {"--quiet"}, "ingest");
+  if (!a.Has("--out") || !a.Has("--profile")) VICAL_THROW("ingest needs --profile P (with the rig's YAML files) and --out DIR");
+  PluginRegistry registry;
+  Profile profile = SetUpRun(a, &registry);
+  if (a.Has("--url")) profile.ingest.url = a.Get("--url");
+  if (a.Has("--duration")) profile.ingest.duration_s = std::stod(a.Get("--duration"));
+  profile.ingest.Check();
+  lcm::LCM lcm(profile.ingest.url);
+  if (!lcm.good()) VICAL_THROW("ingest: cannot open LCM at '" << profile.ingest.url << "'");
+  IngestSession session(profile, registry, a.Get("--out"));
+  g_interrupted = false;
+  std::signal(SIGINT, OnSigint);
+  std::signal(SIGTERM, OnSigint);
+  std::printf("ingest: listening on %s, recording to %s (Ctrl-C to stop)\n", profile.ingest.url.c_str(),
+              session.log_path().c_str());
+  std::fflush(stdout);
+  LiveView view(a.Has("--quiet"));
+  const IngestResult r = session.Run(&lcm, &g_interrupted, [&](const IngestStatus& s) { view(s); });
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  WriteIngestJson(r, (std::filesystem::path(a.Get("--out")) / "ingest.json").string());
+  std::printf("ingest stopped (%s) after %.1f s; %ld messages in %s\n", r.stop_reason.c_str(), r.status.elapsed_s,
+              r.status.logged_messages, r.log_path.c_str());
+
+  // The calibration runs on the recording, exactly as a later `vical calibrate` of the log would.
+  Profile from_log = profile;
+  from_log.data.source = "lcm-log";
+  from_log.data.path = r.log_path;
+  ProgressPrinter printer(a.Has("--quiet"));
+  RunCallbacks cb;
+  cb.progress = [&](const ProgressEvent& e) { printer(e); };
+  cb.warn = [&](const std::string& w) { printer.Warn(w); };
+  LoadOptions load;
+  load.output_dir = a.Get("--out");
+  const Dataset dataset = LoadDataset(from_log, registry, cb, load);
+  const CalibrationReport report = CalibrateDataset(dataset, from_log, registry, cb);
+  WriteCalibrationOutputs(report, a.Get("--out"));
+  std::printf("%s", FormatSummary(report).c_str());
+  if (!r.estimates.empty() && r.estimates.back().ok && report.covariance_ok) {
+    LiveEstimate final_sigmas;
+    final_sigmas.sigma_translation_m = report.sigma_translation_m;
+    final_sigmas.sigma_rotation_rad = report.sigma_rotation_rad;
+    final_sigmas.sigma_timeshift_s = report.sigma_timeshift_s;
+    std::printf("\nlast live sigmas (%.0f s of data): %s\nfinal sigmas:                    %s\n", r.estimates.back().data_s,
+                SigmaText(r.estimates.back()).c_str(), SigmaText(final_sigmas).c_str());
+  }
+  std::printf("\nresults written to %s (recording.lcmlog with the rig's YAML files, ingest.json, results.json, ...)\n",
+              a.Get("--out").c_str());
+  return 0;
+}
+
+int CmdPublish(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {"--data", "--url", "--to-log", "--speed", "--encoding", "--profile", "--plugin-path"},
+                           {"--quiet"}, "publish");
+  if (!a.Has("--data") || a.Has("--url") == a.Has("--to-log"))
+    VICAL_THROW("publish needs --data ASL_FOLDER and one of --url URL or --to-log FILE");
+  PluginRegistry registry;
+  const Profile profile = SetUpRun(a, &registry);
+  PublishOptions o;
+  o.topics = profile.data.topics;
+  o.speed = std::stod(a.Get("--speed", a.Has("--to-log") ? "0" : "1"));
+  o.image_encoding = a.Get("--encoding", o.image_encoding);
+  ProgressPrinter printer(a.Has("--quiet"));
+  PublishStats stats;
+  if (a.Has("--to-log")) {
+    lcm::LogFile log(a.Get("--to-log"), "w");
+    if (!log.good()) VICAL_THROW(a.Get("--to-log") << ": cannot be written");
+    int64_t n = 0;
+    stats = PublishAslFolder(a.Get("--data"), registry, o, [&](const std::string& ch, int64_t t_ns, const void* data, int size) {
+      lcm::LogEvent ev;
+      ev.eventnum = n++;
+      ev.timestamp = t_ns / 1000;  // receive time: the measurement time, in microseconds
+      ev.channel = ch;
+      ev.datalen = size;
+      ev.data = const_cast<void*>(data);
+      log.writeEvent(&ev);
+    }, nullptr, [&](const ProgressEvent& e) { printer(e); });
+  } else {
+    lcm::LCM lcm(a.Get("--url"));
+    if (!lcm.good()) VICAL_THROW("publish: cannot open LCM at '" << a.Get("--url") << "'");
+    g_interrupted = false;
+    std::signal(SIGINT, OnSigint);
+    stats = PublishAslFolder(a.Get("--data"), registry, o, [&](const std::string& ch, int64_t, const void* data, int size) {
+      lcm.publish(ch, data, static_cast<unsigned>(size));
+    }, &g_interrupted, [&](const ProgressEvent& e) { printer(e); });
+    std::signal(SIGINT, SIG_DFL);
+  }
+  std::printf("published %ld IMU samples, %ld images, %ld corner sets (%.1f s of data)\n", stats.imu, stats.images,
+              stats.corners, stats.duration_s);
+  return 0;
+}
+
+int CmdLogInfo(const std::vector<std::string>& argv) {
+  const Args a = ParseArgs(argv, {}, {}, "log-info");
+  if (a.positional.size() != 1) VICAL_THROW("log-info needs one LCM log file");
+  lcm::LogFile log(a.positional[0], "r");
+  if (!log.good()) VICAL_THROW(a.positional[0] << ": cannot be opened as an LCM log");
+  struct Count {
+    long events = 0;
+    double bytes = 0;
+  };
+  std::map<std::string, Count> channels;
+  long events = 0;
+  int64_t first = 0, last = 0;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (events++ == 0) first = ev->timestamp;
+    last = ev->timestamp;
+    ++channels[ev->channel].events;
+    channels[ev->channel].bytes += ev->datalen;
+  }
+  std::printf("%s: %ld events, receive times %lld .. %lld us (%.3f s)\n", a.positional[0].c_str(), events,
+              static_cast<long long>(first), static_cast<long long>(last), (last - first) * 1e-6);
+  for (const auto& [ch, c] : channels)
+    std::printf("  %-20s %8ld events %10.1f KiB\n", ch.c_str(), c.events, c.bytes / 1024);
+  return 0;
+}
+
+}  // namespace vical

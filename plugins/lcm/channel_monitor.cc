@@ -1,0 +1,76 @@
+#include "plugins/lcm/channel_monitor.h"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace vical {
+
+ChannelStats& ChannelMonitor::Stats(const std::string& channel) {
+  ChannelStats& s = stats_[channel];
+  s.channel = channel;
+  return s;
+}
+
+ChannelMonitor::Verdict ChannelMonitor::CheckSize(const std::string& channel, size_t bytes) {
+  ChannelStats& s = Stats(channel);
+  ++s.received;
+  if (bytes > max_bytes_) {
+    ++s.oversized;
+    return Verdict::kOversized;
+  }
+  return Verdict::kAccept;
+}
+
+void ChannelMonitor::Malformed(const std::string& channel) { ++Stats(channel).malformed; }
+
+ChannelMonitor::Verdict ChannelMonitor::Check(const std::string& channel, int64_t t_ns, int64_t seq) {
+  ChannelStats& s = Stats(channel);
+  State& st = state_[channel];
+  if (st.any) {
+    if (seq == st.last_seq || t_ns == st.last_t_ns) {
+      ++s.duplicates;
+      return Verdict::kDuplicate;
+    }
+    if (t_ns < st.last_t_ns) {
+      ++s.out_of_order;
+      return Verdict::kOutOfOrder;
+    }
+    if (seq > st.last_seq + 1) s.lost += seq - st.last_seq - 1;
+    const int64_t step = t_ns - st.last_t_ns;
+    if (st.periods.size() < 50) {
+      st.periods.push_back(step);
+    } else {
+      std::vector<int64_t> p = st.periods;
+      std::nth_element(p.begin(), p.begin() + p.size() / 2, p.end());
+      if (step > 5 * p[p.size() / 2]) {
+        ++s.gaps;
+        s.largest_gap_s = std::max(s.largest_gap_s, step * 1e-9);
+      }
+    }
+  } else {
+    s.first_t_ns = t_ns;
+  }
+  st.any = true;
+  st.last_t_ns = t_ns;
+  st.last_seq = seq;
+  s.last_t_ns = t_ns;
+  ++s.accepted;
+  return Verdict::kAccept;
+}
+
+std::vector<std::string> ChannelMonitor::Problems() const {
+  std::vector<std::string> out;
+  for (const auto& [name, s] : stats_) {
+    if (s.dropped() == 0 && s.lost == 0 && s.gaps == 0) continue;
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "channel '%s': %ld of %ld messages dropped (%ld larger than %zu bytes, %ld malformed, %ld duplicates, "
+                  "%ld out of order); %ld lost in transport (sequence gaps); %ld time gaps (largest %.3f s)",
+                  name.c_str(), s.dropped(), s.received, s.oversized, max_bytes_, s.malformed, s.duplicates,
+                  s.out_of_order, s.lost, s.gaps, s.largest_gap_s);
+    out.push_back(buf);
+  }
+  return out;
+}
+
+}  // namespace vical

@@ -1,0 +1,173 @@
+#include "plugins/lcm/lcm_log_source.h"
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <memory>
+#include <set>
+
+#include "core/util/error.h"
+#include "plugins/data_sources/detection_cache.h"
+#include "plugins/data_sources/image_stream.h"
+#include "plugins/data_sources/kalibr_rig.h"
+#include "plugins/lcm/channel_monitor.h"
+#include "vical_lcm/corners_t.hpp"
+#include "vical_lcm/image_t.hpp"
+#include "vical_lcm/imu_t.hpp"
+
+namespace vical {
+namespace fs = std::filesystem;
+
+std::string ChannelOf(const DataSourceRequest& request, const std::string& sensor) {
+  const auto it = request.topics.find(sensor);
+  return it == request.topics.end() ? sensor : it->second;
+}
+
+namespace {
+
+std::unique_ptr<lcm::LogFile> OpenLog(const std::string& path) {
+  auto log = std::make_unique<lcm::LogFile>(path, "r");
+  if (!log->good()) VICAL_THROW(path << ": cannot be opened as an LCM log");
+  return log;
+}
+
+// An image_t as the detection pass takes it: raw rows or a compressed file.
+void ToEncoded(vical_lcm::image_t&& m, EncodedImage* out) {
+  out->t_ns = m.t_ns;
+  if (m.encoding == "png" || m.encoding == "jpeg") {
+    out->bytes = std::move(m.data);
+  } else {
+    out->raw_encoding = m.encoding;
+    out->width = m.width;
+    out->height = m.height;
+    out->step = static_cast<size_t>(std::max(0, m.row_stride));
+    out->bytes = std::move(m.data);
+  }
+}
+
+}  // namespace
+
+Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
+  if (!fs::is_regular_file(request.path)) VICAL_THROW(request.path << ": not an LCM log file");
+  request.window.Check();
+  const fs::path dir = fs::path(request.path).parent_path();
+  const KalibrRig rig = ReadKalibrRig(request, dir.empty() ? fs::path(".") : dir, *registry_);
+  Dataset d;
+  d.source = request.path;
+  d.imu.noise = rig.imu.noise;
+  d.target = rig.target;
+  const std::string imu_channel = ChannelOf(request, d.imu.name);
+  std::map<std::string, size_t> camera_of_channel;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) camera_of_channel[ChannelOf(request, rig.cameras[c].name)] = c;
+
+  // Pass 1: the IMU, corners sent by the publisher, and every channel's accounting. Image pixels
+  // are only sized here; they are decoded in the detection pass below.
+  ChannelMonitor monitor(request.max_message_bytes);
+  std::vector<std::vector<CameraFrame>> published_corners(rig.cameras.size());
+  std::vector<long> images_on(rig.cameras.size(), 0);
+  std::set<std::string> other_channels;
+  {
+    auto log = OpenLog(request.path);
+    while (const lcm::LogEvent* ev = log->readNextEvent()) {
+      const std::string& ch = ev->channel;
+      const auto cam = camera_of_channel.find(ch);
+      if (ch != imu_channel && cam == camera_of_channel.end()) {
+        other_channels.insert(ch);
+        continue;
+      }
+      if (monitor.CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
+      if (ch == imu_channel) {
+        vical_lcm::imu_t m;
+        if (m.decode(ev->data, 0, ev->datalen) < 0) {
+          monitor.Malformed(ch);
+          continue;
+        }
+        if (monitor.Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
+        ImuSample s;
+        s.t_ns = m.t_ns;
+        s.gyro = {m.angular_velocity[0], m.angular_velocity[1], m.angular_velocity[2]};
+        s.accel = {m.specific_force[0], m.specific_force[1], m.specific_force[2]};
+        d.imu.samples.push_back(s);
+        continue;
+      }
+      vical_lcm::corners_t corners;
+      vical_lcm::image_t image;
+      if (corners.decode(ev->data, 0, ev->datalen) >= 0) {
+        if (monitor.Check(ch, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) continue;
+        CameraFrame f;
+        f.t_ns = corners.t_ns;
+        for (int k = 0; k < corners.count; ++k)
+          f.corners.push_back({corners.point_id[k], Eigen::Vector2d(corners.u[k], corners.v[k])});
+        published_corners[cam->second].push_back(std::move(f));
+      } else if (image.decode(ev->data, 0, ev->datalen) >= 0) {
+        // Accounted now, in the same order the detection pass will see the messages.
+        if (monitor.Check(ch, image.t_ns, image.seq) == ChannelMonitor::Verdict::kAccept) ++images_on[cam->second];
+      } else {
+        monitor.Malformed(ch);
+      }
+    }
+  }
+  if (d.imu.samples.empty())
+    VICAL_THROW(request.path << ": no IMU messages (vical_lcm.imu_t) on channel '" << imu_channel << "'"
+                             << (other_channels.empty() ? "" : "; the log has channels " + [&] {
+                                  std::string s;
+                                  for (const auto& c : other_channels) s += (s.empty() ? "" : ", ") + c;
+                                  return s;
+                                }()));
+  const int64_t t0 = d.imu.samples.front().t_ns;
+  KeepWindow(request.window, &d.imu.samples);
+
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const KalibrCamera& kc = rig.cameras[c];
+    CameraStream cam = MakeCameraStream(rig, kc, *registry_);
+    const std::string ch = ChannelOf(request, kc.name);
+    if (!published_corners[c].empty()) {
+      cam.frames = std::move(published_corners[c]);
+      KeepWindow(request.window, t0, &cam.frames);
+    } else if (images_on[c] > 0) {
+      // Pass 2 per camera: the accepted images, decoded and detected as they are read. A fresh
+      // monitor applies the same rules, so exactly the messages accepted above are detected.
+      auto log = std::shared_ptr<lcm::LogFile>(OpenLog(request.path));
+      auto replay = std::make_shared<ChannelMonitor>(request.max_message_bytes);
+      auto count = std::make_shared<long>(0);
+      const TimeWindow window = request.window;
+      const ImageProducer next = [log, replay, count, ch, t0, window](EncodedImage* out) {
+        while (const lcm::LogEvent* ev = log->readNextEvent()) {
+          if (ev->channel != ch) continue;
+          if (replay->CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
+          vical_lcm::image_t m;
+          if (m.decode(ev->data, 0, ev->datalen) < 0) continue;
+          if (replay->Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
+          if (!window.Contains(m.t_ns, t0)) continue;
+          out->label = ch + ", image " + std::to_string(++*count);
+          ToEncoded(std::move(m), out);
+          return true;
+        }
+        return false;
+      };
+      const auto detector = registry_->CreateTargetDetector(d.target);
+      const DetectionKey key{FileSignature(request.path) + " " + ch, d.target->Describe(), detector->Describe(),
+                             WindowText(request.window)};
+      DetectionStats stats;
+      cam.frames = DetectCameraImages(request, kc.name, key, next, static_cast<size_t>(images_on[c]), *detector,
+                                      *d.target, kc.width, kc.height, request.path + " channel " + ch, &stats);
+      cam.detection = stats;
+    } else if (request.warn) {
+      request.warn(request.path + ": no images or corners on channel '" + ch + "' for camera '" + kc.name + "'");
+    }
+    d.cameras.push_back(std::move(cam));
+  }
+  for (const auto& [name, s] : monitor.stats()) d.channels.push_back(s);
+  if (request.warn) {
+    for (const auto& p : monitor.Problems()) request.warn(request.path + ": " + p);
+    if (!other_channels.empty()) {
+      std::string s;
+      for (const auto& c : other_channels) s += (s.empty() ? "" : ", ") + c;
+      request.warn(request.path + ": channels not used (not named in data.topics): " + s);
+    }
+  }
+  return d;
+}
+
+}  // namespace vical

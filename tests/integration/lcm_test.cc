@@ -1,0 +1,256 @@
+// Live ingest over LCM, in one process (memq://): a simulated recording published as vical_lcm
+// messages is recorded completely and calibrates like the folder it came from; malformed,
+// oversized, duplicated and out-of-order messages are counted and change nothing; the live sigmas
+// agree with the final ones. (tests/lcm/*.sh run the separate-process cases: a killed ingest, and
+// real UDP multicast in a private network namespace.)
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "core/pipeline/controller.h"
+#include "core/simulation/simulator.h"
+#include "core/util/error.h"
+#include "plugins/lcm/ingest.h"
+#include "plugins/lcm/publish.h"
+#include "plugins/lcm/register_lcm.h"
+#include "plugins/register_builtins.h"
+#include "tests/support/temp_dir.h"
+#include "vical_lcm/imu_t.hpp"
+
+namespace vical {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const std::string kProfiles = std::string(VICAL_SOURCE_DIR) + "/profiles/";
+
+class LcmTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    RegisterBuiltinPlugins(&registry_);
+    RegisterLcmPlugins(&registry_);
+  }
+  // A simulated recording of the 2013 paper's scenario: `seconds` long, rendered or with corners.
+  fs::path Simulated(double seconds, bool images) {
+    Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+    sc.duration_s = seconds;
+    sc.render_images = images;
+    SimulationTruth truth;
+    const Dataset d = Simulate(sc, registry_, 0, &truth);
+    const fs::path dir = dir_.path() / (images ? "sim-images" : "sim-corners");
+    WriteSimulation(sc, d, truth, dir.string());
+    return dir;
+  }
+  // The profile for ingesting that recording (its YAML files, the simulation's pixel noise).
+  Profile IngestProfile(const fs::path& sim) {
+    Profile p = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+    p.data.camchain = (sim / "camchain.yaml").string();
+    p.data.imu = (sim / "imu.yaml").string();
+    p.data.target = (sim / "target.yaml").string();
+    p.ingest.url = "memq://";
+    p.ingest.estimate_every_s = 1000;  // the tests ask for estimates themselves
+    p.ingest.min_data_s = 1;
+    return p;
+  }
+  Dataset Load(Profile p, const std::string& source, const std::string& path, std::vector<std::string>* warnings = nullptr) {
+    p.data.source = source;
+    p.data.path = path;
+    return LoadDataset(p, registry_, {nullptr, [&](const std::string& w) { if (warnings) warnings->push_back(w); }});
+  }
+  // Runs an ingest session on `lcm` while `publish` sends; stops once the number of messages
+  // `publish` returns has been logged.
+  IngestResult Ingest(IngestSession* session, lcm::LCM* lcm, const std::function<long()>& publish) {
+    std::atomic<bool> stop{false};
+    std::thread publisher([&] {
+      const long expected = publish();
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+      while (session->Status().logged_messages < expected && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      stop = true;
+    });
+    IngestResult r = session->Run(lcm, &stop, {});
+    publisher.join();
+    return r;
+  }
+  static long CountEvents(const std::string& log_path) {
+    lcm::LogFile log(log_path, "r");
+    long n = 0;
+    while (log.readNextEvent()) ++n;
+    return n;
+  }
+  PluginRegistry registry_;
+  testing::TempDir dir_;
+};
+
+// Every message of the stream is in the log, and calibrating from the log gives the result of
+// calibrating from the folder (the same measurements, so the same numbers).
+TEST_F(LcmTest, StreamIsRecordedCompletelyAndCalibratesLikeTheFolder) {
+  const fs::path sim = Simulated(8, /*images=*/true);
+  const Profile profile = IngestProfile(sim);
+  lcm::LCM lcm("memq://");
+  ASSERT_TRUE(lcm.good());
+  IngestSession session(profile, registry_, (dir_.path() / "ingest").string());
+  PublishStats sent;
+  const IngestResult r = Ingest(&session, &lcm, [&] {
+    PublishOptions o;
+    o.speed = 4;  // faster than real time
+    sent = PublishAslFolder(sim.string(), registry_, o, [&](const std::string& ch, int64_t, const void* data, int size) {
+      lcm.publish(ch, data, static_cast<unsigned>(size));
+    });
+    return sent.imu + sent.images;
+  });
+  EXPECT_EQ(r.status.logged_messages, sent.imu + sent.images);
+  const long published = sent.imu + sent.images;
+  EXPECT_EQ(CountEvents(session.log_path()), published);
+  const Dataset folder = Load(profile, "asl", sim.string());
+  const Dataset log = Load(profile, "lcm-log", session.log_path());
+  ASSERT_EQ(folder.imu.samples.size(), log.imu.samples.size());
+  for (size_t i = 0; i < folder.imu.samples.size(); ++i) {
+    ASSERT_EQ(folder.imu.samples[i].t_ns, log.imu.samples[i].t_ns);
+    ASSERT_EQ(folder.imu.samples[i].accel, log.imu.samples[i].accel);
+  }
+  const auto& fa = folder.cameras.at(0).frames;
+  const auto& fb = log.cameras.at(0).frames;
+  ASSERT_EQ(fa.size(), fb.size());
+  for (size_t i = 0; i < fa.size(); ++i) {
+    ASSERT_EQ(fa[i].corners.size(), fb[i].corners.size()) << i;
+    for (size_t k = 0; k < fa[i].corners.size(); ++k) ASSERT_EQ(fa[i].corners[k].uv, fb[i].corners[k].uv);
+  }
+  const CalibrationReport a = CalibrateDataset(folder, profile, registry_, {});
+  const CalibrationReport b = CalibrateDataset(log, profile, registry_, {});
+  EXPECT_TRUE(a.T_cam_imu.Matrix() == b.T_cam_imu.Matrix());
+  EXPECT_EQ(a.timeshift_cam_imu_s, b.timeshift_cam_imu_s);
+  EXPECT_EQ(a.sigma_translation_m, b.sigma_translation_m);
+}
+
+// Malformed, oversized, duplicated and out-of-order messages injected into the stream are counted
+// live and when the log is loaded, and leave the calibration of the valid messages unchanged.
+TEST_F(LcmTest, BadMessagesAreCountedAndChangeNothing) {
+  const fs::path sim = Simulated(15, /*images=*/false);
+  Profile profile = IngestProfile(sim);
+  profile.ingest.max_message_mib = 1;
+  lcm::LCM lcm("memq://");
+  IngestSession session(profile, registry_, (dir_.path() / "ingest-bad").string());
+  long imu_seen = 0, cam_seen = 0;
+  const IngestResult r = Ingest(&session, &lcm, [&] {
+    long sent = 0;
+    auto publish = [&](const std::string& ch, const void* data, int size) {
+      lcm.publish(ch, data, static_cast<unsigned>(size));
+      ++sent;
+    };
+    PublishOptions o;
+    o.speed = 0;
+    PublishAslFolder(sim.string(), registry_, o, [&](const std::string& ch, int64_t t_ns, const void* data, int size) {
+      publish(ch, data, size);
+      if (ch == "imu0") {
+        ++imu_seen;
+        if (imu_seen == 100) {
+          const std::vector<uint8_t> junk(50, 0xA5);
+          publish(ch, junk.data(), static_cast<int>(junk.size()));  // malformed
+        } else if (imu_seen == 200) {
+          publish(ch, data, size);  // duplicate
+        } else if (imu_seen == 300) {
+          vical_lcm::imu_t m;  // an old timestamp with absurd values: out of order
+          m.t_ns = t_ns - 1'000'000'000;
+          m.seq = 1'000'000;
+          for (int i = 0; i < 3; ++i) m.angular_velocity[i] = 100, m.specific_force[i] = 1000;
+          std::vector<uint8_t> buf(static_cast<size_t>(m.getEncodedSize()));
+          m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+          publish(ch, buf.data(), static_cast<int>(buf.size()));
+        }
+      } else if (++cam_seen == 10) {
+        const std::vector<uint8_t> huge(3u << 19, 0);  // 1.5 MiB, above the 1 MiB bound
+        publish(ch, huge.data(), static_cast<int>(huge.size()));
+        const std::vector<uint8_t> junk(80, 0x5A);
+        publish(ch, junk.data(), static_cast<int>(junk.size()));
+      }
+    });
+    return sent - 1;  // the oversized message is not logged
+  });
+  std::map<std::string, ChannelStats> live;
+  for (const auto& c : r.status.channels) live[c.channel] = c;
+  EXPECT_EQ(live["imu0"].malformed, 1);
+  EXPECT_EQ(live["imu0"].duplicates, 1);
+  EXPECT_EQ(live["imu0"].out_of_order, 1);
+  EXPECT_EQ(live["cam0"].oversized, 1);
+  EXPECT_EQ(live["cam0"].malformed, 1);
+  EXPECT_EQ(live["imu0"].lost, 0);
+
+  std::vector<std::string> warnings;
+  const Dataset log = Load(profile, "lcm-log", session.log_path(), &warnings);
+  std::map<std::string, ChannelStats> loaded;
+  for (const auto& c : log.channels) loaded[c.channel] = c;
+  EXPECT_EQ(loaded["imu0"].malformed, 1);
+  EXPECT_EQ(loaded["imu0"].duplicates, 1);
+  EXPECT_EQ(loaded["imu0"].out_of_order, 1);
+  EXPECT_EQ(loaded["cam0"].malformed, 1);
+  std::string all;
+  for (const auto& w : warnings) all += w + "\n";
+  EXPECT_THAT(all, HasSubstr("channel 'imu0': 3 of"));
+
+  const Dataset folder = Load(profile, "asl", sim.string());
+  const CalibrationReport a = CalibrateDataset(folder, profile, registry_, {});
+  const CalibrationReport b = CalibrateDataset(log, profile, registry_, {});
+  EXPECT_TRUE(a.T_cam_imu.Matrix() == b.T_cam_imu.Matrix());
+  EXPECT_EQ(a.timeshift_cam_imu_s, b.timeshift_cam_imu_s);
+  const CalibrationReport report_with_channels = b;
+  EXPECT_FALSE(report_with_channels.channels.empty());
+}
+
+// The live sigmas: at the end of the stream they are the final calibration's (same data, same
+// model; the live fit stops after 20 iterations); half way through they are larger by about
+// sqrt(2), as sigmas of a stationary motion shrink with the square root of its duration.
+TEST_F(LcmTest, LiveSigmasAgreeWithTheFinalCalibration) {
+  const fs::path sim = Simulated(30, /*images=*/false);
+  const Profile profile = IngestProfile(sim);
+  lcm::LCM lcm("memq://");
+  IngestSession session(profile, registry_, (dir_.path() / "ingest-live").string());
+  LiveEstimate half;
+  const IngestResult r = Ingest(&session, &lcm, [&] {
+    PublishOptions o;
+    o.speed = 0;
+    long sent = 0;
+    int64_t t_first = -1;
+    PublishAslFolder(sim.string(), registry_, o, [&](const std::string& ch, int64_t t_ns, const void* data, int size) {
+      if (t_first < 0) t_first = t_ns;
+      if (!half.ok && t_ns - t_first > 15'000'000'000) {
+        // Let the receiver catch up with what was sent, then estimate as the live view would.
+        while (session.Status().logged_messages < sent) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        half = session.EstimateNow();
+      }
+      lcm.publish(ch, data, static_cast<unsigned>(size));
+      ++sent;
+    });
+    return sent;
+  });
+  ASSERT_TRUE(half.ok) << half.message;
+  const LiveEstimate end = session.EstimateNow();
+  ASSERT_TRUE(end.ok) << end.message;
+  const Dataset log = Load(profile, "lcm-log", r.log_path);
+  const CalibrationReport final_report = CalibrateDataset(log, profile, registry_, {});
+  ASSERT_TRUE(final_report.covariance_ok);
+  const double scale = std::sqrt(end.data_s / half.data_s);
+  for (int i = 0; i < 3; ++i) {
+    const double t_end = end.sigma_translation_m[i] / final_report.sigma_translation_m[i];
+    const double r_end = end.sigma_rotation_rad[i] / final_report.sigma_rotation_rad[i];
+    EXPECT_NEAR(t_end, 1.0, 0.05) << "translation " << i;
+    EXPECT_NEAR(r_end, 1.0, 0.05) << "rotation " << i;
+    const double t_half = half.sigma_translation_m[i] / final_report.sigma_translation_m[i] / scale;
+    const double r_half = half.sigma_rotation_rad[i] / final_report.sigma_rotation_rad[i] / scale;
+    EXPECT_GT(t_half, 0.7) << "translation " << i;
+    EXPECT_LT(t_half, 1.4) << "translation " << i;
+    EXPECT_GT(r_half, 0.7) << "rotation " << i;
+    EXPECT_LT(r_half, 1.4) << "rotation " << i;
+    std::printf("axis %d: live/final at the end t %.3f r %.3f; half way, over sqrt(duration ratio) t %.3f r %.3f\n", i,
+                t_end, r_end, t_half, r_half);
+  }
+  EXPECT_NEAR(end.sigma_timeshift_s / final_report.sigma_timeshift_s, 1.0, 0.05);
+}
+
+}  // namespace
+}  // namespace vical
