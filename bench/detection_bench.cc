@@ -59,11 +59,13 @@ void BM_AprilGridEuroc(benchmark::State& state) {
   Run(state, det, ViewOf(img));
 }
 
-// The same frames with the shrunk passes searching the whole image (AprilGridDetectorOptions::
-// search_board_region = false): the ratio to the runs above is what the board region saves.
+// The same frames with session 2's detector: the shrunk pass over the whole image at full
+// resolution (search_board_region = false, shrunk_quad_decimate = 1). The ratio to the runs above
+// is what the board region and the decimated shrunk pass save.
 AprilGridDetectorOptions FullSearch() {
   AprilGridDetectorOptions o;
   o.search_board_region = false;
+  o.shrunk_quad_decimate = 1.0;
   return o;
 }
 

@@ -151,9 +151,10 @@ int AprilGridDetector::min_tags() const { return std::max(target_->tag_rows(), t
 
 std::string AprilGridDetector::Describe() const {
   // Raise the version when the detection changes what it returns for the same image.
-  return "aprilgrid detector 2 (libapriltag tag36h11, 3 passes, quad_decimate " + std::to_string(options_.quad_decimate) +
+  return "aprilgrid detector 3 (libapriltag tag36h11, 3 passes, quad_decimate " + std::to_string(options_.quad_decimate) +
          ", max_hamming " + std::to_string(options_.max_hamming) + ", subpixel " +
          std::to_string(options_.refine_subpixel) + ", board region " + std::to_string(options_.search_board_region) +
+         ", shrunk decimate " + std::to_string(options_.shrunk_quad_decimate) +
          ", layout check)";
 }
 
@@ -163,8 +164,8 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
   TargetDetection out;
   const int n_tags = target_->tag_rows() * target_->tag_cols();
   // Two or three passes: the image itself (quad search decimated), the image with dark regions
-  // shrunk by one pixel (a 3x3 cross) at full resolution, and, while tags are still missing, the
-  // shrunk image at half resolution. In an AprilGrid the small squares between tags touch the tags' corners; where
+  // shrunk by one pixel (a 3x3 cross) with the quad search at 1/1.5 resolution, and, while tags are
+  // still missing, the shrunk image at half resolution (quad edges are refined on the full image). In an AprilGrid the small squares between tags touch the tags' corners; where
   // blur joins them the tag's black border is no longer a quadrilateral and libapriltag's quad
   // search misses it. The shrunk image separates them (its bits decode less reliably, so an earlier
   // pass's detection of a tag is preferred). Measured on the real images: the first pass alone finds
@@ -176,7 +177,8 @@ TargetDetection AprilGridDetector::Detect(const ImageView& image) const {
     const cv::Mat* image;
     float decimate;
   };
-  const Pass passes[] = {{&grey, static_cast<float>(options_.quad_decimate)}, {&shrunk, 1.0f}, {&shrunk, 2.0f}};
+  const Pass passes[] = {{&grey, static_cast<float>(options_.quad_decimate)}, {&shrunk, static_cast<float>(options_.shrunk_quad_decimate)},
+                         {&shrunk, 2.0f}};
   std::map<int, Found> tags;  // id -> best detection, corners in Kalibr's order
   std::map<int, int> seen;    // id -> detections in the pass that saw it most often
   int bad_id = 0, bad_code = 0;

@@ -19,6 +19,7 @@ struct AprilGridDetectorOptions {
   int max_hamming = 2;         // bit errors corrected in a tag code (tag36h11 codes differ in >= 11)
   bool refine_subpixel = true;
   bool search_board_region = true;  // shrunk passes search only around the tags already found
+  double shrunk_quad_decimate = 1.5;  // quad search of the first shrunk pass (edges refined at full resolution)
 };
 
 class AprilGridDetector final : public TargetDetector {

@@ -24,3 +24,7 @@ add_dependencies(vical_lcm vical_lcm_messages)
 target_include_directories(vical_lcm PUBLIC $<BUILD_INTERFACE:${VICAL_LCM_GEN_DIR}>)
 target_include_directories(vical_lcm SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(vical_lcm PUBLIC VICAL_HAVE_LCM=1)
+# LCM's coretypes decode doubles by writing through int64_t pointers: under strict aliasing GCC
+# (-O2 and up) may keep a value-initialised message's zeros (measured: every decoded angular rate
+# read back as 0). Everything that includes the generated headers gets -fno-strict-aliasing.
+target_compile_options(vical_lcm PUBLIC -fno-strict-aliasing)

@@ -95,7 +95,7 @@ void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Inges
     s->last_sync = now;
   }
   if (channel == s->imu_channel) {
-    vical_lcm::imu_t m;
+    vical_lcm::imu_t m{};
     if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
       s->monitor.Malformed(channel);
       return;
@@ -111,8 +111,8 @@ void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Inges
   }
   const auto cam = s->camera_of_channel.find(channel);
   if (cam == s->camera_of_channel.end()) return;  // logged, not used
-  vical_lcm::corners_t corners;
-  vical_lcm::image_t image;
+  vical_lcm::corners_t corners{};
+  vical_lcm::image_t image{};
   if (corners.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) >= 0) {
     if (s->monitor.Check(channel, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) return;
     CameraFrame f;

@@ -78,7 +78,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
       }
       if (monitor.CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
       if (ch == imu_channel) {
-        vical_lcm::imu_t m;
+        vical_lcm::imu_t m{};
         if (m.decode(ev->data, 0, ev->datalen) < 0) {
           monitor.Malformed(ch);
           continue;
@@ -91,8 +91,8 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
         d.imu.samples.push_back(s);
         continue;
       }
-      vical_lcm::corners_t corners;
-      vical_lcm::image_t image;
+      vical_lcm::corners_t corners{};
+      vical_lcm::image_t image{};
       if (corners.decode(ev->data, 0, ev->datalen) >= 0) {
         if (monitor.Check(ch, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) continue;
         CameraFrame f;
@@ -136,7 +136,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
         while (const lcm::LogEvent* ev = log->readNextEvent()) {
           if (ev->channel != ch) continue;
           if (replay->CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
-          vical_lcm::image_t m;
+          vical_lcm::image_t m{};
           if (m.decode(ev->data, 0, ev->datalen) < 0) continue;
           if (replay->Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
           if (!window.Contains(m.t_ns, t0)) continue;

@@ -89,7 +89,7 @@ PublishStats PublishAslFolder(const std::string& folder, const PluginRegistry& r
       std::this_thread::sleep_until(start + std::chrono::nanoseconds(static_cast<int64_t>((item.t_ns - t_first) / options.speed)));
     if (item.camera < 0) {
       const ImuSample& s = imu[item.index];
-      vical_lcm::imu_t m;
+      vical_lcm::imu_t m{};
       m.t_ns = s.t_ns;
       m.seq = static_cast<int64_t>(item.index);
       for (int i = 0; i < 3; ++i) m.angular_velocity[i] = s.gyro[i], m.specific_force[i] = s.accel[i];
@@ -97,7 +97,7 @@ PublishStats PublishAslFolder(const std::string& folder, const PluginRegistry& r
       ++stats.imu;
     } else if (!cams[item.camera].corners.empty()) {
       const CameraFrame& f = cams[item.camera].corners[item.index];
-      vical_lcm::corners_t m;
+      vical_lcm::corners_t m{};
       m.t_ns = f.t_ns;
       m.seq = static_cast<int64_t>(item.index);
       m.count = static_cast<int32_t>(f.corners.size());
@@ -111,7 +111,7 @@ PublishStats PublishAslFolder(const std::string& folder, const PluginRegistry& r
     } else {
       const Camera& cam = cams[item.camera];
       const std::string file = (root / "mav0" / cam.name / "data" / cam.images[item.index].file).string();
-      vical_lcm::image_t m;
+      vical_lcm::image_t m{};
       m.t_ns = cam.images[item.index].t_ns;
       m.seq = static_cast<int64_t>(item.index);
       if (options.image_encoding == "png") {

@@ -155,7 +155,7 @@ TEST_F(LcmTest, BadMessagesAreCountedAndChangeNothing) {
         } else if (imu_seen == 200) {
           publish(ch, data, size);  // duplicate
         } else if (imu_seen == 300) {
-          vical_lcm::imu_t m;  // an old timestamp with absurd values: out of order
+          vical_lcm::imu_t m{};  // an old timestamp with absurd values: out of order
           m.t_ns = t_ns - 1'000'000'000;
           m.seq = 1'000'000;
           for (int i = 0; i < 3; ++i) m.angular_velocity[i] = 100, m.specific_force[i] = 1000;
@@ -250,6 +250,36 @@ TEST_F(LcmTest, LiveSigmasAgreeWithTheFinalCalibration) {
                 t_end, r_end, t_half, r_half);
   }
   EXPECT_NEAR(end.sigma_timeshift_s / final_report.sigma_timeshift_s, 1.0, 0.05);
+}
+
+// With sigma targets in the profile the session stops by itself once the live estimate meets them.
+TEST_F(LcmTest, StopsWhenTheSigmaTargetsAreMet) {
+  const fs::path sim = Simulated(30, /*images=*/false);
+  Profile profile = IngestProfile(sim);
+  profile.ingest.estimate_every_s = 0.5;
+  profile.ingest.min_data_s = 5;
+  profile.ingest.duration_s = 120;  // a bound for the test; the targets stop it long before
+  profile.ingest.target_sigma_translation_mm = 1.0;
+  profile.ingest.target_sigma_rotation_deg = 0.05;
+  profile.ingest.target_sigma_timeshift_ms = 0.5;
+  lcm::LCM lcm("memq://");
+  IngestSession session(profile, registry_, (dir_.path() / "ingest-targets").string());
+  std::thread publisher([&] {
+    PublishOptions o;
+    o.speed = 0;
+    PublishAslFolder(sim.string(), registry_, o, [&](const std::string& ch, int64_t, const void* data, int size) {
+      lcm.publish(ch, data, static_cast<unsigned>(size));
+    });
+  });
+  const IngestResult r = session.Run(&lcm, nullptr, {});
+  publisher.join();
+  EXPECT_EQ(r.stop_reason, "sigma targets met");
+  ASSERT_FALSE(r.estimates.empty());
+  const LiveEstimate& e = r.estimates.back();
+  EXPECT_TRUE(e.targets_met);
+  EXPECT_LE(e.sigma_translation_m.maxCoeff(), 1e-3);
+  EXPECT_LE(e.sigma_rotation_rad.maxCoeff() * 180 / M_PI, 0.05);
+  EXPECT_LE(e.sigma_timeshift_s, 0.5e-3);
 }
 
 }  // namespace

@@ -31,4 +31,14 @@ if [ "$imu" -lt 1800 ] || [ "$imu" -gt 2100 ]; then
 fi
 "$vical" calibrate --data run/recording.lcmlog --profile ingest.yaml --out cal --quiet > cal.out
 grep -q '"timeshift_cam_imu"' cal/results.json
+# Ctrl-C (SIGINT) instead: the ingest stops, calibrates from what it recorded and writes its results.
+"$vical" ingest --profile ingest.yaml --url "file://$work/sim.lcmlog?speed=1" --out run2 --quiet > ingest2.out 2>&1 &
+pid=$!
+for _ in $(seq 100); do grep -q "listening" ingest2.out 2>/dev/null && break; sleep 0.1; done
+sleep 8
+kill -INT "$pid"
+wait "$pid" || { echo "FAIL: ingest stopped by SIGINT exited with an error"; cat ingest2.out; exit 1; }
+grep -q '"stop_reason": "interrupted"' run2/ingest.json || { echo "FAIL: ingest.json lacks the stop reason"; exit 1; }
+grep -q '"timeshift_cam_imu"' run2/results.json
 echo "PASS: $imu IMU messages survived the kill; calibrated from the log: $(grep 'translation sigma' cal/summary.txt)"
+echo "PASS: stopped by SIGINT after 8 s and calibrated: $(grep 'translation sigma' run2/summary.txt)"
