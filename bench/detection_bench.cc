@@ -46,17 +46,22 @@ void BM_AprilGridRendered(benchmark::State& state) {
   Run(state, det, img.view());
 }
 
-void BM_AprilGridEuroc(benchmark::State& state) {
+// The real EuRoC frame, or empty (with the benchmark marked skipped) without ../shared/data.
+const cv::Mat* EurocFrame(benchmark::State& state) {
   static const cv::Mat img = [] {
     const std::string path = std::string(VICAL_SHARED_DATA) + "/images/aprilgrid/euroc_0.png";
     return std::filesystem::exists(path) ? cv::imread(path, cv::IMREAD_GRAYSCALE) : cv::Mat();
   }();
   if (img.empty()) {
     state.SkipWithError("euroc_0.png not found under ../shared/data/images");
-    return;
+    return nullptr;
   }
+  return &img;
+}
+
+void BM_AprilGridEuroc(benchmark::State& state) {
   static const AprilGridDetector det(kGrid);
-  Run(state, det, ViewOf(img));
+  if (const cv::Mat* img = EurocFrame(state)) Run(state, det, ViewOf(*img));
 }
 
 // The same frames with session 2's detector: the shrunk pass over the whole image at full
@@ -76,16 +81,8 @@ void BM_AprilGridRenderedFullSearch(benchmark::State& state) {
 }
 
 void BM_AprilGridEurocFullSearch(benchmark::State& state) {
-  static const cv::Mat img = [] {
-    const std::string path = std::string(VICAL_SHARED_DATA) + "/images/aprilgrid/euroc_0.png";
-    return std::filesystem::exists(path) ? cv::imread(path, cv::IMREAD_GRAYSCALE) : cv::Mat();
-  }();
-  if (img.empty()) {
-    state.SkipWithError("euroc_0.png not found under ../shared/data/images");
-    return;
-  }
   static const AprilGridDetector det(kGrid, FullSearch());
-  Run(state, det, ViewOf(img));
+  if (const cv::Mat* img = EurocFrame(state)) Run(state, det, ViewOf(*img));
 }
 
 void BM_CheckerboardRendered(benchmark::State& state) {

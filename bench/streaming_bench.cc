@@ -8,19 +8,13 @@
 //   build/bench/vical_bench_streaming
 #include <benchmark/benchmark.h>
 
-#include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 
-#include "core/io/asl_writer.h"
-#include "core/io/kalibr_yaml.h"
+#include "bench/rendered_rig.h"
 #include "core/pipeline/controller.h"
-#include "core/simulation/render.h"
 #include "core/util/memory.h"
-#include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/register_builtins.h"
-#include "plugins/targets/grid_targets.h"
 #ifdef VICAL_HAVE_ROSBAG
 #include "plugins/data_sources/rosbag/rosbag_data_source.h"
 #endif
@@ -37,54 +31,8 @@ fs::path MakeRecording(int frames) {
   const fs::path dir = kRoot / ("asl-" + std::to_string(frames));
   if (fs::exists(dir / "done")) return dir;
   fs::remove_all(dir);
-  const fs::path images = kRoot / "images";
-  PinholeCamera cam({458.654, 457.296, 367.215, 248.375}, "radtan", {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05},
-                    752, 480);
-  const AprilGridTarget grid(6, 6, 0.088, 0.3);
-  if (!fs::exists(images / "39.png")) {
-    fs::create_directories(images);
-    const PixelRays rays = ComputePixelRays(cam);
-    for (int k = 0; k < 40; ++k) {
-      RenderOptions o;
-      o.blur_sigma_px = 0.7;
-      o.noise_sigma = 2.0;
-      const double a = 2 * M_PI * k / 40;
-      const Pose T = TargetFacingCamera(grid, Eigen::Vector3d(0.1 * std::cos(a), 0.06 * std::sin(a), 0.7 + 0.15 * std::sin(2 * a)),
-                                        0.35 * Eigen::Vector3d(std::cos(a), std::sin(a), 0.1).normalized());
-      const RenderedImage img = RenderTarget(rays, grid, T, o);
-      cv::imwrite((images / (std::to_string(k) + ".png")).string(),
-                  cv::Mat(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data())));
-    }
-  }
-  fs::create_directories(dir / "mav0" / "cam0");
-  fs::create_directories(dir / "mav0" / "imu0");
-  fs::create_symlink(images, dir / "mav0" / "cam0" / "data");
-  const int64_t t0 = 1'000'000'000'000;
-  {
-    std::ofstream list(dir / "mav0" / "cam0" / "data.csv");
-    list << "#timestamp [ns],filename\n";
-    for (int i = 0; i < frames; ++i) list << t0 + i * 50'000'000LL << "," << (i % 40) << ".png\n";
-    std::ofstream imu(dir / "mav0" / "imu0" / "data.csv");
-    imu << "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";
-    for (int i = 0; i < frames * 10 + 10; ++i) imu << t0 - 25'000'000 + i * 5'000'000LL << ",0,0,0,0,0,9.81\n";
-  }
-  KalibrCamera kc;
-  kc.name = "cam0";
-  kc.camera_model = "pinhole";
-  kc.distortion_model = "radtan";
-  kc.intrinsics = cam.intrinsics();
-  kc.distortion_coeffs = cam.distortion();
-  kc.width = 752;
-  kc.height = 480;
-  kc.rostopic = "/cam0/image_raw";
-  WriteKalibrCamchain((dir / "camchain.yaml").string(), {kc});
-  std::ofstream(dir / "imu.yaml") << "accelerometer_noise_density: 2.0e-3\naccelerometer_random_walk: 3.0e-3\n"
-                                     "gyroscope_noise_density: 1.7e-4\ngyroscope_random_walk: 1.9e-5\nupdate_rate: 200.0\n"
-                                     "rostopic: /imu0\n";
-  KalibrTarget t;
-  t.target_type = "aprilgrid";
-  t.values = {{"tagRows", 6}, {"tagCols", 6}, {"tagSize", 0.088}, {"tagSpacing", 0.3}};
-  WriteKalibrTarget((dir / "target.yaml").string(), t);
+  bench::WriteRenderedViews(kRoot / "images");
+  bench::WriteRig(dir, kRoot / "images", 1, frames, 200.0);
   std::ofstream(dir / "done") << "";
   return dir;
 }

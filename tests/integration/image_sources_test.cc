@@ -342,11 +342,14 @@ TEST_F(RosbagTest, BadBagsAreNamed) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("topic '/imu0' holds sensor_msgs/Imu"));
   }
+  auto rig_beside = [&](const fs::path& other_bag) {
+    fs::create_directories(other_bag.parent_path());
+    for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, other_bag.parent_path() / f);
+  };
   // Images in an encoding vical does not read: each counted, the first named with the topic, the
   // other frames used.
   const fs::path odd = scratch("odd-encoding") / "recording.bag";
-  fs::create_directories(odd.parent_path());
-  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, odd.parent_path() / f);
+  rig_beside(odd);
   fs::copy_file(bag, odd);
   const Loaded good = Load(ProfileFor(bag, "rosbag"));
   std::vector<RawImageMessage> yuv(3);
@@ -371,8 +374,7 @@ TEST_F(RosbagTest, BadBagsAreNamed) {
   EXPECT_EQ(det->with_target, good.dataset.cameras[0].detection->with_target);
   // A bag cut short (a recording that was killed): named, whatever part of it fails.
   const fs::path cut = scratch("cut") / "recording.bag";
-  fs::create_directories(cut.parent_path());
-  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, cut.parent_path() / f);
+  rig_beside(cut);
   fs::copy_file(bag, cut);
   fs::resize_file(cut, fs::file_size(bag) / 2);
   try {
@@ -384,8 +386,7 @@ TEST_F(RosbagTest, BadBagsAreNamed) {
   }
   // Not a bag at all.
   const fs::path junk = scratch("junk") / "recording.bag";
-  fs::create_directories(junk.parent_path());
-  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, junk.parent_path() / f);
+  rig_beside(junk);
   std::ofstream(junk) << "this is not a bag";
   try {
     Load(ProfileFor(junk, "rosbag"));
