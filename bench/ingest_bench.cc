@@ -2,12 +2,14 @@
 // with detection running). A 20 s recording (40 rendered AprilGrid views cycled on cam0 and cam1,
 // a 400 Hz IMU) is published over memq:// at `speed` times real time into an IngestSession that
 // logs every message, detects in its workers and makes live estimates every 5 s. Counters: the
-// share of images detected live (1: it kept up; the log always holds every image) and the wall
-// time. The headroom is the largest speed that still detects every image.
+// share of images detected live (1: it kept up; the log always holds every image), the images
+// detected per second of the whole run (the queue's drain included) and the headroom: that rate
+// over the 40 images/s of two cameras at 20 Hz.
 //   build/bench/vical_bench_ingest
 #include <benchmark/benchmark.h>
 #include <lcm/lcm-cpp.hpp>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -48,7 +50,9 @@ void BM_IngestTwoCameras(benchmark::State& state) {
   p.ingest.estimate_every_s = 5;
   p.ingest.min_data_s = 5;
   IngestStatus last;
+  double wall_s = 0;
   for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
     lcm::LCM lcm("memq://");
     IngestSession session(p, registry, (kRoot / "out").string());
     std::atomic<bool> stop{false};
@@ -66,12 +70,16 @@ void BM_IngestTwoCameras(benchmark::State& state) {
     const IngestResult r = session.Run(&lcm, &stop, {});
     publisher.join();
     last = r.status;
+    wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   const double images = static_cast<double>(last.images_detected + last.images_not_detected_live);
   state.counters["speed"] = speed;
   state.counters["images"] = images;
   state.counters["detected_live_share"] = images > 0 ? last.images_detected / images : 0;
   state.counters["images_per_s_needed"] = 40 * speed;
+  // Sustained: images detected per second of the whole run, the drain of the queue included.
+  state.counters["detected_per_s"] = wall_s > 0 ? last.images_detected / wall_s : 0;
+  state.counters["headroom"] = wall_s > 0 ? last.images_detected / wall_s / 40 : 0;
 }
 BENCHMARK(BM_IngestTwoCameras)->Arg(10)->Arg(15)->Arg(20)->Arg(30)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
