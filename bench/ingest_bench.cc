@@ -3,8 +3,8 @@
 // a 400 Hz IMU) is published over memq:// at `speed` times real time into an IngestSession that
 // logs every message, detects in its workers and makes live estimates every 5 s. Counters: the
 // share of images detected live (1: it kept up; the log always holds every image), the images
-// detected per second of the whole run (the queue's drain included) and the headroom: that rate
-// over the 40 images/s of two cameras at 20 Hz.
+// detected per second of the whole run (the queue's drain included) and the headroom over the
+// 40 images/s of two cameras at 20 Hz (see the counter's comment).
 //   build/bench/vical_bench_ingest
 #include <benchmark/benchmark.h>
 #include <lcm/lcm-cpp.hpp>
@@ -79,7 +79,10 @@ void BM_IngestTwoCameras(benchmark::State& state) {
   state.counters["images_per_s_needed"] = 40 * speed;
   // Sustained: images detected per second of the whole run, the drain of the queue included.
   state.counters["detected_per_s"] = wall_s > 0 ? last.images_detected / wall_s : 0;
-  state.counters["headroom"] = wall_s > 0 ? last.images_detected / wall_s / 40 : 0;
+  // Headroom: where detection saturated (not every image detected live), the detected rate over the
+  // 40 images/s needed; where it kept up, the speed itself (a lower bound).
+  const double share = images > 0 ? last.images_detected / images : 0;
+  state.counters["headroom"] = share < 1 ? (wall_s > 0 ? last.images_detected / wall_s / 40 : 0) : speed;
 }
 BENCHMARK(BM_IngestTwoCameras)->Arg(10)->Arg(15)->Arg(20)->Arg(30)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 

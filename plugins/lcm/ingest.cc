@@ -38,7 +38,8 @@ struct IngestSession::State {
   std::map<std::string, size_t> camera_of_channel;
   std::vector<std::unique_ptr<TargetDetector>> detectors;
 
-  // Receiver side.
+  // Receiver side, guarded by receive_mutex (Status() reads it from another thread).
+  mutable std::mutex receive_mutex;
   std::unique_ptr<lcm::LogFile> log;
   int64_t event_number = 0;
   double logged_bytes = 0;
@@ -75,8 +76,10 @@ std::string Required(const std::string& path, const char* key) {
   return path;
 }
 
-// Receives every message: size check, log, decode, accounting, live data.
+// Receives every message: size check, log, decode, accounting, live data. Lock order everywhere:
+// receive_mutex, then queue_mutex, then data_mutex.
 void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, IngestSession::State* s) {
+  std::lock_guard<std::mutex> receive_lock(s->receive_mutex);
   if (s->monitor.CheckSize(channel, rbuf->data_size) != ChannelMonitor::Verdict::kAccept) return;
   lcm::LogEvent ev;
   ev.eventnum = s->event_number++;
@@ -220,6 +223,7 @@ const std::string& IngestSession::log_path() const { return s_->log_path; }
 IngestStatus IngestSession::Status() const {
   IngestStatus st;
   st.elapsed_s = std::chrono::duration<double>(Clock::now() - s_->start).count();
+  std::lock_guard<std::mutex> receive_lock(s_->receive_mutex);
   for (const auto& [name, c] : s_->monitor.stats()) st.channels.push_back(c);
   st.logged_messages = s_->event_number;
   st.logged_mib = s_->logged_bytes / (1024.0 * 1024.0);
@@ -344,9 +348,12 @@ IngestResult IngestSession::Run(lcm::LCM* lcm, const std::atomic<bool>* stop,
   }
   s->queue_cv.notify_all();
   for (auto& w : workers) w.join();
-  std::fflush(s->log->getFilePtr());
-  fsync(fileno(s->log->getFilePtr()));
-  s->log.reset();  // closes the file
+  {
+    std::lock_guard<std::mutex> receive_lock(s->receive_mutex);
+    std::fflush(s->log->getFilePtr());
+    fsync(fileno(s->log->getFilePtr()));
+    s->log.reset();  // closes the file
+  }
   result.log_path = s->log_path;
   result.status = Status();
   std::lock_guard<std::mutex> lock(s->data_mutex);
