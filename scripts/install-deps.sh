@@ -12,7 +12,7 @@ set -euo pipefail
 
 core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres-dev
       libsuitesparse-dev libopencv-dev libyaml-cpp-dev libapriltag-dev librosbag-storage-dev
-      libsensor-msgs-dev libgtest-dev libgmock-dev libbenchmark-dev)
+      libsensor-msgs-dev libroscpp-core-dev libgtest-dev libgmock-dev libbenchmark-dev)
 gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)
 lcm=(liblcm-dev liblcm-bin libglib2.0-dev iproute2)
 
