@@ -388,10 +388,9 @@ int CmdDetect(const std::vector<std::string>& argv) {
       if (std::filesystem::is_directory(dir))
         for (const auto& e : std::filesystem::directory_iterator(dir))
           if (e.path().extension() == ".png") files.push_back(e.path().string());
+      // Overlays are named by their timestamps in ns: in time order.
       std::sort(files.begin(), files.end(), [](const std::string& x, const std::string& y) {
-        return std::filesystem::path(x).stem().string().size() != std::filesystem::path(y).stem().string().size()
-                   ? std::filesystem::path(x).stem().string().size() < std::filesystem::path(y).stem().string().size()
-                   : x < y;
+        return std::stoll(std::filesystem::path(x).stem().string()) < std::stoll(std::filesystem::path(y).stem().string());
       });
       const std::string video = (out / "overlays" / (cam.name + ".avi")).string();
       if (!WriteVideo(video, files, 20.0)) printer.Warn(video + ": OpenCV could not write the overlay video here");
@@ -399,7 +398,7 @@ int CmdDetect(const std::vector<std::string>& argv) {
   }
   w.EndArray();
   w.EndObject();
-  std::ofstream((out / "coverage.json").string()) << w.str() << "\n";
+  w.WriteFile((out / "coverage.json").string());
   std::ofstream((out / "coverage.txt").string()) << text;
   std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt,\n"
               "<camera>_coverage.png%s)\n",

@@ -96,7 +96,7 @@ void WriteIngestJson(const IngestResult& r, const std::string& path) {
   }
   w.EndArray();
   w.EndObject();
-  std::ofstream(path) << w.str() << "\n";
+  w.WriteFile(path);
 }
 
 }  // namespace

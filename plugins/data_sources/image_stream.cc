@@ -67,6 +67,25 @@ cv::Mat DecodeImage(const EncodedImage& image, std::string* problem) {
   return out;
 }
 
+ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetector& detector, int width, int height) {
+  ImageDetection r;
+  r.frame.t_ns = image.t_ns;
+  try {
+    r.image = DecodeImage(image, &r.problem);
+    if (r.problem.empty() && (r.image.cols != width || r.image.rows != height))
+      r.problem = std::to_string(r.image.cols) + "x" + std::to_string(r.image.rows) + ", the camchain says " +
+                  std::to_string(width) + "x" + std::to_string(height);
+    if (r.problem.empty()) {
+      r.detection = detector.Detect(ViewOf(r.image));
+      if (r.detection.accepted)
+        for (size_t k = 0; k < r.detection.ids.size(); ++k) r.frame.corners.push_back({r.detection.ids[k], r.detection.uv[k]});
+    }
+  } catch (const std::exception& e) {
+    r.problem = e.what();
+  }
+  return r;
+}
+
 StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetector& detector,
                                   const StreamDetectionOptions& options) {
   struct Done {
@@ -103,37 +122,26 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
         }
         index = taken++;
       }
-      Done d{index, CameraFrame{}};
-      d.frame.t_ns = image.t_ns;
-      std::string problem;
-      TargetDetection det;
-      try {
-        const cv::Mat img = DecodeImage(image, &problem);
-        if (problem.empty() && (img.cols != options.width || img.rows != options.height))
-          problem = std::to_string(img.cols) + "x" + std::to_string(img.rows) + ", the camchain says " +
-                    std::to_string(options.width) + "x" + std::to_string(options.height);
-        if (problem.empty()) {
-          det = detector.Detect(ViewOf(img));
-          if (det.accepted)
-            for (size_t k = 0; k < det.ids.size(); ++k) d.frame.corners.push_back({det.ids[k], det.uv[k]});
-          if (options.on_image) options.on_image(options.camera, index, image.t_ns, ViewOf(img), det);
+      ImageDetection r = DetectEncodedImage(image, detector, options.width, options.height);
+      if (r.problem.empty() && options.on_image) {
+        try {
+          options.on_image(options.camera, index, image.t_ns, ViewOf(r.image), r.detection);
+        } catch (const std::exception& e) {
+          r.problem = e.what();
         }
-      } catch (const std::exception& e) {
-        problem = e.what();
       }
       {
         std::lock_guard<std::mutex> lock(result_mutex);
-        if (!problem.empty()) {
-          problems.emplace_back(index, image.label + ": " + problem);
+        if (!r.problem.empty()) {
+          problems.emplace_back(index, image.label + ": " + r.problem);
         } else {
-          out.elements_found += det.elements_found;
-          out.elements_rejected += det.elements_rejected;
+          const TargetDetection& det = r.detection;
           out.max_foreign_id = std::max(out.max_foreign_id, det.max_foreign_id);
           out.layout_mismatches += det.layout_mismatch ? 1 : 0;
           out.frames_with_foreign_ids += det.max_foreign_id >= 0 ? 1 : 0;
           out.stats.with_target += det.accepted ? 1 : 0;
         }
-        done.push_back(std::move(d));
+        done.push_back({index, std::move(r.frame)});
       }
       const size_t n = ++completed;
       if (options.progress && (n % 20 == 0))
@@ -181,10 +189,6 @@ void WarnAboutDetection(const StreamDetection& d, const Target& target, const st
   // A wrong tag size or square size cannot be seen in the images: it scales the target, and the
   // images of a scaled board at a scaled distance are the same.
 }
-
-}  // namespace vical
-
-namespace vical {
 
 std::vector<CameraFrame> DetectCameraImages(const DataSourceRequest& request, const std::string& camera,
                                             const DetectionKey& key, const ImageProducer& next,

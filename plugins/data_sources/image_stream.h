@@ -28,6 +28,16 @@ struct EncodedImage {
 // Decodes `image`; on failure returns an empty Mat and says why in *problem.
 cv::Mat DecodeImage(const EncodedImage& image, std::string* problem);
 
+// One image through decoding, the size check against the camchain and the detector: what every
+// detection pass (the streaming pass, live ingest) does per image.
+struct ImageDetection {
+  cv::Mat image;              // decoded (empty when `problem` is set)
+  TargetDetection detection;  // what the detector said
+  CameraFrame frame;          // the image's time with the accepted corners
+  std::string problem;        // why the image could not be used (empty: it was detected)
+};
+ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetector& detector, int width, int height);
+
 // Fills *next with the next image and returns true, or returns false at the end. Called by one
 // worker at a time.
 using ImageProducer = std::function<bool(EncodedImage* next)>;
@@ -45,7 +55,7 @@ struct StreamDetection {
   std::vector<CameraFrame> frames;  // every image in stream order, with corners where accepted
   DetectionStats stats;
   // What the detector said, over all frames: for naming a target YAML that does not match the board.
-  int elements_found = 0, elements_rejected = 0, max_foreign_id = -1, layout_mismatches = 0;
+  int max_foreign_id = -1, layout_mismatches = 0;
   int frames_with_foreign_ids = 0;  // a single one can be a misread tag; a board with more tags shows them often
 };
 
@@ -57,10 +67,6 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
 // listing or topic.
 void WarnAboutDetection(const StreamDetection& detection, const Target& target, const std::string& source,
                         const WarningCallback& warn);
-
-}  // namespace vical
-
-namespace vical {
 
 struct DetectionKey;
 

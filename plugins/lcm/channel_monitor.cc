@@ -37,15 +37,16 @@ ChannelMonitor::Verdict ChannelMonitor::Check(const std::string& channel, int64_
     }
     if (seq > st.last_seq + 1) s.lost += seq - st.last_seq - 1;
     const int64_t step = t_ns - st.last_t_ns;
-    if (st.periods.size() < 50) {
+    if (st.usual_period_ns == 0) {
       st.periods.push_back(step);
-    } else {
-      std::vector<int64_t> p = st.periods;
-      std::nth_element(p.begin(), p.begin() + p.size() / 2, p.end());
-      if (step > 5 * p[p.size() / 2]) {
-        ++s.gaps;
-        s.largest_gap_s = std::max(s.largest_gap_s, step * 1e-9);
+      if (st.periods.size() == 50) {
+        std::nth_element(st.periods.begin(), st.periods.begin() + 25, st.periods.end());
+        st.usual_period_ns = st.periods[25];
+        st.periods.clear();
       }
+    } else if (step > 5 * st.usual_period_ns) {
+      ++s.gaps;
+      s.largest_gap_s = std::max(s.largest_gap_s, step * 1e-9);
     }
   } else {
     s.first_t_ns = t_ns;

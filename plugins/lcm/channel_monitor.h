@@ -39,7 +39,8 @@ class ChannelMonitor {
   struct State {
     bool any = false;
     int64_t last_t_ns = 0, last_seq = 0;
-    std::vector<int64_t> periods;  // the first steps, for the usual period
+    std::vector<int64_t> periods;  // the first 50 steps, until the usual period is known
+    int64_t usual_period_ns = 0;   // their median (0: not yet)
   };
   ChannelStats& Stats(const std::string& channel);
   size_t max_bytes_;

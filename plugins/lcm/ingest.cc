@@ -11,19 +11,15 @@
 #include <deque>
 #include <filesystem>
 #include <mutex>
-#include <opencv2/core.hpp>
 #include <thread>
 
 #include "core/pipeline/controller.h"
 #include "core/util/error.h"
 #include "plugins/data_sources/image_stream.h"
 #include "plugins/data_sources/kalibr_rig.h"
-#include "plugins/detectors/grey_image.h"
 #include "plugins/lcm/channel_monitor.h"
 #include "plugins/lcm/lcm_log_source.h"
-#include "vical_lcm/corners_t.hpp"
-#include "vical_lcm/image_t.hpp"
-#include "vical_lcm/imu_t.hpp"
+#include "plugins/lcm/messages.h"
 
 namespace vical {
 namespace fs = std::filesystem;
@@ -104,10 +100,7 @@ void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Inges
       return;
     }
     if (s->monitor.Check(channel, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) return;
-    ImuSample sample;
-    sample.t_ns = m.t_ns;
-    sample.gyro = {m.angular_velocity[0], m.angular_velocity[1], m.angular_velocity[2]};
-    sample.accel = {m.specific_force[0], m.specific_force[1], m.specific_force[2]};
+    const ImuSample sample = ToImuSample(m);
     std::lock_guard<std::mutex> lock(s->data_mutex);
     s->imu.push_back(sample);
     return;
@@ -118,26 +111,13 @@ void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Inges
   vical_lcm::image_t image{};
   if (corners.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) >= 0) {
     if (s->monitor.Check(channel, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) return;
-    CameraFrame f;
-    f.t_ns = corners.t_ns;
-    for (int k = 0; k < corners.count; ++k) f.corners.push_back({corners.point_id[k], Eigen::Vector2d(corners.u[k], corners.v[k])});
+    CameraFrame f = ToCameraFrame(corners);
     std::lock_guard<std::mutex> lock(s->data_mutex);
     s->frames_with_target += f.corners.empty() ? 0 : 1;
     s->frames[cam->second].push_back(std::move(f));
   } else if (image.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) >= 0) {
     if (s->monitor.Check(channel, image.t_ns, image.seq) != ChannelMonitor::Verdict::kAccept) return;
-    EncodedImage e;
-    e.t_ns = image.t_ns;
-    e.label = channel;
-    if (image.encoding == "png" || image.encoding == "jpeg") {
-      e.bytes = std::move(image.data);
-    } else {
-      e.raw_encoding = image.encoding;
-      e.width = image.width;
-      e.height = image.height;
-      e.step = static_cast<size_t>(std::max(0, image.row_stride));
-      e.bytes = std::move(image.data);
-    }
+    EncodedImage e = ToEncodedImage(std::move(image), channel);
     std::lock_guard<std::mutex> lock(s->queue_mutex);
     if (s->queue_bytes + e.bytes.size() > s->queue_capacity_bytes) {
       std::lock_guard<std::mutex> data_lock(s->data_mutex);
@@ -164,20 +144,9 @@ void DetectionWorker(IngestSession::State* s) {
       s->queue_bytes -= item.second.bytes.size();
     }
     const KalibrCamera& kc = s->rig.cameras[item.first];
-    CameraFrame f;
-    f.t_ns = item.second.t_ns;
-    std::string problem;
-    const cv::Mat img = DecodeImage(item.second, &problem);
-    bool used = false;
-    if (problem.empty() && img.cols == kc.width && img.rows == kc.height) {
-      try {
-        const TargetDetection d = s->detectors[item.first]->Detect(ViewOf(img));
-        if (d.accepted)
-          for (size_t k = 0; k < d.ids.size(); ++k) f.corners.push_back({d.ids[k], d.uv[k]});
-        used = true;
-      } catch (const std::exception&) {
-      }
-    }
+    ImageDetection r = DetectEncodedImage(item.second, *s->detectors[item.first], kc.width, kc.height);
+    const bool used = r.problem.empty();
+    CameraFrame f = std::move(r.frame);
     std::lock_guard<std::mutex> lock(s->data_mutex);
     if (used) ++s->images_detected;
     s->frames_with_target += f.corners.empty() ? 0 : 1;

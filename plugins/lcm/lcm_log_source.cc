@@ -12,9 +12,7 @@
 #include "plugins/data_sources/image_stream.h"
 #include "plugins/data_sources/kalibr_rig.h"
 #include "plugins/lcm/channel_monitor.h"
-#include "vical_lcm/corners_t.hpp"
-#include "vical_lcm/image_t.hpp"
-#include "vical_lcm/imu_t.hpp"
+#include "plugins/lcm/messages.h"
 
 namespace vical {
 namespace fs = std::filesystem;
@@ -30,20 +28,6 @@ std::unique_ptr<lcm::LogFile> OpenLog(const std::string& path) {
   auto log = std::make_unique<lcm::LogFile>(path, "r");
   if (!log->good()) VICAL_THROW(path << ": cannot be opened as an LCM log");
   return log;
-}
-
-// An image_t as the detection pass takes it: raw rows or a compressed file.
-void ToEncoded(vical_lcm::image_t&& m, EncodedImage* out) {
-  out->t_ns = m.t_ns;
-  if (m.encoding == "png" || m.encoding == "jpeg") {
-    out->bytes = std::move(m.data);
-  } else {
-    out->raw_encoding = m.encoding;
-    out->width = m.width;
-    out->height = m.height;
-    out->step = static_cast<size_t>(std::max(0, m.row_stride));
-    out->bytes = std::move(m.data);
-  }
 }
 
 }  // namespace
@@ -84,22 +68,14 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
           continue;
         }
         if (monitor.Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
-        ImuSample s;
-        s.t_ns = m.t_ns;
-        s.gyro = {m.angular_velocity[0], m.angular_velocity[1], m.angular_velocity[2]};
-        s.accel = {m.specific_force[0], m.specific_force[1], m.specific_force[2]};
-        d.imu.samples.push_back(s);
+        d.imu.samples.push_back(ToImuSample(m));
         continue;
       }
       vical_lcm::corners_t corners{};
       vical_lcm::image_t image{};
       if (corners.decode(ev->data, 0, ev->datalen) >= 0) {
         if (monitor.Check(ch, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) continue;
-        CameraFrame f;
-        f.t_ns = corners.t_ns;
-        for (int k = 0; k < corners.count; ++k)
-          f.corners.push_back({corners.point_id[k], Eigen::Vector2d(corners.u[k], corners.v[k])});
-        published_corners[cam->second].push_back(std::move(f));
+        published_corners[cam->second].push_back(ToCameraFrame(corners));
       } else if (image.decode(ev->data, 0, ev->datalen) >= 0) {
         // Accounted now, in the same order the detection pass will see the messages.
         if (monitor.Check(ch, image.t_ns, image.seq) == ChannelMonitor::Verdict::kAccept) ++images_on[cam->second];
@@ -140,8 +116,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
           if (m.decode(ev->data, 0, ev->datalen) < 0) continue;
           if (replay->Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
           if (!window.Contains(m.t_ns, t0)) continue;
-          out->label = ch + ", image " + std::to_string(++*count);
-          ToEncoded(std::move(m), out);
+          *out = ToEncodedImage(std::move(m), ch + ", image " + std::to_string(++*count));
           return true;
         }
         return false;

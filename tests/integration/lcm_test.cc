@@ -198,8 +198,7 @@ TEST_F(LcmTest, BadMessagesAreCountedAndChangeNothing) {
   const CalibrationReport b = CalibrateDataset(log, profile, registry_, {});
   EXPECT_TRUE(a.T_cam_imu.Matrix() == b.T_cam_imu.Matrix());
   EXPECT_EQ(a.timeshift_cam_imu_s, b.timeshift_cam_imu_s);
-  const CalibrationReport report_with_channels = b;
-  EXPECT_FALSE(report_with_channels.channels.empty());
+  EXPECT_FALSE(b.channels.empty()) << "the report carries the channel accounting";
 }
 
 // The live sigmas: at the end of the stream they are the final calibration's (same data, same
