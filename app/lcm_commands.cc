@@ -45,6 +45,8 @@ class LiveView {
                   s.elapsed_s, s.logged_messages, s.logged_mib, s.images_detected, s.frames_with_target,
                   s.images_not_detected_live ? (", " + std::to_string(s.images_not_detected_live) + " not detected live").c_str() : "");
     text += buf;
+    if (s.images_unusable > 0)
+      text += "  " + std::to_string(s.images_unusable) + " images unusable, latest " + s.last_image_problem + "\n";
     for (const ChannelStats& c : s.channels) {
       std::snprintf(buf, sizeof buf, "  %-16s %7.1f Hz  %7ld ok  dropped %ld (%ld malformed, %ld oversized, %ld dup, %ld out of order)  lost %ld  gaps %ld\n",
                     c.channel.c_str(), c.rate_hz(), c.accepted, c.dropped(), c.malformed, c.oversized, c.duplicates,
@@ -82,6 +84,7 @@ void WriteIngestJson(const IngestResult& r, const std::string& path) {
   w.Key("logged_messages").Value(static_cast<long long>(r.status.logged_messages));
   w.Key("images_detected_live").Value(static_cast<long long>(r.status.images_detected));
   w.Key("images_not_detected_live").Value(static_cast<long long>(r.status.images_not_detected_live));
+  w.Key("images_unusable").Value(static_cast<long long>(r.status.images_unusable));
   w.Key("live_estimates").BeginArray();
   for (const LiveEstimate& e : r.estimates) {
     w.BeginObject();

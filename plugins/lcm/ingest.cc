@@ -46,7 +46,8 @@ struct IngestSession::State {
   mutable std::mutex data_mutex;
   std::vector<ImuSample> imu;
   std::vector<std::vector<CameraFrame>> frames;  // per camera, in completion order
-  long images_detected = 0, frames_with_target = 0, not_detected_live = 0;
+  long images_detected = 0, frames_with_target = 0, not_detected_live = 0, images_unusable = 0;
+  std::string last_image_problem;
   std::optional<LiveEstimate> latest;
   std::vector<LiveEstimate> estimates;
 
@@ -149,6 +150,10 @@ void DetectionWorker(IngestSession::State* s) {
     CameraFrame f = std::move(r.frame);
     std::lock_guard<std::mutex> lock(s->data_mutex);
     if (used) ++s->images_detected;
+    if (!used) {
+      ++s->images_unusable;
+      s->last_image_problem = item.second.label + ": " + r.problem;
+    }
     s->frames_with_target += f.corners.empty() ? 0 : 1;
     s->frames[item.first].push_back(std::move(f));
   }
@@ -200,6 +205,8 @@ IngestStatus IngestSession::Status() const {
   st.images_detected = s_->images_detected;
   st.frames_with_target = s_->frames_with_target;
   st.images_not_detected_live = s_->not_detected_live;
+  st.images_unusable = s_->images_unusable;
+  st.last_image_problem = s_->last_image_problem;
   st.estimate = s_->latest;
   return st;
 }

@@ -49,6 +49,8 @@ struct IngestStatus {
   double logged_mib = 0;
   long images_detected = 0, frames_with_target = 0;
   long images_not_detected_live = 0;  // the detection queue was full (they are in the log)
+  long images_unusable = 0;           // undecodable, wrongly sized or unsupported encoding
+  std::string last_image_problem;     // what was wrong with the latest of those
   std::optional<LiveEstimate> estimate;
 };
 

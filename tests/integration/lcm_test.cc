@@ -105,6 +105,8 @@ TEST_F(LcmTest, StreamIsRecordedCompletelyAndCalibratesLikeTheFolder) {
     return sent.imu + sent.images;
   });
   EXPECT_EQ(r.status.logged_messages, sent.imu + sent.images);
+  EXPECT_EQ(r.status.images_unusable, 0) << r.status.last_image_problem;
+  EXPECT_GT(r.status.images_detected, 0);
   const long published = sent.imu + sent.images;
   EXPECT_EQ(CountEvents(session.log_path()), published);
   const Dataset folder = Load(profile, "asl", sim.string());
