@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "core/diagnostics/statistics.h"
+#include "core/solver/fixed_information.h"
 #include "core/util/error.h"
 
 namespace vical {
@@ -64,6 +65,32 @@ std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& ext, const std::
       pos += t;
     }
     out.push_back(std::move(r));
+  }
+  AdjustHolm(&out);
+  return out;
+}
+
+std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const Eigen::VectorXd& gradient,
+                                        const std::vector<CandidateEffect>& candidates,
+                                        const std::vector<std::string>& held) {
+  VICAL_CHECK_MSG(extended.ok && extended.factor, "score tests with a gradient need the extended model's factorisation");
+  const InformationFactor& F = *extended.factor;
+  // The marginal step sigmas as in the tests at an optimum, with the calibration gradient from `gradient`.
+  CovarianceResult cov = extended;
+  for (const auto& [name, off] : cov.offsets)
+    cov.gradient.segment(off, cov.tangent_sizes.at(name)) = gradient.segment(F.Offset(name), cov.tangent_sizes.at(name));
+  std::vector<ScoreTestResult> out = ScoreTests(cov, candidates);
+  const double base = PredictedDecrease(F, gradient, held);
+  for (ScoreTestResult& r : out) {
+    std::vector<std::string> held_e;
+    for (const std::string& v : held)
+      if (std::find(r.variables.begin(), r.variables.end(), v) == r.variables.end()) held_e.push_back(v);
+    Eigen::VectorXd step;
+    const double gain = std::max(0.0, PredictedDecrease(F, gradient, held_e, &step) - base);
+    r.predicted_gain = gain;
+    r.statistic = 2.0 * gain;
+    r.log10_p = Log10ChiSquareSurvival(r.statistic, r.dof);
+    for (auto& [v, d] : r.predicted_step) d = step.segment(F.Offset(v), d.size());
   }
   AdjustHolm(&out);
   return out;

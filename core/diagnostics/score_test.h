@@ -44,6 +44,20 @@ struct ScoreTestResult {
 // The results carry Holm-adjusted p-values over `candidates` as the family.
 std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const std::vector<CandidateEffect>& candidates);
 
+// The same tests for a fit that need not be exactly at its optimum (a refit stops at a tolerance):
+// T_e = 2 (gain(S + e) - gain(S)), where gain(A) is the decrease that one Gauss-Newton step over the
+// variables A predicts with the extended model's factorised information (`extended.factor`, kept
+// by ComputeCovariance; PredictedDecrease), S the fitted model's variables and `gradient` the
+// extended model's full gradient at the fit (factor coordinates, FactorGradient). The model's own
+// remaining gain is taken out; ScoreTests above assumes it is zero, and a candidate that
+// correlates strongly with the model's parameters magnifies it: a refit 0.1 above its optimum read
+// 85 instead of 7 for the accelerometer's scale and misalignment. Equal to ScoreTests where the
+// model's gradient vanishes. `held`: the extended model's variables that the fit does not
+// estimate (the candidates' among them).
+std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const Eigen::VectorXd& gradient,
+                                        const std::vector<CandidateEffect>& candidates,
+                                        const std::vector<std::string>& held);
+
 // Sets log10_p_adjusted of each test by Holm's step-down method over `tests` as the family.
 void AdjustHolm(std::vector<ScoreTestResult>* tests);
 

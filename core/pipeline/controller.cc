@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/estimator/calibration_problem.h"
+#include "core/solver/fixed_information.h"
 #include "core/util/error.h"
 #include "core/util/memory.h"
 
@@ -34,8 +35,12 @@ class StageTimer {
   Clock::time_point t0_;
 };
 
-std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& graph) {
+// Per kind of measurement; `cost`: 1/2 the squared norm of every whitened residual, priors included.
+std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& graph, double* cost) {
   const auto residuals = EvaluateResiduals(graph);
+  *cost = 0;
+  for (const auto& r : residuals)
+    for (double v : r) *cost += 0.5 * v * v;
   struct Acc {
     double sq = 0, norm = 0, wsq = 0;
     long n = 0, comps = 0;
@@ -170,7 +175,7 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
 
   {
     StageTimer t(&report, cb, "report");
-    report.residuals = ResidualStatistics(problem->graph());
+    report.residuals = ResidualStatistics(problem->graph(), &report.evaluated_cost);
   }
 
   // Output camchain: the input camera with the result.
@@ -306,6 +311,65 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
   fit->covariance_exact = covariance_from == nullptr;
   FillReport(dataset, fit, cov, cb, warn);
   fit->covariance = std::move(cov);
+}
+
+bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb, SolverSummary summary,
+                 const CovarianceResult* covariance_from) {
+  CalibrationReport& report = fit->report;
+  auto warn = [&](const std::string& w) {
+    report.warnings.push_back(w);
+    if (cb.warn) cb.warn(w);
+  };
+  EstimatorGraph& graph = fit->problem->graph();
+  CovarianceResult cov;
+  {
+    StageTimer t(&report, cb, "covariance");
+    if (covariance_from) {
+      cov = ConditionalCovariance(*covariance_from, graph);
+    } else {
+      // The exact information at the estimate certifies it: a Gauss-Newton step with it must
+      // predict less than the tolerance. Where it does not, iterate on with it and compute the
+      // covariance again at the new estimate.
+      cov = ComputeCovariance(graph, /*keep_factor=*/true);
+      if (!cov.ok) return false;
+      const double decrement = cov.factor->NewtonDecrement();
+      FixedInformationOptions options;
+      options.max_iterations = fit->profile.solver.max_iterations;
+      options.function_tolerance = fit->profile.solver.function_tolerance;
+      options.num_threads = fit->profile.solver.num_threads;
+      char buf[200];
+      if (decrement > options.function_tolerance * cov.factor->cost()) {
+        const SolverSummary more = SolveWithFixedInformation(&graph, *cov.factor, {}, options);
+        if (!more.converged) return false;
+        summary.iterations += more.iterations;
+        summary.final_cost = more.final_cost;
+        summary.wall_s += more.wall_s;
+        summary.evaluator_s += more.evaluator_s;
+        summary.linear_solver_s += more.linear_solver_s;
+        std::snprintf(buf, sizeof buf, "; the exact information at that estimate predicted %.3g more, then %s", decrement,
+                      more.message.c_str());
+        cov = ComputeCovariance(graph);
+      } else {
+        std::snprintf(buf, sizeof buf, "; the exact information at the estimate predicts %.3g more", decrement);
+      }
+      summary.message += buf;
+      cov.factor.reset();
+    }
+  }
+  const size_t warnings = report.warnings.size();
+  const SolverSummary before = report.solver;
+  report.solver = summary;
+  FillReport(dataset, fit, cov, cb, warn);
+  // The estimate came from another graph (a larger model with some effects held neutral): its cost
+  // must be this model's cost at the estimate.
+  if (std::abs(report.evaluated_cost - summary.final_cost) > 1e-9 * std::max(1.0, summary.final_cost)) {
+    report.warnings.resize(warnings);
+    report.solver = before;
+    return false;
+  }
+  fit->covariance_exact = covariance_from == nullptr;
+  fit->covariance = std::move(cov);
+  return true;
 }
 
 void SetCovariance(const Dataset& dataset, FittedCalibration* fit, CovarianceResult covariance, bool exact,

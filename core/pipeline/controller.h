@@ -61,6 +61,17 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
 // With `defer_covariance`, neither the covariance nor the report is made: call SetCovariance next.
 void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb,
                          const CovarianceResult* covariance_from = nullptr, bool defer_covariance = false);
+// Completes a fit whose estimate another optimiser reached (`summary`, e.g. SolveWithFixedInformation
+// on a larger model's graph with this model's missing effects held neutral, the estimate then
+// copied in): the covariance is conditioned from `covariance_from`, or without it computed exactly
+// at the estimate, whose factorisation first certifies convergence to the profile's tolerance (a
+// Gauss-Newton step with the exact information predicts less; where it does not,
+// SolveWithFixedInformation iterates on with that factorisation and the covariance is computed
+// again). Then the report. Returns false if the certification's iterations did not converge or the
+// cost this model evaluates at the estimate is not the summary's final cost (the models disagree);
+// the caller then runs OptimiseCalibration, which fills the report anew.
+bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb, SolverSummary summary,
+                 const CovarianceResult* covariance_from);
 // Sets the fit's covariance (computed elsewhere; `exact`: at this estimate) and fills the report.
 void SetCovariance(const Dataset& dataset, FittedCalibration* fit, CovarianceResult covariance, bool exact,
                    const RunCallbacks& cb);

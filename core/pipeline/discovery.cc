@@ -9,6 +9,7 @@
 
 #include "core/io/json_writer.h"
 #include "core/io/svg_plot.h"
+#include "core/solver/fixed_information.h"
 #include "core/util/error.h"
 
 namespace vical {
@@ -102,6 +103,46 @@ std::vector<CandidateEffect> CandidateVariables(const FittedCalibration& ext, co
   return cands;
 }
 
+// The extended graph's free variables that `model` does not estimate.
+std::vector<std::string> HeldVariables(const EstimatorGraph& extended, const EstimatorGraph& model) {
+  std::vector<std::string> held;
+  for (const Variable& v : extended.variables()) {
+    if (!extended.IsFree(v)) continue;
+    const Variable* m = model.Find(v.name);
+    if (!m || !model.IsFree(*m)) held.push_back(v.name);
+  }
+  return held;
+}
+
+// Refits `next` (built warm from the current fit) on the extended model's graph, the effects `next`
+// lacks held neutral, with the extended model's kept factorisation as the preconditioner
+// (SolveWithFixedInformation); copies the estimate into `next` and completes its report, with the
+// covariance conditioned from the extended model's or, with `exact`, computed at the estimate.
+// False where this does not apply or did not converge; `next` then holds its warm start or a
+// partial result, for Levenberg-Marquardt to finish.
+bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibration* next, double tolerance, bool exact,
+                     const RunCallbacks& cb) {
+  if (!ext->problem || !ext->cov.ok || !ext->cov.factor) return false;
+  EstimatorGraph& eg = ext->problem->problem->graph();
+  const EstimatorGraph& ng = next->problem->graph();
+  for (const Variable& v : ng.variables()) {
+    if (!ng.IsFree(v)) continue;
+    const Variable* e = eg.Find(v.name);
+    if (!e || e->size != v.size || !eg.IsFree(*e)) return false;
+  }
+  const std::vector<std::string> held = HeldVariables(eg, ng);
+  FixedInformationOptions options;
+  options.max_iterations = next->profile.solver.max_iterations;
+  options.function_tolerance = tolerance;
+  options.num_threads = next->profile.solver.num_threads;
+  const auto t0 = std::chrono::steady_clock::now();
+  const SolverSummary summary = SolveWithFixedInformation(&eg, *ext->cov.factor, held, options);
+  next->report.stage_wall_s["optimise"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  CopyEstimate(eg, &next->problem->graph());
+  if (!summary.converged) return false;
+  return CompleteFit(dataset, next, cb, summary, exact ? nullptr : &ext->cov);
+}
+
 // Score tests of `candidates` against the current fit. If the extended model's information matrix
 // is singular (some candidates not identifiable together), each candidate is tested on its own
 // extension.
@@ -118,13 +159,10 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
   };
   if (cache->problem && cache->imu_model == extended_model && cache->cov.ok) {
     CopyEstimate(fit.problem->graph(), &cache->problem->problem->graph());
-    const auto cands = CandidateVariables(*cache->problem, candidates);
-    std::vector<std::string> names;
-    for (const auto& c : cands) names.insert(names.end(), c.variables.begin(), c.variables.end());
-    const auto g = ComputeGradient(cache->problem->problem->graph(), names);
-    CovarianceResult cov = cache->cov;
-    for (const auto& [name, grad] : g) cov.gradient.segment(cov.offsets.at(name), grad.size()) = grad;
-    return ScoreTests(cov, cands);
+    const EstimatorGraph& eg = cache->problem->problem->graph();
+    // The last refit ran on this graph and kept its final linearisation, at this estimate.
+    return ScoreTests(cache->cov, FactorGradient(*cache->cov.factor, eg), CandidateVariables(*cache->problem, candidates),
+                      HeldVariables(eg, fit.problem->graph()));
   }
   if (!cache->problem) {
     // All effects of the extended model and the time offset free.
@@ -134,8 +172,11 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     if (std::find(all.begin(), all.end(), kTimeOffset) == all.end()) all.push_back(kTimeOffset);
     cache->imu_model = extended_model;
     cache->problem = build(all);
-    cache->cov = ComputeCovariance(cache->problem->problem->graph());
-    if (cache->cov.ok) return ScoreTests(cache->cov, CandidateVariables(*cache->problem, candidates));
+    const EstimatorGraph& eg = cache->problem->problem->graph();
+    cache->cov = ComputeCovariance(eg, /*keep_factor=*/true);
+    if (cache->cov.ok)
+      return ScoreTests(cache->cov, FactorGradient(*cache->cov.factor, eg), CandidateVariables(*cache->problem, candidates),
+                        HeldVariables(eg, fit.problem->graph()));
   }
   notes->push_back("the extended model with every candidate free is not identifiable from this data; "
                    "each candidate was tested on its own");
@@ -284,9 +325,15 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     // the profile's tolerance below.
     Profile refit_profile = ProfileWith(fit->profile, model, time_offset, imu);
     refit_profile.solver.function_tolerance = std::max(profile.solver.function_tolerance, options.refit_function_tolerance);
-    auto next = FitCalibration(dataset, refit_profile, registry, fit_cb, fit.get(), cov_from);
+    auto next = BuildCalibration(dataset, refit_profile, registry, fit_cb, fit.get());
+    // The refit iterates on the extended model's graph with its factorised information (a few
+    // evaluations of the factors); Ceres' Levenberg-Marquardt takes over where that does not apply.
+    const bool fixed = cov_from && RefitOnExtended(dataset, &extended_cache, next.get(),
+                                                   refit_profile.solver.function_tolerance, false, fit_cb);
+    if (!fixed) OptimiseCalibration(dataset, next.get(), fit_cb, cov_from);
     st.wall_s["refit"] = since(t_stage);
     st.refit_iterations = next->report.solver.iterations;
+    st.refit_method = fixed ? "fixed-information Gauss-Newton" : "Levenberg-Marquardt";
 
     st.has_gain = true;
     st.after = Snapshot(next->report);
@@ -301,7 +348,10 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     fit->profile.solver = profile.solver;
     progress(0.95, "converging the final model");
     const auto t_final = std::chrono::steady_clock::now();
-    OptimiseCalibration(dataset, fit.get(), fit_cb);
+    const bool fixed = RefitOnExtended(dataset, &extended_cache, fit.get(), profile.solver.function_tolerance, true, fit_cb);
+    if (!fixed) OptimiseCalibration(dataset, fit.get(), fit_cb);
+    out.final_fit_method = fixed ? "fixed-information Gauss-Newton, certified with the exact information"
+                                 : "Levenberg-Marquardt";
     out.final_fit_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_final).count();
     const ModelSnapshot exact = Snapshot(fit->report);
     auto set_after = [&](DiscoveryStep& st) {
@@ -482,7 +532,7 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
       std::snprintf(buf, sizeof buf, " %s %.1f s", stage.c_str(), t);
       os << buf;
     }
-    if (st.has_gain) os << " (" << st.refit_iterations << " LM iterations)";
+    if (st.has_gain) os << " (" << st.refit_iterations << " iterations, " << st.refit_method << ")";
     os << "\n";
     if (st.has_gain) {
       const auto it = r.effect_info.find(st.accepted);
@@ -512,8 +562,8 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
     os << "\nOther findings (not model extensions), final model:\n";
     for (const auto& f : r.final_analysis.findings) os << "  " << f.cause << " (" << f.sensor << "): " << f.detail << "\n";
   }
-  std::snprintf(buf, sizeof buf, "\nwall time %.1f s (starting fit %.1f s, converging the final model %.1f s)\n", r.wall_s,
-                r.start_fit_wall_s, r.final_fit_wall_s);
+  std::snprintf(buf, sizeof buf, "\nwall time %.1f s (starting fit %.1f s, converging the final model %.1f s, %s)\n",
+                r.wall_s, r.start_fit_wall_s, r.final_fit_wall_s, r.final_fit_method.c_str());
   os << buf;
   return os.str();
 }

@@ -8,7 +8,12 @@
 // contains the current ones (the "extended model"), not yet estimated, and `time-offset` if it is
 // not estimated. One information matrix of the extended model at the current fit tests them all.
 // The refit uses the registered IMU model with the fewest effects that has all accepted ones,
-// warm-started from the current fit.
+// warm-started from the current fit. It runs on the extended model's graph with the effects it
+// lacks held neutral, by Gauss-Newton with the extended model's factorisation as preconditioner
+// (core/solver/fixed_information.h): no factorisation per refit. Its last linearisation gives the
+// next step's score tests their gradient, whose statistics take out the model's own remaining gain
+// (score_test.h). The final model is then certified with its exact information, which also gives
+// its exact covariance; Ceres' Levenberg-Marquardt takes over wherever this path does not apply.
 #include <map>
 #include <string>
 #include <vector>
@@ -57,6 +62,7 @@ struct DiscoveryStep {
   double delta_cost = 0, delta_bic = 0;     // after - before (negative: better)
   std::map<std::string, double> wall_s;     // "analysis", "score tests", "refit"
   int refit_iterations = 0;
+  std::string refit_method;  // "fixed-information Gauss-Newton" or "Levenberg-Marquardt"
 };
 
 struct DiscoveryResult {
@@ -67,6 +73,7 @@ struct DiscoveryResult {
   std::map<std::string, EffectInfo> effect_info;  // descriptions of every tested effect
   double wall_s = 0;
   double start_fit_wall_s = 0, final_fit_wall_s = 0;  // the starting fit; converging the final model
+  std::string final_fit_method;                       // how the final model was converged
 };
 
 DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const PluginRegistry& registry,

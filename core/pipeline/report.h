@@ -45,6 +45,7 @@ struct CalibrationReport {
   std::vector<ParameterEstimate> parameters;
   std::map<std::string, ResidualStats> residuals;  // "reprojection", "gyroscope", "accelerometer"
   SolverSummary solver;
+  double evaluated_cost = 0;  // 1/2 sum of squared whitened residuals, evaluated for the report
   std::map<std::string, double> stage_wall_s;
   std::map<std::string, double> stage_peak_rss_mib;  // process peak RSS at the end of each stage
   double total_wall_s = 0;

@@ -8,11 +8,14 @@
 #include <chrono>
 #include <cstdio>
 #include <algorithm>
+#include <set>
 #include <thread>
 #include <unordered_map>
 
 #include "core/estimator/spline_factor.h"
 #include "core/geometry/manifolds.h"
+#include "core/solver/information_factor_impl.h"
+#include "core/solver/parallel.h"
 #include "core/util/error.h"
 
 namespace vical {
@@ -56,6 +59,7 @@ BuiltProblem Build(const EstimatorGraph& graph) {
   }
   return b;
 }
+
 
 class ProgressForwarder : public ceres::IterationCallback {
  public:
@@ -210,41 +214,54 @@ std::map<std::string, Eigen::VectorXd> ComputeGradient(const EstimatorGraph& gra
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const auto rotation = MakeRotationManifold();
   const auto fixed_norm = MakeFixedNormManifold();
-  std::vector<const double*> params;
-  std::vector<double*> jptr;
-  std::vector<RowMajor> J;
-  std::vector<double> r;
-  for (const Factor& f : graph.factors()) {
-    const size_t nb = f.blocks.size();
-    bool touches = false;
-    jptr.assign(nb, nullptr);
-    J.resize(nb);
-    for (size_t b = 0; b < nb; ++b)
-      if (wanted.count(f.blocks[b])) {
-        touches = true;
-        J[b].resize(f.cost->num_residuals(), f.cost->parameter_block_sizes()[b]);
-        jptr[b] = J[b].data();
+  const auto& factors = graph.factors();
+  const int T = ThreadsFor(factors.size(), 2);
+  std::vector<std::map<std::string, Eigen::VectorXd>> sums(T, out);
+  std::vector<std::string> failed(T);
+  ParallelRanges(factors.size(), T, [&](int t, size_t begin, size_t end) {
+    std::vector<const double*> params;
+    std::vector<double*> jptr;
+    std::vector<RowMajor> J;
+    std::vector<double> r;
+    for (size_t fi = begin; fi < end && failed[t].empty(); ++fi) {
+      const Factor& f = factors[fi];
+      const size_t nb = f.blocks.size();
+      bool touches = false;
+      jptr.assign(nb, nullptr);
+      J.resize(nb);
+      for (size_t b = 0; b < nb; ++b)
+        if (wanted.count(f.blocks[b])) {
+          touches = true;
+          J[b].resize(f.cost->num_residuals(), f.cost->parameter_block_sizes()[b]);
+          jptr[b] = J[b].data();
+        }
+      if (!touches) continue;
+      r.resize(f.cost->num_residuals());
+      params.assign(f.blocks.begin(), f.blocks.end());
+      if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
+        failed[t] = f.kind;
+        return;
       }
-    if (!touches) continue;
-    r.resize(f.cost->num_residuals());
-    params.assign(f.blocks.begin(), f.blocks.end());
-    if (!f.cost->Evaluate(params.data(), r.data(), jptr.data()))
-      VICAL_THROW("gradient: a factor of kind '" << f.kind << "' could not be evaluated");
-    const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<long>(r.size()));
-    for (size_t b = 0; b < nb; ++b) {
-      if (!jptr[b]) continue;
-      const Variable* v = wanted.at(f.blocks[b]);
-      const ceres::Manifold* m = v->manifold == ManifoldKind::kRotation    ? rotation.get()
-                                 : v->manifold == ManifoldKind::kFixedNorm ? fixed_norm.get()
-                                                                           : nullptr;
-      if (m) {
-        RowMajor P(m->AmbientSize(), m->TangentSize());
-        m->PlusJacobian(f.blocks[b], P.data());
-        out[v->name] += (J[b] * P).transpose() * rv;
-      } else {
-        out[v->name] += J[b].transpose() * rv;
+      const Eigen::Map<const Eigen::VectorXd> rv(r.data(), static_cast<long>(r.size()));
+      for (size_t b = 0; b < nb; ++b) {
+        if (!jptr[b]) continue;
+        const Variable* v = wanted.at(f.blocks[b]);
+        const ceres::Manifold* m = v->manifold == ManifoldKind::kRotation    ? rotation.get()
+                                   : v->manifold == ManifoldKind::kFixedNorm ? fixed_norm.get()
+                                                                             : nullptr;
+        if (m) {
+          RowMajor P(m->AmbientSize(), m->TangentSize());
+          m->PlusJacobian(f.blocks[b], P.data());
+          sums[t][v->name] += (J[b] * P).transpose() * rv;
+        } else {
+          sums[t][v->name] += J[b].transpose() * rv;
+        }
       }
     }
+  });
+  for (int t = 0; t < T; ++t) {
+    if (!failed[t].empty()) VICAL_THROW("gradient: a factor of kind '" << failed[t] << "' could not be evaluated");
+    for (auto& [name, g] : out) g += sums[t].at(name);
   }
   return out;
 }
@@ -358,7 +375,17 @@ class BlockUpperMatrix {
 
 }  // namespace
 
-CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
+InformationFactor::InformationFactor(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+InformationFactor::~InformationFactor() = default;
+int InformationFactor::dim() const { return impl_->n; }
+double InformationFactor::cost() const { return impl_->cost; }
+int InformationFactor::Offset(const std::string& name) const {
+  const auto it = impl_->blocks.find(name);
+  return it == impl_->blocks.end() ? -1 : it->second.offset;
+}
+double InformationFactor::NewtonDecrement() const { return 0.5 * impl_->gradient.dot(impl_->Solve(impl_->gradient)); }
+
+CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor) {
   CovarianceResult res;
   // Free variables in time order (knots by the centre of their support, calibration parameters
   // last), so that H is banded apart from its last rows and columns.
@@ -406,7 +433,9 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   // Accumulate J_f^T J_f factor by factor, with Jacobians in the tangent spaces; two threads,
   // each over half of the factors into its own buffer.
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  auto accumulate = [&](size_t begin, size_t end, double* values, Eigen::VectorXd* gradient, std::string* error) {
+  // `gradient`: of every free variable, in H's coordinates; `cost`: 1/2 |r|^2.
+  auto accumulate = [&](size_t begin, size_t end, double* values, Eigen::VectorXd* gradient, double* cost,
+                        std::string* error) {
     std::vector<const double*> params;
     for (size_t fi = begin; fi < end; ++fi) {
       const Factor& f = graph.factors()[fi];
@@ -440,9 +469,9 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
         }
       }
       const Eigen::Map<const Eigen::VectorXd> rv(r.data(), R);
+      *cost += 0.5 * rv.squaredNorm();
       for (size_t b = 0; b < nb; ++b)
-        if (ids[b] >= 0 && cal_offset[ids[b]] >= 0)
-          gradient->segment(cal_offset[ids[b]], Jt[b].cols()).noalias() += Jt[b].transpose() * rv;
+        if (ids[b] >= 0) gradient->segment(H.offset(ids[b]), Jt[b].cols()).noalias() += Jt[b].transpose() * rv;
       for (size_t a = 0; a < nb; ++a) {
         if (ids[a] < 0) continue;
         for (size_t b = 0; b < nb; ++b)
@@ -450,32 +479,38 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
       }
     }
   };
+  Eigen::VectorXd full_gradient;
+  double cost = 0;
   {
     const size_t n_factors = graph.factors().size(), half = n_factors / 2;
     std::vector<double> second(H.values().size(), 0.0);
-    Eigen::VectorXd g1 = Eigen::VectorXd::Zero(m), g2 = Eigen::VectorXd::Zero(m);
+    Eigen::VectorXd g1 = Eigen::VectorXd::Zero(n), g2 = Eigen::VectorXd::Zero(n);
+    double cost1 = 0, cost2 = 0;
     std::string error1, error2;
-    std::thread worker(accumulate, half, n_factors, second.data(), &g2, &error2);
-    accumulate(0, half, H.values().data(), &g1, &error1);
+    std::thread worker(accumulate, half, n_factors, second.data(), &g2, &cost2, &error2);
+    accumulate(0, half, H.values().data(), &g1, &cost1, &error1);
     worker.join();
     if (!error1.empty() || !error2.empty()) {
       res.message = error1.empty() ? error2 : error1;
       return res;
     }
     for (size_t i = 0; i < second.size(); ++i) H.values()[i] += second[i];
-    res.gradient = g1 + g2;
+    full_gradient = g1 + g2;
+    cost = cost1 + cost2;
+    res.gradient.resize(m);
+    for (size_t b = 0; b < sizes.size(); ++b)
+      if (cal_offset[b] >= 0) res.gradient.segment(cal_offset[b], sizes[b]) = full_gradient.segment(H.offset(b), sizes[b]);
   }
 
-  cholmod_common cc;
-  cholmod_start(&cc);
+  auto impl = std::make_unique<InformationFactor::Impl>();
+  cholmod_common& cc = impl->cc;
   cc.nmethods = 1;
   cc.method[0].ordering = CHOLMOD_AMD;  // less fill than the time order (measured: 4.1M vs 7.6M)
   cholmod_sparse A = H.View();
-  cholmod_factor* L = cholmod_analyze(&A, &cc);
+  cholmod_factor*& L = impl->L;
+  L = cholmod_analyze(&A, &cc);
   const bool factored = L && cholmod_factorize(&A, L, &cc) && L->minor == static_cast<size_t>(n);
   if (!factored) {
-    if (L) cholmod_free_factor(&L, &cc);
-    cholmod_finish(&cc);
     res.message = "the information matrix is not positive definite: some estimated parameters "
                   "are not observable from this data";
     return res;
@@ -495,9 +530,26 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph) {
   cholmod_dense* Xd = cholmod_solve(CHOLMOD_A, L, &Ed, &cc);
   const Eigen::Map<const Eigen::MatrixXd> X(static_cast<const double*>(Xd->x), n, m);
   res.joint = E.transpose() * X;
+  if (keep_factor) {
+    impl->n = n;
+    impl->X = X;
+    impl->gradient = std::move(full_gradient);
+    impl->cost = cost;
+    impl->graph = &graph;
+    impl->key = EstimateKey(graph);
+    for (size_t i : order) {
+      const Variable& v = vars[i];
+      InformationFactor::Impl::Block b;
+      b.offset = offset.at(v.data);
+      b.tangent = v.tangent_size();
+      b.size = v.size;
+      b.manifold = v.manifold;
+      if (v.calibration) b.calibration_column = res.offsets.at(v.name);
+      impl->blocks[v.name] = b;
+    }
+  }
   cholmod_free_dense(&Xd, &cc);
-  cholmod_free_factor(&L, &cc);
-  cholmod_finish(&cc);
+  if (keep_factor) res.factor = std::make_shared<const InformationFactor>(std::move(impl));
   for (size_t i = 0; i < graph.variables().size(); ++i) {
     const Variable& v = graph.variables()[i];
     if (!v.calibration || !graph.IsFree(v)) continue;

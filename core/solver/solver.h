@@ -4,6 +4,7 @@
 // multi-threaded residual evaluation, and recovers the covariance of calibration parameters.
 #include <Eigen/Core>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,33 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
 // Evaluates every factor at the current parameters: whitened residuals per factor, in graph order.
 std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph);
 
+// The Gauss-Newton information matrix H = J^T J of a graph's free variables at one estimate, in
+// their tangent coordinates, factorised by sparse Cholesky (CHOLMOD) and kept, together with the
+// columns of H^-1 that belong to the calibration variables. Made by ComputeCovariance with
+// keep_factor; SolveWithFixedInformation (fixed_information.h) uses it. Variables are identified by name, so the factor
+// of a larger model serves any submodel whose variables it contains.
+class InformationFactor {
+ public:
+  struct Impl;
+  explicit InformationFactor(std::unique_ptr<Impl> impl);
+  ~InformationFactor();
+  InformationFactor(const InformationFactor&) = delete;
+  InformationFactor& operator=(const InformationFactor&) = delete;
+  int dim() const;
+  // The cost 1/2 |r|^2 at the estimate where H was formed, and the decrease of it that one
+  // Gauss-Newton step from there predicts, g^T H^-1 g / 2 (all of H's variables free): at most the
+  // solver's tolerance times the cost at a converged estimate.
+  double cost() const;
+  double NewtonDecrement() const;
+  // Where a free variable's tangent coordinates start in H's coordinates; -1 if it is not one.
+  int Offset(const std::string& name) const;
+  // Not for concurrent use: solves write to CHOLMOD's workspace.
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
 // Marginal covariance of the calibration variables (Variable::calibration), from the
 // Gauss-Newton information matrix H = J^T J of the whitened problem at the current estimate:
 // Sigma = (H^-1) restricted to these variables. Rotations are in their tangent space
@@ -56,18 +84,15 @@ struct CovarianceResult {
   Eigen::MatrixXd joint;                   // joint covariance, tangent coordinates
   std::map<std::string, int> offsets;      // offset of each variable in `joint`
   std::map<std::string, int> tangent_sizes;  // its number of coordinates in `joint`
-  // The covariance of `graph`'s free calibration variables from the joint covariance of a larger
-// model on the same data (`joint`, e.g. with more effects free), holding the variables of `joint`
-// that are not free in `graph` at their values: C_aa - C_ab C_bb^-1 C_ba. Exact when both are
-// linearised at the same estimate; a first-order approximation near it. No gradient.
-CovarianceResult ConditionalCovariance(const CovarianceResult& joint, const EstimatorGraph& graph);
-
-// Gradient of the cost (J^T r of the whitened problem) with respect to the calibration
+  // Gradient of the cost (J^T r of the whitened problem) with respect to the calibration
   // variables, in the coordinates of `joint`: zero at an optimum for the free variables of the
   // fitted model; the score test of a candidate effect reads it for the candidate's parameters.
   Eigen::VectorXd gradient;
+  // The factorised information matrix itself, when ComputeCovariance was asked to keep it.
+  std::shared_ptr<const InformationFactor> factor;
 };
-CovarianceResult ComputeCovariance(const EstimatorGraph& graph);
+// With `keep_factor`, the result holds the factorisation (result.factor) for later solves.
+CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor = false);
 
 // The covariance of `graph`'s free calibration variables from the joint covariance of a larger
 // model on the same data (`joint`, e.g. with more effects free), holding the variables of `joint`

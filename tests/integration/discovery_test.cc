@@ -12,6 +12,7 @@
 #include "core/pipeline/discovery.h"
 #include "core/simulation/simulator.h"
 #include "core/simulation/study.h"
+#include "core/solver/fixed_information.h"
 #include "plugins/register_builtins.h"
 #include "tests/support/temp_dir.h"
 
@@ -119,6 +120,129 @@ TEST_F(DiscoveryTest, NullDatasetYieldsNoCause) {
   for (const char* key : {"\"steps\"", "\"candidates\"", "\"statistic\"", "\"dof\"", "\"p_value\"", "\"predicted_gain\"",
                           "\"accepted\": null", "\"causes\": []", "\"final\""})
     EXPECT_NE(json.find(key), std::string::npos) << key;
+}
+
+// The model discovery's refits and score tests without Ceres: on the data of a hidden size
+// effect, the starting model (basic) and the extended model with every effect free at its fit.
+class FixedInformationTest : public DiscoveryTest {
+ protected:
+  void SetUp() override {
+    DiscoveryTest::SetUp();
+    const Scenario sc = LoadScenario(kProfiles + "scenarios/effects/accel-axis-displacement.yaml");
+    SimulationTruth truth;
+    data_ = Simulate(sc, registry_, 0, &truth);
+    base_ = LoadProfile(kProfiles + "discover/sim.yaml");
+    start_ = FitCalibration(data_, base_, registry_, {});
+    Profile all = base_;
+    all.model.imu_model = "size-effect";
+    all.model.imu_effects = registry_.CreateImuModel("size-effect")->effects();
+    extended_ = BuildCalibration(data_, all, registry_, {}, start_.get());
+    cov_ = ComputeCovariance(extended_->problem->graph(), /*keep_factor=*/true);
+    ASSERT_TRUE(cov_.ok && cov_.factor) << cov_.message;
+  }
+  Profile With(const std::vector<std::string>& effects) const {
+    Profile p = base_;
+    p.model.imu_model = "size-effect";
+    p.model.imu_effects = effects;
+    return p;
+  }
+  std::vector<CandidateEffect> Candidates() const {
+    std::vector<CandidateEffect> out;
+    for (const std::string& e : registry_.CreateImuModel("size-effect")->effects()) {
+      CandidateEffect c{e, {}};
+      for (const Variable& v : extended_->problem->graph().variables())
+        if (v.calibration && v.group == e) c.variables.push_back(v.name);
+      out.push_back(c);
+    }
+    return out;
+  }
+  std::vector<std::string> Held(const EstimatorGraph& model) const {
+    std::vector<std::string> held;
+    for (const Variable& v : extended_->problem->graph().variables()) {
+      const Variable* m = model.Find(v.name);
+      if (!m || !model.IsFree(*m)) held.push_back(v.name);
+    }
+    return held;
+  }
+  Dataset data_;
+  Profile base_;
+  std::unique_ptr<FittedCalibration> start_, extended_;
+  CovarianceResult cov_;
+};
+
+// A submodel refitted by SolveWithFixedInformation, preconditioned with the extended model's
+// factorisation at the starting fit, reaches the optimum that Levenberg-Marquardt finds from the
+// same start, and counts parameters and cost as Ceres does.
+TEST_F(FixedInformationTest, RefitReachesTheLevenbergMarquardtOptimum) {
+  const Profile p = With({"accel-axis-displacement"});
+  const auto lm = FitCalibration(data_, p, registry_, {}, start_.get());
+  const auto gn = BuildCalibration(data_, p, registry_, {}, start_.get());
+  FixedInformationOptions o;
+  o.function_tolerance = p.solver.function_tolerance;
+  const SolverSummary s = SolveWithFixedInformation(&gn->problem->graph(), *cov_.factor, {}, o);
+  ASSERT_TRUE(s.converged) << s.message;
+  EXPECT_EQ(s.num_parameters, lm->report.solver.num_parameters);
+  EXPECT_NEAR(s.initial_cost, lm->report.solver.initial_cost, 1e-9 * s.initial_cost);
+  EXPECT_GT(s.initial_cost - s.final_cost, 100.0);  // the hidden effect: a real refit, not a no-op
+  // Each stops where one more step gains at most function_tolerance x cost (here ~1e-3), i.e.
+  // within sqrt(2 x 1e-3) ~ 0.05 sigma of the optimum along any direction: the two agree in cost
+  // to twice the tolerance and in every calibration parameter to 0.1 sigma.
+  EXPECT_NEAR(s.final_cost, lm->report.solver.final_cost, 2 * o.function_tolerance * s.final_cost);
+  for (const ParameterEstimate& est : lm->report.parameters) {
+    const Variable* v = gn->problem->graph().Find(est.name);
+    ASSERT_NE(v, nullptr) << est.name;
+    const Eigen::Map<const Eigen::VectorXd> value(v->data, v->size);
+    if (v->manifold == ManifoldKind::kRotation) {
+      const double angle = 2 * std::acos(std::min(1.0, std::abs(value.dot(est.value))));
+      EXPECT_LE(angle, 0.1 * est.sigma.minCoeff()) << est.name;
+    } else {
+      for (int i = 0; i < v->size; ++i) EXPECT_LE(std::abs(value[i] - est.value[i]), 0.1 * est.sigma[i]) << est.name << "[" << i << "]";
+    }
+  }
+}
+
+// The score statistic with the model's own remaining gain taken out: at the optimum it equals the
+// plain statistic; moved off the optimum in the model's own parameters it stays (for a quadratic
+// cost it is invariant), while the plain one, which assumes a zero gradient, does not.
+TEST_F(FixedInformationTest, ScoreStatisticDoesNotDependOnHowWellTheModelConverged) {
+  EstimatorGraph& eg = extended_->problem->graph();
+  const auto held = Held(start_->problem->graph());
+  const auto plain = ScoreTests(cov_, Candidates());
+  const auto corrected = ScoreTests(cov_, FactorGradient(*cov_.factor, eg), Candidates(), held);
+  ASSERT_EQ(plain.size(), corrected.size());
+  for (size_t i = 0; i < plain.size(); ++i)
+    EXPECT_NEAR(corrected[i].statistic, plain[i].statistic, 1e-3 * plain[i].statistic + 1e-3) << plain[i].effect;
+  // Move the accelerometer bias (every knot by the same offset) so that the cost rises by about 2:
+  // far from converged for a refit, which stops at 1e-6 of the cost (0.09 here).
+  auto cost = [&]() {
+    double c = 0;
+    for (const auto& r : EvaluateResiduals(eg))
+      for (double v : r) c += 0.5 * v * v;
+    return c;
+  };
+  const double c0 = cost();
+  auto shift_bias = [&](double s) {
+    for (Variable& v : eg.mutable_variables())
+      if (v.group == "accel_bias")
+        for (int i = 0; i < v.size; ++i) v.data[i] += s;
+  };
+  const double s0 = 1e-4;
+  shift_bias(s0);
+  const double rise = cost() - c0;
+  ASSERT_GT(rise, 0);
+  shift_bias(s0 * (std::sqrt(2.0 / rise) - 1.0));
+  const Eigen::VectorXd off = FactorGradient(*cov_.factor, eg);
+  const auto corrected_off = ScoreTests(cov_, off, Candidates(), held);
+  CovarianceResult moved = cov_;
+  for (const auto& [name, o] : moved.offsets)
+    moved.gradient.segment(o, moved.tangent_sizes.at(name)) = off.segment(cov_.factor->Offset(name), moved.tangent_sizes.at(name));
+  const auto plain_off = ScoreTests(moved, Candidates());
+  double largest_plain_change = 0;
+  for (size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_NEAR(corrected_off[i].statistic, corrected[i].statistic, 0.01 * corrected[i].statistic + 0.1) << plain[i].effect;
+    largest_plain_change = std::max(largest_plain_change, std::abs(plain_off[i].statistic - plain[i].statistic));
+  }
+  EXPECT_GT(largest_plain_change, 1.0);  // the case the correction is for
 }
 
 // Residual analysis: the causes that are not model extensions, and the physical signature of an

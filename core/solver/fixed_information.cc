@@ -1,0 +1,442 @@
+#include "core/solver/fixed_information.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <set>
+#include <unordered_map>
+
+#include "core/geometry/manifolds.h"
+#include "core/solver/information_factor_impl.h"
+#include "core/solver/parallel.h"
+#include "core/util/error.h"
+
+namespace vical {
+
+void FixedInformationOptions::Check() const {
+  if (max_iterations < 1) VICAL_THROW("fixed-information solver: max_iterations must be at least 1");
+  if (!(function_tolerance > 0)) VICAL_THROW("fixed-information solver: function_tolerance must be positive");
+  if (!(inner_tolerance > 0 && inner_tolerance < 1)) VICAL_THROW("fixed-information solver: inner_tolerance must be in (0, 1)");
+  if (num_threads < 1) VICAL_THROW("fixed-information solver: num_threads must be at least 1");
+}
+
+namespace {
+
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// A free variable of the graph and where its tangent coordinates are in the factor's vector.
+struct FreeSlot {
+  std::string name;
+  double* data = nullptr;
+  int size = 0, tangent = 0, offset = 0;
+  const ceres::Manifold* manifold = nullptr;  // null: Euclidean
+  bool held = false;                          // linearised (its gradient is kept) but not moved
+};
+
+// Where each factor's Jacobian blocks with respect to the slots live in one flat buffer: per
+// factor its blocks, each residuals x tangent, row-major.
+struct JacobianLayout {
+  struct Entry {
+    int block = 0;  // parameter block index in the factor
+    const FreeSlot* slot = nullptr;
+    size_t at = 0;  // first value in the buffer
+  };
+  std::vector<size_t> first;  // per factor: its first entry; first[f + 1] ends it
+  std::vector<Entry> entries;
+  std::vector<int> rows;  // residuals per factor
+  size_t values = 0;
+
+  JacobianLayout(const EstimatorGraph& graph, const std::unordered_map<const double*, const FreeSlot*>& slot_of) {
+    for (const Factor& f : graph.factors()) {
+      first.push_back(entries.size());
+      const int R = f.cost->num_residuals();
+      rows.push_back(R);
+      for (size_t b = 0; b < f.blocks.size(); ++b) {
+        const auto it = slot_of.find(f.blocks[b]);
+        if (it == slot_of.end()) continue;
+        entries.push_back({static_cast<int>(b), it->second, values});
+        values += static_cast<size_t>(R) * it->second->tangent;
+      }
+    }
+    first.push_back(entries.size());
+  }
+};
+
+// Linearises every factor at the current estimate; per-thread sums are added in a fixed order.
+// False if a factor cannot be evaluated (e.g. a time offset outside its padded interval).
+bool Linearize(const EstimatorGraph& graph, const JacobianLayout& layout, int n, int num_threads, Linearization* lin) {
+  const auto& factors = graph.factors();
+  const int T = ThreadsFor(factors.size(), num_threads);
+  if (lin->J.capacity() < layout.values) lin->J.reserve(layout.values + layout.values / 4);  // room for larger models
+  lin->J.resize(layout.values);
+  std::vector<double> costs(T, 0.0);
+  std::vector<Eigen::VectorXd> grads(T, Eigen::VectorXd::Zero(n));
+  std::vector<char> ok(T, 1);
+  ParallelRanges(factors.size(), T, [&](int t, size_t begin, size_t end) {
+    std::vector<double*> jptr;
+    std::vector<const double*> params;
+    std::vector<double> r, ambient;
+    RowMajor P;
+    for (size_t fi = begin; fi < end && ok[t]; ++fi) {
+      const Factor& f = factors[fi];
+      const int R = layout.rows[fi];
+      jptr.assign(f.blocks.size(), nullptr);
+      // Euclidean blocks are written in place; manifold blocks through `ambient`, then times the
+      // manifold's Plus Jacobian.
+      size_t ambient_size = 0;
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e)
+        if (layout.entries[e].slot->manifold) ambient_size += static_cast<size_t>(R) * layout.entries[e].slot->size;
+      ambient.resize(ambient_size);
+      size_t a = 0;
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        if (en.slot->manifold) {
+          jptr[en.block] = ambient.data() + a;
+          a += static_cast<size_t>(R) * en.slot->size;
+        } else {
+          jptr[en.block] = lin->J.data() + en.at;
+        }
+      }
+      r.resize(R);
+      params.assign(f.blocks.begin(), f.blocks.end());
+      if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
+        ok[t] = 0;
+        break;
+      }
+      const Eigen::Map<const Eigen::VectorXd> rv(r.data(), R);
+      costs[t] += 0.5 * rv.squaredNorm();
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        const FreeSlot& s = *en.slot;
+        Eigen::Map<RowMajor> J(lin->J.data() + en.at, R, s.tangent);
+        if (s.manifold) {
+          P.resize(s.size, s.tangent);
+          s.manifold->PlusJacobian(s.data, P.data());
+          J.noalias() = Eigen::Map<const RowMajor>(jptr[en.block], R, s.size) * P;
+        }
+        grads[t].segment(s.offset, s.tangent).noalias() += J.transpose() * rv;
+      }
+    }
+  });
+  if (std::find(ok.begin(), ok.end(), 0) != ok.end()) return false;
+  lin->cost = 0;
+  lin->gradient.setZero(n);
+  for (int t = 0; t < T; ++t) {
+    lin->cost += costs[t];
+    lin->gradient += grads[t];
+  }
+  return true;
+}
+
+// J^T J v for the kept Jacobians.
+Eigen::VectorXd InformationTimes(const JacobianLayout& layout, const Linearization& lin, const Eigen::VectorXd& v,
+                                 int num_threads) {
+  const size_t F = layout.rows.size();
+  const int T = ThreadsFor(F, num_threads);
+  std::vector<Eigen::VectorXd> out(T, Eigen::VectorXd::Zero(v.size()));
+  ParallelRanges(F, T, [&](int t, size_t begin, size_t end) {
+    Eigen::VectorXd Jv;
+    for (size_t fi = begin; fi < end; ++fi) {
+      if (layout.first[fi] == layout.first[fi + 1]) continue;
+      const int R = layout.rows[fi];
+      Jv.setZero(R);
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        Jv.noalias() += Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent) *
+                        v.segment(en.slot->offset, en.slot->tangent);
+      }
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        out[t].segment(en.slot->offset, en.slot->tangent).noalias() +=
+            Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent).transpose() * Jv;
+      }
+    }
+  });
+  for (int t = 1; t < T; ++t) out[0] += out[t];
+  return out[0];
+}
+
+// The graph's free variables that some factor uses (Ceres' reduced problem counts these), as slots
+// in the factor's coordinates. Empty `message` on success.
+std::vector<FreeSlot> MakeSlots(const EstimatorGraph& graph, const InformationFactor::Impl& F,
+                                const std::set<std::string>& held, const ceres::Manifold* rotation,
+                                const ceres::Manifold* fixed_norm, std::string* message) {
+  std::set<const double*> used;
+  for (const Factor& f : graph.factors()) {
+    if (f.loss) {
+      *message = "a factor of kind '" + f.kind + "' has a robust loss, which this solver does not model";
+      return {};
+    }
+    used.insert(f.blocks.begin(), f.blocks.end());
+  }
+  std::vector<FreeSlot> slots;
+  for (const Variable& v : graph.variables()) {
+    if (!graph.IsFree(v) || !used.count(v.data)) continue;
+    const auto it = F.blocks.find(v.name);
+    if (it == F.blocks.end() || it->second.size != v.size || it->second.manifold != v.manifold) {
+      *message = "variable '" + v.name + "' is not in the information factor (or has another size or manifold)";
+      return {};
+    }
+    FreeSlot s;
+    s.name = v.name;
+    s.data = v.data;
+    s.size = v.size;
+    s.tangent = v.tangent_size();
+    s.offset = it->second.offset;
+    s.manifold = v.manifold == ManifoldKind::kRotation ? rotation : v.manifold == ManifoldKind::kFixedNorm ? fixed_norm : nullptr;
+    s.held = held.count(v.name) > 0;
+    slots.push_back(std::move(s));
+  }
+  return slots;
+}
+
+// Solves with H0_AA, A = the factor's variables other than the held ones R, from the factor of the
+// whole H0: (H0_AA)^-1 b = [H0^-1 b]_A - (H0^-1)_AR ((H0^-1)_RR)^-1 [H0^-1 b]_R for b zero on R; the
+// columns (H0^-1)_.R are the kept calibration columns, so R must be calibration variables.
+class SubsetSolver {
+ public:
+  SubsetSolver(const InformationFactor::Impl& F, const std::vector<std::string>& held) : F_(F) {
+    for (const std::string& name : held) {
+      const auto it = F.blocks.find(name);
+      if (it == F.blocks.end() || it->second.calibration_column < 0) {
+        error_ = "variable '" + name + "' of the information factor is held but is not a calibration variable";
+        return;
+      }
+      for (int i = 0; i < it->second.tangent; ++i) {
+        rows_.push_back(it->second.offset + i);
+        cols_.push_back(it->second.calibration_column + i);
+      }
+    }
+    const int r = static_cast<int>(rows_.size());
+    X_R_.resize(F.n, r);
+    Eigen::MatrixXd C_RR(r, r);
+    for (int j = 0; j < r; ++j) X_R_.col(j) = F.X.col(cols_[j]);
+    for (int i = 0; i < r; ++i) C_RR.row(i) = X_R_.row(rows_[i]);
+    C_RR_.compute(C_RR);
+  }
+  const std::string& error() const { return error_; }
+  // Sets b to zero on R.
+  void ZeroHeld(Eigen::VectorXd* b) const {
+    for (int i : rows_) (*b)[i] = 0.0;
+  }
+  Eigen::VectorXd Solve(const Eigen::VectorXd& b) const {
+    Eigen::VectorXd x = F_.Solve(b);
+    if (!rows_.empty()) {
+      Eigen::VectorXd x_R(rows_.size());
+      for (size_t i = 0; i < rows_.size(); ++i) x_R[i] = x[rows_[i]];
+      x.noalias() -= X_R_ * C_RR_.solve(x_R);
+      ZeroHeld(&x);
+    }
+    return x;
+  }
+
+ private:
+  const InformationFactor::Impl& F_;
+  std::vector<int> rows_, cols_;  // R's coordinates in H0 and its columns in X
+  Eigen::MatrixXd X_R_;
+  Eigen::LDLT<Eigen::MatrixXd> C_RR_;
+  std::string error_;
+};
+
+}  // namespace
+
+SolverSummary SolveWithFixedInformation(EstimatorGraph* graph, const InformationFactor& factor,
+                                        const std::vector<std::string>& held_names,
+                                        const FixedInformationOptions& options) {
+  options.Check();
+  const auto t0 = std::chrono::steady_clock::now();
+  const InformationFactor::Impl& F = factor.impl();
+  SolverSummary out;
+  out.linear_solver = "Gauss-Newton, conjugate gradients preconditioned with a kept factorisation";
+  out.termination = "FAILURE";
+  auto finish = [&]() {
+    out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  };
+  const auto rotation = MakeRotationManifold();
+  const auto fixed_norm = MakeFixedNormManifold();
+  const std::set<std::string> held(held_names.begin(), held_names.end());
+  const std::vector<FreeSlot> slots = MakeSlots(*graph, F, held, rotation.get(), fixed_norm.get(), &out.message);
+  if (!out.message.empty()) return finish();
+  std::unordered_map<const double*, const FreeSlot*> slot_of;
+  std::set<std::string> moving;
+  for (const FreeSlot& s : slots) {
+    slot_of[s.data] = &s;
+    if (s.held) continue;
+    moving.insert(s.name);
+    out.num_parameters += s.tangent;
+  }
+  for (const Factor& f : graph->factors())
+    if (std::any_of(f.blocks.begin(), f.blocks.end(), [&](double* p) {
+          const auto it = slot_of.find(p);
+          return it != slot_of.end() && !it->second->held;
+        }))
+      out.num_residuals += f.cost->num_residuals();
+
+  // R: the factor's variables that do not move.
+  std::vector<std::string> not_moving;
+  for (const auto& [name, b] : F.blocks)
+    if (!moving.count(name)) not_moving.push_back(name);
+  const SubsetSolver precondition(F, not_moving);  // (H0_SS)^-1
+  if (!precondition.error().empty()) {
+    out.message = precondition.error();
+    return finish();
+  }
+  const JacobianLayout layout(*graph, slot_of);
+  const int n = F.n;
+  double evaluator_s = 0, solver_s = 0;
+  int cg_iterations = 0;
+  // The Gauss-Newton step: H_SS dx = -g_S by preconditioned conjugate gradients.
+  auto gauss_newton_step = [&](const Linearization& lin) {
+    const auto ts = std::chrono::steady_clock::now();
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(n), res = -lin.gradient;
+    precondition.ZeroHeld(&res);
+    Eigen::VectorXd z = precondition.Solve(res), p = z;
+    double rz = res.dot(z);
+    const double rz0 = rz;
+    for (int k = 0; k < 100 && rz > options.inner_tolerance * rz0; ++k) {
+      Eigen::VectorXd Hp = InformationTimes(layout, lin, p, options.num_threads);
+      precondition.ZeroHeld(&Hp);
+      const double pHp = p.dot(Hp);
+      if (!(pHp > 0)) break;
+      const double alpha = rz / pHp;
+      x.noalias() += alpha * p;
+      res.noalias() -= alpha * Hp;
+      z = precondition.Solve(res);
+      const double rz_next = res.dot(z);
+      p = z + (rz_next / rz) * p;
+      rz = rz_next;
+      ++cg_iterations;
+    }
+    solver_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+    return x;
+  };
+  auto linearize = [&](Linearization* lin) {
+    const auto t = std::chrono::steady_clock::now();
+    const bool ok = Linearize(*graph, layout, n, options.num_threads, lin);
+    evaluator_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    return ok;
+  };
+
+  // Start from the kept linearisation if it is of this graph at this estimate.
+  Linearization lin, next;
+  const bool reuse = F.kept.graph == graph && F.kept.lin.J.size() == layout.values && F.kept.values == EstimateKey(*graph);
+  lin = std::move(F.kept.lin);
+  next.J.swap(F.kept.spare);
+  F.kept.graph = nullptr;
+  if (!reuse && !linearize(&lin)) {
+    out.message = "the cost could not be evaluated at the starting estimate";
+    F.kept.lin = std::move(lin);
+    F.kept.spare.swap(next.J);
+    return finish();
+  }
+  out.initial_cost = out.final_cost = lin.cost;
+  std::vector<std::vector<double>> saved(slots.size());
+  std::vector<double> moved;
+  for (int it = 0;; ++it) {
+    const Eigen::VectorXd dx = gauss_newton_step(lin);
+    const double predicted = -0.5 * lin.gradient.dot(dx);  // the Gauss-Newton model's decrease
+    if (predicted <= options.function_tolerance * lin.cost) {
+      out.converged = true;
+      out.termination = "CONVERGENCE";
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "predicted decrease %.3g <= %.3g x cost", predicted, options.function_tolerance);
+      out.message = buf;
+      break;
+    }
+    if (it == options.max_iterations) {
+      out.termination = "NO_CONVERGENCE";
+      out.message = "maximum number of iterations reached";
+      break;
+    }
+    for (size_t k = 0; k < slots.size(); ++k) saved[k].assign(slots[k].data, slots[k].data + slots[k].size);
+    bool accepted = false;
+    double scale = 1.0;
+    for (int halving = 0; halving <= 4 && !accepted; ++halving, scale *= 0.5) {
+      for (size_t k = 0; k < slots.size(); ++k) {
+        const FreeSlot& s = slots[k];
+        if (s.held) continue;
+        const Eigen::VectorXd d = scale * dx.segment(s.offset, s.tangent);
+        if (s.manifold) {
+          moved.resize(s.size);
+          s.manifold->Plus(saved[k].data(), d.data(), moved.data());
+          std::copy(moved.begin(), moved.end(), s.data);
+        } else {
+          for (int i = 0; i < s.size; ++i) s.data[i] = saved[k][i] + d[i];
+        }
+      }
+      if (linearize(&next) && next.cost < lin.cost) {
+        accepted = true;
+        std::swap(lin, next);
+      } else {
+        for (size_t k = 0; k < slots.size(); ++k) std::copy(saved[k].begin(), saved[k].end(), slots[k].data);
+      }
+    }
+    if (!accepted) {
+      out.termination = "NO_CONVERGENCE";
+      out.message = "no step along the Gauss-Newton direction lowered the cost";
+      break;
+    }
+    ++out.iterations;
+    out.final_cost = lin.cost;
+  }
+  out.message += " (" + std::to_string(cg_iterations) + " conjugate-gradient iterations)";
+  out.evaluator_s = evaluator_s;
+  out.linear_solver_s = solver_s;
+  // `lin` is at the estimate the graph holds now.
+  F.kept.graph = graph;
+  F.kept.values = EstimateKey(*graph);
+  F.kept.lin = std::move(lin);
+  F.kept.spare.swap(next.J);
+  return finish();
+}
+
+bool CachedGradient(const InformationFactor& factor, const EstimatorGraph& graph, const std::vector<std::string>& names,
+                    std::map<std::string, Eigen::VectorXd>* gradient) {
+  const InformationFactor::Impl& F = factor.impl();
+  if (F.kept.graph != &graph || F.kept.values != EstimateKey(graph)) return false;
+  std::set<const double*> used;
+  for (const Factor& f : graph.factors()) used.insert(f.blocks.begin(), f.blocks.end());
+  std::map<std::string, Eigen::VectorXd> out;
+  for (const std::string& name : names) {
+    const Variable* v = graph.Find(name);
+    const auto it = F.blocks.find(name);
+    // Only variables that were linearised: free here, used by a factor, in the factor.
+    if (!v || !graph.IsFree(*v) || !used.count(v->data) || it == F.blocks.end()) return false;
+    out[name] = F.kept.lin.gradient.segment(it->second.offset, it->second.tangent);
+  }
+  *gradient = std::move(out);
+  return true;
+}
+
+Eigen::VectorXd FactorGradient(const InformationFactor& factor, const EstimatorGraph& graph) {
+  const InformationFactor::Impl& F = factor.impl();
+  std::vector<std::string> names;
+  for (const Variable& v : graph.variables())
+    if (graph.IsFree(v) && F.blocks.count(v.name)) names.push_back(v.name);
+  if (F.graph == &graph && F.key == EstimateKey(graph)) return F.gradient;  // where it was formed
+  std::map<std::string, Eigen::VectorXd> g;
+  if (!CachedGradient(factor, graph, names, &g)) {
+    // Variables no factor uses have a zero gradient; ComputeGradient gives them zeros too.
+    g = ComputeGradient(graph, names);
+  }
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(F.n);
+  for (const auto& [name, gv] : g) out.segment(F.blocks.at(name).offset, gv.size()) = gv;
+  return out;
+}
+
+double PredictedDecrease(const InformationFactor& factor, const Eigen::VectorXd& g, const std::vector<std::string>& held,
+                         Eigen::VectorXd* step) {
+  const InformationFactor::Impl& F = factor.impl();
+  VICAL_CHECK(g.size() == F.n);
+  const SubsetSolver solver(F, held);
+  VICAL_CHECK_MSG(solver.error().empty(), solver.error());
+  Eigen::VectorXd b = g;
+  solver.ZeroHeld(&b);
+  const Eigen::VectorXd x = solver.Solve(b);
+  if (step) *step = -x;
+  return 0.5 * b.dot(x);
+}
+
+}  // namespace vical

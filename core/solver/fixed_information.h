@@ -1,0 +1,63 @@
+#pragma once
+// Refits without a new factorisation. Model discovery refits nested models of one dataset again and
+// again; the information matrix of the largest of them, factorised once for the score tests, serves
+// every refit as the preconditioner of a Gauss-Newton solve (conjugate gradients on the current
+// Jacobians), so that a refit costs a few evaluations of the factors instead of a sparse Cholesky
+// factorisation per iteration.
+#include <Eigen/Core>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/estimator/graph.h"
+#include "core/solver/solver.h"
+
+namespace vical {
+
+struct FixedInformationOptions {
+  int max_iterations = 30;
+  double function_tolerance = 1e-8;  // see SolveWithFixedInformation
+  // Conjugate gradients stop when the preconditioned residual's squared norm fell by this factor.
+  double inner_tolerance = 1e-4;
+  int num_threads = 2;
+  void Check() const;
+};
+
+// Minimises the cost of `graph` over its free variables except `held` by Gauss-Newton iterations.
+// `factor` is the information matrix H0 of this graph or of a larger model on the same data
+// (ComputeCovariance with keep_factor) at some nearby estimate; its variables that are held here
+// (named in `held`, or not free in `graph`) must be calibration variables. Let S be the variables
+// that move. Each iteration solves H_SS dx = -g_S, H = J^T J at the current estimate, by conjugate
+// gradients preconditioned with (H0_SS)^-1, which follows from the factor of the whole H0 without a
+// new factorisation: (H0_SS)^-1 b = [H0^-1 b]_S - (H0^-1)_SR ((H0^-1)_RR)^-1 [H0^-1 b]_R (b zero on
+// R, the held variables). Where H0 was formed at this estimate one conjugate-gradient iteration
+// solves it; elsewhere H - H0 is small or of low rank (e.g. the weakly determined knots at the
+// spline's ends, whose information moves with the time offset) and a few more do.
+// Stops (converged) when the decrease that the next step predicts, -g^T dx / 2, is at most
+// function_tolerance times the cost; the step is then not taken. A step that does not lower the
+// cost is halved up to four times; after that (or at max_iterations, or if the graph has a free
+// variable the factor lacks, or a robust loss) it returns with converged == false and the estimate
+// at its lowest cost so far. `iterations` counts accepted steps. The last linearisation is kept with
+// the factor (see CachedGradient) and starts the next run on the same graph at the same estimate.
+SolverSummary SolveWithFixedInformation(EstimatorGraph* graph, const InformationFactor& factor,
+                                        const std::vector<std::string>& held, const FixedInformationOptions& options);
+
+// The gradient of `graph`'s cost with respect to the named variables (tangent coordinates, as
+// ComputeGradient) from the linearisation the last SolveWithFixedInformation with `factor` kept,
+// if that was of this graph at exactly its current estimate and covers the names; else false.
+bool CachedGradient(const InformationFactor& factor, const EstimatorGraph& graph, const std::vector<std::string>& names,
+                    std::map<std::string, Eigen::VectorXd>* gradient);
+
+// The full gradient of `graph`'s cost in the factor's coordinates (zero on variables not free in
+// `graph`): from the kept linearisation if it is of this graph at exactly its current estimate, else
+// evaluated (every factor, once).
+Eigen::VectorXd FactorGradient(const InformationFactor& factor, const EstimatorGraph& graph);
+
+// The decrease of the cost that one Gauss-Newton step over the factor's variables other than `held`
+// (the set A) predicts with the factor's matrix H0, for the gradient g in the factor's coordinates:
+// g_A^T (H0_AA)^-1 g_A / 2. `held` must be calibration variables. `step`, if given: -(H0_AA)^-1 g_A,
+// zero on the held variables.
+double PredictedDecrease(const InformationFactor& factor, const Eigen::VectorXd& g, const std::vector<std::string>& held,
+                         Eigen::VectorXd* step = nullptr);
+
+}  // namespace vical

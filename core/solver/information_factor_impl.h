@@ -1,0 +1,81 @@
+#pragma once
+// InformationFactor's representation, shared by the covariance (solver.cc), which makes it, and
+// the fixed-information solver (fixed_information.cc), which uses it. Internal to core/solver.
+#include <Eigen/CholmodSupport>
+#include <Eigen/Core>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "core/solver/solver.h"
+#include "core/util/error.h"
+
+namespace vical {
+
+// A linearisation of a graph made by SolveWithFixedInformation: every factor's Jacobian blocks
+// with respect to the variables of the factor that the graph has free, in tangent coordinates, in
+// the order of a layout that depends only on the graph and the factor.
+struct Linearization {
+  std::vector<double> J;
+  double cost = 0;           // 1/2 |r|^2
+  Eigen::VectorXd gradient;  // J^T r in the factor's coordinates
+};
+
+// Every variable's values, then its free flag: what identifies the estimate of a graph at which a
+// factor or a linearisation was made.
+inline std::vector<double> EstimateKey(const EstimatorGraph& graph) {
+  std::vector<double> key;
+  for (const Variable& v : graph.variables()) key.insert(key.end(), v.data, v.data + v.size);
+  for (const Variable& v : graph.variables()) key.push_back(graph.IsFree(v) ? 1.0 : 0.0);
+  return key;
+}
+
+struct InformationFactor::Impl {
+  struct Block {
+    int offset = 0, tangent = 0, size = 0;
+    ManifoldKind manifold = ManifoldKind::kEuclidean;
+    int calibration_column = -1;  // its first column in X, -1 if not a calibration variable
+  };
+  mutable cholmod_common cc;  // CHOLMOD's workspace: solves write to it
+  cholmod_factor* L = nullptr;
+  int n = 0;
+  std::unordered_map<std::string, Block> blocks;  // every free variable, by name
+  Eigen::MatrixXd X;  // H^-1 E, E the columns of the calibration variables (CovarianceResult::offsets)
+  Eigen::VectorXd gradient;  // J^T r at the estimate where H was formed
+  double cost = 0;           // 1/2 |r|^2 there
+  const EstimatorGraph* graph = nullptr;  // the graph and estimate it was formed at
+  std::vector<double> key;
+
+  // The last linearisation SolveWithFixedInformation made with this factor, and the graph and
+  // estimate it belongs to: the next run on the same graph at the same estimate (the next refit,
+  // the next score tests) starts from it instead of evaluating every factor again. Its Jacobian
+  // buffer and a spare one (tens of MB) are also reused rather than mapped afresh by every run.
+  struct Kept {
+    const EstimatorGraph* graph = nullptr;
+    std::vector<double> values;  // every variable's values, then its free flag, when it was made
+    Linearization lin;
+    std::vector<double> spare;
+  };
+  mutable Kept kept;
+
+  Impl() { cholmod_start(&cc); }
+  ~Impl() {
+    if (L) cholmod_free_factor(&L, &cc);
+    cholmod_finish(&cc);
+  }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
+
+  // H^-1 b.
+  Eigen::VectorXd Solve(const Eigen::VectorXd& b) const {
+    Eigen::VectorXd copy = b;
+    cholmod_dense bd = Eigen::viewAsCholmod(copy);
+    cholmod_dense* xd = cholmod_solve(CHOLMOD_A, L, &bd, &cc);
+    VICAL_CHECK_MSG(xd, "CHOLMOD solve failed");
+    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(static_cast<const double*>(xd->x), n);
+    cholmod_free_dense(&xd, &cc);
+    return x;
+  }
+};
+
+}  // namespace vical
