@@ -130,6 +130,9 @@ bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibrati
     const Variable* e = eg.Find(v.name);
     if (!e || e->size != v.size || !eg.IsFree(*e)) return false;
   }
+  // Start where `next` starts (the current fit; its new effects neutral). The held variables were
+  // never free in a refit, so the extended graph still holds them at their neutral values.
+  CopyEstimate(ng, &eg);
   const std::vector<std::string> held = HeldVariables(eg, ng);
   FixedInformationOptions options;
   options.max_iterations = next->profile.solver.max_iterations;
