@@ -1,6 +1,7 @@
 // Model discovery on simulated data: each effect of ../shared/formats.md hidden alone at a
 // realistic magnitude is found first from the basic model, its parameters are recovered, and the
 // measured gain is significant; two hidden effects are both found; a null dataset yields none.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -199,6 +200,23 @@ TEST_F(FixedInformationTest, RefitReachesTheLevenbergMarquardtOptimum) {
       for (int i = 0; i < v->size; ++i) EXPECT_LE(std::abs(value[i] - est.value[i]), 0.1 * est.sigma[i]) << est.name << "[" << i << "]";
     }
   }
+}
+
+// Where the factor does not cover the model (here the starting model's factor for the extended
+// model's graph), the solver refuses, names the variable and leaves the estimate alone, so that the
+// caller can run Levenberg-Marquardt instead.
+TEST_F(FixedInformationTest, AFactorThatLacksAVariableIsRefusedByName) {
+  const CovarianceResult small = ComputeCovariance(start_->problem->graph(), /*keep_factor=*/true);
+  ASSERT_TRUE(small.ok && small.factor);
+  EstimatorGraph& eg = extended_->problem->graph();
+  std::vector<double> before;
+  for (const Variable& v : eg.variables()) before.insert(before.end(), v.data, v.data + v.size);
+  const SolverSummary s = SolveWithFixedInformation(&eg, *small.factor, {}, FixedInformationOptions{});
+  EXPECT_FALSE(s.converged);
+  EXPECT_THAT(s.message, ::testing::HasSubstr("is not in the information factor"));
+  std::vector<double> after;
+  for (const Variable& v : eg.variables()) after.insert(after.end(), v.data, v.data + v.size);
+  EXPECT_EQ(before, after);
 }
 
 // The score statistic with the model's own remaining gain taken out: at the optimum it equals the
