@@ -48,8 +48,9 @@ std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph);
 // The Gauss-Newton information matrix H = J^T J of a graph's free variables at one estimate, in
 // their tangent coordinates, factorised by sparse Cholesky (CHOLMOD) and kept, together with the
 // columns of H^-1 that belong to the calibration variables. Made by ComputeCovariance with
-// keep_factor; SolveWithFixedInformation (fixed_information.h) uses it. Variables are identified by name, so the factor
-// of a larger model serves any submodel whose variables it contains.
+// keep_factor; SolveWithFixedInformation (fixed_information.h) uses it. Variables are identified by
+// name, so the factor of a larger model serves any submodel whose variables it contains. It also
+// keeps the solver's last linearisation (see fixed_information.h), hence mutable state.
 class InformationFactor {
  public:
   struct Impl;
