@@ -8,7 +8,6 @@
 #include <chrono>
 #include <cstdio>
 #include <algorithm>
-#include <set>
 #include <thread>
 #include <unordered_map>
 
@@ -59,7 +58,6 @@ BuiltProblem Build(const EstimatorGraph& graph) {
   }
   return b;
 }
-
 
 class ProgressForwarder : public ceres::IterationCallback {
  public:
@@ -377,7 +375,6 @@ class BlockUpperMatrix {
 
 InformationFactor::InformationFactor(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 InformationFactor::~InformationFactor() = default;
-int InformationFactor::dim() const { return impl_->n; }
 double InformationFactor::cost() const { return impl_->cost; }
 int InformationFactor::Offset(const std::string& name) const {
   const auto it = impl_->blocks.find(name);

@@ -58,7 +58,6 @@ class InformationFactor {
   ~InformationFactor();
   InformationFactor(const InformationFactor&) = delete;
   InformationFactor& operator=(const InformationFactor&) = delete;
-  int dim() const;
   // The cost 1/2 |r|^2 at the estimate where H was formed, and the decrease of it that one
   // Gauss-Newton step from there predicts, g^T H^-1 g / 2 (all of H's variables free): at most the
   // solver's tolerance times the cost at a converged estimate.
