@@ -387,6 +387,9 @@ SolverSummary SolveWithFixedInformation(EstimatorGraph* graph, const Information
   // `lin` is at the estimate the graph holds now.
   F.kept.graph = graph;
   F.kept.values = EstimateKey(*graph);
+  F.kept.covered.clear();
+  for (const Variable& v : graph->variables())  // free variables no factor uses have a zero gradient in lin
+    if (graph->IsFree(v) && F.blocks.count(v.name)) F.kept.covered.insert(v.name);
   F.kept.lin = std::move(lin);
   F.kept.spare.swap(next.J);
   return finish();
@@ -396,15 +399,11 @@ bool CachedGradient(const InformationFactor& factor, const EstimatorGraph& graph
                     std::map<std::string, Eigen::VectorXd>* gradient) {
   const InformationFactor::Impl& F = factor.impl();
   if (F.kept.graph != &graph || F.kept.values != EstimateKey(graph)) return false;
-  std::set<const double*> used;
-  for (const Factor& f : graph.factors()) used.insert(f.blocks.begin(), f.blocks.end());
   std::map<std::string, Eigen::VectorXd> out;
   for (const std::string& name : names) {
-    const Variable* v = graph.Find(name);
-    const auto it = F.blocks.find(name);
-    // Only variables that were linearised: free here, used by a factor, in the factor.
-    if (!v || !graph.IsFree(*v) || !used.count(v->data) || it == F.blocks.end()) return false;
-    out[name] = F.kept.lin.gradient.segment(it->second.offset, it->second.tangent);
+    if (!F.kept.covered.count(name)) return false;
+    const auto& b = F.blocks.at(name);
+    out[name] = F.kept.lin.gradient.segment(b.offset, b.tangent);
   }
   *gradient = std::move(out);
   return true;

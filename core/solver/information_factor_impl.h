@@ -3,6 +3,7 @@
 // the fixed-information solver (fixed_information.cc), which uses it. Internal to core/solver.
 #include <Eigen/CholmodSupport>
 #include <Eigen/Core>
+#include <set>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -53,6 +54,7 @@ struct InformationFactor::Impl {
   struct Kept {
     const EstimatorGraph* graph = nullptr;
     std::vector<double> values;  // every variable's values, then its free flag, when it was made
+    std::set<std::string> covered;  // the graph's free variables in the factor: their gradient is in lin
     Linearization lin;
     std::vector<double> spare;
   };
