@@ -333,10 +333,7 @@ bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallba
       cov = ComputeCovariance(graph, /*keep_factor=*/true);
       if (!cov.ok) return false;
       const double decrement = cov.factor->NewtonDecrement();
-      FixedInformationOptions options;
-      options.max_iterations = fit->profile.solver.max_iterations;
-      options.function_tolerance = fit->profile.solver.function_tolerance;
-      options.num_threads = fit->profile.solver.num_threads;
+      const auto options = FixedInformationOptions::From(fit->profile.solver);
       char buf[200];
       if (decrement > options.function_tolerance * cov.factor->cost()) {
         const SolverSummary more = SolveWithFixedInformation(&graph, *cov.factor, {}, options);

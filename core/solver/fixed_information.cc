@@ -21,6 +21,14 @@ void FixedInformationOptions::Check() const {
   if (num_threads < 1) VICAL_THROW("fixed-information solver: num_threads must be at least 1");
 }
 
+FixedInformationOptions FixedInformationOptions::From(const SolverOptions& solver) {
+  FixedInformationOptions o;
+  o.max_iterations = solver.max_iterations;
+  o.function_tolerance = solver.function_tolerance;
+  o.num_threads = solver.num_threads;
+  return o;
+}
+
 namespace {
 
 using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;

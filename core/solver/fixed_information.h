@@ -21,6 +21,8 @@ struct FixedInformationOptions {
   double inner_tolerance = 1e-4;
   int num_threads = 2;
   void Check() const;
+  // The profile solver's iteration limit, tolerance and threads.
+  static FixedInformationOptions From(const SolverOptions& solver);
 };
 
 // Minimises the cost of `graph` over its free variables except `held` by Gauss-Newton iterations.
