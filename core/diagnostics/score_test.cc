@@ -80,6 +80,9 @@ std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const 
   for (const auto& [name, off] : cov.offsets)
     cov.gradient.segment(off, cov.tangent_sizes.at(name)) = gradient.segment(F.Offset(name), cov.tangent_sizes.at(name));
   std::vector<ScoreTestResult> out = ScoreTests(cov, candidates);
+  // The gains need the held variables' columns of the inverse: calibration variables only.
+  for (const std::string& v : held)
+    if (!extended.offsets.count(v)) return out;
   const double base = PredictedDecrease(F, gradient, held);
   for (ScoreTestResult& r : out) {
     std::vector<std::string> held_e;

@@ -53,7 +53,8 @@ std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const 
 // correlates strongly with the model's parameters magnifies it: a refit 0.1 above its optimum read
 // 85 instead of 7 for the accelerometer's scale and misalignment. Equal to ScoreTests where the
 // model's gradient vanishes. `held`: the extended model's variables that the fit does not
-// estimate (the candidates' among them).
+// estimate (the candidates' among them); if one is not a calibration variable the gains cannot be
+// formed from the kept columns and the results are ScoreTests' above, with this gradient.
 std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const Eigen::VectorXd& gradient,
                                         const std::vector<CandidateEffect>& candidates,
                                         const std::vector<std::string>& held);

@@ -134,16 +134,22 @@ bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibrati
   // never free in a refit, so the extended graph still holds them at their neutral values.
   CopyEstimate(ng, &eg);
   const std::vector<std::string> held = HeldVariables(eg, ng);
-  FixedInformationOptions options;
-  options.max_iterations = next->profile.solver.max_iterations;
+  auto options = FixedInformationOptions::From(next->profile.solver);
   options.function_tolerance = tolerance;
-  options.num_threads = next->profile.solver.num_threads;
   const auto t0 = std::chrono::steady_clock::now();
   const SolverSummary summary = SolveWithFixedInformation(&eg, *ext->cov.factor, held, options);
   next->report.stage_wall_s["optimise"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   CopyEstimate(eg, &next->problem->graph());
   if (!summary.converged) return false;
   return CompleteFit(dataset, next, cb, summary, exact ? nullptr : &ext->cov);
+}
+
+// Score tests of `candidates` at the current fit, already copied into the extended graph.
+std::vector<ScoreTestResult> ScoreTestsAtFit(const ExtendedModel& ext, const EstimatorGraph& fit_graph,
+                                             const std::vector<std::string>& candidates) {
+  const EstimatorGraph& eg = ext.problem->problem->graph();
+  return ScoreTests(ext.cov, FactorGradient(*ext.cov.factor, eg), CandidateVariables(*ext.problem, candidates),
+                    HeldVariables(eg, fit_graph));
 }
 
 // Score tests of `candidates` against the current fit. If the extended model's information matrix
@@ -161,11 +167,9 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, time_offset, imu), registry, quiet, &fit);
   };
   if (cache->problem && cache->imu_model == extended_model && cache->cov.ok) {
-    CopyEstimate(fit.problem->graph(), &cache->problem->problem->graph());
-    const EstimatorGraph& eg = cache->problem->problem->graph();
     // The last refit ran on this graph and kept its final linearisation, at this estimate.
-    return ScoreTests(cache->cov, FactorGradient(*cache->cov.factor, eg), CandidateVariables(*cache->problem, candidates),
-                      HeldVariables(eg, fit.problem->graph()));
+    CopyEstimate(fit.problem->graph(), &cache->problem->problem->graph());
+    return ScoreTestsAtFit(*cache, fit.problem->graph(), candidates);
   }
   if (!cache->problem) {
     // All effects of the extended model and the time offset free.
@@ -175,11 +179,8 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     if (std::find(all.begin(), all.end(), kTimeOffset) == all.end()) all.push_back(kTimeOffset);
     cache->imu_model = extended_model;
     cache->problem = build(all);
-    const EstimatorGraph& eg = cache->problem->problem->graph();
-    cache->cov = ComputeCovariance(eg, /*keep_factor=*/true);
-    if (cache->cov.ok)
-      return ScoreTests(cache->cov, FactorGradient(*cache->cov.factor, eg), CandidateVariables(*cache->problem, candidates),
-                        HeldVariables(eg, fit.problem->graph()));
+    cache->cov = ComputeCovariance(cache->problem->problem->graph(), /*keep_factor=*/true);
+    if (cache->cov.ok) return ScoreTestsAtFit(*cache, fit.problem->graph(), candidates);
   }
   notes->push_back("the extended model with every candidate free is not identifiable from this data; "
                    "each candidate was tested on its own");
