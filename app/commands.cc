@@ -124,10 +124,24 @@ int CmdCalibrate(const std::vector<std::string>& argv) {
   cb.progress({"load", 0.0, profile.data.path});
   const Dataset dataset = LoadDataset(profile, registry, cb, LoadOptionsFor(a));
   cb.progress({"load", 1.0, ""});
-  const CalibrationReport report = CalibrateDataset(dataset, profile, registry, cb);
+  CalibrationReport report;
+  try {
+    report = CalibrateDataset(dataset, profile, registry, cb);
+  } catch (const Error& e) {
+    // The data loaded but cannot be calibrated: say so in results.json too, so that a script
+    // reading it never takes an older result in that folder for this run's.
+    WriteFailedResultsJson(dataset.source, e.what(), a.Get("--out"));
+    throw;
+  }
   WriteCalibrationOutputs(report, a.Get("--out"));
   std::printf("%s", FormatSummary(report).c_str());
   const std::string out = std::filesystem::absolute(a.Get("--out")).lexically_normal().string();
+  if (!report.valid) {
+    std::printf("\ncalibration failed: %s\nresults written to %s for inspection (results.json with \"valid\": false, "
+                "failed-camchain-imucam.yaml, failed-imu.yaml, summary.txt)\n",
+                report.invalid_reasons.front().c_str(), out.c_str());
+    return kExitCalibrationFailed;
+  }
   std::printf("\nresults written to %s (results.json, camchain-imucam.yaml, imu.yaml, summary.txt)\n",
               out.c_str());
   return 0;

@@ -16,6 +16,10 @@ struct Args {
 Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
                const std::vector<std::string>& flags, const std::string& command);
 
+// Exit codes: 0 success, 1 an error (bad input, named), 2 bad usage, 3 a calibration that ran but
+// failed its checks (results.json says "valid": false and why).
+constexpr int kExitCalibrationFailed = 3;
+
 int CmdCalibrate(const std::vector<std::string>& args);
 int CmdSimulate(const std::vector<std::string>& args);
 int CmdStudy(const std::vector<std::string>& args);

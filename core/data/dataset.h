@@ -53,6 +53,8 @@ struct DetectionStats {
   int images = 0;           // images listed in the recording (within the time window)
   int skipped = 0;          // of those, not usable (missing, corrupt, wrong size, unsupported encoding)
   int with_target = 0;      // of those, frames where the detector accepted the target
+  int tracked = 0;          // of those, frames found by following the previous frames
+  double wall_s = 0;        // time spent decoding and detecting (0 when read from the cache)
   std::vector<std::string> problems;  // what made frames unusable, each naming its file or topic
 };
 
@@ -84,6 +86,7 @@ struct Dataset {
   std::vector<CameraStream> cameras;
   TargetPtr target;
   std::vector<ChannelStats> channels;  // message streams it came from (empty for files)
+  double load_wall_s = 0;              // time the data source took to load it, detection included
 };
 
 // A part of a recording in seconds from its first IMU sample (Kalibr's --bag-from-to).

@@ -103,7 +103,20 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   imu_samples_used_ = static_cast<int>(used_imu.samples.size());
   imu_model->AddFactors(used_imu, vars_, &graph_);
 
-  frames_used_ = camera_error->AddFactors(cam, *dataset.target, vars_, options.camera, &graph_,
+  // Frames rejected by the initialisation or an earlier fit have no factors.
+  const CameraStream* frames = &cam;
+  CameraStream kept;
+  if (!init.rejected_frames.empty()) {
+    std::vector<char> rejected(cam.frames.size(), 0);
+    for (const auto& r : init.rejected_frames)
+      if (r.frame_index >= 0 && r.frame_index < static_cast<int>(cam.frames.size())) rejected[r.frame_index] = 1;
+    kept = cam;
+    kept.frames.clear();
+    for (size_t i = 0; i < cam.frames.size(); ++i)
+      if (!rejected[i]) kept.frames.push_back(cam.frames[i]);
+    frames = &kept;
+  }
+  frames_used_ = camera_error->AddFactors(*frames, *dataset.target, vars_, options.camera, &graph_,
                                           &frames_skipped_);
 
   // Bias random walks, one factor per segment.

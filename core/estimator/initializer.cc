@@ -3,6 +3,8 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <map>
 #include <opencv2/calib3d.hpp>
 #include <thread>
 
@@ -47,6 +49,10 @@ void InitializerOptions::Check() const {
   if (min_corners < 4) VICAL_THROW("init.min_corners must be at least 4, got " << min_corners);
   if (!(max_pnp_rms_px > 0)) VICAL_THROW("init.max_pnp_rms_px must be positive");
   if (!(gravity_magnitude > 0)) VICAL_THROW("init.gravity_magnitude must be positive");
+  if (!(consistency_window_s >= 0) || !(consistency_margin_deg >= 0))
+    VICAL_THROW("init.consistency_window_s and init.consistency_margin_deg must not be negative");
+  if (min_segment_frames < 1) VICAL_THROW("init.min_segment_frames must be at least 1");
+  if (!(max_gravity_disagreement_deg > 0)) VICAL_THROW("init.max_gravity_disagreement_deg must be positive");
 }
 
 bool EstimateFramePose(const CameraModel& camera, const Target& target, const CameraFrame& frame,
@@ -147,35 +153,105 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
          "' were not used for initialisation (PnP failed or RMS above " +
          std::to_string(options.max_pnp_rms_px) + " px)");
 
-  // 2. Camera orientation spline: knots every two frame intervals, order 6.
-  const int64_t frame_dt_ns =
-      (est.frame_poses.back().t_ns - est.frame_poses.front().t_ns) /
-      std::max<int64_t>(1, static_cast<int64_t>(est.frame_poses.size()) - 1);
-  PoseSpline cam_spline(6, est.frame_poses.front().t_ns, est.frame_poses.back().t_ns,
-                        std::max<int64_t>(2 * frame_dt_ns, 1'000'000));
+  // Usual frame interval: the median spacing of the frames with a pose.
+  int64_t frame_dt_ns = 1'000'000;
   {
-    std::vector<int64_t> t;
-    std::vector<Pose> T;
-    for (const auto& fp : est.frame_poses) {
-      t.push_back(fp.t_ns);
-      T.push_back(fp.T_target_cam);
-    }
-    cam_spline.R_ref = T[T.size() / 2].R;
-    FitPoseSpline(t, T, &cam_spline);
+    std::vector<int64_t> gaps;
+    for (size_t i = 1; i < est.frame_poses.size(); ++i) gaps.push_back(est.frame_poses[i].t_ns - est.frame_poses[i - 1].t_ns);
+    std::nth_element(gaps.begin(), gaps.begin() + gaps.size() / 2, gaps.end());
+    frame_dt_ns = std::max<int64_t>(gaps[gaps.size() / 2], 1'000'000);
   }
-  // Camera-clock times covered by detections (a frame pose within 2.5 frame intervals).
-  std::vector<int64_t> pose_times;
-  for (const auto& fp : est.frame_poses) pose_times.push_back(fp.t_ns);
-  auto covered = [&](int64_t t_cam_ns) {
-    if (t_cam_ns < pose_times.front() || t_cam_ns > pose_times.back()) return false;
-    const auto it = std::lower_bound(pose_times.begin(), pose_times.end(), t_cam_ns);
-    int64_t gap = std::abs(*it - t_cam_ns);
-    if (it != pose_times.begin()) gap = std::min(gap, std::abs(t_cam_ns - *(it - 1)));
-    return gap <= 5 * frame_dt_ns / 2;
+
+  // 1b. Segments of frames whose poses agree with each other.
+  const std::vector<FramePose> all_poses = std::move(est.frame_poses);
+  est.frame_poses.clear();
+  std::vector<std::vector<int>> segments;  // indices into all_poses, in time order
+  std::vector<std::string> why_rejected(all_poses.size());
+  double max_rate = 0;  // [rad/s]
+  for (const auto& s : imu) max_rate = std::max(max_rate, s.gyro.norm());
+  {
+    const size_t n = all_poses.size();
+    std::vector<size_t> parent(n);
+    for (size_t i = 0; i < n; ++i) parent[i] = i;
+    std::function<size_t(size_t)> root = [&](size_t i) { return parent[i] == i ? i : parent[i] = root(parent[i]); };
+    const int64_t window_ns = SecondsToNs(options.consistency_window_s);
+    const double margin = options.consistency_margin_deg * M_PI / 180;
+    std::vector<char> has_neighbour(n, 0);
+    for (size_t i = 0; i < n; ++i)
+      for (size_t j = i + 1; j < n && all_poses[j].t_ns - all_poses[i].t_ns <= window_ns; ++j) {
+        has_neighbour[i] = has_neighbour[j] = 1;
+        const double dt = NsToSeconds(all_poses[j].t_ns - all_poses[i].t_ns);
+        const double angle = RotationAngle(all_poses[i].T_target_cam.R.transpose() * all_poses[j].T_target_cam.R);
+        if (angle <= max_rate * dt * 1.2 + margin) parent[root(j)] = root(i);
+      }
+    std::map<size_t, std::vector<int>> groups;
+    for (size_t i = 0; i < n; ++i) groups[root(i)].push_back(static_cast<int>(i));
+    for (auto& [r, members] : groups) {
+      if (static_cast<int>(members.size()) >= options.min_segment_frames) {
+        segments.push_back(std::move(members));
+        continue;
+      }
+      char buf[200];
+      for (int i : members) {
+        if (has_neighbour[i])
+          std::snprintf(buf, sizeof buf,
+                        "its pose turns against the frames around it by more than the gyroscope's largest rate "
+                        "(%.0f deg/s) allows: wrong point ids?",
+                        max_rate * 180 / M_PI);
+        else
+          std::snprintf(buf, sizeof buf, "fewer than %d consecutive frames with a consistent pose (cannot be checked)",
+                        options.min_segment_frames);
+        why_rejected[i] = buf;
+      }
+    }
+    std::sort(segments.begin(), segments.end(), [](const auto& a, const auto& b) { return a.front() < b.front(); });
+  }
+  if (segments.empty())
+    VICAL_THROW(dataset.source << ": camera '" << cam.name << "': no " << options.min_segment_frames
+                               << " consecutive frames have poses that agree with each other; check the point ids "
+                                  "of the detections and the camera intrinsics");
+
+  // 2. Camera orientation splines, one per segment: knots every two frame intervals, order 6.
+  struct Segment {
+    std::vector<int64_t> t_ns;
+    PoseSpline spline;
   };
+  std::vector<Segment> segs;
+  for (const auto& members : segments) {
+    Segment g;
+    std::vector<Pose> T;
+    for (int i : members) {
+      g.t_ns.push_back(all_poses[i].t_ns);
+      T.push_back(all_poses[i].T_target_cam);
+    }
+    g.spline = PoseSpline(6, g.t_ns.front(), g.t_ns.back(), std::max<int64_t>(2 * frame_dt_ns, 1'000'000));
+    g.spline.R_ref = T[T.size() / 2].R;
+    FitPoseSpline(g.t_ns, T, &g.spline);
+    segs.push_back(std::move(g));
+  }
+  // The segment whose detections cover camera-clock time t (a frame pose within 2.5 frame
+  // intervals), or -1.
+  auto segment_at = [&](int64_t t_cam_ns) -> int {
+    for (size_t s = 0; s < segs.size(); ++s) {
+      const auto& t = segs[s].t_ns;
+      if (t_cam_ns < t.front() || t_cam_ns > t.back()) continue;
+      const auto it = std::lower_bound(t.begin(), t.end(), t_cam_ns);
+      int64_t gap = std::abs(*it - t_cam_ns);
+      if (it != t.begin()) gap = std::min(gap, std::abs(t_cam_ns - *(it - 1)));
+      if (gap <= 5 * frame_dt_ns / 2) return static_cast<int>(s);
+    }
+    return -1;
+  };
+  auto covered = [&](int64_t t_cam_ns) { return segment_at(t_cam_ns) >= 0; };
+  // Camera angular velocity in the camera frame: the same whichever way a segment's target frame
+  // is turned, so the time offset and R_cam_imu may use every segment.
   auto cam_omega = [&](int64_t t_cam_ns) {
-    return cam_spline.omega_imu(cam_spline.RelativeSeconds(t_cam_ns));
+    const PoseSpline& sp = segs[segment_at(t_cam_ns)].spline;
+    return sp.omega_imu(sp.RelativeSeconds(t_cam_ns));
   };
+  std::vector<int64_t> pose_times;
+  for (const auto& g : segs) pose_times.insert(pose_times.end(), g.t_ns.begin(), g.t_ns.end());
+  std::sort(pose_times.begin(), pose_times.end());
 
   // 3. Time offset: normalised cross-correlation of |omega| over lags of whole IMU samples.
   const int64_t imu_dt_ns = (imu.back().t_ns - imu.front().t_ns) / static_cast<int64_t>(imu.size() - 1);
@@ -278,14 +354,71 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
   est.gyro_bias = bias;
   est.T_cam_imu = options.T_cam_imu.value_or(Pose(R_imu_cam.transpose(), Eigen::Vector3d::Zero()));
 
-  // 5. Gravity (eqs. 46-47).
-  Eigen::Vector3d mean_f = Eigen::Vector3d::Zero();
+  // 5. Gravity (eqs. 46-47), per segment: the mean specific force in the target frame. A segment
+  // whose target frame is turned against the others (its ids are) sees gravity turned with it.
+  std::vector<Eigen::Vector3d> seg_f(segs.size(), Eigen::Vector3d::Zero());
+  std::vector<int> seg_count(segs.size(), 0);
   for (size_t k : used) {
-    const Eigen::Matrix3d R_target_cam =
-        cam_spline.T_target_imu(cam_spline.RelativeSeconds(imu[k].t_ns - shift_ns)).R;
-    mean_f += R_target_cam * est.T_cam_imu.R * imu[k].accel;
+    const int64_t t_cam = imu[k].t_ns - shift_ns;
+    const int s = segment_at(t_cam);
+    const PoseSpline& sp = segs[s].spline;
+    seg_f[s] += sp.T_target_imu(sp.RelativeSeconds(t_cam)).R * est.T_cam_imu.R * imu[k].accel;
+    ++seg_count[s];
   }
-  mean_f /= static_cast<double>(used.size());
+  size_t largest = 0;
+  for (size_t s = 1; s < segs.size(); ++s)
+    if (segments[s].size() > segments[largest].size()) largest = s;
+  Eigen::Vector3d mean_f = Eigen::Vector3d::Zero();
+  int n_f = 0;
+  for (size_t s = 0; s < segs.size(); ++s) {
+    bool keep = seg_count[s] > 0;
+    if (keep && s != largest && seg_count[largest] > 0) {
+      const double angle =
+          std::acos(std::clamp(seg_f[s].normalized().dot(seg_f[largest].normalized()), -1.0, 1.0)) * 180 / M_PI;
+      if (angle > options.max_gravity_disagreement_deg) {
+        keep = false;
+        char buf[240];
+        std::snprintf(buf, sizeof buf,
+                      "gravity in the target frame is %.0f deg from the rest of the recording's for its %zu frames: "
+                      "their point ids are probably turned",
+                      angle, segments[s].size());
+        for (int i : segments[s]) why_rejected[i] = buf;
+      }
+    } else if (!keep) {
+      for (int i : segments[s]) why_rejected[i] = "no IMU samples overlap its segment of frames";
+    }
+    if (keep) {
+      mean_f += seg_f[s];
+      n_f += seg_count[s];
+    }
+  }
+  for (size_t i = 0; i < all_poses.size(); ++i) {
+    if (why_rejected[i].empty()) {
+      est.frame_poses.push_back(all_poses[i]);
+    } else {
+      est.rejected_frames.push_back({all_poses[i].frame_index, all_poses[i].t_ns, "initialisation", why_rejected[i]});
+    }
+  }
+  if (!est.rejected_frames.empty() && warn)
+    warn(std::to_string(est.rejected_frames.size()) + " frames of '" + cam.name +
+         "' were rejected because their pose disagrees with their neighbours' (listed in results.json, "
+         "initialization.rejected_frames); the first: " +
+         std::to_string(est.rejected_frames.front().t_ns) + " ns, " + est.rejected_frames.front().reason);
+  {
+    double sq = 0, corners = 0;
+    for (const auto& fp : est.frame_poses) {
+      const double n = static_cast<double>(cam.frames[fp.frame_index].corners.size());
+      if (n <= 3) continue;
+      sq += n * fp.rms_px * fp.rms_px * (2 * n) / (2 * n - 6);
+      corners += n;
+    }
+    est.pnp_rms_px = corners > 0 ? std::sqrt(sq / corners) : 0;
+  }
+  if (est.frame_poses.size() < 10)
+    VICAL_THROW(dataset.source << ": camera '" << cam.name << "': only " << est.frame_poses.size()
+                               << " frames have a pose consistent with the rest of the recording; at least 10 are "
+                                  "needed. Check the point ids of the detections and the camera intrinsics.");
+  mean_f /= static_cast<double>(std::max(n_f, 1));
   if (mean_f.norm() < 1e-6) VICAL_THROW(dataset.source << ": accelerometer readings average to zero; "
                                                           "gravity cannot be initialised");
   est.gravity_target = -options.gravity_magnitude * mean_f.normalized();

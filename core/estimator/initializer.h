@@ -1,7 +1,15 @@
 #pragma once
 // Initialisation from data (2017 paper, section II-H):
 //  1. per-frame PnP on the target corners -> T_target_cam(t_k);
-//  2. an orientation spline through the camera orientations -> camera angular velocity;
+//  1b. frames whose pose disagrees with their neighbours' are rejected: two frames less than
+//     `consistency_window_s` apart must differ in orientation by no more than the gyroscope's
+//     largest rate allows over their time difference (plus `consistency_margin_deg`). Frames linked
+//     by that rule form segments; a segment of fewer than `min_segment_frames` frames is rejected
+//     (a single frame whose ids came out turned, say), and so is a segment whose gravity direction
+//     in the target frame (step 5, per segment) is more than `max_gravity_disagreement_deg` from the
+//     largest segment's (a run of frames whose ids are turned: the target frame is turned for them);
+//  2. an orientation spline through each segment's camera orientations -> camera angular velocity
+//     (never across a jump between segments, so wrong frames leave no spikes in it);
 //  3. time offset by cross-correlating angular-velocity magnitudes of camera and gyroscope over
 //     the whole plausible lag range (eq. 45), refined to sub-sample resolution by a parabola;
 //  4. R_cam_imu and a constant gyro bias from the aligned angular velocities (eq. 44), by
@@ -30,6 +38,10 @@ struct InitializerOptions {
   double max_time_offset_s = -1;       // lag search range; <= 0: the whole plausible range
                                        // (half the camera time span each way)
   double gravity_magnitude = 9.80655;  // [m/s^2]
+  double consistency_window_s = 0.3;   // frames closer than this are compared (step 1b)
+  double consistency_margin_deg = 3.0; // allowed beyond the gyroscope's largest rate x time
+  int min_segment_frames = 5;
+  double max_gravity_disagreement_deg = 25.0;
   std::optional<Pose> T_cam_imu;       // given: skip the rotation alignment
   std::optional<double> timeshift_cam_imu_s;  // given: skip the cross-correlation
   void Check() const;
@@ -42,8 +54,18 @@ struct FramePose {
   double rms_px = 0;
 };
 
+// A frame left out of the calibration, and why.
+struct RejectedFrame {
+  int frame_index = 0;  // into CameraStream::frames
+  int64_t t_ns = 0;     // camera clock
+  std::string stage;    // "initialisation" (its pose disagrees with its neighbours') or "fit" (residuals)
+  std::string reason;
+};
+
 struct InitialEstimate {
-  std::vector<FramePose> frame_poses;
+  std::vector<FramePose> frame_poses;  // the frames used (rejected ones left out)
+  std::vector<RejectedFrame> rejected_frames;  // frames with a pose that were left out, and later the
+                                               // frames the fit rejected (CalibrationProblem skips all)
   Pose T_cam_imu;
   double timeshift_cam_imu_s = 0;
   Eigen::Vector3d gravity_target = Eigen::Vector3d::Zero();
@@ -51,6 +73,10 @@ struct InitialEstimate {
   double xcorr_peak = 0;           // normalised correlation at the chosen lag (0..1)
   double gyro_alignment_rms = 0;   // rad/s, residual of eq. 44 at the solution
   int pnp_outliers = 0;
+  // Reprojection RMS of the corners about each frame's own PnP pose, pooled over the frames used and
+  // corrected for the 6 pose parameters each frame's fit absorbs (a frame of n corners: its sum of
+  // squares times 2n / (2n - 6)): the corner noise the images alone show.
+  double pnp_rms_px = 0;
 };
 
 InitialEstimate Initialize(const Dataset& dataset, int camera_index,

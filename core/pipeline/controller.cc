@@ -3,7 +3,9 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <functional>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "core/estimator/calibration_problem.h"
@@ -80,6 +82,7 @@ std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& gr
 
 Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb,
                     const LoadOptions& options) {
+  const auto t_start = Clock::now();
   if (profile.data.path.empty())
     VICAL_THROW((profile.path.empty() ? std::string("profile") : profile.path)
                 << ": no dataset given (set data.path in the profile or pass --data)");
@@ -99,7 +102,9 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   req.on_image = options.on_image;
   req.progress = cb.progress;
   req.warn = cb.warn;
-  return source->Load(req);
+  Dataset d = source->Load(req);
+  d.load_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
+  return d;
 }
 
 std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry) {
@@ -284,6 +289,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   if (report.frames_skipped > 0)
     warn(std::to_string(report.frames_skipped) + " frames of '" + cam.name +
          "' lie outside the IMU time range (with the time-offset padding) and were not used");
+  fit->build_warnings = report.warnings.size();
   return fit;
 }
 
@@ -390,6 +396,148 @@ void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunC
   SetCovariance(dataset, fit, std::move(cov), true, cb);
 }
 
+std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio) {
+  const EstimatorGraph& graph = fit.problem->graph();
+  const CameraStream& cam = dataset.cameras[fit.camera_index];
+  const auto residuals = EvaluateResiduals(graph);
+  struct FrameRms {
+    int64_t t_ns;
+    double rms;
+  };
+  std::vector<FrameRms> frames;
+  for (size_t i = 0; i < graph.factors().size(); ++i) {
+    const Factor& f = graph.factors()[i];
+    if (f.kind != "reprojection" || residuals[i].empty()) continue;
+    double sq = 0;
+    for (double v : residuals[i]) sq += v * v;
+    frames.push_back({f.t_ns, std::sqrt(sq / residuals[i].size())});
+  }
+  std::vector<RejectedFrame> out;
+  if (frames.size() < 3 || !(ratio > 0)) return out;
+  std::vector<double> rms;
+  for (const auto& f : frames) rms.push_back(f.rms);
+  std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
+  const double median = rms[rms.size() / 2];
+  for (const auto& f : frames) {
+    if (!(f.rms > ratio * median)) continue;
+    const auto it = std::lower_bound(cam.frames.begin(), cam.frames.end(), f.t_ns,
+                                     [](const CameraFrame& c, int64_t t) { return c.t_ns < t; });
+    if (it == cam.frames.end() || it->t_ns != f.t_ns) continue;
+    char buf[200];
+    const double sigma_px = fit.profile.estimation.camera.sigma_px;
+    std::snprintf(buf, sizeof buf, "residual RMS %.1f times the median frame's (%.3g px against %.3g px)",
+                  f.rms / median, f.rms * sigma_px, median * sigma_px);
+    out.push_back({static_cast<int>(it - cam.frames.begin()), f.t_ns, "fit", buf});
+  }
+  return out;
+}
+
+std::unique_ptr<FittedCalibration> RefitWithoutOutlyingFrames(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
+                                                              const PluginRegistry& registry, const RunCallbacks& cb,
+                                                              bool defer_covariance) {
+  const ValidationSection& v = fit->profile.validation;
+  if (v.max_frame_rms_ratio <= 0) return fit;
+  const auto t_start = Clock::now();
+  int rejected = 0;
+  for (int round = 0; round < v.max_rejection_rounds; ++round) {
+    const std::vector<RejectedFrame> outliers = FramesWithOutlyingResiduals(dataset, *fit, v.max_frame_rms_ratio);
+    if (outliers.empty()) break;
+    rejected += static_cast<int>(outliers.size());
+    // The next fit starts from this one's estimate and initial values, without those frames.
+    auto& list = fit->report.init.rejected_frames;
+    list.insert(list.end(), outliers.begin(), outliers.end());
+    const std::vector<std::string> early(fit->report.warnings.begin(),
+                                         fit->report.warnings.begin() + static_cast<long>(fit->build_warnings));
+    auto next = BuildCalibration(dataset, fit->profile, registry, cb, fit.get());
+    next->report.warnings.insert(next->report.warnings.begin(), early.begin(), early.end());
+    next->build_warnings = next->report.warnings.size();
+    OptimiseCalibration(dataset, next.get(), cb, nullptr, defer_covariance);
+    fit = std::move(next);
+  }
+  if (rejected > 0) {
+    fit->report.stage_wall_s["refit"] = std::chrono::duration<double>(Clock::now() - t_start).count();
+    const std::string w = std::to_string(rejected) + " frames of '" + fit->report.camera +
+                          "' were rejected after the fit: their residuals are far above the others' (more than " +
+                          std::to_string(v.max_frame_rms_ratio) + " times the median frame's RMS); listed in " +
+                          "results.json, initialization.rejected_frames";
+    fit->report.warnings.push_back(w);
+    if (cb.warn) cb.warn(w);
+  }
+  return fit;
+}
+
+double SystematicReprojectionShare(const Dataset& dataset, const FittedCalibration& fit) {
+  const EstimatorGraph& graph = fit.problem->graph();
+  const CameraStream& cam = dataset.cameras[fit.camera_index];
+  const auto residuals = EvaluateResiduals(graph);
+  constexpr int kCols = 8, kRows = 6;
+  std::vector<Eigen::Vector2d> sum(kCols * kRows, Eigen::Vector2d::Zero());
+  std::vector<int> count(kCols * kRows, 0);
+  double total = 0;
+  for (size_t i = 0; i < graph.factors().size(); ++i) {
+    const Factor& f = graph.factors()[i];
+    if (f.kind != "reprojection") continue;
+    const auto it = std::lower_bound(cam.frames.begin(), cam.frames.end(), f.t_ns,
+                                     [](const CameraFrame& c, int64_t t) { return c.t_ns < t; });
+    if (it == cam.frames.end() || it->t_ns != f.t_ns || 2 * it->corners.size() != residuals[i].size()) continue;
+    for (size_t k = 0; k < it->corners.size(); ++k) {
+      const Eigen::Vector2d& uv = it->corners[k].uv;
+      const int cx = std::clamp(static_cast<int>(uv.x() / cam.model->width() * kCols), 0, kCols - 1);
+      const int cy = std::clamp(static_cast<int>(uv.y() / cam.model->height() * kRows), 0, kRows - 1);
+      const Eigen::Vector2d e(residuals[i][2 * k], residuals[i][2 * k + 1]);
+      sum[cy * kCols + cx] += e;
+      ++count[cy * kCols + cx];
+      total += e.squaredNorm();
+    }
+  }
+  double systematic = 0;
+  for (size_t c = 0; c < sum.size(); ++c)
+    if (count[c] > 0) systematic += sum[c].squaredNorm() / count[c];
+  return total > 0 ? std::sqrt(systematic / total) : 0;
+}
+
+void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
+  const ValidationSection& v = profile.validation;
+  r->invalid_reasons.clear();
+  char buf[400];
+  for (const auto& [kind, st] : r->residuals) {
+    if (!(st.normalized_rms > v.max_normalized_rms)) continue;
+    std::snprintf(buf, sizeof buf,
+                  "%s residuals are %.1f times what the noise model allows (normalised RMS %.1f, at most %.1f is "
+                  "plausible): the data do not fit the model (wrong point ids, wrong intrinsics, a broken time base) "
+                  "or the noise model is far too optimistic",
+                  kind.c_str(), st.normalized_rms, st.normalized_rms, v.max_normalized_rms);
+    r->invalid_reasons.push_back(buf);
+  }
+  const auto corners = r->residuals.find("reprojection");
+  if (corners != r->residuals.end() && r->init.pnp_rms_px > 0 &&
+      corners->second.rms > v.max_rms_over_pnp * r->init.pnp_rms_px) {
+    std::snprintf(buf, sizeof buf,
+                  "the corners fit each frame's own pose (PnP RMS %.3g px, corrected for the 6 pose parameters) far better than the trajectory the "
+                  "IMU allows (RMS %.3g px, %.1f times; at most %.1f is plausible): the camera intrinsics, the IMU data "
+                  "or their time base do not belong to these images, or the model lacks an effect (rolling shutter?)",
+                  r->init.pnp_rms_px, corners->second.rms, corners->second.rms / r->init.pnp_rms_px,
+                  v.max_rms_over_pnp);
+    r->invalid_reasons.push_back(buf);
+  }
+  const bool correlated = profile.model.time_offset && !profile.init.timeshift_cam_imu_s;
+  if (correlated && r->init.xcorr_peak < v.min_xcorr_peak) {
+    std::snprintf(buf, sizeof buf,
+                  "camera and gyroscope angular rates correlate weakly (peak %.2f, at least %.2f needed): the initial "
+                  "time offset (%.4f s) and camera-IMU rotation cannot be trusted",
+                  r->init.xcorr_peak, v.min_xcorr_peak, r->init.timeshift_cam_imu_s);
+    r->invalid_reasons.push_back(buf);
+  }
+  const size_t rejected = r->init.rejected_frames.size();
+  const size_t with_pose = rejected + r->init.frame_poses.size();
+  if (with_pose > 0 && rejected > v.max_rejected_fraction * with_pose) {
+    std::snprintf(buf, sizeof buf, "%zu of the %zu frames with a target pose were rejected (more than %.0f %%)", rejected,
+                  with_pose, 100 * v.max_rejected_fraction);
+    r->invalid_reasons.push_back(buf);
+  }
+  r->valid = r->invalid_reasons.empty();
+}
+
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
                                                   const FittedCalibration* warm_start,
@@ -397,7 +545,25 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
   const auto t_start = Clock::now();
   auto fit = BuildCalibration(dataset, profile, registry, cb, warm_start);
   OptimiseCalibration(dataset, fit.get(), cb, covariance_from);
-  fit->report.total_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
+  if (!warm_start) fit = RefitWithoutOutlyingFrames(dataset, std::move(fit), registry, cb);
+  fit->report.reprojection_systematic_share = SystematicReprojectionShare(dataset, *fit);
+  if (fit->report.reprojection_systematic_share > profile.validation.warn_systematic_share) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "%.0f %% of the corner residuals' RMS is systematic over the image (the mean residual per region of "
+                  "an 8x6 grid; noise alone gives about %.0f %%): the camera intrinsics or distortion may not fit "
+                  "these images",
+                  100 * fit->report.reprojection_systematic_share,
+                  100 * std::sqrt(48.0 / std::max(1, fit->report.residuals["reprojection"].count)));
+    fit->report.warnings.push_back(buf);
+    if (cb.warn) cb.warn(buf);
+  }
+  ValidateCalibration(profile, &fit->report);
+  CalibrationReport& r = fit->report;
+  r.stage_wall_s["load"] = dataset.load_wall_s;
+  const CameraStream& cam = dataset.cameras[fit->camera_index];
+  if (cam.detection && !cam.detection->from_cache) r.stage_wall_s["detect"] = cam.detection->wall_s;
+  r.total_wall_s = dataset.load_wall_s + std::chrono::duration<double>(Clock::now() - t_start).count();
   return fit;
 }
 

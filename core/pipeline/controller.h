@@ -44,6 +44,7 @@ struct FittedCalibration {
   std::unique_ptr<CameraError> camera_error;
   std::unique_ptr<CalibrationProblem> problem;
   CovarianceResult covariance;  // of the calibration variables, after OptimiseCalibration
+  size_t build_warnings = 0;    // report.warnings made before the optimisation (initialisation, data)
   bool covariance_exact = false;  // computed at this estimate (not conditioned from a larger model)
   CalibrationReport report;
 };
@@ -77,7 +78,25 @@ void SetCovariance(const Dataset& dataset, FittedCalibration* fit, CovarianceRes
                    const RunCallbacks& cb);
 // Computes the exact covariance at the current estimate and refills the report from it.
 void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb);
-// BuildCalibration + OptimiseCalibration.
+// Frames of a fit whose whitened residual RMS is more than `ratio` times the median frame's
+// (detections with wrong ids or corners that the initialisation let through).
+std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio);
+// CalibrationReport::reprojection_systematic_share of a fit.
+double SystematicReprojectionShare(const Dataset& dataset, const FittedCalibration& fit);
+// Rejects the frames FramesWithOutlyingResiduals finds and fits again without them, at most
+// profile.validation.max_rejection_rounds times; returns the last fit (`fit` itself when no frame
+// is rejected). The rejected frames are listed in report.init.rejected_frames (stage "fit").
+std::unique_ptr<FittedCalibration> RefitWithoutOutlyingFrames(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
+                                                              const PluginRegistry& registry, const RunCallbacks& cb,
+                                                              bool defer_covariance = false);
+// The verdict on a finished fit (profile.validation): residuals far beyond the noise model, a weak
+// angular-rate correlation behind the initial time offset, or most frames rejected make it invalid,
+// with the reasons in report.invalid_reasons.
+void ValidateCalibration(const Profile& profile, CalibrationReport* report);
+
+// BuildCalibration + OptimiseCalibration; a fresh fit (no warm start) then rejects frames with
+// outlying residuals (RefitWithoutOutlyingFrames) and is validated. report.total_wall_s and
+// stage_wall_s include the dataset's loading and detection.
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
                                                   const FittedCalibration* warm_start = nullptr,

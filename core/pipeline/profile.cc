@@ -59,7 +59,20 @@ void Profile::Check() const {
   estimation.Check();
   init.Check();
   solver.Check();
+  validation.Check();
   ingest.Check();
+}
+
+void ValidationSection::Check() const {
+  if (!(max_normalized_rms > 0)) VICAL_THROW("validation.max_normalized_rms must be positive");
+  if (!(min_xcorr_peak >= -1 && min_xcorr_peak <= 1)) VICAL_THROW("validation.min_xcorr_peak must be in [-1, 1]");
+  if (!(max_rms_over_pnp > 1)) VICAL_THROW("validation.max_rms_over_pnp must be above 1");
+  if (!(warn_systematic_share > 0)) VICAL_THROW("validation.warn_systematic_share must be positive");
+  if (!(max_rejected_fraction >= 0 && max_rejected_fraction <= 1))
+    VICAL_THROW("validation.max_rejected_fraction must be in [0, 1]");
+  if (!(max_frame_rms_ratio == 0 || max_frame_rms_ratio > 1))
+    VICAL_THROW("validation.max_frame_rms_ratio must be 0 (off) or above 1");
+  if (max_rejection_rounds < 0) VICAL_THROW("validation.max_rejection_rounds must not be negative");
 }
 
 Profile LoadProfile(const std::string& path) {
@@ -68,7 +81,7 @@ Profile LoadProfile(const std::string& path) {
   p.path = path;
   const YAML::Node& root = doc.root;
   if (!root.IsMap()) VICAL_THROW(path << ": a profile must be a YAML map");
-  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "ingest", "plugins"},
+  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "validation", "ingest", "plugins"},
                     "the profile");
   p.schema_version = ReadInt(doc, Require(doc, root, "schema_version", "the profile"), "schema_version");
   if (p.schema_version != kProfileSchemaVersion)
@@ -158,8 +171,15 @@ Profile LoadProfile(const std::string& path) {
     }
   }
   if (const YAML::Node n = root["init"]) {
-    RejectUnknownKeys(doc, n, {"T_cam_imu", "timeshift_cam_imu", "max_time_offset_s", "min_corners", "max_pnp_rms_px", "gravity_magnitude"},
+    RejectUnknownKeys(doc, n, {"T_cam_imu", "timeshift_cam_imu", "max_time_offset_s", "min_corners", "max_pnp_rms_px", "gravity_magnitude",
+                               "consistency_window_s", "consistency_margin_deg", "min_segment_frames",
+                               "max_gravity_disagreement_deg"},
                       "'init'");
+    if (n["consistency_window_s"]) p.init.consistency_window_s = ReadDouble(doc, n["consistency_window_s"], "init.consistency_window_s");
+    if (n["consistency_margin_deg"]) p.init.consistency_margin_deg = ReadDouble(doc, n["consistency_margin_deg"], "init.consistency_margin_deg");
+    if (n["min_segment_frames"]) p.init.min_segment_frames = ReadInt(doc, n["min_segment_frames"], "init.min_segment_frames");
+    if (n["max_gravity_disagreement_deg"])
+      p.init.max_gravity_disagreement_deg = ReadDouble(doc, n["max_gravity_disagreement_deg"], "init.max_gravity_disagreement_deg");
     if (n["T_cam_imu"]) p.init.T_cam_imu = ReadPose(doc, n["T_cam_imu"], "init.T_cam_imu");
     if (n["timeshift_cam_imu"]) p.init.timeshift_cam_imu_s = ReadDouble(doc, n["timeshift_cam_imu"], "init.timeshift_cam_imu");
     if (n["max_time_offset_s"]) p.init.max_time_offset_s = ReadDouble(doc, n["max_time_offset_s"], "init.max_time_offset_s");
@@ -176,6 +196,24 @@ Profile LoadProfile(const std::string& path) {
     if (n["gradient_tolerance"]) p.solver.gradient_tolerance = ReadDouble(doc, n["gradient_tolerance"], "solver.gradient_tolerance");
     if (n["parameter_tolerance"]) p.solver.parameter_tolerance = ReadDouble(doc, n["parameter_tolerance"], "solver.parameter_tolerance");
     if (n["verbose"]) p.solver.verbose = ReadBool(doc, n["verbose"], "solver.verbose");
+  }
+  if (const YAML::Node n = root["validation"]) {
+    RejectUnknownKeys(doc, n, {"max_normalized_rms", "min_xcorr_peak", "max_rejected_fraction", "max_frame_rms_ratio",
+                               "max_rejection_rounds", "max_rms_over_pnp", "warn_systematic_share"},
+                      "'validation'");
+    ValidationSection& v = p.validation;
+    if (n["max_normalized_rms"]) v.max_normalized_rms = ReadDouble(doc, n["max_normalized_rms"], "validation.max_normalized_rms");
+    if (n["min_xcorr_peak"]) v.min_xcorr_peak = ReadDouble(doc, n["min_xcorr_peak"], "validation.min_xcorr_peak");
+    if (n["max_rejected_fraction"]) v.max_rejected_fraction = ReadDouble(doc, n["max_rejected_fraction"], "validation.max_rejected_fraction");
+    if (n["max_frame_rms_ratio"]) v.max_frame_rms_ratio = ReadDouble(doc, n["max_frame_rms_ratio"], "validation.max_frame_rms_ratio");
+    if (n["warn_systematic_share"]) v.warn_systematic_share = ReadDouble(doc, n["warn_systematic_share"], "validation.warn_systematic_share");
+    if (n["max_rms_over_pnp"]) v.max_rms_over_pnp = ReadDouble(doc, n["max_rms_over_pnp"], "validation.max_rms_over_pnp");
+    if (n["max_rejection_rounds"]) v.max_rejection_rounds = ReadInt(doc, n["max_rejection_rounds"], "validation.max_rejection_rounds");
+    try {
+      v.Check();
+    } catch (const Error& e) {
+      VICAL_THROW(Where(doc, n) << ": " << e.what());
+    }
   }
   if (const YAML::Node n = root["ingest"]) {
     RejectUnknownKeys(doc, n, {"url", "max_message_mib", "duration_s", "estimate_every_s", "min_data_s", "sync_every_s",
@@ -260,6 +298,10 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "min_corners" << YAML::Value << p.init.min_corners;
   out << YAML::Key << "max_pnp_rms_px" << YAML::Value << p.init.max_pnp_rms_px;
   out << YAML::Key << "gravity_magnitude" << YAML::Value << p.init.gravity_magnitude;
+  out << YAML::Key << "consistency_window_s" << YAML::Value << p.init.consistency_window_s;
+  out << YAML::Key << "consistency_margin_deg" << YAML::Value << p.init.consistency_margin_deg;
+  out << YAML::Key << "min_segment_frames" << YAML::Value << p.init.min_segment_frames;
+  out << YAML::Key << "max_gravity_disagreement_deg" << YAML::Value << p.init.max_gravity_disagreement_deg;
   out << YAML::EndMap;
   out << YAML::Key << "solver" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "max_iterations" << YAML::Value << p.solver.max_iterations;
@@ -268,6 +310,16 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "gradient_tolerance" << YAML::Value << p.solver.gradient_tolerance;
   out << YAML::Key << "parameter_tolerance" << YAML::Value << p.solver.parameter_tolerance;
   out << YAML::Key << "verbose" << YAML::Value << p.solver.verbose;
+  out << YAML::EndMap;
+  const ValidationSection& v = p.validation;
+  out << YAML::Key << "validation" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "max_normalized_rms" << YAML::Value << v.max_normalized_rms;
+  out << YAML::Key << "min_xcorr_peak" << YAML::Value << v.min_xcorr_peak;
+  out << YAML::Key << "max_rejected_fraction" << YAML::Value << v.max_rejected_fraction;
+  out << YAML::Key << "max_frame_rms_ratio" << YAML::Value << v.max_frame_rms_ratio;
+  out << YAML::Key << "max_rejection_rounds" << YAML::Value << v.max_rejection_rounds;
+  out << YAML::Key << "max_rms_over_pnp" << YAML::Value << v.max_rms_over_pnp;
+  out << YAML::Key << "warn_systematic_share" << YAML::Value << v.warn_systematic_share;
   out << YAML::EndMap;
   const IngestSection& g = p.ingest;
   out << YAML::Key << "ingest" << YAML::Value << YAML::BeginMap << YAML::Key << "url" << YAML::Value << g.url;

@@ -51,6 +51,28 @@ struct IngestSection {
   void Check() const;
 };
 
+// When a calibration counts as failed, and which frames a fit rejects (see README, "Failed
+// calibrations").
+struct ValidationSection {
+  double max_normalized_rms = 5.0;     // a sensor's normalised residual RMS above this: failed
+  double min_xcorr_peak = 0.5;         // an initial time offset from a weaker correlation: failed
+  double max_rejected_fraction = 0.5;  // more of the frames with a pose rejected than this: failed
+  // The corners' RMS about the fitted trajectory against their RMS about each frame's own PnP pose
+  // (InitialEstimate::pnp_rms_px, corrected for the pose's 6 dof): about 1 when camera, IMU and
+  // clocks fit one model; above this: failed (the camchain of another camera, IMU data of
+  // another recording, a broken time base, an unmodelled rolling shutter). Measured: 1.00 on
+  // simulated data, 1.07 on EuRoC, 1.20 with a focal length 17 % off.
+  double max_rms_over_pnp = 1.15;
+  // Share of the corner residuals that is systematic over the image (report's
+  // reprojection_systematic_share) above which a warning says the intrinsics may not fit.
+  double warn_systematic_share = 0.3;
+  // After a fit, a frame whose whitened residual RMS is more than this many times the median
+  // frame's is rejected and the fit repeated (at most max_rejection_rounds times). 0: never.
+  double max_frame_rms_ratio = 5.0;
+  int max_rejection_rounds = 3;
+  void Check() const;
+};
+
 struct Profile {
   int schema_version = kProfileSchemaVersion;
   std::string path;  // file it was loaded from (empty for defaults)
@@ -59,6 +81,7 @@ struct Profile {
   CalibrationOptions estimation;
   InitializerOptions init;
   SolverOptions solver;
+  ValidationSection validation;
   IngestSection ingest;
   std::vector<std::string> plugin_path;
   void Check() const;

@@ -75,6 +75,8 @@ void WriteResidualsJson(JsonWriter& w, const std::map<std::string, ResidualStats
 
 void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.BeginObject();
+  w.Key("valid").Value(r.valid);
+  w.Key("invalid_reasons").Value(r.invalid_reasons);
   w.Key("imu_model").Value(r.imu_model);
   w.Key("camera_error").Value(r.camera_error);
   w.Key("effects").Value(r.effects);
@@ -85,6 +87,7 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   WriteParametersJson(w, r.parameters);
   w.Key("residuals");
   WriteResidualsJson(w, r.residuals);
+  w.Key("reprojection_systematic_share").Value(r.reprojection_systematic_share);
   w.Key("solver").BeginObject();
   w.Key("iterations").Value(r.solver.iterations);
   w.Key("wall_s").Value(r.solver.wall_s);
@@ -103,6 +106,17 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.Key("gyro_alignment_rms_rad_s").Value(r.init.gyro_alignment_rms);
   w.Key("pnp_frames").Value(static_cast<int>(r.init.frame_poses.size()));
   w.Key("pnp_rejected").Value(r.init.pnp_outliers);
+  w.Key("pnp_rms_px").Value(r.init.pnp_rms_px);
+  w.Key("rejected_frames").BeginArray();
+  for (const RejectedFrame& f : r.init.rejected_frames) {
+    w.BeginObject();
+    w.Key("t_ns").Value(static_cast<long long>(f.t_ns));
+    w.Key("frame_index").Value(f.frame_index);
+    w.Key("stage").Value(f.stage);
+    w.Key("reason").Value(f.reason);
+    w.EndObject();
+  }
+  w.EndArray();
   w.EndObject();
   w.Key("data").BeginObject();
   w.Key("dataset").Value(r.dataset);
@@ -135,6 +149,7 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
     w.Key("images").Value(d.images);
     w.Key("images_skipped").Value(d.skipped);
     w.Key("frames_with_target").Value(d.with_target);
+    w.Key("frames_tracked").Value(d.tracked);
     w.Key("from_cache").Value(d.from_cache);
     w.Key("cache").Value(d.cache_dir);
     w.Key("problems").BeginArray();
@@ -160,9 +175,22 @@ void WriteResultsJson(const CalibrationReport& r, const std::string& path) {
   w.WriteFile(path);
 }
 
+namespace {
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+}  // namespace
+
 std::string FormatSummary(const CalibrationReport& r) {
   std::ostringstream os;
   char buf[256];
+  if (!r.valid) {
+    os << "CALIBRATION FAILED: the result below is not a usable calibration.\n";
+    for (const auto& why : r.invalid_reasons) os << "  - " << why << "\n";
+    os << "\n";
+  }
   os << "vical calibration of " << r.camera << " / imu0 from " << r.dataset << "\n";
   os << "models: imu " << r.imu_model << ", camera error " << r.camera_error << ", effects [";
   for (size_t i = 0; i < r.effects.size(); ++i) os << (i ? ", " : "") << r.effects[i];
@@ -197,14 +225,31 @@ std::string FormatSummary(const CalibrationReport& r) {
                 r.solver.initial_cost, r.solver.final_cost, r.solver.termination.c_str(), r.solver.wall_s,
                 r.solver.linear_solver.c_str());
   os << buf;
-  std::snprintf(buf, sizeof buf, "data: %d of %d frames used, %d IMU samples; total %.2f s\n", r.frames_used,
-                r.frames_total, r.imu_samples_used, r.total_wall_s);
+  std::snprintf(buf, sizeof buf, "data: %d of %d frames used, %d IMU samples\n", r.frames_used, r.frames_total,
+                r.imu_samples_used);
   os << buf;
+  // Every stage, loading and detection included, in the order they ran.
+  os << "time: total " << Fixed(r.total_wall_s, 2) << " s (";
+  bool first = true;
+  for (const char* stage : {"load", "detect", "check", "initialise", "build", "optimise", "refit", "covariance", "report"}) {
+    const auto it = r.stage_wall_s.find(stage);
+    if (it == r.stage_wall_s.end()) continue;
+    os << (first ? "" : ", ") << stage << (std::string(stage) == "detect" ? " (in load) " : " ") << Fixed(it->second, 2);
+    first = false;
+  }
+  os << ")\n";
   if (r.detection) {
-    std::snprintf(buf, sizeof buf, "detection: target in %d of %d images, %d images unusable%s%s\n",
-                  r.detection->with_target, r.detection->images, r.detection->skipped,
+    std::snprintf(buf, sizeof buf, "detection: target in %d of %d images (%d tracked), %d images unusable%s%s\n",
+                  r.detection->with_target, r.detection->images, r.detection->tracked, r.detection->skipped,
                   r.detection->from_cache ? "; read from the cache " : "",
                   r.detection->from_cache ? r.detection->cache_dir.c_str() : "");
+    os << buf;
+  }
+  if (!r.init.rejected_frames.empty()) {
+    int at_init = 0;
+    for (const auto& f : r.init.rejected_frames) at_init += f.stage == "initialisation" ? 1 : 0;
+    std::snprintf(buf, sizeof buf, "frames rejected: %zu (%d at initialisation, %zu after the fit; see results.json)\n",
+                  r.init.rejected_frames.size(), at_init, r.init.rejected_frames.size() - at_init);
     os << buf;
   }
   std::snprintf(buf, sizeof buf, "initialisation: time offset %.4f s (xcorr peak %.3f), rotation %.3f deg from the result\n",
@@ -218,14 +263,35 @@ std::string FormatSummary(const CalibrationReport& r) {
   return os.str();
 }
 
+void WriteFailedResultsJson(const std::string& dataset, const std::string& reason, const std::string& out_dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) VICAL_THROW(out_dir << ": cannot create output folder: " << ec.message());
+  const std::filesystem::path dir(out_dir);
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("valid").Value(false);
+  w.Key("invalid_reasons").Value(std::vector<std::string>{reason});
+  w.Key("data").BeginObject();
+  w.Key("dataset").Value(dataset);
+  w.EndObject();
+  w.EndObject();
+  w.WriteFile((dir / "results.json").string());
+  for (const char* stale : {"camchain-imucam.yaml", "imu.yaml"}) std::filesystem::remove(dir / stale, ec);
+}
+
 void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_dir) {
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) VICAL_THROW(out_dir << ": cannot create output folder: " << ec.message());
   const std::filesystem::path dir(out_dir);
   WriteResultsJson(r, (dir / "results.json").string());
-  WriteKalibrCamchain((dir / "camchain-imucam.yaml").string(), r.camchain);
-  WriteKalibrImu((dir / "imu.yaml").string(), r.imu);
+  // A failed calibration keeps its numbers for inspection, under names no tool takes for a result.
+  const std::string prefix = r.valid ? "" : "failed-";
+  WriteKalibrCamchain((dir / (prefix + "camchain-imucam.yaml")).string(), r.camchain);
+  WriteKalibrImu((dir / (prefix + "imu.yaml")).string(), r.imu);
+  if (!r.valid)
+    for (const char* stale : {"camchain-imucam.yaml", "imu.yaml"}) std::filesystem::remove(dir / stale, ec);
   std::ofstream f((dir / "summary.txt").string());
   if (!f) VICAL_THROW((dir / "summary.txt").string() << ": cannot write file");
   f << FormatSummary(r);

@@ -31,6 +31,10 @@ struct ResidualStats {
 };
 
 struct CalibrationReport {
+  // A failed calibration is reported, never passed off as a result: `valid` is false and the
+  // reasons say why (ValidateCalibration); its camchain is written under another name.
+  bool valid = true;
+  std::vector<std::string> invalid_reasons;
   std::string dataset, camera;
   std::string imu_model, camera_error;
   std::vector<std::string> effects;
@@ -44,6 +48,9 @@ struct CalibrationReport {
   double sigma_timeshift_s = NAN;
   std::vector<ParameterEstimate> parameters;
   std::map<std::string, ResidualStats> residuals;  // "reprojection", "gyroscope", "accelerometer"
+  // Share of the corner residuals' RMS that is systematic over the image: the RMS of the mean
+  // residual in each cell of an 8x6 grid against the RMS of all (noise alone: sqrt(48 / corners)).
+  double reprojection_systematic_share = 0;
   SolverSummary solver;
   double evaluated_cost = 0;  // 1/2 sum of squared whitened residuals, evaluated for the report
   std::map<std::string, double> stage_wall_s;
@@ -70,6 +77,8 @@ void WriteResidualsJson(JsonWriter& w, const std::map<std::string, ResidualStats
 // Writes results.json, camchain-imucam.yaml, imu.yaml and summary.txt into `out_dir` (created).
 void WriteCalibrationOutputs(const CalibrationReport& report, const std::string& out_dir);
 std::string FormatSummary(const CalibrationReport& report);
+// results.json of a run that could not produce a calibration at all: "valid": false, the reason.
+void WriteFailedResultsJson(const std::string& dataset, const std::string& reason, const std::string& out_dir);
 void WriteResultsJson(const CalibrationReport& report, const std::string& path);
 // The results.json object, written into `w` (for files that embed a result, e.g. discovery.json).
 void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& report);

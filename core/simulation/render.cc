@@ -82,13 +82,20 @@ RenderedImage RenderTarget(const CameraModel& camera, const Target& target, cons
 
 RenderedImage RenderTarget(const PixelRays& pixel_rays, const Target& target, const Pose& T_cam_target,
                            const RenderOptions& o) {
+  return RenderTargetDuringExposure(pixel_rays, target, {T_cam_target}, o);
+}
+
+RenderedImage RenderTargetDuringExposure(const PixelRays& pixel_rays, const Target& target,
+                                         const std::vector<Pose>& T_cam_target_over_exposure, const RenderOptions& o) {
   o.Check();
+  if (T_cam_target_over_exposure.empty()) VICAL_THROW("render: no pose to render");
   if (target.Reflectance(0, 0) < 0) VICAL_THROW("render: target '" << target.name() << "' cannot be rendered");
   const int w = pixel_rays.width, h = pixel_rays.height, W = w + 1;
   const auto& rays = pixel_rays.rays;
   const auto& ok = pixel_rays.ok;
-  const Pose T_target_cam = T_cam_target.Inverse();
-  const Eigen::Vector3d origin = T_target_cam.t;  // camera centre in the target frame
+  std::vector<Pose> T_target_cam;
+  for (const Pose& T : T_cam_target_over_exposure) T_target_cam.push_back(T.Inverse());
+  const int poses = static_cast<int>(T_target_cam.size());
   const int n = o.supersampling;
   std::vector<double> img(static_cast<size_t>(w) * h, o.background);
   for (int y = 0; y < h; ++y)
@@ -102,7 +109,11 @@ RenderedImage RenderTarget(const PixelRays& pixel_rays, const Target& target, co
           const double fx = (a + 0.5) / n, fy = (b + 0.5) / n;
           const Eigen::Vector3d ray_cam = (1 - fx) * (1 - fy) * rays[i00] + fx * (1 - fy) * rays[i10] +
                                           (1 - fx) * fy * rays[i01] + fx * fy * rays[i11];
-          const Eigen::Vector3d d = T_target_cam.R * ray_cam;
+          // The pose this sample sees: stratified over the exposure, offset per pixel so that the
+          // instant does not follow the sample's position in the pixel.
+          const Pose& T = T_target_cam[static_cast<size_t>((b * n + a + 7 * x + 13 * y) % poses)];
+          const Eigen::Vector3d& origin = T.t;  // camera centre in the target frame
+          const Eigen::Vector3d d = T.R * ray_cam;
           if (std::abs(d.z()) < 1e-12) continue;
           const double t = -origin.z() / d.z();  // intersection with the plane z = 0
           if (t <= 0) continue;
@@ -113,6 +124,15 @@ RenderedImage RenderTarget(const PixelRays& pixel_rays, const Target& target, co
       if (hits > 0) img[static_cast<size_t>(y) * w + x] = (sum + (n * n - hits) * o.background) / (n * n);
     }
   if (o.blur_sigma_px > 0) GaussianBlur(&img, w, h, o.blur_sigma_px);
+  if (o.light_gradient_x != 0 || o.light_gradient_y != 0 || o.vignetting != 0) {
+    const double half_diagonal_sq = 0.25 * (double(w) * w + double(h) * h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const double du = x - 0.5 * w, dv = y - 0.5 * h;
+        img[static_cast<size_t>(y) * w + x] *= (1 + o.light_gradient_x * du / w + o.light_gradient_y * dv / h) *
+                                              (1 - o.vignetting * (du * du + dv * dv) / half_diagonal_sq);
+      }
+  }
   std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> noise(0.0, 1.0);
   RenderedImage out;

@@ -1,7 +1,9 @@
 #pragma once
 // Renders a target's printed pattern through a camera model: for detector tests with known corners
 // and, later, simulated datasets with images. Each pixel averages n x n sub-pixel samples (box
-// anti-aliasing); then an optional Gaussian blur and Gaussian noise in grey levels.
+// anti-aliasing); then an optional Gaussian blur (defocus), uneven light and Gaussian noise in grey
+// levels. Motion blur: given the target's poses at evenly spaced instants of the exposure, each of a
+// pixel's samples sees the target at one of them, so a pixel integrates over the exposure.
 #include <cstdint>
 #include <vector>
 
@@ -18,6 +20,10 @@ struct RenderOptions {
   double noise_sigma = 0.0;    // grey levels
   double black = 20, white = 230;  // grey levels of the pattern's black and white
   double background = 128;     // where a pixel's ray misses the target plane
+  // Uneven light: the grey level is scaled by 1 + gx (u / width - 1/2) + gy (v / height - 1/2)
+  // (a light from one side), and by 1 - vignetting r^2 (r: distance from the centre over the half
+  // diagonal).
+  double light_gradient_x = 0, light_gradient_y = 0, vignetting = 0;
   uint64_t seed = 1;
   void Check() const;
 };
@@ -43,6 +49,12 @@ RenderedImage RenderTarget(const PixelRays& rays, const Target& target, const Po
                            const RenderOptions& options = {});
 RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,
                            const RenderOptions& options = {});
+// Motion blur: T_cam_target at evenly spaced instants over the exposure (at least one). Sample s of
+// a pixel's n x n sees pose (s + pixel offset) mod count, so with count = n^2 every pixel sees every
+// pose once.
+RenderedImage RenderTargetDuringExposure(const PixelRays& rays, const Target& target,
+                                         const std::vector<Pose>& T_cam_target_over_exposure,
+                                         const RenderOptions& options = {});
 
 // T_cam_target with the target's point centroid at `centre_cam` in the camera frame and its printed
 // side (+z) facing the camera, then tilted by the rotation vector `tilt` [rad] (camera frame).

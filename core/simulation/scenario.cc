@@ -64,11 +64,25 @@ Scenario LoadScenario(const std::string& path) {
 
   const YAML::Node cam = Require(doc, root, "camera", "the scenario");
   RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",
-                               "resolution", "pixel_noise_px", "render_images", "render_blur_px"}, "'camera'");
+                               "resolution", "pixel_noise_px", "render_images", "render_blur_px", "exposure_s",
+                               "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting"},
+                    "'camera'");
   if (cam["rate_hz"]) s.camera_rate_hz = ReadDouble(doc, cam["rate_hz"], "camera.rate_hz");
   if (cam["pixel_noise_px"]) s.pixel_noise_px = ReadDouble(doc, cam["pixel_noise_px"], "camera.pixel_noise_px");
   if (cam["render_images"]) s.render_images = ReadBool(doc, cam["render_images"], "camera.render_images");
   if (cam["render_blur_px"]) s.render_blur_px = ReadDouble(doc, cam["render_blur_px"], "camera.render_blur_px");
+  if (cam["exposure_s"]) s.exposure_s = ReadDouble(doc, cam["exposure_s"], "camera.exposure_s");
+  if (cam["render_supersampling"])
+    s.render_supersampling = static_cast<int>(ReadDouble(doc, cam["render_supersampling"], "camera.render_supersampling"));
+  if (cam["render_noise"]) s.render_noise = ReadDouble(doc, cam["render_noise"], "camera.render_noise");
+  if (cam["render_light_gradient"]) {
+    const auto g = ReadDoubles(doc, cam["render_light_gradient"], "camera.render_light_gradient", 2);
+    s.render_light_gradient = Eigen::Vector2d(g[0], g[1]);
+  }
+  if (cam["render_vignetting"]) s.render_vignetting = ReadDouble(doc, cam["render_vignetting"], "camera.render_vignetting");
+  if (s.exposure_s < 0 || s.render_supersampling < 1 || s.render_noise < 0 || s.render_blur_px < 0)
+    VICAL_THROW(Where(doc, cam) << ": camera.exposure_s, render_blur_px and render_noise must not be negative, "
+                                   "render_supersampling at least 1");
   s.camera.name = "cam0";
   s.camera.camera_model = ReadString(doc, Require(doc, cam, "camera_model", "'camera'"), "camera_model");
   s.camera.intrinsics = ReadDoubles(doc, Require(doc, cam, "intrinsics", "'camera'"), "intrinsics");

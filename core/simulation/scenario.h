@@ -44,7 +44,13 @@ struct Scenario {
   // calibrated from detections, as a recording would be (core/simulation/render.h; blur in pixels,
   // two grey levels of noise). pixel_noise_px then applies only to the in-memory corners.
   bool render_images = false;
-  double render_blur_px = 0.5;
+  double render_blur_px = 0.5;       // Gaussian blur (defocus) [px]
+  double exposure_s = 0;             // motion blur: the image integrates the motion over this time,
+                                     // centred on the frame's timestamp
+  int render_supersampling = 2;      // n x n samples per pixel (and n^2 instants over the exposure)
+  double render_noise = 2.0;         // grey levels
+  Eigen::Vector2d render_light_gradient = Eigen::Vector2d::Zero();  // RenderOptions::light_gradient_x/y
+  double render_vignetting = 0;
   KalibrTarget target;
   Pose T_cam_imu;
   std::vector<double> timeshifts_cam_imu_s = {0.0};  // trial i uses entry i mod size

@@ -5,9 +5,12 @@
 
 #include "core/simulation/render.h"
 
+#include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <mutex>
 #include <random>
+#include <thread>
 
 #include "core/geometry/so3.h"
 #include "core/estimator/initializer.h"
@@ -188,6 +191,15 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
     f.t_ns = t_true - SecondsToNs(shift);
     const Pose T_cam_target = (traj.T_target_imu(NsToSeconds(t_true - t0_ns)) * T_imu_cam).Inverse();
     tr.T_cam_target.push_back(T_cam_target);
+    if (sc.render_images && sc.exposure_s > 0) {
+      const int instants = sc.render_supersampling * sc.render_supersampling;
+      std::vector<Pose> over;
+      for (int k = 0; k < instants; ++k) {
+        const double t = NsToSeconds(t_true - t0_ns) + sc.exposure_s * ((k + 0.5) / instants - 0.5);
+        over.push_back((traj.T_target_imu(t) * T_imu_cam).Inverse());
+      }
+      tr.T_cam_target_exposure.push_back(std::move(over));
+    }
     for (int id = 0; id < d.target->num_points(); ++id) {
       const Eigen::Vector3d p_cam = T_cam_target * d.target->Point(id);
       if (p_cam.z() < 0.05) continue;
@@ -261,16 +273,42 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
   std::filesystem::create_directories(cam_dir / "data");
   const PixelRays rays = ComputePixelRays(*stream.model);
   RenderOptions o;
-  o.supersampling = 2;
+  o.supersampling = sc.render_supersampling;
   o.blur_sigma_px = sc.render_blur_px;
-  o.noise_sigma = 2.0;
-  for (size_t i = 0; i < stream.frames.size(); ++i) {
-    o.seed = truth.seed * 100003 + i;
-    const RenderedImage img = RenderTarget(rays, *d.target, truth.T_cam_target[i], o);
-    const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
-    const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
-    if (!cv::imwrite(path, m)) VICAL_THROW(path << ": cannot write the rendered image");
-  }
+  o.noise_sigma = sc.render_noise;
+  o.light_gradient_x = sc.render_light_gradient.x();
+  o.light_gradient_y = sc.render_light_gradient.y();
+  o.vignetting = sc.render_vignetting;
+  const bool motion_blur = !truth.T_cam_target_exposure.empty();
+  VICAL_CHECK(!motion_blur || truth.T_cam_target_exposure.size() == stream.frames.size());
+  // Frames are rendered on all cores; each has its own noise seed, so the images do not depend on
+  // the thread count.
+  std::atomic<size_t> next{0};
+  std::mutex failure_mutex;
+  std::string failure;
+  auto work = [&] {
+    RenderOptions mine = o;
+    for (size_t i = next++; i < stream.frames.size(); i = next++) {
+      mine.seed = truth.seed * 100003 + i;
+      try {
+        const RenderedImage img =
+            motion_blur ? RenderTargetDuringExposure(rays, *d.target, truth.T_cam_target_exposure[i], mine)
+                        : RenderTarget(rays, *d.target, truth.T_cam_target[i], mine);
+        const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
+        const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
+        if (!cv::imwrite(path, m)) VICAL_THROW(path << ": cannot write the rendered image");
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (failure.empty()) failure = e.what();
+        next = stream.frames.size();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned k = 1; k < std::max(1u, std::thread::hardware_concurrency()); ++k) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (!failure.empty()) VICAL_THROW(failure);
 }
 
 }  // namespace vical

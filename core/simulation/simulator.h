@@ -75,6 +75,9 @@ struct SimulationTruth {
   double mean_angular_rate_deg_s = 0, mean_acceleration_m_s2 = 0;
   int frames = 0, frames_with_target = 0, corners = 0, imu_samples = 0;
   std::vector<Pose> T_cam_target;  // per camera frame (not in truth.json; for rendering)
+  // Per camera frame with an exposure: T_cam_target at render_supersampling^2 evenly spaced instants
+  // over it (motion blur).
+  std::vector<std::vector<Pose>> T_cam_target_exposure;
 };
 
 // Simulates trial `trial` (noise seed = scenario.seed + trial, time offset entry trial mod n).

@@ -97,6 +97,7 @@ bool ReadDetectionCache(const std::string& dir, const DetectionKey& key, std::ve
   stats->images = y["images"].as<int>(0);
   stats->skipped = y["skipped"].as<int>(0);
   stats->with_target = y["with_target"].as<int>(0);
+  stats->tracked = y["tracked"].as<int>(0);
   for (const auto& p : y["problems"]) stats->problems.push_back(p.as<std::string>());
   return true;
 }
@@ -118,7 +119,7 @@ void WriteDetectionCache(const std::string& dir, const DetectionKey& key, const 
   YAML::Emitter y;
   y << YAML::BeginMap << YAML::Key << "key" << YAML::Value << KeyNode(key) << YAML::Key << "images" << YAML::Value
     << stats.images << YAML::Key << "skipped" << YAML::Value << stats.skipped << YAML::Key << "with_target"
-    << YAML::Value << stats.with_target << YAML::Key << "problems" << YAML::Value << YAML::BeginSeq;
+    << YAML::Value << stats.with_target << YAML::Key << "tracked" << YAML::Value << stats.tracked << YAML::Key << "problems" << YAML::Value << YAML::BeginSeq;
   for (const auto& p : stats.problems) y << p;
   y << YAML::EndSeq << YAML::EndMap;
   WriteAtomically(root / "detection.yaml", std::string(y.c_str()) + "\n");

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
@@ -67,7 +68,8 @@ cv::Mat DecodeImage(const EncodedImage& image, std::string* problem) {
   return out;
 }
 
-ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetector& detector, int width, int height) {
+ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetector& detector, int width, int height,
+                                  DetectionTracker* tracker) {
   ImageDetection r;
   r.frame.t_ns = image.t_ns;
   try {
@@ -76,7 +78,7 @@ ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetecto
       r.problem = std::to_string(r.image.cols) + "x" + std::to_string(r.image.rows) + ", the camchain says " +
                   std::to_string(width) + "x" + std::to_string(height);
     if (r.problem.empty()) {
-      r.detection = detector.Detect(ViewOf(r.image));
+      r.detection = tracker ? tracker->Next(ViewOf(r.image), image.t_ns) : detector.Detect(ViewOf(r.image));
       if (r.detection.accepted)
         for (size_t k = 0; k < r.detection.ids.size(); ++k) r.frame.corners.push_back({r.detection.ids[k], r.detection.uv[k]});
     }
@@ -100,18 +102,26 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
   bool finished = false;
   std::exception_ptr failure;
   std::atomic<size_t> completed{0};
+  const auto t_start = std::chrono::steady_clock::now();
+  // A worker takes a run of consecutive images under the source lock, then detects them in order,
+  // following the target through the run where the detector can.
+  const size_t run_length = static_cast<size_t>(std::max(1, options.run_length));
   auto work = [&] {
-    EncodedImage image;
+    std::vector<EncodedImage> run;
     while (true) {
-      size_t index;
+      size_t first;
       {
         std::lock_guard<std::mutex> lock(source_mutex);
         if (finished) return;
-        image = EncodedImage();
+        run.clear();
         try {
-          if (!next(&image)) {
-            finished = true;
-            return;
+          while (run.size() < run_length) {
+            run.emplace_back();
+            if (!next(&run.back())) {
+              run.pop_back();
+              finished = true;
+              break;
+            }
           }
         } catch (...) {
           // The source failed (a listing or bag that cannot be read on): stop every worker and
@@ -120,33 +130,41 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
           failure = std::current_exception();
           return;
         }
-        index = taken++;
+        first = taken;
+        taken += run.size();
       }
-      ImageDetection r = DetectEncodedImage(image, detector, options.width, options.height);
-      if (r.problem.empty() && options.on_image) {
-        try {
-          options.on_image(options.camera, index, image.t_ns, ViewOf(r.image), r.detection);
-        } catch (const std::exception& e) {
-          r.problem = e.what();
+      if (run.empty()) return;
+      const std::unique_ptr<DetectionTracker> tracker = detector.CreateTracker();
+      for (size_t k = 0; k < run.size(); ++k) {
+        const EncodedImage& image = run[k];
+        const size_t index = first + k;
+        ImageDetection r = DetectEncodedImage(image, detector, options.width, options.height, tracker.get());
+        if (r.problem.empty() && options.on_image) {
+          try {
+            options.on_image(options.camera, index, image.t_ns, ViewOf(r.image), r.detection);
+          } catch (const std::exception& e) {
+            r.problem = e.what();
+          }
         }
-      }
-      {
-        std::lock_guard<std::mutex> lock(result_mutex);
-        if (!r.problem.empty()) {
-          problems.emplace_back(index, image.label + ": " + r.problem);
-        } else {
-          const TargetDetection& det = r.detection;
-          out.max_foreign_id = std::max(out.max_foreign_id, det.max_foreign_id);
-          out.layout_mismatches += det.layout_mismatch ? 1 : 0;
-          out.frames_with_foreign_ids += det.max_foreign_id >= 0 ? 1 : 0;
-          out.stats.with_target += det.accepted ? 1 : 0;
+        {
+          std::lock_guard<std::mutex> lock(result_mutex);
+          if (!r.problem.empty()) {
+            problems.emplace_back(index, image.label + ": " + r.problem);
+          } else {
+            const TargetDetection& det = r.detection;
+            out.max_foreign_id = std::max(out.max_foreign_id, det.max_foreign_id);
+            out.layout_mismatches += det.layout_mismatch ? 1 : 0;
+            out.frames_with_foreign_ids += det.max_foreign_id >= 0 ? 1 : 0;
+            out.stats.with_target += det.accepted ? 1 : 0;
+            out.stats.tracked += det.accepted && det.tracked ? 1 : 0;
+          }
+          done.push_back({index, std::move(r.frame)});
         }
-        done.push_back({index, std::move(r.frame)});
+        const size_t n = ++completed;
+        if (options.progress && (n % 20 == 0))
+          options.progress({"detect", options.expected_images ? std::min(1.0, double(n) / options.expected_images) : 0.0,
+                            options.camera + ": " + std::to_string(n) + " images"});
       }
-      const size_t n = ++completed;
-      if (options.progress && (n % 20 == 0))
-        options.progress({"detect", options.expected_images ? std::min(1.0, double(n) / options.expected_images) : 0.0,
-                          options.camera + ": " + std::to_string(n) + " images"});
     }
   };
   const int threads = options.threads > 0 ? options.threads
@@ -162,6 +180,7 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
   for (auto& d : done) out.frames.push_back(std::move(d.frame));
   out.stats.images = static_cast<int>(out.frames.size());
   out.stats.skipped = static_cast<int>(problems.size());
+  out.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   for (auto& p : problems) out.stats.problems.push_back(std::move(p.second));
   if (options.progress) options.progress({"detect", 1.0, options.camera + ": " + std::to_string(out.stats.images) + " images"});
   return out;

@@ -36,7 +36,9 @@ struct ImageDetection {
   CameraFrame frame;          // the image's time with the accepted corners
   std::string problem;        // why the image could not be used (empty: it was detected)
 };
-ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetector& detector, int width, int height);
+// With `tracker` the image is the next one of its sequence and the tracker follows the target.
+ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetector& detector, int width, int height,
+                                  DetectionTracker* tracker = nullptr);
 
 // Fills *next with the next image and returns true, or returns false at the end. Called by one
 // worker at a time.
@@ -46,6 +48,10 @@ struct StreamDetectionOptions {
   std::string camera = "cam0";
   int width = 0, height = 0;  // image size the camchain gives; other sizes are skipped
   int threads = 0;            // 0: all cores
+  // Workers take this many consecutive images at a time and, where the detector has a tracker,
+  // follow the target through them (the first of each run is detected in full). 1: every image on
+  // its own.
+  int run_length = 16;
   size_t expected_images = 0; // for the progress fraction (0: unknown)
   ImageCallback on_image;
   ProgressCallback progress;
@@ -53,7 +59,7 @@ struct StreamDetectionOptions {
 
 struct StreamDetection {
   std::vector<CameraFrame> frames;  // every image in stream order, with corners where accepted
-  DetectionStats stats;
+  DetectionStats stats;             // (with tracked: of the accepted frames, those a tracker followed)
   // What the detector said, over all frames: for naming a target YAML that does not match the board.
   int max_foreign_id = -1, layout_mismatches = 0;
   int frames_with_foreign_ids = 0;  // a single one can be a misread tag; a board with more tags shows them often
