@@ -22,16 +22,17 @@ vical_add_test(vical_functor_tests
 add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examples/plugin)
 vical_add_test(vical_integration_tests
   SOURCES integration/simulation_test.cc integration/discovery_test.cc integration/euroc_test.cc
-          integration/image_sources_test.cc
+          integration/image_sources_test.cc integration/checkerboard_test.cc
           integration/plugin_abi_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
-add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin)
+add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin vical)
 target_link_libraries(vical_integration_tests PRIVATE opencv_core opencv_imgcodecs)
 target_include_directories(vical_integration_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(vical_integration_tests PRIVATE
   VICAL_EXAMPLE_PLUGIN_DIR="${CMAKE_BINARY_DIR}/examples/plugin/example_plugin_dir"
   VICAL_WRONG_VERSION_PLUGIN="$<TARGET_FILE:wrong_version_plugin>"
-  VICAL_NOT_A_PLUGIN="$<TARGET_FILE:not_a_plugin>")
+  VICAL_NOT_A_PLUGIN="$<TARGET_FILE:not_a_plugin>"
+  VICAL_BINARY="$<TARGET_FILE:vical>")
 # Plugins resolve vical's symbols from the executable that loads them.
 set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)
 

@@ -418,13 +418,14 @@ std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, c
   for (const auto& f : frames) rms.push_back(f.rms);
   std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
   const double median = rms[rms.size() / 2];
+  const double sigma_px = fit.profile.estimation.camera.sigma_px;
+  const double floor = fit.profile.validation.min_outlier_frame_rms_px / sigma_px;  // whitened
   for (const auto& f : frames) {
-    if (!(f.rms > ratio * median)) continue;
+    if (!(f.rms > ratio * median) || !(f.rms > floor)) continue;
     const auto it = std::lower_bound(cam.frames.begin(), cam.frames.end(), f.t_ns,
                                      [](const CameraFrame& c, int64_t t) { return c.t_ns < t; });
     if (it == cam.frames.end() || it->t_ns != f.t_ns) continue;
     char buf[200];
-    const double sigma_px = fit.profile.estimation.camera.sigma_px;
     std::snprintf(buf, sizeof buf, "residual RMS %.1f times the median frame's (%.3g px against %.3g px)",
                   f.rms / median, f.rms * sigma_px, median * sigma_px);
     out.push_back({static_cast<int>(it - cam.frames.begin()), f.t_ns, "fit", buf});
@@ -514,7 +515,7 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
       corners->second.rms > v.max_rms_over_pnp * r->init.pnp_rms_px) {
     std::snprintf(buf, sizeof buf,
                   "the corners fit each frame's own pose (PnP RMS %.3g px, corrected for the 6 pose parameters) far better than the trajectory the "
-                  "IMU allows (RMS %.3g px, %.1f times; at most %.1f is plausible): the camera intrinsics, the IMU data "
+                  "IMU allows (RMS %.3g px, %.2f times; at most %.2f is plausible): the camera intrinsics, the IMU data "
                   "or their time base do not belong to these images, or the model lacks an effect (rolling shutter?)",
                   r->init.pnp_rms_px, corners->second.rms, corners->second.rms / r->init.pnp_rms_px,
                   v.max_rms_over_pnp);

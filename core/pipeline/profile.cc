@@ -72,6 +72,7 @@ void ValidationSection::Check() const {
     VICAL_THROW("validation.max_rejected_fraction must be in [0, 1]");
   if (!(max_frame_rms_ratio == 0 || max_frame_rms_ratio > 1))
     VICAL_THROW("validation.max_frame_rms_ratio must be 0 (off) or above 1");
+  if (!(min_outlier_frame_rms_px >= 0)) VICAL_THROW("validation.min_outlier_frame_rms_px must not be negative");
   if (max_rejection_rounds < 0) VICAL_THROW("validation.max_rejection_rounds must not be negative");
 }
 
@@ -199,13 +200,16 @@ Profile LoadProfile(const std::string& path) {
   }
   if (const YAML::Node n = root["validation"]) {
     RejectUnknownKeys(doc, n, {"max_normalized_rms", "min_xcorr_peak", "max_rejected_fraction", "max_frame_rms_ratio",
-                               "max_rejection_rounds", "max_rms_over_pnp", "warn_systematic_share"},
+                               "max_rejection_rounds", "max_rms_over_pnp", "warn_systematic_share",
+                               "min_outlier_frame_rms_px"},
                       "'validation'");
     ValidationSection& v = p.validation;
     if (n["max_normalized_rms"]) v.max_normalized_rms = ReadDouble(doc, n["max_normalized_rms"], "validation.max_normalized_rms");
     if (n["min_xcorr_peak"]) v.min_xcorr_peak = ReadDouble(doc, n["min_xcorr_peak"], "validation.min_xcorr_peak");
     if (n["max_rejected_fraction"]) v.max_rejected_fraction = ReadDouble(doc, n["max_rejected_fraction"], "validation.max_rejected_fraction");
     if (n["max_frame_rms_ratio"]) v.max_frame_rms_ratio = ReadDouble(doc, n["max_frame_rms_ratio"], "validation.max_frame_rms_ratio");
+    if (n["min_outlier_frame_rms_px"])
+      v.min_outlier_frame_rms_px = ReadDouble(doc, n["min_outlier_frame_rms_px"], "validation.min_outlier_frame_rms_px");
     if (n["warn_systematic_share"]) v.warn_systematic_share = ReadDouble(doc, n["warn_systematic_share"], "validation.warn_systematic_share");
     if (n["max_rms_over_pnp"]) v.max_rms_over_pnp = ReadDouble(doc, n["max_rms_over_pnp"], "validation.max_rms_over_pnp");
     if (n["max_rejection_rounds"]) v.max_rejection_rounds = ReadInt(doc, n["max_rejection_rounds"], "validation.max_rejection_rounds");
@@ -318,6 +322,7 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "max_rejected_fraction" << YAML::Value << v.max_rejected_fraction;
   out << YAML::Key << "max_frame_rms_ratio" << YAML::Value << v.max_frame_rms_ratio;
   out << YAML::Key << "max_rejection_rounds" << YAML::Value << v.max_rejection_rounds;
+  out << YAML::Key << "min_outlier_frame_rms_px" << YAML::Value << v.min_outlier_frame_rms_px;
   out << YAML::Key << "max_rms_over_pnp" << YAML::Value << v.max_rms_over_pnp;
   out << YAML::Key << "warn_systematic_share" << YAML::Value << v.warn_systematic_share;
   out << YAML::EndMap;

@@ -69,6 +69,8 @@ struct ValidationSection {
   // After a fit, a frame whose whitened residual RMS is more than this many times the median
   // frame's is rejected and the fit repeated (at most max_rejection_rounds times). 0: never.
   double max_frame_rms_ratio = 5.0;
+  double min_outlier_frame_rms_px = 1.0;  // and whose RMS is above this (a wrong id or corner is
+                                          // pixels off; a blurred frame tenths)
   int max_rejection_rounds = 3;
   void Check() const;
 };
