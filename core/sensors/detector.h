@@ -42,7 +42,7 @@ class TargetDetector {
   // Name, version and settings: what the detections depend on besides the image (cache keys).
   virtual std::string Describe() const = 0;
   // A tracker over consecutive images, or nullptr where the detector has none (every image is then
-  // detected on its own).
+  // detected on its own). The tracker may outlive the detector.
   virtual std::unique_ptr<DetectionTracker> CreateTracker() const { return nullptr; }
 };
 

@@ -291,11 +291,13 @@ TargetDetection DetectBoard(const cv::Mat& grey, const CheckerboardTarget& targe
 
 class CheckerboardTracker final : public DetectionTracker {
  public:
-  explicit CheckerboardTracker(const CheckerboardDetector& detector) : detector_(detector) {}
+  // Holds the target and options itself: a tracker may outlive the detector that made it.
+  CheckerboardTracker(std::shared_ptr<const CheckerboardTarget> target, const CheckerboardDetectorOptions& options)
+      : target_(std::move(target)), options_(options) {}
 
   TargetDetection Next(const ImageView& image, int64_t t_ns) override {
     const cv::Mat grey = ToGrey8(image);
-    const auto& o = detector_.options();
+    const auto& o = options_;
     const int64_t max_gap_ns = static_cast<int64_t>(o.max_track_gap_s * 1e9);
     const bool follow = !history_.empty() && t_ns - history_.back().t_ns <= max_gap_ns;
     if (!follow) history_.clear();
@@ -307,7 +309,7 @@ class CheckerboardTracker final : public DetectionTracker {
       }
     }
     Corners p;
-    TargetDetection d = DetectBoard(grey, detector_.target(), o, &p);
+    TargetDetection d = DetectBoard(grey, *target_, o, &p);
     since_full_ = 0;
     if (!d.accepted) {
       history_.clear();
@@ -341,8 +343,7 @@ class CheckerboardTracker final : public DetectionTracker {
   };
 
   TargetDetection Track(const cv::Mat& grey, int64_t t_ns) {
-    const CheckerboardTarget& target = detector_.target();
-    const Board board(grey, target.point_rows(), target.point_cols(), detector_.options().min_contrast);
+    const Board board(grey, target_->point_rows(), target_->point_cols(), options_.min_contrast);
     TargetDetection fail;
     // Constant image velocity of every corner over the last two frames.
     const Seen& last = history_.back();
@@ -370,7 +371,8 @@ class CheckerboardTracker final : public DetectionTracker {
     if (history_.size() > 2) history_.erase(history_.begin());
   }
 
-  const CheckerboardDetector& detector_;
+  std::shared_ptr<const CheckerboardTarget> target_;
+  CheckerboardDetectorOptions options_;
   std::vector<Seen> history_;
   int since_full_ = 0;
 };
@@ -405,7 +407,7 @@ TargetDetection CheckerboardDetector::Detect(const ImageView& image) const {
 }
 
 std::unique_ptr<DetectionTracker> CheckerboardDetector::CreateTracker() const {
-  return std::make_unique<CheckerboardTracker>(*this);
+  return std::make_unique<CheckerboardTracker>(target_, options_);
 }
 
 }  // namespace vical

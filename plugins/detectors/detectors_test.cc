@@ -227,5 +227,124 @@ TEST(RenderedTargets, CornersAreSubPixelAccurateOnSharpImagesAndDegradeWithBlur)
   }
 }
 
+// A rendered sequence for the tracker: a 6x7 board (7 cm squares) 0.9 m in front of EuRoC's cam0,
+// moving across the image with 3 ms of motion blur, leaving it to the right, coming back turned by
+// half a turn about the optical axis, and partly covered by a grey card for a while.
+struct Sequence {
+  std::vector<RenderedImage> images;
+  std::vector<Pose> T_cam_target;
+  std::vector<bool> occluded;
+};
+
+Sequence RenderSequence(const PinholeCamera& cam, const CheckerboardTarget& board, int frames) {
+  Sequence s;
+  const PixelRays rays = ComputePixelRays(cam);
+  auto pose_at = [&](double t) {
+    // 0..2 s: sweep right until the board leaves; 2..3 s: out of view while it turns; 3..6 s: back.
+    const double x = t < 2.5 ? -0.25 + 0.45 * t : 0.9 - 0.3 * (t - 2.5);
+    const double turn = t < 2.5 ? 0.0 : M_PI;
+    return TargetFacingCamera(board, Eigen::Vector3d(x, 0.03 * std::sin(2 * t), 0.9 + 0.05 * std::sin(t)),
+                              Eigen::Vector3d(0.25 * std::sin(1.3 * t), 0.2 * std::cos(0.9 * t), turn + 0.3 * std::sin(0.7 * t)));
+  };
+  RenderOptions o;
+  o.supersampling = 2;
+  o.blur_sigma_px = 0.6;
+  o.noise_sigma = 2.0;
+  o.light_gradient_x = 0.3;
+  for (int k = 0; k < frames; ++k) {
+    const double t = 0.05 * k;
+    std::vector<Pose> exposure;
+    for (int j = 0; j < 4; ++j) exposure.push_back(pose_at(t + 0.003 * ((j + 0.5) / 4 - 0.5)));
+    o.seed = 100 + k;
+    RenderedImage img = RenderTargetDuringExposure(rays, board, exposure, o);
+    // A grey card over the middle of the board for frames 90-99.
+    const bool occluded = k >= 90 && k < 100;
+    if (occluded) {
+      Eigen::Vector2d c;
+      cam.Project(pose_at(t) * board.Point(2 * 7 + 3), &c);
+      for (int y = std::max(0, int(c.y()) - 25); y < std::min(img.height, int(c.y()) + 25); ++y)
+        for (int x = std::max(0, int(c.x()) - 30); x < std::min(img.width, int(c.x()) + 30); ++x)
+          img.pixels[static_cast<size_t>(y) * img.width + x] = 150;
+    }
+    s.images.push_back(std::move(img));
+    s.T_cam_target.push_back(pose_at(t));
+    s.occluded.push_back(occluded);
+  }
+  return s;
+}
+
+// Largest distance of a detection's corners from the true projections of their ids.
+double WorstCornerError(const PinholeCamera& cam, const Target& target, const Pose& T_cam_target,
+                        const TargetDetection& d) {
+  double worst = 0;
+  for (size_t i = 0; i < d.ids.size(); ++i) {
+    Eigen::Vector2d uv;
+    EXPECT_TRUE(cam.Project(T_cam_target * target.Point(d.ids[i]), &uv));
+    worst = std::max(worst, (d.uv[i] - uv).norm());
+  }
+  return worst;
+}
+
+TEST(CheckerboardTracker, GivesTheSameDetectionsAsFullDetectionOnEveryFrame) {
+  const PinholeCamera cam({458.654, 457.296, 367.215, 248.375}, "radtan",
+                          {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05}, 752, 480);
+  const auto board = std::make_shared<CheckerboardTarget>(6, 7, 0.07, 0.07);
+  const Sequence seq = RenderSequence(cam, *board, 120);
+  const CheckerboardDetector det(board);
+  const auto tracker = det.CreateTracker();
+  int both = 0, tracked = 0, only_tracked = 0, occluded_seen = 0, turned_seen = 0;
+  for (size_t k = 0; k < seq.images.size(); ++k) {
+    const TargetDetection full = det.Detect(seq.images[k].view());
+    const TargetDetection track = tracker->Next(seq.images[k].view(), static_cast<int64_t>(k) * 50'000'000);
+    if (seq.occluded[k]) {
+      EXPECT_FALSE(full.accepted) << "frame " << k << " is partly occluded";
+      EXPECT_FALSE(track.accepted) << "frame " << k << " is partly occluded";
+      ++occluded_seen;
+      continue;
+    }
+    // Ids follow the physical corners in every accepted frame, before and after the half turn.
+    if (full.accepted) EXPECT_LT(WorstCornerError(cam, *board, seq.T_cam_target[k], full), 0.5) << "frame " << k;
+    if (track.accepted) EXPECT_LT(WorstCornerError(cam, *board, seq.T_cam_target[k], track), 0.5) << "frame " << k;
+    if (full.accepted) {
+      // Every frame found by full detection is found by tracking, with the same ids and corners.
+      ASSERT_TRUE(track.accepted) << "frame " << k << ": " << track.reason;
+      ASSERT_EQ(full.ids, track.ids) << "frame " << k;
+      for (size_t i = 0; i < full.uv.size(); ++i) EXPECT_LT((full.uv[i] - track.uv[i]).norm(), 0.02) << "frame " << k;
+      ++both;
+      turned_seen += k * 0.05 > 2.5 ? 1 : 0;
+    } else if (track.accepted) {
+      ++only_tracked;  // the board's outer squares cut by the image border: checked against the truth above
+    }
+    tracked += track.tracked ? 1 : 0;
+  }
+  std::printf("%d frames found by both, %d only by tracking, %d tracked, %d occluded\n", both, only_tracked, tracked,
+              occluded_seen);
+  EXPECT_GT(both, 60);
+  EXPECT_GT(turned_seen, 20) << "the board was found again after it came back turned";
+  EXPECT_GT(tracked, both / 2) << "most frames were followed, not detected in full";
+}
+
+// A board that moves by exactly one square between two frames looks the same inside: tracking
+// would carry the ids over onto the neighbouring corners. The square colours (the parity of every
+// square flips) catch it, and the frame is detected in full with the right ids.
+TEST(CheckerboardTracker, KeepsItsIdsWhenTheBoardMovesByOneSquare) {
+  const PinholeCamera cam({458.654, 457.296, 367.215, 248.375}, "radtan",
+                          {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05}, 752, 480);
+  const auto board = std::make_shared<CheckerboardTarget>(6, 7, 0.07, 0.07);
+  const Pose a = TargetFacingCamera(*board, Eigen::Vector3d(0.0, 0.0, 0.9), Eigen::Vector3d(0.1, -0.1, 0.05));
+  // The target moved by one square along its x axis: its corner (r, c + 1) is where (r, c) was.
+  const Pose b = a * Pose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-0.07, 0, 0));
+  RenderOptions o;
+  o.noise_sigma = 2.0;
+  const RenderedImage ia = RenderTarget(cam, *board, a, o), ib = RenderTarget(cam, *board, b, o);
+  const auto tracker = CheckerboardDetector(board).CreateTracker();
+  const TargetDetection da = tracker->Next(ia.view(), 0);
+  const TargetDetection db = tracker->Next(ib.view(), 50'000'000);
+  ASSERT_TRUE(da.accepted && db.accepted) << da.reason << " / " << db.reason;
+  EXPECT_FALSE(db.tracked) << "the shifted board was detected in full";
+  EXPECT_LT(WorstCornerError(cam, *board, a, da), 0.5);
+  EXPECT_LT(WorstCornerError(cam, *board, b, db), 0.5);
+}
+
 }  // namespace
 }  // namespace vical
