@@ -17,3 +17,8 @@ if(VICAL_HAVE_LCM)
   target_link_libraries(vical_bench_ingest PRIVATE vical_lcm vical_simulation benchmark::benchmark opencv_imgcodecs)
   target_include_directories(vical_bench_ingest SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 endif()
+
+add_executable(vical_bench_checkerboard checkerboard_bench.cc)
+target_link_libraries(vical_bench_checkerboard PRIVATE vical_plugins vical_simulation benchmark::benchmark opencv_imgcodecs)
+target_include_directories(vical_bench_checkerboard SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(vical_bench_checkerboard PRIVATE VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

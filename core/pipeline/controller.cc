@@ -510,15 +510,27 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
                   kind.c_str(), st.normalized_rms, st.normalized_rms, v.max_normalized_rms);
     r->invalid_reasons.push_back(buf);
   }
+  // The corners about the fitted trajectory against about each frame's own pose. Only meaningful
+  // where the corner noise model is not far too pessimistic: with a sigma many times the images'
+  // noise the IMU outweighs the camera and pulls the trajectory off the corners by design.
   const auto corners = r->residuals.find("reprojection");
-  if (corners != r->residuals.end() && r->init.pnp_rms_px > 0 &&
-      corners->second.rms > v.max_rms_over_pnp * r->init.pnp_rms_px) {
+  const double image_sigma_px = r->init.pnp_rms_px / std::sqrt(2.0);  // per component
+  const double sigma_px = profile.estimation.camera.sigma_px;
+  if (corners != r->residuals.end() && image_sigma_px > 0 && sigma_px > 3 * image_sigma_px) {
     std::snprintf(buf, sizeof buf,
-                  "the corners fit each frame's own pose (PnP RMS %.3g px, corrected for the 6 pose parameters) far better than the trajectory the "
-                  "IMU allows (RMS %.3g px, %.2f times; at most %.2f is plausible): the camera intrinsics, the IMU data "
-                  "or their time base do not belong to these images, or the model lacks an effect (rolling shutter?)",
-                  r->init.pnp_rms_px, corners->second.rms, corners->second.rms / r->init.pnp_rms_px,
-                  v.max_rms_over_pnp);
+                  "the corner noise model (estimation.reprojection_sigma_px %.3g px) is %.1f times the noise the images "
+                  "show (%.3g px per component about each frame's PnP pose): the camera is underweighted against the "
+                  "IMU, sigmas are too large, and the check of corners against the trajectory was not applied",
+                  sigma_px, sigma_px / image_sigma_px, image_sigma_px);
+    r->warnings.push_back(buf);
+  } else if (corners != r->residuals.end() && r->init.pnp_rms_px > 0 &&
+             corners->second.rms > v.max_rms_over_pnp * r->init.pnp_rms_px) {
+    std::snprintf(buf, sizeof buf,
+                  "the corners fit each frame's own pose (PnP RMS %.3g px, corrected for the 6 pose parameters) far "
+                  "better than the trajectory the IMU allows (RMS %.3g px, %.2f times; at most %.2f is plausible): the "
+                  "camera intrinsics, the IMU data or their time base do not belong to these images, or the model "
+                  "lacks an effect (rolling shutter?)",
+                  r->init.pnp_rms_px, corners->second.rms, corners->second.rms / r->init.pnp_rms_px, v.max_rms_over_pnp);
     r->invalid_reasons.push_back(buf);
   }
   const bool correlated = profile.model.time_offset && !profile.init.timeshift_cam_imu_s;

@@ -281,9 +281,18 @@ TargetDetection DetectBoard(const cv::Mat& grey, const CheckerboardTarget& targe
     return ToDetection(*corners);
   // The sector detector's corners are refined with the same window as every other path, so that
   // detected and tracked corners agree (its own CALIB_CB_ACCURACY refinement triples its time).
+  // It runs at half resolution on images of 640 px and wider (about 4 times faster; the corners are
+  // refined at full resolution from twice their position).
   p.clear();
   const int flags = o.exhaustive ? cv::CALIB_CB_EXHAUSTIVE : 0;
-  if (cv::findChessboardCornersSB(grey, cv::Size(cols, rows), p, flags) && accept(p)) return ToDetection(*corners);
+  const bool half = grey.cols >= 640 && grey.rows >= 400;
+  cv::Mat small;
+  if (half) cv::pyrDown(grey, small);
+  if (cv::findChessboardCornersSB(half ? small : grey, cv::Size(cols, rows), p, flags)) {
+    if (half)
+      for (auto& q : p) q = 2.0f * q;  // pyrDown centres output pixel i on input pixel 2i
+    if (accept(p)) return ToDetection(*corners);
+  }
   TargetDetection out;
   out.reason = problem;
   return out;
