@@ -2,13 +2,16 @@
 // Checkerboard detection and video-rate tracking. Ids follow ../shared/formats.md (id = row * cols +
 // col), with the printed side seen from the target's +z side as for the AprilGrid.
 //
-// Full detection: OpenCV's classic quad detector (findChessboardCorners with its fast check, about
-// 10 ms on a 752x480 image), and the sector-based detector (findChessboardCornersSB) only where the
-// classic one finds nothing or its corners fail the checks. Every board found, detected or tracked,
-// goes through the same steps:
+// Full detection: OpenCV's classic quad detector (findChessboardCorners without adaptive threshold,
+// about 4 ms on a 752x480 image), and the sector-based detector (findChessboardCornersSB, at half
+// resolution on images of 640 px and wider) only where the classic one finds nothing or its
+// corners fail the checks. Every board found, detected or tracked, goes through the same steps:
 //  - order: rows of `cols` corners with the target's handedness (the signed area of all cells);
 //  - grid check: along rows and columns neighbouring spacings change smoothly (a corner lost to a
 //    neighbour, a row wrapped into the next, or a transposed listing break this);
+//  - sub-pixel refinement: cornerSubPix with a wide window pulls the corners in, then each moves to
+//    the point about which the image is most nearly half-turn symmetric (unbiased by symmetric
+//    blur), and must come back there when refined again from 1.2 px away;
 //  - orientation and verification from the colours of all (rows + 1) x (cols + 1) squares, the
 //    outer ring included: each pair of adjacent squares must have the darker one where the board's
 //    colouring puts it (square (-1, -1), diagonally outside corner 0, is black). With rows + cols
@@ -17,11 +20,10 @@
 //    shifted or half-detected board fails. Boards with rows + cols even look the same after a half
 //    turn and are refused; boards with rows != cols can never be taken for a quarter turn, since
 //    rows of `cols` corners are their own shape.
-//  - sub-pixel refinement with cornerSubPix in a window of a quarter of the corner spacing.
 // Tracking (CreateTracker) predicts each frame's corners from the previous two at constant image
-// velocity, pulls them onto the image's corners with a wide cornerSubPix window, refines them as
-// above and runs the same checks (ids are carried over, so the orientation must not change). Where
-// that fails, where the previous accepted frame is older than `max_track_gap_s`, and every
+// velocity, refines them as above and runs the same checks (ids are carried over, so the
+// orientation must not change: a board moved by exactly one square fails the colours). Where that
+// fails, where the previous accepted frame is older than `max_track_gap_s`, and every
 // `full_detection_every` frames, the frame is detected in full; a full detection whose corners lie
 // nearer the previous frame's corners after a half turn than as they are is rejected.
 #include <memory>
