@@ -396,39 +396,55 @@ void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunC
   SetCovariance(dataset, fit, std::move(cov), true, cb);
 }
 
-std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio) {
+namespace {
+
+// The whitened corner residuals of a fit, per camera frame (its index in the stream): what frame
+// rejection and the systematic share both read.
+struct FrameResiduals {
+  int frame_index;
+  std::vector<double> whitened;  // 2 per corner, in the frame's corner order
+};
+
+std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const FittedCalibration& fit) {
   const EstimatorGraph& graph = fit.problem->graph();
   const CameraStream& cam = dataset.cameras[fit.camera_index];
-  const auto residuals = EvaluateResiduals(graph);
-  struct FrameRms {
-    int64_t t_ns;
-    double rms;
-  };
-  std::vector<FrameRms> frames;
+  auto residuals = EvaluateResiduals(graph, "reprojection");
+  std::vector<FrameResiduals> out;
   for (size_t i = 0; i < graph.factors().size(); ++i) {
     const Factor& f = graph.factors()[i];
     if (f.kind != "reprojection" || residuals[i].empty()) continue;
-    double sq = 0;
-    for (double v : residuals[i]) sq += v * v;
-    frames.push_back({f.t_ns, std::sqrt(sq / residuals[i].size())});
+    const auto it = std::lower_bound(cam.frames.begin(), cam.frames.end(), f.t_ns,
+                                     [](const CameraFrame& c, int64_t t) { return c.t_ns < t; });
+    if (it == cam.frames.end() || it->t_ns != f.t_ns || 2 * it->corners.size() != residuals[i].size()) continue;
+    out.push_back({static_cast<int>(it - cam.frames.begin()), std::move(residuals[i])});
   }
+  return out;
+}
+
+}  // namespace
+
+std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio) {
+  const std::vector<FrameResiduals> frames = CornerResidualsByFrame(dataset, fit);
   std::vector<RejectedFrame> out;
   if (frames.size() < 3 || !(ratio > 0)) return out;
   std::vector<double> rms;
-  for (const auto& f : frames) rms.push_back(f.rms);
-  std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
-  const double median = rms[rms.size() / 2];
+  for (const auto& f : frames) {
+    double sq = 0;
+    for (double v : f.whitened) sq += v * v;
+    rms.push_back(std::sqrt(sq / f.whitened.size()));
+  }
+  std::vector<double> sorted = rms;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
   const double sigma_px = fit.profile.estimation.camera.sigma_px;
   const double floor = fit.profile.validation.min_outlier_frame_rms_px / sigma_px;  // whitened
-  for (const auto& f : frames) {
-    if (!(f.rms > ratio * median) || !(f.rms > floor)) continue;
-    const auto it = std::lower_bound(cam.frames.begin(), cam.frames.end(), f.t_ns,
-                                     [](const CameraFrame& c, int64_t t) { return c.t_ns < t; });
-    if (it == cam.frames.end() || it->t_ns != f.t_ns) continue;
+  const CameraStream& cam = dataset.cameras[fit.camera_index];
+  for (size_t k = 0; k < frames.size(); ++k) {
+    if (!(rms[k] > ratio * median) || !(rms[k] > floor)) continue;
     char buf[200];
     std::snprintf(buf, sizeof buf, "residual RMS %.1f times the median frame's (%.3g px against %.3g px)",
-                  f.rms / median, f.rms * sigma_px, median * sigma_px);
-    out.push_back({static_cast<int>(it - cam.frames.begin()), f.t_ns, "fit", buf});
+                  rms[k] / median, rms[k] * sigma_px, median * sigma_px);
+    out.push_back({frames[k].frame_index, cam.frames[frames[k].frame_index].t_ns, "fit", buf});
   }
   return out;
 }
@@ -468,24 +484,18 @@ std::unique_ptr<FittedCalibration> RefitWithoutOutlyingFrames(const Dataset& dat
 }
 
 double SystematicReprojectionShare(const Dataset& dataset, const FittedCalibration& fit) {
-  const EstimatorGraph& graph = fit.problem->graph();
   const CameraStream& cam = dataset.cameras[fit.camera_index];
-  const auto residuals = EvaluateResiduals(graph);
   constexpr int kCols = 8, kRows = 6;
   std::vector<Eigen::Vector2d> sum(kCols * kRows, Eigen::Vector2d::Zero());
   std::vector<int> count(kCols * kRows, 0);
   double total = 0;
-  for (size_t i = 0; i < graph.factors().size(); ++i) {
-    const Factor& f = graph.factors()[i];
-    if (f.kind != "reprojection") continue;
-    const auto it = std::lower_bound(cam.frames.begin(), cam.frames.end(), f.t_ns,
-                                     [](const CameraFrame& c, int64_t t) { return c.t_ns < t; });
-    if (it == cam.frames.end() || it->t_ns != f.t_ns || 2 * it->corners.size() != residuals[i].size()) continue;
-    for (size_t k = 0; k < it->corners.size(); ++k) {
-      const Eigen::Vector2d& uv = it->corners[k].uv;
+  for (const FrameResiduals& f : CornerResidualsByFrame(dataset, fit)) {
+    const auto& corners = cam.frames[f.frame_index].corners;
+    for (size_t k = 0; k < corners.size(); ++k) {
+      const Eigen::Vector2d& uv = corners[k].uv;
       const int cx = std::clamp(static_cast<int>(uv.x() / cam.model->width() * kCols), 0, kCols - 1);
       const int cy = std::clamp(static_cast<int>(uv.y() / cam.model->height() * kRows), 0, kRows - 1);
-      const Eigen::Vector2d e(residuals[i][2 * k], residuals[i][2 * k + 1]);
+      const Eigen::Vector2d e(f.whitened[2 * k], f.whitened[2 * k + 1]);
       sum[cy * kCols + cx] += e;
       ++count[cy * kCols + cx];
       total += e.squaredNorm();

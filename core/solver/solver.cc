@@ -131,11 +131,15 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
   return out;
 }
 
-std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph) {
+std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph, const std::string& only_kind) {
   std::vector<std::vector<double>> out;
   out.reserve(graph.factors().size());
   std::vector<const double*> params;
   for (const Factor& f : graph.factors()) {
+    if (!only_kind.empty() && f.kind != only_kind) {
+      out.emplace_back();
+      continue;
+    }
     std::vector<double> r(f.cost->num_residuals(), std::numeric_limits<double>::quiet_NaN());
     params.assign(f.blocks.begin(), f.blocks.end());
     if (const auto* sf = dynamic_cast<const SplineFactor*>(f.cost.get())) {

@@ -43,7 +43,8 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
                     const ProgressCallback& progress);
 
 // Evaluates every factor at the current parameters: whitened residuals per factor, in graph order.
-std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph);
+// With `only_kind`, only the factors of that kind are evaluated (the others' vectors stay empty).
+std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph, const std::string& only_kind = "");
 
 // The Gauss-Newton information matrix H = J^T J of a graph's free variables at one estimate, in
 // their tangent coordinates, factorised by sparse Cholesky (CHOLMOD) and kept, together with the

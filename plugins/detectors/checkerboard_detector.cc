@@ -45,9 +45,14 @@ class Board {
   // (and the smallest spacing in *min_spacing).
   std::string CheckGrid(const Corners& p, double* min_spacing) const {
     double smallest = 1e30;
+    for (int r = 0; r < rows_; ++r)
+      for (int c = 0; c < cols_; ++c) {
+        if (c + 1 < cols_) smallest = std::min<double>(smallest, cv::norm(At(p, r, c + 1) - At(p, r, c)));
+        if (r + 1 < rows_) smallest = std::min<double>(smallest, cv::norm(At(p, r + 1, c) - At(p, r, c)));
+      }
+    if (smallest < 3) return "corners closer than 3 px";
     auto check = [&](const cv::Point2f& a, const cv::Point2f& b, const cv::Point2f& c) -> bool {
       const double s1 = cv::norm(b - a), s2 = cv::norm(c - b);
-      smallest = std::min({smallest, s1, s2});
       // Second difference against the spacing: perspective and lens distortion change the spacing
       // by well under 40 % from one corner to the next on any board that can be detected at all.
       return cv::norm(a - 2 * b + c) <= 0.4 * std::max(s1, s2) && std::min(s1, s2) > 0.5 * std::max(s1, s2);
@@ -58,8 +63,6 @@ class Board {
     for (int c = 0; c < cols_; ++c)
       for (int r = 1; r + 1 < rows_; ++r)
         if (!check(At(p, r - 1, c), At(p, r, c), At(p, r + 1, c))) return "corners of column " + std::to_string(c) + " do not lie on a smooth grid";
-    if (rows_ == 2 || cols_ == 2) smallest = std::min<double>(smallest, cv::norm(At(p, 1, 1) - At(p, 0, 0)) / 1.5);
-    if (smallest < 3) return "corners closer than 3 px";
     *min_spacing = smallest;
     return "";
   }
@@ -95,8 +98,7 @@ class Board {
 
   // Orientation from the colours (a half turn where `allow_turn` and the colouring says so) and
   // verification; returns the problem or "".
-  std::string Orient(Corners* p, bool allow_turn, bool* turned) const {
-    *turned = false;
+  std::string Orient(Corners* p, bool allow_turn) const {
     std::vector<double> d = PairContrasts(*p);
     const size_t inner = static_cast<size_t>(2 * rows_ * cols_ - rows_ - cols_);  // pairs of the inner squares
     if (d.size() < inner) return "too few squares inside the image";
@@ -107,7 +109,6 @@ class Board {
       std::reverse(p->begin(), p->end());
       for (double& v : d) v = -v;
       median = -median;
-      *turned = true;
     }
     if (median < min_contrast_) {
       std::ostringstream s;
@@ -265,8 +266,7 @@ TargetDetection DetectBoard(const cv::Mat& grey, const CheckerboardTarget& targe
     std::string why = board.CheckGrid(p, &spacing);
     if (why.empty()) why = board.Refine(&p, spacing);
     if (why.empty()) why = board.CheckGrid(p, &spacing);
-    bool turned = false;
-    if (why.empty()) why = board.Orient(&p, /*allow_turn=*/true, &turned);
+    if (why.empty()) why = board.Orient(&p, /*allow_turn=*/true);
     if (!why.empty()) {
       problem = "board found but rejected: " + why;
       return false;
@@ -367,8 +367,7 @@ class CheckerboardTracker final : public DetectionTracker {
     for (const auto& q : p)
       if (!board.Inside(q, 2.0f)) return fail;  // the board leaves the image: detect in full
     if (!board.Refine(&p, spacing).empty() || !board.CheckGrid(p, &spacing).empty()) return fail;
-    bool turned = false;
-    if (!board.Orient(&p, /*allow_turn=*/false, &turned).empty()) return fail;
+    if (!board.Orient(&p, /*allow_turn=*/false).empty()) return fail;
     TargetDetection d = ToDetection(p);
     d.tracked = true;
     Push(t_ns, std::move(p));
