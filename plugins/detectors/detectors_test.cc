@@ -10,6 +10,7 @@
 #include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "core/estimator/initializer.h"
 #include "core/simulation/render.h"
@@ -344,6 +345,72 @@ TEST(CheckerboardTracker, KeepsItsIdsWhenTheBoardMovesByOneSquare) {
   EXPECT_FALSE(db.tracked) << "the shifted board was detected in full";
   EXPECT_LT(WorstCornerError(cam, *board, a, da), 0.5);
   EXPECT_LT(WorstCornerError(cam, *board, b, db), 0.5);
+}
+
+// An independent second path for the tracker, on real pixels: OpenCV's photograph of a 9x6 board
+// (left01) moved through a 40-frame video by OpenCV's perspective warps, turning through half a
+// turn while it moves, with motion blur as the mean of four warps over the exposure. The truth of
+// each id is the warp of its corner in the photograph.
+TEST(CheckerboardTracker, FollowsARealBoardWarpedThroughAVideo) {
+  const cv::Mat photo = Load("checkerboard/opencv_left01.jpg");
+  SKIP_WITHOUT_IMAGES(photo);
+  cv::Mat grey;
+  if (photo.channels() == 3) cv::cvtColor(photo, grey, cv::COLOR_BGR2GRAY);
+  else grey = photo;
+  const auto board = std::make_shared<CheckerboardTarget>(6, 9, 0.025, 0.025);
+  const CheckerboardDetector det(board);
+  const TargetDetection original = det.Detect(ViewOf(grey));
+  ASSERT_TRUE(original.accepted) << original.reason;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& uv : original.uv) mean += uv;
+  mean /= original.uv.size();
+  // Frame k at time t = k: the board's centre moved to the image centre and along a small circle,
+  // turned by 4.5 deg per frame (a half turn over the video), scaled to 80 %.
+  auto warp = [&](double t) {
+    const double a = M_PI * t / 40, s = 0.8;
+    const Eigen::Vector2d to(320 + 25 * std::sin(0.2 * t), 240 + 20 * std::cos(0.15 * t));
+    cv::Matx33d H(s * std::cos(a), -s * std::sin(a), 0, s * std::sin(a), s * std::cos(a), 0, 0, 0, 1);
+    const cv::Vec3d m = H * cv::Vec3d(mean.x(), mean.y(), 1);
+    H(0, 2) = to.x() - m[0];
+    H(1, 2) = to.y() - m[1];
+    return H;
+  };
+  const auto tracker = det.CreateTracker();
+  int both = 0, tracked = 0;
+  for (int k = 0; k < 40; ++k) {
+    cv::Mat sum = cv::Mat::zeros(grey.size(), CV_32F), one;
+    for (int j = 0; j < 4; ++j) {
+      cv::warpPerspective(grey, one, warp(k + 0.3 * ((j + 0.5) / 4 - 0.5)), grey.size(), cv::INTER_LINEAR,
+                          cv::BORDER_CONSTANT, cv::Scalar(128));
+      cv::accumulate(one, sum);
+    }
+    cv::Mat frame;
+    sum.convertTo(frame, CV_8U, 0.25);
+    const cv::Matx33d H = warp(k);
+    auto worst = [&](const TargetDetection& d) {
+      double w = 0;
+      for (size_t i = 0; i < d.ids.size(); ++i) {
+        const Eigen::Vector2d& p = original.uv[static_cast<size_t>(d.ids[i])];
+        const cv::Vec3d q = H * cv::Vec3d(p.x(), p.y(), 1);
+        w = std::max(w, (d.uv[i] - Eigen::Vector2d(q[0] / q[2], q[1] / q[2])).norm());
+      }
+      return w;
+    };
+    const TargetDetection full = det.Detect(ViewOf(frame));
+    const TargetDetection track = tracker->Next(ViewOf(frame), static_cast<int64_t>(k) * 50'000'000);
+    if (full.accepted) EXPECT_LT(worst(full), 0.3) << "frame " << k << " (full)";
+    if (track.accepted) EXPECT_LT(worst(track), 0.3) << "frame " << k << " (tracked)";
+    EXPECT_EQ(full.accepted, track.accepted) << "frame " << k << ": " << full.reason << " / " << track.reason;
+    if (full.accepted && track.accepted) {
+      ASSERT_EQ(full.ids, track.ids) << "frame " << k;
+      for (size_t i = 0; i < full.uv.size(); ++i) EXPECT_LT((full.uv[i] - track.uv[i]).norm(), 0.05) << "frame " << k;
+      ++both;
+    }
+    tracked += track.tracked ? 1 : 0;
+  }
+  std::printf("warped photograph: %d of 40 frames found by both, %d tracked\n", both, tracked);
+  EXPECT_GE(both, 36);
+  EXPECT_GT(tracked, both / 2);
 }
 
 }  // namespace
