@@ -29,6 +29,7 @@ struct Variable {
   ManifoldKind manifold = ManifoldKind::kEuclidean;
   int tangent_size() const { return manifold == ManifoldKind::kEuclidean ? size : size - 1; }
   bool calibration = false;  // a calibration parameter: reported with its sigma
+  std::string unit;          // of a calibration parameter, set by the plugin that creates it
   // Elimination order for sparse factorisations: spline knots by the centre of their support
   // (seconds), everything else last. Ordering by time keeps the information matrix banded.
   double order_key = std::numeric_limits<double>::infinity();

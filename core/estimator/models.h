@@ -92,11 +92,23 @@ class CameraError {
  public:
   virtual ~CameraError() = default;
   virtual std::string name() const = 0;
+  // The camera-side effects of ../shared/formats.md this error can estimate (time-drift,
+  // rolling-shutter, target-scale, camera-intrinsics, ...), like ImuModel's.
+  virtual std::vector<EffectInfo> DescribeEffects() const { return {}; }
+  std::vector<std::string> effects() const;
+  // Which of effects() are estimated; the others stay neutral. Throws vical::Error for an effect
+  // the error does not have, listing the ones it has.
+  void SetEstimatedEffects(const std::vector<std::string>& effects);
+  const std::vector<std::string>& estimated_effects() const { return estimated_; }
+  bool Estimated(const std::string& effect) const;
   // Adds the factors of one camera stream; returns the number of frames used. Frames whose padded
   // time range falls outside the pose spline are skipped and counted in *skipped_frames.
   virtual int AddFactors(const CameraStream& camera, const Target& target,
                          const CalibrationVariables& vars, const CameraErrorOptions& options,
                          EstimatorGraph* graph, int* skipped_frames) = 0;
+
+ protected:
+  std::vector<std::string> estimated_;
 };
 
 }  // namespace vical

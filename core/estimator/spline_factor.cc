@@ -70,6 +70,13 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
     f->offset_block_ = block;
     f->mutable_parameter_block_sizes()->push_back(1);
     f->blocks_.push_back(spec.time_offset);
+    ++block;
+    if (spec.time_drift) {
+      f->drift_block_ = block;
+      f->drift_dt_s_ = spec.drift_dt_s;
+      f->mutable_parameter_block_sizes()->push_back(1);
+      f->blocks_.push_back(spec.time_drift);
+    }
   }
   for (int s : inner_sizes) f->inner_cols_ += s;
   f->compressed_ = spec.compress && spec.inner->num_residuals() > f->inner_cols_ + 1;
@@ -82,7 +89,8 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
 bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<std::vector<double>>* states,
                                   std::vector<std::vector<double>>* rates, std::vector<std::vector<double>>* weights,
                                   std::vector<int>* local_segment) const {
-  const double d = offset_block_ >= 0 ? parameters[offset_block_][0] : 0.0;
+  const double d = (offset_block_ >= 0 ? parameters[offset_block_][0] : 0.0) +
+                   (drift_block_ >= 0 ? parameters[drift_block_][0] * drift_dt_s_ : 0.0);
   const size_t n_terms = terms_.size();
   states->resize(n_terms);
   rates->resize(n_terms);
@@ -131,7 +139,7 @@ namespace {
 struct Scratch {
   std::vector<std::vector<double>> states, rates, weights, blocks_in;
   std::vector<int> local_segment, col_of;
-  std::vector<double> r_in, J_in;
+  std::vector<double> r_in, J_in, J_shift;
   std::vector<double*> inner_jacs;
   std::vector<const double*> inner_params;
 };
@@ -216,8 +224,19 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
   }
   const Eigen::Map<const RowMajorMatrix> J(compressed_ ? J_compressed.data() : sc.J_in.data(), R, inner_cols_);
 
-  const bool need_offset = offset_block_ >= 0 && jacobians[offset_block_];
-  if (need_offset) std::fill(jacobians[offset_block_], jacobians[offset_block_] + R, 0.0);
+  // The Jacobian with respect to the shift: into the offset's block, or a scratch column if only the
+  // drift's is requested.
+  const bool need_drift = drift_block_ >= 0 && jacobians[drift_block_];
+  const bool need_offset = offset_block_ >= 0 && (jacobians[offset_block_] || need_drift);
+  double* J_shift = nullptr;
+  if (need_offset) {
+    J_shift = jacobians[offset_block_];
+    if (!J_shift) {
+      sc.J_shift.resize(R);
+      J_shift = sc.J_shift.data();
+    }
+    std::fill(J_shift, J_shift + R, 0.0);
+  }
   for (size_t j = 0; j < n_terms; ++j) {
     const Term& t = terms_[j];
     const UniformBSpline& s = *t.spec.spline;
@@ -234,10 +253,12 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
         Jk.col(t.entries[e].component) += weights[j][t.entries[e].derivative * k + i] * Jj.col(e);
     }
     if (need_offset && t.spec.shifted) {
-      Eigen::Map<Eigen::VectorXd> Jd(jacobians[offset_block_], R);
+      Eigen::Map<Eigen::VectorXd> Jd(J_shift, R);
       Jd.noalias() += Jj * Eigen::Map<const Eigen::VectorXd>(rates[j].data(), t.state_size);
     }
   }
+  if (need_drift)
+    for (int r = 0; r < R; ++r) jacobians[drift_block_][r] = drift_dt_s_ * J_shift[r];
   for (size_t i = 0; i < static_blocks_.size(); ++i) {
     double* out = jacobians[first_static_block_ + i];
     if (!out) continue;

@@ -12,6 +12,12 @@
 // value (2013 paper, section IV), so the sparsity pattern stays fixed while d changes; the solver
 // bounds d to that interval.
 //
+// Clock drift (effect "time-drift"): with a drift block r, shifted terms are evaluated at
+// t + d + r * drift_dt_s, drift_dt_s being the measurement's camera time since the first camera
+// timestamp; the Jacobian with respect to r is drift_dt_s times that with respect to d. The total
+// shift must stay inside the padded interval (the evaluation fails outside it, and the drift's
+// bounds keep it inside).
+//
 // Residual compression: a factor with many residual rows R (all corners of a frame) but few inner
 // columns C (the evaluated states and static blocks) is reported to Ceres as C+1 rows. With the
 // thin QR decomposition [J_states J_static] = Q R_c of the inner Jacobian, the rows are
@@ -24,6 +30,7 @@
 //
 // Parameter blocks of the resulting cost function, in order:
 //   [knots of term 0] [knots of term 1] ... [static blocks] [time offset, if any term is shifted]
+//   [time drift, if given]
 // Inner cost function parameter blocks, in order:
 //   [state of term 0] [state of term 1] ... [static blocks]
 // where the state of a term is its spline's derivatives `derivatives[0], derivatives[1], ...`,
@@ -54,6 +61,8 @@ struct SplineFactorSpec {
   double* time_offset = nullptr;  // required if any term is shifted
   double offset_center_s = 0;     // initial value of the offset: centre of the padded interval
   double offset_padding_s = 0;    // half-width of the padded interval
+  double* time_drift = nullptr;   // optional drift r [s/s] (only with a time offset)
+  double drift_dt_s = 0;          // coefficient of r: camera time since the first camera stamp
   std::unique_ptr<ceres::CostFunction> inner;
   bool compress = true;  // compress when the inner cost has more rows than columns + 1
 };
@@ -97,7 +106,8 @@ class SplineFactor final : public ceres::CostFunction {
                        std::vector<const double*>* out) const;
   std::vector<Term> terms_;
   std::vector<std::pair<double*, int>> static_blocks_;
-  int first_static_block_ = 0, offset_block_ = -1;
+  int first_static_block_ = 0, offset_block_ = -1, drift_block_ = -1;
+  double drift_dt_s_ = 0;
   std::unique_ptr<ceres::CostFunction> inner_;
   std::vector<double*> blocks_;
   bool compressed_ = false;

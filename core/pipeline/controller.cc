@@ -118,6 +118,30 @@ std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginReg
   return model;
 }
 
+Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
+  Profile p = profile;
+  const auto camera_effects = registry.CreateCameraError(profile.model.camera_error)->effects();
+  std::vector<std::string> imu;
+  for (const auto& e : profile.model.imu_effects) {
+    if (std::find(camera_effects.begin(), camera_effects.end(), e) == camera_effects.end()) imu.push_back(e);
+    else if (std::find(p.model.camera_effects.begin(), p.model.camera_effects.end(), e) == p.model.camera_effects.end())
+      p.model.camera_effects.push_back(e);
+  }
+  p.model.imu_effects = imu;
+  return p;
+}
+
+std::unique_ptr<CameraError> CreateCameraError(const Profile& profile, const PluginRegistry& registry) {
+  auto error = registry.CreateCameraError(profile.model.camera_error);
+  try {
+    error->SetEstimatedEffects(profile.model.camera_effects);
+  } catch (const Error& e) {
+    VICAL_THROW((profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where)
+                << ": model.effects: " << e.what());
+  }
+  return error;
+}
+
 namespace {
 
 // The report fields that come from the fitted problem and its covariance.
@@ -150,7 +174,8 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
     const int tangent = v.manifold == ManifoldKind::kFixedNorm ? v.size : v.tangent_size();
     pe.sigma = Eigen::VectorXd::Constant(tangent, NAN);
     if (cov.ok) pe.sigma = cov.blocks.at(v.name).diagonal().cwiseMax(0.0).cwiseSqrt();
-    pe.unit = v.manifold == ManifoldKind::kRotation            ? "rad"
+    pe.unit = !v.unit.empty()                                  ? v.unit
+              : v.manifold == ManifoldKind::kRotation            ? "rad"
               : v.name == "timeshift_cam_imu"                 ? "s"
               : v.name == "gravity_target"                    ? "m/s^2"
               : v.name == "imu.accel_M" || v.name == "imu.gyro_M" ? "1"
@@ -192,6 +217,13 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
     kc.distortion_model = c.model->distortion_name();
     kc.intrinsics = c.model->intrinsics();
     kc.distortion_coeffs = c.model->distortion();
+    if (c.name == cam.name) {
+      // Refined intrinsics (effect camera-intrinsics) replace the camchain's.
+      const EstimatorGraph& g = problem->graph();
+      if (const Variable* v = g.Find("camera.intrinsics"); v && g.IsFree(*v)) kc.intrinsics.assign(v->data, v->data + v->size);
+      if (const Variable* v = g.Find("camera.distortion_coeffs"); v && g.IsFree(*v))
+        kc.distortion_coeffs.assign(v->data, v->data + v->size);
+    }
     kc.width = c.model->width();
     kc.height = c.model->height();
     if (c.name == cam.name) {
@@ -225,11 +257,12 @@ int CopyEstimate(const EstimatorGraph& from, EstimatorGraph* to) {
   return copied;
 }
 
-std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, const Profile& profile,
+std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, const Profile& profile_in,
                                                     const PluginRegistry& registry, const RunCallbacks& cb,
                                                     const FittedCalibration* warm_start) {
   auto fit = std::make_unique<FittedCalibration>();
-  fit->profile = profile;
+  fit->profile = ResolveEffects(profile_in, registry);
+  const Profile& profile = fit->profile;
   CalibrationReport& report = fit->report;
   auto warn = [&](const std::string& w) {
     report.warnings.push_back(w);
@@ -240,6 +273,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   report.camera_error = profile.model.camera_error;
   if (profile.model.time_offset) report.effects.push_back("time-offset");
   for (const auto& e : profile.model.imu_effects) report.effects.push_back(e);
+  for (const auto& e : profile.model.camera_effects) report.effects.push_back(e);
 
   int cam_index = -1;
   for (size_t i = 0; i < dataset.cameras.size(); ++i)
@@ -259,7 +293,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   }
 
   fit->imu_model = CreateImuModel(profile, registry);
-  fit->camera_error = registry.CreateCameraError(profile.model.camera_error);
+  fit->camera_error = CreateCameraError(profile, registry);
 
   if (warm_start) {
     // Same initial estimate, so the same spline layout, R_ref and time-offset padding.

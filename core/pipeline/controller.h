@@ -34,6 +34,11 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
 // Creates the profile's IMU model with its estimated effects; throws naming the profile for an
 // effect the model does not have.
 std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry);
+// The profile with model.effects split between the IMU model and the camera error: effects the
+// camera error provides move from imu_effects to camera_effects (idempotent).
+Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry);
+// The camera error with its estimated effects; throws naming model.effects for an unknown effect.
+std::unique_ptr<CameraError> CreateCameraError(const Profile& profile, const PluginRegistry& registry);
 
 // A calibration that stays inspectable after the fit: the problem (graph holding the estimate),
 // the models that built it, the covariance and the report. Model discovery builds on it.

@@ -42,6 +42,8 @@ ModelSnapshot Snapshot(const CalibrationReport& r) {
     s.num_measurements += static_cast<long>(st.count) * (kind == "reprojection" ? 2 : 3);
   s.bic = 2.0 * s.cost + s.num_parameters * std::log(static_cast<double>(std::max(1L, s.num_measurements)));
   s.residuals = r.residuals;
+  s.T_cam_imu = r.T_cam_imu;
+  s.timeshift_cam_imu_s = r.timeshift_cam_imu_s;
   s.sigma_translation_m = r.sigma_translation_m;
   s.sigma_rotation_rad = r.sigma_rotation_rad;
   s.sigma_timeshift_s = r.sigma_timeshift_s;
@@ -70,13 +72,29 @@ std::string ModelWith(const PluginRegistry& registry, const std::set<std::string
   return best;
 }
 
-Profile ProfileWith(const Profile& base, const std::string& imu_model, bool time_offset,
+// The effects a model estimates beyond the IMU model's: the time offset and the camera error's.
+struct OtherEffects {
+  bool time_offset = false;
+  std::set<std::string> camera;
+};
+
+OtherEffects OtherEffectsOf(const Profile& p) {
+  return {p.model.time_offset, {p.model.camera_effects.begin(), p.model.camera_effects.end()}};
+}
+
+std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const Profile& p) {
+  const auto e = registry.CreateCameraError(p.model.camera_error)->effects();
+  return {e.begin(), e.end()};
+}
+
+Profile ProfileWith(const Profile& base, const std::string& imu_model, const OtherEffects& other,
                     const std::set<std::string>& imu_effects) {
   Profile p = base;
   p.model.imu_model = imu_model;
-  p.model.time_offset = time_offset;
-  p.estimation.estimate_timeshift = time_offset;
+  p.model.time_offset = other.time_offset;
+  p.estimation.estimate_timeshift = other.time_offset;
   p.model.imu_effects.assign(imu_effects.begin(), imu_effects.end());
+  p.model.camera_effects.assign(other.camera.begin(), other.camera.end());
   return p;
 }
 
@@ -160,11 +178,16 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
                                             const std::vector<std::string>& candidates, const PluginRegistry& registry,
                                             ExtendedModel* cache, std::vector<std::string>* notes) {
   const RunCallbacks quiet;  // the starting fit already gave this data's warnings
+  const std::set<std::string> camera_effects = CameraErrorEffects(registry, fit.profile);
   auto build = [&](const std::vector<std::string>& effects) {
     std::set<std::string> imu = current_imu;
-    bool time_offset = fit.profile.model.time_offset;
-    for (const auto& e : effects) (e == kTimeOffset ? (void)(time_offset = true) : (void)imu.insert(e));
-    return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, time_offset, imu), registry, quiet, &fit);
+    OtherEffects other = OtherEffectsOf(fit.profile);
+    for (const auto& e : effects) {
+      if (e == kTimeOffset) other.time_offset = true;
+      else if (camera_effects.count(e)) other.camera.insert(e);
+      else imu.insert(e);
+    }
+    return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, other, imu), registry, quiet, &fit);
   };
   if (cache->problem && cache->imu_model == extended_model && cache->cov.ok) {
     // The last refit ran on this graph and kept its final linearisation, at this estimate.
@@ -175,6 +198,8 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     // All effects of the extended model and the time offset free.
     std::vector<std::string> all = candidates;
     for (const auto& e : ModelEffects(registry, extended_model))
+      if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
+    for (const auto& e : camera_effects)
       if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
     if (std::find(all.begin(), all.end(), kTimeOffset) == all.end()) all.push_back(kTimeOffset);
     cache->imu_model = extended_model;
@@ -205,6 +230,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
   out.effect_info[kTimeOffset] = TimeOffsetInfo();
   for (const std::string& m : registry.Names(PluginKind::kImuModel))
     for (const EffectInfo& e : registry.CreateImuModel(m)->DescribeEffects()) out.effect_info[e.name] = e;
+  for (const EffectInfo& e : registry.CreateCameraError(profile.model.camera_error)->DescribeEffects())
+    out.effect_info[e.name] = e;
   for (const auto& c : options.candidates)
     if (!out.effect_info.count(c)) {
       std::string known;
@@ -256,6 +283,9 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     if (!extended.empty())
       for (const std::string& e : ModelEffects(registry, extended))
         if (!current_imu.count(e)) candidates.push_back(e);
+    const OtherEffects current_other = OtherEffectsOf(fit->profile);
+    for (const std::string& e : CameraErrorEffects(registry, fit->profile))
+      if (!current_other.camera.count(e)) candidates.push_back(e);
     if (!options.candidates.empty())
       candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                       [&](const std::string& e) {
@@ -314,8 +344,9 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     st.decision = why.str();
 
     std::set<std::string> imu = current_imu;
-    bool time_offset = fit->profile.model.time_offset;
-    if (st.accepted == kTimeOffset) time_offset = true;
+    OtherEffects other = current_other;
+    if (st.accepted == kTimeOffset) other.time_offset = true;
+    else if (CameraErrorEffects(registry, fit->profile).count(st.accepted)) other.camera.insert(st.accepted);
     else imu.insert(st.accepted);
     const std::string model = ModelWith(registry, imu, /*fewest=*/true);
     VICAL_CHECK(!model.empty());
@@ -327,7 +358,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
         extended_cache.problem && extended_cache.cov.ok && extended_cache.imu_model == extended ? &extended_cache.cov : nullptr;
     // Intermediate refits stop at options.refit_function_tolerance; the final model is iterated to
     // the profile's tolerance below.
-    Profile refit_profile = ProfileWith(fit->profile, model, time_offset, imu);
+    Profile refit_profile = ProfileWith(fit->profile, model, other, imu);
     refit_profile.solver.function_tolerance = std::max(profile.solver.function_tolerance, options.refit_function_tolerance);
     auto next = BuildCalibration(dataset, refit_profile, registry, fit_cb, fit.get());
     // The refit iterates on the extended model's graph with its factorised information (a few
@@ -425,6 +456,8 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
     w.Key("num_parameters").Value(st.model.num_parameters);
     w.Key("residuals");
     WriteResidualsJson(w, st.model.residuals);
+    w.Key("T_cam_imu").Value(Eigen::MatrixXd(st.model.T_cam_imu.Matrix()));
+    w.Key("timeshift_cam_imu").Value(st.model.timeshift_cam_imu_s);
     w.Key("sigma");
     WriteSigma(w, st.model);
     w.Key("candidates").BeginArray();

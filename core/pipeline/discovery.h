@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/diagnostics/residual_analysis.h"
+#include "core/geometry/pose.h"
 #include "core/diagnostics/score_test.h"
 #include "core/pipeline/controller.h"
 
@@ -46,6 +47,8 @@ struct ModelSnapshot {
   int num_parameters = 0;
   long num_measurements = 0;
   std::map<std::string, ResidualStats> residuals;
+  Pose T_cam_imu;  // the model's extrinsics and time offset: how each step moved them
+  double timeshift_cam_imu_s = 0;
   Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
   Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
   double sigma_timeshift_s = NAN;

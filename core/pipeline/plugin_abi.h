@@ -13,7 +13,7 @@
 
 namespace vical {
 
-constexpr int kPluginApiVersion = 1;
+constexpr int kPluginApiVersion = 2;  // 2: camera models project with given intrinsics; camera errors have effects
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

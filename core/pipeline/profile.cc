@@ -278,6 +278,7 @@ std::string ProfileToYaml(const Profile& p) {
       << YAML::Key << "effects" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   if (p.model.time_offset) out << "time-offset";
   for (const auto& e : p.model.imu_effects) out << e;
+  for (const auto& e : p.model.camera_effects) out << e;
   out << YAML::EndSeq << YAML::EndMap;
   const auto& e = p.estimation;
   out << YAML::Key << "estimation" << YAML::Value << YAML::BeginMap;

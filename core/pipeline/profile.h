@@ -33,6 +33,10 @@ struct ModelSection {
   std::string camera_error = "corner";
   bool time_offset = true;     // effect "time-offset": estimate timeshift_cam_imu
   std::vector<std::string> imu_effects;  // further effects, estimated by the IMU model
+  // Effects estimated by the camera error (time-drift, rolling-shutter, target-scale,
+  // camera-intrinsics). The loader lists every effect but time-offset in imu_effects;
+  // ResolveEffects (controller.h) moves the camera error's own here.
+  std::vector<std::string> camera_effects;
   std::string effects_where;   // "file:line" of model.effects, for messages
 };
 

@@ -28,6 +28,18 @@ class CameraModel {
 
   virtual const std::vector<double>& intrinsics() const = 0;   // [fu, fv, pu, pv]
   virtual const std::vector<double>& distortion() const = 0;   // coefficients
+
+  // The same projection with other intrinsics and distortion coefficients (laid out like
+  // intrinsics() and distortion()), for estimating them (effect "camera-intrinsics"). J_p
+  // (optional) is d uv / d p_cam; J_params (optional) is d uv / d [intrinsics, distortion], 2 rows
+  // of intrinsics().size() + distortion().size() values, row-major.
+  virtual bool ProjectWithParameters(const Eigen::Vector3d& p_cam, const double* intrinsics,
+                                     const double* distortion, Eigen::Vector2d* uv,
+                                     Eigen::Matrix<double, 2, 3>* J_p = nullptr,
+                                     double* J_params = nullptr) const = 0;
+  // A copy of this model with other intrinsics and distortion coefficients (a refined camchain).
+  virtual std::shared_ptr<const CameraModel> WithParameters(const std::vector<double>& intrinsics,
+                                                            const std::vector<double>& distortion) const = 0;
   int width() const { return width_; }
   int height() const { return height_; }
   void set_resolution(int w, int h) { width_ = w; height_ = h; }

@@ -1,5 +1,6 @@
 #include "core/simulation/scenario.h"
 
+#include <cmath>
 #include <filesystem>
 
 #include "core/io/yaml_util.h"
@@ -65,7 +66,8 @@ Scenario LoadScenario(const std::string& path) {
   const YAML::Node cam = Require(doc, root, "camera", "the scenario");
   RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",
                                "resolution", "pixel_noise_px", "render_images", "render_blur_px", "exposure_s",
-                               "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting"},
+                               "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting",
+                               "camchain_intrinsics", "camchain_distortion_coeffs"},
                     "'camera'");
   if (cam["rate_hz"]) s.camera_rate_hz = ReadDouble(doc, cam["rate_hz"], "camera.rate_hz");
   if (cam["pixel_noise_px"]) s.pixel_noise_px = ReadDouble(doc, cam["pixel_noise_px"], "camera.pixel_noise_px");
@@ -88,6 +90,12 @@ Scenario LoadScenario(const std::string& path) {
   s.camera.intrinsics = ReadDoubles(doc, Require(doc, cam, "intrinsics", "'camera'"), "intrinsics");
   s.camera.distortion_model = ReadString(doc, Require(doc, cam, "distortion_model", "'camera'"), "distortion_model");
   s.camera.distortion_coeffs = ReadDoubles(doc, Require(doc, cam, "distortion_coeffs", "'camera'"), "distortion_coeffs");
+  if (cam["camchain_intrinsics"])
+    s.camchain_intrinsics = ReadDoubles(doc, cam["camchain_intrinsics"], "camera.camchain_intrinsics",
+                                        static_cast<int>(s.camera.intrinsics.size()));
+  if (cam["camchain_distortion_coeffs"])
+    s.camchain_distortion_coeffs = ReadDoubles(doc, cam["camchain_distortion_coeffs"], "camera.camchain_distortion_coeffs",
+                                               static_cast<int>(s.camera.distortion_coeffs.size()));
   const auto res = ReadDoubles(doc, Require(doc, cam, "resolution", "'camera'"), "resolution", 2);
   s.camera.width = static_cast<int>(res[0]);
   s.camera.height = static_cast<int>(res[1]);
@@ -101,7 +109,15 @@ Scenario LoadScenario(const std::string& path) {
   }
 
   const YAML::Node truth = Require(doc, root, "truth", "the scenario");
-  RejectUnknownKeys(doc, truth, {"T_cam_imu", "timeshift_cam_imu", "gravity_target"}, "'truth'");
+  RejectUnknownKeys(doc, truth, {"T_cam_imu", "timeshift_cam_imu", "gravity_target", "timeshift_drift", "line_delay",
+                                 "target_scale"},
+                    "'truth'");
+  if (truth["timeshift_drift"]) s.timeshift_drift = ReadDouble(doc, truth["timeshift_drift"], "truth.timeshift_drift");
+  if (truth["line_delay"]) s.line_delay_s = ReadDouble(doc, truth["line_delay"], "truth.line_delay");
+  if (truth["target_scale"]) s.target_scale = ReadDouble(doc, truth["target_scale"], "truth.target_scale");
+  if (!(s.target_scale > 0)) VICAL_THROW(Where(doc, truth["target_scale"]) << ": 'truth.target_scale' must be positive");
+  if (std::abs(s.timeshift_drift) >= 0.01 || std::abs(s.line_delay_s) >= 1e-3)
+    VICAL_THROW(Where(doc, truth) << ": truth.timeshift_drift must be below 0.01 s/s and truth.line_delay below 1 ms/row");
   {
     const YAML::Node T = Require(doc, truth, "T_cam_imu", "'truth'");
     if (!T.IsSequence() || T.size() != 4) VICAL_THROW(Where(doc, T) << ": 'truth.T_cam_imu' must be a 4x4 matrix");
@@ -139,9 +155,21 @@ Scenario LoadScenario(const std::string& path) {
   }
   if (s.trajectory.vary_per_trial && !s.trajectory.poses_csv.empty())
     VICAL_THROW(path << ": trajectory.vary_per_trial needs the sinusoid trajectory; it cannot vary a poses_csv");
+  if (s.render_images && (s.line_delay_s != 0 || s.target_scale != 1 || !s.camchain_intrinsics.empty() ||
+                          !s.camchain_distortion_coeffs.empty()))
+    VICAL_THROW(path << ": the renderer supports neither a rolling shutter (truth.line_delay), a scaled target "
+                        "(truth.target_scale) nor a camchain other than the true camera (camera.camchain_*); "
+                        "simulate corners instead (camera.render_images: false)");
   if (!(s.duration_s > 2)) VICAL_THROW(path << ": duration_s must be more than 2 s");
   if (!(s.imu_rate_hz > 0) || !(s.camera_rate_hz > 0)) VICAL_THROW(path << ": rates must be positive");
   return s;
+}
+
+KalibrCamera CamchainCamera(const Scenario& sc) {
+  KalibrCamera c = sc.camera;
+  if (!sc.camchain_intrinsics.empty()) c.intrinsics = sc.camchain_intrinsics;
+  if (!sc.camchain_distortion_coeffs.empty()) c.distortion_coeffs = sc.camchain_distortion_coeffs;
+  return c;
 }
 
 }  // namespace vical

@@ -51,8 +51,15 @@ struct Scenario {
   double render_noise = 2.0;         // grey levels
   Eigen::Vector2d render_light_gradient = Eigen::Vector2d::Zero();  // RenderOptions::light_gradient_x/y
   double render_vignetting = 0;
+  // The intrinsics written to camchain.yaml (and given to the estimator): a stale calibration.
+  // Empty: the true ones (camera.intrinsics, camera.distortion_coeffs).
+  std::vector<double> camchain_intrinsics, camchain_distortion_coeffs;
   KalibrTarget target;
   Pose T_cam_imu;
+  // Camera-side effects of the truth (../shared/formats.md), neutral by default:
+  double timeshift_drift = 0;  // [s/s] t_imu = t_cam + timeshift_cam_imu + drift (t_cam - t_cam_first)
+  double line_delay_s = 0;     // [s/row] rolling shutter: row v exposed at t_cam + line_delay (v - height/2)
+  double target_scale = 1;     // the printed target is target.yaml's scaled by this
   std::vector<double> timeshifts_cam_imu_s = {0.0};  // trial i uses entry i mod size
   Eigen::Vector3d gravity_target = Eigen::Vector3d(0, 9.80655, 0);
   std::string imu_model = "basic";
@@ -62,5 +69,8 @@ struct Scenario {
 };
 
 Scenario LoadScenario(const std::string& path);
+// The camera as written to camchain.yaml: the true one with camchain_intrinsics and
+// camchain_distortion_coeffs where given.
+KalibrCamera CamchainCamera(const Scenario& scenario);
 
 }  // namespace vical

@@ -178,33 +178,57 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
     ba += noise3(sc.noise.accelerometer_random_walk * std::sqrt(dt));
   }
 
-  // Camera frames: exposure at IMU time t, stamped t - shift (t_imu = t_cam + shift). Frames
-  // start and end 0.5 s inside the IMU range so that any offset of the scenario is covered.
+  // Camera frames: the middle of the exposure at IMU time t_true, on a uniform grid of IMU time,
+  // stamped t_cam with t_true = t_cam + shift + drift (t_cam - t_cam_first). Frames start and end
+  // 0.5 s inside the IMU range so that any offset of the scenario is covered.
   CameraStream cam;
   cam.name = "cam0";
-  cam.model = camera;
+  cam.model = registry.CreateCameraModel(CamchainCamera(sc));  // what the estimator is given
   const int64_t cam_dt_ns = SecondsToNs(1.0 / sc.camera_rate_hz);
   const int64_t margin_ns = kNanosPerSecond / 2;
   const Pose T_imu_cam = sc.T_cam_imu.Inverse();
-  for (int64_t t_true = t0_ns + margin_ns; t_true <= t0_ns + SecondsToNs(sc.duration_s) - margin_ns; t_true += cam_dt_ns) {
+  const int64_t t_true_first = t0_ns + margin_ns;
+  const int64_t t_cam_first = t_true_first - SecondsToNs(shift);
+  auto T_cam_target_at = [&](double t_s) { return (traj.T_target_imu(t_s) * T_imu_cam).Inverse(); };
+  const double half_height = 0.5 * camera->height();
+  for (int64_t t_true = t_true_first; t_true <= t0_ns + SecondsToNs(sc.duration_s) - margin_ns; t_true += cam_dt_ns) {
     CameraFrame f;
-    f.t_ns = t_true - SecondsToNs(shift);
-    const Pose T_cam_target = (traj.T_target_imu(NsToSeconds(t_true - t0_ns)) * T_imu_cam).Inverse();
+    f.t_ns = t_cam_first + static_cast<int64_t>(std::llround(static_cast<double>(t_true - t_true_first) /
+                                                             (1.0 + sc.timeshift_drift)));
+    const double t_mid_s = NsToSeconds(t_true - t0_ns);
+    const Pose T_cam_target = T_cam_target_at(t_mid_s);
     tr.T_cam_target.push_back(T_cam_target);
     if (sc.render_images && sc.exposure_s > 0) {
       const int instants = sc.render_supersampling * sc.render_supersampling;
       std::vector<Pose> over;
-      for (int k = 0; k < instants; ++k) {
-        const double t = NsToSeconds(t_true - t0_ns) + sc.exposure_s * ((k + 0.5) / instants - 0.5);
-        over.push_back((traj.T_target_imu(t) * T_imu_cam).Inverse());
-      }
+      for (int k = 0; k < instants; ++k)
+        over.push_back(T_cam_target_at(t_mid_s + sc.exposure_s * ((k + 0.5) / instants - 0.5)));
       tr.T_cam_target_exposure.push_back(std::move(over));
     }
     for (int id = 0; id < d.target->num_points(); ++id) {
-      const Eigen::Vector3d p_cam = T_cam_target * d.target->Point(id);
+      const Eigen::Vector3d p_target = sc.target_scale * d.target->Point(id);  // the printed target
+      Eigen::Vector3d p_cam = T_cam_target * p_target;
       if (p_cam.z() < 0.05) continue;
       Eigen::Vector2d uv;
       if (!camera->Project(p_cam, &uv)) continue;
+      if (sc.line_delay_s != 0) {
+        // Rolling shutter: the corner is seen in the row v that is exposed when it is there,
+        // t = t_mid + line_delay (v(t) - height/2), solved by fixed-point iteration (a contraction
+        // by line_delay dv/dt, about 1e-2).
+        bool ok = true;
+        for (int it = 0; it < 50; ++it) {
+          const Eigen::Vector3d p = T_cam_target_at(t_mid_s + sc.line_delay_s * (uv.y() - half_height)) * p_target;
+          Eigen::Vector2d next;
+          if (p.z() < 0.05 || !camera->Project(p, &next)) {
+            ok = false;
+            break;
+          }
+          const double change = (next - uv).norm();
+          uv = next;
+          if (change < 1e-9) break;
+        }
+        if (!ok) continue;
+      }
       if (uv.x() < 0 || uv.y() < 0 || uv.x() > camera->width() - 1 || uv.y() > camera->height() - 1) continue;
       uv += Eigen::Vector2d(normal(rng), normal(rng)) * sc.pixel_noise_px;
       f.corners.push_back({id, uv});
@@ -221,6 +245,11 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
   tr.seed = seed;
   tr.T_cam_imu = sc.T_cam_imu;
   tr.timeshift_cam_imu_s = shift;
+  tr.timeshift_drift = sc.timeshift_drift;
+  tr.line_delay_s = sc.line_delay_s;
+  tr.target_scale = sc.target_scale;
+  tr.intrinsics = sc.camera.intrinsics;
+  tr.distortion_coeffs = sc.camera.distortion_coeffs;
   tr.gravity_target = sc.gravity_target;
   tr.imu_model = sc.imu_model;
   tr.imu_intrinsics = sc.imu_intrinsics;
@@ -243,6 +272,13 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
   w.Key("T_cam_imu").Value(Eigen::MatrixXd(t.T_cam_imu.Matrix()));
   w.Key("timeshift_cam_imu").Value(t.timeshift_cam_imu_s);
   w.Key("gravity_target").Value(Eigen::MatrixXd(t.gravity_target));
+  w.Key("timeshift_drift").Value(t.timeshift_drift);
+  w.Key("line_delay").Value(t.line_delay_s);
+  w.Key("target_scale").Value(t.target_scale);
+  w.Key("camera").BeginObject();
+  w.Key("intrinsics").Value(t.intrinsics);
+  w.Key("distortion_coeffs").Value(t.distortion_coeffs);
+  w.EndObject();
   WriteImuIntrinsicsJson(w, t.imu_intrinsics);
   w.Key("mean_gyro_bias").Value(Eigen::MatrixXd(t.mean_gyro_bias));
   w.Key("mean_accel_bias").Value(Eigen::MatrixXd(t.mean_accel_bias));
@@ -260,7 +296,7 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
   KalibrImu imu;
   imu.noise = d.imu.noise;
   imu.rostopic = "/imu0";
-  KalibrCamera cam = sc.camera;
+  KalibrCamera cam = CamchainCamera(sc);
   cam.rostopic = "/cam0/image_raw";
   WriteAslDataset(d, {cam}, imu, sc.target, dir);
   WriteTruthJson(truth, (std::filesystem::path(dir) / "truth.json").string());

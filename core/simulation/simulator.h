@@ -68,6 +68,8 @@ struct SimulationTruth {
   uint64_t seed = 0;
   Pose T_cam_imu;
   double timeshift_cam_imu_s = 0;
+  double timeshift_drift = 0, line_delay_s = 0, target_scale = 1;
+  std::vector<double> intrinsics, distortion_coeffs;  // the true camera's (camchain.yaml may differ)
   Eigen::Vector3d gravity_target = Eigen::Vector3d::Zero();
   std::string imu_model;
   ImuIntrinsics imu_intrinsics;

@@ -53,6 +53,16 @@ void CompareImuIntrinsics(const CalibrationReport& r, const SimulationTruth& t, 
     else if (p.name == "imu.C_gyro_i") {
       const Eigen::Quaterniond q(p.value[3], p.value[0], p.value[1], p.value[2]);
       e = LogSO3(q.normalized().toRotationMatrix() * x.C_gyro_i.transpose());
+    } else if (p.name == "timeshift_drift") {
+      e = p.value - Eigen::VectorXd::Constant(1, t.timeshift_drift);
+    } else if (p.name == "line_delay") {
+      e = p.value - Eigen::VectorXd::Constant(1, t.line_delay_s);
+    } else if (p.name == "target_scale") {
+      e = p.value - Eigen::VectorXd::Constant(1, t.target_scale);
+    } else if (p.name == "camera.intrinsics" && static_cast<size_t>(p.value.size()) == t.intrinsics.size()) {
+      e = p.value - Eigen::Map<const Eigen::VectorXd>(t.intrinsics.data(), t.intrinsics.size());
+    } else if (p.name == "camera.distortion_coeffs" && static_cast<size_t>(p.value.size()) == t.distortion_coeffs.size()) {
+      e = p.value - Eigen::Map<const Eigen::VectorXd>(t.distortion_coeffs.data(), t.distortion_coeffs.size());
     } else {
       continue;
     }
@@ -111,6 +121,10 @@ StudyResult RunStudy(const Scenario& sc, const Profile& profile, const PluginReg
     else if (p == 6) row.unit = "ms", row.scale = 1e3;
     else if (nm.rfind("imu.ry_i", 0) == 0 || nm.rfind("imu.rz_i", 0) == 0) row.unit = "mm", row.scale = 1e3;
     else if (nm.rfind("imu.C_gyro_i", 0) == 0) row.unit = "mrad", row.scale = 1e3;
+    else if (nm.rfind("timeshift_drift", 0) == 0) row.unit = "ppm", row.scale = 1e6;
+    else if (nm.rfind("line_delay", 0) == 0) row.unit = "us/row", row.scale = 1e6;
+    else if (nm.rfind("camera.intrinsics", 0) == 0) row.unit = "px", row.scale = 1;
+    else if (nm.rfind("camera.distortion", 0) == 0) row.unit = "1", row.scale = 1;
     else row.unit = "1e-3", row.scale = 1e3;
     double s = 0, ss = 0, sig = 0, z2 = 0, in4 = 0;
     for (const auto& t : res.trial_results) {
@@ -271,6 +285,15 @@ void ScaleScenarioEffects(Scenario* sc, double s) {
   x.r_y *= s;
   x.r_z *= s;
   for (double& d : sc->timeshifts_cam_imu_s) d *= s;
+  sc->timeshift_drift *= s;
+  sc->line_delay_s *= s;
+  sc->target_scale = 1 + s * (sc->target_scale - 1);
+  // A stale camchain: its error against the true camera scales.
+  auto scale_error = [&](std::vector<double>* written, const std::vector<double>& truth) {
+    for (size_t i = 0; i < written->size() && i < truth.size(); ++i) (*written)[i] = truth[i] + s * ((*written)[i] - truth[i]);
+  };
+  scale_error(&sc->camchain_intrinsics, sc->camera.intrinsics);
+  scale_error(&sc->camchain_distortion_coeffs, sc->camera.distortion_coeffs);
 }
 
 DiscoveryStudy RunDiscoveryStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry,

@@ -43,8 +43,9 @@ const std::vector<std::string>& StudyParameterNames();
 void CompareToTruth(const CalibrationReport& report, const SimulationTruth& truth, std::vector<double>* errors,
                     std::vector<double>* sigmas);
 
-// Errors and sigmas of every estimated IMU intrinsic against the truth, one entry per scalar
-// ("imu.accel_M[3]", "imu.C_gyro_i[0]" (rotation error, left perturbation), ...).
+// Errors and sigmas of every estimated IMU intrinsic and camera-side effect parameter against the
+// truth, one entry per scalar ("imu.accel_M[3]", "imu.C_gyro_i[0]" (rotation error, left
+// perturbation), "line_delay[0]", "camera.intrinsics[1]", ...).
 void CompareImuIntrinsics(const CalibrationReport& report, const SimulationTruth& truth, std::vector<std::string>* names,
                           std::vector<double>* errors, std::vector<double>* sigmas);
 

@@ -5,11 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 
 #include "core/diagnostics/residual_analysis.h"
 #include "core/diagnostics/statistics.h"
+#include "core/geometry/so3.h"
 #include "core/pipeline/discovery.h"
 #include "core/simulation/simulator.h"
 #include "core/simulation/study.h"
@@ -85,6 +87,45 @@ INSTANTIATE_TEST_SUITE_P(Effects, HiddenImuEffect,
                            return n;
                          });
 
+// The camera and clock side: a clock drift, a rolling shutter, a larger printed target, a stale
+// camchain, each hidden alone at a realistic magnitude (profiles/scenarios/effects/).
+class HiddenCameraEffect : public DiscoveryTest, public ::testing::WithParamInterface<std::string> {};
+
+TEST_P(HiddenCameraEffect, IsFoundAloneRecoveredAndWorthItsParameters) {
+  const std::string effect = GetParam();
+  SimulationTruth truth;
+  const DiscoveryResult r = Run(effect, "sim", &truth);
+  ASSERT_EQ(r.causes, std::vector<std::string>{effect}) << FormatDiscoverySummary(r);
+  ExpectSignificantGain(r.steps.front());
+  // The effect's parameters within 4 sigma of the truth.
+  std::vector<std::string> names;
+  std::vector<double> errors, sigmas;
+  CompareImuIntrinsics(r.final_report, truth, &names, &errors, &sigmas);
+  ASSERT_FALSE(names.empty());
+  for (size_t i = 0; i < names.size(); ++i)
+    EXPECT_LE(std::abs(errors[i]), 4 * sigmas[i]) << names[i] << " error " << errors[i] << " sigma " << sigmas[i];
+  // The extrinsics and time offset within 4 sigma again; how far the model without the effect had
+  // them (the bias of not modelling it) goes to the test's log.
+  std::vector<double> e, sg;
+  CompareToTruth(r.final_report, truth, &e, &sg);
+  for (size_t i = 0; i < e.size(); ++i) EXPECT_LE(std::abs(e[i]), 4 * sg[i]) << StudyParameterNames()[i];
+  const ModelSnapshot& before = r.steps.front().model;
+  const Pose dT = before.T_cam_imu * truth.T_cam_imu.Inverse(), dT_after = r.final_report.T_cam_imu * truth.T_cam_imu.Inverse();
+  std::printf("%s: T_cam_imu error %.2f mm %.3f deg, time offset %.3f ms before; %.2f mm %.3f deg, %.3f ms after\n",
+              effect.c_str(), 1e3 * dT.t.norm(), RotationAngle(dT.R) * 180 / M_PI,
+              1e3 * (before.timeshift_cam_imu_s - truth.timeshift_cam_imu_s), 1e3 * dT_after.t.norm(),
+              RotationAngle(dT_after.R) * 180 / M_PI, 1e3 * (r.final_report.timeshift_cam_imu_s - truth.timeshift_cam_imu_s));
+}
+
+INSTANTIATE_TEST_SUITE_P(Effects, HiddenCameraEffect,
+                         ::testing::Values("time-drift", "rolling-shutter", "target-scale", "camera-intrinsics"),
+                         [](const auto& info) {
+                           std::string n = info.param;
+                           for (char& c : n)
+                             if (c == '-') c = '_';
+                           return n;
+                         });
+
 TEST_F(DiscoveryTest, HiddenTimeOffsetIsFoundFromAModelWithoutIt) {
   SimulationTruth truth;
   const DiscoveryResult r = Run("time-offset", "sim-no-time-offset", &truth);
@@ -111,7 +152,7 @@ TEST_F(DiscoveryTest, NullDatasetYieldsNoCause) {
   const DiscoveryResult r = Run("none", "sim", &truth);
   EXPECT_TRUE(r.causes.empty()) << FormatDiscoverySummary(r);
   ASSERT_EQ(r.steps.size(), 1u);
-  EXPECT_EQ(r.steps[0].candidates.size(), 5u);
+  EXPECT_EQ(r.steps[0].candidates.size(), 9u);  // five IMU effects and four camera-side ones
   EXPECT_TRUE(r.steps[0].accepted.empty());
   // discovery.json is written with the formats.md keys.
   testing::TempDir dir;

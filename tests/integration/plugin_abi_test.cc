@@ -36,7 +36,7 @@ TEST(PluginAbi, RefusesAnotherApiVersion) {
     LoadPluginLibrary(VICAL_WRONG_VERSION_PLUGIN, &r);
     FAIL();
   } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr(std::string("plugin ") + VICAL_WRONG_VERSION_PLUGIN + ": refused plugin API version 1"));
+    EXPECT_THAT(e.what(), HasSubstr(std::string("plugin ") + VICAL_WRONG_VERSION_PLUGIN + ": refused plugin API version " + std::to_string(kPluginApiVersion)));
   }
 }
 

@@ -8,6 +8,7 @@
 
 #include "core/estimator/functors/accelerometer_error.h"
 #include "core/estimator/functors/bias_random_walk_error.h"
+#include "core/estimator/functors/camera_effects_corner_error.h"
 #include "core/estimator/functors/corner_reprojection_error.h"
 #include "core/estimator/functors/gyroscope_error.h"
 #include "core/estimator/functors/intrinsic_imu_errors.h"
@@ -276,6 +277,219 @@ TEST(SplineFactor, OffsetOutsideThePaddingFailsToEvaluate) {
   for (auto& p : params) ptr.push_back(p.data());
   std::vector<double> r(f->num_residuals());
   EXPECT_FALSE(f->Evaluate(ptr.data(), r.data(), nullptr));
+}
+
+TEST(SplineFactor, DriftShiftsByItsCoefficientAndItsJacobianMatchesNumeric) {
+  TestSplines s;
+  std::vector<double> q = Quaternion(0.05, {0, 0, 1}), t = {0.01, 0.02, -0.01};
+  double d = 0.0021, drift = 4e-4;
+  auto plain = MakeCornerFactor(&s, q.data(), t.data(), &d, false);
+  SplineFactorSpec spec;
+  {
+    // The same corner factor with a drift block: its shift is d + drift * 7.5 s.
+    auto cam = std::make_shared<PinholeCamera>(std::vector<double>{458, 457, 367, 248}, "none", std::vector<double>{},
+                                               752, 480);
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<Eigen::Vector2d> uv;
+    for (int i = 0; i < 6; ++i) {
+      pts.emplace_back(0.05 * (i % 3), 0.04 * (i / 3), 0.0);
+      uv.emplace_back(300 + 20 * (i % 3), 200 + 25 * (i / 3));
+    }
+    spec.terms = {{&s.pose, 120'000'000, {0}, true}};
+    spec.static_blocks = {{q.data(), 4}, {t.data(), 3}};
+    spec.time_offset = &d;
+    spec.offset_padding_s = 0.025;
+    spec.time_drift = &drift;
+    spec.drift_dt_s = 7.5;
+    spec.compress = false;
+    spec.inner.reset(CornerReprojectionError::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
+  }
+  auto f = SplineFactor::Create(std::move(spec));
+  ASSERT_TRUE(f && plain);
+  EXPECT_EQ(f->parameter_block_sizes().size(), plain->parameter_block_sizes().size() + 1);
+  ExpectJacobiansMatchNumeric(*f, Params(*f), 1e-5);
+  // Evaluated with drift r, the factor equals the one without drift at offset d + r dt; the
+  // Jacobian with respect to r is dt times that with respect to d.
+  auto params = Params(*f);
+  std::vector<double> r, r0;
+  const auto J = testing::AnalyticJacobians(*f, params, &r);
+  params.pop_back();
+  params.back()[0] = d + drift * 7.5;
+  drift = 0;
+  std::vector<double> r_ref(f->num_residuals());
+  {
+    auto p2 = Params(*f);
+    p2.back()[0] = 0.0;
+    p2[p2.size() - 2][0] = params.back()[0];
+    std::vector<const double*> ptr;
+    for (auto& p : p2) ptr.push_back(p.data());
+    ASSERT_TRUE(f->Evaluate(ptr.data(), r_ref.data(), nullptr));
+  }
+  for (size_t i = 0; i < r.size(); ++i) EXPECT_NEAR(r[i], r_ref[i], 1e-9);
+  const size_t nb = J.size();
+  EXPECT_LE((J[nb - 1] - 7.5 * J[nb - 2]).norm(), 1e-9 * J[nb - 1].norm());
+}
+
+std::shared_ptr<PinholeCamera> TestCamera(const std::string& distortion) {
+  return std::make_shared<PinholeCamera>(
+      std::vector<double>{458, 457, 367, 248}, distortion,
+      distortion == "none" ? std::vector<double>{} : std::vector<double>{-0.28, 0.07, 2e-4, 2e-5}, 752, 480);
+}
+
+TEST(PinholeCamera, ProjectionWithParametersMatchesProjectAndItsJacobianMatchesNumeric) {
+  for (const std::string dist : {"radtan", "equidistant", "none"}) {
+    const auto cam = TestCamera(dist);
+    const Eigen::Vector3d p(0.12, -0.08, 0.9);
+    Eigen::Vector2d uv, uv_ref;
+    Eigen::Matrix<double, 2, 3> J_p, J_p_ref;
+    const int n = 4 + static_cast<int>(cam->distortion().size());
+    std::vector<double> J(2 * n);
+    ASSERT_TRUE(cam->Project(p, &uv_ref, &J_p_ref));
+    ASSERT_TRUE(cam->ProjectWithParameters(p, cam->intrinsics().data(), cam->distortion().data(), &uv, &J_p, J.data()));
+    EXPECT_LE((uv - uv_ref).norm(), 1e-12) << dist;
+    EXPECT_LE((J_p - J_p_ref).norm(), 1e-9) << dist;
+    // Central differences over the intrinsics and coefficients.
+    std::vector<double> f = cam->intrinsics(), k = cam->distortion();
+    for (int c = 0; c < n; ++c) {
+      double& x = c < 4 ? f[c] : k[c - 4];
+      const double h = c < 4 ? 1e-4 : 1e-7, x0 = x;
+      Eigen::Vector2d up, um;
+      x = x0 + h;
+      ASSERT_TRUE(cam->ProjectWithParameters(p, f.data(), k.data(), &up));
+      x = x0 - h;
+      ASSERT_TRUE(cam->ProjectWithParameters(p, f.data(), k.data(), &um));
+      x = x0;
+      const Eigen::Vector2d num = (up - um) / (2 * h);
+      for (int r = 0; r < 2; ++r) EXPECT_NEAR(J[r * n + c], num[r], 1e-5 * std::max(1.0, std::abs(num[r]))) << dist << " " << c;
+    }
+  }
+}
+
+// A corner factor of CameraEffectsCornerError on the test spline.
+template <int kDist>
+std::unique_ptr<SplineFactor> MakeEffectsFactor(TestSplines* s, std::vector<std::vector<double>>* blocks,
+                                                const std::vector<Eigen::Vector3d>& pts,
+                                                const std::vector<Eigen::Vector2d>& uv, bool compress = false) {
+  const auto cam = TestCamera(kDist ? "radtan" : "none");
+  auto& b = *blocks;  // q, t, scale, line delay, intrinsics, distortion, offset
+  SplineFactorSpec spec;
+  spec.terms = {{&s->pose, 120'000'000, {0, 1, 2, 3}, true}};
+  spec.static_blocks = {{b[0].data(), 4}, {b[1].data(), 3}, {b[2].data(), 1}, {b[3].data(), 1}, {b[4].data(), 4}};
+  if (kDist) spec.static_blocks.push_back({b[5].data(), kDist});
+  spec.time_offset = b[6].data();
+  spec.offset_padding_s = 0.025;
+  spec.compress = compress;
+  spec.inner.reset(CameraEffectsCornerError<4, kDist>::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
+  return SplineFactor::Create(std::move(spec));
+}
+
+void TestCorners(std::vector<Eigen::Vector3d>* pts, std::vector<Eigen::Vector2d>* uv) {
+  for (int i = 0; i < 9; ++i) {
+    pts->emplace_back(0.05 * (i % 3), 0.04 * (i / 3), 0.0);
+    uv->emplace_back(100 + 250 * (i % 3), 30 + 200 * (i / 3));  // rows 30 to 430
+  }
+}
+
+TEST(CameraEffectsCornerError, JacobianMatchesNumeric) {
+  std::mt19937 rng(11);
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  TestCorners(&pts, &uv);
+  const auto cam = TestCamera("radtan");
+  // The inner functor alone, at a state with large rates, and through the spline factor.
+  {
+    std::unique_ptr<ceres::CostFunction> cost(CameraEffectsCornerError<4, 4>::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
+    std::vector<double> x = Random(24, &rng, 0.3);
+    x[0] = x[1] = x[2] = 0;  // R_ref Exp(phi) with phi small: the board in front of the camera
+    x[3] = x[4] = 0;
+    x[5] = 0.0;
+    ExpectJacobiansMatchNumeric(*cost, {x, Quaternion(0.2, {1, 2, 3}), {0.01, -0.02, 0.9}, {1.012}, {3e-5},
+                                        {460, 455, 370, 250}, {-0.27, 0.06, 3e-4, -1e-4}},
+                                1e-5);
+  }
+  TestSplines s;
+  for (double ld : {0.0, 4e-5}) {
+    std::vector<std::vector<double>> b = {Quaternion(0.05, {0, 0, 1}), {0.01, 0.02, -0.01}, {0.99}, {ld},
+                                          {458, 457, 367, 248}, {-0.28, 0.07, 2e-4, 2e-5}, {0.003}};
+    // The test spline changes within its 10 ms knot interval like no real motion: steps of
+    // 1e-6 s/row (0.2 ms over the rows) leave a central-difference error of 2 % in d/d line_delay,
+    // steps of 1e-8 one of 1e-6.
+    auto f = MakeEffectsFactor<4>(&s, &b, pts, uv);
+    ASSERT_TRUE(f);
+    ExpectJacobiansMatchNumeric(*f, Params(*f), 1e-5, 1e-8);
+    auto f0 = MakeEffectsFactor<0>(&s, &b, pts, uv);
+    ASSERT_TRUE(f0);
+    ExpectJacobiansMatchNumeric(*f0, Params(*f0), 1e-5, 1e-8);
+  }
+}
+
+TEST(CameraEffectsCornerError, NeutralValuesGiveTheCornerReprojectionError) {
+  TestSplines s;
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  TestCorners(&pts, &uv);
+  std::vector<std::vector<double>> b = {Quaternion(0.05, {0, 0, 1}), {0.01, 0.02, -0.01}, {1.0}, {0.0},
+                                        {458, 457, 367, 248}, {-0.28, 0.07, 2e-4, 2e-5}, {0.003}};
+  auto f = MakeEffectsFactor<4>(&s, &b, pts, uv);
+  SplineFactorSpec spec;
+  spec.terms = {{&s.pose, 120'000'000, {0}, true}};
+  spec.static_blocks = {{b[0].data(), 4}, {b[1].data(), 3}};
+  spec.time_offset = b[6].data();
+  spec.offset_padding_s = 0.025;
+  spec.compress = false;
+  spec.inner.reset(CornerReprojectionError::Create(TestCamera("radtan"), pts, uv, 0.5, Eigen::Matrix3d::Identity()));
+  auto g = SplineFactor::Create(std::move(spec));
+  ASSERT_TRUE(f && g);
+  std::vector<double> rf(f->num_residuals()), rg(g->num_residuals());
+  auto pf = Params(*f), pg = Params(*g);
+  std::vector<const double*> xf, xg;
+  for (auto& p : pf) xf.push_back(p.data());
+  for (auto& p : pg) xg.push_back(p.data());
+  ASSERT_TRUE(f->Evaluate(xf.data(), rf.data(), nullptr));
+  ASSERT_TRUE(g->Evaluate(xg.data(), rg.data(), nullptr));
+  for (size_t i = 0; i < rf.size(); ++i) EXPECT_NEAR(rf[i], rg[i], 1e-9);
+}
+
+TEST(CameraEffectsCornerError, RollingShutterEvaluatesEachCornerAtItsRowTime) {
+  // Each corner's residual equals a global-shutter corner factor's at t + d + line_delay (v - h/2),
+  // and the target scale multiplies the target points: an independent evaluation of the spline at
+  // each row's time, against the functor's Taylor expansion about the frame time.
+  TestSplines s;
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  TestCorners(&pts, &uv);
+  // 40 us over the rows: the corners move by about a pixel on the test spline, whose violent motion
+  // (knots 10 ms apart, random) would make the Taylor expansion's truncation visible at longer
+  // readouts; a realistic motion is tested end to end against the simulator, which solves each
+  // corner's row time exactly.
+  const double ld = 2e-7, scale = 1.013;
+  std::vector<std::vector<double>> b = {Quaternion(0.05, {0, 0, 1}), {0.01, 0.02, -0.01}, {scale}, {ld},
+                                        {458, 457, 367, 248}, {-0.28, 0.07, 2e-4, 2e-5}, {0.003}};
+  auto f = MakeEffectsFactor<4>(&s, &b, pts, uv);
+  ASSERT_TRUE(f);
+  std::vector<double> rf(f->num_residuals());
+  auto pf = Params(*f);
+  std::vector<const double*> xf;
+  for (auto& p : pf) xf.push_back(p.data());
+  ASSERT_TRUE(f->Evaluate(xf.data(), rf.data(), nullptr));
+  for (size_t m = 0; m < pts.size(); ++m) {
+    double d = b[6][0] + ld * (uv[m].y() - 240.0);
+    SplineFactorSpec spec;
+    spec.terms = {{&s.pose, 120'000'000, {0}, true}};
+    spec.static_blocks = {{b[0].data(), 4}, {b[1].data(), 3}};
+    spec.time_offset = &d;
+    spec.offset_padding_s = 0.025;
+    spec.inner.reset(CornerReprojectionError::Create(TestCamera("radtan"), {scale * pts[m]}, {uv[m]}, 0.5, Eigen::Matrix3d::Identity()));
+    auto g = SplineFactor::Create(std::move(spec));
+    ASSERT_TRUE(g);
+    auto pg = Params(*g);
+    std::vector<const double*> xg;
+    for (auto& p : pg) xg.push_back(p.data());
+    double rg[2];
+    ASSERT_TRUE(g->Evaluate(xg.data(), rg, nullptr));
+    EXPECT_NEAR(rf[2 * m], rg[0], 1e-6) << m;
+    EXPECT_NEAR(rf[2 * m + 1], rg[1], 1e-6) << m;
+  }
 }
 
 TEST(SplineFactor, RefusesTermsOutsideTheSpline) {

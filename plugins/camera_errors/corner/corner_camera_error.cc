@@ -1,10 +1,76 @@
-// The autodiff instantiation of CornerReprojectionError lives in this translation unit.
+// The autodiff instantiations of CornerReprojectionError and CameraEffectsCornerError live in this
+// translation unit.
 #include "plugins/camera_errors/corner/corner_camera_error.h"
 
+#include <algorithm>
+#include <cmath>
+
+#include "core/estimator/functors/camera_effects_corner_error.h"
 #include "core/estimator/functors/corner_reprojection_error.h"
 #include "core/estimator/spline_factor.h"
+#include "core/util/error.h"
+#include "core/util/time.h"
 
 namespace vical {
+
+std::vector<EffectInfo> CornerCameraError::DescribeEffects() const {
+  return {
+      {"time-drift", "rate error timeshift_drift of the camera clock against the IMU clock [s/s] (1)",
+       "timeshift_drift = 0",
+       "the time offset seen by the IMU residuals grows linearly over the recording: IMU residuals proportional "
+       "to the motion's time derivative times the time since the start"},
+      {"rolling-shutter", "rolling-shutter line delay line_delay [s/row] (1)", "line_delay = 0",
+       "corner residuals along the image motion, growing with the row's distance from the image centre"},
+      {"target-scale", "scale target_scale of the printed target against target.yaml (1)", "target_scale = 1",
+       "none in the images (a scaled target at a scaled distance looks the same); the camera's translations and "
+       "so the accelerations they imply are scaled, leaving accelerometer residuals proportional to the "
+       "acceleration with gravity's magnitude unchanged"},
+      {"camera-intrinsics", "the camera model's intrinsics and distortion coefficients, refined from the camchain's",
+       "the camchain's values", "corner residuals that depend on the position in the image, the same in every frame"},
+  };
+}
+
+namespace {
+
+// The camera-side variables, allocated and registered in the graph.
+struct CameraEffectVariables {
+  double* target_scale = nullptr;
+  double* line_delay = nullptr;
+  double* intrinsics = nullptr;
+  double* distortion = nullptr;
+  double* drift = nullptr;
+};
+
+double* AddEffectVariable(EstimatorGraph* graph, const std::string& name, const std::string& effect,
+                          const std::vector<double>& init, const std::string& unit, bool estimated) {
+  double* data = graph->Allocate(static_cast<int>(init.size()));
+  std::copy(init.begin(), init.end(), data);
+  Variable v;
+  v.name = name;
+  v.group = effect;
+  v.data = data;
+  v.size = static_cast<int>(init.size());
+  v.calibration = true;
+  v.unit = unit;
+  graph->AddVariable(v);
+  if (!estimated) graph->config().fixed_groups.insert(effect);
+  return data;
+}
+
+ceres::CostFunction* CreateEffectsFunctor(const CameraModelPtr& camera, std::vector<Eigen::Vector3d> p_target,
+                                          std::vector<Eigen::Vector2d> uv, double sigma_px,
+                                          const Eigen::Matrix3d& R_ref) {
+  const size_t n_f = camera->intrinsics().size(), n_k = camera->distortion().size();
+  if (n_f == 4 && n_k == 4)
+    return CameraEffectsCornerError<4, 4>::Create(camera, std::move(p_target), std::move(uv), sigma_px, R_ref);
+  if (n_f == 4 && n_k == 0)
+    return CameraEffectsCornerError<4, 0>::Create(camera, std::move(p_target), std::move(uv), sigma_px, R_ref);
+  VICAL_THROW("camera error 'corner': the camera-side effects have no functor for camera model '"
+              << camera->name() << "' with " << n_f << " intrinsics and " << n_k
+              << " distortion coefficients (instantiations: 4+4, 4+0; add one in corner_camera_error.cc)");
+}
+
+}  // namespace
 
 int CornerCameraError::AddFactors(const CameraStream& camera, const Target& target,
                                   const CalibrationVariables& vars,
@@ -12,6 +78,33 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
                                   int* skipped_frames) {
   int used = 0;
   *skipped_frames = 0;
+  const bool with_effects = Estimated("rolling-shutter") || Estimated("target-scale") || Estimated("camera-intrinsics");
+  CameraEffectVariables ev;
+  if (with_effects) {
+    ev.target_scale = AddEffectVariable(graph, "target_scale", "target-scale", {1.0}, "1", Estimated("target-scale"));
+    ev.line_delay = AddEffectVariable(graph, "line_delay", "rolling-shutter", {0.0}, "s/row", Estimated("rolling-shutter"));
+    ev.intrinsics = AddEffectVariable(graph, "camera.intrinsics", "camera-intrinsics", camera.model->intrinsics(), "px",
+                                      Estimated("camera-intrinsics"));
+    if (!camera.model->distortion().empty())
+      ev.distortion = AddEffectVariable(graph, "camera.distortion_coeffs", "camera-intrinsics",
+                                        camera.model->distortion(), "1", Estimated("camera-intrinsics"));
+  }
+  // The first camera timestamp of the stream: where the drift's time starts.
+  int64_t t_first_ns = 0;
+  if (!camera.frames.empty()) t_first_ns = camera.frames.front().t_ns;
+  for (const CameraFrame& f : camera.frames) t_first_ns = std::min(t_first_ns, f.t_ns);
+  double drift_bound = 0;
+  if (Estimated("time-drift")) {
+    ev.drift = AddEffectVariable(graph, "timeshift_drift", "time-drift", {0.0}, "s/s", true);
+    // The drifting offset must stay inside the time offset's padded interval: half of it for the
+    // drift, over the stream's span.
+    const double span_s = camera.frames.empty() ? 1.0 : NsToSeconds(camera.frames.back().t_ns - t_first_ns);
+    drift_bound = 0.5 * vars.timeshift_padding_s / std::max(span_s, 1.0);
+    Variable& v = graph->mutable_variables().back();
+    v.has_bounds = true;
+    v.lower = -drift_bound;
+    v.upper = drift_bound;
+  }
   for (const CameraFrame& frame : camera.frames) {
     if (frame.corners.empty()) continue;
     std::vector<Eigen::Vector3d> p_target;
@@ -22,14 +115,26 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
     }
     const int n = static_cast<int>(uv.size());
     SplineFactorSpec spec;
-    spec.terms = {{&vars.pose->spline, frame.t_ns, {0}, true, {}}};
-    spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3}};
     spec.time_offset = vars.timeshift_cam_imu;
     spec.offset_center_s = vars.timeshift_center_s;
     spec.offset_padding_s = vars.timeshift_padding_s;
-    spec.inner.reset(CornerReprojectionError::Create(camera.model, std::move(p_target),
-                                                     std::move(uv), options.sigma_px,
-                                                     vars.pose->R_ref));
+    if (ev.drift) {
+      spec.time_drift = ev.drift;
+      spec.drift_dt_s = NsToSeconds(frame.t_ns - t_first_ns);
+    }
+    if (with_effects) {
+      spec.terms = {{&vars.pose->spline, frame.t_ns, {0, 1, 2, 3}, true, {}}};
+      spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3}, {ev.target_scale, 1}, {ev.line_delay, 1},
+                            {ev.intrinsics, static_cast<int>(camera.model->intrinsics().size())}};
+      if (ev.distortion) spec.static_blocks.push_back({ev.distortion, static_cast<int>(camera.model->distortion().size())});
+      spec.inner.reset(CreateEffectsFunctor(camera.model, std::move(p_target), std::move(uv), options.sigma_px,
+                                            vars.pose->R_ref));
+    } else {
+      spec.terms = {{&vars.pose->spline, frame.t_ns, {0}, true, {}}};
+      spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3}};
+      spec.inner.reset(CornerReprojectionError::Create(camera.model, std::move(p_target), std::move(uv),
+                                                       options.sigma_px, vars.pose->R_ref));
+    }
     if (!AddSplineFactor(std::move(spec), "reprojection", n, 2, options.sigma_px, graph)) {
       ++*skipped_frames;  // its padded time range leaves the pose spline
       continue;

@@ -46,6 +46,34 @@ bool PinholeCamera::Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv,
   return true;
 }
 
+bool PinholeCamera::ProjectWithParameters(const Eigen::Vector3d& p_cam, const double* intrinsics,
+                                          const double* distortion, Eigen::Vector2d* uv,
+                                          Eigen::Matrix<double, 2, 3>* J_p, double* J_params) const {
+  if (!J_p && !J_params) return ProjectT(p_cam.data(), intrinsics, distortion, uv->data());
+  // Jets over [p_cam (3), intrinsics (4), distortion (at most 4)].
+  constexpr int kMaxParams = 3 + 4 + 4;
+  using Jet = ceres::Jet<double, kMaxParams>;
+  const int n_k = static_cast<int>(coeffs_.size());
+  Jet p[3], f[4], k[4];
+  for (int i = 0; i < 3; ++i) p[i] = Jet(p_cam[i], i);
+  for (int i = 0; i < 4; ++i) f[i] = Jet(intrinsics[i], 3 + i);
+  for (int i = 0; i < n_k; ++i) k[i] = Jet(distortion[i], 7 + i);
+  Jet out[2];
+  if (!ProjectT(p, f, k, out)) return false;
+  (*uv) << out[0].a, out[1].a;
+  for (int r = 0; r < 2; ++r) {
+    if (J_p) J_p->row(r) = out[r].v.head<3>().transpose();
+    if (J_params)
+      for (int c = 0; c < 4 + n_k; ++c) J_params[r * (4 + n_k) + c] = out[r].v[3 + c];
+  }
+  return true;
+}
+
+std::shared_ptr<const CameraModel> PinholeCamera::WithParameters(const std::vector<double>& intrinsics,
+                                                                 const std::vector<double>& distortion) const {
+  return std::make_shared<PinholeCamera>(intrinsics, distortion_name_, distortion, width(), height());
+}
+
 bool PinholeCamera::Unproject(const Eigen::Vector2d& uv, Eigen::Vector3d* ray) const {
   const double xd = (uv.x() - intrinsics_[2]) / intrinsics_[0];
   const double yd = (uv.y() - intrinsics_[3]) / intrinsics_[1];

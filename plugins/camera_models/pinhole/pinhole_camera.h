@@ -18,8 +18,8 @@ namespace vical {
 
 enum class Distortion { kNone, kRadtan, kEquidistant };
 
-template <typename T>
-bool DistortPoint(Distortion model, const double* k, const T& x, const T& y, T* xd, T* yd) {
+template <typename T, typename K>
+bool DistortPoint(Distortion model, const K* k, const T& x, const T& y, T* xd, T* yd) {
   using std::atan;
   using std::sqrt;
   switch (model) {
@@ -30,8 +30,8 @@ bool DistortPoint(Distortion model, const double* k, const T& x, const T& y, T* 
     case Distortion::kRadtan: {
       const T r2 = x * x + y * y;
       const T radial = T(1) + k[0] * r2 + k[1] * r2 * r2;
-      *xd = x * radial + T(2 * k[2]) * x * y + k[3] * (r2 + T(2) * x * x);
-      *yd = y * radial + k[2] * (r2 + T(2) * y * y) + T(2 * k[3]) * x * y;
+      *xd = x * radial + T(2) * k[2] * x * y + k[3] * (r2 + T(2) * x * x);
+      *yd = y * radial + k[2] * (r2 + T(2) * y * y) + T(2) * k[3] * x * y;
       return true;
     }
     case Distortion::kEquidistant: {
@@ -68,16 +68,27 @@ class PinholeCamera final : public CameraModel {
   bool Unproject(const Eigen::Vector2d& uv, Eigen::Vector3d* ray) const override;
   const std::vector<double>& intrinsics() const override { return intrinsics_; }
   const std::vector<double>& distortion() const override { return coeffs_; }
+  bool ProjectWithParameters(const Eigen::Vector3d& p_cam, const double* intrinsics, const double* distortion,
+                             Eigen::Vector2d* uv, Eigen::Matrix<double, 2, 3>* J_p = nullptr,
+                             double* J_params = nullptr) const override;
+  std::shared_ptr<const CameraModel> WithParameters(const std::vector<double>& intrinsics,
+                                                    const std::vector<double>& distortion) const override;
 
-  template <typename T>
-  bool ProjectT(const T* p, T* uv) const {
+  // Projection with intrinsics `f` [fu, fv, pu, pv] and distortion coefficients `k`; the point,
+  // intrinsics and coefficients may each be double or jets.
+  template <typename T, typename F, typename K>
+  bool ProjectT(const T* p, const F* f, const K* k, T* uv) const {
     if (p[2] < T(kMinDepth)) return false;
     const T x = p[0] / p[2], y = p[1] / p[2];
     T xd, yd;
-    if (!DistortPoint(model_, coeffs_.data(), x, y, &xd, &yd)) return false;
-    uv[0] = intrinsics_[0] * xd + intrinsics_[2];
-    uv[1] = intrinsics_[1] * yd + intrinsics_[3];
+    if (!DistortPoint(model_, k, x, y, &xd, &yd)) return false;
+    uv[0] = f[0] * xd + f[2];
+    uv[1] = f[1] * yd + f[3];
     return true;
+  }
+  template <typename T>
+  bool ProjectT(const T* p, T* uv) const {
+    return ProjectT(p, intrinsics_.data(), coeffs_.data(), uv);
   }
 
  private:
