@@ -100,19 +100,10 @@ std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const 
 }
 
 void AdjustHolm(std::vector<ScoreTestResult>* tests) {
-  // Holm's step-down adjustment: the i-th smallest p-value (i from 0) times (K - i), made monotone.
-  auto& out = *tests;
-  std::vector<size_t> order(out.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return out[a].log10_p < out[b].log10_p; });
-  double running = -std::numeric_limits<double>::infinity();
-  const size_t K = out.size();
-  for (size_t i = 0; i < K; ++i) {
-    ScoreTestResult& r = out[order[i]];
-    const double adjusted = std::min(0.0, r.log10_p + std::log10(static_cast<double>(K - i)));
-    running = std::max(running, adjusted);
-    r.log10_p_adjusted = running;
-  }
+  std::vector<double> p;
+  for (const auto& t : *tests) p.push_back(t.log10_p);
+  const std::vector<double> adjusted = HolmAdjustLog10(p);
+  for (size_t i = 0; i < tests->size(); ++i) (*tests)[i].log10_p_adjusted = adjusted[i];
 }
 
 }  // namespace vical

@@ -1,7 +1,9 @@
 #include "core/diagnostics/statistics.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 namespace vical {
 
@@ -53,6 +55,20 @@ double ChiSquareQuantileUpper(double p, double dof) {
     (LogUpperRegularizedGamma(0.5 * dof, 0.5 * mid) > target ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+std::vector<double> HolmAdjustLog10(const std::vector<double>& log10_p) {
+  const size_t K = log10_p.size();
+  std::vector<size_t> order(K);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return log10_p[a] < log10_p[b]; });
+  std::vector<double> out(K);
+  double running = -std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < K; ++i) {
+    running = std::max(running, std::min(0.0, log10_p[order[i]] + std::log10(static_cast<double>(K - i))));
+    out[order[i]] = running;
+  }
+  return out;
 }
 
 }  // namespace vical

@@ -1,5 +1,7 @@
 #pragma once
 // Distribution functions the diagnostics need, in log space where p-values underflow.
+#include <vector>
+
 namespace vical {
 
 // ln Q(a, x): the regularised upper incomplete gamma function, Q(a, x) = Gamma(a, x) / Gamma(a).
@@ -12,5 +14,9 @@ double Log10ChiSquareSurvival(double x, double dof);
 
 // The chi-square quantile: the x with ChiSquareSurvival(x, dof) = p (bisection on the log tail).
 double ChiSquareQuantileUpper(double p, double dof);
+
+// Holm's step-down adjustment of a family of base-10 log p-values: the i-th smallest (i from 0)
+// times (K - i), made monotone, at most 1.
+std::vector<double> HolmAdjustLog10(const std::vector<double>& log10_p);
 
 }  // namespace vical

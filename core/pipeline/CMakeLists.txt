@@ -1,3 +1,3 @@
 vical_add_library(pipeline
-  SOURCES registry.cc plugin_abi.cc profile.cc controller.cc report.cc compare.cc discovery.cc
+  SOURCES registry.cc plugin_abi.cc profile.cc controller.cc report.cc compare.cc discovery.cc effect_checks.cc
   PUBLIC_LINK vical_diagnostics vical_solver vical_estimator vical_io ${CMAKE_DL_LIBS})

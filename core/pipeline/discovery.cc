@@ -106,6 +106,7 @@ struct ExtendedModel {
   std::string imu_model;
   std::unique_ptr<FittedCalibration> problem;  // never optimised; candidates stay neutral
   CovarianceResult cov;
+  std::map<std::string, std::vector<double>> neutral;  // every calibration variable as first built
 };
 
 std::vector<CandidateEffect> CandidateVariables(const FittedCalibration& ext, const std::vector<std::string>& effects) {
@@ -119,6 +120,25 @@ std::vector<CandidateEffect> CandidateVariables(const FittedCalibration& ext, co
     cands.push_back(std::move(c));
   }
   return cands;
+}
+
+// The sensors whose factors use the variables: "accelerometer", "gyroscope", "camera", joined.
+std::string SensorsOf(const EstimatorGraph& graph, const std::vector<std::string>& variables) {
+  std::set<const double*> blocks;
+  for (const auto& v : variables)
+    if (const Variable* var = graph.Find(v)) blocks.insert(var->data);
+  std::set<std::string> sensors;
+  for (const Factor& f : graph.factors()) {
+    if (f.measurement_dim == 0) continue;
+    for (const double* b : f.blocks)
+      if (blocks.count(b)) {
+        sensors.insert(f.kind == "reprojection" ? "camera" : f.kind);
+        break;
+      }
+  }
+  std::string out;
+  for (const auto& s : sensors) out += (out.empty() ? "" : " and ") + s;
+  return out.empty() ? "unknown" : out;
 }
 
 // The extended graph's free variables that `model` does not estimate.
@@ -204,6 +224,8 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     if (std::find(all.begin(), all.end(), kTimeOffset) == all.end()) all.push_back(kTimeOffset);
     cache->imu_model = extended_model;
     cache->problem = build(all);
+    for (const Variable& v : cache->problem->problem->graph().variables())
+      if (v.calibration) cache->neutral[v.name].assign(v.data, v.data + v.size);
     cache->cov = ComputeCovariance(cache->problem->problem->graph(), /*keep_factor=*/true);
     if (cache->cov.ok) return ScoreTestsAtFit(*cache, fit.problem->graph(), candidates);
   }
@@ -218,6 +240,83 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
   }
   AdjustHolm(&results);
   return results;
+}
+
+const std::vector<std::string> kPartitions = {"time", "acceleration", "rotation", "image row", "distance"};
+
+// Certifies the causes at the model that has all of them: each must be the same effect in every part
+// of the recording (effect_checks.h), with the others free. Those that are not are refused (each an
+// `unexplained` finding: their sensors' residuals have structure that they do not explain) and the
+// model is refitted without them, their parameters back at neutral; at most three rounds.
+void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const PluginRegistry& registry,
+                   const DiscoveryOptions& options, const RunCallbacks& cb, ExtendedModel* ext,
+                   std::unique_ptr<FittedCalibration>* fit, DiscoveryResult* out) {
+  if (out->causes.empty()) return;
+  if (!ext->problem || !ext->cov.ok || !ext->cov.factor) {
+    out->certification = "not certified: the extended model's information is not available";
+    return;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  EstimatorGraph& eg = ext->problem->problem->graph();
+  const std::set<std::string> camera_effects = CameraErrorEffects(registry, start_profile);
+  for (int round = 0; round < 3; ++round) {
+    const EstimatorGraph& g = (*fit)->problem->graph();
+    CopyEstimate(g, &eg);
+    const FactorFeatures features = ComputeFactorFeatures(dataset, (*fit)->camera_index, *(*fit)->problem, eg);
+    const std::vector<std::string> held = HeldVariables(eg, g);
+    std::vector<std::string> keep, refused;
+    for (const std::string& cause : out->causes) {
+      const auto vars = CandidateVariables(*ext->problem, {cause}).front().variables;
+      auto checks = CheckConsistency(eg, *ext->cov.factor, held, cause, vars, kPartitions, features, options.alpha, 4,
+                                     (*fit)->profile.solver.num_threads);
+      std::string why;
+      double evidence = 0;
+      for (const auto& c : checks)
+        if (!c.consistent) {
+          why += (why.empty() ? "" : "; ") + c.description;
+          evidence = std::min(evidence, c.log10_p_adjusted);
+        }
+      out->cause_checks[cause] = std::move(checks);
+      if (why.empty()) {
+        keep.push_back(cause);
+        continue;
+      }
+      refused.push_back(cause);
+      const std::string sensor = SensorsOf(eg, vars);
+      out->refused.push_back({cause, why});
+      out->unexplained.push_back({sensor,
+                                  "the " + sensor + " residuals have structure along " + cause +
+                                      ", but it is not the same effect in every part of the recording, so not its "
+                                      "cause: " + why,
+                                  evidence});
+    }
+    if (refused.empty()) break;
+    // Refit without the refused ones, their parameters back at neutral.
+    out->causes = keep;
+    std::set<std::string> imu;
+    OtherEffects other = OtherEffectsOf(start_profile);
+    for (const auto& e : keep) {
+      if (e == kTimeOffset) other.time_offset = true;
+      else if (camera_effects.count(e)) other.camera.insert(e);
+      else imu.insert(e);
+    }
+    for (const auto& e : start_profile.model.imu_effects) imu.insert(e);
+    const std::string model = ModelWith(registry, imu, /*fewest=*/true);
+    VICAL_CHECK(!model.empty());
+    auto next = BuildCalibration(dataset, ProfileWith(start_profile, model, other, imu), registry, cb, fit->get());
+    for (Variable& v : next->problem->graph().mutable_variables()) {
+      const auto it = ext->neutral.find(v.name);
+      if (it == ext->neutral.end() || !std::any_of(refused.begin(), refused.end(), [&](const std::string& e) {
+            return e == kTimeOffset ? v.name == "timeshift_cam_imu" : v.group == e;
+          }))
+        continue;
+      std::copy(it->second.begin(), it->second.end(), v.data);
+    }
+    const bool fixed = RefitOnExtended(dataset, ext, next.get(), options.refit_function_tolerance, false, cb);
+    if (!fixed) OptimiseCalibration(dataset, next.get(), cb, &ext->cov);
+    *fit = std::move(next);
+  }
+  out->certification_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace
@@ -254,6 +353,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
   // linearised at the same estimate, so conditioning its covariance gives the starting model's
   // covariance exactly, without a second factorisation.
   std::unique_ptr<FittedCalibration> fit = BuildCalibration(dataset, profile, registry, fit_cb);
+  const Profile start_profile = fit->profile;  // its effects resolved between IMU model and camera error
   OptimiseCalibration(dataset, fit.get(), fit_cb, nullptr, /*defer_covariance=*/true);
   out.start_fit_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bool covariance_pending = true;
@@ -374,10 +474,33 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     st.after = Snapshot(next->report);
     st.delta_cost = st.after.cost - st.model.cost;
     st.delta_bic = st.after.bic - st.model.bic;
+
+    // Beyond its statistic: the gain it predicted and a better BIC; that it is the same effect in
+    // every part of the recording is certified at the final model (below).
+    t_stage = std::chrono::steady_clock::now();
+    st.acceptance = CheckAcceptance(st.accepted, chosen->predicted_gain, st.delta_cost, st.delta_bic, {});
+    st.wall_s["checks"] = since(t_stage);
+    if (!st.acceptance.passed) {
+      // The best candidate is significant but not the cause: accept nothing, and say what is left.
+      const std::string sensor = SensorsOf(extended_cache.problem->problem->graph(),
+                                           CandidateVariables(*extended_cache.problem, {st.accepted}).front().variables);
+      st.refused = st.accepted;
+      st.accepted.clear();
+      st.decision += "; refused: " + st.acceptance.reason;
+      out.unexplained.push_back({sensor,
+                                 "the " + sensor + " residuals have structure along " + st.refused +
+                                     " (statistic " + std::to_string(chosen->statistic) + " on " +
+                                     std::to_string(chosen->dof) + " dof), but " + st.refused +
+                                     " is not its cause: " + st.acceptance.reason,
+                                 chosen->log10_p_adjusted});
+      out.steps.push_back(std::move(st));
+      break;
+    }
     out.causes.push_back(st.accepted);
     out.steps.push_back(std::move(st));
     fit = std::move(next);
   }
+  CertifyCauses(dataset, start_profile, registry, options, fit_cb, &extended_cache, &fit, &out);
   if (!fit->covariance_exact || fit->profile.solver.function_tolerance != profile.solver.function_tolerance) {
     // The final model: iterated to convergence with the profile's solver settings, exact covariance.
     fit->profile.solver = profile.solver;
@@ -396,13 +519,25 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     };
     if (!out.steps.empty()) {
       DiscoveryStep& last = out.steps.back();
-      if (last.has_gain) {
+      if (last.has_gain && last.refused.empty()) {
         set_after(last);  // stopped at max_steps
       } else {
         last.model = exact;
         if (out.steps.size() >= 2 && out.steps[out.steps.size() - 2].has_gain) set_after(out.steps[out.steps.size() - 2]);
       }
     }
+  }
+  // What the final model leaves: its own time offset and extrinsics tested for constancy.
+  if (extended_cache.problem && extended_cache.cov.ok && extended_cache.cov.factor) {
+    const auto t_checks = std::chrono::steady_clock::now();
+    EstimatorGraph& eg = extended_cache.problem->problem->graph();
+    CopyEstimate(fit->problem->graph(), &eg);
+    const FactorFeatures features = ComputeFactorFeatures(dataset, fit->camera_index, *fit->problem, eg);
+    for (auto& f : FindUnexplainedStructure(eg, *extended_cache.cov.factor, HeldVariables(eg, fit->problem->graph()),
+                                            features, options.alpha, &out.structure_checks,
+                                            fit->profile.solver.num_threads))
+      out.unexplained.push_back(std::move(f));
+    out.structure_checks_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_checks).count();
   }
   out.final_report = fit->report;
   out.final_analysis = out.steps.empty() ? AnalyzeResiduals(*fit->problem, dataset.imu) : out.steps.back().analysis;
@@ -431,6 +566,36 @@ void WriteSigma(JsonWriter& w, const ModelSnapshot& s) {
   w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(s.sigma_rotation_rad));
   w.Key("timeshift_cam_imu_s").Value(s.sigma_timeshift_s);
   w.EndObject();
+}
+
+void WriteConsistencyChecks(JsonWriter& w, const std::vector<ConsistencyCheck>& checks) {
+  w.BeginArray();
+  for (const ConsistencyCheck& c : checks) {
+    w.BeginObject();
+    w.Key("subject").Value(c.subject);
+    w.Key("partition").Value(c.partition);
+    w.Key("parts").Value(c.parts);
+    w.Key("variables").Value(c.variables);
+    w.Key("tested").Value(c.split.ok);
+    if (c.split.ok) {
+      w.Key("statistic").Value(c.split.statistic);
+      w.Key("dof").Value(c.split.dof);
+      w.Key("log10_p_value").Value(c.log10_p);
+      w.Key("log10_p_adjusted").Value(c.log10_p_adjusted);
+      w.Key("difference").BeginArray();
+      for (const auto& d : c.split.difference) w.Value(Eigen::MatrixXd(d));
+      w.EndArray();
+      w.Key("difference_sigma").BeginArray();
+      for (const auto& d : c.split.sigma) w.Value(Eigen::MatrixXd(d));
+      w.EndArray();
+    } else {
+      w.Key("message").Value(c.split.message);
+    }
+    w.Key("consistent").Value(c.consistent);
+    w.Key("description").Value(c.description);
+    w.EndObject();
+  }
+  w.EndArray();
 }
 
 void WriteModel(JsonWriter& w, const ModelSnapshot& s) {
@@ -483,6 +648,21 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
     if (st.accepted.empty()) w.Null();
     else w.Value(st.accepted);
     w.Key("decision").Value(st.decision);
+    w.Key("refused");
+    if (st.refused.empty()) w.Null();
+    else w.Value(st.refused);
+    if (st.has_gain) {
+      w.Key("acceptance_checks").BeginObject();
+      w.Key("passed").Value(st.acceptance.passed);
+      w.Key("predicted_gain").Value(st.acceptance.predicted_gain);
+      w.Key("measured_gain").Value(st.acceptance.measured_gain);
+      w.Key("gain_agrees").Value(st.acceptance.gain_agrees);
+      w.Key("bic_improves").Value(st.acceptance.bic_improves);
+      w.Key("consistency");
+      WriteConsistencyChecks(w, st.acceptance.consistency);
+      w.Key("reason").Value(st.acceptance.reason);
+      w.EndObject();
+    }
     w.Key("residual_analysis");
     WriteResidualAnalysisJson(w, st.analysis);
     if (st.has_gain) {
@@ -506,6 +686,32 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
   }
   w.EndArray();
   w.Key("causes").Value(r.causes);
+  w.Key("unexplained").BeginArray();
+  for (const UnexplainedFinding& u : r.unexplained) {
+    w.BeginObject();
+    w.Key("sensor").Value(u.sensor);
+    w.Key("signature").Value(u.signature);
+    w.Key("log10_p_value").Value(u.log10_p);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("structure_checks");
+  WriteConsistencyChecks(w, r.structure_checks);
+  w.Key("cause_checks").BeginObject();
+  for (const auto& [effect, checks] : r.cause_checks) {
+    w.Key(effect);
+    WriteConsistencyChecks(w, checks);
+  }
+  w.EndObject();
+  w.Key("refused").BeginArray();
+  for (const auto& x : r.refused) {
+    w.BeginObject();
+    w.Key("effect").Value(x.effect);
+    w.Key("reason").Value(x.reason);
+    w.EndObject();
+  }
+  w.EndArray();
+  if (!r.certification.empty()) w.Key("certification").Value(r.certification);
   w.Key("other_findings");
   WriteFindings(w, r.final_analysis.findings);
   w.Key("wall_s").Value(r.wall_s);
@@ -542,8 +748,10 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
   std::ostringstream os;
   char buf[512];
   os << "vical model discovery\n";
-  if (r.causes.empty()) {
+  if (r.causes.empty() && r.unexplained.empty()) {
     os << "The starting model explains the data: no candidate effect is significant.\n";
+  } else if (r.causes.empty()) {
+    os << "No cause found, and the data are not explained: see \"Unexplained\" below.\n";
   } else {
     os << "Causes found, in order:";
     for (size_t i = 0; i < r.causes.size(); ++i) os << (i ? ", " : " ") << r.causes[i];
@@ -572,6 +780,15 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
     if (st.has_gain) os << " (" << st.refit_iterations << " iterations, " << st.refit_method << ")";
     os << "\n";
     if (st.has_gain) {
+      os << "  checks: predicted gain " << Number3(st.acceptance.predicted_gain) << ", measured "
+         << Number3(st.acceptance.measured_gain) << (st.acceptance.gain_agrees ? " (agree)" : " (DISAGREE)") << ", BIC "
+         << (st.acceptance.bic_improves ? "improves" : "WORSE") << "\n";
+      for (const ConsistencyCheck& c : st.acceptance.consistency)
+        os << "    " << (c.consistent ? "consistent   " : "INCONSISTENT ") << c.partition << ": " << c.description << "\n";
+    }
+    if (st.has_gain && !st.refused.empty()) {
+      os << "  Refused " << st.refused << ": significant, but not the cause (" << st.acceptance.reason << ")\n";
+    } else if (st.has_gain) {
       const auto it = r.effect_info.find(st.accepted);
       for (const char* sensor : {"gyroscope", "accelerometer"}) {
         const std::string c = DescribeCorrelations(st.analysis, sensor);
@@ -595,12 +812,29 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
       os << buf;
     }
   }
+  if (!r.cause_checks.empty()) {
+    os << "\nCertification: every accepted effect fitted on parts of the recording, the others free\n";
+    for (const auto& [effect, checks] : r.cause_checks) {
+      const bool ok = std::all_of(checks.begin(), checks.end(), [](const ConsistencyCheck& c) { return c.consistent; });
+      os << "  " << effect << ": " << (ok ? "the same in every part" : "NOT the same in every part: refused") << "\n";
+      for (const ConsistencyCheck& c : checks)
+        os << "    " << (c.consistent ? "consistent   " : "INCONSISTENT ") << c.partition << ": " << c.description << "\n";
+    }
+  }
+  if (!r.certification.empty()) os << "\n" << r.certification << "\n";
+  if (!r.unexplained.empty()) {
+    os << "\nUnexplained (structure no accepted effect explains):\n";
+    for (const auto& u : r.unexplained) os << "  " << u.sensor << ": " << u.signature << "\n";
+  }
   if (!r.final_analysis.findings.empty()) {
     os << "\nOther findings (not model extensions), final model:\n";
     for (const auto& f : r.final_analysis.findings) os << "  " << f.cause << " (" << f.sensor << "): " << f.detail << "\n";
   }
-  std::snprintf(buf, sizeof buf, "\nwall time %.1f s (starting fit %.1f s, converging the final model %.1f s, %s)\n",
-                r.wall_s, r.start_fit_wall_s, r.final_fit_wall_s, r.final_fit_method.c_str());
+  std::snprintf(buf, sizeof buf,
+                "\nwall time %.1f s (starting fit %.1f s, certifying the causes %.1f s, structure checks %.1f s, "
+                "converging the final model %.1f s%s%s)\n",
+                r.wall_s, r.start_fit_wall_s, r.certification_wall_s, r.structure_checks_wall_s, r.final_fit_wall_s,
+                r.final_fit_method.empty() ? "" : ", ", r.final_fit_method.c_str());
   os << buf;
   return os.str();
 }

@@ -22,6 +22,7 @@
 #include "core/geometry/pose.h"
 #include "core/diagnostics/score_test.h"
 #include "core/pipeline/controller.h"
+#include "core/pipeline/effect_checks.h"
 
 namespace vical {
 
@@ -66,6 +67,8 @@ struct DiscoveryStep {
   std::map<std::string, double> wall_s;     // "analysis", "score tests", "refit"
   int refit_iterations = 0;
   std::string refit_method;  // "fixed-information Gauss-Newton" or "Levenberg-Marquardt"
+  AcceptanceCheck acceptance;  // of the chosen candidate at its refit (effect_checks.h)
+  std::string refused;         // the chosen candidate, if it failed them (then `accepted` is empty)
 };
 
 struct DiscoveryResult {
@@ -74,8 +77,22 @@ struct DiscoveryResult {
   CalibrationReport final_report;
   ResidualAnalysis final_analysis;
   std::map<std::string, EffectInfo> effect_info;  // descriptions of every tested effect
+  // What the final model leaves that no accepted effect explains (a refused candidate's footprint,
+  // and the constancy checks of the final model's time offset and extrinsics).
+  std::vector<UnexplainedFinding> unexplained;
+  // Every accepted effect's constancy checks at the model with all of them; those refused by them
+  // (effect, why), no longer in `causes`.
+  std::map<std::string, std::vector<ConsistencyCheck>> cause_checks;
+  struct Refusal {
+    std::string effect, reason;
+  };
+  std::vector<Refusal> refused;
+  std::string certification;  // why the causes could not be certified, if so
+  double certification_wall_s = 0;
+  std::vector<ConsistencyCheck> structure_checks;
   double wall_s = 0;
   double start_fit_wall_s = 0, final_fit_wall_s = 0;  // the starting fit; converging the final model
+  double structure_checks_wall_s = 0;
   std::string final_fit_method;                       // how the final model was converged
 };
 

@@ -53,13 +53,16 @@ struct JacobianLayout {
   std::vector<size_t> first;  // per factor: its first entry; first[f + 1] ends it
   std::vector<Entry> entries;
   std::vector<int> rows;  // residuals per factor
-  size_t values = 0;
+  std::vector<size_t> first_row;  // per factor: its first residual in Linearization::r
+  size_t values = 0, total_rows = 0;
 
   JacobianLayout(const EstimatorGraph& graph, const std::unordered_map<const double*, const FreeSlot*>& slot_of) {
     for (const Factor& f : graph.factors()) {
       first.push_back(entries.size());
       const int R = f.cost->num_residuals();
       rows.push_back(R);
+      first_row.push_back(total_rows);
+      total_rows += R;
       for (size_t b = 0; b < f.blocks.size(); ++b) {
         const auto it = slot_of.find(f.blocks[b]);
         if (it == slot_of.end()) continue;
@@ -72,12 +75,15 @@ struct JacobianLayout {
 };
 
 // Linearises every factor at the current estimate; per-thread sums are added in a fixed order.
-// False if a factor cannot be evaluated (e.g. a time offset outside its padded interval).
-bool Linearize(const EstimatorGraph& graph, const JacobianLayout& layout, int n, int num_threads, Linearization* lin) {
+// With `keep_residuals` the residuals are kept too (lin->r). False if a factor cannot be evaluated
+// (e.g. a time offset outside its padded interval).
+bool Linearize(const EstimatorGraph& graph, const JacobianLayout& layout, int n, int num_threads, Linearization* lin,
+               bool keep_residuals = false) {
   const auto& factors = graph.factors();
   const int T = ThreadsFor(factors.size(), num_threads);
   if (lin->J.capacity() < layout.values) lin->J.reserve(layout.values + layout.values / 4);  // room for larger models
   lin->J.resize(layout.values);
+  lin->r.resize(keep_residuals ? layout.total_rows : 0);
   std::vector<double> costs(T, 0.0);
   std::vector<Eigen::VectorXd> grads(T, Eigen::VectorXd::Zero(n));
   std::vector<char> ok(T, 1);
@@ -113,6 +119,7 @@ bool Linearize(const EstimatorGraph& graph, const JacobianLayout& layout, int n,
         break;
       }
       const Eigen::Map<const Eigen::VectorXd> rv(r.data(), R);
+      if (keep_residuals) std::copy(r.begin(), r.end(), lin->r.begin() + layout.first_row[fi]);
       costs[t] += 0.5 * rv.squaredNorm();
       for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
         const auto& en = layout.entries[e];
@@ -430,6 +437,116 @@ Eigen::VectorXd FactorGradient(const InformationFactor& factor, const EstimatorG
   }
   Eigen::VectorXd out = Eigen::VectorXd::Zero(F.n);
   for (const auto& [name, gv] : g) out.segment(F.blocks.at(name).offset, gv.size()) = gv;
+  return out;
+}
+
+std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const InformationFactor& factor,
+                                             const std::vector<std::string>& held_names,
+                                             const std::vector<SplitTest>& tests, int num_threads) {
+  const InformationFactor::Impl& F = factor.impl();
+  std::vector<SplitTestResult> out(tests.size());
+  auto fail_all = [&](const std::string& message) {
+    for (auto& r : out) r.message = message;
+    return out;
+  };
+  const auto rotation = MakeRotationManifold();
+  const auto fixed_norm = MakeFixedNormManifold();
+  const std::set<std::string> held(held_names.begin(), held_names.end());
+  std::string message;
+  const std::vector<FreeSlot> slots = MakeSlots(graph, F, held, rotation.get(), fixed_norm.get(), &message);
+  if (!message.empty()) return fail_all(message);
+  std::unordered_map<const double*, const FreeSlot*> slot_of;
+  std::set<std::string> moving;
+  for (const FreeSlot& s : slots) {
+    slot_of[s.data] = &s;
+    if (!s.held) moving.insert(s.name);
+  }
+  std::vector<std::string> not_moving;
+  for (const auto& [name, b] : F.blocks)
+    if (!moving.count(name)) not_moving.push_back(name);
+  const SubsetSolver solver(F, not_moving);  // (H0_SS)^-1
+  if (!solver.error().empty()) return fail_all(solver.error());
+  const JacobianLayout layout(graph, slot_of);
+  Linearization lin;
+  if (!Linearize(graph, layout, F.n, num_threads, &lin, /*keep_residuals=*/true))
+    return fail_all("a factor cannot be evaluated at the estimate");
+  Eigen::VectorXd g_S = lin.gradient;
+  solver.ZeroHeld(&g_S);
+  const Eigen::VectorXd x_S = solver.Solve(g_S);  // (H_SS)^-1 g_S
+
+  for (size_t ti = 0; ti < tests.size(); ++ti) {
+    const SplitTest& test = tests[ti];
+    SplitTestResult& res = out[ti];
+    VICAL_CHECK(test.part.size() == graph.factors().size() && test.num_parts >= 2);
+    // The tested variables' coordinates within delta_j (one block of d values per part j >= 1).
+    std::map<const FreeSlot*, int> col_of;
+    int d = 0;
+    for (const std::string& name : test.tested) {
+      const auto it = std::find_if(slots.begin(), slots.end(), [&](const FreeSlot& s) { return s.name == name; });
+      if (it == slots.end() || it->held) {
+        res.message = "variable '" + name + "' is not estimated by this model";
+        break;
+      }
+      col_of[&*it] = d;
+      d += it->tangent;
+    }
+    if (!res.message.empty()) continue;
+    const int k = test.num_parts - 1, m = k * d;
+    Eigen::VectorXd g_delta = Eigen::VectorXd::Zero(m);
+    Eigen::MatrixXd H_dd = Eigen::MatrixXd::Zero(m, m);
+    Eigen::MatrixXd H_dS = Eigen::MatrixXd::Zero(m, F.n);  // rows: delta's coordinates
+    Eigen::MatrixXd J_beta;
+    for (size_t fi = 0; fi < graph.factors().size(); ++fi) {
+      const int part = test.part[fi];
+      if (part < 1) continue;
+      VICAL_CHECK(part < test.num_parts);
+      const int R = layout.rows[fi];
+      // The factor's Jacobian with respect to the tested variables: J_f,beta (R x d).
+      J_beta.setZero(R, d);
+      bool uses = false;
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        const auto c = col_of.find(en.slot);
+        if (c == col_of.end()) continue;
+        J_beta.middleCols(c->second, en.slot->tangent) = Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent);
+        uses = true;
+      }
+      if (!uses) continue;
+      const int row = (part - 1) * d;
+      const Eigen::Map<const Eigen::VectorXd> r(lin.r.data() + layout.first_row[fi], R);
+      g_delta.segment(row, d).noalias() += J_beta.transpose() * r;
+      H_dd.block(row, row, d, d).noalias() += J_beta.transpose() * J_beta;
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        H_dS.block(row, en.slot->offset, d, en.slot->tangent).noalias() +=
+            J_beta.transpose() * Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent);
+      }
+    }
+    // Profile the model's moving variables out: M = H_dd - H_dS (H_SS)^-1 H_Sd, and the score with
+    // the model's own remaining gradient taken out, u = g_delta - H_dS (H_SS)^-1 g_S.
+    Eigen::MatrixXd Y(F.n, m);
+    for (int c = 0; c < m; ++c) {
+      Eigen::VectorXd b = H_dS.row(c).transpose();
+      solver.ZeroHeld(&b);
+      Y.col(c) = solver.Solve(b);
+    }
+    const Eigen::MatrixXd M = H_dd - H_dS * Y;
+    const Eigen::VectorXd u = g_delta - H_dS * x_S;
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(M);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, ldlt.vectorD().maxCoeff()))) {
+      res.message = "the parts do not determine the tested variables separately";
+      continue;
+    }
+    const Eigen::VectorXd step = -ldlt.solve(u);
+    const Eigen::MatrixXd C = ldlt.solve(Eigen::MatrixXd::Identity(m, m));
+    res.ok = true;
+    res.dof = m;
+    res.statistic = std::max(0.0, -u.dot(step));
+    for (int j = 0; j < k; ++j) {
+      res.difference.push_back(step.segment(j * d, d));
+      res.sigma.push_back(C.diagonal().segment(j * d, d).cwiseMax(0.0).cwiseSqrt());
+    }
+  }
   return out;
 }
 

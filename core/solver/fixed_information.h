@@ -62,4 +62,33 @@ Eigen::VectorXd FactorGradient(const InformationFactor& factor, const EstimatorG
 double PredictedDecrease(const InformationFactor& factor, const Eigen::VectorXd& g, const std::vector<std::string>& held,
                          Eigen::VectorXd* step = nullptr);
 
+// Parameter constancy over parts of the data: a score (Lagrange-multiplier) test, in the manner of
+// Chow's test, that the variables `tested` take the same values in every part, at a fit of `graph`.
+// Each factor belongs to one part (`part`: 0..num_parts-1; -1 or 0: the reference part). The
+// alternative gives parts j >= 1 their own values beta + delta_j in the factors of that part. One
+// Gauss-Newton step on (the model's moving variables, delta) from delta = 0 predicts the decrease
+// T / 2 with
+//   T = u^T M^-1 u,  M = H_dd - H_dS (H_SS)^-1 H_Sd,  u = g_d - H_dS (H_SS)^-1 g_S,
+// H the information and g the gradient at the fit, S the model's moving variables (H_SS from the
+// kept factor `factor` of this or a larger model, as SolveWithFixedInformation uses it; `held` as
+// there); u takes out the model's own remaining gradient (zero at an exact optimum). Under
+// constancy and a correct noise model T is chi-square with (num_parts - 1) x dim(tested) degrees
+// of freedom. The step's delta_j estimate each part's difference from part 0.
+struct SplitTest {
+  std::vector<std::string> tested;  // free variables of the graph (tangent coordinates)
+  std::vector<int> part;            // per factor of the graph
+  int num_parts = 2;
+};
+struct SplitTestResult {
+  bool ok = false;
+  std::string message;  // why not, if !ok
+  int dof = 0;
+  double statistic = 0;  // T (its p-value: Log10ChiSquareSurvival in core/diagnostics)
+  std::vector<Eigen::VectorXd> difference, sigma;  // per part j >= 1: delta_j and its sigma
+};
+// All tests from one linearisation of the graph.
+std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const InformationFactor& factor,
+                                             const std::vector<std::string>& held, const std::vector<SplitTest>& tests,
+                                             int num_threads);
+
 }  // namespace vical

@@ -18,6 +18,7 @@ namespace vical {
 // the order of a layout that depends only on the graph and the factor.
 struct Linearization {
   std::vector<double> J;
+  std::vector<double> r;     // every factor's residuals, in factor order, when asked for
   double cost = 0;           // 1/2 |r|^2
   Eigen::VectorXd gradient;  // J^T r in the factor's coordinates
 };

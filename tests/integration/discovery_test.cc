@@ -126,6 +126,43 @@ INSTANTIATE_TEST_SUITE_P(Effects, HiddenCameraEffect,
                            return n;
                          });
 
+// The closed-world guard: with the camera-side candidates switched off, a dataset hiding one of
+// them must end with no cause and an `unexplained` finding naming the sensor and the signature,
+// not with IMU effects that absorb it (which biased T_cam_imu by up to 5 mm).
+struct ClosedWorldCase {
+  std::string effect, sensor, signature;  // the finding expected: its sensor and a word of it
+};
+void PrintTo(const ClosedWorldCase& c, std::ostream* os) { *os << c.effect; }
+class ClosedWorld : public DiscoveryTest, public ::testing::WithParamInterface<ClosedWorldCase> {};
+
+TEST_P(ClosedWorld, EffectOutsideTheCandidatesEndsUnexplained) {
+  const ClosedWorldCase& c = GetParam();
+  const Scenario sc = LoadScenario(kProfiles + "scenarios/effects/" + c.effect + ".yaml");
+  const Dataset d = Simulate(sc, registry_, 0, nullptr);
+  DiscoveryOptions options;
+  options.candidates = {"time-offset", "accel-scale-misalignment", "gyro-scale-misalignment", "gyro-accel-rotation",
+                        "g-sensitivity", "accel-axis-displacement"};
+  const DiscoveryResult r = Discover(d, LoadProfile(kProfiles + "discover/sim.yaml"), registry_, options, {});
+  const std::string summary = FormatDiscoverySummary(r);
+  EXPECT_TRUE(r.causes.empty()) << summary;
+  bool named = false;
+  for (const auto& u : r.unexplained)
+    named = named || (u.sensor == c.sensor && u.signature.find(c.signature) != std::string::npos);
+  EXPECT_TRUE(named) << "expected a finding on the " << c.sensor << " with '" << c.signature << "'\n" << summary;
+}
+
+INSTANTIATE_TEST_SUITE_P(CameraSide, ClosedWorld,
+                         ::testing::Values(ClosedWorldCase{"time-drift", "camera clock", "drifts linearly"},
+                                           ClosedWorldCase{"rolling-shutter", "camera", "rolling shutter"},
+                                           ClosedWorldCase{"target-scale", "accelerometer", "acceleration"},
+                                           ClosedWorldCase{"camera-intrinsics", "camera", "near"}),
+                         [](const auto& info) {
+                           std::string n = info.param.effect;
+                           for (char& ch : n)
+                             if (ch == '-') ch = '_';
+                           return n;
+                         });
+
 TEST_F(DiscoveryTest, HiddenTimeOffsetIsFoundFromAModelWithoutIt) {
   SimulationTruth truth;
   const DiscoveryResult r = Run("time-offset", "sim-no-time-offset", &truth);
@@ -151,6 +188,7 @@ TEST_F(DiscoveryTest, NullDatasetYieldsNoCause) {
   SimulationTruth truth;
   const DiscoveryResult r = Run("none", "sim", &truth);
   EXPECT_TRUE(r.causes.empty()) << FormatDiscoverySummary(r);
+  EXPECT_TRUE(r.unexplained.empty()) << FormatDiscoverySummary(r);
   ASSERT_EQ(r.steps.size(), 1u);
   EXPECT_EQ(r.steps[0].candidates.size(), 9u);  // five IMU effects and four camera-side ones
   EXPECT_TRUE(r.steps[0].accepted.empty());
@@ -160,7 +198,7 @@ TEST_F(DiscoveryTest, NullDatasetYieldsNoCause) {
   std::ifstream in(dir.path() / "discovery.json");
   const std::string json((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   for (const char* key : {"\"steps\"", "\"candidates\"", "\"statistic\"", "\"dof\"", "\"p_value\"", "\"predicted_gain\"",
-                          "\"accepted\": null", "\"causes\": []", "\"final\""})
+                          "\"accepted\": null", "\"causes\": []", "\"unexplained\": []", "\"final\""})
     EXPECT_NE(json.find(key), std::string::npos) << key;
 }
 
