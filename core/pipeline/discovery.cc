@@ -19,6 +19,7 @@ void DiscoveryOptions::Check() const {
   if (!(min_relative_gain >= 0)) VICAL_THROW("discovery.min_relative_gain must be >= 0, got " << min_relative_gain);
   if (max_steps < 1) VICAL_THROW("discovery.max_steps must be at least 1, got " << max_steps);
   if (!(refit_function_tolerance > 0)) VICAL_THROW("discovery.refit_function_tolerance must be positive");
+  if (!(max_relative_inconsistency > 0)) VICAL_THROW("discovery.max_relative_inconsistency must be positive");
 }
 
 namespace {
@@ -265,10 +266,15 @@ void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const P
     const FactorFeatures features = ComputeFactorFeatures(dataset, (*fit)->camera_index, *(*fit)->problem, eg);
     const std::vector<std::string> held = HeldVariables(eg, g);
     std::vector<std::string> keep, refused;
-    for (const std::string& cause : out->causes) {
-      const auto vars = CandidateVariables(*ext->problem, {cause}).front().variables;
-      auto checks = CheckConsistency(eg, *ext->cov.factor, held, cause, vars, kPartitions, features, options.alpha, 4,
-                                     (*fit)->profile.solver.num_threads);
+    std::vector<ConsistencySubject> subjects;
+    for (const std::string& cause : out->causes)
+      subjects.push_back({cause, CandidateVariables(*ext->problem, {cause}).front().variables, out->cause_statistic[cause]});
+    auto all_checks = CheckConsistencyOfEach(eg, *ext->cov.factor, held, subjects, kPartitions, features, options.alpha,
+                                             4, (*fit)->profile.solver.num_threads, options.max_relative_inconsistency);
+    for (size_t ci = 0; ci < subjects.size(); ++ci) {
+      const std::string& cause = subjects[ci].name;
+      const auto& vars = subjects[ci].variables;
+      auto& checks = all_checks[ci];
       std::string why;
       double evidence = 0;
       for (const auto& c : checks)
@@ -497,6 +503,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       break;
     }
     out.causes.push_back(st.accepted);
+    out.cause_statistic[st.accepted] = chosen->statistic;
     out.steps.push_back(std::move(st));
     fit = std::move(next);
   }
@@ -519,7 +526,9 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     };
     if (!out.steps.empty()) {
       DiscoveryStep& last = out.steps.back();
-      if (last.has_gain && last.refused.empty()) {
+      if (!out.refused.empty()) {
+        // The certification refitted without the refused causes: the steps keep their own models.
+      } else if (last.has_gain && last.refused.empty()) {
         set_after(last);  // stopped at max_steps
       } else {
         last.model = exact;

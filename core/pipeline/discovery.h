@@ -37,6 +37,9 @@ struct DiscoveryOptions {
   // left 16 % of the gain of a 1 cm lever arm), 1e-6 of the cost is.
   double refit_function_tolerance = 1e-6;
   std::vector<std::string> candidates;  // restrict the tested effects to these (empty: all)
+  // A cause whose parameters differ between parts of the recording (significantly, and by more
+  // than this relative to its own size; effect_checks.h) is refused.
+  double max_relative_inconsistency = 0.5;
   void Check() const;
 };
 
@@ -83,6 +86,7 @@ struct DiscoveryResult {
   // Every accepted effect's constancy checks at the model with all of them; those refused by them
   // (effect, why), no longer in `causes`.
   std::map<std::string, std::vector<ConsistencyCheck>> cause_checks;
+  std::map<std::string, double> cause_statistic;  // each cause's score statistic when accepted
   struct Refusal {
     std::string effect, reason;
   };

@@ -146,58 +146,80 @@ std::vector<ConsistencyCheck> CheckConsistency(const EstimatorGraph& graph, cons
                                                const std::vector<std::string>& variables,
                                                const std::vector<std::string>& partitions,
                                                const FactorFeatures& features, double alpha, int windows,
-                                               int num_threads) {
-  std::vector<const double*> blocks;
-  for (const std::string& v : variables) {
-    const Variable* var = graph.Find(v);
-    VICAL_CHECK_MSG(var, "no variable '" << v << "'");
-    blocks.push_back(var->data);
-  }
-  std::vector<ConsistencyCheck> checks;
+                                               int num_threads, double effect_statistic, double max_relative) {
+  return CheckConsistencyOfEach(graph, factor, held, {{subject, variables, effect_statistic}}, partitions, features,
+                                alpha, windows, num_threads, max_relative)
+      .front();
+}
+
+std::vector<std::vector<ConsistencyCheck>> CheckConsistencyOfEach(
+    const EstimatorGraph& graph, const InformationFactor& factor, const std::vector<std::string>& held,
+    const std::vector<ConsistencySubject>& subjects, const std::vector<std::string>& partitions,
+    const FactorFeatures& features, double alpha, int windows, int num_threads, double max_relative) {
+  std::vector<std::vector<ConsistencyCheck>> all(subjects.size());
   std::vector<SplitTest> tests;
-  for (const std::string& p : partitions) {
-    ConsistencyCheck c;
-    c.subject = subject;
-    c.partition = p;
-    c.parts = p == "time windows" ? windows : 2;
-    c.variables = variables;
-    checks.push_back(c);
-    tests.push_back({variables, Partition(graph, features, FeatureOf(features, p), blocks, c.parts), c.parts});
+  for (size_t si = 0; si < subjects.size(); ++si) {
+    std::vector<const double*> blocks;
+    for (const std::string& v : subjects[si].variables) {
+      const Variable* var = graph.Find(v);
+      VICAL_CHECK_MSG(var, "no variable '" << v << "'");
+      blocks.push_back(var->data);
+    }
+    for (const std::string& p : partitions) {
+      ConsistencyCheck c;
+      c.subject = subjects[si].name;
+      c.partition = p;
+      c.parts = p == "time windows" ? windows : 2;
+      c.variables = subjects[si].variables;
+      all[si].push_back(c);
+      tests.push_back({c.variables, Partition(graph, features, FeatureOf(features, p), blocks, c.parts), c.parts});
+    }
   }
   const std::vector<SplitTestResult> results = SplitScoreTests(graph, factor, held, tests, num_threads);
-  std::vector<double> log10_p;
-  for (size_t i = 0; i < checks.size(); ++i) {
-    checks[i].split = results[i];
-    checks[i].log10_p = results[i].ok ? Log10ChiSquareSurvival(results[i].statistic, results[i].dof) : 0.0;
-    log10_p.push_back(checks[i].log10_p);
-  }
-  const std::vector<double> adjusted = HolmAdjustLog10(log10_p);
-  for (size_t i = 0; i < checks.size(); ++i) {
-    ConsistencyCheck& c = checks[i];
-    c.log10_p_adjusted = adjusted[i];
-    c.consistent = !c.split.ok || c.log10_p_adjusted > std::log10(alpha);
-    std::ostringstream os;
-    if (!c.split.ok) {
-      os << c.partition << ": not tested (" << c.split.message << ")";
-    } else {
-      const auto [a, b] = PartNames(c.partition);
-      // The largest difference relative to its sigma.
-      double z_max = 0;
-      int j_max = 0, i_max = 0;
-      for (size_t j = 0; j < c.split.difference.size(); ++j)
-        for (int i = 0; i < c.split.difference[j].size(); ++i) {
-          const double z = std::abs(c.split.difference[j][i]) / std::max(1e-300, c.split.sigma[j][i]);
-          if (z > z_max) z_max = z, j_max = static_cast<int>(j), i_max = i;
-        }
-      os << c.subject << " fitted on " << (c.parts == 2 ? b : "later windows") << " differs from " << a
-         << (c.parts == 2 ? "" : "") << " by " << Number(c.split.difference[j_max][i_max]) << " +- "
-         << Number(c.split.sigma[j_max][i_max], 2) << " (coordinate " << i_max << (c.parts > 2 ? ", window " + std::to_string(j_max + 1) : "")
-         << "; statistic " << Number(c.split.statistic, 4) << " on " << c.split.dof << " dof, adjusted p = 10^"
-         << Number(c.log10_p_adjusted, 3) << ")";
+  size_t next = 0;
+  for (size_t si = 0; si < subjects.size(); ++si) {
+    std::vector<ConsistencyCheck>& checks = all[si];
+    const double effect_statistic = subjects[si].effect_statistic;
+    std::vector<double> log10_p;
+    for (size_t i = 0; i < checks.size(); ++i) {
+      checks[i].split = results[next++];
+      const SplitTestResult& r = checks[i].split;
+      checks[i].log10_p = r.ok ? Log10ChiSquareSurvival(r.statistic, r.dof) : 0.0;
+      log10_p.push_back(checks[i].log10_p);
     }
-    c.description = os.str();
+    const std::vector<double> adjusted = HolmAdjustLog10(log10_p);
+    for (size_t i = 0; i < checks.size(); ++i) {
+      ConsistencyCheck& c = checks[i];
+      c.log10_p_adjusted = adjusted[i];
+      c.consistent = !c.split.ok || c.log10_p_adjusted > std::log10(alpha);
+      if (c.split.ok && effect_statistic > 0) {
+        c.relative = 2 * std::sqrt(c.split.statistic / effect_statistic);
+        if (c.relative <= max_relative) c.consistent = true;
+      }
+      std::ostringstream os;
+      if (!c.split.ok) {
+        os << c.partition << ": not tested (" << c.split.message << ")";
+      } else {
+        const auto [a, b] = PartNames(c.partition);
+        // The largest difference relative to its sigma.
+        double z_max = 0;
+        int j_max = 0, i_max = 0;
+        for (size_t j = 0; j < c.split.difference.size(); ++j)
+          for (int i = 0; i < c.split.difference[j].size(); ++i) {
+            const double z = std::abs(c.split.difference[j][i]) / std::max(1e-300, c.split.sigma[j][i]);
+            if (z > z_max) z_max = z, j_max = static_cast<int>(j), i_max = i;
+          }
+        os << c.subject << " fitted on " << (c.parts == 2 ? b : "later windows") << " differs from " << a << " by " << Number(c.split.difference[j_max][i_max]) << " +- "
+           << Number(c.split.sigma[j_max][i_max], 2) << " (coordinate " << i_max << (c.parts > 2 ? ", window " + std::to_string(j_max + 1) : "")
+           << "; statistic " << Number(c.split.statistic, 4) << " on " << c.split.dof << " dof, adjusted p = 10^"
+           << Number(c.log10_p_adjusted, 3);
+        if (std::isfinite(c.relative)) os << ", relative difference " << Number(c.relative, 2);
+        os << ")";
+      }
+      c.description = os.str();
+    }
   }
-  return checks;
+  return all;
 }
 
 AcceptanceCheck CheckAcceptance(const std::string& effect, double predicted_gain, double delta_cost, double delta_bic,

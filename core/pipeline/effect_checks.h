@@ -26,6 +26,7 @@
 // is in the image (a rolling shutter), extrinsics that depend on the distance or the acceleration
 // (a wrong scale of the target or the camera), each reported as an `unexplained` finding with the
 // sensor and the signature.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -59,19 +60,39 @@ struct ConsistencyCheck {
   std::vector<std::string> variables;
   SplitTestResult split;
   double log10_p = 0, log10_p_adjusted = 0;  // Holm over the checks of one subject
+  // How large the parts' difference is against the effect itself: 2 sqrt(T_split / T_effect), about
+  // |difference| / |value| for two equal halves (T_effect: the effect's own statistic). NaN: not given.
+  double relative = std::numeric_limits<double>::quiet_NaN();
   bool consistent = true;
   std::string description;  // for people: the parts' difference in the variables' units
 };
 
 // The constancy of `variables` (free in `graph`, held as in SplitScoreTests) over the given
 // partitions ("time windows" splits into `windows` parts of equal measurement count, the others
-// into halves at the median). Inconsistent: Holm-adjusted p below alpha.
+// into halves at the median). Inconsistent: Holm-adjusted p below alpha and, with an
+// `effect_statistic` > 0, a relative difference above `max_relative`. On real data with 10^5
+// measurements every small imperfection of the model is significant; an effect that only absorbs
+// another cause differs between the parts by as much as its own size (0.7-1.1 for a scale
+// standing in for a larger target, above 2 for g-sensitivity standing in for a rolling shutter),
+// a real one found beside imperfections by a fraction (0.26 for EuRoC's axis displacement).
 std::vector<ConsistencyCheck> CheckConsistency(const EstimatorGraph& graph, const InformationFactor& factor,
                                                const std::vector<std::string>& held, const std::string& subject,
                                                const std::vector<std::string>& variables,
                                                const std::vector<std::string>& partitions,
                                                const FactorFeatures& features, double alpha, int windows = 4,
-                                               int num_threads = 2);
+                                               int num_threads = 2, double effect_statistic = 0,
+                                               double max_relative = 0.5);
+
+// The same for several subjects (name, variables, effect statistic) from one linearisation.
+struct ConsistencySubject {
+  std::string name;
+  std::vector<std::string> variables;
+  double effect_statistic = 0;
+};
+std::vector<std::vector<ConsistencyCheck>> CheckConsistencyOfEach(
+    const EstimatorGraph& graph, const InformationFactor& factor, const std::vector<std::string>& held,
+    const std::vector<ConsistencySubject>& subjects, const std::vector<std::string>& partitions,
+    const FactorFeatures& features, double alpha, int windows = 4, int num_threads = 2, double max_relative = 0.5);
 
 // The checks of an accepted effect (points 1-3 above).
 struct AcceptanceCheck {

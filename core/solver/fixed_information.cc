@@ -1,5 +1,7 @@
 #include "core/solver/fixed_information.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
@@ -532,15 +534,30 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
     }
     const Eigen::MatrixXd M = H_dd - H_dS * Y;
     const Eigen::VectorXd u = g_delta - H_dS * x_S;
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(M);
-    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 1e-12 * std::max(1.0, ldlt.vectorD().maxCoeff()))) {
+    // M's pseudo-inverse, in coordinates scaled by its diagonal: directions the parts do not
+    // determine separately (e.g. a lever arm along an axis the motion never excites in one part)
+    // are dropped, and the degrees of freedom with them.
+    Eigen::VectorXd scale = M.diagonal().cwiseMax(0.0).cwiseSqrt();
+    for (int i = 0; i < m; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
+    const Eigen::MatrixXd Ms = scale.asDiagonal() * M * scale.asDiagonal();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (Ms + Ms.transpose()));
+    const double lmax = eig.eigenvalues().maxCoeff();
+    Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, m);
+    int rank = 0;
+    for (int i = 0; i < m; ++i) {
+      const double l = eig.eigenvalues()[i];
+      if (!(l > 1e-8 * lmax)) continue;
+      C += eig.eigenvectors().col(i) * eig.eigenvectors().col(i).transpose() / l;
+      ++rank;
+    }
+    if (rank == 0) {
       res.message = "the parts do not determine the tested variables separately";
       continue;
     }
-    const Eigen::VectorXd step = -ldlt.solve(u);
-    const Eigen::MatrixXd C = ldlt.solve(Eigen::MatrixXd::Identity(m, m));
+    C = scale.asDiagonal() * C * scale.asDiagonal();  // back to the variables' coordinates
+    const Eigen::VectorXd step = -C * u;
     res.ok = true;
-    res.dof = m;
+    res.dof = rank;
     res.statistic = std::max(0.0, -u.dot(step));
     for (int j = 0; j < k; ++j) {
       res.difference.push_back(step.segment(j * d, d));

@@ -73,7 +73,8 @@ double PredictedDecrease(const InformationFactor& factor, const Eigen::VectorXd&
 // kept factor `factor` of this or a larger model, as SolveWithFixedInformation uses it; `held` as
 // there); u takes out the model's own remaining gradient (zero at an exact optimum). Under
 // constancy and a correct noise model T is chi-square with (num_parts - 1) x dim(tested) degrees
-// of freedom. The step's delta_j estimate each part's difference from part 0.
+// of freedom (fewer where the parts do not determine some combination separately: M's
+// pseudo-inverse drops it). The step's delta_j estimate each part's difference from part 0.
 struct SplitTest {
   std::vector<std::string> tested;  // free variables of the graph (tangent coordinates)
   std::vector<int> part;            // per factor of the graph

@@ -379,7 +379,7 @@ std::unique_ptr<SplineFactor> MakeEffectsFactor(TestSplines* s, std::vector<std:
   spec.time_offset = b[6].data();
   spec.offset_padding_s = 0.025;
   spec.compress = compress;
-  spec.inner.reset(CameraEffectsCornerError<4, kDist>::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
+  spec.inner.reset(CameraEffectsCornerError::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
   return SplineFactor::Create(std::move(spec));
 }
 
@@ -398,7 +398,7 @@ TEST(CameraEffectsCornerError, JacobianMatchesNumeric) {
   const auto cam = TestCamera("radtan");
   // The inner functor alone, at a state with large rates, and through the spline factor.
   {
-    std::unique_ptr<ceres::CostFunction> cost(CameraEffectsCornerError<4, 4>::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
+    std::unique_ptr<ceres::CostFunction> cost(CameraEffectsCornerError::Create(cam, pts, uv, 0.5, Eigen::Matrix3d::Identity()));
     std::vector<double> x = Random(24, &rng, 0.3);
     x[0] = x[1] = x[2] = 0;  // R_ref Exp(phi) with phi small: the board in front of the camera
     x[3] = x[4] = 0;

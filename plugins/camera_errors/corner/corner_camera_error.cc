@@ -1,5 +1,4 @@
-// The autodiff instantiations of CornerReprojectionError and CameraEffectsCornerError live in this
-// translation unit.
+// The autodiff instantiation of CornerReprojectionError lives in this translation unit.
 #include "plugins/camera_errors/corner/corner_camera_error.h"
 
 #include <algorithm>
@@ -55,19 +54,6 @@ double* AddEffectVariable(EstimatorGraph* graph, const std::string& name, const 
   graph->AddVariable(v);
   if (!estimated) graph->config().fixed_groups.insert(effect);
   return data;
-}
-
-ceres::CostFunction* CreateEffectsFunctor(const CameraModelPtr& camera, std::vector<Eigen::Vector3d> p_target,
-                                          std::vector<Eigen::Vector2d> uv, double sigma_px,
-                                          const Eigen::Matrix3d& R_ref) {
-  const size_t n_f = camera->intrinsics().size(), n_k = camera->distortion().size();
-  if (n_f == 4 && n_k == 4)
-    return CameraEffectsCornerError<4, 4>::Create(camera, std::move(p_target), std::move(uv), sigma_px, R_ref);
-  if (n_f == 4 && n_k == 0)
-    return CameraEffectsCornerError<4, 0>::Create(camera, std::move(p_target), std::move(uv), sigma_px, R_ref);
-  VICAL_THROW("camera error 'corner': the camera-side effects have no functor for camera model '"
-              << camera->name() << "' with " << n_f << " intrinsics and " << n_k
-              << " distortion coefficients (instantiations: 4+4, 4+0; add one in corner_camera_error.cc)");
 }
 
 }  // namespace
@@ -127,8 +113,8 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
       spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3}, {ev.target_scale, 1}, {ev.line_delay, 1},
                             {ev.intrinsics, static_cast<int>(camera.model->intrinsics().size())}};
       if (ev.distortion) spec.static_blocks.push_back({ev.distortion, static_cast<int>(camera.model->distortion().size())});
-      spec.inner.reset(CreateEffectsFunctor(camera.model, std::move(p_target), std::move(uv), options.sigma_px,
-                                            vars.pose->R_ref));
+      spec.inner.reset(CameraEffectsCornerError::Create(camera.model, std::move(p_target), std::move(uv),
+                                                        options.sigma_px, vars.pose->R_ref));
     } else {
       spec.terms = {{&vars.pose->spline, frame.t_ns, {0}, true, {}}};
       spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3}};

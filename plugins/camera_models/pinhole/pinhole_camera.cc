@@ -50,6 +50,16 @@ bool PinholeCamera::ProjectWithParameters(const Eigen::Vector3d& p_cam, const do
                                           const double* distortion, Eigen::Vector2d* uv,
                                           Eigen::Matrix<double, 2, 3>* J_p, double* J_params) const {
   if (!J_p && !J_params) return ProjectT(p_cam.data(), intrinsics, distortion, uv->data());
+  if (!J_params) {
+    using Jet3 = ceres::Jet<double, 3>;
+    Jet3 p[3] = {Jet3(p_cam.x(), 0), Jet3(p_cam.y(), 1), Jet3(p_cam.z(), 2)};
+    Jet3 out[2];
+    if (!ProjectT(p, intrinsics, distortion, out)) return false;
+    (*uv) << out[0].a, out[1].a;
+    J_p->row(0) = out[0].v.transpose();
+    J_p->row(1) = out[1].v.transpose();
+    return true;
+  }
   // Jets over [p_cam (3), intrinsics (4), distortion (at most 4)].
   constexpr int kMaxParams = 3 + 4 + 4;
   using Jet = ceres::Jet<double, kMaxParams>;
