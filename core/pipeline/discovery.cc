@@ -1,5 +1,8 @@
 #include "core/pipeline/discovery.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,6 +23,7 @@ void DiscoveryOptions::Check() const {
   if (max_steps < 1) VICAL_THROW("discovery.max_steps must be at least 1, got " << max_steps);
   if (!(refit_function_tolerance > 0)) VICAL_THROW("discovery.refit_function_tolerance must be positive");
   if (!(max_relative_inconsistency > 0)) VICAL_THROW("discovery.max_relative_inconsistency must be positive");
+  if (max_tries_per_step < 1) VICAL_THROW("discovery.max_tries_per_step must be at least 1");
 }
 
 namespace {
@@ -110,6 +114,20 @@ struct ExtendedModel {
   std::map<std::string, std::vector<double>> neutral;  // every calibration variable as first built
 };
 
+// Puts `model`'s estimate into the extended graph, the variables `model` does not estimate at their
+// neutral values (a refused candidate's refit or its checks leave them elsewhere).
+void SyncExtended(const EstimatorGraph& model, ExtendedModel* ext) {
+  EstimatorGraph& eg = ext->problem->problem->graph();
+  CopyEstimate(model, &eg);
+  for (Variable& v : eg.mutable_variables()) {
+    const auto it = ext->neutral.find(v.name);
+    if (it == ext->neutral.end()) continue;
+    const Variable* m = model.Find(v.name);
+    if (m && model.IsFree(*m)) continue;
+    std::copy(it->second.begin(), it->second.end(), v.data);
+  }
+}
+
 std::vector<CandidateEffect> CandidateVariables(const FittedCalibration& ext, const std::vector<std::string>& effects) {
   std::vector<CandidateEffect> cands;
   for (const auto& e : effects) {
@@ -171,7 +189,7 @@ bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibrati
   }
   // Start where `next` starts (the current fit; its new effects neutral). The held variables were
   // never free in a refit, so the extended graph still holds them at their neutral values.
-  CopyEstimate(ng, &eg);
+  SyncExtended(ng, ext);
   const std::vector<std::string> held = HeldVariables(eg, ng);
   auto options = FixedInformationOptions::From(next->profile.solver);
   options.function_tolerance = tolerance;
@@ -212,7 +230,7 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
   };
   if (cache->problem && cache->imu_model == extended_model && cache->cov.ok) {
     // The last refit ran on this graph and kept its final linearisation, at this estimate.
-    CopyEstimate(fit.problem->graph(), &cache->problem->problem->graph());
+    SyncExtended(fit.problem->graph(), cache);
     return ScoreTestsAtFit(*cache, fit.problem->graph(), candidates);
   }
   if (!cache->problem) {
@@ -245,6 +263,35 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
 
 const std::vector<std::string> kPartitions = {"time", "acceleration", "rotation", "image row", "distance"};
 
+// How much two candidates' signatures overlap: the largest canonical correlation of their
+// parameters in the extended model's joint covariance (1: the data cannot tell them apart).
+double SignatureOverlap(const CovarianceResult& cov, const std::vector<std::string>& a, const std::vector<std::string>& b) {
+  auto indices = [&](const std::vector<std::string>& vars) {
+    std::vector<int> idx;
+    for (const auto& v : vars) {
+      const auto o = cov.offsets.find(v);
+      if (o == cov.offsets.end()) continue;
+      for (int i = 0; i < cov.tangent_sizes.at(v); ++i) idx.push_back(o->second + i);
+    }
+    return idx;
+  };
+  const std::vector<int> ia = indices(a), ib = indices(b);
+  if (ia.empty() || ib.empty()) return 0;
+  auto block = [&](const std::vector<int>& r, const std::vector<int>& c) {
+    Eigen::MatrixXd M(r.size(), c.size());
+    for (size_t i = 0; i < r.size(); ++i)
+      for (size_t j = 0; j < c.size(); ++j) M(i, j) = cov.joint(r[i], c[j]);
+    return M;
+  };
+  const Eigen::MatrixXd Caa = block(ia, ia), Cbb = block(ib, ib), Cab = block(ia, ib);
+  const Eigen::LLT<Eigen::MatrixXd> La(Caa), Lb(Cbb);
+  if (La.info() != Eigen::Success || Lb.info() != Eigen::Success) return 0;
+  // Singular values of La^-1 Cab Lb^-T are the canonical correlations.
+  const Eigen::MatrixXd X = La.matrixL().solve(Lb.matrixL().solve(Cab.transpose()).transpose());
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(X);
+  return std::min(1.0, svd.singularValues()(0));
+}
+
 // Certifies the causes at the model that has all of them: each must be the same effect in every part
 // of the recording (effect_checks.h), with the others free. Those that are not are refused (each an
 // `unexplained` finding: their sensors' residuals have structure that they do not explain) and the
@@ -262,7 +309,7 @@ void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const P
   const std::set<std::string> camera_effects = CameraErrorEffects(registry, start_profile);
   for (int round = 0; round < 3; ++round) {
     const EstimatorGraph& g = (*fit)->problem->graph();
-    CopyEstimate(g, &eg);
+    SyncExtended(g, ext);
     const FactorFeatures features = ComputeFactorFeatures(dataset, (*fit)->camera_index, *(*fit)->problem, eg);
     const std::vector<std::string> held = HeldVariables(eg, g);
     std::vector<std::string> keep, refused;
@@ -374,6 +421,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     SetCovariance(dataset, fit.get(), std::move(cov), true, fit_cb);
   };
 
+  std::set<std::string> excluded;  // candidates refused at a step: not tried again
   for (int step = 0; step < options.max_steps; ++step) {
     DiscoveryStep st;
     auto since = [](std::chrono::steady_clock::time_point t) {
@@ -420,15 +468,13 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     });
     const double log10_alpha = std::log10(options.alpha);
     const double min_gain = options.min_relative_gain * st.model.cost;
-    const ScoreTestResult* chosen = nullptr;
+    std::vector<const ScoreTestResult*> significant;
     for (const auto& c : st.candidates)
-      if (c.log10_p_adjusted <= log10_alpha && c.predicted_gain >= min_gain) {
-        chosen = &c;
-        break;
-      }
+      if (c.log10_p_adjusted <= log10_alpha && c.predicted_gain >= min_gain && !excluded.count(c.effect))
+        significant.push_back(&c);
     std::ostringstream why;
     for (const auto& n : notes) why << n << "; ";
-    if (!chosen) {
+    if (significant.empty()) {
       if (st.candidates.empty()) {
         why << "no candidate could be tested";
       } else {
@@ -436,6 +482,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
         if (b.log10_p_adjusted > log10_alpha)
           why << "no candidate is significant: the strongest, " << b.effect << ", has adjusted p = 10^"
               << b.log10_p_adjusted << " > " << options.alpha;
+        else if (excluded.count(b.effect))
+          why << "the significant candidates were refused at earlier steps";
         else
           why << "the significant candidates predict a gain below the practical minimum (" << min_gain
               << " = " << options.min_relative_gain << " x cost): " << b.effect << " predicts " << b.predicted_gain;
@@ -444,64 +492,124 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       out.steps.push_back(std::move(st));
       break;
     }
-    st.accepted = chosen->effect;
-    why << "accepted " << chosen->effect << ": statistic " << chosen->statistic << " on " << chosen->dof
-        << " dof, adjusted p = 10^" << chosen->log10_p_adjusted << ", predicted gain " << chosen->predicted_gain;
-    st.decision = why.str();
 
-    std::set<std::string> imu = current_imu;
-    OtherEffects other = current_other;
-    if (st.accepted == kTimeOffset) other.time_offset = true;
-    else if (CameraErrorEffects(registry, fit->profile).count(st.accepted)) other.camera.insert(st.accepted);
-    else imu.insert(st.accepted);
-    const std::string model = ModelWith(registry, imu, /*fewest=*/true);
-    VICAL_CHECK(!model.empty());
-    progress((step + 0.5) / options.max_steps, "step " + std::to_string(step + 1) + ": refitting with " + st.accepted);
-    t_stage = std::chrono::steady_clock::now();
-    // The refit's sigmas come from the extended model's covariance (conditioned on the candidates
-    // still held neutral); the final model's covariance is computed exactly below.
+    // The most significant candidate is refitted and must then deliver its predicted gain, improve
+    // the BIC and be the same effect in every part of the recording (effect_checks.h), the other
+    // significant candidates free; if it is not, the next one is tried (at most
+    // options.max_tries_per_step), and a refused candidate is not tried again.
     const CovarianceResult* cov_from =
         extended_cache.problem && extended_cache.cov.ok && extended_cache.imu_model == extended ? &extended_cache.cov : nullptr;
-    // Intermediate refits stop at options.refit_function_tolerance; the final model is iterated to
-    // the profile's tolerance below.
-    Profile refit_profile = ProfileWith(fit->profile, model, other, imu);
-    refit_profile.solver.function_tolerance = std::max(profile.solver.function_tolerance, options.refit_function_tolerance);
-    auto next = BuildCalibration(dataset, refit_profile, registry, fit_cb, fit.get());
-    // The refit iterates on the extended model's graph with its factorised information (a few
-    // evaluations of the factors); Ceres' Levenberg-Marquardt takes over where that does not apply.
-    const bool fixed = cov_from && RefitOnExtended(dataset, &extended_cache, next.get(),
-                                                   refit_profile.solver.function_tolerance, false, fit_cb);
-    if (!fixed) OptimiseCalibration(dataset, next.get(), fit_cb, cov_from);
-    st.wall_s["refit"] = since(t_stage);
-    st.refit_iterations = next->report.solver.iterations;
-    st.refit_method = fixed ? "fixed-information Gauss-Newton" : "Levenberg-Marquardt";
+    std::unique_ptr<FittedCalibration> next;
+    const ScoreTestResult* chosen = nullptr;
+    std::vector<const ScoreTestResult*> tried;
+    for (size_t k = 0; k < significant.size() && static_cast<int>(k) < options.max_tries_per_step; ++k) {
+      const ScoreTestResult* c = significant[k];
+      tried.push_back(c);
+      std::set<std::string> imu = current_imu;
+      OtherEffects other = current_other;
+      if (c->effect == kTimeOffset) other.time_offset = true;
+      else if (CameraErrorEffects(registry, fit->profile).count(c->effect)) other.camera.insert(c->effect);
+      else imu.insert(c->effect);
+      const std::string model = ModelWith(registry, imu, /*fewest=*/true);
+      VICAL_CHECK(!model.empty());
+      progress((step + 0.5) / options.max_steps, "step " + std::to_string(step + 1) + ": refitting with " + c->effect);
+      t_stage = std::chrono::steady_clock::now();
+      // Intermediate refits stop at options.refit_function_tolerance; the final model is iterated to
+      // the profile's tolerance below. The refit's sigmas come from the extended model's covariance
+      // (conditioned on the candidates still held neutral).
+      Profile refit_profile = ProfileWith(fit->profile, model, other, imu);
+      refit_profile.solver.function_tolerance =
+          std::max(profile.solver.function_tolerance, options.refit_function_tolerance);
+      auto trial = BuildCalibration(dataset, refit_profile, registry, fit_cb, fit.get());
+      // The refit iterates on the extended model's graph with its factorised information (a few
+      // evaluations of the factors); Ceres' Levenberg-Marquardt takes over where that does not apply.
+      const bool fixed = cov_from && RefitOnExtended(dataset, &extended_cache, trial.get(),
+                                                     refit_profile.solver.function_tolerance, false, fit_cb);
+      if (!fixed) OptimiseCalibration(dataset, trial.get(), fit_cb, cov_from);
+      st.wall_s["refit"] += since(t_stage);
+      st.refit_iterations = trial->report.solver.iterations;
+      st.refit_method = fixed ? "fixed-information Gauss-Newton" : "Levenberg-Marquardt";
+      const ModelSnapshot after = Snapshot(trial->report);
 
-    st.has_gain = true;
-    st.after = Snapshot(next->report);
-    st.delta_cost = st.after.cost - st.model.cost;
-    st.delta_bic = st.after.bic - st.model.bic;
-
-    // Beyond its statistic: the gain it predicted and a better BIC; that it is the same effect in
-    // every part of the recording is certified at the final model (below).
-    t_stage = std::chrono::steady_clock::now();
-    st.acceptance = CheckAcceptance(st.accepted, chosen->predicted_gain, st.delta_cost, st.delta_bic, {});
-    st.wall_s["checks"] = since(t_stage);
-    if (!st.acceptance.passed) {
-      // The best candidate is significant but not the cause: accept nothing, and say what is left.
-      const std::string sensor = SensorsOf(extended_cache.problem->problem->graph(),
-                                           CandidateVariables(*extended_cache.problem, {st.accepted}).front().variables);
-      st.refused = st.accepted;
-      st.accepted.clear();
-      st.decision += "; refused: " + st.acceptance.reason;
-      out.unexplained.push_back({sensor,
-                                 "the " + sensor + " residuals have structure along " + st.refused +
-                                     " (statistic " + std::to_string(chosen->statistic) + " on " +
-                                     std::to_string(chosen->dof) + " dof), but " + st.refused +
-                                     " is not its cause: " + st.acceptance.reason,
-                                 chosen->log10_p_adjusted});
+      t_stage = std::chrono::steady_clock::now();
+      std::vector<ConsistencyCheck> consistency;
+      if (extended_cache.problem && extended_cache.cov.ok && extended_cache.cov.factor) {
+        EstimatorGraph& eg = extended_cache.problem->problem->graph();
+        SyncExtended(trial->problem->graph(), &extended_cache);
+        const FactorFeatures features = ComputeFactorFeatures(dataset, trial->camera_index, *trial->problem, eg);
+        // The other candidates stay neutral: freeing them here, far from their optimum, made the
+        // test read the extended model's fixed information against the current Jacobians (on EuRoC
+        // every effect then looked inconsistent). A second real effect not yet modelled biases the
+        // parts by a small fraction of the tested effect (0.04-0.08 for two effects at once), which
+        // the relative criterion allows; the certification at the final model has all causes fitted.
+        const std::vector<std::string> held = HeldVariables(eg, trial->problem->graph());
+        consistency = CheckConsistency(eg, *extended_cache.cov.factor, held, c->effect,
+                                       CandidateVariables(*extended_cache.problem, {c->effect}).front().variables,
+                                       kPartitions, features, options.alpha, 4, trial->profile.solver.num_threads,
+                                       c->statistic, options.max_relative_inconsistency);
+      }
+      AcceptanceCheck acceptance =
+          CheckAcceptance(c->effect, c->predicted_gain, after.cost - st.model.cost, after.bic - st.model.bic, consistency);
+      st.wall_s["checks"] += since(t_stage);
+      st.prechecks[c->effect] = acceptance.consistency;
+      if (acceptance.passed) {
+        chosen = c;
+        next = std::move(trial);
+        st.acceptance = std::move(acceptance);
+        st.after = after;
+        break;
+      }
+      st.refused_candidates.push_back({c->effect, acceptance.reason});
+      excluded.insert(c->effect);
+    }
+    for (const auto& r : st.refused_candidates)
+      why << "refused " << r.effect << " (significant, but not its cause: " << r.reason << "); ";
+    if (!chosen) {
+      // The significant candidates tried only absorb something else: none of the above.
+      why << "no candidate tried is the cause: the residuals have structure that no candidate explains";
+      for (const auto& r : st.refused_candidates) {
+        const std::string sensor =
+            SensorsOf(extended_cache.problem->problem->graph(),
+                      CandidateVariables(*extended_cache.problem, {r.effect}).front().variables);
+        const auto it = std::find_if(st.candidates.begin(), st.candidates.end(),
+                                     [&](const ScoreTestResult& c) { return c.effect == r.effect; });
+        out.unexplained.push_back({sensor,
+                                   "the " + sensor + " residuals have structure along " + r.effect + " (statistic " +
+                                       std::to_string(static_cast<long>(it->statistic)) + " on " +
+                                       std::to_string(it->dof) + " dof), but " + r.effect + " is not its cause: " +
+                                       r.reason,
+                                   it->log10_p_adjusted});
+      }
+      st.decision = why.str();
       out.steps.push_back(std::move(st));
       break;
     }
+    st.accepted = chosen->effect;
+    why << "accepted " << chosen->effect << ": statistic " << chosen->statistic << " on " << chosen->dof
+        << " dof, adjusted p = 10^" << chosen->log10_p_adjusted << ", predicted gain " << chosen->predicted_gain;
+    // Candidates whose signature this data cannot tell apart from the accepted one's are named,
+    // with how far their statistics are apart, rather than passed over silently.
+    if (extended_cache.cov.ok) {
+      const auto mine = CandidateVariables(*extended_cache.problem, {chosen->effect}).front().variables;
+      for (const ScoreTestResult* o : significant) {
+        if (o == chosen) continue;
+        const auto theirs = CandidateVariables(*extended_cache.problem, {o->effect}).front().variables;
+        const double overlap = SignatureOverlap(extended_cache.cov, mine, theirs);
+        if (overlap < options.ambiguous_overlap) continue;
+        st.ambiguous.push_back({o->effect, overlap, o->statistic});
+        char b[256];
+        std::snprintf(b, sizeof b,
+                      "; %s leaves nearly the same signature (canonical correlation %.3f): its statistic %.1f on %d dof "
+                      "against %.1f on %d, log10 p %.1f against %.1f",
+                      o->effect.c_str(), overlap, o->statistic, o->dof, chosen->statistic, chosen->dof, o->log10_p,
+                      chosen->log10_p);
+        why << b;
+      }
+    }
+    st.decision = why.str();
+    st.has_gain = true;
+    st.delta_cost = st.after.cost - st.model.cost;
+    st.delta_bic = st.after.bic - st.model.bic;
     out.causes.push_back(st.accepted);
     out.cause_statistic[st.accepted] = chosen->statistic;
     out.steps.push_back(std::move(st));
@@ -540,7 +648,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
   if (extended_cache.problem && extended_cache.cov.ok && extended_cache.cov.factor) {
     const auto t_checks = std::chrono::steady_clock::now();
     EstimatorGraph& eg = extended_cache.problem->problem->graph();
-    CopyEstimate(fit->problem->graph(), &eg);
+    SyncExtended(fit->problem->graph(), &extended_cache);
     const FactorFeatures features = ComputeFactorFeatures(dataset, fit->camera_index, *fit->problem, eg);
     for (auto& f : FindUnexplainedStructure(eg, *extended_cache.cov.factor, HeldVariables(eg, fit->problem->graph()),
                                             features, options.alpha, &out.structure_checks,
@@ -660,6 +768,29 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
     w.Key("refused");
     if (st.refused.empty()) w.Null();
     else w.Value(st.refused);
+    w.Key("ambiguous_with").BeginArray();
+    for (const auto& a : st.ambiguous) {
+      w.BeginObject();
+      w.Key("effect").Value(a.effect);
+      w.Key("canonical_correlation").Value(a.overlap);
+      w.Key("statistic").Value(a.statistic);
+      w.EndObject();
+    }
+    w.EndArray();
+    w.Key("refused_candidates").BeginArray();
+    for (const auto& x : st.refused_candidates) {
+      w.BeginObject();
+      w.Key("effect").Value(x.effect);
+      w.Key("reason").Value(x.reason);
+      w.EndObject();
+    }
+    w.EndArray();
+    w.Key("consistency_checks").BeginObject();
+    for (const auto& [effect, checks] : st.prechecks) {
+      w.Key(effect);
+      WriteConsistencyChecks(w, checks);
+    }
+    w.EndObject();
     if (st.has_gain) {
       w.Key("acceptance_checks").BeginObject();
       w.Key("passed").Value(st.acceptance.passed);

@@ -40,6 +40,10 @@ struct DiscoveryOptions {
   // A cause whose parameters differ between parts of the recording (significantly, and by more
   // than this relative to its own size; effect_checks.h) is refused.
   double max_relative_inconsistency = 0.5;
+  // Significant candidates refitted per step until one passes the checks; if none does, discovery
+  // stops with `unexplained` findings.
+  int max_tries_per_step = 3;
+  double ambiguous_overlap = 0.9;  // signatures this alike are reported as hard to tell apart
   void Check() const;
 };
 
@@ -72,6 +76,19 @@ struct DiscoveryStep {
   std::string refit_method;  // "fixed-information Gauss-Newton" or "Levenberg-Marquardt"
   AcceptanceCheck acceptance;  // of the chosen candidate at its refit (effect_checks.h)
   std::string refused;         // the chosen candidate, if it failed them (then `accepted` is empty)
+  // The constancy checks of each candidate tried at this step (at its refit), and those refused.
+  std::map<std::string, std::vector<ConsistencyCheck>> prechecks;
+  struct Refusal {
+    std::string effect, reason;
+  };
+  std::vector<Refusal> refused_candidates;
+  // Significant candidates whose signature overlaps the accepted one's (canonical correlation of
+  // their parameters at least DiscoveryOptions::ambiguous_overlap), with their statistic.
+  struct Ambiguity {
+    std::string effect;
+    double overlap = 0, statistic = 0;
+  };
+  std::vector<Ambiguity> ambiguous;
 };
 
 struct DiscoveryResult {
@@ -87,10 +104,7 @@ struct DiscoveryResult {
   // (effect, why), no longer in `causes`.
   std::map<std::string, std::vector<ConsistencyCheck>> cause_checks;
   std::map<std::string, double> cause_statistic;  // each cause's score statistic when accepted
-  struct Refusal {
-    std::string effect, reason;
-  };
-  std::vector<Refusal> refused;
+  std::vector<DiscoveryStep::Refusal> refused;  // by the certification at the final model
   std::string certification;  // why the causes could not be certified, if so
   double certification_wall_s = 0;
   std::vector<ConsistencyCheck> structure_checks;

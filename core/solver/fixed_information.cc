@@ -331,7 +331,8 @@ SolverSummary SolveWithFixedInformation(EstimatorGraph* graph, const Information
   };
   auto linearize = [&](Linearization* lin) {
     const auto t = std::chrono::steady_clock::now();
-    const bool ok = Linearize(*graph, layout, n, options.num_threads, lin);
+    // Residuals kept too: SplitScoreTests at the refit's estimate reuses this linearisation.
+    const bool ok = Linearize(*graph, layout, n, options.num_threads, lin, /*keep_residuals=*/true);
     evaluator_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     return ok;
   };
@@ -469,9 +470,14 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
   const SubsetSolver solver(F, not_moving);  // (H0_SS)^-1
   if (!solver.error().empty()) return fail_all(solver.error());
   const JacobianLayout layout(graph, slot_of);
-  Linearization lin;
-  if (!Linearize(graph, layout, F.n, num_threads, &lin, /*keep_residuals=*/true))
+  // The last refit's linearisation, if it is of this graph at this estimate (same free variables,
+  // so the same layout); else one evaluation of every factor.
+  Linearization own;
+  const bool reuse = F.kept.graph == &graph && F.kept.lin.J.size() == layout.values &&
+                     F.kept.lin.r.size() == layout.total_rows && F.kept.values == EstimateKey(graph);
+  if (!reuse && !Linearize(graph, layout, F.n, num_threads, &own, /*keep_residuals=*/true))
     return fail_all("a factor cannot be evaluated at the estimate");
+  const Linearization& lin = reuse ? F.kept.lin : own;
   Eigen::VectorXd g_S = lin.gradient;
   solver.ZeroHeld(&g_S);
   const Eigen::VectorXd x_S = solver.Solve(g_S);  // (H_SS)^-1 g_S
