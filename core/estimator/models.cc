@@ -6,16 +6,24 @@
 
 namespace vical {
 
-void ImuModel::SetEstimatedEffects(const std::vector<std::string>& effects_in) {
-  const auto known = effects();
-  for (const auto& e : effects_in) {
-    if (std::find(known.begin(), known.end(), e) == known.end()) {
-      std::string list;
-      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-      VICAL_THROW("IMU model '" << name() << "' has no effect '" << e << "' (it has: "
-                                << (list.empty() ? "none" : list) << ")");
-    }
+namespace {
+
+// Throws vical::Error naming the first of `requested` that is not in `known`, listing `known`.
+void CheckEffectNames(const char* what, const std::string& name, const std::vector<std::string>& known,
+                      const std::vector<std::string>& requested) {
+  for (const auto& e : requested) {
+    if (std::find(known.begin(), known.end(), e) != known.end()) continue;
+    std::string list;
+    for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+    VICAL_THROW(what << " '" << name << "' has no effect '" << e << "' (it has: " << (list.empty() ? "none" : list)
+                     << ")");
   }
+}
+
+}  // namespace
+
+void ImuModel::SetEstimatedEffects(const std::vector<std::string>& effects_in) {
+  CheckEffectNames("IMU model", name(), effects(), effects_in);
   estimated_ = effects_in;
 }
 
@@ -26,15 +34,7 @@ std::vector<std::string> CameraError::effects() const {
 }
 
 void CameraError::SetEstimatedEffects(const std::vector<std::string>& effects_in) {
-  const auto known = effects();
-  for (const auto& e : effects_in) {
-    if (std::find(known.begin(), known.end(), e) == known.end()) {
-      std::string list;
-      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-      VICAL_THROW("camera error '" << name() << "' has no effect '" << e << "' (it has: "
-                                   << (list.empty() ? "none" : list) << ")");
-    }
-  }
+  CheckEffectNames("camera error", name(), effects(), effects_in);
   estimated_ = effects_in;
 }
 

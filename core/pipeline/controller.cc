@@ -107,22 +107,42 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   return d;
 }
 
-std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry) {
-  auto model = registry.CreateImuModel(profile.model.imu_model);
+namespace {
+
+// Sets a model's estimated effects; a user error names the profile's model.effects.
+template <typename Model>
+void SetEffects(const Profile& profile, const std::vector<std::string>& effects, Model* model) {
   try {
-    model->SetEstimatedEffects(profile.model.imu_effects);
+    model->SetEstimatedEffects(effects);
   } catch (const Error& e) {
     VICAL_THROW((profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where)
                 << ": model.effects: " << e.what());
   }
+}
+
+}  // namespace
+
+std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry) {
+  auto model = registry.CreateImuModel(profile.model.imu_model);
+  SetEffects(profile, profile.model.imu_effects, model.get());
   return model;
 }
 
 Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
   Profile p = profile;
   const auto camera_effects = registry.CreateCameraError(profile.model.camera_error)->effects();
+  const auto imu_effects = registry.CreateImuModel(profile.model.imu_model)->effects();
   std::vector<std::string> imu;
   for (const auto& e : profile.model.imu_effects) {
+    if (std::find(camera_effects.begin(), camera_effects.end(), e) == camera_effects.end() &&
+        std::find(imu_effects.begin(), imu_effects.end(), e) == imu_effects.end()) {
+      std::string known = "time-offset";
+      for (const auto& k : imu_effects) known += ", " + k;
+      for (const auto& k : camera_effects) known += ", " + k;
+      VICAL_THROW((profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where)
+                  << ": model.effects: neither IMU model '" << profile.model.imu_model << "' nor camera error '"
+                  << profile.model.camera_error << "' has an effect '" << e << "' (known: " << known << ")");
+    }
     if (std::find(camera_effects.begin(), camera_effects.end(), e) == camera_effects.end()) imu.push_back(e);
     else if (std::find(p.model.camera_effects.begin(), p.model.camera_effects.end(), e) == p.model.camera_effects.end())
       p.model.camera_effects.push_back(e);
@@ -133,12 +153,7 @@ Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
 
 std::unique_ptr<CameraError> CreateCameraError(const Profile& profile, const PluginRegistry& registry) {
   auto error = registry.CreateCameraError(profile.model.camera_error);
-  try {
-    error->SetEstimatedEffects(profile.model.camera_effects);
-  } catch (const Error& e) {
-    VICAL_THROW((profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where)
-                << ": model.effects: " << e.what());
-  }
+  SetEffects(profile, profile.model.camera_effects, error.get());
   return error;
 }
 

@@ -1,6 +1,8 @@
 #include "core/pipeline/profile.h"
 
+#include "core/pipeline/controller.h"
 #include "core/simulation/scenario.h"
+#include "plugins/register_builtins.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -83,6 +85,26 @@ TEST(ShippedProfiles, AllLoad) {
   }
   EXPECT_GE(profiles, 8);
   EXPECT_GE(scenarios, 8);
+}
+
+TEST_F(ProfileTest, CameraSideEffectsGoToTheCameraErrorAndUnknownOnesListEveryKnownEffect) {
+  PluginRegistry registry;
+  RegisterBuiltinPlugins(&registry);
+  const Profile p = ResolveEffects(
+      LoadProfile(WriteProfile("schema_version: 1\nmodel:\n  imu_model: intrinsic\n  effects: [time-offset, "
+                               "rolling-shutter, accel-scale-misalignment, camera-intrinsics]\n")),
+      registry);
+  EXPECT_THAT(p.model.imu_effects, ::testing::ElementsAre("accel-scale-misalignment"));
+  EXPECT_THAT(p.model.camera_effects, ::testing::ElementsAre("rolling-shutter", "camera-intrinsics"));
+  EXPECT_TRUE(p.model.time_offset);
+  try {
+    ResolveEffects(LoadProfile(WriteProfile("schema_version: 1\nmodel:\n  effects: [rolling-shuter]\n")), registry);
+    FAIL();
+  } catch (const vical::Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("p.yaml:3"));
+    EXPECT_THAT(e.what(), HasSubstr("'rolling-shuter'"));
+    EXPECT_THAT(e.what(), HasSubstr("rolling-shutter, target-scale"));
+  }
 }
 
 }  // namespace

@@ -47,6 +47,20 @@ class DiscoveryTest : public ::testing::Test {
     EXPECT_LT(st.delta_bic, 0) << st.accepted;
   }
 
+  // The estimated effects' parameters (at least one), the extrinsics and the time offset within 4
+  // of their sigmas of the truth.
+  static void ExpectRecoveredWithin4Sigma(const CalibrationReport& report, const SimulationTruth& truth) {
+    std::vector<std::string> names;
+    std::vector<double> errors, sigmas;
+    CompareImuIntrinsics(report, truth, &names, &errors, &sigmas);
+    ASSERT_FALSE(names.empty());
+    for (size_t i = 0; i < names.size(); ++i)
+      EXPECT_LE(std::abs(errors[i]), 4 * sigmas[i]) << names[i] << " error " << errors[i] << " sigma " << sigmas[i];
+    std::vector<double> e, s;
+    CompareToTruth(report, truth, &e, &s);
+    for (size_t i = 0; i < e.size(); ++i) EXPECT_LE(std::abs(e[i]), 4 * s[i]) << StudyParameterNames()[i];
+  }
+
   PluginRegistry registry_;
 };
 
@@ -64,17 +78,8 @@ TEST_P(HiddenImuEffect, IsFoundFirstRecoveredAndWorthItsParameters) {
   // trajectory moves little, so the two agree to well within 20 %.
   const DiscoveryStep& st = r.steps.front();
   EXPECT_NEAR(st.candidates.front().predicted_gain, -st.delta_cost, 0.2 * -st.delta_cost);
-  // The final model recovers the hidden parameters within 4 sigma.
-  std::vector<std::string> names;
-  std::vector<double> errors, sigmas;
-  CompareImuIntrinsics(r.final_report, truth, &names, &errors, &sigmas);
-  ASSERT_FALSE(names.empty());
-  for (size_t i = 0; i < names.size(); ++i)
-    EXPECT_LE(std::abs(errors[i]), 4 * sigmas[i]) << names[i] << " error " << errors[i] << " sigma " << sigmas[i];
-  // The extrinsics are consistent with the truth again.
-  std::vector<double> e, s;
-  CompareToTruth(r.final_report, truth, &e, &s);
-  for (size_t i = 0; i < e.size(); ++i) EXPECT_LE(std::abs(e[i]), 4 * s[i]) << StudyParameterNames()[i];
+  // The final model recovers the hidden parameters, and the extrinsics, within 4 sigma.
+  ExpectRecoveredWithin4Sigma(r.final_report, truth);
 }
 
 INSTANTIATE_TEST_SUITE_P(Effects, HiddenImuEffect,
@@ -97,18 +102,9 @@ TEST_P(HiddenCameraEffect, IsFoundAloneRecoveredAndWorthItsParameters) {
   const DiscoveryResult r = Run(effect, "sim", &truth);
   ASSERT_EQ(r.causes, std::vector<std::string>{effect}) << FormatDiscoverySummary(r);
   ExpectSignificantGain(r.steps.front());
-  // The effect's parameters within 4 sigma of the truth.
-  std::vector<std::string> names;
-  std::vector<double> errors, sigmas;
-  CompareImuIntrinsics(r.final_report, truth, &names, &errors, &sigmas);
-  ASSERT_FALSE(names.empty());
-  for (size_t i = 0; i < names.size(); ++i)
-    EXPECT_LE(std::abs(errors[i]), 4 * sigmas[i]) << names[i] << " error " << errors[i] << " sigma " << sigmas[i];
-  // The extrinsics and time offset within 4 sigma again; how far the model without the effect had
-  // them (the bias of not modelling it) goes to the test's log.
-  std::vector<double> e, sg;
-  CompareToTruth(r.final_report, truth, &e, &sg);
-  for (size_t i = 0; i < e.size(); ++i) EXPECT_LE(std::abs(e[i]), 4 * sg[i]) << StudyParameterNames()[i];
+  // The effect's parameters, the extrinsics and the time offset within 4 sigma of the truth; how far
+  // the model without the effect had them (the bias of not modelling it) goes to the test's log.
+  ExpectRecoveredWithin4Sigma(r.final_report, truth);
   const ModelSnapshot& before = r.steps.front().model;
   const Pose dT = before.T_cam_imu * truth.T_cam_imu.Inverse(), dT_after = r.final_report.T_cam_imu * truth.T_cam_imu.Inverse();
   std::printf("%s: T_cam_imu error %.2f mm %.3f deg, time offset %.3f ms before; %.2f mm %.3f deg, %.3f ms after\n",
@@ -182,6 +178,17 @@ TEST_F(DiscoveryTest, TwoHiddenEffectsAreBothFound) {
               (r.causes[1] == "accel-axis-displacement" && r.causes[0] == "gyro-scale-misalignment"))
       << FormatDiscoverySummary(r);
   for (size_t i = 0; i < 2; ++i) ExpectSignificantGain(r.steps[i]);
+}
+
+TEST_F(DiscoveryTest, TwoHiddenEffectsOnEitherSideAreBothFound) {
+  // A rolling shutter and an axis displacement: one camera-side and one IMU effect at once.
+  SimulationTruth truth;
+  const DiscoveryResult r = Run("rolling-shutter-and-axis-displacement", "sim", &truth);
+  ASSERT_EQ(r.causes.size(), 2u) << FormatDiscoverySummary(r);
+  EXPECT_THAT(r.causes, ::testing::UnorderedElementsAre("rolling-shutter", "accel-axis-displacement"))
+      << FormatDiscoverySummary(r);
+  for (size_t i = 0; i < 2; ++i) ExpectSignificantGain(r.steps[i]);
+  ExpectRecoveredWithin4Sigma(r.final_report, truth);
 }
 
 TEST_F(DiscoveryTest, NullDatasetYieldsNoCause) {
