@@ -21,6 +21,7 @@ void CalibrationOptions::Check() const {
     VICAL_THROW("knots_per_second must be positive");
   if (!(timeshift_padding_s > 0)) VICAL_THROW("timeshift_padding_s must be positive");
   if (!(camera.sigma_px > 0)) VICAL_THROW("camera.sigma_px must be positive");
+  if (!(gyro_noise_scale > 0) || !(accel_noise_scale > 0)) VICAL_THROW("the IMU noise scales must be positive");
 }
 
 CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
@@ -98,6 +99,8 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   ImuStream used_imu;
   used_imu.name = dataset.imu.name;
   used_imu.noise = dataset.imu.noise;
+  used_imu.noise.gyroscope_noise_density *= options.gyro_noise_scale;
+  used_imu.noise.accelerometer_noise_density *= options.accel_noise_scale;
   for (const auto& s : imu)
     if (s.t_ns >= pose_.spline.t0_ns() && s.t_ns < pose_.spline.end_ns()) used_imu.samples.push_back(s);
   imu_samples_used_ = static_cast<int>(used_imu.samples.size());

@@ -23,6 +23,10 @@ struct CalibrationOptions {
   double bias_knots_per_second = 10.0;   // biases vary slowly; the random walk prior binds them
   double timeshift_padding_s = 0.03;     // time offset may move +- this from its initial value
   CameraErrorOptions camera;             // corner noise
+  // The IMU's white-noise densities are the dataset's (imu.yaml) times these: the noise levels
+  // estimated from the data (controller, estimate_noise) replace the YAML's through them.
+  double gyro_noise_scale = 1, accel_noise_scale = 1;
+  bool estimate_noise = true;            // estimate each sensor's noise from the fit and use it
   bool estimate_timeshift = true;        // effect "time-offset"
   std::set<std::string> fixed_groups;    // variable groups held constant (see README)
   void Check() const;

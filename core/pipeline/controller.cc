@@ -360,8 +360,9 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
   CovarianceResult cov;
   {
     StageTimer t(&report, cb, "covariance");
+    // The factor is kept where the noise levels are to be estimated from it.
     cov = covariance_from ? ConditionalCovariance(*covariance_from, fit->problem->graph())
-                          : ComputeCovariance(fit->problem->graph());
+                          : ComputeCovariance(fit->problem->graph(), fit->profile.estimation.estimate_noise);
   }
   fit->covariance_exact = covariance_from == nullptr;
   FillReport(dataset, fit, cov, cb, warn);
@@ -560,13 +561,24 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
   const ValidationSection& v = profile.validation;
   r->invalid_reasons.clear();
   char buf[400];
+  // Against the profile's and imu.yaml's noise: where the sigmas come from the data, the residuals'
+  // normalised RMS is 1 by construction and the estimated level's ratio to the assumed one says it.
+  auto level = [&](const std::string& kind) -> const CalibrationReport::NoiseLevel* {
+    if (!r->noise_levels_used) return nullptr;
+    for (const auto& n : r->noise_levels)
+      if (n.kind == kind) return &n;
+    return nullptr;
+  };
   for (const auto& [kind, st] : r->residuals) {
-    if (!(st.normalized_rms > v.max_normalized_rms)) continue;
+    const auto* n = level(kind);
+    const double ratio = n ? st.normalized_rms * n->estimated / n->assumed : st.normalized_rms;
+    if (!(ratio > v.max_normalized_rms)) continue;
     std::snprintf(buf, sizeof buf,
-                  "%s residuals are %.1f times what the noise model allows (normalised RMS %.1f, at most %.1f is "
+                  "%s residuals are %.1f times what the noise model allows (%s %.1f, at most %.1f is "
                   "plausible): the data do not fit the model (wrong point ids, wrong intrinsics, a broken time base) "
                   "or the noise model is far too optimistic",
-                  kind.c_str(), st.normalized_rms, st.normalized_rms, v.max_normalized_rms);
+                  kind.c_str(), ratio, n ? "estimated noise over the profile's" : "normalised RMS", ratio,
+                  v.max_normalized_rms);
     r->invalid_reasons.push_back(buf);
   }
   // The corners about the fitted trajectory against about each frame's own pose. Only meaningful
@@ -574,7 +586,8 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
   // noise the IMU outweighs the camera and pulls the trajectory off the corners by design.
   const auto corners = r->residuals.find("reprojection");
   const double image_sigma_px = r->init.pnp_rms_px / std::sqrt(2.0);  // per component
-  const double sigma_px = profile.estimation.camera.sigma_px;
+  const auto* corner_level = level("reprojection");
+  const double sigma_px = corner_level ? corner_level->estimated : profile.estimation.camera.sigma_px;
   if (corners != r->residuals.end() && image_sigma_px > 0 && sigma_px > 3 * image_sigma_px) {
     std::snprintf(buf, sizeof buf,
                   "the corner noise model (estimation.reprojection_sigma_px %.3g px) is %.1f times the noise the images "
@@ -610,6 +623,65 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
   r->valid = r->invalid_reasons.empty();
 }
 
+std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& dataset, const FittedCalibration& fit) {
+  std::vector<CalibrationReport::NoiseLevel> out;
+  if (!fit.covariance.ok || !fit.covariance.factor) return out;
+  const auto red = ResidualRedundancy(fit.problem->graph(), *fit.covariance.factor, 24, fit.profile.solver.num_threads);
+  const ImuNoise& noise = dataset.imu.noise;
+  for (const auto& [kind, k] : red) {
+    CalibrationReport::NoiseLevel n;
+    n.kind = kind;
+    if (kind == "reprojection") n.unit = "px", n.assumed = fit.profile.estimation.camera.sigma_px;
+    else if (kind == "gyroscope") n.unit = "rad/s", n.assumed = noise.gyro_sigma() * fit.profile.estimation.gyro_noise_scale;
+    else if (kind == "accelerometer")
+      n.unit = "m/s^2", n.assumed = noise.accel_sigma() * fit.profile.estimation.accel_noise_scale;
+    else continue;
+    n.components = k.components;
+    n.redundancy = k.components - k.absorbed;
+    if (!(n.redundancy > 0)) continue;
+    n.estimated = n.assumed * std::sqrt(k.squared_sum / n.redundancy);
+    out.push_back(n);
+  }
+  return out;
+}
+
+namespace {
+
+// Re-weights the fit with the noise levels estimated from it until they agree with the ones it
+// was weighted with (to 2 %; at most 3 refits): the weights of the sensors against each other
+// move the estimate, so one rescaling is not enough where they were far off.
+std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
+                                                         const PluginRegistry& registry, const RunCallbacks& cb) {
+  std::vector<CalibrationReport::NoiseLevel> levels;
+  const auto assumed0 = EstimateNoiseLevels(dataset, *fit);  // the profile's values, for the report
+  levels = assumed0;
+  for (int round = 0; round < 3 && !levels.empty(); ++round) {
+    bool agree = true;
+    Profile p = fit->profile;
+    for (const auto& n : levels) {
+      const double ratio = n.estimated / n.assumed;
+      if (std::abs(ratio - 1) > 0.02) agree = false;
+      if (n.kind == "reprojection") p.estimation.camera.sigma_px *= ratio;
+      else if (n.kind == "gyroscope") p.estimation.gyro_noise_scale *= ratio;
+      else if (n.kind == "accelerometer") p.estimation.accel_noise_scale *= ratio;
+    }
+    if (agree) break;
+    auto next = BuildCalibration(dataset, p, registry, cb, fit.get());
+    OptimiseCalibration(dataset, next.get(), cb);
+    fit = std::move(next);
+    levels = EstimateNoiseLevels(dataset, *fit);
+  }
+  // Reported against the profile's values: what the data say, and what was assumed.
+  for (auto& n : levels)
+    for (const auto& a : assumed0)
+      if (a.kind == n.kind) n.assumed = a.assumed;
+  fit->report.noise_levels = levels;
+  fit->report.noise_levels_used = !levels.empty();
+  return fit;
+}
+
+}  // namespace
+
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
                                                   const FittedCalibration* warm_start,
@@ -618,6 +690,7 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
   auto fit = BuildCalibration(dataset, profile, registry, cb, warm_start);
   OptimiseCalibration(dataset, fit.get(), cb, covariance_from);
   if (!warm_start) fit = RefitWithoutOutlyingFrames(dataset, std::move(fit), registry, cb);
+  if (profile.estimation.estimate_noise && !warm_start) fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, cb);
   fit->report.reprojection_systematic_share = SystematicReprojectionShare(dataset, *fit);
   if (fit->report.reprojection_systematic_share > profile.validation.warn_systematic_share) {
     char buf[300];

@@ -102,6 +102,12 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* report);
 // BuildCalibration + OptimiseCalibration; a fresh fit (no warm start) then rejects frames with
 // outlying residuals (RefitWithoutOutlyingFrames) and is validated. report.total_wall_s and
 // stage_wall_s include the dataset's loading and detection.
+// Each sensor's noise level from a fit whose covariance kept its factor: sigma_k^2 = r_k^T r_k /
+// (n_k - tr(H^-1 H_k)) times the sigma it was weighted with (variance components, with the
+// residual degrees of freedom that the splines and the calibration absorb taken out:
+// ResidualRedundancy in core/solver/fixed_information.h). Empty without the factor.
+std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& dataset, const FittedCalibration& fit);
+
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
                                                   const FittedCalibration* warm_start = nullptr,

@@ -143,7 +143,8 @@ Profile LoadProfile(const std::string& path) {
   }
   p.estimation.estimate_timeshift = p.model.time_offset;
   if (const YAML::Node n = root["estimation"]) {
-    RejectUnknownKeys(doc, n, {"pose_spline", "bias_spline", "timeshift_padding_s", "reprojection_sigma_px", "fixed"},
+    RejectUnknownKeys(doc, n, {"pose_spline", "bias_spline", "timeshift_padding_s", "reprojection_sigma_px", "fixed",
+                               "estimate_noise"},
                       "'estimation'");
     auto spline = [&](const char* key, int* order, double* rate) {
       if (const YAML::Node s = n[key]) {
@@ -156,6 +157,7 @@ Profile LoadProfile(const std::string& path) {
     spline("bias_spline", &p.estimation.bias_spline_order, &p.estimation.bias_knots_per_second);
     if (n["timeshift_padding_s"]) p.estimation.timeshift_padding_s = ReadDouble(doc, n["timeshift_padding_s"], "timeshift_padding_s");
     if (n["reprojection_sigma_px"]) p.estimation.camera.sigma_px = ReadDouble(doc, n["reprojection_sigma_px"], "reprojection_sigma_px");
+    if (n["estimate_noise"]) p.estimation.estimate_noise = ReadBool(doc, n["estimate_noise"], "estimation.estimate_noise");
     if (const YAML::Node f = n["fixed"]) {
       if (!f.IsSequence()) VICAL_THROW(Where(doc, f) << ": 'estimation.fixed' must be a list of variable groups");
       const std::vector<std::string> groups = {"T_cam_imu.rotation", "T_cam_imu.translation", "timeshift_cam_imu",
@@ -290,6 +292,7 @@ std::string ProfileToYaml(const Profile& p) {
       << e.bias_knots_per_second << YAML::EndMap;
   out << YAML::Key << "timeshift_padding_s" << YAML::Value << e.timeshift_padding_s;
   out << YAML::Key << "reprojection_sigma_px" << YAML::Value << e.camera.sigma_px;
+  out << YAML::Key << "estimate_noise" << YAML::Value << e.estimate_noise;
   out << YAML::Key << "fixed" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (const auto& g : e.fixed_groups) out << g;
   out << YAML::EndSeq << YAML::EndMap;

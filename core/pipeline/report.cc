@@ -88,6 +88,19 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.Key("residuals");
   WriteResidualsJson(w, r.residuals);
   w.Key("reprojection_systematic_share").Value(r.reprojection_systematic_share);
+  w.Key("noise_levels").BeginObject();
+  w.Key("used_for_sigmas").Value(r.noise_levels_used);
+  for (const auto& n : r.noise_levels) {
+    w.Key(n.kind).BeginObject();
+    w.Key("unit").Value(n.unit);
+    w.Key("assumed").Value(n.assumed);
+    w.Key("estimated").Value(n.estimated);
+    w.Key("ratio").Value(n.estimated / n.assumed);
+    w.Key("components").Value(n.components);
+    w.Key("redundancy").Value(n.redundancy);
+    w.EndObject();
+  }
+  w.EndObject();
   w.Key("solver").BeginObject();
   w.Key("iterations").Value(r.solver.iterations);
   w.Key("wall_s").Value(r.solver.wall_s);
@@ -219,6 +232,15 @@ std::string FormatSummary(const CalibrationReport& r) {
     std::snprintf(buf, sizeof buf, "  %-14s %10.5g / %10.5g %-6s  %.3f  (%d measurements)\n", kind.c_str(), st.rms,
                   st.mean_norm, unit, st.normalized_rms, st.count);
     os << buf;
+  }
+  if (!r.noise_levels.empty()) {
+    os << "noise levels from the data (variance components)" << (r.noise_levels_used ? ", used for the sigmas" : "")
+       << ":\n";
+    for (const auto& n : r.noise_levels) {
+      std::snprintf(buf, sizeof buf, "  %-14s %10.4g %-6s  (assumed %.4g, ratio %.3f)\n", n.kind.c_str(), n.estimated,
+                    n.unit.c_str(), n.assumed, n.estimated / n.assumed);
+      os << buf;
+    }
   }
   std::snprintf(buf, sizeof buf,
                 "\nsolver: %d iterations, cost %.6g -> %.6g, %s, %.2f s (%s)\n", r.solver.iterations,

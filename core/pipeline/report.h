@@ -51,6 +51,16 @@ struct CalibrationReport {
   // Share of the corner residuals' RMS that is systematic over the image: the RMS of the mean
   // residual in each cell of an 8x6 grid against the RMS of all (noise alone: sqrt(48 / corners)).
   double reprojection_systematic_share = 0;
+  // Each sensor's noise level estimated from the fit (variance components; controller.h
+  // EstimateNoiseLevels) next to the profile's / imu.yaml's; `used`: the sigmas come from it.
+  struct NoiseLevel {
+    std::string kind, unit;       // "reprojection" px, "gyroscope" rad/s, "accelerometer" m/s^2
+    double assumed = 0;           // the profile's sigma per component (discrete: density sqrt(rate))
+    double estimated = 0;         // from the data
+    double components = 0, redundancy = 0;  // residual components, and those not absorbed by the fit
+  };
+  std::vector<NoiseLevel> noise_levels;
+  bool noise_levels_used = false;
   SolverSummary solver;
   double evaluated_cost = 0;  // 1/2 sum of squared whitened residuals, evaluated for the report
   std::map<std::string, double> stage_wall_s;

@@ -1,6 +1,7 @@
 #include "core/solver/fixed_information.h"
 
 #include <Eigen/Eigenvalues>
+#include <random>
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -569,6 +570,74 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
       res.difference.push_back(step.segment(j * d, d));
       res.sigma.push_back(C.diagonal().segment(j * d, d).cwiseMax(0.0).cwiseSqrt());
     }
+  }
+  return out;
+}
+
+std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& graph, const InformationFactor& factor,
+                                                        int probes, int num_threads) {
+  VICAL_CHECK(probes >= 2);
+  const InformationFactor::Impl& F = factor.impl();
+  const auto rotation = MakeRotationManifold();
+  const auto fixed_norm = MakeFixedNormManifold();
+  std::string message;
+  const std::vector<FreeSlot> slots = MakeSlots(graph, F, {}, rotation.get(), fixed_norm.get(), &message);
+  VICAL_CHECK_MSG(message.empty(), message);
+  std::unordered_map<const double*, const FreeSlot*> slot_of;
+  for (const FreeSlot& sl : slots) slot_of[sl.data] = &sl;
+  const JacobianLayout layout(graph, slot_of);
+  Linearization lin;
+  VICAL_CHECK_MSG(Linearize(graph, layout, F.n, num_threads, &lin, /*keep_residuals=*/true),
+                  "a factor cannot be evaluated at the estimate");
+  // The measurement kinds, each factor's index into them (-1: a prior).
+  std::map<std::string, KindRedundancy> out;
+  std::vector<std::string> kinds;
+  std::vector<int> kind_of(graph.factors().size(), -1);
+  for (size_t fi = 0; fi < graph.factors().size(); ++fi) {
+    const Factor& f = graph.factors()[fi];
+    if (f.measurement_dim == 0) continue;
+    auto it = std::find(kinds.begin(), kinds.end(), f.kind);
+    if (it == kinds.end()) it = kinds.insert(kinds.end(), f.kind);
+    kind_of[fi] = static_cast<int>(it - kinds.begin());
+    KindRedundancy& k = out[f.kind];
+    k.components += static_cast<double>(f.num_measurements) * f.measurement_dim;
+    k.squared_sum += Eigen::Map<const Eigen::VectorXd>(lin.r.data() + layout.first_row[fi], layout.rows[fi]).squaredNorm();
+  }
+  const size_t K = kinds.size();
+  std::vector<std::vector<double>> samples(K);
+  std::mt19937_64 rng(12345);
+  std::bernoulli_distribution coin(0.5);
+  Eigen::VectorXd z(F.n), Jz;
+  for (int p = 0; p < probes; ++p) {
+    for (int i = 0; i < F.n; ++i) z[i] = coin(rng) ? 1.0 : -1.0;
+    std::vector<Eigen::VectorXd> v(K, Eigen::VectorXd::Zero(F.n));  // H_k z
+    for (size_t fi = 0; fi < graph.factors().size(); ++fi) {
+      if (kind_of[fi] < 0 || layout.first[fi] == layout.first[fi + 1]) continue;
+      const int R = layout.rows[fi];
+      Jz.setZero(R);
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        Jz.noalias() += Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent) *
+                        z.segment(en.slot->offset, en.slot->tangent);
+      }
+      Eigen::VectorXd& vk = v[kind_of[fi]];
+      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+        const auto& en = layout.entries[e];
+        vk.segment(en.slot->offset, en.slot->tangent).noalias() +=
+            Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent).transpose() * Jz;
+      }
+    }
+    for (size_t k = 0; k < K; ++k) samples[k].push_back(z.dot(F.Solve(v[k])));
+  }
+  for (size_t k = 0; k < K; ++k) {
+    const auto& x = samples[k];
+    double mean = 0, var = 0;
+    for (double t : x) mean += t;
+    mean /= x.size();
+    for (double t : x) var += (t - mean) * (t - mean);
+    var /= (x.size() - 1);
+    out[kinds[k]].absorbed = mean;
+    out[kinds[k]].absorbed_se = std::sqrt(var / x.size());
   }
   return out;
 }

@@ -92,4 +92,21 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
                                              const std::vector<std::string>& held, const std::vector<SplitTest>& tests,
                                              int num_threads);
 
+// How many of each factor kind's residual components are left free by the fit: the redundancy
+// n_k - tr(H^-1 H_k) of variance-component estimation (Foerstner), H the information of `graph`'s
+// free variables (the factor: ComputeCovariance with keep_factor, at this estimate), H_k = J_k^T J_k
+// the part of it from the factors of kind k, n_k their residual components (num_measurements x
+// measurement_dim). The spline, the biases and the calibration absorb tr(H^-1 H_k) of kind k's
+// noise; sum_k r_k^T r_k / redundancy_k estimates the kind's noise variance in units of its sigma.
+// The traces by Hutchinson's estimator with `probes` Rademacher vectors (a fixed seed; the standard
+// error is returned too).
+struct KindRedundancy {
+  double components = 0;    // n_k
+  double absorbed = 0;      // tr(H^-1 H_k)
+  double absorbed_se = 0;   // its standard error
+  double squared_sum = 0;   // r_k^T r_k at the estimate (whitened)
+};
+std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& graph, const InformationFactor& factor,
+                                                        int probes, int num_threads);
+
 }  // namespace vical

@@ -219,6 +219,7 @@ class FixedInformationTest : public DiscoveryTest {
     SimulationTruth truth;
     data_ = Simulate(sc, registry_, 0, &truth);
     base_ = LoadProfile(kProfiles + "discover/sim.yaml");
+    base_.estimation.estimate_noise = false;  // the profile's weights, as discovery's models have them
     start_ = FitCalibration(data_, base_, registry_, {});
     Profile all = base_;
     all.model.imu_model = "size-effect";
@@ -354,7 +355,11 @@ TEST_F(FixedInformationTest, ScoreStatisticDoesNotDependOnHowWellTheModelConverg
 class ResidualAnalysisTest : public DiscoveryTest {
  protected:
   ResidualAnalysis Analyze(Dataset d, const std::string& profile = "sim") {
-    const auto fit = FitCalibration(d, LoadProfile(kProfiles + "discover/" + profile + ".yaml"), registry_, {});
+    // With the profile's noise model, as discovery analyses it (estimated noise levels would
+    // correct the wrong densities these tests hide before the analysis could name them).
+    Profile p = LoadProfile(kProfiles + "discover/" + profile + ".yaml");
+    p.estimation.estimate_noise = false;
+    const auto fit = FitCalibration(d, p, registry_, {});
     return AnalyzeResiduals(*fit->problem, d.imu);
   }
   static bool Has(const ResidualAnalysis& a, const std::string& cause, const std::string& sensor) {

@@ -156,6 +156,40 @@ TEST_F(SimulationTest, ResidualsAtTheTruthArePureNoiseWithRandomIntrinsics) {
 
 // The size-effect model on the multi-sensor device recovers every parameter (extrinsics, time
 // offset and all five intrinsic groups) within 4 of its sigmas.
+TEST_F(SimulationTest, NoiseLevelsAreEstimatedFromTheFitAndReplaceAPessimisticProfile) {
+  // 0.3 px corners, a profile saying 1 px (Kalibr's default). The estimate's relative standard
+  // deviation is 1/sqrt(2 redundancy), about 0.3 % for some 50000 free corner components: 3 % is
+  // ten of them. With the estimate the sigmas are those of a profile that knew the noise.
+  const Scenario sc = LoadScenario(kProfiles + "scenarios/noise-0.3px.yaml");
+  const Dataset d = Simulate(sc, registry_, 0, nullptr);
+  const Profile pessimistic = LoadProfile(kProfiles + "sim-pessimistic-noise.yaml");
+  ASSERT_TRUE(pessimistic.estimation.estimate_noise);
+  const CalibrationReport r = CalibrateDataset(d, pessimistic, registry_, {});
+  ASSERT_TRUE(r.noise_levels_used);
+  std::map<std::string, CalibrationReport::NoiseLevel> levels;
+  for (const auto& n : r.noise_levels) levels[n.kind] = n;
+  ASSERT_EQ(levels.size(), 3u);
+  EXPECT_EQ(levels["reprojection"].assumed, 1.0);
+  EXPECT_NEAR(levels["reprojection"].estimated, 0.3, 0.03 * 0.3);
+  EXPECT_LT(levels["reprojection"].redundancy, levels["reprojection"].components);  // the fit absorbs some
+  EXPECT_NEAR(levels["gyroscope"].estimated / levels["gyroscope"].assumed, 1.0, 0.03);
+  EXPECT_NEAR(levels["accelerometer"].estimated / levels["accelerometer"].assumed, 1.0, 0.03);
+  Profile knowing = pessimistic;
+  knowing.estimation.camera.sigma_px = 0.3;
+  knowing.estimation.estimate_noise = false;
+  const CalibrationReport k = CalibrateDataset(d, knowing, registry_, {});
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(r.sigma_translation_m[i], k.sigma_translation_m[i], 0.05 * k.sigma_translation_m[i]);
+    EXPECT_NEAR(r.sigma_rotation_rad[i], k.sigma_rotation_rad[i], 0.05 * k.sigma_rotation_rad[i]);
+  }
+  // Without the estimate the profile's 1 px inflates the sigmas: by 1/0.3 where the corners alone
+  // determine a quantity, less where the IMU shares it (measured 1.5-1.9 for the translation).
+  Profile assumed = pessimistic;
+  assumed.estimation.estimate_noise = false;
+  const CalibrationReport a = CalibrateDataset(d, assumed, registry_, {});
+  for (int i = 0; i < 3; ++i) EXPECT_GT(a.sigma_translation_m[i], 1.3 * k.sigma_translation_m[i]) << i;
+}
+
 TEST_F(SimulationTest, SizeEffectModelRecoversAllIntrinsics) {
   Scenario sc = LoadScenario(kProfiles + "scenarios/nav-grade-multi-sensor.yaml");
   sc.duration_s = 40;
