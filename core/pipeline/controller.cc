@@ -645,11 +645,6 @@ std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& da
   return out;
 }
 
-namespace {
-
-// Re-weights the fit with the noise levels estimated from it until they agree with the ones it
-// was weighted with (to 2 %; at most 3 refits): the weights of the sensors against each other
-// move the estimate, so one rescaling is not enough where they were far off.
 std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
                                                          const PluginRegistry& registry, const RunCallbacks& cb) {
   std::vector<CalibrationReport::NoiseLevel> levels;
@@ -679,8 +674,6 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
   fit->report.noise_levels_used = !levels.empty();
   return fit;
 }
-
-}  // namespace
 
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,

@@ -263,6 +263,18 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
 
 const std::vector<std::string> kPartitions = {"time", "acceleration", "rotation", "image row", "distance"};
 
+// The partitions an effect is tested over: all of them where camera factors use its parameters;
+// for an effect the IMU factors alone see, those that change the IMU's own excitation (time,
+// acceleration, rotation). Where the target is in the image says nothing about an IMU effect but
+// much about the camera model: on EuRoC, whose camchain leaves 40 % of the corner residual
+// systematic over the image, the image-row halves moved every IMU effect (the axis displacement by
+// 1.7 of itself) once the corners were weighted with their real 0.4 px noise.
+std::vector<std::string> PartitionsFor(const EstimatorGraph& graph, const std::vector<std::string>& variables) {
+  const std::string sensors = SensorsOf(graph, variables);
+  if (sensors.find("camera") != std::string::npos) return kPartitions;
+  return {"time", "acceleration", "rotation"};
+}
+
 // How much two candidates' signatures overlap: the largest canonical correlation of their
 // parameters in the extended model's joint covariance (1: the data cannot tell them apart).
 double SignatureOverlap(const CovarianceResult& cov, const std::vector<std::string>& a, const std::vector<std::string>& b) {
@@ -314,8 +326,10 @@ void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const P
     const std::vector<std::string> held = HeldVariables(eg, g);
     std::vector<std::string> keep, refused;
     std::vector<ConsistencySubject> subjects;
-    for (const std::string& cause : out->causes)
-      subjects.push_back({cause, CandidateVariables(*ext->problem, {cause}).front().variables, out->cause_statistic[cause]});
+    for (const std::string& cause : out->causes) {
+      const auto vars = CandidateVariables(*ext->problem, {cause}).front().variables;
+      subjects.push_back({cause, vars, out->cause_statistic[cause], PartitionsFor(eg, vars)});
+    }
     auto all_checks = CheckConsistencyOfEach(eg, *ext->cov.factor, held, subjects, kPartitions, features, options.alpha,
                                              4, (*fit)->profile.solver.num_threads, options.max_relative_inconsistency);
     for (size_t ci = 0; ci < subjects.size(); ++ci) {
@@ -406,10 +420,20 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
   // linearised at the same estimate, so conditioning its covariance gives the starting model's
   // covariance exactly, without a second factorisation.
   std::unique_ptr<FittedCalibration> fit = BuildCalibration(dataset, profile, registry, fit_cb);
-  const Profile start_profile = fit->profile;  // its effects resolved between IMU model and camera error
-  OptimiseCalibration(dataset, fit.get(), fit_cb, nullptr, /*defer_covariance=*/true);
-  out.start_fit_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bool covariance_pending = true;
+  std::vector<CalibrationReport::NoiseLevel> noise_levels;
+  if (profile.estimation.estimate_noise) {
+    // Every statistic and sigma rests on the sensors' weights: the starting model is weighted with
+    // the noise levels the data show (as `calibrate` does), and every later model inherits them.
+    OptimiseCalibration(dataset, fit.get(), fit_cb);
+    fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, fit_cb);
+    noise_levels = fit->report.noise_levels;
+    covariance_pending = false;
+  } else {
+    OptimiseCalibration(dataset, fit.get(), fit_cb, nullptr, /*defer_covariance=*/true);
+  }
+  const Profile start_profile = fit->profile;  // effects resolved between IMU model and camera error
+  out.start_fit_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   auto ensure_covariance = [&]() {
     if (!covariance_pending) return;
     covariance_pending = false;
@@ -545,7 +569,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
         const std::vector<std::string> held = HeldVariables(eg, trial->problem->graph());
         consistency = CheckConsistency(eg, *extended_cache.cov.factor, held, c->effect,
                                        CandidateVariables(*extended_cache.problem, {c->effect}).front().variables,
-                                       kPartitions, features, options.alpha, 4, trial->profile.solver.num_threads,
+                                       PartitionsFor(eg, CandidateVariables(*extended_cache.problem, {c->effect}).front().variables),
+                                       features, options.alpha, 4, trial->profile.solver.num_threads,
                                        c->statistic, options.max_relative_inconsistency);
       }
       AcceptanceCheck acceptance =
@@ -657,6 +682,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     out.structure_checks_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_checks).count();
   }
   out.final_report = fit->report;
+  out.final_report.noise_levels = noise_levels;
+  out.final_report.noise_levels_used = !noise_levels.empty();
   out.final_analysis = out.steps.empty() ? AnalyzeResiduals(*fit->problem, dataset.imu) : out.steps.back().analysis;
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   progress(1.0, "done");

@@ -165,7 +165,7 @@ std::vector<std::vector<ConsistencyCheck>> CheckConsistencyOfEach(
       VICAL_CHECK_MSG(var, "no variable '" << v << "'");
       blocks.push_back(var->data);
     }
-    for (const std::string& p : partitions) {
+    for (const std::string& p : subjects[si].partitions.empty() ? partitions : subjects[si].partitions) {
       ConsistencyCheck c;
       c.subject = subjects[si].name;
       c.partition = p;

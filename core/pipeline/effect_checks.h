@@ -88,6 +88,7 @@ struct ConsistencySubject {
   std::string name;
   std::vector<std::string> variables;
   double effect_statistic = 0;
+  std::vector<std::string> partitions;  // its own (empty: the call's)
 };
 std::vector<std::vector<ConsistencyCheck>> CheckConsistencyOfEach(
     const EstimatorGraph& graph, const InformationFactor& factor, const std::vector<std::string>& held,
