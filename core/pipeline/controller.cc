@@ -623,10 +623,15 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
   r->valid = r->invalid_reasons.empty();
 }
 
+// Hutchinson probes for the absorbed degrees of freedom. The estimator's standard deviation is at
+// most sqrt(2 tr / probes) (the matrix H^-1 H_k has eigenvalues in [0, 1]): on EuRoC, 15000
+// absorbed of 358000 corner components, 6 probes give 0.02 % of the redundancy.
+constexpr int kNoiseProbes = 6;
+
 std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& dataset, const FittedCalibration& fit) {
   std::vector<CalibrationReport::NoiseLevel> out;
   if (!fit.covariance.ok || !fit.covariance.factor) return out;
-  const auto red = ResidualRedundancy(fit.problem->graph(), *fit.covariance.factor, 24, fit.profile.solver.num_threads);
+  const auto red = ResidualRedundancy(fit.problem->graph(), *fit.covariance.factor, kNoiseProbes, fit.profile.solver.num_threads);
   const ImuNoise& noise = dataset.imu.noise;
   for (const auto& [kind, k] : red) {
     CalibrationReport::NoiseLevel n;
@@ -655,7 +660,7 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
     Profile p = fit->profile;
     for (const auto& n : levels) {
       const double ratio = n.estimated / n.assumed;
-      if (std::abs(ratio - 1) > 0.02) agree = false;
+      if (std::abs(ratio - 1) > 0.05) agree = false;
       if (n.kind == "reprojection") p.estimation.camera.sigma_px *= ratio;
       else if (n.kind == "gyroscope") p.estimation.gyro_noise_scale *= ratio;
       else if (n.kind == "accelerometer") p.estimation.accel_noise_scale *= ratio;

@@ -109,7 +109,7 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* report);
 std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& dataset, const FittedCalibration& fit);
 
 // Re-weights a fit (its covariance with the factor kept) with the noise levels estimated from it
-// until they agree with the ones it was weighted with (to 2 %; at most 3 refits): the sensors'
+// until they agree with the ones it was weighted with (to 5 %: 2.5 % in the sigmas; at most 3 refits): the sensors'
 // weights against each other move the estimate, so one rescaling is not enough where they were
 // far off. The returned fit's profile carries the new sigmas; its report the levels.
 std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
