@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -90,6 +92,24 @@ OtherEffects OtherEffectsOf(const Profile& p) {
 std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const Profile& p) {
   const auto e = registry.CreateCameraError(p.model.camera_error)->effects();
   return {e.begin(), e.end()};
+}
+
+// Adds `effect` to the model's effects: the time offset, the camera error's (`camera_effects`) or
+// the IMU model's.
+void AddEffect(const std::string& effect, const std::set<std::string>& camera_effects, std::set<std::string>* imu,
+               OtherEffects* other) {
+  if (effect == kTimeOffset) other->time_offset = true;
+  else if (camera_effects.count(effect)) other->camera.insert(effect);
+  else imu->insert(effect);
+}
+
+// The `unexplained` finding of a candidate refused by its checks.
+UnexplainedFinding RefusalFinding(const std::string& sensor, const std::string& effect, const std::string& evidence,
+                                  const std::string& reason, double log10_p) {
+  return {sensor,
+          "the " + sensor + " residuals have structure along " + effect + evidence + ", but " + effect +
+              " is not its cause: " + reason,
+          log10_p};
 }
 
 Profile ProfileWith(const Profile& base, const std::string& imu_model, const OtherEffects& other,
@@ -221,11 +241,7 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
   auto build = [&](const std::vector<std::string>& effects) {
     std::set<std::string> imu = current_imu;
     OtherEffects other = OtherEffectsOf(fit.profile);
-    for (const auto& e : effects) {
-      if (e == kTimeOffset) other.time_offset = true;
-      else if (camera_effects.count(e)) other.camera.insert(e);
-      else imu.insert(e);
-    }
+    for (const auto& e : effects) AddEffect(e, camera_effects, &imu, &other);
     return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, other, imu), registry, quiet, &fit);
   };
   if (cache->problem && cache->imu_model == extended_model && cache->cov.ok) {
@@ -310,6 +326,7 @@ double SignatureOverlap(const CovarianceResult& cov, const std::vector<std::stri
 // model is refitted without them, their parameters back at neutral; at most three rounds.
 void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const PluginRegistry& registry,
                    const DiscoveryOptions& options, const RunCallbacks& cb, ExtendedModel* ext,
+                   const std::function<const FactorFeatures&(const FittedCalibration&)>& features,
                    std::unique_ptr<FittedCalibration>* fit, DiscoveryResult* out) {
   if (out->causes.empty()) return;
   if (!ext->problem || !ext->cov.ok || !ext->cov.factor) {
@@ -322,7 +339,6 @@ void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const P
   for (int round = 0; round < 3; ++round) {
     const EstimatorGraph& g = (*fit)->problem->graph();
     SyncExtended(g, ext);
-    const FactorFeatures features = ComputeFactorFeatures(dataset, (*fit)->camera_index, *(*fit)->problem, eg);
     const std::vector<std::string> held = HeldVariables(eg, g);
     std::vector<std::string> keep, refused;
     std::vector<ConsistencySubject> subjects;
@@ -330,7 +346,7 @@ void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const P
       const auto vars = CandidateVariables(*ext->problem, {cause}).front().variables;
       subjects.push_back({cause, vars, out->cause_statistic[cause], PartitionsFor(eg, vars)});
     }
-    auto all_checks = CheckConsistencyOfEach(eg, *ext->cov.factor, held, subjects, kPartitions, features, options.alpha,
+    auto all_checks = CheckConsistencyOfEach(eg, *ext->cov.factor, held, subjects, kPartitions, features(**fit), options.alpha,
                                              4, (*fit)->profile.solver.num_threads, options.max_relative_inconsistency);
     for (size_t ci = 0; ci < subjects.size(); ++ci) {
       const std::string& cause = subjects[ci].name;
@@ -349,36 +365,25 @@ void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const P
         continue;
       }
       refused.push_back(cause);
-      const std::string sensor = SensorsOf(eg, vars);
       out->refused.push_back({cause, why});
-      out->unexplained.push_back({sensor,
-                                  "the " + sensor + " residuals have structure along " + cause +
-                                      ", but it is not the same effect in every part of the recording, so not its "
-                                      "cause: " + why,
-                                  evidence});
+      out->unexplained.push_back(RefusalFinding(SensorsOf(eg, vars), cause, "", why, evidence));
     }
     if (refused.empty()) break;
     // Refit without the refused ones, their parameters back at neutral.
     out->causes = keep;
     std::set<std::string> imu;
     OtherEffects other = OtherEffectsOf(start_profile);
-    for (const auto& e : keep) {
-      if (e == kTimeOffset) other.time_offset = true;
-      else if (camera_effects.count(e)) other.camera.insert(e);
-      else imu.insert(e);
-    }
     for (const auto& e : start_profile.model.imu_effects) imu.insert(e);
+    for (const auto& e : keep) AddEffect(e, camera_effects, &imu, &other);
     const std::string model = ModelWith(registry, imu, /*fewest=*/true);
     VICAL_CHECK(!model.empty());
     auto next = BuildCalibration(dataset, ProfileWith(start_profile, model, other, imu), registry, cb, fit->get());
-    for (Variable& v : next->problem->graph().mutable_variables()) {
-      const auto it = ext->neutral.find(v.name);
-      if (it == ext->neutral.end() || !std::any_of(refused.begin(), refused.end(), [&](const std::string& e) {
-            return e == kTimeOffset ? v.name == "timeshift_cam_imu" : v.group == e;
-          }))
-        continue;
-      std::copy(it->second.begin(), it->second.end(), v.data);
-    }
+    for (const CandidateEffect& e : CandidateVariables(*ext->problem, refused))
+      for (const std::string& name : e.variables) {
+        const Variable* v = next->problem->graph().Find(name);  // its data are the model's to write
+        const auto it = ext->neutral.find(name);
+        if (v && it != ext->neutral.end()) std::copy(it->second.begin(), it->second.end(), v->data);
+      }
     const bool fixed = RefitOnExtended(dataset, ext, next.get(), options.refit_function_tolerance, false, cb);
     if (!fixed) OptimiseCalibration(dataset, next.get(), cb, &ext->cov);
     *fit = std::move(next);
@@ -446,6 +451,16 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
   };
 
   std::set<std::string> excluded;  // candidates refused at a step: not tried again
+  // What the partitions split on, per factor of the extended graph: computed once, from the first
+  // model checked (the trajectory, image rows and distances move by far less between the models
+  // than the halves' medians care about).
+  std::optional<FactorFeatures> cached_features;
+  auto features = [&](const FittedCalibration& at) -> const FactorFeatures& {
+    if (!cached_features)
+      cached_features = ComputeFactorFeatures(dataset, at.camera_index, *at.problem,
+                                              extended_cache.problem->problem->graph());
+    return *cached_features;
+  };
   for (int step = 0; step < options.max_steps; ++step) {
     DiscoveryStep st;
     auto since = [](std::chrono::steady_clock::time_point t) {
@@ -518,22 +533,19 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     }
 
     // The most significant candidate is refitted and must then deliver its predicted gain, improve
-    // the BIC and be the same effect in every part of the recording (effect_checks.h), the other
-    // significant candidates free; if it is not, the next one is tried (at most
+    // the BIC and be the same effect in every part of the recording (effect_checks.h); if it is
+    // not, the next one is tried (at most
     // options.max_tries_per_step), and a refused candidate is not tried again.
     const CovarianceResult* cov_from =
         extended_cache.problem && extended_cache.cov.ok && extended_cache.imu_model == extended ? &extended_cache.cov : nullptr;
     std::unique_ptr<FittedCalibration> next;
     const ScoreTestResult* chosen = nullptr;
-    std::vector<const ScoreTestResult*> tried;
+    const std::set<std::string> camera_effects = CameraErrorEffects(registry, fit->profile);
     for (size_t k = 0; k < significant.size() && static_cast<int>(k) < options.max_tries_per_step; ++k) {
       const ScoreTestResult* c = significant[k];
-      tried.push_back(c);
       std::set<std::string> imu = current_imu;
       OtherEffects other = current_other;
-      if (c->effect == kTimeOffset) other.time_offset = true;
-      else if (CameraErrorEffects(registry, fit->profile).count(c->effect)) other.camera.insert(c->effect);
-      else imu.insert(c->effect);
+      AddEffect(c->effect, camera_effects, &imu, &other);
       const std::string model = ModelWith(registry, imu, /*fewest=*/true);
       VICAL_CHECK(!model.empty());
       progress((step + 0.5) / options.max_steps, "step " + std::to_string(step + 1) + ": refitting with " + c->effect);
@@ -560,17 +572,15 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       if (extended_cache.problem && extended_cache.cov.ok && extended_cache.cov.factor) {
         EstimatorGraph& eg = extended_cache.problem->problem->graph();
         SyncExtended(trial->problem->graph(), &extended_cache);
-        const FactorFeatures features = ComputeFactorFeatures(dataset, trial->camera_index, *trial->problem, eg);
         // The other candidates stay neutral: freeing them here, far from their optimum, made the
         // test read the extended model's fixed information against the current Jacobians (on EuRoC
         // every effect then looked inconsistent). A second real effect not yet modelled biases the
         // parts by a small fraction of the tested effect (0.04-0.08 for two effects at once), which
         // the relative criterion allows; the certification at the final model has all causes fitted.
         const std::vector<std::string> held = HeldVariables(eg, trial->problem->graph());
-        consistency = CheckConsistency(eg, *extended_cache.cov.factor, held, c->effect,
-                                       CandidateVariables(*extended_cache.problem, {c->effect}).front().variables,
-                                       PartitionsFor(eg, CandidateVariables(*extended_cache.problem, {c->effect}).front().variables),
-                                       features, options.alpha, 4, trial->profile.solver.num_threads,
+        const auto vars = CandidateVariables(*extended_cache.problem, {c->effect}).front().variables;
+        consistency = CheckConsistency(eg, *extended_cache.cov.factor, held, c->effect, vars, PartitionsFor(eg, vars),
+                                       features(*trial), options.alpha, 4, trial->profile.solver.num_threads,
                                        c->statistic, options.max_relative_inconsistency);
       }
       AcceptanceCheck acceptance =
@@ -593,17 +603,15 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       // The significant candidates tried only absorb something else: none of the above.
       why << "no candidate tried is the cause: the residuals have structure that no candidate explains";
       for (const auto& r : st.refused_candidates) {
-        const std::string sensor =
-            SensorsOf(extended_cache.problem->problem->graph(),
-                      CandidateVariables(*extended_cache.problem, {r.effect}).front().variables);
         const auto it = std::find_if(st.candidates.begin(), st.candidates.end(),
                                      [&](const ScoreTestResult& c) { return c.effect == r.effect; });
-        out.unexplained.push_back({sensor,
-                                   "the " + sensor + " residuals have structure along " + r.effect + " (statistic " +
-                                       std::to_string(static_cast<long>(it->statistic)) + " on " +
-                                       std::to_string(it->dof) + " dof), but " + r.effect + " is not its cause: " +
-                                       r.reason,
-                                   it->log10_p_adjusted});
+        out.unexplained.push_back(RefusalFinding(
+            SensorsOf(extended_cache.problem->problem->graph(),
+                      CandidateVariables(*extended_cache.problem, {r.effect}).front().variables),
+            r.effect,
+            " (statistic " + std::to_string(static_cast<long>(it->statistic)) + " on " + std::to_string(it->dof) +
+                " dof)",
+            r.reason, it->log10_p_adjusted));
       }
       st.decision = why.str();
       out.steps.push_back(std::move(st));
@@ -640,7 +648,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     out.steps.push_back(std::move(st));
     fit = std::move(next);
   }
-  CertifyCauses(dataset, start_profile, registry, options, fit_cb, &extended_cache, &fit, &out);
+  CertifyCauses(dataset, start_profile, registry, options, fit_cb, &extended_cache, features, &fit, &out);
   if (!fit->covariance_exact || fit->profile.solver.function_tolerance != profile.solver.function_tolerance) {
     // The final model: iterated to convergence with the profile's solver settings, exact covariance.
     fit->profile.solver = profile.solver;
@@ -661,7 +669,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       DiscoveryStep& last = out.steps.back();
       if (!out.refused.empty()) {
         // The certification refitted without the refused causes: the steps keep their own models.
-      } else if (last.has_gain && last.refused.empty()) {
+      } else if (last.has_gain) {
         set_after(last);  // stopped at max_steps
       } else {
         last.model = exact;
@@ -674,9 +682,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     const auto t_checks = std::chrono::steady_clock::now();
     EstimatorGraph& eg = extended_cache.problem->problem->graph();
     SyncExtended(fit->problem->graph(), &extended_cache);
-    const FactorFeatures features = ComputeFactorFeatures(dataset, fit->camera_index, *fit->problem, eg);
     for (auto& f : FindUnexplainedStructure(eg, *extended_cache.cov.factor, HeldVariables(eg, fit->problem->graph()),
-                                            features, options.alpha, &out.structure_checks,
+                                            features(*fit), options.alpha, &out.structure_checks,
                                             fit->profile.solver.num_threads))
       out.unexplained.push_back(std::move(f));
     out.structure_checks_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_checks).count();
@@ -792,9 +799,6 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
     if (st.accepted.empty()) w.Null();
     else w.Value(st.accepted);
     w.Key("decision").Value(st.decision);
-    w.Key("refused");
-    if (st.refused.empty()) w.Null();
-    else w.Value(st.refused);
     w.Key("ambiguous_with").BeginArray();
     for (const auto& a : st.ambiguous) {
       w.BeginObject();
@@ -953,9 +957,7 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
       for (const ConsistencyCheck& c : st.acceptance.consistency)
         os << "    " << (c.consistent ? "consistent   " : "INCONSISTENT ") << c.partition << ": " << c.description << "\n";
     }
-    if (st.has_gain && !st.refused.empty()) {
-      os << "  Refused " << st.refused << ": significant, but not the cause (" << st.acceptance.reason << ")\n";
-    } else if (st.has_gain) {
+    if (st.has_gain) {
       const auto it = r.effect_info.find(st.accepted);
       for (const char* sensor : {"gyroscope", "accelerometer"}) {
         const std::string c = DescribeCorrelations(st.analysis, sensor);

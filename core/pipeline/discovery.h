@@ -75,7 +75,6 @@ struct DiscoveryStep {
   int refit_iterations = 0;
   std::string refit_method;  // "fixed-information Gauss-Newton" or "Levenberg-Marquardt"
   AcceptanceCheck acceptance;  // of the chosen candidate at its refit (effect_checks.h)
-  std::string refused;         // the chosen candidate, if it failed them (then `accepted` is empty)
   // The constancy checks of each candidate tried at this step (at its refit), and those refused.
   std::map<std::string, std::vector<ConsistencyCheck>> prechecks;
   struct Refusal {

@@ -147,16 +147,19 @@ bool Linearize(const EstimatorGraph& graph, const JacobianLayout& layout, int n,
   return true;
 }
 
-// J^T J v for the kept Jacobians.
-Eigen::VectorXd InformationTimes(const JacobianLayout& layout, const Linearization& lin, const Eigen::VectorXd& v,
-                                 int num_threads) {
+// Per group g, J_g^T J_g v for the kept Jacobians, J_g the rows of the factors with group_of[f] ==
+// g (-1: none); without `group_of`, one group of every factor (the whole J^T J v).
+std::vector<Eigen::VectorXd> InformationTimesByGroup(const JacobianLayout& layout, const Linearization& lin,
+                                                     const Eigen::VectorXd& v, int num_threads,
+                                                     const std::vector<int>* group_of = nullptr, int groups = 1) {
   const size_t F = layout.rows.size();
   const int T = ThreadsFor(F, num_threads);
-  std::vector<Eigen::VectorXd> out(T, Eigen::VectorXd::Zero(v.size()));
+  std::vector<std::vector<Eigen::VectorXd>> out(T, std::vector<Eigen::VectorXd>(groups, Eigen::VectorXd::Zero(v.size())));
   ParallelRanges(F, T, [&](int t, size_t begin, size_t end) {
     Eigen::VectorXd Jv;
     for (size_t fi = begin; fi < end; ++fi) {
-      if (layout.first[fi] == layout.first[fi + 1]) continue;
+      const int g = group_of ? (*group_of)[fi] : 0;
+      if (g < 0 || layout.first[fi] == layout.first[fi + 1]) continue;
       const int R = layout.rows[fi];
       Jv.setZero(R);
       for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
@@ -166,13 +169,20 @@ Eigen::VectorXd InformationTimes(const JacobianLayout& layout, const Linearizati
       }
       for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
         const auto& en = layout.entries[e];
-        out[t].segment(en.slot->offset, en.slot->tangent).noalias() +=
+        out[t][g].segment(en.slot->offset, en.slot->tangent).noalias() +=
             Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent).transpose() * Jv;
       }
     }
   });
-  for (int t = 1; t < T; ++t) out[0] += out[t];
-  return out[0];
+  for (int t = 1; t < T; ++t)
+    for (int g = 0; g < groups; ++g) out[0][g] += out[t][g];
+  return std::move(out[0]);
+}
+
+// J^T J v for the kept Jacobians.
+Eigen::VectorXd InformationTimes(const JacobianLayout& layout, const Linearization& lin, const Eigen::VectorXd& v,
+                                 int num_threads) {
+  return std::move(InformationTimesByGroup(layout, lin, v, num_threads).front());
 }
 
 // The graph's free variables that some factor uses (Ceres' reduced problem counts these), as slots
@@ -607,26 +617,11 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
   std::vector<std::vector<double>> samples(K);
   std::mt19937_64 rng(12345);
   std::bernoulli_distribution coin(0.5);
-  Eigen::VectorXd z(F.n), Jz;
+  Eigen::VectorXd z(F.n);
   for (int p = 0; p < probes; ++p) {
     for (int i = 0; i < F.n; ++i) z[i] = coin(rng) ? 1.0 : -1.0;
-    std::vector<Eigen::VectorXd> v(K, Eigen::VectorXd::Zero(F.n));  // H_k z
-    for (size_t fi = 0; fi < graph.factors().size(); ++fi) {
-      if (kind_of[fi] < 0 || layout.first[fi] == layout.first[fi + 1]) continue;
-      const int R = layout.rows[fi];
-      Jz.setZero(R);
-      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
-        const auto& en = layout.entries[e];
-        Jz.noalias() += Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent) *
-                        z.segment(en.slot->offset, en.slot->tangent);
-      }
-      Eigen::VectorXd& vk = v[kind_of[fi]];
-      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
-        const auto& en = layout.entries[e];
-        vk.segment(en.slot->offset, en.slot->tangent).noalias() +=
-            Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent).transpose() * Jz;
-      }
-    }
+    const std::vector<Eigen::VectorXd> v =
+        InformationTimesByGroup(layout, lin, z, num_threads, &kind_of, static_cast<int>(K));  // H_k z
     for (size_t k = 0; k < K; ++k) samples[k].push_back(z.dot(F.Solve(v[k])));
   }
   for (size_t k = 0; k < K; ++k) {
