@@ -106,6 +106,13 @@ TEST_P(HiddenCameraEffect, IsFoundAloneRecoveredAndWorthItsParameters) {
   // the model without the effect had them (the bias of not modelling it) goes to the test's log.
   ExpectRecoveredWithin4Sigma(r.final_report, truth);
   const ModelSnapshot& before = r.steps.front().model;
+  // Not modelling the effect biased the translation or the time offset by more than 4 of the final
+  // model's sigmas (the bias the issue measures; each effect here is large enough to show it).
+  double z_before = std::abs(before.timeshift_cam_imu_s - truth.timeshift_cam_imu_s) / r.final_report.sigma_timeshift_s;
+  for (int i = 0; i < 3; ++i)
+    z_before = std::max(z_before, std::abs(before.T_cam_imu.t[i] - truth.T_cam_imu.t[i]) /
+                                      r.final_report.sigma_translation_m[i]);
+  EXPECT_GT(z_before, 4.0) << effect;
   const Pose dT = before.T_cam_imu * truth.T_cam_imu.Inverse(), dT_after = r.final_report.T_cam_imu * truth.T_cam_imu.Inverse();
   std::printf("%s: T_cam_imu error %.2f mm %.3f deg, time offset %.3f ms before; %.2f mm %.3f deg, %.3f ms after\n",
               effect.c_str(), 1e3 * dT.t.norm(), RotationAngle(dT.R) * 180 / M_PI,

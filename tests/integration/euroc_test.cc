@@ -2,24 +2,34 @@
 // initialisation. Skipped when the folder is absent.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "core/geometry/so3.h"
 #include "core/pipeline/controller.h"
+#include "core/pipeline/discovery.h"
 #include "plugins/register_builtins.h"
 
 namespace vical {
 namespace {
 
-TEST(EuRoC, CalibratesImuAprilCloseToThePublishedExtrinsic) {
-  const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
-  if (!std::filesystem::exists(path + "/mav0/cam0/corners.csv"))
-    GTEST_SKIP() << "real data not found at " << path << " (../shared/data next to the source tree); skipping";
+// The recording with the default profile; skips where ../shared/data is absent.
+class EuRoC : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
+    if (!std::filesystem::exists(path + "/mav0/cam0/corners.csv"))
+      GTEST_SKIP() << "real data not found at " << path << " (../shared/data next to the source tree); skipping";
+    RegisterBuiltinPlugins(&registry);
+    profile.data.path = path;
+    d = LoadDataset(profile, registry, {});
+  }
   PluginRegistry registry;
-  RegisterBuiltinPlugins(&registry);
   Profile profile;
-  profile.data.path = path;
-  const Dataset d = LoadDataset(profile, registry, {});
+  Dataset d;
+};
+
+TEST_F(EuRoC, CalibratesImuAprilCloseToThePublishedExtrinsic) {
   const CalibrationReport r = CalibrateDataset(d, profile, registry, {});
   ASSERT_TRUE(r.solver.converged) << r.solver.message;
   ASSERT_TRUE(r.covariance_ok);
@@ -39,6 +49,18 @@ TEST(EuRoC, CalibratesImuAprilCloseToThePublishedExtrinsic) {
   std::printf("EuRoC: |dt| = %.2f mm, rotation %.3f deg from EuRoC; timeshift %.3f ms; reprojection rms %.3f px\n",
               (est.t - ref.t).norm() * 1e3, RotationAngle(est.R * ref.R.transpose()) * 180 / M_PI,
               r.timeshift_cam_imu_s * 1e3, r.residuals.at("reprojection").rms);
+}
+
+// The camera-side candidates on real data: EuRoC's MT9V034 has a global shutter and its camera and
+// IMU share a clock, so discovery with every candidate must find neither a rolling shutter nor a
+// clock drift; and it still finds the ADIS16448's accelerometer axis displacement (the 2017 paper's
+// size effect on this IMU), the real effect beside a camchain that does not fit its images.
+TEST_F(EuRoC, DiscoveryFindsNoRollingShutterOrClockDriftOnAGlobalShutterWithASharedClock) {
+  const DiscoveryResult r = Discover(d, profile, registry, DiscoveryOptions{}, {});
+  const std::string summary = FormatDiscoverySummary(r);
+  for (const char* effect : {"rolling-shutter", "time-drift"})
+    EXPECT_EQ(std::find(r.causes.begin(), r.causes.end(), effect), r.causes.end()) << effect << "\n" << summary;
+  EXPECT_NE(std::find(r.causes.begin(), r.causes.end(), "accel-axis-displacement"), r.causes.end()) << summary;
 }
 
 }  // namespace
