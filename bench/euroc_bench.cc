@@ -4,7 +4,8 @@
 // models (all effects estimated). The three run one after the other in one process, so their
 // time ratio is measured under the same machine load; the peak memory counter is the process's
 // peak so far, so run one model alone for its own peak. BM_DiscoverEuRoC runs model discovery
-// from the basic model (compare its time with BM_CalibrateEuRoC of the same run):
+// from the basic model (compare its time with BM_CalibrateEuRoC of the same run). BM_CalibrateEuRoCAssumedNoise
+// is the basic calibration without estimating the noise levels (the default before issue 22):
 //   build/bench/vical_bench_euroc [--benchmark_filter=SizeEffect]
 #include <benchmark/benchmark.h>
 
@@ -31,12 +32,14 @@ bool EurocProfile(benchmark::State& state, vical::Profile* profile) {
   return true;
 }
 
-// One calibration of the sequence with the named IMU model (all its effects estimated).
-void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model) {
+// One calibration of the sequence with the named IMU model (all its effects estimated); with
+// `estimate_noise` false, the sigmas are the profile's and imu.yaml's (no re-weighting refits).
+void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model, bool estimate_noise = true) {
   vical::PluginRegistry registry;
   vical::RegisterBuiltinPlugins(&registry);
   vical::Profile base;
   if (!EurocProfile(state, &base)) return;
+  base.estimation.estimate_noise = estimate_noise;
   const vical::Profile profile = vical::WithImuModel(base, imu_model, registry);
   vical::CalibrationReport report;
   double load_s = 0;
@@ -55,6 +58,7 @@ void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model) {
   state.counters["ceres_linear_solver_s"] = report.solver.linear_solver_s;
 }
 void BM_CalibrateEuRoC(benchmark::State& state) { CalibrateEuRoC(state, "basic"); }
+void BM_CalibrateEuRoCAssumedNoise(benchmark::State& state) { CalibrateEuRoC(state, "basic", false); }
 void BM_CalibrateEuRoCIntrinsic(benchmark::State& state) { CalibrateEuRoC(state, "intrinsic"); }
 void BM_CalibrateEuRoCSizeEffect(benchmark::State& state) { CalibrateEuRoC(state, "size-effect"); }
 // Model discovery from the basic model (issue target: at most 4 times one calibration).
@@ -75,6 +79,7 @@ void BM_DiscoverEuRoC(benchmark::State& state) {
 
 // Interleaved repetitions so that a ratio of two models is measured under the same machine load.
 BENCHMARK(BM_CalibrateEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_CalibrateEuRoCAssumedNoise)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCIntrinsic)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCSizeEffect)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_DiscoverEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();

@@ -370,7 +370,7 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
 }
 
 bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb, SolverSummary summary,
-                 const CovarianceResult* covariance_from) {
+                 const CovarianceResult* covariance_from, bool keep_factor) {
   CalibrationReport& report = fit->report;
   auto warn = [&](const std::string& w) {
     report.warnings.push_back(w);
@@ -401,12 +401,12 @@ bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallba
         summary.linear_solver_s += more.linear_solver_s;
         std::snprintf(buf, sizeof buf, "; the exact information at that estimate predicted %.3g more, then %s", decrement,
                       more.message.c_str());
-        cov = ComputeCovariance(graph);
+        cov = ComputeCovariance(graph, keep_factor);
       } else {
         std::snprintf(buf, sizeof buf, "; the exact information at the estimate predicts %.3g more", decrement);
       }
       summary.message += buf;
-      cov.factor.reset();
+      if (!keep_factor) cov.factor.reset();
     }
   }
   const size_t warnings = report.warnings.size();
@@ -651,10 +651,16 @@ std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& da
 }
 
 std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
-                                                         const PluginRegistry& registry, const RunCallbacks& cb) {
-  std::vector<CalibrationReport::NoiseLevel> levels;
-  const auto assumed0 = EstimateNoiseLevels(dataset, *fit);  // the profile's values, for the report
-  levels = assumed0;
+                                                         const PluginRegistry& registry, const RunCallbacks& cb,
+                                                         const Profile& reported_against) {
+  const auto t_start = Clock::now();
+  const std::map<std::string, double> first_stages = fit->report.stage_wall_s;  // the fit before re-weighting
+  if (fit->covariance.ok && !fit->covariance.factor) {
+    // The traces need the factorisation itself.
+    StageTimer t(&fit->report, cb, "covariance");
+    SetCovariance(dataset, fit.get(), ComputeCovariance(fit->problem->graph(), /*keep_factor=*/true), true, cb);
+  }
+  std::vector<CalibrationReport::NoiseLevel> levels = EstimateNoiseLevels(dataset, *fit);
   for (int round = 0; round < 3 && !levels.empty(); ++round) {
     bool agree = true;
     Profile p = fit->profile;
@@ -666,17 +672,32 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
       else if (n.kind == "accelerometer") p.estimation.accel_noise_scale *= ratio;
     }
     if (agree) break;
+    // The refit moves the estimate by little: Gauss-Newton with the last fit's factorisation as the
+    // preconditioner reaches it without a factorisation per iteration (the re-weighted information
+    // differs from it only by the sensors' weights), and the new covariance certifies it.
     auto next = BuildCalibration(dataset, p, registry, cb, fit.get());
-    OptimiseCalibration(dataset, next.get(), cb);
+    bool done = false;
+    if (fit->covariance.factor) {
+      const SolverSummary s = SolveWithFixedInformation(&next->problem->graph(), *fit->covariance.factor, {},
+                                                        FixedInformationOptions::From(p.solver));
+      done = s.converged && CompleteFit(dataset, next.get(), cb, s, nullptr, /*keep_factor=*/true);
+    }
+    if (!done) OptimiseCalibration(dataset, next.get(), cb);
     fit = std::move(next);
     levels = EstimateNoiseLevels(dataset, *fit);
   }
-  // Reported against the profile's values: what the data say, and what was assumed.
-  for (auto& n : levels)
-    for (const auto& a : assumed0)
-      if (a.kind == n.kind) n.assumed = a.assumed;
+  // Reported against the profile's (and imu.yaml's) values: what the data say, and what was assumed.
+  for (auto& n : levels) {
+    if (n.kind == "reprojection") n.assumed = reported_against.estimation.camera.sigma_px;
+    else if (n.kind == "gyroscope") n.assumed = dataset.imu.noise.gyro_sigma() * reported_against.estimation.gyro_noise_scale;
+    else if (n.kind == "accelerometer")
+      n.assumed = dataset.imu.noise.accel_sigma() * reported_against.estimation.accel_noise_scale;
+  }
   fit->report.noise_levels = levels;
   fit->report.noise_levels_used = !levels.empty();
+  // The stages of the first fit, and the re-weighting (its refits, covariances and traces) as one.
+  fit->report.stage_wall_s = first_stages;
+  fit->report.stage_wall_s["noise levels"] = std::chrono::duration<double>(Clock::now() - t_start).count();
   return fit;
 }
 
@@ -688,7 +709,7 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
   auto fit = BuildCalibration(dataset, profile, registry, cb, warm_start);
   OptimiseCalibration(dataset, fit.get(), cb, covariance_from);
   if (!warm_start) fit = RefitWithoutOutlyingFrames(dataset, std::move(fit), registry, cb);
-  if (profile.estimation.estimate_noise && !warm_start) fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, cb);
+  if (profile.estimation.estimate_noise && !warm_start) fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, cb, profile);
   fit->report.reprojection_systematic_share = SystematicReprojectionShare(dataset, *fit);
   if (fit->report.reprojection_systematic_share > profile.validation.warn_systematic_share) {
     char buf[300];

@@ -76,8 +76,9 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
 // again). Then the report. Returns false if the certification's iterations did not converge or the
 // cost this model evaluates at the estimate is not the summary's final cost (the models disagree);
 // the caller then runs OptimiseCalibration, which fills the report anew.
+// With `keep_factor` (and no `covariance_from`) the exact covariance keeps its factorisation.
 bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb, SolverSummary summary,
-                 const CovarianceResult* covariance_from);
+                 const CovarianceResult* covariance_from, bool keep_factor = false);
 // Sets the fit's covariance (computed elsewhere; `exact`: at this estimate) and fills the report.
 void SetCovariance(const Dataset& dataset, FittedCalibration* fit, CovarianceResult covariance, bool exact,
                    const RunCallbacks& cb);
@@ -108,12 +109,16 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* report);
 // ResidualRedundancy in core/solver/fixed_information.h). Empty without the factor.
 std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& dataset, const FittedCalibration& fit);
 
-// Re-weights a fit (its covariance with the factor kept) with the noise levels estimated from it
-// until they agree with the ones it was weighted with (to 5 %: 2.5 % in the sigmas; at most 3 refits): the sensors'
-// weights against each other move the estimate, so one rescaling is not enough where they were
-// far off. The returned fit's profile carries the new sigmas; its report the levels.
+// Re-weights a fit with the noise levels estimated from it until they agree with the ones it was
+// weighted with (to 5 %; at most 3 refits): the sensors' weights against each other move the
+// estimate, so one rescaling is not enough where they were far off. Each refit is a Gauss-Newton
+// solve preconditioned with the last fit's factorisation (no factorisation per iteration), then the
+// exact covariance. The fit's covariance factor is computed first where it was not kept. The
+// returned fit's profile carries the new sigmas; its report the levels, with the values of
+// `reported_against` (the user's profile, imu.yaml) as the assumed ones.
 std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
-                                                         const PluginRegistry& registry, const RunCallbacks& cb);
+                                                         const PluginRegistry& registry, const RunCallbacks& cb,
+                                                         const Profile& reported_against);
 
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,

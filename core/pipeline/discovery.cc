@@ -431,8 +431,8 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     // Every statistic and sigma rests on the sensors' weights: the starting model is weighted with
     // the noise levels the data show (as `calibrate` does), and every later model inherits them.
     OptimiseCalibration(dataset, fit.get(), fit_cb);
-    fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, fit_cb);
-    noise_levels = fit->report.noise_levels;
+    fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, fit_cb, profile);
+    noise_levels = out.start_noise_levels = fit->report.noise_levels;
     covariance_pending = false;
   } else {
     OptimiseCalibration(dataset, fit.get(), fit_cb, nullptr, /*defer_covariance=*/true);
@@ -688,6 +688,16 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       out.unexplained.push_back(std::move(f));
     out.structure_checks_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_checks).count();
   }
+  if (profile.estimation.estimate_noise && !out.causes.empty()) {
+    // The levels at the final model: an effect the starting model lacked showed up as noise of its
+    // sensor there, so the causes' sigmas come from the levels that remain once they are modelled
+    // (the steps' statistics keep the starting levels they were computed with).
+    progress(0.97, "noise levels at the final model");
+    const auto t_noise = std::chrono::steady_clock::now();
+    fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, fit_cb, profile);
+    noise_levels = fit->report.noise_levels;
+    out.final_noise_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_noise).count();
+  }
   out.final_report = fit->report;
   out.final_report.noise_levels = noise_levels;
   out.final_report.noise_levels_used = !noise_levels.empty();
@@ -888,6 +898,17 @@ void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
   w.Key("wall_s").Value(r.wall_s);
   w.Key("start_fit_wall_s").Value(r.start_fit_wall_s);
   w.Key("final_fit_wall_s").Value(r.final_fit_wall_s);
+  w.Key("final_noise_wall_s").Value(r.final_noise_wall_s);
+  // The levels the steps were weighted with; the final model's are in final.noise_levels.
+  w.Key("start_noise_levels").BeginObject();
+  for (const auto& n : r.start_noise_levels) {
+    w.Key(n.kind).BeginObject();
+    w.Key("estimated").Value(n.estimated);
+    w.Key("assumed").Value(n.assumed);
+    w.Key("unit").Value(n.unit);
+    w.EndObject();
+  }
+  w.EndObject();
   w.Key("final");
   WriteResultsJsonObject(w, r.final_report);
   w.EndObject();
@@ -991,6 +1012,20 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
     }
   }
   if (!r.certification.empty()) os << "\n" << r.certification << "\n";
+  if (!r.start_noise_levels.empty()) {
+    os << "\nNoise levels from the data (estimated over assumed), at the starting model (the steps' weights)";
+    os << (r.final_noise_wall_s > 0 ? " and at the final model (its sigmas):\n" : ":\n");
+    for (const auto& n : r.start_noise_levels) {
+      std::snprintf(buf, sizeof buf, "  %-13s %.3f", n.kind.c_str(), n.estimated / n.assumed);
+      os << buf;
+      for (const auto& f : r.final_report.noise_levels)
+        if (f.kind == n.kind && r.final_noise_wall_s > 0) {
+          std::snprintf(buf, sizeof buf, " -> %.3f", f.estimated / f.assumed);
+          os << buf;
+        }
+      os << "\n";
+    }
+  }
   if (!r.unexplained.empty()) {
     os << "\nUnexplained (structure no accepted effect explains):\n";
     for (const auto& u : r.unexplained) os << "  " << u.sensor << ": " << u.signature << "\n";
@@ -1001,9 +1036,9 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
   }
   std::snprintf(buf, sizeof buf,
                 "\nwall time %.1f s (starting fit %.1f s, certifying the causes %.1f s, structure checks %.1f s, "
-                "converging the final model %.1f s%s%s)\n",
+                "converging the final model %.1f s%s%s, its noise levels %.1f s)\n",
                 r.wall_s, r.start_fit_wall_s, r.certification_wall_s, r.structure_checks_wall_s, r.final_fit_wall_s,
-                r.final_fit_method.empty() ? "" : ", ", r.final_fit_method.c_str());
+                r.final_fit_method.empty() ? "" : ", ", r.final_fit_method.c_str(), r.final_noise_wall_s);
   os << buf;
   return os.str();
 }

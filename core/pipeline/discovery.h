@@ -109,6 +109,10 @@ struct DiscoveryResult {
   std::vector<ConsistencyCheck> structure_checks;
   double wall_s = 0;
   double start_fit_wall_s = 0, final_fit_wall_s = 0;  // the starting fit; converging the final model
+  // Noise levels estimated at the starting model (the steps' weights); the final model's are in
+  // final_report.noise_levels, re-estimated once the causes are modelled.
+  std::vector<CalibrationReport::NoiseLevel> start_noise_levels;
+  double final_noise_wall_s = 0;  // re-weighting the final model
   double structure_checks_wall_s = 0;
   std::string final_fit_method;                       // how the final model was converged
 };

@@ -253,7 +253,7 @@ std::string FormatSummary(const CalibrationReport& r) {
   // Every stage, loading and detection included, in the order they ran.
   os << "time: total " << Fixed(r.total_wall_s, 2) << " s (";
   bool first = true;
-  for (const char* stage : {"load", "detect", "check", "initialise", "build", "optimise", "refit", "covariance", "report"}) {
+  for (const char* stage : {"load", "detect", "check", "initialise", "build", "optimise", "refit", "covariance", "report", "noise levels"}) {
     const auto it = r.stage_wall_s.find(stage);
     if (it == r.stage_wall_s.end()) continue;
     os << (first ? "" : ", ") << stage << (std::string(stage) == "detect" ? " (in load) " : " ") << Fixed(it->second, 2);

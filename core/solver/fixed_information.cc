@@ -622,7 +622,8 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
     for (int i = 0; i < F.n; ++i) z[i] = coin(rng) ? 1.0 : -1.0;
     const std::vector<Eigen::VectorXd> v =
         InformationTimesByGroup(layout, lin, z, num_threads, &kind_of, static_cast<int>(K));  // H_k z
-    for (size_t k = 0; k < K; ++k) samples[k].push_back(z.dot(F.Solve(v[k])));
+    const Eigen::VectorXd y = F.Solve(z);  // z^T H^-1 H_k z = (H^-1 z)^T (H_k z): one solve per probe
+    for (size_t k = 0; k < K; ++k) samples[k].push_back(y.dot(v[k]));
   }
   for (size_t k = 0; k < K; ++k) {
     const auto& x = samples[k];

@@ -80,6 +80,17 @@ TEST_P(HiddenImuEffect, IsFoundFirstRecoveredAndWorthItsParameters) {
   EXPECT_NEAR(st.candidates.front().predicted_gain, -st.delta_cost, 0.2 * -st.delta_cost);
   // The final model recovers the hidden parameters, and the extrinsics, within 4 sigma.
   ExpectRecoveredWithin4Sigma(r.final_report, truth);
+  // The noise levels re-estimated at the final model are the simulated ones (the profile's): the
+  // estimate of a level from `redundancy` free components has a relative standard deviation of
+  // 1/sqrt(2 redundancy) (about 1 % here); 4 of them. At the start the unmodelled effect counted
+  // as noise of its sensor.
+  ASSERT_EQ(r.final_report.noise_levels.size(), 3u);
+  for (const auto& n : r.final_report.noise_levels) {
+    const double sd = 1 / std::sqrt(2 * n.redundancy);
+    EXPECT_NEAR(n.estimated / n.assumed, 1.0, 4 * sd) << effect << " " << n.kind;
+  }
+  for (const auto& n : r.start_noise_levels) std::printf("%s: %s level at the start %.4f of the simulated\n",
+                                                         effect.c_str(), n.kind.c_str(), n.estimated / n.assumed);
 }
 
 INSTANTIATE_TEST_SUITE_P(Effects, HiddenImuEffect,
