@@ -1,6 +1,7 @@
 #include "app/commands.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -25,6 +26,19 @@
 #ifdef VICAL_HAVE_LCM
 #include "plugins/lcm/register_lcm.h"
 #endif
+
+namespace vical {
+
+namespace {
+std::atomic<bool> g_stop_requested{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "RequestStop must be async-signal-safe");
+}  // namespace
+
+void RequestStop() { g_stop_requested.store(true); }
+bool StopRequested() { return g_stop_requested.load(); }
+void ClearStopRequest() { g_stop_requested.store(false); }
+
+}  // namespace vical
 
 namespace vical {
 
@@ -98,6 +112,7 @@ namespace {
 
 RunCallbacks PrinterCallbacks(ProgressPrinter* printer) {
   RunCallbacks cb;
+  cb.stop = [] { return StopRequested(); };
   cb.progress = [printer](const ProgressEvent& e) { (*printer)(e); };
   cb.warn = [printer](const std::string& w) { printer->Warn(w); };
   return cb;
@@ -127,6 +142,8 @@ int CmdCalibrate(const std::vector<std::string>& argv) {
   CalibrationReport report;
   try {
     report = CalibrateDataset(dataset, profile, registry, cb);
+  } catch (const Stopped&) {
+    throw;  // stopped on request: nothing is written
   } catch (const Error& e) {
     // The data loaded but cannot be calibrated: say so in results.json too, so that a script
     // reading it never takes an older result in that folder for this run's.
@@ -363,7 +380,6 @@ int CmdDetect(const std::vector<std::string>& argv) {
   PluginRegistry registry;
   const Profile profile = SetUpRun(a, &registry);
   const std::filesystem::path out(a.Get("--out"));
-  std::filesystem::create_directories(out);
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
   // Every --overlays'th image of each camera is written with its detection drawn on it.
@@ -382,6 +398,7 @@ int CmdDetect(const std::vector<std::string>& argv) {
       WriteDetectionOverlay((dir / (std::to_string(t_ns) + ".png")).string(), image, detection);
     };
   const Dataset dataset = LoadDataset(profile, registry, cb, load);
+  std::filesystem::create_directories(out);
   JsonWriter w;
   w.BeginObject();
   w.Key("dataset").Value(dataset.source);

@@ -17,8 +17,16 @@ Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::stri
                const std::vector<std::string>& flags, const std::string& command);
 
 // Exit codes: 0 success, 1 an error (bad input, named), 2 bad usage, 3 a calibration that ran but
-// failed its checks (results.json says "valid": false and why).
+// failed its checks (results.json says "valid": false and why), 130 stopped on request (main, on
+// vical::Stopped: nothing written).
 constexpr int kExitCalibrationFailed = 3;
+
+// A stop request for the running command (Ctrl-C: main's SIGINT handler; a test's thread): the
+// command's run stops at its next checkpoint with vical::Stopped and writes no results.
+// Async-signal-safe.
+void RequestStop();
+bool StopRequested();
+void ClearStopRequest();
 
 int CmdCalibrate(const std::vector<std::string>& args);
 int CmdSimulate(const std::vector<std::string>& args);

@@ -8,6 +8,7 @@
 //   convert    --data ASL --to-bag B.bag          write an ASL folder with images as a ROS1 bag
 //   plugins                                      list registered plugins
 //   profile check P                              validate a profile and print effective values
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -42,7 +43,15 @@ void Usage() {
 
 }  // namespace
 
+// Ctrl-C asks the run to stop at its next checkpoint (nothing is written); a second Ctrl-C ends
+// the process at once.
+extern "C" void OnInterrupt(int) {
+  vical::RequestStop();
+  std::signal(SIGINT, SIG_DFL);
+}
+
 int main(int argc, char** argv) {
+  std::signal(SIGINT, OnInterrupt);
   if (argc < 2) {
     Usage();
     return 2;
@@ -71,6 +80,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "vical: unknown command '%s'\n", cmd.c_str());
     Usage();
     return 2;
+  } catch (const vical::Stopped& e) {
+    std::fprintf(stderr, "\nvical %s: %s; no results were written\n", cmd.c_str(), e.what());
+    return 130;  // as a shell reports a command ended by SIGINT
   } catch (const vical::Error& e) {
     std::fprintf(stderr, "vical %s: error: %s\n", cmd.c_str(), e.what());
     return 1;

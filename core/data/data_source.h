@@ -32,6 +32,7 @@ struct DataSourceRequest {
   ImageCallback on_image;
   ProgressCallback progress;
   WarningCallback warn;
+  StopCheck stop;  // read between images of the detection pass: vical::Stopped, no cache written
 };
 
 class DataSource {

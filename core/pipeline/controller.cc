@@ -22,6 +22,7 @@ class StageTimer {
  public:
   StageTimer(CalibrationReport* r, const RunCallbacks& cb, const std::string& stage)
       : r_(r), cb_(cb), stage_(stage), t0_(Clock::now()) {
+    ThrowIfStopped(cb_.stop, "before the stage '" + stage + "'");
     if (cb_.progress) cb_.progress({stage_, 0.0, ""});
   }
   ~StageTimer() {
@@ -82,6 +83,7 @@ std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& gr
 
 Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb,
                     const LoadOptions& options) {
+  const ScopedStopCheck stop_scope(cb.stop);
   const auto t_start = Clock::now();
   if (profile.data.path.empty())
     VICAL_THROW((profile.path.empty() ? std::string("profile") : profile.path)
@@ -102,6 +104,8 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   req.on_image = options.on_image;
   req.progress = cb.progress;
   req.warn = cb.warn;
+  req.stop = cb.stop;
+  ThrowIfStopped(cb.stop, "before loading " + req.path);
   Dataset d = source->Load(req);
   d.load_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   return d;
@@ -351,7 +355,7 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
   };
   {
     StageTimer t(&report, cb, "optimise");
-    report.solver = Solve(&fit->problem->graph(), fit->profile.solver, cb.progress);
+    report.solver = Solve(&fit->problem->graph(), fit->profile.solver, cb.progress, cb.iteration, cb.stop);
   }
   if (!report.solver.converged)
     warn("the optimiser stopped without converging (" + report.solver.termination + ": " +
@@ -389,7 +393,9 @@ bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallba
       cov = ComputeCovariance(graph, /*keep_factor=*/true);
       if (!cov.ok) return false;
       const double decrement = cov.factor->NewtonDecrement();
-      const auto options = FixedInformationOptions::From(fit->profile.solver);
+      auto options = FixedInformationOptions::From(fit->profile.solver);
+      options.iteration = cb.iteration;
+      options.stop = cb.stop;
       char buf[200];
       if (decrement > options.function_tolerance * cov.factor->cost()) {
         const SolverSummary more = SolveWithFixedInformation(&graph, *cov.factor, {}, options);
@@ -678,8 +684,10 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
     auto next = BuildCalibration(dataset, p, registry, cb, fit.get());
     bool done = false;
     if (fit->covariance.factor) {
-      const SolverSummary s = SolveWithFixedInformation(&next->problem->graph(), *fit->covariance.factor, {},
-                                                        FixedInformationOptions::From(p.solver));
+      auto options = FixedInformationOptions::From(p.solver);
+      options.iteration = cb.iteration;
+      options.stop = cb.stop;
+      const SolverSummary s = SolveWithFixedInformation(&next->problem->graph(), *fit->covariance.factor, {}, options);
       done = s.converged && CompleteFit(dataset, next.get(), cb, s, nullptr, /*keep_factor=*/true);
     }
     if (!done) OptimiseCalibration(dataset, next.get(), cb);
@@ -705,6 +713,7 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
                                                   const FittedCalibration* warm_start,
                                                   const CovarianceResult* covariance_from) {
+  const ScopedStopCheck stop_scope(cb.stop);
   const auto t_start = Clock::now();
   auto fit = BuildCalibration(dataset, profile, registry, cb, warm_start);
   OptimiseCalibration(dataset, fit.get(), cb, covariance_from);

@@ -14,9 +14,18 @@
 
 namespace vical {
 
+struct DiscoveryStep;
+
+// What a run tells its caller while it runs, and how the caller stops it. Called from the run's
+// threads; the workbench forwards them to its UI thread.
 struct RunCallbacks {
   ProgressCallback progress;
   WarningCallback warn;
+  // Honoured between stages, in every solver iteration, between images of the detection pass and
+  // at each discovery step: the run then throws vical::Stopped and writes no results.
+  StopCheck stop;
+  IterationCallback iteration;                               // every solver iteration's cost
+  std::function<void(const DiscoveryStep&)> discovery_step;  // each discovery step once decided
 };
 
 // Where image detections are cached and what else the detection pass should do.

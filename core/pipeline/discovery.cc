@@ -213,6 +213,8 @@ bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibrati
   const std::vector<std::string> held = HeldVariables(eg, ng);
   auto options = FixedInformationOptions::From(next->profile.solver);
   options.function_tolerance = tolerance;
+  options.iteration = cb.iteration;
+  options.stop = cb.stop;
   const auto t0 = std::chrono::steady_clock::now();
   const SolverSummary summary = SolveWithFixedInformation(&eg, *ext->cov.factor, held, options);
   next->report.stage_wall_s["optimise"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -396,6 +398,7 @@ void CertifyCauses(const Dataset& dataset, const Profile& start_profile, const P
 DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const PluginRegistry& registry,
                          const DiscoveryOptions& options, const RunCallbacks& cb) {
   options.Check();
+  const ScopedStopCheck stop_scope(cb.stop);
   const auto t0 = std::chrono::steady_clock::now();
   DiscoveryResult out;
   out.effect_info[kTimeOffset] = TimeOffsetInfo();
@@ -418,6 +421,12 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
   RunCallbacks fit_cb;
   fit_cb.warn = [&](const std::string& w) {
     if (warned.insert(w).second && cb.warn) cb.warn(w);
+  };
+  fit_cb.stop = cb.stop;
+  fit_cb.iteration = cb.iteration;
+  // Each step to the caller once decided (the last one pushed).
+  auto step_done = [&]() {
+    if (cb.discovery_step) cb.discovery_step(out.steps.back());
   };
   progress(0.0, "fitting the starting model");
   ExtendedModel extended_cache;
@@ -462,6 +471,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     return *cached_features;
   };
   for (int step = 0; step < options.max_steps; ++step) {
+    ThrowIfStopped(cb.stop, "at discovery step " + std::to_string(step + 1));
     DiscoveryStep st;
     auto since = [](std::chrono::steady_clock::time_point t) {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
@@ -491,6 +501,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       st.model = Snapshot(fit->report);
       st.decision = "no effect left to test: the model has every effect the registered plugins provide";
       out.steps.push_back(std::move(st));
+      step_done();
       break;
     }
     progress(static_cast<double>(step) / options.max_steps,
@@ -529,6 +540,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       }
       st.decision = why.str();
       out.steps.push_back(std::move(st));
+      step_done();
       break;
     }
 
@@ -615,6 +627,7 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
       }
       st.decision = why.str();
       out.steps.push_back(std::move(st));
+      step_done();
       break;
     }
     st.accepted = chosen->effect;
@@ -646,8 +659,10 @@ DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const P
     out.causes.push_back(st.accepted);
     out.cause_statistic[st.accepted] = chosen->statistic;
     out.steps.push_back(std::move(st));
+    step_done();
     fit = std::move(next);
   }
+  ThrowIfStopped(cb.stop, "before certifying the causes");
   CertifyCauses(dataset, start_profile, registry, options, fit_cb, &extended_cache, features, &fit, &out);
   if (!fit->covariance_exact || fit->profile.solver.function_tolerance != profile.solver.function_tolerance) {
     // The final model: iterated to convergence with the profile's solver settings, exact covariance.

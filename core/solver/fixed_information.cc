@@ -364,6 +364,10 @@ SolverSummary SolveWithFixedInformation(EstimatorGraph* graph, const Information
   std::vector<std::vector<double>> saved(slots.size());
   std::vector<double> moved;
   for (int it = 0;; ++it) {
+    if (options.stop && options.stop()) {
+      // The kept linearisation is of no use to a run that unwinds.
+      throw Stopped("during a Gauss-Newton refit (iteration " + std::to_string(it) + ")");
+    }
     const Eigen::VectorXd dx = gauss_newton_step(lin);
     const double predicted = -0.5 * lin.gradient.dot(dx);  // the Gauss-Newton model's decrease
     if (predicted <= options.function_tolerance * lin.cost) {
@@ -409,6 +413,7 @@ SolverSummary SolveWithFixedInformation(EstimatorGraph* graph, const Information
     }
     ++out.iterations;
     out.final_cost = lin.cost;
+    if (options.iteration) options.iteration({"fixed-information", out.iterations, lin.cost});
   }
   out.message += " (" + std::to_string(cg_iterations) + " conjugate-gradient iterations)";
   out.evaluator_s = evaluator_s;
@@ -494,6 +499,7 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
   const Eigen::VectorXd x_S = solver.Solve(g_S);  // (H_SS)^-1 g_S
 
   for (size_t ti = 0; ti < tests.size(); ++ti) {
+    ThrowIfStopRequested("while testing constancy");
     const SplitTest& test = tests[ti];
     SplitTestResult& res = out[ti];
     VICAL_CHECK(test.part.size() == graph.factors().size() && test.num_parts >= 2);
@@ -619,6 +625,7 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
   std::bernoulli_distribution coin(0.5);
   Eigen::VectorXd z(F.n);
   for (int p = 0; p < probes; ++p) {
+    ThrowIfStopRequested("while estimating the noise levels");
     for (int i = 0; i < F.n; ++i) z[i] = coin(rng) ? 1.0 : -1.0;
     const std::vector<Eigen::VectorXd> v =
         InformationTimesByGroup(layout, lin, z, num_threads, &kind_of, static_cast<int>(K));  // H_k z

@@ -1,5 +1,7 @@
 #include "core/solver/solver.h"
 
+#include <ceres/evaluation_callback.h>
+#include <atomic>
 #include <ceres/ceres.h>
 
 #include <Eigen/CholmodSupport>
@@ -26,9 +28,23 @@ struct BuiltProblem {
   std::vector<ceres::ResidualBlockId> residual_ids;
 };
 
-BuiltProblem Build(const EstimatorGraph& graph) {
+// Ceres calls it on the solving thread before every evaluation of the residuals or Jacobians, so a
+// stop request is seen between the evaluations and linear solves of an iteration, not only at its
+// end. Throwing unwinds through Ceres's minimiser (plain C++ with owning objects; the evaluations on
+// the thread pool start after this call), and the problem is discarded with the stopped run.
+class StopAtEvaluation : public ceres::EvaluationCallback {
+ public:
+  explicit StopAtEvaluation(const StopCheck& stop) : stop_(stop) {}
+  void PrepareForEvaluation(bool, bool) override { ThrowIfStopped(stop_, "during the optimisation"); }
+
+ private:
+  const StopCheck& stop_;
+};
+
+BuiltProblem Build(const EstimatorGraph& graph, ceres::EvaluationCallback* evaluation_callback = nullptr) {
   BuiltProblem b;
   ceres::Problem::Options po;
+  po.evaluation_callback = evaluation_callback;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -61,8 +77,16 @@ BuiltProblem Build(const EstimatorGraph& graph) {
 
 class ProgressForwarder : public ceres::IterationCallback {
  public:
-  ProgressForwarder(const ProgressCallback& cb, int max_iterations) : cb_(cb), max_(max_iterations) {}
+  ProgressForwarder(const ProgressCallback& cb, int max_iterations, const vical::IterationCallback& iteration,
+                    const StopCheck& stop)
+      : cb_(cb), max_(max_iterations), iteration_(iteration), stop_(stop) {}
+  bool stopped() const { return stopped_; }
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (iteration_) iteration_({"levenberg-marquardt", s.iteration, s.cost});
+    if (stop_ && stop_()) {
+      stopped_ = true;
+      return ceres::SOLVER_ABORT;
+    }
     if (cb_) {
       ProgressEvent e;
       e.stage = "optimise";
@@ -78,6 +102,9 @@ class ProgressForwarder : public ceres::IterationCallback {
  private:
   const ProgressCallback& cb_;
   int max_;
+  const vical::IterationCallback& iteration_;  // not ceres::IterationCallback, this class's base
+  const StopCheck& stop_;
+  bool stopped_ = false;
 };
 
 }  // namespace
@@ -90,10 +117,12 @@ void SolverOptions::Check() const {
     VICAL_THROW("solver tolerances must be positive");
 }
 
-SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
-                    const ProgressCallback& progress) {
+SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
+                    const IterationCallback& iteration, const StopCheck& stop) {
   options.Check();
-  BuiltProblem b = Build(*graph);
+  ThrowIfStopped(stop, "before the optimisation");
+  StopAtEvaluation stop_at_evaluation(stop);
+  BuiltProblem b = Build(*graph, stop ? &stop_at_evaluation : nullptr);
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -107,11 +136,12 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
   so.parameter_tolerance = options.parameter_tolerance;
   so.minimizer_progress_to_stdout = options.verbose;
   so.logging_type = options.verbose ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
-  ProgressForwarder forward(progress, options.max_iterations);
+  ProgressForwarder forward(progress, options.max_iterations, iteration, stop);
   so.callbacks.push_back(&forward);
   ceres::Solver::Summary s;
   const auto t0 = std::chrono::steady_clock::now();
   ceres::Solve(so, b.problem.get(), &s);
+  if (forward.stopped()) throw Stopped("during the optimisation (iteration " + std::to_string(s.iterations.size()) + ")");
   if (options.verbose) std::printf("%s\n", s.FullReport().c_str());
   SolverSummary out;
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -435,10 +465,16 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor
   // each over half of the factors into its own buffer.
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   // `gradient`: of every free variable, in H's coordinates; `cost`: 1/2 |r|^2.
+  const StopCheck stop = CurrentStopCheck();  // read by both threads
+  std::atomic<bool> stopped{false};
   auto accumulate = [&](size_t begin, size_t end, double* values, Eigen::VectorXd* gradient, double* cost,
                         std::string* error) {
     std::vector<const double*> params;
     for (size_t fi = begin; fi < end; ++fi) {
+      if ((fi - begin) % 1024 == 0 && stop && (stopped || stop())) {
+        stopped = true;
+        return;
+      }
       const Factor& f = graph.factors()[fi];
       const int R = f.cost->num_residuals();
       const size_t nb = f.blocks.size();
@@ -491,6 +527,7 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor
     std::thread worker(accumulate, half, n_factors, second.data(), &g2, &cost2, &error2);
     accumulate(0, half, H.values().data(), &g1, &cost1, &error1);
     worker.join();
+    if (stopped) throw Stopped("while computing the covariance");
     if (!error1.empty() || !error2.empty()) {
       res.message = error1.empty() ? error2 : error1;
       return res;
@@ -510,7 +547,9 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor
   cholmod_sparse A = H.View();
   cholmod_factor*& L = impl->L;
   L = cholmod_analyze(&A, &cc);
+  ThrowIfStopRequested("while computing the covariance");
   const bool factored = L && cholmod_factorize(&A, L, &cc) && L->minor == static_cast<size_t>(n);
+  ThrowIfStopRequested("while computing the covariance");
   if (!factored) {
     res.message = "the information matrix is not positive definite: some estimated parameters "
                   "are not observable from this data";

@@ -39,8 +39,10 @@ struct SolverSummary {
   int num_residuals = 0;   // rows Ceres sees (compressed factors count C+1)
 };
 
-SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options,
-                    const ProgressCallback& progress);
+// Levenberg-Marquardt (Ceres). `iteration` sees every iteration's cost; `stop` is read at every
+// iteration and, once true, ends the solve with vical::Stopped.
+SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
+                    const IterationCallback& iteration = {}, const StopCheck& stop = {});
 
 // Evaluates every factor at the current parameters: whitened residuals per factor, in graph order.
 // With `only_kind`, only the factors of that kind are evaluated (the others' vectors stay empty).

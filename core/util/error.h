@@ -14,6 +14,12 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+// The run was stopped on request (see StopCheck in core/util/progress.h): not a failure.
+class Stopped : public Error {
+ public:
+  explicit Stopped(const std::string& where) : Error("stopped on request " + where) {}
+};
+
 namespace internal {
 [[noreturn]] void CheckFailed(const char* expr, const char* file, int line, const std::string& msg);
 }  // namespace internal

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
+#include "core/util/error.h"
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/detectors/grey_image.h"
 
@@ -136,6 +137,12 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
       if (run.empty()) return;
       const std::unique_ptr<DetectionTracker> tracker = detector.CreateTracker();
       for (size_t k = 0; k < run.size(); ++k) {
+        if (options.stop && options.stop()) {
+          std::lock_guard<std::mutex> lock(source_mutex);
+          finished = true;  // the other workers stop at their next run
+          if (!failure) failure = std::make_exception_ptr(Stopped("during the detection pass of " + options.camera));
+          return;
+        }
         const EncodedImage& image = run[k];
         const size_t index = first + k;
         ImageDetection r = DetectEncodedImage(image, detector, options.width, options.height, tracker.get());
@@ -237,6 +244,7 @@ std::vector<CameraFrame> DetectCameraImages(const DataSourceRequest& request, co
   options.expected_images = expected_images;
   options.on_image = request.on_image;
   options.progress = request.progress;
+  options.stop = request.stop;
   StreamDetection d = DetectImageStream(next, detector, options);
   WarnAboutDetection(d, target, source_label, request.warn);
   d.stats.cache_dir = cache;

@@ -55,6 +55,7 @@ struct StreamDetectionOptions {
   size_t expected_images = 0; // for the progress fraction (0: unknown)
   ImageCallback on_image;
   ProgressCallback progress;
+  StopCheck stop;  // read before every image; once true the pass ends with vical::Stopped
 };
 
 struct StreamDetection {

@@ -1,0 +1,146 @@
+// Stopping a run from another thread, as the workbench's Stop button and Ctrl-C do: the command
+// returns with vical::Stopped within a second of the request and its output folder holds no
+// results. EuRoC's calibration and discovery (skipped without ../shared/data) and the detection
+// pass of a rendered recording.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <thread>
+
+#include "app/commands.h"
+#include "core/pipeline/discovery.h"
+#include "core/simulation/simulator.h"
+#include "core/util/error.h"
+#include "plugins/register_builtins.h"
+#include "tests/support/temp_dir.h"
+
+namespace vical {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+const std::string kEuroc = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
+
+// Runs `command` on a thread, asks it to stop `after_s` later and returns the seconds from the
+// request to the command's return; fails the test if it returned before the request (the stop
+// would have tested nothing) or ended otherwise than with vical::Stopped.
+double SecondsToStop(const std::function<int()>& command, double after_s) {
+  ClearStopRequest();
+  std::atomic<bool> returned{false};
+  Clock::time_point t_returned;
+  std::string outcome = "returned normally";
+  std::thread run([&] {
+    try {
+      command();
+    } catch (const Stopped& e) {
+      outcome = std::string("stopped: ") + e.what();
+    } catch (const std::exception& e) {
+      outcome = std::string("failed: ") + e.what();
+    }
+    t_returned = Clock::now();
+    returned = true;
+  });
+  std::this_thread::sleep_for(std::chrono::duration<double>(after_s));
+  const bool early = returned;
+  const Clock::time_point t_request = Clock::now();
+  RequestStop();
+  run.join();
+  ClearStopRequest();
+  EXPECT_FALSE(early) << "the run ended before the stop request (" << outcome << ")";
+  EXPECT_EQ(outcome.rfind("stopped: ", 0), 0u) << outcome;
+  std::printf("%s, %.3f s after the request\n", outcome.c_str(), std::chrono::duration<double>(t_returned - t_request).count());
+  return std::chrono::duration<double>(t_returned - t_request).count();
+}
+
+// No results, no cache: the folder is absent or holds no file at all.
+void ExpectNothingWritten(const fs::path& out) {
+  if (!fs::exists(out)) return;
+  for (const auto& e : fs::recursive_directory_iterator(out))
+    EXPECT_FALSE(e.is_regular_file()) << "a stopped run wrote " << e.path();
+}
+
+class StopTest : public ::testing::Test {
+ protected:
+  void RequireEuroc() {
+    if (!fs::exists(kEuroc + "/mav0/cam0/corners.csv"))
+      GTEST_SKIP() << "real data not found at " << kEuroc << " (../shared/data next to the source tree); skipping";
+  }
+  testing::TempDir tmp_;
+};
+
+TEST_F(StopTest, CalibrationStopsWithinASecondAndWritesNothing) {
+  RequireEuroc();
+  const fs::path out = tmp_.path() / "calibration";
+  // 2 s in: optimising (the whole calibration takes about 10 s).
+  const double s = SecondsToStop([&] { return CmdCalibrate({"--data", kEuroc, "--out", out.string(), "--quiet"}); }, 2.0);
+  EXPECT_LT(s, 1.0);
+  ExpectNothingWritten(out);
+}
+
+TEST_F(StopTest, DiscoveryStopsWithinASecondAndWritesNothing) {
+  RequireEuroc();
+  const fs::path out = tmp_.path() / "discovery";
+  // 15 s in: past the starting fit, in the steps' score tests and refits.
+  const double s = SecondsToStop([&] { return CmdDiscover({"--data", kEuroc, "--out", out.string(), "--quiet"}); }, 15.0);
+  EXPECT_LT(s, 1.0);
+  ExpectNothingWritten(out);
+}
+
+TEST_F(StopTest, DetectionPassStopsWithinASecondAndWritesNothing) {
+  // A rendered recording: 8 s of 20 Hz images of a checkerboard, with motion blur.
+  const fs::path data = tmp_.path() / "rendered";
+  ASSERT_EQ(CmdSimulate({"--scenario", std::string(VICAL_SOURCE_DIR) + "/profiles/scenarios/checkerboard-blur.yaml",
+                         "--out", data.string(), "--duration", "8"}),
+            0);
+  const fs::path out = tmp_.path() / "detection";
+  const double s = SecondsToStop([&] { return CmdDetect({"--data", data.string(), "--out", out.string(), "--quiet"}); }, 0.5);
+  EXPECT_LT(s, 1.0);
+  ExpectNothingWritten(out);
+}
+
+// Watching a run: every discovery step arrives as it is decided, with its candidates, the same as
+// in the result; every solver iteration with its cost, which Levenberg-Marquardt and the
+// Gauss-Newton refits only accept when it does not rise (simulated: two hidden IMU effects).
+TEST(StepEvents, DiscoveryStepsAndSolverIterationsArriveAsTheRunGoes) {
+  PluginRegistry registry;
+  RegisterBuiltinPlugins(&registry);
+  const std::string profiles = std::string(VICAL_SOURCE_DIR) + "/profiles/";
+  const Dataset d = Simulate(LoadScenario(profiles + "scenarios/effects/two-effects.yaml"), registry, 0, nullptr);
+  std::vector<DiscoveryStep> steps;
+  std::vector<IterationEvent> iterations;
+  RunCallbacks cb;
+  cb.discovery_step = [&](const DiscoveryStep& st) { steps.push_back(st); };
+  cb.iteration = [&](const IterationEvent& e) { iterations.push_back(e); };
+  const DiscoveryResult r = Discover(d, LoadProfile(profiles + "discover/sim.yaml"), registry, DiscoveryOptions{}, cb);
+  ASSERT_EQ(steps.size(), r.steps.size());
+  for (size_t k = 0; k < steps.size(); ++k) {
+    EXPECT_EQ(steps[k].accepted, r.steps[k].accepted) << "step " << k + 1;
+    ASSERT_EQ(steps[k].candidates.size(), r.steps[k].candidates.size()) << "step " << k + 1;
+    for (size_t c = 0; c < steps[k].candidates.size(); ++c) {
+      EXPECT_EQ(steps[k].candidates[c].effect, r.steps[k].candidates[c].effect);
+      EXPECT_EQ(steps[k].candidates[c].statistic, r.steps[k].candidates[c].statistic);
+    }
+  }
+  EXPECT_GE(std::count_if(steps.begin(), steps.end(), [](const DiscoveryStep& st) { return !st.accepted.empty(); }), 2);
+  // Both solvers report; within each run of one solver's iterations (numbered 0 or 1 onwards) the
+  // cost never rises.
+  ASSERT_FALSE(iterations.empty());
+  bool lm = false, gauss_newton = false;
+  for (size_t k = 0; k < iterations.size(); ++k) {
+    lm |= iterations[k].solver == "levenberg-marquardt";
+    gauss_newton |= iterations[k].solver == "fixed-information";
+    const bool continues = k > 0 && iterations[k].solver == iterations[k - 1].solver &&
+                           iterations[k].iteration == iterations[k - 1].iteration + 1;
+    if (continues) EXPECT_LE(iterations[k].cost, iterations[k - 1].cost * (1 + 1e-12)) << iterations[k].solver;
+  }
+  EXPECT_TRUE(lm);
+  EXPECT_TRUE(gauss_newton);
+}
+
+}  // namespace
+}  // namespace vical
