@@ -23,8 +23,8 @@ add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examp
 vical_add_test(vical_integration_tests
   SOURCES integration/simulation_test.cc integration/discovery_test.cc integration/euroc_test.cc
           integration/image_sources_test.cc integration/checkerboard_test.cc
-          integration/plugin_abi_test.cc integration/stop_test.cc
-  LINK ${VICAL_TEST_LINK} vical_app_commands LABELS integration)
+          integration/plugin_abi_test.cc
+  LINK ${VICAL_TEST_LINK} LABELS integration)
 add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin vical)
 target_link_libraries(vical_integration_tests PRIVATE opencv_core opencv_imgcodecs)
 target_include_directories(vical_integration_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
@@ -35,6 +35,11 @@ target_compile_definitions(vical_integration_tests PRIVATE
   VICAL_BINARY="$<TARGET_FILE:vical>")
 # Plugins resolve vical's symbols from the executable that loads them.
 set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)
+
+# Alone: their pass criterion is wall-clock (a stop honoured within 1 s), which the suite's own
+# parallel load would measure instead.
+vical_add_test(vical_stop_tests SOURCES integration/stop_test.cc LINK ${VICAL_TEST_LINK} vical_app_commands
+  LABELS integration PROPERTIES RUN_SERIAL TRUE)
 
 if(VICAL_HAVE_LCM)
   vical_add_test(vical_lcm_tests SOURCES integration/lcm_test.cc LINK vical_lcm ${VICAL_TEST_LINK} LABELS integration)

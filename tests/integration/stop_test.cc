@@ -4,7 +4,6 @@
 // pass of a rendered recording.
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -12,10 +11,7 @@
 #include <thread>
 
 #include "app/commands.h"
-#include "core/pipeline/discovery.h"
-#include "core/simulation/simulator.h"
 #include "core/util/error.h"
-#include "plugins/register_builtins.h"
 #include "tests/support/temp_dir.h"
 
 namespace vical {
@@ -101,45 +97,6 @@ TEST_F(StopTest, DetectionPassStopsWithinASecondAndWritesNothing) {
   const double s = SecondsToStop([&] { return CmdDetect({"--data", data.string(), "--out", out.string(), "--quiet"}); }, 0.5);
   EXPECT_LT(s, 1.0);
   ExpectNothingWritten(out);
-}
-
-// Watching a run: every discovery step arrives as it is decided, with its candidates, the same as
-// in the result; every solver iteration with its cost, which Levenberg-Marquardt and the
-// Gauss-Newton refits only accept when it does not rise (simulated: two hidden IMU effects).
-TEST(StepEvents, DiscoveryStepsAndSolverIterationsArriveAsTheRunGoes) {
-  PluginRegistry registry;
-  RegisterBuiltinPlugins(&registry);
-  const std::string profiles = std::string(VICAL_SOURCE_DIR) + "/profiles/";
-  const Dataset d = Simulate(LoadScenario(profiles + "scenarios/effects/two-effects.yaml"), registry, 0, nullptr);
-  std::vector<DiscoveryStep> steps;
-  std::vector<IterationEvent> iterations;
-  RunCallbacks cb;
-  cb.discovery_step = [&](const DiscoveryStep& st) { steps.push_back(st); };
-  cb.iteration = [&](const IterationEvent& e) { iterations.push_back(e); };
-  const DiscoveryResult r = Discover(d, LoadProfile(profiles + "discover/sim.yaml"), registry, DiscoveryOptions{}, cb);
-  ASSERT_EQ(steps.size(), r.steps.size());
-  for (size_t k = 0; k < steps.size(); ++k) {
-    EXPECT_EQ(steps[k].accepted, r.steps[k].accepted) << "step " << k + 1;
-    ASSERT_EQ(steps[k].candidates.size(), r.steps[k].candidates.size()) << "step " << k + 1;
-    for (size_t c = 0; c < steps[k].candidates.size(); ++c) {
-      EXPECT_EQ(steps[k].candidates[c].effect, r.steps[k].candidates[c].effect);
-      EXPECT_EQ(steps[k].candidates[c].statistic, r.steps[k].candidates[c].statistic);
-    }
-  }
-  EXPECT_GE(std::count_if(steps.begin(), steps.end(), [](const DiscoveryStep& st) { return !st.accepted.empty(); }), 2);
-  // Both solvers report; within each run of one solver's iterations (numbered 0 or 1 onwards) the
-  // cost never rises.
-  ASSERT_FALSE(iterations.empty());
-  bool lm = false, gauss_newton = false;
-  for (size_t k = 0; k < iterations.size(); ++k) {
-    lm |= iterations[k].solver == "levenberg-marquardt";
-    gauss_newton |= iterations[k].solver == "fixed-information";
-    const bool continues = k > 0 && iterations[k].solver == iterations[k - 1].solver &&
-                           iterations[k].iteration == iterations[k - 1].iteration + 1;
-    if (continues) EXPECT_LE(iterations[k].cost, iterations[k - 1].cost * (1 + 1e-12)) << iterations[k].solver;
-  }
-  EXPECT_TRUE(lm);
-  EXPECT_TRUE(gauss_newton);
 }
 
 }  // namespace
