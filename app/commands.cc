@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <climits>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -46,6 +47,36 @@ std::string Args::Get(const std::string& k, const std::string& fallback) const {
   const auto it = options.find(k);
   return it == options.end() ? fallback : it->second;
 }
+
+double ParseDouble(const std::string& text, const std::string& what) {
+  size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) VICAL_THROW(what << ": expected a number, got '" << text << "'");
+  return v;
+}
+
+int ParseInt(const std::string& text, const std::string& what) {
+  size_t used = 0;
+  long v = 0;
+  try {
+    v = std::stol(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || v < INT_MIN || v > INT_MAX)
+    VICAL_THROW(what << ": expected a whole number, got '" << text << "'");
+  return static_cast<int>(v);
+}
+
+double Args::GetDouble(const std::string& k, double fallback) const {
+  return Has(k) ? ParseDouble(Get(k), k) : fallback;
+}
+int Args::GetInt(const std::string& k, int fallback) const { return Has(k) ? ParseInt(Get(k), k) : fallback; }
 
 Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
                const std::vector<std::string>& flags, const std::string& command) {
@@ -198,13 +229,13 @@ int CmdSimulate(const std::vector<std::string>& argv) {
   if (!a.Has("--scenario") || !a.Has("--out")) VICAL_THROW("simulate needs --scenario FILE and --out DIR");
   Scenario sc = LoadScenario(a.Get("--scenario"));
   if (a.Has("--duration")) {
-    sc.duration_s = std::stod(a.Get("--duration"));
+    sc.duration_s = a.GetDouble("--duration", 0);
     if (!(sc.duration_s > 0)) VICAL_THROW("--duration must be positive, got " << a.Get("--duration"));
   }
   PluginRegistry registry;
   SetUpRegistry(&registry, {});
   SimulationTruth truth;
-  const int trial = a.Has("--trial") ? std::stoi(a.Get("--trial")) : 0;
+  const int trial = a.GetInt("--trial", 0);
   const Dataset d = Simulate(sc, registry, trial, &truth);
   WriteSimulation(sc, d, truth, a.Get("--out"));
   std::printf("simulated %.1f s: %d IMU samples, %d frames (%d with the target, %d corners), "
@@ -244,7 +275,7 @@ int CmdStudy(const std::vector<std::string>& argv) {
                            {"--discover"}, "study");
   if (!a.Has("--scenario")) VICAL_THROW("study needs --scenario FILE");
   const Scenario sc = LoadScenario(a.Get("--scenario"));
-  const int trials = std::stoi(a.Get("--trials", "10"));
+  const int trials = a.GetInt("--trials", 10);
   if (trials < 1) VICAL_THROW("--trials must be at least 1");
   Profile profile;
   if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
@@ -254,10 +285,10 @@ int CmdStudy(const std::vector<std::string>& argv) {
   if (a.Has("--discover")) {
     // Model discovery on every trial: false discoveries (null scenario) or detection rates.
     DiscoveryOptions options;
-    if (a.Has("--alpha")) options.alpha = std::stod(a.Get("--alpha"));
+    options.alpha = a.GetDouble("--alpha", options.alpha);
     const std::vector<std::string> expected = SplitList(a.Get("--expect", ""));
     std::vector<double> scales;
-    for (const auto& x : SplitList(a.Get("--scales", "1"))) scales.push_back(std::stod(x));
+    for (const auto& x : SplitList(a.Get("--scales", "1"))) scales.push_back(ParseDouble(x, "--scales"));
     int done = 0;
     const DiscoveryStudy st = RunDiscoveryStudy(sc, profile, registry, options, expected, scales, trials,
                                                 [&](const DiscoveryTrial& t) {
@@ -330,7 +361,7 @@ int CmdDiscover(const std::vector<std::string>& argv) {
   PluginRegistry registry;
   const Profile profile = SetUpRun(a, &registry);
   DiscoveryOptions options;
-  if (a.Has("--alpha")) options.alpha = std::stod(a.Get("--alpha"));
+  options.alpha = a.GetDouble("--alpha", options.alpha);
   if (a.Has("--candidates")) options.candidates = SplitList(a.Get("--candidates"));
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
@@ -383,7 +414,7 @@ int CmdDetect(const std::vector<std::string>& argv) {
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
   // Every --overlays'th image of each camera is written with its detection drawn on it.
-  const int every = std::stoi(a.Get("--overlays", a.Has("--video") ? "1" : "0"));
+  const int every = a.GetInt("--overlays", a.Has("--video") ? 1 : 0);
   if (every < 0) VICAL_THROW("--overlays needs a number >= 0 (0: no overlays), got " << every);
   LoadOptions load;
   load.output_dir = out.string();

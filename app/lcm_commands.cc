@@ -110,7 +110,7 @@ int CmdIngest(const std::vector<std::string>& argv) {
   PluginRegistry registry;
   Profile profile = SetUpRun(a, &registry);
   if (a.Has("--url")) profile.ingest.url = a.Get("--url");
-  if (a.Has("--duration")) profile.ingest.duration_s = std::stod(a.Get("--duration"));
+  profile.ingest.duration_s = a.GetDouble("--duration", profile.ingest.duration_s);
   profile.ingest.Check();
   lcm::LCM lcm(profile.ingest.url);
   if (!lcm.good()) VICAL_THROW("ingest: cannot open LCM at '" << profile.ingest.url << "'");
@@ -165,7 +165,7 @@ int CmdPublish(const std::vector<std::string>& argv) {
   const Profile profile = SetUpRun(a, &registry);
   PublishOptions o;
   o.topics = profile.data.topics;
-  o.speed = std::stod(a.Get("--speed", a.Has("--to-log") ? "0" : "1"));
+  o.speed = a.GetDouble("--speed", a.Has("--to-log") ? 0.0 : 1.0);
   o.image_encoding = a.Get("--encoding", o.image_encoding);
   ProgressPrinter printer(a.Has("--quiet"));
   PublishStats stats;

@@ -36,6 +36,10 @@ target_compile_definitions(vical_integration_tests PRIVATE
 # Plugins resolve vical's symbols from the executable that loads them.
 set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)
 
+# The command line (app/): its parsing and its command table.
+vical_add_test(vical_app_tests SOURCES ${PROJECT_SOURCE_DIR}/app/commands_test.cc LINK vical_app_commands GTest::gmock
+  LABELS unit)
+
 # Alone: their pass criterion is wall-clock (a stop honoured within 1 s), which the suite's own
 # parallel load would measure instead.
 vical_add_test(vical_stop_tests SOURCES integration/stop_test.cc LINK ${VICAL_TEST_LINK} vical_app_commands
