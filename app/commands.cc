@@ -284,7 +284,7 @@ int CmdStudy(const std::vector<std::string>& argv) {
   ProgressPrinter printer;
   if (a.Has("--discover")) {
     // Model discovery on every trial: false discoveries (null scenario) or detection rates.
-    DiscoveryOptions options;
+    DiscoveryOptions options = profile.discovery;
     options.alpha = a.GetDouble("--alpha", options.alpha);
     const std::vector<std::string> expected = SplitList(a.Get("--expect", ""));
     std::vector<double> scales;
@@ -360,7 +360,7 @@ int CmdDiscover(const std::vector<std::string>& argv) {
   if (!a.Has("--out")) VICAL_THROW("discover needs --out DIR");
   PluginRegistry registry;
   const Profile profile = SetUpRun(a, &registry);
-  DiscoveryOptions options;
+  DiscoveryOptions options = profile.discovery;
   options.alpha = a.GetDouble("--alpha", options.alpha);
   if (a.Has("--candidates")) options.candidates = SplitList(a.Get("--candidates"));
   ProgressPrinter printer(a.Has("--quiet"));

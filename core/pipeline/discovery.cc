@@ -26,6 +26,8 @@ void DiscoveryOptions::Check() const {
   if (!(refit_function_tolerance > 0)) VICAL_THROW("discovery.refit_function_tolerance must be positive");
   if (!(max_relative_inconsistency > 0)) VICAL_THROW("discovery.max_relative_inconsistency must be positive");
   if (max_tries_per_step < 1) VICAL_THROW("discovery.max_tries_per_step must be at least 1");
+  if (!(ambiguous_overlap > 0 && ambiguous_overlap <= 1))
+    VICAL_THROW("discovery.ambiguous_overlap must be in (0, 1], got " << ambiguous_overlap);
 }
 
 namespace {

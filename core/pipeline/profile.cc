@@ -61,6 +61,7 @@ void Profile::Check() const {
   solver.Check();
   validation.Check();
   ingest.Check();
+  discovery.Check();
 }
 
 void ValidationSection::Check() const {
@@ -82,7 +83,8 @@ Profile LoadProfile(const std::string& path) {
   p.path = path;
   const YAML::Node& root = doc.root;
   if (!root.IsMap()) VICAL_THROW(path << ": a profile must be a YAML map");
-  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "validation", "ingest", "plugins"},
+  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "validation", "ingest", "discovery",
+                                "plugins"},
                     "the profile");
   p.schema_version = ReadInt(doc, Require(doc, root, "schema_version", "the profile"), "schema_version");
   if (p.schema_version != kProfileSchemaVersion)
@@ -240,6 +242,29 @@ Profile LoadProfile(const std::string& path) {
       VICAL_THROW(Where(doc, n) << ": " << e.what());
     }
   }
+  if (const YAML::Node n = root["discovery"]) {
+    RejectUnknownKeys(doc, n, {"alpha", "min_relative_gain", "max_steps", "refit_function_tolerance", "candidates",
+                               "max_relative_inconsistency", "max_tries_per_step", "ambiguous_overlap"},
+                      "'discovery'");
+    DiscoveryOptions& o = p.discovery;
+    for (const auto& [key, field] : {std::pair<const char*, double*>{"alpha", &o.alpha},
+                                     {"min_relative_gain", &o.min_relative_gain},
+                                     {"refit_function_tolerance", &o.refit_function_tolerance},
+                                     {"max_relative_inconsistency", &o.max_relative_inconsistency},
+                                     {"ambiguous_overlap", &o.ambiguous_overlap}})
+      if (n[key]) *field = ReadDouble(doc, n[key], std::string("discovery.") + key);
+    if (n["max_steps"]) o.max_steps = ReadInt(doc, n["max_steps"], "discovery.max_steps");
+    if (n["max_tries_per_step"]) o.max_tries_per_step = ReadInt(doc, n["max_tries_per_step"], "discovery.max_tries_per_step");
+    if (const YAML::Node c = n["candidates"]) {
+      if (!c.IsSequence()) VICAL_THROW(Where(doc, c) << ": 'discovery.candidates' must be a list of effect names");
+      for (const auto& x : c) o.candidates.push_back(ReadString(doc, x, "discovery.candidates"));
+    }
+    try {
+      o.Check();
+    } catch (const Error& e) {
+      VICAL_THROW(Where(doc, n) << ": " << e.what());
+    }
+  }
   if (const YAML::Node n = root["plugins"]) {
     RejectUnknownKeys(doc, n, {"path"}, "'plugins'");
     if (const YAML::Node pp = n["path"]) {
@@ -340,6 +365,18 @@ std::string ProfileToYaml(const Profile& p) {
                                    {"target_sigma_timeshift_ms", g.target_sigma_timeshift_ms}})
     out << YAML::Key << key << YAML::Value << value;
   out << YAML::EndMap;
+  const DiscoveryOptions& o = p.discovery;
+  out << YAML::Key << "discovery" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "alpha" << YAML::Value << o.alpha;
+  out << YAML::Key << "min_relative_gain" << YAML::Value << o.min_relative_gain;
+  out << YAML::Key << "max_steps" << YAML::Value << o.max_steps;
+  out << YAML::Key << "refit_function_tolerance" << YAML::Value << o.refit_function_tolerance;
+  out << YAML::Key << "max_relative_inconsistency" << YAML::Value << o.max_relative_inconsistency;
+  out << YAML::Key << "max_tries_per_step" << YAML::Value << o.max_tries_per_step;
+  out << YAML::Key << "ambiguous_overlap" << YAML::Value << o.ambiguous_overlap;
+  out << YAML::Key << "candidates" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& c : o.candidates) out << c;
+  out << YAML::EndSeq << YAML::EndMap;
   out << YAML::Key << "plugins" << YAML::Value << YAML::BeginMap << YAML::Key << "path" << YAML::Value
       << YAML::Flow << YAML::BeginSeq;
   for (const auto& d : p.plugin_path) out << d;

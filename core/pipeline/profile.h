@@ -9,6 +9,7 @@
 
 #include "core/estimator/calibration_problem.h"
 #include "core/estimator/initializer.h"
+#include "core/pipeline/discovery_options.h"
 #include "core/solver/solver.h"
 
 namespace vical {
@@ -89,6 +90,7 @@ struct Profile {
   SolverOptions solver;
   ValidationSection validation;
   IngestSection ingest;
+  DiscoveryOptions discovery;  // `vical discover` and `study --discover`; --alpha, --candidates override
   std::vector<std::string> plugin_path;
   void Check() const;
 };

@@ -55,6 +55,30 @@ TEST_F(ProfileTest, UnknownKeyNamesFileLineKeyAndValidKeys) {
   EXPECT_THAT(Error("schema_version: 1\nmodle: {}\n"), HasSubstr(":2: unknown key 'modle' in the profile (valid keys: schema_version, data, model"));
 }
 
+// DiscoveryOptions through the profile: what `vical discover` may do, every value overridable.
+TEST_F(ProfileTest, DiscoverySectionSetsTheDiscoveryOptions) {
+  const Profile p = LoadProfile(WriteProfile(
+      "schema_version: 1\ndiscovery:\n  alpha: 0.001\n  max_steps: 2\n  min_relative_gain: 0.001\n"
+      "  refit_function_tolerance: 1.0e-7\n  max_tries_per_step: 1\n  candidates: [time-drift, rolling-shutter]\n"));
+  EXPECT_DOUBLE_EQ(p.discovery.alpha, 0.001);
+  EXPECT_EQ(p.discovery.max_steps, 2);
+  EXPECT_DOUBLE_EQ(p.discovery.min_relative_gain, 0.001);
+  EXPECT_DOUBLE_EQ(p.discovery.refit_function_tolerance, 1e-7);
+  EXPECT_EQ(p.discovery.max_tries_per_step, 1);
+  EXPECT_EQ(p.discovery.candidates, (std::vector<std::string>{"time-drift", "rolling-shutter"}));
+  EXPECT_DOUBLE_EQ(p.discovery.max_relative_inconsistency, DiscoveryOptions().max_relative_inconsistency);
+  const std::string yaml = ProfileToYaml(p);
+  EXPECT_THAT(yaml, HasSubstr("max_steps: 2"));
+  EXPECT_THAT(yaml, HasSubstr("candidates: [time-drift, rolling-shutter]"));
+  // The effective profile reads back to the same options.
+  const Profile q = LoadProfile(WriteProfile(yaml));
+  EXPECT_EQ(q.discovery.max_steps, 2);
+  EXPECT_EQ(q.discovery.candidates, p.discovery.candidates);
+  EXPECT_THAT(Error("schema_version: 1\ndiscovery:\n  alpha: 2\n"), HasSubstr(":3: discovery.alpha must be in (0, 1), got 2"));
+  EXPECT_THAT(Error("schema_version: 1\ndiscovery:\n  max_step: 2\n"), HasSubstr(":3: unknown key 'max_step' in 'discovery'"));
+  EXPECT_THAT(Error("schema_version: 1\ndiscovery:\n  max_steps: two\n"), HasSubstr("discovery.max_steps"));
+}
+
 TEST_F(ProfileTest, SchemaVersionIsRequiredAndChecked) {
   EXPECT_THAT(Error("data: {path: x}\n"), HasSubstr("the profile is missing key 'schema_version'"));
   EXPECT_THAT(Error("schema_version: 2\n"), HasSubstr(":1: schema_version 2 is not supported"));
