@@ -26,7 +26,7 @@ ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, co
     row.report = CalibrateDataset(dataset, p, registry, cb);
     row.num_parameters = row.report.solver.num_parameters;
     for (const auto& [kind, st] : row.report.residuals)
-      row.num_measurements += static_cast<long>(st.count) * (kind == "reprojection" ? 2 : 3);
+      row.num_measurements += st.components;
     const double two_cost = 2.0 * row.report.solver.final_cost;
     row.aic = two_cost + 2.0 * row.num_parameters;
     row.bic = two_cost + row.num_parameters * std::log(static_cast<double>(row.num_measurements));

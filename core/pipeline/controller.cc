@@ -69,6 +69,7 @@ std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& gr
   for (const auto& [kind, a] : acc) {
     ResidualStats st;
     st.count = static_cast<int>(a.n);
+    st.components = a.comps;
     if (a.n > 0) {
       st.rms = std::sqrt(a.sq / a.n);
       st.mean_norm = a.norm / a.n;

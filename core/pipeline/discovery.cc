@@ -48,7 +48,7 @@ ModelSnapshot Snapshot(const CalibrationReport& r) {
   s.cost = r.solver.final_cost;
   s.num_parameters = r.solver.num_parameters;
   for (const auto& [kind, st] : r.residuals)
-    s.num_measurements += static_cast<long>(st.count) * (kind == "reprojection" ? 2 : 3);
+    s.num_measurements += st.components;
   s.bic = 2.0 * s.cost + s.num_parameters * std::log(static_cast<double>(std::max(1L, s.num_measurements)));
   s.residuals = r.residuals;
   s.T_cam_imu = r.T_cam_imu;

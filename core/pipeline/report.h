@@ -25,6 +25,7 @@ struct ParameterEstimate {
 
 struct ResidualStats {
   int count = 0;          // measurements (corners or samples)
+  long components = 0;    // their scalar residual components (the factors' measurement_dim each)
   double rms = 0;         // sqrt(mean |e|^2) per measurement, physical units
   double mean_norm = 0;   // mean |e| (Kalibr's "mean" error)
   double normalized_rms = 0;  // RMS of whitened residual components (1 if the noise model fits)
