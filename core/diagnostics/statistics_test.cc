@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "core/diagnostics/score_test.h"
+#include "core/diagnostics/score_statistics.h"
 #include "core/diagnostics/statistics.h"
 
 namespace vical {

@@ -1,6 +1,6 @@
 #pragma once
 // Model discovery (`vical discover`): start from the profile's model, test every effect the
-// registered plugins can add with the score test (core/diagnostics/score_test.h), accept the most
+// registered plugins can add with the score test (core/diagnostics/score_statistics.h), accept the most
 // significant one if it is significant after Holm's correction and worth modelling, refit with
 // the plugin that models it, measure the gain, and repeat until no candidate passes.
 //
@@ -12,7 +12,7 @@
 // lacks held neutral, by Gauss-Newton with the extended model's factorisation as preconditioner
 // (core/solver/fixed_information.h): no factorisation per refit. Its last linearisation gives the
 // next step's score tests their gradient, whose statistics take out the model's own remaining gain
-// (score_test.h). The final model is then certified with its exact information, which also gives
+// (core/diagnostics/score_statistics.h). The final model is then certified with its exact information, which also gives
 // its exact covariance; Ceres' Levenberg-Marquardt takes over wherever this path does not apply.
 #include <map>
 #include <string>
@@ -20,7 +20,7 @@
 
 #include "core/diagnostics/residual_analysis.h"
 #include "core/geometry/pose.h"
-#include "core/diagnostics/score_test.h"
+#include "core/diagnostics/score_statistics.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery_options.h"
 #include "core/pipeline/effect_checks.h"

@@ -1,4 +1,4 @@
-#include "core/diagnostics/score_test.h"
+#include "core/diagnostics/score_statistics.h"
 
 #include <Eigen/Cholesky>
 #include <algorithm>
