@@ -48,28 +48,31 @@ std::string Args::Get(const std::string& k, const std::string& fallback) const {
   return it == options.end() ? fallback : it->second;
 }
 
-double ParseDouble(const std::string& text, const std::string& what) {
+namespace {
+// `text` as read whole by `read` (stod or stol, which report the characters they used), else an
+// error naming `what` and the text.
+template <typename T, typename Read>
+T ReadWhole(const std::string& text, const std::string& what, const char* expected, Read read) {
   size_t used = 0;
-  double v = 0;
+  T v{};
   try {
-    v = std::stod(text, &used);
+    v = read(text, &used);
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used == 0 || used != text.size()) VICAL_THROW(what << ": expected a number, got '" << text << "'");
+  if (used == 0 || used != text.size()) VICAL_THROW(what << ": expected " << expected << ", got '" << text << "'");
   return v;
+}
+}  // namespace
+
+double ParseDouble(const std::string& text, const std::string& what) {
+  return ReadWhole<double>(text, what, "a number", [](const std::string& t, size_t* used) { return std::stod(t, used); });
 }
 
 int ParseInt(const std::string& text, const std::string& what) {
-  size_t used = 0;
-  long v = 0;
-  try {
-    v = std::stol(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size() || v < INT_MIN || v > INT_MAX)
-    VICAL_THROW(what << ": expected a whole number, got '" << text << "'");
+  const long v =
+      ReadWhole<long>(text, what, "a whole number", [](const std::string& t, size_t* used) { return std::stol(t, used); });
+  if (v < INT_MIN || v > INT_MAX) VICAL_THROW(what << ": expected a whole number, got '" << text << "'");
   return static_cast<int>(v);
 }
 

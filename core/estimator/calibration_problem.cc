@@ -78,22 +78,23 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   Eigen::Map<Eigen::Vector3d>(vars_.t_cam_imu) = init.T_cam_imu.t;
   Eigen::Map<Eigen::Vector3d>(vars_.gravity_target) = init.gravity_target;
 
-  auto add = [&](const std::string& name, double* data, int size, ManifoldKind m) -> Variable& {
+  auto add = [&](const std::string& name, double* data, int size, ManifoldKind m, const char* unit) -> Variable& {
     Variable v;
     v.name = v.group = name;
     v.data = data;
     v.size = size;
     v.manifold = m;
     v.calibration = true;
+    v.unit = unit;
     return graph_.mutable_variables()[graph_.AddVariable(v)];
   };
-  add("T_cam_imu.rotation", vars_.q_cam_imu, 4, ManifoldKind::kRotation);
-  add("T_cam_imu.translation", vars_.t_cam_imu, 3, ManifoldKind::kEuclidean);
-  Variable& d = add("timeshift_cam_imu", vars_.timeshift_cam_imu, 1, ManifoldKind::kEuclidean);
+  add("T_cam_imu.rotation", vars_.q_cam_imu, 4, ManifoldKind::kRotation, "rad");
+  add("T_cam_imu.translation", vars_.t_cam_imu, 3, ManifoldKind::kEuclidean, "m");
+  Variable& d = add("timeshift_cam_imu", vars_.timeshift_cam_imu, 1, ManifoldKind::kEuclidean, "s");
   d.has_bounds = true;
   d.lower = init.timeshift_cam_imu_s - options.timeshift_padding_s;
   d.upper = init.timeshift_cam_imu_s + options.timeshift_padding_s;
-  add("gravity_target", vars_.gravity_target, 3, ManifoldKind::kFixedNorm);
+  add("gravity_target", vars_.gravity_target, 3, ManifoldKind::kFixedNorm, "m/s^2");
 
   // IMU samples inside the splines.
   ImuStream used_imu;

@@ -13,6 +13,8 @@ double* EstimatorGraph::Allocate(int size, double fill) {
 int EstimatorGraph::AddVariable(Variable v) {
   VICAL_CHECK(v.data && v.size > 0);
   VICAL_CHECK_MSG(by_name_.count(v.name) == 0, "duplicate variable " << v.name);
+  VICAL_CHECK_MSG(!v.calibration || !v.unit.empty(),
+                  "calibration variable " << v.name << " has no unit: the plugin that creates it sets Variable::unit");
   const int index = static_cast<int>(variables_.size());
   by_name_[v.name] = index;
   variables_.push_back(std::move(v));

@@ -194,13 +194,7 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
     const int tangent = v.manifold == ManifoldKind::kFixedNorm ? v.size : v.tangent_size();
     pe.sigma = Eigen::VectorXd::Constant(tangent, NAN);
     if (cov.ok) pe.sigma = cov.blocks.at(v.name).diagonal().cwiseMax(0.0).cwiseSqrt();
-    pe.unit = !v.unit.empty()                                  ? v.unit
-              : v.manifold == ManifoldKind::kRotation            ? "rad"
-              : v.name == "timeshift_cam_imu"                 ? "s"
-              : v.name == "gravity_target"                    ? "m/s^2"
-              : v.name == "imu.accel_M" || v.name == "imu.gyro_M" ? "1"
-              : v.name == "imu.A"                             ? "(rad/s)/(m/s^2)"
-                                                              : "m";
+    pe.unit = v.unit;  // set by the plugin that created the variable (EstimatorGraph::AddVariable checks it)
     if (v.name == "T_cam_imu.translation") report.sigma_translation_m = pe.sigma;
     if (v.name == "T_cam_imu.rotation") report.sigma_rotation_rad = pe.sigma;
     if (v.name == "timeshift_cam_imu") report.sigma_timeshift_s = pe.sigma[0];

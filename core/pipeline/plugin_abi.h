@@ -13,7 +13,8 @@
 
 namespace vical {
 
-constexpr int kPluginApiVersion = 2;  // 2: camera models project with given intrinsics; camera errors have effects
+constexpr int kPluginApiVersion = 3;  // 2: camera models project with given intrinsics; camera errors have
+                                      // effects. 3: calibration variables carry their unit (Variable::unit)
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

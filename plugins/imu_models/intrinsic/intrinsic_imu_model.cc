@@ -46,7 +46,7 @@ std::string IntrinsicImuModel::KalibrModelName() const {
 void IntrinsicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariables& vars, EstimatorGraph* graph) {
   const double sigma_g = imu.noise.gyro_sigma(), sigma_a = imu.noise.accel_sigma();
   VICAL_CHECK(sigma_g > 0 && sigma_a > 0);
-  auto add = [&](const std::string& name, const std::string& effect, int size, ManifoldKind m,
+  auto add = [&](const std::string& name, const std::string& effect, int size, ManifoldKind m, const char* unit,
                  const double* init) {
     double* data = graph->Allocate(size);
     std::copy(init, init + size, data);
@@ -57,6 +57,7 @@ void IntrinsicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariab
     v.size = size;
     v.manifold = m;
     v.calibration = true;
+    v.unit = unit;
     graph->AddVariable(v);
     if (!Estimated(effect)) graph->config().fixed_groups.insert(effect);
     return data;
@@ -65,12 +66,12 @@ void IntrinsicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariab
   const Eigen::Matrix<double, 6, 1> mg = LowerTriangularParameters(initial_.M_g);
   const Eigen::Quaterniond q(initial_.C_gyro_i);
   const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> A = initial_.A;
-  M_a_ = add("imu.accel_M", "accel-scale-misalignment", 6, ManifoldKind::kEuclidean, ma.data());
-  M_g_ = add("imu.gyro_M", "gyro-scale-misalignment", 6, ManifoldKind::kEuclidean, mg.data());
-  q_gyro_i_ = add("imu.C_gyro_i", "gyro-accel-rotation", 4, ManifoldKind::kRotation, q.normalized().coeffs().data());
-  A_ = add("imu.A", "g-sensitivity", 9, ManifoldKind::kEuclidean, A.data());
-  r_y_ = add("imu.ry_i", "accel-axis-displacement", 3, ManifoldKind::kEuclidean, initial_.r_y.data());
-  r_z_ = add("imu.rz_i", "accel-axis-displacement", 3, ManifoldKind::kEuclidean, initial_.r_z.data());
+  M_a_ = add("imu.accel_M", "accel-scale-misalignment", 6, ManifoldKind::kEuclidean, "1", ma.data());
+  M_g_ = add("imu.gyro_M", "gyro-scale-misalignment", 6, ManifoldKind::kEuclidean, "1", mg.data());
+  q_gyro_i_ = add("imu.C_gyro_i", "gyro-accel-rotation", 4, ManifoldKind::kRotation, "rad", q.normalized().coeffs().data());
+  A_ = add("imu.A", "g-sensitivity", 9, ManifoldKind::kEuclidean, "(rad/s)/(m/s^2)", A.data());
+  r_y_ = add("imu.ry_i", "accel-axis-displacement", 3, ManifoldKind::kEuclidean, "m", initial_.r_y.data());
+  r_z_ = add("imu.rz_i", "accel-axis-displacement", 3, ManifoldKind::kEuclidean, "m", initial_.r_z.data());
   if (!size_effect_) graph->config().fixed_groups.insert("accel-axis-displacement");
 
   for (const ImuSample& s : imu.samples) {
