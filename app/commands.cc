@@ -15,6 +15,8 @@
 #include "core/pipeline/controller.h"
 #include "core/pipeline/plugin_abi.h"
 #include "core/pipeline/discovery.h"
+#include "core/pipeline/discovery_report.h"
+#include "core/diagnostics/residual_report.h"
 #include "core/simulation/study.h"
 #include "core/util/error.h"
 #include "core/diagnostics/coverage.h"

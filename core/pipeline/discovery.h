@@ -101,17 +101,4 @@ struct DiscoveryResult {
 DiscoveryResult Discover(const Dataset& dataset, const Profile& profile, const PluginRegistry& registry,
                          const DiscoveryOptions& options, const RunCallbacks& callbacks);
 
-// discovery.json as in ../shared/formats.md.
-void WriteDiscoveryJson(const DiscoveryResult& result, const std::string& path);
-// An engineer's account of the run: what was found, in which order, the evidence, the gain.
-std::string FormatDiscoverySummary(const DiscoveryResult& result);
-// The residual analysis in JSON (discovery.json carries one per step).
-void WriteResidualAnalysisJson(JsonWriter& w, const ResidualAnalysis& analysis);
-// SVG plots of a residual analysis into `dir`, file names starting with `prefix`: residuals over
-// time, residual spectra, the whitened-residual histogram against a unit Gaussian, and predicted
-// versus measured signals (the first 10 s).
-void WriteResidualPlots(const ResidualAnalysis& analysis, const std::string& dir, const std::string& prefix);
-// Which physical signals explain each sensor's residual, as a sentence ("" if none does).
-std::string DescribeCorrelations(const ResidualAnalysis& analysis, const std::string& sensor);
-
 }  // namespace vical

@@ -14,6 +14,8 @@
 #include "core/diagnostics/statistics.h"
 #include "core/geometry/so3.h"
 #include "core/pipeline/discovery.h"
+#include "core/pipeline/discovery_report.h"
+#include "core/diagnostics/residual_report.h"
 #include "core/simulation/simulator.h"
 #include "core/simulation/study.h"
 #include "core/solver/fixed_information.h"

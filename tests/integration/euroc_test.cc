@@ -8,6 +8,7 @@
 #include "core/geometry/so3.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery.h"
+#include "core/pipeline/discovery_report.h"
 #include "plugins/register_builtins.h"
 
 namespace vical {
