@@ -1,5 +1,7 @@
 #include "core/pipeline/discovery.h"
 
+#include "core/pipeline/extended_model.h"
+
 #include <Eigen/Cholesky>
 #include <Eigen/SVD>
 
@@ -150,19 +152,6 @@ void SyncExtended(const EstimatorGraph& model, ExtendedModel* ext) {
   }
 }
 
-std::vector<CandidateEffect> CandidateVariables(const FittedCalibration& ext, const std::vector<std::string>& effects) {
-  std::vector<CandidateEffect> cands;
-  for (const auto& e : effects) {
-    CandidateEffect c;
-    c.effect = e;
-    for (const Variable& v : ext.problem->graph().variables())
-      if (v.calibration && (e == kTimeOffset ? v.name == "timeshift_cam_imu" : v.group == e)) c.variables.push_back(v.name);
-    VICAL_CHECK_MSG(!c.variables.empty(), "effect '" << e << "' has no variables in the extended model");
-    cands.push_back(std::move(c));
-  }
-  return cands;
-}
-
 // The sensors whose factors use the variables: "accelerometer", "gyroscope", "camera", joined.
 std::string SensorsOf(const EstimatorGraph& graph, const std::vector<std::string>& variables) {
   std::set<const double*> blocks;
@@ -180,17 +169,6 @@ std::string SensorsOf(const EstimatorGraph& graph, const std::vector<std::string
   std::string out;
   for (const auto& s : sensors) out += (out.empty() ? "" : " and ") + s;
   return out.empty() ? "unknown" : out;
-}
-
-// The extended graph's free variables that `model` does not estimate.
-std::vector<std::string> HeldVariables(const EstimatorGraph& extended, const EstimatorGraph& model) {
-  std::vector<std::string> held;
-  for (const Variable& v : extended.variables()) {
-    if (!extended.IsFree(v)) continue;
-    const Variable* m = model.Find(v.name);
-    if (!m || !model.IsFree(*m)) held.push_back(v.name);
-  }
-  return held;
 }
 
 // Refits `next` (built warm from the current fit) on the extended model's graph, the effects `next`

@@ -15,6 +15,7 @@
 #include "core/geometry/so3.h"
 #include "core/pipeline/discovery.h"
 #include "core/pipeline/discovery_report.h"
+#include "core/pipeline/extended_model.h"
 #include "core/diagnostics/residual_report.h"
 #include "core/simulation/simulator.h"
 #include "core/simulation/study.h"
@@ -255,23 +256,12 @@ class FixedInformationTest : public DiscoveryTest {
     p.model.imu_effects = effects;
     return p;
   }
+  // Discovery's own helpers (core/pipeline/extended_model.h), not copies of them.
   std::vector<CandidateEffect> Candidates() const {
-    std::vector<CandidateEffect> out;
-    for (const std::string& e : registry_.CreateImuModel("size-effect")->effects()) {
-      CandidateEffect c{e, {}};
-      for (const Variable& v : extended_->problem->graph().variables())
-        if (v.calibration && v.group == e) c.variables.push_back(v.name);
-      out.push_back(c);
-    }
-    return out;
+    return CandidateVariables(*extended_, registry_.CreateImuModel("size-effect")->effects());
   }
   std::vector<std::string> Held(const EstimatorGraph& model) const {
-    std::vector<std::string> held;
-    for (const Variable& v : extended_->problem->graph().variables()) {
-      const Variable* m = model.Find(v.name);
-      if (!m || !model.IsFree(*m)) held.push_back(v.name);
-    }
-    return held;
+    return HeldVariables(extended_->problem->graph(), model);
   }
   Dataset data_;
   Profile base_;
