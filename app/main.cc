@@ -1,13 +1,6 @@
-// vical: the headless runner. Subcommands:
-//   calibrate  --data D --out O [--profile P]    calibrate a dataset folder
-//   simulate   --scenario S --out D [--seed N]   write a simulated dataset with truth.json
-//   study      --scenario S --trials N [--out O] Monte Carlo study of the estimator
-//   compare    --data D --out O --models a,b,c    the same data through several IMU models
-//   discover   --data D --out O                   find what the model gets wrong and extend it
-//   detect     --data D --out O [--overlays N]    detect the target only: cache, coverage, overlays
-//   convert    --data ASL --to-bag B.bag          write an ASL folder with images as a ROS1 bag
-//   plugins                                      list registered plugins
-//   profile check P                              validate a profile and print effective values
+// vical: the headless runner. The commands and their options are listed by Usage() below
+// (`vical --help`), which the README's command list follows; each is implemented in
+// app/commands.cc (app/lcm_commands.cc for ingest, publish and log-info).
 #include <csignal>
 #include <cstdio>
 #include <cstring>
