@@ -350,7 +350,7 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
   };
   {
     StageTimer t(&report, cb, "optimise");
-    report.solver = Solve(&fit->problem->graph(), fit->profile.solver, cb.progress, cb.iteration, cb.stop);
+    report.solver = Solve(&fit->problem->graph(), fit->profile.solver, cb.progress, cb.iteration);
   }
   if (!report.solver.converged)
     warn("the optimiser stopped without converging (" + report.solver.termination + ": " +
@@ -390,7 +390,6 @@ bool CompleteFit(const Dataset& dataset, FittedCalibration* fit, const RunCallba
       const double decrement = cov.factor->NewtonDecrement();
       auto options = FixedInformationOptions::From(fit->profile.solver);
       options.iteration = cb.iteration;
-      options.stop = cb.stop;
       char buf[200];
       if (decrement > options.function_tolerance * cov.factor->cost()) {
         const SolverSummary more = SolveWithFixedInformation(&graph, *cov.factor, {}, options);
@@ -629,19 +628,28 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
 // absorbed of 358000 corner components, 6 probes give 0.02 % of the redundancy.
 constexpr int kNoiseProbes = 6;
 
+namespace {
+// The noise level `profile` weights measurement kind `kind` with, and its unit; false for a kind
+// without one.
+bool AssumedNoise(const Dataset& dataset, const Profile& profile, const std::string& kind, double* sigma,
+                  std::string* unit) {
+  const ImuNoise& noise = dataset.imu.noise;
+  if (kind == "reprojection") *unit = "px", *sigma = profile.estimation.camera.sigma_px;
+  else if (kind == "gyroscope") *unit = "rad/s", *sigma = noise.gyro_sigma() * profile.estimation.gyro_noise_scale;
+  else if (kind == "accelerometer") *unit = "m/s^2", *sigma = noise.accel_sigma() * profile.estimation.accel_noise_scale;
+  else return false;
+  return true;
+}
+}  // namespace
+
 std::vector<CalibrationReport::NoiseLevel> EstimateNoiseLevels(const Dataset& dataset, const FittedCalibration& fit) {
   std::vector<CalibrationReport::NoiseLevel> out;
   if (!fit.covariance.ok || !fit.covariance.factor) return out;
   const auto red = ResidualRedundancy(fit.problem->graph(), *fit.covariance.factor, kNoiseProbes, fit.profile.solver.num_threads);
-  const ImuNoise& noise = dataset.imu.noise;
   for (const auto& [kind, k] : red) {
     CalibrationReport::NoiseLevel n;
     n.kind = kind;
-    if (kind == "reprojection") n.unit = "px", n.assumed = fit.profile.estimation.camera.sigma_px;
-    else if (kind == "gyroscope") n.unit = "rad/s", n.assumed = noise.gyro_sigma() * fit.profile.estimation.gyro_noise_scale;
-    else if (kind == "accelerometer")
-      n.unit = "m/s^2", n.assumed = noise.accel_sigma() * fit.profile.estimation.accel_noise_scale;
-    else continue;
+    if (!AssumedNoise(dataset, fit.profile, kind, &n.assumed, &n.unit)) continue;
     n.components = k.components;
     n.redundancy = k.components - k.absorbed;
     if (!(n.redundancy > 0)) continue;
@@ -681,7 +689,6 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
     if (fit->covariance.factor) {
       auto options = FixedInformationOptions::From(p.solver);
       options.iteration = cb.iteration;
-      options.stop = cb.stop;
       const SolverSummary s = SolveWithFixedInformation(&next->problem->graph(), *fit->covariance.factor, {}, options);
       done = s.converged && CompleteFit(dataset, next.get(), cb, s, nullptr, /*keep_factor=*/true);
     }
@@ -690,12 +697,7 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
     levels = EstimateNoiseLevels(dataset, *fit);
   }
   // Reported against the profile's (and imu.yaml's) values: what the data say, and what was assumed.
-  for (auto& n : levels) {
-    if (n.kind == "reprojection") n.assumed = reported_against.estimation.camera.sigma_px;
-    else if (n.kind == "gyroscope") n.assumed = dataset.imu.noise.gyro_sigma() * reported_against.estimation.gyro_noise_scale;
-    else if (n.kind == "accelerometer")
-      n.assumed = dataset.imu.noise.accel_sigma() * reported_against.estimation.accel_noise_scale;
-  }
+  for (auto& n : levels) AssumedNoise(dataset, reported_against, n.kind, &n.assumed, &n.unit);
   fit->report.noise_levels = levels;
   fit->report.noise_levels_used = !levels.empty();
   // The stages of the first fit, and the re-weighting (its refits, covariances and traces) as one.

@@ -194,7 +194,6 @@ bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibrati
   auto options = FixedInformationOptions::From(next->profile.solver);
   options.function_tolerance = tolerance;
   options.iteration = cb.iteration;
-  options.stop = cb.stop;
   const auto t0 = std::chrono::steady_clock::now();
   const SolverSummary summary = SolveWithFixedInformation(&eg, *ext->cov.factor, held, options);
   next->report.stage_wall_s["optimise"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -364,10 +364,8 @@ SolverSummary SolveWithFixedInformation(EstimatorGraph* graph, const Information
   std::vector<std::vector<double>> saved(slots.size());
   std::vector<double> moved;
   for (int it = 0;; ++it) {
-    if (options.stop && options.stop()) {
-      // The kept linearisation is of no use to a run that unwinds.
-      throw Stopped("during a Gauss-Newton refit (iteration " + std::to_string(it) + ")");
-    }
+    // The kept linearisation is of no use to a run that unwinds.
+    ThrowIfStopRequested("during a Gauss-Newton refit (iteration " + std::to_string(it) + ")");
     const Eigen::VectorXd dx = gauss_newton_step(lin);
     const double predicted = -0.5 * lin.gradient.dot(dx);  // the Gauss-Newton model's decrease
     if (predicted <= options.function_tolerance * lin.cost) {

@@ -20,8 +20,7 @@ struct FixedInformationOptions {
   // Conjugate gradients stop when the preconditioned residual's squared norm fell by this factor.
   double inner_tolerance = 1e-4;
   int num_threads = 2;
-  IterationCallback iteration;  // every accepted step's cost
-  StopCheck stop;               // read at every iteration: vical::Stopped once true
+  IterationCallback iteration;  // every accepted step's cost (the thread's stop check is read at every step)
   void Check() const;
   // The profile solver's iteration limit, tolerance and threads.
   static FixedInformationOptions From(const SolverOptions& solver);

@@ -80,13 +80,10 @@ class ProgressForwarder : public ceres::IterationCallback {
   ProgressForwarder(const ProgressCallback& cb, int max_iterations, const vical::IterationCallback& iteration,
                     const StopCheck& stop)
       : cb_(cb), max_(max_iterations), iteration_(iteration), stop_(stop) {}
-  bool stopped() const { return stopped_; }
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     if (iteration_) iteration_({"levenberg-marquardt", s.iteration, s.cost});
-    if (stop_ && stop_()) {
-      stopped_ = true;
-      return ceres::SOLVER_ABORT;
-    }
+    // Called on the solving thread, like StopAtEvaluation: the exception unwinds the same way.
+    ThrowIfStopped(stop_, "during the optimisation (iteration " + std::to_string(s.iteration) + ")");
     if (cb_) {
       ProgressEvent e;
       e.stage = "optimise";
@@ -104,7 +101,6 @@ class ProgressForwarder : public ceres::IterationCallback {
   int max_;
   const vical::IterationCallback& iteration_;  // not ceres::IterationCallback, this class's base
   const StopCheck& stop_;
-  bool stopped_ = false;
 };
 
 }  // namespace
@@ -118,8 +114,9 @@ void SolverOptions::Check() const {
 }
 
 SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
-                    const IterationCallback& iteration, const StopCheck& stop) {
+                    const IterationCallback& iteration) {
   options.Check();
+  const StopCheck stop = CurrentStopCheck();
   ThrowIfStopped(stop, "before the optimisation");
   StopAtEvaluation stop_at_evaluation(stop);
   BuiltProblem b = Build(*graph, stop ? &stop_at_evaluation : nullptr);
@@ -141,7 +138,6 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const P
   ceres::Solver::Summary s;
   const auto t0 = std::chrono::steady_clock::now();
   ceres::Solve(so, b.problem.get(), &s);
-  if (forward.stopped()) throw Stopped("during the optimisation (iteration " + std::to_string(s.iterations.size()) + ")");
   if (options.verbose) std::printf("%s\n", s.FullReport().c_str());
   SolverSummary out;
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -39,10 +39,11 @@ struct SolverSummary {
   int num_residuals = 0;   // rows Ceres sees (compressed factors count C+1)
 };
 
-// Levenberg-Marquardt (Ceres). `iteration` sees every iteration's cost; `stop` is read at every
-// iteration and, once true, ends the solve with vical::Stopped.
+// Levenberg-Marquardt (Ceres). `iteration` sees every iteration's cost. The thread's stop check
+// (ScopedStopCheck, core/util/progress.h) is read before every evaluation and after every
+// iteration; once true the solve ends with vical::Stopped.
 SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
-                    const IterationCallback& iteration = {}, const StopCheck& stop = {});
+                    const IterationCallback& iteration = {});
 
 // Evaluates every factor at the current parameters: whitened residuals per factor, in graph order.
 // With `only_kind`, only the factors of that kind are evaluated (the others' vectors stay empty).
