@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "core/geometry/so3.h"
@@ -47,6 +48,20 @@ TEST_F(EuRoC, CalibratesImuAprilCloseToThePublishedExtrinsic) {
   EXPECT_LT(RotationAngle(est.R * ref.R.transpose()) * 180 / M_PI, 0.5);
   EXPECT_LT(std::abs(r.timeshift_cam_imu_s), 0.002);
   EXPECT_LT(r.residuals.at("reprojection").rms, 1.0);
+  // The corner noise level from the fit's variance components against an independent estimate of
+  // it: the corners about each frame's own PnP pose (the initialiser, corrected for the 6 pose
+  // parameters per frame), per component. The trajectory the IMU allows can only fit the corners
+  // worse than free per-frame poses, so the fit's level is at least that (less 1 %, some 8 standard
+  // deviations of either estimate from 3.6e5 components), and for a valid calibration at most
+  // validation.max_rms_over_pnp times it.
+  const CalibrationReport::NoiseLevel* corners = nullptr;
+  for (const auto& n : r.noise_levels)
+    if (n.kind == "reprojection") corners = &n;
+  ASSERT_NE(corners, nullptr);
+  const double pnp_px = r.init.pnp_rms_px / std::sqrt(2.0);
+  EXPECT_GE(corners->estimated, 0.99 * pnp_px);
+  EXPECT_LE(corners->estimated, profile.validation.max_rms_over_pnp * pnp_px);
+  std::printf("EuRoC corner noise: %.4f px from the fit, %.4f px about per-frame PnP poses\n", corners->estimated, pnp_px);
   std::printf("EuRoC: |dt| = %.2f mm, rotation %.3f deg from EuRoC; timeshift %.3f ms; reprojection rms %.3f px\n",
               (est.t - ref.t).norm() * 1e3, RotationAngle(est.R * ref.R.transpose()) * 180 / M_PI,
               r.timeshift_cam_imu_s * 1e3, r.residuals.at("reprojection").rms);
