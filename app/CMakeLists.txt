@@ -1,10 +1,8 @@
-add_library(vical_app_commands STATIC commands.cc progress_printer.cc)
+# The headless runner. Its built-in commands (vical_app_commands) use the core layers and reach the
+# plugins through the registry only: the one plugins header included here is plugins/all_plugins.h.
+add_library(vical_app_commands STATIC commands.cc)
 target_include_directories(vical_app_commands PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(vical_app_commands PUBLIC vical_plugins vical_simulation)
-if(VICAL_HAVE_LCM)
-  target_sources(vical_app_commands PRIVATE lcm_commands.cc)
-  target_link_libraries(vical_app_commands PUBLIC vical_lcm)
-endif()
+target_link_libraries(vical_app_commands PUBLIC vical_all_plugins vical_cli vical_simulation)
 add_executable(vical main.cc)
 target_link_libraries(vical PRIVATE vical_app_commands)
 install(TARGETS vical RUNTIME DESTINATION bin)

@@ -1,175 +1,31 @@
 #include "app/commands.h"
 
-#include <algorithm>
-#include <atomic>
-#include <climits>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <sstream>
 
-#include "app/progress_printer.h"
+#include "core/diagnostics/coverage.h"
+#include "core/diagnostics/residual_report.h"
+#include "core/io/json_writer.h"
 #include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
-#include "core/pipeline/plugin_abi.h"
 #include "core/pipeline/discovery.h"
 #include "core/pipeline/discovery_report.h"
-#include "core/diagnostics/residual_report.h"
+#include "core/pipeline/plugin_abi.h"
 #include "core/simulation/study.h"
 #include "core/util/error.h"
-#include "core/diagnostics/coverage.h"
-#include "core/io/json_writer.h"
-#include "plugins/detectors/image_output.h"
-#include "plugins/register_builtins.h"
-#ifdef VICAL_HAVE_ROSBAG
-#include "plugins/data_sources/rosbag/rosbag_data_source.h"
-#endif
-#ifdef VICAL_HAVE_LCM
-#include "plugins/lcm/register_lcm.h"
-#endif
+#include "plugins/all_plugins.h"  // the plugins layer's one entry point; no plugin's own header
 
 namespace vical {
-
-namespace {
-std::atomic<bool> g_stop_requested{false};
-static_assert(std::atomic<bool>::is_always_lock_free, "RequestStop must be async-signal-safe");
-}  // namespace
-
-void RequestStop() { g_stop_requested.store(true); }
-bool StopRequested() { return g_stop_requested.load(); }
-void ClearStopRequest() { g_stop_requested.store(false); }
-
-}  // namespace vical
-
-namespace vical {
-
-std::string Args::Get(const std::string& k, const std::string& fallback) const {
-  const auto it = options.find(k);
-  return it == options.end() ? fallback : it->second;
-}
-
-namespace {
-// `text` as read whole by `read` (stod or stol, which report the characters they used), else an
-// error naming `what` and the text.
-template <typename T, typename Read>
-T ReadWhole(const std::string& text, const std::string& what, const char* expected, Read read) {
-  size_t used = 0;
-  T v{};
-  try {
-    v = read(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) VICAL_THROW(what << ": expected " << expected << ", got '" << text << "'");
-  return v;
-}
-}  // namespace
-
-double ParseDouble(const std::string& text, const std::string& what) {
-  return ReadWhole<double>(text, what, "a number", [](const std::string& t, size_t* used) { return std::stod(t, used); });
-}
-
-int ParseInt(const std::string& text, const std::string& what) {
-  const long v =
-      ReadWhole<long>(text, what, "a whole number", [](const std::string& t, size_t* used) { return std::stol(t, used); });
-  if (v < INT_MIN || v > INT_MAX) VICAL_THROW(what << ": expected a whole number, got '" << text << "'");
-  return static_cast<int>(v);
-}
-
-double Args::GetDouble(const std::string& k, double fallback) const {
-  return Has(k) ? ParseDouble(Get(k), k) : fallback;
-}
-int Args::GetInt(const std::string& k, int fallback) const { return Has(k) ? ParseInt(Get(k), k) : fallback; }
-
-Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
-               const std::vector<std::string>& flags, const std::string& command) {
-  Args out;
-  auto known = [&]() {
-    std::string s;
-    for (const auto& k : with_value) s += (s.empty() ? "" : ", ") + k;
-    for (const auto& k : flags) s += (s.empty() ? "" : ", ") + k;
-    return s;
-  };
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a.rfind("--", 0) != 0) {
-      out.positional.push_back(a);
-      continue;
-    }
-    if (std::find(flags.begin(), flags.end(), a) != flags.end()) {
-      out.options[a] = "1";
-    } else if (std::find(with_value.begin(), with_value.end(), a) != with_value.end()) {
-      if (i + 1 >= args.size()) VICAL_THROW("option " << a << " needs a value");
-      out.options[a] = args[++i];
-    } else {
-      VICAL_THROW("unknown option '" << a << "' for '" << command << "' (valid: " << known() << ")");
-    }
-  }
-  return out;
-}
-
 namespace {
 
-// The registry with built-ins and the plugins on VICAL_PLUGIN_PATH and the profile's path.
-void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& extra_path) {
-  RegisterBuiltinPlugins(registry);
-#ifdef VICAL_HAVE_LCM
-  RegisterLcmPlugins(registry);
-#endif
-  if (const char* env = std::getenv("VICAL_PLUGIN_PATH")) LoadPluginPath(env, registry);
-  for (const auto& dir : extra_path) LoadPluginPath(dir, registry);
-}
-
-}  // namespace
-
-Profile SetUpRun(const Args& a, PluginRegistry* registry) {
-  Profile profile;
-  if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
-  if (a.Has("--data")) profile.data.path = a.Get("--data");
-  if (a.Has("--source")) {
-    profile.data.source = a.Get("--source");
-  } else if (a.Has("--data")) {
-    // Data given on the command line: the source follows from what it is.
-    const std::filesystem::path d(profile.data.path);
-    if (d.extension() == ".bag") profile.data.source = "rosbag";
-    else if (d.extension() == ".lcmlog") profile.data.source = "lcm-log";
-    else if (std::filesystem::exists(d / "mav0")) profile.data.source = "asl";
-    else if (std::filesystem::exists(d / "imu0.csv")) profile.data.source = "kalibr-folder";
-  }
-  std::vector<std::string> plugin_path = profile.plugin_path;
-  if (a.Has("--plugin-path")) plugin_path.push_back(a.Get("--plugin-path"));
-  SetUpRegistry(registry, plugin_path);
-  return profile;
-}
-
-namespace {
-
-RunCallbacks PrinterCallbacks(ProgressPrinter* printer) {
-  RunCallbacks cb;
-  cb.stop = [] { return StopRequested(); };
-  cb.progress = [printer](const ProgressEvent& e) { (*printer)(e); };
-  cb.warn = [printer](const std::string& w) { printer->Warn(w); };
-  return cb;
-}
-
-// Detections are cached in <--out>/detections (or the profile's data.detection_cache).
-LoadOptions LoadOptionsFor(const Args& a) {
-  LoadOptions o;
-  o.output_dir = a.Get("--out", "");
-  o.redetect = a.Has("--redetect");
-  return o;
-}
-
-}  // namespace
-
-int CmdCalibrate(const std::vector<std::string>& argv) {
+int CalibrateCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path"}, {"--quiet", "--redetect"},
                            "calibrate");
   if (!a.Has("--out")) VICAL_THROW("calibrate needs --out DIR");
-  PluginRegistry registry;
-  const Profile profile = SetUpRun(a, &registry);
+  const Profile profile = ProfileForRun(a, &registry);
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
   cb.progress({"load", 0.0, profile.data.path});
@@ -200,23 +56,19 @@ int CmdCalibrate(const std::vector<std::string>& argv) {
   return 0;
 }
 
-int CmdPlugins(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--plugin-path"}, {}, "plugins");
-  PluginRegistry registry;
-  std::vector<std::string> path;
-  if (a.Has("--plugin-path")) path.push_back(a.Get("--plugin-path"));
-  SetUpRegistry(&registry, path);
+// The registry as the command line set it up (RunCommandLine loads --plugin-path).
+int PluginsCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
+  ParseArgs(argv, {"--plugin-path"}, {}, "plugins");
   for (const auto& info : registry.List())
-    std::printf("%-13s %-20s %s%s\n", PluginKindName(info.kind), info.name.c_str(), info.description.c_str(),
+    std::printf("%-16s %-20s %s%s\n", PluginKindName(info.kind), info.name.c_str(), info.description.c_str(),
                 info.origin == "built-in" ? "" : ("  [" + info.origin + "]").c_str());
   return 0;
 }
 
-int CmdProfile(const std::vector<std::string>& argv) {
+int ProfileCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   if (argv.size() != 2 || argv[0] != "check") VICAL_THROW("usage: vical profile check FILE");
   const Profile p = LoadProfile(argv[1]);
-  PluginRegistry registry;
-  SetUpRegistry(&registry, p.plugin_path);
+  for (const auto& dir : p.plugin_path) LoadPluginPath(dir, &registry);
   // Names are checked against the registry, so a typo fails here and not after loading data.
   CreateImuModel(p, registry);
   registry.CreateCameraError(p.model.camera_error);
@@ -225,11 +77,7 @@ int CmdProfile(const std::vector<std::string>& argv) {
   return 0;
 }
 
-}  // namespace vical
-
-namespace vical {
-
-int CmdSimulate(const std::vector<std::string>& argv) {
+int SimulateCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   const Args a = ParseArgs(argv, {"--scenario", "--out", "--trial", "--duration"}, {}, "simulate");
   if (!a.Has("--scenario") || !a.Has("--out")) VICAL_THROW("simulate needs --scenario FILE and --out DIR");
   Scenario sc = LoadScenario(a.Get("--scenario"));
@@ -237,8 +85,6 @@ int CmdSimulate(const std::vector<std::string>& argv) {
     sc.duration_s = a.GetDouble("--duration", 0);
     if (!(sc.duration_s > 0)) VICAL_THROW("--duration must be positive, got " << a.Get("--duration"));
   }
-  PluginRegistry registry;
-  SetUpRegistry(&registry, {});
   SimulationTruth truth;
   const int trial = a.GetInt("--trial", 0);
   const Dataset d = Simulate(sc, registry, trial, &truth);
@@ -252,17 +98,6 @@ int CmdSimulate(const std::vector<std::string>& argv) {
   return 0;
 }
 
-namespace {
-// "a,b,,c" -> {a, b, c}.
-std::vector<std::string> SplitList(const std::string& list) {
-  std::vector<std::string> out;
-  std::stringstream ss(list);
-  std::string e;
-  while (std::getline(ss, e, ','))
-    if (!e.empty()) out.push_back(e);
-  return out;
-}
-
 // "a,b,c" -> {a, b, c}; every name must be a registered IMU model (checked before any work).
 std::vector<std::string> ParseModelList(const std::string& list, const PluginRegistry& registry) {
   std::vector<std::string> models;
@@ -273,9 +108,8 @@ std::vector<std::string> ParseModelList(const std::string& list, const PluginReg
   if (models.empty()) VICAL_THROW("--models lists no model");
   return models;
 }
-}  // namespace
 
-int CmdStudy(const std::vector<std::string>& argv) {
+int StudyCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   const Args a = ParseArgs(argv, {"--scenario", "--trials", "--out", "--profile", "--models", "--expect", "--scales", "--alpha"},
                            {"--discover"}, "study");
   if (!a.Has("--scenario")) VICAL_THROW("study needs --scenario FILE");
@@ -284,8 +118,7 @@ int CmdStudy(const std::vector<std::string>& argv) {
   if (trials < 1) VICAL_THROW("--trials must be at least 1");
   Profile profile;
   if (a.Has("--profile")) profile = LoadProfile(a.Get("--profile"));
-  PluginRegistry registry;
-  SetUpRegistry(&registry, profile.plugin_path);
+  for (const auto& dir : profile.plugin_path) LoadPluginPath(dir, &registry);
   ProgressPrinter printer;
   if (a.Has("--discover")) {
     // Model discovery on every trial: false discoveries (null scenario) or detection rates.
@@ -359,12 +192,11 @@ int CmdStudy(const std::vector<std::string>& argv) {
   return r.failures == 0 ? 0 : 1;
 }
 
-int CmdDiscover(const std::vector<std::string>& argv) {
+int DiscoverCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path", "--alpha", "--candidates"},
                            {"--quiet", "--redetect"}, "discover");
   if (!a.Has("--out")) VICAL_THROW("discover needs --out DIR");
-  PluginRegistry registry;
-  const Profile profile = SetUpRun(a, &registry);
+  const Profile profile = ProfileForRun(a, &registry);
   DiscoveryOptions options = profile.discovery;
   options.alpha = a.GetDouble("--alpha", options.alpha);
   if (a.Has("--candidates")) options.candidates = SplitList(a.Get("--candidates"));
@@ -387,12 +219,11 @@ int CmdDiscover(const std::vector<std::string>& argv) {
   return 0;
 }
 
-int CmdCompare(const std::vector<std::string>& argv) {
+int CompareCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--models", "--plugin-path"},
                            {"--quiet", "--redetect"}, "compare");
   if (!a.Has("--out")) VICAL_THROW("compare needs --out DIR");
-  PluginRegistry registry;
-  const Profile profile = SetUpRun(a, &registry);
+  const Profile profile = ProfileForRun(a, &registry);
   const std::vector<std::string> models = ParseModelList(a.Get("--models", "basic,intrinsic,size-effect"), registry);
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
@@ -409,29 +240,33 @@ int CmdCompare(const std::vector<std::string>& argv) {
   return 0;
 }
 
-int CmdDetect(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path", "--overlays"},
-                           {"--quiet", "--video"}, "detect");
+int DetectCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
+  // The registered detection outputs bring their own options (--overlays N, --video, ...).
+  std::vector<std::string> with_value = {"--data", "--source", "--out", "--profile", "--plugin-path"};
+  std::vector<std::string> flags = {"--quiet"};
+  const auto outputs = registry.DetectionOutputs();
+  for (const auto& [name, output] : outputs) {
+    with_value.insert(with_value.end(), output.value_options.begin(), output.value_options.end());
+    flags.insert(flags.end(), output.flag_options.begin(), output.flag_options.end());
+  }
+  const Args a = ParseArgs(argv, with_value, flags, "detect");
   if (!a.Has("--out")) VICAL_THROW("detect needs --out DIR");
-  PluginRegistry registry;
-  const Profile profile = SetUpRun(a, &registry);
+  const Profile profile = ProfileForRun(a, &registry);
   const std::filesystem::path out(a.Get("--out"));
+  std::vector<std::unique_ptr<DetectionOutput>> active;
+  for (const auto& [name, output] : outputs)
+    if (auto o = output.create(a.options, out.string())) active.push_back(std::move(o));
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
-  // Every --overlays'th image of each camera is written with its detection drawn on it.
-  const int every = a.GetInt("--overlays", a.Has("--video") ? 1 : 0);
-  if (every < 0) VICAL_THROW("--overlays needs a number >= 0 (0: no overlays), got " << every);
   LoadOptions load;
   load.output_dir = out.string();
   load.redetect = true;
-  if (every > 0)
+  bool sees_images = false;  // outputs that only write at the end need no images
+  for (const auto& o : active) sees_images = sees_images || o->WantsImages();
+  if (sees_images)
     load.on_image = [&](const std::string& camera, size_t index, int64_t t_ns, const ImageView& image,
                         const TargetDetection& detection) {
-      if (index % every != 0) return;
-      const std::filesystem::path dir = out / "overlays" / camera;
-      std::error_code ec;
-      std::filesystem::create_directories(dir, ec);
-      WriteDetectionOverlay((dir / (std::to_string(t_ns) + ".png")).string(), image, detection);
+      for (const auto& o : active) o->OnImage(camera, index, t_ns, image, detection);
     };
   const Dataset dataset = LoadDataset(profile, registry, cb, load);
   std::filesystem::create_directories(out);
@@ -448,46 +283,94 @@ int CmdDetect(const std::vector<std::string>& argv) {
     if (cam.detection)
       text += "  " + std::to_string(cam.detection->skipped) + " of " + std::to_string(cam.detection->images) +
               " images unusable; detections cached in " + cam.detection->cache_dir + "\n";
-    WriteCoverageHeatMap((out / (cam.name + "_coverage.png")).string(), coverage);
-    if (a.Has("--video")) {
-      std::vector<std::string> files;
-      const std::filesystem::path dir = out / "overlays" / cam.name;
-      if (std::filesystem::is_directory(dir))
-        for (const auto& e : std::filesystem::directory_iterator(dir))
-          if (e.path().extension() == ".png") files.push_back(e.path().string());
-      // Overlays are named by their timestamps in ns: in time order.
-      std::sort(files.begin(), files.end(), [](const std::string& x, const std::string& y) {
-        return std::stoll(std::filesystem::path(x).stem().string()) < std::stoll(std::filesystem::path(y).stem().string());
-      });
-      const std::string video = (out / "overlays" / (cam.name + ".avi")).string();
-      if (!WriteVideo(video, files, 20.0)) printer.Warn(video + ": OpenCV could not write the overlay video here");
-    }
   }
   w.EndArray();
   w.EndObject();
   w.WriteFile((out / "coverage.json").string());
   std::ofstream((out / "coverage.txt").string()) << text;
-  std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt,\n"
-              "<camera>_coverage.png%s)\n",
-              text.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str(),
-              every > 0 ? ", overlays/<camera>/" : "");
+  std::string written;
+  for (const auto& o : active) written += ", " + o->Finish(dataset, cb.warn);
+  std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt%s)\n",
+              text.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str(), written.c_str());
   return 0;
 }
 
-int CmdConvert(const std::vector<std::string>& argv) {
-  const Args a = ParseArgs(argv, {"--data", "--to-bag", "--encoding"}, {"--quiet"}, "convert");
-  if (!a.Has("--data") || !a.Has("--to-bag")) VICAL_THROW("convert needs --data ASL_FOLDER --to-bag FILE.bag");
-#ifdef VICAL_HAVE_ROSBAG
-  RosbagWriteOptions options;
-  options.encoding = a.Get("--encoding", options.encoding);
-  ProgressPrinter printer(a.Has("--quiet"));
-  WriteAslAsRosbag(a.Get("--data"), a.Get("--to-bag"), options, [&](const ProgressEvent& e) { printer(e); });
-  std::printf("bag written to %s (/imu0, /camN/image_raw%s)\n", a.Get("--to-bag").c_str(),
-              options.encoding == "png" || options.encoding == "jpeg" ? "/compressed" : "");
-  return 0;
-#else
-  VICAL_THROW("this vical was built without the rosbag source (install librosbag-storage-dev and libsensor-msgs-dev)");
-#endif
+}  // namespace
+
+void RegisterAppCommands(PluginRegistry* r) {
+  r->AddCommand({"calibrate", "--data DIR|BAG --out DIR [--profile FILE] [--source NAME] [--redetect] [--quiet]",
+                 "camera-IMU calibration: T_cam_imu, time offset, IMU intrinsics with sigmas (Kalibr's YAML out)",
+                 CalibrateCommand});
+  r->AddCommand({"simulate", "--scenario FILE --out DIR [--trial N] [--duration S]",
+                 "a simulated recording of a scenario with its truth (truth.json)", SimulateCommand});
+  r->AddCommand({"study",
+                 "--scenario FILE --trials N [--out DIR] [--profile FILE] [--models a,b,c]\n"
+                 "[--discover [--expect effect,...] [--scales 1,0.5,...] [--alpha A]]",
+                 "Monte Carlo study: errors against sigmas, models side by side, or discovery's detection rates",
+                 StudyCommand});
+  r->AddCommand({"compare", "--data DIR --out DIR [--models basic,intrinsic,size-effect] [--profile FILE]",
+                 "the same data calibrated with each IMU model: cost, AIC, BIC, sigmas", CompareCommand});
+  r->AddCommand({"discover", "--data DIR --out DIR [--profile FILE] [--alpha 0.01] [--candidates a,b]",
+                 "model discovery: finds the effects the data show, extends the model, measures the gain",
+                 DiscoverCommand});
+  // detect's usage grows with the registered detection outputs' options (RunCommandLine).
+  r->AddCommand({"detect", "--data DIR|BAG --out DIR [--profile FILE]",
+                 "target detection with its coverage report, cached for later runs", DetectCommand});
+  r->AddCommand({"plugins", "[--plugin-path DIRS]", "the registered plugins and commands", PluginsCommand});
+  r->AddCommand({"profile", "check FILE", "validates a profile and prints its effective values", ProfileCommand});
+}
+
+void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& plugin_path) {
+  RegisterAppCommands(registry);  // first: `vical --help` lists the built-in commands first
+  RegisterAllPlugins(registry);
+  if (const char* env = std::getenv("VICAL_PLUGIN_PATH")) LoadPluginPath(env, registry);
+  for (const auto& dir : plugin_path) LoadPluginPath(dir, registry);
+}
+
+std::string Usage(const PluginRegistry& registry) {
+  std::string detect_options;
+  for (const auto& [name, output] : registry.DetectionOutputs())
+    if (!output.usage.empty()) detect_options += " " + output.usage;
+  std::ostringstream os;
+  os << "usage: vical <command> [options]   (vical --help: this list)\ncommands:\n";
+  for (const Command& c : registry.Commands()) {
+    std::string usage = c.usage + (c.name == "detect" ? detect_options : "");
+    std::string indent(13, ' ');
+    for (size_t nl = usage.find('\n'); nl != std::string::npos; nl = usage.find('\n', nl + 1))
+      usage.insert(nl + 1, indent);
+    const std::string name = c.name.size() < 10 ? c.name + std::string(10 - c.name.size(), ' ') : c.name;
+    os << "  " << name << " " << usage << "\n" << indent << "  " << c.description << "\n";
+  }
+  return os.str();
+}
+
+namespace {
+// Every --plugin-path DIRS of a command line: its plugins' commands must be known before dispatch.
+std::vector<std::string> PluginPathOptions(const std::vector<std::string>& argv) {
+  std::vector<std::string> dirs;
+  for (size_t i = 0; i + 1 < argv.size(); ++i)
+    if (argv[i] == "--plugin-path") dirs.push_back(argv[i + 1]);
+  return dirs;
+}
+}  // namespace
+
+int RunCommandLine(const std::vector<std::string>& argv) {
+  PluginRegistry registry;
+  SetUpRegistry(&registry, PluginPathOptions(argv));
+  if (argv.empty()) {
+    std::fputs(Usage(registry).c_str(), stderr);
+    return 2;
+  }
+  const std::string& name = argv[0];
+  if (name == "--help" || name == "-h" || name == "help") {
+    std::fputs(Usage(registry).c_str(), stdout);
+    return 0;
+  }
+  if (!registry.Has(PluginKind::kCommand, name)) {
+    std::fprintf(stderr, "vical: unknown command '%s'\n%s", name.c_str(), Usage(registry).c_str());
+    return 2;
+  }
+  return registry.GetCommand(name).run(std::vector<std::string>(argv.begin() + 1, argv.end()), registry);
 }
 
 }  // namespace vical

@@ -1,58 +1,29 @@
 #pragma once
-#include <map>
+// The `vical` executable's command table: its built-in commands (calibrate, simulate, study,
+// compare, discover, detect, plugins, profile) and the run of one command line. Plugins add
+// commands of their own (PluginRegistry::AddCommand); usage, dispatch and `vical plugins` all read
+// the one registry, so they cannot disagree.
 #include <string>
 #include <vector>
 
+#include "core/cli/command_line.h"  // exit codes, RequestStop
+#include "core/pipeline/registry.h"
+
 namespace vical {
 
-// Parsed "--key value" and "--flag" options; positional arguments in `positional`.
-struct Args {
-  std::map<std::string, std::string> options;
-  std::vector<std::string> positional;
-  bool Has(const std::string& k) const { return options.count(k) > 0; }
-  std::string Get(const std::string& k, const std::string& fallback = "") const;
-  // The option's value as a number (the fallback where it is absent); throws vical::Error naming
-  // the option and the text where the whole value is not one.
-  double GetDouble(const std::string& k, double fallback) const;
-  int GetInt(const std::string& k, int fallback) const;
-};
-// `text` as a number; throws vical::Error naming `what` where the whole text is not one.
-double ParseDouble(const std::string& text, const std::string& what);
-int ParseInt(const std::string& text, const std::string& what);
-// `flags` are options without a value. Unknown options are errors listing the valid ones.
-Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
-               const std::vector<std::string>& flags, const std::string& command);
+void RegisterAppCommands(PluginRegistry* registry);
 
-// Exit codes: 0 success, 1 an error (bad input, named), 2 bad usage, 3 a calibration that ran but
-// failed its checks (results.json says "valid": false and why), 130 stopped on request (main, on
-// vical::Stopped: nothing written).
-constexpr int kExitCalibrationFailed = 3;
+// The registry of a vical run: every plugin of this build, the built-in commands, and the plugins
+// on VICAL_PLUGIN_PATH and in `plugin_path`.
+void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& plugin_path);
 
-// A stop request for the running command (Ctrl-C: main's SIGINT handler; a test's thread): the
-// command's run stops at its next checkpoint with vical::Stopped and writes no results.
-// Async-signal-safe.
-void RequestStop();
-bool StopRequested();
-void ClearStopRequest();
+// `vical --help`: every command of `registry` with its options and a line saying what it does.
+std::string Usage(const PluginRegistry& registry);
 
-int CmdCalibrate(const std::vector<std::string>& args);
-int CmdSimulate(const std::vector<std::string>& args);
-int CmdStudy(const std::vector<std::string>& args);
-int CmdCompare(const std::vector<std::string>& args);
-int CmdDiscover(const std::vector<std::string>& args);
-int CmdPlugins(const std::vector<std::string>& args);
-int CmdDetect(const std::vector<std::string>& args);
-int CmdConvert(const std::vector<std::string>& args);
-// LCM commands (app/lcm_commands.cc, built with VICAL_LCM).
-int CmdIngest(const std::vector<std::string>& args);
-int CmdPublish(const std::vector<std::string>& args);
-int CmdLogInfo(const std::vector<std::string>& args);
-
-struct Profile;
-class PluginRegistry;
-// The profile (--profile, then --data, --source) and the registry with built-ins and the plugin
-// path (--plugin-path); shared by the commands.
-Profile SetUpRun(const Args& a, PluginRegistry* registry);
-int CmdProfile(const std::vector<std::string>& args);
+// Runs one command line (the arguments after the program's name) on a registry set up for it
+// (with the plugins of any --plugin-path in it). `--help`: the usage on stdout, 0; no command or
+// an unknown one: the usage on stderr, 2. Errors and stops propagate as exceptions (vical::Error,
+// vical::Stopped) for the caller to report.
+int RunCommandLine(const std::vector<std::string>& argv);
 
 }  // namespace vical

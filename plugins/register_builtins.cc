@@ -5,6 +5,7 @@
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/data_sources/kalibr_folder/kalibr_folder_data_source.h"
 #ifdef VICAL_HAVE_ROSBAG
+#include "plugins/data_sources/rosbag/convert_command.h"
 #include "plugins/data_sources/rosbag/rosbag_data_source.h"
 #endif
 #include "plugins/imu_models/basic/basic_imu_model.h"
@@ -12,6 +13,7 @@
 #include "core/util/error.h"
 #include "plugins/detectors/aprilgrid_detector.h"
 #include "plugins/detectors/checkerboard_detector.h"
+#include "plugins/detectors/detection_outputs.h"
 #include "plugins/targets/grid_targets.h"
 
 namespace vical {
@@ -64,7 +66,9 @@ void RegisterBuiltinPlugins(PluginRegistry* r) {
 #ifdef VICAL_HAVE_ROSBAG
   r->AddDataSource("rosbag", "ROS1 bag with sensor_msgs/Imu and Image or CompressedImage topics",
                    [r] { return std::make_unique<RosbagDataSource>(r); });
+  RegisterConvertCommand(r);
 #endif
+  RegisterDetectionOutputs(r);
 }
 
 }  // namespace vical

@@ -39,6 +39,10 @@ set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)
 # The command line (app/): its parsing and its command table.
 vical_add_test(vical_app_tests SOURCES ${PROJECT_SOURCE_DIR}/app/commands_test.cc LINK vical_app_commands GTest::gmock
   LABELS unit)
+add_dependencies(vical_app_tests vical example_plugin)
+target_compile_definitions(vical_app_tests PRIVATE
+  VICAL_BINARY="$<TARGET_FILE:vical>"
+  VICAL_EXAMPLE_PLUGIN_DIR="${CMAKE_BINARY_DIR}/examples/plugin/example_plugin_dir")
 
 # Alone: their pass criterion is wall-clock (a stop honoured within 1 s), which the suite's own
 # parallel load would measure instead.

@@ -13,8 +13,11 @@
 
 namespace vical {
 
-constexpr int kPluginApiVersion = 3;  // 2: camera models project with given intrinsics; camera errors have
-                                      // effects. 3: calibration variables carry their unit (Variable::unit)
+// 2: camera models project with given intrinsics; camera errors have effects. 3: calibration
+// variables carry their unit (Variable::unit). 4: commands and detection outputs register like the
+// other kinds (PluginRegistry::AddCommand, AddDetectionOutput); the registry's layout changed, so a
+// plugin built for 3 is refused even if it registers neither.
+constexpr int kPluginApiVersion = 4;
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

@@ -14,6 +14,8 @@ const char* PluginKindName(PluginKind kind) {
     case PluginKind::kTarget: return "target";
     case PluginKind::kDataSource: return "data source";
     case PluginKind::kTargetDetector: return "target detector";
+    case PluginKind::kDetectionOutput: return "detection output";
+    case PluginKind::kCommand: return "command";
   }
   return "?";
 }
@@ -47,6 +49,32 @@ void PluginRegistry::AddDataSource(const std::string& n, const std::string& d, D
 void PluginRegistry::AddTargetDetector(const std::string& n, const std::string& d, TargetDetectorFactory f) {
   Record(PluginKind::kTargetDetector, n, d);
   detectors_[n] = std::move(f);
+}
+
+void PluginRegistry::AddDetectionOutput(const std::string& n, const std::string& d, DetectionOutputPlugin output) {
+  if (!output.create) VICAL_THROW("detection output '" << n << "' has no factory (" << origin_ << ")");
+  Record(PluginKind::kDetectionOutput, n, d);
+  detection_outputs_.emplace_back(n, std::move(output));
+}
+
+void PluginRegistry::AddCommand(Command command) {
+  if (command.name.empty() || command.name[0] == '-' || command.name.find(' ') != std::string::npos)
+    VICAL_THROW("command name '" << command.name << "' is not a word (" << origin_ << ")");
+  if (!command.run) VICAL_THROW("command '" << command.name << "' has nothing to run (" << origin_ << ")");
+  Record(PluginKind::kCommand, command.name, command.description);
+  commands_.push_back(std::move(command));
+}
+
+const Command& PluginRegistry::GetCommand(const std::string& name) const {
+  for (const Command& c : commands_)
+    if (c.name == name) return c;
+  Unknown(PluginKind::kCommand, name);
+}
+
+std::vector<Command> PluginRegistry::Commands() const { return commands_; }
+
+std::vector<std::pair<std::string, DetectionOutputPlugin>> PluginRegistry::DetectionOutputs() const {
+  return detection_outputs_;
 }
 
 std::vector<std::string> PluginRegistry::Names(PluginKind kind) const {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/data/data_source.h"
+#include "core/data/detection_output.h"
 #include "core/estimator/models.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/sensors/camera_model.h"
@@ -18,8 +19,45 @@
 
 namespace vical {
 
-enum class PluginKind { kImuModel, kCameraError, kCameraModel, kTarget, kDataSource, kTargetDetector };
+enum class PluginKind {
+  kImuModel,
+  kCameraError,
+  kCameraModel,
+  kTarget,
+  kDataSource,
+  kTargetDetector,
+  kDetectionOutput,
+  kCommand
+};
 const char* PluginKindName(PluginKind kind);
+
+class PluginRegistry;
+
+// A command of the `vical` executable (`vical NAME ...`): the built-in ones (app/) and those of
+// plugins (the LCM plugin's ingest, publish, log-info; the rosbag source's convert). `vical --help`
+// and `vical plugins` list them from the registry, and main dispatches through it.
+struct Command {
+  std::string name;
+  // Its options as `vical --help` shows them after the name; further lines start with '\n'.
+  std::string usage;
+  std::string description;  // one line
+  // Runs it on the arguments after its name, with the run's registry (built-ins, the plugins of
+  // VICAL_PLUGIN_PATH and --plugin-path). Returns the exit code (core/cli/command_line.h); throws
+  // vical::Error on bad input and vical::Stopped when stopped.
+  std::function<int(const std::vector<std::string>& args, PluginRegistry& registry)> run;
+};
+
+// How `vical detect` offers a detection output: its options and how it is made from them.
+struct DetectionOutputPlugin {
+  std::string usage;                       // its options in detect's usage: "[--overlays N] [--video]"
+  std::vector<std::string> value_options;  // options with a value ("--overlays")
+  std::vector<std::string> flag_options;   // options without one ("--video")
+  // The output that the given options ("--overlays" -> "5", a flag -> "1") ask for, writing under
+  // `out_dir`; nullptr where they ask for none. Throws vical::Error naming a bad option value.
+  std::function<std::unique_ptr<DetectionOutput>(const std::map<std::string, std::string>& options,
+                                                 const std::string& out_dir)>
+      create;
+};
 
 struct PluginInfo {
   PluginKind kind;
@@ -45,6 +83,8 @@ class PluginRegistry {
   void AddDataSource(const std::string& name, const std::string& description, DataSourceFactory f);
   // Target detectors are keyed by the name of the target they detect ("aprilgrid", ...).
   void AddTargetDetector(const std::string& target_name, const std::string& description, TargetDetectorFactory f);
+  void AddDetectionOutput(const std::string& name, const std::string& description, DetectionOutputPlugin output);
+  void AddCommand(Command command);
 
   // Each throws vical::Error "unknown <kind> 'x' (known: a, b, c)" for a name not registered.
   std::unique_ptr<ImuModel> CreateImuModel(const std::string& name) const;
@@ -53,6 +93,11 @@ class PluginRegistry {
   TargetPtr CreateTarget(const KalibrTarget& target) const;
   std::unique_ptr<DataSource> CreateDataSource(const std::string& name) const;
   std::unique_ptr<TargetDetector> CreateTargetDetector(const TargetPtr& target) const;
+  const Command& GetCommand(const std::string& name) const;
+
+  // In registration order.
+  std::vector<Command> Commands() const;
+  std::vector<std::pair<std::string, DetectionOutputPlugin>> DetectionOutputs() const;
 
   std::vector<PluginInfo> List() const;
   std::vector<std::string> Names(PluginKind kind) const;
@@ -70,6 +115,8 @@ class PluginRegistry {
   std::map<std::string, TargetFactory> targets_;
   std::map<std::string, DataSourceFactory> data_sources_;
   std::map<std::string, TargetDetectorFactory> detectors_;
+  std::vector<std::pair<std::string, DetectionOutputPlugin>> detection_outputs_;
+  std::vector<Command> commands_;
   std::vector<PluginInfo> infos_;
   std::string origin_ = "built-in";
 };

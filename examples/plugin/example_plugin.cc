@@ -1,8 +1,12 @@
 // An out-of-tree vical plugin: a target "example-dot-grid" (a rows x cols grid of dots with one
-// spacing), registered through the versioned entry point of core/pipeline/plugin_abi.h.
+// spacing) and a command `vical dot-grid-points ROWS COLS SPACING` that prints its points,
+// registered through the versioned entry point of core/pipeline/plugin_abi.h.
 // Build it as a shared library against vical's headers and put it on a plugin path
 // (VICAL_PLUGIN_PATH or the profile's plugins.path).
+#include <cstdio>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "core/pipeline/plugin_abi.h"
 #include "core/util/error.h"
@@ -29,6 +33,22 @@ class DotGridTarget final : public vical::Target {
   double spacing_;
 };
 
+// `vical dot-grid-points ROWS COLS SPACING`: id and target-frame position of every point.
+int DotGridPoints(const std::vector<std::string>& argv, vical::PluginRegistry&) {
+  std::vector<std::string> args;  // --plugin-path DIRS was read by vical before it dispatched here
+  for (size_t i = 0; i < argv.size(); ++i)
+    if (argv[i] == "--plugin-path") ++i;
+    else args.push_back(argv[i]);
+  if (args.size() != 3) VICAL_THROW("usage: vical dot-grid-points ROWS COLS SPACING");
+  const DotGridTarget grid(std::stoi(args[0]), std::stoi(args[1]), std::stod(args[2]));
+  std::printf("# %s\n# id p_target_x p_target_y p_target_z [m]\n", grid.Describe().c_str());
+  for (int id = 0; id < grid.num_points(); ++id) {
+    const Eigen::Vector3d p = grid.Point(id);
+    std::printf("%d %.6f %.6f %.6f\n", id, p.x(), p.y(), p.z());
+  }
+  return 0;
+}
+
 }  // namespace
 
 extern "C" int vical_plugin_register(vical::PluginRegistry* registry, int api_version) {
@@ -38,5 +58,7 @@ extern "C" int vical_plugin_register(vical::PluginRegistry* registry, int api_ve
                         return std::make_shared<DotGridTarget>(static_cast<int>(t.Get("rows")),
                                                                static_cast<int>(t.Get("cols")), t.Get("spacing"));
                       });
+  registry->AddCommand({"dot-grid-points", "ROWS COLS SPACING",
+                        "example out-of-tree plugin: the points of an example-dot-grid", DotGridPoints});
   return 0;
 }

@@ -1,5 +1,5 @@
 # LCM at the edge: the message types (lcm-gen at build time), the lcm-log data source, live ingest
-# and the publisher. Nothing else links LCM.
+# the publisher and their commands. Nothing else links LCM.
 set(VICAL_LCM_TYPES imu_t image_t corners_t)
 set(VICAL_LCM_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set(_headers "")
@@ -17,7 +17,7 @@ add_custom_command(
 add_custom_target(vical_lcm_messages DEPENDS ${_headers})
 
 vical_add_library(lcm
-  SOURCES channel_monitor.cc lcm_log_source.cc publish.cc ingest.cc register_lcm.cc
+  SOURCES channel_monitor.cc lcm_log_source.cc publish.cc ingest.cc lcm_commands.cc register_lcm.cc
   PUBLIC_LINK vical_plugins PkgConfig::LCM
   PRIVATE_LINK opencv_core opencv_imgcodecs)
 add_dependencies(vical_lcm vical_lcm_messages)

@@ -1,6 +1,6 @@
 #pragma once
-// Registers the LCM plugins (data source "lcm-log") with a registry; the app calls it when vical
-// is built with LCM.
+// Registers the LCM plugins (data source "lcm-log"; commands ingest, publish, log-info) with a
+// registry; RegisterAllPlugins (plugins/all_plugins.h) calls it when vical is built with LCM.
 #include "core/pipeline/registry.h"
 
 namespace vical {

@@ -73,7 +73,7 @@ TEST_F(StopTest, CalibrationStopsWithinASecondAndWritesNothing) {
   RequireEuroc();
   const fs::path out = tmp_.path() / "calibration";
   // 2 s in: optimising (the whole calibration takes about 10 s).
-  const double s = SecondsToStop([&] { return CmdCalibrate({"--data", kEuroc, "--out", out.string(), "--quiet"}); }, 2.0);
+  const double s = SecondsToStop([&] { return RunCommandLine({"calibrate", "--data", kEuroc, "--out", out.string(), "--quiet"}); }, 2.0);
   EXPECT_LT(s, 1.0);
   ExpectNothingWritten(out);
 }
@@ -82,7 +82,7 @@ TEST_F(StopTest, DiscoveryStopsWithinASecondAndWritesNothing) {
   RequireEuroc();
   const fs::path out = tmp_.path() / "discovery";
   // 15 s in: past the starting fit, in the steps' score tests and refits.
-  const double s = SecondsToStop([&] { return CmdDiscover({"--data", kEuroc, "--out", out.string(), "--quiet"}); }, 15.0);
+  const double s = SecondsToStop([&] { return RunCommandLine({"discover", "--data", kEuroc, "--out", out.string(), "--quiet"}); }, 15.0);
   EXPECT_LT(s, 1.0);
   ExpectNothingWritten(out);
 }
@@ -90,11 +90,11 @@ TEST_F(StopTest, DiscoveryStopsWithinASecondAndWritesNothing) {
 TEST_F(StopTest, DetectionPassStopsWithinASecondAndWritesNothing) {
   // A rendered recording: 8 s of 20 Hz images of a checkerboard, with motion blur.
   const fs::path data = tmp_.path() / "rendered";
-  ASSERT_EQ(CmdSimulate({"--scenario", std::string(VICAL_SOURCE_DIR) + "/profiles/scenarios/checkerboard-blur.yaml",
+  ASSERT_EQ(RunCommandLine({"simulate", "--scenario", std::string(VICAL_SOURCE_DIR) + "/profiles/scenarios/checkerboard-blur.yaml",
                          "--out", data.string(), "--duration", "8"}),
             0);
   const fs::path out = tmp_.path() / "detection";
-  const double s = SecondsToStop([&] { return CmdDetect({"--data", data.string(), "--out", out.string(), "--quiet"}); }, 0.5);
+  const double s = SecondsToStop([&] { return RunCommandLine({"detect", "--data", data.string(), "--out", out.string(), "--quiet"}); }, 0.5);
   EXPECT_LT(s, 1.0);
   ExpectNothingWritten(out);
 }

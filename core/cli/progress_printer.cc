@@ -1,4 +1,4 @@
-#include "app/progress_printer.h"
+#include "core/cli/progress_printer.h"
 
 #include <unistd.h>
 

@@ -1,4 +1,6 @@
-// The LCM commands (built with VICAL_LCM): ingest, publish, log-info.
+// The LCM plugin's commands: ingest, publish, log-info.
+#include "plugins/lcm/lcm_commands.h"
+
 #include <lcm/lcm-cpp.hpp>
 #include <unistd.h>
 
@@ -9,8 +11,7 @@
 #include <fstream>
 #include <map>
 
-#include "app/commands.h"
-#include "app/progress_printer.h"
+#include "core/cli/command_line.h"
 #include "core/io/json_writer.h"
 #include "core/pipeline/controller.h"
 #include "core/util/error.h"
@@ -102,29 +103,28 @@ void WriteIngestJson(const IngestResult& r, const std::string& path) {
   w.WriteFile(path);
 }
 
-}  // namespace
-
-int CmdIngest(const std::vector<std::string>& argv) {
+int IngestCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   const Args a = ParseArgs(argv, {"--profile", "--out", "--url", "--duration", "--plugin-path"}, {"--quiet"}, "ingest");
   if (!a.Has("--out") || !a.Has("--profile")) VICAL_THROW("ingest needs --profile P (with the rig's YAML files) and --out DIR");
-  PluginRegistry registry;
-  Profile profile = SetUpRun(a, &registry);
+  Profile profile = ProfileForRun(a, &registry);
   if (a.Has("--url")) profile.ingest.url = a.Get("--url");
   profile.ingest.duration_s = a.GetDouble("--duration", profile.ingest.duration_s);
   profile.ingest.Check();
   lcm::LCM lcm(profile.ingest.url);
   if (!lcm.good()) VICAL_THROW("ingest: cannot open LCM at '" << profile.ingest.url << "'");
   IngestSession session(profile, registry, a.Get("--out"));
+  // Ctrl-C ends the recording (not the command): the calibration of what was recorded follows,
+  // under the handlers the command started with.
   g_interrupted = false;
-  std::signal(SIGINT, OnSigint);
-  std::signal(SIGTERM, OnSigint);
+  const auto previous_int = std::signal(SIGINT, OnSigint);
+  const auto previous_term = std::signal(SIGTERM, OnSigint);
   std::printf("ingest: listening on %s, recording to %s (Ctrl-C to stop)\n", profile.ingest.url.c_str(),
               session.log_path().c_str());
   std::fflush(stdout);
   LiveView view(a.Has("--quiet"));
   const IngestResult r = session.Run(&lcm, &g_interrupted, [&](const IngestStatus& s) { view(s); });
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+  std::signal(SIGINT, previous_int);
+  std::signal(SIGTERM, previous_term);
   WriteIngestJson(r, (std::filesystem::path(a.Get("--out")) / "ingest.json").string());
   std::printf("ingest stopped (%s) after %.1f s; %ld messages in %s\n", r.stop_reason.c_str(), r.status.elapsed_s,
               r.status.logged_messages, r.log_path.c_str());
@@ -134,9 +134,7 @@ int CmdIngest(const std::vector<std::string>& argv) {
   from_log.data.source = "lcm-log";
   from_log.data.path = r.log_path;
   ProgressPrinter printer(a.Has("--quiet"));
-  RunCallbacks cb;
-  cb.progress = [&](const ProgressEvent& e) { printer(e); };
-  cb.warn = [&](const std::string& w) { printer.Warn(w); };
+  const RunCallbacks cb = PrinterCallbacks(&printer);
   LoadOptions load;
   load.output_dir = a.Get("--out");
   const Dataset dataset = LoadDataset(from_log, registry, cb, load);
@@ -156,13 +154,12 @@ int CmdIngest(const std::vector<std::string>& argv) {
   return 0;
 }
 
-int CmdPublish(const std::vector<std::string>& argv) {
+int PublishCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
   const Args a = ParseArgs(argv, {"--data", "--url", "--to-log", "--speed", "--encoding", "--profile", "--plugin-path"},
                            {"--quiet"}, "publish");
   if (!a.Has("--data") || a.Has("--url") == a.Has("--to-log"))
     VICAL_THROW("publish needs --data ASL_FOLDER and one of --url URL or --to-log FILE");
-  PluginRegistry registry;
-  const Profile profile = SetUpRun(a, &registry);
+  const Profile profile = ProfileForRun(a, &registry);
   PublishOptions o;
   o.topics = profile.data.topics;
   o.speed = a.GetDouble("--speed", a.Has("--to-log") ? 0.0 : 1.0);
@@ -186,18 +183,18 @@ int CmdPublish(const std::vector<std::string>& argv) {
     lcm::LCM lcm(a.Get("--url"));
     if (!lcm.good()) VICAL_THROW("publish: cannot open LCM at '" << a.Get("--url") << "'");
     g_interrupted = false;
-    std::signal(SIGINT, OnSigint);
+    const auto previous_int = std::signal(SIGINT, OnSigint);
     stats = PublishAslFolder(a.Get("--data"), registry, o, [&](const std::string& ch, int64_t, const void* data, int size) {
       lcm.publish(ch, data, static_cast<unsigned>(size));
     }, &g_interrupted, [&](const ProgressEvent& e) { printer(e); });
-    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGINT, previous_int);
   }
   std::printf("published %ld IMU samples, %ld images, %ld corner sets (%.1f s of data)\n", stats.imu, stats.images,
               stats.corners, stats.duration_s);
   return 0;
 }
 
-int CmdLogInfo(const std::vector<std::string>& argv) {
+int LogInfoCommand(const std::vector<std::string>& argv, PluginRegistry&) {
   const Args a = ParseArgs(argv, {}, {}, "log-info");
   if (a.positional.size() != 1) VICAL_THROW("log-info needs one LCM log file");
   lcm::LogFile log(a.positional[0], "r");
@@ -220,6 +217,17 @@ int CmdLogInfo(const std::vector<std::string>& argv) {
   for (const auto& [ch, c] : channels)
     std::printf("  %-20s %8ld events %10.1f KiB\n", ch.c_str(), c.events, c.bytes / 1024);
   return 0;
+}
+
+}  // namespace
+
+void RegisterLcmCommands(PluginRegistry* r) {
+  r->AddCommand({"ingest", "--profile FILE --out DIR [--url URL] [--duration S] [--quiet]",
+                 "live LCM ingest: records the rig's messages with live detection and sigmas, then calibrates",
+                 IngestCommand});
+  r->AddCommand({"publish", "--data ASL_DIR (--url URL [--speed X] | --to-log FILE) [--encoding mono8|png]",
+                 "publishes an ASL folder as vical_lcm messages, live or into an LCM log", PublishCommand});
+  r->AddCommand({"log-info", "FILE.lcmlog", "the channels of an LCM log with their events and sizes", LogInfoCommand});
 }
 
 }  // namespace vical
