@@ -10,6 +10,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/geometry/manifolds_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
+          ${PROJECT_SOURCE_DIR}/core/diagnostics/residual_report_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/detectors/detectors_test.cc
   LINK ${VICAL_TEST_LINK} opencv_imgcodecs opencv_imgproc LABELS unit)

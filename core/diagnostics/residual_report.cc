@@ -109,23 +109,29 @@ std::string DescribeCorrelations(const ResidualAnalysis& a, const std::string& s
   return os.str();
 }
 
-void WriteResidualPlots(const ResidualAnalysis& a, const std::string& dir, const std::string& prefix) {
+std::vector<Plot> ResidualPlots(const ResidualAnalysis& a) {
   const char* colors[3] = {"#d62728", "#2ca02c", "#1f77b4"};
   const char* axes[3] = {"x", "y", "z"};
+  std::vector<Plot> plots;
   for (const auto& s : a.series) {
-    const std::string base = dir + "/" + prefix + "-" + s.sensor;
     const std::string unit = s.sensor == "gyroscope" ? "rad/s" : "m/s^2";
     // Whitened residuals over time.
-    std::vector<PlotSeries> res(3);
+    Plot res{s.sensor + "-residuals", std::vector<PlotSeries>(3),
+             {s.sensor + " residuals (whitened) over time", "time [s]", "residual / sigma"},
+             "Each axis' residual divided by its noise model's sigma: a calibrated model leaves white noise "
+             "of unit variance, 99.7 % of it within +-3."};
     for (int k = 0; k < 3; ++k) {
-      res[k].label = axes[k];
-      res[k].color = colors[k];
-      res[k].x = s.t_s;
-      for (const auto& r : s.whitened) res[k].y.push_back(r[k]);
+      res.series[k].label = axes[k];
+      res.series[k].color = colors[k];
+      res.series[k].x = s.t_s;
+      for (const auto& r : s.whitened) res.series[k].y.push_back(r[k]);
     }
-    WriteSvgPlot(base + "-residuals.svg", res, {s.sensor + " residuals (whitened) over time", "time [s]", "residual / sigma"});
+    plots.push_back(std::move(res));
     // Predicted versus measured, first 10 s.
-    std::vector<PlotSeries> pm;
+    Plot pm{s.sensor + "-predicted-vs-measured", {},
+            {s.sensor + ": the model's prediction and the measurement (first 10 s)", "time [s]", unit, false, false, 900, 360},
+            "The measured signal per axis (coloured) and the model's prediction of it from the fitted trajectory "
+            "and calibration (black)."};
     for (int k = 0; k < 3; ++k) {
       PlotSeries m, p;
       m.label = std::string("measured ") + axes[k];
@@ -138,12 +144,10 @@ void WriteResidualPlots(const ResidualAnalysis& a, const std::string& dir, const
         m.y.push_back(s.measured[i][k]);
         p.y.push_back(s.predicted[i][k]);
       }
-      pm.push_back(m);
-      pm.push_back(p);
+      pm.series.push_back(m);
+      pm.series.push_back(p);
     }
-    WriteSvgPlot(base + "-predicted-vs-measured.svg", pm,
-                 {s.sensor + ": the model's prediction and the measurement (first 10 s)", "time [s]", unit, false, false,
-                  900, 360});
+    plots.push_back(std::move(pm));
     // Histogram of whitened residuals against the unit Gaussian.
     std::vector<double> z;
     for (const auto& r : s.whitened)
@@ -167,7 +171,10 @@ void WriteResidualPlots(const ResidualAnalysis& a, const std::string& dir, const
       gauss.x.push_back(x);
       gauss.y.push_back(std::exp(-0.5 * x * x) / std::sqrt(2 * M_PI));
     }
-    WriteSvgPlot(base + "-histogram.svg", {h, gauss}, {s.sensor + " whitened residuals: histogram and unit Gaussian", "residual / sigma", "density"});
+    plots.push_back({s.sensor + "-histogram", {h, gauss},
+                     {s.sensor + " whitened residuals: histogram and unit Gaussian", "residual / sigma", "density"},
+                     "The density of the whitened residuals of all three axes (residuals beyond +-5 sigma not "
+                     "shown) against the unit Gaussian a calibrated noise model predicts."});
   }
   // Spectra per IMU sensor.
   for (const char* sensor : {"gyroscope", "accelerometer"}) {
@@ -190,9 +197,16 @@ void WriteResidualPlots(const ResidualAnalysis& a, const std::string& dir, const
     one.x = {sp[0].x.front(), sp[0].x.back()};
     one.y = {1.0, 1.0};
     sp.push_back(one);
-    WriteSvgPlot(dir + "/" + prefix + "-" + sensor + "-spectrum.svg", sp,
-                 {std::string(sensor) + " residual spectrum (whitened)", "frequency [Hz]", "power", true, true});
+    plots.push_back({std::string(sensor) + "-spectrum", sp,
+                     {std::string(sensor) + " residual spectrum (whitened)", "frequency [Hz]", "power", true, true},
+                     "Mean power of the whitened residual per log-spaced frequency band (Welch): white noise of "
+                     "unit variance is flat at 1; a band above it is structure the model leaves."});
   }
+  return plots;
+}
+
+void WriteResidualPlots(const ResidualAnalysis& a, const std::string& dir, const std::string& prefix) {
+  for (const Plot& p : ResidualPlots(a)) WriteSvgPlot(dir + "/" + prefix + "-" + p.name + ".svg", p.series, p.options);
 }
 
 }  // namespace vical

@@ -1,5 +1,6 @@
 #pragma once
-// Minimal line plots as SVG files, for the diagnostic report (no plotting dependency needed).
+// Plots as data (Plot: its curves, axes and caption), which every front end draws alike: as SVG
+// files here (no plotting dependency needed), in the workbench, in the HTML report.
 #include <string>
 #include <vector>
 
@@ -16,6 +17,15 @@ struct PlotOptions {
   std::string title, x_label, y_label;
   bool log_x = false, log_y = false;
   int width = 900, height = 320;
+};
+
+// One figure: `name` is its file stem ("gyroscope-residuals"), `caption` says what its curves and
+// bands mean.
+struct Plot {
+  std::string name;
+  std::vector<PlotSeries> series;
+  PlotOptions options;
+  std::string caption;
 };
 
 // Writes the plot; throws vical::Error naming the file if it cannot be written.
