@@ -502,7 +502,8 @@ std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, c
 std::unique_ptr<FittedCalibration> RefitWithoutOutlyingFrames(const Dataset& dataset, std::unique_ptr<FittedCalibration> fit,
                                                               const PluginRegistry& registry, const RunCallbacks& cb,
                                                               bool defer_covariance) {
-  const ValidationSection& v = fit->profile.validation;
+  // A copy: `fit` is replaced by each round's refit, which frees the profile it would refer to.
+  const ValidationSection v = fit->profile.validation;
   if (v.max_frame_rms_ratio <= 0) return fit;
   const auto t_start = Clock::now();
   int rejected = 0;
@@ -523,10 +524,11 @@ std::unique_ptr<FittedCalibration> RefitWithoutOutlyingFrames(const Dataset& dat
   }
   if (rejected > 0) {
     fit->report.stage_wall_s["refit"] = std::chrono::duration<double>(Clock::now() - t_start).count();
+    char ratio[32];
+    std::snprintf(ratio, sizeof ratio, "%g", v.max_frame_rms_ratio);
     const std::string w = std::to_string(rejected) + " frames of '" + fit->report.camera +
                           "' were rejected after the fit: their residuals are far above the others' (more than " +
-                          std::to_string(v.max_frame_rms_ratio) + " times the median frame's RMS); listed in " +
-                          "results.json, initialization.rejected_frames";
+                          ratio + " times the median frame's RMS); listed in results.json, initialization.rejected_frames";
     fit->report.warnings.push_back(w);
     if (cb.warn) cb.warn(w);
   }

@@ -6,11 +6,13 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
+#include <set>
 
 #include "core/estimator/calibration_problem.h"
 #include "core/geometry/so3.h"
@@ -481,6 +483,42 @@ TEST_F(SimulationTest, TooFewFramesWithTheTargetAreRefused) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("has only 5 frames with at least 6 target corners; at least 10 are needed"));
   }
+}
+
+}  // namespace
+}  // namespace vical
+
+namespace vical {
+namespace {
+
+// Frames whose corners are all some pixels off (a wrong id offset, a glitch) but whose poses still
+// look plausible to the initialiser are rejected after the fit, listed, and the warning names the
+// profile's ratio.
+TEST_F(SimulationTest, FramesWithOutlyingResidualsAreRejectedAfterTheFit) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 15;
+  const Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  SimulationTruth truth;
+  Dataset d = Simulate(sc, registry_, 0, &truth);
+  auto& frames = d.cameras.at(0).frames;
+  std::set<size_t> shifted;
+  for (size_t i = 60; i < frames.size() && shifted.size() < 4; i += 40)
+    if (frames[i].corners.size() > 20) {
+      shifted.insert(i);
+      for (auto& c : frames[i].corners) c.uv += Eigen::Vector2d(6.0, -4.0);  // 7.2 px
+    }
+  ASSERT_EQ(shifted.size(), 4u);
+  const CalibrationReport r = CalibrateDataset(d, profile, registry_, {});
+  std::set<size_t> rejected;
+  for (const auto& f : r.init.rejected_frames) rejected.insert(static_cast<size_t>(f.frame_index));
+  EXPECT_EQ(rejected, shifted);
+  char expected[128];
+  std::snprintf(expected, sizeof expected, "(more than %g times the median frame's RMS)",
+                profile.validation.max_frame_rms_ratio);
+  EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(),
+                          [&](const std::string& w) { return w.find(expected) != std::string::npos; }))
+      << "no warning with " << expected;
+  EXPECT_TRUE(r.valid) << (r.invalid_reasons.empty() ? "" : r.invalid_reasons.front());
 }
 
 }  // namespace
