@@ -26,6 +26,7 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 struct IngestSession::State {
+  std::atomic<bool> listening{false};
   Profile profile;
   const PluginRegistry* registry = nullptr;
   std::string out_dir, log_path;
@@ -194,6 +195,8 @@ IngestSession::~IngestSession() = default;
 
 const std::string& IngestSession::log_path() const { return s_->log_path; }
 
+bool IngestSession::Listening() const { return s_->listening; }
+
 IngestStatus IngestSession::Status() const {
   IngestStatus st;
   st.elapsed_s = std::chrono::duration<double>(Clock::now() - s_->start).count();
@@ -278,6 +281,7 @@ IngestResult IngestSession::Run(lcm::LCM* lcm, const std::atomic<bool>* stop,
   s->start = Clock::now();
   lcm::Subscription* sub = lcm->subscribeFunction(".*", &OnMessage, s);
   sub->setQueueCapacity(1000);  // a burst of IMU messages must not overflow the subscription
+  s->listening = true;
   std::atomic<bool> done{false};
   std::thread receiver([&] {
     while (!done) lcm->handleTimeout(50);
@@ -317,6 +321,7 @@ IngestResult IngestSession::Run(lcm::LCM* lcm, const std::atomic<bool>* stop,
   done = true;
   receiver.join();
   lcm->unsubscribe(sub);
+  s->listening = false;
   estimator.join();
   {
     std::lock_guard<std::mutex> lock(s->queue_mutex);

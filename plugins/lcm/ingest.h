@@ -75,6 +75,9 @@ class IngestSession {
   // A live estimate on everything received so far (what the estimator thread does periodically).
   LiveEstimate EstimateNow();
   IngestStatus Status() const;
+  // True while Run is subscribed: a message published before that is not received (memq:// drops
+  // it; a publisher in the same process waits for this).
+  bool Listening() const;
   const std::string& log_path() const;
 
   struct State;  // defined in ingest.cc (threads' shared state)

@@ -67,6 +67,11 @@ class LcmTest : public ::testing::Test {
   IngestResult Ingest(IngestSession* session, lcm::LCM* lcm, const std::function<long()>& publish) {
     std::atomic<bool> stop{false};
     std::thread publisher([&] {
+      // Not before the session subscribed: memq:// drops what nobody listens to (under load the
+      // first IMU sample was once lost here).
+      const auto subscribed_by = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while (!session->Listening() && std::chrono::steady_clock::now() < subscribed_by)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
       const long expected = publish();
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
       while (session->Status().logged_messages < expected && std::chrono::steady_clock::now() < deadline)
