@@ -1,5 +1,6 @@
 #include "app/commands.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -15,16 +16,16 @@
 #include "core/pipeline/discovery_report.h"
 #include "core/pipeline/plugin_abi.h"
 #include "core/simulation/study.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "app/version.h"
+#include "core/cli/args.h"
 #include "plugins/all_plugins.h"  // the plugins layer's one entry point; no plugin's own header
 
 namespace vical {
 namespace {
 
-int CalibrateCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path"}, {"--quiet", "--redetect"},
-                           "calibrate");
-  if (!a.Has("--out")) VICAL_THROW("calibrate needs --out DIR");
+int CalibrateCommand(const Args& a, PluginRegistry& registry) {
   const Profile profile = ProfileForRun(a, &registry);
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
@@ -57,29 +58,27 @@ int CalibrateCommand(const std::vector<std::string>& argv, PluginRegistry& regis
 }
 
 // The registry as the command line set it up (RunCommandLine loads --plugin-path).
-int PluginsCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  ParseArgs(argv, {"--plugin-path"}, {}, "plugins");
+int PluginsCommand(const Args&, PluginRegistry& registry) {
   for (const auto& info : registry.List())
     std::printf("%-16s %-20s %s%s\n", PluginKindName(info.kind), info.name.c_str(), info.description.c_str(),
                 info.origin == "built-in" ? "" : ("  [" + info.origin + "]").c_str());
   return 0;
 }
 
-int ProfileCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  if (argv.size() != 2 || argv[0] != "check") VICAL_THROW("usage: vical profile check FILE");
-  const Profile p = LoadProfile(argv[1]);
+int ProfileCommand(const Args& a, PluginRegistry& registry) {
+  if (a.positional.size() != 2 || a.positional[0] != "check") VICAL_THROW("usage: vical profile check FILE");
+  const std::string file = a.positional[1];
+  const Profile p = LoadProfile(file);
   for (const auto& dir : p.plugin_path) LoadPluginPath(dir, &registry);
   // Names are checked against the registry, so a typo fails here and not after loading data.
   CreateImuModel(p, registry);
   registry.CreateCameraError(p.model.camera_error);
   registry.CreateDataSource(p.data.source);
-  std::printf("# %s is valid; effective values:\n%s", argv[1].c_str(), ProfileToYaml(p).c_str());
+  std::printf("# %s is valid; effective values:\n%s", file.c_str(), ProfileToYaml(p).c_str());
   return 0;
 }
 
-int SimulateCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  const Args a = ParseArgs(argv, {"--scenario", "--out", "--trial", "--duration"}, {}, "simulate");
-  if (!a.Has("--scenario") || !a.Has("--out")) VICAL_THROW("simulate needs --scenario FILE and --out DIR");
+int SimulateCommand(const Args& a, PluginRegistry& registry) {
   Scenario sc = LoadScenario(a.Get("--scenario"));
   if (a.Has("--duration")) {
     sc.duration_s = a.GetDouble("--duration", 0);
@@ -109,10 +108,7 @@ std::vector<std::string> ParseModelList(const std::string& list, const PluginReg
   return models;
 }
 
-int StudyCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  const Args a = ParseArgs(argv, {"--scenario", "--trials", "--out", "--profile", "--models", "--expect", "--scales", "--alpha"},
-                           {"--discover"}, "study");
-  if (!a.Has("--scenario")) VICAL_THROW("study needs --scenario FILE");
+int StudyCommand(const Args& a, PluginRegistry& registry) {
   const Scenario sc = LoadScenario(a.Get("--scenario"));
   const int trials = a.GetInt("--trials", 10);
   if (trials < 1) VICAL_THROW("--trials must be at least 1");
@@ -145,7 +141,7 @@ int StudyCommand(const std::vector<std::string>& argv, PluginRegistry& registry)
       const std::filesystem::path out(a.Get("--out"));
       std::filesystem::create_directories(out);
       WriteDiscoveryStudyJson(st, (out / "discovery-study.json").string());
-      std::ofstream((out / "discovery-study.txt").string()) << table;
+      WriteFileAtomically((out / "discovery-study.txt").string(), table);
     }
     return 0;
   }
@@ -172,7 +168,7 @@ int StudyCommand(const std::vector<std::string>& argv, PluginRegistry& registry)
       std::filesystem::create_directories(out);
       for (const auto& st : studies) WriteStudyJson(st.result, (out / ("study-" + st.imu_model + ".json")).string());
       WriteModelStudyJson(studies, (out / "model-study.json").string());
-      std::ofstream((out / "model-study.txt").string()) << table;
+      WriteFileAtomically((out / "model-study.txt").string(), table);
       std::printf("studies written to %s (model-study.json, model-study.txt, study-<model>.json)\n",
                   std::filesystem::absolute(out).lexically_normal().string().c_str());
     }
@@ -192,10 +188,7 @@ int StudyCommand(const std::vector<std::string>& argv, PluginRegistry& registry)
   return r.failures == 0 ? 0 : 1;
 }
 
-int DiscoverCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--plugin-path", "--alpha", "--candidates"},
-                           {"--quiet", "--redetect"}, "discover");
-  if (!a.Has("--out")) VICAL_THROW("discover needs --out DIR");
+int DiscoverCommand(const Args& a, PluginRegistry& registry) {
   const Profile profile = ProfileForRun(a, &registry);
   DiscoveryOptions options = profile.discovery;
   options.alpha = a.GetDouble("--alpha", options.alpha);
@@ -208,7 +201,7 @@ int DiscoverCommand(const std::vector<std::string>& argv, PluginRegistry& regist
   std::filesystem::create_directories(out);
   WriteDiscoveryJson(r, (out / "discovery.json").string());
   const std::string summary = FormatDiscoverySummary(r);
-  std::ofstream((out / "discovery.txt").string()) << summary;
+  WriteFileAtomically((out / "discovery.txt").string(), summary);
   WriteCalibrationOutputs(r.final_report, (out / "final").string());
   std::filesystem::create_directories(out / "plots");
   if (!r.steps.empty()) WriteResidualPlots(r.steps.front().analysis, (out / "plots").string(), "start");
@@ -219,10 +212,7 @@ int DiscoverCommand(const std::vector<std::string>& argv, PluginRegistry& regist
   return 0;
 }
 
-int CompareCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  const Args a = ParseArgs(argv, {"--data", "--source", "--out", "--profile", "--models", "--plugin-path"},
-                           {"--quiet", "--redetect"}, "compare");
-  if (!a.Has("--out")) VICAL_THROW("compare needs --out DIR");
+int CompareCommand(const Args& a, PluginRegistry& registry) {
   const Profile profile = ProfileForRun(a, &registry);
   const std::vector<std::string> models = ParseModelList(a.Get("--models", "basic,intrinsic,size-effect"), registry);
   ProgressPrinter printer(a.Has("--quiet"));
@@ -233,24 +223,16 @@ int CompareCommand(const std::vector<std::string>& argv, PluginRegistry& registr
   std::filesystem::create_directories(out);
   WriteComparisonJson(c, (out / "comparison.json").string());
   const std::string table = FormatComparisonTable(c);
-  std::ofstream((out / "comparison.txt").string()) << table;
+  WriteFileAtomically((out / "comparison.txt").string(), table);
   for (const auto& row : c.rows) WriteCalibrationOutputs(row.report, (out / row.imu_model).string());
   std::printf("%s\ncomparison written to %s (comparison.json, comparison.txt, one results folder per model)\n",
               table.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
   return 0;
 }
 
-int DetectCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  // The registered detection outputs bring their own options (--overlays N, --video, ...).
-  std::vector<std::string> with_value = {"--data", "--source", "--out", "--profile", "--plugin-path"};
-  std::vector<std::string> flags = {"--quiet"};
+// The registered detection outputs' options (--overlays N, --video, ...) came with the command's.
+int DetectCommand(const Args& a, PluginRegistry& registry) {
   const auto outputs = registry.DetectionOutputs();
-  for (const auto& [name, output] : outputs) {
-    with_value.insert(with_value.end(), output.value_options.begin(), output.value_options.end());
-    flags.insert(flags.end(), output.flag_options.begin(), output.flag_options.end());
-  }
-  const Args a = ParseArgs(argv, with_value, flags, "detect");
-  if (!a.Has("--out")) VICAL_THROW("detect needs --out DIR");
   const Profile profile = ProfileForRun(a, &registry);
   const std::filesystem::path out(a.Get("--out"));
   std::vector<std::unique_ptr<DetectionOutput>> active;
@@ -287,7 +269,7 @@ int DetectCommand(const std::vector<std::string>& argv, PluginRegistry& registry
   w.EndArray();
   w.EndObject();
   w.WriteFile((out / "coverage.json").string());
-  std::ofstream((out / "coverage.txt").string()) << text;
+  WriteFileAtomically((out / "coverage.txt").string(), text);
   std::string written;
   for (const auto& o : active) written += ", " + o->Finish(dataset, cb.warn);
   std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt%s)\n",
@@ -295,29 +277,98 @@ int DetectCommand(const std::vector<std::string>& argv, PluginRegistry& registry
   return 0;
 }
 
+// `vical completion bash`: the completion script. It asks the binary itself (`vical __complete`),
+// so plugins' commands and options complete like the built-ins.
+int CompletionCommand(const Args& a, PluginRegistry&) {
+  if (a.positional.at(0) != "bash") VICAL_THROW("completion: only bash is supported, got '" << a.positional[0] << "'");
+  std::error_code ec;
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  std::printf(
+      "# bash completion for vical: eval \"$(vical completion bash)\" (or save it in\n"
+      "# /etc/bash_completion.d/vical)\n"
+      "_vical() {\n"
+      "  local cur=\"${COMP_WORDS[COMP_CWORD]}\" words\n"
+      "  words=$(\"${COMP_WORDS[0]}\" __complete \"$COMP_CWORD\" \"${COMP_WORDS[@]:1:COMP_CWORD-1}\" 2>/dev/null)\n"
+      "  if [ \"$words\" = \"<files>\" ]; then\n"
+      "    COMPREPLY=($(compgen -f -- \"$cur\"))\n"
+      "  else\n"
+      "    COMPREPLY=($(compgen -W \"$words\" -- \"$cur\"))\n"
+      "  fi\n"
+      "}\n"
+      "complete -o filenames -F _vical vical%s%s\n",
+      self.empty() ? "" : " ", self.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void RegisterAppCommands(PluginRegistry* r) {
-  r->AddCommand({"calibrate", "--data DIR|BAG --out DIR [--profile FILE] [--source NAME] [--redetect] [--quiet]",
-                 "camera-IMU calibration: T_cam_imu, time offset, IMU intrinsics with sigmas (Kalibr's YAML out)",
+  const CommandOption data{"--data", "DIR|BAG", "the recording: an ASL or Kalibr folder, a .bag or an .lcmlog "
+                                                "(default: the profile's data.path)"};
+  const CommandOption source{"--source", "NAME", "data source plugin (default: from what --data is)"};
+  const CommandOption profile{"--profile", "FILE", "profile YAML; its defaults where a key is absent"};
+  const CommandOption quiet{"--quiet", "", "no progress bars"};
+  const CommandOption redetect{"--redetect", "", "detect the target again instead of reading cached detections"};
+  auto out = [](const std::string& what) { return CommandOption{"--out", "DIR", "output folder: " + what, true}; };
+  r->AddCommand({"calibrate", "camera-IMU calibration: T_cam_imu, time offset, IMU intrinsics with sigmas (Kalibr's YAML out)",
+                 {data, out("results.json, camchain-imucam.yaml, imu.yaml, summary.txt"), profile, source, redetect, quiet},
+                 "vical calibrate --data ../shared/data/euroc-imu-april --out out/euroc --profile profiles/euroc.yaml",
+                 false,
                  CalibrateCommand});
-  r->AddCommand({"simulate", "--scenario FILE --out DIR [--trial N] [--duration S]",
-                 "a simulated recording of a scenario with its truth (truth.json)", SimulateCommand});
-  r->AddCommand({"study",
-                 "--scenario FILE --trials N [--out DIR] [--profile FILE] [--models a,b,c]\n"
-                 "[--discover [--expect effect,...] [--scales 1,0.5,...] [--alpha A]]",
-                 "Monte Carlo study: errors against sigmas, models side by side, or discovery's detection rates",
+  r->AddCommand({"simulate", "a simulated recording of a scenario with its truth (truth.json)",
+                 {{"--scenario", "FILE", "scenario YAML (profiles/scenarios/)", true},
+                  out("the dataset in the ASL layout with truth.json"),
+                  {"--trial", "N", "trial number: seeds the noise and picks the time offset (default 0)"},
+                  {"--duration", "S", "length in seconds (default: the scenario's)"}},
+                 "vical simulate --scenario profiles/scenarios/paper-2013.yaml --out out/sim --trial 1",
+                 false,
+                 SimulateCommand});
+  r->AddCommand({"study", "Monte Carlo study: errors against sigmas, models side by side, or discovery's detection rates",
+                 {{"--scenario", "FILE", "scenario YAML", true},
+                  {"--trials", "N", "trials per model or scale (default 10)"},
+                  {"--out", "DIR", "where the tables go (study.json, model-study.json, discovery-study.json)"},
+                  profile,
+                  {"--models", "a,b,c", "compare these IMU models on the same trials"},
+                  {"--discover", "", "run discovery on every trial: its detection or false-discovery rate"},
+                  {"--expect", "effect,...", "with --discover: the effects the scenario hides"},
+                  {"--scales", "1,0.5,...", "with --discover: the hidden effects' magnitudes, relative to the scenario's"},
+                  {"--alpha", "A", "with --discover: significance level (default: the profile's discovery.alpha)"}},
+                 "vical study --scenario profiles/scenarios/effects/time-drift.yaml --trials 20 --discover "
+                 "--expect time-drift --profile profiles/discover/sim.yaml",
+                 false,
                  StudyCommand});
-  r->AddCommand({"compare", "--data DIR --out DIR [--models basic,intrinsic,size-effect] [--profile FILE]",
-                 "the same data calibrated with each IMU model: cost, AIC, BIC, sigmas", CompareCommand});
-  r->AddCommand({"discover", "--data DIR --out DIR [--profile FILE] [--alpha 0.01] [--candidates a,b]",
-                 "model discovery: finds the effects the data show, extends the model, measures the gain",
+  r->AddCommand({"compare", "the same data calibrated with each IMU model: cost, AIC, BIC, sigmas",
+                 {data, out("comparison.json, comparison.txt, a results folder per model"),
+                  {"--models", "a,b,c", "IMU models to compare (default basic,intrinsic,size-effect)"}, profile, source,
+                  redetect, quiet},
+                 "vical compare --data ../shared/data/euroc-imu-april --out out/compare",
+                 false,
+                 CompareCommand});
+  r->AddCommand({"discover", "model discovery: finds the effects the data show, extends the model, measures the gain",
+                 {data, out("discovery.json, discovery.txt, final/, plots/"), profile,
+                  {"--alpha", "A", "significance level of the score tests (default: the profile's discovery.alpha)"},
+                  {"--candidates", "a,b", "test only these effects (default: every effect the plugins offer)"}, source,
+                  redetect, quiet},
+                 "vical discover --data ../shared/data/euroc-imu-april --out out/discover",
+                 false,
                  DiscoverCommand});
-  // detect's usage grows with the registered detection outputs' options (RunCommandLine).
-  r->AddCommand({"detect", "--data DIR|BAG --out DIR [--profile FILE]",
-                 "target detection with its coverage report, cached for later runs", DetectCommand});
-  r->AddCommand({"plugins", "[--plugin-path DIRS]", "the registered plugins and commands", PluginsCommand});
-  r->AddCommand({"profile", "check FILE", "validates a profile and prints its effective values", ProfileCommand});
+  r->AddCommand({"detect", "target detection with its coverage report, cached for later runs",
+                 {data, out("detections/<camera>/corners.csv, coverage.json, coverage.txt"), profile, source, quiet},
+                 "vical detect --data ../shared/data/euroc-imu-april --out out/detect --overlays 10",
+                 /*detection_outputs=*/true,
+                 DetectCommand});
+  r->AddCommand({"plugins", "the registered plugins and commands", {}, "vical plugins --plugin-path build/examples/plugin",
+                 false, PluginsCommand});
+  r->AddCommand({"profile", "validates a profile and prints its effective values",
+                 {{"check", "", "the action (check: the only one)", true}, {"FILE", "", "the profile YAML", true}},
+                 "vical profile check profiles/euroc.yaml",
+                 false,
+                 ProfileCommand});
+  r->AddCommand({"completion", "prints the shell completion script (bash)",
+                 {{"SHELL", "", "bash", true}},
+                 "vical completion bash > ~/.local/share/bash-completion/completions/vical",
+                 false,
+                 CompletionCommand});
 }
 
 void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& plugin_path) {
@@ -328,23 +379,46 @@ void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& plu
 }
 
 std::string Usage(const PluginRegistry& registry) {
-  std::string detect_options;
-  for (const auto& [name, output] : registry.DetectionOutputs())
-    if (!output.usage.empty()) detect_options += " " + output.usage;
   std::ostringstream os;
-  os << "usage: vical <command> [options]   (vical --help: this list)\ncommands:\n";
+  os << "usage: vical <command> [options]    vical <command> --help: its options and an example\n"
+        "       vical --version\ncommands:\n";
+  const std::string indent(13, ' ');
   for (const Command& c : registry.Commands()) {
-    std::string usage = c.usage + (c.name == "detect" ? detect_options : "");
-    std::string indent(13, ' ');
-    for (size_t nl = usage.find('\n'); nl != std::string::npos; nl = usage.find('\n', nl + 1))
-      usage.insert(nl + 1, indent);
     const std::string name = c.name.size() < 10 ? c.name + std::string(10 - c.name.size(), ' ') : c.name;
-    os << "  " << name << " " << usage << "\n" << indent << "  " << c.description << "\n";
+    os << "  " << name << " " << UsageLine(OptionsOf(c, registry)) << "\n" << indent << "  " << c.description << "\n";
   }
+  os << "every command also takes --plugin-path DIRS (plugins to load besides VICAL_PLUGIN_PATH's) and --help\n";
+  return os.str();
+}
+
+std::string VersionText() {
+  std::ostringstream os;
+  os << "vical " << kVicalVersion << " (commit " << kVicalCommit << ")\n"
+     << "plugin API " << kPluginApiVersion << "\n"
+     << "optional parts: rosbag "
+#ifdef VICAL_HAVE_ROSBAG
+     << "yes"
+#else
+     << "no"
+#endif
+     << ", LCM "
+#ifdef VICAL_HAVE_LCM
+     << "yes"
+#else
+     << "no"
+#endif
+     << ", GUI "
+#ifdef VICAL_HAVE_GUI
+     << "yes"
+#else
+     << "no"
+#endif
+     << "\n";
   return os.str();
 }
 
 namespace {
+
 // Every --plugin-path DIRS of a command line: its plugins' commands must be known before dispatch.
 std::vector<std::string> PluginPathOptions(const std::vector<std::string>& argv) {
   std::vector<std::string> dirs;
@@ -352,6 +426,28 @@ std::vector<std::string> PluginPathOptions(const std::vector<std::string>& argv)
     if (argv[i] == "--plugin-path") dirs.push_back(argv[i + 1]);
   return dirs;
 }
+
+// `vical __complete CWORD WORDS...`: the words that may stand at position CWORD of `vical WORDS...`
+// (what the completion script asks), or "<files>" where a file name goes.
+std::string Completions(const PluginRegistry& registry, const std::vector<std::string>& argv) {
+  if (argv.empty()) return "";
+  const int cword = ParseInt(argv[0], "__complete");
+  const std::vector<std::string> words(argv.begin() + 1, argv.end());  // after "vical", before the cursor
+  std::string out;
+  if (cword <= 1) {
+    for (const Command& c : registry.Commands()) out += c.name + "\n";
+    return out + "--help\n--version\n";
+  }
+  if (words.empty() || !registry.Has(PluginKind::kCommand, words[0])) return "";
+  const std::vector<CommandOption> options = OptionsOf(registry.GetCommand(words[0]), registry);
+  if (words.size() >= 2)
+    for (const auto& o : options)
+      if (o.name == words.back() && !o.value.empty()) return "<files>";  // the option's value
+  for (const auto& o : options)
+    if (o.name.rfind("--", 0) == 0) out += o.name + "\n";
+  return out;
+}
+
 }  // namespace
 
 int RunCommandLine(const std::vector<std::string>& argv) {
@@ -362,15 +458,32 @@ int RunCommandLine(const std::vector<std::string>& argv) {
     return 2;
   }
   const std::string& name = argv[0];
+  const std::vector<std::string> rest(argv.begin() + 1, argv.end());
   if (name == "--help" || name == "-h" || name == "help") {
     std::fputs(Usage(registry).c_str(), stdout);
     return 0;
   }
+  if (name == "--version") {
+    std::fputs(VersionText().c_str(), stdout);
+    return 0;
+  }
+  if (name == "__complete") {
+    std::fputs(Completions(registry, rest).c_str(), stdout);
+    return 0;
+  }
   if (!registry.Has(PluginKind::kCommand, name)) {
-    std::fprintf(stderr, "vical: unknown command '%s'\n%s", name.c_str(), Usage(registry).c_str());
+    const std::string close = ClosestMatch(name, registry.Names(PluginKind::kCommand));
+    std::fprintf(stderr, "vical: unknown command '%s'%s\n%s", name.c_str(),
+                 close.empty() ? "" : ("; did you mean '" + close + "'?").c_str(), Usage(registry).c_str());
     return 2;
   }
-  return registry.GetCommand(name).run(std::vector<std::string>(argv.begin() + 1, argv.end()), registry);
+  const Command& command = registry.GetCommand(name);
+  const std::vector<CommandOption> options = OptionsOf(command, registry);
+  if (std::find(rest.begin(), rest.end(), "--help") != rest.end() || std::find(rest.begin(), rest.end(), "-h") != rest.end()) {
+    std::fputs(CommandHelp(command, options).c_str(), stdout);
+    return 0;
+  }
+  return command.run(ParseCommandLine(name, options, rest), registry);
 }
 
 }  // namespace vical

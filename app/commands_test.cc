@@ -12,7 +12,11 @@
 #include <sstream>
 
 #include "app/commands.h"
+#include "app/version.h"
+#include "core/cli/args.h"
+#include "core/pipeline/plugin_abi.h"
 #include "core/util/error.h"
+#include "tests/support/temp_dir.h"
 
 namespace vical {
 namespace {
@@ -180,21 +184,23 @@ TEST(CommandTable, DetectOffersTheOptionsOfItsRegisteredOutputs) {
   PluginRegistry r;
   SetUpRegistry(&r, {});
   const std::string usage = Usage(r);
-  const std::string detect = usage.substr(usage.find("  detect "), usage.find('\n', usage.find("  detect ")) -
-                                                                          usage.find("  detect "));
-  int with_options = 0;
-  for (const auto& [name, output] : r.DetectionOutputs()) {
-    if (output.usage.empty()) continue;
-    ++with_options;
-    EXPECT_THAT(detect, HasSubstr(output.usage)) << name;
-    for (const auto& o : output.value_options) EXPECT_THAT(output.usage, HasSubstr(o));
-    for (const auto& o : output.flag_options) EXPECT_THAT(output.usage, HasSubstr(o));
-  }
-  EXPECT_GE(with_options, 1);  // the overlays
-  // An option of no output is refused, naming the valid ones (the outputs' among them).
-  EXPECT_THAT(ErrorOf([] { RunCommandLine({"detect", "--out", "/tmp/x", "--overlay", "3"}); }),
-              HasSubstr("unknown option '--overlay' for 'detect' (valid: "));
-  EXPECT_THAT(ErrorOf([] { RunCommandLine({"detect", "--out", "/tmp/x", "--overlay", "3"}); }), HasSubstr("--video"));
+  const size_t at = usage.find("  detect ");
+  ASSERT_NE(at, std::string::npos);
+  const std::string detect = usage.substr(at, usage.find('\n', at) - at);
+  int offered = 0;
+  for (const auto& [name, output] : r.DetectionOutputs())
+    for (const CommandOption& o : output.options) {
+      ++offered;
+      EXPECT_THAT(detect, HasSubstr(o.name)) << name;
+      EXPECT_THAT(Shell(kVical + " detect --help").out, HasSubstr(o.help)) << name;
+    }
+  EXPECT_GE(offered, 2);  // the overlays' --overlays and --video
+  // An option of no output is refused, naming the valid ones (the outputs' among them) and the
+  // one probably meant.
+  const std::string e = ErrorOf([] { RunCommandLine({"detect", "--out", "/tmp/x", "--overlay", "3"}); });
+  EXPECT_THAT(e, HasSubstr("unknown option '--overlay' for 'detect' (valid: "));
+  EXPECT_THAT(e, HasSubstr("--video"));
+  EXPECT_THAT(e, HasSubstr("did you mean --overlays?"));
 }
 
 TEST(CommandTable, APluginsCommandIsListedAndRuns) {
@@ -220,6 +226,96 @@ TEST(CommandTable, UnknownCommandsAndNoCommandAreUsageErrors) {
   EXPECT_EQ(unknown.status, 2);
   EXPECT_THAT(unknown.out, HasSubstr("unknown command 'calibrat'"));
   EXPECT_THAT(unknown.out, HasSubstr("  calibrate "));
+}
+
+// Every command answers --help with its usage, every option with its help, and an example that
+// parses with the command's own options.
+TEST(CommandTable, EveryCommandAnswersHelpWithItsOptionsAndAnExample) {
+  unsetenv("VICAL_PLUGIN_PATH");
+  PluginRegistry r;
+  SetUpRegistry(&r, {});
+  for (const Command& c : r.Commands()) {
+    SCOPED_TRACE(c.name);
+    const ShellRun help = Shell(kVical + " " + c.name + " --help");
+    EXPECT_EQ(help.status, 0);
+    EXPECT_EQ(help.out.rfind("usage: vical " + c.name + " ", 0), 0u) << help.out;
+    EXPECT_THAT(help.out, HasSubstr(c.description));
+    const std::vector<CommandOption> options = OptionsOf(c, r);
+    for (const CommandOption& o : options) {
+      EXPECT_THAT(help.out, HasSubstr(std::string("  ") + (o.name == "--help" ? "-h, " : "") + o.name)) << o.name;
+      EXPECT_THAT(help.out, HasSubstr(o.help)) << o.name;
+    }
+    ASSERT_THAT(help.out, HasSubstr("\nexample:\n  vical " + c.name + " "));
+    std::istringstream words(c.example);
+    std::vector<std::string> argv;
+    for (std::string w; words >> w && w[0] != '>' && w[0] != '|';) argv.push_back(w);  // up to a redirection
+    ASSERT_GE(argv.size(), 2u);
+    EXPECT_NO_THROW(ParseCommandLine(c.name, options, std::vector<std::string>(argv.begin() + 2, argv.end())))
+        << c.example;
+  }
+}
+
+TEST(CommandTable, VersionNamesTheReleaseTheCommitAndTheOptionalParts) {
+  const ShellRun v = Shell(kVical + " --version");
+  EXPECT_EQ(v.status, 0);
+  EXPECT_THAT(v.out, HasSubstr("vical " + std::string(kVicalVersion) + " (commit "));
+  EXPECT_THAT(v.out, HasSubstr("plugin API " + std::to_string(kPluginApiVersion)));
+#ifdef VICAL_HAVE_ROSBAG
+  EXPECT_THAT(v.out, HasSubstr("rosbag yes"));
+#else
+  EXPECT_THAT(v.out, HasSubstr("rosbag no"));
+#endif
+#ifdef VICAL_HAVE_LCM
+  EXPECT_THAT(v.out, HasSubstr("LCM yes"));
+#else
+  EXPECT_THAT(v.out, HasSubstr("LCM no"));
+#endif
+  // The commit is one of this repository's (the binary may predate the newest commit).
+  std::string commit = kVicalCommit;
+  if (commit == "unknown") GTEST_SKIP() << "built outside a git checkout";
+  commit = commit.substr(0, commit.find('-'));
+  EXPECT_EQ(Shell(std::string("git -C ") + VICAL_SOURCE_DIR + " merge-base --is-ancestor " + commit + " HEAD").status, 0)
+      << commit;
+}
+
+// The completion script as bash runs it: COMP_WORDS and COMP_CWORD set, then its function.
+std::string Complete(const std::string& vical, const std::string& words, int cword) {
+  const std::string script = "eval \"$(" + vical + " completion bash)\"; COMP_WORDS=(" + words + "); COMP_CWORD=" +
+                             std::to_string(cword) + "; _vical; printf '%s\\n' \"${COMPREPLY[@]}\"";
+  std::string quoted;
+  for (char c : script) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return Shell("bash -c '" + quoted + "'").out;
+}
+
+TEST(CommandTable, BashCompletesCommandsOptionsAndFiles) {
+  const std::string vical = std::string(VICAL_BINARY);
+  unsetenv("VICAL_PLUGIN_PATH");
+  EXPECT_EQ(Complete(vical, vical + " cal", 1), "calibrate\n");
+  EXPECT_THAT(Complete(vical, vical + " \"\"", 1), HasSubstr("discover\n"));
+  EXPECT_EQ(Complete(vical, vical + " detect --ov", 2), "--overlays\n");  // a detection output's option
+  EXPECT_EQ(Complete(vical, vical + " calibrate --data x --re", 4), "--redetect\n");
+  // After an option that takes a value: file names.
+  testing::TempDir tmp;
+  std::ofstream((tmp.path() / "abc.yaml").string()) << "x";
+  EXPECT_EQ(Complete(vical, vical + " calibrate --profile " + (tmp.path() / "ab").string(), 3),
+            (tmp.path() / "abc.yaml").string() + "\n");
+  // A plugin's command, as any other.
+  setenv("VICAL_PLUGIN_PATH", VICAL_EXAMPLE_PLUGIN_DIR, 1);
+  EXPECT_EQ(Complete(vical, vical + " dot", 1), "dot-grid-points\n");
+  unsetenv("VICAL_PLUGIN_PATH");
+}
+
+TEST(CommandTable, UnknownNamesSuggestTheClosest) {
+  EXPECT_EQ(ClosestMatch("--ot", {"--out", "--data"}), "--out");
+  EXPECT_EQ(ClosestMatch("--overl", {"--overlays", "--video"}), "--overlays");
+  EXPECT_EQ(ClosestMatch("calbrate", {"calibrate", "compare"}), "calibrate");
+  EXPECT_EQ(ClosestMatch("--zzzzzz", {"--out", "--data"}), "");
+  EXPECT_THAT(ErrorOf([] { RunCommandLine({"calibrate", "--dta", "x", "--out", "/tmp/x"}); }),
+              HasSubstr("did you mean --data?"));
+  EXPECT_THAT(Shell(kVical + " discovr 2>&1").out, HasSubstr("unknown command 'discovr'; did you mean 'discover'?"));
+  // Missing required options and arguments are named.
+  EXPECT_THAT(ErrorOf([] { RunCommandLine({"calibrate", "--data", "x"}); }), HasSubstr("--out is required"));
+  EXPECT_THAT(ErrorOf([] { RunCommandLine({"profile", "check"}); }), HasSubstr("FILE is required"));
 }
 
 // app/ reaches the plugins through the registry: the one plugins header it includes is the

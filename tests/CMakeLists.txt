@@ -11,6 +11,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/residual_report_test.cc
+          ${PROJECT_SOURCE_DIR}/core/util/atomic_file_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/detectors/detectors_test.cc
   LINK ${VICAL_TEST_LINK} opencv_imgcodecs opencv_imgproc LABELS unit)
@@ -24,7 +25,7 @@ add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examp
 vical_add_test(vical_integration_tests
   SOURCES integration/simulation_test.cc integration/discovery_test.cc integration/euroc_test.cc
           integration/image_sources_test.cc integration/checkerboard_test.cc
-          integration/plugin_abi_test.cc
+          integration/plugin_abi_test.cc integration/kill_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
 add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin vical)
 target_link_libraries(vical_integration_tests PRIVATE opencv_core opencv_imgcodecs)

@@ -3,4 +3,5 @@
 # printer, the stop request and the profile a command line describes. No Qt, VTK or LCM.
 vical_add_library(cli
   SOURCES args.cc progress_printer.cc command_line.cc
-  PUBLIC_LINK vical_pipeline vical_util)
+  PUBLIC_LINK vical_pipeline vical_util
+  PRIVATE_LINK CLI11::CLI11)

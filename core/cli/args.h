@@ -1,34 +1,41 @@
 #pragma once
-// Command-line options of vical's commands, wherever a command is registered (app/, a plugin):
-// "--key value" and "--flag" options, checked against the command's own lists, and numbers read
-// whole with errors that name the option.
-#include <map>
+// Parsing of vical's command lines with CLI11, from the options each command declares
+// (core/pipeline/command.h): unknown options are named with the valid ones and the likely one
+// meant, values and required options are checked, numbers are read whole later by Args::GetDouble
+// and GetInt with errors that name the option. Also the usage line and `vical CMD --help`.
 #include <string>
 #include <vector>
 
+#include "core/pipeline/command.h"
+#include "core/pipeline/registry.h"
+
 namespace vical {
 
-// Parsed "--key value" and "--flag" options; positional arguments in `positional`.
-struct Args {
-  std::map<std::string, std::string> options;  // flags map to "1"
-  std::vector<std::string> positional;
-  bool Has(const std::string& k) const { return options.count(k) > 0; }
-  std::string Get(const std::string& k, const std::string& fallback = "") const;
-  // The option's value as a number (the fallback where it is absent); throws vical::Error naming
-  // the option and the text where the whole value is not one.
-  double GetDouble(const std::string& k, double fallback) const;
-  int GetInt(const std::string& k, int fallback) const;
-};
+// What every command takes besides its own options: --plugin-path DIRS (read before dispatch, so
+// that a plugin's command is found) and -h/--help (answered before parsing).
+const std::vector<CommandOption>& CommonOptions();
 
-// `text` as a number; throws vical::Error naming `what` where the whole text is not one.
-double ParseDouble(const std::string& text, const std::string& what);
-int ParseInt(const std::string& text, const std::string& what);
+// Every option `command` takes in `registry`: its own, the registered detection outputs' where it
+// takes them, then the common ones.
+std::vector<CommandOption> OptionsOf(const Command& command, const PluginRegistry& registry);
 
-// `flags` are options without a value. Unknown options are errors listing the valid ones.
+// Parses `argv` (the arguments after the command's name) against `options`. Throws vical::Error
+// naming the command for an unknown option (with the valid ones, and the closest as "did you
+// mean"), a missing value, a missing required option or argument, or an unexpected argument.
+Args ParseCommandLine(const std::string& command, const std::vector<CommandOption>& options,
+                      const std::vector<std::string>& argv);
+
+// The same for a caller without a Command: options with a value and flags by name.
 Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
                const std::vector<std::string>& flags, const std::string& command);
 
-// "a,b,,c" -> {a, b, c}.
-std::vector<std::string> SplitList(const std::string& list);
+// "--data DIR --out DIR [--profile FILE] [--quiet]": required ones bare, the others in brackets.
+std::string UsageLine(const std::vector<CommandOption>& options);
+// `vical CMD --help`: usage, what it does, every option with its help, the example.
+std::string CommandHelp(const Command& command, const std::vector<CommandOption>& options);
+
+// The candidate `word` most likely meant (a prefix of it, or within a small edit distance), or ""
+// where none is close.
+std::string ClosestMatch(const std::string& word, const std::vector<std::string>& candidates);
 
 }  // namespace vical

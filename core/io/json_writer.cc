@@ -1,3 +1,4 @@
+#include "core/util/atomic_file.h"
 #include "core/io/json_writer.h"
 
 #include <cmath>
@@ -136,10 +137,6 @@ JsonWriter& JsonWriter::Value(const std::vector<std::string>& v) {
   return EndArray();
 }
 
-void JsonWriter::WriteFile(const std::string& path) const {
-  std::ofstream f(path);
-  if (!f) VICAL_THROW(path << ": cannot write file");
-  f << out_ << "\n";
-}
+void JsonWriter::WriteFile(const std::string& path) const { WriteFileAtomically(path, out_ + "\n"); }
 
 }  // namespace vical

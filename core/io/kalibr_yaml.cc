@@ -1,3 +1,4 @@
+#include "core/util/atomic_file.h"
 #include "core/io/kalibr_yaml.h"
 
 #include <fstream>
@@ -35,9 +36,7 @@ void EmitVector(YAML::Emitter& out, const std::vector<double>& v) {
 }
 
 void WriteFile(const std::string& path, const YAML::Emitter& out) {
-  std::ofstream f(path);
-  if (!f) VICAL_THROW(path << ": cannot write file");
-  f << out.c_str() << "\n";
+  WriteFileAtomically(path, std::string(out.c_str()) + "\n");
 }
 
 }  // namespace

@@ -1,3 +1,4 @@
+#include "core/util/atomic_file.h"
 #include "core/io/svg_plot.h"
 
 #include <algorithm>
@@ -91,10 +92,7 @@ void WriteSvgPlot(const std::string& path, const std::vector<PlotSeries>& series
         << Escape(s.label) << "</text>\n";
   }
   svg << "</svg>\n";
-  std::ofstream f(path);
-  if (!f) VICAL_THROW(path << ": cannot write the plot");
-  f << svg.str();
-  if (!f) VICAL_THROW(path << ": cannot write the plot");
+  WriteFileAtomically(path, svg.str());
 }
 
 }  // namespace vical

@@ -1,5 +1,5 @@
 vical_add_library(pipeline
-  SOURCES registry.cc plugin_abi.cc profile.cc controller.cc report.cc compare.cc discovery.cc discovery_report.cc
+  SOURCES registry.cc command.cc plugin_abi.cc profile.cc controller.cc report.cc compare.cc discovery.cc discovery_report.cc
           model_space.cc
           extended_model.cc
           effect_checks.cc

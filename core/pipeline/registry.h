@@ -11,6 +11,7 @@
 
 #include "core/data/data_source.h"
 #include "core/data/detection_output.h"
+#include "core/pipeline/command.h"
 #include "core/estimator/models.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/sensors/camera_model.h"
@@ -31,27 +32,9 @@ enum class PluginKind {
 };
 const char* PluginKindName(PluginKind kind);
 
-class PluginRegistry;
-
-// A command of the `vical` executable (`vical NAME ...`): the built-in ones (app/) and those of
-// plugins (the LCM plugin's ingest, publish, log-info; the rosbag source's convert). `vical --help`
-// and `vical plugins` list them from the registry, and main dispatches through it.
-struct Command {
-  std::string name;
-  // Its options as `vical --help` shows them after the name; further lines start with '\n'.
-  std::string usage;
-  std::string description;  // one line
-  // Runs it on the arguments after its name, with the run's registry (built-ins, the plugins of
-  // VICAL_PLUGIN_PATH and --plugin-path). Returns the exit code (core/cli/command_line.h); throws
-  // vical::Error on bad input and vical::Stopped when stopped.
-  std::function<int(const std::vector<std::string>& args, PluginRegistry& registry)> run;
-};
-
 // How `vical detect` offers a detection output: its options and how it is made from them.
 struct DetectionOutputPlugin {
-  std::string usage;                       // its options in detect's usage: "[--overlays N] [--video]"
-  std::vector<std::string> value_options;  // options with a value ("--overlays")
-  std::vector<std::string> flag_options;   // options without one ("--video")
+  std::vector<CommandOption> options;  // offered by `vical detect` ("--overlays N", "--video")
   // The output that the given options ("--overlays" -> "5", a flag -> "1") ask for, writing under
   // `out_dir`; nullptr where they ask for none. Throws vical::Error naming a bad option value.
   std::function<std::unique_ptr<DetectionOutput>(const std::map<std::string, std::string>& options,

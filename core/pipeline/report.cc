@@ -1,3 +1,4 @@
+#include "core/util/atomic_file.h"
 #include "core/pipeline/report.h"
 
 #include <Eigen/Geometry>
@@ -307,16 +308,24 @@ void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_
   std::filesystem::create_directories(out_dir, ec);
   if (ec) VICAL_THROW(out_dir << ": cannot create output folder: " << ec.message());
   const std::filesystem::path dir(out_dir);
-  WriteResultsJson(r, (dir / "results.json").string());
+  // Each file is written atomically, and results.json last, an older one removed first: where a
+  // results.json is, the files beside it are from its run (a run killed on the way leaves none).
+  std::filesystem::remove(dir / "results.json", ec);
+  // Temporaries of an earlier run killed while writing these files ("results.json.tmp.<pid>.<n>").
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    for (const char* ours : {"results.json", "camchain-imucam.yaml", "imu.yaml", "summary.txt",
+                             "failed-camchain-imucam.yaml", "failed-imu.yaml"})
+      if (name.rfind(std::string(ours) + ".tmp.", 0) == 0) std::filesystem::remove(e.path(), ec);
+  }
   // A failed calibration keeps its numbers for inspection, under names no tool takes for a result.
   const std::string prefix = r.valid ? "" : "failed-";
   WriteKalibrCamchain((dir / (prefix + "camchain-imucam.yaml")).string(), r.camchain);
   WriteKalibrImu((dir / (prefix + "imu.yaml")).string(), r.imu);
   if (!r.valid)
     for (const char* stale : {"camchain-imucam.yaml", "imu.yaml"}) std::filesystem::remove(dir / stale, ec);
-  std::ofstream f((dir / "summary.txt").string());
-  if (!f) VICAL_THROW((dir / "summary.txt").string() << ": cannot write file");
-  f << FormatSummary(r);
+  WriteFileAtomically((dir / "summary.txt").string(), FormatSummary(r));
+  WriteResultsJson(r, (dir / "results.json").string());
 }
 
 }  // namespace vical

@@ -34,12 +34,8 @@ class DotGridTarget final : public vical::Target {
 };
 
 // `vical dot-grid-points ROWS COLS SPACING`: id and target-frame position of every point.
-int DotGridPoints(const std::vector<std::string>& argv, vical::PluginRegistry&) {
-  std::vector<std::string> args;  // --plugin-path DIRS was read by vical before it dispatched here
-  for (size_t i = 0; i < argv.size(); ++i)
-    if (argv[i] == "--plugin-path") ++i;
-    else args.push_back(argv[i]);
-  if (args.size() != 3) VICAL_THROW("usage: vical dot-grid-points ROWS COLS SPACING");
+int DotGridPoints(const vical::Args& a, vical::PluginRegistry&) {
+  const std::vector<std::string>& args = a.positional;  // vical checked there are three
   const DotGridTarget grid(std::stoi(args[0]), std::stoi(args[1]), std::stod(args[2]));
   std::printf("# %s\n# id p_target_x p_target_y p_target_z [m]\n", grid.Describe().c_str());
   for (int id = 0; id < grid.num_points(); ++id) {
@@ -58,7 +54,13 @@ extern "C" int vical_plugin_register(vical::PluginRegistry* registry, int api_ve
                         return std::make_shared<DotGridTarget>(static_cast<int>(t.Get("rows")),
                                                                static_cast<int>(t.Get("cols")), t.Get("spacing"));
                       });
-  registry->AddCommand({"dot-grid-points", "ROWS COLS SPACING",
-                        "example out-of-tree plugin: the points of an example-dot-grid", DotGridPoints});
+  registry->AddCommand({"dot-grid-points",
+                        "example out-of-tree plugin: the points of an example-dot-grid",
+                        {{"ROWS", "", "rows of dots", true},
+                         {"COLS", "", "columns of dots", true},
+                         {"SPACING", "", "distance between neighbouring dots [m]", true}},
+                        "vical dot-grid-points 6 6 0.04",
+                        false,
+                        DotGridPoints});
   return 0;
 }

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "core/cli/args.h"
+#include "core/pipeline/command.h"
 #include "core/diagnostics/coverage.h"
 #include "core/util/error.h"
 #include "plugins/detectors/image_output.h"
@@ -79,9 +79,8 @@ void RegisterDetectionOutputs(PluginRegistry* r) {
   r->AddDetectionOutput("coverage-map", "each camera's corner coverage as a heat map, <camera>_coverage.png",
                         std::move(coverage));
   DetectionOutputPlugin overlays;
-  overlays.usage = "[--overlays N] [--video]";
-  overlays.value_options = {"--overlays"};
-  overlays.flag_options = {"--video"};
+  overlays.options = {{"--overlays", "N", "draw the detection on every N-th image of each camera (0: none)"},
+                      {"--video", "", "also join the overlays into overlays/<camera>.avi (every image unless --overlays)"}};
   overlays.create = [](const std::map<std::string, std::string>& options,
                        const std::string& out) -> std::unique_ptr<DetectionOutput> {
     const bool video = options.count("--video") > 0;

@@ -103,9 +103,7 @@ void WriteIngestJson(const IngestResult& r, const std::string& path) {
   w.WriteFile(path);
 }
 
-int IngestCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  const Args a = ParseArgs(argv, {"--profile", "--out", "--url", "--duration", "--plugin-path"}, {"--quiet"}, "ingest");
-  if (!a.Has("--out") || !a.Has("--profile")) VICAL_THROW("ingest needs --profile P (with the rig's YAML files) and --out DIR");
+int IngestCommand(const Args& a, PluginRegistry& registry) {
   Profile profile = ProfileForRun(a, &registry);
   if (a.Has("--url")) profile.ingest.url = a.Get("--url");
   profile.ingest.duration_s = a.GetDouble("--duration", profile.ingest.duration_s);
@@ -154,10 +152,8 @@ int IngestCommand(const std::vector<std::string>& argv, PluginRegistry& registry
   return 0;
 }
 
-int PublishCommand(const std::vector<std::string>& argv, PluginRegistry& registry) {
-  const Args a = ParseArgs(argv, {"--data", "--url", "--to-log", "--speed", "--encoding", "--profile", "--plugin-path"},
-                           {"--quiet"}, "publish");
-  if (!a.Has("--data") || a.Has("--url") == a.Has("--to-log"))
+int PublishCommand(const Args& a, PluginRegistry& registry) {
+  if (a.Has("--url") == a.Has("--to-log"))
     VICAL_THROW("publish needs --data ASL_FOLDER and one of --url URL or --to-log FILE");
   const Profile profile = ProfileForRun(a, &registry);
   PublishOptions o;
@@ -194,9 +190,7 @@ int PublishCommand(const std::vector<std::string>& argv, PluginRegistry& registr
   return 0;
 }
 
-int LogInfoCommand(const std::vector<std::string>& argv, PluginRegistry&) {
-  const Args a = ParseArgs(argv, {}, {}, "log-info");
-  if (a.positional.size() != 1) VICAL_THROW("log-info needs one LCM log file");
+int LogInfoCommand(const Args& a, PluginRegistry&) {
   lcm::LogFile log(a.positional[0], "r");
   if (!log.good()) VICAL_THROW(a.positional[0] << ": cannot be opened as an LCM log");
   struct Count {
@@ -222,12 +216,35 @@ int LogInfoCommand(const std::vector<std::string>& argv, PluginRegistry&) {
 }  // namespace
 
 void RegisterLcmCommands(PluginRegistry* r) {
-  r->AddCommand({"ingest", "--profile FILE --out DIR [--url URL] [--duration S] [--quiet]",
+  r->AddCommand({"ingest",
                  "live LCM ingest: records the rig's messages with live detection and sigmas, then calibrates",
+                 {{"--profile", "FILE", "profile with the rig's YAML files (data.camchain, data.imu, data.target) and "
+                                        "its ingest section",
+                   true},
+                  {"--out", "DIR", "output folder: recording.lcmlog, the YAML files, ingest.json and the calibration",
+                   true},
+                  {"--url", "URL", "LCM URL to listen on (default: the profile's ingest.url)"},
+                  {"--duration", "S", "stop recording after S seconds (default: on Ctrl-C or the sigma targets)"},
+                  {"--quiet", "", "no live view or progress bars"}},
+                 "vical ingest --profile rig.yaml --out out/live --duration 60",
+                 false,
                  IngestCommand});
-  r->AddCommand({"publish", "--data ASL_DIR (--url URL [--speed X] | --to-log FILE) [--encoding mono8|png]",
-                 "publishes an ASL folder as vical_lcm messages, live or into an LCM log", PublishCommand});
-  r->AddCommand({"log-info", "FILE.lcmlog", "the channels of an LCM log with their events and sizes", LogInfoCommand});
+  r->AddCommand({"publish", "publishes an ASL folder as vical_lcm messages, live or into an LCM log",
+                 {{"--data", "ASL_DIR", "the ASL folder to publish", true},
+                  {"--url", "URL", "publish live on this LCM URL (one of --url, --to-log)"},
+                  {"--to-log", "FILE", "write an LCM log instead (one of --url, --to-log)"},
+                  {"--speed", "X", "playback speed for --url (1: real time, 0: as fast as possible)"},
+                  {"--encoding", "mono8|png", "image encoding of the image_t messages"},
+                  {"--profile", "FILE", "profile whose data.topics name the channels"},
+                  {"--quiet", "", "no progress bar"}},
+                 "vical publish --data ../shared/data/euroc-imu-april --to-log out/euroc.lcmlog",
+                 false,
+                 PublishCommand});
+  r->AddCommand({"log-info", "the channels of an LCM log with their events and sizes",
+                 {{"FILE", "", "the LCM log (.lcmlog)", true}},
+                 "vical log-info out/euroc.lcmlog",
+                 false,
+                 LogInfoCommand});
 }
 
 }  // namespace vical

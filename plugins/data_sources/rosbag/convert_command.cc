@@ -9,9 +9,7 @@
 namespace vical {
 namespace {
 
-int ConvertCommand(const std::vector<std::string>& argv, PluginRegistry&) {
-  const Args a = ParseArgs(argv, {"--data", "--to-bag", "--encoding"}, {"--quiet"}, "convert");
-  if (!a.Has("--data") || !a.Has("--to-bag")) VICAL_THROW("convert needs --data ASL_FOLDER --to-bag FILE.bag");
+int ConvertCommand(const Args& a, PluginRegistry&) {
   RosbagWriteOptions options;
   options.encoding = a.Get("--encoding", options.encoding);
   ProgressPrinter printer(a.Has("--quiet"));
@@ -24,8 +22,15 @@ int ConvertCommand(const std::vector<std::string>& argv, PluginRegistry&) {
 }  // namespace
 
 void RegisterConvertCommand(PluginRegistry* r) {
-  r->AddCommand({"convert", "--data ASL_DIR --to-bag FILE.bag [--encoding mono8|mono16|rgb8|bgr8|png|jpeg]",
-                 "an ASL folder with images as a ROS1 bag (/imu0, /camN/image_raw or .../compressed)", ConvertCommand});
+  r->AddCommand({"convert",
+                 "an ASL folder with images as a ROS1 bag (/imu0, /camN/image_raw or .../compressed)",
+                 {{"--data", "ASL_DIR", "the ASL folder (mav0/imu0/data.csv, mav0/camN/data.csv and data/)", true},
+                  {"--to-bag", "FILE.bag", "the bag to write", true},
+                  {"--encoding", "mono8|mono16|rgb8|bgr8|png|jpeg", "image encoding in the bag (png, jpeg: CompressedImage)"},
+                  {"--quiet", "", "no progress bar"}},
+                 "vical convert --data ../shared/data/euroc-imu-april --to-bag out/euroc.bag --encoding png",
+                 false,
+                 ConvertCommand});
 }
 
 }  // namespace vical
