@@ -357,7 +357,7 @@ void RegisterAppCommands(PluginRegistry* r) {
                  "vical detect --data ../shared/data/euroc-imu-april --out out/detect --overlays 10",
                  /*detection_outputs=*/true,
                  DetectCommand});
-  r->AddCommand({"plugins", "the registered plugins and commands", {}, "vical plugins --plugin-path build/examples/plugin",
+  r->AddCommand({"plugins", "the registered plugins and commands", {}, "vical plugins --plugin-path build/examples/plugin/example_plugin_dir",
                  false, PluginsCommand});
   r->AddCommand({"profile", "validates a profile and prints its effective values",
                  {{"check", "", "the action (check: the only one)", true}, {"FILE", "", "the profile YAML", true}},
