@@ -258,8 +258,9 @@ int DetectCommand(const Args& a, PluginRegistry& registry) {
   w.Key("target").Value(dataset.target->Describe());
   w.Key("cameras").BeginArray();
   std::string text;
+  std::vector<CameraCoverage> coverages;  // analysed once, for the files here and the outputs
   for (const CameraStream& cam : dataset.cameras) {
-    const CameraCoverage coverage = AnalyzeCoverage(cam, *dataset.target);
+    const CameraCoverage& coverage = coverages.emplace_back(AnalyzeCoverage(cam, *dataset.target));
     WriteCoverageJson(w, coverage);
     text += FormatCoverage(coverage);
     if (cam.detection)
@@ -271,7 +272,7 @@ int DetectCommand(const Args& a, PluginRegistry& registry) {
   w.WriteFile((out / "coverage.json").string());
   WriteFileAtomically((out / "coverage.txt").string(), text);
   std::string written;
-  for (const auto& o : active) written += ", " + o->Finish(dataset, cb.warn);
+  for (const auto& o : active) written += ", " + o->Finish(dataset, coverages, cb.warn);
   std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt%s)\n",
               text.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str(), written.c_str());
   return 0;

@@ -54,7 +54,8 @@ TEST(CommandLine, BadNumbersNameTheOptionAndTheText) {
 }
 
 TEST(CommandLine, ArgsGiveFallbacksAndNumbers) {
-  const Args a = ParseArgs({"--trials", "7", "--alpha", "0.5", "--quiet"}, {"--trials", "--alpha", "--out"}, {"--quiet"}, "t");
+  const Args a = ParseCommandLine("t", {{"--trials", "N", ""}, {"--alpha", "A", ""}, {"--out", "DIR", ""}, {"--quiet", "", ""}},
+                                  {"--trials", "7", "--alpha", "0.5", "--quiet"});
   EXPECT_EQ(a.GetInt("--trials", 1), 7);
   EXPECT_DOUBLE_EQ(a.GetDouble("--alpha", 0.01), 0.5);
   EXPECT_DOUBLE_EQ(a.GetDouble("--missing", 0.25), 0.25);

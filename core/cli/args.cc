@@ -112,14 +112,6 @@ Args ParseCommandLine(const std::string& command, const std::vector<CommandOptio
   return out;
 }
 
-Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
-               const std::vector<std::string>& flags, const std::string& command) {
-  std::vector<CommandOption> options;
-  for (const auto& n : with_value) options.push_back({n, "VALUE", ""});
-  for (const auto& n : flags) options.push_back({n, "", ""});
-  return ParseCommandLine(command, options, args);
-}
-
 std::string UsageLine(const std::vector<CommandOption>& options) {
   std::string line;
   for (const auto& o : options) {

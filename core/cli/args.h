@@ -25,10 +25,6 @@ std::vector<CommandOption> OptionsOf(const Command& command, const PluginRegistr
 Args ParseCommandLine(const std::string& command, const std::vector<CommandOption>& options,
                       const std::vector<std::string>& argv);
 
-// The same for a caller without a Command: options with a value and flags by name.
-Args ParseArgs(const std::vector<std::string>& args, const std::vector<std::string>& with_value,
-               const std::vector<std::string>& flags, const std::string& command);
-
 // "--data DIR --out DIR [--profile FILE] [--quiet]": required ones bare, the others in brackets.
 std::string UsageLine(const std::vector<CommandOption>& options);
 // `vical CMD --help`: usage, what it does, every option with its help, the example.

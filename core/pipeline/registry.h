@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core/data/data_source.h"
-#include "core/data/detection_output.h"
+#include "core/diagnostics/detection_output.h"
 #include "core/pipeline/command.h"
 #include "core/estimator/models.h"
 #include "core/io/kalibr_yaml.h"

@@ -19,10 +19,11 @@ class CoverageMapOutput : public DetectionOutput {
   explicit CoverageMapOutput(fs::path out) : out_(std::move(out)) {}
   bool WantsImages() const override { return false; }
   void OnImage(const std::string&, size_t, int64_t, const ImageView&, const TargetDetection&) override {}
-  std::string Finish(const Dataset& dataset, const WarningCallback&) override {
+  std::string Finish(const Dataset& dataset, const std::vector<CameraCoverage>& coverage,
+                     const WarningCallback&) override {
     fs::create_directories(out_);
-    for (const CameraStream& cam : dataset.cameras)
-      WriteCoverageHeatMap((out_ / (cam.name + "_coverage.png")).string(), AnalyzeCoverage(cam, *dataset.target));
+    for (size_t i = 0; i < dataset.cameras.size() && i < coverage.size(); ++i)
+      WriteCoverageHeatMap((out_ / (dataset.cameras[i].name + "_coverage.png")).string(), coverage[i]);
     return "<camera>_coverage.png";
   }
 
@@ -43,7 +44,7 @@ class OverlayOutput : public DetectionOutput {
     fs::create_directories(dir, ec);  // from several threads: one of them creates it
     WriteDetectionOverlay((dir / (std::to_string(t_ns) + ".png")).string(), image, detection);
   }
-  std::string Finish(const Dataset& dataset, const WarningCallback& warn) override {
+  std::string Finish(const Dataset& dataset, const std::vector<CameraCoverage>&, const WarningCallback& warn) override {
     if (!video_) return "overlays/<camera>/";
     for (const CameraStream& cam : dataset.cameras) {
       std::vector<fs::path> files;

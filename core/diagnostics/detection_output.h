@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/data/dataset.h"
+#include "core/diagnostics/coverage.h"
 #include "core/sensors/detector.h"
 #include "core/sensors/image.h"
 #include "core/util/progress.h"
@@ -25,9 +26,11 @@ class DetectionOutput {
   // its camera's stream. An exception marks that image unusable (named in the detection report).
   virtual void OnImage(const std::string& camera, size_t index, int64_t t_ns, const ImageView& image,
                        const TargetDetection& detection) = 0;
-  // After the pass, with the loaded dataset: writes what is left to write and returns what was
-  // written, for the command's closing line ("overlays/<camera>/"); problems go to `warn`.
-  virtual std::string Finish(const Dataset& dataset, const WarningCallback& warn) = 0;
+  // After the pass, with the loaded dataset and each camera's coverage (in dataset.cameras' order,
+  // as the command analysed it for coverage.json): writes what is left to write and returns what
+  // was written, for the command's closing line ("overlays/<camera>/"); problems go to `warn`.
+  virtual std::string Finish(const Dataset& dataset, const std::vector<CameraCoverage>& coverage,
+                             const WarningCallback& warn) = 0;
 };
 
 }  // namespace vical
