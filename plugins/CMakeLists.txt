@@ -16,7 +16,8 @@ target_include_directories(vical_plugins SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # The rosbag source: its ROS include paths apply to its own translation unit only.
 if(VICAL_HAVE_ROSBAG)
-  target_sources(vical_plugins PRIVATE data_sources/rosbag/rosbag_data_source.cc data_sources/rosbag/convert_command.cc)
+  target_sources(vical_plugins PRIVATE data_sources/rosbag/rosbag_data_source.cc data_sources/rosbag/convert_command.cc
+                                    data_sources/rosbag/bag_structure.cc)
   get_target_property(_rosbag_includes RosbagStorage::RosbagStorage INTERFACE_INCLUDE_DIRECTORIES)
   # ROS1's generated message headers use std::allocator<void>::rebind, which C++20 removed.
   set_source_files_properties(data_sources/rosbag/rosbag_data_source.cc PROPERTIES

@@ -38,13 +38,13 @@ void RegisterBuiltinPlugins(PluginRegistry* r) {
   r->AddTarget("checkerboard", "planar checkerboard, targetRows x targetCols inner corners",
                [](const KalibrTarget& t) -> TargetPtr {
                  return std::make_shared<CheckerboardTarget>(
-                     static_cast<int>(t.Get("targetRows")), static_cast<int>(t.Get("targetCols")),
+                     t.GetCount("targetRows", 2, 1000), t.GetCount("targetCols", 2, 1000),
                      t.Get("rowSpacingMeters"), t.Get("colSpacingMeters"));
                });
   r->AddTarget("aprilgrid", "AprilGrid of tag36h11 tags, Kalibr layout",
                [](const KalibrTarget& t) -> TargetPtr {
                  return std::make_shared<AprilGridTarget>(
-                     static_cast<int>(t.Get("tagRows")), static_cast<int>(t.Get("tagCols")),
+                     t.GetCount("tagRows", 1, 1000), t.GetCount("tagCols", 1, 1000),
                      t.Get("tagSize"), t.Get("tagSpacing"));
                });
   r->AddTargetDetector("aprilgrid", "tag36h11 detection (libapriltag) with sub-pixel corners, Kalibr's layout",

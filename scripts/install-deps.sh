@@ -2,19 +2,22 @@
 # Installs vical's build and test dependencies from Debian 12 packages.
 # Idempotent: packages already present are skipped by apt; safe to run again.
 #
-# Usage: scripts/install-deps.sh [core|gui|lcm|all]...   (default: core)
+# Usage: scripts/install-deps.sh [core|gui|lcm|fuzz|all]...   (default: core)
 #   core  compiler, CMake, Ninja, ccache, Eigen, Ceres + SuiteSparse, yaml-cpp, OpenCV, AprilTag,
 #         ROS1 bag storage and sensor_msgs (Debian's, no ROS installation), GoogleTest/GoogleMock,
-#         Google Benchmark, CLI11 (command-line parsing)
+#         Google Benchmark, CLI11 (command-line parsing), nlohmann-json (reading JSON)
 #   gui   Qt 5, VTK 9 with its Qt module, Xvfb (for VICAL_GUI=ON and UI tests)
 #   lcm   LCM library, lcm-gen, GLib (needed by lcm.pc), iproute2 (the multicast test's namespace)
+#   fuzz  clang 14 with its runtime (libFuzzer, AddressSanitizer, UndefinedBehaviorSanitizer)
 set -euo pipefail
 
 core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres-dev
       libsuitesparse-dev libopencv-dev libyaml-cpp-dev libapriltag-dev librosbag-storage-dev
-      libsensor-msgs-dev libroscpp-core-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev)
+      libsensor-msgs-dev libroscpp-core-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
+      nlohmann-json3-dev)
 gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)
 lcm=(liblcm-dev liblcm-bin libglib2.0-dev iproute2)
+fuzz=(clang-14 libclang-rt-14-dev)
 
 groups=("$@")
 [ ${#groups[@]} -eq 0 ] && groups=(core)
@@ -24,8 +27,9 @@ for g in "${groups[@]}"; do
     core) pkgs+=("${core[@]}") ;;
     gui) pkgs+=("${gui[@]}") ;;
     lcm) pkgs+=("${lcm[@]}") ;;
-    all) pkgs+=("${core[@]}" "${gui[@]}" "${lcm[@]}") ;;
-    *) echo "install-deps: unknown group '$g' (known: core, gui, lcm, all)" >&2; exit 2 ;;
+    fuzz) pkgs+=("${fuzz[@]}") ;;
+    all) pkgs+=("${core[@]}" "${gui[@]}" "${lcm[@]}" "${fuzz[@]}") ;;
+    *) echo "install-deps: unknown group '$g' (known: core, gui, lcm, fuzz, all)" >&2; exit 2 ;;
   esac
 done
 

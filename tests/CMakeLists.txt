@@ -9,6 +9,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/geometry/so3_test.cc
           ${PROJECT_SOURCE_DIR}/core/geometry/manifolds_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
+          ${PROJECT_SOURCE_DIR}/core/pipeline/results_reader_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/residual_report_test.cc
           ${PROJECT_SOURCE_DIR}/core/util/atomic_file_test.cc

@@ -178,7 +178,8 @@ ResidualAnalysis AnalyzeResiduals(const CalibrationProblem& problem, const ImuSt
     // Time order (factors are added in sample order, but do not rely on it).
     std::vector<size_t> order(s.t_ns.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return s.t_ns[a] < s.t_ns[b]; });
+    const std::vector<int64_t>& t_ns = s.t_ns;  // (a structured binding cannot be captured before clang 16)
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return t_ns[a] < t_ns[b]; });
     const size_t n = order.size();
     if (n < 10) continue;
     const double fs = (n - 1) / NsToSeconds(s.t_ns[order.back()] - s.t_ns[order.front()]);

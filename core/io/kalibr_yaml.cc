@@ -1,6 +1,8 @@
 #include "core/util/atomic_file.h"
 #include "core/io/kalibr_yaml.h"
 
+#include <cmath>
+
 #include <fstream>
 
 #include "core/io/yaml_util.h"
@@ -48,7 +50,7 @@ std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path) {
   std::vector<KalibrCamera> cams;
   for (const auto& kv : doc.root) {
     KalibrCamera c;
-    c.name = kv.first.as<std::string>();
+    c.name = KeyOf(doc, kv.first);
     const YAML::Node& n = kv.second;
     const std::string ctx = "camera '" + c.name + "'";
     c.camera_model = ReadString(doc, Require(doc, n, "camera_model", ctx), "camera_model");
@@ -56,6 +58,11 @@ std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path) {
     c.distortion_model = ReadString(doc, Require(doc, n, "distortion_model", ctx), "distortion_model");
     c.distortion_coeffs = ReadDoubles(doc, Require(doc, n, "distortion_coeffs", ctx), "distortion_coeffs");
     const auto res = ReadDoubles(doc, Require(doc, n, "resolution", ctx), "resolution", 2);
+    // Whole pixels; the bound keeps width * height and the image buffers far from overflow.
+    for (const double v : res)
+      if (!(v >= 1 && v <= 65536 && v == std::floor(v)))
+        VICAL_THROW(Where(doc, n["resolution"]) << ": camera '" << c.name << "': resolution must be two whole numbers of pixels"
+                                                << " from 1 to 65536, got " << v);
     c.width = static_cast<int>(res[0]);
     c.height = static_cast<int>(res[1]);
     if (n["rostopic"]) c.rostopic = ReadString(doc, n["rostopic"], "rostopic");
@@ -85,6 +92,14 @@ KalibrImu ReadKalibrImu(const std::string& path) {
   return imu;
 }
 
+int KalibrTarget::GetCount(const std::string& key, int min, int max) const {
+  const double v = Get(key);
+  if (!(v >= min && v <= max && v == std::floor(v)))
+    VICAL_THROW(path << ": target '" << target_type << "': " << key << " must be a whole number from " << min << " to "
+                     << max << ", got " << v);
+  return static_cast<int>(v);
+}
+
 double KalibrTarget::Get(const std::string& key) const {
   const auto it = values.find(key);
   if (it == values.end()) VICAL_THROW(path << ": target '" << target_type << "' is missing key '" << key << "'");
@@ -97,7 +112,7 @@ KalibrTarget ReadKalibrTarget(const std::string& path) {
   t.path = path;
   t.target_type = ReadString(doc, Require(doc, doc.root, "target_type", "target.yaml"), "target_type");
   for (const auto& kv : doc.root) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = KeyOf(doc, kv.first);
     if (key == "target_type") continue;
     if (kv.second.IsScalar()) {
       try {

@@ -32,6 +32,8 @@ struct KalibrTarget {
   std::string target_type;               // "aprilgrid", "checkerboard", ...
   std::map<std::string, double> values;  // the numeric keys (tagRows, tagSize, ...)
   double Get(const std::string& key) const;  // throws naming the file and key
+  // A whole number in [min, max] (rows, columns); throws naming the file and key.
+  int GetCount(const std::string& key, int min, int max) const;
 };
 
 std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path);

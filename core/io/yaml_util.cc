@@ -14,7 +14,7 @@ std::string KeysOf(const YAML::Node& map) {
   bool first = true;
   if (map.IsMap()) {
     for (const auto& kv : map) {
-      os << (first ? "" : ", ") << kv.first.as<std::string>();
+      os << (first ? "" : ", ") << (kv.first.IsScalar() ? kv.first.Scalar() : std::string("(not a name)"));
       first = false;
     }
   }
@@ -96,11 +96,16 @@ std::vector<double> ReadDoubles(const YamlDoc& doc, const YAML::Node& node, cons
   return v;
 }
 
+std::string KeyOf(const YamlDoc& doc, const YAML::Node& key) {
+  if (!key.IsScalar()) VICAL_THROW(Where(doc, key) << ": a key must be a plain name, not a list or map");
+  return key.Scalar();
+}
+
 void RejectUnknownKeys(const YamlDoc& doc, const YAML::Node& map,
                        const std::vector<std::string>& known, const std::string& context) {
   if (!map.IsMap()) VICAL_THROW(Where(doc, map) << ": " << context << " must be a map");
   for (const auto& kv : map) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = KeyOf(doc, kv.first);
     if (std::find(known.begin(), known.end(), key) == known.end())
       VICAL_THROW(Where(doc, kv.first) << ": unknown key '" << key << "' in " << context
                                        << " (valid keys: " << Join(known) << ")");

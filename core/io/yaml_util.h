@@ -31,6 +31,9 @@ bool ReadBool(const YamlDoc& doc, const YAML::Node& node, const std::string& wha
 std::vector<double> ReadDoubles(const YamlDoc& doc, const YAML::Node& node, const std::string& what,
                                 int expected_size = -1);
 
+// A map key as a name; throws naming the file and line when the key is not a plain scalar (YAML
+// allows lists and maps as keys: "? [a, b]: 1").
+std::string KeyOf(const YamlDoc& doc, const YAML::Node& key);
 // Throws if `map` has a key not in `known`, naming the key, file, line and the valid keys.
 void RejectUnknownKeys(const YamlDoc& doc, const YAML::Node& map,
                        const std::vector<std::string>& known, const std::string& context);

@@ -92,9 +92,10 @@ Profile LoadProfile(const std::string& path) {
                                                    << " is not supported (this vical reads "
                                                    << kProfileSchemaVersion << ")");
   const std::string dir = std::filesystem::path(path).parent_path().string();
+  // An empty path is "not given" (the default), not the profile's own folder.
   auto resolve = [&](const std::string& rel) {
     const std::filesystem::path q(rel);
-    return (q.is_absolute() || dir.empty()) ? rel : (std::filesystem::path(dir) / q).lexically_normal().string();
+    return (rel.empty() || q.is_absolute() || dir.empty()) ? rel : (std::filesystem::path(dir) / q).lexically_normal().string();
   };
 
   if (const YAML::Node n = root["data"]) {
@@ -112,7 +113,7 @@ Profile LoadProfile(const std::string& path) {
     if (const YAML::Node t = n["topics"]) {
       if (!t.IsMap()) VICAL_THROW(Where(doc, t) << ": 'data.topics' must map sensor names to topics (imu0: /imu0)");
       for (const auto& kv : t)
-        p.data.topics[kv.first.as<std::string>()] = ReadString(doc, kv.second, "data.topics." + kv.first.as<std::string>());
+        p.data.topics[KeyOf(doc, kv.first)] = ReadString(doc, kv.second, "data.topics." + KeyOf(doc, kv.first));
     }
     if (const YAML::Node w = n["time_window"]) {
       const auto v = ReadDoubles(doc, w, "data.time_window", 2);

@@ -48,6 +48,15 @@ TEST_F(ProfileTest, DefaultsAndOverrides) {
   EXPECT_THAT(ProfileToYaml(p), HasSubstr("knots_per_second: 50"));
 }
 
+// Found by fuzz/harnesses (profile): an empty path (the default, "not given") was resolved to the
+// profile's own folder, so the effective YAML of `vical profile check` read back differently.
+TEST_F(ProfileTest, EffectiveYamlReadsBackToItself) {
+  const Profile p = LoadProfile(WriteProfile("schema_version: 1\ndata:\n  path: \"\"\n"));
+  EXPECT_EQ(p.data.path, "");
+  const std::string effective = ProfileToYaml(p);
+  EXPECT_EQ(ProfileToYaml(LoadProfile(WriteProfile(effective))), effective);
+}
+
 TEST_F(ProfileTest, UnknownKeyNamesFileLineKeyAndValidKeys) {
   const std::string e = Error("schema_version: 1\nsolver:\n  max_iterations: 3\n  max_iter: 4\n");
   EXPECT_THAT(e, HasSubstr((dir_.path() / "p.yaml").string() + ":4: unknown key 'max_iter' in 'solver'"));

@@ -115,9 +115,16 @@ CameraModelPtr PluginRegistry::CreateCameraModel(const KalibrCamera& camera) con
   return it->second(camera);
 }
 TargetPtr PluginRegistry::CreateTarget(const KalibrTarget& target) const {
-  const auto it = targets_.find(target.target_type);
-  if (it == targets_.end()) Unknown(PluginKind::kTarget, target.target_type);
-  return it->second(target);
+  // The target's errors name its file (the plugins' own messages name only the key).
+  try {
+    const auto it = targets_.find(target.target_type);
+    if (it == targets_.end()) Unknown(PluginKind::kTarget, target.target_type);
+    return it->second(target);
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    if (target.path.empty() || message.find(target.path) != std::string::npos) throw;
+    VICAL_THROW(target.path << ": " << message);
+  }
 }
 std::unique_ptr<DataSource> PluginRegistry::CreateDataSource(const std::string& name) const {
   const auto it = data_sources_.find(name);

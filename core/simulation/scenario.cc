@@ -97,6 +97,9 @@ Scenario LoadScenario(const std::string& path) {
     s.camchain_distortion_coeffs = ReadDoubles(doc, cam["camchain_distortion_coeffs"], "camera.camchain_distortion_coeffs",
                                                static_cast<int>(s.camera.distortion_coeffs.size()));
   const auto res = ReadDoubles(doc, Require(doc, cam, "resolution", "'camera'"), "resolution", 2);
+  for (const double v : res)
+    if (!(v >= 1 && v <= 65536 && v == std::floor(v)))
+      VICAL_THROW(Where(doc, cam["resolution"]) << ": resolution must be two whole numbers of pixels from 1 to 65536");
   s.camera.width = static_cast<int>(res[0]);
   s.camera.height = static_cast<int>(res[1]);
 
@@ -104,7 +107,7 @@ Scenario LoadScenario(const std::string& path) {
   s.target.path = path;
   s.target.target_type = ReadString(doc, Require(doc, tgt, "target_type", "'target'"), "target_type");
   for (const auto& kv : tgt) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = KeyOf(doc, kv.first);
     if (k != "target_type") s.target.values[k] = ReadDouble(doc, kv.second, "target." + k);
   }
 

@@ -1,6 +1,7 @@
 #include "plugins/lcm/channel_monitor.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 
 namespace vical {
@@ -35,8 +36,12 @@ ChannelMonitor::Verdict ChannelMonitor::Check(const std::string& channel, int64_
       ++s.out_of_order;
       return Verdict::kOutOfOrder;
     }
-    if (seq > st.last_seq + 1) s.lost += seq - st.last_seq - 1;
-    const int64_t step = t_ns - st.last_t_ns;
+    // Differences of arbitrary stamps and counters overflow int64 (found by fuzz/harnesses:
+    // lcm_log): saturate instead.
+    int64_t seq_step = 0, step = 0;
+    if (__builtin_sub_overflow(seq, st.last_seq, &seq_step)) seq_step = seq > st.last_seq ? INT64_MAX : INT64_MIN;
+    if (__builtin_sub_overflow(t_ns, st.last_t_ns, &step)) step = INT64_MAX;  // t_ns > last_t_ns here
+    if (seq_step > 1 && __builtin_add_overflow(s.lost, seq_step - 1, &s.lost)) s.lost = INT64_MAX;
     if (st.usual_period_ns == 0) {
       st.periods.push_back(step);
       if (st.periods.size() == 50) {
@@ -44,7 +49,7 @@ ChannelMonitor::Verdict ChannelMonitor::Check(const std::string& channel, int64_
         st.usual_period_ns = st.periods[25];
         st.periods.clear();
       }
-    } else if (step > 5 * st.usual_period_ns) {
+    } else if ((step - 1) / 5 >= st.usual_period_ns) {  // step > 5 usual periods, without overflow
       ++s.gaps;
       s.largest_gap_s = std::max(s.largest_gap_s, step * 1e-9);
     }

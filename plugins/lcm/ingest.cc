@@ -95,42 +95,33 @@ void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Inges
     fsync(fileno(s->log->getFilePtr()));
     s->last_sync = now;
   }
-  if (channel == s->imu_channel) {
-    vical_lcm::imu_t m{};
-    if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
-      s->monitor.Malformed(channel);
-      return;
-    }
-    if (s->monitor.Check(channel, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) return;
-    const ImuSample sample = ToImuSample(m);
-    std::lock_guard<std::mutex> lock(s->data_mutex);
-    s->imu.push_back(sample);
+  const bool imu_channel = channel == s->imu_channel;
+  const auto cam = s->camera_of_channel.find(channel);
+  if (!imu_channel && cam == s->camera_of_channel.end()) return;  // logged, not used
+  SensorMessage m = DecodeSensorMessage(rbuf->data, rbuf->data_size, imu_channel, channel);
+  if (m.kind == SensorMessage::Kind::kMalformed ||
+      (m.kind == SensorMessage::Kind::kCorners && !CornersFitTarget(m.corners, *s->rig.target))) {
+    s->monitor.Malformed(channel);
     return;
   }
-  const auto cam = s->camera_of_channel.find(channel);
-  if (cam == s->camera_of_channel.end()) return;  // logged, not used
-  vical_lcm::corners_t corners{};
-  vical_lcm::image_t image{};
-  if (corners.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) >= 0) {
-    if (s->monitor.Check(channel, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) return;
-    CameraFrame f = ToCameraFrame(corners);
+  if (s->monitor.Check(channel, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) return;
+  if (m.kind == SensorMessage::Kind::kImu) {
     std::lock_guard<std::mutex> lock(s->data_mutex);
-    s->frames_with_target += f.corners.empty() ? 0 : 1;
-    s->frames[cam->second].push_back(std::move(f));
-  } else if (image.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) >= 0) {
-    if (s->monitor.Check(channel, image.t_ns, image.seq) != ChannelMonitor::Verdict::kAccept) return;
-    EncodedImage e = ToEncodedImage(std::move(image), channel);
+    s->imu.push_back(m.imu);
+  } else if (m.kind == SensorMessage::Kind::kCorners) {
+    std::lock_guard<std::mutex> lock(s->data_mutex);
+    s->frames_with_target += m.corners.corners.empty() ? 0 : 1;
+    s->frames[cam->second].push_back(std::move(m.corners));
+  } else {
     std::lock_guard<std::mutex> lock(s->queue_mutex);
-    if (s->queue_bytes + e.bytes.size() > s->queue_capacity_bytes) {
+    if (s->queue_bytes + m.image.bytes.size() > s->queue_capacity_bytes) {
       std::lock_guard<std::mutex> data_lock(s->data_mutex);
       ++s->not_detected_live;
       return;
     }
-    s->queue_bytes += e.bytes.size();
-    s->queue.emplace_back(cam->second, std::move(e));
+    s->queue_bytes += m.image.bytes.size();
+    s->queue.emplace_back(cam->second, std::move(m.image));
     s->queue_cv.notify_one();
-  } else {
-    s->monitor.Malformed(channel);
   }
 }
 

@@ -63,7 +63,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
       if (monitor.CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
       if (ch == imu_channel) {
         vical_lcm::imu_t m{};
-        if (m.decode(ev->data, 0, ev->datalen) < 0) {
+        if (!DecodeImuMessage(ev->data, static_cast<size_t>(ev->datalen), &m)) {
           monitor.Malformed(ch);
           continue;
         }
@@ -73,10 +73,15 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
       }
       vical_lcm::corners_t corners{};
       vical_lcm::image_t image{};
-      if (corners.decode(ev->data, 0, ev->datalen) >= 0) {
+      if (DecodeCornersMessage(ev->data, static_cast<size_t>(ev->datalen), &corners)) {
+        CameraFrame frame = ToCameraFrame(corners);
+        if (!CornersFitTarget(frame, *d.target)) {
+          monitor.Malformed(ch);
+          continue;
+        }
         if (monitor.Check(ch, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) continue;
-        published_corners[cam->second].push_back(ToCameraFrame(corners));
-      } else if (image.decode(ev->data, 0, ev->datalen) >= 0) {
+        published_corners[cam->second].push_back(std::move(frame));
+      } else if (DecodeImageMessage(ev->data, static_cast<size_t>(ev->datalen), &image)) {
         // Accounted now, in the same order the detection pass will see the messages.
         if (monitor.Check(ch, image.t_ns, image.seq) == ChannelMonitor::Verdict::kAccept) ++images_on[cam->second];
       } else {
@@ -113,7 +118,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
           if (ev->channel != ch) continue;
           if (replay->CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
           vical_lcm::image_t m{};
-          if (m.decode(ev->data, 0, ev->datalen) < 0) continue;
+          if (!DecodeImageMessage(ev->data, static_cast<size_t>(ev->datalen), &m)) continue;
           if (replay->Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
           if (!window.Contains(m.t_ns, t0)) continue;
           *out = ToEncodedImage(std::move(m), ch + ", image " + std::to_string(++*count));

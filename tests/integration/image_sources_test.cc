@@ -382,6 +382,8 @@ TEST_F(RosbagTest, BadBagsAreNamed) {
     ADD_FAILURE() << "expected an error";
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr(cut.string()));
+    // Found before librosbag-storage opens it (CheckBagStructure): the record that does not fit.
+    EXPECT_THAT(e.what(), HasSubstr("damaged at byte"));
     std::printf("truncated bag: %s\n", e.what());
   }
   // Not a bag at all.

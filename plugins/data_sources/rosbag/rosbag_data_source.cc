@@ -18,6 +18,7 @@
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/data_sources/image_stream.h"
+#include "plugins/data_sources/rosbag/bag_structure.h"
 #include "plugins/data_sources/kalibr_rig.h"
 
 namespace vical {
@@ -100,10 +101,11 @@ Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
   request.window.Check();
   const fs::path dir = fs::path(request.path).parent_path();
   const KalibrRig rig = ReadKalibrRig(request, dir.empty() ? fs::path(".") : dir, *registry_);
+  CheckBagStructure(request.path);
   rosbag::Bag bag;
   try {
     bag.open(request.path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& e) {
+  } catch (const std::exception& e) {  // rosbag::BagException, and what its parsers throw
     VICAL_THROW(request.path << ": cannot be read as a ROS1 bag (" << e.what()
                              << "); a recording cut short can often be repaired with `rosbag reindex`");
   }

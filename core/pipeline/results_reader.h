@@ -1,0 +1,43 @@
+#pragma once
+// Reading results.json back (../shared/formats.md): what `vical report` and the workbench show of
+// a finished calibration. Every key the format requires is checked for presence and type, and
+// T_cam_imu for being a rigid transform; errors name the file and the key ("results.json:
+// /sigma/timeshift_cam_imu_s: expected a number or null"). Numbers written as null (not finite:
+// a sigma the covariance could not give) read as NaN.
+#include <Eigen/Core>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/pipeline/report.h"
+
+namespace vical {
+
+struct ResultsFile {
+  bool valid = false;
+  std::vector<std::string> invalid_reasons;
+  std::string dataset;
+  // The rest is present when the run produced a calibration (`has_calibration`); a run that could
+  // not (WriteFailedResultsJson) has only the three above.
+  bool has_calibration = false;
+  std::string imu_model, camera_error, camera;
+  std::vector<std::string> effects;
+  Eigen::Matrix4d T_cam_imu = Eigen::Matrix4d::Identity();
+  double timeshift_cam_imu_s = 0;
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  double sigma_timeshift_s = NAN;
+  Eigen::Vector3d gravity_target = Eigen::Vector3d::Zero();
+  ImuIntrinsics intrinsics;
+  std::vector<ParameterEstimate> parameters;
+  std::map<std::string, double> residuals;  // the "residuals" object's numbers by key
+  int solver_iterations = 0;
+  double solver_initial_cost = 0, solver_final_cost = 0, solver_wall_s = 0;
+  bool solver_converged = false;
+  int frames_total = 0, frames_used = 0, imu_samples_used = 0;
+  std::vector<std::string> warnings;
+};
+
+ResultsFile ReadResultsJson(const std::string& path);
+
+}  // namespace vical
