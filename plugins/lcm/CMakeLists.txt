@@ -17,7 +17,7 @@ add_custom_command(
 add_custom_target(vical_lcm_messages DEPENDS ${_headers})
 
 vical_add_library(lcm
-  SOURCES channel_monitor.cc lcm_log_source.cc publish.cc ingest.cc lcm_commands.cc register_lcm.cc
+  SOURCES channel_monitor.cc log_reader.cc lcm_log_source.cc publish.cc ingest.cc lcm_commands.cc register_lcm.cc
   PUBLIC_LINK vical_plugins PkgConfig::LCM
   PRIVATE_LINK opencv_core opencv_imgcodecs)
 add_dependencies(vical_lcm vical_lcm_messages)

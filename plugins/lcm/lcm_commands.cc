@@ -1,5 +1,6 @@
 // The LCM plugin's commands: ingest, publish, log-info.
 #include "plugins/lcm/lcm_commands.h"
+#include "plugins/lcm/log_reader.h"
 
 #include <lcm/lcm-cpp.hpp>
 #include <unistd.h>
@@ -191,8 +192,7 @@ int PublishCommand(const Args& a, PluginRegistry& registry) {
 }
 
 int LogInfoCommand(const Args& a, PluginRegistry&) {
-  lcm::LogFile log(a.positional[0], "r");
-  if (!log.good()) VICAL_THROW(a.positional[0] << ": cannot be opened as an LCM log");
+  LcmLogReader log(a.positional[0], 0);  // sizes only
   struct Count {
     long events = 0;
     double bytes = 0;
@@ -200,12 +200,15 @@ int LogInfoCommand(const Args& a, PluginRegistry&) {
   std::map<std::string, Count> channels;
   long events = 0;
   int64_t first = 0, last = 0;
-  while (const lcm::LogEvent* ev = log.readNextEvent()) {
-    if (events++ == 0) first = ev->timestamp;
-    last = ev->timestamp;
+  while (const LcmLogEvent* ev = log.Next()) {
+    if (events++ == 0) first = ev->timestamp_us;
+    last = ev->timestamp_us;
     ++channels[ev->channel].events;
-    channels[ev->channel].bytes += ev->datalen;
+    channels[ev->channel].bytes += static_cast<double>(ev->size);
   }
+  if (log.skipped_bytes() > 0)
+    std::printf("%s: %llu bytes that are not events were skipped (a damaged log)\n", a.positional[0].c_str(),
+                static_cast<unsigned long long>(log.skipped_bytes()));
   std::printf("%s: %ld events, receive times %lld .. %lld us (%.3f s)\n", a.positional[0].c_str(), events,
               static_cast<long long>(first), static_cast<long long>(last), (last - first) * 1e-6);
   for (const auto& [ch, c] : channels)

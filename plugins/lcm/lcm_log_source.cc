@@ -1,4 +1,5 @@
 #include "plugins/lcm/lcm_log_source.h"
+#include "plugins/lcm/log_reader.h"
 
 #include <lcm/lcm-cpp.hpp>
 
@@ -24,10 +25,8 @@ std::string ChannelOf(const DataSourceRequest& request, const std::string& senso
 
 namespace {
 
-std::unique_ptr<lcm::LogFile> OpenLog(const std::string& path) {
-  auto log = std::make_unique<lcm::LogFile>(path, "r");
-  if (!log->good()) VICAL_THROW(path << ": cannot be opened as an LCM log");
-  return log;
+std::unique_ptr<LcmLogReader> OpenLog(const std::string& path, size_t max_message_bytes) {
+  return std::make_unique<LcmLogReader>(path, max_message_bytes);
 }
 
 }  // namespace
@@ -52,18 +51,18 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
   std::vector<long> images_on(rig.cameras.size(), 0);
   std::set<std::string> other_channels;
   {
-    auto log = OpenLog(request.path);
-    while (const lcm::LogEvent* ev = log->readNextEvent()) {
+    auto log = OpenLog(request.path, request.max_message_bytes);
+    while (const LcmLogEvent* ev = log->Next()) {
       const std::string& ch = ev->channel;
       const auto cam = camera_of_channel.find(ch);
       if (ch != imu_channel && cam == camera_of_channel.end()) {
         other_channels.insert(ch);
         continue;
       }
-      if (monitor.CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
+      if (monitor.CheckSize(ch, ev->size) != ChannelMonitor::Verdict::kAccept) continue;
       if (ch == imu_channel) {
         vical_lcm::imu_t m{};
-        if (!DecodeImuMessage(ev->data, static_cast<size_t>(ev->datalen), &m)) {
+        if (!DecodeImuMessage(ev->data.data(), ev->size, &m)) {
           monitor.Malformed(ch);
           continue;
         }
@@ -73,7 +72,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
       }
       vical_lcm::corners_t corners{};
       vical_lcm::image_t image{};
-      if (DecodeCornersMessage(ev->data, static_cast<size_t>(ev->datalen), &corners)) {
+      if (DecodeCornersMessage(ev->data.data(), ev->size, &corners)) {
         CameraFrame frame = ToCameraFrame(corners);
         if (!CornersFitTarget(frame, *d.target)) {
           monitor.Malformed(ch);
@@ -81,7 +80,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
         }
         if (monitor.Check(ch, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) continue;
         published_corners[cam->second].push_back(std::move(frame));
-      } else if (DecodeImageMessage(ev->data, static_cast<size_t>(ev->datalen), &image)) {
+      } else if (DecodeImageMessage(ev->data.data(), ev->size, &image)) {
         // Accounted now, in the same order the detection pass will see the messages.
         if (monitor.Check(ch, image.t_ns, image.seq) == ChannelMonitor::Verdict::kAccept) ++images_on[cam->second];
       } else {
@@ -109,16 +108,16 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
     } else if (images_on[c] > 0) {
       // Pass 2 per camera: the accepted images, decoded and detected as they are read. A fresh
       // monitor applies the same rules, so exactly the messages accepted above are detected.
-      auto log = std::shared_ptr<lcm::LogFile>(OpenLog(request.path));
+      auto log = std::shared_ptr<LcmLogReader>(OpenLog(request.path, request.max_message_bytes));
       auto replay = std::make_shared<ChannelMonitor>(request.max_message_bytes);
       auto count = std::make_shared<long>(0);
       const TimeWindow window = request.window;
       const ImageProducer next = [log, replay, count, ch, t0, window](EncodedImage* out) {
-        while (const lcm::LogEvent* ev = log->readNextEvent()) {
+        while (const LcmLogEvent* ev = log->Next()) {
           if (ev->channel != ch) continue;
-          if (replay->CheckSize(ch, static_cast<size_t>(ev->datalen)) != ChannelMonitor::Verdict::kAccept) continue;
+          if (replay->CheckSize(ch, ev->size) != ChannelMonitor::Verdict::kAccept) continue;
           vical_lcm::image_t m{};
-          if (!DecodeImageMessage(ev->data, static_cast<size_t>(ev->datalen), &m)) continue;
+          if (!DecodeImageMessage(ev->data.data(), ev->size, &m)) continue;
           if (replay->Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
           if (!window.Contains(m.t_ns, t0)) continue;
           *out = ToEncodedImage(std::move(m), ch + ", image " + std::to_string(++*count));

@@ -96,7 +96,9 @@ bool NextImage(rosbag::View* view, rosbag::View::iterator* it, size_t* count, co
 
 }  // namespace
 
-Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
+namespace {
+
+Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry_) {
   if (!fs::is_regular_file(request.path)) VICAL_THROW(request.path << ": not a bag file");
   request.window.Check();
   const fs::path dir = fs::path(request.path).parent_path();
@@ -187,6 +189,22 @@ Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
     d.cameras.push_back(std::move(cam));
   }
   return d;
+}
+
+}  // namespace
+
+Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
+  // librosbag-storage reports damage it meets while reading (after the checks of CheckBagStructure
+  // and bag.open) with its own exceptions (rosbag::BagFormatException, found by
+  // fuzz/harnesses/rosbag_harness.cc): named here with the file.
+  try {
+    return LoadBag(request, registry_);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    VICAL_THROW(request.path << ": cannot be read as a ROS1 bag (" << e.what()
+                             << "); a recording cut short can often be repaired with `rosbag reindex`");
+  }
 }
 
 void RosbagWriteOptions::Check() const {
