@@ -62,15 +62,13 @@ void ExpectNothingWritten(const fs::path& out) {
 
 class StopTest : public ::testing::Test {
  protected:
-  void RequireEuroc() {
-    if (!fs::exists(kEuroc + "/mav0/cam0/corners.csv"))
-      GTEST_SKIP() << "real data not found at " << kEuroc << " (../shared/data next to the source tree); skipping";
-  }
+  // GTEST_SKIP only returns from the function it is in: the tests call it themselves.
+  static bool HaveEuroc() { return fs::exists(kEuroc + "/mav0/cam0/corners.csv"); }
   testing::TempDir tmp_;
 };
 
 TEST_F(StopTest, CalibrationStopsWithinASecondAndWritesNothing) {
-  RequireEuroc();
+  if (!HaveEuroc()) GTEST_SKIP() << "real data not found at " << kEuroc << " (../shared/data next to the source tree); skipping";
   const fs::path out = tmp_.path() / "calibration";
   // 2 s in: optimising (the whole calibration takes about 10 s).
   const double s = SecondsToStop([&] { return RunCommandLine({"calibrate", "--data", kEuroc, "--out", out.string(), "--quiet"}); }, 2.0);
@@ -79,7 +77,7 @@ TEST_F(StopTest, CalibrationStopsWithinASecondAndWritesNothing) {
 }
 
 TEST_F(StopTest, DiscoveryStopsWithinASecondAndWritesNothing) {
-  RequireEuroc();
+  if (!HaveEuroc()) GTEST_SKIP() << "real data not found at " << kEuroc << " (../shared/data next to the source tree); skipping";
   const fs::path out = tmp_.path() / "discovery";
   // 15 s in: past the starting fit, in the steps' score tests and refits.
   const double s = SecondsToStop([&] { return RunCommandLine({"discover", "--data", kEuroc, "--out", out.string(), "--quiet"}); }, 15.0);
