@@ -2,8 +2,8 @@
 #include "core/io/kalibr_yaml.h"
 
 #include <cmath>
-
 #include <fstream>
+#include <tuple>
 
 #include "core/io/yaml_util.h"
 #include "core/util/error.h"
@@ -57,14 +57,7 @@ std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path) {
     c.intrinsics = ReadDoubles(doc, Require(doc, n, "intrinsics", ctx), "intrinsics");
     c.distortion_model = ReadString(doc, Require(doc, n, "distortion_model", ctx), "distortion_model");
     c.distortion_coeffs = ReadDoubles(doc, Require(doc, n, "distortion_coeffs", ctx), "distortion_coeffs");
-    const auto res = ReadDoubles(doc, Require(doc, n, "resolution", ctx), "resolution", 2);
-    // Whole pixels; the bound keeps width * height and the image buffers far from overflow.
-    for (const double v : res)
-      if (!(v >= 1 && v <= 65536 && v == std::floor(v)))
-        VICAL_THROW(Where(doc, n["resolution"]) << ": camera '" << c.name << "': resolution must be two whole numbers of pixels"
-                                                << " from 1 to 65536, got " << v);
-    c.width = static_cast<int>(res[0]);
-    c.height = static_cast<int>(res[1]);
+    std::tie(c.width, c.height) = ReadResolution(doc, Require(doc, n, "resolution", ctx), c.name + ".resolution");
     if (n["rostopic"]) c.rostopic = ReadString(doc, n["rostopic"], "rostopic");
     if (n["T_cam_imu"]) c.T_cam_imu = ReadMatrix4(doc, n["T_cam_imu"], "T_cam_imu");
     if (n["timeshift_cam_imu"]) c.timeshift_cam_imu = ReadDouble(doc, n["timeshift_cam_imu"], "timeshift_cam_imu");

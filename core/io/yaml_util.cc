@@ -1,6 +1,7 @@
 #include "core/io/yaml_util.h"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -94,6 +95,14 @@ std::vector<double> ReadDoubles(const YamlDoc& doc, const YAML::Node& node, cons
     VICAL_THROW(Where(doc, node) << ": '" << what << "' needs " << expected_size << " values, got "
                                  << v.size());
   return v;
+}
+
+std::pair<int, int> ReadResolution(const YamlDoc& doc, const YAML::Node& node, const std::string& what) {
+  const std::vector<double> res = ReadDoubles(doc, node, what, 2);
+  for (const double v : res)
+    if (!(v >= 1 && v <= 65536 && v == std::floor(v)))
+      VICAL_THROW(Where(doc, node) << ": '" << what << "' must be two whole numbers of pixels from 1 to 65536, got " << v);
+  return {static_cast<int>(res[0]), static_cast<int>(res[1])};
 }
 
 std::string KeyOf(const YamlDoc& doc, const YAML::Node& key) {

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace vical {
@@ -31,6 +32,9 @@ bool ReadBool(const YamlDoc& doc, const YAML::Node& node, const std::string& wha
 std::vector<double> ReadDoubles(const YamlDoc& doc, const YAML::Node& node, const std::string& what,
                                 int expected_size = -1);
 
+// An image size [width, height] in whole pixels from 1 to 65536 (the bound keeps width * height
+// and the image buffers far from overflow); throws naming file, line and `what`.
+std::pair<int, int> ReadResolution(const YamlDoc& doc, const YAML::Node& node, const std::string& what);
 // A map key as a name; throws naming the file and line when the key is not a plain scalar (YAML
 // allows lists and maps as keys: "? [a, b]: 1").
 std::string KeyOf(const YamlDoc& doc, const YAML::Node& key);

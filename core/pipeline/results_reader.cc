@@ -83,27 +83,15 @@ ResultsFile ReadResultsJson(const std::string& path) {
   if (!in) VICAL_THROW(path << ": cannot be opened");
   std::stringstream text;
   text << in.rdbuf();
-  // Nesting is limited: the format's deepest value is three levels down, and the parser recurses.
+  // Nesting is limited (the format's deepest value is four levels down): deeper input is refused
+  // before it costs memory. The parser reports each value's depth to the callback.
+  const auto limit_depth = [&](int depth, json::parse_event_t, json&) {
+    if (depth > 64) VICAL_THROW(path << ": nested deeper than 64 levels; not a results.json");
+    return true;
+  };
   json doc;
-  {
-    int depth = 0;
-    bool in_string = false, escaped = false;
-    for (const char c : text.str()) {
-      if (in_string) {
-        if (escaped) escaped = false;
-        else if (c == '\\') escaped = true;
-        else if (c == '"') in_string = false;
-      } else if (c == '"') {
-        in_string = true;
-      } else if (c == '[' || c == '{') {
-        if (++depth > 64) VICAL_THROW(path << ": nested deeper than 64 levels; not a results.json");
-      } else if (c == ']' || c == '}') {
-        --depth;
-      }
-    }
-  }
   try {
-    doc = json::parse(text.str());
+    doc = json::parse(text.str(), limit_depth);
   } catch (const json::parse_error& e) {
     VICAL_THROW(path << ": not valid JSON (byte " << e.byte << "): " << e.what());
   } catch (const json::exception& e) {  // e.g. a number too large for a double

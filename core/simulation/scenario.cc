@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <tuple>
 
 #include "core/io/yaml_util.h"
 #include "core/util/error.h"
@@ -96,12 +97,8 @@ Scenario LoadScenario(const std::string& path) {
   if (cam["camchain_distortion_coeffs"])
     s.camchain_distortion_coeffs = ReadDoubles(doc, cam["camchain_distortion_coeffs"], "camera.camchain_distortion_coeffs",
                                                static_cast<int>(s.camera.distortion_coeffs.size()));
-  const auto res = ReadDoubles(doc, Require(doc, cam, "resolution", "'camera'"), "resolution", 2);
-  for (const double v : res)
-    if (!(v >= 1 && v <= 65536 && v == std::floor(v)))
-      VICAL_THROW(Where(doc, cam["resolution"]) << ": resolution must be two whole numbers of pixels from 1 to 65536");
-  s.camera.width = static_cast<int>(res[0]);
-  s.camera.height = static_cast<int>(res[1]);
+  std::tie(s.camera.width, s.camera.height) =
+      ReadResolution(doc, Require(doc, cam, "resolution", "'camera'"), "camera.resolution");
 
   const YAML::Node tgt = Require(doc, root, "target", "the scenario");
   s.target.path = path;

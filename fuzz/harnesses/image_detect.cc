@@ -25,11 +25,11 @@ void ImageDetect(const uint8_t* data, size_t size) {
   EncodedImage image;
   image.path = WriteScratch("image", data, size);
   image.label = image.path;
+  std::string problem;
+  const cv::Mat decoded = DecodeImage(image, &problem);
+  if (!problem.empty()) return;  // refused: fine
   for (const TargetPtr& target : {FuzzAprilgrid(), checkerboard}) {
     const auto detector = FuzzRegistry().CreateTargetDetector(target);
-    std::string problem;
-    const cv::Mat decoded = DecodeImage(image, &problem);
-    if (!problem.empty()) return;  // refused: fine
     const ImageDetection alone = DetectEncodedImage(image, *detector, decoded.cols, decoded.rows);
     CheckDetection(alone, *target, decoded.cols, decoded.rows);
     const auto tracker = detector->CreateTracker();

@@ -15,12 +15,13 @@ void LcmLog(const uint8_t* data, size_t size) { LoadThroughSource("lcm-log", "re
 void LcmMessage(const uint8_t* data, size_t size) {
   if (size == 0) return;
   const bool imu_channel = data[0] % 2 == 0;
-  SensorMessage m = DecodeSensorMessage(data + 1, size - 1, imu_channel, "cam0");
+  SensorMessage m = DecodeSensorMessage(data + 1, size - 1, imu_channel, *FuzzAprilgrid(), "cam0");
   ChannelMonitor monitor(16u << 20);
   if (m.kind == SensorMessage::Kind::kMalformed) return;
   monitor.Check(imu_channel ? "imu0" : "cam0", m.t_ns, m.seq);
   if (m.kind == SensorMessage::Kind::kCorners) {
-    (void)CornersFitTarget(m.corners, *FuzzAprilgrid());  // ingest's check before it keeps the frame
+    for (const CornerObservation& c : m.corners.corners)
+      if (!FuzzAprilgrid()->HasPoint(c.point_id) || !c.uv.allFinite()) Defect("a corner outside the target was accepted");
   } else if (m.kind == SensorMessage::Kind::kImage) {
     // Detected at the image's own size, so that the detector sees every image that decodes (ingest
     // first compares the size with the camchain's).

@@ -98,9 +98,8 @@ void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Inges
   const bool imu_channel = channel == s->imu_channel;
   const auto cam = s->camera_of_channel.find(channel);
   if (!imu_channel && cam == s->camera_of_channel.end()) return;  // logged, not used
-  SensorMessage m = DecodeSensorMessage(rbuf->data, rbuf->data_size, imu_channel, channel);
-  if (m.kind == SensorMessage::Kind::kMalformed ||
-      (m.kind == SensorMessage::Kind::kCorners && !CornersFitTarget(m.corners, *s->rig.target))) {
+  SensorMessage m = DecodeSensorMessage(rbuf->data, rbuf->data_size, imu_channel, *s->rig.target, channel);
+  if (m.kind == SensorMessage::Kind::kMalformed) {
     s->monitor.Malformed(channel);
     return;
   }

@@ -60,32 +60,16 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
         continue;
       }
       if (monitor.CheckSize(ch, ev->size) != ChannelMonitor::Verdict::kAccept) continue;
-      if (ch == imu_channel) {
-        vical_lcm::imu_t m{};
-        if (!DecodeImuMessage(ev->data.data(), ev->size, &m)) {
-          monitor.Malformed(ch);
-          continue;
-        }
-        if (monitor.Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
-        d.imu.samples.push_back(ToImuSample(m));
+      SensorMessage m = DecodeSensorMessage(ev->data.data(), ev->size, ch == imu_channel, *d.target, ch);
+      if (m.kind == SensorMessage::Kind::kMalformed) {
+        monitor.Malformed(ch);
         continue;
       }
-      vical_lcm::corners_t corners{};
-      vical_lcm::image_t image{};
-      if (DecodeCornersMessage(ev->data.data(), ev->size, &corners)) {
-        CameraFrame frame = ToCameraFrame(corners);
-        if (!CornersFitTarget(frame, *d.target)) {
-          monitor.Malformed(ch);
-          continue;
-        }
-        if (monitor.Check(ch, corners.t_ns, corners.seq) != ChannelMonitor::Verdict::kAccept) continue;
-        published_corners[cam->second].push_back(std::move(frame));
-      } else if (DecodeImageMessage(ev->data.data(), ev->size, &image)) {
-        // Accounted now, in the same order the detection pass will see the messages.
-        if (monitor.Check(ch, image.t_ns, image.seq) == ChannelMonitor::Verdict::kAccept) ++images_on[cam->second];
-      } else {
-        monitor.Malformed(ch);
-      }
+      // Images are accounted now, in the same order the detection pass will see them.
+      if (monitor.Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
+      if (m.kind == SensorMessage::Kind::kImu) d.imu.samples.push_back(m.imu);
+      else if (m.kind == SensorMessage::Kind::kCorners) published_corners[cam->second].push_back(std::move(m.corners));
+      else ++images_on[cam->second];
     }
   }
   if (d.imu.samples.empty())

@@ -4,8 +4,9 @@
 // integers big-endian). Used instead of liblcm's reader, which allocates whatever lengths the file
 // claims: a damaged log of a few kilobytes made it request 16 EiB (found by
 // fuzz/harnesses/lcm_harnesses.cc). Like liblcm's reader it skips bytes that are not an event until
-// the next sync word; a sync word followed by impossible lengths is skipped the same way; an event
-// cut short by a killed writer ends the log. Memory is bounded by the largest message read.
+// the next sync word; unlike it, a sync word followed by impossible lengths is skipped the same way
+// (liblcm takes it for an event and loses the events after it; tests/integration/lcm_test.cc).
+// An event cut short by a killed writer ends the log. Memory is bounded by the largest message read.
 #include <cstdint>
 #include <fstream>
 #include <string>

@@ -93,17 +93,11 @@ inline bool DecodeImageMessage(const void* data, size_t size, vical_lcm::image_t
   return lcm_detail::GeneratedDecode(data, size, m);
 }
 
-// True when every corner of `frame` is a point of `target` at a finite position: a message that
-// is not is malformed (the ASL reader refuses such a row with its line).
-inline bool CornersFitTarget(const CameraFrame& frame, const Target& target) {
-  for (const CornerObservation& c : frame.corners)
-    if (!target.HasPoint(c.point_id) || !c.uv.allFinite()) return false;
-  return true;
-}
-
-// A message received on a sensor's channel, decoded as live ingest decodes it: on the IMU's channel
-// an imu_t; on a camera's channel a corners_t, else an image_t (tried in that order, as both may
-// be published there). kMalformed: none of them decodes.
+// A message received on a sensor's channel, decoded as live ingest and the lcm-log source decode
+// it: on the IMU's channel an imu_t; on a camera's channel a corners_t, else an image_t (tried in
+// that order, as both may be published there). kMalformed: none of them decodes, or a corners_t
+// holds a corner that is not a point of `target` at a finite position (the ASL reader refuses such
+// a row with its line).
 struct SensorMessage {
   enum class Kind { kMalformed, kImu, kCorners, kImage };
   Kind kind = Kind::kMalformed;
@@ -113,7 +107,8 @@ struct SensorMessage {
   EncodedImage image;    // kImage, labelled with `label`
 };
 
-inline SensorMessage DecodeSensorMessage(const void* data, size_t size, bool imu_channel, const std::string& label) {
+inline SensorMessage DecodeSensorMessage(const void* data, size_t size, bool imu_channel, const Target& target,
+                                         const std::string& label) {
   SensorMessage out;
   if (imu_channel) {
     vical_lcm::imu_t m{};
@@ -124,8 +119,11 @@ inline SensorMessage DecodeSensorMessage(const void* data, size_t size, bool imu
   }
   vical_lcm::corners_t corners{};
   if (DecodeCornersMessage(data, size, &corners)) {
+    out.corners = ToCameraFrame(corners);
+    for (const CornerObservation& c : out.corners.corners)
+      if (!target.HasPoint(c.point_id) || !c.uv.allFinite()) return SensorMessage{};
     out.kind = SensorMessage::Kind::kCorners;
-    out.t_ns = corners.t_ns, out.seq = corners.seq, out.corners = ToCameraFrame(corners);
+    out.t_ns = corners.t_ns, out.seq = corners.seq;
     return out;
   }
   vical_lcm::image_t image{};

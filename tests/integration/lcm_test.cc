@@ -9,12 +9,14 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "core/pipeline/controller.h"
 #include "core/simulation/simulator.h"
 #include "core/util/error.h"
 #include "plugins/lcm/ingest.h"
+#include "plugins/lcm/log_reader.h"
 #include "plugins/lcm/publish.h"
 #include "plugins/lcm/register_lcm.h"
 #include "plugins/register_builtins.h"
@@ -25,6 +27,67 @@ namespace vical {
 namespace {
 
 namespace fs = std::filesystem;
+
+// vical's LCM log reader against liblcm's, on logs liblcm wrote. Cut short (a killed writer) both
+// give the same events. With bytes that are not an event between two events, beginning with a
+// sync word (a damaged log), liblcm takes them for an event and loses the ones after it; vical's
+// reader skips them and gives every event written before the cut.
+TEST(LcmLogReader, ReadsWhatLiblcmReadsAndRecoversWhatItLoses) {
+  testing::TempDir dir;
+  const std::string path = (dir.path() / "log.lcmlog").string();
+  std::vector<std::pair<std::string, std::string>> written;
+  auto write = [&](const std::string& mode, int first, int n) {
+    lcm::LogFile log(path, mode);
+    ASSERT_TRUE(log.good());
+    for (int k = first; k < first + n; ++k) {
+      std::string payload(static_cast<size_t>(10 + 7 * k), static_cast<char>('a' + k));
+      lcm::LogEvent ev;
+      ev.eventnum = k;
+      ev.timestamp = 1000 * k;
+      ev.channel = k % 2 ? "cam0" : "imu0";
+      ev.datalen = static_cast<int32_t>(payload.size());
+      ev.data = payload.data();
+      log.writeEvent(&ev);
+      written.emplace_back(ev.channel, payload);
+    }
+  };
+  using Events = std::vector<std::pair<std::string, std::string>>;
+  auto read_liblcm = [&] {
+    Events out;
+    lcm::LogFile log(path, "r");
+    while (const lcm::LogEvent* ev = log.readNextEvent())
+      out.emplace_back(ev->channel, std::string(static_cast<const char*>(ev->data), ev->datalen));
+    return out;
+  };
+  auto read_vical = [&](uint64_t* skipped) {
+    Events out;
+    LcmLogReader reader(path, 1u << 20);
+    while (const LcmLogEvent* ev = reader.Next()) out.emplace_back(ev->channel, std::string(ev->data.begin(), ev->data.end()));
+    *skipped = reader.skipped_bytes();
+    return out;
+  };
+  uint64_t skipped = 0;
+
+  write("w", 0, 4);
+  fs::resize_file(path, fs::file_size(path) - 5);  // the last event cut short
+  const Events cut = read_vical(&skipped);
+  EXPECT_EQ(cut, Events(written.begin(), written.begin() + 3));
+  EXPECT_EQ(cut, read_liblcm());
+  EXPECT_EQ(skipped, 0u);
+
+  written.clear();
+  write("w", 0, 3);
+  { std::ofstream(path, std::ios::app | std::ios::binary) << std::string("\xed\xa1\xda\x01 not an event", 17); }
+  write("a", 3, 3);
+  fs::resize_file(path, fs::file_size(path) - 5);
+  const Events damaged = read_vical(&skipped);
+  EXPECT_EQ(damaged, Events(written.begin(), written.begin() + 5));
+  EXPECT_EQ(skipped, 17u);
+  const Events theirs = read_liblcm();
+  ASSERT_LE(theirs.size(), damaged.size());
+  EXPECT_EQ(theirs, Events(damaged.begin(), damaged.begin() + theirs.size()));
+  std::printf("damaged log: liblcm read %zu of the 5 events before the cut, vical's reader 5\n", theirs.size());
+}
 using ::testing::HasSubstr;
 
 const std::string kProfiles = std::string(VICAL_SOURCE_DIR) + "/profiles/";

@@ -20,7 +20,7 @@ constexpr size_t kMagicSize = sizeof(kMagic) - 1;
 constexpr uint64_t kMaxChunkBytes = 1ull << 30;
 // Record headers are a few fields (a connection's, with its message definition, a few kilobytes).
 constexpr uint64_t kMaxHeaderBytes = 16u << 20;
-constexpr uint8_t kOpMessageData = 0x02, kOpBagHeader = 0x03, kOpIndexData = 0x04, kOpChunk = 0x05,
+constexpr uint8_t kOpBagHeader = 0x03, kOpIndexData = 0x04, kOpChunk = 0x05,
                   kOpChunkInfo = 0x06, kOpConnection = 0x07;
 
 // Reads parts of the file (only the record headers: the data is skipped, so a bag of any size is
@@ -61,7 +61,6 @@ class File {
 
 struct Record {
   int op = -1;
-  std::string compression;
   std::map<std::string, std::string> fields;  // raw values
   uint64_t data_at = 0, data_len = 0;
   // A little-endian integer field of `bytes` bytes; false when absent or of another size.
@@ -97,7 +96,6 @@ bool ReadRecord(const File& f, uint64_t at, uint64_t end, Record* r, std::string
     const char* value = static_cast<const char*>(eq) + 1;
     const size_t value_len = field_len - name.size() - 1;
     if (name == "op" && value_len == 1) r->op = static_cast<uint8_t>(value[0]);
-    if (name == "compression") r->compression.assign(value, value_len);
     r->fields[name].assign(value, value_len);
     p += field_len;
   }
@@ -133,7 +131,7 @@ void CheckBagStructure(const std::string& path) {
     if (r.op == kOpChunk) {
       uint64_t size = 0;
       if (!r.Field("size", 4, &size)) fail(at, "a chunk without its uncompressed size");
-      if (r.compression == "none") {
+      if (r.fields["compression"] == "none") {
         if (size != r.data_len) fail(at, "an uncompressed chunk whose size is not its data's");
         for (uint64_t in_chunk = r.data_at; in_chunk < r.data_at + r.data_len;) {
           Record rec;
@@ -174,7 +172,9 @@ void CheckBagStructure(const std::string& path) {
       fail(it->first, "a chunk info record points at " + std::to_string(chunk_pos) + ", which is not a chunk");
     uint64_t chunk_size = 0;
     chunk->second.Field("size", 4, &chunk_size);
-    // The chunk's index records follow it, one per connection in it.
+    // The chunk's index records follow it, one per connection in it; their entries point at the
+    // chunk's message records (known for an uncompressed chunk, else only within its size).
+    const auto in = inner.find(chunk_pos);
     auto index = std::next(chunk);
     for (uint64_t c = 0; c < count; ++c, ++index) {
       if (index == records.end() || index->second.op != kOpIndexData)
@@ -187,13 +187,11 @@ void CheckBagStructure(const std::string& path) {
         if (!f.Read(index->second.data_at + 12 * e, 12, entry)) fail(index->first, "the file cannot be read");
         uint32_t offset;
         std::memcpy(&offset, entry + 8, 4);
-        const auto in = inner.find(chunk_pos);
         if (in != inner.end() ? in->second.count(offset) == 0 : offset >= chunk_size)
           fail(index->first, "an index entry points outside its chunk's messages");
       }
     }
   }
-  (void)kOpMessageData;
 }
 
 }  // namespace vical

@@ -105,12 +105,7 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
   const KalibrRig rig = ReadKalibrRig(request, dir.empty() ? fs::path(".") : dir, *registry_);
   CheckBagStructure(request.path);
   rosbag::Bag bag;
-  try {
-    bag.open(request.path, rosbag::bagmode::Read);
-  } catch (const std::exception& e) {  // rosbag::BagException, and what its parsers throw
-    VICAL_THROW(request.path << ": cannot be read as a ROS1 bag (" << e.what()
-                             << "); a recording cut short can often be repaired with `rosbag reindex`");
-  }
+  bag.open(request.path, rosbag::bagmode::Read);  // its exceptions are named in Load
   const auto types = TopicTypes(bag);
   ros::Time from = ros::TIME_MIN, to = ros::TIME_MAX;
   if (!request.window.all()) {
@@ -194,8 +189,8 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
 }  // namespace
 
 Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
-  // librosbag-storage reports damage it meets while reading (after the checks of CheckBagStructure
-  // and bag.open) with its own exceptions (rosbag::BagFormatException, found by
+  // librosbag-storage reports damage it meets (past the checks of CheckBagStructure) with its own
+  // exceptions, when opening and while reading (rosbag::BagFormatException, found by
   // fuzz/harnesses/rosbag_harness.cc): named here with the file.
   try {
     return LoadBag(request, registry_);
