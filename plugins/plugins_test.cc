@@ -170,11 +170,45 @@ TEST_F(AslTest, NanValueIsRejected) {
 TEST_F(AslTest, DuplicatedAndNonMonotonicTimestamps) {
   Write("mav0/imu0/data.csv", "1000,0.1,0.2,0.3,9.8,0,0\n1000,0.1,0.2,0.3,9.8,0,0\n");
   EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: timestamp 1000 ns is a duplicate of the previous sample's (line 1)"));
-  Write("mav0/imu0/data.csv", "2000,0.1,0.2,0.3,9.8,0,0\n1000,0.1,0.2,0.3,9.8,0,0\n");
-  EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: timestamp 1000 ns is earlier than the previous sample's"));
+  // Stamps that step back more often than a jumping clock does: not in time order.
+  Write("mav0/imu0/data.csv", "2000,0.1,0.2,0.3,9.8,0,0\n1000,0.1,0.2,0.3,9.8,0,0\n3000,0.1,0.2,0.3,9.8,0,0\n"
+                              "2500,0.1,0.2,0.3,9.8,0,0\n4000,0.1,0.2,0.3,9.8,0,0\n3500,0.1,0.2,0.3,9.8,0,0\n");
+  EXPECT_THAT(LoadError(), HasSubstr("data.csv:2: timestamp 1000 ns is earlier than the previous one's, and the "
+                                     "stamps step back 3 times in all"));
+  // The lower-level reader without runs refuses the first step.
+  EXPECT_THROW(ReadAslImuCsv(Path("mav0/imu0/data.csv")), Error);
   Write("mav0/imu0/data.csv", "1000,0.1,0.2,0.3,9.8,0,0\n2000,0.1,0.2,0.3,9.8,0,0\n");
   Write("mav0/cam0/data.csv", "1000,a.png\n1000,b.png\n");
-  EXPECT_THAT(LoadError(), HasSubstr("cam0/data.csv:2: timestamp 1000 ns is duplicated"));
+  EXPECT_THAT(LoadError(), HasSubstr("cam0/data.csv:2: timestamp 1000 ns is a duplicate of the previous frame's"));
+}
+
+// A clock that jumped back once: the IMU and the camera both step back at the same moment; the part
+// that the other streams overlap most is kept (here the longer one, after the step) and the note
+// names the step, the part kept and the part left out.
+TEST_F(AslTest, ClockJumpKeepsOnePartOfEveryStream) {
+  std::string imu = "#t\n", list = "#t\n", corners = "#t\n";
+  auto add = [&](int64_t t, bool frame) {
+    imu += std::to_string(t) + ",0.1,0.2,0.3,9.8,0,0\n";
+    if (frame) {
+      list += std::to_string(t) + "," + std::to_string(t) + ".png\n";
+      corners += std::to_string(t) + ",0,10,20\n";
+    }
+  };
+  for (int i = 0; i < 10; ++i) add(10'000 + 1000 * i, i % 2 == 0);  // 10000 .. 19000
+  for (int i = 0; i < 30; ++i) add(5'000 + 1000 * i, i % 2 == 0);   // back to 5000 .. 34000
+  Write("mav0/imu0/data.csv", imu);
+  Write("mav0/cam0/data.csv", list);
+  Write("mav0/cam0/corners.csv", corners);
+  const Dataset d = AslDataSource(registry_.get()).Load(Request());
+  ASSERT_EQ(d.imu.samples.size(), 30u);
+  EXPECT_EQ(d.imu.samples.front().t_ns, 5000);
+  ASSERT_EQ(d.cameras[0].frames.size(), 15u);
+  EXPECT_EQ(d.cameras[0].frames.front().t_ns, 5000);
+  ASSERT_EQ(d.notes.size(), 2u);
+  EXPECT_THAT(d.notes[0], HasSubstr(Path("mav0/imu0/data.csv") + ": the timestamps step back (by 1.4e-05 s at line 12)"));
+  EXPECT_THAT(d.notes[0], HasSubstr("Kept: the part from line 12, stamps 5000 to 34000 ns"));
+  EXPECT_THAT(d.notes[0], HasSubstr("Not used: from line 2, stamps 10000 to 19000 ns"));
+  EXPECT_THAT(d.notes[1], HasSubstr(Path("mav0/cam0/data.csv") + ": the timestamps step back"));
 }
 
 TEST_F(AslTest, CornerIdOutsideTheTarget) {

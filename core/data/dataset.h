@@ -25,6 +25,10 @@ struct ImuNoise {
   double gyroscope_noise_density = 0;      // [rad/s/sqrt(Hz)]
   double gyroscope_random_walk = 0;        // [rad/s^2/sqrt(Hz)]
   double update_rate = 0;                  // [Hz]
+  // The sensors' measurement ranges (vical's keys in imu.yaml, absent in Kalibr's; 0: not given):
+  // samples at the limit are clipped and screening excludes them (core/data/screening.h).
+  double gyroscope_range = 0;              // [rad/s]
+  double accelerometer_range = 0;          // [m/s^2]
   // Discrete-time standard deviations of one sample: density * sqrt(rate).
   double accel_sigma() const;
   double gyro_sigma() const;
@@ -80,6 +84,17 @@ struct ChannelStats {
   long dropped() const { return oversized + malformed + duplicates + out_of_order; }
 };
 
+// A stretch of the recording that no factor may use (screening, core/data/screening.h): the rig at
+// rest for long, the target out of view, the IMU at its range limit. The IMU samples inside are not
+// used, nor the camera frames whose factors would reach into it (CalibrationProblem).
+struct DataExclusion {
+  int64_t begin_ns = 0, end_ns = 0;  // [begin, end), IMU clock
+  std::string kind;                  // "rest", "target-gap", "gyroscope-saturation", "accelerometer-saturation"
+  std::string camera;                // the camera whose calibration it concerns (target-gap); empty: every camera
+  std::string message;               // names the time range and what is left out
+  bool Contains(int64_t t_ns) const { return t_ns >= begin_ns && t_ns < end_ns; }
+};
+
 struct Dataset {
   std::string source;  // folder or file it came from (for messages)
   ImuStream imu;
@@ -87,6 +102,10 @@ struct Dataset {
   TargetPtr target;
   std::vector<ChannelStats> channels;  // message streams it came from (empty for files)
   double load_wall_s = 0;              // time the data source took to load it, detection included
+  std::vector<DataExclusion> exclusions;  // from screening, in time order
+  // What loading left out and every fit must report (e.g. the part of a recording before a
+  // backwards time jump); each names the file or topic and the time range.
+  std::vector<std::string> notes;
 };
 
 // A part of a recording in seconds from its first IMU sample (Kalibr's --bag-from-to).

@@ -9,6 +9,12 @@
 #include "core/util/time.h"
 
 namespace vical {
+namespace {
+
+// floor(a / b) for b > 0 and any sign of a.
+int64_t FloorDiv(int64_t a, int64_t b) { return a / b - (a % b < 0 ? 1 : 0); }
+
+}  // namespace
 
 void CalibrationOptions::Check() const {
   if (pose_spline_order < 4 || pose_spline_order > UniformBSpline::kMaxOrder)
@@ -102,22 +108,72 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   used_imu.noise = dataset.imu.noise;
   used_imu.noise.gyroscope_noise_density *= options.gyro_noise_scale;
   used_imu.noise.accelerometer_noise_density *= options.accel_noise_scale;
+  // Screening's exclusions that concern this camera's calibration (core/data/screening.h), widened
+  // to whole spline segments so that the data on either side ends where a segment does, as at the
+  // spline's ends. Frames are left out further, by the reach of their factors (the time-offset
+  // padding and one spline support), so that no frame factor sees a knot without IMU data.
+  struct Interval {
+    int64_t begin, end;
+  };
+  std::vector<Interval> imu_out, frames_out;
+  {
+    const int64_t t0 = pose_.spline.t0_ns();
+    auto down = [&](int64_t t) { return t0 + FloorDiv(t - t0, pose_dt) * pose_dt; };
+    auto up = [&](int64_t t) { return t0 + (FloorDiv(t - 1 - t0, pose_dt) + 1) * pose_dt; };
+    const int64_t reach = SecondsToNs(options.timeshift_padding_s) + options.pose_spline_order * pose_dt;
+    for (const DataExclusion& x : dataset.exclusions) {
+      if (!x.camera.empty() && x.camera != cam.name) continue;
+      const Interval i{down(x.begin_ns), up(x.end_ns)};
+      imu_out.push_back(i);
+      frames_out.push_back({i.begin - reach, i.end + reach});
+    }
+  }
+  auto inside = [](const std::vector<Interval>& out, int64_t t) {
+    return std::any_of(out.begin(), out.end(), [t](const Interval& i) { return t >= i.begin && t < i.end; });
+  };
+  // The IMU data between two exclusions fixes the trajectory there only up to its start (pose and
+  // velocity), which frames with the target must fix: a stretch with fewer than three of them is
+  // left out as well.
+  if (!imu_out.empty()) {
+    std::sort(imu_out.begin(), imu_out.end(), [](const Interval& a, const Interval& b) { return a.begin < b.begin; });
+    const int64_t reach = SecondsToNs(options.timeshift_padding_s) + options.pose_spline_order * pose_dt;
+    std::vector<Interval> islands;
+    int64_t from = pose_.spline.t0_ns();
+    for (const Interval& i : imu_out) {
+      if (i.begin > from) islands.push_back({from, i.begin});
+      from = std::max(from, i.end);
+    }
+    if (from < pose_.spline.end_ns()) islands.push_back({from, pose_.spline.end_ns()});
+    for (const Interval& island : islands) {
+      int frames_seen = 0;
+      for (const auto& f : cam.frames) {
+        const int64_t t = f.t_ns + shift_ns;
+        if (t >= island.begin && t < island.end && !f.corners.empty() && !inside(frames_out, t)) ++frames_seen;
+      }
+      if (frames_seen < 3) {
+        imu_out.push_back(island);
+        frames_out.push_back({island.begin - reach, island.end + reach});
+      }
+    }
+  }
   for (const auto& s : imu)
-    if (s.t_ns >= pose_.spline.t0_ns() && s.t_ns < pose_.spline.end_ns()) used_imu.samples.push_back(s);
+    if (s.t_ns >= pose_.spline.t0_ns() && s.t_ns < pose_.spline.end_ns() && !inside(imu_out, s.t_ns))
+      used_imu.samples.push_back(s);
   imu_samples_used_ = static_cast<int>(used_imu.samples.size());
   imu_model->AddFactors(used_imu, vars_, &graph_);
 
   // Frames rejected by the initialisation or an earlier fit have no factors.
+  // Nor have frames inside an exclusion (their time shifted into the IMU clock).
   const CameraStream* frames = &cam;
   CameraStream kept;
-  if (!init.rejected_frames.empty()) {
+  if (!init.rejected_frames.empty() || !frames_out.empty()) {
     std::vector<char> rejected(cam.frames.size(), 0);
     for (const auto& r : init.rejected_frames)
       if (r.frame_index >= 0 && r.frame_index < static_cast<int>(cam.frames.size())) rejected[r.frame_index] = 1;
     kept = cam;
     kept.frames.clear();
     for (size_t i = 0; i < cam.frames.size(); ++i)
-      if (!rejected[i]) kept.frames.push_back(cam.frames[i]);
+      if (!rejected[i] && !inside(frames_out, cam.frames[i].t_ns + shift_ns)) kept.frames.push_back(cam.frames[i]);
     frames = &kept;
   }
   frames_used_ = camera_error->AddFactors(*frames, *dataset.target, vars_, options.camera, &graph_,
@@ -137,6 +193,11 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   };
   add_walk(&gyro_bias_, dataset.imu.noise.gyroscope_random_walk, "gyro_bias_walk");
   add_walk(&accel_bias_, dataset.imu.noise.accelerometer_random_walk, "accel_bias_walk");
+
+  // Knots whose support lies inside excluded data have no measurement: held where the initial fit
+  // put them (no factor sees them), so the parts on either side share only the calibration and the
+  // bias splines, whose random walk spans the gap.
+  pose_knots_held_ = graph_.HoldUnused("pose_spline");
 }
 
 Pose CalibrationProblem::T_cam_imu() const {

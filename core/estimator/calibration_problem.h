@@ -4,7 +4,8 @@
 //   variables: pose spline knots, gyro and accelerometer bias knots, T_cam_imu (rotation,
 //              translation), timeshift_cam_imu, gravity_target, and the IMU model's parameters;
 //   factors:   one per camera frame (camera error), one gyroscope and one accelerometer factor
-//              per IMU sample (IMU model), one random-walk factor per bias-spline segment.
+//              per IMU sample (IMU model), one random-walk factor per bias-spline segment;
+//   none inside the dataset's exclusions (screening), the pose knots left without one held.
 #include <set>
 #include <string>
 
@@ -57,13 +58,14 @@ class CalibrationProblem {
   int frames_used() const { return frames_used_; }
   int frames_skipped() const { return frames_skipped_; }
   int imu_samples_used() const { return imu_samples_used_; }
+  int pose_knots_held() const { return pose_knots_held_; }  // without a measurement (exclusions)
 
  private:
   EstimatorGraph graph_;
   PoseSpline pose_;
   UniformBSpline gyro_bias_, accel_bias_;
   CalibrationVariables vars_;
-  int frames_used_ = 0, frames_skipped_ = 0, imu_samples_used_ = 0;
+  int frames_used_ = 0, frames_skipped_ = 0, imu_samples_used_ = 0, pose_knots_held_ = 0;
 };
 
 }  // namespace vical

@@ -1,5 +1,7 @@
 #include "core/estimator/graph.h"
 
+#include <unordered_set>
+
 #include "core/util/error.h"
 #include "core/util/time.h"
 
@@ -38,5 +40,16 @@ const Variable* EstimatorGraph::Find(const std::string& name) const {
   return it == by_name_.end() ? nullptr : &variables_[it->second];
 }
 
+int EstimatorGraph::HoldUnused(const std::string& group) {
+  std::unordered_set<const double*> used;
+  for (const Factor& f : factors_) used.insert(f.blocks.begin(), f.blocks.end());
+  int held = 0;
+  for (Variable& v : variables_)
+    if (v.group == group && !used.count(v.data)) {
+      v.held = true;
+      ++held;
+    }
+  return held;
+}
 
 }  // namespace vical

@@ -37,6 +37,9 @@ struct Variable {
   // to evaluate outside it; the controller warns when the estimate ends at an edge.
   bool has_bounds = false;
   double lower = 0, upper = 0;
+  // Held at its value because no factor uses it (a spline knot whose support lies inside data the
+  // screening excluded); not estimated, whatever the fix/free configuration says.
+  bool held = false;
 };
 
 struct Factor {
@@ -73,7 +76,9 @@ class EstimatorGraph {
 
   FixFreeConfig& config() { return config_; }
   const FixFreeConfig& config() const { return config_; }
-  bool IsFree(const Variable& v) const { return !config_.IsFixed(v.group); }
+  bool IsFree(const Variable& v) const { return !v.held && !config_.IsFixed(v.group); }
+  // Marks the variables of `group` that no factor uses as held (Variable::held); returns how many.
+  int HoldUnused(const std::string& group);
 
  private:
   std::deque<std::vector<double>> storage_;

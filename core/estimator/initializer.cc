@@ -253,6 +253,14 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
   for (const auto& g : segs) pose_times.insert(pose_times.end(), g.t_ns.begin(), g.t_ns.end());
   std::sort(pose_times.begin(), pose_times.end());
 
+  // IMU samples the screening left out for this camera (clipped ones above all) take no part.
+  std::vector<char> excluded(imu.size(), 0);
+  for (const DataExclusion& x : dataset.exclusions) {
+    if (!x.camera.empty() && x.camera != cam.name) continue;
+    for (size_t k = 0; k < imu.size(); ++k)
+      if (x.Contains(imu[k].t_ns)) excluded[k] = 1;
+  }
+
   // 3. Time offset: normalised cross-correlation of |omega| over lags of whole IMU samples.
   const int64_t imu_dt_ns = (imu.back().t_ns - imu.front().t_ns) / static_cast<int64_t>(imu.size() - 1);
   if (options.timeshift_cam_imu_s) {
@@ -264,7 +272,7 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
     // Camera |omega| on the IMU sample grid, indexed by camera time t_k (NaN where uncovered).
     std::vector<double> gyro_mag(imu.size()), cam_mag(imu.size());
     for (size_t k = 0; k < imu.size(); ++k) {
-      gyro_mag[k] = imu[k].gyro.norm();
+      gyro_mag[k] = excluded[k] ? NAN : imu[k].gyro.norm();
       cam_mag[k] = covered(imu[k].t_ns) ? cam_omega(imu[k].t_ns).norm() : NAN;
     }
     // corr(L): normalised correlation of gyro sample k (IMU time t_k) with the camera at time
@@ -278,6 +286,7 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
         const double b = cam_mag[k - L];
         if (std::isnan(b)) continue;
         const double a = gyro_mag[k];
+        if (std::isnan(a)) continue;
         sa += a, sb += b, saa += a * a, sbb += b * b, sab += a * b;
         ++cnt;
       }
@@ -323,7 +332,7 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
   std::vector<size_t> used;
   for (size_t k = 0; k < imu.size(); ++k) {
     const int64_t t_cam = imu[k].t_ns - shift_ns;
-    if (!covered(t_cam)) continue;
+    if (excluded[k] || !covered(t_cam)) continue;
     w_cam.push_back(cam_omega(t_cam));
     w_gyro.push_back(imu[k].gyro);
     used.push_back(k);

@@ -81,6 +81,9 @@ KalibrImu ReadKalibrImu(const std::string& path) {
   imu.noise.gyroscope_noise_density = num("gyroscope_noise_density");
   imu.noise.gyroscope_random_walk = num("gyroscope_random_walk");
   imu.noise.update_rate = num("update_rate");
+  // vical's own keys (Kalibr has none for the range): the clipping limits of the sensors.
+  if (n["gyroscope_range"]) imu.noise.gyroscope_range = num("gyroscope_range");
+  if (n["accelerometer_range"]) imu.noise.accelerometer_range = num("accelerometer_range");
   if (n["rostopic"]) imu.rostopic = ReadString(doc, n["rostopic"], "rostopic");
   return imu;
 }

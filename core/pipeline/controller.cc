@@ -108,6 +108,7 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   req.stop = cb.stop;
   ThrowIfStopped(cb.stop, "before loading " + req.path);
   Dataset d = source->Load(req);
+  ScreenDataset(profile.screening, &d);
   d.load_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   return d;
 }
@@ -305,6 +306,8 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     StageTimer t(&report, cb, "check");
     CheckDataset(dataset);
   }
+  // What loading and screening left out (core/data/screening.h), in every fit's warnings.
+  for (const std::string& note : dataset.notes) warn(note);
 
   fit->imu_model = CreateImuModel(profile, registry);
   fit->camera_error = CreateCameraError(profile, registry);
@@ -334,6 +337,10 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   report.frames_used = fit->problem->frames_used();
   report.frames_skipped = fit->problem->frames_skipped();
   report.imu_samples_used = fit->problem->imu_samples_used();
+  report.pose_knots_held = fit->problem->pose_knots_held();
+  report.exclusions.clear();
+  for (const DataExclusion& x : dataset.exclusions)
+    if (x.camera.empty() || x.camera == cam.name) report.exclusions.push_back(x);
   if (report.frames_skipped > 0)
     warn(std::to_string(report.frames_skipped) + " frames of '" + cam.name +
          "' lie outside the IMU time range (with the time-offset padding) and were not used");

@@ -16,8 +16,10 @@ namespace vical {
 // 2: camera models project with given intrinsics; camera errors have effects. 3: calibration
 // variables carry their unit (Variable::unit). 4: commands and detection outputs register like the
 // other kinds (PluginRegistry::AddCommand, AddDetectionOutput); the registry's layout changed, so a
-// plugin built for 3 is refused even if it registers neither.
-constexpr int kPluginApiVersion = 4;
+// plugin built for 3 is refused even if it registers neither. 5: a Dataset carries the screening's
+// exclusions and the load notes, ImuNoise the measurement ranges, Variable a `held` flag (layouts
+// a data source or model plugin sees changed).
+constexpr int kPluginApiVersion = 5;
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

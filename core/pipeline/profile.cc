@@ -60,6 +60,7 @@ void Profile::Check() const {
   init.Check();
   solver.Check();
   validation.Check();
+  screening.Check();
   ingest.Check();
   discovery.Check();
 }
@@ -83,8 +84,8 @@ Profile LoadProfile(const std::string& path) {
   p.path = path;
   const YAML::Node& root = doc.root;
   if (!root.IsMap()) VICAL_THROW(path << ": a profile must be a YAML map");
-  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "validation", "ingest", "discovery",
-                                "plugins"},
+  RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "validation", "screening", "ingest",
+                                "discovery", "plugins"},
                     "the profile");
   p.schema_version = ReadInt(doc, Require(doc, root, "schema_version", "the profile"), "schema_version");
   if (p.schema_version != kProfileSchemaVersion)
@@ -224,6 +225,27 @@ Profile LoadProfile(const std::string& path) {
       VICAL_THROW(Where(doc, n) << ": " << e.what());
     }
   }
+  if (const YAML::Node n = root["screening"]) {
+    ScreeningOptions& o = p.screening;
+    const std::vector<std::pair<const char*, double*>> numbers = {
+        {"block_s", &o.block_s}, {"quiet_sigmas", &o.quiet_sigmas}, {"still_px", &o.still_px},
+        {"min_rest_s", &o.min_rest_s}, {"rest_keep_s", &o.rest_keep_s}, {"max_target_gap_s", &o.max_target_gap_s},
+        {"gap_keep_s", &o.gap_keep_s}, {"gyroscope_range", &o.gyroscope_range},
+        {"accelerometer_range", &o.accelerometer_range}, {"saturation_fraction", &o.saturation_fraction},
+        {"saturation_margin_s", &o.saturation_margin_s}};
+    std::vector<std::string> keys = {"enabled", "min_corners"};
+    for (const auto& [key, field] : numbers) keys.push_back(key);
+    RejectUnknownKeys(doc, n, keys, "'screening'");
+    if (n["enabled"]) o.enabled = ReadBool(doc, n["enabled"], "screening.enabled");
+    if (n["min_corners"]) o.min_corners = ReadInt(doc, n["min_corners"], "screening.min_corners");
+    for (const auto& [key, field] : numbers)
+      if (n[key]) *field = ReadDouble(doc, n[key], std::string("screening.") + key);
+    try {
+      o.Check();
+    } catch (const Error& e) {
+      VICAL_THROW(Where(doc, n) << ": " << e.what());
+    }
+  }
   if (const YAML::Node n = root["ingest"]) {
     RejectUnknownKeys(doc, n, {"url", "max_message_mib", "duration_s", "estimate_every_s", "min_data_s", "sync_every_s",
                                "target_sigma_translation_mm", "target_sigma_rotation_deg", "target_sigma_timeshift_ms"},
@@ -355,6 +377,18 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "min_outlier_frame_rms_px" << YAML::Value << v.min_outlier_frame_rms_px;
   out << YAML::Key << "max_rms_over_pnp" << YAML::Value << v.max_rms_over_pnp;
   out << YAML::Key << "warn_systematic_share" << YAML::Value << v.warn_systematic_share;
+  out << YAML::EndMap;
+  const ScreeningOptions& sc = p.screening;
+  out << YAML::Key << "screening" << YAML::Value << YAML::BeginMap << YAML::Key << "enabled" << YAML::Value << sc.enabled
+      << YAML::Key << "min_corners" << YAML::Value << sc.min_corners;
+  for (const auto& [key, value] : {std::pair<const char*, double>{"block_s", sc.block_s}, {"quiet_sigmas", sc.quiet_sigmas},
+                                   {"still_px", sc.still_px}, {"min_rest_s", sc.min_rest_s},
+                                   {"rest_keep_s", sc.rest_keep_s}, {"max_target_gap_s", sc.max_target_gap_s},
+                                   {"gap_keep_s", sc.gap_keep_s}, {"gyroscope_range", sc.gyroscope_range},
+                                   {"accelerometer_range", sc.accelerometer_range},
+                                   {"saturation_fraction", sc.saturation_fraction},
+                                   {"saturation_margin_s", sc.saturation_margin_s}})
+    out << YAML::Key << key << YAML::Value << value;
   out << YAML::EndMap;
   const IngestSection& g = p.ingest;
   out << YAML::Key << "ingest" << YAML::Value << YAML::BeginMap << YAML::Key << "url" << YAML::Value << g.url;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/data/screening.h"
 #include "core/estimator/calibration_problem.h"
 #include "core/estimator/initializer.h"
 #include "core/pipeline/discovery_options.h"
@@ -89,6 +90,7 @@ struct Profile {
   InitializerOptions init;
   SolverOptions solver;
   ValidationSection validation;
+  ScreeningOptions screening;  // stretches of the recording left out (core/data/screening.h)
   IngestSection ingest;
   DiscoveryOptions discovery;  // `vical discover` and `study --discover`; --alpha, --candidates override
   std::vector<std::string> plugin_path;

@@ -138,6 +138,20 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.Key("frames_used").Value(r.frames_used);
   w.Key("frames_skipped").Value(r.frames_skipped);
   w.Key("imu_samples_used").Value(r.imu_samples_used);
+  if (!r.exclusions.empty()) {
+    w.Key("pose_knots_held").Value(r.pose_knots_held);
+    w.Key("exclusions").BeginArray();
+    for (const DataExclusion& x : r.exclusions) {
+      w.BeginObject();
+      w.Key("kind").Value(x.kind);
+      if (!x.camera.empty()) w.Key("camera").Value(x.camera);
+      w.Key("begin_ns").Value(static_cast<long long>(x.begin_ns));
+      w.Key("end_ns").Value(static_cast<long long>(x.end_ns));
+      w.Key("message").Value(x.message);
+      w.EndObject();
+    }
+    w.EndArray();
+  }
   if (!r.channels.empty()) {
     w.Key("channels").BeginArray();
     for (const ChannelStats& c : r.channels) {

@@ -71,6 +71,8 @@ struct CalibrationReport {
   int frames_total = 0, frames_used = 0, frames_skipped = 0, imu_samples_used = 0;
   std::optional<DetectionStats> detection;  // when the corners were detected in images
   std::vector<ChannelStats> channels;       // when the data came from a message stream
+  std::vector<DataExclusion> exclusions;    // stretches the screening left out of this camera's calibration
+  int pose_knots_held = 0;                  // pose knots without a measurement (inside exclusions)
   std::vector<std::string> warnings;
   std::vector<KalibrCamera> camchain;  // input camchain with the result added
   ImuIntrinsics intrinsics;            // estimated, or the ideal values of effects not estimated

@@ -5,19 +5,39 @@
 #include <map>
 #include <set>
 
+#include "core/data/clock_runs.h"
 #include "core/io/csv.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/util/error.h"
+#include "core/util/time.h"
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/data_sources/kalibr_rig.h"
 
 namespace vical {
 namespace fs = std::filesystem;
 
-std::vector<ImuSample> ReadAslImuCsv(const std::string& path) {
+namespace {
+
+constexpr size_t kMaxClockRuns = 3;
+
+// Refuses a repeated stamp, and a stamp earlier than the previous one unless `runs` takes the
+// stream's runs of increasing stamps (core/data/clock_runs.h).
+void CheckStep(const std::string& path, int line, int64_t t, int64_t previous, int previous_line,
+               const std::vector<ClockRun>* runs, const char* what) {
+  if (t == previous)
+    VICAL_THROW(path << ":" << line << ": timestamp " << t << " ns is a duplicate of the previous " << what
+                     << "'s (line " << previous_line << ")");
+  if (t < previous && !runs)
+    VICAL_THROW(path << ":" << line << ": timestamp " << t << " ns is earlier than the previous " << what
+                     << "'s (line " << previous_line << ")");
+}
+
+}  // namespace
+
+std::vector<ImuSample> ReadAslImuCsv(const std::string& path, std::vector<ClockRun>* runs) {
   std::vector<ImuSample> samples;
+  std::vector<int> lines;
   const char* layout = "timestamp [ns], w_x, w_y, w_z [rad/s], a_x, a_y, a_z [m/s^2]";
-  int previous_line = 0;
   ReadCsv(path, [&](const CsvRow& row) {
     CsvRequireFields(path, row, 7, layout);
     ImuSample s;
@@ -27,75 +47,117 @@ std::vector<ImuSample> ReadAslImuCsv(const std::string& path) {
     for (int i = 0; i < 6; ++i) v[i] = CsvDouble(path, row, i + 1, names[i]);
     s.gyro = {v[0], v[1], v[2]};
     s.accel = {v[3], v[4], v[5]};
-    if (!samples.empty() && s.t_ns <= samples.back().t_ns)
-      VICAL_THROW(path << ":" << row.line << ": timestamp " << s.t_ns << " ns is "
-                       << (s.t_ns == samples.back().t_ns ? "a duplicate of" : "earlier than")
-                       << " the previous sample's (line " << previous_line << ")");
-    previous_line = row.line;
+    if (!samples.empty()) CheckStep(path, row.line, s.t_ns, samples.back().t_ns, lines.back(), runs, "sample");
+    lines.push_back(row.line);
     samples.push_back(s);
   });
   if (samples.empty()) VICAL_THROW(path << ": no IMU samples");
+  if (runs) {
+    std::vector<int64_t> t;
+    for (const auto& x : samples) t.push_back(x.t_ns);
+    *runs = SplitAtBackwardSteps(t, lines);
+  }
   return samples;
 }
 
 std::vector<CameraFrame> ReadAslCameraFrames(const std::string& data_csv, const std::string& corners_csv,
-                                             const Target& target) {
-  std::map<int64_t, CameraFrame> frames;
+                                             const Target& target, std::vector<ClockRun>* runs) {
+  // Each run of increasing stamps (one unless `runs` is given) is merged on its own: data.csv's
+  // n-th run with corners.csv's n-th.
+  std::vector<std::map<int64_t, CameraFrame>> frames(1);
+  std::vector<int> first_line(1, 0);
   const bool have_list = fs::exists(data_csv);
   if (have_list) {
     int64_t previous = 0;
+    int previous_line = 0;
+    bool any = false;
     ReadCsv(data_csv, [&](const CsvRow& row) {
       CsvRequireFields(data_csv, row, 1, "timestamp [ns], filename");
       const int64_t t = CsvInt64(data_csv, row, 0, "timestamp");
-      if (!frames.empty() && t <= previous)
-        VICAL_THROW(data_csv << ":" << row.line << ": timestamp " << t << " ns is "
-                             << (t == previous ? "duplicated" : "not increasing"));
+      if (any) CheckStep(data_csv, row.line, t, previous, previous_line, runs, "frame");
+      if (any && t < previous) {
+        frames.emplace_back();
+        first_line.push_back(row.line);
+      }
+      if (!any) first_line[0] = row.line;
+      any = true;
       previous = t;
-      frames[t].t_ns = t;
+      previous_line = row.line;
+      frames.back()[t].t_ns = t;
     });
   }
   if (!fs::exists(corners_csv))
     VICAL_THROW(corners_csv << ": not found, and there are no images (data/ with data.csv) to detect the target in");
-  std::map<int64_t, std::set<int>> seen;
+  std::vector<std::map<int64_t, std::set<int>>> seen(1);
   int64_t previous = INT64_MIN;
+  int previous_line = 0;
+  size_t run = 0;
   ReadCsv(corners_csv, [&](const CsvRow& row) {
     CsvRequireFields(corners_csv, row, 4, "timestamp [ns], point_id, u [px], v [px]");
     const int64_t t = CsvInt64(corners_csv, row, 0, "timestamp");
     const long long id = CsvInt64(corners_csv, row, 1, "point_id");
     const double u = CsvDouble(corners_csv, row, 2, "u"), v = CsvDouble(corners_csv, row, 3, "v");
-    if (t < previous)
-      VICAL_THROW(corners_csv << ":" << row.line << ": timestamp " << t
-                              << " ns is earlier than the previous row's; rows must be sorted by time");
+    if (t < previous) {
+      if (!runs)
+        VICAL_THROW(corners_csv << ":" << row.line << ": timestamp " << t
+                                << " ns is earlier than the previous row's; rows must be sorted by time");
+      ++run;
+      if (have_list && run >= frames.size())
+        VICAL_THROW(corners_csv << ":" << row.line << ": its timestamps step back more often than those of "
+                                << data_csv << " (" << frames.size() - 1
+                                << " times): cannot tell which frames the corners belong to");
+      if (!have_list) {
+        frames.emplace_back();
+        first_line.push_back(row.line);
+      }
+      seen.emplace_back();
+    }
+    if (previous == INT64_MIN && !have_list) first_line[0] = row.line;
     previous = t;
+    previous_line = row.line;
     if (id < 0 || id >= target.num_points())
       VICAL_THROW(corners_csv << ":" << row.line << ": point_id " << id << " is outside the target ("
                               << target.Describe() << " has ids 0.." << target.num_points() - 1 << ")");
-    if (have_list && !frames.count(t))
-      VICAL_THROW(corners_csv << ":" << row.line << ": timestamp " << t << " ns is not listed in "
-                              << data_csv);
-    if (!seen[t].insert(static_cast<int>(id)).second)
+    if (have_list && !frames[run].count(t))
+      VICAL_THROW(corners_csv << ":" << row.line << ": timestamp " << t << " ns is not listed in " << data_csv
+                              << (frames.size() > 1 ? " (in the same part between backward time steps)" : ""));
+    if (!seen[run][t].insert(static_cast<int>(id)).second)
       VICAL_THROW(corners_csv << ":" << row.line << ": point_id " << id << " appears twice at timestamp "
                               << t << " ns");
-    CameraFrame& f = frames[t];
+    CameraFrame& f = frames[run][t];
     f.t_ns = t;
     f.corners.push_back({static_cast<int>(id), Eigen::Vector2d(u, v)});
   });
+  (void)previous_line;
   std::vector<CameraFrame> out;
-  out.reserve(frames.size());
-  for (auto& [t, f] : frames) out.push_back(std::move(f));
+  if (runs) runs->clear();
+  for (size_t r = 0; r < frames.size(); ++r) {
+    ClockRun cr;
+    cr.begin = out.size();
+    cr.first_line = first_line[r];
+    for (auto& [t, f] : frames[r]) out.push_back(std::move(f));
+    cr.end = out.size();
+    if (cr.end > cr.begin) cr.first_ns = out[cr.begin].t_ns, cr.last_ns = out[cr.end - 1].t_ns;
+    if (runs) runs->push_back(cr);
+  }
   return out;
 }
 
-std::vector<AslImage> ReadAslImageList(const std::string& data_csv) {
+std::vector<AslImage> ReadAslImageList(const std::string& data_csv, std::vector<ClockRun>* runs) {
   std::vector<AslImage> list;
+  std::vector<int> lines;
   ReadCsv(data_csv, [&](const CsvRow& row) {
     CsvRequireFields(data_csv, row, 2, "timestamp [ns], filename");
     const int64_t t = CsvInt64(data_csv, row, 0, "timestamp");
-    if (!list.empty() && t <= list.back().t_ns)
-      VICAL_THROW(data_csv << ":" << row.line << ": timestamp " << t << " ns is "
-                           << (t == list.back().t_ns ? "a duplicate" : "earlier than the previous one"));
+    if (!list.empty()) CheckStep(data_csv, row.line, t, list.back().t_ns, lines.back(), runs, "image");
+    lines.push_back(row.line);
     list.push_back({t, row.fields[1]});
   });
+  if (runs) {
+    std::vector<int64_t> t;
+    for (const auto& x : list) t.push_back(x.t_ns);
+    *runs = SplitAtBackwardSteps(t, lines);
+  }
   return list;
 }
 
@@ -122,29 +184,97 @@ Dataset AslDataSource::Load(const DataSourceRequest& request) const {
   const KalibrRig rig = ReadKalibrRig(request, root, *registry_);
   d.imu.noise = rig.imu.noise;
   d.target = rig.target;
-  d.imu.samples = ReadAslImuCsv((root / "mav0" / "imu0" / "data.csv").string());
+  const std::string imu_csv = (root / "mav0" / "imu0" / "data.csv").string();
+  std::vector<ClockRun> imu_runs;
+  d.imu.samples = ReadAslImuCsv(imu_csv, &imu_runs);
+
+  // Every camera's frames (corners given) or image list (to detect in), in file order with their
+  // runs of increasing stamps; then one run per stream is kept where a clock stepped back.
+  struct Pending {
+    const KalibrCamera* kc;
+    std::string data_csv;
+    bool detect = false;
+    std::vector<AslImage> list;
+    std::vector<CameraFrame> frames;
+    std::vector<ClockRun> runs;
+  };
+  std::vector<Pending> pending;
+  for (const KalibrCamera& kc : rig.cameras) {
+    Pending p;
+    p.kc = &kc;
+    const fs::path dir = root / "mav0" / kc.name;
+    p.data_csv = (dir / "data.csv").string();
+    p.detect = !fs::exists(dir / "corners.csv") && fs::is_directory(dir / "data") && fs::exists(p.data_csv);
+    if (p.detect) p.list = ReadAslImageList(p.data_csv, &p.runs);
+    else p.frames = ReadAslCameraFrames(p.data_csv, (dir / "corners.csv").string(), *d.target, &p.runs);
+    pending.push_back(std::move(p));
+  }
+  // A clock that jumped steps back once or twice; a file whose stamps step back more often is not
+  // in time order at all, and is refused as before.
+  auto refuse_disorder = [](const std::vector<ClockRun>& runs, const std::string& path) {
+    if (runs.size() > kMaxClockRuns)
+      VICAL_THROW(path << ":" << runs[1].first_line << ": timestamp " << runs[1].first_ns
+                       << " ns is earlier than the previous one's, and the stamps step back " << runs.size() - 1
+                       << " times in all: the rows are not in time order (a clock that jumped steps back at most "
+                       << kMaxClockRuns - 1 << " times)");
+  };
+  refuse_disorder(imu_runs, imu_csv);
+  bool stepped = imu_runs.size() > 1;
+  for (const auto& p : pending) {
+    refuse_disorder(p.runs, p.data_csv);
+    stepped = stepped || p.runs.size() > 1;
+  }
+  if (stepped) {
+    std::vector<std::vector<ClockRun>> cam_runs;
+    std::vector<std::string> where;
+    std::vector<int64_t> shift;
+    for (const auto& p : pending) {
+      cam_runs.push_back(p.runs);
+      // The lines of a camera's runs are data.csv's where it lists the frames.
+      where.push_back(fs::exists(p.data_csv) ? p.data_csv : (fs::path(p.data_csv).parent_path() / "corners.csv").string());
+      shift.push_back(SecondsToNs(p.kc->timeshift_cam_imu.value_or(0.0)));
+    }
+    const ClockRunChoice c = ChooseClockRuns(imu_runs, imu_csv, cam_runs, where, shift);
+    const ClockRun& ir = imu_runs[c.imu];
+    d.imu.samples = std::vector<ImuSample>(d.imu.samples.begin() + ir.begin, d.imu.samples.begin() + ir.end);
+    for (size_t k = 0; k < pending.size(); ++k) {
+      Pending& p = pending[k];
+      if (p.runs.empty()) continue;
+      const ClockRun& r = p.runs[c.cameras[k]];
+      if (p.detect) p.list = std::vector<AslImage>(p.list.begin() + r.begin, p.list.begin() + r.end);
+      else p.frames = std::vector<CameraFrame>(p.frames.begin() + r.begin, p.frames.begin() + r.end);
+    }
+    for (const auto& n : c.notes) {
+      d.notes.push_back(n);
+      if (request.warn) request.warn(n);
+    }
+  }
+
   const int64_t t0 = d.imu.samples.front().t_ns;
   KeepWindow(request.window, &d.imu.samples);
-  for (const KalibrCamera& kc : rig.cameras) {
+  for (Pending& p : pending) {
+    const KalibrCamera& kc = *p.kc;
     CameraStream cam = MakeCameraStream(rig, kc, *registry_);
     const fs::path dir = root / "mav0" / kc.name;
-    const std::string data_csv = (dir / "data.csv").string();
-    if (!fs::exists(dir / "corners.csv") && fs::is_directory(dir / "data") && fs::exists(data_csv)) {
+    if (p.detect) {
       // No detections given: detect the target in the images.
-      std::vector<AslImage> list = ReadAslImageList(data_csv);
+      std::vector<AslImage>& list = p.list;
       if (!request.window.all())
         list.erase(std::remove_if(list.begin(), list.end(),
                                   [&](const AslImage& im) { return !request.window.Contains(im.t_ns, t0); }),
                    list.end());
       const auto detector = registry_->CreateTargetDetector(d.target);
-      const DetectionKey key{FileSignature(data_csv) + " " + FileSignature((dir / "data").string()),
-                             d.target->Describe(), detector->Describe(), WindowText(request.window)};
+      // The cache key names the part kept: a different choice is a different set of frames.
+      std::string window = WindowText(request.window);
+      if (stepped && !list.empty()) window += " run " + std::to_string(list.front().t_ns);
+      const DetectionKey key{FileSignature(p.data_csv) + " " + FileSignature((dir / "data").string()),
+                             d.target->Describe(), detector->Describe(), window};
       DetectionStats stats;
-      cam.frames = DetectCameraImages(request, kc.name, key, ImageFileProducer(list, (dir / "data").string(), data_csv),
-                                      list.size(), *detector, *d.target, kc.width, kc.height, data_csv, &stats);
+      cam.frames = DetectCameraImages(request, kc.name, key, ImageFileProducer(list, (dir / "data").string(), p.data_csv),
+                                      list.size(), *detector, *d.target, kc.width, kc.height, p.data_csv, &stats);
       cam.detection = stats;
     } else {
-      cam.frames = ReadAslCameraFrames(data_csv, (dir / "corners.csv").string(), *d.target);
+      cam.frames = std::move(p.frames);
       KeepWindow(request.window, t0, &cam.frames);
     }
     d.cameras.push_back(std::move(cam));

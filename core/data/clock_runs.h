@@ -1,0 +1,40 @@
+#pragma once
+// Recordings whose clock stepped back. Where a recorder's clock is reset mid-recording (a host
+// clock set by NTP, a sensor restarting), the stamps after the step overlap those before it in
+// time: sorting them would interleave two stretches of motion, and joining them end to end would
+// join two motions that are not continuous. Neither is used: the streams are split into runs of
+// increasing stamps in file (arrival) order, and one run per stream is kept, the same stretch of
+// time for the IMU and every camera (ChooseClockRuns); what is left out is named in a note.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace vical {
+
+// A run of increasing stamps: elements [begin, end) of a stream in file order.
+struct ClockRun {
+  size_t begin = 0, end = 0;
+  int64_t first_ns = 0, last_ns = 0;
+  int first_line = 0;  // the file line of its first element (0: not from a text file)
+  double duration_s() const;
+};
+
+// Splits stamps in file order where they step back (t[i] < t[i-1]). `lines`: the file line of each
+// stamp, or empty. Equal consecutive stamps are the caller's to refuse.
+std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t_ns, const std::vector<int>& lines = {});
+
+struct ClockRunChoice {
+  size_t imu = 0;              // the IMU run kept
+  std::vector<size_t> cameras; // per camera, its run kept
+  std::vector<std::string> notes;  // one per stream that had more than one run
+};
+
+// Chooses the IMU run whose time range the cameras' runs overlap most (the camera stamps shifted
+// by `camera_shift_ns`, the camchain's timeshift_cam_imu where it gives one), and per camera its
+// run that overlaps that IMU run most. `imu_where` / `camera_where`: the files, for the notes.
+ClockRunChoice ChooseClockRuns(const std::vector<ClockRun>& imu, const std::string& imu_where,
+                               const std::vector<std::vector<ClockRun>>& cameras,
+                               const std::vector<std::string>& camera_where,
+                               const std::vector<int64_t>& camera_shift_ns);
+
+}  // namespace vical
