@@ -93,6 +93,8 @@ struct DataExclusion {
   std::string camera;                // the camera whose calibration it concerns (target-gap); empty: every camera
   std::string message;               // names the time range and what is left out
   bool Contains(int64_t t_ns) const { return t_ns >= begin_ns && t_ns < end_ns; }
+  // Whether it applies to the calibration of `camera_name`.
+  bool Concerns(const std::string& camera_name) const { return camera.empty() || camera == camera_name; }
 };
 
 struct Dataset {

@@ -116,13 +116,13 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
     int64_t begin, end;
   };
   std::vector<Interval> imu_out, frames_out;
+  const int64_t reach = SecondsToNs(options.timeshift_padding_s) + options.pose_spline_order * pose_dt;
   {
     const int64_t t0 = pose_.spline.t0_ns();
     auto down = [&](int64_t t) { return t0 + FloorDiv(t - t0, pose_dt) * pose_dt; };
     auto up = [&](int64_t t) { return t0 + (FloorDiv(t - 1 - t0, pose_dt) + 1) * pose_dt; };
-    const int64_t reach = SecondsToNs(options.timeshift_padding_s) + options.pose_spline_order * pose_dt;
     for (const DataExclusion& x : dataset.exclusions) {
-      if (!x.camera.empty() && x.camera != cam.name) continue;
+      if (!x.Concerns(cam.name)) continue;
       const Interval i{down(x.begin_ns), up(x.end_ns)};
       imu_out.push_back(i);
       frames_out.push_back({i.begin - reach, i.end + reach});
@@ -136,7 +136,6 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index,
   // left out as well.
   if (!imu_out.empty()) {
     std::sort(imu_out.begin(), imu_out.end(), [](const Interval& a, const Interval& b) { return a.begin < b.begin; });
-    const int64_t reach = SecondsToNs(options.timeshift_padding_s) + options.pose_spline_order * pose_dt;
     std::vector<Interval> islands;
     int64_t from = pose_.spline.t0_ns();
     for (const Interval& i : imu_out) {

@@ -256,7 +256,7 @@ InitialEstimate Initialize(const Dataset& dataset, int camera_index,
   // IMU samples the screening left out for this camera (clipped ones above all) take no part.
   std::vector<char> excluded(imu.size(), 0);
   for (const DataExclusion& x : dataset.exclusions) {
-    if (!x.camera.empty() && x.camera != cam.name) continue;
+    if (!x.Concerns(cam.name)) continue;
     for (size_t k = 0; k < imu.size(); ++k)
       if (x.Contains(imu[k].t_ns)) excluded[k] = 1;
   }

@@ -340,7 +340,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   report.pose_knots_held = fit->problem->pose_knots_held();
   report.exclusions.clear();
   for (const DataExclusion& x : dataset.exclusions)
-    if (x.camera.empty() || x.camera == cam.name) report.exclusions.push_back(x);
+    if (x.Concerns(cam.name)) report.exclusions.push_back(x);
   if (report.frames_skipped > 0)
     warn(std::to_string(report.frames_skipped) + " frames of '" + cam.name +
          "' lie outside the IMU time range (with the time-offset padding) and were not used");
