@@ -1,6 +1,10 @@
 #include "app/commands.h"
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -14,7 +18,9 @@
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery.h"
 #include "core/pipeline/discovery_report.h"
+#include "core/pipeline/plots_json.h"
 #include "core/pipeline/plugin_abi.h"
+#include "core/pipeline/report_html.h"
 #include "core/simulation/study.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -34,7 +40,7 @@ int CalibrateCommand(const Args& a, PluginRegistry& registry) {
   cb.progress({"load", 1.0, ""});
   CalibrationReport report;
   try {
-    report = CalibrateDataset(dataset, profile, registry, cb);
+    report = CalibrateDataset(dataset, profile, registry, cb, /*with_plots=*/true);
   } catch (const Stopped&) {
     throw;  // stopped on request: nothing is written
   } catch (const Error& e) {
@@ -52,7 +58,7 @@ int CalibrateCommand(const Args& a, PluginRegistry& registry) {
                 report.invalid_reasons.front().c_str(), out.c_str());
     return kExitCalibrationFailed;
   }
-  std::printf("\nresults written to %s (results.json, camchain-imucam.yaml, imu.yaml, summary.txt)\n",
+  std::printf("\nresults written to %s (results.json, camchain-imucam.yaml, imu.yaml, summary.txt, report.html)\n",
               out.c_str());
   return 0;
 }
@@ -142,6 +148,7 @@ int StudyCommand(const Args& a, PluginRegistry& registry) {
       std::filesystem::create_directories(out);
       WriteDiscoveryStudyJson(st, (out / "discovery-study.json").string());
       WriteFileAtomically((out / "discovery-study.txt").string(), table);
+      WriteHtmlReport(out.string());
     }
     return 0;
   }
@@ -169,7 +176,12 @@ int StudyCommand(const Args& a, PluginRegistry& registry) {
       for (const auto& st : studies) WriteStudyJson(st.result, (out / ("study-" + st.imu_model + ".json")).string());
       WriteModelStudyJson(studies, (out / "model-study.json").string());
       WriteFileAtomically((out / "model-study.txt").string(), table);
-      std::printf("studies written to %s (model-study.json, model-study.txt, study-<model>.json)\n",
+      std::vector<PlotSection> plots;
+      for (const auto& st : studies)
+        for (PlotSection& p : StudyPlots(st.result, "Model " + st.imu_model + ": normalised errors")) plots.push_back(std::move(p));
+      WritePlotsJson(plots, (out / "plots.json").string());
+      WriteHtmlReport(out.string());
+      std::printf("studies written to %s (model-study.json, model-study.txt, study-<model>.json, report.html)\n",
                   std::filesystem::absolute(out).lexically_normal().string().c_str());
     }
     return failures == 0 ? 0 : 1;
@@ -183,6 +195,8 @@ int StudyCommand(const Args& a, PluginRegistry& registry) {
     std::filesystem::create_directories(a.Get("--out"));
     const std::string path = (std::filesystem::path(a.Get("--out")) / "study.json").string();
     WriteStudyJson(r, path);
+    WritePlotsJson(StudyPlots(r, "Normalised errors"), (std::filesystem::path(a.Get("--out")) / "plots.json").string());
+    WriteHtmlReport(a.Get("--out"));
     std::printf("study written to %s\n", path.c_str());
   }
   return r.failures == 0 ? 0 : 1;
@@ -206,8 +220,17 @@ int DiscoverCommand(const Args& a, PluginRegistry& registry) {
   std::filesystem::create_directories(out / "plots");
   if (!r.steps.empty()) WriteResidualPlots(r.steps.front().analysis, (out / "plots").string(), "start");
   WriteResidualPlots(r.final_analysis, (out / "plots").string(), "final");
-  std::printf("%s\ndiscovery written to %s (discovery.json, discovery.txt, final/ with the final model's results,\n"
-              "plots/ with residual plots of the starting and the final model)\n",
+  // The report's before/after plots: the starting model's residuals and the final model's.
+  std::vector<PlotSection> before_after;
+  if (!r.steps.empty())
+    before_after.push_back({"Before: the starting model", "The residuals of the model discovery started from.",
+                            ResidualPlots(r.steps.front().analysis)});
+  before_after.push_back({"After: the final model", "The residuals once the causes found are modelled.",
+                          ResidualPlots(r.final_analysis)});
+  WritePlotsJson(before_after, (out / "plots.json").string());
+  WriteHtmlReport(out.string());
+  std::printf("%s\ndiscovery written to %s (discovery.json, discovery.txt, report.html, final/ with the final model's\n"
+              "results, plots/ with residual plots of the starting and the final model)\n",
               summary.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
   return 0;
 }
@@ -218,14 +241,15 @@ int CompareCommand(const Args& a, PluginRegistry& registry) {
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
   const Dataset dataset = LoadDataset(profile, registry, cb, LoadOptionsFor(a));
-  const ModelComparison c = CompareModels(dataset, profile, models, registry, cb);
+  const ModelComparison c = CompareModels(dataset, profile, models, registry, cb, /*with_plots=*/true);
   const std::filesystem::path out(a.Get("--out"));
   std::filesystem::create_directories(out);
   WriteComparisonJson(c, (out / "comparison.json").string());
   const std::string table = FormatComparisonTable(c);
   WriteFileAtomically((out / "comparison.txt").string(), table);
   for (const auto& row : c.rows) WriteCalibrationOutputs(row.report, (out / row.imu_model).string());
-  std::printf("%s\ncomparison written to %s (comparison.json, comparison.txt, one results folder per model)\n",
+  WriteHtmlReport(out.string());
+  std::printf("%s\ncomparison written to %s (comparison.json, comparison.txt, report.html, one results folder per model)\n",
               table.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
   return 0;
 }
@@ -271,10 +295,74 @@ int DetectCommand(const Args& a, PluginRegistry& registry) {
   w.EndObject();
   w.WriteFile((out / "coverage.json").string());
   WriteFileAtomically((out / "coverage.txt").string(), text);
+  std::vector<PlotSection> coverage_plots;
+  for (const CameraCoverage& c : coverages) coverage_plots.push_back({"Camera " + c.camera, "", CoveragePlots(c)});
+  WritePlotsJson(coverage_plots, (out / "plots.json").string());
+  WriteHtmlReport(out.string());
   std::string written;
   for (const auto& o : active) written += ", " + o->Finish(dataset, coverages, cb.warn);
-  std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt%s)\n",
+  std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt, report.html%s)\n",
               text.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str(), written.c_str());
+  return 0;
+}
+
+// The first of `names` that is an executable on PATH ("" if none).
+std::string FindOnPath(const std::vector<std::string>& names) {
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path ? path : "");
+  std::vector<std::string> folders;
+  for (std::string d; std::getline(dirs, d, ':');) folders.push_back(d.empty() ? "." : d);
+  for (const std::string& n : names)
+    for (const std::string& d : folders) {
+      const std::filesystem::path candidate = std::filesystem::path(d) / n;
+      if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    }
+  return "";
+}
+
+// Runs a program with arguments (no shell: paths are passed as they are); its exit status.
+int RunProgram(const std::vector<std::string>& argv) {
+  std::vector<char*> args;
+  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) VICAL_THROW("cannot start " << argv[0] << ": fork failed");
+  if (pid == 0) {
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+}
+
+// `vical report DIR`: report.html again from the folder's JSON files; with --pdf also report.pdf,
+// printed by a headless Chromium.
+int ReportCommand(const Args& a, PluginRegistry&) {
+  const std::string dir = a.positional.at(0);
+  HtmlReportOptions options;
+  options.generator = std::string("vical ") + kVicalVersion + " (commit " + kVicalCommit + ")";
+  const std::string html = WriteHtmlReport(dir, options);
+  const std::string abs = std::filesystem::absolute(html).lexically_normal().string();
+  std::printf("report written to %s\n", abs.c_str());
+  if (!a.Has("--pdf")) return 0;
+  const std::string chromium = FindOnPath({"chromium", "chromium-browser", "google-chrome"});
+  if (chromium.empty())
+    VICAL_THROW("--pdf needs a headless Chromium (chromium on PATH; on Debian: apt-get install chromium, or "
+                "scripts/install-deps.sh report); report.html is written");
+  const std::string pdf = (std::filesystem::path(abs).parent_path() / "report.pdf").string();
+  const std::string tmp = pdf + ".tmp.pdf";
+  // --no-sandbox: Chromium refuses to run as root with its sandbox, and the page is our own file.
+  const int status = RunProgram({chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-pdf-header-footer",
+                                 "--print-to-pdf=" + tmp, "file://" + abs});
+  std::error_code ec;
+  if (status != 0 || !std::filesystem::exists(tmp) || std::filesystem::file_size(tmp, ec) == 0) {
+    std::filesystem::remove(tmp, ec);
+    VICAL_THROW(chromium << " could not print " << abs << " (exit status " << status << "); report.html is written");
+  }
+  std::filesystem::rename(tmp, pdf);
+  std::printf("PDF written to %s\n", pdf.c_str());
   return 0;
 }
 
@@ -358,6 +446,12 @@ void RegisterAppCommands(PluginRegistry* r) {
                  "vical detect --data ../shared/data/euroc-imu-april --out out/detect --overlays 10",
                  /*detection_outputs=*/true,
                  DetectCommand});
+  r->AddCommand({"report", "report.html of an output folder again from its JSON files (calibrate, compare, discover, detect, ingest)",
+                 {{"DIR", "", "the output folder of a run", true},
+                  {"--pdf", "", "also report.pdf, printed by a headless Chromium (chromium on PATH)"}},
+                 "vical report out/euroc --pdf",
+                 false,
+                 ReportCommand});
   r->AddCommand({"plugins", "the registered plugins and commands", {}, "vical plugins --plugin-path build/examples/plugin/example_plugin_dir",
                  false, PluginsCommand});
   r->AddCommand({"profile", "validates a profile and prints its effective values",

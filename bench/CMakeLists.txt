@@ -22,3 +22,7 @@ add_executable(vical_bench_checkerboard checkerboard_bench.cc)
 target_link_libraries(vical_bench_checkerboard PRIVATE vical_plugins vical_simulation benchmark::benchmark opencv_imgcodecs)
 target_include_directories(vical_bench_checkerboard SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(vical_bench_checkerboard PRIVATE VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(vical_bench_report report_bench.cc)
+target_link_libraries(vical_bench_report PRIVATE vical_plugins benchmark::benchmark)
+target_compile_definitions(vical_bench_report PRIVATE VICAL_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")

@@ -9,7 +9,7 @@ set(_harness_sources
   harnesses/results_json.cc
   harnesses/image_detect.cc)
 set(_harnesses asl_imu_csv asl_image_list_csv asl_corners_csv kalibr_camchain kalibr_imu kalibr_target profile
-               results_json image_detect)
+               results_json plots_json image_detect)
 if(VICAL_HAVE_LCM)
   list(APPEND _harness_sources harnesses/lcm_harnesses.cc)
   list(APPEND _harnesses lcm_log lcm_message)

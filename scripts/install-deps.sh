@@ -9,6 +9,9 @@
 #   gui   Qt 5, VTK 9 with its Qt module, Xvfb (for VICAL_GUI=ON and UI tests)
 #   lcm   LCM library, lcm-gen, GLib (needed by lcm.pc), iproute2 (the multicast test's namespace)
 #   fuzz  clang 14 with its runtime (libFuzzer, AddressSanitizer, UndefinedBehaviorSanitizer)
+#   report  Debian's Chromium (headless: the report's browser test, `vical report --pdf`), Node.js
+#         and npm, and the test's browser driver from the npm registry (tests/browser, playwright-core
+#         pinned in its package-lock.json; no browser download)
 set -euo pipefail
 
 core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres-dev
@@ -18,6 +21,9 @@ core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres
 gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)
 lcm=(liblcm-dev liblcm-bin libglib2.0-dev iproute2)
 fuzz=(clang-14 libclang-rt-14-dev)
+report=(chromium fonts-dejavu-core fonts-liberation)
+# Node.js and npm come with the machine where it has them (Debian's packages otherwise).
+command -v node >/dev/null && command -v npm >/dev/null || report+=(nodejs npm)
 
 groups=("$@")
 [ ${#groups[@]} -eq 0 ] && groups=(core)
@@ -28,8 +34,9 @@ for g in "${groups[@]}"; do
     gui) pkgs+=("${gui[@]}") ;;
     lcm) pkgs+=("${lcm[@]}") ;;
     fuzz) pkgs+=("${fuzz[@]}") ;;
-    all) pkgs+=("${core[@]}" "${gui[@]}" "${lcm[@]}" "${fuzz[@]}") ;;
-    *) echo "install-deps: unknown group '$g' (known: core, gui, lcm, fuzz, all)" >&2; exit 2 ;;
+    report) pkgs+=("${report[@]}") ;;
+    all) pkgs+=("${core[@]}" "${gui[@]}" "${lcm[@]}" "${fuzz[@]}" "${report[@]}") ;;
+    *) echo "install-deps: unknown group '$g' (known: core, gui, lcm, fuzz, report, all)" >&2; exit 2 ;;
   esac
 done
 
@@ -39,11 +46,22 @@ for p in "${pkgs[@]}"; do
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#pkgs[@]} packages already installed"
-  exit 0
+else
+  echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
-echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
-SUDO=""
-[ "$(id -u)" -ne 0 ] && SUDO=sudo
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+
+# The browser test's driver, exactly as package-lock.json pins it (npm ci skips nothing it has).
+for g in "${groups[@]}"; do
+  if [ "$g" = report ] || [ "$g" = all ]; then
+    browser="$(dirname "$0")/../tests/browser"
+    if [ ! -d "$browser/node_modules/playwright-core" ]; then
+      echo "install-deps: npm ci in tests/browser (playwright-core, the driver only)"
+      (cd "$browser" && npm ci --no-audit --no-fund --loglevel=error)
+    fi
+  fi
+done

@@ -10,6 +10,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/geometry/manifolds_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/results_reader_test.cc
+          ${PROJECT_SOURCE_DIR}/core/pipeline/report_html_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/residual_report_test.cc
           ${PROJECT_SOURCE_DIR}/core/util/atomic_file_test.cc
@@ -64,3 +65,9 @@ if(VICAL_HAVE_LCM)
     set_tests_properties(lcm.${t} PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
   endforeach()
 endif()
+
+# The report in headless Chromium (tests/browser/run.sh; skipped without chromium and the driver:
+# scripts/install-deps.sh report). Its calibrate, compare and discover runs take about 2 minutes.
+add_test(NAME browser.report COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh $<TARGET_FILE:vical> ${PROJECT_SOURCE_DIR}
+                                     ${CMAKE_BINARY_DIR}/browser_report)
+set_tests_properties(browser.report PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 900)

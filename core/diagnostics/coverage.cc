@@ -7,6 +7,7 @@
 
 #include "core/estimator/initializer.h"
 #include "core/io/json_writer.h"
+#include "core/io/svg_plot.h"
 #include "core/util/error.h"
 
 namespace vical {
@@ -181,6 +182,53 @@ std::string FormatCoverage(const CameraCoverage& c) {
   }
   for (const auto& h : c.hints) os << "  hint: " << h << "\n";
   return os.str();
+}
+
+std::vector<Plot> CoveragePlots(const CameraCoverage& c) {
+  std::vector<Plot> plots;
+  if (c.heat_cols > 0 && c.heat_rows > 0) {
+    Heatmap h;
+    h.cols = c.heat_cols, h.rows = c.heat_rows;
+    h.values.assign(c.heat.begin(), c.heat.end());
+    h.x0 = 0, h.x1 = c.heat_cols * c.heat_cell_px, h.y0 = 0, h.y1 = c.heat_rows * c.heat_cell_px;
+    h.value_label = "corners";
+    PlotOptions o{c.camera + ": where the corners fell", "u [px]", "v [px]"};
+    o.width = 640;
+    o.height = std::clamp(static_cast<int>(75 + 470.0 * h.y1 / std::max(1.0, h.x1)), 200, 700);
+    char caption[300];
+    std::snprintf(caption, sizeof caption,
+                  "Detected corners per %d x %d px cell over the image (grey: none). %d of %d regions of the "
+                  "coverage grid hold enough corners (%.0f %%); the border bands hold left %.1f %%, right %.1f %%, "
+                  "top %.1f %%, bottom %.1f %% of them.",
+                  c.heat_cell_px, c.heat_cell_px, c.regions_covered, c.regions, 100 * c.covered_fraction,
+                  100 * c.border_share[0], 100 * c.border_share[1], 100 * c.border_share[2], 100 * c.border_share[3]);
+    Plot p{c.camera + "-coverage", {}, o, caption, h};
+    for (double& v : p.heatmap->values)
+      if (v == 0) v = NAN;
+    plots.push_back(std::move(p));
+  }
+  auto histogram = [&](const Histogram& hist, const std::string& name, const std::string& what, const std::string& unit) {
+    PlotSeries s;
+    s.style = SeriesStyle::kSteps;
+    s.label = "frames";
+    for (size_t b = 0; b < hist.counts.size(); ++b) {
+      s.x.push_back(hist.lo + b * hist.step);
+      s.y.push_back(hist.counts[b]);
+      s.x.push_back(hist.lo + (b + 1) * hist.step);
+      s.y.push_back(hist.counts[b]);
+    }
+    PlotOptions o{c.camera + ": " + what + " of the target", what + " [" + unit + "]", "frames"};
+    o.height = 260;
+    plots.push_back({c.camera + "-" + name, {s}, o,
+                     "Frames per bin of " + what + " (camera centre to target centre; angle between the optical "
+                     "axis and the target's normal), from each frame's own PnP pose: a calibration recording "
+                     "should span distances and tilt the target by 30-50 deg. " +
+                         std::to_string(c.frames_with_pose) + " of " + std::to_string(c.frames_with_target) +
+                         " frames with the target had a pose.", std::nullopt});
+  };
+  if (!c.distance_histogram.counts.empty()) histogram(c.distance_histogram, "distance", "distance", "m");
+  if (!c.angle_histogram.counts.empty()) histogram(c.angle_histogram, "view-angle", "view angle", "deg");
+  return plots;
 }
 
 }  // namespace vical

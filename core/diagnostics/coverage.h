@@ -45,6 +45,11 @@ struct CameraCoverage {
 
 CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target, const CoverageOptions& options = {});
 
+// The coverage as plots: the heat map of corners over the image, the histograms of distance and
+// view angle.
+struct Plot;
+std::vector<Plot> CoveragePlots(const CameraCoverage& coverage);
+
 // JSON object (for coverage.json) and a text summary.
 class JsonWriter;
 void WriteCoverageJson(JsonWriter& w, const CameraCoverage& coverage);

@@ -188,7 +188,7 @@ ResidualAnalysis AnalyzeResiduals(const CalibrationProblem& problem, const ImuSt
     std::vector<double> z[3];
     ResidualAnalysis::Series series;
     series.sensor = kind;
-    const size_t decimate = std::max<size_t>(1, n / 4000);
+    series.sigma = s.sigma;
     for (size_t j = 0; j < n; ++j) {
       const size_t i = order[j];
       const double t = pose.RelativeSeconds(s.t_ns[i]);
@@ -200,7 +200,7 @@ ResidualAnalysis AnalyzeResiduals(const CalibrationProblem& problem, const ImuSt
       C.row(j) << w.x() * w.x(), w.y() * w.y(), w.z() * w.z(), w.x() * w.y(), w.x() * w.z(), w.y() * w.z();
       F.row(j) = f.transpose();
       for (int a = 0; a < 3; ++a) z[a].push_back(s.r[i][a]);
-      if (j % decimate == 0) {
+      {
         const auto it = by_time.find(s.t_ns[i]);
         const Eigen::Vector3d measured =
             it == by_time.end() ? Eigen::Vector3d::Constant(NAN) : (kind == "gyroscope" ? it->second->gyro : it->second->accel);

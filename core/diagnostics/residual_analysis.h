@@ -55,10 +55,12 @@ struct ResidualFinding {
 struct ResidualAnalysis {
   std::vector<AxisResiduals> axes;
   std::vector<ResidualFinding> findings;
-  // Time series for plots (decimated to at most ~4000 points per sensor): time [s] from the first
-  // sample, measured and predicted signal, whitened residual, per axis.
+  // Time series for plots, every sample (the plots decimate them for drawing): time [s] from the
+  // first sample, measured and predicted signal, whitened residual, per axis; `sigma` is the noise
+  // model's per-sample standard deviation (residual = sigma * whitened, physical units).
   struct Series {
     std::string sensor;
+    double sigma = 1;
     std::vector<double> t_s;
     std::vector<Eigen::Vector3d> measured, predicted, whitened;
   };

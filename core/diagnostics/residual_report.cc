@@ -114,28 +114,17 @@ std::vector<Plot> ResidualPlots(const ResidualAnalysis& a) {
   const char* axes[3] = {"x", "y", "z"};
   std::vector<Plot> plots;
   for (const auto& s : a.series) {
+    if (s.t_s.empty()) continue;
     const std::string unit = s.sensor == "gyroscope" ? "rad/s" : "m/s^2";
-    // Whitened residuals over time.
-    Plot res{s.sensor + "-residuals", std::vector<PlotSeries>(3),
-             {s.sensor + " residuals (whitened) over time", "time [s]", "residual / sigma"},
-             "Each axis' residual divided by its noise model's sigma: a calibrated model leaves white noise "
-             "of unit variance, 99.7 % of it within +-3."};
-    for (int k = 0; k < 3; ++k) {
-      res.series[k].label = axes[k];
-      res.series[k].color = colors[k];
-      res.series[k].x = s.t_s;
-      for (const auto& r : s.whitened) res.series[k].y.push_back(r[k]);
-    }
-    plots.push_back(std::move(res));
-    // Predicted versus measured, first 10 s.
+    // Predicted versus measured, the first 10 s at full rate.
     Plot pm{s.sensor + "-predicted-vs-measured", {},
             {s.sensor + ": the model's prediction and the measurement (first 10 s)", "time [s]", unit, false, false, 900, 360},
-            "The measured signal per axis (coloured) and the model's prediction of it from the fitted trajectory "
-            "and calibration (black)."};
+            "The measured signal per axis (coloured) and the model's prediction of it from the fitted trajectory, "
+            "biases and calibration (black), every sample of the first 10 s.", std::nullopt};
     for (int k = 0; k < 3; ++k) {
       PlotSeries m, p;
       m.label = std::string("measured ") + axes[k];
-      p.label = std::string("predicted ") + axes[k];
+      p.label = k == 0 ? "predicted" : "";
       m.color = colors[k];
       p.color = "#000000";
       for (size_t i = 0; i < s.t_s.size() && s.t_s[i] <= 10.0; ++i) {
@@ -148,6 +137,28 @@ std::vector<Plot> ResidualPlots(const ResidualAnalysis& a) {
       pm.series.push_back(p);
     }
     plots.push_back(std::move(pm));
+    // Residuals per axis in physical units with the noise model's +-3 sigma.
+    for (int k = 0; k < 3; ++k) {
+      std::vector<double> r(s.whitened.size());
+      for (size_t i = 0; i < r.size(); ++i) r[i] = s.sigma * s.whitened[i][k];
+      PlotSeries band, line;
+      band.label = "+-3 sigma";
+      band.style = SeriesStyle::kBand;
+      band.color = "#7f7f7f";
+      band.x = {s.t_s.front(), s.t_s.back()};
+      band.y = {-3 * s.sigma, -3 * s.sigma};
+      band.y_hi = {3 * s.sigma, 3 * s.sigma};
+      line.label = std::string("residual ") + axes[k];
+      line.color = colors[k];
+      EnvelopeDecimate(s.t_s, r, 1000, &line.x, &line.y);
+      PlotOptions o{s.sensor + " residual, " + axes[k] + " axis (predicted - measured)", "time [s]", unit, false, false,
+                    900, 240};
+      o.symmetric_y = true;
+      plots.push_back({s.sensor + "-residual-" + axes[k], {band, line}, o,
+                       "The residual of every sample (drawn as each 1/1000 of the recording's minimum and maximum, so "
+                       "no spike is lost) and the band of +-3 sigma of the noise model the fit weighted it with: "
+                       "white noise of that sigma stays inside 99.7 % of the time.", std::nullopt});
+    }
     // Histogram of whitened residuals against the unit Gaussian.
     std::vector<double> z;
     for (const auto& r : s.whitened)
@@ -156,7 +167,7 @@ std::vector<Plot> ResidualPlots(const ResidualAnalysis& a) {
     const double lo = -5, hi = 5, width = (hi - lo) / bins;
     PlotSeries h, gauss;
     h.label = "residuals";
-    h.steps = true;
+    h.style = SeriesStyle::kSteps;
     gauss.label = "unit Gaussian";
     gauss.color = "#000000";
     std::vector<double> count(bins, 0.0);
@@ -173,8 +184,8 @@ std::vector<Plot> ResidualPlots(const ResidualAnalysis& a) {
     }
     plots.push_back({s.sensor + "-histogram", {h, gauss},
                      {s.sensor + " whitened residuals: histogram and unit Gaussian", "residual / sigma", "density"},
-                     "The density of the whitened residuals of all three axes (residuals beyond +-5 sigma not "
-                     "shown) against the unit Gaussian a calibrated noise model predicts."});
+                     "The density of the whitened residuals (residual / sigma) of all three axes, residuals beyond "
+                     "+-5 sigma not shown, against the unit Gaussian a calibrated noise model predicts.", std::nullopt});
   }
   // Spectra per IMU sensor.
   for (const char* sensor : {"gyroscope", "accelerometer"}) {
@@ -194,19 +205,21 @@ std::vector<Plot> ResidualPlots(const ResidualAnalysis& a) {
     PlotSeries one;
     one.label = "white, unit variance";
     one.color = "#000000";
+    one.dashed = true;
     one.x = {sp[0].x.front(), sp[0].x.back()};
     one.y = {1.0, 1.0};
     sp.push_back(one);
     plots.push_back({std::string(sensor) + "-spectrum", sp,
                      {std::string(sensor) + " residual spectrum (whitened)", "frequency [Hz]", "power", true, true},
                      "Mean power of the whitened residual per log-spaced frequency band (Welch): white noise of "
-                     "unit variance is flat at 1; a band above it is structure the model leaves."});
+                     "unit variance is flat at 1; a band above it is structure the model leaves. Below the pose "
+                     "spline's bandwidth the spline absorbs part of the noise, so power below 1 there is expected.", std::nullopt});
   }
   return plots;
 }
 
 void WriteResidualPlots(const ResidualAnalysis& a, const std::string& dir, const std::string& prefix) {
-  for (const Plot& p : ResidualPlots(a)) WriteSvgPlot(dir + "/" + prefix + "-" + p.name + ".svg", p.series, p.options);
+  for (const Plot& p : ResidualPlots(a)) WriteSvgPlot(dir + "/" + prefix + "-" + p.name + ".svg", p);
 }
 
 }  // namespace vical

@@ -46,7 +46,19 @@ TEST(ResidualPlots, AreTheFiguresOfEachSensorWithCaptions) {
     EXPECT_FALSE(p.options.title.empty()) << p.name;
     for (const PlotSeries& s : p.series) EXPECT_EQ(s.x.size(), s.y.size()) << p.name << " " << s.label;
   }
-  EXPECT_EQ(names, (std::set<std::string>{"gyroscope-residuals", "gyroscope-predicted-vs-measured", "gyroscope-histogram",
+  // The residual over time is decimated (20000 samples, at most 2000 points drawn) keeping each
+  // bucket's extremes: the largest |residual| is drawn.
+  const ResidualAnalysis a = GaussianAnalysis(20000);
+  double largest = 0, drawn = 0;
+  for (const auto& r : a.series[0].whitened) largest = std::max(largest, std::abs(r.x()));
+  for (const Plot& p : ResidualPlots(a))
+    if (p.name == "gyroscope-residual-x") {
+      EXPECT_LE(p.series[1].y.size(), 2000u);
+      for (double v : p.series[1].y) drawn = std::max(drawn, std::abs(v));
+    }
+  EXPECT_EQ(drawn, largest);
+  EXPECT_EQ(names, (std::set<std::string>{"gyroscope-residual-x", "gyroscope-residual-y", "gyroscope-residual-z",
+                                          "gyroscope-predicted-vs-measured", "gyroscope-histogram",
                                           "gyroscope-spectrum"}));
   for (const Plot& p : plots)
     if (p.name == "gyroscope-predicted-vs-measured")

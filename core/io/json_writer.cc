@@ -68,6 +68,22 @@ JsonWriter& JsonWriter::Value(double v) {
   out_ += buf;
   return *this;
 }
+JsonWriter& JsonWriter::Value(const std::vector<double>& v, int significant_digits) {
+  Separate();
+  out_ += "[";
+  char buf[40];
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (i) out_ += ",";
+    if (!std::isfinite(v[i])) {
+      out_ += "null";
+      continue;
+    }
+    std::snprintf(buf, sizeof buf, "%.*g", significant_digits, v[i]);
+    out_ += buf;
+  }
+  out_ += "]";
+  return *this;
+}
 JsonWriter& JsonWriter::Value(long long v) {
   Separate();
   out_ += std::to_string(v);

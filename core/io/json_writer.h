@@ -23,6 +23,7 @@ class JsonWriter {
   JsonWriter& Value(const char* v) { return Value(std::string(v)); }
   JsonWriter& Value(const Eigen::MatrixXd& m);  // column vectors as flat arrays, else nested rows
   JsonWriter& Value(const std::vector<double>& v);
+  JsonWriter& Value(const std::vector<double>& v, int significant_digits);  // on one line, shorter
   JsonWriter& Value(const std::vector<std::string>& v);
   const std::string& str() const { return out_; }
   void WriteFile(const std::string& path) const;

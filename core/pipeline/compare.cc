@@ -16,14 +16,14 @@ Profile WithImuModel(const Profile& profile, const std::string& imu_model, const
 }
 
 ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,
-                              const PluginRegistry& registry, const RunCallbacks& cb) {
+                              const PluginRegistry& registry, const RunCallbacks& cb, bool with_plots) {
   ModelComparison out;
   for (const std::string& m : models) {
     const Profile p = WithImuModel(profile, m, registry);
     if (cb.progress) cb.progress({"compare", 0.0, "model " + m});
     ModelComparisonRow row;
     row.imu_model = m;
-    row.report = CalibrateDataset(dataset, p, registry, cb);
+    row.report = CalibrateDataset(dataset, p, registry, cb, with_plots);
     row.num_parameters = row.report.solver.num_parameters;
     for (const auto& [kind, st] : row.report.residuals)
       row.num_measurements += st.components;

@@ -27,8 +27,9 @@ Profile WithImuModel(const Profile& profile, const std::string& imu_model, const
 
 // Calibrates `dataset` once per model; each run uses `profile` with the model replaced and every
 // effect of that model estimated (plus the profile's time-offset setting).
+// With `with_plots`, each row's report carries its fit's plots (CalibrateDataset).
 ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,
-                              const PluginRegistry& registry, const RunCallbacks& callbacks);
+                              const PluginRegistry& registry, const RunCallbacks& callbacks, bool with_plots = false);
 
 std::string FormatComparisonTable(const ModelComparison& comparison);
 void WriteComparisonJson(const ModelComparison& comparison, const std::string& path);

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/estimator/calibration_problem.h"
+#include "core/pipeline/fit_plots.h"
 #include "core/solver/fixed_information.h"
 #include "core/util/error.h"
 #include "core/util/memory.h"
@@ -453,15 +454,6 @@ void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunC
   SetCovariance(dataset, fit, std::move(cov), true, cb);
 }
 
-namespace {
-
-// The whitened corner residuals of a fit, per camera frame (its index in the stream): what frame
-// rejection and the systematic share both read.
-struct FrameResiduals {
-  int frame_index;
-  std::vector<double> whitened;  // 2 per corner, in the frame's corner order
-};
-
 std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const FittedCalibration& fit) {
   const EstimatorGraph& graph = fit.problem->graph();
   const CameraStream& cam = dataset.cameras[fit.camera_index];
@@ -477,8 +469,6 @@ std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const
   }
   return out;
 }
-
-}  // namespace
 
 std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio) {
   const std::vector<FrameResiduals> frames = CornerResidualsByFrame(dataset, fit);
@@ -747,8 +737,10 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
 }
 
 CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
-                                   const PluginRegistry& registry, const RunCallbacks& cb) {
-  return std::move(FitCalibration(dataset, profile, registry, cb)->report);
+                                   const PluginRegistry& registry, const RunCallbacks& cb, bool with_plots) {
+  std::unique_ptr<FittedCalibration> fit = FitCalibration(dataset, profile, registry, cb);
+  if (with_plots) fit->report.plots = CalibrationPlots(dataset, *fit);
+  return std::move(fit->report);
 }
 
 }  // namespace vical

@@ -96,6 +96,13 @@ void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunC
 // Frames of a fit whose whitened residual RMS is more than `ratio` times the median frame's
 // (detections with wrong ids or corners that the initialisation let through).
 std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio);
+// The whitened corner residuals of a fit, per camera frame (its index in the camera's stream): what
+// frame rejection, the systematic share and the report's plots read.
+struct FrameResiduals {
+  int frame_index;
+  std::vector<double> whitened;  // 2 per corner (u, v), in the frame's corner order
+};
+std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const FittedCalibration& fit);
 // CalibrationReport::reprojection_systematic_share of a fit.
 double SystematicReprojectionShare(const Dataset& dataset, const FittedCalibration& fit);
 // Rejects the frames FramesWithOutlyingResiduals finds and fits again without them, at most
@@ -137,8 +144,9 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
 // returns how many were copied.
 int CopyEstimate(const EstimatorGraph& from, EstimatorGraph* to);
 
-// Calibrates a loaded dataset as the profile says.
+// Calibrates a loaded dataset as the profile says. With `with_plots`, the report carries the fit's
+// plots (fit_plots.h: about 0.5 s on EuRoC), for the runs that write a report.
 CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
-                                   const PluginRegistry& registry, const RunCallbacks& cb);
+                                   const PluginRegistry& registry, const RunCallbacks& cb, bool with_plots = false);
 
 }  // namespace vical

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "core/pipeline/extended_model.h"
+#include "core/pipeline/fit_plots.h"
 #include "core/pipeline/model_space.h"
 #include "core/solver/fixed_information.h"
 #include "core/util/error.h"
@@ -422,6 +423,7 @@ class DiscoveryRun {
     out_.final_report.noise_levels = noise_levels_;
     out_.final_report.noise_levels_used = !noise_levels_.empty();
     out_.final_analysis = out_.steps.empty() ? AnalyzeResiduals(*fit_->problem, dataset_.imu) : out_.steps.back().analysis;
+    out_.final_report.plots = CalibrationPlots(dataset_, *fit_, &out_.final_analysis);
     out_.wall_s = Since(t0_);
     Progress(1.0, "done");
     return std::move(out_);

@@ -12,6 +12,7 @@
 #include "core/estimator/models.h"
 #include "core/io/json_writer.h"
 #include "core/io/kalibr_yaml.h"
+#include "core/io/svg_plot.h"
 #include "core/solver/solver.h"
 
 namespace vical {
@@ -77,6 +78,9 @@ struct CalibrationReport {
   std::vector<KalibrCamera> camchain;  // input camchain with the result added
   ImuIntrinsics intrinsics;            // estimated, or the ideal values of effects not estimated
   KalibrImuResult imu;
+  // The fit's plots (fit_plots.h), written to plots.json and drawn in report.html; empty where the
+  // run made none (e.g. the models discovery fits on its way).
+  std::vector<PlotSection> plots;
 };
 
 // JSON fragments shared by results.json, comparison.json and truth.json: the T_cam_imu,
@@ -87,7 +91,8 @@ void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& pa
 // The "residuals" object of results.json (also per step in discovery.json).
 void WriteResidualsJson(JsonWriter& w, const std::map<std::string, ResidualStats>& residuals);
 
-// Writes results.json, camchain-imucam.yaml, imu.yaml and summary.txt into `out_dir` (created).
+// Writes results.json, camchain-imucam.yaml, imu.yaml, summary.txt, plots.json (with plots) and
+// report.html into `out_dir` (created).
 void WriteCalibrationOutputs(const CalibrationReport& report, const std::string& out_dir);
 std::string FormatSummary(const CalibrationReport& report);
 // results.json of a run that could not produce a calibration at all: "valid": false, the reason.

@@ -3,101 +3,18 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/pipeline/json_reader.h"
 #include "core/util/error.h"
 
 namespace vical {
-namespace {
-
 using nlohmann::json;
 
-// One key's place in the document, for errors: "/sigma/timeshift_cam_imu_s".
-struct Reader {
-  const std::string& path;
-
-  [[noreturn]] void Fail(const std::string& where, const std::string& what) const {
-    VICAL_THROW(path << ": " << (where.empty() ? "/" : where) << ": " << what);
-  }
-  const json& Key(const json& object, const std::string& where, const char* key) const {
-    if (!object.is_object()) Fail(where, "expected an object");
-    const auto it = object.find(key);
-    if (it == object.end()) Fail(where + "/" + key, "missing");
-    return *it;
-  }
-  double Number(const json& v, const std::string& where) const {
-    if (v.is_null()) return NAN;
-    if (!v.is_number()) Fail(where, "expected a number or null");
-    return v.get<double>();
-  }
-  double FiniteNumber(const json& v, const std::string& where) const {
-    const double x = Number(v, where);
-    if (!std::isfinite(x)) Fail(where, "expected a finite number");
-    return x;
-  }
-  int Int(const json& v, const std::string& where) const {
-    if (!v.is_number_integer()) Fail(where, "expected an integer");
-    const auto x = v.get<long long>();
-    if (x < -(1ll << 31) || x >= (1ll << 31)) Fail(where, "integer out of range");
-    return static_cast<int>(x);
-  }
-  bool Bool(const json& v, const std::string& where) const {
-    if (!v.is_boolean()) Fail(where, "expected true or false");
-    return v.get<bool>();
-  }
-  std::string String(const json& v, const std::string& where) const {
-    if (!v.is_string()) Fail(where, "expected a string");
-    return v.get<std::string>();
-  }
-  std::vector<std::string> Strings(const json& v, const std::string& where) const {
-    if (!v.is_array()) Fail(where, "expected an array of strings");
-    std::vector<std::string> out;
-    for (size_t i = 0; i < v.size(); ++i) out.push_back(String(v[i], where + "/" + std::to_string(i)));
-    return out;
-  }
-  Eigen::VectorXd Vector(const json& v, const std::string& where, int size = -1) const {
-    if (!v.is_array()) Fail(where, "expected an array of numbers");
-    if (size >= 0 && static_cast<int>(v.size()) != size) Fail(where, "expected " + std::to_string(size) + " numbers");
-    Eigen::VectorXd out(v.size());
-    for (size_t i = 0; i < v.size(); ++i) out[i] = Number(v[i], where + "/" + std::to_string(i));
-    return out;
-  }
-  Eigen::MatrixXd Matrix(const json& v, const std::string& where, int rows, int cols) const {
-    if (!v.is_array() || static_cast<int>(v.size()) != rows)
-      Fail(where, "expected " + std::to_string(rows) + " rows of " + std::to_string(cols) + " numbers");
-    Eigen::MatrixXd m(rows, cols);
-    for (int r = 0; r < rows; ++r) {
-      const std::string row = where + "/" + std::to_string(r);
-      m.row(r) = Vector(v[r], row, cols).transpose();
-      if (!m.row(r).allFinite()) Fail(row, "expected finite numbers");
-    }
-    return m;
-  }
-};
-
-}  // namespace
-
 ResultsFile ReadResultsJson(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) VICAL_THROW(path << ": cannot be opened");
-  std::stringstream text;
-  text << in.rdbuf();
-  // Nesting is limited (the format's deepest value is four levels down): deeper input is refused
-  // before it costs memory. The parser reports each value's depth to the callback.
-  const auto limit_depth = [&](int depth, json::parse_event_t, json&) {
-    if (depth > 64) VICAL_THROW(path << ": nested deeper than 64 levels; not a results.json");
-    return true;
-  };
-  json doc;
-  try {
-    doc = json::parse(text.str(), limit_depth);
-  } catch (const json::parse_error& e) {
-    VICAL_THROW(path << ": not valid JSON (byte " << e.byte << "): " << e.what());
-  } catch (const json::exception& e) {  // e.g. a number too large for a double
-    VICAL_THROW(path << ": not valid JSON: " << e.what());
-  }
-  const Reader r{path};
+  // The format's deepest value is four levels down.
+  const json doc = ParseJsonFile(path, "results.json");
+  const JsonReader r{path};
   ResultsFile f;
   f.valid = r.Bool(r.Key(doc, "", "valid"), "/valid");
   f.invalid_reasons = r.Strings(r.Key(doc, "", "invalid_reasons"), "/invalid_reasons");
@@ -135,8 +52,7 @@ ResultsFile ReadResultsJson(const std::string& path) {
   f.intrinsics.A = r.Matrix(r.Key(gyr, "/imu/gyroscopes", "A"), "/imu/gyroscopes/A", 3, 3);
   f.intrinsics.C_gyro_i = r.Matrix(r.Key(gyr, "/imu/gyroscopes", "C_gyro_i"), "/imu/gyroscopes/C_gyro_i", 3, 3);
 
-  const json& parameters = r.Key(doc, "", "parameters");
-  if (!parameters.is_array()) r.Fail("/parameters", "expected an array");
+  const json& parameters = r.Array(doc, "", "parameters");
   for (size_t i = 0; i < parameters.size(); ++i) {
     const std::string at = "/parameters/" + std::to_string(i);
     const json& p = parameters[i];

@@ -174,6 +174,8 @@ void WriteStudyRows(JsonWriter& w, const std::vector<StudyRow>& rows) {
   for (const auto& row : rows) {
     w.BeginObject();
     w.Key("name").Value(row.parameter);
+    w.Key("unit").Value(row.unit);
+    w.Key("scale").Value(row.scale);
     w.Key("n").Value(row.n);
     w.Key("mean_error").Value(row.mean_error);
     w.Key("std_error").Value(row.std_error);
@@ -207,6 +209,50 @@ void WriteStudyJson(const StudyResult& r, const std::string& path) {
   w.EndArray();
   w.EndObject();
   w.WriteFile(path);
+}
+
+std::vector<PlotSection> StudyPlots(const StudyResult& r, const std::string& title) {
+  PlotSection section;
+  section.title = title;
+  section.text = "Normalised error = (estimate - truth) / the estimator's own sigma, per trial: with consistent "
+                 "sigmas it follows a unit Gaussian.";
+  constexpr double kLo = -5, kHi = 5, kWidth = 0.5;
+  constexpr int kBins = static_cast<int>((kHi - kLo) / kWidth);
+  for (size_t p = 0; p < r.rows.size(); ++p) {
+    std::vector<double> count(kBins, 0.0);
+    int n = 0, outside = 0;
+    for (const TrialResult& t : r.trial_results) {
+      if (!t.ok || p >= t.errors.size() || !(t.sigmas[p] > 0)) continue;
+      const double z = t.errors[p] / t.sigmas[p];
+      ++n;
+      const int b = static_cast<int>(std::floor((z - kLo) / kWidth));
+      if (b >= 0 && b < kBins) count[b] += 1;
+      else ++outside;
+    }
+    if (n == 0) continue;
+    PlotSeries h, g;
+    h.label = "trials";
+    h.style = SeriesStyle::kSteps;
+    g.label = "unit Gaussian";
+    g.color = "#000000";
+    g.dashed = true;
+    for (int b = 0; b < kBins; ++b) {
+      const double a = kLo + b * kWidth, c = a + kWidth;
+      h.x.push_back(a), h.y.push_back(count[b]);
+      h.x.push_back(c), h.y.push_back(count[b]);
+      const double expected = n * 0.5 * (std::erf(c / std::sqrt(2.0)) - std::erf(a / std::sqrt(2.0)));
+      g.x.push_back(a + 0.5 * kWidth), g.y.push_back(expected);
+    }
+    PlotOptions o{r.rows[p].parameter + ": normalised error", "error / sigma", "trials"};
+    o.width = 450, o.height = 240;
+    char caption[300];
+    std::snprintf(caption, sizeof caption,
+                  "%d trials in bins of %.1f sigma (%d beyond +-5 not drawn); dashed: the counts a unit Gaussian "
+                  "expects. Mean squared normalised error %.3g (1 when the sigmas are consistent).",
+                  n, kWidth, outside, r.rows[p].mean_squared_z);
+    section.plots.push_back({"study-" + r.rows[p].parameter, {h, g}, o, caption, std::nullopt});
+  }
+  return section.plots.empty() ? std::vector<PlotSection>{} : std::vector<PlotSection>{section};
 }
 
 const StudyRow* ModelStudy::Row(const std::string& parameter) const {

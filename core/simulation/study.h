@@ -54,6 +54,9 @@ StudyResult RunStudy(const Scenario& scenario, const Profile& profile, const Plu
 
 std::string FormatStudyTable(const StudyResult& result);
 void WriteStudyJson(const StudyResult& result, const std::string& path);
+// Per parameter, the histogram of the normalised errors error / sigma over the trials against the
+// counts a unit Gaussian gives (the report's study plots; `title` heads the section).
+std::vector<PlotSection> StudyPlots(const StudyResult& result, const std::string& title);
 
 // The same trials (same seeds, so the same motions and noise) calibrated with several IMU models:
 // the repeatability comparison of the 2017 paper's Table IV, with the truth known. Per model, the

@@ -1,6 +1,8 @@
-// Harness for results.json as `vical report` and the workbench read it.
+// Harnesses for the JSON files `vical report` and the workbench read: results.json, and plots.json
+// with every accepted plot drawn.
 #include <cmath>
 
+#include "core/pipeline/plots_json.h"
 #include "core/pipeline/results_reader.h"
 #include "fuzz/harness.h"
 
@@ -19,6 +21,22 @@ void ResultsJson(const uint8_t* data, size_t size) {
   } else if (f.valid) {
     Defect("a valid result without a calibration was accepted");
   }
+}
+
+void PlotsJson(const uint8_t* data, size_t size) {
+  const std::string path = WriteScratch("plots.json", data, size);
+  std::vector<PlotSection> sections;
+  if (!ExpectCleanError([&] { sections = ReadPlotsJson(path); }, {path})) return;
+  for (const PlotSection& s : sections)
+    for (const Plot& p : s.plots) {
+      for (const PlotSeries& ps : p.series) {
+        if (ps.x.size() != ps.y.size()) Defect("a series with x and y of different lengths was accepted");
+        if (ps.style == SeriesStyle::kBand && ps.y_hi.size() != ps.x.size()) Defect("a band without its upper edge was accepted");
+      }
+      if (p.heatmap && p.heatmap->values.size() != static_cast<size_t>(p.heatmap->cols) * p.heatmap->rows)
+        Defect("a heat map whose values do not fill its grid was accepted");
+      if (RenderSvg(p).find("</svg>") == std::string::npos) Defect("an accepted plot was not drawn");
+    }
 }
 
 }  // namespace vical::fuzz

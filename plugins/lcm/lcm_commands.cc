@@ -137,7 +137,7 @@ int IngestCommand(const Args& a, PluginRegistry& registry) {
   LoadOptions load;
   load.output_dir = a.Get("--out");
   const Dataset dataset = LoadDataset(from_log, registry, cb, load);
-  const CalibrationReport report = CalibrateDataset(dataset, from_log, registry, cb);
+  const CalibrationReport report = CalibrateDataset(dataset, from_log, registry, cb, /*with_plots=*/true);
   WriteCalibrationOutputs(report, a.Get("--out"));
   std::printf("%s", FormatSummary(report).c_str());
   if (!r.estimates.empty() && r.estimates.back().ok && report.covariance_ok) {

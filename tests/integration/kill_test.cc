@@ -120,6 +120,14 @@ TEST(KillTest, AKilledCalibrationLeavesNoPartialResult) {
       EXPECT_NO_THROW(YAML::LoadFile((out / f).string())) << f;
     }
     EXPECT_FALSE(Read(out / "summary.txt").empty());
+    // plots.json is written before results.json; report.html, drawn from both, after it: where it
+    // is, it is whole.
+    ASSERT_TRUE(fs::exists(out / "plots.json"));
+    EXPECT_NO_THROW(YAML::LoadFile((out / "plots.json").string()));
+    if (fs::exists(out / "report.html")) {
+      const std::string html = Read(out / "report.html");
+      EXPECT_EQ(html.substr(html.size() - std::min<size_t>(html.size(), 8)), "</html>\n");
+    }
   }
   std::printf("calibration %.2f s; 20 runs killed (10 at random, 10 the moment results.json appeared): %d ran to their "
               "end, %d folders with results.json (all complete), %d temporary files left by killed writes\n",
