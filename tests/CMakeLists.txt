@@ -39,6 +39,15 @@ target_compile_definitions(vical_integration_tests PRIVATE
   VICAL_BINARY="$<TARGET_FILE:vical>")
 # Plugins resolve vical's symbols from the executable that loads them.
 set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)
+if(VICAL_HAVE_ROSBAG)
+  # Bags whose clock jumped, written with librosbag-storage (its ROS includes and C++17 for this file
+  # only, as in plugins/).
+  target_sources(vical_integration_tests PRIVATE support/bag_rewrite.cc)
+  get_target_property(_rosbag_includes RosbagStorage::RosbagStorage INTERFACE_INCLUDE_DIRECTORIES)
+  set_source_files_properties(support/bag_rewrite.cc PROPERTIES INCLUDE_DIRECTORIES "${_rosbag_includes}"
+                                                               COMPILE_OPTIONS "-std=c++17")
+  target_link_libraries(vical_integration_tests PRIVATE ${RosbagStorage_LIBRARIES})
+endif()
 
 # The command line (app/): its parsing and its command table.
 vical_add_test(vical_app_tests SOURCES ${PROJECT_SOURCE_DIR}/app/commands_test.cc LINK vical_app_commands GTest::gmock

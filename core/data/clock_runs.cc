@@ -10,19 +10,22 @@ namespace vical {
 
 double ClockRun::duration_s() const { return NsToSeconds(last_ns - first_ns); }
 
-std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t, const std::vector<int>& lines) {
+std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t, const std::vector<int>& lines,
+                                           int64_t tolerance_ns) {
   VICAL_CHECK(lines.empty() || lines.size() == t.size());
+  VICAL_CHECK(tolerance_ns >= 0);
   std::vector<ClockRun> runs;
   for (size_t i = 0; i < t.size(); ++i) {
-    if (i == 0 || t[i] < t[i - 1]) {
+    if (i == 0 || t[i] < runs.back().last_ns - tolerance_ns) {
       if (!runs.empty()) runs.back().end = i;
       ClockRun r;
       r.begin = i;
-      r.first_ns = t[i];
+      r.first_ns = r.last_ns = t[i];
       r.first_line = lines.empty() ? 0 : lines[i];
       runs.push_back(r);
     }
-    runs.back().last_ns = t[i];
+    runs.back().first_ns = std::min(runs.back().first_ns, t[i]);
+    runs.back().last_ns = std::max(runs.back().last_ns, t[i]);
   }
   if (!runs.empty()) runs.back().end = t.size();
   return runs;
@@ -58,7 +61,7 @@ std::string Note(const std::string& where, const std::vector<ClockRun>& runs, si
   for (size_t j = 1; j < runs.size(); ++j) {
     char buf[160];
     std::snprintf(buf, sizeof buf, "%s%.6g s at %s%d", steps.empty() ? "" : ", ",
-                  NsToSeconds(runs[j - 1].last_ns - runs[j].first_ns), runs[j].first_line > 0 ? "line " : "element ",
+                  NsToSeconds(runs[j - 1].last_ns - runs[j].first_ns), runs[j].first_line > 0 ? "line " : "message ",
                   runs[j].first_line > 0 ? runs[j].first_line : static_cast<int>(runs[j].begin));
     steps += buf;
   }

@@ -11,6 +11,10 @@
 
 namespace vical {
 
+// A clock that jumped steps back once or twice; a stream whose stamps step back more often is not
+// in time order at all, and the sources refuse it.
+constexpr size_t kMaxClockRuns = 3;
+
 // A run of increasing stamps: elements [begin, end) of a stream in file order.
 struct ClockRun {
   size_t begin = 0, end = 0;
@@ -19,9 +23,13 @@ struct ClockRun {
   double duration_s() const;
 };
 
-// Splits stamps in file order where they step back (t[i] < t[i-1]). `lines`: the file line of each
-// stamp, or empty. Equal consecutive stamps are the caller's to refuse.
-std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t_ns, const std::vector<int>& lines = {});
+// Splits stamps in file order where they step back: below the latest stamp of the current run by
+// more than `tolerance_ns` (0: any step back splits). A positive tolerance is for message streams
+// (bags), whose messages may arrive slightly out of stamp order: a run then holds such small
+// reorderings, for the caller to sort; a run's first_ns and last_ns are its earliest and latest. `lines`: the file line
+// of each stamp, or empty. Equal consecutive stamps are the caller's to refuse.
+std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t_ns, const std::vector<int>& lines = {},
+                                           int64_t tolerance_ns = 0);
 
 struct ClockRunChoice {
   size_t imu = 0;              // the IMU run kept

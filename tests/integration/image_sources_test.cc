@@ -20,6 +20,7 @@
 #include "core/util/error.h"
 #include "core/util/time.h"
 #include "plugins/register_builtins.h"
+#include "tests/support/bag_rewrite.h"
 #include "tests/support/temp_dir.h"
 #ifdef VICAL_HAVE_ROSBAG
 #include "plugins/data_sources/rosbag/rosbag_data_source.h"
@@ -320,6 +321,48 @@ TEST_F(RosbagTest, EveryImageEncodingGivesTheSameDetections) {
   }
   const Loaded mono16 = load("mono16");
   ExpectSameFrames(ref, mono16.dataset.cameras.at(0).frames, 0.05);
+}
+
+// The recorder's clock steps back by 3 s at 5 s into the 8-s bag (header stamps only: the messages
+// still arrive in order): the part before the step (5 s) is kept in every stream, named in a note,
+// with the measurements the unjumped bag has there; the 3 s after it are not joined or interleaved.
+// Messages out of stamp order by less than half a second are a reordering, not a jump: sorted.
+TEST_F(RosbagTest, ClockJumpKeepsOnePartOfEveryStream) {
+  const fs::path bag = Bag("mono8");
+  const int64_t t0 = ReadAslImuCsv((asl() / "mav0" / "imu0" / "data.csv").string()).front().t_ns;
+  const int64_t jump_at = t0 + 5'000'000'000, back = 3'000'000'000;
+  const fs::path dir = scratch("bag-clock-jump");
+  fs::create_directories(dir);
+  for (const char* f : {"camchain.yaml", "imu.yaml", "target.yaml"}) fs::copy_file(bag.parent_path() / f, dir / f, fs::copy_options::overwrite_existing);
+  const fs::path jumped = dir / "recording.bag";
+  testing::RewriteBagStamps(bag.string(), jumped.string(), [&](int64_t t) { return t < jump_at ? t : t - back; });
+  const Loaded whole = Load(ProfileFor(bag, "rosbag"));
+  const Loaded l = Load(ProfileFor(jumped, "rosbag"));
+  ASSERT_EQ(l.dataset.notes.size(), 2u) << l.all();  // the IMU topic and the camera topic
+  EXPECT_THAT(l.all(), HasSubstr("topic /imu0: the timestamps step back (by 2.995 s at message 1000)"));
+  EXPECT_THAT(l.all(), HasSubstr("topic /cam0/image_raw: the timestamps step back"));
+  std::vector<ImuSample> before;
+  for (const ImuSample& s : whole.dataset.imu.samples)
+    if (s.t_ns < jump_at) before.push_back(s);
+  ASSERT_EQ(l.dataset.imu.samples.size(), before.size());
+  for (size_t i = 0; i < before.size(); ++i) ASSERT_EQ(l.dataset.imu.samples[i].t_ns, before[i].t_ns);
+  std::vector<CameraFrame> frames;
+  for (const CameraFrame& f : whole.dataset.cameras.at(0).frames)
+    if (f.t_ns < jump_at) frames.push_back(f);
+  ExpectSameFrames(frames, l.dataset.cameras.at(0).frames, 0.0);
+
+  // Every 40th IMU message stamped 7 ms later (behind the next one: out of stamp order by 2 ms) is
+  // sorted back into place, with no note.
+  const fs::path shuffled = dir / "reordered.bag";
+  testing::RewriteBagStamps(bag.string(), shuffled.string(), [&](int64_t t) {
+    const int64_t k = (t - t0) / 5'000'000;  // the IMU's 5-ms sample index (images fall between)
+    return (t - t0) % 5'000'000 == 0 && k % 40 == 1 ? t + 7'000'000 : t;
+  });
+  fs::rename(shuffled, dir / "recording.bag");
+  const Loaded r = Load(ProfileFor(dir / "recording.bag", "rosbag"));
+  EXPECT_TRUE(r.dataset.notes.empty()) << r.all();
+  EXPECT_TRUE(std::is_sorted(r.dataset.imu.samples.begin(), r.dataset.imu.samples.end(),
+                             [](const ImuSample& a, const ImuSample& b) { return a.t_ns < b.t_ns; }));
 }
 
 TEST_F(RosbagTest, BadBagsAreNamed) {

@@ -18,8 +18,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr size_t kMaxClockRuns = 3;
-
 // Refuses a repeated stamp, and a stamp earlier than the previous one unless `runs` takes the
 // stream's runs of increasing stamps (core/data/clock_runs.h).
 void CheckStep(const std::string& path, int line, int64_t t, int64_t previous, int previous_line,

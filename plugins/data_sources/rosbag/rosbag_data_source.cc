@@ -14,7 +14,9 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "core/data/clock_runs.h"
 #include "core/util/error.h"
+#include "core/util/time.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/data_sources/image_stream.h"
@@ -30,6 +32,27 @@ constexpr const char* kImageType = "sensor_msgs/Image";
 constexpr const char* kCompressedType = "sensor_msgs/CompressedImage";
 
 int64_t StampNs(const ros::Time& t) { return static_cast<int64_t>(t.toNSec()); }
+
+// Stamps stepping back by more than this in arrival order are a clock that jumped; less, messages
+// that arrived out of order (drivers and transports reorder by milliseconds, not by half a second).
+constexpr int64_t kClockJumpNs = 500'000'000;
+
+template <typename T>
+std::vector<int64_t> StampsOf(const std::vector<T>& items) {
+  std::vector<int64_t> t;
+  t.reserve(items.size());
+  for (const T& x : items) t.push_back(x.t_ns);
+  return t;
+}
+
+// A stream whose stamps jump back more often than a reset clock does is not in time order at all.
+void RefuseDisorder(const std::vector<ClockRun>& runs, const std::string& bag, const std::string& topic) {
+  if (runs.size() > kMaxClockRuns)
+    VICAL_THROW(bag << ": topic '" << topic << "': the stamps step back by more than "
+                    << NsToSeconds(kClockJumpNs) << " s " << runs.size() - 1 << " times (message " << runs[1].begin
+                    << " first): not a clock that jumped (at most " << kMaxClockRuns - 1
+                    << " times); the stamps are not in time order");
+}
 
 // The topic of `sensor`: the profile's data.topics, else the YAML file's rostopic key, else the name
 // kalibr_bagcreater (and `vical convert`) gives it (/imu0, /cam0/image_raw[/compressed]) if the bag
@@ -133,18 +156,16 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
       d.imu.samples.push_back(s);
     }
   }
-  // Bag order is arrival order; measurements are ordered by their stamps, duplicates dropped.
-  std::stable_sort(d.imu.samples.begin(), d.imu.samples.end(),
-                   [](const ImuSample& a, const ImuSample& b) { return a.t_ns < b.t_ns; });
-  const size_t before = d.imu.samples.size();
-  d.imu.samples.erase(std::unique(d.imu.samples.begin(), d.imu.samples.end(),
-                                  [](const ImuSample& a, const ImuSample& b) { return a.t_ns == b.t_ns; }),
-                      d.imu.samples.end());
+  // Bag order is arrival order. Stamps that step back by more than kClockJumpNs are a clock that
+  // jumped (ChooseClockRuns, once the cameras are read); smaller steps are messages that arrived out
+  // of order: within the part kept, measurements are ordered by their stamps, duplicates dropped.
+  const std::vector<ClockRun> imu_runs = SplitAtBackwardSteps(StampsOf(d.imu.samples), {}, kClockJumpNs);
+  RefuseDisorder(imu_runs, request.path, imu_topic);
   if (d.imu.samples.empty()) VICAL_THROW(request.path << ": topic '" << imu_topic << "' has no IMU messages"
                                                       << (request.window.all() ? "" : " in the time window"));
-  if (before != d.imu.samples.size() && request.warn)
-    request.warn(request.path + ": " + std::to_string(before - d.imu.samples.size()) + " messages on '" + imu_topic +
-                 "' repeat an earlier stamp and were dropped");
+  std::vector<std::vector<ClockRun>> camera_runs;
+  std::vector<std::string> camera_topics;
+  std::vector<int64_t> camera_shift_ns;
 
   for (const KalibrCamera& kc : rig.cameras) {
     CameraStream cam = MakeCameraStream(rig, kc, *registry_);
@@ -171,17 +192,54 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
     DetectionStats stats;
     cam.frames = DetectCameraImages(request, kc.name, key, next, expected, *detector, *d.target, kc.width, kc.height,
                                     request.path + " topic " + topic, &stats);
-    std::stable_sort(cam.frames.begin(), cam.frames.end(),
-                     [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns < b.t_ns; });
-    const size_t n = cam.frames.size();
-    cam.frames.erase(std::unique(cam.frames.begin(), cam.frames.end(),
-                                 [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns == b.t_ns; }),
-                     cam.frames.end());
-    if (n != cam.frames.size() && request.warn)
-      request.warn(request.path + ": " + std::to_string(n - cam.frames.size()) + " images on '" + topic +
-                   "' repeat an earlier stamp and were dropped");
     cam.detection = stats;
+    camera_runs.push_back(SplitAtBackwardSteps(StampsOf(cam.frames), {}, kClockJumpNs));
+    RefuseDisorder(camera_runs.back(), request.path, topic);
+    camera_topics.push_back(request.path + " topic " + topic);
+    camera_shift_ns.push_back(SecondsToNs(kc.timeshift_cam_imu.value_or(0.0)));
     d.cameras.push_back(std::move(cam));
+  }
+
+  // A clock that jumped: one part of every stream, the same stretch of time (the detections of the
+  // images left out were made, and are cached, with the rest).
+  bool stepped = imu_runs.size() > 1;
+  for (const auto& runs : camera_runs) stepped = stepped || runs.size() > 1;
+  if (stepped) {
+    const ClockRunChoice c =
+        ChooseClockRuns(imu_runs, request.path + " topic " + imu_topic, camera_runs, camera_topics, camera_shift_ns);
+    const ClockRun& ir = imu_runs[c.imu];
+    d.imu.samples = std::vector<ImuSample>(d.imu.samples.begin() + ir.begin, d.imu.samples.begin() + ir.end);
+    for (size_t k = 0; k < d.cameras.size(); ++k) {
+      if (camera_runs[k].empty()) continue;
+      const ClockRun& r = camera_runs[k][c.cameras[k]];
+      auto& frames = d.cameras[k].frames;
+      frames = std::vector<CameraFrame>(frames.begin() + r.begin, frames.begin() + r.end);
+    }
+    for (const auto& n : c.notes) {
+      d.notes.push_back(n);
+      if (request.warn) request.warn(n);
+    }
+  }
+
+  std::stable_sort(d.imu.samples.begin(), d.imu.samples.end(),
+                   [](const ImuSample& a, const ImuSample& b) { return a.t_ns < b.t_ns; });
+  const size_t before = d.imu.samples.size();
+  d.imu.samples.erase(std::unique(d.imu.samples.begin(), d.imu.samples.end(),
+                                  [](const ImuSample& a, const ImuSample& b) { return a.t_ns == b.t_ns; }),
+                      d.imu.samples.end());
+  if (before != d.imu.samples.size() && request.warn)
+    request.warn(request.path + ": " + std::to_string(before - d.imu.samples.size()) + " messages on '" + imu_topic +
+                 "' repeat an earlier stamp and were dropped");
+  for (size_t k = 0; k < d.cameras.size(); ++k) {
+    auto& frames = d.cameras[k].frames;
+    std::stable_sort(frames.begin(), frames.end(), [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns < b.t_ns; });
+    const size_t n = frames.size();
+    frames.erase(std::unique(frames.begin(), frames.end(),
+                             [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns == b.t_ns; }),
+                 frames.end());
+    if (n != frames.size() && request.warn)
+      request.warn(camera_topics[k] + ": " + std::to_string(n - frames.size()) +
+                   " images repeat an earlier stamp and were dropped");
   }
   return d;
 }
