@@ -7,12 +7,19 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 
+#include <nlohmann/json.hpp>
+
 #include "core/pipeline/controller.h"
 #include "core/pipeline/fit_plots.h"
+#include "core/pipeline/plots_json.h"
 #include "core/pipeline/report_html.h"
+#include "core/util/atomic_file.h"
 #include "plugins/register_builtins.h"
 
 namespace {
@@ -74,8 +81,65 @@ void BM_RenderHtmlReport(benchmark::State& state) {
   state.counters["fit_s"] = f->fit_s;
 }
 
+// plots.json written by vical's JsonWriter (WritePlotsJson: arrays on one line, 7 and 6
+// significant digits) against the same document built and dumped with nlohmann-json (the numbers
+// rounded to the same digits first, arrays as nlohmann writes them: one element per line with
+// indentation 1, or no whitespace at all), to say with figures why the writer stays.
+void BM_WritePlotsJson(benchmark::State& state) {
+  Fixture* f = EuRoC(state);
+  if (!f) return;
+  const std::string path = (f->out / "bench-plots.json").string();
+  for (auto _ : state) vical::WritePlotsJson(f->fit->report.plots, path);
+  state.counters["file_MB"] = fs::file_size(path) / 1e6;
+}
+
+nlohmann::json PlotsAsNlohmann(const std::vector<vical::PlotSection>& sections) {
+  auto rounded = [](const std::vector<double>& v, int digits) {
+    nlohmann::json a = nlohmann::json::array();
+    char buf[40];
+    for (double x : v) {
+      if (!std::isfinite(x)) {
+        a.push_back(nullptr);
+        continue;
+      }
+      std::snprintf(buf, sizeof buf, "%.*g", digits, x);
+      a.push_back(std::strtod(buf, nullptr));
+    }
+    return a;
+  };
+  nlohmann::json doc = {{"format", "vical-plots"}, {"version", 1}, {"sections", nlohmann::json::array()}};
+  for (const auto& s : sections) {
+    nlohmann::json js = {{"title", s.title}, {"text", s.text}, {"plots", nlohmann::json::array()}};
+    for (const auto& p : s.plots) {
+      nlohmann::json jp = {{"name", p.name}, {"caption", p.caption}, {"title", p.options.title},
+                           {"x_label", p.options.x_label}, {"y_label", p.options.y_label}, {"log_x", p.options.log_x},
+                           {"log_y", p.options.log_y}, {"width", p.options.width}, {"height", p.options.height},
+                           {"equal_aspect", p.options.equal_aspect}, {"symmetric_y", p.options.symmetric_y},
+                           {"series", nlohmann::json::array()}};
+      for (const auto& ps : p.series)
+        jp["series"].push_back({{"label", ps.label}, {"color", ps.color}, {"dashed", ps.dashed},
+                                {"x", rounded(ps.x, 7)}, {"y", rounded(ps.y, 6)}, {"y_hi", rounded(ps.y_hi, 6)}});
+      if (p.heatmap) jp["heatmap"] = {{"cols", p.heatmap->cols}, {"rows", p.heatmap->rows}, {"values", rounded(p.heatmap->values, 6)}};
+      js["plots"].push_back(std::move(jp));
+    }
+    doc["sections"].push_back(std::move(js));
+  }
+  return doc;
+}
+
+void BM_WritePlotsJsonNlohmann(benchmark::State& state) {
+  Fixture* f = EuRoC(state);
+  if (!f) return;
+  const int indent = static_cast<int>(state.range(0));
+  const std::string path = (f->out / "bench-plots-nlohmann.json").string();
+  for (auto _ : state) vical::WriteFileAtomically(path, PlotsAsNlohmann(f->fit->report.plots).dump(indent) + "\n");
+  state.counters["file_MB"] = fs::file_size(path) / 1e6;
+}
+
 }  // namespace
 
+BENCHMARK(BM_WritePlotsJson)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_WritePlotsJsonNlohmann)->Arg(1)->Arg(-1)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_CalibrationPlots)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_RenderHtmlReport)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_MAIN();
