@@ -1,5 +1,6 @@
 #include "app/commands.h"
 
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -320,14 +321,17 @@ std::string FindOnPath(const std::vector<std::string>& names) {
   return "";
 }
 
-// Runs a program with arguments (no shell: paths are passed as they are); its exit status.
-int RunProgram(const std::vector<std::string>& argv) {
+// Runs a program with arguments (no shell: paths are passed as they are), its output into
+// `output_path`; its exit status.
+int RunProgram(const std::vector<std::string>& argv, const std::string& output_path) {
   std::vector<char*> args;
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
   const pid_t pid = ::fork();
   if (pid < 0) VICAL_THROW("cannot start " << argv[0] << ": fork failed");
   if (pid == 0) {
+    const int fd = ::open(output_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) ::dup2(fd, 1), ::dup2(fd, 2), ::close(fd);
     ::execv(args[0], args.data());
     ::_exit(127);
   }
@@ -354,13 +358,21 @@ int ReportCommand(const Args& a, PluginRegistry&) {
   const std::string pdf = (std::filesystem::path(abs).parent_path() / "report.pdf").string();
   const std::string tmp = pdf + ".tmp.pdf";
   // --no-sandbox: Chromium refuses to run as root with its sandbox, and the page is our own file.
+  // Chromium's own messages (D-Bus absent on a server, ...) go to a file, shown only if it fails.
+  const std::string log = pdf + ".chromium.log";
   const int status = RunProgram({chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-pdf-header-footer",
-                                 "--print-to-pdf=" + tmp, "file://" + abs});
+                                 "--print-to-pdf=" + tmp, "file://" + abs},
+                                log);
   std::error_code ec;
   if (status != 0 || !std::filesystem::exists(tmp) || std::filesystem::file_size(tmp, ec) == 0) {
     std::filesystem::remove(tmp, ec);
-    VICAL_THROW(chromium << " could not print " << abs << " (exit status " << status << "); report.html is written");
+    std::ifstream in(log);
+    std::string text((std::istreambuf_iterator<char>(in)), {});
+    if (text.size() > 2000) text = "..." + text.substr(text.size() - 2000);
+    VICAL_THROW(chromium << " could not print " << abs << " (exit status " << status << "); report.html is written. "
+                         << "Chromium said:\n" << text);
   }
+  std::filesystem::remove(log, ec);
   std::filesystem::rename(tmp, pdf);
   std::printf("PDF written to %s\n", pdf.c_str());
   return 0;

@@ -229,6 +229,27 @@ TEST(CommandTable, UnknownCommandsAndNoCommandAreUsageErrors) {
   EXPECT_THAT(unknown.out, HasSubstr("  calibrate "));
 }
 
+// `vical report` on a folder without results names what it looks for; --pdf without a Chromium on
+// PATH says what to install and keeps report.html.
+TEST(CommandTable, ReportNamesWhatIsMissing) {
+  testing::TempDir dir;
+  const ShellRun empty = Shell(kVical + " report " + dir.path().string() + " 2>&1");
+  EXPECT_NE(empty.status, 0);
+  EXPECT_THAT(empty.out, HasSubstr("nothing to report"));
+  const ShellRun sim = Shell(kVical + " simulate --scenario " + std::string(VICAL_SOURCE_DIR) +
+                             "/profiles/scenarios/paper-2013.yaml --duration 12 --out " + (dir.path() / "data").string() +
+                             " >/dev/null 2>&1 && " + kVical + " calibrate --quiet --data " + (dir.path() / "data").string() +
+                             " --out " + (dir.path() / "out").string() + " >/dev/null 2>&1");
+  ASSERT_EQ(sim.status, 0);
+  ASSERT_TRUE(std::filesystem::exists(dir.path() / "out" / "report.html"));
+  std::filesystem::remove(dir.path() / "out" / "report.html");
+  const ShellRun pdf = Shell("env -u VICAL_PLUGIN_PATH PATH=/nonexistent " + std::string(VICAL_BINARY) + " report " +
+                             (dir.path() / "out").string() + " --pdf 2>&1");
+  EXPECT_NE(pdf.status, 0);
+  EXPECT_THAT(pdf.out, HasSubstr("--pdf needs a headless Chromium"));
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "out" / "report.html")) << "drawn again before the PDF was tried";
+}
+
 // Every command answers --help with its usage, every option with its help, and an example that
 // parses with the command's own options.
 TEST(CommandTable, EveryCommandAnswersHelpWithItsOptionsAndAnExample) {
