@@ -118,6 +118,16 @@ void Figures(Page& page, const std::vector<PlotSection>& sections, const std::st
   }
 }
 
+// One of the folder's JSON files, parsed, with its reader (errors name the file).
+struct JsonFile {
+  std::string path;
+  json doc;
+  JsonReader reader{path};
+  JsonFile(const fs::path& dir, const char* name) : path((dir / name).string()), doc(ParseJsonFile(path, name)) {}
+  JsonFile(const JsonFile&) = delete;
+  JsonFile& operator=(const JsonFile&) = delete;
+};
+
 std::vector<PlotSection> PlotsIn(const fs::path& dir) {
   const fs::path p = dir / "plots.json";
   return fs::exists(p) ? ReadPlotsJson(p.string()) : std::vector<PlotSection>{};
@@ -128,10 +138,10 @@ std::vector<PlotSection> PlotsIn(const fs::path& dir) {
 // `prefix` goes before every heading (a model's name in a comparison).
 void CalibrationBody(Page& page, const fs::path& dir, const std::string& source, bool with_plots,
                      const std::string& prefix = "") {
-  const std::string path = (dir / "results.json").string();
-  const ResultsFile f = ReadResultsJson(path);  // checks the format, names file and key
-  const json doc = ParseJsonFile(path, "results.json");
-  const JsonReader r{path};
+  const JsonFile file(dir, "results.json");
+  const ResultsFile f = ReadResultsJson(file.path);  // checks the format, names file and key
+  const json& doc = file.doc;
+  const JsonReader& r = file.reader;
   auto& b = page.body();
   b << "<div data-source=\"" << XmlEscape(source) << "\">\n";
   if (f.valid)
@@ -327,9 +337,9 @@ std::vector<PlotSection> OverlaidPlots(const std::vector<std::pair<std::string, 
 }
 
 void CompareBody(Page& page, const fs::path& dir) {
-  const std::string path = (dir / "comparison.json").string();
-  const json doc = ParseJsonFile(path, "comparison.json");
-  const JsonReader r{path};
+  const JsonFile file(dir, "comparison.json");
+  const json& doc = file.doc;
+  const JsonReader& r = file.reader;
   const json& models = r.Array(doc, "", "models");
   auto& b = page.body();
   page.Section("Model comparison");
@@ -377,9 +387,9 @@ void CompareBody(Page& page, const fs::path& dir) {
 // --- discover ------------------------------------------------------------------------------------
 
 void DiscoveryBody(Page& page, const fs::path& dir) {
-  const std::string path = (dir / "discovery.json").string();
-  const json doc = ParseJsonFile(path, "discovery.json");
-  const JsonReader r{path};
+  const JsonFile file(dir, "discovery.json");
+  const json& doc = file.doc;
+  const JsonReader& r = file.reader;
   const json& steps = r.Array(doc, "", "steps");
   auto& b = page.body();
   page.Section("Discovery steps");
@@ -436,9 +446,9 @@ void DiscoveryBody(Page& page, const fs::path& dir) {
 // --- detect --------------------------------------------------------------------------------------
 
 void DetectBody(Page& page, const fs::path& dir) {
-  const std::string path = (dir / "coverage.json").string();
-  const json doc = ParseJsonFile(path, "coverage.json");
-  const JsonReader r{path};
+  const JsonFile file(dir, "coverage.json");
+  const json& doc = file.doc;
+  const JsonReader& r = file.reader;
   const json& cams = r.Array(doc, "", "cameras");
   auto& b = page.body();
   page.Section("Detection and coverage");
@@ -492,9 +502,9 @@ void StudyBody(Page& page, const fs::path& dir) {
                       "error against the truth over the trials, the estimator's mean sigma, and the mean squared "
                       "normalised error (1 when the sigmas are consistent; the 2013 paper's NEES per parameter).</p>\n";
   if (fs::exists(dir / "model-study.json")) {
-    const std::string path = (dir / "model-study.json").string();
-    const json doc = ParseJsonFile(path, "model-study.json");
-    const JsonReader r{path};
+    const JsonFile file(dir, "model-study.json");
+    const json& doc = file.doc;
+    const JsonReader& r = file.reader;
     const json& models = r.Array(doc, "", "models");
     page.Section("Study: models side by side");
     b << "<div data-source=\"model-study.json\">" << intro;
@@ -507,9 +517,9 @@ void StudyBody(Page& page, const fs::path& dir) {
     }
     b << "</div>\n";
   } else if (fs::exists(dir / "study.json")) {
-    const std::string path = (dir / "study.json").string();
-    const json doc = ParseJsonFile(path, "study.json");
-    const JsonReader r{path};
+    const JsonFile file(dir, "study.json");
+    const json& doc = file.doc;
+    const JsonReader& r = file.reader;
     page.Section("Study");
     b << "<div data-source=\"study.json\">" << intro << "<p>" << Num(At(r, doc, "/trials"), "/trials", 10) << " trials, "
       << Num(At(r, doc, "/failures"), "/failures", 10) << " failed.</p>\n";
@@ -517,9 +527,9 @@ void StudyBody(Page& page, const fs::path& dir) {
     b << "</div>\n";
   }
   if (fs::exists(dir / "discovery-study.json")) {
-    const std::string path = (dir / "discovery-study.json").string();
-    const json doc = ParseJsonFile(path, "discovery-study.json");
-    const JsonReader r{path};
+    const JsonFile file(dir, "discovery-study.json");
+    const json& doc = file.doc;
+    const JsonReader& r = file.reader;
     const json& rows = r.Array(doc, "", "rows");
     page.Section("Discovery study");
     b << "<div data-source=\"discovery-study.json\"><p>Discovery on simulated recordings with the effect <b>"
