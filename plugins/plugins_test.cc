@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/data/clock_runs.h"
 #include "core/pipeline/registry.h"
 #include "core/util/error.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
@@ -180,6 +181,31 @@ TEST_F(AslTest, DuplicatedAndNonMonotonicTimestamps) {
   Write("mav0/imu0/data.csv", "1000,0.1,0.2,0.3,9.8,0,0\n2000,0.1,0.2,0.3,9.8,0,0\n");
   Write("mav0/cam0/data.csv", "1000,a.png\n1000,b.png\n");
   EXPECT_THAT(LoadError(), HasSubstr("cam0/data.csv:2: timestamp 1000 ns is a duplicate of the previous frame's"));
+}
+
+// Message streams: a step back beyond the tolerance is a jump only where the next stamps stay behind
+// the old clock's latest; a single stamp far back with the old clock going on after it is a late
+// message and stays in its run, as do small reorderings.
+TEST(ClockRuns, AJumpIsConfirmedByTheStampsAfterIt) {
+  std::vector<int64_t> jumped, late, reordered;
+  for (int64_t t = 0; t <= 100; t += 10) jumped.push_back(t), late.push_back(t), reordered.push_back(t);
+  for (int64_t t = 40; t <= 200; t += 10) jumped.push_back(t);  // back by 60, then on from there
+  late.push_back(20);                                           // one message stamped far back
+  for (int64_t t = 110; t <= 200; t += 10) late.push_back(t), reordered.push_back(t);
+  std::swap(reordered[5], reordered[6]);                        // two neighbours swapped (10 apart)
+  const auto j = SplitAtBackwardSteps(jumped, {}, 15, 5);
+  ASSERT_EQ(j.size(), 2u);
+  EXPECT_EQ(j[1].begin, 11u);
+  EXPECT_EQ(j[0].last_ns, 100);
+  EXPECT_EQ(j[1].first_ns, 40);
+  const auto l = SplitAtBackwardSteps(late, {}, 15, 5);
+  ASSERT_EQ(l.size(), 1u);
+  EXPECT_EQ(l[0].first_ns, 0);
+  EXPECT_EQ(l[0].last_ns, 200);
+  EXPECT_EQ(SplitAtBackwardSteps(reordered, {}, 15, 5).size(), 1u);
+  // Without confirmation the late message starts a run; without tolerance so does the swap.
+  EXPECT_EQ(SplitAtBackwardSteps(late, {}, 15, 0).size(), 2u);
+  EXPECT_EQ(SplitAtBackwardSteps(reordered, {}, 0, 0).size(), 2u);
 }
 
 // A clock that jumped back once: the IMU and the camera both step back at the same moment; the part

@@ -11,12 +11,19 @@ namespace vical {
 double ClockRun::duration_s() const { return NsToSeconds(last_ns - first_ns); }
 
 std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t, const std::vector<int>& lines,
-                                           int64_t tolerance_ns) {
+                                           int64_t tolerance_ns, int confirm) {
   VICAL_CHECK(lines.empty() || lines.size() == t.size());
-  VICAL_CHECK(tolerance_ns >= 0);
+  VICAL_CHECK(tolerance_ns >= 0 && confirm >= 0);
   std::vector<ClockRun> runs;
+  auto jumps_at = [&](size_t i) {
+    const int64_t latest = runs.back().last_ns;
+    if (!(t[i] < latest - tolerance_ns)) return false;
+    for (size_t k = i + 1; k < t.size() && k <= i + static_cast<size_t>(confirm); ++k)
+      if (!(t[k] < latest)) return false;
+    return true;
+  };
   for (size_t i = 0; i < t.size(); ++i) {
-    if (i == 0 || t[i] < runs.back().last_ns - tolerance_ns) {
+    if (i == 0 || jumps_at(i)) {
       if (!runs.empty()) runs.back().end = i;
       ClockRun r;
       r.begin = i;

@@ -25,11 +25,15 @@ struct ClockRun {
 
 // Splits stamps in file order where they step back: below the latest stamp of the current run by
 // more than `tolerance_ns` (0: any step back splits). A positive tolerance is for message streams
-// (bags), whose messages may arrive slightly out of stamp order: a run then holds such small
-// reorderings, for the caller to sort; a run's first_ns and last_ns are its earliest and latest. `lines`: the file line
-// of each stamp, or empty. Equal consecutive stamps are the caller's to refuse.
+// (bags, LCM logs), whose messages may arrive slightly out of stamp order: a run then holds such
+// small reorderings, for the caller to sort or drop; a run's first_ns and last_ns are its earliest
+// and latest. With `confirm` > 0, a step back splits only if the `confirm` stamps after it (as many
+// as there are) stay below that latest stamp too: a clock that jumped goes on from where it
+// jumped to, while a single late or mis-stamped message is followed by stamps of the old clock and
+// stays in the run. `lines`: the file line of each stamp, or empty. Equal consecutive stamps are
+// the caller's to refuse.
 std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t_ns, const std::vector<int>& lines = {},
-                                           int64_t tolerance_ns = 0);
+                                           int64_t tolerance_ns = 0, int confirm = 0);
 
 struct ClockRunChoice {
   size_t imu = 0;              // the IMU run kept

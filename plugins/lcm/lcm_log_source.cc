@@ -5,10 +5,13 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <set>
 
+#include "core/data/clock_runs.h"
 #include "core/util/error.h"
+#include "core/util/time.h"
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/data_sources/image_stream.h"
 #include "plugins/data_sources/kalibr_rig.h"
@@ -24,6 +27,12 @@ std::string ChannelOf(const DataSourceRequest& request, const std::string& senso
 }
 
 namespace {
+
+// Stamps stepping back by more than this, with the next kClockJumpConfirm messages staying behind,
+// are a clock that jumped (as in ROS bags); other steps back are messages out of order, dropped by
+// the channel rules.
+constexpr int64_t kClockJumpNs = 500'000'000;
+constexpr int kClockJumpConfirm = 5;
 
 std::unique_ptr<LcmLogReader> OpenLog(const std::string& path, size_t max_message_bytes) {
   return std::make_unique<LcmLogReader>(path, max_message_bytes);
@@ -45,10 +54,18 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
   for (size_t c = 0; c < rig.cameras.size(); ++c) camera_of_channel[ChannelOf(request, rig.cameras[c].name)] = c;
 
   // Pass 1: the IMU, corners sent by the publisher, and every channel's accounting. Image pixels
-  // are only sized here; they are decoded in the detection pass below.
+  // are only sized here; they are decoded in the detection pass below. Every decodable message is
+  // listed per channel in arrival order first: where the clock jumped back, one part of every
+  // stream is kept (core/data/clock_runs.h), and only that part is accounted and used.
   ChannelMonitor monitor(request.max_message_bytes);
-  std::vector<std::vector<CameraFrame>> published_corners(rig.cameras.size());
-  std::vector<long> images_on(rig.cameras.size(), 0);
+  struct Arrival {
+    int64_t t_ns, seq;
+    SensorMessage::Kind kind;
+    size_t item;  // index into imu_all or corners_all[camera]; images: unused
+  };
+  std::map<std::string, std::vector<Arrival>> arrivals;
+  std::vector<ImuSample> imu_all;
+  std::vector<std::vector<CameraFrame>> corners_all(rig.cameras.size());
   std::set<std::string> other_channels;
   {
     auto log = OpenLog(request.path, request.max_message_bytes);
@@ -65,10 +82,69 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
         monitor.Malformed(ch);
         continue;
       }
-      // Images are accounted now, in the same order the detection pass will see them.
-      if (monitor.Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
-      if (m.kind == SensorMessage::Kind::kImu) d.imu.samples.push_back(m.imu);
-      else if (m.kind == SensorMessage::Kind::kCorners) published_corners[cam->second].push_back(std::move(m.corners));
+      Arrival a{m.t_ns, m.seq, m.kind, 0};
+      if (m.kind == SensorMessage::Kind::kImu) {
+        a.item = imu_all.size();
+        imu_all.push_back(m.imu);
+      } else if (m.kind == SensorMessage::Kind::kCorners) {
+        a.item = corners_all[cam->second].size();
+        corners_all[cam->second].push_back(std::move(m.corners));
+      }
+      arrivals[ch].push_back(a);
+    }
+  }
+  // The part of each channel kept: [begin, end) of its arrivals.
+  std::vector<std::string> camera_channels;
+  for (const KalibrCamera& kc : rig.cameras) camera_channels.push_back(ChannelOf(request, kc.name));
+  auto runs_of = [&](const std::string& ch) {
+    std::vector<int64_t> t;
+    for (const Arrival& a : arrivals[ch]) t.push_back(a.t_ns);
+    const std::vector<ClockRun> runs = SplitAtBackwardSteps(t, {}, kClockJumpNs, kClockJumpConfirm);
+    if (runs.size() > kMaxClockRuns)
+      VICAL_THROW(request.path << ": channel '" << ch << "': the stamps step back by more than "
+                               << NsToSeconds(kClockJumpNs) << " s " << runs.size() - 1 << " times (message "
+                               << runs[1].begin << " first): not a clock that jumped (at most " << kMaxClockRuns - 1
+                               << " times); the stamps are not in time order");
+    return runs;
+  };
+  std::map<std::string, std::pair<size_t, size_t>> kept;
+  for (const auto& [ch, list] : arrivals) kept[ch] = {0, list.size()};
+  const std::vector<ClockRun> imu_runs = runs_of(imu_channel);
+  std::vector<std::vector<ClockRun>> camera_runs;
+  bool stepped = imu_runs.size() > 1;
+  for (const std::string& ch : camera_channels) {
+    camera_runs.push_back(runs_of(ch));
+    stepped = stepped || camera_runs.back().size() > 1;
+  }
+  if (stepped && !imu_runs.empty()) {
+    std::vector<std::string> where;
+    std::vector<int64_t> shift;
+    for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      where.push_back(request.path + " channel " + camera_channels[c]);
+      shift.push_back(SecondsToNs(rig.cameras[c].timeshift_cam_imu.value_or(0.0)));
+    }
+    const ClockRunChoice choice =
+        ChooseClockRuns(imu_runs, request.path + " channel " + imu_channel, camera_runs, where, shift);
+    kept[imu_channel] = {imu_runs[choice.imu].begin, imu_runs[choice.imu].end};
+    for (size_t c = 0; c < rig.cameras.size(); ++c)
+      if (!camera_runs[c].empty())
+        kept[camera_channels[c]] = {camera_runs[c][choice.cameras[c]].begin, camera_runs[c][choice.cameras[c]].end};
+    for (const auto& n : choice.notes) {
+      d.notes.push_back(n);
+      if (request.warn) request.warn(n);
+    }
+  }
+  // The kept parts through the channel rules (duplicates, out of order, gaps), in arrival order.
+  std::vector<std::vector<CameraFrame>> published_corners(rig.cameras.size());
+  std::vector<long> images_on(rig.cameras.size(), 0);
+  for (const auto& [ch, list] : arrivals) {
+    const auto cam = camera_of_channel.find(ch);
+    for (size_t k = kept[ch].first; k < kept[ch].second; ++k) {
+      const Arrival& a = list[k];
+      if (monitor.Check(ch, a.t_ns, a.seq) != ChannelMonitor::Verdict::kAccept) continue;
+      if (a.kind == SensorMessage::Kind::kImu) d.imu.samples.push_back(imu_all[a.item]);
+      else if (a.kind == SensorMessage::Kind::kCorners)
+        published_corners[cam->second].push_back(std::move(corners_all[cam->second][a.item]));
       else ++images_on[cam->second];
     }
   }
@@ -95,13 +171,17 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
       auto log = std::shared_ptr<LcmLogReader>(OpenLog(request.path, request.max_message_bytes));
       auto replay = std::make_shared<ChannelMonitor>(request.max_message_bytes);
       auto count = std::make_shared<long>(0);
+      auto arrival = std::make_shared<size_t>(0);  // decodable messages on the channel so far
+      const std::pair<size_t, size_t> part = kept[ch];
       const TimeWindow window = request.window;
-      const ImageProducer next = [log, replay, count, ch, t0, window](EncodedImage* out) {
+      const ImageProducer next = [log, replay, count, arrival, part, ch, t0, window](EncodedImage* out) {
         while (const LcmLogEvent* ev = log->Next()) {
           if (ev->channel != ch) continue;
           if (replay->CheckSize(ch, ev->size) != ChannelMonitor::Verdict::kAccept) continue;
           vical_lcm::image_t m{};
           if (!DecodeImageMessage(ev->data.data(), ev->size, &m)) continue;
+          const size_t k = (*arrival)++;
+          if (k < part.first || k >= part.second) continue;  // the part of a jumped clock not kept
           if (replay->Check(ch, m.t_ns, m.seq) != ChannelMonitor::Verdict::kAccept) continue;
           if (!window.Contains(m.t_ns, t0)) continue;
           *out = ToEncodedImage(std::move(m), ch + ", image " + std::to_string(++*count));

@@ -326,7 +326,8 @@ TEST_F(RosbagTest, EveryImageEncodingGivesTheSameDetections) {
 // The recorder's clock steps back by 3 s at 5 s into the 8-s bag (header stamps only: the messages
 // still arrive in order): the part before the step (5 s) is kept in every stream, named in a note,
 // with the measurements the unjumped bag has there; the 3 s after it are not joined or interleaved.
-// Messages out of stamp order by less than half a second are a reordering, not a jump: sorted.
+// Messages out of stamp order by less than half a second are a reordering, not a jump: sorted; so is a
+// single message stamped far back.
 TEST_F(RosbagTest, ClockJumpKeepsOnePartOfEveryStream) {
   const fs::path bag = Bag("mono8");
   const int64_t t0 = ReadAslImuCsv((asl() / "mav0" / "imu0" / "data.csv").string()).front().t_ns;
@@ -362,6 +363,17 @@ TEST_F(RosbagTest, ClockJumpKeepsOnePartOfEveryStream) {
   const Loaded r = Load(ProfileFor(dir / "recording.bag", "rosbag"));
   EXPECT_TRUE(r.dataset.notes.empty()) << r.all();
   EXPECT_TRUE(std::is_sorted(r.dataset.imu.samples.begin(), r.dataset.imu.samples.end(),
+                             [](const ImuSample& a, const ImuSample& b) { return a.t_ns < b.t_ns; }));
+
+  // One IMU message stamped 2 s back in the middle, the old clock's stamps going on after it: a late
+  // message, not a jump (no note), sorted into place with every sample kept.
+  const int64_t late = t0 + 4'000'000'000;
+  testing::RewriteBagStamps(bag.string(), shuffled.string(), [&](int64_t t) { return t == late ? t - 1'999'000'000 : t; });
+  fs::rename(shuffled, dir / "recording.bag");
+  const Loaded one = Load(ProfileFor(dir / "recording.bag", "rosbag"));
+  EXPECT_TRUE(one.dataset.notes.empty()) << one.all();
+  EXPECT_EQ(one.dataset.imu.samples.size(), whole.dataset.imu.samples.size());
+  EXPECT_TRUE(std::is_sorted(one.dataset.imu.samples.begin(), one.dataset.imu.samples.end(),
                              [](const ImuSample& a, const ImuSample& b) { return a.t_ns < b.t_ns; }));
 }
 

@@ -21,6 +21,7 @@
 #include "plugins/lcm/register_lcm.h"
 #include "plugins/register_builtins.h"
 #include "tests/support/temp_dir.h"
+#include "vical_lcm/corners_t.hpp"
 #include "vical_lcm/imu_t.hpp"
 
 namespace vical {
@@ -269,6 +270,68 @@ TEST_F(LcmTest, BadMessagesAreCountedAndChangeNothing) {
   EXPECT_TRUE(a.T_cam_imu.Matrix() == b.T_cam_imu.Matrix());
   EXPECT_EQ(a.timeshift_cam_imu_s, b.timeshift_cam_imu_s);
   EXPECT_FALSE(b.channels.empty()) << "the report carries the channel accounting";
+}
+
+// The recorder's clock steps back by 3 s at 8 s into a 15-s log, in the IMU's and the corners'
+// stamps alike (the log's own event times go on): the lcm-log source keeps the 8 s before the step
+// on both channels, with a note each naming it, and exactly the folder's measurements there.
+TEST_F(LcmTest, ClockJumpInALogKeepsOnePartOfEveryChannel) {
+  const fs::path sim = Simulated(15, /*images=*/false);
+  const Profile profile = IngestProfile(sim);
+  const Dataset folder = Load(profile, "asl", sim.string());
+  const int64_t t0 = folder.imu.samples.front().t_ns, jump_at = t0 + 8'000'000'000, back = 3'000'000'000;
+  const std::string path = (dir_.path() / "jumped.lcmlog").string();
+  {
+    lcm::LogFile log(path, "w");
+    ASSERT_TRUE(log.good());
+    int64_t n = 0;
+    PublishOptions o;
+    o.speed = 0;
+    PublishAslFolder(sim.string(), registry_, o, [&](const std::string& ch, int64_t t_ns, const void* data, int size) {
+      std::vector<uint8_t> buf(static_cast<const uint8_t*>(data), static_cast<const uint8_t*>(data) + size);
+      if (t_ns >= jump_at) {
+        auto restamp = [&](auto m) {
+          ASSERT_EQ(m.decode(buf.data(), 0, size), size);
+          m.t_ns -= back;
+          buf.resize(static_cast<size_t>(m.getEncodedSize()));
+          m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+        };
+        if (ch == "imu0") restamp(vical_lcm::imu_t{});
+        else restamp(vical_lcm::corners_t{});
+      }
+      lcm::LogEvent ev;
+      ev.eventnum = n++;
+      ev.timestamp = t_ns / 1000;  // the log's clock did not jump
+      ev.channel = ch;
+      ev.datalen = static_cast<int32_t>(buf.size());
+      ev.data = buf.data();
+      log.writeEvent(&ev);
+    });
+  }
+  std::vector<std::string> warnings;
+  const Dataset d = Load(profile, "lcm-log", path, &warnings);
+  std::string all;
+  for (const auto& w : warnings) all += w + "\n";
+  ASSERT_EQ(d.notes.size(), 2u) << all;
+  EXPECT_THAT(all, HasSubstr("channel imu0: the timestamps step back (by 2.995 s at message 1600)"));
+  EXPECT_THAT(all, HasSubstr("channel cam0: the timestamps step back"));
+  std::vector<ImuSample> before;
+  for (const ImuSample& s : folder.imu.samples)
+    if (s.t_ns < jump_at) before.push_back(s);
+  ASSERT_EQ(d.imu.samples.size(), before.size());
+  for (size_t i = 0; i < before.size(); ++i) {
+    ASSERT_EQ(d.imu.samples[i].t_ns, before[i].t_ns);
+    ASSERT_EQ(d.imu.samples[i].gyro, before[i].gyro);
+  }
+  size_t frames = 0;
+  for (const CameraFrame& f : folder.cameras.at(0).frames) frames += f.t_ns < jump_at;
+  ASSERT_EQ(d.cameras.at(0).frames.size(), frames);
+  for (size_t i = 0; i < frames; ++i) {
+    ASSERT_EQ(d.cameras[0].frames[i].t_ns, folder.cameras[0].frames[i].t_ns);
+    ASSERT_EQ(d.cameras[0].frames[i].corners.size(), folder.cameras[0].frames[i].corners.size());
+  }
+  // Nothing of the part left out is counted as out of order.
+  for (const ChannelStats& c : d.channels) EXPECT_EQ(c.out_of_order, 0) << c.channel;
 }
 
 // The live sigmas: at the end of the stream they are the final calibration's (same data, same

@@ -36,6 +36,9 @@ int64_t StampNs(const ros::Time& t) { return static_cast<int64_t>(t.toNSec()); }
 // Stamps stepping back by more than this in arrival order are a clock that jumped; less, messages
 // that arrived out of order (drivers and transports reorder by milliseconds, not by half a second).
 constexpr int64_t kClockJumpNs = 500'000'000;
+// ... and only where the next messages go on below the old clock's latest stamp: a single message
+// stamped far back, followed by the old clock's stamps, is a late message, sorted into place.
+constexpr int kClockJumpConfirm = 5;
 
 template <typename T>
 std::vector<int64_t> StampsOf(const std::vector<T>& items) {
@@ -159,7 +162,8 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
   // Bag order is arrival order. Stamps that step back by more than kClockJumpNs are a clock that
   // jumped (ChooseClockRuns, once the cameras are read); smaller steps are messages that arrived out
   // of order: within the part kept, measurements are ordered by their stamps, duplicates dropped.
-  const std::vector<ClockRun> imu_runs = SplitAtBackwardSteps(StampsOf(d.imu.samples), {}, kClockJumpNs);
+  const std::vector<ClockRun> imu_runs =
+      SplitAtBackwardSteps(StampsOf(d.imu.samples), {}, kClockJumpNs, kClockJumpConfirm);
   RefuseDisorder(imu_runs, request.path, imu_topic);
   if (d.imu.samples.empty()) VICAL_THROW(request.path << ": topic '" << imu_topic << "' has no IMU messages"
                                                       << (request.window.all() ? "" : " in the time window"));
@@ -193,7 +197,7 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
     cam.frames = DetectCameraImages(request, kc.name, key, next, expected, *detector, *d.target, kc.width, kc.height,
                                     request.path + " topic " + topic, &stats);
     cam.detection = stats;
-    camera_runs.push_back(SplitAtBackwardSteps(StampsOf(cam.frames), {}, kClockJumpNs));
+    camera_runs.push_back(SplitAtBackwardSteps(StampsOf(cam.frames), {}, kClockJumpNs, kClockJumpConfirm));
     RefuseDisorder(camera_runs.back(), request.path, topic);
     camera_topics.push_back(request.path + " topic " + topic);
     camera_shift_ns.push_back(SecondsToNs(kc.timeshift_cam_imu.value_or(0.0)));
