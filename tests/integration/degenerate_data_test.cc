@@ -249,25 +249,25 @@ TEST_F(DegenerateDataTest, RigRestsForFifteenSeconds) {
 
 // Real data as the second path: EuRoC imu_april with its gyroscope's busiest axis clipped at 80 % of
 // its largest rate (EuRoC's values are quantised, so "stuck at the extreme" is tried on a real
-// sensor's output). Without truth, the reference is the fit of the unclipped recording: the screened
-// fit uses a subset of that data, so their difference has variance sigma_sub^2 - sigma_full^2 <=
-// sigma_sub^2, and 4 sigma_sub bounds it.
-// DISABLED: it fails today, and that is a finding, not a tolerance to widen. Measured (session 10):
-// the screened fit differs from the full one by 0.91 mm in x (4 sigma_sub = 0.41 mm), 0.027 and
-// 0.023 deg about x and y (4 sigma = 0.014, 0.015 deg) and 37 us in the offset (4 sigma = 28 us).
-// Either the clipped stretches' exclusion moves a real-data estimate more than its sigma says
-// (EuRoC's corners are 39 % systematic: the model does not fit, so a subset need not agree to
-// sigma) or clipping leaks past the exclusion. Next: exclude the same stretches without clipping
-// to tell the two apart.
-TEST_F(DegenerateDataTest, DISABLED_EuRocClippedGyroscopeAgreesWithTheFullRecording) {
+// sensor's output), the range in imu.yaml. Without truth, the reference is the same recording
+// unclipped with the same imu.yaml: screening then leaves out exactly the same stretches (every
+// sample at or above 99 % of the range, +- 20 ms, in both), so wherever the clipped values could
+// reach a factor or the initialisation, the two fits differ; where the exclusion holds they are the
+// same to the last bit.
+//
+// Measured in session 11 (why the reference is not the full recording, as session 10 had it): the
+// screened fit differs from the full recording's by 0.91 mm in x (4 sigma = 0.42 mm), 0.027 and
+// 0.023 deg about x and y (4 sigma 0.014, 0.015) and 37 us in the offset (4 sigma 28 us), and the
+// unclipped recording with the same stretches left out differs from it by the same amounts (0.84
+// mm, 0.026 and 0.023 deg, 34 us). So nothing of the clipping leaks: leaving out EuRoC's 1.3 s of
+// fastest rotation moves the real-data estimate by about 8 of its sigmas — the model does not fit
+// EuRoC to its noise (39 % of the corner residual is systematic), and its sigmas understate how far
+// a subset of the recording may move the estimate.
+TEST_F(DegenerateDataTest, EuRocClippedGyroscopeLeavesNoTraceBeyondItsExclusions) {
   const std::string euroc = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
   if (!fs::exists(euroc + "/mav0/cam0/corners.csv"))
     GTEST_SKIP() << "real data not found at " << euroc << " (../shared/data next to the source tree); skipping";
   fs::copy(euroc, Dir(), fs::copy_options::recursive);
-  Profile p;
-  p.data.path = Dir();
-  const CalibrationReport full = CalibrateDataset(LoadDataset(p, registry_, {}), p, registry_, {});
-  ASSERT_TRUE(full.covariance_ok);
   int axis = 0;
   double max_w[3] = {0, 0, 0};
   EditCsv("mav0/imu0/data.csv", [&](std::vector<std::string>* f) {
@@ -277,21 +277,34 @@ TEST_F(DegenerateDataTest, DISABLED_EuRocClippedGyroscopeAgreesWithTheFullRecord
   for (int k = 1; k < 3; ++k)
     if (max_w[k] > max_w[axis]) axis = k;
   const double limit = 0.8 * max_w[axis];
+  // The range a little above the clip value: 99 % of it (screening's saturation_fraction) lies
+  // below the clipped samples, whatever the rounding.
+  char range[64];
+  std::snprintf(range, sizeof range, "\ngyroscope_range: %.17g\n", limit / 0.995);
+  std::ofstream(Dir() + "/imu.yaml", std::ios::app) << range;
+  Dataset unclipped_data, clipped_data;
+  const CalibrationReport unclipped = Calibrate(&unclipped_data);
   EditCsv("mav0/imu0/data.csv", [&](std::vector<std::string>* f) {
     const double v = std::stod((*f)[1 + axis]);
     if (std::abs(v) > limit) (*f)[1 + axis] = (v > 0 ? "" : "-") + std::to_string(limit);
     return true;
   });
-  const CalibrationReport r = Calibrate();
-  ASSERT_FALSE(Warning(r, "the gyroscope is at its range limit (found in the data").empty())
-      << ::testing::PrintToString(r.warnings);
-  ASSERT_TRUE(r.solver.converged) << r.solver.message;
-  ASSERT_TRUE(r.covariance_ok) << r.covariance_message;
-  for (int i = 0; i < 3; ++i)
-    EXPECT_LE(std::abs(r.T_cam_imu.t[i] - full.T_cam_imu.t[i]), 4 * r.sigma_translation_m[i]) << "axis " << i;
-  const Eigen::Vector3d d_rot = LogSO3(r.T_cam_imu.R * full.T_cam_imu.R.transpose());
-  for (int i = 0; i < 3; ++i) EXPECT_LE(std::abs(d_rot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation axis " << i;
-  EXPECT_LE(std::abs(r.timeshift_cam_imu_s - full.timeshift_cam_imu_s), 4 * r.sigma_timeshift_s);
+  const CalibrationReport clipped = Calibrate(&clipped_data);
+  ASSERT_FALSE(Warning(clipped, "the gyroscope is at its range limit").empty())
+      << ::testing::PrintToString(clipped.warnings);
+  ASSERT_TRUE(clipped.solver.converged && unclipped.solver.converged);
+  // The same stretches left out...
+  ASSERT_EQ(clipped_data.exclusions.size(), unclipped_data.exclusions.size());
+  ASSERT_GE(clipped_data.exclusions.size(), 3u);
+  for (size_t i = 0; i < clipped_data.exclusions.size(); ++i) {
+    EXPECT_EQ(clipped_data.exclusions[i].begin_ns, unclipped_data.exclusions[i].begin_ns) << i;
+    EXPECT_EQ(clipped_data.exclusions[i].end_ns, unclipped_data.exclusions[i].end_ns) << i;
+  }
+  // ...and nothing of the clipped values in the estimate.
+  EXPECT_EQ(clipped.solver.final_cost, unclipped.solver.final_cost);
+  EXPECT_TRUE(clipped.T_cam_imu.Matrix() == unclipped.T_cam_imu.Matrix())
+      << clipped.T_cam_imu.Matrix() << "\n" << unclipped.T_cam_imu.Matrix();
+  EXPECT_EQ(clipped.timeshift_cam_imu_s, unclipped.timeshift_cam_imu_s);
 }
 
 }  // namespace
