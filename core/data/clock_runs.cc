@@ -38,6 +38,15 @@ std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t, const 
   return runs;
 }
 
+std::vector<ClockRun> SplitMessageStream(const std::vector<int64_t>& t, const std::string& where) {
+  std::vector<ClockRun> runs = SplitAtBackwardSteps(t, {}, kMessageClockJumpNs, kMessageClockJumpConfirm);
+  if (runs.size() > kMaxClockRuns)
+    VICAL_THROW(where << ": the stamps step back by more than " << NsToSeconds(kMessageClockJumpNs) << " s "
+                      << runs.size() - 1 << " times (message " << runs[1].begin << " first): not a clock that "
+                      << "jumped (at most " << kMaxClockRuns - 1 << " times); the stamps are not in time order");
+  return runs;
+}
+
 namespace {
 
 int64_t Overlap(const ClockRun& a, const ClockRun& b, int64_t b_shift) {

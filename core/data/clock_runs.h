@@ -35,6 +35,14 @@ struct ClockRun {
 std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t_ns, const std::vector<int>& lines = {},
                                            int64_t tolerance_ns = 0, int confirm = 0);
 
+// Message streams (ROS bags, LCM logs), stamps in arrival order: a step back of more than 0.5 s
+// confirmed by the next 5 stamps is a clock that jumped (drivers and transports reorder by
+// milliseconds, not by half a second); more than kMaxClockRuns - 1 jumps is refused as a stream
+// not in time order, naming `where` (file and topic or channel) and the first message.
+constexpr int64_t kMessageClockJumpNs = 500'000'000;
+constexpr int kMessageClockJumpConfirm = 5;
+std::vector<ClockRun> SplitMessageStream(const std::vector<int64_t>& t_ns, const std::string& where);
+
 struct ClockRunChoice {
   size_t imu = 0;              // the IMU run kept
   std::vector<size_t> cameras; // per camera, its run kept

@@ -28,12 +28,6 @@ std::string ChannelOf(const DataSourceRequest& request, const std::string& senso
 
 namespace {
 
-// Stamps stepping back by more than this, with the next kClockJumpConfirm messages staying behind,
-// are a clock that jumped (as in ROS bags); other steps back are messages out of order, dropped by
-// the channel rules.
-constexpr int64_t kClockJumpNs = 500'000'000;
-constexpr int kClockJumpConfirm = 5;
-
 std::unique_ptr<LcmLogReader> OpenLog(const std::string& path, size_t max_message_bytes) {
   return std::make_unique<LcmLogReader>(path, max_message_bytes);
 }
@@ -99,13 +93,7 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
   auto runs_of = [&](const std::string& ch) {
     std::vector<int64_t> t;
     for (const Arrival& a : arrivals[ch]) t.push_back(a.t_ns);
-    const std::vector<ClockRun> runs = SplitAtBackwardSteps(t, {}, kClockJumpNs, kClockJumpConfirm);
-    if (runs.size() > kMaxClockRuns)
-      VICAL_THROW(request.path << ": channel '" << ch << "': the stamps step back by more than "
-                               << NsToSeconds(kClockJumpNs) << " s " << runs.size() - 1 << " times (message "
-                               << runs[1].begin << " first): not a clock that jumped (at most " << kMaxClockRuns - 1
-                               << " times); the stamps are not in time order");
-    return runs;
+    return SplitMessageStream(t, request.path + ": channel '" + ch + "'");
   };
   std::map<std::string, std::pair<size_t, size_t>> kept;
   for (const auto& [ch, list] : arrivals) kept[ch] = {0, list.size()};

@@ -33,13 +33,6 @@ constexpr const char* kCompressedType = "sensor_msgs/CompressedImage";
 
 int64_t StampNs(const ros::Time& t) { return static_cast<int64_t>(t.toNSec()); }
 
-// Stamps stepping back by more than this in arrival order are a clock that jumped; less, messages
-// that arrived out of order (drivers and transports reorder by milliseconds, not by half a second).
-constexpr int64_t kClockJumpNs = 500'000'000;
-// ... and only where the next messages go on below the old clock's latest stamp: a single message
-// stamped far back, followed by the old clock's stamps, is a late message, sorted into place.
-constexpr int kClockJumpConfirm = 5;
-
 template <typename T>
 std::vector<int64_t> StampsOf(const std::vector<T>& items) {
   std::vector<int64_t> t;
@@ -48,14 +41,6 @@ std::vector<int64_t> StampsOf(const std::vector<T>& items) {
   return t;
 }
 
-// A stream whose stamps jump back more often than a reset clock does is not in time order at all.
-void RefuseDisorder(const std::vector<ClockRun>& runs, const std::string& bag, const std::string& topic) {
-  if (runs.size() > kMaxClockRuns)
-    VICAL_THROW(bag << ": topic '" << topic << "': the stamps step back by more than "
-                    << NsToSeconds(kClockJumpNs) << " s " << runs.size() - 1 << " times (message " << runs[1].begin
-                    << " first): not a clock that jumped (at most " << kMaxClockRuns - 1
-                    << " times); the stamps are not in time order");
-}
 
 // The topic of `sensor`: the profile's data.topics, else the YAML file's rostopic key, else the name
 // kalibr_bagcreater (and `vical convert`) gives it (/imu0, /cam0/image_raw[/compressed]) if the bag
@@ -159,12 +144,11 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
       d.imu.samples.push_back(s);
     }
   }
-  // Bag order is arrival order. Stamps that step back by more than kClockJumpNs are a clock that
-  // jumped (ChooseClockRuns, once the cameras are read); smaller steps are messages that arrived out
-  // of order: within the part kept, measurements are ordered by their stamps, duplicates dropped.
+  // Bag order is arrival order. Stamps that jump back (SplitMessageStream) are a clock that jumped
+  // (ChooseClockRuns, once the cameras are read); other steps back are messages that arrived out of
+  // order: within the part kept, measurements are ordered by their stamps, duplicates dropped.
   const std::vector<ClockRun> imu_runs =
-      SplitAtBackwardSteps(StampsOf(d.imu.samples), {}, kClockJumpNs, kClockJumpConfirm);
-  RefuseDisorder(imu_runs, request.path, imu_topic);
+      SplitMessageStream(StampsOf(d.imu.samples), request.path + ": topic '" + imu_topic + "'");
   if (d.imu.samples.empty()) VICAL_THROW(request.path << ": topic '" << imu_topic << "' has no IMU messages"
                                                       << (request.window.all() ? "" : " in the time window"));
   std::vector<std::vector<ClockRun>> camera_runs;
@@ -197,8 +181,7 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
     cam.frames = DetectCameraImages(request, kc.name, key, next, expected, *detector, *d.target, kc.width, kc.height,
                                     request.path + " topic " + topic, &stats);
     cam.detection = stats;
-    camera_runs.push_back(SplitAtBackwardSteps(StampsOf(cam.frames), {}, kClockJumpNs, kClockJumpConfirm));
-    RefuseDisorder(camera_runs.back(), request.path, topic);
+    camera_runs.push_back(SplitMessageStream(StampsOf(cam.frames), request.path + ": topic '" + topic + "'"));
     camera_topics.push_back(request.path + " topic " + topic);
     camera_shift_ns.push_back(SecondsToNs(kc.timeshift_cam_imu.value_or(0.0)));
     d.cameras.push_back(std::move(cam));
