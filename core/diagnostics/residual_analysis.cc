@@ -200,15 +200,13 @@ ResidualAnalysis AnalyzeResiduals(const CalibrationProblem& problem, const ImuSt
       C.row(j) << w.x() * w.x(), w.y() * w.y(), w.z() * w.z(), w.x() * w.y(), w.x() * w.z(), w.y() * w.z();
       F.row(j) = f.transpose();
       for (int a = 0; a < 3; ++a) z[a].push_back(s.r[i][a]);
-      {
-        const auto it = by_time.find(s.t_ns[i]);
-        const Eigen::Vector3d measured =
-            it == by_time.end() ? Eigen::Vector3d::Constant(NAN) : (kind == "gyroscope" ? it->second->gyro : it->second->accel);
-        series.t_s.push_back(NsToSeconds(s.t_ns[i] - s.t_ns[order.front()]));
-        series.measured.push_back(measured);
-        series.predicted.push_back(measured + s.sigma * s.r[i]);
-        series.whitened.push_back(s.r[i]);
-      }
+      const auto it = by_time.find(s.t_ns[i]);
+      const Eigen::Vector3d measured =
+          it == by_time.end() ? Eigen::Vector3d::Constant(NAN) : (kind == "gyroscope" ? it->second->gyro : it->second->accel);
+      series.t_s.push_back(NsToSeconds(s.t_ns[i] - s.t_ns[order.front()]));
+      series.measured.push_back(measured);
+      series.predicted.push_back(measured + s.sigma * s.r[i]);
+      series.whitened.push_back(s.r[i]);
     }
     // Rate of change of the specific force, by differences between neighbouring samples.
     for (size_t j = 0; j < n; ++j) {

@@ -423,7 +423,10 @@ class DiscoveryRun {
     out_.final_report.noise_levels = noise_levels_;
     out_.final_report.noise_levels_used = !noise_levels_.empty();
     out_.final_analysis = out_.steps.empty() ? AnalyzeResiduals(*fit_->problem, dataset_.imu) : out_.steps.back().analysis;
-    out_.final_report.plots = CalibrationPlots(dataset_, *fit_, &out_.final_analysis);
+    // The final report's plots from its own estimate: the last step's analysis was made before the
+    // noise levels were estimated again at the final model (NoiseAtFinalModel), with the older
+    // sigmas, and would not match final/results.json.
+    out_.final_report.plots = CalibrationPlots(dataset_, *fit_);
     out_.wall_s = Since(t0_);
     Progress(1.0, "done");
     return std::move(out_);

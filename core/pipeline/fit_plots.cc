@@ -16,13 +16,13 @@ namespace {
 const char* kAxisColours[3] = {"#d62728", "#2ca02c", "#1f77b4"};
 const char* kAxes[3] = {"x", "y", "z"};
 
-// The first IMU sample a factor uses: the time origin of every plot over time (the residual
-// analysis' series start there too).
-int64_t FirstImuFactorTime(const EstimatorGraph& graph) {
-  int64_t t0 = std::numeric_limits<int64_t>::max();
+// The first and last IMU sample a factor uses: the first is the time origin of every plot over
+// time (the residual analysis' series start there too).
+std::pair<int64_t, int64_t> ImuFactorTimes(const EstimatorGraph& graph) {
+  int64_t first = std::numeric_limits<int64_t>::max(), last = std::numeric_limits<int64_t>::min();
   for (const Factor& f : graph.factors())
-    if (f.kind == "gyroscope" || f.kind == "accelerometer") t0 = std::min(t0, f.t_ns);
-  return t0;
+    if (f.kind == "gyroscope" || f.kind == "accelerometer") first = std::min(first, f.t_ns), last = std::max(last, f.t_ns);
+  return {first, last};
 }
 
 // How far the biases of one sensor moved from their first value over the time the IMU factors
@@ -130,14 +130,11 @@ std::vector<PlotSection> CalibrationPlots(const Dataset& dataset, const FittedCa
     analysis = &own;
   }
   const EstimatorGraph& graph = fit.problem->graph();
-  const int64_t t0_ns = FirstImuFactorTime(graph);
+  const auto [t0_ns, t_last_ns] = ImuFactorTimes(graph);
   std::vector<PlotSection> sections;
 
   // IMU sensors: the residual plots, and the bias.
   const std::vector<Plot> residual_plots = ResidualPlots(*analysis);
-  int64_t t_last_ns = t0_ns;
-  for (const Factor& f : graph.factors())
-    if (f.kind == "gyroscope" || f.kind == "accelerometer") t_last_ns = std::max(t_last_ns, f.t_ns);
   for (const char* sensor : {"gyroscope", "accelerometer"}) {
     PlotSection s;
     s.title = std::string(sensor) == "gyroscope" ? "Gyroscope" : "Accelerometer";

@@ -175,8 +175,10 @@ TEST(HtmlReport, ShowsTheNumbersOfItsFilesWithTheirPointers) {
   EXPECT_NE(html.find("data-json=\"/sigma/T_cam_imu_rotation_rad/1\" data-scale=\"57.295779513082323\">n/a</span>"),
             std::string::npos);
   EXPECT_NE(html.find("a &lt;warning&gt;"), std::string::npos);
-  // Both plots are inline SVG; nothing is fetched.
-  EXPECT_EQ(std::count(html.begin(), html.end(), '\0'), 0);
+  // Both plots are inline SVG, one <svg> each; nothing is fetched.
+  size_t svgs = 0;
+  for (size_t at = html.find("<svg "); at != std::string::npos; at = html.find("<svg ", at + 1)) ++svgs;
+  EXPECT_EQ(svgs, 2u);
   EXPECT_NE(html.find("data-plot=\"gyroscope-residual-x\""), std::string::npos);
   EXPECT_NE(html.find("data-plot=\"cam0-coverage\""), std::string::npos);
   EXPECT_EQ(html.find("<script"), std::string::npos);

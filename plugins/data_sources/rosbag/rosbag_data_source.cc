@@ -41,6 +41,16 @@ std::vector<int64_t> StampsOf(const std::vector<T>& items) {
   return t;
 }
 
+// Orders measurements by their stamps (messages that arrived out of order) and drops repeated
+// stamps; returns how many were dropped.
+template <typename T>
+size_t SortAndDropRepeats(std::vector<T>* items) {
+  std::stable_sort(items->begin(), items->end(), [](const T& a, const T& b) { return a.t_ns < b.t_ns; });
+  const size_t before = items->size();
+  items->erase(std::unique(items->begin(), items->end(), [](const T& a, const T& b) { return a.t_ns == b.t_ns; }),
+               items->end());
+  return before - items->size();
+}
 
 // The topic of `sensor`: the profile's data.topics, else the YAML file's rostopic key, else the name
 // kalibr_bagcreater (and `vical convert`) gives it (/imu0, /cam0/image_raw[/compressed]) if the bag
@@ -208,26 +218,12 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
     }
   }
 
-  std::stable_sort(d.imu.samples.begin(), d.imu.samples.end(),
-                   [](const ImuSample& a, const ImuSample& b) { return a.t_ns < b.t_ns; });
-  const size_t before = d.imu.samples.size();
-  d.imu.samples.erase(std::unique(d.imu.samples.begin(), d.imu.samples.end(),
-                                  [](const ImuSample& a, const ImuSample& b) { return a.t_ns == b.t_ns; }),
-                      d.imu.samples.end());
-  if (before != d.imu.samples.size() && request.warn)
-    request.warn(request.path + ": " + std::to_string(before - d.imu.samples.size()) + " messages on '" + imu_topic +
+  if (const size_t dropped = SortAndDropRepeats(&d.imu.samples); dropped > 0 && request.warn)
+    request.warn(request.path + ": " + std::to_string(dropped) + " messages on '" + imu_topic +
                  "' repeat an earlier stamp and were dropped");
-  for (size_t k = 0; k < d.cameras.size(); ++k) {
-    auto& frames = d.cameras[k].frames;
-    std::stable_sort(frames.begin(), frames.end(), [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns < b.t_ns; });
-    const size_t n = frames.size();
-    frames.erase(std::unique(frames.begin(), frames.end(),
-                             [](const CameraFrame& a, const CameraFrame& b) { return a.t_ns == b.t_ns; }),
-                 frames.end());
-    if (n != frames.size() && request.warn)
-      request.warn(camera_topics[k] + ": " + std::to_string(n - frames.size()) +
-                   " images repeat an earlier stamp and were dropped");
-  }
+  for (size_t k = 0; k < d.cameras.size(); ++k)
+    if (const size_t dropped = SortAndDropRepeats(&d.cameras[k].frames); dropped > 0 && request.warn)
+      request.warn(camera_topics[k] + ": " + std::to_string(dropped) + " images repeat an earlier stamp and were dropped");
   return d;
 }
 
