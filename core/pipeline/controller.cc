@@ -356,20 +356,22 @@ void OptimiseCalibration(const Dataset& dataset, FittedCalibration* fit, const R
     report.warnings.push_back(w);
     if (cb.warn) cb.warn(w);
   };
+  // The exact covariance comes with the solve (its last factorisation, kept where the noise levels
+  // are to be estimated from it); a conditional one from the larger model's.
+  const bool exact = !defer_covariance && !covariance_from;
+  CovarianceResult cov;
   {
     StageTimer t(&report, cb, "optimise");
-    report.solver = Solve(&fit->problem->graph(), fit->profile.solver, cb.progress, cb.iteration);
+    report.solver = Solve(&fit->problem->graph(), fit->profile.solver, cb.progress, cb.iteration, exact ? &cov : nullptr,
+                          fit->profile.estimation.estimate_noise);
   }
   if (!report.solver.converged)
     warn("the optimiser stopped without converging (" + report.solver.termination + ": " +
          report.solver.message + ")");
   if (defer_covariance) return;
-  CovarianceResult cov;
-  {
+  if (covariance_from) {
     StageTimer t(&report, cb, "covariance");
-    // The factor is kept where the noise levels are to be estimated from it.
-    cov = covariance_from ? ConditionalCovariance(*covariance_from, fit->problem->graph())
-                          : ComputeCovariance(fit->problem->graph(), fit->profile.estimation.estimate_noise);
+    cov = ConditionalCovariance(*covariance_from, fit->problem->graph());
   }
   fit->covariance_exact = covariance_from == nullptr;
   FillReport(dataset, fit, cov, cb, warn);

@@ -195,8 +195,15 @@ Profile LoadProfile(const std::string& path) {
     if (n["gravity_magnitude"]) p.init.gravity_magnitude = ReadDouble(doc, n["gravity_magnitude"], "init.gravity_magnitude");
   }
   if (const YAML::Node n = root["solver"]) {
-    RejectUnknownKeys(doc, n, {"max_iterations", "num_threads", "function_tolerance", "gradient_tolerance", "parameter_tolerance", "verbose"},
+    RejectUnknownKeys(doc, n, {"backend", "max_iterations", "num_threads", "function_tolerance", "gradient_tolerance",
+                               "parameter_tolerance", "verbose"},
                       "'solver'");
+    if (n["backend"]) {
+      const std::string b = ReadString(doc, n["backend"], "solver.backend");
+      if (b == "normal-equations") p.solver.backend = SolverBackend::kNormalEquations;
+      else if (b == "ceres") p.solver.backend = SolverBackend::kCeres;
+      else VICAL_THROW(Where(doc, n["backend"]) << ": solver.backend '" << b << "' is not one of: normal-equations, ceres");
+    }
     if (n["max_iterations"]) p.solver.max_iterations = ReadInt(doc, n["max_iterations"], "solver.max_iterations");
     if (n["num_threads"]) p.solver.num_threads = ReadInt(doc, n["num_threads"], "solver.num_threads");
     if (n["function_tolerance"]) p.solver.function_tolerance = ReadDouble(doc, n["function_tolerance"], "solver.function_tolerance");
@@ -360,6 +367,8 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "max_gravity_disagreement_deg" << YAML::Value << p.init.max_gravity_disagreement_deg;
   out << YAML::EndMap;
   out << YAML::Key << "solver" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "backend" << YAML::Value
+      << (p.solver.backend == SolverBackend::kCeres ? "ceres" : "normal-equations");
   out << YAML::Key << "max_iterations" << YAML::Value << p.solver.max_iterations;
   out << YAML::Key << "num_threads" << YAML::Value << p.solver.num_threads;
   out << YAML::Key << "function_tolerance" << YAML::Value << p.solver.function_tolerance;

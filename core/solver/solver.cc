@@ -16,6 +16,7 @@
 #include "core/estimator/spline_factor.h"
 #include "core/geometry/manifolds.h"
 #include "core/solver/information_factor_impl.h"
+#include "core/solver/normal_equations.h"
 #include "core/solver/parallel.h"
 #include "core/util/error.h"
 
@@ -105,17 +106,12 @@ class ProgressForwarder : public ceres::IterationCallback {
 
 }  // namespace
 
-void SolverOptions::Check() const {
-  if (max_iterations < 1) VICAL_THROW("solver.max_iterations must be at least 1");
-  if (num_threads < 1) VICAL_THROW("solver.num_threads must be at least 1");
-  if (!(initial_trust_region_radius > 0)) VICAL_THROW("solver.initial_trust_region_radius must be positive");
-  if (!(function_tolerance > 0) || !(gradient_tolerance > 0) || !(parameter_tolerance > 0))
-    VICAL_THROW("solver tolerances must be positive");
-}
+namespace {
 
-SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
-                    const IterationCallback& iteration) {
-  options.Check();
+// Ceres' Levenberg-Marquardt with SPARSE_NORMAL_CHOLESKY: the path before the normal-equations
+// solver, kept selectable (solver.backend: ceres) as the benchmarks' reference and for robust losses.
+SolverSummary SolveWithCeres(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
+                             const IterationCallback& iteration) {
   const StopCheck stop = CurrentStopCheck();
   ThrowIfStopped(stop, "before the optimisation");
   StopAtEvaluation stop_at_evaluation(stop);
@@ -156,6 +152,8 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const P
   if (s.termination_type == ceres::FAILURE) VICAL_THROW("optimisation failed: " << s.message);
   return out;
 }
+
+}  // namespace
 
 std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph, const std::string& only_kind) {
   std::vector<std::vector<double>> out;
@@ -322,87 +320,6 @@ CovarianceResult ComputeCovarianceReference(const EstimatorGraph& graph) {
   return res;
 }
 
-namespace {
-
-// The upper block triangle of the symmetric H = J^T J, stored column-compressed with full dense
-// blocks (CHOLMOD reads only the upper triangle of a symmetric matrix, so the lower half of the
-// diagonal blocks is ignored). Variables are blocks in elimination order.
-class BlockUpperMatrix {
- public:
-  BlockUpperMatrix(std::vector<int> block_sizes, const std::vector<std::vector<int>>& factor_blocks)
-      : size_(std::move(block_sizes)), offset_(size_.size() + 1, 0) {
-    const size_t B = size_.size();
-    for (size_t b = 0; b < B; ++b) offset_[b + 1] = offset_[b] + size_[b];
-    rows_of_.resize(B);
-    for (const auto& ids : factor_blocks)
-      for (int a : ids)
-        for (int b : ids)
-          if (a <= b) rows_of_[b].push_back(a);
-    row_offset_.resize(B);
-    for (size_t b = 0; b < B; ++b) {
-      auto& r = rows_of_[b];
-      std::sort(r.begin(), r.end());
-      r.erase(std::unique(r.begin(), r.end()), r.end());
-      int off = 0;
-      for (int a : r) {
-        row_offset_[b].push_back(off);
-        off += size_[a];
-      }
-      column_height_.push_back(off);
-    }
-    colptr_.assign(offset_[B] + 1, 0);
-    for (size_t b = 0; b < B; ++b)
-      for (int c = 0; c < size_[b]; ++c) colptr_[offset_[b] + c + 1] = colptr_[offset_[b] + c] + column_height_[b];
-    rowidx_.resize(colptr_.back());
-    values_.assign(colptr_.back(), 0.0);
-    for (size_t b = 0; b < B; ++b)
-      for (int c = 0; c < size_[b]; ++c) {
-        int* out = &rowidx_[colptr_[offset_[b] + c]];
-        for (int a : rows_of_[b])
-          for (int r = 0; r < size_[a]; ++r) *out++ = offset_[a] + r;
-      }
-  }
-
-  // Adds Ja^T Jb (Ja: R x size[a], Jb: R x size[b], a <= b) to block (a, b) of `values` (this
-  // matrix's values or a same-sized buffer, so that threads can accumulate separately).
-  void Add(int a, int b, const Eigen::MatrixXd& Ja, const Eigen::MatrixXd& Jb, double* values) const {
-    const Eigen::MatrixXd blk = Ja.transpose() * Jb;
-    const auto& rows = rows_of_[b];
-    const int k = static_cast<int>(std::lower_bound(rows.begin(), rows.end(), a) - rows.begin());
-    for (int c = 0; c < size_[b]; ++c) {
-      double* v = values + colptr_[offset_[b] + c] + row_offset_[b][k];
-      for (int r = 0; r < size_[a]; ++r) v[r] += blk(r, c);
-    }
-  }
-  std::vector<double>& values() { return values_; }
-
-  int dim() const { return offset_.back(); }
-  int offset(int b) const { return offset_[b]; }
-  cholmod_sparse View() {
-    cholmod_sparse A{};
-    A.nrow = A.ncol = static_cast<size_t>(dim());
-    A.nzmax = values_.size();
-    A.p = colptr_.data();
-    A.i = rowidx_.data();
-    A.x = values_.data();
-    A.stype = 1;  // symmetric, upper triangle
-    A.itype = CHOLMOD_INT;
-    A.xtype = CHOLMOD_REAL;
-    A.dtype = CHOLMOD_DOUBLE;
-    A.sorted = 1;
-    A.packed = 1;
-    return A;
-  }
-
- private:
-  std::vector<int> size_, offset_;
-  std::vector<std::vector<int>> rows_of_, row_offset_;
-  std::vector<int> column_height_, colptr_, rowidx_;
-  std::vector<double> values_;
-};
-
-}  // namespace
-
 InformationFactor::InformationFactor(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 InformationFactor::~InformationFactor() = default;
 double InformationFactor::cost() const { return impl_->cost; }
@@ -412,194 +329,254 @@ int InformationFactor::Offset(const std::string& name) const {
 }
 double InformationFactor::NewtonDecrement() const { return 0.5 * impl_->gradient.dot(impl_->Solve(impl_->gradient)); }
 
-CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor) {
-  CovarianceResult res;
-  // Free variables in time order (knots by the centre of their support, calibration parameters
-  // last), so that H is banded apart from its last rows and columns.
-  const auto& vars = graph.variables();
-  std::vector<size_t> order;
-  for (size_t i = 0; i < vars.size(); ++i)
-    if (graph.IsFree(vars[i])) order.push_back(i);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return vars[a].order_key < vars[b].order_key; });
-  std::unordered_map<const double*, int> block_of;
-  std::vector<int> sizes;
-  std::vector<std::unique_ptr<ceres::Manifold>> manifolds;
-  for (size_t i : order) {
-    block_of[vars[i].data] = static_cast<int>(sizes.size());
-    sizes.push_back(vars[i].tangent_size());
-    if (vars[i].manifold == ManifoldKind::kRotation) manifolds.push_back(MakeRotationManifold());
-    else if (vars[i].manifold == ManifoldKind::kFixedNorm) manifolds.push_back(MakeFixedNormManifold());
-    else manifolds.push_back(nullptr);
-  }
-  std::vector<std::vector<int>> factor_blocks;
-  factor_blocks.reserve(graph.factors().size());
-  for (const Factor& f : graph.factors()) {
-    std::vector<int> ids;
-    for (double* p : f.blocks) {
-      const auto it = block_of.find(p);
-      if (it != block_of.end()) ids.push_back(it->second);
-    }
-    factor_blocks.push_back(std::move(ids));
-  }
-  BlockUpperMatrix H(sizes, factor_blocks);
-  const int n = H.dim();
+namespace {
 
-  // Offsets of the calibration variables in the result (joint covariance and gradient), per H block.
-  std::vector<int> cal_offset(sizes.size(), -1);
+// The covariance of the calibration variables from normal equations factorised (undamped) at the
+// graph's current estimate; with `keep_factor` the factorisation moves into the result.
+CovarianceResult CovarianceFrom(NormalEquations& ne, const EstimatorGraph& graph, bool keep_factor) {
+  CovarianceResult res;
+  const int n = ne.dim();
   int m = 0;
   for (const Variable& v : graph.variables()) {
     if (!v.calibration || !graph.IsFree(v)) continue;
     res.names.push_back(v.name);
     res.offsets[v.name] = m;
     res.tangent_sizes[v.name] = v.tangent_size();
-    cal_offset[block_of.at(v.data)] = m;
     m += v.tangent_size();
   }
-
-  // Accumulate J_f^T J_f factor by factor, with Jacobians in the tangent spaces; two threads,
-  // each over half of the factors into its own buffer.
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  // `gradient`: of every free variable, in H's coordinates; `cost`: 1/2 |r|^2.
-  const StopCheck stop = CurrentStopCheck();  // read by both threads
-  std::atomic<bool> stopped{false};
-  auto accumulate = [&](size_t begin, size_t end, double* values, Eigen::VectorXd* gradient, double* cost,
-                        std::string* error) {
-    std::vector<const double*> params;
-    for (size_t fi = begin; fi < end; ++fi) {
-      if ((fi - begin) % 1024 == 0 && stop && (stopped || stop())) {
-        stopped = true;
-        return;
-      }
-      const Factor& f = graph.factors()[fi];
-      const int R = f.cost->num_residuals();
-      const size_t nb = f.blocks.size();
-      std::vector<RowMajor> J(nb);
-      std::vector<double*> jptr(nb, nullptr);
-      std::vector<int> ids(nb, -1);
-      for (size_t b = 0; b < nb; ++b) {
-        const auto it = block_of.find(f.blocks[b]);
-        if (it == block_of.end()) continue;
-        ids[b] = it->second;
-        J[b].resize(R, f.cost->parameter_block_sizes()[b]);
-        jptr[b] = J[b].data();
-      }
-      std::vector<double> r(R);
-      params.assign(f.blocks.begin(), f.blocks.end());
-      if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
-        *error = "a factor of kind '" + f.kind + "' could not be evaluated at the estimate";
-        return;
-      }
-      std::vector<Eigen::MatrixXd> Jt(nb);
-      for (size_t b = 0; b < nb; ++b) {
-        if (ids[b] < 0) continue;
-        if (const auto& m = manifolds[ids[b]]) {
-          RowMajor P(m->AmbientSize(), m->TangentSize());
-          m->PlusJacobian(f.blocks[b], P.data());
-          Jt[b] = J[b] * P;
-        } else {
-          Jt[b] = J[b];
-        }
-      }
-      const Eigen::Map<const Eigen::VectorXd> rv(r.data(), R);
-      *cost += 0.5 * rv.squaredNorm();
-      for (size_t b = 0; b < nb; ++b)
-        if (ids[b] >= 0) gradient->segment(H.offset(ids[b]), Jt[b].cols()).noalias() += Jt[b].transpose() * rv;
-      for (size_t a = 0; a < nb; ++a) {
-        if (ids[a] < 0) continue;
-        for (size_t b = 0; b < nb; ++b)
-          if (ids[b] >= 0 && ids[a] <= ids[b]) H.Add(ids[a], ids[b], Jt[a], Jt[b], values);
-      }
-    }
-  };
-  Eigen::VectorXd full_gradient;
-  double cost = 0;
-  {
-    const size_t n_factors = graph.factors().size(), half = n_factors / 2;
-    std::vector<double> second(H.values().size(), 0.0);
-    Eigen::VectorXd g1 = Eigen::VectorXd::Zero(n), g2 = Eigen::VectorXd::Zero(n);
-    double cost1 = 0, cost2 = 0;
-    std::string error1, error2;
-    std::thread worker(accumulate, half, n_factors, second.data(), &g2, &cost2, &error2);
-    accumulate(0, half, H.values().data(), &g1, &cost1, &error1);
-    worker.join();
-    if (stopped) throw Stopped("while computing the covariance");
-    if (!error1.empty() || !error2.empty()) {
-      res.message = error1.empty() ? error2 : error1;
-      return res;
-    }
-    for (size_t i = 0; i < second.size(); ++i) H.values()[i] += second[i];
-    full_gradient = g1 + g2;
-    cost = cost1 + cost2;
-    res.gradient.resize(m);
-    for (size_t b = 0; b < sizes.size(); ++b)
-      if (cal_offset[b] >= 0) res.gradient.segment(cal_offset[b], sizes[b]) = full_gradient.segment(H.offset(b), sizes[b]);
-  }
-
-  auto impl = std::make_unique<InformationFactor::Impl>();
-  cholmod_common& cc = impl->cc;
-  cc.nmethods = 1;
-  cc.method[0].ordering = CHOLMOD_AMD;  // less fill than the time order (measured: 4.1M vs 7.6M)
-  cholmod_sparse A = H.View();
-  cholmod_factor*& L = impl->L;
-  L = cholmod_analyze(&A, &cc);
-  ThrowIfStopRequested("while computing the covariance");
-  const bool factored = L && cholmod_factorize(&A, L, &cc) && L->minor == static_cast<size_t>(n);
-  ThrowIfStopRequested("while computing the covariance");
-  if (!factored) {
-    res.message = "the information matrix is not positive definite: some estimated parameters "
-                  "are not observable from this data";
-    return res;
-  }
-  std::unordered_map<const double*, int> offset;
-  for (const auto& [p, b] : block_of) offset[p] = H.offset(b);
-  std::vector<std::unique_ptr<ceres::Manifold>> manifolds_by_var(vars.size());
-  for (size_t i = 0; i < vars.size(); ++i)
-    if (vars[i].manifold == ManifoldKind::kFixedNorm) manifolds_by_var[i] = MakeFixedNormManifold();
-  // Columns of the calibration variables.
+  // Columns of the calibration variables; their gradient.
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, m);
-  for (const Variable& v : graph.variables()) {
-    if (!v.calibration || !graph.IsFree(v)) continue;
-    for (int i = 0; i < v.tangent_size(); ++i) E(offset[v.data] + i, res.offsets[v.name] + i) = 1.0;
+  res.gradient.resize(m);
+  for (const NormalEquations::Block& b : ne.blocks()) {
+    const Variable& v = *b.variable;
+    if (!v.calibration) continue;
+    const int c = res.offsets.at(v.name);
+    for (int i = 0; i < b.tangent; ++i) E(b.offset + i, c + i) = 1.0;
+    res.gradient.segment(c, b.tangent) = ne.gradient().segment(b.offset, b.tangent);
   }
-  cholmod_dense Ed = Eigen::viewAsCholmod(E);
-  cholmod_dense* Xd = cholmod_solve(CHOLMOD_A, L, &Ed, &cc);
-  const Eigen::Map<const Eigen::MatrixXd> X(static_cast<const double*>(Xd->x), n, m);
+  const Eigen::MatrixXd X = ne.Solve(E);
   res.joint = E.transpose() * X;
   if (keep_factor) {
+    std::unique_ptr<InformationFactor::Impl> impl = ne.TakeFactor();
     impl->n = n;
     impl->X = X;
-    impl->gradient = std::move(full_gradient);
-    impl->cost = cost;
+    impl->gradient = ne.gradient();
+    impl->cost = ne.cost();
     impl->graph = &graph;
     impl->key = EstimateKey(graph);
-    for (size_t i : order) {
-      const Variable& v = vars[i];
+    for (const NormalEquations::Block& nb : ne.blocks()) {
+      const Variable& v = *nb.variable;
       InformationFactor::Impl::Block b;
-      b.offset = offset.at(v.data);
-      b.tangent = v.tangent_size();
+      b.offset = nb.offset;
+      b.tangent = nb.tangent;
       b.size = v.size;
       b.manifold = v.manifold;
       if (v.calibration) b.calibration_column = res.offsets.at(v.name);
       impl->blocks[v.name] = b;
     }
+    res.factor = std::make_shared<const InformationFactor>(std::move(impl));
   }
-  cholmod_free_dense(&Xd, &cc);
-  if (keep_factor) res.factor = std::make_shared<const InformationFactor>(std::move(impl));
-  for (size_t i = 0; i < graph.variables().size(); ++i) {
-    const Variable& v = graph.variables()[i];
+  const auto fixed_norm = MakeFixedNormManifold();
+  for (const Variable& v : graph.variables()) {
     if (!v.calibration || !graph.IsFree(v)) continue;
     const int o = res.offsets[v.name], t = v.tangent_size();
     Eigen::MatrixXd C = res.joint.block(o, o, t, t);
     if (v.manifold == ManifoldKind::kFixedNorm) {
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(v.size, t);
-      manifolds_by_var[i]->PlusJacobian(v.data, P.data());
+      fixed_norm->PlusJacobian(v.data, P.data());
       C = P * C * P.transpose();
     }
     res.blocks[v.name] = C;
   }
   res.ok = true;
   return res;
+}
+
+constexpr char kNotPositiveDefinite[] =
+    "the information matrix is not positive definite: some estimated parameters are not observable from this data";
+
+}  // namespace
+
+CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor) {
+  CovarianceResult res;
+  NormalEquations ne(graph, 2);
+  if (!ne.Linearize(&res.message)) return res;
+  ThrowIfStopRequested("while computing the covariance");
+  if (!ne.Factorize(0.0)) {
+    res.message = kNotPositiveDefinite;
+    return res;
+  }
+  ThrowIfStopRequested("while computing the covariance");
+  return CovarianceFrom(ne, graph, keep_factor);
+}
+
+namespace {
+
+void ReportIteration(const ProgressCallback& progress, const IterationCallback& iteration, int it, int max_iterations,
+                     double cost) {
+  if (iteration) iteration({"levenberg-marquardt", it, cost});
+  if (progress) {
+    ProgressEvent e;
+    e.stage = "optimise";
+    e.fraction = std::min(1.0, static_cast<double>(it) / max_iterations);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "iteration %d, cost %.6g", it, cost);
+    e.message = buf;
+    progress(e);
+  }
+}
+
+// Levenberg-Marquardt on normal equations accumulated factor by factor (normal_equations.h). Each
+// iteration linearises at the current estimate and solves (H + lambda D) dx = -g, D = diag(H). It
+// converges at a linearisation where the undamped Gauss-Newton step predicts a decrease of at most
+// function_tolerance x cost (the certificate CompleteFit asks of a refit), or where the gradient's
+// largest entry is at most gradient_tolerance, or after an accepted step smaller than
+// parameter_tolerance x |x|; the estimate then has an undamped factorisation, the covariance's.
+// lambda starts at 1 / initial_trust_region_radius and, as in Ceres, is a multiple of diag(H):
+// after a step that does at least 3/4 of what the model predicted it falls tenfold (to 0, pure
+// Gauss-Newton, below its start), after one that does less than 1/4 it rises fourfold, and after a
+// rejected step (no decrease, or a factor that cannot be evaluated there: a time offset outside its
+// padding) tenfold, at least to 1e-4.
+SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
+                                       const IterationCallback& iteration, bool keep_factor,
+                                       CovarianceResult* covariance) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  const StopCheck stop = CurrentStopCheck();
+  ThrowIfStopped(stop, "before the optimisation");
+  NormalEquations ne(*graph, options.num_threads);
+  SolverSummary out;
+  out.linear_solver = "Levenberg-Marquardt on the normal equations (CHOLMOD supernodal Cholesky, AMD)";
+  out.num_parameters = ne.dim();
+  for (const Factor& f : graph->factors()) out.num_residuals += f.cost->num_residuals();
+  auto seconds_since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  std::string error;
+  auto linearize = [&]() {
+    const auto t = Clock::now();
+    const bool ok = ne.Linearize(&error);
+    out.evaluator_s += seconds_since(t);
+    return ok;
+  };
+  if (!linearize()) VICAL_THROW("optimisation failed: " << error << " (the initial estimate)");
+  out.initial_cost = out.final_cost = ne.cost();
+  ReportIteration(progress, iteration, 0, options.max_iterations, ne.cost());
+  const double lambda_start = 1.0 / options.initial_trust_region_radius;
+  constexpr double kRetryLambda = 1e-4;
+  double lambda = lambda_start;
+  bool small_step = false;
+  int rejected_in_a_row = 0;
+  for (;;) {
+    ThrowIfStopped(stop, "during the optimisation (iteration " + std::to_string(out.iterations) + ")");
+    auto t = Clock::now();
+    const bool factorised = ne.Factorize(lambda);
+    if (!factorised) {
+      out.linear_solver_s += seconds_since(t);
+      if (lambda > 1e12) {
+        out.termination = "FAILURE";
+        out.message = kNotPositiveDefinite;
+        break;
+      }
+      lambda = std::max(10 * lambda, kRetryLambda);
+      continue;
+    }
+    const Eigen::VectorXd& g = ne.gradient();
+    const Eigen::VectorXd dx = -ne.Solve(g);
+    out.linear_solver_s += seconds_since(t);
+    const double damped = lambda > 0 ? lambda * (dx.array().square() * ne.Damping().array()).sum() : 0.0;
+    const double predicted = 0.5 * (-g.dot(dx) + damped);  // the model's decrease, g^T H^-1 g / 2 at lambda 0
+    const double cost = ne.cost();
+    if (lambda == 0) {
+      char buf[200];
+      if (predicted <= options.function_tolerance * cost) {
+        std::snprintf(buf, sizeof buf, "the Gauss-Newton step predicts %.3g <= %.3g x cost", predicted,
+                      options.function_tolerance);
+      } else if (g.lpNorm<Eigen::Infinity>() <= options.gradient_tolerance) {
+        std::snprintf(buf, sizeof buf, "gradient max norm %.3g <= %.3g", g.lpNorm<Eigen::Infinity>(),
+                      options.gradient_tolerance);
+      } else if (small_step) {
+        std::snprintf(buf, sizeof buf, "the last step was at most %.3g x |x|", options.parameter_tolerance);
+      } else {
+        buf[0] = 0;
+      }
+      if (buf[0]) {
+        out.converged = true;
+        out.termination = "CONVERGENCE";
+        out.message = buf;
+        break;
+      }
+    } else if (predicted <= options.function_tolerance * cost) {
+      lambda = 0;  // converged up to the damping: certify with the undamped step
+      continue;
+    }
+    if (out.iterations == options.max_iterations) {
+      out.termination = "NO_CONVERGENCE";
+      out.message = "maximum number of iterations reached";
+      break;
+    }
+    ++out.iterations;
+    ne.SaveEstimate();
+    ne.ApplyStep(dx);
+    t = Clock::now();
+    double new_cost = 0;
+    const bool evaluated = ne.EvaluateCost(&new_cost);
+    out.evaluator_s += seconds_since(t);
+    const double rho = evaluated && predicted > 0 ? (cost - new_cost) / predicted : -1.0;
+    if (rho > 1e-3) {
+      small_step = dx.norm() <= options.parameter_tolerance * (ne.SavedNorm() + options.parameter_tolerance);
+      if (!linearize()) VICAL_THROW("optimisation failed: " << error << " (iteration " << out.iterations << ")");
+      out.final_cost = ne.cost();
+      rejected_in_a_row = 0;
+      if (rho > 0.75) {
+        lambda /= 10;
+        if (lambda < lambda_start) lambda = 0;
+      } else if (rho < 0.25) {
+        lambda = std::max(4 * lambda, kRetryLambda);
+      }
+    } else {
+      ne.RestoreEstimate();
+      lambda = std::max(10 * lambda, kRetryLambda);
+      if (++rejected_in_a_row > 20) {
+        out.termination = "NO_CONVERGENCE";
+        out.message = "no step lowered the cost in 20 tries";
+        break;
+      }
+    }
+    ReportIteration(progress, iteration, out.iterations, options.max_iterations, ne.cost());
+  }
+  out.wall_s = seconds_since(t0);
+  if (out.termination == "FAILURE") VICAL_THROW("optimisation failed: " << out.message);
+  if (covariance) {
+    *covariance = CovarianceResult();
+    if (out.converged) {
+      const auto tc = Clock::now();
+      *covariance = CovarianceFrom(ne, *graph, keep_factor);
+      out.linear_solver_s += seconds_since(tc);
+    } else {
+      *covariance = ComputeCovariance(*graph, keep_factor);  // at the estimate it stopped at, as Ceres' path
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+void SolverOptions::Check() const {
+  if (max_iterations < 1) VICAL_THROW("solver.max_iterations must be at least 1");
+  if (num_threads < 1) VICAL_THROW("solver.num_threads must be at least 1");
+  if (!(initial_trust_region_radius > 0)) VICAL_THROW("solver.initial_trust_region_radius must be positive");
+  if (!(function_tolerance > 0) || !(gradient_tolerance > 0) || !(parameter_tolerance > 0))
+    VICAL_THROW("solver tolerances must be positive");
+}
+
+SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
+                    const IterationCallback& iteration, CovarianceResult* covariance, bool keep_factor) {
+  options.Check();
+  const bool robust = std::any_of(graph->factors().begin(), graph->factors().end(), [](const Factor& f) { return f.loss != nullptr; });
+  if (options.backend == SolverBackend::kNormalEquations && !robust)
+    return SolveWithNormalEquations(graph, options, progress, iteration, keep_factor, covariance);
+  SolverSummary out = SolveWithCeres(graph, options, progress, iteration);
+  if (covariance) *covariance = ComputeCovariance(*graph, keep_factor);
+  return out;
 }
 
 }  // namespace vical

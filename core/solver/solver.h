@@ -1,7 +1,8 @@
 #pragma once
-// The only code that includes Ceres' problem and solver headers. Turns an EstimatorGraph into a
-// ceres::Problem, runs Levenberg-Marquardt with sparse Cholesky (SuiteSparse/CHOLMOD) and
-// multi-threaded residual evaluation, and recovers the covariance of calibration parameters.
+// The only code that includes Ceres' problem and solver headers. Minimises an EstimatorGraph's cost
+// by Levenberg-Marquardt, by default on normal equations that vical accumulates factor by factor
+// and factorises with CHOLMOD (normal_equations.h: no Jacobian is stored), or through a
+// ceres::Problem (solver.backend: ceres), and recovers the covariance of calibration parameters.
 #include <Eigen/Core>
 #include <map>
 #include <memory>
@@ -13,7 +14,13 @@
 
 namespace vical {
 
+enum class SolverBackend {
+  kNormalEquations,  // "normal-equations": vical's Levenberg-Marquardt (Solve)
+  kCeres,            // "ceres": Ceres' LEVENBERG_MARQUARDT with SPARSE_NORMAL_CHOLESKY (SuiteSparse)
+};
+
 struct SolverOptions {
+  SolverBackend backend = SolverBackend::kNormalEquations;
   int max_iterations = 50;
   int num_threads = 2;
   double function_tolerance = 1e-8;   // relative cost change at convergence
@@ -27,6 +34,8 @@ struct SolverOptions {
   void Check() const;
 };
 
+struct CovarianceResult;
+
 struct SolverSummary {
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;  // 1/2 sum of squared whitened residuals
@@ -39,11 +48,18 @@ struct SolverSummary {
   int num_residuals = 0;   // rows Ceres sees (compressed factors count C+1)
 };
 
-// Levenberg-Marquardt (Ceres). `iteration` sees every iteration's cost. The thread's stop check
+// Levenberg-Marquardt. `iteration` sees every iteration's cost. The thread's stop check
 // (ScopedStopCheck, core/util/progress.h) is read before every evaluation and after every
 // iteration; once true the solve ends with vical::Stopped.
+// The normal-equations backend (normal_equations.h, the default; graphs with a robust loss go to
+// Ceres) converges at a linearisation whose undamped Gauss-Newton step predicts a decrease of at
+// most function_tolerance x cost (or by the gradient and parameter tolerances, see solver.cc), so
+// the estimate it returns carries its own factorised information matrix: with `covariance` the
+// covariance is computed from it (ComputeCovariance's result, `keep_factor` as there) without a
+// new factorisation. The Ceres backend, or a solve that does not converge, computes it anew.
 SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const ProgressCallback& progress,
-                    const IterationCallback& iteration = {});
+                    const IterationCallback& iteration = {}, CovarianceResult* covariance = nullptr,
+                    bool keep_factor = false);
 
 // Evaluates every factor at the current parameters: whitened residuals per factor, in graph order.
 // With `only_kind`, only the factors of that kind are evaluated (the others' vectors stay empty).

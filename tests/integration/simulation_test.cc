@@ -457,6 +457,79 @@ TEST_F(SimulationTest, CovarianceMatchesCeresCovariance) {
   }
 }
 
+// vical's Levenberg-Marquardt on the normal equations (the default backend) against Ceres' from the
+// same start, on the 2013 paper's scenario with the intrinsic model: the same optimum, and the
+// covariance that comes with the solve is the one computed afresh at its estimate. Also from a
+// heavily damped start (lambda 100 x diag(H): four shortened steps, then the undamped certificate), and
+// deterministic: the same start gives bit-identical estimates.
+TEST_F(SimulationTest, NormalEquationsSolverReachesCeresOptimumWithItsCovariance) {
+  Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  sc.duration_s = 12;
+  const Dataset d = Simulate(sc, registry_, 5, nullptr);
+  Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  const InitialEstimate init = Initialize(d, 0, profile.init, nullptr);
+  auto imu_model = registry_.CreateImuModel("intrinsic");
+  auto cam_error = registry_.CreateCameraError("corner");
+  auto build = [&]() {
+    return std::make_unique<CalibrationProblem>(d, 0, init, profile.estimation, imu_model.get(), cam_error.get());
+  };
+  auto estimate = [](const EstimatorGraph& g) {
+    std::vector<double> x;
+    for (const Variable& v : g.variables()) x.insert(x.end(), v.data, v.data + v.size);
+    return x;
+  };
+
+  SolverOptions ceres_options = profile.solver;
+  ceres_options.backend = SolverBackend::kCeres;
+  auto reference = build();
+  const SolverSummary ref = Solve(&reference->graph(), ceres_options, nullptr);
+  ASSERT_TRUE(ref.converged) << ref.message;
+  const CovarianceResult ref_cov = ComputeCovariance(reference->graph());
+  ASSERT_TRUE(ref_cov.ok) << ref_cov.message;
+
+  SolverOptions damped = profile.solver;
+  damped.initial_trust_region_radius = 1e-2;
+  for (const SolverOptions& options : {profile.solver, damped}) {
+    SCOPED_TRACE("initial trust region radius " + std::to_string(options.initial_trust_region_radius));
+    ASSERT_EQ(options.backend, SolverBackend::kNormalEquations);
+    auto mine = build();
+    CovarianceResult cov;
+    const SolverSummary s = Solve(&mine->graph(), options, nullptr, {}, &cov);
+    ASSERT_TRUE(s.converged) << s.message;
+    EXPECT_EQ(s.num_parameters, ref.num_parameters);
+    EXPECT_EQ(s.num_residuals, ref.num_residuals);
+    EXPECT_NEAR(s.initial_cost, ref.initial_cost, 1e-9 * ref.initial_cost);
+    // Both stop where one more step gains at most function_tolerance x cost: the costs agree to
+    // twice that, every calibration parameter to 0.1 of its sigma (sqrt(2 x 2e-8 x cost) ~ 0.03
+    // sigma along any direction for the cost here, ~1e4).
+    EXPECT_NEAR(s.final_cost, ref.final_cost, 2 * profile.solver.function_tolerance * ref.final_cost);
+    ASSERT_TRUE(cov.ok) << cov.message;
+    ASSERT_EQ(cov.names, ref_cov.names);
+    for (const std::string& name : cov.names) {
+      const Variable* a = mine->graph().Find(name);
+      const Variable* b = reference->graph().Find(name);
+      const Eigen::VectorXd sigma = ref_cov.joint.diagonal().segment(ref_cov.offsets.at(name), ref_cov.tangent_sizes.at(name)).cwiseSqrt();
+      if (a->manifold == ManifoldKind::kRotation) {
+        const Eigen::Map<const Eigen::Vector4d> qa(a->data), qb(b->data);
+        EXPECT_LE(2 * std::acos(std::min(1.0, std::abs(qa.dot(qb)))), 0.1 * sigma.minCoeff()) << name;
+      } else if (a->manifold == ManifoldKind::kEuclidean) {
+        for (int i = 0; i < a->size; ++i) EXPECT_LE(std::abs(a->data[i] - b->data[i]), 0.1 * sigma[i]) << name << "[" << i << "]";
+      }
+    }
+    // The solve's covariance is the one at its estimate, from the same linearisation.
+    const CovarianceResult again = ComputeCovariance(mine->graph());
+    ASSERT_TRUE(again.ok);
+    EXPECT_LE((cov.joint - again.joint).norm(), 1e-12 * again.joint.norm());
+    EXPECT_LE((cov.gradient - again.gradient).norm(), 1e-12 * std::max(1.0, again.gradient.norm()));
+    // And the marginals agree with Ceres' path to the optimum's tolerance.
+    EXPECT_LE((cov.joint - ref_cov.joint).norm(), 1e-3 * ref_cov.joint.norm());
+    // Deterministic.
+    auto twin = build();
+    Solve(&twin->graph(), options, nullptr);
+    EXPECT_EQ(estimate(twin->graph()), estimate(mine->graph()));
+  }
+}
+
 TEST_F(SimulationTest, NonOverlappingTimeRangesAreRefused) {
   Scenario sc = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
   sc.duration_s = 10;
