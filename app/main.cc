@@ -7,6 +7,7 @@
 
 #include "app/commands.h"
 #include "core/util/error.h"
+#include "core/util/memory.h"
 
 // Ctrl-C asks the run to stop at its next checkpoint (nothing is written); a second Ctrl-C ends
 // the process at once.
@@ -17,6 +18,7 @@ extern "C" void OnInterrupt(int) {
 
 int main(int argc, char** argv) {
   std::signal(SIGINT, OnInterrupt);
+  vical::ReturnLargeBlocksToTheSystem();
   const std::vector<std::string> args(argv + 1, argv + argc);
   const std::string cmd = args.empty() ? "" : args[0];
   try {

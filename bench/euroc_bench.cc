@@ -5,12 +5,15 @@
 // time ratio is measured under the same machine load; the peak memory counter is the process's
 // peak so far, so run one model alone for its own peak. BM_DiscoverEuRoC runs model discovery
 // from the basic model (compare its time with BM_CalibrateEuRoC of the same run). BM_CalibrateEuRoCAssumedNoise
-// is the basic calibration without estimating the noise levels (the default before issue 22):
+// is the basic calibration without estimating the noise levels (the default before issue 22).
+// BM_SolverBackendsEuRoC alternates the normal-equations and the Ceres solver backends:
 //   build/bench/vical_bench_euroc [--benchmark_filter=SizeEffect]
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <vector>
 #include <filesystem>
 
 #include "core/pipeline/compare.h"
@@ -54,8 +57,8 @@ void CalibrateEuRoC(benchmark::State& state, const std::string& imu_model, bool 
   state.counters["s_per_lm_iteration"] = report.solver.wall_s / std::max(1, report.solver.iterations);
   state.counters["load_s"] = load_s;
   for (const auto& [stage, s] : report.stage_wall_s) state.counters[stage + "_s"] = s;
-  state.counters["ceres_evaluator_s"] = report.solver.evaluator_s;
-  state.counters["ceres_linear_solver_s"] = report.solver.linear_solver_s;
+  state.counters["solver_evaluator_s"] = report.solver.evaluator_s;
+  state.counters["solver_linear_solver_s"] = report.solver.linear_solver_s;
 }
 void BM_CalibrateEuRoC(benchmark::State& state) { CalibrateEuRoC(state, "basic"); }
 void BM_CalibrateEuRoCAssumedNoise(benchmark::State& state) { CalibrateEuRoC(state, "basic", false); }
@@ -77,13 +80,53 @@ void BM_DiscoverEuRoC(benchmark::State& state) {
   state.counters["peak_rss_MiB"] = vical::PeakResidentMiB();
 }
 
+// The solver's two backends alternated in one process: vical's Levenberg-Marquardt on the normal
+// equations (the default) and Ceres' (solver.backend: ceres, the path before it), EuRoC end to
+// end with the default profile each time; counters: the median of each and their ratio.
+void BM_SolverBackendsEuRoC(benchmark::State& state) {
+  vical::PluginRegistry registry;
+  vical::RegisterBuiltinPlugins(&registry);
+  vical::Profile normal;
+  if (!EurocProfile(state, &normal)) return;
+  vical::Profile ceres = normal;
+  ceres.solver.backend = vical::SolverBackend::kCeres;
+  const vical::Dataset d = vical::LoadDataset(normal, registry, {});
+  std::vector<double> t_normal, t_ceres;
+  auto run = [&](const vical::Profile& p) {
+    const auto t0 = std::chrono::steady_clock::now();
+    vical::CalibrateDataset(d, p, registry, {});
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  for (auto _ : state) {
+    for (int k = 0; k < 3; ++k) {
+      t_normal.push_back(run(normal));
+      t_ceres.push_back(run(ceres));
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["normal_equations_s"] = median(t_normal);
+  state.counters["ceres_s"] = median(t_ceres);
+  state.counters["ceres_over_normal_equations"] = median(t_ceres) / median(t_normal);
+}
+
 // Interleaved repetitions so that a ratio of two models is measured under the same machine load.
 BENCHMARK(BM_CalibrateEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCAssumedNoise)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCIntrinsic)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCSizeEffect)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_DiscoverEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_SolverBackendsEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  vical::ReturnLargeBlocksToTheSystem();  // as the vical executable does
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -7,7 +7,7 @@
 # Usage: scripts/bench-long.sh [MINUTES...]   (default 1 2 5 10 20)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-vical=build/app/vical
+vical=${VICAL:-build/app/vical}  # VICAL: another binary (e.g. a copy, while the build changes)
 minutes=("$@")
 [ ${#minutes[@]} -eq 0 ] && minutes=(1 2 5 10 20)
 out=$(mktemp -d)

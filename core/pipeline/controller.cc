@@ -682,18 +682,13 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
       else if (n.kind == "accelerometer") p.estimation.accel_noise_scale *= ratio;
     }
     if (agree) break;
-    // The refit moves the estimate by little: Gauss-Newton with the last fit's factorisation as the
-    // preconditioner reaches it without a factorisation per iteration (the re-weighted information
-    // differs from it only by the sensors' weights), and the new covariance certifies it.
+    // The refit starts at the last estimate and moves by little; its last factorisation is the
+    // covariance and the next round's traces.
     auto next = BuildCalibration(dataset, p, registry, cb, fit.get());
-    bool done = false;
-    if (fit->covariance.factor) {
-      auto options = FixedInformationOptions::From(p.solver);
-      options.iteration = cb.iteration;
-      const SolverSummary s = SolveWithFixedInformation(&next->problem->graph(), *fit->covariance.factor, {}, options);
-      done = s.converged && CompleteFit(dataset, next.get(), cb, s, nullptr, /*keep_factor=*/true);
-    }
-    if (!done) OptimiseCalibration(dataset, next.get(), cb);
+    // The last fit's graph and factorisation are of no further use: freed before the refit's.
+    fit->covariance = CovarianceResult();
+    fit->problem.reset();
+    OptimiseCalibration(dataset, next.get(), cb);
     fit = std::move(next);
     levels = EstimateNoiseLevels(dataset, *fit);
   }

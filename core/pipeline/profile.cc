@@ -195,8 +195,8 @@ Profile LoadProfile(const std::string& path) {
     if (n["gravity_magnitude"]) p.init.gravity_magnitude = ReadDouble(doc, n["gravity_magnitude"], "init.gravity_magnitude");
   }
   if (const YAML::Node n = root["solver"]) {
-    RejectUnknownKeys(doc, n, {"backend", "max_iterations", "num_threads", "function_tolerance", "gradient_tolerance",
-                               "parameter_tolerance", "verbose"},
+    RejectUnknownKeys(doc, n, {"max_iterations", "num_threads", "function_tolerance", "gradient_tolerance",
+                               "parameter_tolerance", "verbose", "backend"},
                       "'solver'");
     if (n["backend"]) {
       const std::string b = ReadString(doc, n["backend"], "solver.backend");

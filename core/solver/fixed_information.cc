@@ -12,6 +12,7 @@
 
 #include "core/geometry/manifolds.h"
 #include "core/solver/information_factor_impl.h"
+#include "core/solver/normal_equations.h"
 #include "core/solver/parallel.h"
 #include "core/util/error.h"
 
@@ -239,7 +240,8 @@ class SubsetSolver {
     const int r = static_cast<int>(rows_.size());
     X_R_.resize(F.n, r);
     Eigen::MatrixXd C_RR(r, r);
-    for (int j = 0; j < r; ++j) X_R_.col(j) = F.X.col(cols_[j]);
+    const Eigen::MatrixXd& X = F.CalibrationColumns();
+    for (int j = 0; j < r; ++j) X_R_.col(j) = X.col(cols_[j]);
     for (int i = 0; i < r; ++i) C_RR.row(i) = X_R_.row(rows_[i]);
     C_RR_.compute(C_RR);
   }
@@ -592,17 +594,16 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
                                                         int probes, int num_threads) {
   VICAL_CHECK(probes >= 2);
   const InformationFactor::Impl& F = factor.impl();
-  const auto rotation = MakeRotationManifold();
-  const auto fixed_norm = MakeFixedNormManifold();
-  std::string message;
-  const std::vector<FreeSlot> slots = MakeSlots(graph, F, {}, rotation.get(), fixed_norm.get(), &message);
-  VICAL_CHECK_MSG(message.empty(), message);
-  std::unordered_map<const double*, const FreeSlot*> slot_of;
-  for (const FreeSlot& sl : slots) slot_of[sl.data] = &sl;
-  const JacobianLayout layout(graph, slot_of);
-  Linearization lin;
-  VICAL_CHECK_MSG(Linearize(graph, layout, F.n, num_threads, &lin, /*keep_residuals=*/true),
-                  "a factor cannot be evaluated at the estimate");
+  // One pass over the factors, nothing stored: z^T H^-1 H_k z = sum over the factors f of kind k of
+  // (J_f y) . (J_f z), y = H^-1 z.
+  const FactorEvaluator ev(graph, num_threads);
+  std::vector<int> offset;  // per evaluator block: its first coordinate in the factor
+  for (const FactorEvaluator::Block& b : ev.blocks()) {
+    const auto it = F.blocks.find(b.variable->name);
+    VICAL_CHECK_MSG(it != F.blocks.end() && it->second.tangent == b.tangent,
+                    "variable '" << b.variable->name << "' is not in the information factor");
+    offset.push_back(it->second.offset);
+  }
   // The measurement kinds, each factor's index into them (-1: a prior).
   std::map<std::string, KindRedundancy> out;
   std::vector<std::string> kinds;
@@ -613,32 +614,67 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
     auto it = std::find(kinds.begin(), kinds.end(), f.kind);
     if (it == kinds.end()) it = kinds.insert(kinds.end(), f.kind);
     kind_of[fi] = static_cast<int>(it - kinds.begin());
-    KindRedundancy& k = out[f.kind];
-    k.components += static_cast<double>(f.num_measurements) * f.measurement_dim;
-    k.squared_sum += Eigen::Map<const Eigen::VectorXd>(lin.r.data() + layout.first_row[fi], layout.rows[fi]).squaredNorm();
+    out[f.kind].components += static_cast<double>(f.num_measurements) * f.measurement_dim;
   }
   const size_t K = kinds.size();
-  std::vector<std::vector<double>> samples(K);
+  // Rademacher probes, drawn coordinate by coordinate in time order (the free variables by
+  // Variable::order_key, then graph order), whatever order the factor keeps them in.
+  std::vector<int> time_coordinates;
+  {
+    std::vector<const FactorEvaluator::Block*> by_time;
+    for (const auto& b : ev.blocks()) by_time.push_back(&b);
+    std::stable_sort(by_time.begin(), by_time.end(), [](const auto* a, const auto* b) {
+      return a->variable->order_key < b->variable->order_key ||
+             (a->variable->order_key == b->variable->order_key && a->variable < b->variable);
+    });
+    for (const auto* b : by_time)
+      for (int i = 0; i < b->tangent; ++i) time_coordinates.push_back(offset[b - ev.blocks().data()] + i);
+  }
+  VICAL_CHECK_MSG(static_cast<int>(time_coordinates.size()) == F.n, "the information factor has variables the graph does not estimate");
   std::mt19937_64 rng(12345);
   std::bernoulli_distribution coin(0.5);
-  Eigen::VectorXd z(F.n);
+  Eigen::MatrixXd Z(F.n, probes), Y(F.n, probes);
   for (int p = 0; p < probes; ++p) {
     ThrowIfStopRequested("while estimating the noise levels");
-    for (int i = 0; i < F.n; ++i) z[i] = coin(rng) ? 1.0 : -1.0;
-    const std::vector<Eigen::VectorXd> v =
-        InformationTimesByGroup(layout, lin, z, num_threads, &kind_of, static_cast<int>(K));  // H_k z
-    const Eigen::VectorXd y = F.Solve(z);  // z^T H^-1 H_k z = (H^-1 z)^T (H_k z): one solve per probe
-    for (size_t k = 0; k < K; ++k) samples[k].push_back(y.dot(v[k]));
+    for (int i : time_coordinates) Z(i, p) = coin(rng) ? 1.0 : -1.0;
+    Y.col(p) = F.Solve(Z.col(p));
+  }
+  const int T = ev.num_parts();
+  std::vector<Eigen::MatrixXd> traces(T, Eigen::MatrixXd::Zero(K, probes));  // per part: kind x probe
+  std::vector<Eigen::VectorXd> squares(T, Eigen::VectorXd::Zero(K));
+  std::vector<Eigen::MatrixXd> Zf(T), Yf(T);
+  std::string error;
+  const bool ok = ev.ForEach(
+      [&](int t, const FactorEvaluator::Linearized& f) {
+        const int k = kind_of[f.factor];
+        if (k < 0) return;
+        squares[t][k] += Eigen::Map<const Eigen::VectorXd>(f.r, f.rows).squaredNorm();
+        if (f.cols == 0) return;
+        Zf[t].resize(f.cols, probes);
+        Yf[t].resize(f.cols, probes);
+        for (int i = 0; i < f.num_blocks; ++i) {
+          const int tangent = ev.blocks()[f.block[i]].tangent, o = offset[f.block[i]];
+          Zf[t].middleRows(f.column[i], tangent) = Z.middleRows(o, tangent);
+          Yf[t].middleRows(f.column[i], tangent) = Y.middleRows(o, tangent);
+        }
+        const Eigen::Map<const RowMajor> J(f.J, f.rows, f.cols);
+        const Eigen::MatrixXd JZ = J * Zf[t], JY = J * Yf[t];
+        traces[t].row(k) += (JZ.array() * JY.array()).colwise().sum().matrix();
+      },
+      &error);
+  VICAL_CHECK_MSG(ok, error);
+  for (int t = 1; t < T; ++t) {
+    traces[0] += traces[t];
+    squares[0] += squares[t];
   }
   for (size_t k = 0; k < K; ++k) {
-    const auto& x = samples[k];
-    double mean = 0, var = 0;
-    for (double t : x) mean += t;
-    mean /= x.size();
-    for (double t : x) var += (t - mean) * (t - mean);
-    var /= (x.size() - 1);
-    out[kinds[k]].absorbed = mean;
-    out[kinds[k]].absorbed_se = std::sqrt(var / x.size());
+    const Eigen::VectorXd x = traces[0].row(k).transpose();
+    const double mean = x.mean();
+    const double var = (x.array() - mean).square().sum() / (probes - 1);
+    KindRedundancy& r = out[kinds[k]];
+    r.squared_sum = squares[0][k];
+    r.absorbed = mean;
+    r.absorbed_se = std::sqrt(var / probes);
   }
   return out;
 }

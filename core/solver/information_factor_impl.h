@@ -42,7 +42,7 @@ struct InformationFactor::Impl {
   cholmod_factor* L = nullptr;
   int n = 0;
   std::unordered_map<std::string, Block> blocks;  // every free variable, by name
-  Eigen::MatrixXd X;  // H^-1 E, E the columns of the calibration variables (CovarianceResult::offsets)
+  int num_calibration = 0;  // m: the calibration variables' coordinates (CovarianceResult::offsets)
   Eigen::VectorXd gradient;  // J^T r at the estimate where H was formed
   double cost = 0;           // 1/2 |r|^2 there
   const EstimatorGraph* graph = nullptr;  // the graph and estimate it was formed at
@@ -60,6 +60,7 @@ struct InformationFactor::Impl {
     std::vector<double> spare;
   };
   mutable Kept kept;
+  mutable Eigen::MatrixXd X;  // CalibrationColumns
 
   Impl() { cholmod_start(&cc); }
   ~Impl() {
@@ -68,6 +69,23 @@ struct InformationFactor::Impl {
   }
   Impl(const Impl&) = delete;
   Impl& operator=(const Impl&) = delete;
+
+  // H^-1 E, E the columns of the calibration variables (n x m), made on first use (the score tests
+  // and refits of discovery need it; a calibration does not).
+  const Eigen::MatrixXd& CalibrationColumns() const {
+    if (X.cols() != num_calibration || X.rows() != n) {
+      Eigen::MatrixXd E = Eigen::MatrixXd::Zero(n, num_calibration);
+      for (const auto& [name, b] : blocks)
+        if (b.calibration_column >= 0)
+          for (int i = 0; i < b.tangent; ++i) E(b.offset + i, b.calibration_column + i) = 1.0;
+      cholmod_dense Ed = Eigen::viewAsCholmod(E);
+      cholmod_dense* Xd = cholmod_solve(CHOLMOD_A, L, &Ed, &cc);
+      VICAL_CHECK_MSG(Xd, "CHOLMOD solve failed");
+      X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(Xd->x), n, num_calibration);
+      cholmod_free_dense(&Xd, &cc);
+    }
+    return X;
+  }
 
   // H^-1 b.
   Eigen::VectorXd Solve(const Eigen::VectorXd& b) const {

@@ -16,78 +16,13 @@ namespace vical {
 
 using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-struct NormalEquations::State {
-  const EstimatorGraph* graph = nullptr;
-  int num_threads = 1;
-  std::vector<Block> blocks;
-  std::vector<std::unique_ptr<ceres::Manifold>> manifolds;
-  std::unordered_map<const double*, int> block_of;
-  int n = 0;
+// ---------------------------------------------------------------------------------------------
+// FactorEvaluator
 
-  // Per factor: the H block of each of its parameter blocks (-1: not free), flattened.
-  std::vector<size_t> first_param;  // per factor, into param_block; first_param[f + 1] ends it
-  std::vector<int> param_block;
-
-  // H's upper block triangle. Column block b holds the row blocks rows_of[b] (sorted, all <= b),
-  // row block rows_of[b][k] starting at row_offset[b][k] within each of its columns; each column
-  // of block b has height[b] values, its first at colptr[offset(b) + c].
-  std::vector<std::vector<int>> rows_of, row_offset;
-  std::vector<int> height;
-  std::vector<int> colptr, rowidx;
-  std::vector<double> values;
-  std::vector<size_t> diag_pos;  // per coordinate: where H_ii is in `values`
-
-  // Threads: each evaluates a contiguous part (in time order) of the factors. A column block is
-  // written directly by the first part that touches it (its owner); other parts that touch it add
-  // into their own buffer, summed into H after the parts are done, in part order.
-  std::vector<std::vector<size_t>> part_factors;
-  std::vector<int> owner;                             // per column block
-  std::vector<std::vector<int>> foreign;              // per part: column blocks it touches but does not own
-  std::vector<std::vector<size_t>> foreign_at;        // per part and foreign column: its first value in the buffer
-  std::vector<std::vector<double>> foreign_values;    // per part
-
-  Eigen::VectorXd gradient;
-  double cost = 0;
-  bool linearized = false;
-
-  std::unique_ptr<InformationFactor::Impl> factor;  // CHOLMOD workspace and L
-  bool analysed = false, factorised = false;
-
-  std::vector<std::vector<double>> saved;  // per block: the variable's values at SaveEstimate
-
-  size_t nnz() const { return rowidx.size(); }
-  int Position(int a, int b) const {  // of row block a within column block b
-    const auto& r = rows_of[b];
-    return row_offset[b][std::lower_bound(r.begin(), r.end(), a) - r.begin()];
-  }
-  cholmod_sparse View() {
-    cholmod_sparse A{};
-    A.nrow = A.ncol = static_cast<size_t>(n);
-    A.nzmax = values.size();
-    A.p = colptr.data();
-    A.i = rowidx.data();
-    A.x = values.data();
-    A.stype = 1;  // symmetric, upper triangle stored (the lower half of diagonal blocks is ignored)
-    A.itype = CHOLMOD_INT;
-    A.xtype = CHOLMOD_REAL;
-    A.dtype = CHOLMOD_DOUBLE;
-    A.sorted = 1;
-    A.packed = 1;
-    return A;
-  }
-};
-
-NormalEquations::NormalEquations(const EstimatorGraph& graph, int num_threads) : s_(std::make_unique<State>()) {
-  State& s = *s_;
-  s.graph = &graph;
-  s.num_threads = std::max(1, num_threads);
+FactorEvaluator::FactorEvaluator(const EstimatorGraph& graph, int num_threads)
+    : graph_(&graph), num_threads_(std::max(1, num_threads)) {
   const auto& vars = graph.variables();
   const auto& factors = graph.factors();
-  for (const Factor& f : factors)
-    if (f.loss) VICAL_THROW("a factor of kind '" << f.kind << "' has a robust loss, which the normal-equations solver does not model");
-
-  // Free variables in time order (knots by the centre of their support, calibration parameters
-  // last), so that H is banded apart from its last rows and columns.
   std::vector<size_t> order;
   for (size_t i = 0; i < vars.size(); ++i)
     if (graph.IsFree(vars[i])) order.push_back(i);
@@ -96,256 +31,209 @@ NormalEquations::NormalEquations(const EstimatorGraph& graph, int num_threads) :
     const Variable& v = vars[i];
     Block b;
     b.variable = &v;
-    b.offset = s.n;
+    b.offset = n_;
     b.tangent = v.tangent_size();
-    if (v.manifold == ManifoldKind::kRotation) s.manifolds.push_back(MakeRotationManifold());
-    else if (v.manifold == ManifoldKind::kFixedNorm) s.manifolds.push_back(MakeFixedNormManifold());
-    if (v.manifold != ManifoldKind::kEuclidean) b.manifold = s.manifolds.back().get();
-    s.block_of[v.data] = static_cast<int>(s.blocks.size());
-    s.blocks.push_back(b);
-    s.n += b.tangent;
+    if (v.manifold == ManifoldKind::kRotation) manifolds_.push_back(MakeRotationManifold());
+    else if (v.manifold == ManifoldKind::kFixedNorm) manifolds_.push_back(MakeFixedNormManifold());
+    if (v.manifold != ManifoldKind::kEuclidean) b.manifold = manifolds_.back().get();
+    block_of_[v.data] = static_cast<int>(blocks_.size());
+    blocks_.push_back(b);
+    n_ += b.tangent;
   }
-  const int B = static_cast<int>(s.blocks.size());
-
-  // Per factor its blocks; the structure of H from every pair of them.
-  s.first_param.reserve(factors.size() + 1);
-  s.rows_of.resize(B);
+  const int B = static_cast<int>(blocks_.size());
+  first_param_.reserve(factors.size() + 1);
   std::vector<int> first_block(factors.size(), B);  // the lowest block a factor touches: its place in time
-  for (size_t fi = 0; fi < factors.size(); ++fi) {
-    s.first_param.push_back(s.param_block.size());
-    const size_t begin = s.param_block.size();
-    for (double* p : factors[fi].blocks) {
-      const auto it = s.block_of.find(p);
-      s.param_block.push_back(it == s.block_of.end() ? -1 : it->second);
-    }
-    for (size_t i = begin; i < s.param_block.size(); ++i) {
-      const int a = s.param_block[i];
-      if (a < 0) continue;
-      first_block[fi] = std::min(first_block[fi], a);
-      for (size_t j = begin; j < s.param_block.size(); ++j) {
-        const int b = s.param_block[j];
-        if (b >= a) s.rows_of[b].push_back(a);
-      }
-    }
-  }
-  s.first_param.push_back(s.param_block.size());
-  s.row_offset.resize(B);
-  s.height.resize(B);
-  size_t nnz = 0;
-  for (int b = 0; b < B; ++b) {
-    auto& r = s.rows_of[b];
-    std::sort(r.begin(), r.end());
-    r.erase(std::unique(r.begin(), r.end()), r.end());
-    int off = 0;
-    for (int a : r) {
-      s.row_offset[b].push_back(off);
-      off += s.blocks[a].tangent;
-    }
-    s.height[b] = off;
-    nnz += static_cast<size_t>(off) * s.blocks[b].tangent;
-  }
-  if (nnz > static_cast<size_t>(INT_MAX))
-    VICAL_THROW("the information matrix has " << nnz << " nonzeros, more than CHOLMOD's 32-bit indices address");
-  s.colptr.assign(s.n + 1, 0);
-  s.rowidx.resize(nnz);
-  s.diag_pos.resize(s.n);
-  for (int b = 0; b < B; ++b) {
-    const Block& blk = s.blocks[b];
-    for (int c = 0; c < blk.tangent; ++c) {
-      const int col = blk.offset + c;
-      s.colptr[col + 1] = s.colptr[col] + s.height[b];
-      int* out = &s.rowidx[s.colptr[col]];
-      for (int a : s.rows_of[b])
-        for (int r = 0; r < s.blocks[a].tangent; ++r) *out++ = s.blocks[a].offset + r;
-      s.diag_pos[col] = static_cast<size_t>(s.colptr[col]) + s.Position(b, b) + c;
-    }
-  }
-
-  // Parts: every factor (those that touch no free variable count in the cost only) in time order (by the lowest block they touch), cut where each part has about
-  // the same work (residuals x coordinates^2, the J^T J products).
-  std::vector<size_t> by_time(factors.size());
-  std::iota(by_time.begin(), by_time.end(), 0);
-  std::stable_sort(by_time.begin(), by_time.end(), [&](size_t a, size_t b) { return first_block[a] < first_block[b]; });
   std::vector<double> work(factors.size());
   double total = 0;
   for (size_t fi = 0; fi < factors.size(); ++fi) {
+    first_param_.push_back(param_block_.size());
     int t = 0;
-    for (size_t i = s.first_param[fi]; i < s.first_param[fi + 1]; ++i)
-      if (s.param_block[i] >= 0) t += s.blocks[s.param_block[i]].tangent;
+    for (double* p : factors[fi].blocks) {
+      const auto it = block_of_.find(p);
+      param_block_.push_back(it == block_of_.end() ? -1 : it->second);
+      if (it == block_of_.end()) continue;
+      first_block[fi] = std::min(first_block[fi], it->second);
+      t += blocks_[it->second].tangent;
+    }
+    // Each part gets about the same work: residuals x coordinates^2, the J^T J products.
     work[fi] = static_cast<double>(factors[fi].cost->num_residuals()) * (1.0 + t) * (1.0 + t);
     total += work[fi];
   }
-  const int T = ThreadsFor(factors.size(), s.num_threads);
-  s.part_factors.assign(T, {});
+  first_param_.push_back(param_block_.size());
+  std::vector<size_t> by_time(factors.size());
+  std::iota(by_time.begin(), by_time.end(), 0);
+  std::stable_sort(by_time.begin(), by_time.end(), [&](size_t a, size_t b) { return first_block[a] < first_block[b]; });
+  const int T = ThreadsFor(factors.size(), num_threads_);
+  parts_.assign(T, {});
   double done = 0;
   for (size_t fi : by_time) {
-    const int part = std::min(T - 1, static_cast<int>(done / total * T));
-    s.part_factors[part].push_back(fi);
+    parts_[std::min(T - 1, static_cast<int>(done / total * T))].push_back(fi);
     done += work[fi];
   }
-  s.owner.assign(B, -1);
-  s.foreign.assign(T, {});
-  std::vector<char> touched(B);
-  for (int t = 0; t < T; ++t) {
-    std::fill(touched.begin(), touched.end(), 0);
-    for (size_t fi : s.part_factors[t])
-      for (size_t i = s.first_param[fi]; i < s.first_param[fi + 1]; ++i)
-        if (s.param_block[i] >= 0) touched[s.param_block[i]] = 1;
-    for (int b = 0; b < B; ++b) {
-      if (!touched[b]) continue;
-      if (s.owner[b] < 0) s.owner[b] = t;
-      else s.foreign[t].push_back(b);
-    }
-  }
-  s.foreign_at.assign(T, {});
-  s.foreign_values.assign(T, {});
-  for (int t = 0; t < T; ++t) {
-    size_t at = 0;
-    for (int b : s.foreign[t]) {
-      s.foreign_at[t].push_back(at);
-      at += static_cast<size_t>(s.height[b]) * s.blocks[b].tangent;
-    }
-    s.foreign_values[t].resize(at);
-  }
-  s.gradient = Eigen::VectorXd::Zero(s.n);
-  s.factor = std::make_unique<InformationFactor::Impl>();
-  s.factor->cc.nmethods = 1;
-  s.factor->cc.method[0].ordering = CHOLMOD_AMD;  // less fill than the time order (EuRoC: 4.2M against 7.7M)
+  OrderForFactorisation();
 }
 
-NormalEquations::~NormalEquations() = default;
-
-int NormalEquations::dim() const { return s_->n; }
-const std::vector<NormalEquations::Block>& NormalEquations::blocks() const { return s_->blocks; }
-int NormalEquations::BlockOf(const double* data) const {
-  const auto it = s_->block_of.find(data);
-  return it == s_->block_of.end() ? -1 : it->second;
+void FactorEvaluator::OrderForFactorisation() {
+  // The block graph (two blocks adjacent where a factor uses both), ordered by CHOLMOD's AMD with
+  // its postorder: the fill-reducing order of H, applied to whole blocks. H is then assembled in
+  // this order and factorised in its natural order, so CHOLMOD neither orders the scalar matrix
+  // (EuRoC: 47,000 columns against 8,600 blocks) nor copies it into a permuted one per factorisation.
+  const auto& factors = graph_->factors();
+  const int B = static_cast<int>(blocks_.size());
+  if (B == 0) return;
+  std::vector<std::vector<int>> upper(B);  // per column block b: the blocks a <= b it meets
+  for (size_t fi = 0; fi < factors.size(); ++fi) {
+    const int* ids = ParamBlocks(fi);
+    const size_t nb = factors[fi].blocks.size();
+    for (size_t i = 0; i < nb; ++i)
+      for (size_t j = 0; j < nb; ++j)
+        if (ids[i] >= 0 && ids[j] >= ids[i]) upper[ids[j]].push_back(ids[i]);
+  }
+  std::vector<int> colptr(B + 1, 0), rowidx;
+  for (int b = 0; b < B; ++b) {
+    auto& r = upper[b];
+    r.push_back(b);
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+    rowidx.insert(rowidx.end(), r.begin(), r.end());
+    colptr[b + 1] = static_cast<int>(rowidx.size());
+  }
+  cholmod_common cc;
+  cholmod_start(&cc);
+  cc.nmethods = 1;
+  cc.method[0].ordering = CHOLMOD_AMD;
+  cc.postorder = 1;
+  cholmod_sparse A{};
+  A.nrow = A.ncol = static_cast<size_t>(B);
+  A.nzmax = rowidx.size();
+  A.p = colptr.data();
+  A.i = rowidx.data();
+  A.stype = 1;
+  A.itype = CHOLMOD_INT;
+  A.xtype = CHOLMOD_PATTERN;
+  A.dtype = CHOLMOD_DOUBLE;
+  A.sorted = 1;
+  A.packed = 1;
+  cholmod_factor* L = cholmod_analyze(&A, &cc);
+  std::vector<int> order(B);
+  if (L) std::copy(static_cast<const int*>(L->Perm), static_cast<const int*>(L->Perm) + B, order.begin());
+  else std::iota(order.begin(), order.end(), 0);  // (out of memory) the time order
+  if (L) cholmod_free_factor(&L, &cc);
+  cholmod_finish(&cc);
+  std::vector<int> new_id(B);
+  std::vector<Block> reordered(B);
+  int offset = 0;
+  for (int k = 0; k < B; ++k) {
+    new_id[order[k]] = k;
+    reordered[k] = blocks_[order[k]];
+    reordered[k].offset = offset;
+    offset += reordered[k].tangent;
+  }
+  blocks_ = std::move(reordered);
+  for (int& id : param_block_)
+    if (id >= 0) id = new_id[id];
+  for (auto& [data, id] : block_of_) id = new_id[id];
 }
-double NormalEquations::cost() const { return s_->cost; }
-const Eigen::VectorXd& NormalEquations::gradient() const { return s_->gradient; }
 
-bool NormalEquations::Linearize(std::string* error) {
-  State& s = *s_;
-  const auto& factors = s.graph->factors();
-  const int T = static_cast<int>(s.part_factors.size());
-  s.values.assign(s.nnz(), 0.0);
-  for (auto& f : s.foreign_values) std::fill(f.begin(), f.end(), 0.0);
-  std::vector<double> costs(T, 0.0);
-  std::vector<Eigen::VectorXd> grads(T);
+FactorEvaluator::~FactorEvaluator() = default;
+
+int FactorEvaluator::BlockOf(const double* data) const {
+  const auto it = block_of_.find(data);
+  return it == block_of_.end() ? -1 : it->second;
+}
+
+bool FactorEvaluator::ForEach(const Visitor& visit, std::string* error) const {
+  const auto& factors = graph_->factors();
+  const int T = num_parts();
   std::vector<std::string> errors(T);
   const StopCheck stop = CurrentStopCheck();  // read by every thread
-  std::atomic<bool> stopped{false};
+  std::atomic<bool> stopped{false}, failed{false};
   auto run = [&](int t) {
-    // Where each column block's values start for this part: in H, or in its own buffer.
-    std::vector<double*> column(s.blocks.size(), nullptr);
-    for (size_t b = 0; b < s.blocks.size(); ++b)
-      if (s.owner[b] == t) column[b] = s.values.data() + s.colptr[s.blocks[b].offset];
-    for (size_t k = 0; k < s.foreign[t].size(); ++k) column[s.foreign[t][k]] = s.foreign_values[t].data() + s.foreign_at[t][k];
-    Eigen::VectorXd& g = grads[t];
-    g.setZero(s.n);
     std::vector<const double*> params;
     std::vector<double*> jptr;
-    std::vector<double> r, ambient, tangent;
-    std::vector<size_t> at;  // per parameter: its tangent Jacobian in `tangent`
+    std::vector<double> r, ambient, J;
+    std::vector<int> block, column;
+    std::vector<size_t> ambient_at;
     RowMajor P;
     size_t count = 0;
-    for (size_t fi : s.part_factors[t]) {
-      if (++count % 1024 == 0 && stop && (stopped || stop())) {
-        stopped = true;
+    for (size_t fi : parts_[t]) {
+      if (++count % 1024 == 0 && ((stop && (stopped || stop())) || failed)) {
+        if (!failed) stopped = true;
         return;
       }
       const Factor& f = factors[fi];
       const int R = f.cost->num_residuals();
-      const size_t p0 = s.first_param[fi], nb = s.first_param[fi + 1] - p0;
+      const int* ids = ParamBlocks(fi);
+      const size_t nb = f.blocks.size();
       const auto& sizes = f.cost->parameter_block_sizes();
-      size_t ambient_size = 0, tangent_size = 0;
+      block.clear();
+      column.clear();
+      ambient_at.assign(nb, 0);
+      size_t ambient_size = 0;
+      int cols = 0;
       for (size_t b = 0; b < nb; ++b) {
-        const int id = s.param_block[p0 + b];
-        if (id < 0) continue;
+        if (ids[b] < 0) continue;
+        ambient_at[b] = ambient_size;
         ambient_size += static_cast<size_t>(R) * sizes[b];
-        tangent_size += static_cast<size_t>(R) * s.blocks[id].tangent;
+        block.push_back(ids[b]);
+        column.push_back(cols);
+        cols += blocks_[ids[b]].tangent;
       }
       ambient.resize(ambient_size);
-      tangent.resize(tangent_size);
       jptr.assign(nb, nullptr);
-      at.assign(nb, 0);
-      for (size_t b = 0, a = 0, tg = 0; b < nb; ++b) {
-        const int id = s.param_block[p0 + b];
-        if (id < 0) continue;
-        jptr[b] = ambient.data() + a;
-        at[b] = tg;
-        a += static_cast<size_t>(R) * sizes[b];
-        tg += static_cast<size_t>(R) * s.blocks[id].tangent;
-      }
+      for (size_t b = 0; b < nb; ++b)
+        if (ids[b] >= 0) jptr[b] = ambient.data() + ambient_at[b];
       r.resize(R);
       params.assign(f.blocks.begin(), f.blocks.end());
       if (!f.cost->Evaluate(params.data(), r.data(), jptr.data())) {
         errors[t] = "a factor of kind '" + f.kind + "' could not be evaluated at the estimate";
+        failed = true;
         return;
       }
-      const Eigen::Map<const Eigen::VectorXd> rv(r.data(), R);
-      costs[t] += 0.5 * rv.squaredNorm();
-      for (size_t b = 0; b < nb; ++b) {
-        const int id = s.param_block[p0 + b];
-        if (id < 0) continue;
-        const Block& blk = s.blocks[id];
-        Eigen::Map<RowMajor> J(tangent.data() + at[b], R, blk.tangent);
+      // The tangent Jacobian: ambient blocks, times the manifold's Plus Jacobian where there is one.
+      J.resize(static_cast<size_t>(R) * cols);
+      Eigen::Map<RowMajor> Jt(J.data(), R, cols);
+      for (size_t b = 0, k = 0; b < nb; ++b) {
+        if (ids[b] < 0) continue;
+        const Block& blk = blocks_[ids[b]];
         const Eigen::Map<const RowMajor> Ja(jptr[b], R, sizes[b]);
         if (blk.manifold) {
           P.resize(sizes[b], blk.tangent);
           blk.manifold->PlusJacobian(f.blocks[b], P.data());
-          J.noalias() = Ja * P;
+          Jt.middleCols(column[k], blk.tangent).noalias() = Ja * P;
         } else {
-          J = Ja;
+          Jt.middleCols(column[k], blk.tangent) = Ja;
         }
-        g.segment(blk.offset, blk.tangent).noalias() += J.transpose() * rv;
+        ++k;
       }
-      for (size_t i = 0; i < nb; ++i) {
-        const int a = s.param_block[p0 + i];
-        if (a < 0) continue;
-        const Eigen::Map<const RowMajor> Ja(tangent.data() + at[i], R, s.blocks[a].tangent);
-        for (size_t j = 0; j < nb; ++j) {
-          const int b = s.param_block[p0 + j];
-          if (b < a) continue;
-          const Eigen::Map<const RowMajor> Jb(tangent.data() + at[j], R, s.blocks[b].tangent);
-          Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> H_ab(column[b] + s.Position(a, b), s.blocks[a].tangent,
-                                                                   s.blocks[b].tangent, Eigen::OuterStride<>(s.height[b]));
-          H_ab.noalias() += Ja.transpose() * Jb;
-        }
-      }
+      Linearized lf;
+      lf.factor = fi;
+      lf.rows = R;
+      lf.cols = cols;
+      lf.r = r.data();
+      lf.J = J.data();
+      lf.block = block.data();
+      lf.column = column.data();
+      lf.num_blocks = static_cast<int>(block.size());
+      visit(t, lf);
     }
   };
   std::vector<std::thread> workers;
   for (int t = 1; t < T; ++t) workers.emplace_back(run, t);
   if (T > 0) run(0);
   for (auto& w : workers) w.join();
-  if (stopped) throw Stopped("while forming the normal equations");
-  s.linearized = false;
   for (int t = 0; t < T; ++t)
     if (!errors[t].empty()) {
       if (error) *error = errors[t];
       return false;
     }
-  s.cost = 0;
-  s.gradient.setZero(s.n);
-  for (int t = 0; t < T; ++t) {
-    s.cost += costs[t];
-    s.gradient += grads[t];
-    for (size_t k = 0; k < s.foreign[t].size(); ++k) {
-      const int b = s.foreign[t][k];
-      const size_t len = static_cast<size_t>(s.height[b]) * s.blocks[b].tangent;
-      double* dst = s.values.data() + s.colptr[s.blocks[b].offset];
-      const double* src = s.foreign_values[t].data() + s.foreign_at[t][k];
-      for (size_t i = 0; i < len; ++i) dst[i] += src[i];
-    }
-  }
-  s.linearized = true;
+  if (stopped) throw Stopped("while evaluating the factors");
   return true;
 }
 
-bool NormalEquations::EvaluateCost(double* cost) const {
-  const auto& factors = s_->graph->factors();
-  const int T = ThreadsFor(factors.size(), s_->num_threads);
+bool FactorEvaluator::EvaluateCost(double* cost) const {
+  const auto& factors = graph_->factors();
+  const int T = ThreadsFor(factors.size(), num_threads_);
   std::vector<double> costs(T, 0.0);
   std::vector<char> ok(T, 1);
   ParallelRanges(factors.size(), T, [&](int t, size_t begin, size_t end) {
@@ -366,6 +254,223 @@ bool NormalEquations::EvaluateCost(double* cost) const {
   *cost = std::accumulate(costs.begin(), costs.end(), 0.0);
   return std::isfinite(*cost);
 }
+
+// ---------------------------------------------------------------------------------------------
+// NormalEquations
+
+struct NormalEquations::State {
+  explicit State(const EstimatorGraph& graph, int num_threads) : ev(graph, num_threads) {}
+  FactorEvaluator ev;
+  int n = 0;
+
+  // H's lower block triangle, the form CHOLMOD factorises in its natural order without a copy.
+  // Column block c holds the row blocks rows_of[c] (sorted, all >= c), row block rows_of[c][k]
+  // starting at row_offset[c][k] within each of its columns; each column of block c has height[c]
+  // values, its first at colptr[offset(c) + j].
+  std::vector<std::vector<int>> rows_of, row_offset;
+  std::vector<int> height;
+  std::vector<int> colptr, rowidx;
+  std::vector<double> values;
+  std::vector<size_t> diag_pos;  // per coordinate: where H_ii is in `values`
+
+  // A column block is written directly by the first part that touches it (its owner); other parts
+  // that touch it add into their own buffer, summed into H after the parts are done, in part order.
+  std::vector<int> owner;                           // per column block
+  std::vector<std::vector<int>> foreign;            // per part: column blocks it touches but does not own
+  std::vector<std::vector<size_t>> foreign_at;      // per part and foreign column: its first value in the buffer
+  std::vector<std::vector<double>> foreign_values;  // per part
+
+  Eigen::VectorXd gradient;
+  double cost = 0;
+  bool linearized = false;
+
+  std::unique_ptr<InformationFactor::Impl> factor;  // CHOLMOD workspace and L
+  bool analysed = false, factorised = false;
+
+  std::vector<std::vector<double>> saved;  // per block: the variable's values at SaveEstimate
+
+  const std::vector<Block>& blocks() const { return ev.blocks(); }
+  size_t nnz() const { return rowidx.size(); }
+  int Position(int row, int col) const {  // of row block `row` within column block `col`
+    const auto& r = rows_of[col];
+    return row_offset[col][std::lower_bound(r.begin(), r.end(), row) - r.begin()];
+  }
+  cholmod_sparse View() {
+    cholmod_sparse A{};
+    A.nrow = A.ncol = static_cast<size_t>(n);
+    A.nzmax = values.size();
+    A.p = colptr.data();
+    A.i = rowidx.data();
+    A.x = values.data();
+    A.stype = -1;  // symmetric, lower triangle stored (the upper half of diagonal blocks is ignored)
+    A.itype = CHOLMOD_INT;
+    A.xtype = CHOLMOD_REAL;
+    A.dtype = CHOLMOD_DOUBLE;
+    A.sorted = 1;
+    A.packed = 1;
+    return A;
+  }
+};
+
+NormalEquations::NormalEquations(const EstimatorGraph& graph, int num_threads) {
+  for (const Factor& f : graph.factors())
+    if (f.loss) VICAL_THROW("a factor of kind '" << f.kind << "' has a robust loss, which the normal-equations solver does not model");
+  s_ = std::make_unique<State>(graph, num_threads);
+  State& s = *s_;
+  const FactorEvaluator& ev = s.ev;
+  const auto& blocks = ev.blocks();
+  const auto& factors = graph.factors();
+  s.n = ev.dim();
+  const int B = static_cast<int>(blocks.size());
+
+  // The structure of H from every pair of each factor's blocks.
+  s.rows_of.resize(B);
+  for (size_t fi = 0; fi < factors.size(); ++fi) {
+    const int* ids = ev.ParamBlocks(fi);
+    const size_t nb = factors[fi].blocks.size();
+    for (size_t i = 0; i < nb; ++i)
+      for (size_t j = 0; j < nb; ++j)
+        if (ids[i] >= 0 && ids[j] >= ids[i]) s.rows_of[ids[i]].push_back(ids[j]);
+  }
+  s.row_offset.resize(B);
+  s.height.resize(B);
+  size_t nnz = 0;
+  for (int b = 0; b < B; ++b) {
+    auto& r = s.rows_of[b];
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+    int off = 0;
+    for (int a : r) {
+      s.row_offset[b].push_back(off);
+      off += blocks[a].tangent;
+    }
+    s.height[b] = off;
+    nnz += static_cast<size_t>(off) * blocks[b].tangent;
+  }
+  if (nnz > static_cast<size_t>(INT_MAX))
+    VICAL_THROW("the information matrix has " << nnz << " nonzeros, more than CHOLMOD's 32-bit indices address");
+  s.colptr.assign(s.n + 1, 0);
+  s.rowidx.resize(nnz);
+  s.diag_pos.resize(s.n);
+  for (int b = 0; b < B; ++b) {
+    const Block& blk = blocks[b];
+    for (int c = 0; c < blk.tangent; ++c) {
+      const int col = blk.offset + c;
+      s.colptr[col + 1] = s.colptr[col] + s.height[b];
+      int* out = &s.rowidx[s.colptr[col]];
+      for (int a : s.rows_of[b])
+        for (int r = 0; r < blocks[a].tangent; ++r) *out++ = blocks[a].offset + r;
+      s.diag_pos[col] = static_cast<size_t>(s.colptr[col]) + s.Position(b, b) + c;
+    }
+  }
+
+  const int T = ev.num_parts();
+  s.owner.assign(B, -1);
+  s.foreign.assign(T, {});
+  std::vector<char> touched(B);
+  for (int t = 0; t < T; ++t) {
+    std::fill(touched.begin(), touched.end(), 0);
+    for (size_t fi : ev.part(t)) {
+      const int* ids = ev.ParamBlocks(fi);
+      for (size_t i = 0; i < factors[fi].blocks.size(); ++i)
+        if (ids[i] >= 0) touched[ids[i]] = 1;
+    }
+    for (int b = 0; b < B; ++b) {
+      if (!touched[b]) continue;
+      if (s.owner[b] < 0) s.owner[b] = t;
+      else s.foreign[t].push_back(b);
+    }
+  }
+  s.foreign_at.assign(T, {});
+  s.foreign_values.assign(T, {});
+  for (int t = 0; t < T; ++t) {
+    size_t at = 0;
+    for (int b : s.foreign[t]) {
+      s.foreign_at[t].push_back(at);
+      at += static_cast<size_t>(s.height[b]) * blocks[b].tangent;
+    }
+    s.foreign_values[t].resize(at);
+  }
+  s.gradient = Eigen::VectorXd::Zero(s.n);
+  s.factor = std::make_unique<InformationFactor::Impl>();
+  // H is assembled in its fill-reducing order (FactorEvaluator::OrderForFactorisation).
+  s.factor->cc.nmethods = 1;
+  s.factor->cc.method[0].ordering = CHOLMOD_NATURAL;
+  s.factor->cc.postorder = 0;
+  s.factor->cc.final_ll = 1;  // LL' also where CHOLMOD chooses the simplicial method (small problems): SolveL
+}
+
+NormalEquations::~NormalEquations() = default;
+
+int NormalEquations::dim() const { return s_->n; }
+const std::vector<NormalEquations::Block>& NormalEquations::blocks() const { return s_->blocks(); }
+const FactorEvaluator& NormalEquations::evaluator() const { return s_->ev; }
+int NormalEquations::BlockOf(const double* data) const { return s_->ev.BlockOf(data); }
+double NormalEquations::cost() const { return s_->cost; }
+const Eigen::VectorXd& NormalEquations::gradient() const { return s_->gradient; }
+
+bool NormalEquations::Linearize(std::string* error) {
+  State& s = *s_;
+  const auto& blocks = s.blocks();
+  const int T = s.ev.num_parts();
+  s.linearized = false;
+  s.values.assign(s.nnz(), 0.0);
+  for (auto& f : s.foreign_values) std::fill(f.begin(), f.end(), 0.0);
+  std::vector<double> costs(T, 0.0);
+  std::vector<Eigen::VectorXd> grads(T, Eigen::VectorXd::Zero(s.n));
+  // Where each column block's values start for each part: in H, or in the part's own buffer.
+  std::vector<std::vector<double*>> column(T, std::vector<double*>(blocks.size(), nullptr));
+  for (int t = 0; t < T; ++t) {
+    for (size_t b = 0; b < blocks.size(); ++b)
+      if (s.owner[b] == t) column[t][b] = s.values.data() + s.colptr[blocks[b].offset];
+    for (size_t k = 0; k < s.foreign[t].size(); ++k)
+      column[t][s.foreign[t][k]] = s.foreign_values[t].data() + s.foreign_at[t][k];
+  }
+  std::vector<Eigen::MatrixXd> JtJ(T);
+  std::vector<Eigen::VectorXd> Jtr(T);
+  const bool ok = s.ev.ForEach(
+      [&](int t, const FactorEvaluator::Linearized& f) {
+        const Eigen::Map<const Eigen::VectorXd> r(f.r, f.rows);
+        costs[t] += 0.5 * r.squaredNorm();
+        if (f.cols == 0) return;
+        const Eigen::Map<const RowMajor> J(f.J, f.rows, f.cols);
+        // One product per factor, then scattered into H's blocks (row block b >= column block a:
+        // the lower triangle).
+        Eigen::MatrixXd& M = JtJ[t];
+        M.noalias() = J.transpose() * J;
+        Jtr[t].noalias() = J.transpose() * r;
+        for (int i = 0; i < f.num_blocks; ++i) {
+          const int a = f.block[i], ta = blocks[a].tangent;
+          grads[t].segment(blocks[a].offset, ta) += Jtr[t].segment(f.column[i], ta);
+          for (int j = 0; j < f.num_blocks; ++j) {
+            const int b = f.block[j];
+            if (b < a) continue;
+            Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> H_ba(column[t][a] + s.Position(b, a), blocks[b].tangent, ta,
+                                                                     Eigen::OuterStride<>(s.height[a]));
+            H_ba += M.block(f.column[j], f.column[i], blocks[b].tangent, ta);
+          }
+        }
+      },
+      error);
+  if (!ok) return false;
+  s.cost = 0;
+  s.gradient.setZero(s.n);
+  for (int t = 0; t < T; ++t) {
+    s.cost += costs[t];
+    s.gradient += grads[t];
+    for (size_t k = 0; k < s.foreign[t].size(); ++k) {
+      const int b = s.foreign[t][k];
+      const size_t len = static_cast<size_t>(s.height[b]) * blocks[b].tangent;
+      double* dst = s.values.data() + s.colptr[blocks[b].offset];
+      const double* src = s.foreign_values[t].data() + s.foreign_at[t][k];
+      for (size_t i = 0; i < len; ++i) dst[i] += src[i];
+    }
+  }
+  s.linearized = true;
+  return true;
+}
+
+bool NormalEquations::EvaluateCost(double* cost) const { return s_->ev.EvaluateCost(cost); }
 
 Eigen::VectorXd NormalEquations::Damping() const {
   const State& s = *s_;
@@ -420,20 +525,34 @@ Eigen::MatrixXd NormalEquations::Solve(const Eigen::MatrixXd& B) const {
   return X;
 }
 
+Eigen::MatrixXd NormalEquations::SolveL(const Eigen::MatrixXd& B) const {
+  VICAL_CHECK_MSG(s_->factorised, "Solve without a factorisation");
+  const cholmod_factor* L = s_->factor->L;
+  VICAL_CHECK_MSG(L->is_ll && L->ordering == CHOLMOD_NATURAL, "SolveL needs an LL' factor in the natural order");
+  Eigen::MatrixXd copy = B;
+  cholmod_common& cc = s_->factor->cc;
+  cholmod_dense Bd = Eigen::viewAsCholmod(copy);
+  cholmod_dense* Xd = cholmod_solve(CHOLMOD_L, s_->factor->L, &Bd, &cc);
+  VICAL_CHECK_MSG(Xd, "CHOLMOD solve failed");
+  Eigen::MatrixXd X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(Xd->x), B.rows(), B.cols());
+  cholmod_free_dense(&Xd, &cc);
+  return X;
+}
+
 void NormalEquations::SaveEstimate() {
   State& s = *s_;
-  s.saved.resize(s.blocks.size());
-  for (size_t b = 0; b < s.blocks.size(); ++b) {
-    const Variable& v = *s.blocks[b].variable;
+  s.saved.resize(s.blocks().size());
+  for (size_t b = 0; b < s.blocks().size(); ++b) {
+    const Variable& v = *s.blocks()[b].variable;
     s.saved[b].assign(v.data, v.data + v.size);
   }
 }
 
 void NormalEquations::ApplyStep(const Eigen::VectorXd& dx) {
   State& s = *s_;
-  VICAL_CHECK(dx.size() == s.n && s.saved.size() == s.blocks.size());
-  for (size_t b = 0; b < s.blocks.size(); ++b) {
-    const Block& blk = s.blocks[b];
+  VICAL_CHECK(dx.size() == s.n && s.saved.size() == s.blocks().size());
+  for (size_t b = 0; b < s.blocks().size(); ++b) {
+    const Block& blk = s.blocks()[b];
     double* x = blk.variable->data;
     if (blk.manifold) {
       blk.manifold->Plus(s.saved[b].data(), dx.data() + blk.offset, x);
@@ -445,7 +564,7 @@ void NormalEquations::ApplyStep(const Eigen::VectorXd& dx) {
 
 void NormalEquations::RestoreEstimate() {
   State& s = *s_;
-  for (size_t b = 0; b < s.saved.size(); ++b) std::copy(s.saved[b].begin(), s.saved[b].end(), s.blocks[b].variable->data);
+  for (size_t b = 0; b < s.saved.size(); ++b) std::copy(s.saved[b].begin(), s.saved[b].end(), s.blocks()[b].variable->data);
 }
 
 double NormalEquations::SavedNorm() const {

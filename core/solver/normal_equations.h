@@ -1,15 +1,18 @@
 #pragma once
 // The Gauss-Newton normal equations of a graph, accumulated factor by factor: H = J^T J and
 // g = J^T r of the whitened problem in the tangent coordinates of the free variables, without ever
-// storing J. H is kept as its upper block triangle (dense blocks, column-compressed) in time order
-// and factorised by CHOLMOD (supernodal, AMD ordering, the symbolic analysis done once). Internal
+// storing J. H is kept as its lower block triangle (dense blocks, column-compressed) in a
+// fill-reducing block order and factorised by CHOLMOD (supernodal, in that order: no copy of H per
+// factorisation; the symbolic analysis done once). Internal
 // to core/solver: the Levenberg-Marquardt solver (solver.cc) iterates on it and hands its last
 // factorisation to the covariance.
 #include <ceres/manifold.h>
 
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "core/estimator/graph.h"
@@ -17,18 +20,75 @@
 
 namespace vical {
 
-class NormalEquations {
+// Evaluates every factor of a graph with its Jacobian in the tangent coordinates of the graph's
+// free variables (in the fill-reducing order of H's blocks, see OrderForFactorisation), on
+// threads that each take a contiguous part of the factors in time order, and hands each linearised factor to a
+// visitor; nothing is kept. The normal equations, the noise levels' traces and anything else that
+// needs J only as products per factor are built on it.
+class FactorEvaluator {
  public:
-  // A free variable: a block of H.
+  // A free variable: `offset` its first coordinate among all free variables' tangent coordinates.
   struct Block {
     const Variable* variable = nullptr;
-    int offset = 0;   // its first coordinate in H
-    int tangent = 0;  // its number of coordinates
+    int offset = 0, tangent = 0;
     const ceres::Manifold* manifold = nullptr;  // null: Euclidean
   };
+  // One factor at the current estimate: whitened residuals r (rows) and J = dr/dx (rows x cols,
+  // row-major) over its free parameter blocks, in the factor's parameter order: block[i] of the
+  // evaluator's blocks occupies columns column[i] .. column[i] + its tangent size.
+  struct Linearized {
+    size_t factor = 0;
+    int rows = 0, cols = 0;
+    const double* r = nullptr;
+    const double* J = nullptr;
+    const int* block = nullptr;
+    const int* column = nullptr;
+    int num_blocks = 0;
+  };
+  using Visitor = std::function<void(int part, const Linearized&)>;
 
-  // The free variables of `graph` in elimination order (Variable::order_key, then graph order)
-  // and the block structure of H from the factors. Throws vical::Error for a factor with a robust
+  FactorEvaluator(const EstimatorGraph& graph, int num_threads);
+  ~FactorEvaluator();
+  FactorEvaluator(const FactorEvaluator&) = delete;
+  FactorEvaluator& operator=(const FactorEvaluator&) = delete;
+
+  const EstimatorGraph& graph() const { return *graph_; }
+  int dim() const { return n_; }
+  const std::vector<Block>& blocks() const { return blocks_; }
+  int BlockOf(const double* data) const;  // -1: not a free variable
+  // The H blocks of factor f's parameters (-1: not free), in its parameter order.
+  const int* ParamBlocks(size_t f) const { return param_block_.data() + first_param_[f]; }
+  int num_parts() const { return static_cast<int>(parts_.size()); }
+  const std::vector<size_t>& part(int t) const { return parts_[t]; }
+
+  // Calls visit(part, factor) for every factor (those without a free variable too, with cols 0),
+  // part by part on its own thread, each part's factors in time order. False, with `error` naming
+  // the kind, if a factor cannot be evaluated; the thread's stop check is read every 1024 factors
+  // (vical::Stopped).
+  bool ForEach(const Visitor& visit, std::string* error) const;
+  // The cost 1/2 |r|^2 alone; false if a factor cannot be evaluated or the cost is not finite.
+  bool EvaluateCost(double* cost) const;
+
+ private:
+  void OrderForFactorisation();
+
+  const EstimatorGraph* graph_;
+  int num_threads_;
+  int n_ = 0;
+  std::vector<Block> blocks_;
+  std::vector<std::unique_ptr<ceres::Manifold>> manifolds_;
+  std::unordered_map<const double*, int> block_of_;
+  std::vector<size_t> first_param_;  // per factor into param_block_; first_param_[f + 1] ends it
+  std::vector<int> param_block_;
+  std::vector<std::vector<size_t>> parts_;
+};
+
+class NormalEquations {
+ public:
+  using Block = FactorEvaluator::Block;  // a free variable: a block of H
+
+  // The free variables of `graph` (FactorEvaluator's blocks) and the block structure of H from
+  // the factors. Throws vical::Error for a factor with a robust
   // loss (not modelled here; the Ceres path handles it). `num_threads` evaluate factors.
   NormalEquations(const EstimatorGraph& graph, int num_threads);
   ~NormalEquations();
@@ -37,6 +97,7 @@ class NormalEquations {
 
   int dim() const;
   const std::vector<Block>& blocks() const;
+  const FactorEvaluator& evaluator() const;
   // The block of a free variable's data, -1 for anything else.
   int BlockOf(const double* data) const;
 
@@ -59,6 +120,8 @@ class NormalEquations {
   Eigen::VectorXd Damping() const;
   Eigen::VectorXd Solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& B) const;
+  // L^-1 B for the Cholesky factor H = L L^T (in H's order: the factorisation permutes nothing).
+  Eigen::MatrixXd SolveL(const Eigen::MatrixXd& B) const;
 
   // The estimate of the free variables: keep a copy, set it to the kept copy (+) dx (manifold Plus
   // per block), go back to the kept copy.

@@ -354,12 +354,13 @@ CovarianceResult CovarianceFrom(NormalEquations& ne, const EstimatorGraph& graph
     for (int i = 0; i < b.tangent; ++i) E(b.offset + i, c + i) = 1.0;
     res.gradient.segment(c, b.tangent) = ne.gradient().segment(b.offset, b.tangent);
   }
-  const Eigen::MatrixXd X = ne.Solve(E);
-  res.joint = E.transpose() * X;
+  // E^T H^-1 E = Y^T Y with Y = L^-1 E: the forward solve alone.
+  const Eigen::MatrixXd Y = ne.SolveL(E);
+  res.joint = Y.transpose() * Y;
   if (keep_factor) {
     std::unique_ptr<InformationFactor::Impl> impl = ne.TakeFactor();
     impl->n = n;
-    impl->X = X;
+    impl->num_calibration = m;
     impl->gradient = ne.gradient();
     impl->cost = ne.cost();
     impl->graph = &graph;
@@ -541,13 +542,20 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
         break;
       }
     }
+    if (options.verbose)
+      std::printf("lm %3d  cost %.9e  lambda %.1e  predicted %.3e  rho %.3f  evaluations %.3f s  linear solver %.3f s\n",
+                  out.iterations, ne.cost(), lambda, predicted, rho, out.evaluator_s, out.linear_solver_s);
     ReportIteration(progress, iteration, out.iterations, options.max_iterations, ne.cost());
   }
   out.wall_s = seconds_since(t0);
+  if (options.verbose)
+    std::printf("lm %s: %s; %d iterations, %.3f s (evaluations %.3f s, linear solver %.3f s)\n", out.termination.c_str(),
+                out.message.c_str(), out.iterations, out.wall_s, out.evaluator_s, out.linear_solver_s);
   if (out.termination == "FAILURE") VICAL_THROW("optimisation failed: " << out.message);
   if (covariance) {
     *covariance = CovarianceResult();
     if (out.converged) {
+      ne.ReleaseMatrix();  // the factor is all the covariance needs
       const auto tc = Clock::now();
       *covariance = CovarianceFrom(ne, *graph, keep_factor);
       out.linear_solver_s += seconds_since(tc);

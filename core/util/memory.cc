@@ -2,6 +2,9 @@
 
 #include <cstdio>
 #include <cstring>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 namespace vical {
 namespace {
@@ -30,6 +33,14 @@ bool ResetPeakResident() {
   if (!f) return false;
   const bool ok = std::fputs("5", f) >= 0;
   return std::fclose(f) == 0 && ok;
+}
+
+bool ReturnLargeBlocksToTheSystem() {
+#if defined(__GLIBC__)
+  return mallopt(M_MMAP_THRESHOLD, 1 << 20) == 1;
+#else
+  return false;
+#endif
 }
 
 }  // namespace vical
