@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <Eigen/QR>
 #include <cmath>
+#include <mutex>
 
 #include "core/estimator/graph.h"
 #include "core/util/error.h"
@@ -11,6 +12,19 @@ namespace vical {
 
 using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+const SplineFactor::Layout* SplineFactor::Layout::Intern(Layout layout) {
+  // Few distinct layouts exist (one per measurement model and spline kind), all program constants:
+  // kept for the life of the process.
+  static std::mutex mutex;
+  static std::vector<std::unique_ptr<const Layout>> known;
+  const std::lock_guard<std::mutex> lock(mutex);
+  for (const auto& l : known)
+    if (l->shifted == layout.shifted && l->max_derivative == layout.max_derivative && l->entries == layout.entries)
+      return l.get();
+  known.push_back(std::make_unique<const Layout>(std::move(layout)));
+  return known.back().get();
+}
+
 std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
   VICAL_CHECK(spec.inner);
   std::unique_ptr<SplineFactor> f(new SplineFactor());
@@ -18,14 +32,16 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
   VICAL_CHECK(inner_sizes.size() == spec.terms.size() + spec.static_blocks.size());
   bool any_shifted = false;
   int block = 0;
+  f->terms_.reserve(spec.terms.size());
   for (size_t j = 0; j < spec.terms.size(); ++j) {
     Term t;
-    t.spec = spec.terms[j];
-    UniformBSpline* s = t.spec.spline;
-    VICAL_CHECK(s && !t.spec.derivatives.empty());
-    t.t_rel_s = s->RelativeSeconds(t.spec.t_ns);
+    const SplineTerm& st = spec.terms[j];
+    UniformBSpline* s = st.spline;
+    VICAL_CHECK(s && !st.derivatives.empty());
+    t.spline = s;
+    t.t_rel_s = s->RelativeSeconds(st.t_ns);
     double lo = t.t_rel_s, hi = t.t_rel_s;
-    if (t.spec.shifted) {
+    if (st.shifted) {
       VICAL_CHECK(spec.time_offset);
       any_shifted = true;
       lo += spec.offset_center_s - spec.offset_padding_s;
@@ -42,22 +58,24 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
       f->blocks_.push_back(s->knot(seg_lo + k));
     }
     block += t.num_knots;
-    t.state_block = static_cast<int>(j);
-    VICAL_CHECK(t.spec.components.empty() || t.spec.components.size() == t.spec.derivatives.size());
-    for (size_t q = 0; q < t.spec.derivatives.size(); ++q) {
-      if (t.spec.components.empty()) {
-        for (int a = 0; a < s->dim(); ++a) t.entries.push_back({t.spec.derivatives[q], a});
+    VICAL_CHECK(st.components.empty() || st.components.size() == st.derivatives.size());
+    Layout layout;
+    layout.shifted = st.shifted;
+    for (size_t q = 0; q < st.derivatives.size(); ++q) {
+      if (st.components.empty()) {
+        for (int a = 0; a < s->dim(); ++a) layout.entries.push_back({st.derivatives[q], a});
       } else {
-        for (int a : t.spec.components[q]) {
+        for (int a : st.components[q]) {
           VICAL_CHECK(a >= 0 && a < s->dim());
-          t.entries.push_back({t.spec.derivatives[q], a});
+          layout.entries.push_back({st.derivatives[q], a});
         }
       }
     }
-    t.state_size = static_cast<int>(t.entries.size());
+    for (int d : st.derivatives) layout.max_derivative = std::max(layout.max_derivative, d);
+    t.state_size = static_cast<int>(layout.entries.size());
     VICAL_CHECK_MSG(inner_sizes[j] == t.state_size, "inner block " << j << " has size " << inner_sizes[j]);
-    for (int d : t.spec.derivatives) t.max_derivative = std::max(t.max_derivative, d);
-    f->terms_.push_back(std::move(t));
+    t.layout = Layout::Intern(std::move(layout));
+    f->terms_.push_back(t);
   }
   f->first_static_block_ = block;
   for (size_t i = 0; i < spec.static_blocks.size(); ++i) {
@@ -81,6 +99,8 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
   for (int s : inner_sizes) f->inner_cols_ += s;
   f->compressed_ = spec.compress && spec.inner->num_residuals() > f->inner_cols_ + 1;
   f->set_num_residuals(f->compressed_ ? f->inner_cols_ + 1 : spec.inner->num_residuals());
+  f->mutable_parameter_block_sizes()->shrink_to_fit();  // kept for the factor's lifetime
+  f->blocks_.shrink_to_fit();
   f->static_blocks_ = std::move(spec.static_blocks);
   f->inner_ = std::move(spec.inner);
   return f;
@@ -98,28 +118,29 @@ bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<s
   local_segment->resize(n_terms);
   for (size_t j = 0; j < n_terms; ++j) {
     const Term& t = terms_[j];
-    const UniformBSpline& s = *t.spec.spline;
+    const Layout& layout = *t.layout;
+    const UniformBSpline& s = *t.spline;
     const int k = s.order();
     int seg;
     double u;
-    if (!s.Locate(t.t_rel_s + (t.spec.shifted ? d : 0.0), &seg, &u)) return false;
+    if (!s.Locate(t.t_rel_s + (layout.shifted ? d : 0.0), &seg, &u)) return false;
     const int local = seg - t.first_segment;
     if (local < 0 || local + k > t.num_knots) return false;  // offset left the padded interval
     (*local_segment)[j] = local;
-    const int n_deriv = t.max_derivative + 2;
+    const int n_deriv = layout.max_derivative + 2;
     auto& w = (*weights)[j];
     w.resize(static_cast<size_t>(n_deriv) * k);
     for (int m = 0; m < n_deriv; ++m) s.Weights(u, m, &w[m * k]);
     auto& x = (*states)[j];
     auto& xr = (*rates)[j];
     x.assign(t.state_size, 0.0);
-    if (t.spec.shifted) xr.assign(t.state_size, 0.0);
+    if (layout.shifted) xr.assign(t.state_size, 0.0);
     for (int i = 0; i < k; ++i) {
       const double* c = parameters[t.first_block + local + i];
-      for (size_t e = 0; e < t.entries.size(); ++e) {
-        const int m = t.entries[e].derivative, a = t.entries[e].component;
+      for (size_t e = 0; e < layout.entries.size(); ++e) {
+        const int m = layout.entries[e].derivative, a = layout.entries[e].component;
         x[e] += w[m * k + i] * c[a];
-        if (t.spec.shifted) xr[e] += w[(m + 1) * k + i] * c[a];
+        if (layout.shifted) xr[e] += w[(m + 1) * k + i] * c[a];
       }
     }
   }
@@ -239,7 +260,8 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
   }
   for (size_t j = 0; j < n_terms; ++j) {
     const Term& t = terms_[j];
-    const UniformBSpline& s = *t.spec.spline;
+    const Layout& layout = *t.layout;
+    const UniformBSpline& s = *t.spline;
     const int k = s.order(), D = s.dim();
     const auto Jj = J.middleCols(col_of[j], t.state_size);
     for (int b = 0; b < t.num_knots; ++b) {
@@ -249,10 +271,10 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
       Jk.setZero();
       const int i = b - local_segment[j];
       if (i < 0 || i >= k) continue;  // padding knot outside the current support
-      for (size_t e = 0; e < t.entries.size(); ++e)
-        Jk.col(t.entries[e].component) += weights[j][t.entries[e].derivative * k + i] * Jj.col(e);
+      for (size_t e = 0; e < layout.entries.size(); ++e)
+        Jk.col(layout.entries[e].component) += weights[j][layout.entries[e].derivative * k + i] * Jj.col(e);
     }
-    if (need_offset && t.spec.shifted) {
+    if (need_offset && layout.shifted) {
       Eigen::Map<Eigen::VectorXd> Jd(J_shift, R);
       Jd.noalias() += Jj * Eigen::Map<const Eigen::VectorXd>(rates[j].data(), t.state_size);
     }
@@ -279,7 +301,7 @@ bool AddSplineFactor(SplineFactorSpec spec, const std::string& kind, int num_mea
   factor.num_measurements = num_measurements;
   factor.measurement_dim = measurement_dim;
   factor.sigma = sigma;
-  factor.blocks = f->blocks();
+  factor.blocks = f->TakeBlocks();
   factor.cost = std::move(f);
   graph->AddFactor(std::move(factor));
   return true;

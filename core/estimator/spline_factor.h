@@ -76,8 +76,10 @@ class SplineFactor final : public ceres::CostFunction {
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
-  // The parameter block pointers in the order of this cost function's parameter blocks.
+  // The parameter block pointers in the order of this cost function's parameter blocks (moved out
+  // by AddSplineFactor into the graph's factor, which keeps them).
   const std::vector<double*>& blocks() const { return blocks_; }
+  std::vector<double*> TakeBlocks() { return std::move(blocks_); }
 
   // The inner (uncompressed) residuals, num_raw_residuals() values.
   bool EvaluateRaw(double const* const* parameters, double* residuals) const;
@@ -87,14 +89,23 @@ class SplineFactor final : public ceres::CostFunction {
  private:
   struct Entry {
     int derivative, component;  // one state value: this component of this derivative
+    bool operator==(const Entry& o) const { return derivative == o.derivative && component == o.component; }
+  };
+  // What a term reads from its spline, the same for every measurement of a kind: one shared copy
+  // per distinct layout (Layout::Intern), so that a factor holds only its times and knot range
+  // (a long recording has hundreds of thousands of IMU factors).
+  struct Layout {
+    bool shifted = false;
+    std::vector<Entry> entries;  // the state: these components of these derivatives
+    int max_derivative = 0;
+    static const Layout* Intern(Layout layout);
   };
   struct Term {
-    SplineTerm spec;
-    std::vector<Entry> entries;  // state layout
+    UniformBSpline* spline = nullptr;
+    const Layout* layout = nullptr;
     double t_rel_s = 0;  // time relative to the spline's t0
     int first_segment = 0, num_knots = 0, first_block = 0;
-    int state_size = 0, state_block = 0;  // inner block index
-    int max_derivative = 0;
+    int state_size = 0;
   };
   SplineFactor() = default;
   // Evaluates the term states (and, for shifted terms, their rates) at the current parameters.

@@ -1,4 +1,4 @@
-vical_add_library(solver SOURCES solver.cc normal_equations.cc fixed_information.cc PUBLIC_LINK vical_estimator vical_geometry vical_util Ceres::ceres)
+vical_add_library(solver SOURCES solver.cc normal_equations.cc block_cholesky.cc fixed_information.cc PUBLIC_LINK vical_estimator vical_geometry vical_util Ceres::ceres)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 target_include_directories(vical_solver SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})

@@ -1,13 +1,14 @@
 #pragma once
 // InformationFactor's representation, shared by the covariance (solver.cc), which makes it, and
 // the fixed-information solver (fixed_information.cc), which uses it. Internal to core/solver.
-#include <Eigen/CholmodSupport>
 #include <Eigen/Core>
+#include <memory>
 #include <set>
 #include <string>
 #include <unordered_map>
 #include <vector>
 
+#include "core/solver/block_cholesky.h"
 #include "core/solver/solver.h"
 #include "core/util/error.h"
 
@@ -38,8 +39,7 @@ struct InformationFactor::Impl {
     ManifoldKind manifold = ManifoldKind::kEuclidean;
     int calibration_column = -1;  // its first column in X, -1 if not a calibration variable
   };
-  mutable cholmod_common cc;  // CHOLMOD's workspace: solves write to it
-  cholmod_factor* L = nullptr;
+  std::unique_ptr<BlockCholesky> L;  // H = L L^T
   int n = 0;
   std::unordered_map<std::string, Block> blocks;  // every free variable, by name
   int num_calibration = 0;  // m: the calibration variables' coordinates (CovarianceResult::offsets)
@@ -62,11 +62,7 @@ struct InformationFactor::Impl {
   mutable Kept kept;
   mutable Eigen::MatrixXd X;  // CalibrationColumns
 
-  Impl() { cholmod_start(&cc); }
-  ~Impl() {
-    if (L) cholmod_free_factor(&L, &cc);
-    cholmod_finish(&cc);
-  }
+  Impl() = default;
   Impl(const Impl&) = delete;
   Impl& operator=(const Impl&) = delete;
 
@@ -78,25 +74,13 @@ struct InformationFactor::Impl {
       for (const auto& [name, b] : blocks)
         if (b.calibration_column >= 0)
           for (int i = 0; i < b.tangent; ++i) E(b.offset + i, b.calibration_column + i) = 1.0;
-      cholmod_dense Ed = Eigen::viewAsCholmod(E);
-      cholmod_dense* Xd = cholmod_solve(CHOLMOD_A, L, &Ed, &cc);
-      VICAL_CHECK_MSG(Xd, "CHOLMOD solve failed");
-      X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(Xd->x), n, num_calibration);
-      cholmod_free_dense(&Xd, &cc);
+      X = L->Solve(E);
     }
     return X;
   }
 
   // H^-1 b.
-  Eigen::VectorXd Solve(const Eigen::VectorXd& b) const {
-    Eigen::VectorXd copy = b;
-    cholmod_dense bd = Eigen::viewAsCholmod(copy);
-    cholmod_dense* xd = cholmod_solve(CHOLMOD_A, L, &bd, &cc);
-    VICAL_CHECK_MSG(xd, "CHOLMOD solve failed");
-    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(static_cast<const double*>(xd->x), n);
-    cholmod_free_dense(&xd, &cc);
-    return x;
-  }
+  Eigen::VectorXd Solve(const Eigen::VectorXd& b) const { return L->Solve(b); }
 };
 
 }  // namespace vical

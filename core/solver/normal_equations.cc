@@ -1,5 +1,7 @@
 #include "core/solver/normal_equations.h"
 
+#include <cholmod.h>
+
 #include <algorithm>
 #include <atomic>
 #include <climits>
@@ -8,6 +10,7 @@
 #include <unordered_map>
 
 #include "core/geometry/manifolds.h"
+#include "core/solver/block_cholesky.h"
 #include "core/solver/parallel.h"
 #include "core/util/error.h"
 #include "core/util/progress.h"
@@ -263,15 +266,11 @@ struct NormalEquations::State {
   FactorEvaluator ev;
   int n = 0;
 
-  // H's lower block triangle, the form CHOLMOD factorises in its natural order without a copy.
-  // Column block c holds the row blocks rows_of[c] (sorted, all >= c), row block rows_of[c][k]
-  // starting at row_offset[c][k] within each of its columns; each column of block c has height[c]
-  // values, its first at colptr[offset(c) + j].
-  std::vector<std::vector<int>> rows_of, row_offset;
-  std::vector<int> height;
-  std::vector<int> colptr, rowidx;
-  std::vector<double> values;
-  std::vector<size_t> diag_pos;  // per coordinate: where H_ii is in `values`
+  // H's lower block triangle, assembled into the storage of its own Cholesky factor (fill
+  // included), which factorises it in place: H and L are never held at once.
+  std::unique_ptr<BlockCholesky> chol;
+  bool holds_matrix = false;  // chol's values are H (Linearize), not L (Factorize)
+  Eigen::VectorXd diagonal;   // diag(H) at the last Linearize, floored at 1e-6 (the damping's D)
 
   // A column block is written directly by the first part that touches it (its owner); other parts
   // that touch it add into their own buffer, summed into H after the parts are done, in part order.
@@ -282,34 +281,10 @@ struct NormalEquations::State {
 
   Eigen::VectorXd gradient;
   double cost = 0;
-  bool linearized = false;
-
-  std::unique_ptr<InformationFactor::Impl> factor;  // CHOLMOD workspace and L
-  bool analysed = false, factorised = false;
 
   std::vector<std::vector<double>> saved;  // per block: the variable's values at SaveEstimate
 
   const std::vector<Block>& blocks() const { return ev.blocks(); }
-  size_t nnz() const { return rowidx.size(); }
-  int Position(int row, int col) const {  // of row block `row` within column block `col`
-    const auto& r = rows_of[col];
-    return row_offset[col][std::lower_bound(r.begin(), r.end(), row) - r.begin()];
-  }
-  cholmod_sparse View() {
-    cholmod_sparse A{};
-    A.nrow = A.ncol = static_cast<size_t>(n);
-    A.nzmax = values.size();
-    A.p = colptr.data();
-    A.i = rowidx.data();
-    A.x = values.data();
-    A.stype = -1;  // symmetric, lower triangle stored (the upper half of diagonal blocks is ignored)
-    A.itype = CHOLMOD_INT;
-    A.xtype = CHOLMOD_REAL;
-    A.dtype = CHOLMOD_DOUBLE;
-    A.sorted = 1;
-    A.packed = 1;
-    return A;
-  }
 };
 
 NormalEquations::NormalEquations(const EstimatorGraph& graph, int num_threads) {
@@ -323,46 +298,21 @@ NormalEquations::NormalEquations(const EstimatorGraph& graph, int num_threads) {
   s.n = ev.dim();
   const int B = static_cast<int>(blocks.size());
 
-  // The structure of H from every pair of each factor's blocks.
-  s.rows_of.resize(B);
-  for (size_t fi = 0; fi < factors.size(); ++fi) {
-    const int* ids = ev.ParamBlocks(fi);
-    const size_t nb = factors[fi].blocks.size();
-    for (size_t i = 0; i < nb; ++i)
-      for (size_t j = 0; j < nb; ++j)
-        if (ids[i] >= 0 && ids[j] >= ids[i]) s.rows_of[ids[i]].push_back(ids[j]);
-  }
-  s.row_offset.resize(B);
-  s.height.resize(B);
-  size_t nnz = 0;
-  for (int b = 0; b < B; ++b) {
-    auto& r = s.rows_of[b];
-    std::sort(r.begin(), r.end());
-    r.erase(std::unique(r.begin(), r.end()), r.end());
-    int off = 0;
-    for (int a : r) {
-      s.row_offset[b].push_back(off);
-      off += blocks[a].tangent;
+  // The structure of H from every pair of each factor's blocks, then L's.
+  {
+    std::vector<std::vector<int>> rows_of(B);
+    for (size_t fi = 0; fi < factors.size(); ++fi) {
+      const int* ids = ev.ParamBlocks(fi);
+      const size_t nb = factors[fi].blocks.size();
+      for (size_t i = 0; i < nb; ++i)
+        for (size_t j = 0; j < nb; ++j)
+          if (ids[i] >= 0 && ids[j] > ids[i]) rows_of[ids[i]].push_back(ids[j]);
     }
-    s.height[b] = off;
-    nnz += static_cast<size_t>(off) * blocks[b].tangent;
+    std::vector<int> sizes(B);
+    for (int b = 0; b < B; ++b) sizes[b] = blocks[b].tangent;
+    s.chol = std::make_unique<BlockCholesky>(std::move(sizes), rows_of);
   }
-  if (nnz > static_cast<size_t>(INT_MAX))
-    VICAL_THROW("the information matrix has " << nnz << " nonzeros, more than CHOLMOD's 32-bit indices address");
-  s.colptr.assign(s.n + 1, 0);
-  s.rowidx.resize(nnz);
-  s.diag_pos.resize(s.n);
-  for (int b = 0; b < B; ++b) {
-    const Block& blk = blocks[b];
-    for (int c = 0; c < blk.tangent; ++c) {
-      const int col = blk.offset + c;
-      s.colptr[col + 1] = s.colptr[col] + s.height[b];
-      int* out = &s.rowidx[s.colptr[col]];
-      for (int a : s.rows_of[b])
-        for (int r = 0; r < blocks[a].tangent; ++r) *out++ = blocks[a].offset + r;
-      s.diag_pos[col] = static_cast<size_t>(s.colptr[col]) + s.Position(b, b) + c;
-    }
-  }
+  const BlockCholesky& L = *s.chol;
 
   const int T = ev.num_parts();
   s.owner.assign(B, -1);
@@ -387,17 +337,11 @@ NormalEquations::NormalEquations(const EstimatorGraph& graph, int num_threads) {
     size_t at = 0;
     for (int b : s.foreign[t]) {
       s.foreign_at[t].push_back(at);
-      at += static_cast<size_t>(s.height[b]) * blocks[b].tangent;
+      at += static_cast<size_t>(L.height(b)) * blocks[b].tangent;
     }
     s.foreign_values[t].resize(at);
   }
   s.gradient = Eigen::VectorXd::Zero(s.n);
-  s.factor = std::make_unique<InformationFactor::Impl>();
-  // H is assembled in its fill-reducing order (FactorEvaluator::OrderForFactorisation).
-  s.factor->cc.nmethods = 1;
-  s.factor->cc.method[0].ordering = CHOLMOD_NATURAL;
-  s.factor->cc.postorder = 0;
-  s.factor->cc.final_ll = 1;  // LL' also where CHOLMOD chooses the simplicial method (small problems): SolveL
 }
 
 NormalEquations::~NormalEquations() = default;
@@ -408,13 +352,16 @@ const FactorEvaluator& NormalEquations::evaluator() const { return s_->ev; }
 int NormalEquations::BlockOf(const double* data) const { return s_->ev.BlockOf(data); }
 double NormalEquations::cost() const { return s_->cost; }
 const Eigen::VectorXd& NormalEquations::gradient() const { return s_->gradient; }
+bool NormalEquations::HoldsMatrix() const { return s_->holds_matrix; }
 
 bool NormalEquations::Linearize(std::string* error) {
   State& s = *s_;
+  VICAL_CHECK_MSG(s.chol, "Linearize after TakeFactor");
+  BlockCholesky& L = *s.chol;
   const auto& blocks = s.blocks();
   const int T = s.ev.num_parts();
-  s.linearized = false;
-  s.values.assign(s.nnz(), 0.0);
+  s.holds_matrix = false;
+  L.SetZero();
   for (auto& f : s.foreign_values) std::fill(f.begin(), f.end(), 0.0);
   std::vector<double> costs(T, 0.0);
   std::vector<Eigen::VectorXd> grads(T, Eigen::VectorXd::Zero(s.n));
@@ -422,7 +369,7 @@ bool NormalEquations::Linearize(std::string* error) {
   std::vector<std::vector<double*>> column(T, std::vector<double*>(blocks.size(), nullptr));
   for (int t = 0; t < T; ++t) {
     for (size_t b = 0; b < blocks.size(); ++b)
-      if (s.owner[b] == t) column[t][b] = s.values.data() + s.colptr[blocks[b].offset];
+      if (s.owner[b] == t) column[t][b] = L.values() + L.PanelStart(static_cast<int>(b));
     for (size_t k = 0; k < s.foreign[t].size(); ++k)
       column[t][s.foreign[t][k]] = s.foreign_values[t].data() + s.foreign_at[t][k];
   }
@@ -445,8 +392,8 @@ bool NormalEquations::Linearize(std::string* error) {
           for (int j = 0; j < f.num_blocks; ++j) {
             const int b = f.block[j];
             if (b < a) continue;
-            Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> H_ba(column[t][a] + s.Position(b, a), blocks[b].tangent, ta,
-                                                                     Eigen::OuterStride<>(s.height[a]));
+            Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> H_ba(column[t][a] + L.Position(b, a), blocks[b].tangent, ta,
+                                                                     Eigen::OuterStride<>(L.height(a)));
             H_ba += M.block(f.column[j], f.column[i], blocks[b].tangent, ta);
           }
         }
@@ -460,83 +407,45 @@ bool NormalEquations::Linearize(std::string* error) {
     s.gradient += grads[t];
     for (size_t k = 0; k < s.foreign[t].size(); ++k) {
       const int b = s.foreign[t][k];
-      const size_t len = static_cast<size_t>(s.height[b]) * blocks[b].tangent;
-      double* dst = s.values.data() + s.colptr[blocks[b].offset];
+      const size_t len = static_cast<size_t>(L.height(b)) * blocks[b].tangent;
+      double* dst = L.values() + L.PanelStart(b);
       const double* src = s.foreign_values[t].data() + s.foreign_at[t][k];
       for (size_t i = 0; i < len; ++i) dst[i] += src[i];
     }
   }
-  s.linearized = true;
+  s.diagonal.resize(s.n);
+  for (int i = 0; i < s.n; ++i) s.diagonal[i] = std::max(1e-6, L.Diagonal(i));
+  s.holds_matrix = true;
   return true;
 }
 
 bool NormalEquations::EvaluateCost(double* cost) const { return s_->ev.EvaluateCost(cost); }
 
-Eigen::VectorXd NormalEquations::Damping() const {
-  const State& s = *s_;
-  VICAL_CHECK(s.values.size() == s.nnz());
-  Eigen::VectorXd d(s.n);
-  for (int i = 0; i < s.n; ++i) d[i] = std::max(1e-6, s.values[s.diag_pos[i]]);
-  return d;
-}
+Eigen::VectorXd NormalEquations::Damping() const { return s_->diagonal; }
 
 bool NormalEquations::Factorize(double lambda) {
   State& s = *s_;
-  VICAL_CHECK_MSG(s.linearized && s.values.size() == s.nnz() && s.factor, "Factorize without a linearisation");
-  cholmod_common& cc = s.factor->cc;
-  cholmod_sparse A = s.View();
-  cholmod_factor*& L = s.factor->L;
-  if (!s.analysed) {
-    L = cholmod_analyze(&A, &cc);
-    VICAL_CHECK_MSG(L, "CHOLMOD's analysis of the information matrix failed");
-    s.analysed = true;
-    ThrowIfStopRequested("while factorising the normal equations");
-  }
-  std::vector<double> diagonal;
-  if (lambda > 0) {
-    diagonal.resize(s.n);
-    for (int i = 0; i < s.n; ++i) {
-      double& h = s.values[s.diag_pos[i]];
-      diagonal[i] = h;
-      h += lambda * std::max(1e-6, h);
-    }
-  }
-  const bool ok = cholmod_factorize(&A, L, &cc) && L->minor == static_cast<size_t>(s.n);
-  for (size_t i = 0; i < diagonal.size(); ++i) s.values[s.diag_pos[i]] = diagonal[i];
-  s.factorised = ok;
-  s.factor->n = s.n;
-  return ok;
+  VICAL_CHECK_MSG(s.holds_matrix, "Factorize without a linearisation (the last factorisation used up H)");
+  BlockCholesky& L = *s.chol;
+  if (lambda > 0)
+    for (int i = 0; i < s.n; ++i) L.Diagonal(i) += lambda * s.diagonal[i];
+  s.holds_matrix = false;  // factorised in place
+  return L.Factorize();
 }
 
 Eigen::VectorXd NormalEquations::Solve(const Eigen::VectorXd& b) const {
-  VICAL_CHECK_MSG(s_->factorised, "Solve without a factorisation");
-  return s_->factor->Solve(b);
+  VICAL_CHECK_MSG(s_->chol && s_->chol->factorised(), "Solve without a factorisation");
+  return s_->chol->Solve(b);
 }
 
 Eigen::MatrixXd NormalEquations::Solve(const Eigen::MatrixXd& B) const {
-  VICAL_CHECK_MSG(s_->factorised, "Solve without a factorisation");
-  Eigen::MatrixXd copy = B;
-  cholmod_common& cc = s_->factor->cc;
-  cholmod_dense Bd = Eigen::viewAsCholmod(copy);
-  cholmod_dense* Xd = cholmod_solve(CHOLMOD_A, s_->factor->L, &Bd, &cc);
-  VICAL_CHECK_MSG(Xd, "CHOLMOD solve failed");
-  Eigen::MatrixXd X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(Xd->x), B.rows(), B.cols());
-  cholmod_free_dense(&Xd, &cc);
-  return X;
+  VICAL_CHECK_MSG(s_->chol && s_->chol->factorised(), "Solve without a factorisation");
+  return s_->chol->Solve(B);
 }
 
 Eigen::MatrixXd NormalEquations::SolveL(const Eigen::MatrixXd& B) const {
-  VICAL_CHECK_MSG(s_->factorised, "Solve without a factorisation");
-  const cholmod_factor* L = s_->factor->L;
-  VICAL_CHECK_MSG(L->is_ll && L->ordering == CHOLMOD_NATURAL, "SolveL needs an LL' factor in the natural order");
-  Eigen::MatrixXd copy = B;
-  cholmod_common& cc = s_->factor->cc;
-  cholmod_dense Bd = Eigen::viewAsCholmod(copy);
-  cholmod_dense* Xd = cholmod_solve(CHOLMOD_L, s_->factor->L, &Bd, &cc);
-  VICAL_CHECK_MSG(Xd, "CHOLMOD solve failed");
-  Eigen::MatrixXd X = Eigen::Map<const Eigen::MatrixXd>(static_cast<const double*>(Xd->x), B.rows(), B.cols());
-  cholmod_free_dense(&Xd, &cc);
-  return X;
+  VICAL_CHECK_MSG(s_->chol && s_->chol->factorised(), "Solve without a factorisation");
+  return s_->chol->SolveL(B);
 }
 
 void NormalEquations::SaveEstimate() {
@@ -574,29 +483,17 @@ double NormalEquations::SavedNorm() const {
   return std::sqrt(sq);
 }
 
-void NormalEquations::ReleaseMatrix() {
-  s_->values = std::vector<double>();
-  s_->linearized = false;
+std::unique_ptr<BlockCholesky> NormalEquations::TakeFactor() {
+  VICAL_CHECK_MSG(s_->chol && s_->chol->factorised(), "TakeFactor without a factorisation");
+  s_->holds_matrix = false;
+  return std::move(s_->chol);
 }
 
-std::unique_ptr<InformationFactor::Impl> NormalEquations::TakeFactor() {
-  s_->factorised = false;
-  s_->analysed = false;
-  return std::move(s_->factor);
-}
-
-size_t NormalEquations::MatrixBytes() const {
+size_t NormalEquations::Bytes() const {
   const State& s = *s_;
-  size_t bytes = s.values.capacity() * sizeof(double) + s.rowidx.capacity() * sizeof(int) + s.colptr.capacity() * sizeof(int);
+  size_t bytes = s.chol ? s.chol->Bytes() : 0;
   for (const auto& f : s.foreign_values) bytes += f.capacity() * sizeof(double);
   return bytes;
-}
-
-size_t NormalEquations::FactorBytes() const {
-  const State& s = *s_;
-  if (!s.factor || !s.factor->L) return 0;
-  const cholmod_factor* L = s.factor->L;
-  return L->is_super ? L->xsize * sizeof(double) + L->ssize * sizeof(int) : L->nzmax * (sizeof(double) + sizeof(int));
 }
 
 }  // namespace vical

@@ -1,9 +1,8 @@
 #pragma once
 // The Gauss-Newton normal equations of a graph, accumulated factor by factor: H = J^T J and
 // g = J^T r of the whitened problem in the tangent coordinates of the free variables, without ever
-// storing J. H is kept as its lower block triangle (dense blocks, column-compressed) in a
-// fill-reducing block order and factorised by CHOLMOD (supernodal, in that order: no copy of H per
-// factorisation; the symbolic analysis done once). Internal
+// storing J. H is kept as its lower block triangle (dense blocks) in a fill-reducing block order,
+// in the storage of its Cholesky factor, which factorises it in place (block_cholesky.h). Internal
 // to core/solver: the Levenberg-Marquardt solver (solver.cc) iterates on it and hands its last
 // factorisation to the covariance.
 #include <ceres/manifold.h>
@@ -16,6 +15,7 @@
 #include <vector>
 
 #include "core/estimator/graph.h"
+#include "core/solver/block_cholesky.h"
 #include "core/solver/information_factor_impl.h"
 
 namespace vical {
@@ -113,14 +113,15 @@ class NormalEquations {
   bool EvaluateCost(double* cost) const;
 
   // Factorises H + lambda D, D = diag(H) (each entry at least 1e-6, as Ceres' Levenberg-Marquardt
-  // floors it); lambda 0 is H itself. False if that matrix is not positive definite. Requires a
-  // Linearize since the last ReleaseMatrix.
+  // floors it); lambda 0 is H itself. In place: H is used up, and the next factorisation needs a
+  // Linearize first (HoldsMatrix). False if that matrix is not positive definite.
   bool Factorize(double lambda);
-  // D's entries (diag(H) floored) and the products with the current factor.
+  bool HoldsMatrix() const;
+  // D's entries (diag(H) floored, from the last Linearize) and the products with the factor.
   Eigen::VectorXd Damping() const;
   Eigen::VectorXd Solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& B) const;
-  // L^-1 B for the Cholesky factor H = L L^T (in H's order: the factorisation permutes nothing).
+  // L^-1 B for the Cholesky factor H = L L^T (in H's order).
   Eigen::MatrixXd SolveL(const Eigen::MatrixXd& B) const;
 
   // The estimate of the free variables: keep a copy, set it to the kept copy (+) dx (manifold Plus
@@ -128,19 +129,15 @@ class NormalEquations {
   void SaveEstimate();
   void ApplyStep(const Eigen::VectorXd& dx);
   void RestoreEstimate();
-  // max_i |dx_i| against the kept estimate's norm, for Ceres' parameter tolerance: |dx| and |x|.
+  // The kept estimate's norm, for Ceres-style parameter tolerance |dx| <= tol (|x| + tol).
   double SavedNorm() const;
 
-  // Frees H (the factor stays); Linearize makes it again.
-  void ReleaseMatrix();
-  // The factorisation (with its CHOLMOD workspace) for an InformationFactor; afterwards this
-  // object can no longer factorise or solve.
-  std::unique_ptr<InformationFactor::Impl> TakeFactor();
+  // The factorisation, for an InformationFactor; afterwards this object can no longer linearise
+  // or solve.
+  std::unique_ptr<BlockCholesky> TakeFactor();
 
-  // Bytes held by H, the factor and the evaluation buffers (for the memory accounting in notes
-  // and benchmarks).
-  size_t MatrixBytes() const;
-  size_t FactorBytes() const;
+  // Bytes held by H or its factor and the threads' buffers.
+  size_t Bytes() const;
 
  private:
   struct State;

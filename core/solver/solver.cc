@@ -358,7 +358,8 @@ CovarianceResult CovarianceFrom(NormalEquations& ne, const EstimatorGraph& graph
   const Eigen::MatrixXd Y = ne.SolveL(E);
   res.joint = Y.transpose() * Y;
   if (keep_factor) {
-    std::unique_ptr<InformationFactor::Impl> impl = ne.TakeFactor();
+    auto impl = std::make_unique<InformationFactor::Impl>();
+    impl->L = ne.TakeFactor();
     impl->n = n;
     impl->num_calibration = m;
     impl->gradient = ne.gradient();
@@ -447,7 +448,7 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
   ThrowIfStopped(stop, "before the optimisation");
   NormalEquations ne(*graph, options.num_threads);
   SolverSummary out;
-  out.linear_solver = "Levenberg-Marquardt on the normal equations (CHOLMOD supernodal Cholesky, AMD)";
+  out.linear_solver = "Levenberg-Marquardt on the normal equations (block Cholesky in place, AMD block order)";
   out.num_parameters = ne.dim();
   for (const Factor& f : graph->factors()) out.num_residuals += f.cost->num_residuals();
   auto seconds_since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
@@ -468,6 +469,9 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
   int rejected_in_a_row = 0;
   for (;;) {
     ThrowIfStopped(stop, "during the optimisation (iteration " + std::to_string(out.iterations) + ")");
+    // The factorisation is in place: after a rejected step or a failed factorisation, H is formed
+    // again at the (restored) estimate.
+    if (!ne.HoldsMatrix() && !linearize()) VICAL_THROW("optimisation failed: " << error);
     auto t = Clock::now();
     const bool factorised = ne.Factorize(lambda);
     if (!factorised) {
@@ -555,7 +559,6 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
   if (covariance) {
     *covariance = CovarianceResult();
     if (out.converged) {
-      ne.ReleaseMatrix();  // the factor is all the covariance needs
       const auto tc = Clock::now();
       *covariance = CovarianceFrom(ne, *graph, keep_factor);
       out.linear_solver_s += seconds_since(tc);
