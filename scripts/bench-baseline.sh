@@ -5,6 +5,8 @@
 # Prints every run, the median wall time and peak RSS of each, their ratio, and the printed
 # estimates of both (T_cam_imu, time offset, sigmas) where they differ.
 # Usage: scripts/bench-baseline.sh [RUNS] [COMMIT] [DATA]   (default 5, de9796a, ../shared/data/euroc-imu-april)
+# NEW_PROFILE=FILE gives this build's runs a profile (e.g. profiles/euroc-assumed-noise.yaml: the
+# model de9796a computes, without the noise re-weighting added since).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-5}
@@ -24,14 +26,16 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 echo "new:  $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- core plugins app || echo ' (with uncommitted changes)')"
 echo "base: $commit"
+new_args=()
+[ -n "${NEW_PROFILE:-}" ] && new_args=(--profile "$NEW_PROFILE") && echo "new runs with --profile $NEW_PROFILE"
 for v in new base; do  # warm: files in the page cache, detections cached in each output folder
-  bin=$new; [ $v = base ] && bin=$base
-  "$bin" calibrate --data "$data" --out "$out/$v" --quiet > /dev/null 2>&1
+  bin=$new; args=("${new_args[@]}"); [ $v = base ] && bin=$base && args=()
+  "$bin" calibrate --data "$data" --out "$out/$v" --quiet "${args[@]}" > /dev/null 2>&1
 done
 for r in $(seq 1 "$runs"); do
   for v in new base; do
-    bin=$new; [ $v = base ] && bin=$base
-    /usr/bin/time -f "%e %M" -o "$out/time" "$bin" calibrate --data "$data" --out "$out/$v" --quiet > "$out/$v.txt" 2> /dev/null
+    bin=$new; args=("${new_args[@]}"); [ $v = base ] && bin=$base && args=()
+    /usr/bin/time -f "%e %M" -o "$out/time" "$bin" calibrate --data "$data" --out "$out/$v" --quiet "${args[@]}" > "$out/$v.txt" 2> /dev/null
     read -r wall rss_kb < "$out/time"
     echo "run $r $v: $wall s, $((rss_kb / 1024)) MiB"
     echo "$v $wall $rss_kb" >> "$out/all"

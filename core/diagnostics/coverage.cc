@@ -38,8 +38,13 @@ void CoverageOptions::Check() const {
   if (!(border_fraction > 0 && border_fraction < 0.5)) VICAL_THROW("coverage: border_fraction must be in (0, 0.5)");
 }
 
-CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target, const CoverageOptions& o) {
+CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target, const CoverageOptions& o,
+                               const std::vector<FramePose>* known) {
   o.Check();
+  std::vector<const FramePose*> known_pose(camera.frames.size(), nullptr);
+  if (known)
+    for (const FramePose& p : *known)
+      if (p.frame_index >= 0 && p.frame_index < static_cast<int>(known_pose.size())) known_pose[p.frame_index] = &p;
   VICAL_CHECK(camera.model);
   CameraCoverage c;
   c.camera = camera.name;
@@ -54,7 +59,8 @@ CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target,
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (int id = 0; id < target.num_points(); ++id) centre += target.Point(id) / target.num_points();
   c.frames = static_cast<int>(camera.frames.size());
-  for (const CameraFrame& f : camera.frames) {
+  for (size_t fi = 0; fi < camera.frames.size(); ++fi) {
+    const CameraFrame& f = camera.frames[fi];
     if (f.corners.empty()) continue;
     ++c.frames_with_target;
     for (const auto& k : f.corners) {
@@ -71,7 +77,14 @@ CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target,
     }
     Pose T_target_cam;
     double rms = 0;
-    if (EstimateFramePose(*camera.model, target, f, o.max_pnp_rms_px, &T_target_cam, &rms)) {
+    bool posed = false;
+    if (known_pose[fi] && known_pose[fi]->t_ns == f.t_ns) {
+      T_target_cam = known_pose[fi]->T_target_cam;
+      posed = known_pose[fi]->rms_px <= o.max_pnp_rms_px;
+    } else {
+      posed = EstimateFramePose(*camera.model, target, f, o.max_pnp_rms_px, &T_target_cam, &rms);
+    }
+    if (posed) {
       ++c.frames_with_pose;
       c.distance_m.push_back((T_target_cam.t - centre).norm());
       // The target is seen from its +z side: frontal when the optical axis points along -z_target.

@@ -43,7 +43,11 @@ struct CameraCoverage {
   std::vector<std::string> hints;
 };
 
-CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target, const CoverageOptions& options = {});
+// `known`: frame poses already estimated by the same PnP (the initialiser's, InitialEstimate::
+// frame_poses), used instead of solving again for those frames; the others are solved here.
+struct FramePose;
+CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target, const CoverageOptions& options = {},
+                               const std::vector<FramePose>* known = nullptr);
 
 // The coverage as plots: the heat map of corners over the image, the histograms of distance and
 // view angle.

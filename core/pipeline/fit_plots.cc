@@ -260,7 +260,7 @@ std::vector<PlotSection> CalibrationPlots(const Dataset& dataset, const FittedCa
 
   // Coverage of the frames the calibration saw.
   if (dataset.target) {
-    const CameraCoverage coverage = AnalyzeCoverage(cam, *dataset.target);
+    const CameraCoverage coverage = AnalyzeCoverage(cam, *dataset.target, {}, &fit.report.init.frame_poses);
     PlotSection s{"Camera " + cam.name + ": coverage", "", CoveragePlots(coverage)};
     for (const std::string& hint : coverage.hints) s.text += (s.text.empty() ? "Hints: " : "; ") + hint;
     if (!s.plots.empty()) sections.push_back(std::move(s));

@@ -1,0 +1,22 @@
+# EuRoC as profiles/euroc.yaml, with the noise levels of the profile and imu.yaml kept (no
+# re-weighting from the data): the default before issue 22, and what de9796a computes (the issue-16
+# baseline: scripts/bench-baseline.sh compares with it under this profile).
+#   vical calibrate --profile profiles/euroc-assumed-noise.yaml --out out/euroc-assumed-noise
+schema_version: 1
+data:
+  source: asl
+  path: ../../shared/data/euroc-imu-april
+  camera: cam0
+model:
+  imu_model: basic
+  camera_error: corner
+  effects: [time-offset]
+estimation:
+  pose_spline: {order: 6, knots_per_second: 100}
+  bias_spline: {order: 4, knots_per_second: 10}
+  timeshift_padding_s: 0.03
+  reprojection_sigma_px: 1.0
+  estimate_noise: false
+solver:
+  max_iterations: 50
+  num_threads: 2
