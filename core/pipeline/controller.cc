@@ -273,6 +273,15 @@ int CopyEstimate(const EstimatorGraph& from, EstimatorGraph* to) {
   return copied;
 }
 
+void ReleaseProblem(FittedCalibration* fit) {
+  if (!fit->problem) return;
+  fit->covariance = CovarianceResult();  // its factor refers to the graph
+  fit->released_estimate.clear();
+  for (const Variable& v : fit->problem->graph().variables())
+    fit->released_estimate[v.name].assign(v.data, v.data + v.size);
+  fit->problem.reset();
+}
+
 std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, const Profile& profile_in,
                                                     const PluginRegistry& registry, const RunCallbacks& cb,
                                                     const FittedCalibration* warm_start) {
@@ -331,7 +340,15 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     StageTimer t(&report, cb, "build");
     fit->problem = std::make_unique<CalibrationProblem>(dataset, cam_index, report.init, profile.estimation,
                                                         fit->imu_model.get(), fit->camera_error.get());
-    if (warm_start) CopyEstimate(warm_start->problem->graph(), &fit->problem->graph());
+    if (warm_start && warm_start->problem) {
+      CopyEstimate(warm_start->problem->graph(), &fit->problem->graph());
+    } else if (warm_start) {
+      for (Variable& v : fit->problem->graph().mutable_variables()) {
+        const auto it = warm_start->released_estimate.find(v.name);
+        if (it != warm_start->released_estimate.end() && static_cast<int>(it->second.size()) == v.size)
+          std::copy(it->second.begin(), it->second.end(), v.data);
+      }
+    }
   }
   report.detection = cam.detection;
   report.channels = dataset.channels;
@@ -515,6 +532,7 @@ std::unique_ptr<FittedCalibration> RefitWithoutOutlyingFrames(const Dataset& dat
     list.insert(list.end(), outliers.begin(), outliers.end());
     const std::vector<std::string> early(fit->report.warnings.begin(),
                                          fit->report.warnings.begin() + static_cast<long>(fit->build_warnings));
+    ReleaseProblem(fit.get());
     auto next = BuildCalibration(dataset, fit->profile, registry, cb, fit.get());
     next->report.warnings.insert(next->report.warnings.begin(), early.begin(), early.end());
     next->build_warnings = next->report.warnings.size();
@@ -684,10 +702,9 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
     if (agree) break;
     // The refit starts at the last estimate and moves by little; its last factorisation is the
     // covariance and the next round's traces.
-    auto next = BuildCalibration(dataset, p, registry, cb, fit.get());
     // The last fit's graph and factorisation are of no further use: freed before the refit's.
-    fit->covariance = CovarianceResult();
-    fit->problem.reset();
+    ReleaseProblem(fit.get());
+    auto next = BuildCalibration(dataset, p, registry, cb, fit.get());
     OptimiseCalibration(dataset, next.get(), cb);
     fit = std::move(next);
     levels = EstimateNoiseLevels(dataset, *fit);

@@ -3,6 +3,7 @@
 // optimise, covariance, report) with progress callbacks. The headless runner calls it directly;
 // a UI runs it in a worker thread.
 #include <memory>
+#include <unordered_map>
 
 #include "core/data/data_source.h"
 #include "core/data/dataset.h"
@@ -61,7 +62,14 @@ struct FittedCalibration {
   size_t build_warnings = 0;    // report.warnings made before the optimisation (initialisation, data)
   bool covariance_exact = false;  // computed at this estimate (not conditioned from a larger model)
   CalibrationReport report;
+  // The estimate by variable name once `problem` was released (ReleaseProblem): enough for a warm
+  // start.
+  std::unordered_map<std::string, std::vector<double>> released_estimate;
 };
+
+// Frees a fit's graph and factorisation, keeping its estimate by variable name for a warm start
+// (BuildCalibration): a refit then never holds two graphs at once.
+void ReleaseProblem(FittedCalibration* fit);
 
 // Checks the data, initialises (or, with `warm_start`, reuses its initial estimate) and builds the
 // problem. With `warm_start`, every variable of the same name and size starts from its estimate

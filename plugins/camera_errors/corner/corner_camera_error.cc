@@ -95,6 +95,8 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
     if (frame.corners.empty()) continue;
     std::vector<Eigen::Vector3d> p_target;
     std::vector<Eigen::Vector2d> uv;
+    p_target.reserve(frame.corners.size());  // kept by the factor: exactly sized
+    uv.reserve(frame.corners.size());
     for (const auto& c : frame.corners) {
       p_target.push_back(target.Point(c.point_id));
       uv.push_back(c.uv);

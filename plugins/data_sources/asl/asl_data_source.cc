@@ -133,7 +133,10 @@ std::vector<CameraFrame> ReadAslCameraFrames(const std::string& data_csv, const 
     ClockRun cr;
     cr.begin = out.size();
     cr.first_line = first_line[r];
-    for (auto& [t, f] : frames[r]) out.push_back(std::move(f));
+    for (auto& [t, f] : frames[r]) {
+      f.corners.shrink_to_fit();  // kept for the whole run: without the growth's spare capacity
+      out.push_back(std::move(f));
+    }
     cr.end = out.size();
     if (cr.end > cr.begin) cr.first_ns = out[cr.begin].t_ns, cr.last_ns = out[cr.end - 1].t_ns;
     if (runs) runs->push_back(cr);
