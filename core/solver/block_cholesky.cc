@@ -115,32 +115,39 @@ bool BlockCholesky::Factorize() {
   return true;
 }
 
+// Both substitutions take a column block's whole sub-diagonal panel at once: its row blocks'
+// entries of X are gathered into (or scattered from) one contiguous matrix, so each column costs
+// one dense product however many row blocks it has.
 void BlockCholesky::Forward(Eigen::MatrixXd* X) const {
+  Eigen::MatrixXd below;
   for (int c = 0; c < num_blocks(); ++c) {
-    const int t = size_[c], h = height_[c];
+    const int t = size_[c], h = height_[c], m = h - t;
     const double* P = values_.data() + panel_[c];
     const ConstPanel D(P, t, t, Eigen::OuterStride<>(h));
     auto Xc = X->middleRows(offset_[c], t);
     D.triangularView<Eigen::Lower>().solveInPlace(Xc);
+    if (m == 0) continue;
+    const ConstPanel S(P + t, m, t, Eigen::OuterStride<>(h));
+    below.noalias() = S * Xc;
     const auto& rows = rows_[c];
-    for (size_t a = 1; a < rows.size(); ++a) {
-      const int r = rows[a];
-      const ConstPanel L_rc(P + row_offset_[c][a], size_[r], t, Eigen::OuterStride<>(h));
-      X->middleRows(offset_[r], size_[r]).noalias() -= L_rc * Xc;
-    }
+    for (size_t a = 1; a < rows.size(); ++a)
+      X->middleRows(offset_[rows[a]], size_[rows[a]]) -= below.middleRows(row_offset_[c][a] - t, size_[rows[a]]);
   }
 }
 
 void BlockCholesky::Backward(Eigen::MatrixXd* X) const {
+  Eigen::MatrixXd below;
   for (int c = num_blocks() - 1; c >= 0; --c) {
-    const int t = size_[c], h = height_[c];
+    const int t = size_[c], h = height_[c], m = h - t;
     const double* P = values_.data() + panel_[c];
     auto Xc = X->middleRows(offset_[c], t);
-    const auto& rows = rows_[c];
-    for (size_t a = 1; a < rows.size(); ++a) {
-      const int r = rows[a];
-      const ConstPanel L_rc(P + row_offset_[c][a], size_[r], t, Eigen::OuterStride<>(h));
-      Xc.noalias() -= L_rc.transpose() * X->middleRows(offset_[r], size_[r]);
+    if (m > 0) {
+      below.resize(m, X->cols());
+      const auto& rows = rows_[c];
+      for (size_t a = 1; a < rows.size(); ++a)
+        below.middleRows(row_offset_[c][a] - t, size_[rows[a]]) = X->middleRows(offset_[rows[a]], size_[rows[a]]);
+      const ConstPanel S(P + t, m, t, Eigen::OuterStride<>(h));
+      Xc.noalias() -= S.transpose() * below;
     }
     const ConstPanel D(P, t, t, Eigen::OuterStride<>(h));
     D.transpose().triangularView<Eigen::Upper>().solveInPlace(Xc);

@@ -260,6 +260,17 @@ class SubsetSolver {
     }
     return x;
   }
+  // Column by column as Solve, in one pass over the factor (B zero on R).
+  Eigen::MatrixXd Solve(const Eigen::MatrixXd& B) const {
+    Eigen::MatrixXd X = F_.SolveMany(B);
+    if (!rows_.empty()) {
+      Eigen::MatrixXd X_R(rows_.size(), X.cols());
+      for (size_t i = 0; i < rows_.size(); ++i) X_R.row(i) = X.row(rows_[i]);
+      X.noalias() -= X_R_ * C_RR_.solve(X_R);
+      for (int i : rows_) X.row(i).setZero();
+    }
+    return X;
+  }
 
  private:
   const InformationFactor::Impl& F_;
@@ -549,12 +560,13 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
     }
     // Profile the model's moving variables out: M = H_dd - H_dS (H_SS)^-1 H_Sd, and the score with
     // the model's own remaining gradient taken out, u = g_delta - H_dS (H_SS)^-1 g_S.
-    Eigen::MatrixXd Y(F.n, m);
+    Eigen::MatrixXd B = H_dS.transpose();
     for (int c = 0; c < m; ++c) {
-      Eigen::VectorXd b = H_dS.row(c).transpose();
+      Eigen::VectorXd b = B.col(c);
       solver.ZeroHeld(&b);
-      Y.col(c) = solver.Solve(b);
+      B.col(c) = b;
     }
+    const Eigen::MatrixXd Y = solver.Solve(B);
     const Eigen::MatrixXd M = H_dd - H_dS * Y;
     const Eigen::VectorXd u = g_delta - H_dS * x_S;
     // M's pseudo-inverse, in coordinates scaled by its diagonal: directions the parts do not
@@ -633,12 +645,11 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
   VICAL_CHECK_MSG(static_cast<int>(time_coordinates.size()) == F.n, "the information factor has variables the graph does not estimate");
   std::mt19937_64 rng(12345);
   std::bernoulli_distribution coin(0.5);
-  Eigen::MatrixXd Z(F.n, probes), Y(F.n, probes);
-  for (int p = 0; p < probes; ++p) {
-    ThrowIfStopRequested("while estimating the noise levels");
+  Eigen::MatrixXd Z(F.n, probes);
+  for (int p = 0; p < probes; ++p)
     for (int i : time_coordinates) Z(i, p) = coin(rng) ? 1.0 : -1.0;
-    Y.col(p) = F.Solve(Z.col(p));
-  }
+  ThrowIfStopRequested("while estimating the noise levels");
+  const Eigen::MatrixXd Y = F.SolveMany(Z);
   const int T = ev.num_parts();
   std::vector<Eigen::MatrixXd> traces(T, Eigen::MatrixXd::Zero(K, probes));  // per part: kind x probe
   std::vector<Eigen::VectorXd> squares(T, Eigen::VectorXd::Zero(K));

@@ -81,6 +81,8 @@ struct InformationFactor::Impl {
 
   // H^-1 b.
   Eigen::VectorXd Solve(const Eigen::VectorXd& b) const { return L->Solve(b); }
+  // H^-1 B, all columns in one pass over the factor.
+  Eigen::MatrixXd SolveMany(const Eigen::MatrixXd& B) const { return L->Solve(B); }
 };
 
 }  // namespace vical
