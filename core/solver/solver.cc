@@ -4,7 +4,6 @@
 #include <atomic>
 #include <ceres/ceres.h>
 
-#include <Eigen/CholmodSupport>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <chrono>

@@ -1,7 +1,7 @@
 #pragma once
 // The only code that includes Ceres' problem and solver headers. Minimises an EstimatorGraph's cost
 // by Levenberg-Marquardt, by default on normal equations that vical accumulates factor by factor
-// and factorises with CHOLMOD (normal_equations.h: no Jacobian is stored), or through a
+// and factorises in place (normal_equations.h, block_cholesky.h: no Jacobian is stored), or through a
 // ceres::Problem (solver.backend: ceres), and recovers the covariance of calibration parameters.
 #include <Eigen/Core>
 #include <map>
@@ -66,7 +66,7 @@ SolverSummary Solve(EstimatorGraph* graph, const SolverOptions& options, const P
 std::vector<std::vector<double>> EvaluateResiduals(const EstimatorGraph& graph, const std::string& only_kind = "");
 
 // The Gauss-Newton information matrix H = J^T J of a graph's free variables at one estimate, in
-// their tangent coordinates, factorised by sparse Cholesky (CHOLMOD) and kept, together with the
+// their tangent coordinates, factorised by the block Cholesky (block_cholesky.h) and kept, with the
 // columns of H^-1 that belong to the calibration variables. Made by ComputeCovariance with
 // keep_factor; SolveWithFixedInformation (fixed_information.h) uses it. Variables are identified by
 // name, so the factor of a larger model serves any submodel whose variables it contains. It also
@@ -85,7 +85,7 @@ class InformationFactor {
   double NewtonDecrement() const;
   // Where a free variable's tangent coordinates start in H's coordinates; -1 if it is not one.
   int Offset(const std::string& name) const;
-  // Not for concurrent use: solves write to CHOLMOD's workspace.
+  // Not for concurrent use: the columns of H^-1 for the calibration variables are made on first use.
   const Impl& impl() const { return *impl_; }
 
  private:
