@@ -13,6 +13,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/pipeline/report_html_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
           ${PROJECT_SOURCE_DIR}/core/solver/block_cholesky_test.cc
+          ${PROJECT_SOURCE_DIR}/core/solver/solver_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/residual_report_test.cc
           ${PROJECT_SOURCE_DIR}/core/util/atomic_file_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc

@@ -63,11 +63,6 @@ void BlockCholesky::SetZero() {
   factorised_ = false;
 }
 
-void BlockCholesky::Release() {
-  std::vector<double>().swap(values_);
-  factorised_ = false;
-}
-
 bool BlockCholesky::Factorize() {
   VICAL_CHECK(values_.size() == num_values_);
   factorised_ = false;
@@ -167,22 +162,6 @@ Eigen::MatrixXd BlockCholesky::SolveL(const Eigen::MatrixXd& B) const {
   Eigen::MatrixXd X = B;
   Forward(&X);
   return X;
-}
-
-double BlockCholesky::Flops() const {
-  double f = 0;
-  for (int c = 0; c < num_blocks(); ++c) {
-    const double t = size_[c], m = height_[c] - size_[c];
-    f += t * t * t / 3 + m * t * t + m * m * t;
-  }
-  return 2 * f;
-}
-
-size_t BlockCholesky::Bytes() const {
-  size_t b = values_.capacity() * sizeof(double) + diagonal_.capacity() * sizeof(size_t) +
-             panel_.capacity() * sizeof(size_t) + height_.capacity() * sizeof(int);
-  for (int c = 0; c < num_blocks(); ++c) b += (rows_[c].capacity() + row_offset_[c].capacity()) * sizeof(int);
-  return b;
 }
 
 }  // namespace vical

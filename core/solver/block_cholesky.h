@@ -28,7 +28,6 @@ class BlockCholesky {
   int offset(int b) const { return offset_[b]; }
   int size(int b) const { return size_[b]; }
   int height(int c) const { return height_[c]; }  // leading dimension of column block c's panel
-  size_t num_values() const { return num_values_; }
   // The row blocks of L's column c (sorted, c first).
   const std::vector<int>& rows(int c) const { return rows_[c]; }
   // Where row block r starts within column block c's panel; r must be one of rows(c).
@@ -39,9 +38,7 @@ class BlockCholesky {
   // The values: H's lower block triangle before Factorize, L's after.
   double* values() { return values_.data(); }
   const double* values() const { return values_.data(); }
-  void SetZero();   // allocates the values if released
-  void Release();   // frees the values (the structure stays)
-  bool has_values() const { return !values_.empty(); }
+  void SetZero();   // allocates the values
   // The coordinate i's diagonal entry.
   double& Diagonal(int i) { return values_[diagonal_[i]]; }
 
@@ -51,10 +48,6 @@ class BlockCholesky {
   // With the factor: X = H^-1 B, and Y = L^-1 B (B: dim() x k).
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& B) const;
   Eigen::MatrixXd SolveL(const Eigen::MatrixXd& B) const;
-
-  // Floating-point operations of one factorisation (multiply-adds counted as 2) and bytes held.
-  double Flops() const;
-  size_t Bytes() const;
 
  private:
   void Forward(Eigen::MatrixXd* X) const;   // X <- L^-1 X

@@ -148,19 +148,16 @@ bool Linearize(const EstimatorGraph& graph, const JacobianLayout& layout, int n,
   return true;
 }
 
-// Per group g, J_g^T J_g v for the kept Jacobians, J_g the rows of the factors with group_of[f] ==
-// g (-1: none); without `group_of`, one group of every factor (the whole J^T J v).
-std::vector<Eigen::VectorXd> InformationTimesByGroup(const JacobianLayout& layout, const Linearization& lin,
-                                                     const Eigen::VectorXd& v, int num_threads,
-                                                     const std::vector<int>* group_of = nullptr, int groups = 1) {
+// J^T J v for the kept Jacobians.
+Eigen::VectorXd InformationTimes(const JacobianLayout& layout, const Linearization& lin, const Eigen::VectorXd& v,
+                                 int num_threads) {
   const size_t F = layout.rows.size();
   const int T = ThreadsFor(F, num_threads);
-  std::vector<std::vector<Eigen::VectorXd>> out(T, std::vector<Eigen::VectorXd>(groups, Eigen::VectorXd::Zero(v.size())));
+  std::vector<Eigen::VectorXd> out(T, Eigen::VectorXd::Zero(v.size()));
   ParallelRanges(F, T, [&](int t, size_t begin, size_t end) {
     Eigen::VectorXd Jv;
     for (size_t fi = begin; fi < end; ++fi) {
-      const int g = group_of ? (*group_of)[fi] : 0;
-      if (g < 0 || layout.first[fi] == layout.first[fi + 1]) continue;
+      if (layout.first[fi] == layout.first[fi + 1]) continue;
       const int R = layout.rows[fi];
       Jv.setZero(R);
       for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
@@ -170,20 +167,13 @@ std::vector<Eigen::VectorXd> InformationTimesByGroup(const JacobianLayout& layou
       }
       for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
         const auto& en = layout.entries[e];
-        out[t][g].segment(en.slot->offset, en.slot->tangent).noalias() +=
+        out[t].segment(en.slot->offset, en.slot->tangent).noalias() +=
             Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent).transpose() * Jv;
       }
     }
   });
-  for (int t = 1; t < T; ++t)
-    for (int g = 0; g < groups; ++g) out[0][g] += out[t][g];
+  for (int t = 1; t < T; ++t) out[0] += out[t];
   return std::move(out[0]);
-}
-
-// J^T J v for the kept Jacobians.
-Eigen::VectorXd InformationTimes(const JacobianLayout& layout, const Linearization& lin, const Eigen::VectorXd& v,
-                                 int num_threads) {
-  return std::move(InformationTimesByGroup(layout, lin, v, num_threads).front());
 }
 
 // The graph's free variables that some factor uses (Ceres' reduced problem counts these), as slots
@@ -260,8 +250,9 @@ class SubsetSolver {
     }
     return x;
   }
-  // Column by column as Solve, in one pass over the factor (B zero on R).
-  Eigen::MatrixXd Solve(const Eigen::MatrixXd& B) const {
+  // Column by column as Solve (B's rows on R taken as zero), in one pass over the factor.
+  Eigen::MatrixXd Solve(Eigen::MatrixXd B) const {
+    for (int i : rows_) B.row(i).setZero();
     Eigen::MatrixXd X = F_.SolveMany(B);
     if (!rows_.empty()) {
       Eigen::MatrixXd X_R(rows_.size(), X.cols());
@@ -560,13 +551,7 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
     }
     // Profile the model's moving variables out: M = H_dd - H_dS (H_SS)^-1 H_Sd, and the score with
     // the model's own remaining gradient taken out, u = g_delta - H_dS (H_SS)^-1 g_S.
-    Eigen::MatrixXd B = H_dS.transpose();
-    for (int c = 0; c < m; ++c) {
-      Eigen::VectorXd b = B.col(c);
-      solver.ZeroHeld(&b);
-      B.col(c) = b;
-    }
-    const Eigen::MatrixXd Y = solver.Solve(B);
+    const Eigen::MatrixXd Y = solver.Solve(Eigen::MatrixXd(H_dS.transpose()));
     const Eigen::MatrixXd M = H_dd - H_dS * Y;
     const Eigen::VectorXd u = g_delta - H_dS * x_S;
     // M's pseudo-inverse, in coordinates scaled by its diagonal: directions the parts do not

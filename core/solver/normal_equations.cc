@@ -30,6 +30,7 @@ FactorEvaluator::FactorEvaluator(const EstimatorGraph& graph, int num_threads)
   for (size_t i = 0; i < vars.size(); ++i)
     if (graph.IsFree(vars[i])) order.push_back(i);
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return vars[a].order_key < vars[b].order_key; });
+  std::unordered_map<const double*, int> block_of;  // a free variable's data -> its block
   for (size_t i : order) {
     const Variable& v = vars[i];
     Block b;
@@ -39,7 +40,7 @@ FactorEvaluator::FactorEvaluator(const EstimatorGraph& graph, int num_threads)
     if (v.manifold == ManifoldKind::kRotation) manifolds_.push_back(MakeRotationManifold());
     else if (v.manifold == ManifoldKind::kFixedNorm) manifolds_.push_back(MakeFixedNormManifold());
     if (v.manifold != ManifoldKind::kEuclidean) b.manifold = manifolds_.back().get();
-    block_of_[v.data] = static_cast<int>(blocks_.size());
+    block_of[v.data] = static_cast<int>(blocks_.size());
     blocks_.push_back(b);
     n_ += b.tangent;
   }
@@ -52,9 +53,9 @@ FactorEvaluator::FactorEvaluator(const EstimatorGraph& graph, int num_threads)
     first_param_.push_back(param_block_.size());
     int t = 0;
     for (double* p : factors[fi].blocks) {
-      const auto it = block_of_.find(p);
-      param_block_.push_back(it == block_of_.end() ? -1 : it->second);
-      if (it == block_of_.end()) continue;
+      const auto it = block_of.find(p);
+      param_block_.push_back(it == block_of.end() ? -1 : it->second);
+      if (it == block_of.end()) continue;
       first_block[fi] = std::min(first_block[fi], it->second);
       t += blocks_[it->second].tangent;
     }
@@ -135,15 +136,9 @@ void FactorEvaluator::OrderForFactorisation() {
   blocks_ = std::move(reordered);
   for (int& id : param_block_)
     if (id >= 0) id = new_id[id];
-  for (auto& [data, id] : block_of_) id = new_id[id];
 }
 
 FactorEvaluator::~FactorEvaluator() = default;
-
-int FactorEvaluator::BlockOf(const double* data) const {
-  const auto it = block_of_.find(data);
-  return it == block_of_.end() ? -1 : it->second;
-}
 
 bool FactorEvaluator::ForEach(const Visitor& visit, std::string* error) const {
   const auto& factors = graph_->factors();
@@ -348,8 +343,6 @@ NormalEquations::~NormalEquations() = default;
 
 int NormalEquations::dim() const { return s_->n; }
 const std::vector<NormalEquations::Block>& NormalEquations::blocks() const { return s_->blocks(); }
-const FactorEvaluator& NormalEquations::evaluator() const { return s_->ev; }
-int NormalEquations::BlockOf(const double* data) const { return s_->ev.BlockOf(data); }
 double NormalEquations::cost() const { return s_->cost; }
 const Eigen::VectorXd& NormalEquations::gradient() const { return s_->gradient; }
 bool NormalEquations::HoldsMatrix() const { return s_->holds_matrix; }
@@ -487,13 +480,6 @@ std::unique_ptr<BlockCholesky> NormalEquations::TakeFactor() {
   VICAL_CHECK_MSG(s_->chol && s_->chol->factorised(), "TakeFactor without a factorisation");
   s_->holds_matrix = false;
   return std::move(s_->chol);
-}
-
-size_t NormalEquations::Bytes() const {
-  const State& s = *s_;
-  size_t bytes = s.chol ? s.chol->Bytes() : 0;
-  for (const auto& f : s.foreign_values) bytes += f.capacity() * sizeof(double);
-  return bytes;
 }
 
 }  // namespace vical

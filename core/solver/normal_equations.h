@@ -11,7 +11,6 @@
 #include <functional>
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "core/estimator/graph.h"
@@ -55,7 +54,6 @@ class FactorEvaluator {
   const EstimatorGraph& graph() const { return *graph_; }
   int dim() const { return n_; }
   const std::vector<Block>& blocks() const { return blocks_; }
-  int BlockOf(const double* data) const;  // -1: not a free variable
   // The H blocks of factor f's parameters (-1: not free), in its parameter order.
   const int* ParamBlocks(size_t f) const { return param_block_.data() + first_param_[f]; }
   int num_parts() const { return static_cast<int>(parts_.size()); }
@@ -77,7 +75,6 @@ class FactorEvaluator {
   int n_ = 0;
   std::vector<Block> blocks_;
   std::vector<std::unique_ptr<ceres::Manifold>> manifolds_;
-  std::unordered_map<const double*, int> block_of_;
   std::vector<size_t> first_param_;  // per factor into param_block_; first_param_[f + 1] ends it
   std::vector<int> param_block_;
   std::vector<std::vector<size_t>> parts_;
@@ -97,9 +94,6 @@ class NormalEquations {
 
   int dim() const;
   const std::vector<Block>& blocks() const;
-  const FactorEvaluator& evaluator() const;
-  // The block of a free variable's data, -1 for anything else.
-  int BlockOf(const double* data) const;
 
   // H, g and the cost 1/2 |r|^2 at the graph's current estimate (every factor, whatever it
   // touches, counts in the cost). False, with `error` naming the factor's kind, if a factor cannot
@@ -135,9 +129,6 @@ class NormalEquations {
   // The factorisation, for an InformationFactor; afterwards this object can no longer linearise
   // or solve.
   std::unique_ptr<BlockCholesky> TakeFactor();
-
-  // Bytes held by H or its factor and the threads' buffers.
-  size_t Bytes() const;
 
  private:
   struct State;

@@ -75,24 +75,30 @@ BuiltProblem Build(const EstimatorGraph& graph, ceres::EvaluationCallback* evalu
   return b;
 }
 
+// One iteration's cost to the iteration callback and as the stage's progress (both backends).
+void ReportIteration(const ProgressCallback& progress, const IterationCallback& iteration, int it, int max_iterations,
+                     double cost) {
+  if (iteration) iteration({"levenberg-marquardt", it, cost});
+  if (progress) {
+    ProgressEvent e;
+    e.stage = "optimise";
+    e.fraction = std::min(1.0, static_cast<double>(it) / max_iterations);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "iteration %d, cost %.6g", it, cost);
+    e.message = buf;
+    progress(e);
+  }
+}
+
 class ProgressForwarder : public ceres::IterationCallback {
  public:
   ProgressForwarder(const ProgressCallback& cb, int max_iterations, const vical::IterationCallback& iteration,
                     const StopCheck& stop)
       : cb_(cb), max_(max_iterations), iteration_(iteration), stop_(stop) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    if (iteration_) iteration_({"levenberg-marquardt", s.iteration, s.cost});
+    ReportIteration(cb_, iteration_, s.iteration, max_, s.cost);
     // Called on the solving thread, like StopAtEvaluation: the exception unwinds the same way.
     ThrowIfStopped(stop_, "during the optimisation (iteration " + std::to_string(s.iteration) + ")");
-    if (cb_) {
-      ProgressEvent e;
-      e.stage = "optimise";
-      e.fraction = std::min(1.0, static_cast<double>(s.iteration) / max_);
-      char buf[128];
-      std::snprintf(buf, sizeof buf, "iteration %d, cost %.6g", s.iteration, s.cost);
-      e.message = buf;
-      cb_(e);
-    }
     return ceres::SOLVER_CONTINUE;
   }
 
@@ -413,19 +419,6 @@ CovarianceResult ComputeCovariance(const EstimatorGraph& graph, bool keep_factor
 
 namespace {
 
-void ReportIteration(const ProgressCallback& progress, const IterationCallback& iteration, int it, int max_iterations,
-                     double cost) {
-  if (iteration) iteration({"levenberg-marquardt", it, cost});
-  if (progress) {
-    ProgressEvent e;
-    e.stage = "optimise";
-    e.fraction = std::min(1.0, static_cast<double>(it) / max_iterations);
-    char buf[128];
-    std::snprintf(buf, sizeof buf, "iteration %d, cost %.6g", it, cost);
-    e.message = buf;
-    progress(e);
-  }
-}
 
 // Levenberg-Marquardt on normal equations accumulated factor by factor (normal_equations.h). Each
 // iteration linearises at the current estimate and solves (H + lambda D) dx = -g, D = diag(H). It
@@ -556,7 +549,6 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
                 out.message.c_str(), out.iterations, out.wall_s, out.evaluator_s, out.linear_solver_s);
   if (out.termination == "FAILURE") VICAL_THROW("optimisation failed: " << out.message);
   if (covariance) {
-    *covariance = CovarianceResult();
     if (out.converged) {
       const auto tc = Clock::now();
       *covariance = CovarianceFrom(ne, *graph, keep_factor);
