@@ -6,7 +6,9 @@
 // peak so far, so run one model alone for its own peak. BM_DiscoverEuRoC runs model discovery
 // from the basic model (compare its time with BM_CalibrateEuRoC of the same run). BM_CalibrateEuRoCAssumedNoise
 // is the basic calibration without estimating the noise levels (the default before issue 22).
-// BM_SolverBackendsEuRoC alternates the normal-equations and the Ceres solver backends:
+// BM_DiscoveryOverCalibrationEuRoC alternates a calibration and a discovery (their ratio: issue 16's
+// target of at most 4). BM_SolverBackendsEuRoC alternates the normal-equations and the Ceres solver
+// backends:
 //   build/bench/vical_bench_euroc [--benchmark_filter=SizeEffect]
 #include <benchmark/benchmark.h>
 
@@ -80,6 +82,42 @@ void BM_DiscoverEuRoC(benchmark::State& state) {
   state.counters["peak_rss_MiB"] = vical::PeakResidentMiB();
 }
 
+// Discovery's target ratio measured alternately in one process: one calibration and one discovery
+// of the same loaded dataset, three times each in turn (the ratio of their medians is the
+// figure; the machine's load moves both alike).
+void BM_DiscoveryOverCalibrationEuRoC(benchmark::State& state) {
+  vical::PluginRegistry registry;
+  vical::RegisterBuiltinPlugins(&registry);
+  vical::Profile profile;
+  if (!EurocProfile(state, &profile)) return;
+  const vical::Dataset d = vical::LoadDataset(profile, registry, {});
+  std::vector<double> t_calibrate, t_discover;
+  auto seconds_of = [](auto&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  std::string causes;
+  for (auto _ : state) {
+    for (int k = 0; k < 3; ++k) {
+      t_calibrate.push_back(seconds_of([&] { vical::CalibrateDataset(d, profile, registry, {}); }));
+      t_discover.push_back(seconds_of([&] {
+        const vical::DiscoveryResult r = vical::Discover(d, profile, registry, {}, {});
+        causes.clear();
+        for (const auto& c : r.causes) causes += (causes.empty() ? "" : ",") + c;
+      }));
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  state.counters["calibrate_s"] = median(t_calibrate);
+  state.counters["discover_s"] = median(t_discover);
+  state.counters["discover_over_calibrate"] = median(t_discover) / median(t_calibrate);
+  state.SetLabel("causes: " + causes);
+}
+
 // The solver's two backends alternated in one process: vical's Levenberg-Marquardt on the normal
 // equations (the default) and Ceres' (solver.backend: ceres, the path before it), EuRoC end to
 // end with the default profile each time; counters: the median of each and their ratio.
@@ -118,6 +156,7 @@ BENCHMARK(BM_CalibrateEuRoCAssumedNoise)->Iterations(1)->Unit(benchmark::kSecond
 BENCHMARK(BM_CalibrateEuRoCIntrinsic)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_CalibrateEuRoCSizeEffect)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_DiscoverEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_DiscoveryOverCalibrationEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_SolverBackendsEuRoC)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 }  // namespace

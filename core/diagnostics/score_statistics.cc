@@ -83,17 +83,18 @@ std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const 
   // The gains need the held variables' columns of the inverse: calibration variables only.
   for (const std::string& v : held)
     if (!extended.offsets.count(v)) return out;
-  const double base = PredictedDecrease(F, gradient, held);
+  const DecreasePredictor predict(F, gradient);
+  const double base = predict.Decrease(held);
   for (ScoreTestResult& r : out) {
     std::vector<std::string> held_e;
     for (const std::string& v : held)
       if (std::find(r.variables.begin(), r.variables.end(), v) == r.variables.end()) held_e.push_back(v);
-    Eigen::VectorXd step;
-    const double gain = std::max(0.0, PredictedDecrease(F, gradient, held_e, &step) - base);
+    std::map<std::string, Eigen::VectorXd> step;
+    const double gain = std::max(0.0, predict.Decrease(held_e, &step) - base);
     r.predicted_gain = gain;
     r.statistic = 2.0 * gain;
     r.log10_p = Log10ChiSquareSurvival(r.statistic, r.dof);
-    for (auto& [v, d] : r.predicted_step) d = step.segment(F.Offset(v), d.size());
+    for (auto& [v, d] : r.predicted_step) d = step.at(v);
   }
   AdjustHolm(&out);
   return out;

@@ -47,7 +47,7 @@ std::vector<ScoreTestResult> ScoreTests(const CovarianceResult& extended, const 
 // The same tests for a fit that need not be exactly at its optimum (a refit stops at a tolerance):
 // T_e = 2 (gain(S + e) - gain(S)), where gain(A) is the decrease that one Gauss-Newton step over the
 // variables A predicts with the extended model's factorised information (`extended.factor`, kept
-// by ComputeCovariance; PredictedDecrease), S the fitted model's variables and `gradient` the
+// by ComputeCovariance; DecreasePredictor), S the fitted model's variables and `gradient` the
 // extended model's full gradient at the fit (factor coordinates, FactorGradient). The model's own
 // remaining gain is taken out; ScoreTests above assumes it is zero, and a candidate that
 // correlates strongly with the model's parameters magnifies it: a refit 0.1 above its optimum read

@@ -517,9 +517,9 @@ class DiscoveryRun {
            << options_.min_relative_gain << " x cost): " << b.effect << " predicts " << b.predicted_gain;
   }
 
-  // The most significant candidate is refitted and must then deliver its predicted gain, improve
-  // the BIC and be the same effect in every part of the recording (effect_checks.h); if it is not,
-  // the next one is tried (at most options.max_tries_per_step), and a refused candidate is not
+  // The most significant candidate must be the same effect in every part of the recording (tested
+  // before its refit), then be refitted and deliver its predicted gain and improve the BIC
+  // (effect_checks.h); if it does not, the next one is tried (at most options.max_tries_per_step), and a refused candidate is not
   // tried again. Returns the accepted one (its refit in *next, st->after and st->acceptance set),
   // or nullptr.
   const ScoreTestResult* TryInTurn(const std::vector<const ScoreTestResult*>& significant,
@@ -536,8 +536,6 @@ class DiscoveryRun {
       AddEffect(c->effect, camera_effects, &imu, &other);
       const std::string model = ModelWith(registry_, imu, /*fewest=*/true);
       VICAL_CHECK(!model.empty());
-      Progress((step + 0.5) / options_.max_steps, "step " + std::to_string(step + 1) + ": refitting with " + c->effect);
-      auto t_stage = std::chrono::steady_clock::now();
       // Intermediate refits stop at options.refit_function_tolerance; the final model is iterated to
       // the profile's tolerance (ConvergeFinalModel). The refit's sigmas come from the extended
       // model's covariance (conditioned on the candidates still held neutral).
@@ -545,17 +543,12 @@ class DiscoveryRun {
       refit_profile.solver.function_tolerance =
           std::max(profile_.solver.function_tolerance, options_.refit_function_tolerance);
       auto trial = BuildCalibration(dataset_, refit_profile, registry_, fit_cb_, fit_.get());
-      // The refit iterates on the extended model's graph with its factorised information (a few
-      // evaluations of the factors); Ceres' Levenberg-Marquardt takes over where that does not apply.
-      const bool fixed = cov_from && RefitOnExtended(dataset_, &extended_, trial.get(),
-                                                     refit_profile.solver.function_tolerance, false, fit_cb_);
-      if (!fixed) OptimiseCalibration(dataset_, trial.get(), fit_cb_, cov_from);
-      st->wall_s["refit"] += Since(t_stage);
-      st->refit_iterations = trial->report.solver.iterations;
-      st->refit_method = fixed ? "fixed-information Gauss-Newton" : "Levenberg-Marquardt";
-      const ModelSnapshot after = Snapshot(trial->report);
 
-      t_stage = std::chrono::steady_clock::now();
+      // Constancy first, at the current estimate with the candidate free at neutral: the efficient
+      // score of the parts' differences takes out the candidate's own gradient (SplitScoreTests),
+      // so it is the refit's test up to the nonlinearity of one fixed-information step, and a
+      // candidate that is not one effect is refused without its refit.
+      auto t_stage = std::chrono::steady_clock::now();
       std::vector<ConsistencyCheck> consistency;
       if (extended_.HasInformation()) {
         EstimatorGraph& eg = extended_.problem->problem->graph();
@@ -571,9 +564,28 @@ class DiscoveryRun {
                                        Features(*trial), options_.alpha, 4, trial->profile.solver.num_threads,
                                        c->statistic, options_.max_relative_inconsistency);
       }
+      st->wall_s["checks"] += Since(t_stage);
+      const std::string inconsistent = InconsistencyReason(consistency);
+      if (!inconsistent.empty()) {
+        st->prechecks[c->effect] = std::move(consistency);
+        st->refused_candidates.push_back({c->effect, inconsistent});
+        excluded_.insert(c->effect);
+        continue;
+      }
+
+      Progress((step + 0.5) / options_.max_steps, "step " + std::to_string(step + 1) + ": refitting with " + c->effect);
+      t_stage = std::chrono::steady_clock::now();
+      // The refit iterates on the extended model's graph with its factorised information (a few
+      // evaluations of the factors); Levenberg-Marquardt takes over where that does not apply.
+      const bool fixed = cov_from && RefitOnExtended(dataset_, &extended_, trial.get(),
+                                                     refit_profile.solver.function_tolerance, false, fit_cb_);
+      if (!fixed) OptimiseCalibration(dataset_, trial.get(), fit_cb_, cov_from);
+      st->wall_s["refit"] += Since(t_stage);
+      st->refit_iterations = trial->report.solver.iterations;
+      st->refit_method = fixed ? "fixed-information Gauss-Newton" : "Levenberg-Marquardt";
+      const ModelSnapshot after = Snapshot(trial->report);
       AcceptanceCheck acceptance =
           CheckAcceptance(c->effect, c->predicted_gain, after.cost - st->model.cost, after.bic - st->model.bic, consistency);
-      st->wall_s["checks"] += Since(t_stage);
       st->prechecks[c->effect] = acceptance.consistency;
       if (acceptance.passed) {
         *next = std::move(trial);

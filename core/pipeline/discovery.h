@@ -55,8 +55,9 @@ struct DiscoveryStep {
   std::map<std::string, double> wall_s;     // "analysis", "score tests", "refit"
   int refit_iterations = 0;
   std::string refit_method;  // "fixed-information Gauss-Newton" or "Levenberg-Marquardt"
-  AcceptanceCheck acceptance;  // of the chosen candidate at its refit (effect_checks.h)
-  // The constancy checks of each candidate tried at this step (at its refit), and those refused.
+  AcceptanceCheck acceptance;  // of the chosen candidate (effect_checks.h)
+  // The constancy checks of each candidate tried at this step (before its refit, at the step's
+  // model with the candidate free), and those refused.
   std::map<std::string, std::vector<ConsistencyCheck>> prechecks;
   struct Refusal {
     std::string effect, reason;

@@ -237,12 +237,19 @@ AcceptanceCheck CheckAcceptance(const std::string& effect, double predicted_gain
     why << effect << " predicted a gain of " << Number(predicted_gain, 4) << " but its refit measured "
         << Number(a.measured_gain, 4) << "; ";
   if (!a.bic_improves) why << "modelling " << effect << " makes the BIC worse (" << Number(delta_bic, 4) << "); ";
-  for (const ConsistencyCheck& c : a.consistency)
-    if (!c.consistent) why << c.description << "; ";
+  const std::string inconsistent = InconsistencyReason(a.consistency);
+  if (!inconsistent.empty()) why << inconsistent << "; ";
   a.reason = why.str();
   if (!a.reason.empty()) a.reason.resize(a.reason.size() - 2);
   a.passed = a.reason.empty();
   return a;
+}
+
+std::string InconsistencyReason(const std::vector<ConsistencyCheck>& checks) {
+  std::string why;
+  for (const ConsistencyCheck& c : checks)
+    if (!c.consistent) why += (why.empty() ? "" : "; ") + c.description;
+  return why;
 }
 
 std::vector<UnexplainedFinding> FindUnexplainedStructure(const EstimatorGraph& graph, const InformationFactor& factor,

@@ -18,8 +18,11 @@
 //      where the two signatures are mixed differently (a scale that absorbs a larger target is 1
 //      where gravity dominates and not where the motion's acceleration does).
 // Each part's parameters come from one score test of constancy (SplitScoreTests in
-// core/solver/fixed_information.h), not from refits: one linearisation of the refitted model serves
-// every partition. Holm's correction runs over the partitions of one effect.
+// core/solver/fixed_information.h), not from refits: one linearisation serves every partition.
+// Discovery tests a candidate before its refit, at the current estimate with the candidate free at
+// neutral: the efficient score takes out the candidate's own gradient, so this is the refit's test
+// up to the nonlinearity of a step, and only a candidate that is one effect is refitted (for points
+// 1 and 2). Holm's correction runs over the partitions of one effect.
 //
 // The same tests on the model's own time offset and extrinsics name what is left: a time offset
 // that moves linearly from window to window (a clock drift), one that depends on where the target
@@ -106,6 +109,8 @@ struct AcceptanceCheck {
 // `delta_cost`, `delta_bic`: the refit's measured change (negative: better).
 AcceptanceCheck CheckAcceptance(const std::string& effect, double predicted_gain, double delta_cost, double delta_bic,
                                 std::vector<ConsistencyCheck> consistency);
+// The descriptions of the checks that failed, joined by "; " ("" if every check passed).
+std::string InconsistencyReason(const std::vector<ConsistencyCheck>& checks);
 
 // Structure the model leaves that no accepted effect explains.
 struct UnexplainedFinding {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "core/util/error.h"
 
@@ -112,9 +113,10 @@ bool BlockCholesky::Factorize() {
 
 // Both substitutions take a column block's whole sub-diagonal panel at once: its row blocks'
 // entries of X are gathered into (or scattered from) one contiguous matrix, so each column costs
-// one dense product however many row blocks it has.
-void BlockCholesky::Forward(Eigen::MatrixXd* X) const {
-  Eigen::MatrixXd below;
+// one dense product however many row blocks it has. X is row-major: a block's rows of every
+// right-hand side are one contiguous run of memory, whatever the number of right-hand sides.
+void BlockCholesky::Forward(RowMajorMatrix* X) const {
+  RowMajorMatrix below;
   for (int c = 0; c < num_blocks(); ++c) {
     const int t = size_[c], h = height_[c], m = h - t;
     const double* P = values_.data() + panel_[c];
@@ -130,8 +132,8 @@ void BlockCholesky::Forward(Eigen::MatrixXd* X) const {
   }
 }
 
-void BlockCholesky::Backward(Eigen::MatrixXd* X) const {
-  Eigen::MatrixXd below;
+void BlockCholesky::Backward(RowMajorMatrix* X) const {
+  RowMajorMatrix below;
   for (int c = num_blocks() - 1; c >= 0; --c) {
     const int t = size_[c], h = height_[c], m = h - t;
     const double* P = values_.data() + panel_[c];
@@ -149,19 +151,28 @@ void BlockCholesky::Backward(Eigen::MatrixXd* X) const {
   }
 }
 
-Eigen::MatrixXd BlockCholesky::Solve(const Eigen::MatrixXd& B) const {
-  VICAL_CHECK_MSG(factorised_ && B.rows() == n_, "BlockCholesky::Solve without a factorisation");
-  Eigen::MatrixXd X = B;
-  Forward(&X);
-  Backward(&X);
+Eigen::MatrixXd BlockCholesky::Substitute(const Eigen::MatrixXd& B, bool backward) const {
+  VICAL_CHECK_MSG(factorised_ && B.rows() == n_, "BlockCholesky: a solve without a factorisation");
+  // At least 4 columns per group: fewer do not repay a thread.
+  const int k = static_cast<int>(B.cols());
+  const int groups = std::max(1, std::min(num_threads_, k / 4));
+  Eigen::MatrixXd X(n_, k);
+  auto run = [&](int g) {
+    const int first = k * g / groups, last = k * (g + 1) / groups;
+    RowMajorMatrix Y = B.middleCols(first, last - first);
+    Forward(&Y);
+    if (backward) Backward(&Y);
+    X.middleCols(first, last - first) = Y;
+  };
+  std::vector<std::thread> workers;
+  for (int g = 1; g < groups; ++g) workers.emplace_back(run, g);
+  run(0);
+  for (auto& w : workers) w.join();
   return X;
 }
 
-Eigen::MatrixXd BlockCholesky::SolveL(const Eigen::MatrixXd& B) const {
-  VICAL_CHECK_MSG(factorised_ && B.rows() == n_, "BlockCholesky::SolveL without a factorisation");
-  Eigen::MatrixXd X = B;
-  Forward(&X);
-  return X;
-}
+Eigen::MatrixXd BlockCholesky::Solve(const Eigen::MatrixXd& B) const { return Substitute(B, true); }
+
+Eigen::MatrixXd BlockCholesky::SolveL(const Eigen::MatrixXd& B) const { return Substitute(B, false); }
 
 }  // namespace vical

@@ -45,13 +45,20 @@ class BlockCholesky {
   // In place; false if the matrix is not positive definite (the values are then undefined).
   bool Factorize();
   bool factorised() const { return factorised_; }
-  // With the factor: X = H^-1 B, and Y = L^-1 B (B: dim() x k).
+  // With the factor: X = H^-1 B, and Y = L^-1 B (B: dim() x k). Many right-hand sides are split
+  // into contiguous groups of columns substituted on up to num_threads() threads (a split fixed by
+  // k and the thread count: the results do not depend on the timing).
   Eigen::MatrixXd Solve(const Eigen::MatrixXd& B) const;
   Eigen::MatrixXd SolveL(const Eigen::MatrixXd& B) const;
+  void set_num_threads(int n) { num_threads_ = n < 1 ? 1 : n; }
+  int num_threads() const { return num_threads_; }
 
  private:
-  void Forward(Eigen::MatrixXd* X) const;   // X <- L^-1 X
-  void Backward(Eigen::MatrixXd* X) const;  // X <- L^-T X
+  using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  void Forward(RowMajorMatrix* X) const;   // X <- L^-1 X
+  void Backward(RowMajorMatrix* X) const;  // X <- L^-T X
+  // X = L^-1 B (backward too: L^-T L^-1 B), its column groups on threads.
+  Eigen::MatrixXd Substitute(const Eigen::MatrixXd& B, bool backward) const;
 
   std::vector<int> size_, offset_;
   std::vector<std::vector<int>> rows_;        // per column block: its row blocks, sorted
@@ -63,6 +70,7 @@ class BlockCholesky {
   std::vector<double> values_;
   int n_ = 0;
   bool factorised_ = false;
+  int num_threads_ = 1;
 };
 
 }  // namespace vical

@@ -250,6 +250,18 @@ class SubsetSolver {
     }
     return x;
   }
+  // B^T (H_SS)^-1 B (B's rows on R taken as zero) by the forward substitution alone:
+  // B^T H^-1 B = Z^T Z with Z = L^-1 B, less the held part (X_R^T B)^T C_RR^-1 (X_R^T B).
+  Eigen::MatrixXd Gram(Eigen::MatrixXd B) const {
+    for (int i : rows_) B.row(i).setZero();
+    const Eigen::MatrixXd Z = F_.SolveLower(B);
+    Eigen::MatrixXd G = Z.transpose() * Z;
+    if (!rows_.empty()) {
+      const Eigen::MatrixXd W = X_R_.transpose() * B;
+      G.noalias() -= W.transpose() * C_RR_.solve(W);
+    }
+    return G;
+  }
   // Column by column as Solve (B's rows on R taken as zero), in one pass over the factor.
   Eigen::MatrixXd Solve(Eigen::MatrixXd B) const {
     for (int i : rows_) B.row(i).setZero();
@@ -500,89 +512,134 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
   solver.ZeroHeld(&g_S);
   const Eigen::VectorXd x_S = solver.Solve(g_S);  // (H_SS)^-1 g_S
 
+  // The tested variables' coordinates within each part's delta (one block of d values per part
+  // j >= 1).
+  std::vector<std::map<const FreeSlot*, int>> col_of(tests.size());
+  std::vector<int> dims(tests.size(), 0);
   for (size_t ti = 0; ti < tests.size(); ++ti) {
-    ThrowIfStopRequested("while testing constancy");
-    const SplitTest& test = tests[ti];
-    SplitTestResult& res = out[ti];
-    VICAL_CHECK(test.part.size() == graph.factors().size() && test.num_parts >= 2);
-    // The tested variables' coordinates within delta_j (one block of d values per part j >= 1).
-    std::map<const FreeSlot*, int> col_of;
-    int d = 0;
-    for (const std::string& name : test.tested) {
+    VICAL_CHECK(tests[ti].part.size() == graph.factors().size() && tests[ti].num_parts >= 2);
+    for (const std::string& name : tests[ti].tested) {
       const auto it = std::find_if(slots.begin(), slots.end(), [&](const FreeSlot& s) { return s.name == name; });
       if (it == slots.end() || it->held) {
-        res.message = "variable '" + name + "' is not estimated by this model";
+        out[ti].message = "variable '" + name + "' is not estimated by this model";
         break;
       }
-      col_of[&*it] = d;
-      d += it->tangent;
+      col_of[ti][&*it] = dims[ti];
+      dims[ti] += it->tangent;
     }
-    if (!res.message.empty()) continue;
-    const int k = test.num_parts - 1, m = k * d;
-    Eigen::VectorXd g_delta = Eigen::VectorXd::Zero(m);
-    Eigen::MatrixXd H_dd = Eigen::MatrixXd::Zero(m, m);
-    Eigen::MatrixXd H_dS = Eigen::MatrixXd::Zero(m, F.n);  // rows: delta's coordinates
+  }
+  // The tests in batches of at most kColumns columns of H_Sd: each batch's H_dS (H_SS)^-1 H_Sd
+  // comes from one forward substitution of all its columns together (memory: three n x kColumns
+  // matrices).
+  constexpr int kColumns = 48;
+  for (size_t first = 0; first < tests.size();) {
+    size_t last = first;
+    int columns = 0;
+    for (; last < tests.size(); ++last) {
+      const int m = out[last].message.empty() ? (tests[last].num_parts - 1) * dims[last] : 0;
+      if (last > first && columns + m > kColumns) break;
+      columns += m;
+    }
+    // Per test of the batch the parts' information H_dd and gradient g_delta, and H_Sd as columns
+    // of B (rows: the factor's coordinates).
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(F.n, columns);
+    std::vector<Eigen::VectorXd> g_delta(last - first);
+    std::vector<Eigen::MatrixXd> H_dd(last - first);
+    std::vector<int> first_column(last - first, 0);
     Eigen::MatrixXd J_beta;
-    for (size_t fi = 0; fi < graph.factors().size(); ++fi) {
-      const int part = test.part[fi];
-      if (part < 1) continue;
-      VICAL_CHECK(part < test.num_parts);
-      const int R = layout.rows[fi];
-      // The factor's Jacobian with respect to the tested variables: J_f,beta (R x d).
-      J_beta.setZero(R, d);
-      bool uses = false;
-      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
-        const auto& en = layout.entries[e];
-        const auto c = col_of.find(en.slot);
-        if (c == col_of.end()) continue;
-        J_beta.middleCols(c->second, en.slot->tangent) = Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent);
-        uses = true;
+    for (size_t ti = first, c0 = 0; ti < last; ++ti) {
+      ThrowIfStopRequested("while testing constancy");
+      first_column[ti - first] = static_cast<int>(c0);
+      if (!out[ti].message.empty()) continue;
+      const SplitTest& test = tests[ti];
+      const int d = dims[ti], m = (test.num_parts - 1) * d;
+      Eigen::VectorXd& g = g_delta[ti - first];
+      Eigen::MatrixXd& Hdd = H_dd[ti - first];
+      g.setZero(m);
+      Hdd.setZero(m, m);
+      for (size_t fi = 0; fi < graph.factors().size(); ++fi) {
+        const int part = test.part[fi];
+        if (part < 1) continue;
+        VICAL_CHECK(part < test.num_parts);
+        const int R = layout.rows[fi];
+        // The factor's Jacobian with respect to the tested variables: J_f,beta (R x d).
+        J_beta.setZero(R, d);
+        bool uses = false;
+        for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+          const auto& en = layout.entries[e];
+          const auto c = col_of[ti].find(en.slot);
+          if (c == col_of[ti].end()) continue;
+          J_beta.middleCols(c->second, en.slot->tangent) =
+              Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent);
+          uses = true;
+        }
+        if (!uses) continue;
+        const int row = (part - 1) * d;
+        const Eigen::Map<const Eigen::VectorXd> r(lin.r.data() + layout.first_row[fi], R);
+        g.segment(row, d).noalias() += J_beta.transpose() * r;
+        Hdd.block(row, row, d, d).noalias() += J_beta.transpose() * J_beta;
+        for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
+          const auto& en = layout.entries[e];
+          B.block(en.slot->offset, c0 + row, en.slot->tangent, d).noalias() +=
+              Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent).transpose() * J_beta;
+        }
       }
-      if (!uses) continue;
-      const int row = (part - 1) * d;
-      const Eigen::Map<const Eigen::VectorXd> r(lin.r.data() + layout.first_row[fi], R);
-      g_delta.segment(row, d).noalias() += J_beta.transpose() * r;
-      H_dd.block(row, row, d, d).noalias() += J_beta.transpose() * J_beta;
-      for (size_t e = layout.first[fi]; e < layout.first[fi + 1]; ++e) {
-        const auto& en = layout.entries[e];
-        H_dS.block(row, en.slot->offset, d, en.slot->tangent).noalias() +=
-            J_beta.transpose() * Eigen::Map<const RowMajor>(lin.J.data() + en.at, R, en.slot->tangent);
+      c0 += m;
+    }
+    // u's second term before Gram zeroes B's held rows (x_S is zero there already).
+    const Eigen::VectorXd Bx = B.transpose() * x_S;
+    const Eigen::MatrixXd G = columns > 0 ? solver.Gram(std::move(B)) : Eigen::MatrixXd();
+
+    for (size_t ti = first; ti < last; ++ti) {
+      SplitTestResult& res = out[ti];
+      if (!res.message.empty()) continue;
+      const int d = dims[ti], k = tests[ti].num_parts - 1, m = k * d, c0 = first_column[ti - first];
+      // Profile the model's moving variables out: M = H_dd - H_dS (H_SS)^-1 H_Sd, and the score
+      // with the model's own remaining gradient taken out, u = g_delta - H_dS (H_SS)^-1 g_S.
+      const Eigen::MatrixXd M = H_dd[ti - first] - G.block(c0, c0, m, m);
+      const Eigen::VectorXd u = g_delta[ti - first] - Bx.segment(c0, m);
+      // M's pseudo-inverse, in coordinates scaled by its diagonal: directions the parts do not
+      // determine separately (e.g. a lever arm along an axis the motion never excites in one part)
+      // are dropped, and the degrees of freedom with them.
+      Eigen::VectorXd scale = M.diagonal().cwiseMax(0.0).cwiseSqrt();
+      for (int i = 0; i < m; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
+      const Eigen::MatrixXd Ms = scale.asDiagonal() * M * scale.asDiagonal();
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (Ms + Ms.transpose()));
+      const double lmax = eig.eigenvalues().maxCoeff();
+      Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, m);
+      int rank = 0;
+      for (int i = 0; i < m; ++i) {
+        const double l = eig.eigenvalues()[i];
+        if (!(l > 1e-8 * lmax)) continue;
+        C += eig.eigenvectors().col(i) * eig.eigenvectors().col(i).transpose() / l;
+        ++rank;
+      }
+      if (rank == 0) {
+        res.message = "the parts do not determine the tested variables separately";
+        continue;
+      }
+      C = scale.asDiagonal() * C * scale.asDiagonal();  // back to the variables' coordinates
+      const Eigen::VectorXd step = -C * u;
+      res.ok = true;
+      res.dof = rank;
+      res.statistic = std::max(0.0, -u.dot(step));
+      for (int j = 0; j < k; ++j) {
+        res.difference.push_back(step.segment(j * d, d));
+        res.sigma.push_back(C.diagonal().segment(j * d, d).cwiseMax(0.0).cwiseSqrt());
       }
     }
-    // Profile the model's moving variables out: M = H_dd - H_dS (H_SS)^-1 H_Sd, and the score with
-    // the model's own remaining gradient taken out, u = g_delta - H_dS (H_SS)^-1 g_S.
-    const Eigen::MatrixXd Y = solver.Solve(Eigen::MatrixXd(H_dS.transpose()));
-    const Eigen::MatrixXd M = H_dd - H_dS * Y;
-    const Eigen::VectorXd u = g_delta - H_dS * x_S;
-    // M's pseudo-inverse, in coordinates scaled by its diagonal: directions the parts do not
-    // determine separately (e.g. a lever arm along an axis the motion never excites in one part)
-    // are dropped, and the degrees of freedom with them.
-    Eigen::VectorXd scale = M.diagonal().cwiseMax(0.0).cwiseSqrt();
-    for (int i = 0; i < m; ++i) scale[i] = scale[i] > 0 ? 1.0 / scale[i] : 0.0;
-    const Eigen::MatrixXd Ms = scale.asDiagonal() * M * scale.asDiagonal();
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(0.5 * (Ms + Ms.transpose()));
-    const double lmax = eig.eigenvalues().maxCoeff();
-    Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, m);
-    int rank = 0;
-    for (int i = 0; i < m; ++i) {
-      const double l = eig.eigenvalues()[i];
-      if (!(l > 1e-8 * lmax)) continue;
-      C += eig.eigenvectors().col(i) * eig.eigenvectors().col(i).transpose() / l;
-      ++rank;
-    }
-    if (rank == 0) {
-      res.message = "the parts do not determine the tested variables separately";
-      continue;
-    }
-    C = scale.asDiagonal() * C * scale.asDiagonal();  // back to the variables' coordinates
-    const Eigen::VectorXd step = -C * u;
-    res.ok = true;
-    res.dof = rank;
-    res.statistic = std::max(0.0, -u.dot(step));
-    for (int j = 0; j < k; ++j) {
-      res.difference.push_back(step.segment(j * d, d));
-      res.sigma.push_back(C.diagonal().segment(j * d, d).cwiseMax(0.0).cwiseSqrt());
-    }
+    first = last;
+  }
+  if (!reuse) {
+    // Kept for the next test or refit at this estimate (discovery tests a candidate's constancy,
+    // then refits it from the same estimate).
+    F.kept.spare.swap(F.kept.lin.J);
+    F.kept.lin = std::move(own);
+    F.kept.graph = &graph;
+    F.kept.values = EstimateKey(graph);
+    F.kept.covered.clear();
+    for (const Variable& v : graph.variables())
+      if (graph.IsFree(v) && F.blocks.count(v.name)) F.kept.covered.insert(v.name);
   }
   return out;
 }
@@ -675,17 +732,54 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
   return out;
 }
 
-double PredictedDecrease(const InformationFactor& factor, const Eigen::VectorXd& g, const std::vector<std::string>& held,
-                         Eigen::VectorXd* step) {
+DecreasePredictor::DecreasePredictor(const InformationFactor& factor, const Eigen::VectorXd& g) {
   const InformationFactor::Impl& F = factor.impl();
   VICAL_CHECK(g.size() == F.n);
-  const SubsetSolver solver(F, held);
-  VICAL_CHECK_MSG(solver.error().empty(), solver.error());
-  Eigen::VectorXd b = g;
-  solver.ZeroHeld(&b);
-  const Eigen::VectorXd x = solver.Solve(b);
-  if (step) *step = -x;
-  return 0.5 * b.dot(x);
+  const Eigen::VectorXd x = F.Solve(g);
+  g_x_ = g.dot(x);
+  const Eigen::MatrixXd& X = F.CalibrationColumns();
+  std::vector<int> row_of(F.num_calibration, -1);  // per calibration coordinate: its row in H0
+  for (const auto& [name, b] : F.blocks) {
+    if (b.calibration_column < 0) continue;
+    calibration_[name] = {b.calibration_column, b.tangent};
+    for (int i = 0; i < b.tangent; ++i) row_of[b.calibration_column + i] = b.offset + i;
+  }
+  w_.resize(F.num_calibration);
+  C_.resize(F.num_calibration, F.num_calibration);
+  for (int i = 0; i < F.num_calibration; ++i) {
+    w_[i] = x[row_of[i]];
+    C_.row(i) = X.row(row_of[i]);
+  }
+}
+
+double DecreasePredictor::Decrease(const std::vector<std::string>& held,
+                                   std::map<std::string, Eigen::VectorXd>* step) const {
+  std::vector<int> R;
+  for (const std::string& name : held) {
+    const auto it = calibration_.find(name);
+    VICAL_CHECK_MSG(it != calibration_.end(),
+                    "variable '" << name << "' of the information factor is held but is not a calibration variable");
+    for (int i = 0; i < it->second.second; ++i) R.push_back(it->second.first + i);
+  }
+  const int r = static_cast<int>(R.size());
+  Eigen::VectorXd w_R(r);
+  Eigen::MatrixXd C_R(C_.rows(), r);  // C_.R
+  for (int j = 0; j < r; ++j) {
+    w_R[j] = w_[R[j]];
+    C_R.col(j) = C_.col(R[j]);
+  }
+  Eigen::MatrixXd C_RR(r, r);
+  for (int i = 0; i < r; ++i) C_RR.row(i) = C_R.row(R[i]);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(C_RR);
+  const Eigen::VectorXd z = r > 0 ? Eigen::VectorXd(ldlt.solve(w_R)) : Eigen::VectorXd();
+  if (step) {
+    Eigen::VectorXd s = -w_;
+    if (r > 0) s.noalias() += C_R * z;
+    for (int i : R) s[i] = 0.0;
+    step->clear();
+    for (const auto& [name, at] : calibration_) (*step)[name] = s.segment(at.first, at.second);
+  }
+  return 0.5 * (g_x_ - (r > 0 ? w_R.dot(z) : 0.0));
 }
 
 }  // namespace vical

@@ -56,12 +56,24 @@ bool CachedGradient(const InformationFactor& factor, const EstimatorGraph& graph
 // evaluated (every factor, once).
 Eigen::VectorXd FactorGradient(const InformationFactor& factor, const EstimatorGraph& graph);
 
-// The decrease of the cost that one Gauss-Newton step over the factor's variables other than `held`
-// (the set A) predicts with the factor's matrix H0, for the gradient g in the factor's coordinates:
-// g_A^T (H0_AA)^-1 g_A / 2. `held` must be calibration variables. `step`, if given: -(H0_AA)^-1 g_A,
-// zero on the held variables.
-double PredictedDecrease(const InformationFactor& factor, const Eigen::VectorXd& g, const std::vector<std::string>& held,
-                         Eigen::VectorXd* step = nullptr);
+// The decrease of the cost that one Gauss-Newton step over the factor's variables other than a
+// held set R (the set A) predicts with the factor's matrix H0, for the gradient g in the factor's
+// coordinates: g_A^T (H0_AA)^-1 g_A / 2, for many held sets from one solve. With x = H0^-1 g,
+// w = E^T x and C = E^T H0^-1 E (E: the calibration variables' columns; C from the kept columns
+// H0^-1 E), holding R leaves g^T x - w_R^T C_RR^-1 w_R, and the step's calibration coordinates
+// are -(w - C_.R C_RR^-1 w_R) (zero on R). Held variables must be calibration variables.
+class DecreasePredictor {
+ public:
+  DecreasePredictor(const InformationFactor& factor, const Eigen::VectorXd& g);
+  // `step`, if given: the step of every calibration variable, by name.
+  double Decrease(const std::vector<std::string>& held, std::map<std::string, Eigen::VectorXd>* step = nullptr) const;
+
+ private:
+  std::map<std::string, std::pair<int, int>> calibration_;  // name -> (first coordinate in w and C, size)
+  double g_x_ = 0;
+  Eigen::VectorXd w_;
+  Eigen::MatrixXd C_;
+};
 
 // Parameter constancy over parts of the data: a score (Lagrange-multiplier) test, in the manner of
 // Chow's test, that the variables `tested` take the same values in every part, at a fit of `graph`.

@@ -83,6 +83,8 @@ struct InformationFactor::Impl {
   Eigen::VectorXd Solve(const Eigen::VectorXd& b) const { return L->Solve(b); }
   // H^-1 B, all columns in one pass over the factor.
   Eigen::MatrixXd SolveMany(const Eigen::MatrixXd& B) const { return L->Solve(B); }
+  // L^-1 B (so that B^T H^-1 B = |L^-1 B|^2: the forward substitution alone).
+  Eigen::MatrixXd SolveLower(const Eigen::MatrixXd& B) const { return L->SolveL(B); }
 };
 
 }  // namespace vical

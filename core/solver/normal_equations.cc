@@ -306,6 +306,7 @@ NormalEquations::NormalEquations(const EstimatorGraph& graph, int num_threads) {
     std::vector<int> sizes(B);
     for (int b = 0; b < B; ++b) sizes[b] = blocks[b].tangent;
     s.chol = std::make_unique<BlockCholesky>(std::move(sizes), rows_of);
+    s.chol->set_num_threads(num_threads);
   }
   const BlockCholesky& L = *s.chol;
 

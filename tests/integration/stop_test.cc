@@ -79,8 +79,9 @@ TEST_F(StopTest, CalibrationStopsWithinASecondAndWritesNothing) {
 TEST_F(StopTest, DiscoveryStopsWithinASecondAndWritesNothing) {
   if (!HaveEuroc()) GTEST_SKIP() << "real data not found at " << kEuroc << " (../shared/data next to the source tree); skipping";
   const fs::path out = tmp_.path() / "discovery";
-  // 15 s in: past the starting fit, in the steps' score tests and refits.
-  const double s = SecondsToStop([&] { return RunCommandLine({"discover", "--data", kEuroc, "--out", out.string(), "--quiet"}); }, 15.0);
+  // 8 s in: past the starting fit (4-5 s on these machines), in the first steps' score tests,
+  // checks and refits (the whole discovery takes 17-22 s); on a slower machine, inside a fit.
+  const double s = SecondsToStop([&] { return RunCommandLine({"discover", "--data", kEuroc, "--out", out.string(), "--quiet"}); }, 8.0);
   EXPECT_LT(s, 1.0);
   ExpectNothingWritten(out);
 }
