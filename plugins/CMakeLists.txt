@@ -11,7 +11,7 @@ vical_add_library(plugins
           data_sources/image_stream.cc data_sources/detection_cache.cc data_sources/kalibr_rig.cc
           data_sources/asl/asl_data_source.cc data_sources/kalibr_folder/kalibr_folder_data_source.cc
   PUBLIC_LINK vical_cli vical_pipeline vical_estimator vical_io vical_diagnostics
-  PRIVATE_LINK yaml-cpp apriltag::apriltag opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_videoio)
+  PRIVATE_LINK yaml-cpp apriltag::apriltag opencv_core opencv_imgproc opencv_calib3d)
 target_include_directories(vical_plugins SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # The rosbag source: its ROS include paths apply to its own translation unit only.

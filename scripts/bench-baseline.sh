@@ -6,13 +6,22 @@
 # estimates of both (T_cam_imu, time offset, sigmas) where they differ.
 # Usage: scripts/bench-baseline.sh [RUNS] [COMMIT] [DATA]   (default 5, de9796a, ../shared/data/euroc-imu-april)
 # NEW_PROFILE=FILE gives this build's runs a profile (e.g. profiles/euroc-assumed-noise.yaml: the
-# model de9796a computes, without the noise re-weighting added since).
+# model de9796a computes, without the noise re-weighting added since). COMMAND=compare runs
+# `vical compare` on the dataset instead of `calibrate`; COMMAND=study runs `vical study --scenario
+# SCENARIO --trials TRIALS` (default profiles/scenarios/paper-2013.yaml, 4 trials; DATA unused, the
+# printed estimates not compared: the simulator has changed since).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-5}
 commit=${2:-de9796a}
 data=${3:-../shared/data/euroc-imu-april}
 [ -d "$data" ] || { echo "bench-baseline: no dataset at $data" >&2; exit 2; }
+command=${COMMAND:-calibrate}
+case $command in
+  calibrate | compare) cmd_args=(--data "$data" --quiet) ;;
+  study) cmd_args=(--scenario "${SCENARIO:-profiles/scenarios/paper-2013.yaml}" --trials "${TRIALS:-4}") ;;
+  *) echo "bench-baseline: COMMAND must be calibrate, compare or study" >&2; exit 2 ;;
+esac
 new=build/app/vical
 [ -x "$new" ] || { echo "bench-baseline: build vical first (scripts/build.sh)" >&2; exit 2; }
 base_dir=build-baseline/$commit
@@ -26,16 +35,17 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 echo "new:  $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- core plugins app || echo ' (with uncommitted changes)')"
 echo "base: $commit"
+echo "command: vical $command ${cmd_args[*]}"
 new_args=()
 [ -n "${NEW_PROFILE:-}" ] && new_args=(--profile "$NEW_PROFILE") && echo "new runs with --profile $NEW_PROFILE"
 for v in new base; do  # warm: files in the page cache, detections cached in each output folder
   bin=$new; args=("${new_args[@]}"); [ $v = base ] && bin=$base && args=()
-  "$bin" calibrate --data "$data" --out "$out/$v" --quiet "${args[@]}" > /dev/null 2>&1
+  "$bin" "$command" "${cmd_args[@]}" --out "$out/$v" "${args[@]}" > /dev/null 2>&1
 done
 for r in $(seq 1 "$runs"); do
   for v in new base; do
     bin=$new; args=("${new_args[@]}"); [ $v = base ] && bin=$base && args=()
-    /usr/bin/time -f "%e %M" -o "$out/time" "$bin" calibrate --data "$data" --out "$out/$v" --quiet "${args[@]}" > "$out/$v.txt" 2> /dev/null
+    /usr/bin/time -f "%e %M" -o "$out/time" "$bin" "$command" "${cmd_args[@]}" --out "$out/$v" "${args[@]}" > "$out/$v.txt" 2> /dev/null
     read -r wall rss_kb < "$out/time"
     echo "run $r $v: $wall s, $((rss_kb / 1024)) MiB"
     echo "$v $wall $rss_kb" >> "$out/all"
@@ -51,6 +61,7 @@ for n in ("new", "base"):
 print(f"speed-up (base / new, medians): {statistics.median(t['base']) / statistics.median(t['new']):.2f}")
 print(f"per run (base / new): " + " ".join(f"{b / a:.2f}" for a, b in zip(t['new'], t['base'])))
 PY
+[ "$command" = study ] && exit 0
 for v in new base; do
   sed -n '/^T_cam_imu/,/^gravity_target/p' "$out/$v.txt" > "$out/$v.result"
 done

@@ -15,7 +15,7 @@
 set -euo pipefail
 
 core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres-dev
-      libsuitesparse-dev libopencv-dev libyaml-cpp-dev libapriltag-dev librosbag-storage-dev
+      libsuitesparse-dev libopencv-dev libpng-dev libjpeg62-turbo-dev libyaml-cpp-dev libapriltag-dev librosbag-storage-dev
       libsensor-msgs-dev libroscpp-core-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
       nlohmann-json3-dev)
 gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)

@@ -16,9 +16,10 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/solver/solver_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/residual_report_test.cc
           ${PROJECT_SOURCE_DIR}/core/util/atomic_file_test.cc
+          ${PROJECT_SOURCE_DIR}/core/io/image_codec_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/detectors/detectors_test.cc
-  LINK ${VICAL_TEST_LINK} opencv_imgcodecs opencv_imgproc LABELS unit)
+  LINK ${VICAL_TEST_LINK} opencv_imgcodecs opencv_imgproc opencv_videoio LABELS unit)
 target_include_directories(vical_unit_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 vical_add_test(vical_functor_tests

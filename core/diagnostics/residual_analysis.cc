@@ -29,6 +29,66 @@ const AxisResiduals* ResidualAnalysis::Find(const std::string& sensor, const std
   return nullptr;
 }
 
+// In-place radix-2 FFT, X_f = sum_i x_i e^{-2 pi i f i / L}; L a power of 2, `tw` the L/2 twiddles.
+static void Fft(std::vector<std::complex<double>>* data, const std::vector<std::complex<double>>& tw) {
+  std::vector<std::complex<double>>& a = *data;
+  const int L = static_cast<int>(a.size());
+  for (int i = 1, j = 0; i < L; ++i) {  // bit reversal
+    int bit = L >> 1;
+    for (; j & bit; bit >>= 1) j ^= bit;
+    j ^= bit;
+    if (i < j) std::swap(a[i], a[j]);
+  }
+  for (int len = 2; len <= L; len <<= 1) {
+    const int step = L / len;
+    for (int i = 0; i < L; i += len)
+      for (int k = 0; k < len / 2; ++k) {
+        const std::complex<double> v = a[i + k + len / 2] * tw[k * step];
+        a[i + k + len / 2] = a[i + k] - v;
+        a[i + k] += v;
+      }
+  }
+}
+
+std::vector<double> WelchPsd(const std::vector<double>& x, int L) {
+  if (static_cast<int>(x.size()) < L) return {};
+  std::vector<double> w(L);
+  double w2 = 0;
+  for (int i = 0; i < L; ++i) {
+    w[i] = 0.5 - 0.5 * std::cos(2 * M_PI * i / L);
+    w2 += w[i] * w[i];
+  }
+  const int nf = L / 2 + 1;
+  std::vector<double> psd(nf, 0.0);
+  // An FFT per segment where L is a power of 2 (the default 512), else a plain DFT.
+  const bool radix2 = (L & (L - 1)) == 0;
+  std::vector<std::complex<double>> tw(L);
+  for (int k = 0; k < L; ++k) tw[k] = std::polar(1.0, -2 * M_PI * k / L);
+  int segments = 0;
+  std::vector<double> seg(L);
+  std::vector<std::complex<double>> spectrum(L);
+  for (size_t start = 0; start + L <= x.size(); start += L / 2) {
+    double mean = 0;
+    for (int i = 0; i < L; ++i) mean += x[start + i];
+    mean /= L;
+    for (int i = 0; i < L; ++i) seg[i] = (x[start + i] - mean) * w[i];
+    if (radix2) {
+      for (int i = 0; i < L; ++i) spectrum[i] = seg[i];
+      Fft(&spectrum, tw);
+      for (int f = 1; f < nf; ++f) psd[f] += std::norm(spectrum[f]) / w2;
+    } else {
+      for (int f = 1; f < nf; ++f) {
+        std::complex<double> X = 0;
+        for (int i = 0; i < L; ++i) X += seg[i] * tw[(static_cast<long>(f) * i) % L];
+        psd[f] += std::norm(X) / w2;
+      }
+    }
+    ++segments;
+  }
+  for (double& p : psd) p /= std::max(1, segments);
+  return psd;
+}
+
 namespace {
 
 // Upper tail of the F distribution via the chi-square approximation for large denominators
@@ -58,37 +118,6 @@ SignalCorrelation Correlate(const std::string& name, const Eigen::VectorXd& y, c
 
 // Welch power spectrum of a uniformly sampled series (Hann window, 50 % overlap), normalised so that
 // white noise of variance s^2 has power s^2 at every frequency; bin f is at f * fs / L.
-std::vector<double> WelchPsd(const std::vector<double>& x, int L) {
-  if (static_cast<int>(x.size()) < L) return {};
-  std::vector<double> w(L);
-  double w2 = 0;
-  for (int i = 0; i < L; ++i) {
-    w[i] = 0.5 - 0.5 * std::cos(2 * M_PI * i / L);
-    w2 += w[i] * w[i];
-  }
-  const int nf = L / 2 + 1;
-  std::vector<double> psd(nf, 0.0);
-  // A plain DFT per segment with a twiddle table (L = 512: fast enough for a report).
-  std::vector<std::complex<double>> tw(L);
-  for (int k = 0; k < L; ++k) tw[k] = std::polar(1.0, -2 * M_PI * k / L);
-  int segments = 0;
-  std::vector<double> seg(L);
-  for (size_t start = 0; start + L <= x.size(); start += L / 2) {
-    double mean = 0;
-    for (int i = 0; i < L; ++i) mean += x[start + i];
-    mean /= L;
-    for (int i = 0; i < L; ++i) seg[i] = (x[start + i] - mean) * w[i];
-    for (int f = 1; f < nf; ++f) {
-      std::complex<double> X = 0;
-      for (int i = 0; i < L; ++i) X += seg[i] * tw[(static_cast<long>(f) * i) % L];
-      psd[f] += std::norm(X) / w2;
-    }
-    ++segments;
-  }
-  for (double& p : psd) p /= std::max(1, segments);
-  return psd;
-}
-
 // Mean PSD over [f_lo, f_hi) (the last band includes Nyquist).
 double BandPower(const std::vector<double>& psd, double fs, int L, double f_lo, double f_hi, bool last) {
   double s = 0;

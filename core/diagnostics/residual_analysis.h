@@ -68,6 +68,11 @@ struct ResidualAnalysis {
   const AxisResiduals* Find(const std::string& sensor, const std::string& axis) const;
 };
 
+// Welch's power spectral density of x: Hann-windowed segments of L samples overlapping by half,
+// each segment's mean removed; bins f = 0..L/2, |X_f|^2 / sum(w^2) averaged over the segments
+// (bin 0 left at zero). Empty if x has fewer than L samples. By FFT where L is a power of 2.
+std::vector<double> WelchPsd(const std::vector<double>& x, int L);
+
 struct ResidualAnalysisOptions {
   int ljung_box_lags = 20;
   int spectrum_segment = 512;  // Welch segment length (samples)

@@ -370,7 +370,11 @@ class DiscoveryRun {
     fit_->profile.solver = profile_.solver;
     Progress(0.95, "converging the final model");
     const auto t_final = std::chrono::steady_clock::now();
-    const bool fixed = RefitOnExtended(dataset_, &extended_, fit_.get(), profile_.solver.function_tolerance, true, fit_cb_);
+    // With the noise levels estimated at the final model next, its exact factorisation is kept
+    // for their traces (NoiseAtFinalModel) instead of being made again there.
+    const bool keep = profile_.estimation.estimate_noise && !out_.causes.empty();
+    const bool fixed =
+        RefitOnExtended(dataset_, &extended_, fit_.get(), profile_.solver.function_tolerance, true, fit_cb_, keep);
     if (!fixed) OptimiseCalibration(dataset_, fit_.get(), fit_cb_);
     out_.final_fit_method = fixed ? "fixed-information Gauss-Newton, certified with the exact information"
                                   : "Levenberg-Marquardt";

@@ -44,7 +44,7 @@ void SyncExtended(const EstimatorGraph& model, ExtendedModel* ext) {
 }
 
 bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibration* next, double tolerance, bool exact,
-                     const RunCallbacks& cb) {
+                     const RunCallbacks& cb, bool keep_factor) {
   if (!ext->HasInformation()) return false;
   EstimatorGraph& eg = ext->problem->problem->graph();
   const EstimatorGraph& ng = next->problem->graph();
@@ -65,7 +65,7 @@ bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibrati
   next->report.stage_wall_s["optimise"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   CopyEstimate(eg, &next->problem->graph());
   if (!summary.converged) return false;
-  return CompleteFit(dataset, next, cb, summary, exact ? nullptr : &ext->cov);
+  return CompleteFit(dataset, next, cb, summary, exact ? nullptr : &ext->cov, keep_factor);
 }
 
 std::vector<ScoreTestResult> ScoreTestsAtFit(const ExtendedModel& ext, const EstimatorGraph& fit_graph,

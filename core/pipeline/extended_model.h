@@ -44,9 +44,10 @@ void SyncExtended(const EstimatorGraph& model, ExtendedModel* ext);
 // (SolveWithFixedInformation); copies the estimate into `next` and completes its report, with the
 // covariance conditioned from the extended model's or, with `exact`, computed at the estimate.
 // False where this does not apply or did not converge; `next` then holds its warm start or a
-// partial result, for Levenberg-Marquardt to finish.
+// partial result, for Levenberg-Marquardt to finish. With `exact` and `keep_factor` the exact
+// covariance keeps its factorisation (for the noise traces that follow).
 bool RefitOnExtended(const Dataset& dataset, ExtendedModel* ext, FittedCalibration* next, double tolerance, bool exact,
-                     const RunCallbacks& cb);
+                     const RunCallbacks& cb, bool keep_factor = false);
 
 // Score tests of `candidates` at the current fit, already copied into the extended graph.
 std::vector<ScoreTestResult> ScoreTestsAtFit(const ExtendedModel& ext, const EstimatorGraph& fit_graph,

@@ -1,7 +1,6 @@
 #include "core/simulation/simulator.h"
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/simulation/render.h"
 
@@ -16,6 +15,7 @@
 #include "core/estimator/initializer.h"
 #include "core/io/asl_writer.h"
 #include "core/io/csv.h"
+#include "core/io/image_codec.h"
 #include "core/io/json_writer.h"
 #include "core/pipeline/report.h"
 #include "core/util/error.h"
@@ -332,7 +332,7 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
                         : RenderTarget(rays, *d.target, truth.T_cam_target[i], mine);
         const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
         const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
-        if (!cv::imwrite(path, m)) VICAL_THROW(path << ": cannot write the rendered image");
+        WriteImageFile(path, m);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         if (failure.empty()) failure = e.what();

@@ -87,8 +87,10 @@ bool UniformBSpline::Locate(double t_rel_s, int* segment, double* u) const {
 }
 
 void UniformBSpline::Weights(double u, int derivative, double* w) const {
-  // d^m/du^m u^n = n!/(n-m)! u^(n-m)
+  // d^m/du^m u^n = n!/(n-m)! u^(n-m) (the powers by multiplication: this runs in every factor
+  // evaluation, and std::pow's general path cost 3 % of a calibration)
   double basis[kMaxOrder];
+  double u_power = 1.0;  // u^(n - derivative)
   for (int n = 0; n < order_; ++n) {
     if (n < derivative) {
       basis[n] = 0.0;
@@ -96,9 +98,11 @@ void UniformBSpline::Weights(double u, int derivative, double* w) const {
     }
     double f = 1.0;
     for (int q = n - derivative + 1; q <= n; ++q) f *= q;
-    basis[n] = f * std::pow(u, n - derivative);
+    basis[n] = f * u_power;
+    u_power *= u;
   }
-  const double scale = std::pow(dt_s_, -derivative);
+  double scale = 1.0;  // dt^-derivative
+  for (int m = 0; m < derivative; ++m) scale /= dt_s_;
   for (int j = 0; j < order_; ++j) {
     double s = 0.0;
     for (int n = derivative; n < order_; ++n) s += blend_(j, n) * basis[n];

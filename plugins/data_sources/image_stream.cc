@@ -5,10 +5,10 @@
 #include <chrono>
 #include <filesystem>
 #include <mutex>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
+#include "core/io/image_codec.h"
 #include "core/util/error.h"
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/detectors/grey_image.h"
@@ -27,13 +27,11 @@ cv::Mat DecodeImage(const EncodedImage& image, std::string* problem) {
       *problem = "missing";
       return {};
     }
-    cv::Mat m = cv::imread(image.path, cv::IMREAD_UNCHANGED);
-    if (m.empty()) *problem = "cannot be decoded (corrupt or truncated image?)";
-    return m;
+    return ReadImageFile(image.path, ImageMode::kUnchanged, problem);
   }
   if (image.raw_encoding.empty()) {
-    cv::Mat m = cv::imdecode(image.bytes, cv::IMREAD_UNCHANGED);
-    if (m.empty()) *problem = "compressed image cannot be decoded (corrupt, or a format OpenCV does not read)";
+    cv::Mat m = DecodeImageBytes(image.bytes, ImageMode::kUnchanged, problem);
+    if (m.empty()) *problem = "compressed image cannot be decoded: " + *problem;
     return m;
   }
   int type = -1, bytes_per_pixel = 0;

@@ -59,7 +59,8 @@ class OverlayOutput : public DetectionOutput {
       std::vector<std::string> names;
       for (const auto& f : files) names.push_back(f.string());
       const std::string video = (out_ / "overlays" / (cam.name + ".avi")).string();
-      if (!WriteVideo(video, names, 20.0) && warn) warn(video + ": OpenCV could not write the overlay video here");
+      const std::string problem = WriteVideo(video, names, 20.0);
+      if (!problem.empty() && warn) warn(video + ": the overlay video was not written (" + problem + ")");
     }
     return "overlays/<camera>/ with overlays/<camera>.avi";
   }

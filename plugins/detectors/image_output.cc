@@ -1,10 +1,9 @@
 #include "plugins/detectors/image_output.h"
 
 #include <algorithm>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
+#include "core/io/image_codec.h"
 #include "core/util/error.h"
 #include "plugins/detectors/grey_image.h"
 
@@ -24,7 +23,7 @@ void WriteDetectionOverlay(const std::string& path, const ImageView& image, cons
   const std::string text = (d.accepted ? "accepted: " : "rejected: ") + std::to_string(d.ids.size()) + " corners" +
                            (d.reason.empty() ? "" : "; " + d.reason);
   cv::putText(colour, text, cv::Point(8, 18), cv::FONT_HERSHEY_PLAIN, 1.0, c, 1, cv::LINE_AA);
-  if (!cv::imwrite(path, colour)) VICAL_THROW(path << ": cannot write the overlay image");
+  WriteImageFile(path, colour);
 }
 
 void WriteCoverageHeatMap(const std::string& path, const CameraCoverage& cov, const CoverageOptions& options) {
@@ -58,20 +57,25 @@ void WriteCoverageHeatMap(const std::string& path, const CameraCoverage& cov, co
   const std::string text = cov.camera + ": " + std::to_string(cov.corners) + " corners, " +
                            std::to_string(cov.regions_covered) + "/" + std::to_string(cov.regions) + " regions";
   cv::putText(colour, text, cv::Point(8, 18), cv::FONT_HERSHEY_PLAIN, 1.0, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  if (!cv::imwrite(path, colour)) VICAL_THROW(path << ": cannot write the heat map");
+  WriteImageFile(path, colour);
 }
 
-bool WriteVideo(const std::string& path, const std::vector<std::string>& png_files, double fps) {
-  if (png_files.empty()) return false;
-  const cv::Mat first = cv::imread(png_files.front(), cv::IMREAD_COLOR);
-  if (first.empty()) return false;
-  cv::VideoWriter video(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, first.size(), true);
-  if (!video.isOpened()) return false;
-  for (const auto& f : png_files) {
-    const cv::Mat m = cv::imread(f, cv::IMREAD_COLOR);
-    if (m.size() == first.size()) video.write(m);
+std::string WriteVideo(const std::string& path, const std::vector<std::string>& png_files, double fps) {
+  if (png_files.empty()) return "no overlays to join";
+  std::string problem;
+  const cv::Mat first = ReadImageFile(png_files.front(), ImageMode::kColour8, &problem);
+  if (first.empty()) return png_files.front() + ": " + problem;
+  try {
+    MjpegAviWriter video(path, fps, first.cols, first.rows);
+    for (const auto& f : png_files) {
+      const cv::Mat m = ReadImageFile(f, ImageMode::kColour8, &problem);
+      if (m.size() == first.size()) video.Write(m);
+    }
+    video.Close();
+  } catch (const Error& e) {
+    return e.what();
   }
-  return true;
+  return "";
 }
 
 }  // namespace vical

@@ -18,8 +18,9 @@ void WriteDetectionOverlay(const std::string& path, const ImageView& image, cons
 // (black: no corner), with the region grid used for the covered fraction drawn over it.
 void WriteCoverageHeatMap(const std::string& path, const CameraCoverage& coverage, const CoverageOptions& options = {});
 
-// Joins PNG files (in the given order) into an MJPEG AVI video at `fps`; false if OpenCV cannot
-// write one here.
-bool WriteVideo(const std::string& path, const std::vector<std::string>& png_files, double fps);
+// Joins PNG files (in the given order) into an MJPEG AVI video at `fps` (MjpegAviWriter); frames
+// of another size than the first, or that cannot be read, are left out. Returns "" or why no video
+// was written.
+std::string WriteVideo(const std::string& path, const std::vector<std::string>& png_files, double fps);
 
 }  // namespace vical

@@ -19,7 +19,7 @@ add_custom_target(vical_lcm_messages DEPENDS ${_headers})
 vical_add_library(lcm
   SOURCES channel_monitor.cc log_reader.cc lcm_log_source.cc publish.cc ingest.cc lcm_commands.cc register_lcm.cc
   PUBLIC_LINK vical_plugins PkgConfig::LCM
-  PRIVATE_LINK opencv_core opencv_imgcodecs)
+  PRIVATE_LINK opencv_core)
 add_dependencies(vical_lcm vical_lcm_messages)
 target_include_directories(vical_lcm PUBLIC $<BUILD_INTERFACE:${VICAL_LCM_GEN_DIR}>)
 target_include_directories(vical_lcm SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -5,9 +5,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/core.hpp>
 #include <thread>
 
+#include "core/io/image_codec.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/util/error.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
@@ -119,13 +120,12 @@ PublishStats PublishAslFolder(const std::string& folder, const PluginRegistry& r
         if (!in) VICAL_THROW(file << ": cannot be read");
         m.data.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
         m.encoding = "png";
-        const cv::Mat header = cv::imread(file, cv::IMREAD_UNCHANGED);
+        const cv::Mat header = ReadImageFileOrThrow(file);
         m.width = header.cols;
         m.height = header.rows;
         m.row_stride = 0;
       } else {
-        const cv::Mat grey = cv::imread(file, cv::IMREAD_GRAYSCALE);
-        if (grey.empty()) VICAL_THROW(file << ": cannot be decoded");
+        const cv::Mat grey = ReadImageFileOrThrow(file, ImageMode::kGrey8);
         m.encoding = "mono8";
         m.width = grey.cols;
         m.height = grey.rows;

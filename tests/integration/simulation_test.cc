@@ -372,7 +372,7 @@ TEST_F(SimulationTest, BadImagesAreNamedAndSkipped) {
   const Dataset loaded = LoadDataset(p, registry_, {nullptr, [&](const std::string& w) { warnings.push_back(w); }});
   std::string all;
   for (const auto& w : warnings) all += w + "\n";
-  EXPECT_THAT(all, HasSubstr(image(2).filename().string() + ": cannot be decoded"));
+  EXPECT_THAT(all, HasSubstr(image(2).filename().string() + ": PNG cannot be decoded (truncated data)"));
   EXPECT_THAT(all, HasSubstr(image(4).filename().string() + ": listed in"));
   EXPECT_THAT(all, HasSubstr(image(6).filename().string() + ": 120x100, the camchain says 752x480"));
   EXPECT_THAT(all, HasSubstr("3 of " + std::to_string(frames.size()) + " images"));

@@ -10,11 +10,11 @@
 #include <filesystem>
 #include <map>
 #include <memory>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "core/data/clock_runs.h"
+#include "core/io/image_codec.h"
 #include "core/util/error.h"
 #include "core/util/time.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
@@ -291,14 +291,15 @@ void WriteAslAsRosbag(const std::string& asl_folder, const std::string& bag_path
     }
     const std::string& name = cameras[item.camera].name;
     const std::string file = (root / "mav0" / name / "data" / lists[item.camera][item.index].file).string();
-    const cv::Mat grey = cv::imread(file, cv::IMREAD_UNCHANGED);
-    if (grey.empty()) VICAL_THROW(file << ": cannot be decoded");
+    const cv::Mat grey = ReadImageFileOrThrow(file);
     if (compressed) {
       sensor_msgs::CompressedImage m;
       m.header.stamp = stamp;
       m.header.frame_id = name;
       m.format = options.encoding;
-      cv::imencode(options.encoding == "png" ? ".png" : ".jpg", grey, m.data);
+      cv::Mat eight_bits = grey;  // JPEG holds 8 bits
+      if (options.encoding != "png" && grey.depth() == CV_16U) grey.convertTo(eight_bits, CV_8U, 1.0 / 257.0);
+      m.data = options.encoding == "png" ? EncodePng(grey) : EncodeJpeg(eight_bits);
       bag.write("/" + name + "/image_raw/compressed", stamp, m);
       continue;
     }
