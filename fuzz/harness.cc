@@ -23,6 +23,7 @@ void ProfileYaml(const uint8_t* data, size_t size);
 void ResultsJson(const uint8_t* data, size_t size);
 void PlotsJson(const uint8_t* data, size_t size);
 void ImageDetect(const uint8_t* data, size_t size);
+void ImageDecode(const uint8_t* data, size_t size);
 #if VICAL_FUZZ_LCM
 void LcmLog(const uint8_t* data, size_t size);
 void LcmMessage(const uint8_t* data, size_t size);
@@ -43,6 +44,7 @@ const std::vector<Harness>& Harnesses() {
       {"results_json", "results.json as vical report and the workbench read it (ReadResultsJson)", ResultsJson},
       {"plots_json", "plots.json as vical report reads it, every accepted plot drawn (ReadPlotsJson, RenderSvg)", PlotsJson},
       {"image_detect", "an image file (PNG, JPEG, ...) decoded and detected (AprilGrid, checkerboard)", ImageDetect},
+      {"image_decode", "encoded image bytes (PNG, JPEG, PGM/PPM) decoded by vical's codec in every mode", ImageDecode},
 #if VICAL_FUZZ_LCM
       {"lcm_log", "an LCM log through the lcm-log data source", LcmLog},
       {"lcm_message", "one live LCM message (imu_t, corners_t, image_t) as ingest decodes it", LcmMessage},
