@@ -1,6 +1,7 @@
 # EuRoC as profiles/euroc.yaml, with the noise levels of the profile and imu.yaml kept (no
-# re-weighting from the data): the default before issue 22, and what de9796a computes (the issue-16
-# baseline: scripts/bench-baseline.sh compares with it under this profile).
+# re-weighting from the data) and no frame rejected after the fit (both added since de9796a): what
+# de9796a computes (the issue-16 baseline: scripts/bench-baseline.sh compares with it under this
+# profile; with `vical compare` the size-effect model would otherwise reject one frame and refit).
 #   vical calibrate --profile profiles/euroc-assumed-noise.yaml --out out/euroc-assumed-noise
 schema_version: 1
 data:
@@ -20,3 +21,5 @@ estimation:
 solver:
   max_iterations: 50
   num_threads: 2
+validation:
+  max_frame_rms_ratio: 0

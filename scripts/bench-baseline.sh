@@ -63,7 +63,14 @@ print(f"per run (base / new): " + " ".join(f"{b / a:.2f}" for a, b in zip(t['new
 PY
 [ "$command" = study ] && exit 0
 for v in new base; do
-  sed -n '/^T_cam_imu/,/^gravity_target/p' "$out/$v.txt" > "$out/$v.result"
+  if [ "$command" = compare ]; then  # every model's printed estimates, from its summary
+    for m in basic intrinsic size-effect; do
+      echo "$m:"; sed -n '/^T_cam_imu/,/^gravity_target/p' "$out/$v/$m/summary.txt" 2> /dev/null
+    done > "$out/$v.result"
+  else
+    sed -n '/^T_cam_imu/,/^gravity_target/p' "$out/$v.txt" > "$out/$v.result"
+  fi
+  [ -s "$out/$v.result" ] || echo "bench-baseline: no printed estimates found in the $v run's output" >&2
 done
 cmp -s "$out/new.result" "$out/base.result" && echo "printed estimates: identical" ||
   { echo "printed estimates differ (new <, base >):"; diff "$out/new.result" "$out/base.result" || true; }
