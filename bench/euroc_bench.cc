@@ -26,6 +26,11 @@
 
 namespace {
 
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
 // The default profile on the EuRoC sequence; false (the benchmark marked skipped) without the data.
 bool EurocProfile(benchmark::State& state, vical::Profile* profile) {
   const std::string path = std::string(VICAL_SHARED_DATA) + "/euroc-imu-april";
@@ -108,13 +113,9 @@ void BM_DiscoveryOverCalibrationEuRoC(benchmark::State& state) {
       }));
     }
   }
-  auto median = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-  };
-  state.counters["calibrate_s"] = median(t_calibrate);
-  state.counters["discover_s"] = median(t_discover);
-  state.counters["discover_over_calibrate"] = median(t_discover) / median(t_calibrate);
+  state.counters["calibrate_s"] = Median(t_calibrate);
+  state.counters["discover_s"] = Median(t_discover);
+  state.counters["discover_over_calibrate"] = Median(t_discover) / Median(t_calibrate);
   state.SetLabel("causes: " + causes);
 }
 
@@ -141,13 +142,9 @@ void BM_SolverBackendsEuRoC(benchmark::State& state) {
       t_ceres.push_back(run(ceres));
     }
   }
-  auto median = [](std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    return v[v.size() / 2];
-  };
-  state.counters["normal_equations_s"] = median(t_normal);
-  state.counters["ceres_s"] = median(t_ceres);
-  state.counters["ceres_over_normal_equations"] = median(t_ceres) / median(t_normal);
+  state.counters["normal_equations_s"] = Median(t_normal);
+  state.counters["ceres_s"] = Median(t_ceres);
+  state.counters["ceres_over_normal_equations"] = Median(t_ceres) / Median(t_normal);
 }
 
 // Interleaved repetitions so that a ratio of two models is measured under the same machine load.
