@@ -5,6 +5,7 @@ vical_add_library(plugins
           imu_models/intrinsic/intrinsic_imu_model.cc
           camera_errors/corner/corner_camera_error.cc
           camera_models/pinhole/pinhole_camera.cc
+          camera_models/central/central_camera.cc
           targets/grid_targets.cc
           detectors/grey_image.cc detectors/aprilgrid_detector.cc detectors/checkerboard_detector.cc
           detectors/image_output.cc detectors/detection_outputs.cc

@@ -2,12 +2,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "core/data/clock_runs.h"
 #include "core/pipeline/registry.h"
 #include "core/util/error.h"
+#include "plugins/camera_models/central/central_camera.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/register_builtins.h"
@@ -43,6 +45,157 @@ TEST(PinholeCamera, ProjectUnprojectRoundTripAndJacobian) {
     Eigen::Vector2d uv;
     EXPECT_FALSE(cam.Project({0.1, 0.1, -1.0}, &uv)) << "behind the camera";
   }
+}
+
+// Every camera model Kalibr users have, with parameters of a real lens of its kind (fisheye ones
+// near Usenko et al.'s 2018 values for the EuRoC / TUM-VI cameras).
+std::vector<CameraModelPtr> EveryCameraModel() {
+  return {
+      std::make_shared<PinholeCamera>(std::vector<double>{458.6, 457.3, 367.2, 248.4}, "radtan",
+                                      std::vector<double>{-0.28, 0.07, 2e-4, 2e-5}, 752, 480),
+      std::make_shared<PinholeCamera>(std::vector<double>{190.0, 190.0, 254.9, 256.9}, "equidistant",
+                                      std::vector<double>{0.0034, 0.0007, -0.0021, 0.0002}, 512, 512),
+      std::make_shared<PinholeCamera>(std::vector<double>{280.0, 281.0, 252.0, 255.0}, "fov", std::vector<double>{0.92},
+                                      512, 512),
+      std::make_shared<CentralCamera>("omni", std::vector<double>{0.9, 480.0, 481.0, 255.0, 254.0}, "radtan",
+                                      std::vector<double>{-0.05, 0.02, 1e-4, -2e-4}, 512, 512),
+      std::make_shared<CentralCamera>("omni", std::vector<double>{1.4, 600.0, 600.0, 255.0, 254.0}, "none",
+                                      std::vector<double>{}, 512, 512),
+      std::make_shared<CentralCamera>("ds", std::vector<double>{-0.18, 0.59, 157.0, 157.0, 254.9, 256.9}, "none",
+                                      std::vector<double>{}, 512, 512),
+      std::make_shared<CentralCamera>("ds", std::vector<double>{0.2, 0.4, 300.0, 301.0, 254.9, 256.9}, "none",
+                                      std::vector<double>{}, 512, 512),
+      std::make_shared<CentralCamera>("eucm", std::vector<double>{0.63, 1.04, 191.0, 191.0, 254.9, 256.9}, "none",
+                                      std::vector<double>{}, 512, 512),
+      std::make_shared<CentralCamera>("eucm", std::vector<double>{0.3, 1.2, 300.0, 300.0, 254.9, 256.9}, "none",
+                                      std::vector<double>{}, 512, 512),
+  };
+}
+
+// Directions from the optical axis out to `max_deg`, all around it.
+std::vector<Eigen::Vector3d> Directions(double max_deg) {
+  std::vector<Eigen::Vector3d> out;
+  for (double deg = 0; deg <= max_deg; deg += 2.5)
+    for (double az = 0.1; az < 6.28; az += 0.7) {
+      const double t = deg * M_PI / 180;
+      out.emplace_back(std::sin(t) * std::cos(az), std::sin(t) * std::sin(az), std::cos(t));
+    }
+  return out;
+}
+
+TEST(CameraModels, ProjectionAndUnprojectionRoundTripOutToTheEdgeOfTheFieldOfView) {
+  for (const CameraModelPtr& cam : EveryCameraModel()) {
+    int projected = 0;
+    for (const Eigen::Vector3d& d : Directions(89.0)) {
+      for (double range : {0.3, 2.0}) {
+        const Eigen::Vector3d p = range * d;
+        Eigen::Vector2d uv;
+        if (!cam->Project(p, &uv)) continue;  // outside this model's field of view: fine
+        // Out to the edge of the image and half its size beyond (a pinhole model at 85 degrees
+        // lands 10^4 image widths away, where no undistortion is asked for).
+        if (uv.x() < -0.5 * cam->width() || uv.x() > 1.5 * cam->width() || uv.y() < -0.5 * cam->height() ||
+            uv.y() > 1.5 * cam->height())
+          continue;
+        ++projected;
+        Eigen::Vector3d ray;
+        ASSERT_TRUE(cam->Unproject(uv, &ray)) << cam->name() << " at " << p.transpose();
+        // The same direction: the undistortion converges to 1e-12 in normalised coordinates. (The
+        // angle by atan2 of the cross and dot products: acos resolves no finer than 1.5e-8 near 1.)
+        const double angle = std::atan2(ray.normalized().cross(d).norm(), ray.normalized().dot(d));
+        EXPECT_LT(angle, 1e-8) << cam->name() << " at " << p.transpose();
+      }
+    }
+    EXPECT_GT(projected, 100) << cam->name();
+    // Behind the image plane a point either does not project or, where the model's field of view
+    // reaches that far, has no z = 1 ray to unproject to; straight behind, nothing projects.
+    int beyond_90 = 0;
+    for (const Eigen::Vector3d& d : Directions(60.0)) {
+      Eigen::Vector2d uv;
+      const Eigen::Vector3d behind(d.x(), d.y(), -d.z() - 0.05);
+      if (cam->Project(behind, &uv)) {
+        ++beyond_90;
+        Eigen::Vector3d ray;
+        EXPECT_FALSE(cam->Unproject(uv, &ray)) << cam->name() << " at " << behind.transpose();
+      }
+    }
+    Eigen::Vector2d uv;
+    EXPECT_FALSE(cam->Project({0.0, 0.0, -1.0}, &uv)) << cam->name() << ": straight behind";
+    if (cam->projection_name() == "pinhole") EXPECT_EQ(beyond_90, 0) << cam->name();
+  }
+}
+
+TEST(CameraModels, JacobiansMatchCentralDifferences) {
+  for (const CameraModelPtr& cam : EveryCameraModel()) {
+    const std::vector<double> f = cam->intrinsics(), k = cam->distortion();
+    const int nf = static_cast<int>(f.size()), n = static_cast<int>(f.size() + k.size());
+    for (const Eigen::Vector3d& d : Directions(70.0)) {
+      const Eigen::Vector3d p = 1.3 * d;
+      Eigen::Vector2d uv, uv2;
+      Eigen::Matrix<double, 2, 3> J, J2;
+      if (!cam->Project(p, &uv, &J)) continue;
+      std::vector<double> J_params(2 * n);
+      ASSERT_TRUE(cam->ProjectWithParameters(p, f.data(), k.data(), &uv2, &J2, J_params.data()));
+      EXPECT_LE((uv2 - uv).norm(), 1e-12) << cam->name();
+      EXPECT_LE((J2 - J).norm(), 1e-9) << cam->name();
+      // Central differences err by the truncation h^2 |d3 uv| / 6 and the rounding 1e-16 |uv| / h:
+      // with h = 1e-6 m both stay below 1e-6 of the Jacobian's scale.
+      const double h = 1e-6;
+      for (int i = 0; i < 3; ++i) {
+        Eigen::Vector2d up, um;
+        if (!cam->Project(p + h * Eigen::Vector3d::Unit(i), &up) || !cam->Project(p - h * Eigen::Vector3d::Unit(i), &um))
+          continue;
+        EXPECT_LE((J.col(i) - (up - um) / (2 * h)).norm(), 1e-6 * (1 + J.norm())) << cam->name() << " d/dp" << i;
+      }
+      for (int c = 0; c < n; ++c) {
+        std::vector<double> fp = f, fm = f, kp = k, km = k;
+        const double value = c < nf ? f[c] : k[c - nf];
+        const double hc = 1e-7 * std::max(1.0, std::abs(value));
+        if (c < nf) fp[c] += hc, fm[c] -= hc;
+        else kp[c - nf] += hc, km[c - nf] -= hc;
+        Eigen::Vector2d up, um;
+        if (!cam->ProjectWithParameters(p, fp.data(), kp.data(), &up) ||
+            !cam->ProjectWithParameters(p, fm.data(), km.data(), &um))
+          continue;
+        const Eigen::Vector2d numeric = (up - um) / (2 * hc), analytic(J_params[c], J_params[n + c]);
+        EXPECT_LE((analytic - numeric).norm(), 1e-5 * (1 + analytic.norm())) << cam->name() << " parameter " << c;
+      }
+    }
+  }
+}
+
+TEST(CameraModels, KalibrNamesCreateThemAndBadValuesAreNamed) {
+  PluginRegistry r;
+  RegisterBuiltinPlugins(&r);
+  for (const CameraModelPtr& cam : EveryCameraModel()) {
+    KalibrCamera kc;
+    kc.camera_model = cam->projection_name();
+    kc.distortion_model = cam->distortion_name();
+    kc.intrinsics = cam->intrinsics();
+    kc.distortion_coeffs = cam->distortion();
+    kc.width = cam->width();
+    kc.height = cam->height();
+    const CameraModelPtr made = r.CreateCameraModel(kc);
+    EXPECT_EQ(made->name(), cam->name());
+    Eigen::Vector2d a, b;
+    ASSERT_TRUE(made->Project({0.1, 0.2, 1.0}, &a));
+    ASSERT_TRUE(cam->WithParameters(cam->intrinsics(), cam->distortion())->Project({0.1, 0.2, 1.0}, &b));
+    EXPECT_EQ(a, b);
+  }
+  auto message = [](auto&& make) {
+    try {
+      make();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message([] { CentralCamera("ds", {0.1, 0.5, 1, 1, 0}, "none", {}, 10, 10); }),
+              HasSubstr("needs 6 values [xi, alpha, fu, fv, pu, pv], got 5"));
+  EXPECT_THAT(message([] { CentralCamera("eucm", {0.5, 1, 1, 1, 0, 0}, "radtan", {0, 0, 0, 0}, 10, 10); }),
+              HasSubstr("unknown distortion_model 'radtan' (known: none)"));
+  EXPECT_THAT(message([] { CentralCamera("ds", {0.1, 1.5, 1, 1, 0, 0}, "none", {}, 10, 10); }),
+              HasSubstr("alpha must lie in (0, 1)"));
+  EXPECT_THAT(message([] { PinholeCamera({1, 1, 0, 0}, "fov", {}, 10, 10); }), HasSubstr("needs 1 distortion_coeffs, got 0"));
 }
 
 TEST(PinholeCamera, RejectsWrongCoefficientCounts) {
@@ -86,12 +239,13 @@ TEST(PluginRegistry, UnknownNamesListTheKnownOnes) {
   }
   KalibrCamera kc;
   kc.camera_model = "omni";
-  kc.distortion_model = "radtan";
+  kc.distortion_model = "equidistant";
   try {
     r.CreateCameraModel(kc);
     FAIL();
   } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("unknown camera model 'omni-radtan' (known: pinhole-radtan, pinhole-equidistant"));
+    EXPECT_THAT(e.what(), HasSubstr("unknown camera model 'omni-equidistant' (known: pinhole-radtan, pinhole-equidistant"));
+    EXPECT_THAT(e.what(), HasSubstr("omni-radtan"));
   }
   EXPECT_THROW(r.AddImuModel("basic", "again", [] { return nullptr; }), Error);
 }

@@ -1,6 +1,10 @@
 #include "plugins/register_builtins.h"
 
+#include <array>
+#include <vector>
+
 #include "plugins/camera_errors/corner/corner_camera_error.h"
+#include "plugins/camera_models/central/central_camera.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
 #include "plugins/data_sources/kalibr_folder/kalibr_folder_data_source.h"
@@ -28,12 +32,21 @@ void RegisterBuiltinPlugins(PluginRegistry* r) {
                  [] { return std::make_unique<IntrinsicImuModel>(true); });
   r->AddCameraError("corner", "reprojection of detected target corners (2013 paper, eq. 11a)",
                     [] { return std::make_unique<CornerCameraError>(); });
-  for (const std::string dist : {"radtan", "equidistant", "none"}) {
+  for (const std::string dist : {"radtan", "equidistant", "fov", "none"}) {
     r->AddCameraModel("pinhole-" + dist, "pinhole projection, " + dist + " distortion",
                       [dist](const KalibrCamera& c) -> CameraModelPtr {
                         return std::make_shared<PinholeCamera>(c.intrinsics, dist, c.distortion_coeffs,
                                                                c.width, c.height);
                       });
+  }
+  for (const auto& [projection, dist, what] :
+       std::vector<std::array<std::string, 3>>{{"omni", "radtan", "Mei's unified omnidirectional projection, radtan distortion"},
+                                              {"omni", "none", "Mei's unified omnidirectional projection"},
+                                              {"ds", "none", "double sphere projection (Usenko et al. 2018)"},
+                                              {"eucm", "none", "extended unified projection (Khomutenko et al. 2016)"}}) {
+    r->AddCameraModel(projection + "-" + dist, what, [projection = projection, dist = dist](const KalibrCamera& c) -> CameraModelPtr {
+      return std::make_shared<CentralCamera>(projection, c.intrinsics, dist, c.distortion_coeffs, c.width, c.height);
+    });
   }
   r->AddTarget("checkerboard", "planar checkerboard, targetRows x targetCols inner corners",
                [](const KalibrTarget& t) -> TargetPtr {

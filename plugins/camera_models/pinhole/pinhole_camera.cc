@@ -19,11 +19,14 @@ PinholeCamera::PinholeCamera(std::vector<double> intrinsics, const std::string& 
   } else if (distortion == "equidistant") {
     model_ = Distortion::kEquidistant;
     expected = 4;
+  } else if (distortion == "fov") {
+    model_ = Distortion::kFov;
+    expected = 1;
   } else if (distortion == "none") {
     model_ = Distortion::kNone;
   } else {
     VICAL_THROW("pinhole camera: unknown distortion_model '" << distortion
-                                                             << "' (known: radtan, equidistant, none)");
+                                                             << "' (known: radtan, equidistant, fov, none)");
   }
   if (coeffs_.size() != expected)
     VICAL_THROW("pinhole camera: distortion_model '" << distortion << "' needs " << expected

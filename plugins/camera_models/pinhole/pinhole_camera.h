@@ -3,6 +3,7 @@
 //  radtan (k1, k2, p1, p2): x_d = x (1 + k1 r^2 + k2 r^4) + 2 p1 x y + p2 (r^2 + 2 x^2), ...
 //  equidistant (k1..k4):   theta = atan(r), theta_d = theta (1 + k1 t^2 + k2 t^4 + k3 t^6 + k4 t^8),
 //                          x_d = (theta_d / r) x
+//  fov (w):                r_d = atan(2 r tan(w / 2)) / w, x_d = (r_d / r) x (Devernay and Faugeras)
 // followed by u = fu x_d + pu, v = fv y_d + pv. The projection is templated on the scalar; the
 // 2x3 Jacobian comes from 3-dimensional jets.
 #include <ceres/jet.h>
@@ -16,7 +17,7 @@
 
 namespace vical {
 
-enum class Distortion { kNone, kRadtan, kEquidistant };
+enum class Distortion { kNone, kRadtan, kEquidistant, kFov };
 
 template <typename T, typename K>
 bool DistortPoint(Distortion model, const K* k, const T& x, const T& y, T* xd, T* yd) {
@@ -49,14 +50,29 @@ bool DistortPoint(Distortion model, const K* k, const T& x, const T& y, T* xd, T
       *yd = s * y;
       return true;
     }
+    case Distortion::kFov: {
+      using std::tan;
+      const T r2 = x * x + y * y;
+      if (k[0] * k[0] < K(1e-16)) {  // r_d / r -> 1 as w -> 0
+        *xd = x;
+        *yd = y;
+        return true;
+      }
+      // r_d / r, which tends to 2 tan(w / 2) / w at the centre (its first-order term there).
+      const T r = sqrt(r2 + T(1e-300));
+      const T s = r2 < T(1e-16) ? T(2.0 * tan(k[0] / 2.0) / k[0]) : T(atan(T(2.0) * r * tan(k[0] / 2.0)) / (k[0] * r));
+      *xd = s * x;
+      *yd = s * y;
+      return true;
+    }
   }
   return false;
 }
 
 class PinholeCamera final : public CameraModel {
  public:
-  // intrinsics [fu, fv, pu, pv]; distortion "radtan" (4 coefficients), "equidistant" (4) or
-  // "none" (0). Throws vical::Error on a wrong number of values.
+  // intrinsics [fu, fv, pu, pv]; distortion "radtan" (4 coefficients), "equidistant" (4), "fov"
+  // (1) or "none" (0). Throws vical::Error on a wrong number of values.
   PinholeCamera(std::vector<double> intrinsics, const std::string& distortion,
                 std::vector<double> coeffs, int width, int height);
 
