@@ -68,6 +68,55 @@ TEST_F(SimulationTest, Paper2013SimulationRecoversExtrinsicsAndTimeOffset) {
   }
 }
 
+// Issue 14: every camera model's intrinsics recovered from simulated recordings through the
+// corner error's camera-intrinsics effect, starting from a camchain whose focal lengths are 1 %
+// off: within 4 sigma in every trial (the sigmas from the estimator itself; the scenario's 0.5 px
+// corner noise is the profile's). Mei's omni model is not here yet: on this scenario, whose target
+// stays within about 25 degrees of the axis, xi and the focal length are nearly one direction, and
+// its fit did not converge in 3 of 4 trials from 1 % off and in 1 of 3 from the true camchain
+// (open in issue 14: its camera calibration needs views at wide angles).
+TEST_F(SimulationTest, EveryCameraModelsIntrinsicsAreRecoveredWithinFourSigma) {
+  struct Case {
+    std::string model, distortion;
+    std::vector<double> intrinsics, coeffs;
+    int first_focal;  // index of fu in the intrinsics
+  };
+  const std::vector<Case> cases = {
+      {"pinhole", "fov", {460.0, 460.0, 376.0, 240.0}, {0.9}, 0},
+      {"ds", "none", {-0.18, 0.59, 200.0, 200.0, 376.0, 240.0}, {}, 2},
+      {"eucm", "none", {0.63, 1.04, 240.0, 240.0, 376.0, 240.0}, {}, 2},
+  };
+  const Scenario base = LoadScenario(kProfiles + "scenarios/paper-2013.yaml");
+  Profile profile = LoadProfile(kProfiles + "sim-paper-2013.yaml");
+  profile.model.imu_effects.push_back("camera-intrinsics");
+  profile.estimation.estimate_noise = false;
+  for (const Case& c : cases) {
+    Scenario sc = base;
+    sc.camera.camera_model = c.model;
+    sc.camera.distortion_model = c.distortion;
+    sc.camera.intrinsics = c.intrinsics;
+    sc.camera.distortion_coeffs = c.coeffs;
+    sc.camchain_intrinsics = c.intrinsics;
+    sc.camchain_intrinsics[c.first_focal] *= 1.01;
+    sc.camchain_intrinsics[c.first_focal + 1] *= 1.01;
+    sc.camchain_distortion_coeffs = c.coeffs;
+    const StudyResult r = RunStudy(sc, profile, registry_, 3, nullptr);
+    EXPECT_EQ(r.failures, 0) << c.model << "-" << c.distortion;
+    for (const TrialResult& t : r.trial_results) {
+      EXPECT_TRUE(t.ok) << c.model << "-" << c.distortion << " trial " << t.trial << ": " << t.error;
+      int checked = 0;
+      for (size_t i = 0; i < t.names.size(); ++i) {
+        if (t.names[i].rfind("camera.intrinsics", 0) != 0) continue;
+        ++checked;
+        EXPECT_LE(std::abs(t.errors[i]), 4 * t.sigmas[i])
+            << c.model << "-" << c.distortion << " trial " << t.trial << " " << t.names[i] << " error " << t.errors[i]
+            << " sigma " << t.sigmas[i];
+      }
+      EXPECT_EQ(checked, static_cast<int>(c.intrinsics.size())) << c.model << "-" << c.distortion << ": " << t.error;
+    }
+  }
+}
+
 // The simulator and the estimator use the same measurement models: at the true trajectory and
 // calibration, the whitened residuals are the simulated noise, with unit variance. With N
 // components the sample variance has a standard deviation of sqrt(2/N); the bounds allow 5 of
