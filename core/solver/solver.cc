@@ -458,6 +458,7 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
   constexpr double kRetryLambda = 1e-4;
   double lambda = lambda_start;
   bool small_step = false;
+  bool undamped_rejected = false;  // the last step tried was undamped and rejected (estimate unchanged)
   int rejected_in_a_row = 0;
   for (;;) {
     ThrowIfStopped(stop, "during the optimisation (iteration " + std::to_string(out.iterations) + ")");
@@ -502,8 +503,28 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
         break;
       }
     } else if (predicted <= options.function_tolerance * cost) {
-      lambda = 0;  // converged up to the damping: certify with the undamped step
-      continue;
+      if (!undamped_rejected) {
+        lambda = 0;  // converged up to the damping: certify with the undamped step
+        continue;
+      }
+      // The undamped step from this estimate predicted more but was rejected (its quadratic model
+      // does not hold along a direction the data hardly determine), and a damped one predicts less
+      // than the tolerance: no step gains more than the tolerance from here. The covariance needs the
+      // undamped factorisation at this estimate.
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "the damped step predicts %.3g <= %.3g x cost after the Gauss-Newton step was rejected", predicted,
+                    options.function_tolerance);
+      out.converged = true;
+      out.termination = "CONVERGENCE";
+      out.message = buf;
+      if (!linearize()) VICAL_THROW("optimisation failed: " << error);
+      if (!ne.Factorize(0.0)) {
+        out.converged = false;  // not positive definite: ComputeCovariance below says so
+        out.termination = "NO_CONVERGENCE";
+        out.message += "; the undamped information is not positive definite";
+      }
+      break;
     }
     if (out.iterations == options.max_iterations) {
       out.termination = "NO_CONVERGENCE";
@@ -518,6 +539,7 @@ SolverSummary SolveWithNormalEquations(EstimatorGraph* graph, const SolverOption
     const bool evaluated = ne.EvaluateCost(&new_cost);
     out.evaluator_s += seconds_since(t);
     const double rho = evaluated && predicted > 0 ? (cost - new_cost) / predicted : -1.0;
+    undamped_rejected = lambda == 0 && !(rho > 1e-3);
     if (rho > 1e-3) {
       small_step = dx.norm() <= options.parameter_tolerance * (ne.SavedNorm() + options.parameter_tolerance);
       if (!linearize()) VICAL_THROW("optimisation failed: " << error << " (iteration " << out.iterations << ")");

@@ -71,10 +71,10 @@ TEST_F(SimulationTest, Paper2013SimulationRecoversExtrinsicsAndTimeOffset) {
 // Issue 14: every camera model's intrinsics recovered from simulated recordings through the
 // corner error's camera-intrinsics effect, starting from a camchain whose focal lengths are 1 %
 // off: within 4 sigma in every trial (the sigmas from the estimator itself; the scenario's 0.5 px
-// corner noise is the profile's). Mei's omni model is not here yet: on this scenario, whose target
-// stays within about 25 degrees of the axis, xi and the focal length are nearly one direction, and
-// its fit did not converge in 3 of 4 trials from 1 % off and in 1 of 3 from the true camchain
-// (open in issue 14: its camera calibration needs views at wide angles).
+// corner noise is the profile's). For Mei's omni model on this scenario, whose target stays within
+// about 25 degrees of the axis, xi and the focal length are nearly one direction: its fits end where
+// the Gauss-Newton step is rejected and damped steps gain less than the tolerance (before that
+// criterion, Levenberg-Marquardt cycled between the two and did not converge in 3 of 4 trials).
 TEST_F(SimulationTest, EveryCameraModelsIntrinsicsAreRecoveredWithinFourSigma) {
   struct Case {
     std::string model, distortion;
@@ -83,6 +83,7 @@ TEST_F(SimulationTest, EveryCameraModelsIntrinsicsAreRecoveredWithinFourSigma) {
   };
   const std::vector<Case> cases = {
       {"pinhole", "fov", {460.0, 460.0, 376.0, 240.0}, {0.9}, 0},
+      {"omni", "radtan", {0.9, 800.0, 800.0, 376.0, 240.0}, {-0.05, 0.02, 1e-4, -2e-4}, 1},
       {"ds", "none", {-0.18, 0.59, 200.0, 200.0, 376.0, 240.0}, {}, 2},
       {"eucm", "none", {0.63, 1.04, 240.0, 240.0, 376.0, 240.0}, {}, 2},
   };
