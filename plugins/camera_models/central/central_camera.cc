@@ -1,7 +1,5 @@
 #include "plugins/camera_models/central/central_camera.h"
 
-#include <Eigen/LU>
-
 #include "core/util/error.h"
 
 namespace vical {
@@ -62,32 +60,9 @@ bool CentralCamera::Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv, E
 bool CentralCamera::ProjectWithParameters(const Eigen::Vector3d& p_cam, const double* intrinsics,
                                           const double* distortion, Eigen::Vector2d* uv,
                                           Eigen::Matrix<double, 2, 3>* J_p, double* J_params) const {
-  if (!J_p && !J_params) return ProjectT(p_cam.data(), intrinsics, distortion, uv->data());
-  if (!J_params) {
-    using Jet3 = ceres::Jet<double, 3>;
-    const Jet3 p[3] = {Jet3(p_cam.x(), 0), Jet3(p_cam.y(), 1), Jet3(p_cam.z(), 2)};
-    Jet3 out[2];
-    if (!ProjectT(p, intrinsics, distortion, out)) return false;
-    (*uv) << out[0].a, out[1].a;
-    J_p->row(0) = out[0].v.transpose();
-    J_p->row(1) = out[1].v.transpose();
-    return true;
-  }
-  // Jets over [p_cam (3), intrinsics (at most 6), distortion (at most 4)].
-  using Jet = ceres::Jet<double, 3 + 6 + 4>;
-  const int n_f = static_cast<int>(intrinsics_.size()), n_k = static_cast<int>(coeffs_.size());
-  Jet p[3], f[6], k[4];
-  for (int i = 0; i < 3; ++i) p[i] = Jet(p_cam[i], i);
-  for (int i = 0; i < n_f; ++i) f[i] = Jet(intrinsics[i], 3 + i);
-  for (int i = 0; i < n_k; ++i) k[i] = Jet(distortion[i], 3 + n_f + i);
-  Jet out[2];
-  if (!ProjectT(p, f, k, out)) return false;
-  (*uv) << out[0].a, out[1].a;
-  for (int r = 0; r < 2; ++r) {
-    if (J_p) J_p->row(r) = out[r].v.head<3>().transpose();
-    for (int c = 0; c < n_f + n_k; ++c) J_params[r * (n_f + n_k) + c] = out[r].v[3 + c];
-  }
-  return true;
+  const auto project = [this](const auto* p, const auto* f, const auto* k, auto* out) { return ProjectT(p, f, k, out); };
+  return ProjectWithJacobians(project, p_cam, intrinsics, static_cast<int>(intrinsics_.size()), distortion,
+                              static_cast<int>(coeffs_.size()), uv, J_p, J_params);
 }
 
 std::shared_ptr<const CameraModel> CentralCamera::WithParameters(const std::vector<double>& intrinsics,
@@ -101,29 +76,8 @@ bool CentralCamera::Unproject(const Eigen::Vector2d& uv, Eigen::Vector3d* ray) c
   Eigen::Vector3d P;
   switch (projection_) {
     case CentralProjection::kOmni: {
-      if (distortion_ != Distortion::kNone) {
-        // Newton iterations on distort(m) = m_d, from the distorted point (as the pinhole model).
-        using Jet2 = ceres::Jet<double, 2>;
-        const double xd = mx, yd = my;
-        bool converged = false;
-        for (int it = 0; it < 30 && !converged; ++it) {
-          Jet2 jx(mx, 0), jy(my, 1), ox, oy;
-          DistortPoint(distortion_, coeffs_.data(), jx, jy, &ox, &oy);
-          const Eigen::Vector2d r(ox.a - xd, oy.a - yd);
-          if (r.norm() < 1e-12) {
-            converged = true;
-            break;
-          }
-          Eigen::Matrix2d Jd;
-          Jd.row(0) = ox.v.transpose();
-          Jd.row(1) = oy.v.transpose();
-          const Eigen::Vector2d step = Jd.fullPivLu().solve(r);
-          if (!step.allFinite()) return false;
-          mx -= step.x();
-          my -= step.y();
-        }
-        if (!converged) return false;
-      }
+      if (distortion_ != Distortion::kNone && !UndistortPoint(distortion_, coeffs_.data(), mx, my, &mx, &my))
+        return false;
       const double xi = intrinsics_[0], r2 = mx * mx + my * my;
       const double disc = 1 + (1 - xi * xi) * r2;
       if (disc < 0) return false;

@@ -69,6 +69,43 @@ bool DistortPoint(Distortion model, const K* k, const T& x, const T& y, T* xd, T
   return false;
 }
 
+// The inverse of DistortPoint (double coefficients): Newton iterations from the distorted point
+// to |distort(x, y) - (xd, yd)| < 1e-12; false if after 30 it is still above 1e-8.
+bool UndistortPoint(Distortion model, const double* k, double xd, double yd, double* x, double* y);
+
+// uv and d uv / d p_cam (if J) of `project(p, uv)`, a projection templated on the scalar, by
+// 3-dimensional jets; and with J_params also d uv / d [f (n_f values), k (n_k)], row-major, by
+// jets over point, intrinsics and coefficients (n_f + n_k <= 10). `project(p, f, k, uv)`.
+template <typename ProjectFn>
+bool ProjectWithJacobians(const ProjectFn& project, const Eigen::Vector3d& p_cam, const double* f, int n_f,
+                          const double* k, int n_k, Eigen::Vector2d* uv, Eigen::Matrix<double, 2, 3>* J_p,
+                          double* J_params) {
+  if (!J_p && !J_params) return project(p_cam.data(), f, k, uv->data());
+  if (!J_params) {
+    using Jet3 = ceres::Jet<double, 3>;
+    const Jet3 p[3] = {Jet3(p_cam.x(), 0), Jet3(p_cam.y(), 1), Jet3(p_cam.z(), 2)};
+    Jet3 out[2];
+    if (!project(p, f, k, out)) return false;
+    (*uv) << out[0].a, out[1].a;
+    J_p->row(0) = out[0].v.transpose();
+    J_p->row(1) = out[1].v.transpose();
+    return true;
+  }
+  using Jet = ceres::Jet<double, 13>;
+  Jet p[3], fj[6], kj[4];
+  for (int i = 0; i < 3; ++i) p[i] = Jet(p_cam[i], i);
+  for (int i = 0; i < n_f; ++i) fj[i] = Jet(f[i], 3 + i);
+  for (int i = 0; i < n_k; ++i) kj[i] = Jet(k[i], 3 + n_f + i);
+  Jet out[2];
+  if (!project(p, fj, kj, out)) return false;
+  (*uv) << out[0].a, out[1].a;
+  for (int r = 0; r < 2; ++r) {
+    if (J_p) J_p->row(r) = out[r].v.template head<3>().transpose();
+    for (int c = 0; c < n_f + n_k; ++c) J_params[r * (n_f + n_k) + c] = out[r].v[3 + c];
+  }
+  return true;
+}
+
 class PinholeCamera final : public CameraModel {
  public:
   // intrinsics [fu, fv, pu, pv]; distortion "radtan" (4 coefficients), "equidistant" (4), "fov"
