@@ -262,18 +262,6 @@ class SubsetSolver {
     }
     return G;
   }
-  // Column by column as Solve (B's rows on R taken as zero), in one pass over the factor.
-  Eigen::MatrixXd Solve(Eigen::MatrixXd B) const {
-    for (int i : rows_) B.row(i).setZero();
-    Eigen::MatrixXd X = F_.SolveMany(B);
-    if (!rows_.empty()) {
-      Eigen::MatrixXd X_R(rows_.size(), X.cols());
-      for (size_t i = 0; i < rows_.size(); ++i) X_R.row(i) = X.row(rows_[i]);
-      X.noalias() -= X_R_ * C_RR_.solve(X_R);
-      for (int i : rows_) X.row(i).setZero();
-    }
-    return X;
-  }
 
  private:
   const InformationFactor::Impl& F_;
