@@ -138,7 +138,12 @@ void JpegErrorExit(j_common_ptr cinfo) {
   (*cinfo->err->format_message)(cinfo, e->message);
   std::longjmp(e->jump, 1);
 }
-void JpegOutputMessage(j_common_ptr) {}
+// Warnings (corrupt data, premature end of the data: libjpeg then fills the rest with grey) are
+// kept: a decode with one is refused.
+void JpegOutputMessage(j_common_ptr cinfo) {
+  auto* e = reinterpret_cast<JpegError*>(cinfo->err);
+  (*cinfo->err->format_message)(cinfo, e->message);
+}
 
 cv::Mat DecodeJpeg(const uint8_t* data, size_t size, std::string* problem) {
   jpeg_decompress_struct cinfo;
@@ -169,7 +174,12 @@ cv::Mat DecodeJpeg(const uint8_t* data, size_t size, std::string* problem) {
     jpeg_read_scanlines(&cinfo, &row, 1);
   }
   jpeg_finish_decompress(&cinfo);
+  const long warnings = err.mgr.num_warnings;
   jpeg_destroy_decompress(&cinfo);
+  if (warnings > 0) {
+    *problem = std::string("JPEG is corrupt or truncated (") + err.message + ")";
+    return cv::Mat();
+  }
   return *image;
 }
 

@@ -113,7 +113,11 @@ TEST(ImageCodec, BadBytesGiveAReasonAndNoImage) {
   flipped[png.size() / 2] ^= 0x5A;  // a CRC or zlib error
   EXPECT_TRUE(DecodeImageBytes(flipped, ImageMode::kUnchanged, &problem).empty());
   EXPECT_FALSE(problem.empty());
-  EXPECT_TRUE(DecodeImageBytes(jpeg.data(), 100, ImageMode::kUnchanged, &problem).empty() || !problem.empty());
+  // Cut inside the entropy-coded data, libjpeg only warns and fills the rest with grey: refused.
+  EXPECT_TRUE(DecodeImageBytes(jpeg.data(), jpeg.size() / 2, ImageMode::kUnchanged, &problem).empty());
+  EXPECT_NE(problem.find("JPEG is corrupt or truncated"), std::string::npos) << problem;
+  EXPECT_TRUE(DecodeImageBytes(jpeg.data(), 100, ImageMode::kUnchanged, &problem).empty());
+  EXPECT_NE(problem.find("JPEG"), std::string::npos) << problem;
   EXPECT_TRUE(DecodeImageBytes(jpeg.data(), 3, ImageMode::kUnchanged, &problem).empty());
   EXPECT_NE(problem.find("JPEG"), std::string::npos) << problem;
   const std::vector<uint8_t> text = {'h', 'e', 'l', 'l', 'o'};
