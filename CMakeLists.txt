@@ -28,9 +28,10 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Ceres 2.1 REQUIRED)
 find_package(yaml-cpp REQUIRED)
-# imgcodecs and videoio for the tests and benchmarks only (an independent decoder and AVI reader):
-# vical itself reads and writes images with core/io/image_codec.h.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio)
+# imgcodecs, videoio and ccalib for the tests and benchmarks only (an independent decoder, AVI
+# reader and omnidirectional camera model): vical itself reads and writes images with
+# core/io/image_codec.h.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio ccalib)
 find_package(apriltag REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 2.1 REQUIRED)

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <opencv2/ccalib/omnidir.hpp>
 #include <fstream>
 
 #include "core/data/clock_runs.h"
@@ -160,6 +161,53 @@ TEST(CameraModels, JacobiansMatchCentralDifferences) {
         EXPECT_LE((analytic - numeric).norm(), 1e-5 * (1 + analytic.norm())) << cam->name() << " parameter " << c;
       }
     }
+  }
+}
+
+// An independent second path for the wide-angle models: OpenCV's omnidir module (opencv_contrib's
+// ccalib, its own implementation of Mei's model with radtan distortion) projects the same points
+// to the same pixels; and the unified family's identities hold between vical's three code paths:
+// the double sphere with xi = 0 is the extended unified model with beta = 1, which is Mei's model
+// with xi = alpha / (1 - alpha) and focal lengths f / (1 - alpha). The FOV distortion against its
+// closed form inverse, r = tan(w r_d) / (2 tan(w / 2)).
+TEST(CameraModels, OmniAgreesWithOpenCvsOmnidirAndTheUnifiedFamilyWithItself) {
+  const double xi = 0.9, fu = 480.0, fv = 481.0, pu = 255.0, pv = 254.0;
+  const std::vector<double> k = {-0.05, 0.02, 1e-4, -2e-4};
+  const CentralCamera omni("omni", {xi, fu, fv, pu, pv}, "radtan", k, 512, 512);
+  std::vector<cv::Point3d> points;
+  for (const Eigen::Vector3d& d : Directions(80.0)) points.emplace_back(1.7 * d.x(), 1.7 * d.y(), 1.7 * d.z());
+  std::vector<cv::Point2d> theirs;
+  const cv::Matx33d K(fu, 0, pu, 0, fv, pv, 0, 0, 1);
+  cv::omnidir::projectPoints(points, theirs, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, xi, cv::Vec4d(k[0], k[1], k[2], k[3]));
+  for (size_t i = 0; i < points.size(); ++i) {
+    Eigen::Vector2d uv;
+    ASSERT_TRUE(omni.Project({points[i].x, points[i].y, points[i].z}, &uv));
+    EXPECT_LE((uv - Eigen::Vector2d(theirs[i].x, theirs[i].y)).norm(), 1e-9 * (1 + uv.norm())) << i;
+  }
+  const double alpha = 0.63, f = 191.0;
+  const CentralCamera ds("ds", {0.0, alpha, f, f, pu, pv}, "none", {}, 512, 512);
+  const CentralCamera eucm("eucm", {alpha, 1.0, f, f, pu, pv}, "none", {}, 512, 512);
+  const CentralCamera ucm("omni", {alpha / (1 - alpha), f / (1 - alpha), f / (1 - alpha), pu, pv}, "none", {}, 512, 512);
+  int compared = 0;
+  for (const Eigen::Vector3d& d : Directions(89.0)) {
+    Eigen::Vector2d a, b, c;
+    const bool pa = ds.Project(d, &a), pb = eucm.Project(d, &b), pc = ucm.Project(d, &c);
+    EXPECT_EQ(pa, pb);
+    EXPECT_EQ(pb, pc);
+    if (!pa || !pb || !pc) continue;
+    ++compared;
+    EXPECT_LE((a - b).norm(), 1e-9);
+    EXPECT_LE((b - c).norm(), 1e-9);
+  }
+  EXPECT_GT(compared, 200);
+  const double w = 0.92;
+  const PinholeCamera fov({280.0, 281.0, 252.0, 255.0}, "fov", {w}, 512, 512);
+  for (const Eigen::Vector2d uv : {Eigen::Vector2d(10, 20), Eigen::Vector2d(400, 300), Eigen::Vector2d(252.5, 255)}) {
+    Eigen::Vector3d ray;
+    ASSERT_TRUE(fov.Unproject(uv, &ray));
+    const Eigen::Vector2d m((uv.x() - 252.0) / 280.0, (uv.y() - 255.0) / 281.0);
+    const double rd = m.norm(), r = std::tan(w * rd) / (2 * std::tan(w / 2));
+    EXPECT_LE((ray.head<2>() - m * (r / rd)).norm(), 1e-10);
   }
 }
 

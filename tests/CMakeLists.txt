@@ -19,7 +19,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/io/image_codec_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/plugins_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/detectors/detectors_test.cc
-  LINK ${VICAL_TEST_LINK} opencv_imgcodecs opencv_imgproc opencv_videoio LABELS unit)
+  LINK ${VICAL_TEST_LINK} opencv_imgcodecs opencv_imgproc opencv_videoio opencv_ccalib LABELS unit)
 target_include_directories(vical_unit_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 vical_add_test(vical_functor_tests
