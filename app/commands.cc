@@ -15,6 +15,7 @@
 #include "core/diagnostics/coverage.h"
 #include "core/diagnostics/residual_report.h"
 #include "core/io/json_writer.h"
+#include "core/pipeline/camera_calibration.h"
 #include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery.h"
@@ -307,6 +308,48 @@ int DetectCommand(const Args& a, PluginRegistry& registry) {
   return 0;
 }
 
+// `vical calibrate-cameras`: intrinsics of every camera and their transforms, without an IMU.
+int CalibrateCamerasCommand(const Args& a, PluginRegistry& registry) {
+  const Profile profile = ProfileForRun(a, &registry);
+  const std::filesystem::path out(a.Get("--out"));
+  ProgressPrinter printer(a.Has("--quiet"));
+  const RunCallbacks cb = PrinterCallbacks(&printer);
+  LoadOptions load = LoadOptionsFor(a);
+  load.cameras_only = true;
+  cb.progress({"load", 0.0, profile.data.path});
+  Dataset dataset = LoadDataset(profile, registry, cb, load);
+  cb.progress({"load", 1.0, ""});
+  CameraCalibrationOptions options;
+  options.solver = profile.solver;
+  const CameraCalibrationResult result = CalibrateCameras(dataset, options, cb.progress, cb.warn);
+  const std::string summary = WriteCameraCalibration(result, dataset, out.string());
+  // The coverage of the target over each image, with the calibrated cameras' PnP poses.
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("dataset").Value(dataset.source);
+  w.Key("target").Value(dataset.target->Describe());
+  w.Key("cameras").BeginArray();
+  std::string text;
+  std::vector<PlotSection> plots;
+  for (size_t c = 0; c < dataset.cameras.size(); ++c) {
+    dataset.cameras[c].model = result.cameras[c].model;
+    const CameraCoverage coverage = AnalyzeCoverage(dataset.cameras[c], *dataset.target);
+    WriteCoverageJson(w, coverage);
+    text += FormatCoverage(coverage);
+    plots.push_back({"Camera " + coverage.camera, "", CoveragePlots(coverage)});
+  }
+  w.EndArray();
+  w.EndObject();
+  w.WriteFile((out / "coverage.json").string());
+  WriteFileAtomically((out / "coverage.txt").string(), text);
+  WritePlotsJson(plots, (out / "plots.json").string());
+  WriteHtmlReport(out.string());
+  std::printf("%s\n%s\nresults written to %s (camchain.yaml, cameras.json, summary.txt, rejected-corners.csv, "
+              "coverage.json, report.html)\n",
+              summary.c_str(), text.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
+  return 0;
+}
+
 // The first of `names` that is an executable on PATH ("" if none).
 std::string FindOnPath(const std::vector<std::string>& names) {
   const char* path = std::getenv("PATH");
@@ -416,6 +459,14 @@ void RegisterAppCommands(PluginRegistry* r) {
                  "vical calibrate --data ../shared/data/euroc-imu-april --out out/euroc --profile profiles/euroc.yaml",
                  false,
                  CalibrateCommand});
+  r->AddCommand({"calibrate-cameras",
+                 "camera calibration without an IMU: intrinsics, distortion and camera-to-camera transforms with "
+                 "sigmas (Kalibr's camchain.yaml out)",
+                 {data, out("camchain.yaml, cameras.json, summary.txt, rejected-corners.csv, coverage.json, report.html"),
+                  profile, source, redetect, quiet},
+                 "vical calibrate-cameras --data ../shared/data/euroc-cam-april --out out/cameras",
+                 false,
+                 CalibrateCamerasCommand});
   r->AddCommand({"simulate", "a simulated recording of a scenario with its truth (truth.json)",
                  {{"--scenario", "FILE", "scenario YAML (profiles/scenarios/)", true},
                   out("the dataset in the ASL layout with truth.json"),

@@ -312,7 +312,8 @@ std::string Complete(const std::string& vical, const std::string& words, int cwo
 TEST(CommandTable, BashCompletesCommandsOptionsAndFiles) {
   const std::string vical = std::string(VICAL_BINARY);
   unsetenv("VICAL_PLUGIN_PATH");
-  EXPECT_EQ(Complete(vical, vical + " cal", 1), "calibrate\n");
+  EXPECT_EQ(Complete(vical, vical + " cal", 1), "calibrate\ncalibrate-cameras\n");
+  EXPECT_EQ(Complete(vical, vical + " calibrate-", 1), "calibrate-cameras\n");
   EXPECT_THAT(Complete(vical, vical + " \"\"", 1), HasSubstr("discover\n"));
   EXPECT_EQ(Complete(vical, vical + " detect --ov", 2), "--overlays\n");  // a detection output's option
   EXPECT_EQ(Complete(vical, vical + " calibrate --data x --re", 4), "--redetect\n");

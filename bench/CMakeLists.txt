@@ -26,3 +26,7 @@ target_compile_definitions(vical_bench_checkerboard PRIVATE VICAL_SOURCE_DIR="${
 add_executable(vical_bench_report report_bench.cc)
 target_link_libraries(vical_bench_report PRIVATE vical_plugins benchmark::benchmark nlohmann_json::nlohmann_json)
 target_compile_definitions(vical_bench_report PRIVATE VICAL_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+
+add_executable(vical_bench_camera_calibration camera_calibration_bench.cc)
+target_link_libraries(vical_bench_camera_calibration PRIVATE vical_plugins benchmark::benchmark)
+target_compile_definitions(vical_bench_camera_calibration PRIVATE VICAL_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")

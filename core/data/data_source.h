@@ -24,6 +24,11 @@ struct DataSourceRequest {
   // of its YAML file.
   std::map<std::string, std::string> topics;
   TimeWindow window;  // part of the recording to load, like Kalibr's --bag-from-to
+  // A camera calibration's recording (vical calibrate-cameras): no IMU is read (no imu.yaml, no IMU
+  // stream; Dataset::imu stays empty, windows count from the first camera frame) and the camchain
+  // may leave out the intrinsics (the camera models start from their InitialParameters). Sources
+  // that cannot read such recordings refuse them by name.
+  bool cameras_only = false;
   // Detections of image sources are cached in <detection_cache_dir>/<camera>/ (empty: no cache);
   // a cache made from the same images, target and detector is read instead of detecting again.
   std::string detection_cache_dir;

@@ -69,6 +69,7 @@ struct CameraStream {
   std::optional<Pose> T_cam_imu;    // prior from camchain.yaml, if given
   std::optional<double> timeshift_cam_imu_s;
   std::optional<DetectionStats> detection;  // set when the corners were detected in images
+  std::string rostopic;             // the camchain's, if given (written back by a camera calibration)
 };
 
 // What arrived on one channel of a message stream (LCM), and what of it was dropped and why.

@@ -43,7 +43,7 @@ void WriteFile(const std::string& path, const YAML::Emitter& out) {
 
 }  // namespace
 
-std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path) {
+std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path, bool require_intrinsics) {
   const YamlDoc doc = LoadYamlFile(path);
   if (!doc.root.IsMap() || doc.root.size() == 0)
     VICAL_THROW(path << ": a camchain must map camera names (cam0, cam1, ...) to camera entries");
@@ -54,13 +54,21 @@ std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path) {
     const YAML::Node& n = kv.second;
     const std::string ctx = "camera '" + c.name + "'";
     c.camera_model = ReadString(doc, Require(doc, n, "camera_model", ctx), "camera_model");
-    c.intrinsics = ReadDoubles(doc, Require(doc, n, "intrinsics", ctx), "intrinsics");
+    if (require_intrinsics || n["intrinsics"])
+      c.intrinsics = ReadDoubles(doc, Require(doc, n, "intrinsics", ctx), "intrinsics");
     c.distortion_model = ReadString(doc, Require(doc, n, "distortion_model", ctx), "distortion_model");
-    c.distortion_coeffs = ReadDoubles(doc, Require(doc, n, "distortion_coeffs", ctx), "distortion_coeffs");
+    if (require_intrinsics || n["distortion_coeffs"] || n["intrinsics"])
+      c.distortion_coeffs = ReadDoubles(doc, Require(doc, n, "distortion_coeffs", ctx), "distortion_coeffs");
     std::tie(c.width, c.height) = ReadResolution(doc, Require(doc, n, "resolution", ctx), c.name + ".resolution");
     if (n["rostopic"]) c.rostopic = ReadString(doc, n["rostopic"], "rostopic");
     if (n["T_cam_imu"]) c.T_cam_imu = ReadMatrix4(doc, n["T_cam_imu"], "T_cam_imu");
     if (n["timeshift_cam_imu"]) c.timeshift_cam_imu = ReadDouble(doc, n["timeshift_cam_imu"], "timeshift_cam_imu");
+    if (n["T_cn_cnm1"]) {
+      if (cams.empty())
+        VICAL_THROW(Where(doc, n["T_cn_cnm1"]) << ": camera '" << c.name
+                                               << "' is the first camera: it has no camera n-1 for T_cn_cnm1");
+      c.T_cn_cnm1 = ReadMatrix4(doc, n["T_cn_cnm1"], "T_cn_cnm1");
+    }
     cams.push_back(std::move(c));
   }
   return cams;
@@ -130,6 +138,10 @@ void WriteKalibrCamchain(const std::string& path, const std::vector<KalibrCamera
     if (c.T_cam_imu) {
       out << YAML::Key << "T_cam_imu" << YAML::Value;
       EmitMatrix(out, *c.T_cam_imu);
+    }
+    if (c.T_cn_cnm1) {
+      out << YAML::Key << "T_cn_cnm1" << YAML::Value;
+      EmitMatrix(out, *c.T_cn_cnm1);
     }
     out << YAML::Key << "camera_model" << YAML::Value << c.camera_model;
     out << YAML::Key << "distortion_coeffs" << YAML::Value;

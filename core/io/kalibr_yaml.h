@@ -20,6 +20,8 @@ struct KalibrCamera {
   std::string rostopic;
   std::optional<Eigen::Matrix4d> T_cam_imu;
   std::optional<double> timeshift_cam_imu;
+  // Kalibr's camera-to-camera transform: camera n from camera n-1 (n >= 1), p_cn = T_cn_cnm1 p_cnm1.
+  std::optional<Eigen::Matrix4d> T_cn_cnm1;
 };
 
 struct KalibrImu {
@@ -36,7 +38,9 @@ struct KalibrTarget {
   int GetCount(const std::string& key, int min, int max) const;
 };
 
-std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path);
+// With `require_intrinsics` false (the input of a camera calibration) a camera may leave out
+// `intrinsics` and `distortion_coeffs`; they are then empty.
+std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path, bool require_intrinsics = true);
 KalibrImu ReadKalibrImu(const std::string& path);
 KalibrTarget ReadKalibrTarget(const std::string& path);
 

@@ -104,12 +104,13 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   req.redetect = options.redetect;
   req.max_message_bytes = static_cast<size_t>(profile.ingest.max_message_mib * 1024 * 1024);
   req.on_image = options.on_image;
+  req.cameras_only = options.cameras_only;
   req.progress = cb.progress;
   req.warn = cb.warn;
   req.stop = cb.stop;
   ThrowIfStopped(cb.stop, "before loading " + req.path);
   Dataset d = source->Load(req);
-  ScreenDataset(profile.screening, &d);
+  if (!options.cameras_only) ScreenDataset(profile.screening, &d);
   d.load_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   return d;
 }

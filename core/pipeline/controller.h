@@ -35,6 +35,8 @@ struct LoadOptions {
                               // unless the profile's data.detection_cache names another folder
   bool redetect = false;      // ignore cached detections
   ImageCallback on_image;     // every decoded image with its detection (overlays)
+  bool cameras_only = false;  // a camera calibration's recording (DataSourceRequest::cameras_only):
+                              // no IMU, intrinsics optional, no screening (it concerns the IMU)
 };
 
 // Loads the profile's dataset with its data source plugin.

@@ -37,6 +37,15 @@ class CameraModel {
                                      const double* distortion, Eigen::Vector2d* uv,
                                      Eigen::Matrix<double, 2, 3>* J_p = nullptr,
                                      double* J_params = nullptr) const = 0;
+  // Starting values for a camera calibration (vical calibrate-cameras): the intrinsics and
+  // distortion coefficients of a lens of this model whose focal length at the image centre is
+  // `focal_px`, with the principal point at the image centre and no distortion. False where the
+  // model cannot say; its cameras cannot be calibrated then.
+  virtual bool InitialParameters(double focal_px, std::vector<double>* intrinsics,
+                                 std::vector<double>* distortion) const {
+    (void)focal_px, (void)intrinsics, (void)distortion;
+    return false;
+  }
   // A copy of this model with other intrinsics and distortion coefficients (a refined camchain).
   virtual std::shared_ptr<const CameraModel> WithParameters(const std::vector<double>& intrinsics,
                                                             const std::vector<double>& distortion) const = 0;

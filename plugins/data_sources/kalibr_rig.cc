@@ -16,9 +16,9 @@ KalibrRig ReadKalibrRig(const DataSourceRequest& request, const fs::path& defaul
   rig.camchain_path = pick(request.camchain_yaml, "camchain.yaml");
   rig.imu_path = pick(request.imu_yaml, "imu.yaml");
   rig.target_path = pick(request.target_yaml, "target.yaml");
-  rig.imu = ReadKalibrImu(rig.imu_path);
+  if (!request.cameras_only) rig.imu = ReadKalibrImu(rig.imu_path);
   rig.target = registry.CreateTarget(ReadKalibrTarget(rig.target_path));
-  rig.cameras = ReadKalibrCamchain(rig.camchain_path);
+  rig.cameras = ReadKalibrCamchain(rig.camchain_path, /*require_intrinsics=*/!request.cameras_only);
   return rig;
 }
 
@@ -28,10 +28,14 @@ CameraStream MakeCameraStream(const KalibrRig& rig, const KalibrCamera& kc, cons
   try {
     cam.model = registry.CreateCameraModel(kc);
   } catch (const Error& e) {
-    VICAL_THROW(rig.camchain_path << ": camera '" << kc.name << "': " << e.what());
+    VICAL_THROW(rig.camchain_path << ": camera '" << kc.name << "': " << e.what()
+                                  << (kc.intrinsics.empty() ? " (the camchain gives no intrinsics: this camera model's "
+                                                              "plugin must start a camera calibration from none)"
+                                                            : ""));
   }
   if (kc.T_cam_imu) cam.T_cam_imu = Pose::FromMatrix(*kc.T_cam_imu);
   cam.timeshift_cam_imu_s = kc.timeshift_cam_imu;
+  cam.rostopic = kc.rostopic;
   return cam;
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // What every data source reads from Kalibr's YAML files: the cameras (camchain.yaml), the IMU noise
 // (imu.yaml) and the target (target.yaml), each at the path the request gives or, by default, in
-// the source's own folder.
+// the source's own folder. With request.cameras_only, imu.yaml is not read and the camchain's
+// intrinsics are optional.
 #include <filesystem>
 #include <string>
 #include <vector>

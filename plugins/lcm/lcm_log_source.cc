@@ -37,6 +37,9 @@ std::unique_ptr<LcmLogReader> OpenLog(const std::string& path, size_t max_messag
 Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
   if (!fs::is_regular_file(request.path)) VICAL_THROW(request.path << ": not an LCM log file");
   request.window.Check();
+  if (request.cameras_only)
+    VICAL_THROW(request.path << ": the LCM log source reads camera-IMU recordings only; for a camera calibration "
+                                "use an ASL or Kalibr folder, or a bag");
   const fs::path dir = fs::path(request.path).parent_path();
   const KalibrRig rig = ReadKalibrRig(request, dir.empty() ? fs::path(".") : dir, *registry_);
   Dataset d;

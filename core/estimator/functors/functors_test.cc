@@ -12,6 +12,7 @@
 #include "core/estimator/functors/corner_reprojection_error.h"
 #include "core/estimator/functors/gyroscope_error.h"
 #include "core/estimator/functors/intrinsic_imu_errors.h"
+#include "core/estimator/functors/target_view_corner_error.h"
 #include "core/estimator/pose_spline.h"
 #include "core/estimator/spline_factor.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
@@ -499,6 +500,65 @@ TEST(SplineFactor, RefusesTermsOutsideTheSpline) {
   spec.terms = {{&s.pose, s.pose.end_ns() + 1, {0, 1}, false, {kPhiComponents, kPhiComponents}}, {&bias, 0, {0}, false}};
   spec.inner.reset(GyroscopeError::Create({0, 0, 0}, 1));
   EXPECT_EQ(SplineFactor::Create(std::move(spec)), nullptr);
+}
+
+}  // namespace
+}  // namespace vical
+
+namespace vical {
+namespace {
+
+// The camera calibration's corner factor: its Jacobians against numeric differentiation, and its
+// residuals against projecting T_cn_c0 T_c0_target p through the camera model directly.
+TEST(TargetViewCornerError, JacobianMatchesNumericAndResidualsMatchTheDirectProjection) {
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  TestCorners(&pts, &uv);
+  const std::vector<double> q_v = Quaternion(0.3, {1, -2, 0.5}), t_v = {-0.05, -0.04, 0.8};
+  const std::vector<double> q_n = Quaternion(0.02, {0, 1, 0}), t_n = {-0.11, 0.001, -0.002};
+  for (const std::string dist : {"radtan", "none"}) {
+    const auto cam = TestCamera(dist);
+    const std::vector<double> f = {460, 455, 370, 250}, k = {-0.27, 0.06, 3e-4, -1e-4};
+    for (bool relative : {false, true}) {
+      SCOPED_TRACE(dist + (relative ? ", camera 1" : ", camera 0"));
+      TargetViewCornerError cost(cam, relative, pts, uv, 0.5);
+      std::vector<std::vector<double>> blocks = {q_v, t_v};
+      if (relative) blocks.insert(blocks.end(), {q_n, t_n});
+      blocks.push_back(f);
+      if (dist != "none") blocks.push_back(k);
+      ExpectJacobiansMatchNumeric(cost, blocks, 1e-5);
+
+      std::vector<const double*> x;
+      for (auto& b : blocks) x.push_back(b.data());
+      std::vector<double> r(cost.num_residuals());
+      ASSERT_TRUE(cost.Evaluate(x.data(), r.data(), nullptr));
+      auto pose = [](const std::vector<double>& q, const std::vector<double>& t) {
+        Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+        T.linear() = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
+        T.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
+        return T;
+      };
+      const Eigen::Isometry3d T = (relative ? pose(q_n, t_n) : Eigen::Isometry3d::Identity()) * pose(q_v, t_v);
+      const auto model = cam->WithParameters(f, dist == "none" ? std::vector<double>{} : k);
+      for (size_t m = 0; m < pts.size(); ++m) {
+        Eigen::Vector2d p;
+        ASSERT_TRUE(model->Project(T * pts[m], &p));
+        EXPECT_NEAR(r[2 * m], (p.x() - uv[m].x()) / 0.5, 1e-9);
+        EXPECT_NEAR(r[2 * m + 1], (p.y() - uv[m].y()) / 0.5, 1e-9);
+      }
+    }
+  }
+}
+
+TEST(TargetViewCornerError, APointBehindTheCameraFailsTheEvaluation) {
+  const auto cam = TestCamera("radtan");
+  TargetViewCornerError cost(cam, false, {{0, 0, 0}}, {{300, 200}}, 1.0);
+  std::vector<std::vector<double>> blocks = {Quaternion(0, {1, 0, 0}), {0, 0, -1}, {458, 457, 367, 248},
+                                             {-0.28, 0.07, 2e-4, 2e-5}};
+  std::vector<const double*> x;
+  for (auto& b : blocks) x.push_back(b.data());
+  double r[2];
+  EXPECT_FALSE(cost.Evaluate(x.data(), r, nullptr));
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "plugins/camera_models/central/central_camera.h"
 
+#include <algorithm>
+
 #include "core/util/error.h"
 
 namespace vical {
@@ -25,6 +27,12 @@ CentralCamera::CentralCamera(const std::string& projection, std::vector<double> 
   } else {
     VICAL_THROW("camera_model '" << projection << "' is not a central wide-angle model (known: omni, ds, eucm)");
   }
+  // No values at all: a camera still to be calibrated (see the header).
+  const bool uncalibrated = intrinsics_.empty() && coeffs_.empty();
+  if (uncalibrated) {
+    intrinsics_.assign(n_f, 0.5);
+    intrinsics_[n_f - 4] = intrinsics_[n_f - 3] = 1.0;  // placeholders that pass the checks below
+  }
   if (intrinsics_.size() != n_f)
     VICAL_THROW(projection << " camera: 'intrinsics' needs " << n_f << " values " << layout << ", got "
                            << intrinsics_.size());
@@ -38,6 +46,7 @@ CentralCamera::CentralCamera(const std::string& projection, std::vector<double> 
     VICAL_THROW(projection << " camera: unknown distortion_model '" << distortion << "' (known: "
                            << (projection_ == CentralProjection::kOmni ? "radtan, none" : "none") << ")");
   }
+  if (uncalibrated) coeffs_.assign(n_k, 0.0);
   if (coeffs_.size() != n_k)
     VICAL_THROW(projection << " camera: distortion_model '" << distortion << "' needs " << n_k
                            << " distortion_coeffs, got " << coeffs_.size());
@@ -51,6 +60,7 @@ CentralCamera::CentralCamera(const std::string& projection, std::vector<double> 
       !(intrinsics_[0] > 0 && intrinsics_[0] < 1 && intrinsics_[1] > 0))
     VICAL_THROW("eucm camera: alpha must lie in (0, 1) and beta be positive");
   set_resolution(width, height);
+  if (uncalibrated) InitialParameters(0.5 * std::max(width, 2), &intrinsics_, &coeffs_);
 }
 
 bool CentralCamera::Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv, Eigen::Matrix<double, 2, 3>* J) const {
@@ -63,6 +73,28 @@ bool CentralCamera::ProjectWithParameters(const Eigen::Vector3d& p_cam, const do
   const auto project = [this](const auto* p, const auto* f, const auto* k, auto* out) { return ProjectT(p, f, k, out); };
   return ProjectWithJacobians(project, p_cam, intrinsics, static_cast<int>(intrinsics_.size()), distortion,
                               static_cast<int>(coeffs_.size()), uv, J_p, J_params);
+}
+
+bool CentralCamera::InitialParameters(double focal_px, std::vector<double>* intrinsics,
+                                      std::vector<double>* distortion) const {
+  if (!(focal_px > 0)) return false;
+  const double cu = 0.5 * width(), cv = 0.5 * height();
+  distortion->assign(coeffs_.size(), 0.0);
+  switch (projection_) {
+    case CentralProjection::kOmni:
+      // xi = 1 (Kalibr's start too): u = fu x / (z + xi |p|), so fu = (1 + xi) f at the centre.
+      *intrinsics = {1.0, 2.0 * focal_px, 2.0 * focal_px, cu, cv};
+      return true;
+    case CentralProjection::kDoubleSphere:
+      // xi = 0, alpha = 0.5: the denominator is z at the centre, so fu = f.
+      *intrinsics = {0.0, 0.5, focal_px, focal_px, cu, cv};
+      return true;
+    case CentralProjection::kExtendedUnified:
+      // alpha = 0.5, beta = 1: the denominator is z at the centre, so fu = f.
+      *intrinsics = {0.5, 1.0, focal_px, focal_px, cu, cv};
+      return true;
+  }
+  return false;
 }
 
 std::shared_ptr<const CameraModel> CentralCamera::WithParameters(const std::vector<double>& intrinsics,

@@ -36,7 +36,8 @@ double Value(const ceres::Jet<double, N>& v) {
 class CentralCamera final : public CameraModel {
  public:
   // `projection`: "omni", "ds" or "eucm"; `distortion`: "radtan" (omni only) or "none". Throws
-  // vical::Error naming the Kalibr keys on wrong names, counts or values.
+  // vical::Error naming the Kalibr keys on wrong names, counts or values. No intrinsics and no
+  // coefficients at all (a camchain for `vical calibrate-cameras`) give InitialParameters(width / 2).
   CentralCamera(const std::string& projection, std::vector<double> intrinsics, const std::string& distortion,
                 std::vector<double> coeffs, int width, int height);
 
@@ -53,6 +54,8 @@ class CentralCamera final : public CameraModel {
                              double* J_params = nullptr) const override;
   std::shared_ptr<const CameraModel> WithParameters(const std::vector<double>& intrinsics,
                                                     const std::vector<double>& distortion) const override;
+  bool InitialParameters(double focal_px, std::vector<double>* intrinsics,
+                         std::vector<double>* distortion) const override;
 
   // The projection with intrinsics `f` and distortion `k` (each double or jets).
   template <typename T, typename F, typename K>

@@ -1,6 +1,8 @@
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 
 #include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
 
 #include "core/util/error.h"
 
@@ -9,6 +11,9 @@ namespace vical {
 PinholeCamera::PinholeCamera(std::vector<double> intrinsics, const std::string& distortion,
                              std::vector<double> coeffs, int width, int height)
     : intrinsics_(std::move(intrinsics)), coeffs_(std::move(coeffs)), distortion_name_(distortion) {
+  // No values at all: a camera still to be calibrated (see the header).
+  const bool uncalibrated = intrinsics_.empty() && coeffs_.empty();
+  if (uncalibrated) intrinsics_ = {1, 1, 0, 0};
   if (intrinsics_.size() != 4)
     VICAL_THROW("pinhole camera: 'intrinsics' needs 4 values [fu, fv, pu, pv], got "
                 << intrinsics_.size());
@@ -28,12 +33,14 @@ PinholeCamera::PinholeCamera(std::vector<double> intrinsics, const std::string& 
     VICAL_THROW("pinhole camera: unknown distortion_model '" << distortion
                                                              << "' (known: radtan, equidistant, fov, none)");
   }
+  if (uncalibrated) coeffs_.assign(expected, 0.0);
   if (coeffs_.size() != expected)
     VICAL_THROW("pinhole camera: distortion_model '" << distortion << "' needs " << expected
                                                       << " distortion_coeffs, got " << coeffs_.size());
   if (intrinsics_[0] <= 0 || intrinsics_[1] <= 0)
     VICAL_THROW("pinhole camera: focal lengths must be positive");
   set_resolution(width, height);
+  if (uncalibrated) InitialParameters(0.5 * std::max(width, 2), &intrinsics_, &coeffs_);
 }
 
 bool PinholeCamera::Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv,
@@ -52,6 +59,21 @@ bool PinholeCamera::ProjectWithParameters(const Eigen::Vector3d& p_cam, const do
 std::shared_ptr<const CameraModel> PinholeCamera::WithParameters(const std::vector<double>& intrinsics,
                                                                  const std::vector<double>& distortion) const {
   return std::make_shared<PinholeCamera>(intrinsics, distortion_name_, distortion, width(), height());
+}
+
+bool PinholeCamera::InitialParameters(double focal_px, std::vector<double>* intrinsics,
+                                      std::vector<double>* distortion) const {
+  if (!(focal_px > 0)) return false;
+  double scale = 1;  // the distortion's r_d / r at the centre
+  distortion->assign(coeffs_.size(), 0.0);
+  if (model_ == Distortion::kFov) {
+    // w = 0 is a stationary point of the projection (r_d is even in w): start at a mild 0.5 rad.
+    (*distortion)[0] = 0.5;
+    scale = 2.0 * std::tan(0.25) / 0.5;
+  }
+  const double f = focal_px / scale;
+  *intrinsics = {f, f, 0.5 * width(), 0.5 * height()};
+  return true;
 }
 
 bool UndistortPoint(Distortion model, const double* k, double xd, double yd, double* x_out, double* y_out) {

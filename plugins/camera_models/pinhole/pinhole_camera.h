@@ -109,7 +109,8 @@ bool ProjectWithJacobians(const ProjectFn& project, const Eigen::Vector3d& p_cam
 class PinholeCamera final : public CameraModel {
  public:
   // intrinsics [fu, fv, pu, pv]; distortion "radtan" (4 coefficients), "equidistant" (4), "fov"
-  // (1) or "none" (0). Throws vical::Error on a wrong number of values.
+  // (1) or "none" (0). Throws vical::Error on a wrong number of values. No intrinsics and no
+  // coefficients at all (a camchain for `vical calibrate-cameras`) give InitialParameters(width / 2).
   PinholeCamera(std::vector<double> intrinsics, const std::string& distortion,
                 std::vector<double> coeffs, int width, int height);
 
@@ -126,6 +127,8 @@ class PinholeCamera final : public CameraModel {
                              double* J_params = nullptr) const override;
   std::shared_ptr<const CameraModel> WithParameters(const std::vector<double>& intrinsics,
                                                     const std::vector<double>& distortion) const override;
+  bool InitialParameters(double focal_px, std::vector<double>* intrinsics,
+                         std::vector<double>* distortion) const override;
 
   // Projection with intrinsics `f` [fu, fv, pu, pv] and distortion coefficients `k`; the point,
   // intrinsics and coefficients may each be double or jets.

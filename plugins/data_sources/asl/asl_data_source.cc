@@ -187,7 +187,7 @@ Dataset AslDataSource::Load(const DataSourceRequest& request) const {
   d.target = rig.target;
   const std::string imu_csv = (root / "mav0" / "imu0" / "data.csv").string();
   std::vector<ClockRun> imu_runs;
-  d.imu.samples = ReadAslImuCsv(imu_csv, &imu_runs);
+  if (!request.cameras_only) d.imu.samples = ReadAslImuCsv(imu_csv, &imu_runs);
 
   // Every camera's frames (corners given) or image list (to detect in), in file order with their
   // runs of increasing stamps; then one run per stream is kept where a clock stepped back.
@@ -199,6 +199,22 @@ Dataset AslDataSource::Load(const DataSourceRequest& request) const {
     std::vector<CameraFrame> frames;
     std::vector<ClockRun> runs;
   };
+  // A camera folder the camchain does not list is left out, and said so (a subset of a rig is
+  // calibrated on purpose, a camchain from another rig by mistake).
+  if (const fs::path mav0 = root / "mav0"; fs::is_directory(mav0)) {
+    std::set<std::string> listed;
+    for (const KalibrCamera& kc : rig.cameras) listed.insert(kc.name);
+    std::vector<std::string> extra;
+    for (const auto& entry : fs::directory_iterator(mav0)) {
+      const std::string name = entry.path().filename().string();
+      if (entry.is_directory() && name.rfind("cam", 0) == 0 && !listed.count(name)) extra.push_back(name);
+    }
+    std::sort(extra.begin(), extra.end());
+    for (const auto& name : extra)
+      if (request.warn)
+        request.warn((mav0 / name).string() + ": camera '" + name + "' is not in " + rig.camchain_path +
+                     " and is left out (add it to the camchain to use it)");
+  }
   std::vector<Pending> pending;
   for (const KalibrCamera& kc : rig.cameras) {
     Pending p;
@@ -224,6 +240,10 @@ Dataset AslDataSource::Load(const DataSourceRequest& request) const {
   for (const auto& p : pending) {
     refuse_disorder(p.runs, p.data_csv);
     stepped = stepped || p.runs.size() > 1;
+    // Without an IMU there is no clock to choose a run by.
+    if (request.cameras_only && p.runs.size() > 1)
+      VICAL_THROW(p.data_csv << ":" << p.runs[1].first_line << ": timestamp " << p.runs[1].first_ns
+                             << " ns is earlier than the previous one's; a camera calibration needs stamps in time order");
   }
   if (stepped) {
     std::vector<std::vector<ClockRun>> cam_runs;
@@ -251,7 +271,14 @@ Dataset AslDataSource::Load(const DataSourceRequest& request) const {
     }
   }
 
-  const int64_t t0 = d.imu.samples.front().t_ns;
+  // Windows count from the first IMU sample, or without an IMU from the first camera frame.
+  int64_t t0 = INT64_MAX;
+  if (!d.imu.samples.empty()) t0 = d.imu.samples.front().t_ns;
+  else
+    for (const Pending& p : pending) {
+      if (!p.list.empty()) t0 = std::min(t0, p.list.front().t_ns);
+      if (!p.frames.empty()) t0 = std::min(t0, p.frames.front().t_ns);
+    }
   KeepWindow(request.window, &d.imu.samples);
   for (Pending& p : pending) {
     const KalibrCamera& kc = *p.kc;

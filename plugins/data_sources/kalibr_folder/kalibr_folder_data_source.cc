@@ -74,14 +74,22 @@ Dataset KalibrFolderDataSource::Load(const DataSourceRequest& request) const {
   d.source = request.path;
   d.imu.noise = rig.imu.noise;
   d.target = rig.target;
-  d.imu.samples = ReadKalibrImuCsv((root / "imu0.csv").string());
-  const int64_t t0 = d.imu.samples.front().t_ns;
-  KeepWindow(request.window, &d.imu.samples);
+  if (!request.cameras_only) d.imu.samples = ReadKalibrImuCsv((root / "imu0.csv").string());
+  // Windows count from the first IMU sample, or without an IMU from the first image of any camera.
+  std::vector<std::vector<AslImage>> lists;
+  int64_t t0 = d.imu.samples.empty() ? INT64_MAX : d.imu.samples.front().t_ns;
   for (const KalibrCamera& kc : rig.cameras) {
-    CameraStream cam = MakeCameraStream(rig, kc, *registry_);
     const fs::path dir = root / kc.name;
     if (!fs::is_directory(dir)) VICAL_THROW(dir.string() << ": no image folder for camera '" << kc.name << "' of " << rig.camchain_path);
-    std::vector<AslImage> list = ListTimestampedImages(dir, request.warn);
+    lists.push_back(ListTimestampedImages(dir, request.warn));
+    if (d.imu.samples.empty() && !lists.back().empty()) t0 = std::min(t0, lists.back().front().t_ns);
+  }
+  KeepWindow(request.window, &d.imu.samples);
+  for (size_t n = 0; n < rig.cameras.size(); ++n) {
+    const KalibrCamera& kc = rig.cameras[n];
+    CameraStream cam = MakeCameraStream(rig, kc, *registry_);
+    const fs::path dir = root / kc.name;
+    std::vector<AslImage>& list = lists[n];
     if (!request.window.all())
       list.erase(std::remove_if(list.begin(), list.end(), [&](const AslImage& im) { return !request.window.Contains(im.t_ns, t0); }),
                  list.end());

@@ -140,9 +140,11 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
   d.source = request.path;
   d.imu.noise = rig.imu.noise;
   d.target = rig.target;
-  const std::string imu_topic = TopicOf(request, d.imu.name, rig.imu.rostopic, rig.imu_path, types);
-  RequireTopic(types, request.path, imu_topic, {kImuType});
-  {
+  // A camera calibration's bag (request.cameras_only) needs no IMU topic.
+  const std::string imu_topic =
+      request.cameras_only ? std::string() : TopicOf(request, d.imu.name, rig.imu.rostopic, rig.imu_path, types);
+  if (!request.cameras_only) {
+    RequireTopic(types, request.path, imu_topic, {kImuType});
     rosbag::View view(bag, rosbag::TopicQuery(imu_topic), from, to);
     for (const rosbag::MessageInstance& m : view) {
       const auto msg = m.instantiate<sensor_msgs::Imu>();
@@ -158,8 +160,9 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
   // (ChooseClockRuns, once the cameras are read); other steps back are messages that arrived out of
   // order: within the part kept, measurements are ordered by their stamps, duplicates dropped.
   const std::vector<ClockRun> imu_runs =
-      SplitMessageStream(StampsOf(d.imu.samples), request.path + ": topic '" + imu_topic + "'");
-  if (d.imu.samples.empty()) VICAL_THROW(request.path << ": topic '" << imu_topic << "' has no IMU messages"
+      request.cameras_only ? std::vector<ClockRun>()
+                           : SplitMessageStream(StampsOf(d.imu.samples), request.path + ": topic '" + imu_topic + "'");
+  if (!request.cameras_only && d.imu.samples.empty()) VICAL_THROW(request.path << ": topic '" << imu_topic << "' has no IMU messages"
                                                       << (request.window.all() ? "" : " in the time window"));
   std::vector<std::vector<ClockRun>> camera_runs;
   std::vector<std::string> camera_topics;
@@ -201,6 +204,8 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
   // images left out were made, and are cached, with the rest).
   bool stepped = imu_runs.size() > 1;
   for (const auto& runs : camera_runs) stepped = stepped || runs.size() > 1;
+  if (stepped && request.cameras_only)
+    VICAL_THROW(request.path << ": the image stamps step back; a camera calibration needs them in time order");
   if (stepped) {
     const ClockRunChoice c =
         ChooseClockRuns(imu_runs, request.path + " topic " + imu_topic, camera_runs, camera_topics, camera_shift_ns);
