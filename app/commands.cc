@@ -319,7 +319,7 @@ int CalibrateCamerasCommand(const Args& a, PluginRegistry& registry) {
   cb.progress({"load", 0.0, profile.data.path});
   Dataset dataset = LoadDataset(profile, registry, cb, load);
   cb.progress({"load", 1.0, ""});
-  CameraCalibrationOptions options;
+  CameraCalibrationOptions options = profile.camera_calibration;
   options.solver = profile.solver;
   const CameraCalibrationResult result = CalibrateCameras(dataset, options, cb.progress, cb.warn);
   const std::string summary = WriteCameraCalibration(result, dataset, out.string());

@@ -63,6 +63,7 @@ void Profile::Check() const {
   screening.Check();
   ingest.Check();
   discovery.Check();
+  camera_calibration.Check();
 }
 
 void ValidationSection::Check() const {
@@ -85,7 +86,7 @@ Profile LoadProfile(const std::string& path) {
   const YAML::Node& root = doc.root;
   if (!root.IsMap()) VICAL_THROW(path << ": a profile must be a YAML map");
   RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "validation", "screening", "ingest",
-                                "discovery", "plugins"},
+                                "discovery", "camera_calibration", "plugins"},
                     "the profile");
   p.schema_version = ReadInt(doc, Require(doc, root, "schema_version", "the profile"), "schema_version");
   if (p.schema_version != kProfileSchemaVersion)
@@ -253,6 +254,21 @@ Profile LoadProfile(const std::string& path) {
       VICAL_THROW(Where(doc, n) << ": " << e.what());
     }
   }
+  if (const YAML::Node n = root["camera_calibration"]) {
+    CameraCalibrationOptions& o = p.camera_calibration;
+    RejectUnknownKeys(doc, n, {"min_corners", "sync_tolerance_s", "max_init_rms_px", "outlier_p", "initial_sigma_px"},
+                      "'camera_calibration'");
+    if (n["min_corners"]) o.min_corners = ReadInt(doc, n["min_corners"], "camera_calibration.min_corners");
+    for (const auto& [key, field] : {std::pair<const char*, double*>{"sync_tolerance_s", &o.sync_tolerance_s},
+                                     {"max_init_rms_px", &o.max_init_rms_px}, {"outlier_p", &o.outlier_p},
+                                     {"initial_sigma_px", &o.initial_sigma_px}})
+      if (n[key]) *field = ReadDouble(doc, n[key], std::string("camera_calibration.") + key);
+    try {
+      o.Check();
+    } catch (const Error& e) {
+      VICAL_THROW(Where(doc, n) << ": " << e.what());
+    }
+  }
   if (const YAML::Node n = root["ingest"]) {
     RejectUnknownKeys(doc, n, {"url", "max_message_mib", "duration_s", "estimate_every_s", "min_data_s", "sync_every_s",
                                "target_sigma_translation_mm", "target_sigma_rotation_deg", "target_sigma_timeshift_ms"},
@@ -387,6 +403,11 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "max_rms_over_pnp" << YAML::Value << v.max_rms_over_pnp;
   out << YAML::Key << "warn_systematic_share" << YAML::Value << v.warn_systematic_share;
   out << YAML::EndMap;
+  const CameraCalibrationOptions& cc = p.camera_calibration;
+  out << YAML::Key << "camera_calibration" << YAML::Value << YAML::BeginMap << YAML::Key << "min_corners" << YAML::Value
+      << cc.min_corners << YAML::Key << "sync_tolerance_s" << YAML::Value << cc.sync_tolerance_s << YAML::Key
+      << "max_init_rms_px" << YAML::Value << cc.max_init_rms_px << YAML::Key << "outlier_p" << YAML::Value << cc.outlier_p
+      << YAML::Key << "initial_sigma_px" << YAML::Value << cc.initial_sigma_px << YAML::EndMap;
   const ScreeningOptions& sc = p.screening;
   out << YAML::Key << "screening" << YAML::Value << YAML::BeginMap << YAML::Key << "enabled" << YAML::Value << sc.enabled
       << YAML::Key << "min_corners" << YAML::Value << sc.min_corners;

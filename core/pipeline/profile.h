@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/data/screening.h"
+#include "core/pipeline/camera_calibration.h"
 #include "core/estimator/calibration_problem.h"
 #include "core/estimator/initializer.h"
 #include "core/pipeline/discovery_options.h"
@@ -93,6 +94,7 @@ struct Profile {
   ScreeningOptions screening;  // stretches of the recording left out (core/data/screening.h)
   IngestSection ingest;
   DiscoveryOptions discovery;  // `vical discover` and `study --discover`; --alpha, --candidates override
+  CameraCalibrationOptions camera_calibration;  // `vical calibrate-cameras` (its solver: the profile's)
   std::vector<std::string> plugin_path;
   void Check() const;
 };

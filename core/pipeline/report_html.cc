@@ -474,6 +474,75 @@ void DetectBody(Page& page, const fs::path& dir) {
   Figures(page, PlotsIn(dir));
 }
 
+// --- calibrate-cameras ---------------------------------------------------------------------------
+
+void CameraCalibrationBody(Page& page, const fs::path& dir) {
+  const JsonFile file(dir, "cameras.json");
+  const json& doc = file.doc;
+  const JsonReader& r = file.reader;
+  const json& cams = r.Key(doc, "", "cameras");
+  if (!cams.is_object()) r.Fail("/cameras", "must be an object");
+  auto& b = page.body();
+  page.Section("Camera calibration");
+  b << "<div data-source=\"cameras.json\"><p>Intrinsics, distortion and the cameras' transforms from target views, "
+       "without an IMU: " << Num(At(r, doc, "/views"), "/views", 8) << " views of the rig. Sigmas are 1-sigma, from "
+       "the information matrix with each camera's corner noise estimated from its residuals; the rejected corners "
+       "(rejected-corners.csv) are those a robust fit leaves beyond the outlier test.</p>\n"
+       "<table class=\"cameras\"><tr><th>camera</th><th>model</th><th class=\"n\">frames used</th>"
+       "<th class=\"n\">corners</th><th class=\"n\">rejected</th><th class=\"n\">of them near the edges</th>"
+       "<th class=\"n\">RMS [px]</th><th class=\"n\">RMS near the edges [px]</th><th class=\"n\">median [px]</th>"
+       "<th class=\"n\">noise per axis [px]</th></tr>\n";
+  for (const auto& [name, cam] : cams.items()) {
+    const std::string at = "/cameras/" + name;
+    b << "<tr><td>" << XmlEscape(name) << "</td><td>"
+      << XmlEscape(r.String(r.Key(cam, at, "camera_model"), at + "/camera_model") + "-" +
+                   r.String(r.Key(cam, at, "distortion_model"), at + "/distortion_model"))
+      << "</td><td class=\"n\">" << Num(At(r, doc, at + "/frames_used"), at + "/frames_used", 8) << " / "
+      << Num(At(r, doc, at + "/frames"), at + "/frames", 8) << "</td>";
+    for (const char* key : {"/corners_used", "/corners_rejected", "/reprojection_px/edge_rejected"})
+      b << "<td class=\"n\">" << Num(At(r, doc, at + key), at + key, 8) << "</td>";
+    for (const char* key : {"/reprojection_px/rms", "/reprojection_px/edge_rms", "/reprojection_px/median", "/sigma_px"})
+      b << "<td class=\"n\">" << Num(At(r, doc, at + key), at + key, 3) << "</td>";
+    b << "</tr>\n";
+  }
+  b << "</table>\n";
+  for (const auto& [name, cam] : cams.items()) {
+    const std::string at = "/cameras/" + name;
+    b << "<h3>" << XmlEscape(name) << "</h3>\n<table class=\"parameters\"><tr><th>parameter</th><th class=\"n\">value</th>"
+         "<th class=\"n\">sigma</th></tr>\n";
+    for (const auto& [key, label] : {std::pair<const char*, const char*>{"intrinsics", "intrinsics"},
+                                     {"distortion_coeffs", "distortion_coeffs"}}) {
+      const json& v = r.Array(cam, at, key);
+      for (size_t i = 0; i < v.size(); ++i) {
+        const std::string p = at + "/" + key + "/" + std::to_string(i), ps = at + "/" + key + "_sigma/" + std::to_string(i);
+        b << "<tr><td>" << label << "[" << i << "]</td><td class=\"n\">" << Num(At(r, doc, p), p, 8)
+          << "</td><td class=\"n\">" << Num(At(r, doc, ps), ps, 3) << "</td></tr>\n";
+      }
+    }
+    if (cam.contains("T_cn_cnm1")) {
+      for (int i = 0; i < 3; ++i) {
+        const std::string p = at + "/T_cn_cnm1/" + std::to_string(i) + "/3", ps = at + "/T_cn_cnm1_sigma/translation_m/" + std::to_string(i);
+        b << "<tr><td>T_cn_cnm1 translation " << "xyz"[i] << " [mm]</td><td class=\"n\">" << Num(At(r, doc, p), p, 6, 1e3)
+          << "</td><td class=\"n\">" << Num(At(r, doc, ps), ps, 3, 1e3) << "</td></tr>\n";
+      }
+      for (int i = 0; i < 3; ++i) {
+        const std::string ps = at + "/T_cn_cnm1_sigma/rotation_rad/" + std::to_string(i);
+        b << "<tr><td>T_cn_cnm1 rotation about " << "xyz"[i] << " [deg]</td><td class=\"n\">(matrix in cameras.json)</td>"
+          << "<td class=\"n\">" << Num(At(r, doc, ps), ps, 3, 180.0 / M_PI) << "</td></tr>\n";
+      }
+      b << "<tr><td>baseline [mm]</td><td class=\"n\">" << Num(At(r, doc, at + "/baseline_m"), at + "/baseline_m", 6, 1e3)
+        << "</td><td></td></tr>\n";
+    }
+    b << "</table>\n";
+    if (cam.contains("hints") && cam["hints"].is_array() && !cam["hints"].empty()) {
+      b << "<ul>";
+      for (const auto& h : r.Strings(cam["hints"], at + "/hints")) b << "<li>" << XmlEscape(h) << "</li>";
+      b << "</ul>\n";
+    }
+  }
+  b << "</div>\n";
+}
+
 // --- study ---------------------------------------------------------------------------------------
 
 // The "parameters" rows of study.json or of one model of model-study.json, at `at`.
@@ -571,6 +640,12 @@ std::string RenderHtmlReport(const std::string& dir_name, const HtmlReportOption
     CalibrationBody(page, dir, "results.json", true);
     return page.Finish(subtitle, options.generator);
   }
+  if (has("cameras.json")) {
+    Page page("vical calibrate-cameras: camera calibration");
+    CameraCalibrationBody(page, dir);
+    if (has("coverage.json")) DetectBody(page, dir);
+    return page.Finish(subtitle, options.generator);
+  }
   if (has("study.json") || has("model-study.json") || has("discovery-study.json")) {
     Page page("vical study: Monte Carlo study");
     StudyBody(page, dir);
@@ -581,7 +656,7 @@ std::string RenderHtmlReport(const std::string& dir_name, const HtmlReportOption
     DetectBody(page, dir);
     return page.Finish(subtitle, options.generator);
   }
-  VICAL_THROW(dir_name << ": no results.json, comparison.json, discovery.json, coverage.json or study JSON here; "
+  VICAL_THROW(dir_name << ": no results.json, comparison.json, discovery.json, cameras.json, coverage.json or study JSON here; "
                         "nothing to report");
 }
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The report in a real browser (CTest: browser.report). Makes the output folders of calibrate,
 # compare and discover on EuRoC (../shared/data/euroc-imu-april; where it is absent, on a short
-# simulated recording) and of detect, opens each report.html in Debian's headless Chromium
+# simulated recording), of detect and of calibrate-cameras (euroc-cam-april where present), opens each report.html in Debian's headless Chromium
 # (report_test.mjs: no console errors, every plot drawn, every number shown equal to its JSON file)
 # and saves full-page screenshots. Then shows that those checks fail: a copy of the calibration
 # report with one number changed and one plot emptied must be refused with both named.
@@ -26,11 +26,15 @@ fi
 "$vical" compare --data "$data" --out "$work/compare" --quiet >/dev/null
 "$vical" discover --data "$data" --out "$work/discover" --quiet >/dev/null
 "$vical" detect --data "$data" --out "$work/detect" --quiet >/dev/null
+# Camera calibration: the real stereo sequence, or the cameras of the recording above.
+camdata="$src/../shared/data/euroc-cam-april"
+[ -d "$camdata" ] || camdata="$data"
+"$vical" calibrate-cameras --data "$camdata" --out "$work/calibrate-cameras" --quiet >/dev/null 2>&1
 # A small Monte Carlo study: 3 trials of a 20-s version of the 2013 paper's scenario.
 sed 's/^duration_s:.*/duration_s: 20/' "$src/profiles/scenarios/paper-2013.yaml" > "$work/scenario-20s.yaml"
 "$vical" study --scenario "$work/scenario-20s.yaml" --trials 3 --out "$work/study" >/dev/null
 node "$here/report_test.mjs" --chromium "$chromium" --shots "$work/screenshots" --min-plots 3 \
-  "$work/calibrate" "$work/compare" "$work/discover" "$work/detect" "$work/study"
+  "$work/calibrate" "$work/compare" "$work/discover" "$work/detect" "$work/calibrate-cameras" "$work/study"
 
 # vical report draws the same page again from the files, and prints it to PDF.
 cp "$work/calibrate/report.html" "$work/calibrate-first.html"
