@@ -15,6 +15,7 @@
 #include "core/diagnostics/coverage.h"
 #include "core/io/asl_writer.h"
 #include "core/io/kalibr_yaml.h"
+#include "core/pipeline/camera_calibration.h"
 #include "core/pipeline/controller.h"
 #include "core/simulation/simulator.h"
 #include "core/util/error.h"
@@ -62,10 +63,11 @@ class ImageSourcesTest : public ::testing::Test {
       return s;
     }
   };
-  static Loaded Load(const Profile& p, const std::string& output_dir = "") {
+  static Loaded Load(const Profile& p, const std::string& output_dir = "", bool cameras_only = false) {
     Loaded l;
     LoadOptions o;
     o.output_dir = output_dir;
+    o.cameras_only = cameras_only;
     l.dataset = LoadDataset(p, registry_, {nullptr, [&](const std::string& w) { l.warnings.push_back(w); }}, o);
     return l;
   }
@@ -294,6 +296,33 @@ TEST_F(RosbagTest, RoundTripsTheAslFolderAndItsCalibration) {
   EXPECT_EQ(ra.solver.final_cost, rb.solver.final_cost);
   EXPECT_TRUE(ra.T_cam_imu.Matrix() == rb.T_cam_imu.Matrix());
   EXPECT_EQ(ra.timeshift_cam_imu_s, rb.timeshift_cam_imu_s);
+}
+
+// A camera calibration of the rendered images (the renderer and the detector, not the estimator's
+// projection, made the corners): the lens the simulator rendered with, within 4 sigma, from the
+// images (cached for the next run), and the same from the bag written from the folder.
+TEST_F(RosbagTest, CameraCalibrationOfTheRenderedImagesRecoversTheLensFromTheFolderAndTheBag) {
+  const fs::path out = scratch("calibrate-cameras");
+  const Loaded a = Load(ProfileFor(asl()), out.string(), /*cameras_only=*/true);
+  ASSERT_TRUE(a.dataset.cameras.at(0).detection.has_value());
+  EXPECT_TRUE(a.dataset.imu.samples.empty());
+  const CameraCalibrationResult r = CalibrateCameras(a.dataset, {});
+  ASSERT_TRUE(r.covariance_ok);
+  const CalibratedCamera& cal = r.cameras.at(0);
+  for (size_t i = 0; i < truth_.intrinsics.size(); ++i)
+    EXPECT_LT(std::abs(cal.model->intrinsics()[i] - truth_.intrinsics[i]), 4 * cal.intrinsics_sigma[i])
+        << "intrinsic " << i << ": " << cal.model->intrinsics()[i] << " +- " << cal.intrinsics_sigma[i] << ", true "
+        << truth_.intrinsics[i];
+  for (size_t i = 0; i < truth_.distortion_coeffs.size(); ++i)
+    EXPECT_LT(std::abs(cal.model->distortion()[i] - truth_.distortion_coeffs[i]), 4 * cal.distortion_sigma[i])
+        << "distortion " << i << ": " << cal.model->distortion()[i] << " +- " << cal.distortion_sigma[i] << ", true "
+        << truth_.distortion_coeffs[i];
+  EXPECT_TRUE(Load(ProfileFor(asl()), out.string(), true).dataset.cameras.at(0).detection->from_cache);
+  const Loaded b = Load(ProfileFor(Bag("mono8"), "rosbag"), "", /*cameras_only=*/true);
+  EXPECT_TRUE(b.dataset.imu.samples.empty());
+  ExpectSameFrames(a.dataset.cameras.at(0).frames, b.dataset.cameras.at(0).frames, 0.0);
+  const CameraCalibrationResult rb = CalibrateCameras(b.dataset, {});
+  EXPECT_EQ(rb.cameras.at(0).model->intrinsics(), cal.model->intrinsics());
 }
 
 // Every supported encoding gives the mono8 detections: colour and PNG exactly (the same grey
