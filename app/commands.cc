@@ -256,6 +256,34 @@ int CompareCommand(const Args& a, PluginRegistry& registry) {
   return 0;
 }
 
+// coverage.json, coverage.txt and plots.json of every camera of `dataset` (with its model as it is)
+// into `out`; the analyses, and the text in `text`.
+std::vector<CameraCoverage> WriteCoverage(const Dataset& dataset, const std::filesystem::path& out, std::string* text) {
+  std::filesystem::create_directories(out);
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("dataset").Value(dataset.source);
+  w.Key("target").Value(dataset.target->Describe());
+  w.Key("cameras").BeginArray();
+  std::vector<CameraCoverage> coverages;
+  std::vector<PlotSection> plots;
+  for (const CameraStream& cam : dataset.cameras) {
+    const CameraCoverage& coverage = coverages.emplace_back(AnalyzeCoverage(cam, *dataset.target));
+    WriteCoverageJson(w, coverage);
+    *text += FormatCoverage(coverage);
+    if (cam.detection)
+      *text += "  " + std::to_string(cam.detection->skipped) + " of " + std::to_string(cam.detection->images) +
+               " images unusable; detections cached in " + cam.detection->cache_dir + "\n";
+    plots.push_back({"Camera " + coverage.camera, "", CoveragePlots(coverage)});
+  }
+  w.EndArray();
+  w.EndObject();
+  w.WriteFile((out / "coverage.json").string());
+  WriteFileAtomically((out / "coverage.txt").string(), *text);
+  WritePlotsJson(plots, (out / "plots.json").string());
+  return coverages;
+}
+
 // The registered detection outputs' options (--overlays N, --video, ...) came with the command's.
 int DetectCommand(const Args& a, PluginRegistry& registry) {
   const auto outputs = registry.DetectionOutputs();
@@ -277,29 +305,8 @@ int DetectCommand(const Args& a, PluginRegistry& registry) {
       for (const auto& o : active) o->OnImage(camera, index, t_ns, image, detection);
     };
   const Dataset dataset = LoadDataset(profile, registry, cb, load);
-  std::filesystem::create_directories(out);
-  JsonWriter w;
-  w.BeginObject();
-  w.Key("dataset").Value(dataset.source);
-  w.Key("target").Value(dataset.target->Describe());
-  w.Key("cameras").BeginArray();
   std::string text;
-  std::vector<CameraCoverage> coverages;  // analysed once, for the files here and the outputs
-  for (const CameraStream& cam : dataset.cameras) {
-    const CameraCoverage& coverage = coverages.emplace_back(AnalyzeCoverage(cam, *dataset.target));
-    WriteCoverageJson(w, coverage);
-    text += FormatCoverage(coverage);
-    if (cam.detection)
-      text += "  " + std::to_string(cam.detection->skipped) + " of " + std::to_string(cam.detection->images) +
-              " images unusable; detections cached in " + cam.detection->cache_dir + "\n";
-  }
-  w.EndArray();
-  w.EndObject();
-  w.WriteFile((out / "coverage.json").string());
-  WriteFileAtomically((out / "coverage.txt").string(), text);
-  std::vector<PlotSection> coverage_plots;
-  for (const CameraCoverage& c : coverages) coverage_plots.push_back({"Camera " + c.camera, "", CoveragePlots(c)});
-  WritePlotsJson(coverage_plots, (out / "plots.json").string());
+  const std::vector<CameraCoverage> coverages = WriteCoverage(dataset, out, &text);  // also for the outputs
   WriteHtmlReport(out.string());
   std::string written;
   for (const auto& o : active) written += ", " + o->Finish(dataset, coverages, cb.warn);
@@ -324,25 +331,9 @@ int CalibrateCamerasCommand(const Args& a, PluginRegistry& registry) {
   const CameraCalibrationResult result = CalibrateCameras(dataset, options, cb.progress, cb.warn);
   const std::string summary = WriteCameraCalibration(result, dataset, out.string());
   // The coverage of the target over each image, with the calibrated cameras' PnP poses.
-  JsonWriter w;
-  w.BeginObject();
-  w.Key("dataset").Value(dataset.source);
-  w.Key("target").Value(dataset.target->Describe());
-  w.Key("cameras").BeginArray();
+  for (size_t c = 0; c < dataset.cameras.size(); ++c) dataset.cameras[c].model = result.cameras[c].model;
   std::string text;
-  std::vector<PlotSection> plots;
-  for (size_t c = 0; c < dataset.cameras.size(); ++c) {
-    dataset.cameras[c].model = result.cameras[c].model;
-    const CameraCoverage coverage = AnalyzeCoverage(dataset.cameras[c], *dataset.target);
-    WriteCoverageJson(w, coverage);
-    text += FormatCoverage(coverage);
-    plots.push_back({"Camera " + coverage.camera, "", CoveragePlots(coverage)});
-  }
-  w.EndArray();
-  w.EndObject();
-  w.WriteFile((out / "coverage.json").string());
-  WriteFileAtomically((out / "coverage.txt").string(), text);
-  WritePlotsJson(plots, (out / "plots.json").string());
+  WriteCoverage(dataset, out, &text);
   WriteHtmlReport(out.string());
   std::printf("%s\n%s\nresults written to %s (camchain.yaml, cameras.json, summary.txt, rejected-corners.csv, "
               "coverage.json, report.html)\n",

@@ -129,6 +129,18 @@ KalibrTarget ReadKalibrTarget(const std::string& path) {
   return t;
 }
 
+KalibrCamera KalibrCameraOf(const std::string& name, const CameraModel& model) {
+  KalibrCamera k;
+  k.name = name;
+  k.camera_model = model.projection_name();
+  k.distortion_model = model.distortion_name();
+  k.intrinsics = model.intrinsics();
+  k.distortion_coeffs = model.distortion();
+  k.width = model.width();
+  k.height = model.height();
+  return k;
+}
+
 void WriteKalibrCamchain(const std::string& path, const std::vector<KalibrCamera>& cameras) {
   YAML::Emitter out;
   out.SetDoublePrecision(15);

@@ -44,6 +44,9 @@ std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path, bool requi
 KalibrImu ReadKalibrImu(const std::string& path);
 KalibrTarget ReadKalibrTarget(const std::string& path);
 
+// A camchain entry for a camera model: its Kalibr names, parameters and resolution.
+KalibrCamera KalibrCameraOf(const std::string& name, const CameraModel& model);
+
 // camchain-imucam.yaml: the input camchain with T_cam_imu and timeshift_cam_imu per camera.
 void WriteKalibrCamchain(const std::string& path, const std::vector<KalibrCamera>& cameras);
 

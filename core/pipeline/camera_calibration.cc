@@ -735,14 +735,7 @@ std::vector<KalibrCamera> CalibratedCamchain(const CameraCalibrationResult& resu
   std::vector<KalibrCamera> out;
   for (size_t c = 0; c < result.cameras.size(); ++c) {
     const CalibratedCamera& cal = result.cameras[c];
-    KalibrCamera k;
-    k.name = cal.name;
-    k.camera_model = cal.model->projection_name();
-    k.distortion_model = cal.model->distortion_name();
-    k.intrinsics = cal.model->intrinsics();
-    k.distortion_coeffs = cal.model->distortion();
-    k.width = cal.model->width();
-    k.height = cal.model->height();
+    KalibrCamera k = KalibrCameraOf(cal.name, *cal.model);
     k.rostopic = c < dataset.cameras.size() ? dataset.cameras[c].rostopic : std::string();
     if (cal.T_cn_cnm1) k.T_cn_cnm1 = cal.T_cn_cnm1->Matrix();
     out.push_back(std::move(k));

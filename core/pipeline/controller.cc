@@ -228,12 +228,8 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
   // Output camchain: the input camera with the result.
   report.camchain.clear();
   for (const auto& c : dataset.cameras) {
-    KalibrCamera kc;
-    kc.name = c.name;
-    kc.camera_model = c.model->projection_name();
-    kc.distortion_model = c.model->distortion_name();
-    kc.intrinsics = c.model->intrinsics();
-    kc.distortion_coeffs = c.model->distortion();
+    KalibrCamera kc = KalibrCameraOf(c.name, *c.model);
+    kc.rostopic = c.rostopic;
     if (c.name == cam.name) {
       // Refined intrinsics (effect camera-intrinsics) replace the camchain's.
       const EstimatorGraph& g = problem->graph();
@@ -241,8 +237,6 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
       if (const Variable* v = g.Find("camera.distortion_coeffs"); v && g.IsFree(*v))
         kc.distortion_coeffs.assign(v->data, v->data + v->size);
     }
-    kc.width = c.model->width();
-    kc.height = c.model->height();
     if (c.name == cam.name) {
       kc.T_cam_imu = report.T_cam_imu.Matrix();
       kc.timeshift_cam_imu = report.timeshift_cam_imu_s;
