@@ -346,36 +346,74 @@ std::optional<RigState> MonoFit(const Dataset& dataset, int camera, CameraModelP
 // of about 110 to 33 degrees), and the start whose fit leaves the smallest median error wins; the
 // fit from there on all frames is the camera's starting model.
 CameraModelPtr InitialModel(const Dataset& dataset, int camera, const std::vector<int>& usable,
-                            const CameraCalibrationOptions& options, double* focal_px) {
+                            const CameraCalibrationOptions& options, double* focal_px, CameraModelPtr* alternative,
+                            double* rms, double* alternative_rms) {
   const CameraStream& cam = dataset.cameras[camera];
   const Target& target = *dataset.target;
   std::vector<double> starts;
   if (const double f = HomographyFocal(cam, target, usable); f > 0) starts.push_back(f);
   for (double w : {0.35, 0.6, 1.0, 1.7}) starts.push_back(w * cam.model->width());
   const std::vector<int> subset = Spread(usable, 30);
-  double best_score = std::numeric_limits<double>::infinity();
-  CameraModelPtr best;
-  for (double f : starts) {
-    std::vector<double> intrinsics, distortion;
-    if (!cam.model->InitialParameters(f, &intrinsics, &distortion))
-      VICAL_THROW("camera '" << cam.name << "': camera model '" << cam.model->name()
-                             << "' gives no starting parameters (CameraModel::InitialParameters), so it cannot be "
-                                "calibrated from target views");
-    const auto fit = MonoFit(dataset, camera, cam.model->WithParameters(intrinsics, distortion), subset, options);
-    if (!fit) continue;
-    // The median error over the subset's frames, the frames PnP could not pose counting as failures.
+  // The fit's RMS error over `fit`'s frames without their worst 5 % (gross detection errors), the
+  // frames PnP could not pose counting as failures.
+  auto score_of = [&](const RigState& fit, size_t frames) {
     std::vector<double> errors;
-    for (const auto& r : AllResiduals(dataset, *fit)) errors.push_back(r.e.norm());
-    const double lost = 1.0 - static_cast<double>(fit->views.size()) / subset.size();
-    const double score = Median(errors) * (1.0 + 10.0 * lost);
-    if (score < best_score) best_score = score, best = fit->models[0], *focal_px = f;
-  }
-  if (!best)
+    for (const auto& r : AllResiduals(dataset, fit)) errors.push_back(r.e.squaredNorm());
+    std::sort(errors.begin(), errors.end());
+    errors.resize(errors.size() - errors.size() / 20);
+    double sum = 0;
+    for (double e : errors) sum += e;
+    const double lost = 1.0 - static_cast<double>(fit.views.size()) / frames;
+    return std::sqrt(sum / std::max<size_t>(errors.size(), 1)) * (1.0 + 10.0 * lost);
+  };
+  struct Candidate {
+    double score, focal;
+    CameraModelPtr model;
+  };
+  std::vector<Candidate> candidates;
+  for (double f : starts)
+    for (int shape = 0; shape < cam.model->InitialShapes(); ++shape) {
+      std::vector<double> intrinsics, distortion;
+      if (!cam.model->InitialParameters(f, shape, &intrinsics, &distortion))
+        VICAL_THROW("camera '" << cam.name << "': camera model '" << cam.model->name()
+                               << "' gives no starting parameters (CameraModel::InitialParameters), so it cannot be "
+                                  "calibrated from target views");
+      const auto fit = MonoFit(dataset, camera, cam.model->WithParameters(intrinsics, distortion), subset, options);
+      if (fit) candidates.push_back({score_of(*fit, subset.size()), f, fit->models[0]});
+    }
+  if (candidates.empty())
     VICAL_THROW("camera '" << cam.name << "': the target's pose could not be found in 3 of " << subset.size()
                            << " frames with the starting models of " << cam.model->name() << " (focal lengths of 0.35 "
                            << "to 1.7 image widths): check the camchain's camera model and resolution");
-  const auto fit = MonoFit(dataset, camera, best, usable, options);
-  return fit ? fit->models[0] : best;
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
+  // The best start, and the best one that ended elsewhere (its focal length 2 % or more away) if it
+  // fits the subset nearly as well: a wide fisheye's shape parameters and focal length have
+  // near-equivalent minima along a curved valley that 30 frames cannot tell apart, so both are
+  // fitted on all frames and the better is kept.
+  std::vector<const Candidate*> finalists = {&candidates[0]};
+  const auto focal_of = [](const CameraModel& m) { return m.intrinsics()[m.intrinsics().size() - 4]; };
+  for (size_t k = 1; k < candidates.size(); ++k)
+    if (std::abs(focal_of(*candidates[k].model) / focal_of(*candidates[0].model) - 1) > 0.02) {
+      if (candidates[k].score < 1.5 * candidates[0].score) finalists.push_back(&candidates[k]);
+      break;
+    }
+  std::vector<Candidate> fitted;  // the finalists fitted on all frames, scored there
+  for (const Candidate* c : finalists)
+    if (const auto fit = MonoFit(dataset, camera, c->model, usable, options))
+      fitted.push_back({score_of(*fit, usable.size()), c->focal, fit->models[0]});
+  if (fitted.empty()) {
+    *focal_px = candidates[0].focal;
+    return candidates[0].model;
+  }
+  std::sort(fitted.begin(), fitted.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
+  *focal_px = fitted[0].focal;
+  *rms = fitted[0].score;
+  // Two minima that fit all frames within 1 %: the views do not determine the lens (reported).
+  if (fitted.size() > 1 && fitted[1].score < 1.01 * fitted[0].score) {
+    *alternative = fitted[1].model;
+    *alternative_rms = fitted[1].score;
+  }
+  return fitted[0].model;
 }
 
 // Element-wise median of transforms about the first (rotation vectors relative to it).
@@ -492,7 +530,8 @@ CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCal
   // 1. Each camera on its own: starting focal length, PnP, a robust fit of its intrinsics.
   std::vector<std::vector<int>> usable(nc);
   std::vector<CameraModelPtr> models(nc);
-  std::vector<double> focal(nc, 0.0);
+  std::vector<double> focal(nc, 0.0), start_rms(nc, 0.0), alternative_rms(nc, 0.0);
+  std::vector<CameraModelPtr> alternative(nc);
   for (size_t c = 0; c < nc; ++c) {
     const CameraStream& cam = dataset.cameras[c];
     report("initialise", static_cast<double>(c) / nc, cam.name);
@@ -504,7 +543,8 @@ CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCal
       VICAL_THROW("camera '" << cam.name << "' sees the target in only " << usable[c].size()
                              << " frames (with " << options.min_corners
                              << " corners or more): a camera calibration needs views from several angles");
-    models[c] = InitialModel(dataset, static_cast<int>(c), usable[c], options, &focal[c]);
+    models[c] = InitialModel(dataset, static_cast<int>(c), usable[c], options, &focal[c], &alternative[c],
+                             &start_rms[c], &alternative_rms[c]);
   }
   report("initialise", 1.0, "");
 
@@ -660,6 +700,22 @@ CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCal
                       cam.model->distortion_name() == "equidistant" ? "radtan" : "equidistant");
         out.hints.push_back(b);
       }
+      if (alternative[c]) {
+        out.alternative_intrinsics = alternative[c]->intrinsics();
+        out.alternative_distortion = alternative[c]->distortion();
+        std::string a, b;
+        char x[32];
+        for (double v : models[c]->intrinsics()) std::snprintf(x, sizeof x, " %.4g", v), a += x;
+        for (double v : alternative[c]->intrinsics()) std::snprintf(x, sizeof x, " %.4g", v), b += x;
+        char h[700];
+        std::snprintf(h, sizeof h,
+                      "two different sets of intrinsics fit these views equally well (camera alone, RMS %.4f and "
+                      "%.4f px without the worst 5 %%):%s and%s: the views do not determine the lens, and the sigmas, "
+                      "which describe one minimum, understate the uncertainty; record views that reach the image's "
+                      "corners and edges at short distance",
+                      start_rms[c], alternative_rms[c], a.c_str(), b.c_str());
+        out.hints.push_back(h);
+      }
       const int rejected_count = static_cast<int>(rejected[c].size());
       if (rejected_count > 0.01 * (rejected_count + out.corners_used)) {
         char b[300];
@@ -803,6 +859,9 @@ std::string WriteCameraCalibration(const CameraCalibrationResult& result, const 
     w.Key("edge_rejected").Value(cal.edge_rejected);
     w.Key("interior_rms").Value(cal.interior_rms_px).EndObject();
     w.Key("hints").Value(cal.hints);
+    if (!cal.alternative_intrinsics.empty())
+      w.Key("alternative_intrinsics").Value(cal.alternative_intrinsics)
+          .Key("alternative_distortion_coeffs").Value(cal.alternative_distortion);
     if (cal.T_cn_cnm1) {
       WriteTransform(w, "T_cn_cnm1", *cal.T_cn_cnm1, cal.covariance_T_cn_cnm1);
       WriteTransform(w, "T_cn_c0", *cal.T_cn_c0, cal.covariance_T_cn_c0);

@@ -79,6 +79,9 @@ struct CalibratedCamera {
   int edge_corners = 0;   // used
   int edge_rejected = 0;  // of the rejected corners, those near the edges
   std::vector<std::string> hints;  // what the residuals suggest (e.g. another distortion model)
+  // Where two starts ended in different minima that fit the camera's views equally well (within
+  // 1 %): the other one's parameters (the views do not determine the lens; a hint says so).
+  std::vector<double> alternative_intrinsics, alternative_distortion;
   // Camera n >= 1: its transform from the reference camera and from camera n - 1 (Kalibr's
   // T_cn_cnm1), each with its 6x6 covariance [rotation (rad, left perturbation: about the axes of
   // camera n), translation (m)], and the views it shares with the cameras before it.

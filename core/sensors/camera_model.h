@@ -39,11 +39,15 @@ class CameraModel {
                                      double* J_params = nullptr) const = 0;
   // Starting values for a camera calibration (vical calibrate-cameras): the intrinsics and
   // distortion coefficients of a lens of this model whose focal length at the image centre is
-  // `focal_px`, with the principal point at the image centre and no distortion. False where the
+  // `focal_px`, with the principal point at the image centre and no distortion. A model with shape
+  // parameters (the unified family's xi, alpha, beta) offers several starting shapes,
+  // 0 <= shape < InitialShapes(): a wide fisheye's shape parameters trade off with the focal length
+  // along curved valleys, and a start in the wrong one ends in a local minimum. False where the
   // model cannot say; its cameras cannot be calibrated then.
-  virtual bool InitialParameters(double focal_px, std::vector<double>* intrinsics,
+  virtual int InitialShapes() const { return 1; }
+  virtual bool InitialParameters(double focal_px, int shape, std::vector<double>* intrinsics,
                                  std::vector<double>* distortion) const {
-    (void)focal_px, (void)intrinsics, (void)distortion;
+    (void)focal_px, (void)shape, (void)intrinsics, (void)distortion;
     return false;
   }
   // A copy of this model with other intrinsics and distortion coefficients (a refined camchain).

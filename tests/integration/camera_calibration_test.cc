@@ -97,6 +97,8 @@ TEST_F(CameraCalibration, EveryCameraModelOfAStereoRigIsRecoveredWithinFourSigma
   struct Case {
     std::string projection, distortion;
     std::vector<double> f0, k0, f1, k1;
+    int width = 752, height = 480;
+    bool wide = false;  // views reaching the image's edges (a fisheye's shape shows only beyond 80 degrees)
   };
   // The unified family's (omni, ds, eucm) extra parameters show only at wide angles (at a field of
   // view of 90 degrees xi and the focal length trade off within the noise): fisheye lenses there,
@@ -110,14 +112,15 @@ TEST_F(CameraCalibration, EveryCameraModelOfAStereoRigIsRecoveredWithinFourSigma
       {"eucm", "none", {0.6, 1.1, 240, 241, 376, 241}, {}, {0.62, 1.05, 242, 240, 373, 239}, {}},
   };
   for (const Case& cs : cases) {
-    SCOPED_TRACE(cs.projection + "-" + cs.distortion);
-    const std::vector<CameraModelPtr> truths = {Model(cs.projection, cs.distortion, cs.f0, cs.k0),
-                                                Model(cs.projection, cs.distortion, cs.f1, cs.k1)};
+    SCOPED_TRACE(cs.projection + "-" + cs.distortion + " " + std::to_string(cs.width) + "x" + std::to_string(cs.height));
+    const std::vector<CameraModelPtr> truths = {Model(cs.projection, cs.distortion, cs.f0, cs.k0, cs.width, cs.height),
+                                                Model(cs.projection, cs.distortion, cs.f1, cs.k1, cs.width, cs.height)};
     const std::vector<Pose> T_cn_c0 = {Pose(), StereoTransform()};
     testing::StereoViewsOptions o;
     o.views = 60;
-    o.distance_min_m = 0.35;
-    o.distance_max_m = 1.0;
+    o.distance_min_m = cs.wide ? 0.25 : 0.35;
+    o.distance_max_m = cs.wide ? 0.6 : 1.0;
+    o.image_fraction = cs.wide ? 0.95 : 0.7;
     o.outlier_fraction = 0.005;
     o.seed = 7;
     std::vector<std::array<int64_t, 3>> placed;
@@ -136,6 +139,42 @@ TEST_F(CameraCalibration, EveryCameraModelOfAStereoRigIsRecoveredWithinFourSigma
     EXPECT_LE(found.size() - hit, 5u) << "good corners rejected";
     // The noise the corners were given, from the residuals (0.3 px; ~7000 corners: 1 % standard error).
     for (size_t c = 0; c < 2; ++c) EXPECT_NEAR(r.cameras[c].sigma_px, o.noise_px, 0.05 * o.noise_px);
+  }
+}
+
+TEST_F(CameraCalibration, ALensTheViewsDoNotDetermineIsSaidSo) {
+  // TUM-VI's 190-degree fisheyes as basalt calibrates them (double sphere, 512 x 512), seen out to
+  // the image's edges at 0.25 to 0.6 m: up to 80 degrees off the axis, xi = -0.18, alpha = 0.59,
+  // f = 158 and xi = 0.30, alpha = 0.72, f = 251 map rays to within 0.04 px, and these views fit
+  // both to within 0.02 %. Either minimum may come out (which one depends on the noise); the
+  // calibration must say that two minima fit equally well and give the other, and one of the two
+  // must be the truth's (within 4 of the estimate's sigmas: both are fitted to the same corners).
+  const std::vector<CameraModelPtr> truths = {Model("ds", "none", {-0.18, 0.59, 158, 158, 256, 255}, {}, 512, 512),
+                                              Model("ds", "none", {-0.19, 0.59, 157, 157, 254, 256}, {}, 512, 512)};
+  testing::StereoViewsOptions o;
+  o.views = 60;
+  o.distance_min_m = 0.25;
+  o.distance_max_m = 0.6;
+  o.image_fraction = 0.95;
+  o.seed = 10;
+  const Dataset d = testing::StereoViews(truths, {Pose(), StereoTransform()}, {Uncalibrated(truths[0]), Uncalibrated(truths[1])},
+                                         target_, o);
+  const CameraCalibrationResult r = CalibrateCameras(d, {});
+  for (size_t c = 0; c < 2; ++c) {
+    const CalibratedCamera& cal = r.cameras[c];
+    SCOPED_TRACE(cal.name);
+    ASSERT_EQ(cal.alternative_intrinsics.size(), 6u) << "the second minimum not found";
+    bool said = false;
+    for (const auto& h : cal.hints) said = said || h.find("fit these views equally well") != std::string::npos;
+    EXPECT_TRUE(said);
+    auto within = [&](const std::vector<double>& x) {
+      for (size_t i = 0; i < 6; ++i)
+        if (!(std::abs(x[i] - truths[c]->intrinsics()[i]) < 4 * cal.intrinsics_sigma[i])) return false;
+      return true;
+    };
+    EXPECT_TRUE(within(cal.model->intrinsics()) || within(cal.alternative_intrinsics))
+        << "neither minimum is the truth's: " << cal.model->intrinsics()[0] << " / " << cal.alternative_intrinsics[0];
+    EXPECT_FALSE(within(cal.model->intrinsics()) && within(cal.alternative_intrinsics)) << "the two are one minimum";
   }
 }
 

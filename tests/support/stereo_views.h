@@ -23,6 +23,7 @@ struct StereoViewsOptions {
   double outlier_fraction = 0;     // corners moved by 5 to 15 px in a random direction
   double distance_min_m = 0.5, distance_max_m = 1.4;
   double max_tilt_rad = 0.7;       // about the target's in-plane axes
+  double image_fraction = 0.7;     // the target's centre is placed over this central part of camera 0's image
   double frame_period_s = 0.05;
   unsigned seed = 1;
 };
@@ -53,10 +54,12 @@ inline Dataset StereoViews(const std::vector<CameraModelPtr>& truths, const std:
   const CameraModel& cam0 = *truths[0];
   for (int v = 0; v < o.views; ++v) {
     const int64_t t_ns = 1'000'000'000 + static_cast<int64_t>(v * o.frame_period_s * 1e9);
-    // The target's centre on a ray through a random pixel of camera 0's central 70 %, at a random
+    // The target's centre on a ray through a random pixel of camera 0's central part, at a random
     // distance, tilted at random.
     Eigen::Vector3d ray;
-    const Eigen::Vector2d px(cam0.width() * (0.15 + 0.7 * uni(rng)), cam0.height() * (0.15 + 0.7 * uni(rng)));
+    const double margin = 0.5 * (1 - o.image_fraction);
+    const Eigen::Vector2d px(cam0.width() * (margin + o.image_fraction * uni(rng)),
+                             cam0.height() * (margin + o.image_fraction * uni(rng)));
     if (!cam0.Unproject(px, &ray)) ray = Eigen::Vector3d::UnitZ();
     ray.normalize();
     const double distance = o.distance_min_m + (o.distance_max_m - o.distance_min_m) * uni(rng);

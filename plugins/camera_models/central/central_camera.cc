@@ -1,6 +1,7 @@
 #include "plugins/camera_models/central/central_camera.h"
 
 #include <algorithm>
+#include <array>
 
 #include "core/util/error.h"
 
@@ -60,7 +61,7 @@ CentralCamera::CentralCamera(const std::string& projection, std::vector<double> 
       !(intrinsics_[0] > 0 && intrinsics_[0] < 1 && intrinsics_[1] > 0))
     VICAL_THROW("eucm camera: alpha must lie in (0, 1) and beta be positive");
   set_resolution(width, height);
-  if (uncalibrated) InitialParameters(0.5 * std::max(width, 2), &intrinsics_, &coeffs_);
+  if (uncalibrated) InitialParameters(0.5 * std::max(width, 2), 0, &intrinsics_, &coeffs_);
 }
 
 bool CentralCamera::Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv, Eigen::Matrix<double, 2, 3>* J) const {
@@ -75,24 +76,33 @@ bool CentralCamera::ProjectWithParameters(const Eigen::Vector3d& p_cam, const do
                               static_cast<int>(coeffs_.size()), uv, J_p, J_params);
 }
 
-bool CentralCamera::InitialParameters(double focal_px, std::vector<double>* intrinsics,
+bool CentralCamera::InitialParameters(double focal_px, int shape, std::vector<double>* intrinsics,
                                       std::vector<double>* distortion) const {
-  if (!(focal_px > 0)) return false;
+  if (!(focal_px > 0) || shape < 0 || shape >= InitialShapes()) return false;
   const double cu = 0.5 * width(), cv = 0.5 * height();
   distortion->assign(coeffs_.size(), 0.0);
   switch (projection_) {
-    case CentralProjection::kOmni:
-      // xi = 1 (Kalibr's start too): u = fu x / (z + xi |p|), so fu = (1 + xi) f at the centre.
-      *intrinsics = {1.0, 2.0 * focal_px, 2.0 * focal_px, cu, cv};
+    case CentralProjection::kOmni: {
+      // xi = 1 (Kalibr's start), 0.5, 2: u = fu x / (z + xi |p|), so fu = (1 + xi) f at the centre.
+      const double xi = std::array<double, 3>{1.0, 0.5, 2.0}[shape];
+      *intrinsics = {xi, (1 + xi) * focal_px, (1 + xi) * focal_px, cu, cv};
       return true;
-    case CentralProjection::kDoubleSphere:
-      // xi = 0, alpha = 0.5: the denominator is z at the centre, so fu = f.
-      *intrinsics = {0.0, 0.5, focal_px, focal_px, cu, cv};
+    }
+    case CentralProjection::kDoubleSphere: {
+      // (xi, alpha) = (0, 0.5), (-0.2, 0.6) (fisheyes of 180 degrees and more, as basalt finds
+      // them), (0.4, 0.6): the denominator is (1 + xi) z at the centre, so fu = (1 + xi) f.
+      const double xi = std::array<double, 3>{0.0, -0.2, 0.4}[shape];
+      const double alpha = std::array<double, 3>{0.5, 0.6, 0.6}[shape];
+      *intrinsics = {xi, alpha, (1 + xi) * focal_px, (1 + xi) * focal_px, cu, cv};
       return true;
-    case CentralProjection::kExtendedUnified:
-      // alpha = 0.5, beta = 1: the denominator is z at the centre, so fu = f.
-      *intrinsics = {0.5, 1.0, focal_px, focal_px, cu, cv};
+    }
+    case CentralProjection::kExtendedUnified: {
+      // (alpha, beta) = (0.5, 1), (0.6, 1.1), (0.4, 0.8): the denominator is z at the centre, so fu = f.
+      const double alpha = std::array<double, 3>{0.5, 0.6, 0.4}[shape];
+      const double beta = std::array<double, 3>{1.0, 1.1, 0.8}[shape];
+      *intrinsics = {alpha, beta, focal_px, focal_px, cu, cv};
       return true;
+    }
   }
   return false;
 }

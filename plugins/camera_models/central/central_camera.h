@@ -37,7 +37,7 @@ class CentralCamera final : public CameraModel {
  public:
   // `projection`: "omni", "ds" or "eucm"; `distortion`: "radtan" (omni only) or "none". Throws
   // vical::Error naming the Kalibr keys on wrong names, counts or values. No intrinsics and no
-  // coefficients at all (a camchain for `vical calibrate-cameras`) give InitialParameters(width / 2).
+  // coefficients at all (a camchain for `vical calibrate-cameras`) give InitialParameters(width / 2, 0).
   CentralCamera(const std::string& projection, std::vector<double> intrinsics, const std::string& distortion,
                 std::vector<double> coeffs, int width, int height);
 
@@ -54,8 +54,9 @@ class CentralCamera final : public CameraModel {
                              double* J_params = nullptr) const override;
   std::shared_ptr<const CameraModel> WithParameters(const std::vector<double>& intrinsics,
                                                     const std::vector<double>& distortion) const override;
-  bool InitialParameters(double focal_px, std::vector<double>* intrinsics,
+  bool InitialParameters(double focal_px, int shape, std::vector<double>* intrinsics,
                          std::vector<double>* distortion) const override;
+  int InitialShapes() const override { return 3; }
 
   // The projection with intrinsics `f` and distortion `k` (each double or jets).
   template <typename T, typename F, typename K>
@@ -67,6 +68,7 @@ class CentralCamera final : public CameraModel {
     switch (projection_) {
       case CentralProjection::kOmni: {
         const F& xi = f[0];
+        if (!(Value(xi) >= 0)) return false;  // outside the model (the constructor's checks), e.g. an optimiser's step
         const T d = sqrt(rho2 + z * z);
         const double w = Value(xi) <= 1.0 ? Value(xi) : 1.0 / Value(xi);
         const T den = z + xi * d;
@@ -79,6 +81,7 @@ class CentralCamera final : public CameraModel {
       }
       case CentralProjection::kDoubleSphere: {
         const F &xi = f[0], &alpha = f[1];
+        if (!(Value(alpha) > 0 && Value(alpha) < 1)) return false;  // outside the model
         const T d1 = sqrt(rho2 + z * z);
         const T t = xi * d1 + z;
         const T d2 = sqrt(rho2 + t * t);
@@ -95,6 +98,7 @@ class CentralCamera final : public CameraModel {
       }
       case CentralProjection::kExtendedUnified: {
         const F &alpha = f[0], &beta = f[1];
+        if (!(Value(alpha) > 0 && Value(alpha) < 1 && Value(beta) > 0)) return false;  // outside the model
         // The unified model's angle limit on (sqrt(beta) x, sqrt(beta) y, z) with xi = alpha / (1 - alpha).
         const T d = sqrt(beta * rho2 + z * z);
         const T den = alpha * d + (1.0 - alpha) * z;

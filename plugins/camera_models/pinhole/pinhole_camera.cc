@@ -40,7 +40,7 @@ PinholeCamera::PinholeCamera(std::vector<double> intrinsics, const std::string& 
   if (intrinsics_[0] <= 0 || intrinsics_[1] <= 0)
     VICAL_THROW("pinhole camera: focal lengths must be positive");
   set_resolution(width, height);
-  if (uncalibrated) InitialParameters(0.5 * std::max(width, 2), &intrinsics_, &coeffs_);
+  if (uncalibrated) InitialParameters(0.5 * std::max(width, 2), 0, &intrinsics_, &coeffs_);
 }
 
 bool PinholeCamera::Project(const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv,
@@ -61,9 +61,9 @@ std::shared_ptr<const CameraModel> PinholeCamera::WithParameters(const std::vect
   return std::make_shared<PinholeCamera>(intrinsics, distortion_name_, distortion, width(), height());
 }
 
-bool PinholeCamera::InitialParameters(double focal_px, std::vector<double>* intrinsics,
+bool PinholeCamera::InitialParameters(double focal_px, int shape, std::vector<double>* intrinsics,
                                       std::vector<double>* distortion) const {
-  if (!(focal_px > 0)) return false;
+  if (!(focal_px > 0) || shape != 0) return false;
   double scale = 1;  // the distortion's r_d / r at the centre
   distortion->assign(coeffs_.size(), 0.0);
   if (model_ == Distortion::kFov) {

@@ -110,7 +110,7 @@ class PinholeCamera final : public CameraModel {
  public:
   // intrinsics [fu, fv, pu, pv]; distortion "radtan" (4 coefficients), "equidistant" (4), "fov"
   // (1) or "none" (0). Throws vical::Error on a wrong number of values. No intrinsics and no
-  // coefficients at all (a camchain for `vical calibrate-cameras`) give InitialParameters(width / 2).
+  // coefficients at all (a camchain for `vical calibrate-cameras`) give InitialParameters(width / 2, 0).
   PinholeCamera(std::vector<double> intrinsics, const std::string& distortion,
                 std::vector<double> coeffs, int width, int height);
 
@@ -127,7 +127,7 @@ class PinholeCamera final : public CameraModel {
                              double* J_params = nullptr) const override;
   std::shared_ptr<const CameraModel> WithParameters(const std::vector<double>& intrinsics,
                                                     const std::vector<double>& distortion) const override;
-  bool InitialParameters(double focal_px, std::vector<double>* intrinsics,
+  bool InitialParameters(double focal_px, int shape, std::vector<double>* intrinsics,
                          std::vector<double>* distortion) const override;
 
   // Projection with intrinsics `f` [fu, fv, pu, pv] and distortion coefficients `k`; the point,
