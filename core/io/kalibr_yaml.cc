@@ -63,6 +63,8 @@ std::vector<KalibrCamera> ReadKalibrCamchain(const std::string& path, bool requi
     if (n["rostopic"]) c.rostopic = ReadString(doc, n["rostopic"], "rostopic");
     if (n["T_cam_imu"]) c.T_cam_imu = ReadMatrix4(doc, n["T_cam_imu"], "T_cam_imu");
     if (n["timeshift_cam_imu"]) c.timeshift_cam_imu = ReadDouble(doc, n["timeshift_cam_imu"], "timeshift_cam_imu");
+    if (n["cam_overlaps"])
+      for (double x : ReadDoubles(doc, n["cam_overlaps"], "cam_overlaps")) c.cam_overlaps.push_back(static_cast<int>(x));
     if (n["T_cn_cnm1"]) {
       if (cams.empty())
         VICAL_THROW(Where(doc, n["T_cn_cnm1"]) << ": camera '" << c.name
@@ -154,6 +156,11 @@ void WriteKalibrCamchain(const std::string& path, const std::vector<KalibrCamera
     if (c.T_cn_cnm1) {
       out << YAML::Key << "T_cn_cnm1" << YAML::Value;
       EmitMatrix(out, *c.T_cn_cnm1);
+    }
+    if (!c.cam_overlaps.empty()) {
+      out << YAML::Key << "cam_overlaps" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (int k : c.cam_overlaps) out << k;
+      out << YAML::EndSeq;
     }
     out << YAML::Key << "camera_model" << YAML::Value << c.camera_model;
     out << YAML::Key << "distortion_coeffs" << YAML::Value;

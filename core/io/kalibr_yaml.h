@@ -22,6 +22,8 @@ struct KalibrCamera {
   std::optional<double> timeshift_cam_imu;
   // Kalibr's camera-to-camera transform: camera n from camera n-1 (n >= 1), p_cn = T_cn_cnm1 p_cnm1.
   std::optional<Eigen::Matrix4d> T_cn_cnm1;
+  // Kalibr's cam_overlaps: the indices of the cameras that see the target in the same views.
+  std::vector<int> cam_overlaps;
 };
 
 struct KalibrImu {

@@ -658,6 +658,12 @@ CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCal
     out.rejected = rejected[c];
     out.shared_views = shared[c];
     for (const RigView& v : state.views) out.frames_used += v.frame[c] >= 0 ? 1 : 0;
+    for (size_t k = 0; k < nc; ++k) {
+      if (k == c) continue;
+      bool shared_view = false;
+      for (const RigView& v : state.views) shared_view = shared_view || (v.frame[c] >= 0 && v.frame[k] >= 0);
+      if (shared_view) out.overlaps.push_back(static_cast<int>(k));
+    }
     std::vector<double> norms;
     double su = 0, sv = 0;
     for (const auto& r : solved.residuals) {
@@ -792,6 +798,7 @@ std::vector<KalibrCamera> CalibratedCamchain(const CameraCalibrationResult& resu
   for (size_t c = 0; c < result.cameras.size(); ++c) {
     const CalibratedCamera& cal = result.cameras[c];
     KalibrCamera k = KalibrCameraOf(cal.name, *cal.model);
+    k.cam_overlaps = cal.overlaps;
     k.rostopic = c < dataset.cameras.size() ? dataset.cameras[c].rostopic : std::string();
     if (cal.T_cn_cnm1) k.T_cn_cnm1 = cal.T_cn_cnm1->Matrix();
     out.push_back(std::move(k));

@@ -89,6 +89,7 @@ struct CalibratedCamera {
   Eigen::Matrix<double, 6, 6> covariance_T_cn_c0 = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 6> covariance_T_cn_cnm1 = Eigen::Matrix<double, 6, 6>::Zero();
   int shared_views = 0;
+  std::vector<int> overlaps;  // the other cameras it shares views with (Kalibr's cam_overlaps)
 };
 
 struct CameraCalibrationResult {

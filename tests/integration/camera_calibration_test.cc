@@ -220,6 +220,8 @@ TEST_F(CameraCalibration, TheCamchainWrittenIsReadBackByACameraImuCalibration) {
     for (size_t i = 0; i < 4; ++i) EXPECT_NEAR(m->distortion()[i], r.cameras[c].model->distortion()[i], 1e-12);
   }
   EXPECT_FALSE(cams[0].T_cn_cnm1.has_value());
+  EXPECT_EQ(cams[0].cam_overlaps, std::vector<int>{1});
+  EXPECT_EQ(cams[1].cam_overlaps, std::vector<int>{0});
   ASSERT_TRUE(cams[1].T_cn_cnm1.has_value());
   EXPECT_LT((*cams[1].T_cn_cnm1 - r.cameras[1].T_cn_cnm1->Matrix()).norm(), 1e-12);
 }
