@@ -9,7 +9,7 @@ add_custom_target(vical_version_info
   BYPRODUCTS ${VICAL_VERSION_CC}
   COMMENT "version info")
 
-add_library(vical_app_commands STATIC commands.cc ${VICAL_VERSION_CC})
+add_library(vical_app_commands STATIC commands.cc batch_command.cc ${VICAL_VERSION_CC})
 add_dependencies(vical_app_commands vical_version_info)
 target_include_directories(vical_app_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vical_app_commands PUBLIC vical_all_plugins vical_cli vical_simulation)

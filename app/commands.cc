@@ -26,6 +26,7 @@
 #include "core/simulation/study.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "app/batch_command.h"
 #include "app/version.h"
 #include "core/cli/args.h"
 #include "plugins/all_plugins.h"  // the plugins layer's one entry point; no plugin's own header
@@ -500,6 +501,7 @@ void RegisterAppCommands(PluginRegistry* r) {
                  "vical detect --data ../shared/data/euroc-imu-april --out out/detect --overlays 10",
                  /*detection_outputs=*/true,
                  DetectCommand});
+  RegisterBatchCommand(r);
   r->AddCommand({"report", "report.html of an output folder again from its JSON files (calibrate, compare, discover, detect, ingest)",
                  {{"DIR", "", "the output folder of a run", true},
                   {"--pdf", "", "also report.pdf, printed by a headless Chromium (chromium on PATH)"}},

@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "app/batch_command.h"
 #include "app/commands.h"
 #include "app/version.h"
 #include "core/cli/args.h"
@@ -358,6 +359,109 @@ TEST(CommandTable, AppIncludesNoPluginHeaderButTheLayersEntryPoint) {
     }
   }
   EXPECT_GE(files, 3);
+}
+
+}  // namespace
+}  // namespace vical
+
+// `vical batch`: a manifest's datasets, each in its own process, failures recorded, shards.
+namespace vical {
+namespace {
+
+namespace fs = std::filesystem;
+
+class Batch : public ::testing::Test {
+ protected:
+  // Two short simulated rigs, one whose camchain is broken YAML; the manifest also names a folder
+  // that does not exist.
+  static void SetUpTestSuite() {
+    static testing::TempDir dir;
+    dir_ = &dir;
+    const std::string scenario = std::string(VICAL_SOURCE_DIR) + "/profiles/scenarios/paper-2013.yaml";
+    for (int i = 1; i <= 2; ++i)
+      ASSERT_EQ(Shell(kVical + " simulate --scenario " + scenario + " --duration 6 --trial " + std::to_string(i) + " --out " +
+                      (root() / ("rig-000" + std::to_string(i))).string() + " > /dev/null").status, 0);
+    fs::copy(root() / "rig-0001", root() / "broken", fs::copy_options::recursive);
+    std::ofstream(root() / "broken" / "camchain.yaml") << "cam0: [\n";
+    std::ofstream(root() / "fleet.yaml") << "schema_version: 1\nrun: calibrate\ndatasets:\n  - rig-000*\n"
+                                            "  - {path: broken, name: rig-broken}\n  - missing-rig\n";
+  }
+  static fs::path root() { return dir_->path(); }
+  static ShellRun RunBatch(const std::string& out, const std::string& more = "") {
+    return Shell(kVical + " batch --manifest " + (root() / "fleet.yaml").string() + " --out " + (root() / out).string() +
+                 " --quiet " + more + " 2>&1");
+  }
+  static std::string Read(const fs::path& p) {
+    std::ifstream in(p);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+  static testing::TempDir* dir_;
+};
+testing::TempDir* Batch::dir_ = nullptr;
+
+TEST_F(Batch, EveryDatasetRunsAndTheFailuresAreRecordedWithTheirErrors) {
+  const ShellRun r = RunBatch("all", "--jobs 2");
+  EXPECT_EQ(r.status, kExitBatchFailures) << r.out;
+  const fs::path out = root() / "all";
+  for (const char* ok : {"rig-0001", "rig-0002"}) {
+    EXPECT_TRUE(fs::exists(out / ok / "results.json")) << ok;
+    EXPECT_THAT(Read(out / ok / "status.json"), ::testing::HasSubstr("\"status\": \"ok\"")) << ok;
+    EXPECT_THAT(Read(out / ok / "report.html"), ::testing::HasSubstr("Output folder " + (out / ok).string()));
+  }
+  EXPECT_THAT(Read(out / "rig-broken" / "status.json"), ::testing::HasSubstr("broken/camchain.yaml:2: YAML syntax error"));
+  EXPECT_THAT(Read(out / "missing-rig" / "status.json"), ::testing::HasSubstr("missing-rig: not a dataset folder"));
+  const std::string table = Read(out / "batch.json");
+  for (const char* name : {"rig-0001", "rig-0002", "rig-broken", "missing-rig"}) EXPECT_THAT(table, ::testing::HasSubstr(name));
+  for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+}
+
+TEST_F(Batch, ShardsAreDisjointCoverTheManifestAndGiveTheSameResults) {
+  ASSERT_EQ(RunBatch("whole").status, kExitBatchFailures);
+  std::set<std::string> seen;
+  for (int i = 0; i < 3; ++i) {
+    const std::string out = "sharded";
+    RunBatch(out, "--shard " + std::to_string(i) + "/3");
+    const std::string table = Read(root() / out / ("batch-shard-" + std::to_string(i) + "-of-3.json"));
+    for (const char* name : {"rig-0001", "rig-0002", "rig-broken", "missing-rig"})
+      if (table.find(std::string("\"") + name + "\"") != std::string::npos) EXPECT_TRUE(seen.insert(name).second) << name;
+  }
+  EXPECT_EQ(seen.size(), 4u);
+  // The same calibration whichever process ran it: results.json equal in everything before its
+  // "solver" block (estimates, sigmas, residuals, noise levels; the timings and memory follow it).
+  auto estimates = [&](const fs::path& p) {
+    const std::string s = Read(p);
+    const size_t at = s.find("\"solver\"");
+    EXPECT_NE(at, std::string::npos) << p;
+    return s.substr(0, at);
+  };
+  EXPECT_EQ(estimates(root() / "whole" / "rig-0002" / "results.json"),
+            estimates(root() / "sharded" / "rig-0002" / "results.json"));
+}
+
+TEST_F(Batch, APreemptedRunsPartialFolderIsReplacedByTheRerun) {
+  const fs::path out = root() / "preempted";
+  fs::create_directories(out / ".partial-rig-0001-99999");
+  std::ofstream(out / ".partial-rig-0001-99999" / "results.json") << "{";  // half written
+  RunBatch("preempted", "--shard 0/4");  // rig-0001 only
+  EXPECT_FALSE(fs::exists(out / ".partial-rig-0001-99999"));
+  EXPECT_THAT(Read(out / "rig-0001" / "status.json"), ::testing::HasSubstr("\"ok\""));
+}
+
+TEST_F(Batch, BadManifestsAndShardsAreNamed) {
+  auto run = [&](const std::string& manifest, const std::string& more = "") {
+    std::ofstream(root() / "bad.yaml") << manifest;
+    return Shell(kVical + " batch --manifest " + (root() / "bad.yaml").string() + " --out " + (root() / "bad").string() +
+                 " " + more + " 2>&1");
+  };
+  EXPECT_THAT(run("schema_version: 1\ndatasets: [rig-0001]\nruns: calibrate\n").out,
+              ::testing::HasSubstr("bad.yaml:3"));
+  EXPECT_THAT(run("schema_version: 1\nrun: fly\ndatasets: [rig-0001]\n").out, ::testing::HasSubstr("run 'fly'"));
+  EXPECT_THAT(run("schema_version: 1\ndatasets: [nothing-*]\n").out, ::testing::HasSubstr("matches nothing"));
+  EXPECT_THAT(run("schema_version: 1\ndatasets: [rig-0001, {path: rig-0002, name: rig-0001}]\n").out,
+              ::testing::HasSubstr("the name 'rig-0001'"));
+  const ShellRun shard = run("schema_version: 1\ndatasets: [rig-0001]\n", "--shard 4/4");
+  EXPECT_EQ(shard.status, 1);
+  EXPECT_THAT(shard.out, ::testing::HasSubstr("--shard '4/4'"));
 }
 
 }  // namespace

@@ -58,6 +58,7 @@ vical_add_test(vical_app_tests SOURCES ${PROJECT_SOURCE_DIR}/app/commands_test.c
   LABELS unit)
 add_dependencies(vical_app_tests vical example_plugin)
 target_compile_definitions(vical_app_tests PRIVATE
+  VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VICAL_BINARY="$<TARGET_FILE:vical>"
   VICAL_EXAMPLE_PLUGIN_DIR="${CMAKE_BINARY_DIR}/examples/plugin/example_plugin_dir")
 

@@ -13,8 +13,9 @@
 namespace vical {
 
 // Exit codes: 0 success, 1 an error (bad input, named), 2 bad usage, 3 a calibration that ran but
-// failed its checks (results.json says "valid": false and why), 130 stopped on request (main, on
-// vical::Stopped: nothing written).
+// failed its checks (results.json says "valid": false and why), 4 a batch whose datasets ran but
+// some failed (app/batch_command.h), 130 stopped on request (main, on vical::Stopped: nothing
+// written).
 constexpr int kExitCalibrationFailed = 3;
 constexpr int kExitStopped = 130;  // as a shell reports a command ended by SIGINT
 
