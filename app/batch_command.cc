@@ -4,7 +4,8 @@
 // run ends, so a preempted shard leaves no half-written results, only partial folders that the
 // rerun replaces. A dataset that fails is recorded (O/<name>/status.json with its error and exit
 // code, its log in O/<name>/run.log) and the batch goes on. O/batch.json (a shard:
-// O/batch-shard-i-of-N.json) lists every dataset of the run with its status.
+// O/batch-shard-i-of-N.json) lists every dataset of the run with its status. `vical merge O` (and
+// an unsharded batch at its end) writes the fleet table (core/pipeline/fleet.h).
 #include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -18,6 +19,7 @@
 #include "app/batch_command.h"
 #include "core/io/json_writer.h"
 #include "core/pipeline/batch.h"
+#include "core/pipeline/fleet.h"
 #include "core/pipeline/report_html.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -186,7 +188,20 @@ int BatchCommand(const Args& a, PluginRegistry&) {
     std::printf("vical batch: %d of %zu datasets ran, %d failed; results in %s\n", done, mine.size(), failed,
                 fs::absolute(out).lexically_normal().string().c_str());
   if (StopRequested()) return kExitStopped;
+  // The whole batch ran here: its fleet table too (shards are merged by `vical merge` once all ran).
+  if (shard.count == 1) {
+    const FleetSummary f = MergeFleet(out.string());
+    if (!quiet) std::printf("%s", f.text.c_str());
+  }
   return failed > 0 ? kExitBatchFailures : 0;
+}
+
+int MergeCommand(const Args& a, PluginRegistry&) {
+  const std::string dir = a.positional.at(0);
+  const FleetSummary f = MergeFleet(dir);
+  std::printf("%s\nfleet table written to %s (fleet.json, fleet.csv)\n", f.text.c_str(),
+              fs::absolute(dir).lexically_normal().string().c_str());
+  return 0;
 }
 
 }  // namespace
@@ -203,6 +218,13 @@ void RegisterBatchCommand(PluginRegistry* r) {
                  "vical batch --manifest fleet.yaml --out out/fleet --shard $SLURM_ARRAY_TASK_ID/4",
                  false,
                  BatchCommand});
+  r->AddCommand({"merge",
+                 "the fleet table of a batch's output folder: per rig its parameters and flags, the fleet's spread, "
+                 "the causes most rigs share (after the shards of a batch ran)",
+                 {{"DIR", "", "the --out folder of vical batch", true}},
+                 "vical merge out/fleet",
+                 false,
+                 MergeCommand});
 }
 
 }  // namespace vical

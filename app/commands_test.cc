@@ -436,6 +436,13 @@ TEST_F(Batch, ShardsAreDisjointCoverTheManifestAndGiveTheSameResults) {
   };
   EXPECT_EQ(estimates(root() / "whole" / "rig-0002" / "results.json"),
             estimates(root() / "sharded" / "rig-0002" / "results.json"));
+  // The shards merged: the unsharded batch's fleet table, byte for byte.
+  const ShellRun merge = Shell(kVical + " merge " + (root() / "sharded").string() + " 2>&1");
+  EXPECT_EQ(merge.status, 0) << merge.out;
+  EXPECT_THAT(merge.out, ::testing::HasSubstr("fleet of 4 rigs: 2 ran, 2 failed"));
+  ASSERT_TRUE(fs::exists(root() / "whole" / "fleet.json"));
+  EXPECT_EQ(Read(root() / "whole" / "fleet.json"), Read(root() / "sharded" / "fleet.json"));
+  EXPECT_EQ(Read(root() / "whole" / "fleet.csv"), Read(root() / "sharded" / "fleet.csv"));
 }
 
 TEST_F(Batch, APreemptedRunsPartialFolderIsReplacedByTheRerun) {
