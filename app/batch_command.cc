@@ -17,6 +17,8 @@
 #include <map>
 
 #include "app/batch_command.h"
+#include "app/commands.h"
+#include "core/simulation/study.h"
 #include "core/io/json_writer.h"
 #include "core/pipeline/batch.h"
 #include "core/pipeline/fleet.h"
@@ -198,6 +200,12 @@ int BatchCommand(const Args& a, PluginRegistry&) {
 
 int MergeCommand(const Args& a, PluginRegistry&) {
   const std::string dir = a.positional.at(0);
+  if (HasStudyShards(dir)) {  // the shards of `vical study --shard`
+    const StudyResult r = MergeStudyShards(dir);
+    std::printf("%s", FormatStudyTable(r).c_str());
+    WriteStudyOutputs(r, dir);
+    return r.failures == 0 ? 0 : 1;
+  }
   const FleetSummary f = MergeFleet(dir);
   std::printf("%s\nfleet table written to %s (fleet.json, fleet.csv)\n", f.text.c_str(),
               fs::absolute(dir).lexically_normal().string().c_str());
@@ -219,9 +227,9 @@ void RegisterBatchCommand(PluginRegistry* r) {
                  false,
                  BatchCommand});
   r->AddCommand({"merge",
-                 "the fleet table of a batch's output folder: per rig its parameters and flags, the fleet's spread, "
-                 "the causes most rigs share (after the shards of a batch ran)",
-                 {{"DIR", "", "the --out folder of vical batch", true}},
+                 "the fleet table of a batch's output folder (per rig its parameters and flags, the fleet's spread, "
+                 "the causes most rigs share), or the table of a sharded study, once every shard ran",
+                 {{"DIR", "", "the --out folder of vical batch or of vical study --shard", true}},
                  "vical merge out/fleet",
                  false,
                  MergeCommand});

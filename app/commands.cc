@@ -16,6 +16,7 @@
 #include "core/diagnostics/residual_report.h"
 #include "core/io/json_writer.h"
 #include "core/pipeline/camera_calibration.h"
+#include "core/pipeline/batch.h"
 #include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery.h"
@@ -117,6 +118,21 @@ std::vector<std::string> ParseModelList(const std::string& list, const PluginReg
   return models;
 }
 
+}  // namespace
+
+// study.json, study.txt, plots.json and report.html of a study (also of merged shards).
+void WriteStudyOutputs(const StudyResult& r, const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  const std::string path = (std::filesystem::path(dir) / "study.json").string();
+  WriteStudyJson(r, path);
+  WriteFileAtomically((std::filesystem::path(dir) / "study.txt").string(), FormatStudyTable(r));
+  WritePlotsJson(StudyPlots(r, "Normalised errors"), (std::filesystem::path(dir) / "plots.json").string());
+  WriteHtmlReport(dir);
+  std::printf("study written to %s (study.json, study.txt, report.html)\n", path.c_str());
+}
+
+namespace {
+
 int StudyCommand(const Args& a, PluginRegistry& registry) {
   const Scenario sc = LoadScenario(a.Get("--scenario"));
   const int trials = a.GetInt("--trials", 10);
@@ -189,19 +205,33 @@ int StudyCommand(const Args& a, PluginRegistry& registry) {
     }
     return failures == 0 ? 0 : 1;
   }
+  if (a.Has("--shard")) {
+    // One part of the trials (t mod N = i), merged with the others by `vical merge`.
+    const BatchShard shard = BatchShard::Parse(a.Get("--shard"));
+    if (!a.Has("--out")) VICAL_THROW("--shard needs --out (the folder every shard writes into)");
+    std::vector<TrialResult> results;
+    for (int t = 0; t < trials; ++t) {
+      if (!shard.Contains(static_cast<size_t>(t))) continue;
+      results.push_back(RunStudyTrial(sc, profile, registry, t));
+      printer({"study", static_cast<double>(t + 1) / trials,
+               "trial " + std::to_string(t) + (results.back().ok ? " ok" : " FAILED: " + results.back().error)});
+    }
+    const std::filesystem::path out(a.Get("--out"));
+    std::filesystem::create_directories(out);
+    const std::string path = (out / ("study-" + shard.Label() + ".json")).string();
+    WriteStudyShardJson(results, trials, shard.index, shard.count, path);
+    std::printf("%zu of %d trials written to %s (vical merge %s: the study's table once every shard ran)\n",
+                results.size(), trials, path.c_str(), out.string().c_str());
+    int failures = 0;
+    for (const auto& t : results) failures += t.ok ? 0 : 1;
+    return failures == 0 ? 0 : 1;
+  }
   const StudyResult r = RunStudy(sc, profile, registry, trials, [&](const TrialResult& t) {
     printer({"study", static_cast<double>(t.trial + 1) / trials,
              "trial " + std::to_string(t.trial) + (t.ok ? " ok" : " FAILED: " + t.error)});
   });
   std::printf("%s", FormatStudyTable(r).c_str());
-  if (a.Has("--out")) {
-    std::filesystem::create_directories(a.Get("--out"));
-    const std::string path = (std::filesystem::path(a.Get("--out")) / "study.json").string();
-    WriteStudyJson(r, path);
-    WritePlotsJson(StudyPlots(r, "Normalised errors"), (std::filesystem::path(a.Get("--out")) / "plots.json").string());
-    WriteHtmlReport(a.Get("--out"));
-    std::printf("study written to %s\n", path.c_str());
-  }
+  if (a.Has("--out")) WriteStudyOutputs(r, a.Get("--out"));
   return r.failures == 0 ? 0 : 1;
 }
 
@@ -474,6 +504,7 @@ void RegisterAppCommands(PluginRegistry* r) {
                   profile,
                   {"--models", "a,b,c", "compare these IMU models on the same trials"},
                   {"--discover", "", "run discovery on every trial: its detection or false-discovery rate"},
+                  {"--shard", "I/N", "run only the trials t with t mod N = I into --out (vical merge makes the table)"},
                   {"--expect", "effect,...", "with --discover: the effects the scenario hides"},
                   {"--scales", "1,0.5,...", "with --discover: the hidden effects' magnitudes, relative to the scenario's"},
                   {"--alpha", "A", "with --discover: significance level (default: the profile's discovery.alpha)"}},

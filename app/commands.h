@@ -13,6 +13,11 @@ namespace vical {
 
 void RegisterAppCommands(PluginRegistry* registry);
 
+struct StudyResult;
+// study.json, study.txt, plots.json and report.html of a study into `dir` (`vical study --out`, and
+// `vical merge` of a sharded study).
+void WriteStudyOutputs(const StudyResult& result, const std::string& dir);
+
 // The registry of a vical run: every plugin of this build, the built-in commands, and the plugins
 // on VICAL_PLUGIN_PATH and in `plugin_path`.
 void SetUpRegistry(PluginRegistry* registry, const std::vector<std::string>& plugin_path);

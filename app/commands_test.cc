@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -469,6 +471,130 @@ TEST_F(Batch, BadManifestsAndShardsAreNamed) {
   const ShellRun shard = run("schema_version: 1\ndatasets: [rig-0001]\n", "--shard 4/4");
   EXPECT_EQ(shard.status, 1);
   EXPECT_THAT(shard.out, ::testing::HasSubstr("--shard '4/4'"));
+}
+
+}  // namespace
+}  // namespace vical
+
+// examples/cluster: the Kubernetes Jobs carry what an Indexed Job needs and what `vical batch`
+// needs (checked field by field against the batch/v1 Job schema's required parts; no cluster), the
+// Slurm scripts parse and shard by the array index, the Dockerfile builds with the install script.
+namespace vical {
+namespace {
+
+const std::string kCluster = std::string(VICAL_SOURCE_DIR) + "/examples/cluster/";
+
+// The parts of the batch/v1 Job schema every Job must satisfy.
+void ExpectAJob(const YAML::Node& job, const std::string& file) {
+  SCOPED_TRACE(file);
+  EXPECT_EQ(job["apiVersion"].as<std::string>(), "batch/v1");
+  EXPECT_EQ(job["kind"].as<std::string>(), "Job");
+  EXPECT_FALSE(job["metadata"]["name"].as<std::string>().empty());
+  const YAML::Node pod = job["spec"]["template"]["spec"];
+  ASSERT_TRUE(pod["containers"].IsSequence());
+  ASSERT_GE(pod["containers"].size(), 1u);
+  for (const auto& c : pod["containers"]) {
+    EXPECT_FALSE(c["name"].as<std::string>().empty());
+    EXPECT_FALSE(c["image"].as<std::string>().empty());
+  }
+  const std::string restart = pod["restartPolicy"].as<std::string>();
+  EXPECT_TRUE(restart == "Never" || restart == "OnFailure") << "a Job's pods may not restart Always";
+  for (const char* key : {"completions", "parallelism", "backoffLimit", "backoffLimitPerIndex"})
+    if (job["spec"][key]) EXPECT_GE(job["spec"][key].as<int>(), 0) << key;
+  std::set<std::string> volumes;
+  for (const auto& v : pod["volumes"]) volumes.insert(v["name"].as<std::string>());
+  for (const auto& c : pod["containers"])
+    for (const auto& m : c["volumeMounts"]) EXPECT_TRUE(volumes.count(m["name"].as<std::string>())) << "mount of an undeclared volume";
+}
+
+TEST(Cluster, TheKubernetesJobsAreAnIndexedBatchAndItsMerge) {
+  const YAML::Node fleet = YAML::LoadFile(kCluster + "kubernetes/fleet-job.yaml");
+  ExpectAJob(fleet, "fleet-job.yaml");
+  EXPECT_EQ(fleet["spec"]["completionMode"].as<std::string>(), "Indexed");
+  const int shards = fleet["spec"]["completions"].as<int>();
+  EXPECT_EQ(fleet["spec"]["template"]["spec"]["restartPolicy"].as<std::string>(), "Never")
+      << "backoffLimitPerIndex needs restartPolicy Never";
+  std::string cmd;
+  for (const auto& x : fleet["spec"]["template"]["spec"]["containers"][0]["args"]) cmd += x.as<std::string>() + " ";
+  EXPECT_THAT(cmd, ::testing::HasSubstr("vical batch "));
+  EXPECT_THAT(cmd, ::testing::HasSubstr("--shard $JOB_COMPLETION_INDEX/" + std::to_string(shards) + " "));
+  const YAML::Node merge = YAML::LoadFile(kCluster + "kubernetes/merge-job.yaml");
+  ExpectAJob(merge, "merge-job.yaml");
+  EXPECT_EQ(merge["spec"]["template"]["spec"]["containers"][0]["args"][0].as<std::string>(), "merge");
+}
+
+TEST(Cluster, TheSlurmScriptsParseAndShardByTheArrayIndex) {
+  for (const char* f : {"slurm/fleet.sbatch", "slurm/merge.sbatch", "slurm/submit.sh"}) {
+    const ShellRun r = Shell("bash -n " + kCluster + f + " 2>&1");
+    EXPECT_EQ(r.status, 0) << f << ": " << r.out;
+    EXPECT_EQ(::access((kCluster + f).c_str(), X_OK), 0) << f << " is not executable";
+  }
+  std::ifstream a(kCluster + "slurm/fleet.sbatch"), s(kCluster + "slurm/submit.sh");
+  const std::string array((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+  const std::string submit((std::istreambuf_iterator<char>(s)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(array, ::testing::HasSubstr("--shard \"$SLURM_ARRAY_TASK_ID/$SHARDS\""));
+  EXPECT_THAT(submit, ::testing::HasSubstr("--array=0-$((shards - 1))"));
+  EXPECT_THAT(submit, ::testing::HasSubstr("--dependency=afterany:"));
+}
+
+TEST(Cluster, TheDockerfileBuildsOnDebian12WithTheInstallScript) {
+  std::ifstream in(kCluster + "Dockerfile");
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);)
+    if (!l.empty() && l[0] != '#') lines.push_back(l);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front(), "FROM debian:12");
+  std::string all;
+  for (const auto& l : lines) {
+    const std::string instruction = l.substr(0, l.find(' '));
+    EXPECT_TRUE(std::set<std::string>({"FROM", "RUN", "COPY", "WORKDIR", "ENTRYPOINT", "ENV"}).count(instruction)) << l;
+    all += l + "\n";
+  }
+  EXPECT_THAT(all, ::testing::HasSubstr("RUN scripts/install-deps.sh core"));
+  EXPECT_THAT(all, ::testing::HasSubstr("scripts/build.sh"));
+  EXPECT_THAT(all, ::testing::HasSubstr("ENTRYPOINT [\"vical\"]"));
+  // The scripts it runs are the repository's, executable.
+  for (const char* script : {"scripts/install-deps.sh", "scripts/build.sh"})
+    EXPECT_EQ(::access((std::string(VICAL_SOURCE_DIR) + "/" + script).c_str(), X_OK), 0) << script;
+}
+
+}  // namespace
+}  // namespace vical
+
+// `vical study --shard i/N` and `vical merge`: the table of the unsharded study, bit for bit.
+namespace vical {
+namespace {
+
+TEST(StudyShards, FourShardsOfAFortyTrialStudyMergeToTheUnshardedTable) {
+  testing::TempDir dir;
+  const std::string scenario = (dir.path() / "short.yaml").string();
+  ASSERT_EQ(Shell("sed 's/^duration_s:.*/duration_s: 6/' " + std::string(VICAL_SOURCE_DIR) +
+                  "/profiles/scenarios/paper-2013.yaml > " + scenario).status, 0);
+  const std::string study = kVical + " study --scenario " + scenario + " --trials 40 --out ";
+  ASSERT_EQ(Shell(study + (dir.path() / "whole").string() + " > /dev/null 2>&1").status, 0);
+  const std::string sharded = (dir.path() / "sharded").string();
+  for (int i = 0; i < 4; ++i) {
+    if (i == 3) {  // before the last shard ran: the merge names what is missing
+      const ShellRun early = Shell(kVical + " merge " + sharded + " 2>&1");
+      EXPECT_NE(early.status, 0);
+      EXPECT_THAT(early.out, ::testing::HasSubstr("shard 3 of 4 is missing"));
+    }
+    ASSERT_EQ(Shell(study + sharded + " --shard " + std::to_string(i) + "/4 > /dev/null 2>&1").status, 0);
+  }
+  const ShellRun merge = Shell(kVical + " merge " + sharded + " 2>&1");
+  ASSERT_EQ(merge.status, 0) << merge.out;
+  auto read = [](const fs::path& p) {
+    std::ifstream in(p);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(read(dir.path() / "whole" / "study.txt"), read(dir.path() / "sharded" / "study.txt"));
+  // study.json's rows (everything before the trials' own results, whose wall times differ).
+  auto rows = [&](const fs::path& p) {
+    const std::string s = read(p);
+    return s.substr(0, s.find("\"trial_results\""));
+  };
+  EXPECT_EQ(rows(dir.path() / "whole" / "study.json"), rows(dir.path() / "sharded" / "study.json"));
+  EXPECT_THAT(read(dir.path() / "whole" / "study.txt"), ::testing::HasSubstr("40 trials"));
 }
 
 }  // namespace

@@ -30,3 +30,8 @@ target_compile_definitions(vical_bench_report PRIVATE VICAL_SHARED_DATA="${PROJE
 add_executable(vical_bench_camera_calibration camera_calibration_bench.cc)
 target_link_libraries(vical_bench_camera_calibration PRIVATE vical_plugins benchmark::benchmark)
 target_compile_definitions(vical_bench_camera_calibration PRIVATE VICAL_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+
+add_executable(vical_bench_batch batch_bench.cc)
+target_link_libraries(vical_bench_batch PRIVATE benchmark::benchmark)
+add_dependencies(vical_bench_batch vical)
+target_compile_definitions(vical_bench_batch PRIVATE VICAL_BINARY="$<TARGET_FILE:vical>" VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

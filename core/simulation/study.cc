@@ -1,5 +1,11 @@
 #include "core/simulation/study.h"
 
+#include "core/pipeline/json_reader.h"
+
+#include <algorithm>
+#include <map>
+#include <filesystem>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +18,7 @@
 #include "core/pipeline/compare.h"
 
 namespace vical {
+namespace fs = std::filesystem;
 
 const std::vector<std::string>& StudyParameterNames() {
   static const std::vector<std::string> names = {"t_x", "t_y", "t_z", "rot_x", "rot_y", "rot_z", "timeshift"};
@@ -74,36 +81,48 @@ void CompareImuIntrinsics(const CalibrationReport& r, const SimulationTruth& t, 
   }
 }
 
+TrialResult RunStudyTrial(const Scenario& sc, const Profile& profile, const PluginRegistry& registry, int i) {
+  TrialResult tr;
+  tr.trial = i;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    SimulationTruth truth;
+    const Dataset d = Simulate(sc, registry, i, &truth);
+    const CalibrationReport r = CalibrateDataset(d, profile, registry, {});
+    CompareToTruth(r, truth, &tr.errors, &tr.sigmas);
+    tr.names = StudyParameterNames();
+    std::vector<std::string> n;
+    std::vector<double> e, s;
+    CompareImuIntrinsics(r, truth, &n, &e, &s);
+    tr.names.insert(tr.names.end(), n.begin(), n.end());
+    tr.errors.insert(tr.errors.end(), e.begin(), e.end());
+    tr.sigmas.insert(tr.sigmas.end(), s.begin(), s.end());
+    tr.ok = r.solver.converged && r.covariance_ok;
+    if (!tr.ok) tr.error = r.solver.converged ? "covariance failed" : "did not converge: " + r.solver.termination;
+  } catch (const std::exception& e) {
+    tr.error = e.what();
+  }
+  tr.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return tr;
+}
+
 StudyResult RunStudy(const Scenario& sc, const Profile& profile, const PluginRegistry& registry, int trials,
                      const std::function<void(const TrialResult&)>& on_trial) {
+  std::vector<TrialResult> results;
+  for (int i = 0; i < trials; ++i) {
+    results.push_back(RunStudyTrial(sc, profile, registry, i));
+    if (on_trial) on_trial(results.back());
+  }
+  return SummarizeStudy(std::move(results), trials);
+}
+
+StudyResult SummarizeStudy(std::vector<TrialResult> trial_results, int trials) {
+  std::sort(trial_results.begin(), trial_results.end(),
+            [](const TrialResult& a, const TrialResult& b) { return a.trial < b.trial; });
   StudyResult res;
   res.trials = trials;
-  for (int i = 0; i < trials; ++i) {
-    TrialResult tr;
-    tr.trial = i;
-    const auto t0 = std::chrono::steady_clock::now();
-    try {
-      SimulationTruth truth;
-      const Dataset d = Simulate(sc, registry, i, &truth);
-      const CalibrationReport r = CalibrateDataset(d, profile, registry, {});
-      CompareToTruth(r, truth, &tr.errors, &tr.sigmas);
-      tr.names = StudyParameterNames();
-      std::vector<std::string> n;
-      std::vector<double> e, s;
-      CompareImuIntrinsics(r, truth, &n, &e, &s);
-      tr.names.insert(tr.names.end(), n.begin(), n.end());
-      tr.errors.insert(tr.errors.end(), e.begin(), e.end());
-      tr.sigmas.insert(tr.sigmas.end(), s.begin(), s.end());
-      tr.ok = r.solver.converged && r.covariance_ok;
-      if (!tr.ok) tr.error = r.solver.converged ? "covariance failed" : "did not converge: " + r.solver.termination;
-    } catch (const std::exception& e) {
-      tr.error = e.what();
-    }
-    tr.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (!tr.ok) ++res.failures;
-    if (on_trial) on_trial(tr);
-    res.trial_results.push_back(std::move(tr));
-  }
+  for (const auto& t : trial_results) res.failures += t.ok ? 0 : 1;
+  res.trial_results = std::move(trial_results);
   std::vector<std::string> names = StudyParameterNames();
   for (const auto& t : res.trial_results)
     if (t.ok) {
@@ -209,6 +228,84 @@ void WriteStudyJson(const StudyResult& r, const std::string& path) {
   w.EndArray();
   w.EndObject();
   w.WriteFile(path);
+}
+
+void WriteStudyShardJson(const std::vector<TrialResult>& results, int trials, int index, int count,
+                         const std::string& path) {
+  JsonWriter w;
+  w.BeginObject().Key("study_shard").BeginObject().Key("index").Value(index).Key("count").Value(count);
+  w.Key("trials").Value(trials).EndObject();
+  w.Key("trial_results").BeginArray();
+  for (const auto& t : results) {
+    w.BeginObject().Key("trial").Value(t.trial).Key("ok").Value(t.ok).Key("error").Value(t.error);
+    w.Key("names").Value(t.names).Key("errors").Value(t.errors).Key("sigmas").Value(t.sigmas);
+    w.Key("wall_s").Value(t.wall_s).EndObject();
+  }
+  w.EndArray().EndObject();
+  w.WriteFile(path);
+}
+
+namespace {
+
+std::vector<fs::path> StudyShardFiles(const std::string& dir) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind("study-shard-", 0) == 0 && e.path().extension() == ".json") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+}  // namespace
+
+bool HasStudyShards(const std::string& dir) { return !StudyShardFiles(dir).empty(); }
+
+StudyResult MergeStudyShards(const std::string& dir) {
+  const std::vector<fs::path> files = StudyShardFiles(dir);
+  if (files.empty()) VICAL_THROW(dir << ": no study-shard-*.json here");
+  int trials = -1, count = -1;
+  std::set<int> shards;
+  std::map<int, std::string> seen;  // trial -> file
+  std::vector<TrialResult> results;
+  for (const fs::path& f : files) {
+    const std::string path = f.string();
+    const nlohmann::json doc = ParseJsonFile(path, "a study shard");
+    const JsonReader r{path};
+    const auto& head = r.Key(doc, "", "study_shard");
+    const int n = r.Int(r.Key(head, "/study_shard", "trials"), "/study_shard/trials");
+    const int c = r.Int(r.Key(head, "/study_shard", "count"), "/study_shard/count");
+    const int i = r.Int(r.Key(head, "/study_shard", "index"), "/study_shard/index");
+    if (trials >= 0 && (n != trials || c != count))
+      VICAL_THROW(path << ": a shard of a study of " << n << " trials in " << c << " shards, the others' of " << trials
+                       << " in " << count);
+    trials = n, count = c;
+    shards.insert(i);
+    const auto& list = r.Array(doc, "", "trial_results");
+    for (size_t k = 0; k < list.size(); ++k) {
+      const std::string at = "/trial_results/" + std::to_string(k);
+      TrialResult t;
+      t.trial = r.Int(r.Key(list[k], at, "trial"), at + "/trial");
+      t.ok = r.Bool(r.Key(list[k], at, "ok"), at + "/ok");
+      t.error = r.String(r.Key(list[k], at, "error"), at + "/error");
+      t.names = r.Strings(r.Key(list[k], at, "names"), at + "/names");
+      const Eigen::VectorXd e = r.Vector(r.Key(list[k], at, "errors"), at + "/errors");
+      const Eigen::VectorXd s = r.Vector(r.Key(list[k], at, "sigmas"), at + "/sigmas");
+      t.errors.assign(e.data(), e.data() + e.size());
+      t.sigmas.assign(s.data(), s.data() + s.size());
+      t.wall_s = r.Number(r.Key(list[k], at, "wall_s"), at + "/wall_s");
+      if (const auto it = seen.find(t.trial); it != seen.end())
+        VICAL_THROW(path << ": trial " << t.trial << " is also in " << it->second);
+      seen[t.trial] = path;
+      results.push_back(std::move(t));
+    }
+  }
+  for (int i = 0; i < count; ++i)
+    if (!shards.count(i)) VICAL_THROW(dir << ": shard " << i << " of " << count << " is missing (study-shard-" << i << "-of-" << count << ".json)");
+  for (int t = 0; t < trials; ++t)
+    if (!seen.count(t)) VICAL_THROW(dir << ": trial " << t << " of " << trials << " is in no shard");
+  return SummarizeStudy(std::move(results), trials);
 }
 
 std::vector<PlotSection> StudyPlots(const StudyResult& r, const std::string& title) {

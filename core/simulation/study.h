@@ -51,6 +51,21 @@ void CompareImuIntrinsics(const CalibrationReport& report, const SimulationTruth
 
 StudyResult RunStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry, int trials,
                      const std::function<void(const TrialResult&)>& on_trial);
+// One trial of RunStudy: simulated with seed scenario.seed + trial, calibrated, compared to the truth.
+TrialResult RunStudyTrial(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry, int trial);
+// The study of `trials` trials from their results, in any order (they are sorted by trial).
+StudyResult SummarizeStudy(std::vector<TrialResult> results, int trials);
+
+// Sharded studies (`vical study --shard i/N`, `vical merge`): a shard runs the trials t with
+// t mod N = i and writes them, with their parameter names, to study-shard-i-of-N.json; the merge of
+// all N shards summarises them as the unsharded study does: the same table, bit for bit (the
+// errors and sigmas round-trip exactly through 17 significant digits).
+void WriteStudyShardJson(const std::vector<TrialResult>& results, int trials, int index, int count,
+                         const std::string& path);
+bool HasStudyShards(const std::string& dir);
+// Throws vical::Error naming the file for a shard of another study (other trial or shard count), a
+// shard missing, or a trial twice.
+StudyResult MergeStudyShards(const std::string& dir);
 
 std::string FormatStudyTable(const StudyResult& result);
 void WriteStudyJson(const StudyResult& result, const std::string& path);
