@@ -9,6 +9,8 @@
 #   gui   Qt 5, VTK 9 with its Qt module, Xvfb (for VICAL_GUI=ON and UI tests)
 #   lcm   LCM library, lcm-gen, GLib (needed by lcm.pc), iproute2 (the multicast test's namespace)
 #   fuzz  clang 14 with its runtime (libFuzzer, AddressSanitizer, UndefinedBehaviorSanitizer)
+#   cluster  Slurm (slurm-wlm: slurmctld, slurmd, sbatch) and munge, for the cluster test
+#         (tests/cluster/slurm_test.sh starts a single-node cluster of its own)
 #   report  Debian's Chromium (headless: the report's browser test, `vical report --pdf`), Node.js
 #         and npm, and the test's browser driver from the npm registry (tests/browser, playwright-core
 #         pinned in its package-lock.json; no browser download)
@@ -21,6 +23,7 @@ core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres
 gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)
 lcm=(liblcm-dev liblcm-bin libglib2.0-dev iproute2)
 fuzz=(clang-14 libclang-rt-14-dev)
+cluster=(slurm-wlm munge)
 report=(chromium fonts-dejavu-core fonts-liberation)
 # Node.js and npm come with the machine where it has them (Debian's packages otherwise).
 command -v node >/dev/null && command -v npm >/dev/null || report+=(nodejs npm)
@@ -34,9 +37,10 @@ for g in "${groups[@]}"; do
     gui) pkgs+=("${gui[@]}") ;;
     lcm) pkgs+=("${lcm[@]}") ;;
     fuzz) pkgs+=("${fuzz[@]}") ;;
+    cluster) pkgs+=("${cluster[@]}") ;;
     report) pkgs+=("${report[@]}") ;;
-    all) pkgs+=("${core[@]}" "${gui[@]}" "${lcm[@]}" "${fuzz[@]}" "${report[@]}") ;;
-    *) echo "install-deps: unknown group '$g' (known: core, gui, lcm, fuzz, report, all)" >&2; exit 2 ;;
+    all) pkgs+=("${core[@]}" "${gui[@]}" "${lcm[@]}" "${fuzz[@]}" "${report[@]}" "${cluster[@]}") ;;
+    *) echo "install-deps: unknown group '$g' (known: core, gui, lcm, fuzz, report, cluster, all)" >&2; exit 2 ;;
   esac
 done
 

@@ -4,7 +4,7 @@
 # for 30 s (scripts/fuzz.sh: clang, libFuzzer, ASan + UBSan); a defect found fails the run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh core lcm report
+scripts/install-deps.sh core lcm report cluster
 scripts/build.sh
 command -v ccache >/dev/null && ccache -s | grep -E "Hits|Misses|hit rate" || true
 (cd build && ctest --output-on-failure -j "$(nproc 2>/dev/null || echo 2)")

@@ -86,3 +86,10 @@ endif()
 add_test(NAME browser.report COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh $<TARGET_FILE:vical> ${PROJECT_SOURCE_DIR}
                                      ${CMAKE_BINARY_DIR}/browser_report)
 set_tests_properties(browser.report PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 900)
+
+# A real single-node Slurm cluster (scripts/install-deps.sh cluster): vical batch as a job array
+# and the merge (tests/cluster/slurm_test.sh; skipped where the daemons cannot start).
+add_test(NAME cluster.slurm
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cluster/slurm_test.sh $<TARGET_FILE:vical> ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/slurm_test)
+set_tests_properties(cluster.slurm PROPERTIES SKIP_RETURN_CODE 77 LABELS integration RUN_SERIAL TRUE TIMEOUT 1200)

@@ -10,6 +10,7 @@
 
 #include "core/geometry/so3.h"
 #include "core/pipeline/json_reader.h"
+#include "core/pipeline/report_html.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
@@ -265,6 +266,7 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
     csv += "\n";
   }
   WriteFileAtomically((dir / "fleet.csv").string(), csv);
+  WriteHtmlReport(dir.string());  // the fleet page
   char head[200];
   std::snprintf(head, sizeof head, "fleet of %d rigs: %d ran, %d failed, %d flagged\n", summary.rigs, summary.ok,
                 summary.failed, summary.flagged);

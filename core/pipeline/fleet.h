@@ -4,7 +4,8 @@
 // discovery.json), merged into one table, ../shared/formats.md "Batches":
 //   fleet.json  {"rigs": [{name, path, status, error, results, causes, flags}],
 //                "fleet": {"<parameter>": {median, spread}}, "shared_causes": [...]}
-//   fleet.csv   one row per rig: status, every parameter's components with sigmas, flags.
+//   fleet.csv   one row per rig: status, every parameter's components with sigmas, flags;
+//   report.html the fleet page.
 // Per parameter component (every estimated parameter but gravity_target, which describes the
 // recording, not the rig) the fleet's median and spread (1.4826 x the median absolute deviation
 // over the rigs that ran: a few off rigs do not move it); a rig is flagged with the parameter
@@ -30,7 +31,7 @@ struct FleetSummary {
   std::string text;  // what `vical merge` prints
 };
 
-// Merges the dataset folders of `dir` into dir/fleet.json and dir/fleet.csv (each written
+// Merges the dataset folders of `dir` into dir/fleet.json, dir/fleet.csv and report.html (each written
 // atomically). Throws vical::Error naming the file for a status.json or results.json it cannot
 // read, and when `dir` holds no dataset folder.
 FleetSummary MergeFleet(const std::string& dir, const FleetOptions& options = {});

@@ -543,6 +543,58 @@ void CameraCalibrationBody(Page& page, const fs::path& dir) {
   b << "</div>\n";
 }
 
+// --- merge (fleet) --------------------------------------------------------------------------------
+
+void FleetBody(Page& page, const fs::path& dir) {
+  const JsonFile file(dir, "fleet.json");
+  const json& doc = file.doc;
+  const JsonReader& r = file.reader;
+  const json& rigs = r.Array(doc, "", "rigs");
+  auto& b = page.body();
+  page.Section("Fleet");
+  b << "<div data-source=\"fleet.json\"><p>Every rig of the batch. A rig is flagged with the parameter named where "
+       "it lies off the fleet's median by more than 4 times what the fleet's spread (1.4826 x the median absolute "
+       "deviation) and its own sigma together explain.</p>\n<table class=\"fleet\"><tr><th>rig</th><th>status</th>"
+       "<th>flags</th><th>causes</th><th>error</th></tr>\n";
+  for (size_t i = 0; i < rigs.size(); ++i) {
+    const std::string at = "/rigs/" + std::to_string(i);
+    b << "<tr><td>" << XmlEscape(r.String(r.Key(rigs[i], at, "name"), at + "/name")) << "</td><td>"
+      << XmlEscape(r.String(r.Key(rigs[i], at, "status"), at + "/status")) << "</td><td>";
+    const json& flags = r.Array(rigs[i], at, "flags");
+    for (size_t k = 0; k < flags.size(); ++k) {
+      const std::string fa = at + "/flags/" + std::to_string(k);
+      b << "<span title=\"" << XmlEscape(r.String(r.Key(flags[k], fa, "reason"), fa + "/reason")) << "\">"
+        << XmlEscape(r.String(r.Key(flags[k], fa, "parameter"), fa + "/parameter")) << "</span> ";
+    }
+    b << "</td><td>";
+    for (const auto& c : r.Strings(r.Key(rigs[i], at, "causes"), at + "/causes")) b << XmlEscape(c) << " ";
+    b << "</td><td>" << XmlEscape(r.String(r.Key(rigs[i], at, "error"), at + "/error")) << "</td></tr>\n";
+  }
+  b << "</table>\n<table class=\"fleet-parameters\"><tr><th>parameter</th><th class=\"n\">component</th>"
+       "<th class=\"n\">median</th><th class=\"n\">spread</th></tr>\n";
+  const json& fleet = r.Key(doc, "", "fleet");
+  for (const auto& [name, entry] : fleet.items()) {
+    const std::string at = "/fleet/" + name;
+    const json& spread = r.Array(entry, at, "spread");
+    const json& median = r.Array(entry, at, "median");
+    const bool rotation = median.size() == 4 && spread.size() == 3;
+    for (size_t k = 0; k < spread.size(); ++k) {
+      const std::string pm = at + "/median/" + std::to_string(k), ps = at + "/spread/" + std::to_string(k);
+      b << "<tr><td>" << XmlEscape(name) << "</td><td class=\"n\">" << k << "</td><td class=\"n\">"
+        << (rotation ? std::string("(quaternion in fleet.json)") : Num(At(r, doc, pm), pm, 6)) << "</td><td class=\"n\">"
+        << Num(At(r, doc, ps), ps, 3) << "</td></tr>\n";
+    }
+  }
+  b << "</table>\n";
+  const auto shared = r.Strings(r.Key(doc, "", "shared_causes"), "/shared_causes");
+  if (!shared.empty()) {
+    b << "<p>Causes most of the fleet shares (the product's, not a rig's):";
+    for (const auto& c : shared) b << " " << XmlEscape(c);
+    b << "</p>\n";
+  }
+  b << "</div>\n";
+}
+
 // --- study ---------------------------------------------------------------------------------------
 
 // The "parameters" rows of study.json or of one model of model-study.json, at `at`.
@@ -640,6 +692,11 @@ std::string RenderHtmlReport(const std::string& dir_name, const HtmlReportOption
     CalibrationBody(page, dir, "results.json", true);
     return page.Finish(subtitle, options.generator);
   }
+  if (has("fleet.json")) {
+    Page page("vical merge: fleet table");
+    FleetBody(page, dir);
+    return page.Finish(subtitle, options.generator);
+  }
   if (has("cameras.json")) {
     Page page("vical calibrate-cameras: camera calibration");
     CameraCalibrationBody(page, dir);
@@ -656,7 +713,7 @@ std::string RenderHtmlReport(const std::string& dir_name, const HtmlReportOption
     DetectBody(page, dir);
     return page.Finish(subtitle, options.generator);
   }
-  VICAL_THROW(dir_name << ": no results.json, comparison.json, discovery.json, cameras.json, coverage.json or study JSON here; "
+  VICAL_THROW(dir_name << ": no results.json, comparison.json, discovery.json, cameras.json, fleet.json, coverage.json or study JSON here; "
                         "nothing to report");
 }
 

@@ -30,11 +30,14 @@ fi
 camdata="$src/../shared/data/euroc-cam-april"
 [ -d "$camdata" ] || camdata="$data"
 "$vical" calibrate-cameras --data "$camdata" --out "$work/calibrate-cameras" --quiet >/dev/null 2>&1
+# A fleet of two (the recording above twice): the fleet page of vical batch's merge.
+printf 'schema_version: 1\ndatasets:\n  - {path: %s, name: rig-a}\n  - {path: %s, name: rig-b}\n' "$data" "$data" > "$work/fleet.yaml"
+"$vical" batch --manifest "$work/fleet.yaml" --out "$work/fleet" --jobs 2 --quiet >/dev/null
 # A small Monte Carlo study: 3 trials of a 20-s version of the 2013 paper's scenario.
 sed 's/^duration_s:.*/duration_s: 20/' "$src/profiles/scenarios/paper-2013.yaml" > "$work/scenario-20s.yaml"
 "$vical" study --scenario "$work/scenario-20s.yaml" --trials 3 --out "$work/study" >/dev/null
 node "$here/report_test.mjs" --chromium "$chromium" --shots "$work/screenshots" --min-plots 3 \
-  "$work/calibrate" "$work/compare" "$work/discover" "$work/detect" "$work/calibrate-cameras" "$work/study"
+  "$work/calibrate" "$work/compare" "$work/discover" "$work/detect" "$work/calibrate-cameras" "$work/fleet" "$work/study"
 
 # vical report draws the same page again from the files, and prints it to PDF.
 cp "$work/calibrate/report.html" "$work/calibrate-first.html"
