@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +11,7 @@
 
 #include "core/geometry/so3.h"
 #include "core/pipeline/json_reader.h"
+#include "core/pipeline/plots_json.h"
 #include "core/pipeline/report_html.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -127,6 +129,7 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
       if (n != "gravity_target") names.insert(n);
   json fleet = json::object();
   std::map<std::string, std::map<std::string, std::vector<double>>> deviation;  // parameter -> rig -> per component
+  std::map<std::string, std::map<std::string, std::vector<double>>> zscore;     // the same in combined sigmas
   for (const std::string& n : names) {
     std::vector<const Rig*> with;
     for (const Rig& r : rigs)
@@ -184,6 +187,8 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
         const double s = i < v.sigma.size() ? v.sigma[i] : NAN;
         const double scale = std::sqrt(spread[i] * spread[i] + s * s);
         const double z = std::abs(d) / scale;
+        zscore[n][r.name].resize(dim, NAN);
+        zscore[n][r.name][i] = d / scale;
         if (!(z > options.flag_sigmas)) continue;
         char reason[400];
         std::snprintf(reason, sizeof reason,
@@ -266,6 +271,48 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
     csv += "\n";
   }
   WriteFileAtomically((dir / "fleet.csv").string(), csv);
+  // Per parameter, each rig's deviation from the fleet's median in the sigmas that flag it.
+  PlotSection section;
+  section.title = "Rigs against the fleet";
+  section.text = "Each rig's deviation from the fleet's median per parameter component, in units of "
+                 "sqrt(spread^2 + sigma^2); beyond the dashed lines a rig is flagged.";
+  std::map<std::string, int> index;
+  for (size_t k = 0; k < rigs.size(); ++k) index[rigs[k].name] = static_cast<int>(k);
+  static const char* colours[3] = {"#1f77b4", "#d62728", "#2ca02c"};
+  for (const std::string& n : names) {
+    Plot plot;
+    plot.name = "fleet-" + n;
+    for (char& c : plot.name)
+      if (!std::isalnum(static_cast<unsigned char>(c))) c = '-';
+    plot.options.title = n;
+    plot.options.x_label = "rig (in name order, as in the table)";
+    plot.options.y_label = "deviation / sqrt(spread^2 + sigma^2)";
+    plot.options.symmetric_y = true;
+    plot.options.height = 240;
+    const size_t dim = fleet[n]["spread"].size();
+    for (size_t i = 0; i < dim && i < 3; ++i) {
+      PlotSeries pts;
+      pts.label = n + "[" + std::to_string(i) + "]";
+      pts.style = SeriesStyle::kPoints;
+      pts.color = colours[i];
+      for (const auto& [rig, z] : zscore[n])
+        if (i < z.size()) pts.x.push_back(index[rig]), pts.y.push_back(z[i]);
+      plot.series.push_back(pts);
+    }
+    for (double y : {options.flag_sigmas, -options.flag_sigmas}) {
+      PlotSeries line;
+      line.label = y > 0 ? "flag threshold" : "";
+      line.x = {-0.5, rigs.size() - 0.5};
+      line.y = {y, y};
+      line.color = "#7f7f7f";
+      line.dashed = true;
+      plot.series.push_back(line);
+    }
+    plot.caption = "Points: the rigs' components of " + n + " off the fleet's median, in combined sigmas; dashed: "
+                   "the flag threshold.";
+    section.plots.push_back(std::move(plot));
+  }
+  WritePlotsJson({section}, (dir / "plots.json").string());
   WriteHtmlReport(dir.string());  // the fleet page
   char head[200];
   std::snprintf(head, sizeof head, "fleet of %d rigs: %d ran, %d failed, %d flagged\n", summary.rigs, summary.ok,

@@ -593,6 +593,7 @@ void FleetBody(Page& page, const fs::path& dir) {
     b << "</p>\n";
   }
   b << "</div>\n";
+  Figures(page, PlotsIn(dir));
 }
 
 // --- study ---------------------------------------------------------------------------------------
