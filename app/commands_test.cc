@@ -414,6 +414,11 @@ TEST_F(Batch, EveryDatasetRunsAndTheFailuresAreRecordedWithTheirErrors) {
   EXPECT_THAT(Read(out / "missing-rig" / "status.json"), ::testing::HasSubstr("missing-rig: not a dataset folder"));
   const std::string table = Read(out / "batch.json");
   for (const char* name : {"rig-0001", "rig-0002", "rig-broken", "missing-rig"}) EXPECT_THAT(table, ::testing::HasSubstr(name));
+  // The fleet table the batch merged at its end records both failures with their errors.
+  const std::string fleet = Read(out / "fleet.json");
+  EXPECT_THAT(fleet, ::testing::HasSubstr("broken/camchain.yaml:2: YAML syntax error"));
+  EXPECT_THAT(fleet, ::testing::HasSubstr("missing-rig: not a dataset folder"));
+  EXPECT_THAT(Read(out / "fleet.csv"), ::testing::HasSubstr("reprojection_px_rms"));
   for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
 }
 

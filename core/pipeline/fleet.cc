@@ -87,9 +87,22 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
     r.status = sr.String(sr.Key(status, "", "status"), "/status");
     r.error = sr.String(sr.Key(status, "", "error"), "/error");
     if (r.status == "ok") {
-      // calibrate: results.json; discover: final/results.json with the causes of discovery.json.
+      // calibrate: results.json; discover: final/results.json with the causes of discovery.json;
+      // compare: the results of the model with the lowest BIC (comparison.json).
       fs::path results = e.path() / "results.json";
       if (!fs::exists(results)) results = e.path() / "final" / "results.json";
+      if (!fs::exists(results) && fs::exists(e.path() / "comparison.json")) {
+        const std::string cp = (e.path() / "comparison.json").string();
+        const json c = ParseJsonFile(cp, "comparison.json");
+        const JsonReader cr{cp};
+        const json& models = cr.Array(c, "", "models");
+        double best = INFINITY;
+        for (size_t k = 0; k < models.size(); ++k) {
+          const std::string at = "/models/" + std::to_string(k);
+          const double bic = cr.Number(cr.Key(models[k], at, "bic"), at + "/bic");
+          if (bic < best) best = bic, results = e.path() / cr.String(cr.Key(models[k], at, "imu_model"), at + "/imu_model") / "results.json";
+        }
+      }
       if (fs::exists(results)) {
         const std::string rp = results.string();
         r.results = Deterministic(ParseJsonFile(rp, "results.json"));
@@ -244,11 +257,14 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
   WriteFileAtomically((dir / "fleet.json").string(), out.dump(2) + "\n");
 
   // fleet.csv: a row per rig; rotations as rotation vectors about the fleet's median [rad].
+  // The residuals' RMS per sensor (results.json "residuals"), after the parameters.
+  static const char* kResiduals[3] = {"reprojection_px_rms", "gyro_rad_s_rms", "accel_m_s2_rms"};
   std::string csv = "name,status,flags";
   for (const std::string& n : names) {
     const size_t dim = fleet[n]["spread"].size();
     for (size_t i = 0; i < dim; ++i) csv += "," + n + "[" + std::to_string(i) + "]," + n + "[" + std::to_string(i) + "]_sigma";
   }
+  for (const char* k : kResiduals) csv += std::string(",") + k;
   csv += "\n";
   for (const Rig& r : rigs) {
     std::string flags;
@@ -265,6 +281,15 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
         }
         const Value& v = r.parameters.at(n);
         std::snprintf(b, sizeof b, ",%.10g,%.6g", v.rotation ? d->second[i] : v.x[i], i < v.sigma.size() ? v.sigma[i] : NAN);
+        csv += b;
+      }
+    }
+    for (const char* k : kResiduals) {
+      csv += ",";
+      if (r.results.is_object() && r.results.contains("residuals") && r.results["residuals"].contains(k) &&
+          r.results["residuals"][k].is_number()) {
+        char b[32];
+        std::snprintf(b, sizeof b, "%.6g", r.results["residuals"][k].get<double>());
         csv += b;
       }
     }

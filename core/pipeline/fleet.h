@@ -1,7 +1,8 @@
 #pragma once
 // The fleet table (`vical merge O`, run by `vical batch` at its end when not sharded): every
-// dataset folder a batch wrote into O (O/<name>/status.json, results.json, and for discover
-// discovery.json), merged into one table, ../shared/formats.md "Batches":
+// dataset folder a batch wrote into O (O/<name>/status.json and results.json; for discover
+// final/results.json and discovery.json's causes; for compare the results of the model with the
+// lowest BIC), merged into one table, ../shared/formats.md "Batches":
 //   fleet.json  {"rigs": [{name, path, status, error, results, causes, flags}],
 //                "fleet": {"<parameter>": {median, spread}}, "shared_causes": [...]}
 //   fleet.csv   one row per rig: status, every parameter's components with sigmas, flags;
