@@ -20,6 +20,7 @@ void KalibrCamchainYaml(const uint8_t* data, size_t size);
 void KalibrImuYaml(const uint8_t* data, size_t size);
 void KalibrTargetYaml(const uint8_t* data, size_t size);
 void ProfileYaml(const uint8_t* data, size_t size);
+void BatchManifestYaml(const uint8_t* data, size_t size);
 void ResultsJson(const uint8_t* data, size_t size);
 void PlotsJson(const uint8_t* data, size_t size);
 void ImageDetect(const uint8_t* data, size_t size);
@@ -41,6 +42,7 @@ const std::vector<Harness>& Harnesses() {
       {"kalibr_imu", "Kalibr imu.yaml (ReadKalibrImu)", KalibrImuYaml},
       {"kalibr_target", "Kalibr target.yaml and the target made from it", KalibrTargetYaml},
       {"profile", "vical profile YAML (LoadProfile, and its effective YAML read back)", ProfileYaml},
+      {"batch_manifest", "vical batch manifest YAML (LoadBatchManifest)", BatchManifestYaml},
       {"results_json", "results.json as vical report and the workbench read it (ReadResultsJson)", ResultsJson},
       {"plots_json", "plots.json as vical report reads it, every accepted plot drawn (ReadPlotsJson, RenderSvg)", PlotsJson},
       {"image_detect", "an image file (PNG, JPEG, ...) decoded and detected (AprilGrid, checkerboard)", ImageDetect},

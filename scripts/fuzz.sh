@@ -70,7 +70,7 @@ fi
 dict_of() {
   case "$1" in
     asl_*) echo fuzz/dict/csv.dict ;;
-    kalibr_*|profile) echo fuzz/dict/yaml.dict ;;
+    kalibr_*|profile|batch_manifest) echo fuzz/dict/yaml.dict ;;
     image_detect|image_decode) echo fuzz/dict/image.dict ;;
     lcm_*) echo fuzz/dict/lcm.dict ;;
     rosbag) echo fuzz/dict/rosbag.dict ;;

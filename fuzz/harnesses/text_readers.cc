@@ -1,7 +1,9 @@
 // Harnesses for the text formats: the ASL CSV files, Kalibr's YAML files and profiles.
 #include <cmath>
+#include <set>
 
 #include "core/io/kalibr_yaml.h"
+#include "core/pipeline/batch.h"
 #include "core/pipeline/profile.h"
 #include "fuzz/harness.h"
 #include "fuzz/harnesses/registry.h"
@@ -100,6 +102,21 @@ void ProfileYaml(const uint8_t* data, size_t size) {
     const size_t line_start = effective.rfind('\n', at) == std::string::npos ? 0 : effective.rfind('\n', at) + 1;
     Defect("a profile's effective YAML does not read back to itself; from byte " + std::to_string(at) +
            ":\n  once:  " + effective.substr(line_start, 160) + "\n  twice: " + twice.substr(line_start, 160));
+  }
+}
+
+void BatchManifestYaml(const uint8_t* data, size_t size) {
+  const std::string path = WriteScratch("batch/fleet.yaml", data, size);
+  BatchManifest m;
+  if (!ExpectCleanError([&] { m = LoadBatchManifest(path); }, {path})) return;
+  // What the batch relies on: a known run, datasets with unique names that make plain folder names.
+  if (m.run != "calibrate" && m.run != "compare" && m.run != "discover") Defect("an unknown run was accepted: " + m.run);
+  if (m.datasets.empty()) Defect("a manifest without datasets was accepted");
+  std::set<std::string> names;
+  for (const BatchDataset& d : m.datasets) {
+    if (d.name.empty() || d.name[0] == '.' || d.name.find('/') != std::string::npos)
+      Defect("a dataset name that is no plain folder name was accepted: '" + d.name + "'");
+    if (!names.insert(d.name).second) Defect("two datasets named '" + d.name + "' were accepted");
   }
 }
 
