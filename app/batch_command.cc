@@ -6,7 +6,6 @@
 // code, its log in O/<name>/run.log) and the batch goes on. O/batch.json (a shard:
 // O/batch-shard-i-of-N.json) lists every dataset of the run with its status. `vical merge O` (and
 // an unsharded batch at its end) writes the fleet table (core/pipeline/fleet.h).
-#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -25,6 +24,7 @@
 #include "core/pipeline/report_html.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/process.h"
 
 namespace vical {
 namespace {
@@ -49,22 +49,6 @@ std::string ErrorIn(const fs::path& log) {
     if (const size_t at = line.find("error: "); at != std::string::npos) error = line.substr(at + 7);
   }
   return error.empty() ? last : error;
-}
-
-// Starts `argv` with its output into `log`; its pid.
-pid_t Start(const std::vector<std::string>& argv, const fs::path& log) {
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid < 0) VICAL_THROW("vical batch: cannot start " << argv[0] << ": fork failed");
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) ::dup2(fd, 1), ::dup2(fd, 2), ::close(fd);
-    ::execv(args[0], args.data());
-    ::_exit(127);
-  }
-  return pid;
 }
 
 void WriteStatus(const BatchDataset& d, const Outcome& o, const fs::path& path) {
@@ -109,7 +93,7 @@ int BatchCommand(const Args& a, PluginRegistry&) {
   auto finish = [&](const Running& r, int status) {
     const BatchDataset& d = m.datasets[r.k];
     Outcome o;
-    o.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    o.exit_code = ExitStatus(status);
     o.wall_s = std::chrono::duration<double>(Clock::now() - r.start).count();
     o.status = o.exit_code == 0 ? "ok" : o.exit_code == kExitStopped ? "stopped" : "failed";
     if (o.exit_code == kExitCalibrationFailed) o.error = "the calibration failed its checks (results.json: \"valid\": false)";
@@ -149,7 +133,7 @@ int BatchCommand(const Args& a, PluginRegistry&) {
       fs::create_directories(partial);
       std::vector<std::string> argv = {self, m.run, "--data", d.path, "--out", partial.string(), "--quiet"};
       if (!d.profile.empty()) argv.insert(argv.end(), {"--profile", d.profile});
-      running[Start(argv, partial / "run.log")] = {k, partial, Clock::now()};
+      running[StartProgram(argv, (partial / "run.log").string())] = {k, partial, Clock::now()};
     }
     if (running.empty()) break;  // stopped before the rest started
     int status = 0;

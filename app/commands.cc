@@ -1,7 +1,5 @@
 #include "app/commands.h"
 
-#include <fcntl.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -27,6 +25,7 @@
 #include "core/simulation/study.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/process.h"
 #include "app/batch_command.h"
 #include "app/version.h"
 #include "core/cli/args.h"
@@ -384,26 +383,6 @@ std::string FindOnPath(const std::vector<std::string>& names) {
       if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
     }
   return "";
-}
-
-// Runs a program with arguments (no shell: paths are passed as they are), its output into
-// `output_path`; its exit status.
-int RunProgram(const std::vector<std::string>& argv, const std::string& output_path) {
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid < 0) VICAL_THROW("cannot start " << argv[0] << ": fork failed");
-  if (pid == 0) {
-    const int fd = ::open(output_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fd >= 0) ::dup2(fd, 1), ::dup2(fd, 2), ::close(fd);
-    ::execv(args[0], args.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
 }
 
 // `vical report DIR`: report.html again from the folder's JSON files; with --pdf also report.pdf,

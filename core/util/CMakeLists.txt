@@ -1,1 +1,1 @@
-vical_add_library(util SOURCES error.cc memory.cc progress.cc atomic_file.cc)
+vical_add_library(util SOURCES error.cc memory.cc progress.cc atomic_file.cc process.cc)
