@@ -22,14 +22,12 @@
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery.h"
 #include "core/util/memory.h"
+#include "core/diagnostics/statistics.h"
 #include "plugins/register_builtins.h"
 
 namespace {
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using vical::Median;
 
 // The default profile on the EuRoC sequence; false (the benchmark marked skipped) without the data.
 bool EurocProfile(benchmark::State& state, vical::Profile* profile) {

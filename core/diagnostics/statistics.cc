@@ -71,4 +71,12 @@ std::vector<double> HolmAdjustLog10(const std::vector<double>& log10_p) {
   return out;
 }
 
+double Median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + h, v.end());
+  if (v.size() % 2) return v[h];
+  return 0.5 * (v[h] + *std::max_element(v.begin(), v.begin() + h));
+}
+
 }  // namespace vical

@@ -1,5 +1,6 @@
 #pragma once
-// Distribution functions the diagnostics need, in log space where p-values underflow.
+// Distribution functions the diagnostics need, in log space where p-values underflow, and the
+// sample median.
 #include <vector>
 
 namespace vical {
@@ -18,5 +19,8 @@ double ChiSquareQuantileUpper(double p, double dof);
 // Holm's step-down adjustment of a family of base-10 log p-values: the i-th smallest (i from 0)
 // times (K - i), made monotone, at most 1.
 std::vector<double> HolmAdjustLog10(const std::vector<double>& log10_p);
+
+// The median of `values` (the mean of the two middle ones for an even count); NaN for none.
+double Median(std::vector<double> values);
 
 }  // namespace vical

@@ -98,3 +98,16 @@ TEST(WelchPsd, WhiteNoiseIsFlatAtItsVarianceAndASinePeaksAtItsBin) {
 
 }  // namespace
 }  // namespace vical
+
+namespace vical {
+namespace {
+
+TEST(Median, OddEvenAndEmpty) {
+  EXPECT_EQ(Median({3, 1, 2}), 2);
+  EXPECT_EQ(Median({4, 1, 3, 2}), 2.5);
+  EXPECT_EQ(Median({5}), 5);
+  EXPECT_TRUE(std::isnan(Median({})));
+}
+
+}  // namespace
+}  // namespace vical

@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 
+#include "core/diagnostics/statistics.h"
 #include "core/geometry/so3.h"
 #include "core/pipeline/json_reader.h"
 #include "core/pipeline/plots_json.h"
@@ -25,13 +26,6 @@ void FleetOptions::Check() const {
 }
 
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const size_t h = v.size() / 2;
-  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
-}
 
 // One estimated parameter of one rig: a vector with its sigmas, or a rotation (quaternion x, y, z,
 // w with 3 tangent sigmas).
