@@ -7,18 +7,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <limits>
-#include <map>
 #include <set>
-#include <tuple>
 
+#include "core/diagnostics/statistics.h"
 #include "core/estimator/functors/target_view_corner_error.h"
 #include "core/estimator/graph.h"
 #include "core/estimator/initializer.h"
 #include "core/geometry/so3.h"
-#include "core/io/csv.h"
 #include "core/io/json_writer.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/util/atomic_file.h"
@@ -38,13 +35,6 @@ void CameraCalibrationOptions::Check() const {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const size_t h = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + h, v.end());
-  return v[h];
-}
 
 // The plane-to-image homography of one frame (DLT with Hartley's normalisation), image
 // coordinates taken about (cu, cv). False where the corners do not determine it.
@@ -124,9 +114,17 @@ struct RigState {
 struct SolveResult {
   SolverSummary summary;
   CovarianceResult covariance;
-  std::vector<CornerResidual> residuals;
-  int num_parameters = 0;
 };
+
+// The corners of camera c's frame `fi` that are in the fit: those not rejected, where at least 3
+// are left (empty otherwise: the frame gives that camera no factor).
+std::vector<int> CornersInFit(const RigState& state, size_t c, int fi, size_t corners) {
+  std::vector<int> kept;
+  for (size_t m = 0; m < corners; ++m)
+    if (!state.rejected[c].count({fi, static_cast<int>(m)})) kept.push_back(static_cast<int>(m));
+  if (kept.size() < 3) kept.clear();
+  return kept;
+}
 
 std::string IntrinsicsName(const std::string& camera) { return camera + ".intrinsics"; }
 std::string DistortionName(const std::string& camera) { return camera + ".distortion_coeffs"; }
@@ -185,28 +183,21 @@ SolveResult SolveRig(const Dataset& dataset, RigState* state, bool robust, bool 
           std::numeric_limits<double>::infinity());
     }
   }
-  // One factor per camera and view, with the corners not rejected.
-  struct FactorCorners {
-    int camera, frame;
-    std::vector<int> corners;
-  };
-  std::vector<FactorCorners> which;
+  // One factor per camera and view, with the corners in the fit.
   for (size_t v = 0; v < state->views.size(); ++v) {
     if (!state->T_ref_target[v]) continue;
     for (size_t c = 0; c < nc; ++c) {
       const int fi = state->views[v].frame[c];
       if (fi < 0) continue;
       const CameraFrame& frame = dataset.cameras[state->cameras[c]].frames[fi];
-      FactorCorners fc{static_cast<int>(c), fi, {}};
+      const std::vector<int> kept = CornersInFit(*state, c, fi, frame.corners.size());
+      if (kept.empty()) continue;
       std::vector<Eigen::Vector3d> p;
       std::vector<Eigen::Vector2d> uv;
-      for (size_t m = 0; m < frame.corners.size(); ++m) {
-        if (state->rejected[c].count({fi, static_cast<int>(m)})) continue;
-        fc.corners.push_back(static_cast<int>(m));
+      for (int m : kept) {
         p.push_back(target.Point(frame.corners[m].point_id));
         uv.push_back(frame.corners[m].uv);
       }
-      if (fc.corners.size() < 3) continue;
       Factor f;
       f.kind = "reprojection";
       f.cost = std::make_shared<TargetViewCornerError>(state->models[c], c > 0, p, uv, state->sigma_px[c]);
@@ -220,12 +211,10 @@ SolveResult SolveRig(const Dataset& dataset, RigState* state, bool robust, bool 
       f.t_ns = state->views[v].t_ns;
       if (robust) f.loss = std::make_shared<ceres::CauchyLoss>(3.0);
       graph.AddFactor(std::move(f));
-      which.push_back(std::move(fc));
     }
   }
   SolveResult out;
   out.summary = Solve(&graph, options.solver, progress, {}, covariance ? &out.covariance : nullptr);
-  out.num_parameters = out.summary.num_parameters;
   // The estimate back into the state.
   auto pose_of = [](const std::vector<double>& q, const std::vector<double>& t) {
     return Pose(Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix(),
@@ -236,15 +225,6 @@ SolveResult SolveRig(const Dataset& dataset, RigState* state, bool robust, bool 
   for (size_t c = 0; c < nc; ++c) {
     state->models[c] = state->models[c]->WithParameters(intr[c], dist[c]);
     if (c > 0) state->T_cn_ref[c] = pose_of(q_rel[c], t_rel[c]);
-  }
-  // Each corner's residual in pixels, with the estimate.
-  const auto whitened = EvaluateResiduals(graph);
-  for (size_t k = 0; k < which.size(); ++k) {
-    const double s = state->sigma_px[which[k].camera];
-    const auto& r = whitened[k];
-    for (size_t m = 0; m < which[k].corners.size(); ++m)
-      out.residuals.push_back({which[k].camera, which[k].frame, which[k].corners[m],
-                               Eigen::Vector2d(r[2 * m] * s, r[2 * m + 1] * s)});
   }
   return out;
 }
@@ -268,6 +248,21 @@ std::vector<CornerResidual> AllResiduals(const Dataset& dataset, const RigState&
                                                                         : Eigen::Vector2d(inf, inf)});
       }
     }
+  }
+  return out;
+}
+
+// The residuals of the corners in the fit (CornersInFit), at the state's estimate.
+std::vector<CornerResidual> FitResiduals(const Dataset& dataset, const RigState& state) {
+  std::vector<CornerResidual> out;
+  std::pair<int, int> frame(-1, -1);  // (camera, frame) of `kept`: AllResiduals lists a frame's corners together
+  std::vector<int> kept;
+  for (const CornerResidual& r : AllResiduals(dataset, state)) {
+    if (frame != std::make_pair(r.camera, r.frame)) {
+      frame = {r.camera, r.frame};
+      kept = CornersInFit(state, r.camera, r.frame, dataset.cameras[state.cameras[r.camera]].frames[r.frame].corners.size());
+    }
+    if (std::binary_search(kept.begin(), kept.end(), r.corner)) out.push_back(r);
   }
   return out;
 }
@@ -513,6 +508,139 @@ Eigen::Matrix<double, 6, 6> ComposedCovariance(const Pose& T_a, const Pose& T_b,
   return J * C * J.transpose();
 }
 
+// How far a pixel is from the image's nearest edge.
+double EdgeDistance(const Eigen::Vector2d& uv, const CameraModel& m) {
+  return std::min({uv.x(), uv.y(), m.width() - 1 - uv.x(), m.height() - 1 - uv.y()});
+}
+
+// The corners near the image's edges: within a tenth of its smaller side.
+bool NearEdge(const Eigen::Vector2d& uv, const CameraModel& m) {
+  return EdgeDistance(uv, m) < 0.1 * std::min(m.width(), m.height());
+}
+
+// Reprojection statistics of camera c from the residuals of the corners in the fit, and where its
+// rejected corners lie.
+void FillResidualStatistics(const std::vector<CornerResidual>& residuals, size_t c, const CameraStream& cam,
+                            CalibratedCamera* out) {
+  std::vector<double> norms;
+  double su = 0, sv = 0, se = 0, si = 0;
+  int inside = 0;
+  for (const auto& r : residuals) {
+    if (r.camera != static_cast<int>(c)) continue;
+    su += r.e.x() * r.e.x(), sv += r.e.y() * r.e.y();
+    norms.push_back(r.e.norm());
+    if (NearEdge(cam.frames[r.frame].corners[r.corner].uv, *cam.model)) se += r.e.squaredNorm(), ++out->edge_corners;
+    else si += r.e.squaredNorm(), ++inside;
+  }
+  out->corners_used = static_cast<int>(norms.size());
+  if (out->edge_corners > 0) out->edge_rms_px = std::sqrt(se / out->edge_corners);
+  if (inside > 0) out->interior_rms_px = std::sqrt(si / inside);
+  for (const auto& r : out->rejected) out->edge_rejected += NearEdge(r.uv, *cam.model) ? 1 : 0;
+  if (norms.empty()) return;
+  const double n = static_cast<double>(norms.size());
+  out->rms_u_px = std::sqrt(su / n), out->rms_v_px = std::sqrt(sv / n);
+  out->rms_px = std::sqrt((su + sv) / n);
+  out->median_px = Median(norms);
+  out->max_px = *std::max_element(norms.begin(), norms.end());
+}
+
+// What the residuals of one calibrated camera suggest: a distortion model that misfits the image's
+// edges, two minima that fit equally well (`start`: the starting model the alternative competed
+// with), more rejected corners than detection errors explain.
+std::vector<std::string> CameraHints(const CalibratedCamera& cal, const CameraModel& start, const CameraModel* alternative,
+                                     double start_rms, double alternative_rms) {
+  std::vector<std::string> hints;
+  char b[700];
+  const int rejected = static_cast<int>(cal.rejected.size());
+  const int inside_rejected = rejected - cal.edge_rejected;
+  const int inside = cal.corners_used - cal.edge_corners;
+  const double edge_share = double(cal.edge_rejected) / std::max(1, cal.edge_rejected + cal.edge_corners);
+  const double inside_share = double(inside_rejected) / std::max(1, inside_rejected + inside);
+  if (cal.edge_rejected >= 10 && (cal.edge_rms_px > 2.0 * cal.interior_rms_px || edge_share > 5.0 * inside_share)) {
+    const std::string& d = cal.model->distortion_name();
+    std::snprintf(b, sizeof b,
+                  "the corners near the image's edges fit worse than the others (%.1f %% of them rejected against "
+                  "%.1f %% inside; RMS of the rest %.3f px against %.3f px): the %s distortion may not describe "
+                  "this lens there; calibrate with another distortion model (e.g. %s) and compare",
+                  100 * edge_share, 100 * inside_share, cal.edge_rms_px, cal.interior_rms_px, d.c_str(),
+                  d == "equidistant" ? "radtan" : "equidistant");
+    hints.push_back(b);
+  }
+  if (alternative) {
+    std::string a, o;
+    char x[32];
+    for (double v : start.intrinsics()) std::snprintf(x, sizeof x, " %.4g", v), a += x;
+    for (double v : alternative->intrinsics()) std::snprintf(x, sizeof x, " %.4g", v), o += x;
+    std::snprintf(b, sizeof b,
+                  "two different sets of intrinsics fit these views equally well (camera alone, RMS %.4f and "
+                  "%.4f px without the worst 5 %%):%s and%s: the views do not determine the lens, and the sigmas, "
+                  "which describe one minimum, understate the uncertainty; record views that reach the image's "
+                  "corners and edges at short distance",
+                  start_rms, alternative_rms, a.c_str(), o.c_str());
+    hints.push_back(b);
+  }
+  if (rejected > 0.01 * (rejected + cal.corners_used)) {
+    std::snprintf(b, sizeof b,
+                  "%d corners (%.1f %%) were rejected as outliers, more than detection errors explain: look where "
+                  "they are (rejected-corners.csv); a model that misfits part of the image rejects its corners there",
+                  rejected, 100.0 * rejected / (rejected + cal.corners_used));
+    hints.push_back(b);
+  }
+  return hints;
+}
+
+// The sigmas and covariances of camera c from the final solve's joint covariance: its intrinsics
+// and distortion, and for c >= 1 T_cn_c0 and T_cn_cnm1 (propagated through the composition).
+void FillCovariance(const CovarianceResult& cov, const Dataset& dataset, const RigState& state, size_t c,
+                    CalibratedCamera* out) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::string& name = dataset.cameras[c].name;
+  const size_t n_f = out->model->intrinsics().size(), n_k = out->model->distortion().size();
+  out->intrinsics_sigma.assign(n_f, nan);
+  out->distortion_sigma.assign(n_k, nan);
+  out->covariance = Eigen::MatrixXd::Constant(n_f + n_k, n_f + n_k, nan);
+  if (c > 0) {
+    out->T_cn_c0 = state.T_cn_ref[c];
+    out->T_cn_cnm1 = state.T_cn_ref[c] * state.T_cn_ref[c - 1].Inverse();
+    out->covariance_T_cn_c0.setConstant(nan);
+    out->covariance_T_cn_cnm1.setConstant(nan);
+  }
+  if (!cov.ok) return;
+  auto block = [&](const std::vector<int>& index) {
+    Eigen::MatrixXd C(index.size(), index.size());
+    for (size_t i = 0; i < index.size(); ++i)
+      for (size_t j = 0; j < index.size(); ++j) C(i, j) = cov.joint(index[i], index[j]);
+    return C;
+  };
+  auto rows = [&](const std::string& variable, size_t n, std::vector<int>* index) {
+    const int o = cov.offsets.at(variable);
+    for (size_t i = 0; i < n; ++i) index->push_back(o + static_cast<int>(i));
+  };
+  std::vector<int> index;  // intrinsics then distortion
+  rows(IntrinsicsName(name), n_f, &index);
+  if (n_k > 0) rows(DistortionName(name), n_k, &index);
+  out->covariance = block(index);
+  for (size_t i = 0; i < n_f; ++i) out->intrinsics_sigma[i] = std::sqrt(out->covariance(i, i));
+  for (size_t i = 0; i < n_k; ++i) out->distortion_sigma[i] = std::sqrt(out->covariance(n_f + i, n_f + i));
+  if (c == 0) return;
+  // [rotation, translation] of T_ck_c0 for k = c, then k = c - 1.
+  auto transform_rows = [&](size_t k, std::vector<int>* index) {
+    const std::string rel = RelativeName(dataset.cameras[k].name, dataset.cameras[0].name);
+    rows(rel + ".rotation", 3, index);
+    rows(rel + ".translation", 3, index);
+  };
+  std::vector<int> own;
+  transform_rows(c, &own);
+  out->covariance_T_cn_c0 = block(own);
+  if (c == 1) {
+    out->covariance_T_cn_cnm1 = out->covariance_T_cn_c0;
+    return;
+  }
+  std::vector<int> both = own;
+  transform_rows(c - 1, &both);
+  out->covariance_T_cn_cnm1 = ComposedCovariance(state.T_cn_ref[c], state.T_cn_ref[c - 1], block(both));
+}
+
 }  // namespace
 
 CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCalibrationOptions& options,
@@ -628,10 +756,11 @@ CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCal
   // covariance is the one reported.
   report("optimise", 0.5, "least squares");
   SolveResult solved = SolveRig(dataset, &state, /*robust=*/false, /*covariance=*/false, options, progress);
-  EstimateSigmas(solved.residuals, solved.num_parameters, &state);
+  EstimateSigmas(FitResiduals(dataset, state), solved.summary.num_parameters, &state);
   report("covariance", 0.0, "");
   solved = SolveRig(dataset, &state, /*robust=*/false, /*covariance=*/true, options, progress);
-  EstimateSigmas(solved.residuals, solved.num_parameters, &state);
+  const std::vector<CornerResidual> residuals = FitResiduals(dataset, state);
+  EstimateSigmas(residuals, solved.summary.num_parameters, &state);
   result.solver = solved.summary;
   result.covariance_ok = solved.covariance.ok;
   result.covariance_message = solved.covariance.message;
@@ -646,7 +775,6 @@ CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCal
   }
   for (const auto& v : state.T_ref_target) result.views += v ? 1 : 0;
 
-  const std::string& ref_name = dataset.cameras[0].name;
   for (size_t c = 0; c < nc; ++c) {
     CalibratedCamera& out = result.cameras[c];
     const CameraStream& cam = dataset.cameras[c];
@@ -655,138 +783,23 @@ CameraCalibrationResult CalibrateCameras(const Dataset& dataset, const CameraCal
     out.initial_focal_px = focal[c];
     out.frames = static_cast<int>(cam.frames.size());
     out.sigma_px = state.sigma_px[c];
-    out.rejected = rejected[c];
+    out.rejected = std::move(rejected[c]);
     out.shared_views = shared[c];
     for (const RigView& v : state.views) out.frames_used += v.frame[c] >= 0 ? 1 : 0;
     for (size_t k = 0; k < nc; ++k) {
-      if (k == c) continue;
       bool shared_view = false;
       for (const RigView& v : state.views) shared_view = shared_view || (v.frame[c] >= 0 && v.frame[k] >= 0);
-      if (shared_view) out.overlaps.push_back(static_cast<int>(k));
+      if (k != c && shared_view) out.overlaps.push_back(static_cast<int>(k));
     }
-    std::vector<double> norms;
-    double su = 0, sv = 0;
-    for (const auto& r : solved.residuals) {
-      if (r.camera != static_cast<int>(c)) continue;
-      su += r.e.x() * r.e.x(), sv += r.e.y() * r.e.y();
-      norms.push_back(r.e.norm());
+    FillResidualStatistics(residuals, c, cam, &out);
+    if (alternative[c]) {
+      out.alternative_intrinsics = alternative[c]->intrinsics();
+      out.alternative_distortion = alternative[c]->distortion();
     }
-    out.corners_used = static_cast<int>(norms.size());
-    {
-      const double band = 0.1 * std::min(cam.model->width(), cam.model->height());
-      double se = 0, si = 0;
-      int ni = 0;
-      for (const auto& r : solved.residuals) {
-        if (r.camera != static_cast<int>(c)) continue;
-        const Eigen::Vector2d& uv = cam.frames[r.frame].corners[r.corner].uv;
-        const double d = std::min({uv.x(), uv.y(), cam.model->width() - 1 - uv.x(), cam.model->height() - 1 - uv.y()});
-        if (d < band) se += r.e.squaredNorm(), ++out.edge_corners;
-        else si += r.e.squaredNorm(), ++ni;
-      }
-      if (out.edge_corners > 0) out.edge_rms_px = std::sqrt(se / out.edge_corners);
-      if (ni > 0) out.interior_rms_px = std::sqrt(si / ni);
-      // Where the rejected corners are: a misfit of the model rejects corners where it misfits.
-      int edge_rejected = 0;
-      for (const auto& r : rejected[c]) {
-        const double d = std::min({r.uv.x(), r.uv.y(), cam.model->width() - 1 - r.uv.x(), cam.model->height() - 1 - r.uv.y()});
-        edge_rejected += d < band ? 1 : 0;
-      }
-      const int inside_rejected = static_cast<int>(rejected[c].size()) - edge_rejected;
-      out.edge_rejected = edge_rejected;
-      const double edge_share = double(edge_rejected) / std::max(1, edge_rejected + out.edge_corners);
-      const double inside_share = double(inside_rejected) / std::max(1, inside_rejected + ni);
-      if (edge_rejected >= 10 && (out.edge_rms_px > 2.0 * out.interior_rms_px || edge_share > 5.0 * inside_share)) {
-        char b[500];
-        std::snprintf(b, sizeof b,
-                      "the corners near the image's edges fit worse than the others (%.1f %% of them rejected against "
-                      "%.1f %% inside; RMS of the rest %.3f px against %.3f px): the %s distortion may not describe "
-                      "this lens there; calibrate with another distortion model (e.g. %s) and compare",
-                      100 * edge_share, 100 * inside_share, out.edge_rms_px, out.interior_rms_px,
-                      cam.model->distortion_name().c_str(),
-                      cam.model->distortion_name() == "equidistant" ? "radtan" : "equidistant");
-        out.hints.push_back(b);
-      }
-      if (alternative[c]) {
-        out.alternative_intrinsics = alternative[c]->intrinsics();
-        out.alternative_distortion = alternative[c]->distortion();
-        std::string a, b;
-        char x[32];
-        for (double v : models[c]->intrinsics()) std::snprintf(x, sizeof x, " %.4g", v), a += x;
-        for (double v : alternative[c]->intrinsics()) std::snprintf(x, sizeof x, " %.4g", v), b += x;
-        char h[700];
-        std::snprintf(h, sizeof h,
-                      "two different sets of intrinsics fit these views equally well (camera alone, RMS %.4f and "
-                      "%.4f px without the worst 5 %%):%s and%s: the views do not determine the lens, and the sigmas, "
-                      "which describe one minimum, understate the uncertainty; record views that reach the image's "
-                      "corners and edges at short distance",
-                      start_rms[c], alternative_rms[c], a.c_str(), b.c_str());
-        out.hints.push_back(h);
-      }
-      const int rejected_count = static_cast<int>(rejected[c].size());
-      if (rejected_count > 0.01 * (rejected_count + out.corners_used)) {
-        char b[300];
-        std::snprintf(b, sizeof b,
-                      "%d corners (%.1f %%) were rejected as outliers, more than detection errors explain: look where "
-                      "they are (rejected-corners.csv); a model that misfits part of the image rejects its corners there",
-                      rejected_count, 100.0 * rejected_count / (rejected_count + out.corners_used));
-        out.hints.push_back(b);
-      }
-      if (warn)
-        for (const auto& h : out.hints) warn(cam.name + ": " + h);
-    }
-    if (!norms.empty()) {
-      const double n = static_cast<double>(norms.size());
-      out.rms_u_px = std::sqrt(su / n), out.rms_v_px = std::sqrt(sv / n);
-      out.rms_px = std::sqrt((su + sv) / n);
-      out.median_px = Median(norms);
-      out.max_px = *std::max_element(norms.begin(), norms.end());
-    }
-    const size_t n_f = out.model->intrinsics().size(), n_k = out.model->distortion().size();
-    out.intrinsics_sigma.assign(n_f, std::numeric_limits<double>::quiet_NaN());
-    out.distortion_sigma.assign(n_k, std::numeric_limits<double>::quiet_NaN());
-    out.covariance = Eigen::MatrixXd::Constant(n_f + n_k, n_f + n_k, std::numeric_limits<double>::quiet_NaN());
-    const auto& cov = solved.covariance;
-    if (cov.ok) {
-      std::vector<int> index;  // rows of `joint` for intrinsics then distortion
-      const int fo = cov.offsets.at(IntrinsicsName(cam.name));
-      for (size_t i = 0; i < n_f; ++i) index.push_back(fo + static_cast<int>(i));
-      if (n_k > 0) {
-        const int ko = cov.offsets.at(DistortionName(cam.name));
-        for (size_t i = 0; i < n_k; ++i) index.push_back(ko + static_cast<int>(i));
-      }
-      for (size_t i = 0; i < index.size(); ++i)
-        for (size_t j = 0; j < index.size(); ++j) out.covariance(i, j) = cov.joint(index[i], index[j]);
-      for (size_t i = 0; i < n_f; ++i) out.intrinsics_sigma[i] = std::sqrt(out.covariance(i, i));
-      for (size_t i = 0; i < n_k; ++i) out.distortion_sigma[i] = std::sqrt(out.covariance(n_f + i, n_f + i));
-    }
-    if (c == 0) continue;
-    out.T_cn_c0 = state.T_cn_ref[c];
-    const Pose T_cm_c0 = state.T_cn_ref[c - 1];
-    out.T_cn_cnm1 = state.T_cn_ref[c] * T_cm_c0.Inverse();
-    out.covariance_T_cn_c0.setConstant(std::numeric_limits<double>::quiet_NaN());
-    out.covariance_T_cn_cnm1.setConstant(std::numeric_limits<double>::quiet_NaN());
-    if (!cov.ok) continue;
-    auto offsets_of = [&](size_t k, int* rot, int* trans) {
-      const std::string rel = RelativeName(dataset.cameras[k].name, ref_name);
-      *rot = cov.offsets.at(rel + ".rotation");
-      *trans = cov.offsets.at(rel + ".translation");
-    };
-    int ra, ta;
-    offsets_of(c, &ra, &ta);
-    const int idx_a[6] = {ra, ra + 1, ra + 2, ta, ta + 1, ta + 2};
-    for (int i = 0; i < 6; ++i)
-      for (int j = 0; j < 6; ++j) out.covariance_T_cn_c0(i, j) = cov.joint(idx_a[i], idx_a[j]);
-    if (c == 1) {
-      out.covariance_T_cn_cnm1 = out.covariance_T_cn_c0;
-      continue;
-    }
-    int rb, tb;
-    offsets_of(c - 1, &rb, &tb);
-    const int idx[12] = {ra, ra + 1, ra + 2, ta, ta + 1, ta + 2, rb, rb + 1, rb + 2, tb, tb + 1, tb + 2};
-    Eigen::Matrix<double, 12, 12> C;
-    for (int i = 0; i < 12; ++i)
-      for (int j = 0; j < 12; ++j) C(i, j) = cov.joint(idx[i], idx[j]);
-    out.covariance_T_cn_cnm1 = ComposedCovariance(state.T_cn_ref[c], T_cm_c0, C);
+    out.hints = CameraHints(out, *models[c], alternative[c].get(), start_rms[c], alternative_rms[c]);
+    if (warn)
+      for (const auto& h : out.hints) warn(cam.name + ": " + h);
+    FillCovariance(solved.covariance, dataset, state, c, &out);
   }
   result.wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   report("covariance", 1.0, "");
