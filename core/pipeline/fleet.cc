@@ -138,8 +138,8 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
   std::map<std::string, std::map<std::string, std::vector<double>>> deviation;  // parameter -> rig -> per component
   std::map<std::string, std::map<std::string, std::vector<double>>> zscore;     // the same in combined sigmas
   for (const std::string& n : names) {
-    std::vector<const Rig*> with;
-    for (const Rig& r : rigs)
+    std::vector<Rig*> with;  // the rigs that estimated it (flagged below)
+    for (Rig& r : rigs)
       if (r.parameters.count(n)) with.push_back(&r);
     const Value& first = with.front()->parameters.at(n);
     const size_t dim = first.rotation ? 3 : first.x.size();
@@ -186,7 +186,7 @@ FleetSummary MergeFleet(const std::string& dir_name, const FleetOptions& options
     if (!first.unit.empty()) entry["unit"] = first.unit;
     fleet[n] = entry;
     for (size_t k = 0; k < with.size(); ++k) {
-      Rig& r = const_cast<Rig&>(*with[k]);
+      Rig& r = *with[k];
       const Value& v = r.parameters.at(n);
       deviation[n][r.name] = per_rig[k];
       for (size_t i = 0; i < dim; ++i) {
