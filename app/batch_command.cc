@@ -115,6 +115,7 @@ int BatchCommand(const Args& a, PluginRegistry&) {
         WriteHtmlReport(final_dir.string());
       } catch (const Error& e) {
         o.error += (o.error.empty() ? "" : "; ") + std::string("report.html not redrawn: ") + e.what();
+        WriteStatus(d, o, final_dir / "status.json");  // with that said too
       }
     }
     outcomes[r.k] = o;

@@ -1,14 +1,11 @@
 #include "core/simulation/study.h"
 
-#include "core/pipeline/json_reader.h"
-
 #include <algorithm>
-#include <map>
-#include <filesystem>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -16,6 +13,7 @@
 #include "core/geometry/so3.h"
 #include "core/io/json_writer.h"
 #include "core/pipeline/compare.h"
+#include "core/pipeline/json_reader.h"
 
 namespace vical {
 namespace fs = std::filesystem;
