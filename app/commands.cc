@@ -454,9 +454,13 @@ void RegisterAppCommands(PluginRegistry* r) {
   const CommandOption profile{"--profile", "FILE", "profile YAML; its defaults where a key is absent"};
   const CommandOption quiet{"--quiet", "", "no progress bars"};
   const CommandOption redetect{"--redetect", "", "detect the target again instead of reading cached detections"};
+  const CommandOption cameras{"--cameras", "cam0,cam1|all",
+                              "a rig: these cameras calibrated jointly, the first the reference (default: the "
+                              "profile's data.cameras, or data.camera alone)"};
   auto out = [](const std::string& what) { return CommandOption{"--out", "DIR", "output folder: " + what, true}; };
   r->AddCommand({"calibrate", "camera-IMU calibration: T_cam_imu, time offset, IMU intrinsics with sigmas (Kalibr's YAML out)",
-                 {data, out("results.json, camchain-imucam.yaml, imu.yaml, summary.txt"), profile, source, redetect, quiet},
+                 {data, out("results.json, camchain-imucam.yaml, imu.yaml, summary.txt"), profile, cameras, source, redetect,
+                  quiet},
                  "vical calibrate --data ../shared/data/euroc-imu-april --out out/euroc --profile profiles/euroc.yaml",
                  false,
                  CalibrateCommand});
@@ -493,16 +497,16 @@ void RegisterAppCommands(PluginRegistry* r) {
                  StudyCommand});
   r->AddCommand({"compare", "the same data calibrated with each IMU model: cost, AIC, BIC, sigmas",
                  {data, out("comparison.json, comparison.txt, a results folder per model"),
-                  {"--models", "a,b,c", "IMU models to compare (default basic,intrinsic,size-effect)"}, profile, source,
-                  redetect, quiet},
+                  {"--models", "a,b,c", "IMU models to compare (default basic,intrinsic,size-effect)"}, profile, cameras,
+                  source, redetect, quiet},
                  "vical compare --data ../shared/data/euroc-imu-april --out out/compare",
                  false,
                  CompareCommand});
   r->AddCommand({"discover", "model discovery: finds the effects the data show, extends the model, measures the gain",
                  {data, out("discovery.json, discovery.txt, final/, plots/"), profile,
                   {"--alpha", "A", "significance level of the score tests (default: the profile's discovery.alpha)"},
-                  {"--candidates", "a,b", "test only these effects (default: every effect the plugins offer)"}, source,
-                  redetect, quiet},
+                  {"--candidates", "a,b", "test only these effects (default: every effect the plugins offer)"}, cameras,
+                  source, redetect, quiet},
                  "vical discover --data ../shared/data/euroc-imu-april --out out/discover",
                  false,
                  DiscoverCommand});

@@ -17,7 +17,9 @@
 #include "app/commands.h"
 #include "app/version.h"
 #include "core/cli/args.h"
+#include "core/io/kalibr_yaml.h"
 #include "core/pipeline/plugin_abi.h"
+#include "core/pipeline/results_reader.h"
 #include "core/util/error.h"
 #include "tests/support/temp_dir.h"
 
@@ -600,6 +602,37 @@ TEST(StudyShards, FourShardsOfAFortyTrialStudyMergeToTheUnshardedTable) {
   };
   EXPECT_EQ(rows(dir.path() / "whole" / "study.json"), rows(dir.path() / "sharded" / "study.json"));
   EXPECT_THAT(read(dir.path() / "whole" / "study.txt"), ::testing::HasSubstr("40 trials"));
+}
+
+// A rig from the command line (issue 14): --cameras calibrates the listed cameras jointly; the
+// outputs carry every camera; a camera the data do not have is named.
+TEST(RigCommandLine, CamerasOptionCalibratesTheRigJointly) {
+  testing::TempDir dir;
+  const std::string data = (dir.path() / "rig").string(), out = (dir.path() / "out").string();
+  ASSERT_EQ(Shell(kVical + " simulate --scenario " + std::string(VICAL_SOURCE_DIR) +
+                  "/profiles/scenarios/rig-stereo.yaml --duration 10 --out " + data + " > /dev/null")
+                .status,
+            0);
+  const ShellRun run = Shell(kVical + " calibrate --data " + data + " --out " + out + " --cameras cam0,cam1 --quiet 2>&1");
+  ASSERT_EQ(run.status, 0) << run.out;
+  const ResultsFile r = ReadResultsJson(out + "/results.json");
+  ASSERT_EQ(r.cameras.size(), 2u);
+  EXPECT_EQ(r.cameras[1].name, "cam1");
+  EXPECT_TRUE(r.cameras[1].has_T_cn_cnm1);
+  const std::vector<KalibrCamera> chain = ReadKalibrCamchain(out + "/camchain-imucam.yaml");
+  ASSERT_EQ(chain.size(), 2u);
+  EXPECT_TRUE(chain[1].T_cam_imu && chain[1].timeshift_cam_imu && chain[1].T_cn_cnm1);
+  std::ifstream summary(out + "/summary.txt");
+  std::string first;
+  std::getline(summary, first);
+  EXPECT_THAT(first, HasSubstr("calibration of cam0, cam1 / imu0"));
+
+  const ShellRun bad = Shell(kVical + " calibrate --data " + data + " --out " + out + "-bad --cameras cam0,cam7 --quiet 2>&1");
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_THAT(bad.out, HasSubstr("no camera 'cam7' (cameras: cam0, cam1)"));
+  const ShellRun twice = Shell(kVical + " calibrate --data " + data + " --out " + out + "-bad --cameras cam0,cam0 2>&1");
+  EXPECT_EQ(twice.status, 1);
+  EXPECT_THAT(twice.out, HasSubstr("--cameras: data.cameras: camera 'cam0' is listed twice"));
 }
 
 }  // namespace

@@ -1,9 +1,11 @@
 #include "core/cli/command_line.h"
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 
 #include "core/pipeline/plugin_abi.h"
+#include "core/util/error.h"
 
 namespace vical {
 
@@ -29,6 +31,22 @@ Profile ProfileForRun(const Args& a, PluginRegistry* registry) {
     else if (d.extension() == ".lcmlog") profile.data.source = "lcm-log";
     else if (std::filesystem::exists(d / "mav0")) profile.data.source = "asl";
     else if (std::filesystem::exists(d / "imu0.csv")) profile.data.source = "kalibr-folder";
+  }
+  if (a.Has("--cameras")) {
+    // A rig: "cam0,cam1" or "all".
+    profile.data.cameras.clear();
+    std::string list = a.Get("--cameras");
+    for (size_t from = 0; from <= list.size();) {
+      const size_t comma = std::min(list.find(',', from), list.size());
+      profile.data.cameras.push_back(list.substr(from, comma - from));
+      from = comma + 1;
+    }
+    try {
+      profile.data.Check();
+    } catch (const Error& e) {
+      VICAL_THROW("--cameras: " << e.what());
+    }
+    if (profile.data.cameras.front() != "all") profile.data.camera = profile.data.cameras.front();
   }
   for (const auto& dir : profile.plugin_path) LoadPluginPath(dir, registry);
   return profile;

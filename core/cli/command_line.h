@@ -27,7 +27,8 @@ bool StopRequested();
 void ClearStopRequest();
 
 // The profile of a command line: --profile, then --data and --source (without --source, the
-// source follows from what --data is: a .bag, an .lcmlog, an ASL or a Kalibr folder). The plugins
+// source follows from what --data is: a .bag, an .lcmlog, an ASL or a Kalibr folder), and --cameras
+// (a rig: data.cameras). The plugins
 // of the profile's plugins.path are loaded into `registry`.
 Profile ProfileForRun(const Args& a, PluginRegistry* registry);
 

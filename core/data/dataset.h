@@ -100,7 +100,8 @@ struct DataExclusion {
 
 struct Dataset {
   std::string source;  // folder or file it came from (for messages)
-  ImuStream imu;
+  ImuStream imu;                    // the reference IMU: the pose spline is its frame
+  std::vector<ImuStream> more_imus;  // a rig's further IMUs (imu1, ...), each on its own clock
   std::vector<CameraStream> cameras;
   TargetPtr target;
   std::vector<ChannelStats> channels;  // message streams it came from (empty for files)

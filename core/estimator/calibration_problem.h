@@ -6,8 +6,14 @@
 //   factors:   one per camera frame (camera error), one gyroscope and one accelerometer factor
 //              per IMU sample (IMU model), one random-walk factor per bias-spline segment;
 //   none inside the dataset's exclusions (screening), the pose knots left without one held.
+// A rig's cameras share the pose spline (the IMU's trajectory), biases and gravity; each has its
+// own T_cam_imu and time offset (one offset per clock where cameras share one), named with the
+// camera's prefix (CalibrationVariables::camera_prefix) except for the first camera.
+#include <map>
+#include <memory>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "core/data/dataset.h"
 #include "core/estimator/graph.h"
@@ -30,11 +36,42 @@ struct CalibrationOptions {
   bool estimate_noise = true;            // estimate each sensor's noise from the fit and use it
   bool estimate_timeshift = true;        // effect "time-offset"
   std::set<std::string> fixed_groups;    // variable groups held constant (see README)
+  // Corner noise of a rig's cameras by camera name (estimated per camera from the data); a camera
+  // not listed has camera.sigma_px.
+  std::map<std::string, double> camera_sigma_px;
+  double CameraSigmaPx(const std::string& camera_name) const;
+  // The white-noise densities of a rig's further IMUs are their YAML's times these, by factor kind
+  // ("imu1.gyroscope", "imu1.accelerometer"; missing: 1), as gyro_noise_scale for the reference.
+  std::map<std::string, double> imu_noise_scale;
+  double ImuNoiseScale(const std::string& kind) const;
   void Check() const;
+};
+
+// One camera of the estimate.
+struct RigCamera {
+  int camera_index = 0;  // into Dataset::cameras
+  InitialEstimate init;  // its frames' poses, initial T_cam_imu and time offset, rejected frames
+  int clock = -1;        // the earlier camera (index into the rig) whose time offset it shares; -1: its own
+};
+
+// A further IMU of the estimate, rigidly mounted on the reference IMU (Dataset::imu), whose frame
+// the pose spline carries: its own model instance, bias splines, mount T_i_b and clock.
+struct RigImu {
+  const ImuStream* stream = nullptr;  // its samples and noise
+  ImuModel* model = nullptr;          // its own instance (a model holds its parameter blocks)
+  Pose T_i_b;                         // initial mount: reference IMU coordinates -> this IMU's
+  double time_offset_s = 0;           // initial clock offset: t_b = t_i + time_offset
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();  // initial
 };
 
 class CalibrationProblem {
  public:
+  // The rig's first camera carries the names of ../shared/formats.md; gravity and the gyro bias
+  // start from its initial estimate.
+  CalibrationProblem(const Dataset& dataset, const std::vector<RigCamera>& cameras,
+                     const CalibrationOptions& options, ImuModel* imu_model, CameraError* camera_error,
+                     const std::vector<RigImu>& more_imus = {});
+  // One camera.
   CalibrationProblem(const Dataset& dataset, int camera_index, const InitialEstimate& init,
                      const CalibrationOptions& options, ImuModel* imu_model,
                      CameraError* camera_error);
@@ -43,7 +80,10 @@ class CalibrationProblem {
 
   EstimatorGraph& graph() { return graph_; }
   const EstimatorGraph& graph() const { return graph_; }
-  const CalibrationVariables& variables() const { return vars_; }
+  const CalibrationVariables& variables() const { return cameras_.front().vars; }  // the first camera's
+  int num_cameras() const { return static_cast<int>(cameras_.size()); }
+  int camera_index(int k) const { return cameras_.at(k).camera_index; }  // into Dataset::cameras
+  const CalibrationVariables& camera_variables(int k) const { return cameras_.at(k).vars; }
   const PoseSpline& pose() const { return pose_; }
   PoseSpline* mutable_pose() { return &pose_; }
   UniformBSpline* mutable_gyro_bias() { return &gyro_bias_; }
@@ -51,21 +91,39 @@ class CalibrationProblem {
   const UniformBSpline& gyro_bias() const { return gyro_bias_; }
   const UniformBSpline& accel_bias() const { return accel_bias_; }
 
-  Pose T_cam_imu() const;
-  double timeshift_cam_imu_s() const { return *vars_.timeshift_cam_imu; }
-  Eigen::Vector3d gravity_target() const { return Eigen::Map<const Eigen::Vector3d>(vars_.gravity_target); }
+  // Of the rig's camera k (the first by default).
+  Pose T_cam_imu(int k = 0) const;
+  double timeshift_cam_imu_s(int k = 0) const { return *cameras_.at(k).vars.timeshift_cam_imu; }
+  Eigen::Vector3d gravity_target() const { return Eigen::Map<const Eigen::Vector3d>(variables().gravity_target); }
 
-  int frames_used() const { return frames_used_; }
-  int frames_skipped() const { return frames_skipped_; }
+  int frames_used(int k = 0) const { return cameras_.at(k).frames_used; }
+  int frames_skipped(int k = 0) const { return cameras_.at(k).frames_skipped; }
   int imu_samples_used() const { return imu_samples_used_; }
+  // A rig's further IMUs (j from 1; 0 is the reference, which has no mount).
+  int num_imus() const { return 1 + static_cast<int>(imus_.size()); }
+  const CalibrationVariables& imu_variables(int j) const { return j == 0 ? variables() : imus_.at(j - 1)->vars; }
+  Pose T_i_b(int j) const;
+  double imu_time_offset_s(int j) const { return *imus_.at(j - 1)->vars.mount.time_offset; }
+  int imu_samples_used(int j) const { return j == 0 ? imu_samples_used_ : imus_.at(j - 1)->samples_used; }
   int pose_knots_held() const { return pose_knots_held_; }  // without a measurement (exclusions)
 
  private:
   EstimatorGraph graph_;
   PoseSpline pose_;
   UniformBSpline gyro_bias_, accel_bias_;
-  CalibrationVariables vars_;
-  int frames_used_ = 0, frames_skipped_ = 0, imu_samples_used_ = 0, pose_knots_held_ = 0;
+  struct Camera {
+    int camera_index = 0;
+    CalibrationVariables vars;
+    int frames_used = 0, frames_skipped = 0;
+  };
+  std::vector<Camera> cameras_;
+  struct FurtherImu {  // held by pointer: the graph and the factors refer to its splines
+    UniformBSpline gyro_bias, accel_bias;
+    CalibrationVariables vars;
+    int samples_used = 0;
+  };
+  std::vector<std::unique_ptr<FurtherImu>> imus_;
+  int imu_samples_used_ = 0, pose_knots_held_ = 0;
 };
 
 }  // namespace vical

@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <thread>
 
+#include "core/geometry/kabsch.h"
 #include "core/geometry/so3.h"
 #include "core/util/error.h"
 #include "core/util/time.h"
@@ -31,16 +32,6 @@ Eigen::MatrixXd ContinuousRotationVectors(const Eigen::Matrix3d& R_ref,
     phi.col(k) = v;
   }
   return phi;
-}
-
-// Closed-form R minimising sum |R a_k - b_k|^2 (Kabsch).
-Eigen::Matrix3d Kabsch(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (size_t k = 0; k < a.size(); ++k) H += b[k] * a[k].transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() > 0 ? 1.0 : -1.0;
-  return svd.matrixU() * D * svd.matrixV().transpose();
 }
 
 }  // namespace

@@ -5,6 +5,8 @@
 // it receives the whole frame stream, so an error working on image intensities fits the same
 // interface).
 #include <Eigen/Core>
+#include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -14,7 +16,9 @@
 
 namespace vical {
 
-// Parameters shared by all models, owned by the graph.
+// Parameters shared by all models, owned by the graph. A rig's cameras each have their own
+// (CalibrationProblem): the same pose spline, biases and gravity, their own extrinsics and time
+// offset (shared by cameras on one clock).
 struct CalibrationVariables {
   PoseSpline* pose = nullptr;              // T_target_imu(t)
   UniformBSpline* gyro_bias = nullptr;     // b_g(t)
@@ -25,6 +29,35 @@ struct CalibrationVariables {
   double* timeshift_cam_imu = nullptr;     // d [s]: t_imu = t_cam + d
   double timeshift_center_s = 0;           // initial d: centre of the padded interval
   double timeshift_padding_s = 0.03;
+  // Prefix of the names of this camera's own variables: "" for a rig's first camera (the names of
+  // ../shared/formats.md), "<camera>." for the others ("cam1.T_cam_imu.rotation"). A camera error
+  // names the variables it adds per camera (intrinsics, line delay) with it.
+  std::string camera_prefix;
+  // Prefix of the variables of this camera's clock (time offset, drift): the camera_prefix of the
+  // first camera on the same clock (tied time offsets). A camera error reuses a clock variable an
+  // earlier camera on that clock added, and variables of the target (target_scale) for every camera.
+  std::string clock_prefix;
+  // The first camera timestamp of the cameras on this clock, where its drift's time starts
+  // (formats.md, time-drift); the lowest int64_t: the camera stream's own first timestamp.
+  int64_t clock_first_ns = std::numeric_limits<int64_t>::min();
+
+  // For an IMU model: which IMU of the rig its factors are of. The reference IMU (the first) has
+  // no mount: the pose spline is its frame. A further IMU i is mounted at T_i_b from the reference
+  // frame b, on its own clock (t_b = t_i + time_offset, padded like the cameras' offsets), with its
+  // own bias splines (gyro_bias, accel_bias above); its factors are built by AddMountedImuFactor
+  // (core/estimator/imu_mount.h).
+  struct ImuMount {
+    double* q_i_b = nullptr;        // R_i_b as quaternion (x, y, z, w)
+    double* t_i_b = nullptr;        // translation of T_i_b [m]
+    double* time_offset = nullptr;  // [s]
+    double time_offset_center_s = 0;
+  } mount;
+  bool mounted() const { return mount.q_i_b != nullptr; }
+  // Prefix of the IMU's variable and factor names: "" for the reference IMU, "imu1." for a further
+  // one (its factors "imu1.gyroscope", its intrinsics "imu1.accel_M" where the reference's are
+  // "imu.accel_M": ImuVariableName).
+  std::string imu_prefix;
+  std::string ImuVariableName(const std::string& leaf) const { return (imu_prefix.empty() ? "imu." : imu_prefix) + leaf; }
 };
 
 // Kinematics of the IMU frame at one time, for simulation and residual analysis.
@@ -85,7 +118,8 @@ class ImuModel {
 };
 
 struct CameraErrorOptions {
-  double sigma_px = 1.0;  // isotropic corner noise [px]
+  double sigma_px = 1.0;           // isotropic corner noise [px]
+  std::string kind = "reprojection";  // kind of the factors (a rig's further cameras: "cam1.reprojection")
 };
 
 class CameraError {

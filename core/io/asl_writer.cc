@@ -69,6 +69,22 @@ void WriteAslDataset(const Dataset& d, const std::vector<KalibrCamera>& cameras,
     std::fprintf(f, "%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", static_cast<long long>(s.t_ns), s.gyro.x(),
                  s.gyro.y(), s.gyro.z(), s.accel.x(), s.accel.y(), s.accel.z());
   std::fclose(f);
+  // A rig's further IMUs: mav0/<name>/data.csv and <name>.yaml beside imu.yaml.
+  for (const ImuStream& more : d.more_imus) {
+    fs::create_directories(root / "mav0" / more.name, ec);
+    if (ec) VICAL_THROW(dir << ": cannot create folder: " << ec.message());
+    KalibrImu config;
+    config.noise = more.noise;
+    config.rostopic = "/" + more.name;
+    WriteKalibrImuConfig((root / (more.name + ".yaml")).string(), config);
+    FILE* m = Open(root / "mav0" / more.name / "data.csv");
+    std::fprintf(m, "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+                    "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
+    for (const auto& s : more.samples)
+      std::fprintf(m, "%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", static_cast<long long>(s.t_ns), s.gyro.x(),
+                   s.gyro.y(), s.gyro.z(), s.accel.x(), s.accel.y(), s.accel.z());
+    std::fclose(m);
+  }
   for (const auto& cam : d.cameras) {
     const fs::path cdir = root / "mav0" / cam.name;
     fs::create_directories(cdir, ec);

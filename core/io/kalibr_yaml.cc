@@ -181,8 +181,13 @@ void WriteKalibrCamchain(const std::string& path, const std::vector<KalibrCamera
 void WriteKalibrImu(const std::string& path, const KalibrImuResult& r) {
   YAML::Emitter out;
   out.SetDoublePrecision(15);
-  out << YAML::BeginMap << YAML::Key << "imu0" << YAML::Value << YAML::BeginMap;
+  out << YAML::BeginMap << YAML::Key << r.name << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "model" << YAML::Value << r.model;
+  if (r.T_i_b) {
+    out << YAML::Key << "T_i_b" << YAML::Value;
+    EmitMatrix(out, *r.T_i_b);
+  }
+  if (r.time_offset) out << YAML::Key << "time_offset" << YAML::Value << *r.time_offset;
   out << YAML::Key << "accelerometer_noise_density" << YAML::Value << r.imu.noise.accelerometer_noise_density;
   out << YAML::Key << "accelerometer_random_walk" << YAML::Value << r.imu.noise.accelerometer_random_walk;
   out << YAML::Key << "gyroscope_noise_density" << YAML::Value << r.imu.noise.gyroscope_noise_density;

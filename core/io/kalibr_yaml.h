@@ -61,6 +61,10 @@ struct KalibrImuResult {
                   rz_i = Eigen::Vector3d::Zero();
   Eigen::Matrix3d gyro_M = Eigen::Matrix3d::Identity(), gyro_A = Eigen::Matrix3d::Zero(),
                   C_gyro_i = Eigen::Matrix3d::Identity();
+  // A rig's further IMU (Kalibr's imu chain): its name, T_i_b from the reference IMU and time offset.
+  std::string name = "imu0";
+  std::optional<Eigen::Matrix4d> T_i_b;
+  std::optional<double> time_offset;
 };
 void WriteKalibrImu(const std::string& path, const KalibrImuResult& result);
 

@@ -11,6 +11,7 @@
 #include <limits>
 #include <set>
 
+#include "core/diagnostics/pose_statistics.h"
 #include "core/diagnostics/statistics.h"
 #include "core/estimator/functors/target_view_corner_error.h"
 #include "core/estimator/graph.h"
@@ -411,19 +412,6 @@ CameraModelPtr InitialModel(const Dataset& dataset, int camera, const std::vecto
   return fitted[0].model;
 }
 
-// Element-wise median of transforms about the first (rotation vectors relative to it).
-Pose MedianPose(const std::vector<Pose>& poses) {
-  const Eigen::Matrix3d R0 = poses.front().R;
-  std::vector<double> c[6];
-  for (const Pose& p : poses) {
-    const Eigen::Vector3d r = LogSO3(p.R * R0.transpose());
-    for (int i = 0; i < 3; ++i) c[i].push_back(r[i]), c[3 + i].push_back(p.t[i]);
-  }
-  Eigen::Vector3d r, t;
-  for (int i = 0; i < 3; ++i) r[i] = Median(c[i]), t[i] = Median(c[3 + i]);
-  return Pose(ExpSO3<double>(r) * R0, t);
-}
-
 // Groups the usable frames of the rig's cameras into views by time.
 std::vector<RigView> GroupViews(const Dataset& d, const std::vector<int>& cameras,
                                 const std::vector<std::vector<int>>& usable, int64_t tolerance_ns) {
@@ -484,28 +472,6 @@ std::vector<std::set<std::pair<int, int>>> FindOutliers(const std::vector<Corner
   for (const auto& r : all)
     if (!(r.e.squaredNorm() <= k2 * sigma[r.camera] * sigma[r.camera])) out[r.camera].insert({r.frame, r.corner});
   return out;
-}
-
-// Covariance of T_out = T_a * T_b^-1 from that of (T_a, T_b) (12x12: rotation a, translation a,
-// rotation b, translation b), to first order by central differences of the composition.
-Eigen::Matrix<double, 6, 6> ComposedCovariance(const Pose& T_a, const Pose& T_b, const Eigen::Matrix<double, 12, 12>& C) {
-  const Pose T_out = T_a * T_b.Inverse();
-  auto f = [&](const Eigen::Matrix<double, 12, 1>& d) {
-    const Pose a(ExpSO3<double>(Eigen::Vector3d(d.segment<3>(0))) * T_a.R, T_a.t + d.segment<3>(3));
-    const Pose b(ExpSO3<double>(Eigen::Vector3d(d.segment<3>(6))) * T_b.R, T_b.t + d.segment<3>(9));
-    const Pose o = a * b.Inverse();
-    Eigen::Matrix<double, 6, 1> y;
-    y << LogSO3(o.R * T_out.R.transpose()), o.t - T_out.t;
-    return y;
-  };
-  Eigen::Matrix<double, 6, 12> J;
-  const double h = 1e-6;
-  for (int i = 0; i < 12; ++i) {
-    Eigen::Matrix<double, 12, 1> d = Eigen::Matrix<double, 12, 1>::Zero();
-    d[i] = h;
-    J.col(i) = (f(d) - f(-d)) / (2 * h);
-  }
-  return J * C * J.transpose();
 }
 
 // How far a pixel is from the image's nearest edge.

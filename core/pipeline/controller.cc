@@ -9,7 +9,10 @@
 #include <sstream>
 
 #include "core/estimator/calibration_problem.h"
+#include "core/estimator/imu_alignment.h"
+#include "core/diagnostics/pose_statistics.h"
 #include "core/pipeline/fit_plots.h"
+#include "core/pipeline/rig.h"
 #include "core/solver/fixed_information.h"
 #include "core/util/error.h"
 #include "core/util/memory.h"
@@ -105,6 +108,7 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   req.max_message_bytes = static_cast<size_t>(profile.ingest.max_message_mib * 1024 * 1024);
   req.on_image = options.on_image;
   req.cameras_only = options.cameras_only;
+  if (profile.data.imus.size() > 1) req.more_imus.assign(profile.data.imus.begin() + 1, profile.data.imus.end());
   req.progress = cb.progress;
   req.warn = cb.warn;
   req.stop = cb.stop;
@@ -167,22 +171,101 @@ std::unique_ptr<CameraError> CreateCameraError(const Profile& profile, const Plu
 
 namespace {
 
+// Per camera of the rig: T_cam_imu, time offset, their sigmas, T_cn_cnm1 with its covariance, and
+// the corner residuals.
+void FillRigCameras(const CalibrationProblem& problem, const CovarianceResult& cov, CalibrationReport* report) {
+  const EstimatorGraph& g = problem.graph();
+  auto sigma = [&](const std::string& name, int n) -> Eigen::VectorXd {
+    const Variable* v = g.Find(name);
+    if (v && !g.IsFree(*v)) return Eigen::VectorXd::Zero(n);  // held: zero uncertainty by assumption
+    if (!cov.ok || !cov.blocks.count(name)) return Eigen::VectorXd::Constant(n, NAN);
+    return cov.blocks.at(name).diagonal().cwiseMax(0.0).cwiseSqrt();
+  };
+  // Rows of [rotation, translation] of camera k's T_cam_imu in the joint covariance.
+  auto rows = [&](int k, std::vector<int>* index) {
+    for (const char* part : {"T_cam_imu.rotation", "T_cam_imu.translation"}) {
+      const std::string name = problem.camera_variables(k).camera_prefix + part;
+      if (!cov.offsets.count(name)) return false;
+      for (int i = 0; i < 3; ++i) index->push_back(cov.offsets.at(name) + i);
+    }
+    return true;
+  };
+  for (int k = 0; k < problem.num_cameras(); ++k) {
+    RigCameraResult& c = report->cameras.at(k);
+    const CalibrationVariables& v = problem.camera_variables(k);
+    c.T_cam_imu = problem.T_cam_imu(k);
+    c.timeshift_cam_imu_s = problem.timeshift_cam_imu_s(k);
+    c.sigma_rotation_rad = sigma(v.camera_prefix + "T_cam_imu.rotation", 3);
+    c.sigma_translation_m = sigma(v.camera_prefix + "T_cam_imu.translation", 3);
+    c.sigma_timeshift_s = sigma(v.clock_prefix + "timeshift_cam_imu", 1)[0];
+    const auto st = report->residuals.find(v.camera_prefix + "reprojection");
+    c.reprojection = st != report->residuals.end() ? st->second : ResidualStats();
+    c.has_T_cn_cnm1 = k > 0;
+    if (k == 0) continue;
+    const RigCameraResult& prev = report->cameras.at(k - 1);
+    c.previous = prev.name;
+    c.T_cn_cnm1 = c.T_cam_imu * prev.T_cam_imu.Inverse();
+    c.covariance_T_cn_cnm1.setConstant(NAN);
+    std::vector<int> index;
+    if (cov.ok && rows(k, &index) && rows(k - 1, &index)) {
+      Eigen::Matrix<double, 12, 12> C;
+      for (int a = 0; a < 12; ++a)
+        for (int b = 0; b < 12; ++b) C(a, b) = cov.joint(index[a], index[b]);
+      c.covariance_T_cn_cnm1 = ComposedCovariance(c.T_cam_imu, prev.T_cam_imu, C);
+    }
+    const Eigen::Matrix<double, 6, 1> s = c.covariance_T_cn_cnm1.diagonal().cwiseMax(0.0).cwiseSqrt();
+    c.sigma_T_cn_cnm1_rotation_rad = s.head<3>();
+    c.sigma_T_cn_cnm1_translation_m = s.tail<3>();
+  }
+}
+
+// Per further IMU of the rig: T_i_b, its time offset, their sigmas, its model's intrinsics and its
+// residuals.
+void FillRigImus(const CalibrationProblem& problem, const CovarianceResult& cov,
+                 const std::vector<std::unique_ptr<ImuModel>>& models, CalibrationReport* report) {
+  const EstimatorGraph& g = problem.graph();
+  auto sigma = [&](const std::string& name, int n) -> Eigen::VectorXd {
+    const Variable* v = g.Find(name);
+    if (v && !g.IsFree(*v)) return Eigen::VectorXd::Zero(n);  // held: zero uncertainty by assumption
+    if (!cov.ok || !cov.blocks.count(name)) return Eigen::VectorXd::Constant(n, NAN);
+    return cov.blocks.at(name).diagonal().cwiseMax(0.0).cwiseSqrt();
+  };
+  for (int j = 1; j < problem.num_imus(); ++j) {
+    RigImuResult& r = report->imus.at(j - 1);
+    const std::string& prefix = problem.imu_variables(j).imu_prefix;
+    r.T_i_b = problem.T_i_b(j);
+    r.time_offset_s = problem.imu_time_offset_s(j);
+    r.sigma_rotation_rad = sigma(prefix + "T_i_b.rotation", 3);
+    r.sigma_translation_m = sigma(prefix + "T_i_b.translation", 3);
+    r.sigma_time_offset_s = sigma(prefix + "imu_time_offset", 1)[0];
+    r.intrinsics = models.at(j - 1)->Intrinsics();
+    for (auto [kind, out] : {std::pair<const char*, ResidualStats*>{"gyroscope", &r.gyroscope}, {"accelerometer", &r.accelerometer}}) {
+      const auto st = report->residuals.find(prefix + kind);
+      *out = st != report->residuals.end() ? st->second : ResidualStats();
+    }
+  }
+}
+
 // The report fields that come from the fitted problem and its covariance.
 void FillReport(const Dataset& dataset, FittedCalibration* fit, const CovarianceResult& cov, const RunCallbacks& cb,
                 const std::function<void(const std::string&)>& warn) {
   CalibrationReport& report = fit->report;
   const Profile& profile = fit->profile;
   CalibrationProblem* problem = fit->problem.get();
-  const CameraStream& cam = dataset.cameras[fit->camera_index];
   report.T_cam_imu = problem->T_cam_imu();
   report.timeshift_cam_imu_s = problem->timeshift_cam_imu_s();
   report.gravity_target = problem->gravity_target();
+  for (int k = 0; k < problem->num_cameras(); ++k) {
+    const CalibrationVariables& v = problem->camera_variables(k);
+    if (v.clock_prefix != v.camera_prefix) continue;  // shares an earlier camera's offset
+    const auto& d_var = *problem->graph().Find(v.clock_prefix + "timeshift_cam_imu");
+    const double d = *v.timeshift_cam_imu;
+    if (problem->graph().IsFree(d_var) && (d <= d_var.lower + 1e-6 || d >= d_var.upper - 1e-6))
+      warn("the time offset" + (k == 0 ? std::string() : " of '" + report.cameras[k].name + "'") +
+           " reached the edge of its padded interval (+-" + std::to_string(profile.estimation.timeshift_padding_s) +
+           " s around the initial value): increase estimation.timeshift_padding_s");
+  }
   const auto& d_var = *problem->graph().Find("timeshift_cam_imu");
-  if (problem->graph().IsFree(d_var) &&
-      (report.timeshift_cam_imu_s <= d_var.lower + 1e-6 || report.timeshift_cam_imu_s >= d_var.upper - 1e-6))
-    warn("the time offset reached the edge of its padded interval (+-" +
-         std::to_string(profile.estimation.timeshift_padding_s) +
-         " s around the initial value): increase estimation.timeshift_padding_s");
 
   report.covariance_ok = cov.ok;
   report.covariance_message = cov.message;
@@ -224,22 +307,30 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
     StageTimer t(&report, cb, "report");
     report.residuals = ResidualStatistics(problem->graph(), &report.evaluated_cost);
   }
+  FillRigCameras(*problem, cov, &report);
+  FillRigImus(*problem, cov, fit->more_imu_models, &report);
 
-  // Output camchain: the input camera with the result.
+  // Output camchain: the input cameras with the result of every calibrated one.
   report.camchain.clear();
-  for (const auto& c : dataset.cameras) {
+  for (size_t i = 0; i < dataset.cameras.size(); ++i) {
+    const CameraStream& c = dataset.cameras[i];
     KalibrCamera kc = KalibrCameraOf(c.name, *c.model);
     kc.rostopic = c.rostopic;
-    if (c.name == cam.name) {
+    const auto in_rig = std::find(fit->rig.begin(), fit->rig.end(), static_cast<int>(i));
+    if (in_rig != fit->rig.end()) {
+      const int k = static_cast<int>(in_rig - fit->rig.begin());
+      const RigCameraResult& r = report.cameras[k];
       // Refined intrinsics (effect camera-intrinsics) replace the camchain's.
       const EstimatorGraph& g = problem->graph();
-      if (const Variable* v = g.Find("camera.intrinsics"); v && g.IsFree(*v)) kc.intrinsics.assign(v->data, v->data + v->size);
-      if (const Variable* v = g.Find("camera.distortion_coeffs"); v && g.IsFree(*v))
+      const std::string& prefix = problem->camera_variables(k).camera_prefix;
+      if (const Variable* v = g.Find(prefix + "camera.intrinsics"); v && g.IsFree(*v))
+        kc.intrinsics.assign(v->data, v->data + v->size);
+      if (const Variable* v = g.Find(prefix + "camera.distortion_coeffs"); v && g.IsFree(*v))
         kc.distortion_coeffs.assign(v->data, v->data + v->size);
-    }
-    if (c.name == cam.name) {
-      kc.T_cam_imu = report.T_cam_imu.Matrix();
-      kc.timeshift_cam_imu = report.timeshift_cam_imu_s;
+      kc.T_cam_imu = r.T_cam_imu.Matrix();
+      kc.timeshift_cam_imu = r.timeshift_cam_imu_s;
+      // Kalibr's T_cn_cnm1 is relative to the camchain's previous camera.
+      if (r.has_T_cn_cnm1 && i > 0 && r.previous == dataset.cameras[i - 1].name) kc.T_cn_cnm1 = r.T_cn_cnm1.Matrix();
     }
     report.camchain.push_back(kc);
   }
@@ -295,14 +386,10 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   for (const auto& e : profile.model.imu_effects) report.effects.push_back(e);
   for (const auto& e : profile.model.camera_effects) report.effects.push_back(e);
 
-  int cam_index = -1;
-  for (size_t i = 0; i < dataset.cameras.size(); ++i)
-    if (dataset.cameras[i].name == profile.data.camera) cam_index = static_cast<int>(i);
-  if (cam_index < 0) {
-    std::string known;
-    for (const auto& c : dataset.cameras) known += (known.empty() ? "" : ", ") + c.name;
-    VICAL_THROW(dataset.source << ": no camera '" << profile.data.camera << "' (cameras: " << known << ")");
-  }
+  // The rig's cameras (data.cameras; one camera: data.camera), the first the reference.
+  fit->rig = RigCameraIndices(dataset, profile);
+  const std::vector<int> clocks = RigClocks(dataset, fit->rig, profile);
+  const int cam_index = fit->rig.front();
   fit->camera_index = cam_index;
   const CameraStream& cam = dataset.cameras[cam_index];
   report.camera = cam.name;
@@ -316,10 +403,19 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
 
   fit->imu_model = CreateImuModel(profile, registry);
   fit->camera_error = CreateCameraError(profile, registry);
+  // A rig's further IMUs (data.imus after the reference), each with its model (model.imus).
+  const std::vector<const ImuStream*> more_imus = RigFurtherImus(dataset, profile);
+  fit->more_imu_models.clear();
+  for (const ImuStream* m : more_imus) fit->more_imu_models.push_back(CreateFurtherImuModel(profile, m->name, registry));
 
   if (warm_start) {
-    // Same initial estimate, so the same spline layout, R_ref and time-offset padding.
+    // Same initial estimate, so the same spline layout, R_ref and time-offset padding; its warnings
+    // were shown when it was made.
     report.init = warm_start->report.init;
+    report.cameras = warm_start->report.cameras;
+    report.imus = warm_start->report.imus;
+    fit->init_warnings = warm_start->init_warnings;
+    report.warnings.insert(report.warnings.end(), fit->init_warnings.begin(), fit->init_warnings.end());
   } else {
     // The initial T_cam_imu and time offset come from data unless the profile gives them (a
     // T_cam_imu already present in the input camchain is not used as a guess, as in Kalibr).
@@ -328,13 +424,62 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     InitializerOptions init_options = profile.init;
     if (!profile.model.time_offset && !init_options.timeshift_cam_imu_s) init_options.timeshift_cam_imu_s = 0.0;
     StageTimer t(&report, cb, "initialise");
-    report.init = Initialize(dataset, cam_index, init_options, warn);
+    auto init_warn = [&](const std::string& w) {
+      fit->init_warnings.push_back(w);
+      warn(w);
+    };
+    report.init = Initialize(dataset, cam_index, init_options, init_warn);
+    std::vector<InitialEstimate> inits = {report.init};
+    report.cameras.assign(fit->rig.size(), RigCameraResult());
+    for (size_t k = 1; k < fit->rig.size(); ++k) {
+      std::string how;
+      inits.push_back(InitializeRigCamera(dataset, fit->rig, clocks, k, inits, init_options, init_warn, &how));
+      report.cameras[k].init = inits.back();
+    }
+    report.cameras[0].init = report.init;
+    // Each further IMU's mount and clock from its gyroscope against the reference's.
+    report.imus.assign(more_imus.size(), RigImuResult());
+    for (size_t j = 0; j < more_imus.size(); ++j) {
+      const ImuAlignment a = AlignImu(dataset.imu, *more_imus[j], init_options.max_time_offset_s, dataset.source);
+      RigImuResult& r = report.imus[j];
+      r.init_T_i_b = a.T_i_b;
+      r.init_time_offset_s = a.time_offset_s;
+      r.init_xcorr_peak = a.xcorr_peak;
+      r.init_alignment_rms = a.alignment_rms;
+      r.init_gyro_bias = a.gyro_bias + a.T_i_b.R * report.init.gyro_bias;  // a.gyro_bias is relative
+      if (a.xcorr_peak < 0.5)
+        init_warn("weak correlation between the gyroscopes of '" + more_imus[j]->name + "' and '" + dataset.imu.name +
+                  "' (peak " + std::to_string(a.xcorr_peak) + "): its initial time offset may be wrong");
+    }
+  }
+  for (size_t j = 0; j < more_imus.size(); ++j) {
+    RigImuResult& r = report.imus.at(j);
+    r.name = more_imus[j]->name;
+    r.imu_model = fit->more_imu_models[j]->name();
+    r.kalibr_model = fit->more_imu_models[j]->KalibrModelName();
+    r.effects = fit->more_imu_models[j]->estimated_effects();
+    r.noise = more_imus[j]->noise;
+    r.samples_total = static_cast<int>(more_imus[j]->samples.size());
+  }
+  for (size_t k = 0; k < fit->rig.size(); ++k) {
+    RigCameraResult& c = report.cameras[k];
+    c.name = dataset.cameras[fit->rig[k]].name;
+    c.clock = dataset.cameras[fit->rig[clocks[k] >= 0 ? clocks[k] : static_cast<int>(k)]].name;
+    c.frames_total = static_cast<int>(dataset.cameras[fit->rig[k]].frames.size());
   }
 
   {
     StageTimer t(&report, cb, "build");
-    fit->problem = std::make_unique<CalibrationProblem>(dataset, cam_index, report.init, profile.estimation,
-                                                        fit->imu_model.get(), fit->camera_error.get());
+    std::vector<RigCamera> setups;
+    for (size_t k = 0; k < fit->rig.size(); ++k)
+      setups.push_back({fit->rig[k], k == 0 ? report.init : report.cameras[k].init, clocks[k]});
+    std::vector<RigImu> imus;
+    for (size_t j = 0; j < more_imus.size(); ++j) {
+      const RigImuResult& r = report.imus[j];
+      imus.push_back({more_imus[j], fit->more_imu_models[j].get(), r.init_T_i_b, r.init_time_offset_s, r.init_gyro_bias});
+    }
+    fit->problem = std::make_unique<CalibrationProblem>(dataset, setups, profile.estimation, fit->imu_model.get(),
+                                                        fit->camera_error.get(), imus);
     if (warm_start && warm_start->problem) {
       CopyEstimate(warm_start->problem->graph(), &fit->problem->graph());
     } else if (warm_start) {
@@ -350,13 +495,23 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   report.frames_used = fit->problem->frames_used();
   report.frames_skipped = fit->problem->frames_skipped();
   report.imu_samples_used = fit->problem->imu_samples_used();
+  for (size_t j = 0; j < more_imus.size(); ++j) report.imus[j].samples_used = fit->problem->imu_samples_used(static_cast<int>(j) + 1);
   report.pose_knots_held = fit->problem->pose_knots_held();
   report.exclusions.clear();
   for (const DataExclusion& x : dataset.exclusions)
-    if (x.Concerns(cam.name)) report.exclusions.push_back(x);
-  if (report.frames_skipped > 0)
-    warn(std::to_string(report.frames_skipped) + " frames of '" + cam.name +
-         "' lie outside the IMU time range (with the time-offset padding) and were not used");
+    for (int i : fit->rig)
+      if (x.Concerns(dataset.cameras[i].name)) {
+        report.exclusions.push_back(x);
+        break;
+      }
+  for (size_t k = 0; k < fit->rig.size(); ++k) {
+    RigCameraResult& c = report.cameras[k];
+    c.frames_used = fit->problem->frames_used(static_cast<int>(k));
+    c.frames_skipped = fit->problem->frames_skipped(static_cast<int>(k));
+    if (c.frames_skipped > 0)
+      warn(std::to_string(c.frames_skipped) + " frames of '" + c.name +
+           "' lie outside the IMU time range (with the time-offset padding) and were not used");
+  }
   fit->build_warnings = report.warnings.size();
   return fit;
 }
@@ -468,14 +623,15 @@ void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunC
   SetCovariance(dataset, fit, std::move(cov), true, cb);
 }
 
-std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const FittedCalibration& fit) {
+std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const FittedCalibration& fit, int k) {
   const EstimatorGraph& graph = fit.problem->graph();
-  const CameraStream& cam = dataset.cameras[fit.camera_index];
-  auto residuals = EvaluateResiduals(graph, "reprojection");
+  const CameraStream& cam = dataset.cameras[fit.problem->camera_index(k)];
+  const std::string kind = fit.problem->camera_variables(k).camera_prefix + "reprojection";
+  auto residuals = EvaluateResiduals(graph, kind);
   std::vector<FrameResiduals> out;
   for (size_t i = 0; i < graph.factors().size(); ++i) {
     const Factor& f = graph.factors()[i];
-    if (f.kind != "reprojection" || residuals[i].empty()) continue;
+    if (f.kind != kind || residuals[i].empty()) continue;
     const auto it = std::lower_bound(cam.frames.begin(), cam.frames.end(), f.t_ns,
                                      [](const CameraFrame& c, int64_t t) { return c.t_ns < t; });
     if (it == cam.frames.end() || it->t_ns != f.t_ns || 2 * it->corners.size() != residuals[i].size()) continue;
@@ -484,8 +640,9 @@ std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const
   return out;
 }
 
-std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio) {
-  const std::vector<FrameResiduals> frames = CornerResidualsByFrame(dataset, fit);
+std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio,
+                                                       int k) {
+  const std::vector<FrameResiduals> frames = CornerResidualsByFrame(dataset, fit, k);
   std::vector<RejectedFrame> out;
   if (frames.size() < 3 || !(ratio > 0)) return out;
   std::vector<double> rms;
@@ -497,9 +654,9 @@ std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, c
   std::vector<double> sorted = rms;
   std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
   const double median = sorted[sorted.size() / 2];
-  const double sigma_px = fit.profile.estimation.camera.sigma_px;
+  const CameraStream& cam = dataset.cameras[fit.problem->camera_index(k)];
+  const double sigma_px = k == 0 ? fit.profile.estimation.camera.sigma_px : fit.profile.estimation.CameraSigmaPx(cam.name);
   const double floor = fit.profile.validation.min_outlier_frame_rms_px / sigma_px;  // whitened
-  const CameraStream& cam = dataset.cameras[fit.camera_index];
   for (size_t k = 0; k < frames.size(); ++k) {
     if (!(rms[k] > ratio * median) || !(rms[k] > floor)) continue;
     char buf[200];
@@ -517,30 +674,37 @@ std::unique_ptr<FittedCalibration> RefitWithoutOutlyingFrames(const Dataset& dat
   const ValidationSection v = fit->profile.validation;
   if (v.max_frame_rms_ratio <= 0) return fit;
   const auto t_start = Clock::now();
-  int rejected = 0;
+  std::vector<int> rejected(fit->rig.size(), 0);  // per rig camera
   for (int round = 0; round < v.max_rejection_rounds; ++round) {
-    const std::vector<RejectedFrame> outliers = FramesWithOutlyingResiduals(dataset, *fit, v.max_frame_rms_ratio);
-    if (outliers.empty()) break;
-    rejected += static_cast<int>(outliers.size());
-    // The next fit starts from this one's estimate and initial values, without those frames.
-    auto& list = fit->report.init.rejected_frames;
-    list.insert(list.end(), outliers.begin(), outliers.end());
-    const std::vector<std::string> early(fit->report.warnings.begin(),
-                                         fit->report.warnings.begin() + static_cast<long>(fit->build_warnings));
+    bool any = false;
+    for (size_t k = 0; k < fit->rig.size(); ++k) {
+      const std::vector<RejectedFrame> outliers =
+          FramesWithOutlyingResiduals(dataset, *fit, v.max_frame_rms_ratio, static_cast<int>(k));
+      if (outliers.empty()) continue;
+      any = true;
+      rejected[k] += static_cast<int>(outliers.size());
+      // The next fit starts from this one's estimate and initial values, without those frames.
+      auto& list = k == 0 ? fit->report.init.rejected_frames : fit->report.cameras[k].init.rejected_frames;
+      list.insert(list.end(), outliers.begin(), outliers.end());
+    }
+    if (!any) break;
+    // (The refit's build reports the data's notes and the initialisation's warnings again.)
     ReleaseProblem(fit.get());
     auto next = BuildCalibration(dataset, fit->profile, registry, cb, fit.get());
-    next->report.warnings.insert(next->report.warnings.begin(), early.begin(), early.end());
-    next->build_warnings = next->report.warnings.size();
     OptimiseCalibration(dataset, next.get(), cb, nullptr, defer_covariance);
     fit = std::move(next);
   }
-  if (rejected > 0) {
+  if (std::any_of(rejected.begin(), rejected.end(), [](int n) { return n > 0; }))
     fit->report.stage_wall_s["refit"] = std::chrono::duration<double>(Clock::now() - t_start).count();
+  for (size_t k = 0; k < rejected.size(); ++k) {
+    if (rejected[k] == 0) continue;
     char ratio[32];
     std::snprintf(ratio, sizeof ratio, "%g", v.max_frame_rms_ratio);
-    const std::string w = std::to_string(rejected) + " frames of '" + fit->report.camera +
+    const std::string w = std::to_string(rejected[k]) + " frames of '" + fit->report.cameras[k].name +
                           "' were rejected after the fit: their residuals are far above the others' (more than " +
-                          ratio + " times the median frame's RMS); listed in results.json, initialization.rejected_frames";
+                          ratio + " times the median frame's RMS); listed in results.json, " +
+                          (k == 0 ? std::string("initialization.rejected_frames")
+                                  : "cameras." + fit->report.cameras[k].name + ".initialization.rejected_frames");
     fit->report.warnings.push_back(w);
     if (cb.warn) cb.warn(w);
   }
@@ -643,12 +807,34 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
 constexpr int kNoiseProbes = 6;
 
 namespace {
+// The camera of a rig's further camera's corner factors ("cam1.reprojection": "cam1"); empty for
+// other kinds.
+std::string FurtherCameraOfKind(const std::string& kind) {
+  const std::string corners = ".reprojection";
+  if (kind.size() <= corners.size() || kind.compare(kind.size() - corners.size(), corners.size(), corners) != 0) return {};
+  return kind.substr(0, kind.size() - corners.size());
+}
+
+// The further IMU whose gyroscope or accelerometer factors are of `kind` ("imu1.gyroscope"); null for
+// other kinds.
+const ImuStream* FurtherImuOfKind(const Dataset& dataset, const std::string& kind) {
+  for (const ImuStream& m : dataset.more_imus)
+    if (kind == m.name + ".gyroscope" || kind == m.name + ".accelerometer") return &m;
+  return nullptr;
+}
+
 // The noise level `profile` weights measurement kind `kind` with, and its unit; false for a kind
 // without one.
 bool AssumedNoise(const Dataset& dataset, const Profile& profile, const std::string& kind, double* sigma,
                   std::string* unit) {
   const ImuNoise& noise = dataset.imu.noise;
   if (kind == "reprojection") *unit = "px", *sigma = profile.estimation.camera.sigma_px;
+  else if (const std::string camera = FurtherCameraOfKind(kind); !camera.empty())
+    *unit = "px", *sigma = profile.estimation.CameraSigmaPx(camera);
+  else if (const ImuStream* imu = FurtherImuOfKind(dataset, kind))
+    *unit = kind.find("gyroscope") != std::string::npos ? "rad/s" : "m/s^2",
+    *sigma = (kind.find("gyroscope") != std::string::npos ? imu->noise.gyro_sigma() : imu->noise.accel_sigma()) *
+             profile.estimation.ImuNoiseScale(kind);
   else if (kind == "gyroscope") *unit = "rad/s", *sigma = noise.gyro_sigma() * profile.estimation.gyro_noise_scale;
   else if (kind == "accelerometer") *unit = "m/s^2", *sigma = noise.accel_sigma() * profile.estimation.accel_noise_scale;
   else return false;
@@ -687,10 +873,19 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
   for (int round = 0; round < 3 && !levels.empty(); ++round) {
     bool agree = true;
     Profile p = fit->profile;
+    // The rig's further cameras keep their own sigmas when the first camera's changes.
+    for (size_t k = 1; k < fit->rig.size(); ++k) {
+      const std::string& name = dataset.cameras[fit->rig[k]].name;
+      p.estimation.camera_sigma_px[name] = p.estimation.CameraSigmaPx(name);
+    }
     for (const auto& n : levels) {
       const double ratio = n.estimated / n.assumed;
       if (std::abs(ratio - 1) > 0.05) agree = false;
       if (n.kind == "reprojection") p.estimation.camera.sigma_px *= ratio;
+      else if (const std::string camera = FurtherCameraOfKind(n.kind); !camera.empty())
+        p.estimation.camera_sigma_px[camera] *= ratio;
+      else if (FurtherImuOfKind(dataset, n.kind))
+        p.estimation.imu_noise_scale[n.kind] = p.estimation.ImuNoiseScale(n.kind) * ratio;
       else if (n.kind == "gyroscope") p.estimation.gyro_noise_scale *= ratio;
       else if (n.kind == "accelerometer") p.estimation.accel_noise_scale *= ratio;
     }

@@ -56,12 +56,16 @@ std::unique_ptr<CameraError> CreateCameraError(const Profile& profile, const Plu
 // the models that built it, the covariance and the report. Model discovery builds on it.
 struct FittedCalibration {
   Profile profile;
-  int camera_index = 0;
+  int camera_index = 0;  // the first camera of the rig
+  std::vector<int> rig;  // every camera of the estimate (dataset indices), camera_index first
   std::unique_ptr<ImuModel> imu_model;
+  std::vector<std::unique_ptr<ImuModel>> more_imu_models;  // a rig's further IMUs' (data.imus), in order
   std::unique_ptr<CameraError> camera_error;
   std::unique_ptr<CalibrationProblem> problem;
   CovarianceResult covariance;  // of the calibration variables, after OptimiseCalibration
   size_t build_warnings = 0;    // report.warnings made before the optimisation (initialisation, data)
+  // The initialisation's warnings: a warm-started refit (same initial estimate) reports them again.
+  std::vector<std::string> init_warnings;
   bool covariance_exact = false;  // computed at this estimate (not conditioned from a larger model)
   CalibrationReport report;
   // The estimate by variable name once `problem` was released (ReleaseProblem): enough for a warm
@@ -103,16 +107,18 @@ void SetCovariance(const Dataset& dataset, FittedCalibration* fit, CovarianceRes
                    const RunCallbacks& cb);
 // Computes the exact covariance at the current estimate and refills the report from it.
 void UpdateCovariance(const Dataset& dataset, FittedCalibration* fit, const RunCallbacks& cb);
-// Frames of a fit whose whitened residual RMS is more than `ratio` times the median frame's
-// (detections with wrong ids or corners that the initialisation let through).
-std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio);
+// Frames of a fit (of the rig's camera k) whose whitened residual RMS is more than `ratio` times the
+// median frame's (detections with wrong ids or corners that the initialisation let through).
+std::vector<RejectedFrame> FramesWithOutlyingResiduals(const Dataset& dataset, const FittedCalibration& fit, double ratio,
+                                                       int k = 0);
 // The whitened corner residuals of a fit, per camera frame (its index in the camera's stream): what
 // frame rejection, the systematic share and the report's plots read.
 struct FrameResiduals {
   int frame_index;
   std::vector<double> whitened;  // 2 per corner (u, v), in the frame's corner order
 };
-std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const FittedCalibration& fit);
+// Of the rig's camera k (the first by default).
+std::vector<FrameResiduals> CornerResidualsByFrame(const Dataset& dataset, const FittedCalibration& fit, int k = 0);
 // CalibrationReport::reprojection_systematic_share of a fit.
 double SystematicReprojectionShare(const Dataset& dataset, const FittedCalibration& fit);
 // Rejects the frames FramesWithOutlyingResiduals finds and fits again without them, at most

@@ -14,7 +14,7 @@ std::vector<CandidateEffect> CandidateVariables(const FittedCalibration& ext, co
     CandidateEffect c;
     c.effect = e;
     for (const Variable& v : ext.problem->graph().variables())
-      if (v.calibration && (e == "time-offset" ? v.name == "timeshift_cam_imu" : v.group == e)) c.variables.push_back(v.name);
+      if (v.calibration && (e == "time-offset" ? v.group == "timeshift_cam_imu" : v.group == e)) c.variables.push_back(v.name);
     VICAL_CHECK_MSG(!c.variables.empty(), "effect '" << e << "' has no variables in the extended model");
     cands.push_back(std::move(c));
   }

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <set>
 
 #include "core/io/yaml_util.h"
 #include "core/util/error.h"
@@ -38,6 +39,27 @@ void EmitPose(YAML::Emitter& out, const Pose& p) {
 
 void DataSection::Check() const {
   time_window.Check();
+  for (size_t i = 0; i < imus.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (imus[i] == imus[j]) VICAL_THROW("data.imus: IMU '" << imus[i] << "' is listed twice");
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    if (cameras[i].empty()) VICAL_THROW("data.cameras: an empty camera name");
+    if (cameras[i] == "all" && cameras.size() > 1) VICAL_THROW("data.cameras: 'all' stands alone");
+    for (size_t j = 0; j < i; ++j)
+      if (cameras[i] == cameras[j]) VICAL_THROW("data.cameras: camera '" << cameras[i] << "' is listed twice");
+  }
+}
+
+void ModelSection::Check() const {
+  std::set<std::string> seen;
+  for (const auto& g : tie_time_offsets) {
+    if (g.empty()) VICAL_THROW("model.tie_time_offsets: an empty list");
+    for (const auto& name : g) {
+      if (name == "all" && (g.size() > 1 || tie_time_offsets.size() > 1))
+        VICAL_THROW("model.tie_time_offsets: 'all' stands alone");
+      if (!seen.insert(name).second) VICAL_THROW("model.tie_time_offsets: camera '" << name << "' is listed twice");
+    }
+  }
 }
 
 void IngestSection::Check() const {
@@ -56,6 +78,7 @@ void Profile::Check() const {
                                                   << " is not supported (this vical reads "
                                                   << kProfileSchemaVersion << ")");
   data.Check();
+  model.Check();
   estimation.Check();
   init.Check();
   solver.Check();
@@ -101,12 +124,37 @@ Profile LoadProfile(const std::string& path) {
   };
 
   if (const YAML::Node n = root["data"]) {
-    RejectUnknownKeys(doc, n, {"source", "path", "camera", "camchain", "imu", "target", "topics", "time_window",
-                               "detection_cache"},
+    RejectUnknownKeys(doc, n, {"source", "path", "camera", "cameras", "imus", "camchain", "imu", "target", "topics",
+                               "time_window", "detection_cache"},
                       "'data'");
     if (n["source"]) p.data.source = ReadString(doc, n["source"], "data.source");
     if (n["path"]) p.data.path = resolve(ReadString(doc, n["path"], "data.path"));
     if (n["camera"]) p.data.camera = ReadString(doc, n["camera"], "data.camera");
+    if (const YAML::Node c = n["cameras"]) {
+      if (c.IsScalar()) p.data.cameras = {ReadString(doc, c, "data.cameras")};
+      else if (c.IsSequence())
+        for (const auto& x : c) p.data.cameras.push_back(ReadString(doc, x, "data.cameras"));
+      else VICAL_THROW(Where(doc, c) << ": 'data.cameras' must be a list of camera names or 'all'");
+      if (p.data.cameras.empty()) VICAL_THROW(Where(doc, c) << ": 'data.cameras' is empty");
+      if (n["camera"] && p.data.cameras.front() != "all" && p.data.cameras.front() != p.data.camera)
+        VICAL_THROW(Where(doc, c) << ": data.camera ('" << p.data.camera << "') is not the first of data.cameras ('"
+                                  << p.data.cameras.front() << "'); give one of them");
+      if (p.data.cameras.front() != "all") p.data.camera = p.data.cameras.front();
+      try {
+        p.data.Check();
+      } catch (const Error& e) {
+        VICAL_THROW(Where(doc, c) << ": " << e.what());
+      }
+    }
+    if (const YAML::Node m = n["imus"]) {
+      if (!m.IsSequence() || m.size() == 0) VICAL_THROW(Where(doc, m) << ": 'data.imus' must be a list of IMU names");
+      for (const auto& x : m) p.data.imus.push_back(ReadString(doc, x, "data.imus"));
+      try {
+        p.data.Check();
+      } catch (const Error& e) {
+        VICAL_THROW(Where(doc, m) << ": " << e.what());
+      }
+    }
     if (n["camchain"]) p.data.camchain = resolve(ReadString(doc, n["camchain"], "data.camchain"));
     if (n["imu"]) p.data.imu = resolve(ReadString(doc, n["imu"], "data.imu"));
     if (n["target"]) p.data.target = resolve(ReadString(doc, n["target"], "data.target"));
@@ -129,7 +177,51 @@ Profile LoadProfile(const std::string& path) {
     }
   }
   if (const YAML::Node n = root["model"]) {
-    RejectUnknownKeys(doc, n, {"imu_model", "camera_error", "effects"}, "'model'");
+    RejectUnknownKeys(doc, n, {"imu_model", "camera_error", "effects", "tie_time_offsets", "imus"}, "'model'");
+    if (const YAML::Node m = n["imus"]) {
+      // imu1: {imu_model: size-effect, effects: [accel-axis-displacement]}
+      if (!m.IsMap()) VICAL_THROW(Where(doc, m) << ": 'model.imus' must map IMU names to {imu_model, effects}");
+      for (const auto& kv : m) {
+        const std::string name = KeyOf(doc, kv.first);
+        const std::string what = "model.imus." + name;
+        RejectUnknownKeys(doc, kv.second, {"imu_model", "effects"}, "'" + what + "'");
+        ModelSection::FurtherImuModel x;
+        if (kv.second["imu_model"]) x.imu_model = ReadString(doc, kv.second["imu_model"], what + ".imu_model");
+        if (const YAML::Node e = kv.second["effects"]) {
+          if (!e.IsSequence()) VICAL_THROW(Where(doc, e) << ": '" << what << ".effects' must be a list of effect names");
+          for (const auto& y : e) x.effects.push_back(ReadString(doc, y, what + ".effects"));
+        }
+        p.model.imus[name] = x;
+      }
+    }
+    if (const YAML::Node t = n["tie_time_offsets"]) {
+      // [[cam0, cam1], [cam2, cam3]], one list [cam0, cam1], or 'all'.
+      p.model.tie_where = Where(doc, t);
+      auto group = [&](const YAML::Node& g) {
+        std::vector<std::string> names;
+        if (g.IsScalar()) names.push_back(ReadString(doc, g, "model.tie_time_offsets"));
+        else
+          for (const auto& x : g) names.push_back(ReadString(doc, x, "model.tie_time_offsets"));
+        return names;
+      };
+      if (t.IsScalar()) {
+        p.model.tie_time_offsets.push_back(group(t));
+      } else if (t.IsSequence() && t.size() > 0 && t[0].IsSequence()) {
+        for (const auto& g : t) {
+          if (!g.IsSequence()) VICAL_THROW(Where(doc, g) << ": 'model.tie_time_offsets' mixes lists and names");
+          p.model.tie_time_offsets.push_back(group(g));
+        }
+      } else if (t.IsSequence()) {
+        p.model.tie_time_offsets.push_back(group(t));
+      } else {
+        VICAL_THROW(Where(doc, t) << ": 'model.tie_time_offsets' must be 'all', a list of camera names or a list of such lists");
+      }
+      try {
+        p.model.Check();
+      } catch (const Error& e) {
+        VICAL_THROW(Where(doc, t) << ": " << e.what());
+      }
+    }
     if (n["imu_model"]) p.model.imu_model = ReadString(doc, n["imu_model"], "model.imu_model");
     if (n["camera_error"]) p.model.camera_error = ReadString(doc, n["camera_error"], "model.camera_error");
     if (const YAML::Node e = n["effects"]) {
@@ -333,6 +425,16 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::Key << "data" << YAML::Value << YAML::BeginMap << YAML::Key << "source" << YAML::Value
       << p.data.source << YAML::Key << "path" << YAML::Value << p.data.path << YAML::Key << "camera"
       << YAML::Value << p.data.camera;
+  if (!p.data.cameras.empty()) {
+    out << YAML::Key << "cameras" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const auto& c : p.data.cameras) out << c;
+    out << YAML::EndSeq;
+  }
+  if (!p.data.imus.empty()) {
+    out << YAML::Key << "imus" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const auto& c : p.data.imus) out << c;
+    out << YAML::EndSeq;
+  }
   for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"camchain", &p.data.camchain},
                                    {"imu", &p.data.imu}, {"target", &p.data.target},
                                    {"detection_cache", &p.data.detection_cache}})
@@ -352,7 +454,27 @@ std::string ProfileToYaml(const Profile& p) {
   if (p.model.time_offset) out << "time-offset";
   for (const auto& e : p.model.imu_effects) out << e;
   for (const auto& e : p.model.camera_effects) out << e;
-  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::EndSeq;
+  if (!p.model.tie_time_offsets.empty()) {
+    out << YAML::Key << "tie_time_offsets" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const auto& g : p.model.tie_time_offsets) {
+      out << YAML::Flow << YAML::BeginSeq;
+      for (const auto& c : g) out << c;
+      out << YAML::EndSeq;
+    }
+    out << YAML::EndSeq;
+  }
+  if (!p.model.imus.empty()) {
+    out << YAML::Key << "imus" << YAML::Value << YAML::BeginMap;
+    for (const auto& [name, m] : p.model.imus) {
+      out << YAML::Key << name << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "imu_model" << YAML::Value
+          << m.imu_model << YAML::Key << "effects" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (const auto& e : m.effects) out << e;
+      out << YAML::EndSeq << YAML::EndMap;
+    }
+    out << YAML::EndMap;
+  }
+  out << YAML::EndMap;
   const auto& e = p.estimation;
   out << YAML::Key << "estimation" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "pose_spline" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "order"

@@ -22,6 +22,13 @@ struct DataSection {
   std::string source = "asl";  // data source plugin: asl, kalibr-folder, rosbag
   std::string path;            // dataset folder or bag; relative paths are relative to the profile file
   std::string camera = "cam0"; // camera of the camchain to calibrate
+  // A rig: the cameras calibrated jointly, the first the reference (its results are the top-level
+  // ones of results.json); {"all"}: every camera of the camchain in its order. Empty: `camera` alone.
+  // Given, `camera` is its first.
+  std::vector<std::string> cameras;
+  // A rig's IMUs: the first the reference (the dataset's IMU, whose frame carries the trajectory),
+  // the others rigidly mounted on it, each on its own clock. Empty: the reference alone.
+  std::vector<std::string> imus;
   // Kalibr's YAML files; empty: the source's default (the folder's top, or beside the bag).
   std::string camchain, imu, target;
   // Bag topics by sensor name (imu0, cam0, ...); others from the YAML files' rostopic keys.
@@ -41,6 +48,18 @@ struct ModelSection {
   // ResolveEffects (controller.h) moves the camera error's own here.
   std::vector<std::string> camera_effects;
   std::string effects_where;   // "file:line" of model.effects, for messages
+  // Cameras of a rig that share one time offset (and drift), e.g. hardware-triggered ones: each
+  // list one clock; {"all"} as a list: every camera of the rig. Other cameras have their own.
+  std::vector<std::vector<std::string>> tie_time_offsets;
+  // A rig's further IMUs' models (data.imus): IMU model and its effects per IMU name; an IMU not
+  // listed has the basic model.
+  struct FurtherImuModel {
+    std::string imu_model = "basic";
+    std::vector<std::string> effects;
+  };
+  std::map<std::string, FurtherImuModel> imus;
+  std::string tie_where;       // "file:line" of model.tie_time_offsets, for messages
+  void Check() const;
 };
 
 // Live ingest over LCM (vical ingest). Plain settings: the core links no LCM.

@@ -140,5 +140,51 @@ TEST_F(ProfileTest, CameraSideEffectsGoToTheCameraErrorAndUnknownOnesListEveryKn
   }
 }
 
+// A rig (issue 14): data.cameras and model.tie_time_offsets in their forms, read back from the
+// effective YAML, and their errors with file and line.
+TEST_F(ProfileTest, RigCamerasAndTiedTimeOffsets) {
+  Profile p = LoadProfile(WriteProfile(
+      "schema_version: 1\ndata:\n  cameras: [cam1, cam0, cam2]\nmodel:\n  tie_time_offsets: [[cam0, cam1], [cam2, cam3]]\n"));
+  EXPECT_THAT(p.data.cameras, ::testing::ElementsAre("cam1", "cam0", "cam2"));
+  EXPECT_EQ(p.data.camera, "cam1");  // the reference
+  ASSERT_EQ(p.model.tie_time_offsets.size(), 2u);
+  EXPECT_THAT(p.model.tie_time_offsets[1], ::testing::ElementsAre("cam2", "cam3"));
+  const std::string effective = ProfileToYaml(p);
+  EXPECT_EQ(ProfileToYaml(LoadProfile(WriteProfile(effective))), effective);
+  p = LoadProfile(WriteProfile("schema_version: 1\ndata:\n  cameras: all\nmodel:\n  tie_time_offsets: all\n"));
+  EXPECT_THAT(p.data.cameras, ::testing::ElementsAre("all"));
+  ASSERT_EQ(p.model.tie_time_offsets.size(), 1u);
+  EXPECT_THAT(p.model.tie_time_offsets[0], ::testing::ElementsAre("all"));
+  p = LoadProfile(WriteProfile("schema_version: 1\nmodel:\n  tie_time_offsets: [cam0, cam1]\n"));
+  ASSERT_EQ(p.model.tie_time_offsets.size(), 1u);
+  EXPECT_THAT(p.model.tie_time_offsets[0], ::testing::ElementsAre("cam0", "cam1"));
+
+  EXPECT_THAT(Error("schema_version: 1\ndata:\n  cameras: [cam0, cam0]\n"),
+              HasSubstr("p.yaml:3: data.cameras: camera 'cam0' is listed twice"));
+  EXPECT_THAT(Error("schema_version: 1\ndata:\n  camera: cam1\n  cameras: [cam0, cam1]\n"),
+              HasSubstr("data.camera ('cam1') is not the first of data.cameras ('cam0')"));
+  EXPECT_THAT(Error("schema_version: 1\ndata:\n  cameras: []\n"), HasSubstr("p.yaml:3: 'data.cameras' is empty"));
+  EXPECT_THAT(Error("schema_version: 1\nmodel:\n  tie_time_offsets: [[cam0, cam1], [cam1, cam2]]\n"),
+              HasSubstr("p.yaml:3: model.tie_time_offsets: camera 'cam1' is listed twice"));
+  EXPECT_THAT(Error("schema_version: 1\nmodel:\n  tie_time_offsets: [[cam0, all]]\n"), HasSubstr("'all' stands alone"));
+}
+
+// A rig's further IMUs (issue 14): data.imus and model.imus, read back from the effective YAML.
+TEST_F(ProfileTest, RigImusAndTheirModels) {
+  const Profile p = LoadProfile(WriteProfile(
+      "schema_version: 1\ndata:\n  imus: [imu0, imu1, imu2]\nmodel:\n  imus:\n    imu1: {imu_model: size-effect, effects: "
+      "[accel-axis-displacement]}\n    imu2: {imu_model: intrinsic}\n"));
+  EXPECT_THAT(p.data.imus, ::testing::ElementsAre("imu0", "imu1", "imu2"));
+  ASSERT_EQ(p.model.imus.size(), 2u);
+  EXPECT_EQ(p.model.imus.at("imu1").imu_model, "size-effect");
+  EXPECT_THAT(p.model.imus.at("imu1").effects, ::testing::ElementsAre("accel-axis-displacement"));
+  EXPECT_TRUE(p.model.imus.at("imu2").effects.empty());
+  const std::string effective = ProfileToYaml(p);
+  EXPECT_EQ(ProfileToYaml(LoadProfile(WriteProfile(effective))), effective);
+  EXPECT_THAT(Error("schema_version: 1\ndata:\n  imus: [imu0, imu0]\n"), HasSubstr("p.yaml:3: data.imus: IMU 'imu0' is listed twice"));
+  EXPECT_THAT(Error("schema_version: 1\nmodel:\n  imus:\n    imu1: {model: basic}\n"),
+              HasSubstr("unknown key 'model' in 'model.imus.imu1'"));
+}
+
 }  // namespace
 }  // namespace vical

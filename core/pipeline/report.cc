@@ -77,6 +77,102 @@ void WriteResidualsJson(JsonWriter& w, const std::map<std::string, ResidualStats
   w.EndObject();
 }
 
+namespace {
+
+// The "initialization" object of results.json (of one camera).
+void WriteInitializationJson(JsonWriter& w, const InitialEstimate& init) {
+  w.BeginObject();
+  w.Key("T_cam_imu").Value(Eigen::MatrixXd(init.T_cam_imu.Matrix()));
+  w.Key("timeshift_cam_imu").Value(init.timeshift_cam_imu_s);
+  w.Key("xcorr_peak").Value(init.xcorr_peak);
+  w.Key("gyro_alignment_rms_rad_s").Value(init.gyro_alignment_rms);
+  w.Key("pnp_frames").Value(static_cast<int>(init.frame_poses.size()));
+  w.Key("pnp_rejected").Value(init.pnp_outliers);
+  w.Key("pnp_rms_px").Value(init.pnp_rms_px);
+  w.Key("rejected_frames").BeginArray();
+  for (const RejectedFrame& f : init.rejected_frames) {
+    w.BeginObject();
+    w.Key("t_ns").Value(static_cast<long long>(f.t_ns));
+    w.Key("frame_index").Value(f.frame_index);
+    w.Key("stage").Value(f.stage);
+    w.Key("reason").Value(f.reason);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+}
+
+// results.json's "cameras" of a rig (../shared/formats.md): per camera its T_cam_imu, time offset
+// and sigmas, T_cn_cnm1 from the previous camera with its sigmas and covariance, residuals, frames
+// and initialisation.
+void WriteRigCamerasJson(JsonWriter& w, const std::vector<RigCameraResult>& cameras) {
+  w.Key("cameras").BeginObject();
+  for (const RigCameraResult& c : cameras) {
+    w.Key(c.name).BeginObject();
+    w.Key("T_cam_imu").Value(Eigen::MatrixXd(c.T_cam_imu.Matrix()));
+    w.Key("timeshift_cam_imu").Value(c.timeshift_cam_imu_s);
+    w.Key("clock").Value(c.clock);
+    w.Key("sigma").BeginObject();
+    w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(c.sigma_translation_m));
+    w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(c.sigma_rotation_rad));
+    w.Key("timeshift_cam_imu_s").Value(c.sigma_timeshift_s);
+    if (c.has_T_cn_cnm1) {
+      w.Key("T_cn_cnm1_translation_m").Value(Eigen::MatrixXd(c.sigma_T_cn_cnm1_translation_m));
+      w.Key("T_cn_cnm1_rotation_rad").Value(Eigen::MatrixXd(c.sigma_T_cn_cnm1_rotation_rad));
+    }
+    w.EndObject();
+    if (c.has_T_cn_cnm1) {
+      w.Key("T_cn_cnm1").Value(Eigen::MatrixXd(c.T_cn_cnm1.Matrix()));
+      w.Key("previous").Value(c.previous);
+      w.Key("covariance_T_cn_cnm1").Value(Eigen::MatrixXd(c.covariance_T_cn_cnm1));
+    }
+    w.Key("reprojection_px_rms").Value(c.reprojection.rms);
+    w.Key("reprojection_normalized_rms").Value(c.reprojection.normalized_rms);
+    w.Key("corners").Value(c.reprojection.count);
+    w.Key("frames_total").Value(c.frames_total);
+    w.Key("frames_used").Value(c.frames_used);
+    w.Key("frames_skipped").Value(c.frames_skipped);
+    w.Key("initialization");
+    WriteInitializationJson(w, c.init);
+    w.EndObject();
+  }
+  w.EndObject();
+}
+
+// results.json's "imus" of a rig (../shared/formats.md): per further IMU its transform from the
+// reference IMU (T_i_b), time offset (t_reference = t_i + time_offset), model, sigmas, intrinsics,
+// residuals and initial values.
+void WriteRigImusJson(JsonWriter& w, const std::vector<RigImuResult>& imus) {
+  w.Key("imus").BeginObject();
+  for (const RigImuResult& m : imus) {
+    w.Key(m.name).BeginObject();
+    w.Key("imu_model").Value(m.imu_model);
+    w.Key("effects").Value(m.effects);
+    w.Key("T_i_b").Value(Eigen::MatrixXd(m.T_i_b.Matrix()));
+    w.Key("time_offset").Value(m.time_offset_s);
+    w.Key("sigma").BeginObject();
+    w.Key("T_i_b_translation_m").Value(Eigen::MatrixXd(m.sigma_translation_m));
+    w.Key("T_i_b_rotation_rad").Value(Eigen::MatrixXd(m.sigma_rotation_rad));
+    w.Key("time_offset_s").Value(m.sigma_time_offset_s);
+    w.EndObject();
+    WriteImuIntrinsicsJson(w, m.intrinsics);
+    w.Key("gyro_rad_s_rms").Value(m.gyroscope.rms);
+    w.Key("accel_m_s2_rms").Value(m.accelerometer.rms);
+    w.Key("samples_total").Value(m.samples_total);
+    w.Key("samples_used").Value(m.samples_used);
+    w.Key("initialization").BeginObject();
+    w.Key("T_i_b").Value(Eigen::MatrixXd(m.init_T_i_b.Matrix()));
+    w.Key("time_offset").Value(m.init_time_offset_s);
+    w.Key("xcorr_peak").Value(m.init_xcorr_peak);
+    w.Key("gyro_alignment_rms_rad_s").Value(m.init_alignment_rms);
+    w.EndObject();
+    w.EndObject();
+  }
+  w.EndObject();
+}
+
+}  // namespace
+
 void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.BeginObject();
   w.Key("valid").Value(r.valid);
@@ -116,25 +212,10 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.Key("num_parameters").Value(r.solver.num_parameters);
   w.Key("num_residuals").Value(r.solver.num_residuals);
   w.EndObject();
-  w.Key("initialization").BeginObject();
-  w.Key("T_cam_imu").Value(Eigen::MatrixXd(r.init.T_cam_imu.Matrix()));
-  w.Key("timeshift_cam_imu").Value(r.init.timeshift_cam_imu_s);
-  w.Key("xcorr_peak").Value(r.init.xcorr_peak);
-  w.Key("gyro_alignment_rms_rad_s").Value(r.init.gyro_alignment_rms);
-  w.Key("pnp_frames").Value(static_cast<int>(r.init.frame_poses.size()));
-  w.Key("pnp_rejected").Value(r.init.pnp_outliers);
-  w.Key("pnp_rms_px").Value(r.init.pnp_rms_px);
-  w.Key("rejected_frames").BeginArray();
-  for (const RejectedFrame& f : r.init.rejected_frames) {
-    w.BeginObject();
-    w.Key("t_ns").Value(static_cast<long long>(f.t_ns));
-    w.Key("frame_index").Value(f.frame_index);
-    w.Key("stage").Value(f.stage);
-    w.Key("reason").Value(f.reason);
-    w.EndObject();
-  }
-  w.EndArray();
-  w.EndObject();
+  w.Key("initialization");
+  WriteInitializationJson(w, r.init);
+  if (r.cameras.size() > 1) WriteRigCamerasJson(w, r.cameras);
+  if (!r.imus.empty()) WriteRigImusJson(w, r.imus);
   w.Key("data").BeginObject();
   w.Key("dataset").Value(r.dataset);
   w.Key("frames_total").Value(r.frames_total);
@@ -214,6 +295,46 @@ std::string Fixed(double v, int digits) {
 }
 }  // namespace
 
+namespace {
+// The rig's further cameras in summary.txt.
+std::string FormatRigCameras(const std::vector<RigCameraResult>& cameras) {
+  std::ostringstream os;
+  char buf[256];
+  for (size_t k = 1; k < cameras.size(); ++k) {
+    const RigCameraResult& c = cameras[k];
+    os << "camera " << c.name << ": T_cam_imu (maps IMU to camera):\n";
+    const Eigen::Matrix4d T = c.T_cam_imu.Matrix();
+    for (int i = 0; i < 4; ++i) {
+      std::snprintf(buf, sizeof buf, "  [%12.8f %12.8f %12.8f %12.8f]\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
+      os << buf;
+    }
+    std::snprintf(buf, sizeof buf, "  translation sigma [mm]: %.3f %.3f %.3f; rotation sigma [deg]: %.4f %.4f %.4f\n",
+                  c.sigma_translation_m.x() * 1e3, c.sigma_translation_m.y() * 1e3, c.sigma_translation_m.z() * 1e3,
+                  c.sigma_rotation_rad.x() * 180 / M_PI, c.sigma_rotation_rad.y() * 180 / M_PI,
+                  c.sigma_rotation_rad.z() * 180 / M_PI);
+    os << buf;
+    std::snprintf(buf, sizeof buf, "  timeshift_cam_imu: %.6f s (sigma %.6f s)%s\n", c.timeshift_cam_imu_s,
+                  c.sigma_timeshift_s, c.clock == c.name ? "" : (" [tied to " + c.clock + "]").c_str());
+    os << buf;
+    if (c.has_T_cn_cnm1) {
+      const Eigen::Vector3d t = c.T_cn_cnm1.t;
+      std::snprintf(buf, sizeof buf,
+                    "  T_%s_%s: translation [%.5f %.5f %.5f] m (sigma %.3f %.3f %.3f mm, baseline %.5f m), rotation "
+                    "%.4f deg (sigma %.4f %.4f %.4f deg)\n",
+                    c.name.c_str(), c.previous.c_str(), t.x(), t.y(), t.z(), c.sigma_T_cn_cnm1_translation_m.x() * 1e3,
+                    c.sigma_T_cn_cnm1_translation_m.y() * 1e3, c.sigma_T_cn_cnm1_translation_m.z() * 1e3, t.norm(),
+                    RotationAngle(c.T_cn_cnm1.R) * 180 / M_PI, c.sigma_T_cn_cnm1_rotation_rad.x() * 180 / M_PI,
+                    c.sigma_T_cn_cnm1_rotation_rad.y() * 180 / M_PI, c.sigma_T_cn_cnm1_rotation_rad.z() * 180 / M_PI);
+      os << buf;
+    }
+    std::snprintf(buf, sizeof buf, "  %d of %d frames used, corner rms %.4f px\n", c.frames_used, c.frames_total,
+                  c.reprojection.rms);
+    os << buf;
+  }
+  return os.str();
+}
+}  // namespace
+
 std::string FormatSummary(const CalibrationReport& r) {
   std::ostringstream os;
   char buf[256];
@@ -222,7 +343,11 @@ std::string FormatSummary(const CalibrationReport& r) {
     for (const auto& why : r.invalid_reasons) os << "  - " << why << "\n";
     os << "\n";
   }
-  os << "vical calibration of " << r.camera << " / imu0 from " << r.dataset << "\n";
+  std::string cameras = r.camera;
+  for (size_t k = 1; k < r.cameras.size(); ++k) cameras += ", " + r.cameras[k].name;
+  std::string imus = "imu0";
+  for (const RigImuResult& m : r.imus) imus += ", " + m.name;
+  os << "vical calibration of " << cameras << " / " << imus << " from " << r.dataset << "\n";
   os << "models: imu " << r.imu_model << ", camera error " << r.camera_error << ", effects [";
   for (size_t i = 0; i < r.effects.size(); ++i) os << (i ? ", " : "") << r.effects[i];
   os << "]\n\nT_cam_imu (maps IMU to camera):\n";
@@ -244,9 +369,27 @@ std::string FormatSummary(const CalibrationReport& r) {
   std::snprintf(buf, sizeof buf, "gravity_target: [%.4f %.4f %.4f] m/s^2\n\n", r.gravity_target.x(),
                 r.gravity_target.y(), r.gravity_target.z());
   os << buf;
+  if (r.cameras.size() > 1) os << FormatRigCameras(r.cameras) << "\n";
+  for (const RigImuResult& m : r.imus) {
+    os << "imu " << m.name << " (" << m.imu_model << "): T_i_b (maps " << "the reference IMU to " << m.name << "):\n";
+    const Eigen::Matrix4d T = m.T_i_b.Matrix();
+    for (int i = 0; i < 4; ++i) {
+      std::snprintf(buf, sizeof buf, "  [%12.8f %12.8f %12.8f %12.8f]\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
+      os << buf;
+    }
+    std::snprintf(buf, sizeof buf,
+                  "  translation sigma [mm]: %.3f %.3f %.3f; rotation sigma [deg]: %.4f %.4f %.4f\n"
+                  "  time_offset: %.6f s (sigma %.6f s)  [t_reference = t_imu + offset]; %d of %d samples used\n\n",
+                  m.sigma_translation_m.x() * 1e3, m.sigma_translation_m.y() * 1e3, m.sigma_translation_m.z() * 1e3,
+                  m.sigma_rotation_rad.x() * 180 / M_PI, m.sigma_rotation_rad.y() * 180 / M_PI,
+                  m.sigma_rotation_rad.z() * 180 / M_PI, m.time_offset_s, m.sigma_time_offset_s, m.samples_used,
+                  m.samples_total);
+    os << buf;
+  }
   os << "residuals (rms / mean norm / normalised rms):\n";
   for (const auto& [kind, st] : r.residuals) {
-    const char* unit = kind == "reprojection" ? "px" : (kind == "gyroscope" ? "rad/s" : "m/s^2");
+    const bool corners = kind == "reprojection" || (kind.size() > 13 && kind.compare(kind.size() - 13, 13, ".reprojection") == 0);
+    const char* unit = corners ? "px" : (kind.find("gyroscope") != std::string::npos ? "rad/s" : "m/s^2");
     std::snprintf(buf, sizeof buf, "  %-14s %10.5g / %10.5g %-6s  %.3f  (%d measurements)\n", kind.c_str(), st.rms,
                   st.mean_norm, unit, st.normalized_rms, st.count);
     os << buf;
@@ -320,6 +463,26 @@ void WriteFailedResultsJson(const std::string& dataset, const std::string& reaso
   for (const char* stale : {"camchain-imucam.yaml", "imu.yaml"}) std::filesystem::remove(dir / stale, ec);
 }
 
+namespace {
+// A further IMU's <name>.yaml.
+KalibrImuResult FurtherImuYaml(const RigImuResult& m) {
+  KalibrImuResult y;
+  y.name = m.name;
+  y.model = m.kalibr_model;
+  y.imu.noise = m.noise;
+  y.imu.rostopic = "/" + m.name;
+  y.accel_M = m.intrinsics.M_a;
+  y.gyro_M = m.intrinsics.M_g;
+  y.C_gyro_i = m.intrinsics.C_gyro_i;
+  y.gyro_A = m.intrinsics.A;
+  y.ry_i = m.intrinsics.r_y;
+  y.rz_i = m.intrinsics.r_z;
+  y.T_i_b = m.T_i_b.Matrix();
+  y.time_offset = m.time_offset_s;
+  return y;
+}
+}  // namespace
+
 void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_dir) {
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
@@ -340,8 +503,12 @@ void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_
   const std::string prefix = r.valid ? "" : "failed-";
   WriteKalibrCamchain((dir / (prefix + "camchain-imucam.yaml")).string(), r.camchain);
   WriteKalibrImu((dir / (prefix + "imu.yaml")).string(), r.imu);
-  if (!r.valid)
+  // A rig's further IMUs: <name>.yaml each, Kalibr's keys with T_i_b and time_offset.
+  for (const RigImuResult& m : r.imus) WriteKalibrImu((dir / (prefix + m.name + ".yaml")).string(), FurtherImuYaml(m));
+  if (!r.valid) {
     for (const char* stale : {"camchain-imucam.yaml", "imu.yaml"}) std::filesystem::remove(dir / stale, ec);
+    for (const RigImuResult& m : r.imus) std::filesystem::remove(dir / (m.name + ".yaml"), ec);
+  }
   WriteFileAtomically((dir / "summary.txt").string(), FormatSummary(r));
   if (!r.plots.empty()) WritePlotsJson(r.plots, (dir / "plots.json").string());
   WriteResultsJson(r, (dir / "results.json").string());

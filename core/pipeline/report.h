@@ -32,6 +32,49 @@ struct ResidualStats {
   double normalized_rms = 0;  // RMS of whitened residual components (1 if the noise model fits)
 };
 
+// One camera of a rig's calibration (CalibrationReport::cameras).
+struct RigCameraResult {
+  std::string name;
+  std::string clock;  // the camera whose time offset it shares (tie_time_offsets); its own name otherwise
+  Pose T_cam_imu;
+  double timeshift_cam_imu_s = 0;
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  double sigma_timeshift_s = NAN;
+  // From the rig's previous camera (n >= 1): T_cn_cnm1 = T_cn_imu T_cnm1_imu^-1, with the sigmas of
+  // its rotation [rad] (left perturbation, camera n's axes) and translation [m] from the joint
+  // covariance, and the camera it is relative to.
+  bool has_T_cn_cnm1 = false;
+  std::string previous;
+  Pose T_cn_cnm1;
+  Eigen::Vector3d sigma_T_cn_cnm1_rotation_rad = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_T_cn_cnm1_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Matrix<double, 6, 6> covariance_T_cn_cnm1 = Eigen::Matrix<double, 6, 6>::Constant(NAN);
+  InitialEstimate init;  // this camera's (the first camera's is also CalibrationReport::init)
+  int frames_total = 0, frames_used = 0, frames_skipped = 0;
+  ResidualStats reprojection;
+};
+
+// A rig's further IMU in a calibration (CalibrationReport::imus).
+struct RigImuResult {
+  std::string name;
+  std::string imu_model, kalibr_model;  // vical's and Kalibr's names of its model
+  std::vector<std::string> effects;
+  Pose T_i_b;                 // reference IMU coordinates -> this IMU's (Kalibr's T_i_b)
+  double time_offset_s = 0;   // t_reference = t_i + time_offset
+  Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+  Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);  // left perturbation, IMU i's axes
+  double sigma_time_offset_s = NAN;
+  ImuIntrinsics intrinsics;   // estimated, or the ideal values of effects not estimated
+  ImuNoise noise;             // its imu.yaml's
+  // Initial values from the gyroscopes (core/estimator/imu_alignment.h).
+  Pose init_T_i_b;
+  double init_time_offset_s = 0, init_xcorr_peak = 0, init_alignment_rms = 0;
+  Eigen::Vector3d init_gyro_bias = Eigen::Vector3d::Zero();
+  int samples_total = 0, samples_used = 0;
+  ResidualStats gyroscope, accelerometer;
+};
+
 struct CalibrationReport {
   // A failed calibration is reported, never passed off as a result: `valid` is false and the
   // reasons say why (ValidateCalibration); its camchain is written under another name.
@@ -49,7 +92,15 @@ struct CalibrationReport {
   Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
   double sigma_timeshift_s = NAN;
   std::vector<ParameterEstimate> parameters;
-  std::map<std::string, ResidualStats> residuals;  // "reprojection", "gyroscope", "accelerometer"
+  // "reprojection" (the first camera's), "gyroscope", "accelerometer"; a rig's further cameras'
+  // as "<camera>.reprojection".
+  std::map<std::string, ResidualStats> residuals;
+  // Every camera of the estimate, in the rig's order (one for a single camera; the first is the
+  // top-level T_cam_imu, timeshift_cam_imu and sigmas). results.json's "cameras" for a rig.
+  std::vector<RigCameraResult> cameras;
+  // A rig's further IMUs, in the profile's order (results.json's "imus"); the top-level IMU fields
+  // are the reference IMU's.
+  std::vector<RigImuResult> imus;
   // Share of the corner residuals' RMS that is systematic over the image: the RMS of the mean
   // residual in each cell of an 8x6 grid against the RMS of all (noise alone: sqrt(48 / corners)).
   double reprojection_systematic_share = 0;

@@ -136,6 +136,82 @@ std::vector<PlotSection> PlotsIn(const fs::path& dir) {
 // --- calibration (calibrate, ingest, a compare model, discovery's final model) --------------------
 
 // `prefix` goes before every heading (a model's name in a comparison).
+// Three numbers as Num shows them, value(i) at JSON pointer pointer(i), separated by spaces.
+template <typename Value, typename Pointer>
+std::string Triple(const Value& value, const Pointer& pointer, int digits, double scale) {
+  std::string out;
+  for (int i = 0; i < 3; ++i) {
+    if (i) out += ' ';
+    out += Num(value(i), pointer(i), digits, scale);
+  }
+  return out;
+}
+// A 3-vector at `pointer`/i, and a transform's translation (column 3 of its rows 0..2) at `pointer`/i/3.
+std::string VectorCells(const Eigen::Vector3d& v, const std::string& pointer, int digits, double scale) {
+  return Triple([&](int i) { return v[i]; }, [&](int i) { return pointer + "/" + std::to_string(i); }, digits, scale);
+}
+std::string TranslationCells(const Pose& T, const std::string& pointer) {
+  return Triple([&](int i) { return T.t[i]; }, [&](int i) { return pointer + "/" + std::to_string(i) + "/3"; }, 6, 1e3);
+}
+
+// A rig's cameras (results.json "cameras"): each one's T_cam_imu translation and time offset with
+// sigmas, and T_cn_cnm1 from the previous camera with its sigmas.
+void RigCamerasTable(Page& page, const std::vector<RigCameraResult>& cameras, const std::string& prefix) {
+  auto& b = page.body();
+  page.Section(prefix + "Rig cameras");
+  b << "<p>Every camera of the joint estimate (one trajectory, one IMU). T_cn_cnm1 maps the previous camera's "
+       "coordinates to this camera's (Kalibr's camchain); its sigmas come from the joint covariance of both cameras' "
+       "T_cam_imu. A camera whose clock is another's shares that camera's time offset.</p>\n"
+       "<table class=\"rig\"><tr><th>camera</th><th>clock</th><th class=\"n\">T_cam_imu translation [mm]</th>"
+       "<th class=\"n\">sigma [mm]</th><th class=\"n\">time offset [ms]</th><th class=\"n\">T_cn_cnm1 translation [mm]</th>"
+       "<th class=\"n\">sigma [mm]</th><th class=\"n\">sigma rotation [deg]</th><th class=\"n\">corner RMS [px]</th>"
+       "<th class=\"n\">frames used</th></tr>\n";
+  for (const RigCameraResult& c : cameras) {
+    const std::string at = "/cameras/" + c.name;
+    b << "<tr><td>" << XmlEscape(c.name) << "</td><td>" << XmlEscape(c.clock) << "</td><td class=\"n\">"
+      << TranslationCells(c.T_cam_imu, at + "/T_cam_imu") << "</td>";
+    b << "<td class=\"n\">" << VectorCells(c.sigma_translation_m, at + "/sigma/T_cam_imu_translation_m", 3, 1e3) << "</td><td class=\"n\">"
+      << Num(c.timeshift_cam_imu_s, at + "/timeshift_cam_imu", 6, 1e3) << " &plusmn; "
+      << Num(c.sigma_timeshift_s, at + "/sigma/timeshift_cam_imu_s", 3, 1e3) << "</td>";
+    if (c.has_T_cn_cnm1) {
+      b << "<td class=\"n\">" << TranslationCells(c.T_cn_cnm1, at + "/T_cn_cnm1") << " (from " << XmlEscape(c.previous) << ")</td><td class=\"n\">"
+        << VectorCells(c.sigma_T_cn_cnm1_translation_m, at + "/sigma/T_cn_cnm1_translation_m", 3, 1e3) << "</td><td class=\"n\">"
+        << VectorCells(c.sigma_T_cn_cnm1_rotation_rad, at + "/sigma/T_cn_cnm1_rotation_rad", 3, 180 / M_PI) << "</td>";
+    } else {
+      b << "<td>reference</td><td></td><td></td>";
+    }
+    b << "<td class=\"n\">" << Num(c.reprojection.rms, at + "/reprojection_px_rms", 4) << "</td><td class=\"n\">"
+      << c.frames_used << " of " << c.frames_total << "</td></tr>\n";
+  }
+  b << "</table>\n";
+}
+
+// A rig's further IMUs (results.json "imus"): each one's mount T_i_b and clock with sigmas, its model
+// and residuals.
+void RigImusTable(Page& page, const std::vector<RigImuResult>& imus, const std::string& prefix) {
+  auto& b = page.body();
+  page.Section(prefix + "Rig IMUs");
+  b << "<p>Every IMU beside the reference (whose frame the trajectory is): T_i_b maps the reference IMU's coordinates to "
+       "this IMU's (Kalibr's imu chain), its clock reads t_reference = t_i + time offset. Its intrinsics are in the "
+       "parameter table under its name.</p>\n<table class=\"rig\"><tr><th>IMU</th><th>model</th>"
+       "<th class=\"n\">T_i_b translation [mm]</th><th class=\"n\">sigma [mm]</th><th class=\"n\">sigma rotation [deg]</th>"
+       "<th class=\"n\">time offset [ms]</th><th class=\"n\">gyro RMS [rad/s]</th><th class=\"n\">accel RMS [m/s^2]</th>"
+       "<th class=\"n\">samples used</th></tr>\n";
+  for (const RigImuResult& m : imus) {
+    const std::string at = "/imus/" + m.name;
+    b << "<tr><td>" << XmlEscape(m.name) << "</td><td>" << XmlEscape(m.imu_model) << "</td><td class=\"n\">"
+      << TranslationCells(m.T_i_b, at + "/T_i_b") << "</td><td class=\"n\">"
+      << VectorCells(m.sigma_translation_m, at + "/sigma/T_i_b_translation_m", 3, 1e3) << "</td><td class=\"n\">"
+      << VectorCells(m.sigma_rotation_rad, at + "/sigma/T_i_b_rotation_rad", 3, 180 / M_PI)
+      << "</td><td class=\"n\">" << Num(m.time_offset_s, at + "/time_offset", 6, 1e3) << " &plusmn; "
+      << Num(m.sigma_time_offset_s, at + "/sigma/time_offset_s", 3, 1e3) << "</td><td class=\"n\">"
+      << Num(m.gyroscope.rms, at + "/gyro_rad_s_rms", 4) << "</td><td class=\"n\">"
+      << Num(m.accelerometer.rms, at + "/accel_m_s2_rms", 4) << "</td><td class=\"n\">" << m.samples_used << " of "
+      << m.samples_total << "</td></tr>\n";
+  }
+  b << "</table>\n";
+}
+
 void CalibrationBody(Page& page, const fs::path& dir, const std::string& source, bool with_plots,
                      const std::string& prefix = "") {
   const JsonFile file(dir, "results.json");
@@ -186,6 +262,8 @@ void CalibrationBody(Page& page, const fs::path& dir, const std::string& source,
     b << "</tr>";
   }
   b << "</table>\n";
+  if (!f.cameras.empty()) RigCamerasTable(page, f.cameras, prefix);
+  if (!f.imus.empty()) RigImusTable(page, f.imus, prefix);
 
   page.Section(prefix + "Estimated parameters");
   b << "<p>Every estimated parameter with its 1-sigma uncertainty from the covariance (rotations: sigma per "

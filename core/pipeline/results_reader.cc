@@ -77,6 +77,68 @@ ResultsFile ReadResultsJson(const std::string& path) {
   f.frames_used = r.Int(r.Key(data, "/data", "frames_used"), "/data/frames_used");
   f.imu_samples_used = r.Int(r.Key(data, "/data", "imu_samples_used"), "/data/imu_samples_used");
   f.warnings = r.Strings(r.Key(doc, "", "warnings"), "/warnings");
+  if (doc.contains("cameras")) {
+    const json& cameras = doc["cameras"];
+    if (!cameras.is_object()) r.Fail("/cameras", "expected an object of cameras");
+    for (const auto& [name, c] : cameras.items()) {
+      const std::string at = "/cameras/" + name;
+      RigCameraResult cam;
+      cam.name = name;
+      cam.clock = r.String(r.Key(c, at, "clock"), at + "/clock");
+      cam.T_cam_imu = Pose::FromMatrix(r.Matrix(r.Key(c, at, "T_cam_imu"), at + "/T_cam_imu", 4, 4));
+      cam.timeshift_cam_imu_s = r.FiniteNumber(r.Key(c, at, "timeshift_cam_imu"), at + "/timeshift_cam_imu");
+      const json& s = r.Key(c, at, "sigma");
+      cam.sigma_translation_m = r.Vector(r.Key(s, at + "/sigma", "T_cam_imu_translation_m"), at + "/sigma/T_cam_imu_translation_m", 3);
+      cam.sigma_rotation_rad = r.Vector(r.Key(s, at + "/sigma", "T_cam_imu_rotation_rad"), at + "/sigma/T_cam_imu_rotation_rad", 3);
+      cam.sigma_timeshift_s = r.Number(r.Key(s, at + "/sigma", "timeshift_cam_imu_s"), at + "/sigma/timeshift_cam_imu_s");
+      cam.has_T_cn_cnm1 = c.contains("T_cn_cnm1");
+      if (cam.has_T_cn_cnm1) {
+        cam.T_cn_cnm1 = Pose::FromMatrix(r.Matrix(c["T_cn_cnm1"], at + "/T_cn_cnm1", 4, 4));
+        cam.previous = r.String(r.Key(c, at, "previous"), at + "/previous");
+        cam.covariance_T_cn_cnm1 = r.Matrix(r.Key(c, at, "covariance_T_cn_cnm1"), at + "/covariance_T_cn_cnm1", 6, 6);
+        cam.sigma_T_cn_cnm1_translation_m =
+            r.Vector(r.Key(s, at + "/sigma", "T_cn_cnm1_translation_m"), at + "/sigma/T_cn_cnm1_translation_m", 3);
+        cam.sigma_T_cn_cnm1_rotation_rad =
+            r.Vector(r.Key(s, at + "/sigma", "T_cn_cnm1_rotation_rad"), at + "/sigma/T_cn_cnm1_rotation_rad", 3);
+      }
+      cam.frames_total = r.Int(r.Key(c, at, "frames_total"), at + "/frames_total");
+      cam.frames_used = r.Int(r.Key(c, at, "frames_used"), at + "/frames_used");
+      cam.reprojection.rms = r.Number(r.Key(c, at, "reprojection_px_rms"), at + "/reprojection_px_rms");
+      cam.reprojection.count = r.Int(r.Key(c, at, "corners"), at + "/corners");
+      f.cameras.push_back(std::move(cam));
+    }
+  }
+  if (doc.contains("imus")) {
+    const json& imus = doc["imus"];
+    if (!imus.is_object()) r.Fail("/imus", "expected an object of IMUs");
+    for (const auto& [name, m] : imus.items()) {
+      const std::string at = "/imus/" + name;
+      RigImuResult imu;
+      imu.name = name;
+      imu.imu_model = r.String(r.Key(m, at, "imu_model"), at + "/imu_model");
+      imu.effects = r.Strings(r.Key(m, at, "effects"), at + "/effects");
+      imu.T_i_b = Pose::FromMatrix(r.Matrix(r.Key(m, at, "T_i_b"), at + "/T_i_b", 4, 4));
+      imu.time_offset_s = r.FiniteNumber(r.Key(m, at, "time_offset"), at + "/time_offset");
+      const json& s = r.Key(m, at, "sigma");
+      imu.sigma_translation_m = r.Vector(r.Key(s, at + "/sigma", "T_i_b_translation_m"), at + "/sigma/T_i_b_translation_m", 3);
+      imu.sigma_rotation_rad = r.Vector(r.Key(s, at + "/sigma", "T_i_b_rotation_rad"), at + "/sigma/T_i_b_rotation_rad", 3);
+      imu.sigma_time_offset_s = r.Number(r.Key(s, at + "/sigma", "time_offset_s"), at + "/sigma/time_offset_s");
+      const json& in = r.Key(m, at, "imu");
+      const json& acc = r.Key(in, at + "/imu", "accelerometers");
+      const json& gyr = r.Key(in, at + "/imu", "gyroscopes");
+      imu.intrinsics.M_a = r.Matrix(r.Key(acc, at + "/imu/accelerometers", "M"), at + "/imu/accelerometers/M", 3, 3);
+      imu.intrinsics.r_y = r.Vector(r.Key(acc, at + "/imu/accelerometers", "ry_i"), at + "/imu/accelerometers/ry_i", 3);
+      imu.intrinsics.r_z = r.Vector(r.Key(acc, at + "/imu/accelerometers", "rz_i"), at + "/imu/accelerometers/rz_i", 3);
+      imu.intrinsics.M_g = r.Matrix(r.Key(gyr, at + "/imu/gyroscopes", "M"), at + "/imu/gyroscopes/M", 3, 3);
+      imu.intrinsics.A = r.Matrix(r.Key(gyr, at + "/imu/gyroscopes", "A"), at + "/imu/gyroscopes/A", 3, 3);
+      imu.intrinsics.C_gyro_i = r.Matrix(r.Key(gyr, at + "/imu/gyroscopes", "C_gyro_i"), at + "/imu/gyroscopes/C_gyro_i", 3, 3);
+      imu.gyroscope.rms = r.Number(r.Key(m, at, "gyro_rad_s_rms"), at + "/gyro_rad_s_rms");
+      imu.accelerometer.rms = r.Number(r.Key(m, at, "accel_m_s2_rms"), at + "/accel_m_s2_rms");
+      imu.samples_total = r.Int(r.Key(m, at, "samples_total"), at + "/samples_total");
+      imu.samples_used = r.Int(r.Key(m, at, "samples_used"), at + "/samples_used");
+      f.imus.push_back(std::move(imu));
+    }
+  }
   return f;
 }
 

@@ -36,6 +36,13 @@ struct ResultsFile {
   bool solver_converged = false;
   int frames_total = 0, frames_used = 0, imu_samples_used = 0;
   std::vector<std::string> warnings;
+  // A rig's cameras ("cameras", present for more than one camera), by name: name,
+  // clock, T_cam_imu, time offset, their sigmas and, from the second on, T_cn_cnm1 with sigmas and
+  // covariance, the previous camera, frames and corner residuals (init is not read).
+  std::vector<RigCameraResult> cameras;
+  // A rig's further IMUs ("imus"), by name: name, model, effects, T_i_b, time offset and their
+  // sigmas, intrinsics, residual RMS and samples (the initialisation is not read).
+  std::vector<RigImuResult> imus;
 };
 
 ResultsFile ReadResultsJson(const std::string& path);

@@ -8,6 +8,23 @@
 #include "core/util/error.h"
 
 namespace vical {
+namespace {
+
+// A 4x4 rigid transform.
+Pose ReadTransform(const YamlDoc& doc, const YAML::Node& T, const std::string& what) {
+  if (!T.IsSequence() || T.size() != 4) VICAL_THROW(Where(doc, T) << ": '" << what << "' must be a 4x4 matrix");
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r) {
+    const auto row = ReadDoubles(doc, T[r], what, 4);
+    for (int c = 0; c < 4; ++c) M(r, c) = row[c];
+  }
+  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+    VICAL_THROW(Where(doc, T) << ": '" << what << "' is not a rigid transform (rotation block not orthonormal)");
+  return Pose::FromMatrix(M);
+}
+
+}  // namespace
 
 Scenario LoadScenario(const std::string& path) {
   const YamlDoc doc = LoadYamlFile(path);
@@ -15,53 +32,92 @@ Scenario LoadScenario(const std::string& path) {
   Scenario s;
   s.path = path;
   RejectUnknownKeys(doc, root,
-                    {"schema_version", "duration_s", "seed", "imu", "camera", "target", "truth", "trajectory"},
+                    {"schema_version", "duration_s", "seed", "imu", "more_imus", "camera", "more_cameras", "target", "truth",
+                     "trajectory"},
                     "the scenario");
   const int version = ReadInt(doc, Require(doc, root, "schema_version", "the scenario"), "schema_version");
   if (version != 1) VICAL_THROW(Where(doc, root["schema_version"]) << ": scenario schema_version " << version << " is not supported (1)");
   if (root["duration_s"]) s.duration_s = ReadDouble(doc, root["duration_s"], "duration_s");
   if (root["seed"]) s.seed = static_cast<uint64_t>(ReadInt(doc, root["seed"], "seed"));
 
+  auto vec3 = [&](const YAML::Node& n, const std::string& what) {
+    const auto v = ReadDoubles(doc, n, what, 3);
+    return Eigen::Vector3d(v[0], v[1], v[2]);
+  };
+  // An IMU block: model, noise densities, biases and intrinsics (`imu:` and each of `more_imus:`);
+  // `require_noise`: the densities must be given (the first IMU's; a further one's default to them).
+  auto read_imu = [&](const YAML::Node& imu, const std::string& what, bool require_noise, ScenarioImu* out) {
+    if (imu["model"]) out->imu_model = ReadString(doc, imu["model"], what + ".model");
+    struct Density {
+      const char* key;
+      double* value;
+    } densities[] = {{"accelerometer_noise_density", &out->noise.accelerometer_noise_density},
+                     {"accelerometer_random_walk", &out->noise.accelerometer_random_walk},
+                     {"gyroscope_noise_density", &out->noise.gyroscope_noise_density},
+                     {"gyroscope_random_walk", &out->noise.gyroscope_random_walk}};
+    for (const Density& d : densities) {
+      if (require_noise) *d.value = ReadDouble(doc, Require(doc, imu, d.key, "'" + what + "'"), d.key);
+      else if (imu[d.key]) *d.value = ReadDouble(doc, imu[d.key], what + "." + d.key);
+    }
+    if (imu["gyro_bias"]) out->gyro_bias = vec3(imu["gyro_bias"], what + ".gyro_bias");
+    if (imu["accel_bias"]) out->accel_bias = vec3(imu["accel_bias"], what + ".accel_bias");
+    if (const YAML::Node in = imu["intrinsics"]) {
+      RejectUnknownKeys(doc, in, {"accel_M", "gyro_M", "C_gyro_i", "A", "ry_i", "rz_i"}, "'" + what + ".intrinsics'");
+      auto mat3 = [&](const char* key, Eigen::Matrix3d* M) {
+        const YAML::Node n = in[key];
+        if (!n) return;
+        if (!n.IsSequence() || n.size() != 3)
+          VICAL_THROW(Where(doc, n) << ": '" << what << ".intrinsics." << key << "' must be a 3x3 matrix");
+        for (int r = 0; r < 3; ++r) {
+          const auto row = ReadDoubles(doc, n[r], what + ".intrinsics." + key, 3);
+          for (int c = 0; c < 3; ++c) (*M)(r, c) = row[c];
+        }
+      };
+      auto& x = out->intrinsics;
+      mat3("accel_M", &x.M_a);
+      mat3("gyro_M", &x.M_g);
+      mat3("C_gyro_i", &x.C_gyro_i);
+      mat3("A", &x.A);
+      if (in["ry_i"]) x.r_y = vec3(in["ry_i"], what + ".intrinsics.ry_i");
+      if (in["rz_i"]) x.r_z = vec3(in["rz_i"], what + ".intrinsics.rz_i");
+      for (const Eigen::Matrix3d* M : {&x.M_a, &x.M_g})
+        if (M->topRightCorner<1, 2>().norm() + std::abs((*M)(1, 2)) > 0)
+          VICAL_THROW(Where(doc, in) << ": accel_M and gyro_M are lower triangular (zeros above the diagonal)");
+      if ((x.C_gyro_i.transpose() * x.C_gyro_i - Eigen::Matrix3d::Identity()).norm() > 1e-6 || x.C_gyro_i.determinant() < 0)
+        VICAL_THROW(Where(doc, in["C_gyro_i"]) << ": '" << what << ".intrinsics.C_gyro_i' is not a rotation matrix");
+    }
+  };
   const YAML::Node imu = Require(doc, root, "imu", "the scenario");
   RejectUnknownKeys(doc, imu, {"rate_hz", "model", "accelerometer_noise_density", "accelerometer_random_walk",
                                "gyroscope_noise_density", "gyroscope_random_walk", "gyro_bias", "accel_bias",
                                "intrinsics"}, "'imu'");
   if (imu["rate_hz"]) s.imu_rate_hz = ReadDouble(doc, imu["rate_hz"], "imu.rate_hz");
-  if (imu["model"]) s.imu_model = ReadString(doc, imu["model"], "imu.model");
-  s.noise.accelerometer_noise_density = ReadDouble(doc, Require(doc, imu, "accelerometer_noise_density", "'imu'"), "accelerometer_noise_density");
-  s.noise.accelerometer_random_walk = ReadDouble(doc, Require(doc, imu, "accelerometer_random_walk", "'imu'"), "accelerometer_random_walk");
-  s.noise.gyroscope_noise_density = ReadDouble(doc, Require(doc, imu, "gyroscope_noise_density", "'imu'"), "gyroscope_noise_density");
-  s.noise.gyroscope_random_walk = ReadDouble(doc, Require(doc, imu, "gyroscope_random_walk", "'imu'"), "gyroscope_random_walk");
+  {
+    ScenarioImu first;
+    read_imu(imu, "imu", true, &first);
+    s.imu_model = first.imu_model;
+    s.noise = first.noise;
+    s.gyro_bias = first.gyro_bias;
+    s.accel_bias = first.accel_bias;
+    s.imu_intrinsics = first.intrinsics;
+  }
   s.noise.update_rate = s.imu_rate_hz;
-  auto vec3 = [&](const YAML::Node& n, const char* what) {
-    const auto v = ReadDoubles(doc, n, what, 3);
-    return Eigen::Vector3d(v[0], v[1], v[2]);
-  };
-  if (imu["gyro_bias"]) s.gyro_bias = vec3(imu["gyro_bias"], "imu.gyro_bias");
-  if (imu["accel_bias"]) s.accel_bias = vec3(imu["accel_bias"], "imu.accel_bias");
-  if (const YAML::Node in = imu["intrinsics"]) {
-    RejectUnknownKeys(doc, in, {"accel_M", "gyro_M", "C_gyro_i", "A", "ry_i", "rz_i"}, "'imu.intrinsics'");
-    auto mat3 = [&](const char* key, Eigen::Matrix3d* M) {
-      const YAML::Node n = in[key];
-      if (!n) return;
-      if (!n.IsSequence() || n.size() != 3) VICAL_THROW(Where(doc, n) << ": 'imu.intrinsics." << key << "' must be a 3x3 matrix");
-      for (int r = 0; r < 3; ++r) {
-        const auto row = ReadDoubles(doc, n[r], std::string("imu.intrinsics.") + key, 3);
-        for (int c = 0; c < 3; ++c) (*M)(r, c) = row[c];
-      }
-    };
-    auto& x = s.imu_intrinsics;
-    mat3("accel_M", &x.M_a);
-    mat3("gyro_M", &x.M_g);
-    mat3("C_gyro_i", &x.C_gyro_i);
-    mat3("A", &x.A);
-    if (in["ry_i"]) x.r_y = vec3(in["ry_i"], "imu.intrinsics.ry_i");
-    if (in["rz_i"]) x.r_z = vec3(in["rz_i"], "imu.intrinsics.rz_i");
-    for (const Eigen::Matrix3d* M : {&x.M_a, &x.M_g})
-      if (M->topRightCorner<1, 2>().norm() + std::abs((*M)(1, 2)) > 0)
-        VICAL_THROW(Where(doc, in) << ": accel_M and gyro_M are lower triangular (zeros above the diagonal)");
-    if ((x.C_gyro_i.transpose() * x.C_gyro_i - Eigen::Matrix3d::Identity()).norm() > 1e-6 || x.C_gyro_i.determinant() < 0)
-      VICAL_THROW(Where(doc, in["C_gyro_i"]) << ": 'imu.intrinsics.C_gyro_i' is not a rotation matrix");
+  if (const YAML::Node more = root["more_imus"]) {
+    if (!more.IsSequence()) VICAL_THROW(Where(doc, more) << ": 'more_imus' must be a list of IMUs");
+    for (const auto& m : more) {
+      const std::string what = "more_imus[" + std::to_string(s.more_imus.size()) + "]";
+      RejectUnknownKeys(doc, m, {"T_i_b", "time_offset_s", "model", "accelerometer_noise_density",
+                                 "accelerometer_random_walk", "gyroscope_noise_density", "gyroscope_random_walk",
+                                 "gyro_bias", "accel_bias", "intrinsics"},
+                        "'" + what + "'");
+      ScenarioImu x;
+      x.name = "imu" + std::to_string(s.more_imus.size() + 1);
+      x.noise = s.noise;
+      read_imu(m, what, false, &x);
+      x.T_i_b = ReadTransform(doc, Require(doc, m, "T_i_b", "'" + what + "'"), what + ".T_i_b");
+      if (m["time_offset_s"]) x.time_offset_s = ReadDouble(doc, m["time_offset_s"], what + ".time_offset_s");
+      s.more_imus.push_back(std::move(x));
+    }
   }
 
   const YAML::Node cam = Require(doc, root, "camera", "the scenario");
@@ -118,22 +174,35 @@ Scenario LoadScenario(const std::string& path) {
   if (!(s.target_scale > 0)) VICAL_THROW(Where(doc, truth["target_scale"]) << ": 'truth.target_scale' must be positive");
   if (std::abs(s.timeshift_drift) >= 0.01 || std::abs(s.line_delay_s) >= 1e-3)
     VICAL_THROW(Where(doc, truth) << ": truth.timeshift_drift must be below 0.01 s/s and truth.line_delay below 1 ms/row");
-  {
-    const YAML::Node T = Require(doc, truth, "T_cam_imu", "'truth'");
-    if (!T.IsSequence() || T.size() != 4) VICAL_THROW(Where(doc, T) << ": 'truth.T_cam_imu' must be a 4x4 matrix");
-    Eigen::Matrix4d M;
-    for (int r = 0; r < 4; ++r) {
-      const auto row = ReadDoubles(doc, T[r], "truth.T_cam_imu", 4);
-      for (int c = 0; c < 4; ++c) M(r, c) = row[c];
-    }
-    s.T_cam_imu = Pose::FromMatrix(M);
-  }
+  s.T_cam_imu = ReadTransform(doc, Require(doc, truth, "T_cam_imu", "'truth'"), "truth.T_cam_imu");
   if (const YAML::Node d = truth["timeshift_cam_imu"]) {
     s.timeshifts_cam_imu_s = d.IsSequence() ? ReadDoubles(doc, d, "truth.timeshift_cam_imu")
                                             : std::vector<double>{ReadDouble(doc, d, "truth.timeshift_cam_imu")};
     if (s.timeshifts_cam_imu_s.empty()) VICAL_THROW(Where(doc, d) << ": 'truth.timeshift_cam_imu' is empty");
   }
   if (truth["gravity_target"]) s.gravity_target = vec3(truth["gravity_target"], "truth.gravity_target");
+
+  if (const YAML::Node more = root["more_cameras"]) {
+    if (!more.IsSequence()) VICAL_THROW(Where(doc, more) << ": 'more_cameras' must be a list of cameras");
+    for (const auto& m : more) {
+      const std::string what = "more_cameras[" + std::to_string(s.more_cameras.size()) + "]";
+      RejectUnknownKeys(doc, m, {"T_cam_imu", "timeshift_from_first_s", "camera_model", "intrinsics", "distortion_model",
+                                 "distortion_coeffs", "resolution"},
+                        "'" + what + "'");
+      ScenarioCamera c;
+      c.camera = s.camera;
+      c.camera.name = "cam" + std::to_string(s.more_cameras.size() + 1);
+      c.T_cam_imu = ReadTransform(doc, Require(doc, m, "T_cam_imu", "'" + what + "'"), what + ".T_cam_imu");
+      if (m["timeshift_from_first_s"])
+        c.timeshift_from_first_s = ReadDouble(doc, m["timeshift_from_first_s"], what + ".timeshift_from_first_s");
+      if (m["camera_model"]) c.camera.camera_model = ReadString(doc, m["camera_model"], what + ".camera_model");
+      if (m["intrinsics"]) c.camera.intrinsics = ReadDoubles(doc, m["intrinsics"], what + ".intrinsics");
+      if (m["distortion_model"]) c.camera.distortion_model = ReadString(doc, m["distortion_model"], what + ".distortion_model");
+      if (m["distortion_coeffs"]) c.camera.distortion_coeffs = ReadDoubles(doc, m["distortion_coeffs"], what + ".distortion_coeffs");
+      if (m["resolution"]) std::tie(c.camera.width, c.camera.height) = ReadResolution(doc, m["resolution"], what + ".resolution");
+      s.more_cameras.push_back(std::move(c));
+    }
+  }
 
   if (const YAML::Node tr = root["trajectory"]) {
     RejectUnknownKeys(doc, tr, {"distance_m", "translation_amplitude_m", "rotation_amplitude_deg", "frequencies_hz", "seed",

@@ -31,6 +31,27 @@ struct TrajectoryOptions {
   bool vary_per_trial = false;
 };
 
+// A rig's further camera (cam1, cam2, ... in order): its true extrinsics and clock, its lens the
+// first camera's unless given.
+struct ScenarioCamera {
+  KalibrCamera camera;  // name camN; written to camchain.yaml as it is (the true lens)
+  Pose T_cam_imu;
+  // Its time offset minus the first camera's: 0 for cameras triggered together (same stamps).
+  double timeshift_from_first_s = 0;
+};
+
+// A rig's further IMU (imu1, imu2, ... in order), rigidly mounted on the first: the same rate,
+// its own model, intrinsics, noise, biases and clock.
+struct ScenarioImu {
+  std::string name;  // imuN
+  std::string imu_model = "basic";
+  ImuIntrinsics intrinsics;
+  ImuNoise noise;  // densities; update_rate the first IMU's
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
+  Pose T_i_b;                // first IMU's coordinates -> this IMU's
+  double time_offset_s = 0;  // its clock: t_imu0 = t_i + time_offset
+};
+
 struct Scenario {
   std::string path;
   double duration_s = 60;
@@ -56,6 +77,8 @@ struct Scenario {
   std::vector<double> camchain_intrinsics, camchain_distortion_coeffs;
   KalibrTarget target;
   Pose T_cam_imu;
+  std::vector<ScenarioCamera> more_cameras;  // a rig: cameras beside the first (`more_cameras:`)
+  std::vector<ScenarioImu> more_imus;        // a rig: IMUs beside the first (`more_imus:`)
   // Camera-side effects of the truth (../shared/formats.md), neutral by default:
   double timeshift_drift = 0;  // [s/s] t_imu = t_cam + timeshift_cam_imu + drift (t_cam - t_cam_first)
   double line_delay_s = 0;     // [s/row] rolling shutter: row v exposed at t_cam + line_delay (v - height/2)

@@ -122,6 +122,17 @@ std::unique_ptr<Trajectory> MakeTrajectory(const Scenario& sc, const Eigen::Vect
   return std::make_unique<SinusoidTrajectory>(sc.trajectory, sc.T_cam_imu, target_centre);
 }
 
+ImuKinematics MountedKinematics(const ImuKinematics& b, const Pose& T_i_b) {
+  const Eigen::Matrix3d& R_i_b = T_i_b.R;
+  const Eigen::Vector3d p = -(R_i_b.transpose() * T_i_b.t);  // IMU i's origin in b's frame
+  ImuKinematics i = b;
+  i.R_target_imu = b.R_target_imu * R_i_b.transpose();
+  i.omega_imu = R_i_b * b.omega_imu;
+  i.omega_dot_imu = R_i_b * b.omega_dot_imu;
+  i.a_target = b.a_target + b.R_target_imu * (b.omega_dot_imu.cross(p) + b.omega_imu.cross(b.omega_imu.cross(p)));
+  return i;
+}
+
 Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, SimulationTruth* truth) {
   Dataset d;
   d.source = sc.path.empty() ? "simulation" : sc.path;
@@ -180,65 +191,130 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
 
   // Camera frames: the middle of the exposure at IMU time t_true, on a uniform grid of IMU time,
   // stamped t_cam with t_true = t_cam + shift + drift (t_cam - t_cam_first). Frames start and end
-  // 0.5 s inside the IMU range so that any offset of the scenario is covered.
-  CameraStream cam;
-  cam.name = "cam0";
-  cam.model = registry.CreateCameraModel(CamchainCamera(sc));  // what the estimator is given
+  // 0.5 s inside the IMU range so that any offset of the scenario is covered. A rig's cameras take
+  // their frames at the same instants (plus their offset from the first camera's clock).
   const int64_t cam_dt_ns = SecondsToNs(1.0 / sc.camera_rate_hz);
   const int64_t margin_ns = kNanosPerSecond / 2;
-  const Pose T_imu_cam = sc.T_cam_imu.Inverse();
-  const int64_t t_true_first = t0_ns + margin_ns;
-  const int64_t t_cam_first = t_true_first - SecondsToNs(shift);
-  auto T_cam_target_at = [&](double t_s) { return (traj.T_target_imu(t_s) * T_imu_cam).Inverse(); };
-  const double half_height = 0.5 * camera->height();
-  for (int64_t t_true = t_true_first; t_true <= t0_ns + SecondsToNs(sc.duration_s) - margin_ns; t_true += cam_dt_ns) {
-    CameraFrame f;
-    f.t_ns = t_cam_first + static_cast<int64_t>(std::llround(static_cast<double>(t_true - t_true_first) /
-                                                             (1.0 + sc.timeshift_drift)));
-    const double t_mid_s = NsToSeconds(t_true - t0_ns);
-    const Pose T_cam_target = T_cam_target_at(t_mid_s);
-    tr.T_cam_target.push_back(T_cam_target);
-    if (sc.render_images && sc.exposure_s > 0) {
-      const int instants = sc.render_supersampling * sc.render_supersampling;
-      std::vector<Pose> over;
-      for (int k = 0; k < instants; ++k)
-        over.push_back(T_cam_target_at(t_mid_s + sc.exposure_s * ((k + 0.5) / instants - 0.5)));
-      tr.T_cam_target_exposure.push_back(std::move(over));
-    }
-    for (int id = 0; id < d.target->num_points(); ++id) {
-      const Eigen::Vector3d p_target = sc.target_scale * d.target->Point(id);  // the printed target
-      Eigen::Vector3d p_cam = T_cam_target * p_target;
-      if (p_cam.z() < 0.05) continue;
-      Eigen::Vector2d uv;
-      if (!camera->Project(p_cam, &uv)) continue;
-      if (sc.line_delay_s != 0) {
-        // Rolling shutter: the corner is seen in the row v that is exposed when it is there,
-        // t = t_mid + line_delay (v(t) - height/2), solved by fixed-point iteration (a contraction
-        // by line_delay dv/dt, about 1e-2).
-        bool ok = true;
-        for (int it = 0; it < 50; ++it) {
-          const Eigen::Vector3d p = T_cam_target_at(t_mid_s + sc.line_delay_s * (uv.y() - half_height)) * p_target;
-          Eigen::Vector2d next;
-          if (p.z() < 0.05 || !camera->Project(p, &next)) {
-            ok = false;
-            break;
-          }
-          const double change = (next - uv).norm();
-          uv = next;
-          if (change < 1e-9) break;
-        }
-        if (!ok) continue;
+  auto simulate_camera = [&](const CameraModel& camera, const Pose& T_cam_imu, double cam_shift, CameraStream* cam,
+                             std::vector<Pose>* T_cam_target_list, std::vector<std::vector<Pose>>* exposure_list,
+                             int* frames_with_target, int* corners) {
+    const Pose T_imu_cam = T_cam_imu.Inverse();
+    const int64_t t_true_first = t0_ns + margin_ns + SecondsToNs(cam_shift - shift);
+    const int64_t t_cam_first = t_true_first - SecondsToNs(cam_shift);
+    auto T_cam_target_at = [&](double t_s) { return (traj.T_target_imu(t_s) * T_imu_cam).Inverse(); };
+    const double half_height = 0.5 * camera.height();
+    for (int64_t t_true = t_true_first; t_true <= t0_ns + SecondsToNs(sc.duration_s) - margin_ns; t_true += cam_dt_ns) {
+      CameraFrame f;
+      f.t_ns = t_cam_first + static_cast<int64_t>(std::llround(static_cast<double>(t_true - t_true_first) /
+                                                               (1.0 + sc.timeshift_drift)));
+      const double t_mid_s = NsToSeconds(t_true - t0_ns);
+      const Pose T_cam_target = T_cam_target_at(t_mid_s);
+      T_cam_target_list->push_back(T_cam_target);
+      if (sc.render_images && sc.exposure_s > 0) {
+        const int instants = sc.render_supersampling * sc.render_supersampling;
+        std::vector<Pose> over;
+        for (int k = 0; k < instants; ++k)
+          over.push_back(T_cam_target_at(t_mid_s + sc.exposure_s * ((k + 0.5) / instants - 0.5)));
+        exposure_list->push_back(std::move(over));
       }
-      if (uv.x() < 0 || uv.y() < 0 || uv.x() > camera->width() - 1 || uv.y() > camera->height() - 1) continue;
-      uv += Eigen::Vector2d(normal(rng), normal(rng)) * sc.pixel_noise_px;
-      f.corners.push_back({id, uv});
+      for (int id = 0; id < d.target->num_points(); ++id) {
+        const Eigen::Vector3d p_target = sc.target_scale * d.target->Point(id);  // the printed target
+        Eigen::Vector3d p_cam = T_cam_target * p_target;
+        if (p_cam.z() < 0.05) continue;
+        Eigen::Vector2d uv;
+        if (!camera.Project(p_cam, &uv)) continue;
+        if (sc.line_delay_s != 0) {
+          // Rolling shutter: the corner is seen in the row v that is exposed when it is there,
+          // t = t_mid + line_delay (v(t) - height/2), solved by fixed-point iteration (a contraction
+          // by line_delay dv/dt, about 1e-2).
+          bool ok = true;
+          for (int it = 0; it < 50; ++it) {
+            const Eigen::Vector3d p = T_cam_target_at(t_mid_s + sc.line_delay_s * (uv.y() - half_height)) * p_target;
+            Eigen::Vector2d next;
+            if (p.z() < 0.05 || !camera.Project(p, &next)) {
+              ok = false;
+              break;
+            }
+            const double change = (next - uv).norm();
+            uv = next;
+            if (change < 1e-9) break;
+          }
+          if (!ok) continue;
+        }
+        if (uv.x() < 0 || uv.y() < 0 || uv.x() > camera.width() - 1 || uv.y() > camera.height() - 1) continue;
+        uv += Eigen::Vector2d(normal(rng), normal(rng)) * sc.pixel_noise_px;
+        f.corners.push_back({id, uv});
+      }
+      *corners += static_cast<int>(f.corners.size());
+      if (!f.corners.empty()) ++*frames_with_target;
+      cam->frames.push_back(std::move(f));
     }
-    tr.corners += static_cast<int>(f.corners.size());
-    if (!f.corners.empty()) ++tr.frames_with_target;
-    cam.frames.push_back(std::move(f));
+  };
+  {
+    CameraStream cam;
+    cam.name = "cam0";
+    cam.model = registry.CreateCameraModel(CamchainCamera(sc));  // what the estimator is given
+    simulate_camera(*camera, sc.T_cam_imu, shift, &cam, &tr.T_cam_target, &tr.T_cam_target_exposure,
+                    &tr.frames_with_target, &tr.corners);
+    tr.frames = static_cast<int>(cam.frames.size());
+    d.cameras.push_back(std::move(cam));
   }
-  tr.frames = static_cast<int>(cam.frames.size());
-  d.cameras.push_back(std::move(cam));
+  for (const ScenarioCamera& more : sc.more_cameras) {
+    CameraTruth t;
+    t.name = more.camera.name;
+    t.T_cam_imu = more.T_cam_imu;
+    t.timeshift_cam_imu_s = shift + more.timeshift_from_first_s;
+    t.intrinsics = more.camera.intrinsics;
+    t.distortion_coeffs = more.camera.distortion_coeffs;
+    CameraStream cam;
+    cam.name = more.camera.name;
+    cam.model = registry.CreateCameraModel(more.camera);
+    simulate_camera(*cam.model, more.T_cam_imu, t.timeshift_cam_imu_s, &cam, &t.T_cam_target, &t.T_cam_target_exposure,
+                    &t.frames_with_target, &t.corners);
+    t.frames = static_cast<int>(cam.frames.size());
+    d.cameras.push_back(std::move(cam));
+    tr.more_cameras.push_back(std::move(t));
+  }
+
+  // A rig's further IMUs, each on its own clock (t_imu0 = t_i + time_offset), sampled at the first
+  // IMU's rate over the same stretch of its own clock, with its own model, noise and bias walks.
+  for (const ScenarioImu& more : sc.more_imus) {
+    auto model = registry.CreateImuModel(more.imu_model);
+    model->SetIntrinsics(more.intrinsics);
+    ImuStream stream;
+    stream.name = more.name;
+    stream.noise = more.noise;
+    stream.noise.update_rate = sc.imu_rate_hz;
+    ImuTruth t;
+    t.name = more.name;
+    t.T_i_b = more.T_i_b;
+    t.time_offset_s = more.time_offset_s;
+    t.imu_model = more.imu_model;
+    t.intrinsics = more.intrinsics;
+    Eigen::Vector3d bg_i = more.gyro_bias, ba_i = more.accel_bias;
+    for (int k = 0; k < n_imu; ++k) {
+      const int64_t t_ns = t0_ns + k * imu_dt_ns;  // its own clock
+      const double t_ref_s = NsToSeconds(t_ns - t0_ns) + more.time_offset_s;
+      if (t_ref_s < 0 || t_ref_s > sc.duration_s) continue;  // outside the simulated motion
+      ImuKinematics kin = MountedKinematics(traj.Kinematics(t_ref_s, sc.gravity_target), more.T_i_b);
+      kin.gyro_bias = bg_i;
+      kin.accel_bias = ba_i;
+      ImuSample s;
+      s.t_ns = t_ns;
+      model->Predict(kin, &s.gyro, &s.accel);
+      s.gyro += noise3(stream.noise.gyro_sigma());
+      s.accel += noise3(stream.noise.accel_sigma());
+      stream.samples.push_back(s);
+      t.mean_gyro_bias += bg_i;
+      t.mean_accel_bias += ba_i;
+      bg_i += noise3(more.noise.gyroscope_random_walk * std::sqrt(dt));
+      ba_i += noise3(more.noise.accelerometer_random_walk * std::sqrt(dt));
+    }
+    t.samples = static_cast<int>(stream.samples.size());
+    if (t.samples > 0) t.mean_gyro_bias /= t.samples, t.mean_accel_bias /= t.samples;
+    d.more_imus.push_back(std::move(stream));
+    tr.more_imus.push_back(std::move(t));
+  }
 
   tr.scenario = sc.path;
   tr.trial = trial;
@@ -279,6 +355,41 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
   w.Key("intrinsics").Value(t.intrinsics);
   w.Key("distortion_coeffs").Value(t.distortion_coeffs);
   w.EndObject();
+  if (!t.more_cameras.empty()) {
+    // The whole rig, the first camera included (as results.json's "cameras").
+    w.Key("cameras").BeginObject();
+    w.Key("cam0").BeginObject();
+    w.Key("T_cam_imu").Value(Eigen::MatrixXd(t.T_cam_imu.Matrix()));
+    w.Key("timeshift_cam_imu").Value(t.timeshift_cam_imu_s);
+    w.EndObject();
+    for (const CameraTruth& c : t.more_cameras) {
+      w.Key(c.name).BeginObject();
+      w.Key("T_cam_imu").Value(Eigen::MatrixXd(c.T_cam_imu.Matrix()));
+      w.Key("timeshift_cam_imu").Value(c.timeshift_cam_imu_s);
+      w.Key("intrinsics").Value(c.intrinsics);
+      w.Key("distortion_coeffs").Value(c.distortion_coeffs);
+      w.Key("frames").Value(c.frames);
+      w.Key("frames_with_target").Value(c.frames_with_target);
+      w.Key("corners").Value(c.corners);
+      w.EndObject();
+    }
+    w.EndObject();
+  }
+  if (!t.more_imus.empty()) {
+    w.Key("imus").BeginObject();
+    for (const ImuTruth& m : t.more_imus) {
+      w.Key(m.name).BeginObject();
+      w.Key("imu_model").Value(m.imu_model);
+      w.Key("T_i_b").Value(Eigen::MatrixXd(m.T_i_b.Matrix()));
+      w.Key("time_offset").Value(m.time_offset_s);
+      WriteImuIntrinsicsJson(w, m.intrinsics);
+      w.Key("mean_gyro_bias").Value(Eigen::MatrixXd(m.mean_gyro_bias));
+      w.Key("mean_accel_bias").Value(Eigen::MatrixXd(m.mean_accel_bias));
+      w.Key("samples").Value(m.samples);
+      w.EndObject();
+    }
+    w.EndObject();
+  }
   WriteImuIntrinsicsJson(w, t.imu_intrinsics);
   w.Key("mean_gyro_bias").Value(Eigen::MatrixXd(t.mean_gyro_bias));
   w.Key("mean_accel_bias").Value(Eigen::MatrixXd(t.mean_accel_bias));
@@ -292,18 +403,16 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
   w.WriteFile(path);
 }
 
-void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth& truth, const std::string& dir) {
-  KalibrImu imu;
-  imu.noise = d.imu.noise;
-  imu.rostopic = "/imu0";
-  KalibrCamera cam = CamchainCamera(sc);
-  cam.rostopic = "/cam0/image_raw";
-  WriteAslDataset(d, {cam}, imu, sc.target, dir);
-  WriteTruthJson(truth, (std::filesystem::path(dir) / "truth.json").string());
-  if (!sc.render_images) return;
-  // Images instead of corners: one PNG per listed frame, named as in data.csv.
-  const auto& stream = d.cameras.at(0);
-  VICAL_CHECK(truth.T_cam_target.size() == stream.frames.size());
+namespace {
+
+// Images instead of corners for camera `c`: one PNG per listed frame, named as in data.csv, each
+// frame with its own noise seed (`seed` + frame index) so that the images do not depend on the
+// thread count.
+void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const std::vector<Pose>& T_cam_target,
+                        const std::vector<std::vector<Pose>>& T_cam_target_exposure, uint64_t seed,
+                        const std::string& dir) {
+  const auto& stream = d.cameras.at(c);
+  VICAL_CHECK(T_cam_target.size() == stream.frames.size());
   const std::filesystem::path cam_dir = std::filesystem::path(dir) / "mav0" / stream.name;
   std::filesystem::remove(cam_dir / "corners.csv");
   std::filesystem::create_directories(cam_dir / "data");
@@ -315,21 +424,18 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
   o.light_gradient_x = sc.render_light_gradient.x();
   o.light_gradient_y = sc.render_light_gradient.y();
   o.vignetting = sc.render_vignetting;
-  const bool motion_blur = !truth.T_cam_target_exposure.empty();
-  VICAL_CHECK(!motion_blur || truth.T_cam_target_exposure.size() == stream.frames.size());
-  // Frames are rendered on all cores; each has its own noise seed, so the images do not depend on
-  // the thread count.
+  const bool motion_blur = !T_cam_target_exposure.empty();
+  VICAL_CHECK(!motion_blur || T_cam_target_exposure.size() == stream.frames.size());
   std::atomic<size_t> next{0};
   std::mutex failure_mutex;
   std::string failure;
   auto work = [&] {
     RenderOptions mine = o;
     for (size_t i = next++; i < stream.frames.size(); i = next++) {
-      mine.seed = truth.seed * 100003 + i;
+      mine.seed = seed + i;
       try {
-        const RenderedImage img =
-            motion_blur ? RenderTargetDuringExposure(rays, *d.target, truth.T_cam_target_exposure[i], mine)
-                        : RenderTarget(rays, *d.target, truth.T_cam_target[i], mine);
+        const RenderedImage img = motion_blur ? RenderTargetDuringExposure(rays, *d.target, T_cam_target_exposure[i], mine)
+                                              : RenderTarget(rays, *d.target, T_cam_target[i], mine);
         const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
         const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
         WriteImageFile(path, m);
@@ -345,6 +451,27 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
   work();
   for (auto& t : pool) t.join();
   if (!failure.empty()) VICAL_THROW(failure);
+}
+
+}  // namespace
+
+void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth& truth, const std::string& dir) {
+  KalibrImu imu;
+  imu.noise = d.imu.noise;
+  imu.rostopic = "/imu0";
+  std::vector<KalibrCamera> camchain = {CamchainCamera(sc)};
+  for (const ScenarioCamera& more : sc.more_cameras) camchain.push_back(more.camera);
+  for (KalibrCamera& c : camchain) c.rostopic = "/" + c.name + "/image_raw";
+  WriteAslDataset(d, camchain, imu, sc.target, dir);
+  WriteTruthJson(truth, (std::filesystem::path(dir) / "truth.json").string());
+  if (!sc.render_images) return;
+  VICAL_CHECK(d.cameras.size() == 1 + truth.more_cameras.size());
+  for (size_t c = 0; c < d.cameras.size(); ++c) {
+    const std::vector<Pose>& poses = c == 0 ? truth.T_cam_target : truth.more_cameras[c - 1].T_cam_target;
+    const std::vector<std::vector<Pose>>& exposure =
+        c == 0 ? truth.T_cam_target_exposure : truth.more_cameras[c - 1].T_cam_target_exposure;
+    RenderCameraImages(sc, d, c, poses, exposure, truth.seed * 100003 + c * 7919, dir);
+  }
 }
 
 }  // namespace vical

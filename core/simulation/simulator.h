@@ -62,6 +62,32 @@ class SplineTrajectory final : public Trajectory {
 
 std::unique_ptr<Trajectory> MakeTrajectory(const Scenario& scenario, const Eigen::Vector3d& target_centre);
 
+// A rig's further camera in the truth.
+struct CameraTruth {
+  std::string name;
+  Pose T_cam_imu;
+  double timeshift_cam_imu_s = 0;
+  std::vector<double> intrinsics, distortion_coeffs;
+  int frames = 0, frames_with_target = 0, corners = 0;
+  std::vector<Pose> T_cam_target;                       // per frame (rendering)
+  std::vector<std::vector<Pose>> T_cam_target_exposure;  // per frame, over the exposure (motion blur)
+};
+
+// A rig's further IMU in the truth.
+struct ImuTruth {
+  std::string name;
+  Pose T_i_b;
+  double time_offset_s = 0;
+  std::string imu_model;
+  ImuIntrinsics intrinsics;
+  Eigen::Vector3d mean_gyro_bias = Eigen::Vector3d::Zero(), mean_accel_bias = Eigen::Vector3d::Zero();
+  int samples = 0;
+};
+
+// The kinematics of an IMU mounted at T_i_b on the one whose kinematics `b` are (same instant):
+// its orientation, angular velocity and acceleration, and the acceleration of its origin.
+ImuKinematics MountedKinematics(const ImuKinematics& b, const Pose& T_i_b);
+
 struct SimulationTruth {
   std::string scenario;
   int trial = 0;
@@ -80,6 +106,8 @@ struct SimulationTruth {
   // Per camera frame with an exposure: T_cam_target at render_supersampling^2 evenly spaced instants
   // over it (motion blur).
   std::vector<std::vector<Pose>> T_cam_target_exposure;
+  std::vector<CameraTruth> more_cameras;  // a rig's further cameras (truth.json "cameras")
+  std::vector<ImuTruth> more_imus;        // a rig's further IMUs (truth.json "imus")
 };
 
 // Simulates trial `trial` (noise seed = scenario.seed + trial, time offset entry trial mod n).

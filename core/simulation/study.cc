@@ -1,6 +1,7 @@
 #include "core/simulation/study.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -41,23 +42,34 @@ void CompareToTruth(const CalibrationReport& r, const SimulationTruth& t, std::v
   sigmas->push_back(r.sigma_timeshift_s);
 }
 
+namespace {
+// The error of an estimated IMU intrinsic parameter (named `prefix` + "accel_M", ...: "imu." for the
+// reference IMU, "imu1." for a further one) against the truth; false for another parameter.
+bool IntrinsicError(const ParameterEstimate& p, const std::string& prefix, const ImuIntrinsics& x, Eigen::VectorXd* e) {
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> A = x.A;
+  if (p.name == prefix + "accel_M") *e = p.value - LowerTriangularParameters(x.M_a);
+  else if (p.name == prefix + "gyro_M") *e = p.value - LowerTriangularParameters(x.M_g);
+  else if (p.name == prefix + "A") *e = p.value - Eigen::Map<const Eigen::VectorXd>(A.data(), 9);
+  else if (p.name == prefix + "ry_i") *e = p.value - x.r_y;
+  else if (p.name == prefix + "rz_i") *e = p.value - x.r_z;
+  else if (p.name == prefix + "C_gyro_i") {
+    const Eigen::Quaterniond q(p.value[3], p.value[0], p.value[1], p.value[2]);
+    *e = LogSO3(q.normalized().toRotationMatrix() * x.C_gyro_i.transpose());
+  } else {
+    return false;
+  }
+  return true;
+}
+}  // namespace
+
 void CompareImuIntrinsics(const CalibrationReport& r, const SimulationTruth& t, std::vector<std::string>* names,
                           std::vector<double>* errors, std::vector<double>* sigmas) {
   names->clear();
   errors->clear();
   sigmas->clear();
-  const ImuIntrinsics& x = t.imu_intrinsics;
-  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> A = x.A;
   for (const ParameterEstimate& p : r.parameters) {
     Eigen::VectorXd e;
-    if (p.name == "imu.accel_M") e = p.value - LowerTriangularParameters(x.M_a);
-    else if (p.name == "imu.gyro_M") e = p.value - LowerTriangularParameters(x.M_g);
-    else if (p.name == "imu.A") e = p.value - Eigen::Map<const Eigen::VectorXd>(A.data(), 9);
-    else if (p.name == "imu.ry_i") e = p.value - x.r_y;
-    else if (p.name == "imu.rz_i") e = p.value - x.r_z;
-    else if (p.name == "imu.C_gyro_i") {
-      const Eigen::Quaterniond q(p.value[3], p.value[0], p.value[1], p.value[2]);
-      e = LogSO3(q.normalized().toRotationMatrix() * x.C_gyro_i.transpose());
+    if (IntrinsicError(p, "imu.", t.imu_intrinsics, &e)) {  // e is set
     } else if (p.name == "timeshift_drift") {
       e = p.value - Eigen::VectorXd::Constant(1, t.timeshift_drift);
     } else if (p.name == "line_delay") {
@@ -79,6 +91,61 @@ void CompareImuIntrinsics(const CalibrationReport& r, const SimulationTruth& t, 
   }
 }
 
+void CompareRigToTruth(const CalibrationReport& r, const SimulationTruth& t, std::vector<std::string>* names,
+                       std::vector<double>* errors, std::vector<double>* sigmas) {
+  names->clear();
+  errors->clear();
+  sigmas->clear();
+  if (r.cameras.size() < 2) return;
+  // The truth of every camera by name (the first is the top-level truth).
+  std::map<std::string, std::pair<Pose, double>> truth = {{"cam0", {t.T_cam_imu, t.timeshift_cam_imu_s}}};
+  for (const CameraTruth& c : t.more_cameras) truth[c.name] = {c.T_cam_imu, c.timeshift_cam_imu_s};
+  auto add = [&](const std::string& prefix, const Pose& estimate, const Pose& true_pose, const Eigen::Vector3d& sigma_t,
+                 const Eigen::Vector3d& sigma_r) {
+    const Eigen::Vector3d dt = estimate.t - true_pose.t;
+    const Eigen::Vector3d dr = LogSO3(estimate.R * true_pose.R.transpose());
+    for (int i = 0; i < 3; ++i) {
+      names->push_back(prefix + ".t_" + "xyz"[i]);
+      errors->push_back(dt[i]);
+      sigmas->push_back(sigma_t[i]);
+    }
+    for (int i = 0; i < 3; ++i) {
+      names->push_back(prefix + ".rot_" + "xyz"[i]);
+      errors->push_back(dr[i]);
+      sigmas->push_back(sigma_r[i]);
+    }
+  };
+  for (size_t k = 1; k < r.cameras.size(); ++k) {
+    const RigCameraResult& c = r.cameras[k];
+    const auto it = truth.find(c.name), prev = truth.find(c.previous);
+    if (it == truth.end() || prev == truth.end()) continue;
+    add(c.name, c.T_cam_imu, it->second.first, c.sigma_translation_m, c.sigma_rotation_rad);
+    names->push_back(c.name + ".timeshift");
+    errors->push_back(c.timeshift_cam_imu_s - it->second.second);
+    sigmas->push_back(c.sigma_timeshift_s);
+    add("T_" + c.name + "_" + c.previous, c.T_cn_cnm1, it->second.first * prev->second.first.Inverse(),
+        c.sigma_T_cn_cnm1_translation_m, c.sigma_T_cn_cnm1_rotation_rad);
+  }
+  // Further IMUs: mount, clock and intrinsics.
+  for (const RigImuResult& m : r.imus) {
+    const auto it = std::find_if(t.more_imus.begin(), t.more_imus.end(), [&](const ImuTruth& x) { return x.name == m.name; });
+    if (it == t.more_imus.end()) continue;
+    add(m.name, m.T_i_b, it->T_i_b, m.sigma_translation_m, m.sigma_rotation_rad);
+    names->push_back(m.name + ".timeshift");
+    errors->push_back(m.time_offset_s - it->time_offset_s);
+    sigmas->push_back(m.sigma_time_offset_s);
+    for (const ParameterEstimate& p : r.parameters) {
+      Eigen::VectorXd e;
+      if (!IntrinsicError(p, m.name + ".", it->intrinsics, &e)) continue;
+      for (int i = 0; i < e.size(); ++i) {
+        names->push_back(p.name + "[" + std::to_string(i) + "]");
+        errors->push_back(e[i]);
+        sigmas->push_back(p.sigma[i]);
+      }
+    }
+  }
+}
+
 TrialResult RunStudyTrial(const Scenario& sc, const Profile& profile, const PluginRegistry& registry, int i) {
   TrialResult tr;
   tr.trial = i;
@@ -91,10 +158,12 @@ TrialResult RunStudyTrial(const Scenario& sc, const Profile& profile, const Plug
     tr.names = StudyParameterNames();
     std::vector<std::string> n;
     std::vector<double> e, s;
-    CompareImuIntrinsics(r, truth, &n, &e, &s);
-    tr.names.insert(tr.names.end(), n.begin(), n.end());
-    tr.errors.insert(tr.errors.end(), e.begin(), e.end());
-    tr.sigmas.insert(tr.sigmas.end(), s.begin(), s.end());
+    for (auto compare : {CompareImuIntrinsics, CompareRigToTruth}) {
+      compare(r, truth, &n, &e, &s);
+      tr.names.insert(tr.names.end(), n.begin(), n.end());
+      tr.errors.insert(tr.errors.end(), e.begin(), e.end());
+      tr.sigmas.insert(tr.sigmas.end(), s.begin(), s.end());
+    }
     tr.ok = r.solver.converged && r.covariance_ok;
     if (!tr.ok) tr.error = r.solver.converged ? "covariance failed" : "did not converge: " + r.solver.termination;
   } catch (const std::exception& e) {
@@ -133,11 +202,21 @@ StudyResult SummarizeStudy(std::vector<TrialResult> trial_results, int trials) {
     // Display units: mm, deg, ms for the extrinsics and time offset; mm for lever arms, mrad
     // for C_gyro_i, 1e-3 for scale/misalignment and g-sensitivity.
     const std::string& nm = names[p];
-    if (p < 3) row.unit = "mm", row.scale = 1e3;
+    // A rig's further cameras: "cam1.t_x", "cam1.rot_x", "cam1.timeshift", "T_cam1_cam0.t_x".
+    const std::string leaf = nm.substr(nm.rfind('.') == std::string::npos ? 0 : nm.rfind('.') + 1);
+    const bool rig = nm.rfind("imu.", 0) != 0 && nm.find('.') != std::string::npos &&
+                     (leaf.rfind("t_", 0) == 0 || leaf.rfind("rot_", 0) == 0 || leaf == "timeshift");
+    // A further IMU's intrinsics ("imu1.ry_i[0]") in the units of the reference's ("imu.ry_i").
+    const bool further_imu = nm.size() > 4 && nm.rfind("imu", 0) == 0 && std::isdigit(static_cast<unsigned char>(nm[3]));
+    const std::string unit_name = further_imu ? "imu." + nm.substr(nm.find('.') + 1) : nm;
+    if (rig && leaf.rfind("t_", 0) == 0) row.unit = "mm", row.scale = 1e3;
+    else if (rig && leaf.rfind("rot_", 0) == 0) row.unit = "deg", row.scale = 180.0 / M_PI;
+    else if (rig) row.unit = "ms", row.scale = 1e3;
+    else if (p < 3) row.unit = "mm", row.scale = 1e3;
     else if (p < 6) row.unit = "deg", row.scale = 180.0 / M_PI;
     else if (p == 6) row.unit = "ms", row.scale = 1e3;
-    else if (nm.rfind("imu.ry_i", 0) == 0 || nm.rfind("imu.rz_i", 0) == 0) row.unit = "mm", row.scale = 1e3;
-    else if (nm.rfind("imu.C_gyro_i", 0) == 0) row.unit = "mrad", row.scale = 1e3;
+    else if (unit_name.rfind("imu.ry_i", 0) == 0 || unit_name.rfind("imu.rz_i", 0) == 0) row.unit = "mm", row.scale = 1e3;
+    else if (unit_name.rfind("imu.C_gyro_i", 0) == 0) row.unit = "mrad", row.scale = 1e3;
     else if (nm.rfind("timeshift_drift", 0) == 0) row.unit = "ppm", row.scale = 1e6;
     else if (nm.rfind("line_delay", 0) == 0) row.unit = "us/row", row.scale = 1e6;
     else if (nm.rfind("camera.intrinsics", 0) == 0) row.unit = "px", row.scale = 1;
@@ -172,11 +251,11 @@ std::string FormatStudyTable(const StudyResult& r) {
   char buf[256];
   std::snprintf(buf, sizeof buf, "%d trials, %d failed\n", r.trials, r.failures);
   os << buf;
-  std::snprintf(buf, sizeof buf, "%-16s %-4s %12s %12s %12s %10s %9s\n", "parameter", "unit", "mean err", "std err",
+  std::snprintf(buf, sizeof buf, "%-18s %-4s %12s %12s %12s %10s %9s\n", "parameter", "unit", "mean err", "std err",
                 "mean sigma", "mean z^2", "<=4 sig");
   os << buf;
   for (const auto& row : r.rows) {
-    std::snprintf(buf, sizeof buf, "%-16s %-4s %12.5f %12.5f %12.5f %10.3f %8.1f%%\n", row.parameter.c_str(),
+    std::snprintf(buf, sizeof buf, "%-18s %-4s %12.5f %12.5f %12.5f %10.3f %8.1f%%\n", row.parameter.c_str(),
                   row.unit.c_str(), row.mean_error * row.scale, row.std_error * row.scale, row.mean_sigma * row.scale,
                   row.mean_squared_z, 100 * row.within_4_sigma);
     os << buf;

@@ -49,6 +49,12 @@ void CompareToTruth(const CalibrationReport& report, const SimulationTruth& trut
 void CompareImuIntrinsics(const CalibrationReport& report, const SimulationTruth& truth, std::vector<std::string>* names,
                           std::vector<double>* errors, std::vector<double>* sigmas);
 
+// A rig's further cameras against the truth: each one's T_cam_imu ("cam1.t_x" ... "cam1.rot_z", as
+// CompareToTruth's), time offset ("cam1.timeshift") and T_cn_cnm1 ("T_cam1_cam0.t_x" ...). Empty for
+// one camera.
+void CompareRigToTruth(const CalibrationReport& report, const SimulationTruth& truth, std::vector<std::string>* names,
+                       std::vector<double>* errors, std::vector<double>* sigmas);
+
 StudyResult RunStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry, int trials,
                      const std::function<void(const TrialResult&)>& on_trial);
 // One trial of RunStudy: simulated with seed scenario.seed + trial, calibrated, compared to the truth.

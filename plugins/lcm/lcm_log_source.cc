@@ -35,6 +35,9 @@ std::unique_ptr<LcmLogReader> OpenLog(const std::string& path, size_t max_messag
 }  // namespace
 
 Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
+  if (!request.more_imus.empty())
+    VICAL_THROW(request.path << ": the " << this->name() << " source reads one IMU; a rig's further IMUs ('"
+                             << request.more_imus.front() << "', ...) are read from ASL folders (mav0/<name>/data.csv)");
   if (!fs::is_regular_file(request.path)) VICAL_THROW(request.path << ": not an LCM log file");
   request.window.Check();
   if (request.cameras_only)

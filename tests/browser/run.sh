@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The report in a real browser (CTest: browser.report). Makes the output folders of calibrate,
 # compare and discover on EuRoC (../shared/data/euroc-imu-april; where it is absent, on a short
-# simulated recording), of detect and of calibrate-cameras (euroc-cam-april where present), opens each report.html in Debian's headless Chromium
+# simulated recording), of detect and of calibrate-cameras (euroc-cam-april where present), of a simulated rig, opens each report.html in Debian's headless Chromium
 # (report_test.mjs: no console errors, every plot drawn, every number shown equal to its JSON file)
 # and saves full-page screenshots. Then shows that those checks fail: a copy of the calibration
 # report with one number changed and one plot emptied must be refused with both named.
@@ -36,8 +36,12 @@ printf 'schema_version: 1\ndatasets:\n  - {path: %s, name: rig-a}\n  - {path: %s
 # A small Monte Carlo study: 3 trials of a 20-s version of the 2013 paper's scenario.
 sed 's/^duration_s:.*/duration_s: 20/' "$src/profiles/scenarios/paper-2013.yaml" > "$work/scenario-20s.yaml"
 "$vical" study --scenario "$work/scenario-20s.yaml" --trials 3 --out "$work/study" >/dev/null
+# A rig: two cameras and two IMUs (15 s of the simulated rig), every camera's and IMU's table.
+"$vical" simulate --scenario "$src/profiles/scenarios/rig-stereo-two-imus.yaml" --duration 15 --out "$work/rig-data" >/dev/null
+"$vical" calibrate --data "$work/rig-data" --profile "$src/profiles/sim-rig-two-imus.yaml" --out "$work/rig" --quiet >/dev/null
 node "$here/report_test.mjs" --chromium "$chromium" --shots "$work/screenshots" --min-plots 3 \
-  "$work/calibrate" "$work/compare" "$work/discover" "$work/detect" "$work/calibrate-cameras" "$work/fleet" "$work/study"
+  "$work/calibrate" "$work/compare" "$work/discover" "$work/detect" "$work/calibrate-cameras" "$work/fleet" "$work/study" \
+  "$work/rig"
 
 # vical report draws the same page again from the files, and prints it to PDF.
 cp "$work/calibrate/report.html" "$work/calibrate-first.html"

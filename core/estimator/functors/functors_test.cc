@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <functional>
 #include <memory>
 #include <random>
 
@@ -11,8 +12,11 @@
 #include "core/estimator/functors/camera_effects_corner_error.h"
 #include "core/estimator/functors/corner_reprojection_error.h"
 #include "core/estimator/functors/gyroscope_error.h"
+#include "core/estimator/functors/imu_mount_stage.h"
 #include "core/estimator/functors/intrinsic_imu_errors.h"
 #include "core/estimator/functors/target_view_corner_error.h"
+#include "core/estimator/graph.h"
+#include "core/estimator/imu_mount.h"
 #include "core/estimator/pose_spline.h"
 #include "core/estimator/spline_factor.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
@@ -195,6 +199,84 @@ TEST(SplineFactor, GyroscopeFactorJacobianMatchesNumeric) {
   ASSERT_TRUE(f);
   EXPECT_FALSE(f->compressed());
   ExpectJacobiansMatchNumeric(*f, Params(*f));
+}
+
+// A further IMU's mount stage (issue 14): its Jacobians, and its kinematics against the rigid
+// motion itself (IMU i's frame pose T_target_b(t) T_b_i differentiated numerically).
+TEST(ImuMountStage, JacobianMatchesNumeric) {
+  std::mt19937 rng(11);
+  const std::vector<double> q = Quaternion(2.1, {0.3, -1, 0.5}), t = {0.04, -0.07, 0.02};
+  ExpectJacobiansMatchNumeric(*ImuMountStage<true>::Create(), {Random(9, &rng, 2.0), q, t});
+  ExpectJacobiansMatchNumeric(*ImuMountStage<false>::Create(), {Random(9, &rng, 2.0), q, t});
+  ExpectJacobiansMatchNumeric(*BasicImuSensorStage<true>::Create({0.1, 0.2, -0.3}, 0.01),
+                              {Random(6, &rng), Random(3, &rng, 0.01)});
+  ExpectJacobiansMatchNumeric(*BasicImuSensorStage<false>::Create({0.1, 9.2, -0.3}, 0.1),
+                              {Random(6, &rng), Random(3, &rng, 0.1)});
+}
+
+TEST(ImuMountStage, KinematicsAreThoseOfTheRigidMotion) {
+  // T_target_b(t) = (R0 Exp(w t + 0.5 a t^2), p0 + v t + 0.5 c t^2 + sin terms).
+  const Eigen::Vector3d w(0.7, -0.4, 0.9), a(0.5, 0.8, -0.6), g(0.3, 9.7, -0.2);
+  auto R_b = [&](double t) -> Eigen::Matrix3d { return kRef * ExpSO3<double>(Eigen::Vector3d(w * t + 0.5 * a * t * t)); };
+  auto p_b = [&](double t) -> Eigen::Vector3d {
+    return Eigen::Vector3d(0.2 + 0.3 * std::sin(2 * t), -0.1 + 0.1 * t * t, 0.9 + 0.2 * std::cos(3 * t));
+  };
+  const Eigen::Matrix3d R_i_b = Eigen::AngleAxisd(2.1, Eigen::Vector3d(0.3, -1, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Vector3d t_i_b(0.04, -0.07, 0.02);
+  const Eigen::Quaterniond q(R_i_b);
+  const double qv[4] = {q.x(), q.y(), q.z(), q.w()};
+  const Eigen::Vector3d p_b_i = -R_i_b.transpose() * t_i_b;  // IMU i's origin in b
+  auto R_i = [&](double t) -> Eigen::Matrix3d { return R_b(t) * R_i_b.transpose(); };
+  auto p_i = [&](double t) -> Eigen::Vector3d { return p_b(t) + R_b(t) * p_b_i; };
+  const double t0 = 0.37, h = 1e-4;
+  // Body rates of b and i by differences of their orientations.
+  auto body_rate = [&](const std::function<Eigen::Matrix3d(double)>& R, double t) -> Eigen::Vector3d {
+    return LogSO3(Eigen::Matrix3d(R(t - h).transpose() * R(t + h))) / (2 * h);
+  };
+  ImuFrameKinematics<double> b;
+  b.omega = body_rate(R_b, t0);
+  b.omega_dot = (body_rate(R_b, t0 + h) - body_rate(R_b, t0 - h)) / (2 * h);
+  b.f0 = R_b(t0).transpose() * ((p_b(t0 + h) - 2 * p_b(t0) + p_b(t0 - h)) / (h * h) - g);
+  const ImuFrameKinematics<double> i = MountedImuKinematics<double>(b, qv, t_i_b.data());
+  const Eigen::Vector3d f_i = R_i(t0).transpose() * ((p_i(t0 + h) - 2 * p_i(t0) + p_i(t0 - h)) / (h * h) - g);
+  EXPECT_LT((i.omega - body_rate(R_i, t0)).norm(), 1e-6);
+  EXPECT_LT((i.omega_dot - (body_rate(R_i, t0 + h) - body_rate(R_i, t0 - h)) / (2 * h)).norm(), 1e-5);
+  EXPECT_LT((i.f0 - f_i).norm(), 1e-5);
+}
+
+// A further IMU's whole factor: spline knots (shifted by its clock offset), bias, gravity, mount and
+// the intrinsic model's parameters.
+TEST(MountedImuFactor, JacobianMatchesNumericIncludingTheClockOffset) {
+  TestSplines s;
+  UniformBSpline bias(4, 3, 0, 50'000'000, 8);
+  for (int i = 0; i < bias.num_knots(); ++i) bias.knot_vector(i) = Eigen::Vector3d(0.01 * i, -0.02, 0.005 * i);
+  std::vector<double> g = {0.1, 9.8, 0.2}, q = Quaternion(1.3, {1, 2, -1}), t = {0.03, -0.05, 0.01}, d = {0.0031};
+  std::vector<double> M = {1.01, 0.002, 0.99, -0.003, 0.001, 1.02}, r_y = {0.001, 0.02, -0.003}, r_z = {0.0, 0.004, 0.015};
+  PoseSpline pose;
+  pose.spline = s.pose;
+  pose.R_ref = kRef;
+  CalibrationVariables vars;
+  vars.pose = &pose;
+  vars.gravity_target = g.data();
+  vars.mount.q_i_b = q.data();
+  vars.mount.t_i_b = t.data();
+  vars.mount.time_offset = d.data();
+  vars.mount.time_offset_center_s = 0.003;
+  vars.timeshift_padding_s = 0.02;
+  vars.imu_prefix = "imu1.";
+  EstimatorGraph graph;
+  ASSERT_TRUE(AddMountedImuFactor(
+      vars, 120'000'000, &bias,
+      std::make_unique<ceres::AutoDiffCostFunction<IntrinsicAccelerometerModelStage, 3, 9, 3, 6, 3, 3>>(
+          new IntrinsicAccelerometerModelStage({0.2, 9.6, -0.4}, 0.02)),
+      true, {{M.data(), 6}, {r_y.data(), 3}, {r_z.data(), 3}}, "imu1.accelerometer", 0.02, &graph));
+  ASSERT_EQ(graph.factors().size(), 1u);
+  const Factor& f = graph.factors()[0];
+  EXPECT_EQ(f.kind, "imu1.accelerometer");
+  std::vector<std::vector<double>> params;
+  for (size_t b = 0; b < f.blocks.size(); ++b)
+    params.emplace_back(f.blocks[b], f.blocks[b] + f.cost->parameter_block_sizes()[b]);
+  ExpectJacobiansMatchNumeric(*f.cost, params, 1e-5);
 }
 
 std::unique_ptr<SplineFactor> MakeCornerFactor(TestSplines* s, double* q, double* t, double* d, bool compress) {

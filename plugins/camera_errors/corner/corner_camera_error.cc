@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/estimator/functors/camera_effects_corner_error.h"
 #include "core/estimator/functors/corner_reprojection_error.h"
@@ -40,8 +41,17 @@ struct CameraEffectVariables {
   double* drift = nullptr;
 };
 
+// A camera-side variable, registered in the graph; one of that name already there (the target's
+// scale, a clock shared with an earlier camera of the rig) is reused.
 double* AddEffectVariable(EstimatorGraph* graph, const std::string& name, const std::string& effect,
-                          const std::vector<double>& init, const std::string& unit, bool estimated) {
+                          const std::vector<double>& init, const std::string& unit, bool estimated,
+                          bool* added = nullptr) {
+  if (added) *added = false;
+  if (const Variable* v = graph->Find(name)) {
+    VICAL_CHECK(v->size == static_cast<int>(init.size()));
+    return v->data;
+  }
+  if (added) *added = true;
   double* data = graph->Allocate(static_cast<int>(init.size()));
   std::copy(init.begin(), init.end(), data);
   Variable v;
@@ -68,28 +78,34 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
   CameraEffectVariables ev;
   if (with_effects) {
     ev.target_scale = AddEffectVariable(graph, "target_scale", "target-scale", {1.0}, "1", Estimated("target-scale"));
-    ev.line_delay = AddEffectVariable(graph, "line_delay", "rolling-shutter", {0.0}, "s/row", Estimated("rolling-shutter"));
-    ev.intrinsics = AddEffectVariable(graph, "camera.intrinsics", "camera-intrinsics", camera.model->intrinsics(), "px",
-                                      Estimated("camera-intrinsics"));
+    const std::string& cam = vars.camera_prefix;  // this camera's own variables (formats.md's names for the first)
+    ev.line_delay =
+        AddEffectVariable(graph, cam + "line_delay", "rolling-shutter", {0.0}, "s/row", Estimated("rolling-shutter"));
+    ev.intrinsics = AddEffectVariable(graph, cam + "camera.intrinsics", "camera-intrinsics", camera.model->intrinsics(),
+                                      "px", Estimated("camera-intrinsics"));
     if (!camera.model->distortion().empty())
-      ev.distortion = AddEffectVariable(graph, "camera.distortion_coeffs", "camera-intrinsics",
+      ev.distortion = AddEffectVariable(graph, cam + "camera.distortion_coeffs", "camera-intrinsics",
                                         camera.model->distortion(), "1", Estimated("camera-intrinsics"));
   }
-  // The first camera timestamp of the stream: where the drift's time starts.
-  int64_t t_first_ns = 0;
-  if (!camera.frames.empty()) t_first_ns = camera.frames.front().t_ns;
-  for (const CameraFrame& f : camera.frames) t_first_ns = std::min(t_first_ns, f.t_ns);
-  double drift_bound = 0;
+  // Where the drift's time starts: the first camera timestamp of the cameras on this clock.
+  int64_t t_first_ns = vars.clock_first_ns;
+  if (t_first_ns == std::numeric_limits<int64_t>::min()) {
+    t_first_ns = camera.frames.empty() ? 0 : camera.frames.front().t_ns;
+    for (const CameraFrame& f : camera.frames) t_first_ns = std::min(t_first_ns, f.t_ns);
+  }
   if (Estimated("time-drift")) {
-    ev.drift = AddEffectVariable(graph, "timeshift_drift", "time-drift", {0.0}, "s/s", true);
-    // The drifting offset must stay inside the time offset's padded interval: half of it for the
-    // drift, over the stream's span.
-    const double span_s = camera.frames.empty() ? 1.0 : NsToSeconds(camera.frames.back().t_ns - t_first_ns);
-    drift_bound = 0.5 * vars.timeshift_padding_s / std::max(span_s, 1.0);
-    Variable& v = graph->mutable_variables().back();
-    v.has_bounds = true;
-    v.lower = -drift_bound;
-    v.upper = drift_bound;
+    bool added = false;
+    ev.drift = AddEffectVariable(graph, vars.clock_prefix + "timeshift_drift", "time-drift", {0.0}, "s/s", true, &added);
+    if (added) {
+      // The drifting offset must stay inside the time offset's padded interval: half of it for the
+      // drift, over the stream's span.
+      const double span_s = camera.frames.empty() ? 1.0 : NsToSeconds(camera.frames.back().t_ns - t_first_ns);
+      const double drift_bound = 0.5 * vars.timeshift_padding_s / std::max(span_s, 1.0);
+      Variable& v = graph->mutable_variables().back();
+      v.has_bounds = true;
+      v.lower = -drift_bound;
+      v.upper = drift_bound;
+    }
   }
   for (const CameraFrame& frame : camera.frames) {
     if (frame.corners.empty()) continue;
@@ -123,7 +139,7 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
       spec.inner.reset(CornerReprojectionError::Create(camera.model, std::move(p_target), std::move(uv),
                                                        options.sigma_px, vars.pose->R_ref));
     }
-    if (!AddSplineFactor(std::move(spec), "reprojection", n, 2, options.sigma_px, graph)) {
+    if (!AddSplineFactor(std::move(spec), options.kind, n, 2, options.sigma_px, graph)) {
       ++*skipped_frames;  // its padded time range leaves the pose spline
       continue;
     }

@@ -280,6 +280,27 @@ Dataset AslDataSource::Load(const DataSourceRequest& request) const {
       if (!p.frames.empty()) t0 = std::min(t0, p.frames.front().t_ns);
     }
   KeepWindow(request.window, &d.imu.samples);
+  // A rig's further IMUs: their samples (in time order; no clock-run choice: refused if their stamps
+  // step back) and noise, the window counted from the reference's first sample.
+  for (const std::string& name : request.more_imus) {
+    const fs::path dir = root / "mav0" / name;
+    const std::string csv = (dir / "data.csv").string(), yaml = (fs::path(rig.imu_path).parent_path() / (name + ".yaml")).string();
+    if (!fs::exists(csv)) VICAL_THROW(request.path << ": IMU '" << name << "' has no " << csv);
+    if (!fs::exists(yaml)) VICAL_THROW(request.path << ": IMU '" << name << "' has no " << yaml << " (its noise, Kalibr's imu.yaml keys)");
+    ImuStream more;
+    more.name = name;
+    more.noise = ReadKalibrImu(yaml).noise;
+    std::vector<ClockRun> runs;
+    more.samples = ReadAslImuCsv(csv, &runs);
+    if (runs.size() > 1)
+      VICAL_THROW(csv << ":" << runs[1].first_line << ": timestamp " << runs[1].first_ns
+                      << " ns is earlier than the previous one's: a further IMU's stamps must be in time order");
+    if (!request.window.all() && !d.imu.samples.empty())
+      more.samples.erase(std::remove_if(more.samples.begin(), more.samples.end(),
+                                        [&](const ImuSample& s) { return !request.window.Contains(s.t_ns, t0); }),
+                         more.samples.end());
+    d.more_imus.push_back(std::move(more));
+  }
   for (Pending& p : pending) {
     const KalibrCamera& kc = *p.kc;
     CameraStream cam = MakeCameraStream(rig, kc, *registry_);

@@ -66,6 +66,9 @@ std::vector<AslImage> ListTimestampedImages(const fs::path& dir, const WarningCa
 }  // namespace
 
 Dataset KalibrFolderDataSource::Load(const DataSourceRequest& request) const {
+  if (!request.more_imus.empty())
+    VICAL_THROW(request.path << ": the " << this->name() << " source reads one IMU; a rig's further IMUs ('"
+                             << request.more_imus.front() << "', ...) are read from ASL folders (mav0/<name>/data.csv)");
   const fs::path root(request.path);
   if (!fs::is_directory(root)) VICAL_THROW(request.path << ": not a folder");
   request.window.Check();

@@ -235,6 +235,9 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
 }  // namespace
 
 Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
+  if (!request.more_imus.empty())
+    VICAL_THROW(request.path << ": the " << this->name() << " source reads one IMU; a rig's further IMUs ('"
+                             << request.more_imus.front() << "', ...) are read from ASL folders (mav0/<name>/data.csv)");
   // librosbag-storage reports damage it meets (past the checks of CheckBagStructure) with its own
   // exceptions, when opening and while reading (rosbag::BagFormatException, found by
   // fuzz/harnesses/rosbag_harness.cc): named here with the file.

@@ -3,6 +3,8 @@
 
 #include "core/estimator/functors/accelerometer_error.h"
 #include "core/estimator/functors/gyroscope_error.h"
+#include "core/estimator/functors/imu_mount_stage.h"
+#include "core/estimator/imu_mount.h"
 #include "core/estimator/spline_factor.h"
 #include "core/util/error.h"
 
@@ -13,6 +15,16 @@ void BasicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariables&
   const double sigma_g = imu.noise.gyro_sigma(), sigma_a = imu.noise.accel_sigma();
   VICAL_CHECK(sigma_g > 0 && sigma_a > 0);
   // The problem builder passes only samples inside the splines, so every factor can be built.
+  if (vars.mounted()) {
+    // A further IMU of the rig: the same model, on its mount's kinematics.
+    for (const ImuSample& s : imu.samples) {
+      VICAL_CHECK(AddMountedImuFactor(vars, s.t_ns, vars.gyro_bias, BasicImuSensorStage<true>::Create(s.gyro, sigma_g),
+                                      false, {}, vars.imu_prefix + "gyroscope", sigma_g, graph));
+      VICAL_CHECK(AddMountedImuFactor(vars, s.t_ns, vars.accel_bias, BasicImuSensorStage<false>::Create(s.accel, sigma_a),
+                                      false, {}, vars.imu_prefix + "accelerometer", sigma_a, graph));
+    }
+    return;
+  }
   for (const ImuSample& s : imu.samples) {
     SplineFactorSpec gyro;
     gyro.terms = {{&vars.pose->spline, s.t_ns, {0, 1}, false, {kPhiComponents, kPhiComponents}},

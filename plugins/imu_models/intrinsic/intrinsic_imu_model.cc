@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "core/estimator/functors/intrinsic_imu_errors.h"
+#include "core/estimator/imu_mount.h"
 #include "core/estimator/spline_factor.h"
 #include "core/util/error.h"
 
@@ -52,28 +53,44 @@ void IntrinsicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariab
     std::copy(init, init + size, data);
     Variable v;
     v.name = name;
-    v.group = effect;
+    v.group = vars.imu_prefix + effect;  // a further IMU's effects are its own
     v.data = data;
     v.size = size;
     v.manifold = m;
     v.calibration = true;
     v.unit = unit;
     graph->AddVariable(v);
-    if (!Estimated(effect)) graph->config().fixed_groups.insert(effect);
+    if (!Estimated(effect)) graph->config().fixed_groups.insert(v.group);
     return data;
   };
   const Eigen::Matrix<double, 6, 1> ma = LowerTriangularParameters(initial_.M_a);
   const Eigen::Matrix<double, 6, 1> mg = LowerTriangularParameters(initial_.M_g);
   const Eigen::Quaterniond q(initial_.C_gyro_i);
   const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> A = initial_.A;
-  M_a_ = add("imu.accel_M", "accel-scale-misalignment", 6, ManifoldKind::kEuclidean, "1", ma.data());
-  M_g_ = add("imu.gyro_M", "gyro-scale-misalignment", 6, ManifoldKind::kEuclidean, "1", mg.data());
-  q_gyro_i_ = add("imu.C_gyro_i", "gyro-accel-rotation", 4, ManifoldKind::kRotation, "rad", q.normalized().coeffs().data());
-  A_ = add("imu.A", "g-sensitivity", 9, ManifoldKind::kEuclidean, "(rad/s)/(m/s^2)", A.data());
-  r_y_ = add("imu.ry_i", "accel-axis-displacement", 3, ManifoldKind::kEuclidean, "m", initial_.r_y.data());
-  r_z_ = add("imu.rz_i", "accel-axis-displacement", 3, ManifoldKind::kEuclidean, "m", initial_.r_z.data());
-  if (!size_effect_) graph->config().fixed_groups.insert("accel-axis-displacement");
+  M_a_ = add(vars.ImuVariableName("accel_M"), "accel-scale-misalignment", 6, ManifoldKind::kEuclidean, "1", ma.data());
+  M_g_ = add(vars.ImuVariableName("gyro_M"), "gyro-scale-misalignment", 6, ManifoldKind::kEuclidean, "1", mg.data());
+  q_gyro_i_ = add(vars.ImuVariableName("C_gyro_i"), "gyro-accel-rotation", 4, ManifoldKind::kRotation, "rad", q.normalized().coeffs().data());
+  A_ = add(vars.ImuVariableName("A"), "g-sensitivity", 9, ManifoldKind::kEuclidean, "(rad/s)/(m/s^2)", A.data());
+  r_y_ = add(vars.ImuVariableName("ry_i"), "accel-axis-displacement", 3, ManifoldKind::kEuclidean, "m", initial_.r_y.data());
+  r_z_ = add(vars.ImuVariableName("rz_i"), "accel-axis-displacement", 3, ManifoldKind::kEuclidean, "m", initial_.r_z.data());
+  if (!size_effect_) graph->config().fixed_groups.insert(vars.imu_prefix + "accel-axis-displacement");
 
+  if (vars.mounted()) {
+    // A further IMU of the rig: the same sensor stages, on its mount's kinematics.
+    for (const ImuSample& s : imu.samples) {
+      VICAL_CHECK(AddMountedImuFactor(
+          vars, s.t_ns, vars.gyro_bias,
+          std::make_unique<ceres::AutoDiffCostFunction<IntrinsicGyroscopeModelStage, 3, 6, 3, 6, 4, 9>>(
+              new IntrinsicGyroscopeModelStage(s.gyro, sigma_g)),
+          false, {{M_g_, 6}, {q_gyro_i_, 4}, {A_, 9}}, vars.imu_prefix + "gyroscope", sigma_g, graph));
+      VICAL_CHECK(AddMountedImuFactor(
+          vars, s.t_ns, vars.accel_bias,
+          std::make_unique<ceres::AutoDiffCostFunction<IntrinsicAccelerometerModelStage, 3, 9, 3, 6, 3, 3>>(
+              new IntrinsicAccelerometerModelStage(s.accel, sigma_a)),
+          true, {{M_a_, 6}, {r_y_, 3}, {r_z_, 3}}, vars.imu_prefix + "accelerometer", sigma_a, graph));
+    }
+    return;
+  }
   for (const ImuSample& s : imu.samples) {
     SplineFactorSpec gyro;
     gyro.terms = {{&vars.pose->spline, s.t_ns, {0, 1, 2}, false, {kPhiComponents, kPhiComponents, kPositionComponents}},
