@@ -627,6 +627,17 @@ TEST(RigCommandLine, CamerasOptionCalibratesTheRigJointly) {
   std::getline(summary, first);
   EXPECT_THAT(first, HasSubstr("calibration of cam0, cam1 / imu0"));
 
+  // compare and discover fit the whole rig in every model they try.
+  ASSERT_EQ(Shell(kVical + " compare --data " + data + " --out " + out + "-compare --models basic,intrinsic --cameras cam0,cam1 "
+                  "--quiet > /dev/null 2>&1").status,
+            0);
+  for (const char* model : {"basic", "intrinsic"})
+    EXPECT_EQ(ReadResultsJson(out + "-compare/" + model + "/results.json").cameras.size(), 2u) << model;
+  ASSERT_EQ(Shell(kVical + " discover --data " + data + " --out " + out + "-discover --cameras cam0,cam1 --quiet > /dev/null 2>&1")
+                .status,
+            0);
+  EXPECT_EQ(ReadResultsJson(out + "-discover/final/results.json").cameras.size(), 2u);
+
   const ShellRun bad = Shell(kVical + " calibrate --data " + data + " --out " + out + "-bad --cameras cam0,cam7 --quiet 2>&1");
   EXPECT_EQ(bad.status, 1);
   EXPECT_THAT(bad.out, HasSubstr("no camera 'cam7' (cameras: cam0, cam1)"));

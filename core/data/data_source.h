@@ -29,8 +29,9 @@ struct DataSourceRequest {
   // may leave out the intrinsics (the camera models start from their InitialParameters). Sources
   // that cannot read such recordings refuse them by name.
   bool cameras_only = false;
-  // A rig's further IMUs by name (imu1, ...): the ASL source reads mav0/<name>/data.csv with the noise of
-  // <name>.yaml beside imu.yaml; sources that cannot read further IMUs refuse them by name.
+  // A rig's further IMUs by name (imu1, ...), each with the noise of <name>.yaml beside imu.yaml: the
+  // ASL source reads mav0/<name>/data.csv, the rosbag source the topic of data.topics, the YAML's
+  // rostopic or /<name>; sources that cannot read further IMUs refuse them by name.
   std::vector<std::string> more_imus;
   // Detections of image sources are cached in <detection_cache_dir>/<camera>/ (empty: no cache);
   // a cache made from the same images, target and detector is read instead of detecting again.

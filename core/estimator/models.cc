@@ -34,8 +34,17 @@ std::vector<std::string> CameraError::effects() const {
 }
 
 void CameraError::SetEstimatedEffects(const std::vector<std::string>& effects_in) {
-  CheckEffectNames("camera error", name(), effects(), effects_in);
+  // A rig's further camera's effect carries the camera's name ("cam1.rolling-shutter").
+  std::vector<std::string> base;
+  for (const auto& e : effects_in) base.push_back(SplitEffectName(e).second);
+  CheckEffectNames("camera error", name(), effects(), base);
   estimated_ = effects_in;
+}
+
+std::pair<std::string, std::string> SplitEffectName(const std::string& effect) {
+  const size_t dot = effect.find('.');
+  if (dot == std::string::npos || dot == 0) return {std::string(), effect};
+  return {effect.substr(0, dot), effect.substr(dot + 1)};
 }
 
 bool CameraError::Estimated(const std::string& effect) const {

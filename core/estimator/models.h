@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/data/dataset.h"
@@ -122,6 +123,11 @@ struct CameraErrorOptions {
   std::string kind = "reprojection";  // kind of the factors (a rig's further cameras: "cam1.reprojection")
 };
 
+// A rig's further sensors' effects carry the sensor's name: "cam1.rolling-shutter",
+// "imu1.accel-axis-displacement" (the groups of their variables); the reference camera's and IMU's
+// have none. Splits such a name into (sensor, effect); ("", effect) without one.
+std::pair<std::string, std::string> SplitEffectName(const std::string& effect);
+
 class CameraError {
  public:
   virtual ~CameraError() = default;
@@ -130,8 +136,11 @@ class CameraError {
   // rolling-shutter, target-scale, camera-intrinsics, ...), like ImuModel's.
   virtual std::vector<EffectInfo> DescribeEffects() const { return {}; }
   std::vector<std::string> effects() const;
-  // Which of effects() are estimated; the others stay neutral. Throws vical::Error for an effect
-  // the error does not have, listing the ones it has.
+  // Which of effects() are estimated; the others stay neutral. A rig's further camera's are named
+  // for it ("cam1.rolling-shutter": CalibrationVariables::camera_prefix + effect), the first
+  // camera's and the target's (target-scale) plainly, a clock's (time-drift) for the clock's first
+  // camera (clock_prefix). Throws vical::Error for an effect the error does not have, listing the
+  // ones it has.
   void SetEstimatedEffects(const std::vector<std::string>& effects);
   const std::vector<std::string>& estimated_effects() const { return estimated_; }
   bool Estimated(const std::string& effect) const;

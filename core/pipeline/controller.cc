@@ -146,8 +146,11 @@ Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
   const auto imu_effects = registry.CreateImuModel(profile.model.imu_model)->effects();
   std::vector<std::string> imu;
   for (const auto& e : profile.model.imu_effects) {
-    if (std::find(camera_effects.begin(), camera_effects.end(), e) == camera_effects.end() &&
-        std::find(imu_effects.begin(), imu_effects.end(), e) == imu_effects.end()) {
+    // A rig's further camera's effect carries its name ("cam1.rolling-shutter"); IMU effects have none.
+    const auto [camera, base] = SplitEffectName(e);
+    const bool is_camera = std::find(camera_effects.begin(), camera_effects.end(), base) != camera_effects.end();
+    const bool is_imu = camera.empty() && std::find(imu_effects.begin(), imu_effects.end(), e) != imu_effects.end();
+    if (!is_camera && !is_imu) {
       std::string known = "time-offset";
       for (const auto& k : imu_effects) known += ", " + k;
       for (const auto& k : camera_effects) known += ", " + k;
@@ -155,7 +158,7 @@ Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
                   << ": model.effects: neither IMU model '" << profile.model.imu_model << "' nor camera error '"
                   << profile.model.camera_error << "' has an effect '" << e << "' (known: " << known << ")");
     }
-    if (std::find(camera_effects.begin(), camera_effects.end(), e) == camera_effects.end()) imu.push_back(e);
+    if (!is_camera) imu.push_back(e);
     else if (std::find(p.model.camera_effects.begin(), p.model.camera_effects.end(), e) == p.model.camera_effects.end())
       p.model.camera_effects.push_back(e);
   }
@@ -389,6 +392,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   // The rig's cameras (data.cameras; one camera: data.camera), the first the reference.
   fit->rig = RigCameraIndices(dataset, profile);
   const std::vector<int> clocks = RigClocks(dataset, fit->rig, profile);
+  CheckRigCameraEffects(dataset, fit->rig, clocks, profile);
   const int cam_index = fit->rig.front();
   fit->camera_index = cam_index;
   const CameraStream& cam = dataset.cameras[cam_index];

@@ -14,6 +14,7 @@
 #include "core/pipeline/extended_model.h"
 #include "core/pipeline/fit_plots.h"
 #include "core/pipeline/model_space.h"
+#include "core/pipeline/rig.h"
 #include "core/solver/fixed_information.h"
 #include "core/util/error.h"
 
@@ -92,7 +93,8 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     std::set<std::string> imu = current_imu;
     OtherEffects other = OtherEffectsOf(fit.profile);
     for (const auto& e : effects) AddEffect(e, camera_effects, &imu, &other);
-    return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, other, imu), registry, quiet, &fit);
+    return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, other, imu, registry, /*most_general=*/true),
+                            registry, quiet, &fit);
   };
   if (cache->problem && cache->imu_model == extended_model && cache->cov.ok) {
     // The last refit ran on this graph and kept its final linearisation, at this estimate.
@@ -105,6 +107,11 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     for (const auto& e : ModelEffects(registry, extended_model))
       if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
     for (const auto& e : camera_effects)
+      if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
+    for (const auto& [name, effects] : OtherEffectsOf(fit.profile).further_imus)
+      for (const auto& e : ModelEffects(registry, ModelWith(registry, effects, /*fewest=*/false)))
+        if (std::find(all.begin(), all.end(), name + "." + e) == all.end()) all.push_back(name + "." + e);
+    for (const auto& e : FurtherCameraEffects(dataset, fit.rig, RigClocks(dataset, fit.rig, fit.profile), camera_effects))
       if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
     if (std::find(all.begin(), all.end(), kTimeOffset) == all.end()) all.push_back(kTimeOffset);
     cache->imu_model = extended_model;
@@ -197,10 +204,33 @@ class DiscoveryRun {
 
   void KnowTheEffects() {
     out_.effect_info[kTimeOffset] = TimeOffsetInfo();
+    std::map<std::string, EffectInfo> imu_effects;
     for (const std::string& m : registry_.Names(PluginKind::kImuModel))
-      for (const EffectInfo& e : registry_.CreateImuModel(m)->DescribeEffects()) out_.effect_info[e.name] = e;
+      for (const EffectInfo& e : registry_.CreateImuModel(m)->DescribeEffects()) out_.effect_info[e.name] = imu_effects[e.name] = e;
     for (const EffectInfo& e : registry_.CreateCameraError(profile_.model.camera_error)->DescribeEffects())
       out_.effect_info[e.name] = e;
+    // A rig's further cameras' and IMUs' effects, named for them.
+    if (profile_.data.cameras.size() > 1 || (profile_.data.cameras.size() == 1 && profile_.data.cameras[0] == "all")) {
+      std::vector<std::string> further;
+      if (profile_.data.cameras[0] == "all")
+        for (size_t k = 1; k < dataset_.cameras.size(); ++k) further.push_back(dataset_.cameras[k].name);
+      else
+        further.assign(profile_.data.cameras.begin() + 1, profile_.data.cameras.end());
+      for (const EffectInfo& info : registry_.CreateCameraError(profile_.model.camera_error)->DescribeEffects())
+        for (const std::string& camera : further) {
+          EffectInfo e = info;
+          e.name = camera + "." + info.name;
+          e.parameters = info.parameters + " of " + camera;
+          out_.effect_info[e.name] = e;
+        }
+    }
+    for (size_t i = 1; i < profile_.data.imus.size(); ++i)
+      for (const auto& [name, info] : imu_effects) {
+        EffectInfo e = info;
+        e.name = profile_.data.imus[i] + "." + name;
+        e.parameters = info.parameters + " of " + profile_.data.imus[i];
+        out_.effect_info[e.name] = e;
+      }
     for (const auto& c : options_.candidates)
       if (!out_.effect_info.count(c)) {
         std::string known;
@@ -349,7 +379,8 @@ class DiscoveryRun {
       for (const auto& e : keep) AddEffect(e, camera_effects, &imu, &other);
       const std::string model = ModelWith(registry_, imu, /*fewest=*/true);
       VICAL_CHECK(!model.empty());
-      auto next = BuildCalibration(dataset_, ProfileWith(start_profile_, model, other, imu), registry_, fit_cb_, fit_.get());
+      auto next =
+          BuildCalibration(dataset_, ProfileWith(start_profile_, model, other, imu, registry_), registry_, fit_cb_, fit_.get());
       for (const CandidateEffect& e : CandidateVariables(*extended_.problem, refused))
         for (const std::string& name : e.variables) {
           const Variable* v = next->problem->graph().Find(name);  // its data are the model's to write
@@ -481,6 +512,15 @@ class DiscoveryRun {
     const OtherEffects current_other = OtherEffectsOf(fit_->profile);
     for (const std::string& e : CameraErrorEffects(registry_, fit_->profile))
       if (!current_other.camera.count(e)) candidates.push_back(e);
+    // A rig's further cameras' own effects ("cam1.<effect>").
+    const std::set<std::string> camera_effects = CameraErrorEffects(registry_, fit_->profile);
+    for (const std::string& e :
+         FurtherCameraEffects(dataset_, fit_->rig, RigClocks(dataset_, fit_->rig, fit_->profile), camera_effects))
+      if (!current_other.camera.count(e)) candidates.push_back(e);
+    // A rig's further IMUs: the effects of the most general IMU model each lacks ("imu1.<effect>").
+    for (const auto& [name, effects] : current_other.further_imus)
+      for (const std::string& e : ModelEffects(registry_, ModelWith(registry_, effects, /*fewest=*/false)))
+        if (!effects.count(e)) candidates.push_back(name + "." + e);
     if (!options_.candidates.empty())
       candidates.erase(std::remove_if(candidates.begin(), candidates.end(),
                                       [&](const std::string& e) {
@@ -543,7 +583,7 @@ class DiscoveryRun {
       // Intermediate refits stop at options.refit_function_tolerance; the final model is iterated to
       // the profile's tolerance (ConvergeFinalModel). The refit's sigmas come from the extended
       // model's covariance (conditioned on the candidates still held neutral).
-      Profile refit_profile = ProfileWith(fit_->profile, model, other, imu);
+      Profile refit_profile = ProfileWith(fit_->profile, model, other, imu, registry_);
       refit_profile.solver.function_tolerance =
           std::max(profile_.solver.function_tolerance, options_.refit_function_tolerance);
       auto trial = BuildCalibration(dataset_, refit_profile, registry_, fit_cb_, fit_.get());

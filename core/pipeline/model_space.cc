@@ -27,7 +27,21 @@ std::string ModelWith(const PluginRegistry& registry, const std::set<std::string
 }
 
 OtherEffects OtherEffectsOf(const Profile& p) {
-  return {p.model.time_offset, {p.model.camera_effects.begin(), p.model.camera_effects.end()}};
+  OtherEffects o{p.model.time_offset, {p.model.camera_effects.begin(), p.model.camera_effects.end()}, {}};
+  for (size_t i = 1; i < p.data.imus.size(); ++i) {
+    auto& effects = o.further_imus[p.data.imus[i]];
+    if (const auto it = p.model.imus.find(p.data.imus[i]); it != p.model.imus.end())
+      effects.insert(it->second.effects.begin(), it->second.effects.end());
+  }
+  return o;
+}
+
+bool FurtherImuEffect(const std::string& effect, const OtherEffects& other, std::string* imu, std::string* imu_effect) {
+  const size_t dot = effect.find('.');
+  if (dot == std::string::npos || !other.further_imus.count(effect.substr(0, dot))) return false;
+  *imu = effect.substr(0, dot);
+  *imu_effect = effect.substr(dot + 1);
+  return true;
 }
 
 std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const Profile& p) {
@@ -37,14 +51,21 @@ std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const P
 
 void AddEffect(const std::string& effect, const std::set<std::string>& camera_effects, std::set<std::string>* imu,
                OtherEffects* other) {
+  std::string further, further_effect;
   if (effect == kTimeOffset) other->time_offset = true;
-  else if (camera_effects.count(effect)) other->camera.insert(effect);
+  else if (FurtherImuEffect(effect, *other, &further, &further_effect)) other->further_imus[further].insert(further_effect);
+  else if (camera_effects.count(SplitEffectName(effect).second)) other->camera.insert(effect);  // "cam1.<effect>" too
   else imu->insert(effect);
 }
 
 Profile ProfileWith(const Profile& base, const std::string& imu_model, const OtherEffects& other,
-                    const std::set<std::string>& imu_effects) {
+                    const std::set<std::string>& imu_effects, const PluginRegistry& registry, bool most_general) {
   Profile p = base;
+  for (const auto& [name, effects] : other.further_imus) {
+    ModelSection::FurtherImuModel& m = p.model.imus[name];
+    m.imu_model = ModelWith(registry, effects, /*fewest=*/!most_general);
+    m.effects.assign(effects.begin(), effects.end());
+  }
   p.model.imu_model = imu_model;
   p.model.time_offset = other.time_offset;
   p.estimation.estimate_timeshift = other.time_offset;

@@ -2,6 +2,7 @@
 // Discovery's space of models: which registered IMU model has which effects, how an effect is added
 // to a model (the time offset, the camera error's effects, the IMU model's), and the profile of
 // the model that results.
+#include <map>
 #include <set>
 #include <string>
 
@@ -23,20 +24,29 @@ std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const P
 // ties go to the first name. Empty if none has them.
 std::string ModelWith(const PluginRegistry& registry, const std::set<std::string>& need, bool fewest);
 
-// The effects a model estimates beyond the IMU model's: the time offset and the camera error's.
+// The effects a model estimates beyond the reference IMU model's: the time offset, the camera
+// error's, and those of a rig's further IMUs (data.imus) by IMU name. A further IMU's effect is named
+// "<imu>.<effect>" among discovery's candidates ("imu1.accel-axis-displacement"), as the groups of
+// its variables are.
 struct OtherEffects {
   bool time_offset = false;
   std::set<std::string> camera;
+  std::map<std::string, std::set<std::string>> further_imus;
 };
 OtherEffects OtherEffectsOf(const Profile& p);
 
-// Adds `effect` to the model's effects: the time offset, the camera error's (`camera_effects`) or
-// the IMU model's.
+// The further IMU and its effect of a candidate named "<imu>.<effect>" for an IMU of `other`; false
+// for another effect.
+bool FurtherImuEffect(const std::string& effect, const OtherEffects& other, std::string* imu, std::string* imu_effect);
+
+// Adds `effect` to the model's effects: the time offset, the camera error's (`camera_effects`), a
+// further IMU's, or the reference IMU model's.
 void AddEffect(const std::string& effect, const std::set<std::string>& camera_effects, std::set<std::string>* imu,
                OtherEffects* other);
 
-// `base` with the IMU model and the effects given.
+// `base` with the reference IMU model and the effects given; each further IMU gets the registered
+// model with the fewest (or, with `most_general`, the most) effects that has its effects.
 Profile ProfileWith(const Profile& base, const std::string& imu_model, const OtherEffects& other,
-                    const std::set<std::string>& imu_effects);
+                    const std::set<std::string>& imu_effects, const PluginRegistry& registry, bool most_general = false);
 
 }  // namespace vical

@@ -76,6 +76,41 @@ std::vector<int> RigClocks(const Dataset& dataset, const std::vector<int>& rig, 
   return clocks;
 }
 
+std::vector<std::string> FurtherCameraEffects(const Dataset& dataset, const std::vector<int>& rig,
+                                              const std::vector<int>& clocks, const std::set<std::string>& effects) {
+  std::vector<std::string> out;
+  for (size_t k = 1; k < rig.size(); ++k)
+    for (const std::string& e : effects) {
+      if (e == "target-scale") continue;                // the target's
+      if (e == "time-drift" && clocks[k] >= 0) continue;  // its clock's first camera's
+      out.push_back(dataset.cameras[rig[k]].name + "." + e);
+    }
+  return out;
+}
+
+void CheckRigCameraEffects(const Dataset& dataset, const std::vector<int>& rig, const std::vector<int>& clocks,
+                           const Profile& profile) {
+  const std::string where = profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where;
+  for (const std::string& e : profile.model.camera_effects) {
+    const auto [camera, base] = SplitEffectName(e);
+    if (camera.empty()) continue;
+    size_t k = 1;
+    while (k < rig.size() && dataset.cameras[rig[k]].name != camera) ++k;
+    if (k == rig.size()) {
+      std::string further;
+      for (size_t j = 1; j < rig.size(); ++j) further += (further.empty() ? "" : ", ") + dataset.cameras[rig[j]].name;
+      VICAL_THROW(where << ": model.effects: '" << e << "' names no further camera of the rig ("
+                        << (further.empty() ? std::string("there is none") : further)
+                        << "; the first camera's effects have no prefix)");
+    }
+    if (base == "target-scale")
+      VICAL_THROW(where << ": model.effects: '" << e << "': the target's scale is no camera's (use 'target-scale')");
+    if (base == "time-drift" && clocks[k] >= 0)
+      VICAL_THROW(where << ": model.effects: '" << e << "': " << camera << " shares the clock of "
+                        << dataset.cameras[rig[clocks[k]]].name << " (model.tie_time_offsets), whose drift it has");
+  }
+}
+
 std::vector<const ImuStream*> RigFurtherImus(const Dataset& dataset, const Profile& profile) {
   std::vector<const ImuStream*> out;
   const std::vector<std::string>& names = profile.data.imus;

@@ -2,6 +2,8 @@
 // The cameras of a rig calibration (profile data.cameras): which streams, which share a clock
 // (model.tie_time_offsets), and the initial estimate of each further camera. The calibration
 // controller builds the joint problem from them (CalibrationProblem's RigCamera list).
+#include <set>
+#include <string>
 #include <vector>
 
 #include "core/data/dataset.h"
@@ -30,6 +32,18 @@ std::vector<int> RigClocks(const Dataset& dataset, const std::vector<int>& rig, 
 InitialEstimate InitializeRigCamera(const Dataset& dataset, const std::vector<int>& rig, const std::vector<int>& clocks,
                                     size_t k, const std::vector<InitialEstimate>& earlier,
                                     const InitializerOptions& options, const WarningCallback& warn, std::string* how);
+
+// The camera effects of a rig's further cameras ("cam1.rolling-shutter" in model.effects) must name one
+// of them; a drift ("time-drift") only for a camera with its own clock; the target's scale has no
+// camera. Throws naming model.effects otherwise.
+void CheckRigCameraEffects(const Dataset& dataset, const std::vector<int>& rig, const std::vector<int>& clocks,
+                           const Profile& profile);
+
+// Every camera effect of the rig's further cameras, named for them, given the camera error's
+// `effects`: per camera its own (rolling-shutter, camera-intrinsics), a drift per own clock, none of
+// the target's.
+std::vector<std::string> FurtherCameraEffects(const Dataset& dataset, const std::vector<int>& rig,
+                                              const std::vector<int>& clocks, const std::set<std::string>& effects);
 
 // The dataset's further IMUs the profile lists (data.imus after the reference), in its order. Throws
 // naming an IMU the data do not have (listing theirs), a first entry that is not the dataset's own

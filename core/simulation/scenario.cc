@@ -186,8 +186,8 @@ Scenario LoadScenario(const std::string& path) {
     if (!more.IsSequence()) VICAL_THROW(Where(doc, more) << ": 'more_cameras' must be a list of cameras");
     for (const auto& m : more) {
       const std::string what = "more_cameras[" + std::to_string(s.more_cameras.size()) + "]";
-      RejectUnknownKeys(doc, m, {"T_cam_imu", "timeshift_from_first_s", "camera_model", "intrinsics", "distortion_model",
-                                 "distortion_coeffs", "resolution"},
+      RejectUnknownKeys(doc, m, {"T_cam_imu", "timeshift_from_first_s", "line_delay", "camera_model", "intrinsics",
+                                 "distortion_model", "distortion_coeffs", "resolution"},
                         "'" + what + "'");
       ScenarioCamera c;
       c.camera = s.camera;
@@ -195,6 +195,10 @@ Scenario LoadScenario(const std::string& path) {
       c.T_cam_imu = ReadTransform(doc, Require(doc, m, "T_cam_imu", "'" + what + "'"), what + ".T_cam_imu");
       if (m["timeshift_from_first_s"])
         c.timeshift_from_first_s = ReadDouble(doc, m["timeshift_from_first_s"], what + ".timeshift_from_first_s");
+      if (m["line_delay"]) {
+        c.line_delay_s = ReadDouble(doc, m["line_delay"], what + ".line_delay");
+        if (std::abs(*c.line_delay_s) >= 1e-3) VICAL_THROW(Where(doc, m["line_delay"]) << ": '" << what << ".line_delay' must be below 1 ms/row");
+      }
       if (m["camera_model"]) c.camera.camera_model = ReadString(doc, m["camera_model"], what + ".camera_model");
       if (m["intrinsics"]) c.camera.intrinsics = ReadDoubles(doc, m["intrinsics"], what + ".intrinsics");
       if (m["distortion_model"]) c.camera.distortion_model = ReadString(doc, m["distortion_model"], what + ".distortion_model");

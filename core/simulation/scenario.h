@@ -3,6 +3,7 @@
 // sensors, their noise and the true calibration. `vical simulate` turns one into a dataset folder.
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,7 @@ struct ScenarioCamera {
   Pose T_cam_imu;
   // Its time offset minus the first camera's: 0 for cameras triggered together (same stamps).
   double timeshift_from_first_s = 0;
+  std::optional<double> line_delay_s;  // its rolling shutter [s/row]; default: truth.line_delay
 };
 
 // A rig's further IMU (imu1, imu2, ... in order), rigidly mounted on the first: the same rate,

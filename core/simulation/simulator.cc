@@ -195,7 +195,8 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
   // their frames at the same instants (plus their offset from the first camera's clock).
   const int64_t cam_dt_ns = SecondsToNs(1.0 / sc.camera_rate_hz);
   const int64_t margin_ns = kNanosPerSecond / 2;
-  auto simulate_camera = [&](const CameraModel& camera, const Pose& T_cam_imu, double cam_shift, CameraStream* cam,
+  auto simulate_camera = [&](const CameraModel& camera, const Pose& T_cam_imu, double cam_shift, double line_delay_s,
+                             CameraStream* cam,
                              std::vector<Pose>* T_cam_target_list, std::vector<std::vector<Pose>>* exposure_list,
                              int* frames_with_target, int* corners) {
     const Pose T_imu_cam = T_cam_imu.Inverse();
@@ -223,13 +224,13 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
         if (p_cam.z() < 0.05) continue;
         Eigen::Vector2d uv;
         if (!camera.Project(p_cam, &uv)) continue;
-        if (sc.line_delay_s != 0) {
+        if (line_delay_s != 0) {
           // Rolling shutter: the corner is seen in the row v that is exposed when it is there,
           // t = t_mid + line_delay (v(t) - height/2), solved by fixed-point iteration (a contraction
           // by line_delay dv/dt, about 1e-2).
           bool ok = true;
           for (int it = 0; it < 50; ++it) {
-            const Eigen::Vector3d p = T_cam_target_at(t_mid_s + sc.line_delay_s * (uv.y() - half_height)) * p_target;
+            const Eigen::Vector3d p = T_cam_target_at(t_mid_s + line_delay_s * (uv.y() - half_height)) * p_target;
             Eigen::Vector2d next;
             if (p.z() < 0.05 || !camera.Project(p, &next)) {
               ok = false;
@@ -254,7 +255,7 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
     CameraStream cam;
     cam.name = "cam0";
     cam.model = registry.CreateCameraModel(CamchainCamera(sc));  // what the estimator is given
-    simulate_camera(*camera, sc.T_cam_imu, shift, &cam, &tr.T_cam_target, &tr.T_cam_target_exposure,
+    simulate_camera(*camera, sc.T_cam_imu, shift, sc.line_delay_s, &cam, &tr.T_cam_target, &tr.T_cam_target_exposure,
                     &tr.frames_with_target, &tr.corners);
     tr.frames = static_cast<int>(cam.frames.size());
     d.cameras.push_back(std::move(cam));
@@ -264,13 +265,14 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
     t.name = more.camera.name;
     t.T_cam_imu = more.T_cam_imu;
     t.timeshift_cam_imu_s = shift + more.timeshift_from_first_s;
+    t.line_delay_s = more.line_delay_s.value_or(sc.line_delay_s);
     t.intrinsics = more.camera.intrinsics;
     t.distortion_coeffs = more.camera.distortion_coeffs;
     CameraStream cam;
     cam.name = more.camera.name;
     cam.model = registry.CreateCameraModel(more.camera);
-    simulate_camera(*cam.model, more.T_cam_imu, t.timeshift_cam_imu_s, &cam, &t.T_cam_target, &t.T_cam_target_exposure,
-                    &t.frames_with_target, &t.corners);
+    simulate_camera(*cam.model, more.T_cam_imu, t.timeshift_cam_imu_s, t.line_delay_s, &cam, &t.T_cam_target,
+                    &t.T_cam_target_exposure, &t.frames_with_target, &t.corners);
     t.frames = static_cast<int>(cam.frames.size());
     d.cameras.push_back(std::move(cam));
     tr.more_cameras.push_back(std::move(t));
@@ -366,6 +368,7 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
       w.Key(c.name).BeginObject();
       w.Key("T_cam_imu").Value(Eigen::MatrixXd(c.T_cam_imu.Matrix()));
       w.Key("timeshift_cam_imu").Value(c.timeshift_cam_imu_s);
+      w.Key("line_delay").Value(c.line_delay_s);
       w.Key("intrinsics").Value(c.intrinsics);
       w.Key("distortion_coeffs").Value(c.distortion_coeffs);
       w.Key("frames").Value(c.frames);

@@ -67,6 +67,7 @@ struct CameraTruth {
   std::string name;
   Pose T_cam_imu;
   double timeshift_cam_imu_s = 0;
+  double line_delay_s = 0;
   std::vector<double> intrinsics, distortion_coeffs;
   int frames = 0, frames_with_target = 0, corners = 0;
   std::vector<Pose> T_cam_target;                       // per frame (rendering)

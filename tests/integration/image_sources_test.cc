@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <map>
 
 #include "core/diagnostics/coverage.h"
@@ -296,6 +297,67 @@ TEST_F(RosbagTest, RoundTripsTheAslFolderAndItsCalibration) {
   EXPECT_EQ(ra.solver.final_cost, rb.solver.final_cost);
   EXPECT_TRUE(ra.T_cam_imu.Matrix() == rb.T_cam_imu.Matrix());
   EXPECT_EQ(ra.timeshift_cam_imu_s, rb.timeshift_cam_imu_s);
+}
+
+// A rig's further IMU through a bag (issue 14): WriteAslAsRosbag (vical convert) writes /imu1 beside
+// /imu0, and the rosbag source reads it back, its topic from imu1.yaml's rostopic, to the ASL
+// folder's samples and noise exactly.
+TEST_F(RosbagTest, AFurtherImuRoundTripsThroughTheBag) {
+  const fs::path folder = scratch("asl-two-imus"), dir = scratch("bag-two-imus");
+  if (!fs::exists(folder)) {
+    fs::copy(asl(), folder, fs::copy_options::recursive);
+    {
+      // imu1: imu0's samples 1.7 ms later on its clock, its axes swapped (any stream will do here).
+      std::ifstream in(asl() / "mav0" / "imu0" / "data.csv");
+      fs::create_directories(folder / "mav0" / "imu1");
+      std::ofstream out(folder / "mav0" / "imu1" / "data.csv");
+      out.precision(12);
+      std::string line;
+      std::getline(in, line);
+      out << line << "\n";
+      while (std::getline(in, line)) {
+        std::istringstream row(line);
+        long long t;
+        char comma;
+        double v[6];
+        row >> t;
+        for (double& x : v) row >> comma >> x;
+        out << t + 1'700'000 << "," << v[1] << "," << -v[0] << "," << v[2] << "," << v[4] << "," << -v[3] << "," << v[5]
+            << "\n";
+      }
+    }
+    std::ofstream(folder / "imu1.yaml") << "rostopic: /imu1\nupdate_rate: 200\naccelerometer_noise_density: 0.002\n"
+                                           "accelerometer_random_walk: 0.0003\ngyroscope_noise_density: 0.0002\n"
+                                           "gyroscope_random_walk: 2.0e-5\n";
+    fs::create_directories(dir);
+    for (const char* f : {"camchain.yaml", "imu.yaml", "imu1.yaml", "target.yaml"}) fs::copy_file(folder / f, dir / f);
+    std::ofstream(dir / "imu.yaml", std::ios::app) << "\nrostopic: /imu0\n";
+    RosbagWriteOptions o;
+    WriteAslAsRosbag(folder.string(), (dir / "recording.bag").string(), o);
+  }
+  Profile pa = ProfileFor(folder), pb = ProfileFor(dir / "recording.bag", "rosbag");
+  pa.data.imus = pb.data.imus = {"imu0", "imu1"};
+  const Loaded a = Load(pa), b = Load(pb);
+  ASSERT_EQ(a.dataset.more_imus.size(), 1u);
+  ASSERT_EQ(b.dataset.more_imus.size(), 1u);
+  const ImuStream &x = a.dataset.more_imus[0], &y = b.dataset.more_imus[0];
+  EXPECT_EQ(y.name, "imu1");
+  ASSERT_EQ(x.samples.size(), y.samples.size());
+  for (size_t i = 0; i < x.samples.size(); ++i) {
+    ASSERT_EQ(x.samples[i].t_ns, y.samples[i].t_ns);
+    ASSERT_EQ(x.samples[i].gyro, y.samples[i].gyro);
+    ASSERT_EQ(x.samples[i].accel, y.samples[i].accel);
+  }
+  EXPECT_EQ(y.noise.gyroscope_noise_density, 0.0002);
+  EXPECT_EQ(x.noise.accelerometer_random_walk, y.noise.accelerometer_random_walk);
+  // Without its YAML the IMU is named.
+  fs::remove(dir / "imu1.yaml");
+  try {
+    Load(pb);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("IMU 'imu1' has no"));
+  }
 }
 
 // A camera calibration of the rendered images (the renderer and the detector, not the estimator's

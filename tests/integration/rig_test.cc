@@ -11,12 +11,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <set>
 
 #include "core/diagnostics/pose_statistics.h"
 #include "core/geometry/so3.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/pipeline/controller.h"
+#include "core/pipeline/discovery.h"
 #include "core/pipeline/results_reader.h"
 #include "core/simulation/simulator.h"
 #include "core/simulation/study.h"
@@ -99,6 +101,16 @@ class RigTest : public ::testing::Test {
     // The top-level fields are the first camera's.
     EXPECT_TRUE(r.T_cam_imu.Matrix().isApprox(r.cameras[0].T_cam_imu.Matrix()));
     EXPECT_EQ(r.timeshift_cam_imu_s, r.cameras[0].timeshift_cam_imu_s);
+  }
+
+  // The error BuildCalibration throws for this data and profile; empty if none.
+  std::string BuildError(const Dataset& data, const Profile& p) const {
+    try {
+      BuildCalibration(data, p, registry_, {});
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
   }
 
   PluginRegistry registry_;
@@ -243,23 +255,25 @@ TEST_F(RigTest, BadRigInputIsAClearError) {
   SimulationTruth truth;
   Profile profile = Stereo();
   Dataset d = SimulateAndLoad(scenario_, 4, &truth, &profile);
-  auto error = [&](const Dataset& data, const Profile& p) -> std::string {
-    try {
-      BuildCalibration(data, p, registry_, {});
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "";
-  };
   Profile unknown = profile;
   unknown.data.cameras = {"cam0", "cam5"};
-  EXPECT_THAT(error(d, unknown), HasSubstr("no camera 'cam5' (cameras: cam0, cam1)"));
+  EXPECT_THAT(BuildError(d, unknown), HasSubstr("no camera 'cam5' (cameras: cam0, cam1)"));
   Profile tie = profile;
   tie.model.tie_time_offsets = {{"cam0", "cam2"}};
-  EXPECT_THAT(error(d, tie), HasSubstr("camera 'cam2' is not one of the calibrated cameras (cam0, cam1)"));
+  EXPECT_THAT(BuildError(d, tie), HasSubstr("camera 'cam2' is not one of the calibrated cameras (cam0, cam1)"));
   Dataset blind = d;
   for (auto& f : blind.cameras[1].frames) f.corners.clear();
-  EXPECT_THAT(error(blind, profile), HasSubstr("camera 'cam1' has only 0 frames with at least"));
+  EXPECT_THAT(BuildError(blind, profile), HasSubstr("camera 'cam1' has only 0 frames with at least"));
+  // A camchain whose cameras differ from the data's: it lists a cam2 the folder does not have.
+  std::ofstream(profile.data.path + "/camchain.yaml", std::ios::app)
+      << "cam2:\n  camera_model: pinhole\n  distortion_model: equidistant\n  distortion_coeffs: [0, 0, 0, 0]\n"
+         "  intrinsics: [460, 460, 376, 240]\n  resolution: [752, 480]\n";
+  try {
+    LoadDataset(profile, registry_, {});
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("mav0/cam2/corners.csv: not found, and there are no images"));
+  }
 }
 
 // Two IMUs: imu1 (size-effect, 6 cm from imu0, turned by 90 degrees, 3.2 ms behind) gets its mount
@@ -346,28 +360,20 @@ TEST_F(RigTest, BadImuInputIsAClearError) {
   Profile profile = LoadProfile(kProfiles + "sim-rig-two-imus.yaml");
   SimulationTruth truth;
   Dataset d = SimulateAndLoad(sc, 1, &truth, &profile);
-  auto error = [&](const Dataset& data, const Profile& p) -> std::string {
-    try {
-      BuildCalibration(data, p, registry_, {});
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "";
-  };
   Profile unknown = profile;
   unknown.data.imus = {"imu0", "imu7"};
-  EXPECT_THAT(error(d, unknown), HasSubstr("no IMU 'imu7' (IMUs: imu0, imu1)"));
+  EXPECT_THAT(BuildError(d, unknown), HasSubstr("no IMU 'imu7' (IMUs: imu0, imu1)"));
   Profile wrong_reference = profile;
   wrong_reference.data.imus = {"imu1", "imu0"};
-  EXPECT_THAT(error(d, wrong_reference), HasSubstr("data.imus starts with 'imu1', but the reference IMU"));
+  EXPECT_THAT(BuildError(d, wrong_reference), HasSubstr("data.imus starts with 'imu1', but the reference IMU"));
   Profile bad_effect = profile;
   bad_effect.model.imus["imu1"].imu_model = "basic";
-  EXPECT_THAT(error(d, bad_effect), HasSubstr("model.imus.imu1: "));
+  EXPECT_THAT(BuildError(d, bad_effect), HasSubstr("model.imus.imu1: "));
   // Recordings that do not overlap in time: imu1's clock a minute later.
   Dataset apart = d;
   for (auto& s : apart.more_imus[0].samples) s.t_ns += 60'000'000'000;
-  EXPECT_THAT(error(apart, profile), HasSubstr("the recordings of IMU 'imu1'"));
-  EXPECT_THAT(error(apart, profile), HasSubstr("do not overlap in time"));
+  EXPECT_THAT(BuildError(apart, profile), HasSubstr("the recordings of IMU 'imu1'"));
+  EXPECT_THAT(BuildError(apart, profile), HasSubstr("do not overlap in time"));
   // A source that reads one IMU refuses further ones by name.
   Profile bag = profile;
   bag.data.source = "kalibr-folder";
@@ -377,6 +383,50 @@ TEST_F(RigTest, BadImuInputIsAClearError) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("reads one IMU; a rig's further IMUs ('imu1', ...)"));
   }
+}
+
+// Discovery on a rig (issue 14: candidates per IMU): imu1 is a size-effect device with scale,
+// misalignment and axis-displacement errors, declared basic; the reference imu0 is ideal. Discovery
+// names exactly imu1's three effects ("imu1.<effect>") and none of the reference's, and its final
+// model is imu1 with the size-effect model and those effects.
+TEST_F(RigTest, DiscoveryNamesTheEffectsOfTheFurtherImu) {
+  const Scenario sc = LoadScenario(kProfiles + "scenarios/rig-stereo-two-imus.yaml");
+  SimulationTruth truth;
+  const Dataset d = Simulate(sc, registry_, 0, &truth);
+  Profile profile;
+  profile.data.cameras = {"cam0", "cam1"};
+  profile.data.imus = {"imu0", "imu1"};
+  const DiscoveryResult r = Discover(d, profile, registry_, DiscoveryOptions{}, {});
+  EXPECT_THAT(r.causes, ::testing::UnorderedElementsAre("imu1.gyro-scale-misalignment", "imu1.accel-axis-displacement",
+                                                         "imu1.accel-scale-misalignment"));
+  ASSERT_EQ(r.final_report.imus.size(), 1u);
+  EXPECT_EQ(r.final_report.imus[0].imu_model, "size-effect");
+  EXPECT_THAT(r.final_report.imus[0].effects, ::testing::UnorderedElementsAre("gyro-scale-misalignment", "accel-axis-displacement",
+                                                                              "accel-scale-misalignment"));
+  EXPECT_EQ(r.final_report.imu_model, "basic");  // the reference stays the ideal device it is
+}
+
+// Discovery on a rig (candidates per camera): cam1 has a rolling shutter (30 us/row), cam0 a global
+// one. Discovery names "cam1.rolling-shutter" alone, and the final model estimates cam1's line
+// delay within 4 sigma while cam0 has none.
+TEST_F(RigTest, DiscoveryNamesTheEffectOfTheFurtherCamera) {
+  Scenario sc = scenario_;
+  sc.more_cameras[0].line_delay_s = 3.0e-5;
+  const Dataset d = Simulate(sc, registry_, 0, nullptr);
+  const DiscoveryResult r = Discover(d, Stereo(), registry_, DiscoveryOptions{}, {});
+  EXPECT_THAT(r.causes, ::testing::ElementsAre("cam1.rolling-shutter"));
+  bool found = false;
+  for (const ParameterEstimate& p : r.final_report.parameters) {
+    EXPECT_NE(p.name, "line_delay") << "cam0 is a global shutter";
+    if (p.name != "cam1.line_delay") continue;
+    found = true;
+    EXPECT_LT(std::abs(p.value[0] - 3.0e-5), 4 * p.sigma[0]) << p.value[0] << " +- " << p.sigma[0];
+  }
+  EXPECT_TRUE(found);
+  // A further camera's effect in a profile names a camera of the rig.
+  Profile bad = Stereo();
+  bad.model.imu_effects = {"cam5.rolling-shutter"};
+  EXPECT_THAT(BuildError(d, bad), HasSubstr("'cam5.rolling-shutter' names no further camera of the rig (cam1"));
 }
 
 }  // namespace

@@ -74,18 +74,21 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
                                   int* skipped_frames) {
   int used = 0;
   *skipped_frames = 0;
-  const bool with_effects = Estimated("rolling-shutter") || Estimated("target-scale") || Estimated("camera-intrinsics");
+  // This camera's own effects carry its prefix (none for the first camera), its clock's drift the
+  // clock's, the target's scale none.
+  const std::string& cam = vars.camera_prefix;
+  const bool rolling_shutter = Estimated(cam + "rolling-shutter"), intrinsics = Estimated(cam + "camera-intrinsics");
+  const bool drift = Estimated(vars.clock_prefix + "time-drift");
+  const bool with_effects = rolling_shutter || Estimated("target-scale") || intrinsics;
   CameraEffectVariables ev;
   if (with_effects) {
     ev.target_scale = AddEffectVariable(graph, "target_scale", "target-scale", {1.0}, "1", Estimated("target-scale"));
-    const std::string& cam = vars.camera_prefix;  // this camera's own variables (formats.md's names for the first)
-    ev.line_delay =
-        AddEffectVariable(graph, cam + "line_delay", "rolling-shutter", {0.0}, "s/row", Estimated("rolling-shutter"));
-    ev.intrinsics = AddEffectVariable(graph, cam + "camera.intrinsics", "camera-intrinsics", camera.model->intrinsics(),
-                                      "px", Estimated("camera-intrinsics"));
+    ev.line_delay = AddEffectVariable(graph, cam + "line_delay", cam + "rolling-shutter", {0.0}, "s/row", rolling_shutter);
+    ev.intrinsics = AddEffectVariable(graph, cam + "camera.intrinsics", cam + "camera-intrinsics",
+                                      camera.model->intrinsics(), "px", intrinsics);
     if (!camera.model->distortion().empty())
-      ev.distortion = AddEffectVariable(graph, cam + "camera.distortion_coeffs", "camera-intrinsics",
-                                        camera.model->distortion(), "1", Estimated("camera-intrinsics"));
+      ev.distortion = AddEffectVariable(graph, cam + "camera.distortion_coeffs", cam + "camera-intrinsics",
+                                        camera.model->distortion(), "1", intrinsics);
   }
   // Where the drift's time starts: the first camera timestamp of the cameras on this clock.
   int64_t t_first_ns = vars.clock_first_ns;
@@ -93,9 +96,10 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
     t_first_ns = camera.frames.empty() ? 0 : camera.frames.front().t_ns;
     for (const CameraFrame& f : camera.frames) t_first_ns = std::min(t_first_ns, f.t_ns);
   }
-  if (Estimated("time-drift")) {
+  if (drift) {
     bool added = false;
-    ev.drift = AddEffectVariable(graph, vars.clock_prefix + "timeshift_drift", "time-drift", {0.0}, "s/s", true, &added);
+    ev.drift = AddEffectVariable(graph, vars.clock_prefix + "timeshift_drift", vars.clock_prefix + "time-drift", {0.0},
+                                 "s/s", true, &added);
     if (added) {
       // The drifting offset must stay inside the time offset's padded interval: half of it for the
       // drift, over the stream's span.

@@ -14,7 +14,7 @@ int ConvertCommand(const Args& a, PluginRegistry&) {
   options.encoding = a.Get("--encoding", options.encoding);
   ProgressPrinter printer(a.Has("--quiet"));
   WriteAslAsRosbag(a.Get("--data"), a.Get("--to-bag"), options, [&](const ProgressEvent& e) { printer(e); });
-  std::printf("bag written to %s (/imu0, /camN/image_raw%s)\n", a.Get("--to-bag").c_str(),
+  std::printf("bag written to %s (/imuN, /camN/image_raw%s)\n", a.Get("--to-bag").c_str(),
               options.encoding == "png" || options.encoding == "jpeg" ? "/compressed" : "");
   return 0;
 }
@@ -23,8 +23,8 @@ int ConvertCommand(const Args& a, PluginRegistry&) {
 
 void RegisterConvertCommand(PluginRegistry* r) {
   r->AddCommand({"convert",
-                 "an ASL folder with images as a ROS1 bag (/imu0, /camN/image_raw or .../compressed)",
-                 {{"--data", "ASL_DIR", "the ASL folder (mav0/imu0/data.csv, mav0/camN/data.csv and data/)", true},
+                 "an ASL folder with images as a ROS1 bag (/imuN, /camN/image_raw or .../compressed)",
+                 {{"--data", "ASL_DIR", "the ASL folder (mav0/imuN/data.csv, mav0/camN/data.csv and data/)", true},
                   {"--to-bag", "FILE.bag", "the bag to write", true},
                   {"--encoding", "mono8|mono16|rgb8|bgr8|png|jpeg", "image encoding in the bag (png, jpeg: CompressedImage)"},
                   {"--quiet", "", "no progress bar"}},

@@ -55,6 +55,22 @@ size_t SortAndDropRepeats(std::vector<T>* items) {
 // The topic of `sensor`: the profile's data.topics, else the YAML file's rostopic key, else the name
 // kalibr_bagcreater (and `vical convert`) gives it (/imu0, /cam0/image_raw[/compressed]) if the bag
 // has it.
+// The sensor_msgs/Imu messages of `topic` between `from` and `to`, in bag order.
+std::vector<ImuSample> ReadImuTopic(rosbag::Bag& bag, const std::string& topic, const ros::Time& from, const ros::Time& to) {
+  std::vector<ImuSample> out;
+  rosbag::View view(bag, rosbag::TopicQuery(topic), from, to);
+  for (const rosbag::MessageInstance& m : view) {
+    const auto msg = m.instantiate<sensor_msgs::Imu>();
+    if (!msg) continue;
+    ImuSample s;
+    s.t_ns = StampNs(msg->header.stamp);
+    s.gyro = {msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z};
+    s.accel = {msg->linear_acceleration.x, msg->linear_acceleration.y, msg->linear_acceleration.z};
+    out.push_back(s);
+  }
+  return out;
+}
+
 std::string TopicOf(const DataSourceRequest& request, const std::string& sensor, const std::string& yaml_topic,
                     const std::string& yaml_path, const std::map<std::string, std::string>& types) {
   const auto it = request.topics.find(sensor);
@@ -145,16 +161,30 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
       request.cameras_only ? std::string() : TopicOf(request, d.imu.name, rig.imu.rostopic, rig.imu_path, types);
   if (!request.cameras_only) {
     RequireTopic(types, request.path, imu_topic, {kImuType});
-    rosbag::View view(bag, rosbag::TopicQuery(imu_topic), from, to);
-    for (const rosbag::MessageInstance& m : view) {
-      const auto msg = m.instantiate<sensor_msgs::Imu>();
-      if (!msg) continue;
-      ImuSample s;
-      s.t_ns = StampNs(msg->header.stamp);
-      s.gyro = {msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z};
-      s.accel = {msg->linear_acceleration.x, msg->linear_acceleration.y, msg->linear_acceleration.z};
-      d.imu.samples.push_back(s);
-    }
+    d.imu.samples = ReadImuTopic(bag, imu_topic, from, to);
+  }
+  // A rig's further IMUs: each one's topic from data.topics, its <name>.yaml's rostopic or /<name>,
+  // its noise from that YAML; ordered by stamp (no clock-run choice: their stamps must not jump back).
+  for (const std::string& name : request.more_imus) {
+    const std::string yaml = (fs::path(rig.imu_path).parent_path() / (name + ".yaml")).string();
+    if (!fs::exists(yaml)) VICAL_THROW(request.path << ": IMU '" << name << "' has no " << yaml << " (its noise, Kalibr's imu.yaml keys)");
+    const KalibrImu config = ReadKalibrImu(yaml);
+    ImuStream more;
+    more.name = name;
+    more.noise = config.noise;
+    const std::string topic = TopicOf(request, name, config.rostopic, yaml, types);
+    RequireTopic(types, request.path, topic, {kImuType});
+    more.samples = ReadImuTopic(bag, topic, from, to);
+    if (more.samples.empty())
+      VICAL_THROW(request.path << ": topic '" << topic << "' of IMU '" << name << "' has no IMU messages"
+                               << (request.window.all() ? "" : " in the time window"));
+    if (SplitMessageStream(StampsOf(more.samples), request.path + ": topic '" + topic + "'").size() > 1)
+      VICAL_THROW(request.path << ": topic '" << topic << "': the stamps of IMU '" << name
+                               << "' jump back; a further IMU's clock must not jump");
+    if (const size_t dropped = SortAndDropRepeats(&more.samples); dropped > 0 && request.warn)
+      request.warn(request.path + ": " + std::to_string(dropped) + " messages on '" + topic +
+                   "' repeat an earlier stamp and were dropped");
+    d.more_imus.push_back(std::move(more));
   }
   // Bag order is arrival order. Stamps that jump back (SplitMessageStream) are a clock that jumped
   // (ChooseClockRuns, once the cameras are read); other steps back are messages that arrived out of
@@ -235,9 +265,6 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
 }  // namespace
 
 Dataset RosbagDataSource::Load(const DataSourceRequest& request) const {
-  if (!request.more_imus.empty())
-    VICAL_THROW(request.path << ": the " << this->name() << " source reads one IMU; a rig's further IMUs ('"
-                             << request.more_imus.front() << "', ...) are read from ASL folders (mav0/<name>/data.csv)");
   // librosbag-storage reports damage it meets (past the checks of CheckBagStructure) with its own
   // exceptions, when opening and while reading (rosbag::BagFormatException, found by
   // fuzz/harnesses/rosbag_harness.cc): named here with the file.
@@ -261,15 +288,21 @@ void WriteAslAsRosbag(const std::string& asl_folder, const std::string& bag_path
                       const ProgressCallback& progress) {
   options.Check();
   const fs::path root(asl_folder);
-  const auto imu = ReadAslImuCsv((root / "mav0" / "imu0" / "data.csv").string());
+  // Every IMU of mav0 (imu0, and a rig's further imu1, imu2, ...), each on /<name>.
+  std::vector<std::string> imu_names = {"imu0"};
+  for (int n = 1; fs::exists(root / "mav0" / ("imu" + std::to_string(n)) / "data.csv"); ++n)
+    imu_names.push_back("imu" + std::to_string(n));
+  std::vector<std::vector<ImuSample>> imus;
+  for (const std::string& name : imu_names) imus.push_back(ReadAslImuCsv((root / "mav0" / name / "data.csv").string()));
   const auto cameras = ReadKalibrCamchain((root / "camchain.yaml").string());
   struct Item {
     int64_t t_ns;
-    int camera;  // -1: IMU sample
+    int camera;  // -1 - j: a sample of IMU j
     size_t index;
   };
   std::vector<Item> items;
-  for (size_t i = 0; i < imu.size(); ++i) items.push_back({imu[i].t_ns, -1, i});
+  for (size_t j = 0; j < imus.size(); ++j)
+    for (size_t i = 0; i < imus[j].size(); ++i) items.push_back({imus[j][i].t_ns, -1 - static_cast<int>(j), i});
   std::vector<std::vector<AslImage>> lists;
   for (size_t c = 0; c < cameras.size(); ++c) {
     lists.push_back(ReadAslImageList((root / "mav0" / cameras[c].name / "data.csv").string()));
@@ -288,13 +321,14 @@ void WriteAslAsRosbag(const std::string& asl_folder, const std::string& bag_path
     ros::Time stamp;
     stamp.fromNSec(static_cast<uint64_t>(item.t_ns));
     if (item.camera < 0) {
-      const ImuSample& s = imu[item.index];
+      const size_t j = static_cast<size_t>(-1 - item.camera);
+      const ImuSample& s = imus[j][item.index];
       sensor_msgs::Imu m;
       m.header.stamp = stamp;
-      m.header.frame_id = "imu0";
+      m.header.frame_id = imu_names[j];
       m.angular_velocity.x = s.gyro.x(), m.angular_velocity.y = s.gyro.y(), m.angular_velocity.z = s.gyro.z();
       m.linear_acceleration.x = s.accel.x(), m.linear_acceleration.y = s.accel.y(), m.linear_acceleration.z = s.accel.z();
-      bag.write("/imu0", stamp, m);
+      bag.write("/" + imu_names[j], stamp, m);
       continue;
     }
     const std::string& name = cameras[item.camera].name;

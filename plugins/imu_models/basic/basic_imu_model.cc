@@ -28,13 +28,13 @@ void BasicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariables&
   for (const ImuSample& s : imu.samples) {
     SplineFactorSpec gyro;
     gyro.terms = {{&vars.pose->spline, s.t_ns, {0, 1}, false, {kPhiComponents, kPhiComponents}},
-                  {vars.gyro_bias, s.t_ns, {0}, false}};
+                  {vars.gyro_bias, s.t_ns, {0}, false, {}}};
     gyro.inner.reset(GyroscopeError::Create(s.gyro, sigma_g));
     VICAL_CHECK(AddSplineFactor(std::move(gyro), "gyroscope", 1, 3, sigma_g, graph));
 
     SplineFactorSpec accel;
     accel.terms = {{&vars.pose->spline, s.t_ns, {0, 2}, false, {kPhiComponents, kPositionComponents}},
-                   {vars.accel_bias, s.t_ns, {0}, false}};
+                   {vars.accel_bias, s.t_ns, {0}, false, {}}};
     accel.static_blocks = {{vars.gravity_target, 3}};
     accel.inner.reset(AccelerometerError::Create(s.accel, sigma_a, vars.pose->R_ref));
     VICAL_CHECK(AddSplineFactor(std::move(accel), "accelerometer", 1, 3, sigma_a, graph));

@@ -94,7 +94,7 @@ void IntrinsicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariab
   for (const ImuSample& s : imu.samples) {
     SplineFactorSpec gyro;
     gyro.terms = {{&vars.pose->spline, s.t_ns, {0, 1, 2}, false, {kPhiComponents, kPhiComponents, kPositionComponents}},
-                  {vars.gyro_bias, s.t_ns, {0}, false}};
+                  {vars.gyro_bias, s.t_ns, {0}, false, {}}};
     gyro.static_blocks = {{vars.gravity_target, 3}, {M_g_, 6}, {q_gyro_i_, 4}, {A_, 9}};
     gyro.inner.reset(IntrinsicGyroscopeError::Create(s.gyro, sigma_g, vars.pose->R_ref));
     VICAL_CHECK(AddSplineFactor(std::move(gyro), "gyroscope", 1, 3, sigma_g, graph));
@@ -102,7 +102,7 @@ void IntrinsicImuModel::AddFactors(const ImuStream& imu, const CalibrationVariab
     SplineFactorSpec accel;
     accel.terms = {{&vars.pose->spline, s.t_ns, {0, 1, 2, 2}, false,
                     {kPhiComponents, kPhiComponents, kPhiComponents, kPositionComponents}},
-                   {vars.accel_bias, s.t_ns, {0}, false}};
+                   {vars.accel_bias, s.t_ns, {0}, false, {}}};
     accel.static_blocks = {{vars.gravity_target, 3}, {M_a_, 6}, {r_y_, 3}, {r_z_, 3}};
     accel.inner.reset(IntrinsicAccelerometerError::Create(s.accel, sigma_a, vars.pose->R_ref));
     VICAL_CHECK(AddSplineFactor(std::move(accel), "accelerometer", 1, 3, sigma_a, graph));
