@@ -174,16 +174,25 @@ std::unique_ptr<CameraError> CreateCameraError(const Profile& profile, const Plu
 
 namespace {
 
+// The 1-sigma of each coordinate of variable `name` (n of them): zero for a held variable (zero
+// uncertainty by assumption), NaN where the covariance has none.
+Eigen::VectorXd VariableSigma(const EstimatorGraph& g, const CovarianceResult& cov, const std::string& name, int n) {
+  const Variable* v = g.Find(name);
+  if (v && !g.IsFree(*v)) return Eigen::VectorXd::Zero(n);
+  if (!cov.ok || !cov.blocks.count(name)) return Eigen::VectorXd::Constant(n, NAN);
+  return cov.blocks.at(name).diagonal().cwiseMax(0.0).cwiseSqrt();
+}
+
+// The residual statistics of factor kind `kind`; empty where the fit has none.
+ResidualStats ResidualsOf(const CalibrationReport& report, const std::string& kind) {
+  const auto it = report.residuals.find(kind);
+  return it != report.residuals.end() ? it->second : ResidualStats();
+}
+
 // Per camera of the rig: T_cam_imu, time offset, their sigmas, T_cn_cnm1 with its covariance, and
 // the corner residuals.
 void FillRigCameras(const CalibrationProblem& problem, const CovarianceResult& cov, CalibrationReport* report) {
-  const EstimatorGraph& g = problem.graph();
-  auto sigma = [&](const std::string& name, int n) -> Eigen::VectorXd {
-    const Variable* v = g.Find(name);
-    if (v && !g.IsFree(*v)) return Eigen::VectorXd::Zero(n);  // held: zero uncertainty by assumption
-    if (!cov.ok || !cov.blocks.count(name)) return Eigen::VectorXd::Constant(n, NAN);
-    return cov.blocks.at(name).diagonal().cwiseMax(0.0).cwiseSqrt();
-  };
+  auto sigma = [&](const std::string& name, int n) { return VariableSigma(problem.graph(), cov, name, n); };
   // Rows of [rotation, translation] of camera k's T_cam_imu in the joint covariance.
   auto rows = [&](int k, std::vector<int>* index) {
     for (const char* part : {"T_cam_imu.rotation", "T_cam_imu.translation"}) {
@@ -201,8 +210,7 @@ void FillRigCameras(const CalibrationProblem& problem, const CovarianceResult& c
     c.sigma_rotation_rad = sigma(v.camera_prefix + "T_cam_imu.rotation", 3);
     c.sigma_translation_m = sigma(v.camera_prefix + "T_cam_imu.translation", 3);
     c.sigma_timeshift_s = sigma(v.clock_prefix + "timeshift_cam_imu", 1)[0];
-    const auto st = report->residuals.find(v.camera_prefix + "reprojection");
-    c.reprojection = st != report->residuals.end() ? st->second : ResidualStats();
+    c.reprojection = ResidualsOf(*report, v.camera_prefix + "reprojection");
     c.has_T_cn_cnm1 = k > 0;
     if (k == 0) continue;
     const RigCameraResult& prev = report->cameras.at(k - 1);
@@ -226,13 +234,7 @@ void FillRigCameras(const CalibrationProblem& problem, const CovarianceResult& c
 // residuals.
 void FillRigImus(const CalibrationProblem& problem, const CovarianceResult& cov,
                  const std::vector<std::unique_ptr<ImuModel>>& models, CalibrationReport* report) {
-  const EstimatorGraph& g = problem.graph();
-  auto sigma = [&](const std::string& name, int n) -> Eigen::VectorXd {
-    const Variable* v = g.Find(name);
-    if (v && !g.IsFree(*v)) return Eigen::VectorXd::Zero(n);  // held: zero uncertainty by assumption
-    if (!cov.ok || !cov.blocks.count(name)) return Eigen::VectorXd::Constant(n, NAN);
-    return cov.blocks.at(name).diagonal().cwiseMax(0.0).cwiseSqrt();
-  };
+  auto sigma = [&](const std::string& name, int n) { return VariableSigma(problem.graph(), cov, name, n); };
   for (int j = 1; j < problem.num_imus(); ++j) {
     RigImuResult& r = report->imus.at(j - 1);
     const std::string& prefix = problem.imu_variables(j).imu_prefix;
@@ -242,10 +244,8 @@ void FillRigImus(const CalibrationProblem& problem, const CovarianceResult& cov,
     r.sigma_translation_m = sigma(prefix + "T_i_b.translation", 3);
     r.sigma_time_offset_s = sigma(prefix + "imu_time_offset", 1)[0];
     r.intrinsics = models.at(j - 1)->Intrinsics();
-    for (auto [kind, out] : {std::pair<const char*, ResidualStats*>{"gyroscope", &r.gyroscope}, {"accelerometer", &r.accelerometer}}) {
-      const auto st = report->residuals.find(prefix + kind);
-      *out = st != report->residuals.end() ? st->second : ResidualStats();
-    }
+    r.gyroscope = ResidualsOf(*report, prefix + "gyroscope");
+    r.accelerometer = ResidualsOf(*report, prefix + "accelerometer");
   }
 }
 
@@ -436,8 +436,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     std::vector<InitialEstimate> inits = {report.init};
     report.cameras.assign(fit->rig.size(), RigCameraResult());
     for (size_t k = 1; k < fit->rig.size(); ++k) {
-      std::string how;
-      inits.push_back(InitializeRigCamera(dataset, fit->rig, clocks, k, inits, init_options, init_warn, &how));
+      inits.push_back(InitializeRigCamera(dataset, fit->rig, clocks, k, inits, init_options, init_warn));
       report.cameras[k].init = inits.back();
     }
     report.cameras[0].init = report.init;
@@ -814,9 +813,8 @@ namespace {
 // The camera of a rig's further camera's corner factors ("cam1.reprojection": "cam1"); empty for
 // other kinds.
 std::string FurtherCameraOfKind(const std::string& kind) {
-  const std::string corners = ".reprojection";
-  if (kind.size() <= corners.size() || kind.compare(kind.size() - corners.size(), corners.size(), corners) != 0) return {};
-  return kind.substr(0, kind.size() - corners.size());
+  const auto [camera, leaf] = SplitEffectName(kind);  // factor kinds are named as effects are
+  return leaf == "reprojection" ? camera : std::string();
 }
 
 // The further IMU whose gyroscope or accelerometer factors are of `kind` ("imu1.gyroscope"); null for
@@ -835,11 +833,11 @@ bool AssumedNoise(const Dataset& dataset, const Profile& profile, const std::str
   if (kind == "reprojection") *unit = "px", *sigma = profile.estimation.camera.sigma_px;
   else if (const std::string camera = FurtherCameraOfKind(kind); !camera.empty())
     *unit = "px", *sigma = profile.estimation.CameraSigmaPx(camera);
-  else if (const ImuStream* imu = FurtherImuOfKind(dataset, kind))
-    *unit = kind.find("gyroscope") != std::string::npos ? "rad/s" : "m/s^2",
-    *sigma = (kind.find("gyroscope") != std::string::npos ? imu->noise.gyro_sigma() : imu->noise.accel_sigma()) *
-             profile.estimation.ImuNoiseScale(kind);
-  else if (kind == "gyroscope") *unit = "rad/s", *sigma = noise.gyro_sigma() * profile.estimation.gyro_noise_scale;
+  else if (const ImuStream* imu = FurtherImuOfKind(dataset, kind)) {
+    const bool gyro = SplitEffectName(kind).second == "gyroscope";
+    *unit = gyro ? "rad/s" : "m/s^2";
+    *sigma = (gyro ? imu->noise.gyro_sigma() : imu->noise.accel_sigma()) * profile.estimation.ImuNoiseScale(kind);
+  } else if (kind == "gyroscope") *unit = "rad/s", *sigma = noise.gyro_sigma() * profile.estimation.gyro_noise_scale;
   else if (kind == "accelerometer") *unit = "m/s^2", *sigma = noise.accel_sigma() * profile.estimation.accel_noise_scale;
   else return false;
   return true;

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "core/geometry/so3.h"
@@ -17,14 +18,25 @@
 
 namespace vical {
 
-void WriteExtrinsicsJson(JsonWriter& w, const CalibrationReport& r) {
-  w.Key("T_cam_imu").Value(Eigen::MatrixXd(r.T_cam_imu.Matrix()));
-  w.Key("timeshift_cam_imu").Value(r.timeshift_cam_imu_s);
+namespace {
+// T_cam_imu, timeshift_cam_imu and their sigmas (of the report, or of one camera of a rig); `more`
+// adds keys to the sigma object.
+void WriteCameraExtrinsicsJson(JsonWriter& w, const Pose& T_cam_imu, double timeshift_s, const Eigen::Vector3d& sigma_t,
+                               const Eigen::Vector3d& sigma_r, double sigma_d, const std::function<void()>& more = {}) {
+  w.Key("T_cam_imu").Value(Eigen::MatrixXd(T_cam_imu.Matrix()));
+  w.Key("timeshift_cam_imu").Value(timeshift_s);
   w.Key("sigma").BeginObject();
-  w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(r.sigma_translation_m));
-  w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(r.sigma_rotation_rad));
-  w.Key("timeshift_cam_imu_s").Value(r.sigma_timeshift_s);
+  w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(sigma_t));
+  w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(sigma_r));
+  w.Key("timeshift_cam_imu_s").Value(sigma_d);
+  if (more) more();
   w.EndObject();
+}
+}  // namespace
+
+void WriteExtrinsicsJson(JsonWriter& w, const CalibrationReport& r) {
+  WriteCameraExtrinsicsJson(w, r.T_cam_imu, r.timeshift_cam_imu_s, r.sigma_translation_m, r.sigma_rotation_rad,
+                            r.sigma_timeshift_s);
 }
 
 void WriteImuIntrinsicsJson(JsonWriter& w, const ImuIntrinsics& x) {
@@ -109,18 +121,13 @@ void WriteRigCamerasJson(JsonWriter& w, const std::vector<RigCameraResult>& came
   w.Key("cameras").BeginObject();
   for (const RigCameraResult& c : cameras) {
     w.Key(c.name).BeginObject();
-    w.Key("T_cam_imu").Value(Eigen::MatrixXd(c.T_cam_imu.Matrix()));
-    w.Key("timeshift_cam_imu").Value(c.timeshift_cam_imu_s);
     w.Key("clock").Value(c.clock);
-    w.Key("sigma").BeginObject();
-    w.Key("T_cam_imu_translation_m").Value(Eigen::MatrixXd(c.sigma_translation_m));
-    w.Key("T_cam_imu_rotation_rad").Value(Eigen::MatrixXd(c.sigma_rotation_rad));
-    w.Key("timeshift_cam_imu_s").Value(c.sigma_timeshift_s);
-    if (c.has_T_cn_cnm1) {
-      w.Key("T_cn_cnm1_translation_m").Value(Eigen::MatrixXd(c.sigma_T_cn_cnm1_translation_m));
-      w.Key("T_cn_cnm1_rotation_rad").Value(Eigen::MatrixXd(c.sigma_T_cn_cnm1_rotation_rad));
-    }
-    w.EndObject();
+    WriteCameraExtrinsicsJson(w, c.T_cam_imu, c.timeshift_cam_imu_s, c.sigma_translation_m, c.sigma_rotation_rad,
+                              c.sigma_timeshift_s, [&] {
+                                if (!c.has_T_cn_cnm1) return;
+                                w.Key("T_cn_cnm1_translation_m").Value(Eigen::MatrixXd(c.sigma_T_cn_cnm1_translation_m));
+                                w.Key("T_cn_cnm1_rotation_rad").Value(Eigen::MatrixXd(c.sigma_T_cn_cnm1_rotation_rad));
+                              });
     if (c.has_T_cn_cnm1) {
       w.Key("T_cn_cnm1").Value(Eigen::MatrixXd(c.T_cn_cnm1.Matrix()));
       w.Key("previous").Value(c.previous);
@@ -388,8 +395,8 @@ std::string FormatSummary(const CalibrationReport& r) {
   }
   os << "residuals (rms / mean norm / normalised rms):\n";
   for (const auto& [kind, st] : r.residuals) {
-    const bool corners = kind == "reprojection" || (kind.size() > 13 && kind.compare(kind.size() - 13, 13, ".reprojection") == 0);
-    const char* unit = corners ? "px" : (kind.find("gyroscope") != std::string::npos ? "rad/s" : "m/s^2");
+    const std::string leaf = SplitEffectName(kind).second;  // "cam1.reprojection", "imu1.gyroscope"
+    const char* unit = leaf == "reprojection" ? "px" : (leaf == "gyroscope" ? "rad/s" : "m/s^2");
     std::snprintf(buf, sizeof buf, "  %-14s %10.5g / %10.5g %-6s  %.3f  (%d measurements)\n", kind.c_str(), st.rms,
                   st.mean_norm, unit, st.normalized_rms, st.count);
     os << buf;

@@ -135,7 +135,6 @@ std::vector<PlotSection> PlotsIn(const fs::path& dir) {
 
 // --- calibration (calibrate, ingest, a compare model, discovery's final model) --------------------
 
-// `prefix` goes before every heading (a model's name in a comparison).
 // Three numbers as Num shows them, value(i) at JSON pointer pointer(i), separated by spaces.
 template <typename Value, typename Pointer>
 std::string Triple(const Value& value, const Pointer& pointer, int digits, double scale) {
@@ -212,6 +211,7 @@ void RigImusTable(Page& page, const std::vector<RigImuResult>& imus, const std::
   b << "</table>\n";
 }
 
+// `prefix` goes before every heading (a model's name in a comparison).
 void CalibrationBody(Page& page, const fs::path& dir, const std::string& source, bool with_plots,
                      const std::string& prefix = "") {
   const JsonFile file(dir, "results.json");

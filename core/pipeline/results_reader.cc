@@ -11,6 +11,49 @@
 namespace vical {
 using nlohmann::json;
 
+namespace {
+
+// The 4x4 rigid transform `key` of `obj` (at JSON pointer `at`).
+Eigen::Matrix4d RigidTransform(const JsonReader& r, const json& obj, const std::string& at, const std::string& key) {
+  const std::string where = at + "/" + key;
+  const Eigen::Matrix4d T = r.Matrix(r.Key(obj, at, key.c_str()), where, 4, 4);
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 || R.determinant() < 0 ||
+      (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() != 0)
+    r.Fail(where, "not a rigid transform (rotation part not orthonormal, or last row not 0 0 0 1)");
+  return T;
+}
+
+// timeshift_cam_imu and the sigma object's T_cam_imu and time-offset sigmas of `obj` (the results'
+// top level, or one camera of a rig).
+void ReadExtrinsicsSigmas(const JsonReader& r, const json& obj, const std::string& at, double* timeshift_s,
+                          Eigen::Vector3d* sigma_t, Eigen::Vector3d* sigma_r, double* sigma_d) {
+  *timeshift_s = r.FiniteNumber(r.Key(obj, at, "timeshift_cam_imu"), at + "/timeshift_cam_imu");
+  const std::string s_at = at + "/sigma";
+  const json& s = r.Key(obj, at, "sigma");
+  *sigma_t = r.Vector(r.Key(s, s_at, "T_cam_imu_translation_m"), s_at + "/T_cam_imu_translation_m", 3);
+  *sigma_r = r.Vector(r.Key(s, s_at, "T_cam_imu_rotation_rad"), s_at + "/T_cam_imu_rotation_rad", 3);
+  *sigma_d = r.Number(r.Key(s, s_at, "timeshift_cam_imu_s"), s_at + "/timeshift_cam_imu_s");
+}
+
+// The "imu" object of `obj` (formats.md): accelerometer and gyroscope intrinsics.
+ImuIntrinsics ReadIntrinsics(const JsonReader& r, const json& obj, const std::string& at) {
+  const std::string a_at = at + "/imu/accelerometers", g_at = at + "/imu/gyroscopes";
+  const json& imu = r.Key(obj, at, "imu");
+  const json& acc = r.Key(imu, at + "/imu", "accelerometers");
+  const json& gyr = r.Key(imu, at + "/imu", "gyroscopes");
+  ImuIntrinsics x;
+  x.M_a = r.Matrix(r.Key(acc, a_at, "M"), a_at + "/M", 3, 3);
+  x.r_y = r.Vector(r.Key(acc, a_at, "ry_i"), a_at + "/ry_i", 3);
+  x.r_z = r.Vector(r.Key(acc, a_at, "rz_i"), a_at + "/rz_i", 3);
+  x.M_g = r.Matrix(r.Key(gyr, g_at, "M"), g_at + "/M", 3, 3);
+  x.A = r.Matrix(r.Key(gyr, g_at, "A"), g_at + "/A", 3, 3);
+  x.C_gyro_i = r.Matrix(r.Key(gyr, g_at, "C_gyro_i"), g_at + "/C_gyro_i", 3, 3);
+  return x;
+}
+
+}  // namespace
+
 ResultsFile ReadResultsJson(const std::string& path) {
   // The format's deepest value is four levels down.
   const json doc = ParseJsonFile(path, "results.json");
@@ -30,27 +73,11 @@ ResultsFile ReadResultsJson(const std::string& path) {
   f.camera = r.String(r.Key(doc, "", "camera"), "/camera");
   f.effects = r.Strings(r.Key(doc, "", "effects"), "/effects");
 
-  f.T_cam_imu = r.Matrix(doc["T_cam_imu"], "/T_cam_imu", 4, 4);
-  const Eigen::Matrix3d R = f.T_cam_imu.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 || R.determinant() < 0 ||
-      (f.T_cam_imu.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() != 0)
-    r.Fail("/T_cam_imu", "not a rigid transform (rotation part not orthonormal, or last row not 0 0 0 1)");
-  f.timeshift_cam_imu_s = r.FiniteNumber(r.Key(doc, "", "timeshift_cam_imu"), "/timeshift_cam_imu");
-  const json& sigma = r.Key(doc, "", "sigma");
-  f.sigma_translation_m = r.Vector(r.Key(sigma, "/sigma", "T_cam_imu_translation_m"), "/sigma/T_cam_imu_translation_m", 3);
-  f.sigma_rotation_rad = r.Vector(r.Key(sigma, "/sigma", "T_cam_imu_rotation_rad"), "/sigma/T_cam_imu_rotation_rad", 3);
-  f.sigma_timeshift_s = r.Number(r.Key(sigma, "/sigma", "timeshift_cam_imu_s"), "/sigma/timeshift_cam_imu_s");
+  f.T_cam_imu = RigidTransform(r, doc, "", "T_cam_imu");
+  ReadExtrinsicsSigmas(r, doc, "", &f.timeshift_cam_imu_s, &f.sigma_translation_m, &f.sigma_rotation_rad,
+                       &f.sigma_timeshift_s);
   f.gravity_target = r.Vector(r.Key(doc, "", "gravity_target"), "/gravity_target", 3);
-
-  const json& imu = r.Key(doc, "", "imu");
-  const json& acc = r.Key(imu, "/imu", "accelerometers");
-  const json& gyr = r.Key(imu, "/imu", "gyroscopes");
-  f.intrinsics.M_a = r.Matrix(r.Key(acc, "/imu/accelerometers", "M"), "/imu/accelerometers/M", 3, 3);
-  f.intrinsics.r_y = r.Vector(r.Key(acc, "/imu/accelerometers", "ry_i"), "/imu/accelerometers/ry_i", 3);
-  f.intrinsics.r_z = r.Vector(r.Key(acc, "/imu/accelerometers", "rz_i"), "/imu/accelerometers/rz_i", 3);
-  f.intrinsics.M_g = r.Matrix(r.Key(gyr, "/imu/gyroscopes", "M"), "/imu/gyroscopes/M", 3, 3);
-  f.intrinsics.A = r.Matrix(r.Key(gyr, "/imu/gyroscopes", "A"), "/imu/gyroscopes/A", 3, 3);
-  f.intrinsics.C_gyro_i = r.Matrix(r.Key(gyr, "/imu/gyroscopes", "C_gyro_i"), "/imu/gyroscopes/C_gyro_i", 3, 3);
+  f.intrinsics = ReadIntrinsics(r, doc, "");
 
   const json& parameters = r.Array(doc, "", "parameters");
   for (size_t i = 0; i < parameters.size(); ++i) {
@@ -85,15 +112,13 @@ ResultsFile ReadResultsJson(const std::string& path) {
       RigCameraResult cam;
       cam.name = name;
       cam.clock = r.String(r.Key(c, at, "clock"), at + "/clock");
-      cam.T_cam_imu = Pose::FromMatrix(r.Matrix(r.Key(c, at, "T_cam_imu"), at + "/T_cam_imu", 4, 4));
-      cam.timeshift_cam_imu_s = r.FiniteNumber(r.Key(c, at, "timeshift_cam_imu"), at + "/timeshift_cam_imu");
+      cam.T_cam_imu = Pose::FromMatrix(RigidTransform(r, c, at, "T_cam_imu"));
+      ReadExtrinsicsSigmas(r, c, at, &cam.timeshift_cam_imu_s, &cam.sigma_translation_m, &cam.sigma_rotation_rad,
+                           &cam.sigma_timeshift_s);
       const json& s = r.Key(c, at, "sigma");
-      cam.sigma_translation_m = r.Vector(r.Key(s, at + "/sigma", "T_cam_imu_translation_m"), at + "/sigma/T_cam_imu_translation_m", 3);
-      cam.sigma_rotation_rad = r.Vector(r.Key(s, at + "/sigma", "T_cam_imu_rotation_rad"), at + "/sigma/T_cam_imu_rotation_rad", 3);
-      cam.sigma_timeshift_s = r.Number(r.Key(s, at + "/sigma", "timeshift_cam_imu_s"), at + "/sigma/timeshift_cam_imu_s");
       cam.has_T_cn_cnm1 = c.contains("T_cn_cnm1");
       if (cam.has_T_cn_cnm1) {
-        cam.T_cn_cnm1 = Pose::FromMatrix(r.Matrix(c["T_cn_cnm1"], at + "/T_cn_cnm1", 4, 4));
+        cam.T_cn_cnm1 = Pose::FromMatrix(RigidTransform(r, c, at, "T_cn_cnm1"));
         cam.previous = r.String(r.Key(c, at, "previous"), at + "/previous");
         cam.covariance_T_cn_cnm1 = r.Matrix(r.Key(c, at, "covariance_T_cn_cnm1"), at + "/covariance_T_cn_cnm1", 6, 6);
         cam.sigma_T_cn_cnm1_translation_m =
@@ -117,21 +142,13 @@ ResultsFile ReadResultsJson(const std::string& path) {
       imu.name = name;
       imu.imu_model = r.String(r.Key(m, at, "imu_model"), at + "/imu_model");
       imu.effects = r.Strings(r.Key(m, at, "effects"), at + "/effects");
-      imu.T_i_b = Pose::FromMatrix(r.Matrix(r.Key(m, at, "T_i_b"), at + "/T_i_b", 4, 4));
+      imu.T_i_b = Pose::FromMatrix(RigidTransform(r, m, at, "T_i_b"));
       imu.time_offset_s = r.FiniteNumber(r.Key(m, at, "time_offset"), at + "/time_offset");
       const json& s = r.Key(m, at, "sigma");
       imu.sigma_translation_m = r.Vector(r.Key(s, at + "/sigma", "T_i_b_translation_m"), at + "/sigma/T_i_b_translation_m", 3);
       imu.sigma_rotation_rad = r.Vector(r.Key(s, at + "/sigma", "T_i_b_rotation_rad"), at + "/sigma/T_i_b_rotation_rad", 3);
       imu.sigma_time_offset_s = r.Number(r.Key(s, at + "/sigma", "time_offset_s"), at + "/sigma/time_offset_s");
-      const json& in = r.Key(m, at, "imu");
-      const json& acc = r.Key(in, at + "/imu", "accelerometers");
-      const json& gyr = r.Key(in, at + "/imu", "gyroscopes");
-      imu.intrinsics.M_a = r.Matrix(r.Key(acc, at + "/imu/accelerometers", "M"), at + "/imu/accelerometers/M", 3, 3);
-      imu.intrinsics.r_y = r.Vector(r.Key(acc, at + "/imu/accelerometers", "ry_i"), at + "/imu/accelerometers/ry_i", 3);
-      imu.intrinsics.r_z = r.Vector(r.Key(acc, at + "/imu/accelerometers", "rz_i"), at + "/imu/accelerometers/rz_i", 3);
-      imu.intrinsics.M_g = r.Matrix(r.Key(gyr, at + "/imu/gyroscopes", "M"), at + "/imu/gyroscopes/M", 3, 3);
-      imu.intrinsics.A = r.Matrix(r.Key(gyr, at + "/imu/gyroscopes", "A"), at + "/imu/gyroscopes/A", 3, 3);
-      imu.intrinsics.C_gyro_i = r.Matrix(r.Key(gyr, at + "/imu/gyroscopes", "C_gyro_i"), at + "/imu/gyroscopes/C_gyro_i", 3, 3);
+      imu.intrinsics = ReadIntrinsics(r, m, at);
       imu.gyroscope.rms = r.Number(r.Key(m, at, "gyro_rad_s_rms"), at + "/gyro_rad_s_rms");
       imu.accelerometer.rms = r.Number(r.Key(m, at, "accel_m_s2_rms"), at + "/accel_m_s2_rms");
       imu.samples_total = r.Int(r.Key(m, at, "samples_total"), at + "/samples_total");

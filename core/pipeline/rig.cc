@@ -180,7 +180,7 @@ bool RelativeCameraPose(const InitialEstimate& k, const InitialEstimate& j, doub
 
 InitialEstimate InitializeRigCamera(const Dataset& dataset, const std::vector<int>& rig, const std::vector<int>& clocks,
                                     size_t k, const std::vector<InitialEstimate>& earlier,
-                                    const InitializerOptions& options, const WarningCallback& warn, std::string* how) {
+                                    const InitializerOptions& options, const WarningCallback& warn) {
   VICAL_CHECK(k >= 1 && earlier.size() >= k);
   const std::string& name = dataset.cameras.at(rig[k]).name;
   InitializerOptions o = options;
@@ -204,14 +204,10 @@ InitialEstimate InitializeRigCamera(const Dataset& dataset, const std::vector<in
   }
   if (best >= 0) {
     est.T_cam_imu = best_T * earlier[best].T_cam_imu;
-    *how = "T_cam_imu from " + std::to_string(best_pairs) + " frames seen together with '" +
-           dataset.cameras.at(rig[best]).name + "'";
-  } else {
-    *how = "R_cam_imu from the gyroscope alone (no frames seen together with an earlier camera), translation zero";
-    if (warn)
-      warn("camera '" + name +
-           "' never saw the target together with an earlier camera of the rig: its T_cam_imu starts from the "
-           "gyroscope alignment with zero translation");
+  } else if (warn) {
+    warn("camera '" + name +
+         "' never saw the target together with an earlier camera of the rig: its T_cam_imu starts from the "
+         "gyroscope alignment with zero translation");
   }
   return est;
 }

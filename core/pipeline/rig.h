@@ -28,10 +28,10 @@ std::vector<int> RigClocks(const Dataset& dataset, const std::vector<int>& rig, 
 // R_cam_imu from the gyroscope), then, where it saw the target together with an earlier camera,
 // T_cam_imu from the median of its poses relative to that camera's (interpolated to its frame
 // times in IMU time) composed with that camera's T_cam_imu: the translation between the cameras
-// is then known from the start. `how` says which it was, for the report.
+// is then known from the start. Without such frames `warn` says so.
 InitialEstimate InitializeRigCamera(const Dataset& dataset, const std::vector<int>& rig, const std::vector<int>& clocks,
                                     size_t k, const std::vector<InitialEstimate>& earlier,
-                                    const InitializerOptions& options, const WarningCallback& warn, std::string* how);
+                                    const InitializerOptions& options, const WarningCallback& warn);
 
 // The camera effects of a rig's further cameras ("cam1.rolling-shutter" in model.effects) must name one
 // of them; a drift ("time-drift") only for a camera with its own clock; the target's scale has no

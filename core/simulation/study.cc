@@ -60,6 +60,31 @@ bool IntrinsicError(const ParameterEstimate& p, const std::string& prefix, const
   }
   return true;
 }
+// The error of an estimated camera-side effect parameter (the first camera's) against the truth;
+// false for another parameter.
+bool CameraSideError(const ParameterEstimate& p, const SimulationTruth& t, Eigen::VectorXd* e) {
+  auto vector = [](const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()); };
+  if (p.name == "timeshift_drift") *e = p.value - Eigen::VectorXd::Constant(1, t.timeshift_drift);
+  else if (p.name == "line_delay") *e = p.value - Eigen::VectorXd::Constant(1, t.line_delay_s);
+  else if (p.name == "target_scale") *e = p.value - Eigen::VectorXd::Constant(1, t.target_scale);
+  else if (p.name == "camera.intrinsics" && static_cast<size_t>(p.value.size()) == t.intrinsics.size())
+    *e = p.value - vector(t.intrinsics);
+  else if (p.name == "camera.distortion_coeffs" && static_cast<size_t>(p.value.size()) == t.distortion_coeffs.size())
+    *e = p.value - vector(t.distortion_coeffs);
+  else return false;
+  return true;
+}
+
+// One entry per scalar of parameter `p` with error `e`: "name[i]", the error and its sigma.
+void AddScalars(const ParameterEstimate& p, const Eigen::VectorXd& e, std::vector<std::string>* names,
+                std::vector<double>* errors, std::vector<double>* sigmas) {
+  for (int i = 0; i < e.size(); ++i) {
+    names->push_back(p.name + "[" + std::to_string(i) + "]");
+    errors->push_back(e[i]);
+    sigmas->push_back(p.sigma[i]);
+  }
+}
+
 }  // namespace
 
 void CompareImuIntrinsics(const CalibrationReport& r, const SimulationTruth& t, std::vector<std::string>* names,
@@ -69,25 +94,7 @@ void CompareImuIntrinsics(const CalibrationReport& r, const SimulationTruth& t, 
   sigmas->clear();
   for (const ParameterEstimate& p : r.parameters) {
     Eigen::VectorXd e;
-    if (IntrinsicError(p, "imu.", t.imu_intrinsics, &e)) {  // e is set
-    } else if (p.name == "timeshift_drift") {
-      e = p.value - Eigen::VectorXd::Constant(1, t.timeshift_drift);
-    } else if (p.name == "line_delay") {
-      e = p.value - Eigen::VectorXd::Constant(1, t.line_delay_s);
-    } else if (p.name == "target_scale") {
-      e = p.value - Eigen::VectorXd::Constant(1, t.target_scale);
-    } else if (p.name == "camera.intrinsics" && static_cast<size_t>(p.value.size()) == t.intrinsics.size()) {
-      e = p.value - Eigen::Map<const Eigen::VectorXd>(t.intrinsics.data(), t.intrinsics.size());
-    } else if (p.name == "camera.distortion_coeffs" && static_cast<size_t>(p.value.size()) == t.distortion_coeffs.size()) {
-      e = p.value - Eigen::Map<const Eigen::VectorXd>(t.distortion_coeffs.data(), t.distortion_coeffs.size());
-    } else {
-      continue;
-    }
-    for (int i = 0; i < e.size(); ++i) {
-      names->push_back(p.name + "[" + std::to_string(i) + "]");
-      errors->push_back(e[i]);
-      sigmas->push_back(p.sigma[i]);
-    }
+    if (IntrinsicError(p, "imu.", t.imu_intrinsics, &e) || CameraSideError(p, t, &e)) AddScalars(p, e, names, errors, sigmas);
   }
 }
 
@@ -136,12 +143,7 @@ void CompareRigToTruth(const CalibrationReport& r, const SimulationTruth& t, std
     sigmas->push_back(m.sigma_time_offset_s);
     for (const ParameterEstimate& p : r.parameters) {
       Eigen::VectorXd e;
-      if (!IntrinsicError(p, m.name + ".", it->intrinsics, &e)) continue;
-      for (int i = 0; i < e.size(); ++i) {
-        names->push_back(p.name + "[" + std::to_string(i) + "]");
-        errors->push_back(e[i]);
-        sigmas->push_back(p.sigma[i]);
-      }
+      if (IntrinsicError(p, m.name + ".", it->intrinsics, &e)) AddScalars(p, e, names, errors, sigmas);
     }
   }
 }

@@ -174,6 +174,27 @@ TEST_F(RigTest, StereoRigEveryTransformAndOffsetWithinFourSigma) {
     EXPECT_TRUE(names.count(n)) << n;
 }
 
+// An independent path for the corners: both cameras' images rendered (core/simulation/render.h:
+// the target's pattern through each lens, supersampled, blurred, noisy) and detected by the AprilGrid
+// detector, not projected by the estimator's camera model. Every rig quantity within 4 sigma.
+TEST_F(RigTest, StereoRigFromRenderedImagesWithinFourSigma) {
+  Scenario sc = scenario_;
+  sc.duration_s = 10;
+  sc.render_images = true;
+  SimulationTruth truth;
+  Profile profile = Stereo();
+  const Dataset d = SimulateAndLoad(sc, 5, &truth, &profile);
+  ASSERT_EQ(d.cameras.size(), 2u);
+  for (const CameraStream& c : d.cameras) {
+    ASSERT_TRUE(c.detection) << c.name << ": the corners must come from the images";
+    EXPECT_GT(c.detection->with_target, 150) << c.name;
+  }
+  const CalibrationReport r = CalibrateDataset(d, profile, registry_, {});
+  ASSERT_TRUE(r.solver.converged) << r.solver.message;
+  EXPECT_TRUE(r.valid);
+  ExpectRigWithinFourSigma(r, truth);
+}
+
 // The joint estimate ties both cameras to one trajectory: its T_cam1_cam0 is more precise than the
 // one two single-camera calibrations imply (T_c1_imu T_c0_imu^-1 with their covariances, taken as
 // independent). Both agree with the truth within their sigmas.
