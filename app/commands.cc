@@ -244,23 +244,8 @@ int DiscoverCommand(const Args& a, PluginRegistry& registry) {
   const Dataset dataset = LoadDataset(profile, registry, cb, LoadOptionsFor(a));
   const DiscoveryResult r = Discover(dataset, profile, registry, options, cb);
   const std::filesystem::path out(a.Get("--out"));
-  std::filesystem::create_directories(out);
-  WriteDiscoveryJson(r, (out / "discovery.json").string());
+  WriteDiscoveryOutputs(r, out.string());
   const std::string summary = FormatDiscoverySummary(r);
-  WriteFileAtomically((out / "discovery.txt").string(), summary);
-  WriteCalibrationOutputs(r.final_report, (out / "final").string());
-  std::filesystem::create_directories(out / "plots");
-  if (!r.steps.empty()) WriteResidualPlots(r.steps.front().analysis, (out / "plots").string(), "start");
-  WriteResidualPlots(r.final_analysis, (out / "plots").string(), "final");
-  // The report's before/after plots: the starting model's residuals and the final model's.
-  std::vector<PlotSection> before_after;
-  if (!r.steps.empty())
-    before_after.push_back({"Before: the starting model", "The residuals of the model discovery started from.",
-                            ResidualPlots(r.steps.front().analysis)});
-  before_after.push_back({"After: the final model", "The residuals once the causes found are modelled.",
-                          ResidualPlots(r.final_analysis)});
-  WritePlotsJson(before_after, (out / "plots.json").string());
-  WriteHtmlReport(out.string());
   std::printf("%s\ndiscovery written to %s (discovery.json, discovery.txt, report.html, final/ with the final model's\n"
               "results, plots/ with residual plots of the starting and the final model)\n",
               summary.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
@@ -275,12 +260,8 @@ int CompareCommand(const Args& a, PluginRegistry& registry) {
   const Dataset dataset = LoadDataset(profile, registry, cb, LoadOptionsFor(a));
   const ModelComparison c = CompareModels(dataset, profile, models, registry, cb, /*with_plots=*/true);
   const std::filesystem::path out(a.Get("--out"));
-  std::filesystem::create_directories(out);
-  WriteComparisonJson(c, (out / "comparison.json").string());
+  WriteComparisonOutputs(c, out.string());
   const std::string table = FormatComparisonTable(c);
-  WriteFileAtomically((out / "comparison.txt").string(), table);
-  for (const auto& row : c.rows) WriteCalibrationOutputs(row.report, (out / row.imu_model).string());
-  WriteHtmlReport(out.string());
   std::printf("%s\ncomparison written to %s (comparison.json, comparison.txt, report.html, one results folder per model)\n",
               table.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str());
   return 0;

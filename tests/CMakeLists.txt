@@ -10,6 +10,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/geometry/manifolds_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/profile_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/results_reader_test.cc
+          ${PROJECT_SOURCE_DIR}/core/pipeline/run_files_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/fleet_test.cc
           ${PROJECT_SOURCE_DIR}/core/pipeline/report_html_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc

@@ -4,7 +4,11 @@
 #include <cstdio>
 #include <sstream>
 
+#include <filesystem>
+
 #include "core/io/json_writer.h"
+#include "core/pipeline/report_html.h"
+#include "core/util/atomic_file.h"
 
 namespace vical {
 
@@ -88,6 +92,7 @@ void WriteComparisonJson(const ModelComparison& c, const std::string& path) {
     const auto& r = row.report;
     w.BeginObject();
     w.Key("imu_model").Value(row.imu_model);
+    w.Key("camera_error").Value(r.camera_error);
     w.Key("effects").Value(r.effects);
     w.Key("final_cost").Value(r.solver.final_cost);
     w.Key("converged").Value(r.solver.converged);
@@ -102,11 +107,22 @@ void WriteComparisonJson(const ModelComparison& c, const std::string& path) {
     w.Key("bic").Value(row.bic);
     WriteExtrinsicsJson(w, r);
     WriteParametersJson(w, r.parameters);
+    w.Key("wall_s").Value(r.total_wall_s);
     w.EndObject();
   }
   w.EndArray();
   w.EndObject();
   w.WriteFile(path);
+}
+
+void WriteComparisonOutputs(const ModelComparison& c, const std::string& out_dir) {
+  const std::filesystem::path out(out_dir);
+  std::filesystem::create_directories(out);
+  // Each fit's folder before the table that lists it: a reader of comparison.json finds them.
+  for (const auto& row : c.rows) WriteCalibrationOutputs(row.report, (out / row.imu_model).string());
+  WriteComparisonJson(c, (out / "comparison.json").string());
+  WriteFileAtomically((out / "comparison.txt").string(), FormatComparisonTable(c));
+  WriteHtmlReport(out.string());
 }
 
 }  // namespace vical

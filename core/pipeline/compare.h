@@ -33,5 +33,8 @@ ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, co
 
 std::string FormatComparisonTable(const ModelComparison& comparison);
 void WriteComparisonJson(const ModelComparison& comparison, const std::string& path);
+// What `vical compare` writes into `out_dir`: a results folder per model (named after it),
+// comparison.json, comparison.txt and report.html.
+void WriteComparisonOutputs(const ModelComparison& comparison, const std::string& out_dir);
 
 }  // namespace vical

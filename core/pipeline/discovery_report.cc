@@ -5,8 +5,13 @@
 #include <cstdio>
 #include <sstream>
 
+#include <filesystem>
+
 #include "core/diagnostics/residual_report.h"
 #include "core/io/json_writer.h"
+#include "core/pipeline/plots_json.h"
+#include "core/pipeline/report_html.h"
+#include "core/util/atomic_file.h"
 
 namespace vical {
 
@@ -332,6 +337,33 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
                 r.final_fit_method.empty() ? "" : ", ", r.final_fit_method.c_str(), r.final_noise_wall_s);
   os << buf;
   return os.str();
+}
+
+void WriteDiscoveryOutputs(const DiscoveryResult& r, const std::string& out_dir) {
+  const std::filesystem::path out(out_dir), plots = out / "plots";
+  std::filesystem::create_directories(plots);
+  WriteCalibrationOutputs(r.final_report, (out / "final").string());
+  if (!r.steps.empty()) WriteResidualPlots(r.steps.front().analysis, plots.string(), "start");
+  WriteResidualPlots(r.final_analysis, plots.string(), "final");
+  for (size_t k = 0; k < r.steps.size(); ++k)
+    WritePlotsJson({{"Step " + std::to_string(k + 1), "The residuals of the model tested at this step.",
+                     ResidualPlots(r.steps[k].analysis)}},
+                   (plots / ("step-" + std::to_string(k + 1) + ".json")).string());
+  WritePlotsJson({{"The final model", "The residuals once the causes found are modelled.",
+                   ResidualPlots(r.final_analysis)}},
+                 (plots / "final.json").string());
+  // The report's before/after plots: the starting model's residuals and the final model's.
+  std::vector<PlotSection> before_after;
+  if (!r.steps.empty())
+    before_after.push_back({"Before: the starting model", "The residuals of the model discovery started from.",
+                            ResidualPlots(r.steps.front().analysis)});
+  before_after.push_back({"After: the final model", "The residuals once the causes found are modelled.",
+                          ResidualPlots(r.final_analysis)});
+  WritePlotsJson(before_after, (out / "plots.json").string());
+  WriteFileAtomically((out / "discovery.txt").string(), FormatDiscoverySummary(r));
+  // discovery.json last: a folder with it is complete.
+  WriteDiscoveryJson(r, (out / "discovery.json").string());
+  WriteHtmlReport(out.string());
 }
 
 }  // namespace vical

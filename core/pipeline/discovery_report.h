@@ -11,5 +11,11 @@ namespace vical {
 void WriteDiscoveryJson(const DiscoveryResult& result, const std::string& path);
 // An engineer's account of the run: what was found, in which order, the evidence, the gain.
 std::string FormatDiscoverySummary(const DiscoveryResult& result);
+// What `vical discover` writes into `out_dir`: discovery.json, discovery.txt, final/ (the final
+// model's results), plots/ with the residual plots of the starting and the final model as SVG and
+// every step's model as plots/step-<k>.json (k from 1; the plots.json format: the workbench shows
+// a step's model and the next one's side by side, the last step's next being plots/final.json),
+// plots.json (before and after, for the report) and report.html.
+void WriteDiscoveryOutputs(const DiscoveryResult& result, const std::string& out_dir);
 
 }  // namespace vical

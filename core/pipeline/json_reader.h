@@ -4,9 +4,11 @@
 // ("results.json: /sigma/timeshift_cam_imu_s: expected a number or null").
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <string>
 #include <vector>
 
+#include "core/pipeline/report.h"
 #include "core/util/error.h"
 
 namespace vical {
@@ -85,5 +87,20 @@ struct JsonReader {
     return m;
   }
 };
+
+// Parts that results.json, comparison.json and discovery.json share (formats.md), read from `obj`
+// at JSON pointer `at`; errors name the file and the pointer.
+// The 4x4 rigid transform `key` (rotation orthonormal to 1e-6, last row 0 0 0 1).
+Eigen::Matrix4d ReadRigidTransform(const JsonReader& r, const nlohmann::json& obj, const std::string& at,
+                                   const std::string& key);
+// timeshift_cam_imu and the sigma object's T_cam_imu and time-offset sigmas.
+void ReadExtrinsicsSigmas(const JsonReader& r, const nlohmann::json& obj, const std::string& at, double* timeshift_s,
+                          Eigen::Vector3d* sigma_t, Eigen::Vector3d* sigma_r, double* sigma_d);
+// The "imu" object: accelerometer and gyroscope intrinsics.
+ImuIntrinsics ReadImuIntrinsics(const JsonReader& r, const nlohmann::json& obj, const std::string& at);
+// The "parameters" array: name, value, sigma, unit of each.
+std::vector<ParameterEstimate> ReadParameters(const JsonReader& r, const nlohmann::json& obj, const std::string& at);
+// An object of numbers (or nulls, read as NaN) by key.
+std::map<std::string, double> ReadNumbers(const JsonReader& r, const nlohmann::json& obj, const std::string& at);
 
 }  // namespace vical

@@ -11,49 +11,6 @@
 namespace vical {
 using nlohmann::json;
 
-namespace {
-
-// The 4x4 rigid transform `key` of `obj` (at JSON pointer `at`).
-Eigen::Matrix4d RigidTransform(const JsonReader& r, const json& obj, const std::string& at, const std::string& key) {
-  const std::string where = at + "/" + key;
-  const Eigen::Matrix4d T = r.Matrix(r.Key(obj, at, key.c_str()), where, 4, 4);
-  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 || R.determinant() < 0 ||
-      (T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() != 0)
-    r.Fail(where, "not a rigid transform (rotation part not orthonormal, or last row not 0 0 0 1)");
-  return T;
-}
-
-// timeshift_cam_imu and the sigma object's T_cam_imu and time-offset sigmas of `obj` (the results'
-// top level, or one camera of a rig).
-void ReadExtrinsicsSigmas(const JsonReader& r, const json& obj, const std::string& at, double* timeshift_s,
-                          Eigen::Vector3d* sigma_t, Eigen::Vector3d* sigma_r, double* sigma_d) {
-  *timeshift_s = r.FiniteNumber(r.Key(obj, at, "timeshift_cam_imu"), at + "/timeshift_cam_imu");
-  const std::string s_at = at + "/sigma";
-  const json& s = r.Key(obj, at, "sigma");
-  *sigma_t = r.Vector(r.Key(s, s_at, "T_cam_imu_translation_m"), s_at + "/T_cam_imu_translation_m", 3);
-  *sigma_r = r.Vector(r.Key(s, s_at, "T_cam_imu_rotation_rad"), s_at + "/T_cam_imu_rotation_rad", 3);
-  *sigma_d = r.Number(r.Key(s, s_at, "timeshift_cam_imu_s"), s_at + "/timeshift_cam_imu_s");
-}
-
-// The "imu" object of `obj` (formats.md): accelerometer and gyroscope intrinsics.
-ImuIntrinsics ReadIntrinsics(const JsonReader& r, const json& obj, const std::string& at) {
-  const std::string a_at = at + "/imu/accelerometers", g_at = at + "/imu/gyroscopes";
-  const json& imu = r.Key(obj, at, "imu");
-  const json& acc = r.Key(imu, at + "/imu", "accelerometers");
-  const json& gyr = r.Key(imu, at + "/imu", "gyroscopes");
-  ImuIntrinsics x;
-  x.M_a = r.Matrix(r.Key(acc, a_at, "M"), a_at + "/M", 3, 3);
-  x.r_y = r.Vector(r.Key(acc, a_at, "ry_i"), a_at + "/ry_i", 3);
-  x.r_z = r.Vector(r.Key(acc, a_at, "rz_i"), a_at + "/rz_i", 3);
-  x.M_g = r.Matrix(r.Key(gyr, g_at, "M"), g_at + "/M", 3, 3);
-  x.A = r.Matrix(r.Key(gyr, g_at, "A"), g_at + "/A", 3, 3);
-  x.C_gyro_i = r.Matrix(r.Key(gyr, g_at, "C_gyro_i"), g_at + "/C_gyro_i", 3, 3);
-  return x;
-}
-
-}  // namespace
-
 ResultsFile ReadResultsJson(const std::string& path) {
   // The format's deepest value is four levels down.
   const json doc = ParseJsonFile(path, "results.json");
@@ -73,26 +30,14 @@ ResultsFile ReadResultsJson(const std::string& path) {
   f.camera = r.String(r.Key(doc, "", "camera"), "/camera");
   f.effects = r.Strings(r.Key(doc, "", "effects"), "/effects");
 
-  f.T_cam_imu = RigidTransform(r, doc, "", "T_cam_imu");
+  f.T_cam_imu = ReadRigidTransform(r, doc, "", "T_cam_imu");
   ReadExtrinsicsSigmas(r, doc, "", &f.timeshift_cam_imu_s, &f.sigma_translation_m, &f.sigma_rotation_rad,
                        &f.sigma_timeshift_s);
   f.gravity_target = r.Vector(r.Key(doc, "", "gravity_target"), "/gravity_target", 3);
-  f.intrinsics = ReadIntrinsics(r, doc, "");
+  f.intrinsics = ReadImuIntrinsics(r, doc, "");
 
-  const json& parameters = r.Array(doc, "", "parameters");
-  for (size_t i = 0; i < parameters.size(); ++i) {
-    const std::string at = "/parameters/" + std::to_string(i);
-    const json& p = parameters[i];
-    ParameterEstimate e;
-    e.name = r.String(r.Key(p, at, "name"), at + "/name");
-    e.value = r.Vector(r.Key(p, at, "value"), at + "/value");
-    e.sigma = r.Vector(r.Key(p, at, "sigma"), at + "/sigma");
-    e.unit = r.String(r.Key(p, at, "unit"), at + "/unit");
-    f.parameters.push_back(std::move(e));
-  }
-  const json& residuals = r.Key(doc, "", "residuals");
-  if (!residuals.is_object()) r.Fail("/residuals", "expected an object");
-  for (const auto& [key, value] : residuals.items()) f.residuals[key] = r.Number(value, "/residuals/" + key);
+  f.parameters = ReadParameters(r, doc, "");
+  f.residuals = ReadNumbers(r, r.Key(doc, "", "residuals"), "/residuals");
 
   const json& solver = r.Key(doc, "", "solver");
   f.solver_iterations = r.Int(r.Key(solver, "/solver", "iterations"), "/solver/iterations");
@@ -112,13 +57,13 @@ ResultsFile ReadResultsJson(const std::string& path) {
       RigCameraResult cam;
       cam.name = name;
       cam.clock = r.String(r.Key(c, at, "clock"), at + "/clock");
-      cam.T_cam_imu = Pose::FromMatrix(RigidTransform(r, c, at, "T_cam_imu"));
+      cam.T_cam_imu = Pose::FromMatrix(ReadRigidTransform(r, c, at, "T_cam_imu"));
       ReadExtrinsicsSigmas(r, c, at, &cam.timeshift_cam_imu_s, &cam.sigma_translation_m, &cam.sigma_rotation_rad,
                            &cam.sigma_timeshift_s);
       const json& s = r.Key(c, at, "sigma");
       cam.has_T_cn_cnm1 = c.contains("T_cn_cnm1");
       if (cam.has_T_cn_cnm1) {
-        cam.T_cn_cnm1 = Pose::FromMatrix(RigidTransform(r, c, at, "T_cn_cnm1"));
+        cam.T_cn_cnm1 = Pose::FromMatrix(ReadRigidTransform(r, c, at, "T_cn_cnm1"));
         cam.previous = r.String(r.Key(c, at, "previous"), at + "/previous");
         cam.covariance_T_cn_cnm1 = r.Matrix(r.Key(c, at, "covariance_T_cn_cnm1"), at + "/covariance_T_cn_cnm1", 6, 6);
         cam.sigma_T_cn_cnm1_translation_m =
@@ -142,13 +87,13 @@ ResultsFile ReadResultsJson(const std::string& path) {
       imu.name = name;
       imu.imu_model = r.String(r.Key(m, at, "imu_model"), at + "/imu_model");
       imu.effects = r.Strings(r.Key(m, at, "effects"), at + "/effects");
-      imu.T_i_b = Pose::FromMatrix(RigidTransform(r, m, at, "T_i_b"));
+      imu.T_i_b = Pose::FromMatrix(ReadRigidTransform(r, m, at, "T_i_b"));
       imu.time_offset_s = r.FiniteNumber(r.Key(m, at, "time_offset"), at + "/time_offset");
       const json& s = r.Key(m, at, "sigma");
       imu.sigma_translation_m = r.Vector(r.Key(s, at + "/sigma", "T_i_b_translation_m"), at + "/sigma/T_i_b_translation_m", 3);
       imu.sigma_rotation_rad = r.Vector(r.Key(s, at + "/sigma", "T_i_b_rotation_rad"), at + "/sigma/T_i_b_rotation_rad", 3);
       imu.sigma_time_offset_s = r.Number(r.Key(s, at + "/sigma", "time_offset_s"), at + "/sigma/time_offset_s");
-      imu.intrinsics = ReadIntrinsics(r, m, at);
+      imu.intrinsics = ReadImuIntrinsics(r, m, at);
       imu.gyroscope.rms = r.Number(r.Key(m, at, "gyro_rad_s_rms"), at + "/gyro_rad_s_rms");
       imu.accelerometer.rms = r.Number(r.Key(m, at, "accel_m_s2_rms"), at + "/accel_m_s2_rms");
       imu.samples_total = r.Int(r.Key(m, at, "samples_total"), at + "/samples_total");
