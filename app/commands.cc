@@ -77,12 +77,7 @@ int PluginsCommand(const Args&, PluginRegistry& registry) {
 int ProfileCommand(const Args& a, PluginRegistry& registry) {
   if (a.positional.size() != 2 || a.positional[0] != "check") VICAL_THROW("usage: vical profile check FILE");
   const std::string file = a.positional[1];
-  const Profile p = LoadProfile(file);
-  for (const auto& dir : p.plugin_path) LoadPluginPath(dir, &registry);
-  // Names are checked against the registry, so a typo fails here and not after loading data.
-  CreateImuModel(p, registry);
-  registry.CreateCameraError(p.model.camera_error);
-  registry.CreateDataSource(p.data.source);
+  const Profile p = CheckProfile(file, &registry);
   std::printf("# %s is valid; effective values:\n%s", file.c_str(), ProfileToYaml(p).c_str());
   return 0;
 }

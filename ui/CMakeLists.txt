@@ -1,4 +1,33 @@
-# The Qt desktop application comes with its own issue; it is built only with VICAL_GUI=ON.
-if(VICAL_GUI)
-  message(FATAL_ERROR "VICAL_GUI=ON: the Qt desktop application is not part of this version yet")
+# The desktop workbench (VICAL_GUI=ON; scripts/install-deps.sh gui). Three targets, each layer
+# linking only what it needs:
+#   vical_ui_models   view-models and the worker-thread job: Qt Core/Gui and the core pipeline, no widgets
+#   vical_ui_widgets  the panels and plots (Qt Widgets)
+#   vical-gui         the executable (and the built-in plugins)
+# core/ and the headless `vical` never link Qt.
+if(NOT VICAL_GUI)
+  return()
+endif()
+find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets Test)
+set(CMAKE_AUTOMOC ON)
+
+add_library(vical_ui_models STATIC
+  models/comparison_model.cc models/discovery_model.cc models/run_job.cc models/opened_path.cc)
+target_include_directories(vical_ui_models PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(vical_ui_models PUBLIC Qt5::Core Qt5::Gui vical_pipeline vical_cli Threads::Threads)
+target_compile_options(vical_ui_models PRIVATE -Wall -Wextra -Wno-unused-parameter)
+
+add_library(vical_ui_widgets STATIC
+  widgets/plot_widget.cc widgets/comparison_panel.cc widgets/discovery_panel.cc widgets/run_panel.cc
+  widgets/main_window.cc)
+target_link_libraries(vical_ui_widgets PUBLIC vical_ui_models Qt5::Widgets)
+target_compile_options(vical_ui_widgets PRIVATE -Wall -Wextra -Wno-unused-parameter)
+
+add_executable(vical-gui main.cc)
+target_link_libraries(vical-gui PRIVATE vical_ui_widgets vical_all_plugins)
+# Out-of-tree plugins resolve vical's symbols from the executable that loads them.
+set_target_properties(vical-gui PROPERTIES ENABLE_EXPORTS ON)
+install(TARGETS vical-gui RUNTIME DESTINATION bin)
+
+if(BUILD_TESTING)
+  add_subdirectory(tests)
 endif()

@@ -19,6 +19,19 @@ Profile WithImuModel(const Profile& profile, const std::string& imu_model, const
   return p;
 }
 
+double RelativeNeg2LogLikelihood(const CalibrationReport& report, int* num_noise_levels) {
+  double value = 2.0 * report.solver.final_cost;
+  int levels = 0;
+  if (report.noise_levels_used) {
+    for (const auto& n : report.noise_levels) {
+      value += n.components * std::log((n.estimated * n.estimated) / (n.assumed * n.assumed));
+      ++levels;
+    }
+  }
+  if (num_noise_levels) *num_noise_levels = levels;
+  return value;
+}
+
 ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,
                               const PluginRegistry& registry, const RunCallbacks& cb, bool with_plots) {
   ModelComparison out;
@@ -31,9 +44,10 @@ ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, co
     row.num_parameters = row.report.solver.num_parameters;
     for (const auto& [kind, st] : row.report.residuals)
       row.num_measurements += st.components;
-    const double two_cost = 2.0 * row.report.solver.final_cost;
-    row.aic = two_cost + 2.0 * row.num_parameters;
-    row.bic = two_cost + row.num_parameters * std::log(static_cast<double>(row.num_measurements));
+    row.neg2_log_likelihood = RelativeNeg2LogLikelihood(row.report, &row.num_noise_levels);
+    const int k = row.num_parameters + row.num_noise_levels;
+    row.aic = row.neg2_log_likelihood + 2.0 * k;
+    row.bic = row.neg2_log_likelihood + k * std::log(static_cast<double>(row.num_measurements));
     out.rows.push_back(std::move(row));
   }
   return out;
@@ -49,15 +63,15 @@ double Rms(const CalibrationReport& r, const char* kind) {
 std::string FormatComparisonTable(const ModelComparison& c) {
   std::ostringstream os;
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%-12s %12s %9s %10s %10s %7s %14s %14s %22s %18s %9s\n", "model", "final cost",
-                "reproj px", "gyro rad/s", "acc m/s^2", "params", "AIC", "BIC", "sigma t [mm]", "sigma rot [deg]",
+  std::snprintf(buf, sizeof buf, "%-12s %12s %14s %9s %10s %10s %7s %14s %14s %22s %18s %9s\n", "model", "final cost",
+                "-2 ln L", "reproj px", "gyro rad/s", "acc m/s^2", "params", "AIC", "BIC", "sigma t [mm]", "sigma rot [deg]",
                 "sigma d [ms]");
   os << buf;
   for (const auto& row : c.rows) {
     const auto& r = row.report;
     std::snprintf(buf, sizeof buf,
-                  "%-12s %12.1f %9.4f %10.6f %10.6f %7d %14.1f %14.1f %6.3f %6.3f %6.3f   %5.4f %5.4f %5.4f %9.5f\n",
-                  row.imu_model.c_str(), r.solver.final_cost, Rms(r, "reprojection"), Rms(r, "gyroscope"),
+                  "%-12s %12.1f %14.1f %9.4f %10.6f %10.6f %7d %14.1f %14.1f %6.3f %6.3f %6.3f   %5.4f %5.4f %5.4f %9.5f\n",
+                  row.imu_model.c_str(), r.solver.final_cost, row.neg2_log_likelihood, Rms(r, "reprojection"), Rms(r, "gyroscope"),
                   Rms(r, "accelerometer"), row.num_parameters, row.aic, row.bic, r.sigma_translation_m.x() * 1e3,
                   r.sigma_translation_m.y() * 1e3, r.sigma_translation_m.z() * 1e3,
                   r.sigma_rotation_rad.x() * 180 / M_PI, r.sigma_rotation_rad.y() * 180 / M_PI,
@@ -103,6 +117,8 @@ void WriteComparisonJson(const ModelComparison& c, const std::string& path) {
     w.EndObject();
     w.Key("num_parameters").Value(row.num_parameters);
     w.Key("num_measurements").Value(static_cast<long long>(row.num_measurements));
+    w.Key("neg2_log_likelihood").Value(row.neg2_log_likelihood);
+    w.Key("num_noise_levels").Value(row.num_noise_levels);
     w.Key("aic").Value(row.aic);
     w.Key("bic").Value(row.bic);
     WriteExtrinsicsJson(w, r);

@@ -15,8 +15,20 @@ struct ModelComparisonRow {
   CalibrationReport report;
   int num_parameters = 0;        // estimated parameters (tangent dimensions), splines included
   long num_measurements = 0;     // scalar residual components of the measurements
-  double aic = 0, bic = 0;       // 2 cost + 2 k,  2 cost + k ln n  (cost = 1/2 sum of whitened squares)
+  // -2 ln L up to a constant common to every model of the comparison. With the profile's noise
+  // levels: 2 cost. With noise levels estimated from the data (report.noise_levels_used), each model
+  // is weighted with its own sigma_k, and 2 cost alone compares nothing (a model that leaves
+  // residuals raises its sigma_k and lowers its cost): -2 ln L = sum_k [r_k^T r_k / sigma_k^2 +
+  // n_k ln(2 pi sigma_k^2)], here relative to the profile's sigma_k0: 2 cost + sum_k n_k
+  // ln(sigma_k^2 / sigma_k0^2).
+  double neg2_log_likelihood = 0;
+  int num_noise_levels = 0;      // estimated noise levels (parameters of the likelihood too)
+  double aic = 0, bic = 0;       // -2 ln L + 2 k',  -2 ln L + k' ln n,  k' = num_parameters + num_noise_levels
 };
+
+// -2 ln L of a fit relative to its profile's noise levels (ModelComparisonRow::neg2_log_likelihood),
+// and the number of noise levels it estimated.
+double RelativeNeg2LogLikelihood(const CalibrationReport& report, int* num_noise_levels = nullptr);
 
 struct ModelComparison {
   std::vector<ModelComparisonRow> rows;

@@ -12,6 +12,7 @@
 #include "core/estimator/imu_alignment.h"
 #include "core/diagnostics/pose_statistics.h"
 #include "core/pipeline/fit_plots.h"
+#include "core/pipeline/plugin_abi.h"
 #include "core/pipeline/rig.h"
 #include "core/solver/fixed_information.h"
 #include "core/util/error.h"
@@ -133,6 +134,15 @@ void SetEffects(const Profile& profile, const std::vector<std::string>& effects,
 }
 
 }  // namespace
+
+Profile CheckProfile(const std::string& file, PluginRegistry* registry) {
+  const Profile p = LoadProfile(file);
+  for (const auto& dir : p.plugin_path) LoadPluginPath(dir, registry);
+  CreateImuModel(p, *registry);
+  registry->CreateCameraError(p.model.camera_error);
+  registry->CreateDataSource(p.data.source);
+  return p;
+}
 
 std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry) {
   auto model = registry.CreateImuModel(profile.model.imu_model);

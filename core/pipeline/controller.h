@@ -43,6 +43,12 @@ struct LoadOptions {
 Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb,
                     const LoadOptions& options = {});
 
+// `vical profile check`: loads the profile (keys, types, values: LoadProfile), loads its plugin
+// path into `registry` and checks every plugin name it uses against the registry, so that a typo
+// fails here and not after the data loaded. Throws vical::Error naming the file and the key or the
+// unknown name with the known ones.
+Profile CheckProfile(const std::string& file, PluginRegistry* registry);
+
 // Creates the profile's IMU model with its estimated effects; throws naming the profile for an
 // effect the model does not have.
 std::unique_ptr<ImuModel> CreateImuModel(const Profile& profile, const PluginRegistry& registry);

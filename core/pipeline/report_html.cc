@@ -423,8 +423,10 @@ void CompareBody(Page& page, const fs::path& dir) {
   page.Section("Model comparison");
   b << "<div data-source=\"comparison.json\"><p>The same data calibrated with each IMU model, all of its effects "
        "estimated. Cost is half the sum of squared whitened residuals; k the estimated parameters (splines "
-       "included); AIC = 2 cost + 2 k, BIC = 2 cost + k ln n. Lower is better; a BIC lower by more than 10 is strong "
-       "evidence.</p>\n<table class=\"comparison\"><tr><th>model</th><th class=\"n\">final cost</th><th class=\"n\">k</th>"
+       "included); -2 ln L is 2 cost where the profile's noise levels weight every model, and 2 cost + sum_k n_k "
+       "ln(sigma_k^2 / sigma_k0^2) where each model was weighted with the noise levels estimated from its own "
+       "residuals (sigma_k0 the profile's; the levels then count in k); AIC = -2 ln L + 2 k, BIC = -2 ln L + k ln n. "
+       "Lower is better; a BIC lower by more than 10 is strong evidence.</p>\n<table class=\"comparison\"><tr><th>model</th><th class=\"n\">final cost</th><th class=\"n\">k</th>"
        "<th class=\"n\">AIC</th><th class=\"n\">BIC</th><th class=\"n\">reproj RMS [px]</th>"
        "<th class=\"n\">gyro RMS [rad/s]</th><th class=\"n\">accel RMS [m/s^2]</th><th class=\"n\">sigma t [mm]</th>"
        "<th class=\"n\">sigma rot [deg]</th><th class=\"n\">sigma shift [ms]</th><th class=\"n\">BIC - lowest</th></tr>\n";

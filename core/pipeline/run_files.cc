@@ -39,6 +39,7 @@ ComparisonFile ReadComparisonJson(const std::string& path) {
     const json& n = r.Key(m, at, "num_measurements");
     if (!n.is_number_integer()) r.Fail(at + "/num_measurements", "expected an integer");
     fit.num_measurements = n.get<long long>();
+    fit.neg2_log_likelihood = OptionalNumber(r, m, at, "neg2_log_likelihood");
     fit.aic = r.Number(r.Key(m, at, "aic"), at + "/aic");
     fit.bic = r.Number(r.Key(m, at, "bic"), at + "/bic");
     fit.T_cam_imu = ReadRigidTransform(r, m, at, "T_cam_imu");

@@ -23,6 +23,7 @@ struct ComparedFit {
   double reprojection_px_rms = NAN, gyro_rad_s_rms = NAN, accel_m_s2_rms = NAN;
   int num_parameters = 0;
   long long num_measurements = 0;
+  double neg2_log_likelihood = NAN;  // -2 ln L relative to the profile's noise (compare.h); NaN in older files
   double aic = 0, bic = 0;
   Eigen::Matrix4d T_cam_imu = Eigen::Matrix4d::Identity();
   double timeshift_cam_imu_s = 0;

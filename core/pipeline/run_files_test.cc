@@ -39,8 +39,8 @@ CalibrationReport Fit(const std::string& model, double cost) {
 TEST(RunFiles, ComparisonReadsBackWhatTheWriterWroteExactly) {
   testing::TempDir dir;
   ModelComparison c;
-  c.rows.push_back({"basic", Fit("basic", 1234.5), 58809, 581132, 1.1, 2.2});
-  c.rows.push_back({"intrinsic", Fit("intrinsic", 1000.25), 58830, 581132, 3.3, 4.4});
+  c.rows.push_back({"basic", Fit("basic", 1234.5), 58809, 581132, 2469.0, 0, 1.1, 2.2});
+  c.rows.push_back({"intrinsic", Fit("intrinsic", 1000.25), 58830, 581132, 1.5, 3, 3.3, 4.4});
   c.rows[1].report.effects.push_back("gyro-scale-misalignment");
   const std::string path = (dir.path() / "comparison.json").string();
   WriteComparisonJson(c, path);
@@ -59,6 +59,7 @@ TEST(RunFiles, ComparisonReadsBackWhatTheWriterWroteExactly) {
     EXPECT_TRUE(std::isnan(m.accel_m_s2_rms));  // no accelerometer residuals: null
     EXPECT_EQ(m.num_parameters, row.num_parameters);
     EXPECT_EQ(m.num_measurements, row.num_measurements);
+    EXPECT_EQ(m.neg2_log_likelihood, row.neg2_log_likelihood);
     EXPECT_EQ(m.aic, row.aic);
     EXPECT_EQ(m.bic, row.bic);
     EXPECT_EQ(m.T_cam_imu, row.report.T_cam_imu.Matrix());

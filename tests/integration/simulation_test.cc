@@ -282,6 +282,25 @@ TEST_F(SimulationTest, CompareNestedModels) {
   EXPECT_NE(FormatComparisonTable(c).find("size-effect"), std::string::npos);
 }
 
+// With the noise levels estimated per fit (the default), each model is weighted with its own
+// sigmas: a model that leaves signal raises them and lowers its cost, so the comparison must use
+// the likelihood with its normalisation. On a device with a 2.7 % gyroscope scale error and 1 cm
+// lever arms, basic cannot model either: its BIC is the highest, size-effect's the lowest.
+TEST_F(SimulationTest, CompareRanksByLikelihoodWhenEachFitEstimatesItsNoise) {
+  const Dataset d = Simulate(LoadScenario(kProfiles + "scenarios/effects/two-effects.yaml"), registry_, 0, nullptr);
+  const ModelComparison c = CompareModels(d, Profile{}, {"basic", "intrinsic", "size-effect"}, registry_, {});
+  ASSERT_EQ(c.rows.size(), 3u);
+  for (const auto& row : c.rows) {
+    ASSERT_TRUE(row.report.noise_levels_used) << row.imu_model;
+    EXPECT_EQ(row.num_noise_levels, static_cast<int>(row.report.noise_levels.size()));
+    EXPECT_NE(row.neg2_log_likelihood, 2 * row.report.solver.final_cost);
+  }
+  EXPECT_LT(c.rows[2].bic, c.rows[1].bic);
+  EXPECT_LT(c.rows[1].bic, c.rows[0].bic);
+  // basic's gyroscope level is estimated far above the device's: the normalisation is what ranks it.
+  EXPECT_GT(c.rows[0].neg2_log_likelihood, c.rows[1].neg2_log_likelihood);
+}
+
 // The directions of the 2017 paper's Table IV, which also follow from theory: an unmodelled effect
 // biases the extrinsics by far more than their sigma (a frame definition or a scale error does not
 // average out), and every parameter the device does not need widens the sigmas (nested models: the

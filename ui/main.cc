@@ -1,0 +1,124 @@
+// vical-gui: the desktop workbench. Interactive by default; with --screenshot it renders one panel
+// of what --open names into a PNG and exits (the documentation's pictures and the screenshot tests).
+//
+//   vical-gui [--open PATH] [--panel NAME] [--screenshot FILE.png] [--size WxH] [--plugin-path DIRS]
+#include <QApplication>
+#include <QFile>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QTableView>
+#include <QTimer>
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/pipeline/plugin_abi.h"
+#include "core/util/error.h"
+#include "plugins/all_plugins.h"
+#include "ui/widgets/comparison_panel.h"
+#include "ui/widgets/discovery_panel.h"
+#include "ui/widgets/main_window.h"
+#include "ui/widgets/plot_widget.h"
+
+namespace {
+
+void Usage() {
+  std::fprintf(stderr,
+               "usage: vical-gui [--open PATH] [--panel NAME] [--screenshot FILE.png] [--size WxH] [--plugin-path DIRS]\n"
+               "  --open PATH        a dataset folder, .bag, .lcmlog, profile .yaml or vical output folder\n"
+               "  --panel NAME       the panel to show: %s\n"
+               "  --screenshot FILE  render the window into FILE (PNG) and exit; FILE.json says what it shows\n"
+               "  --size WxH         window size (default 1400x900)\n"
+               "  --plugin-path DIRS ':'-separated folders whose lib*.so plugins are loaded (also VICAL_PLUGIN_PATH)\n",
+               vical::ui::MainWindow::PanelNames().join(", ").toStdString().c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  QApplication app(argc, argv);
+  QString open, panel, screenshot, plugin_path = qEnvironmentVariable("VICAL_PLUGIN_PATH");
+  int width = 1400, height = 900;
+  const QStringList args = app.arguments();
+  for (int i = 1; i < args.size(); ++i) {
+    const QString& a = args[i];
+    auto value = [&]() -> QString {
+      if (i + 1 >= args.size()) {
+        std::fprintf(stderr, "vical-gui: %s needs a value\n", a.toStdString().c_str());
+        std::exit(2);
+      }
+      return args[++i];
+    };
+    if (a == "--open") open = value();
+    else if (a == "--panel") panel = value();
+    else if (a == "--screenshot") screenshot = value();
+    else if (a == "--plugin-path") plugin_path = value();
+    else if (a == "--size") {
+      const QStringList wh = value().split('x');
+      if (wh.size() != 2 || wh[0].toInt() < 200 || wh[1].toInt() < 200) {
+        std::fprintf(stderr, "vical-gui: --size: expected WxH, e.g. 1400x900\n");
+        return 2;
+      }
+      width = wh[0].toInt(), height = wh[1].toInt();
+    } else if (a == "--help" || a == "-h") {
+      Usage();
+      return 0;
+    } else {
+      std::fprintf(stderr, "vical-gui: unknown option '%s'\n", a.toStdString().c_str());
+      Usage();
+      return 2;
+    }
+  }
+  vical::PluginRegistry registry;
+  vical::RegisterAllPlugins(&registry);
+  try {
+    if (!plugin_path.isEmpty()) vical::LoadPluginPath(plugin_path.toStdString(), &registry);
+  } catch (const vical::Error& e) {
+    std::fprintf(stderr, "vical-gui: %s\n", e.what());
+    return 1;
+  }
+  vical::ui::MainWindow window(&registry);
+  window.resize(width, height);
+  bool opened = true;
+  if (!open.isEmpty()) opened = window.Open(open);
+  if (!panel.isEmpty() && !window.ShowPanel(panel)) {
+    std::fprintf(stderr, "vical-gui: --panel: '%s' is not a panel of this version (known: %s)\n", panel.toStdString().c_str(),
+                 vical::ui::MainWindow::PanelNames().join(", ").toStdString().c_str());
+    return 2;
+  }
+  if (screenshot.isEmpty()) {
+    window.show();
+    return app.exec();
+  }
+  // Scripted mode: lay out, render, save, say what was drawn, exit.
+  window.show();
+  for (int i = 0; i < 5; ++i) app.processEvents();
+  const QPixmap pixmap = window.grab();
+  if (!pixmap.save(screenshot, "PNG")) {
+    std::fprintf(stderr, "vical-gui: %s: cannot be written\n", screenshot.toStdString().c_str());
+    return 1;
+  }
+  QJsonObject info;
+  info["panel"] = panel.isEmpty() ? QStringLiteral("run") : panel;
+  info["opened"] = open;
+  info["error"] = window.ErrorText();
+  info["width"] = pixmap.width();
+  info["height"] = pixmap.height();
+  if (window.CurrentPanel() == window.Comparison()) {
+    info["table_rows"] = window.Comparison()->Fits()->rowCount();
+    info["parameter_rows"] = window.Comparison()->Parameters()->rowCount();
+    info["plots"] = static_cast<int>(window.Comparison()->Plots().size());
+  } else if (window.CurrentPanel() == window.Discovery()) {
+    info["table_rows"] = window.Discovery()->Steps()->rowCount();
+    info["candidate_rows"] = window.Discovery()->Candidates()->rowCount();
+    info["plots"] = static_cast<int>(window.Discovery()->Before().size() + window.Discovery()->After().size());
+  }
+  QFile f(screenshot + ".json");
+  if (f.open(QIODevice::WriteOnly)) f.write(QJsonDocument(info).toJson());
+  std::printf("%s written (%dx%d, panel %s)\n", screenshot.toStdString().c_str(), pixmap.width(), pixmap.height(),
+              info["panel"].toString().toStdString().c_str());
+  if (!opened) {
+    std::fprintf(stderr, "vical-gui: %s\n", window.ErrorText().toStdString().c_str());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The workbench tests' data, made with the headless runner (so the workbench is tested on what
+# `vical compare` and `vical discover` write, not on files of its own): a simulated size-effect
+# device with a hidden gyroscope scale/misalignment (profiles/scenarios/effects/two-effects.yaml),
+# its model comparison and its discovery run.
+# Usage: make_fixture.sh VICAL SOURCE_DIR OUT
+set -euo pipefail
+vical=$1 src=$2 out=$3
+rm -rf "$out"
+mkdir -p "$out"
+"$vical" simulate --scenario "$src/profiles/scenarios/effects/two-effects.yaml" --out "$out/device" >/dev/null
+"$vical" compare --data "$out/device" --out "$out/compare" --quiet >/dev/null
+"$vical" discover --data "$out/device" --out "$out/discover" --quiet >/dev/null
+echo "workbench fixture written to $out"

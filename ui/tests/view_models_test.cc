@@ -1,0 +1,297 @@
+// The workbench's view-models, without a display: what the comparison and discovery panels show
+// equals what `vical compare` and `vical discover` wrote, read here by a second JSON parser (Qt's).
+#include <gtest/gtest.h>
+
+#include <QCoreApplication>
+#include <QEventLoop>
+#include <QFile>
+#include <QGuiApplication>
+#include <QJsonArray>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QTimer>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "core/pipeline/plots_json.h"
+#include "core/util/error.h"
+#include "plugins/all_plugins.h"
+#include "ui/models/comparison_model.h"
+#include "ui/models/discovery_model.h"
+#include "ui/models/opened_path.h"
+#include "ui/models/run_job.h"
+
+namespace vical::ui {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Made by the ui_fixture test (make_fixture.sh), which ctest runs first.
+std::string Fixture(const std::string& sub) { return (fs::path(VICAL_UI_FIXTURE) / sub).string(); }
+
+QJsonObject ReadJson(const std::string& path) {
+  QFile f(QString::fromStdString(path));
+  EXPECT_TRUE(f.open(QIODevice::ReadOnly)) << path;
+  QJsonParseError error;
+  const QJsonDocument doc = QJsonDocument::fromJson(f.readAll(), &error);
+  EXPECT_EQ(error.error, QJsonParseError::NoError) << path << ": " << error.errorString().toStdString();
+  return doc.object();
+}
+
+// A JSON number or null (NaN), as vical writes non-finite values.
+double Num(const QJsonValue& v) { return v.isNull() ? NAN : v.toDouble(); }
+
+void ExpectSame(double shown, const QJsonValue& json, const std::string& what) {
+  const double expected = Num(json);
+  if (std::isnan(expected)) EXPECT_TRUE(std::isnan(shown)) << what;
+  else EXPECT_EQ(shown, expected) << what;  // exactly: %.17g round-trips
+}
+
+class ViewModels : public testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(fs::exists(Fixture("discover/discovery.json")))
+        << VICAL_UI_FIXTURE << " is incomplete: run through ctest (its ui_fixture test makes the data)";
+  }
+};
+
+TEST_F(ViewModels, ComparisonModelReproducesComparisonJson) {
+  const ComparisonData data = LoadComparison(Fixture("compare"));
+  FitTableModel fits;
+  fits.SetData(&data);
+  const QJsonArray models = ReadJson(Fixture("compare/comparison.json"))["models"].toArray();
+  ASSERT_EQ(fits.rowCount(), models.size());
+  ASSERT_EQ(fits.rowCount(), 3);
+  double best_bic = INFINITY;
+  for (const auto& m : models) best_bic = std::min(best_bic, m.toObject()["bic"].toDouble());
+  auto cell = [&](int row, int column) { return fits.data(fits.index(row, column), Qt::UserRole); };
+  for (int r = 0; r < fits.rowCount(); ++r) {
+    const QJsonObject m = models[r].toObject();
+    const std::string at = "row " + std::to_string(r) + " ";
+    EXPECT_EQ(cell(r, FitTableModel::kModel).toString(), m["imu_model"].toString());
+    QStringList effects;
+    for (const auto& e : m["effects"].toArray()) effects << e.toString();
+    EXPECT_EQ(fits.data(fits.index(r, FitTableModel::kEffects), Qt::DisplayRole).toString(), effects.join(", "));
+    EXPECT_EQ(cell(r, FitTableModel::kParameters).toDouble(), m["num_parameters"].toDouble());
+    ExpectSame(cell(r, FitTableModel::kFinalCost).toDouble(), m["final_cost"], at + "final_cost");
+    ExpectSame(cell(r, FitTableModel::kNeg2LogLikelihood).toDouble(), m["neg2_log_likelihood"], at + "-2 ln L");
+    ExpectSame(cell(r, FitTableModel::kAic).toDouble(), m["aic"], at + "aic");
+    ExpectSame(cell(r, FitTableModel::kBic).toDouble(), m["bic"], at + "bic");
+    EXPECT_EQ(cell(r, FitTableModel::kDeltaBic).toDouble(), m["bic"].toDouble() - best_bic) << at;
+    const QJsonObject rms = m["residual_rms"].toObject();
+    ExpectSame(cell(r, FitTableModel::kReprojectionRms).toDouble(), rms["reprojection_px"], at + "reprojection");
+    ExpectSame(cell(r, FitTableModel::kGyroRms).toDouble(), rms["gyro_rad_s"], at + "gyro");
+    ExpectSame(cell(r, FitTableModel::kAccelRms).toDouble(), rms["accel_m_s2"], at + "accel");
+    ExpectSame(cell(r, FitTableModel::kTimeOffset).toDouble(), m["timeshift_cam_imu"], at + "timeshift");
+    ExpectSame(cell(r, FitTableModel::kWallTime).toDouble(), m["wall_s"], at + "wall_s");
+    EXPECT_EQ(cell(r, FitTableModel::kConverged).toBool(), m["converged"].toBool());
+    // The translation cell shows each component in mm with its sigma.
+    const QString t = fits.data(fits.index(r, FitTableModel::kTranslation), Qt::DisplayRole).toString();
+    EXPECT_EQ(t.count(QString::fromUtf8("\u00b1")), 3) << t.toStdString();
+    EXPECT_EQ(fits.data(fits.index(r, FitTableModel::kModel), Qt::CheckStateRole).toInt(), Qt::Checked);
+  }
+
+  // The parameter table: every component of every fit's parameters, value and sigma exactly;
+  // a rotation as its rotation vector from the best fit's (0 for the best fit itself).
+  ParameterTableModel parameters;
+  parameters.SetData(&data);
+  ASSERT_EQ(parameters.columnCount(), 3);
+  const QJsonArray best_params = models[static_cast<int>(data.best)].toObject()["parameters"].toArray();
+  EXPECT_EQ(models[static_cast<int>(data.best)].toObject()["bic"].toDouble(), best_bic);
+  int checked = 0, differing = 0;
+  for (int c = 0; c < 3; ++c) {
+    for (const auto& pv : models[c].toObject()["parameters"].toArray()) {
+      const QJsonObject p = pv.toObject();
+      const QJsonArray value = p["value"].toArray(), sigma = p["sigma"].toArray();
+      const bool rotation = value.size() == 4 && sigma.size() == 3;
+      QJsonObject best;
+      for (const auto& b : best_params)
+        if (b.toObject()["name"] == p["name"]) best = b.toObject();
+      for (int k = 0; k < sigma.size(); ++k) {
+        int row = -1;
+        for (int i = 0; i < parameters.rowCount(); ++i)
+          if (parameters.Rows()[i].parameter == p["name"].toString().toStdString() && parameters.Rows()[i].component == k) row = i;
+        ASSERT_GE(row, 0) << p["name"].toString().toStdString();
+        const QModelIndex index = parameters.index(row, c);
+        ExpectSame(parameters.data(index, Qt::UserRole + 1).toDouble(), sigma[k], "sigma");
+        if (rotation) {
+          if (c == static_cast<int>(data.best)) EXPECT_NEAR(parameters.data(index, Qt::UserRole).toDouble(), 0, 1e-12);
+          continue;
+        }
+        ExpectSame(parameters.data(index, Qt::UserRole).toDouble(), value[k], "value");
+        // Highlighted exactly where it differs from the best fit's by more than the combined sigma.
+        if (!best.isEmpty() && best["value"].toArray().size() == value.size()) {
+          const double d = value[k].toDouble() - best["value"].toArray()[k].toDouble();
+          const double s = std::hypot(Num(sigma[k]), Num(best["sigma"].toArray()[k]));
+          const bool differs = std::isfinite(s) && std::abs(d) > s;
+          EXPECT_EQ(parameters.Rows()[row].cells[c].differs, differs) << p["name"].toString().toStdString() << k;
+          EXPECT_EQ(parameters.data(index, Qt::BackgroundRole).isValid(), differs);
+          differing += differs;
+        }
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 50);
+  // The device has a gyroscope scale error that basic cannot model: its biases differ from the best fit's.
+  EXPECT_GT(differing, 0);
+}
+
+TEST_F(ViewModels, OverlayDrawsExactlyTheVisibleFits) {
+  const ComparisonData data = LoadComparison(Fixture("compare"));
+  ASSERT_EQ(data.fits.size(), 3u);
+  const std::string name = "gyroscope-residual-x";
+  size_t own[3];
+  for (size_t i = 0; i < 3; ++i) {
+    own[i] = 0;
+    for (const auto& s : data.fits[i].plots)
+      for (const auto& p : s.plots)
+        if (p.name == name) own[i] = p.series.size();
+    ASSERT_GT(own[i], 0u);
+  }
+  const auto all = OverlayPlot(data, {true, true, true}, name);
+  ASSERT_TRUE(all);
+  EXPECT_EQ(all->series.size(), own[0] + own[1] + own[2]);
+  const auto two = OverlayPlot(data, {true, false, true}, name);
+  ASSERT_TRUE(two);
+  EXPECT_EQ(two->series.size(), own[0] + own[2]);
+  for (const auto& s : two->series) EXPECT_NE(s.color, FitColour(1));
+  // One fit alone keeps its own plot, series for series.
+  const auto one = OverlayPlot(data, {false, true, false}, name);
+  ASSERT_TRUE(one);
+  ASSERT_EQ(one->series.size(), own[1]);
+  EXPECT_FALSE(OverlayPlot(data, {false, false, false}, name));
+  EXPECT_NE(all->caption.find(data.fits[2].fit.imu_model), std::string::npos);
+}
+
+TEST_F(ViewModels, DiscoveryModelReproducesDiscoveryJson) {
+  const DiscoveryData data = LoadDiscovery(Fixture("discover"));
+  const QJsonObject doc = ReadJson(Fixture("discover/discovery.json"));
+  const QJsonArray steps = doc["steps"].toArray();
+  StepTableModel table;
+  table.SetData(&data);
+  CandidateTableModel candidates;
+  candidates.SetData(&data);
+  ASSERT_EQ(table.rowCount(), steps.size());
+  ASSERT_GE(table.rowCount(), 2);  // two hidden effects: at least two accepting steps and the last
+  int accepted = 0;
+  for (int r = 0; r < table.rowCount(); ++r) {
+    const QJsonObject s = steps[r].toObject();
+    auto cell = [&](int c) { return table.data(table.index(r, c), Qt::UserRole); };
+    EXPECT_EQ(table.data(table.index(r, StepTableModel::kModel), Qt::DisplayRole).toString(),
+              s["model"].toObject()["imu_model"].toString());
+    ExpectSame(cell(StepTableModel::kCost).toDouble(), s["cost"], "cost");
+    ExpectSame(cell(StepTableModel::kBic).toDouble(), s["bic"], "bic");
+    EXPECT_EQ(cell(StepTableModel::kParameters).toInt(), s["num_parameters"].toInt());
+    EXPECT_EQ(cell(StepTableModel::kAccepted).toString(), s["accepted"].isNull() ? QString() : s["accepted"].toString());
+    if (s.contains("measured_gain")) {
+      ExpectSame(cell(StepTableModel::kDeltaCost).toDouble(), s["measured_gain"].toObject()["delta_cost"], "delta_cost");
+      ExpectSame(cell(StepTableModel::kDeltaBic).toDouble(), s["measured_gain"].toObject()["delta_bic"], "delta_bic");
+    } else {
+      EXPECT_TRUE(std::isnan(cell(StepTableModel::kDeltaBic).toDouble()));
+    }
+    EXPECT_EQ(table.data(table.index(r, StepTableModel::kDecision), Qt::DisplayRole).toString(), s["decision"].toString());
+    accepted += !s["accepted"].isNull();
+
+    candidates.SetStep(r);
+    const QJsonArray cands = s["candidates"].toArray();
+    ASSERT_EQ(candidates.rowCount(), cands.size());
+    for (int k = 0; k < cands.size(); ++k) {
+      const QJsonObject c = cands[k].toObject();
+      auto cc = [&](int col) { return candidates.data(candidates.index(k, col), Qt::UserRole); };
+      EXPECT_EQ(cc(CandidateTableModel::kEffect).toString(), c["effect"].toString());
+      ExpectSame(cc(CandidateTableModel::kStatistic).toDouble(), c["statistic"], "statistic");
+      EXPECT_EQ(cc(CandidateTableModel::kDof).toInt(), c["dof"].toInt());
+      ExpectSame(cc(CandidateTableModel::kPValue).toDouble(), c["p_value"], "p_value");
+      ExpectSame(cc(CandidateTableModel::kLog10PAdjusted).toDouble(), c["log10_p_adjusted"], "log10_p_adjusted");
+      ExpectSame(cc(CandidateTableModel::kPredictedGain).toDouble(), c["predicted_gain"], "predicted_gain");
+      EXPECT_EQ(cc(CandidateTableModel::kAccepted).toBool(), c["effect"] == s["accepted"]);
+    }
+    // Each step has its model's residual plots, and the model after it.
+    EXPECT_FALSE(StepPlotsBefore(data, r).empty()) << "step " << r + 1;
+    EXPECT_FALSE(StepPlotsAfter(data, r).empty()) << "step " << r + 1;
+  }
+  QStringList causes;
+  for (const auto& c : doc["causes"].toArray()) causes << c.toString();
+  EXPECT_EQ(static_cast<int>(data.file.causes.size()), causes.size());
+  EXPECT_GE(accepted, 2);
+  EXPECT_NE(data.summary.find("vical model discovery"), std::string::npos);
+  // The after-plots of the last step are the final model's.
+  const auto last = StepPlotsAfter(data, table.rowCount() - 1);
+  const auto final_plots = ReadPlotsJson(Fixture("discover/plots/final.json"));
+  ASSERT_EQ(last.size(), final_plots.size());
+  EXPECT_EQ(last[0].plots.size(), final_plots[0].plots.size());
+}
+
+TEST_F(ViewModels, PathsAreRecognisedOrRefusedByName) {
+  EXPECT_EQ(ClassifyPath(Fixture("device")), PathKind::kDataset);
+  EXPECT_EQ(ClassifyPath(Fixture("compare")), PathKind::kComparison);
+  EXPECT_EQ(ClassifyPath(Fixture("discover")), PathKind::kDiscovery);
+  EXPECT_EQ(ClassifyPath(Fixture("compare/basic")), PathKind::kResults);
+  EXPECT_EQ(ClassifyPath(Fixture("compare/comparison.json")), PathKind::kComparison);
+  try {
+    ClassifyPath(Fixture("device/mav0"));  // inside a dataset: not one
+    ADD_FAILURE() << "accepted mav0/";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not a dataset, profile or vical output folder"), std::string::npos) << e.what();
+  }
+  // A truncated comparison.json is refused naming the file.
+  const fs::path tmp = fs::temp_directory_path() / ("vical-ui-" + std::to_string(::getpid()));
+  fs::create_directories(tmp);
+  std::ifstream in(Fixture("compare/comparison.json"));
+  const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::ofstream(tmp / "comparison.json") << good.substr(0, good.size() / 3);
+  try {
+    LoadComparison(tmp.string());
+    ADD_FAILURE() << "accepted a truncated comparison.json";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find((tmp / "comparison.json").string()), std::string::npos) << e.what();
+  }
+  fs::remove_all(tmp);
+}
+
+// Cancelled at its first progress event, a job stops, says so, and leaves no output folder.
+TEST_F(ViewModels, CancelledJobWritesNothing) {
+  PluginRegistry registry;
+  RegisterAllPlugins(&registry);
+  const fs::path out = fs::temp_directory_path() / ("vical-ui-cancel-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  RunRequest request;
+  request.kind = RunRequest::Kind::kCompare;
+  request.data = Fixture("device");
+  request.out = out.string();
+  RunJob job(&registry, request);
+  QEventLoop loop;
+  bool cancelled = false, finished = false;
+  QObject::connect(&job, &RunJob::Progress, &job, [&](QString stage, double, QString) {
+    if (stage == "optimise" || stage == "initialise") job.Cancel();
+  }, Qt::QueuedConnection);
+  QObject::connect(&job, &RunJob::Cancelled, &loop, [&] { cancelled = true; loop.quit(); });
+  QObject::connect(&job, &RunJob::Finished, &loop, [&] { finished = true; loop.quit(); });
+  QObject::connect(&job, &RunJob::Failed, &loop, [&](QString m) { ADD_FAILURE() << m.toStdString(); loop.quit(); });
+  job.Start();
+  QTimer::singleShot(120000, &loop, &QEventLoop::quit);
+  loop.exec();
+  job.Wait();
+  EXPECT_TRUE(cancelled);
+  EXPECT_FALSE(finished);
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".incomplete"));
+  // The output folder must be new: an existing one is refused before anything runs.
+  fs::create_directories(out);
+  RunJob again(&registry, request);
+  EXPECT_THROW(again.Start(), Error);
+  fs::remove_all(out);
+}
+
+}  // namespace
+}  // namespace vical::ui
+
+int main(int argc, char** argv) {
+  // Fonts and colours need a GUI application; the offscreen platform needs no display.
+  qputenv("QT_QPA_PLATFORM", "offscreen");
+  QGuiApplication app(argc, argv);
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

@@ -1,0 +1,279 @@
+// The workbench driven as a user drives it (Qt Test, offscreen platform): check boxes, clicks,
+// Cancel, failing runs, bad files, closing during a run; and its scripted mode under xvfb-run.
+#include <QApplication>
+#include <QDir>
+#include <QElapsedTimer>
+#include <QFile>
+#include <QImage>
+#include <QJsonDocument>
+#include <QJsonObject>
+#include <QProcess>
+#include <QSignalSpy>
+#include <QTableView>
+#include <QtTest>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+
+#include "plugins/all_plugins.h"
+#include "ui/widgets/comparison_panel.h"
+#include "ui/widgets/discovery_panel.h"
+#include "ui/widgets/main_window.h"
+#include "ui/widgets/plot_widget.h"
+#include "ui/widgets/run_panel.h"
+
+namespace fs = std::filesystem;
+using vical::ui::MainWindow;
+
+namespace {
+
+// Made by the ui_fixture test (make_fixture.sh), which ctest runs first.
+QString Fixture(const QString& sub) { return QDir(QStringLiteral(VICAL_UI_FIXTURE)).filePath(sub); }
+
+// The labels of a plot widget's series that belong to `model` (overlaid: "<model>: ...").
+int SeriesOf(const vical::ui::PlotWidget* w, const std::string& model) {
+  int n = 0;
+  if (!w->CurrentPlot()) return 0;
+  for (const auto& s : w->CurrentPlot()->series) n += s.label.rfind(model + ":", 0) == 0;
+  return n;
+}
+
+// A copy of the fixture's dataset in a fresh folder.
+QString CopyDataset(const QString& name) {
+  const fs::path to = fs::temp_directory_path() / (name.toStdString() + "-" + std::to_string(QCoreApplication::applicationPid()));
+  fs::remove_all(to);
+  fs::copy(Fixture("device").toStdString(), to, fs::copy_options::recursive);
+  return QString::fromStdString(to.string());
+}
+
+}  // namespace
+
+class WorkbenchTest : public QObject {
+  Q_OBJECT
+  vical::PluginRegistry registry_;
+
+ private slots:
+  void initTestCase() {
+    vical::RegisterAllPlugins(&registry_);
+    if (!QFileInfo::exists(Fixture("discover/discovery.json")))
+      QFAIL(VICAL_UI_FIXTURE " is incomplete: run through ctest (its ui_fixture test makes the data)");
+  }
+
+  // Unchecking a fit's row removes its curves from every plot; checking it brings them back.
+  void TogglingAComparisonRowTogglesItsCurves() {
+    MainWindow w(&registry_);
+    w.resize(1400, 900);
+    w.show();
+    QVERIFY2(w.Open(Fixture("compare")), qPrintable(w.ErrorText()));
+    auto* panel = w.Comparison();
+    QCOMPARE(w.CurrentPanel(), static_cast<QWidget*>(panel));
+    panel->SelectSection(QStringLiteral("Gyroscope"));
+    QVERIFY(!panel->Plots().empty());
+    const std::string first = panel->Data()->fits[0].fit.imu_model;
+    int before = 0;
+    for (auto* p : panel->Plots()) before += SeriesOf(p, first);
+    QVERIFY(before > 0);
+    // The user selects the first row's model cell and presses space: its check box toggles.
+    QTableView* view = panel->FitView();
+    view->setFocus();
+    view->setCurrentIndex(panel->Fits()->index(0, vical::ui::FitTableModel::kModel));
+    QTest::keyClick(view, Qt::Key_Space);
+    QCOMPARE(panel->Fits()->Visible()[0], false);
+    int after = 0, others = 0;
+    for (auto* p : panel->Plots()) after += SeriesOf(p, first), others += SeriesOf(p, panel->Data()->fits[1].fit.imu_model);
+    QCOMPARE(after, 0);
+    QVERIFY(others > 0);
+    QTest::keyClick(view, Qt::Key_Space);
+    QCOMPARE(panel->Fits()->Visible()[0], true);
+    int again = 0;
+    for (auto* p : panel->Plots()) again += SeriesOf(p, first);
+    QCOMPARE(again, before);
+  }
+
+  // Clicking a step shows its candidates and the plots of its model and of the next one.
+  void SelectingADiscoveryStepUpdatesTheBeforeAndAfterPlots() {
+    MainWindow w(&registry_);
+    w.resize(1400, 900);
+    w.show();
+    QVERIFY2(w.Open(Fixture("discover")), qPrintable(w.ErrorText()));
+    auto* panel = w.Discovery();
+    QVERIFY(panel->Steps()->rowCount() >= 2);
+    QCOMPARE(panel->SelectedStep(), 0);
+    QVERIFY(!panel->Before().empty());
+    const auto first_before = panel->Before().front()->CurrentPlot();
+    const auto first_after = panel->After().front()->CurrentPlot();
+    QVERIFY(first_before && first_after);
+    QTableView* view = panel->StepView();
+    const QRect row1 = view->visualRect(panel->Steps()->index(1, 0));
+    QTest::mouseClick(view->viewport(), Qt::LeftButton, {}, row1.center());
+    QCOMPARE(panel->SelectedStep(), 1);
+    QCOMPARE(panel->Candidates()->rowCount(), static_cast<int>(panel->Data()->file.steps[1].candidates.size()));
+    const auto second_before = panel->Before().front()->CurrentPlot();
+    QVERIFY(second_before);
+    QCOMPARE(second_before->name, first_before->name);
+    // Step 2's model is step 1's model after its refit: the same residuals as step 1's after-plot.
+    QCOMPARE(second_before->series.size(), first_after->series.size());
+    bool same_as_after = true, differs_from_before = false;
+    for (size_t k = 0; k < second_before->series.size(); ++k) {
+      same_as_after &= second_before->series[k].y == first_after->series[k].y;
+      differs_from_before |= k < first_before->series.size() && second_before->series[k].y != first_before->series[k].y;
+    }
+    QVERIFY(same_as_after);
+    QVERIFY(differs_from_before);
+  }
+
+  // Cancel during a EuRoC calibration: control returns within 2 s and no results folder is written.
+  void CancelDuringAnEurocCalibration() {
+    const QString euroc = QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april");
+    if (!QFileInfo::exists(euroc)) QSKIP("../shared/data/euroc-imu-april is absent");
+    MainWindow w(&registry_);
+    w.show();
+    const fs::path out = fs::temp_directory_path() / ("vical-ui-euroc-" + std::to_string(QCoreApplication::applicationPid()));
+    fs::remove_all(out);
+    QVERIFY2(w.Open(euroc), qPrintable(w.ErrorText()));
+    w.Run()->SetOutput(QString::fromStdString(out.string()));
+    QVERIFY2(w.Run()->Start(vical::ui::RunRequest::Kind::kCalibrate), qPrintable(w.Run()->ErrorText()));
+    // Into the optimisation (or whatever stage it reached after a few seconds).
+    QSignalSpy progress(w.Run()->Job(), &vical::ui::RunJob::Progress);
+    QTRY_VERIFY_WITH_TIMEOUT(w.Run()->StageText().startsWith("optimise") || !w.Run()->Running(), 120000);
+    QVERIFY2(w.Run()->Running(), "the calibration ended before it could be cancelled");
+    QSignalSpy ended(w.Run(), &vical::ui::RunPanel::RunEnded);
+    QElapsedTimer timer;
+    timer.start();
+    w.Run()->Cancel();
+    QVERIFY(ended.wait(5000) || ended.count() == 1);
+    const qint64 ms = timer.elapsed();
+    qInfo("cancel returned control after %lld ms (stage: %s)", static_cast<long long>(ms), qPrintable(w.Run()->StageText()));
+    QVERIFY2(ms < 2000, qPrintable(QStringLiteral("cancel took %1 ms").arg(ms)));
+    QVERIFY(w.Run()->StageText().startsWith("cancelled"));
+    QVERIFY(!fs::exists(out));
+    QVERIFY(!fs::exists(out.string() + ".incomplete"));
+  }
+
+  // A dataset whose imu.yaml lacks a key: the error names the file and the key; the window stays
+  // usable (it opens and shows a comparison afterwards).
+  void AFailingRunShowsTheFileAndTheKey() {
+    const QString data = CopyDataset("vical-ui-missing-key");
+    const std::string yaml = (fs::path(data.toStdString()) / "imu.yaml").string();
+    std::ifstream in(yaml);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    text = std::regex_replace(text, std::regex("accelerometer_noise_density[^\n]*\n"), "");
+    std::ofstream(yaml) << text;
+    MainWindow w(&registry_);
+    w.show();
+    QVERIFY(w.Open(data));
+    w.Run()->SetOutput(data + "-out");
+    QSignalSpy ended(w.Run(), &vical::ui::RunPanel::RunEnded);
+    QVERIFY(w.Run()->Start(vical::ui::RunRequest::Kind::kCalibrate));
+    QVERIFY(ended.wait(60000));
+    const QString error = w.Run()->ErrorText();
+    qInfo("error shown: %s", qPrintable(error));
+    QVERIFY2(error.contains("imu.yaml") && error.contains("accelerometer_noise_density"), qPrintable(error));
+    QVERIFY(!QFileInfo::exists(data + "-out"));
+    QVERIFY2(w.Open(Fixture("compare")), qPrintable(w.ErrorText()));
+    QCOMPARE(w.Comparison()->Fits()->rowCount(), 3);
+    fs::remove_all(data.toStdString());
+  }
+
+  // Bad input is a message in the window, never a crash, and what the panels showed stays.
+  void BadInputIsAMessageAndTheWindowKeepsItsContent() {
+    MainWindow w(&registry_);
+    w.show();
+    QVERIFY(w.Open(Fixture("compare")));
+    const fs::path tmp = fs::temp_directory_path() / ("vical-ui-bad-" + std::to_string(QCoreApplication::applicationPid()));
+    fs::remove_all(tmp);
+    fs::create_directories(tmp / "not-a-dataset");
+    std::ofstream(tmp / "not-a-dataset" / "notes.txt") << "hello";
+    QVERIFY(!w.Open(QString::fromStdString((tmp / "not-a-dataset").string())));
+    QVERIFY2(w.ErrorText().contains("not a dataset, profile or vical output folder"), qPrintable(w.ErrorText()));
+    // A corrupt results.json.
+    fs::create_directories(tmp / "corrupt");
+    std::ifstream in(Fixture("compare/basic/results.json").toStdString());
+    const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream((tmp / "corrupt" / "results.json").string()) << good.substr(0, good.size() / 2);
+    QVERIFY(!w.Open(QString::fromStdString((tmp / "corrupt").string())));
+    QVERIFY2(w.ErrorText().contains("results.json") && w.ErrorText().contains("not valid JSON"), qPrintable(w.ErrorText()));
+    // A profile naming an IMU model that is not registered.
+    std::ofstream((tmp / "profile.yaml").string()) << "schema_version: 1\nmodel:\n  imu_model: no-such-model\n";
+    QVERIFY(!w.Open(QString::fromStdString((tmp / "profile.yaml").string())));
+    QVERIFY2(w.ErrorText().contains("no-such-model") && w.ErrorText().contains("size-effect"), qPrintable(w.ErrorText()));
+    // The comparison opened first is still shown.
+    QCOMPARE(w.Comparison()->Fits()->rowCount(), 3);
+    QVERIFY(!w.Comparison()->Plots().empty());
+    fs::remove_all(tmp);
+  }
+
+  // Closing the window while a run goes stops the run cleanly and writes nothing.
+  void ClosingTheWindowDuringARunStopsIt() {
+    const fs::path out = fs::temp_directory_path() / ("vical-ui-close-" + std::to_string(QCoreApplication::applicationPid()));
+    fs::remove_all(out);
+    auto w = std::make_unique<MainWindow>(&registry_);
+    w->show();
+    QVERIFY(w->Open(Fixture("device")));
+    w->Run()->SetOutput(QString::fromStdString(out.string()));
+    QVERIFY(w->Run()->Start(vical::ui::RunRequest::Kind::kCompare));
+    QTRY_VERIFY_WITH_TIMEOUT(w->Run()->StageText().startsWith("optimise"), 60000);
+    QElapsedTimer timer;
+    timer.start();
+    QVERIFY(w->close());
+    qInfo("closed during the run after %lld ms", static_cast<long long>(timer.elapsed()));
+    QVERIFY(!w->Run()->Running());
+    w.reset();
+    QVERIFY(!fs::exists(out));
+    QVERIFY(!fs::exists(out.string() + ".incomplete"));
+  }
+
+  // The scripted mode under xvfb-run: each panel rendered with real content, saved as an artefact.
+  void ScreenshotsOfEveryPanelShowRealContent() {
+    const QString xvfb = QStandardPaths::findExecutable(QStringLiteral("xvfb-run"));
+    QVERIFY2(!xvfb.isEmpty(), "xvfb-run not found: scripts/install-deps.sh gui installs it");
+    QDir().mkpath(QStringLiteral(VICAL_SCREENSHOT_DIR));
+    struct Shot {
+      QString open, panel;
+      int rows;
+    };
+    const int steps = static_cast<int>(QJsonDocument::fromJson([] {
+                                         QFile f(Fixture("discover/discovery.json"));
+                                         f.open(QIODevice::ReadOnly);
+                                         return f.readAll();
+                                       }())
+                                           .object()["steps"]
+                                           .toArray()
+                                           .size());
+    for (const Shot& s : {Shot{Fixture("compare"), "comparison", 3}, Shot{Fixture("discover"), "discovery", steps},
+                          Shot{Fixture("device"), "run", -1}}) {
+      const QString png = QDir(QStringLiteral(VICAL_SCREENSHOT_DIR)).filePath("sim-size-effect-" + s.panel + ".png");
+      QFile::remove(png);
+      QProcess p;
+      QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
+      env.insert("QT_QPA_PLATFORM", "xcb");  // a real X server (Xvfb), as the VTK view will need
+      p.setProcessEnvironment(env);
+      p.start(xvfb, {"-a", VICAL_GUI_BINARY, "--open", s.open, "--panel", s.panel, "--screenshot", png, "--size", "1400x900"});
+      QVERIFY(p.waitForFinished(120000));
+      QVERIFY2(p.exitCode() == 0, qPrintable(p.readAllStandardError()));
+      QImage image(png);
+      QVERIFY2(!image.isNull(), qPrintable(png));
+      QCOMPARE(image.width(), 1400);
+      // Real content: many colours (text, tables, curves), not a blank or single-colour window.
+      std::set<QRgb> colours;
+      for (int y = 0; y < image.height(); y += 3)
+        for (int x = 0; x < image.width(); x += 3) colours.insert(image.pixel(x, y));
+      qInfo("%s: %zu colours", qPrintable(png), colours.size());
+      QVERIFY2(colours.size() > 50, qPrintable(QStringLiteral("%1: only %2 colours").arg(png).arg(colours.size())));
+      QFile info(png + ".json");
+      QVERIFY(info.open(QIODevice::ReadOnly));
+      const QJsonObject o = QJsonDocument::fromJson(info.readAll()).object();
+      QCOMPARE(o["panel"].toString(), s.panel);
+      QCOMPARE(o["error"].toString(), QString());
+      if (s.rows >= 0) {
+        QCOMPARE(o["table_rows"].toInt(), s.rows);
+        QVERIFY(o["plots"].toInt() > 0);
+      }
+    }
+  }
+};
+
+QTEST_MAIN(WorkbenchTest)
+#include "workbench_test.moc"

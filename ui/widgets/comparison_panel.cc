@@ -1,0 +1,99 @@
+#include "ui/widgets/comparison_panel.h"
+
+#include <QComboBox>
+#include <QHBoxLayout>
+#include <QHeaderView>
+#include <QLabel>
+#include <QScrollArea>
+#include <QSplitter>
+#include <QTableView>
+#include <QVBoxLayout>
+
+#include "ui/widgets/plot_widget.h"
+
+namespace vical::ui {
+
+ComparisonPanel::ComparisonPanel(QWidget* parent) : QWidget(parent) {
+  auto* layout = new QVBoxLayout(this);
+  title_ = new QLabel(QStringLiteral("No comparison opened: File > Open a folder written by vical compare, or run one."), this);
+  title_->setWordWrap(true);
+  layout->addWidget(title_);
+  auto* split = new QSplitter(Qt::Vertical, this);
+  fit_view_ = new QTableView(split);
+  fit_view_->setModel(&fits_);
+  fit_view_->setSelectionBehavior(QAbstractItemView::SelectRows);
+  fit_view_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+  fit_view_->verticalHeader()->hide();
+  parameter_view_ = new QTableView(split);
+  parameter_view_->setModel(&parameters_);
+  parameter_view_->horizontalHeader()->setSectionResizeMode(QHeaderView::Stretch);
+  auto* plots_box = new QWidget(split);
+  auto* plots_layout = new QVBoxLayout(plots_box);
+  plots_layout->setContentsMargins(0, 0, 0, 0);
+  auto* row = new QHBoxLayout;
+  row->addWidget(new QLabel(QStringLiteral("Plots of"), plots_box));
+  section_ = new QComboBox(plots_box);
+  section_->setToolTip(QStringLiteral("The sensor whose plots are shown; every checked fit is drawn in its colour."));
+  row->addWidget(section_, 1);
+  plots_layout->addLayout(row);
+  auto* scroll = new QScrollArea(plots_box);
+  scroll->setWidgetResizable(true);
+  auto* inner = new QWidget(scroll);
+  plot_layout_ = new QVBoxLayout(inner);
+  scroll->setWidget(inner);
+  plots_layout->addWidget(scroll, 1);
+  split->setStretchFactor(0, 1);
+  split->setStretchFactor(1, 1);
+  split->setStretchFactor(2, 3);
+  layout->addWidget(split, 1);
+  connect(&fits_, &FitTableModel::VisibilityChanged, this, [this] { RebuildPlots(); });
+  connect(section_, QOverload<int>::of(&QComboBox::currentIndexChanged), this, [this] { RebuildPlots(); });
+}
+
+void ComparisonPanel::SetComparison(std::unique_ptr<ComparisonData> data) {
+  fits_.SetData(nullptr);
+  parameters_.SetData(nullptr);
+  data_ = std::move(data);
+  section_->blockSignals(true);
+  section_->clear();
+  if (data_) {
+    title_->setText(QStringLiteral("%1 fits on the same data, from %2. The lowest BIC is bold; \u0394BIC is to it.")
+                        .arg(data_->fits.size())
+                        .arg(QString::fromStdString(data_->dir)));
+    QStringList sections;
+    for (const auto& e : PlotEntries(*data_))
+      if (!sections.contains(QString::fromStdString(e.section))) sections << QString::fromStdString(e.section);
+    section_->addItems(sections);
+  }
+  section_->blockSignals(false);
+  fits_.SetData(data_.get());  // rebuilds the plots (VisibilityChanged)
+  parameters_.SetData(data_.get());
+}
+
+QStringList ComparisonPanel::Sections() const {
+  QStringList s;
+  for (int i = 0; i < section_->count(); ++i) s << section_->itemText(i);
+  return s;
+}
+
+void ComparisonPanel::SelectSection(const QString& title) {
+  const int i = section_->findText(title);
+  if (i >= 0) section_->setCurrentIndex(i);
+}
+
+void ComparisonPanel::RebuildPlots() {
+  for (PlotWidget* w : plots_) delete w;
+  plots_.clear();
+  if (!data_) return;
+  const std::string section = section_->currentText().toStdString();
+  for (const auto& e : PlotEntries(*data_)) {
+    if (e.section != section) continue;
+    auto* w = new PlotWidget(plot_layout_->parentWidget());
+    w->setMinimumHeight(260);
+    w->SetPlot(OverlayPlot(*data_, fits_.Visible(), e.name));
+    plot_layout_->addWidget(w);
+    plots_.push_back(w);
+  }
+}
+
+}  // namespace vical::ui

@@ -1,0 +1,48 @@
+#pragma once
+// The model comparison panel: the table of fits (a check box per row overlays the fit in every
+// plot), the parameter table (value +- sigma per fit, differences beyond the combined sigma
+// highlighted) and the plots of one sensor section, every visible fit overlaid.
+#include <QWidget>
+#include <memory>
+#include <vector>
+
+#include "ui/models/comparison_model.h"
+
+class QComboBox;
+class QTableView;
+class QLabel;
+class QVBoxLayout;
+
+namespace vical::ui {
+
+class PlotWidget;
+
+class ComparisonPanel : public QWidget {
+  Q_OBJECT
+ public:
+  explicit ComparisonPanel(QWidget* parent = nullptr);
+  void SetComparison(std::unique_ptr<ComparisonData> data);  // nullptr: nothing opened
+  const ComparisonData* Data() const { return data_.get(); }
+  FitTableModel* Fits() { return &fits_; }
+  ParameterTableModel* Parameters() { return &parameters_; }
+  QTableView* FitView() { return fit_view_; }
+  // The plots of the selected section, in order.
+  const std::vector<PlotWidget*>& Plots() const { return plots_; }
+  void SelectSection(const QString& title);
+  QStringList Sections() const;
+
+ private:
+  void RebuildPlots();
+
+  std::unique_ptr<ComparisonData> data_;
+  FitTableModel fits_;
+  ParameterTableModel parameters_;
+  QLabel* title_;
+  QTableView* fit_view_;
+  QTableView* parameter_view_;
+  QComboBox* section_;
+  QVBoxLayout* plot_layout_;
+  std::vector<PlotWidget*> plots_;
+};
+
+}  // namespace vical::ui

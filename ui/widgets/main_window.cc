@@ -1,0 +1,124 @@
+#include "ui/widgets/main_window.h"
+
+#include <QCloseEvent>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QLabel>
+#include <QMenuBar>
+#include <QStatusBar>
+#include <QTabWidget>
+#include <QVBoxLayout>
+#include <filesystem>
+
+#include "core/pipeline/controller.h"
+#include "core/util/error.h"
+#include "ui/models/opened_path.h"
+#include "ui/widgets/comparison_panel.h"
+#include "ui/widgets/discovery_panel.h"
+#include "ui/widgets/run_panel.h"
+
+namespace vical::ui {
+
+MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(parent), registry_(registry) {
+  setWindowTitle(QStringLiteral("vical workbench"));
+  auto* central = new QWidget(this);
+  auto* layout = new QVBoxLayout(central);
+  error_ = new QLabel(central);
+  error_->setWordWrap(true);
+  error_->setStyleSheet(QStringLiteral("color: #b00000"));
+  error_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  error_->hide();
+  layout->addWidget(error_);
+  tabs_ = new QTabWidget(central);
+  run_ = new RunPanel(registry_, tabs_);
+  comparison_ = new ComparisonPanel(tabs_);
+  discovery_ = new DiscoveryPanel(tabs_);
+  tabs_->addTab(run_, QStringLiteral("Run"));
+  tabs_->addTab(comparison_, QStringLiteral("Model comparison"));
+  tabs_->addTab(discovery_, QStringLiteral("Discovery"));
+  layout->addWidget(tabs_, 1);
+  setCentralWidget(central);
+  QMenu* file = menuBar()->addMenu(QStringLiteral("&File"));
+  file->addAction(QStringLiteral("Open folder\u2026"), this, [this] {
+    const QString p = QFileDialog::getExistingDirectory(this, QStringLiteral("Open a dataset or output folder"));
+    if (!p.isEmpty()) Open(p);
+  });
+  file->addAction(QStringLiteral("Open file\u2026"), this, [this] {
+    const QString p = QFileDialog::getOpenFileName(this, QStringLiteral("Open a bag, LCM log, profile or JSON output"));
+    if (!p.isEmpty()) Open(p);
+  });
+  file->addSeparator();
+  file->addAction(QStringLiteral("Quit"), this, [this] { close(); });
+  connect(run_, &RunPanel::RunFinished, this, [this](QString out, int) { Open(out); });
+  statusBar()->showMessage(QStringLiteral("Open a dataset, a profile or a vical output folder (File > Open)."));
+}
+
+QString MainWindow::ErrorText() const { return error_->isVisible() || !error_->text().isEmpty() ? error_->text() : QString(); }
+
+void MainWindow::ShowError(const QString& message) {
+  error_->setText(message);
+  error_->setVisible(!message.isEmpty());
+}
+
+QWidget* MainWindow::CurrentPanel() const { return tabs_->currentWidget(); }
+
+bool MainWindow::Open(const QString& path) {
+  const std::string p = path.toStdString();
+  try {
+    const PathKind kind = ClassifyPath(p);
+    // An output's JSON file opens its folder.
+    std::string dir = p;
+    if (std::filesystem::is_regular_file(p) && kind != PathKind::kDataset && kind != PathKind::kProfile)
+      dir = std::filesystem::path(p).parent_path().string();
+    switch (kind) {
+      case PathKind::kDataset:
+        run_->SetDataset(path);
+        if (!path.isEmpty())
+          run_->SetOutput(QFileInfo(path).absoluteDir().filePath(QFileInfo(path).completeBaseName() + QStringLiteral("-vical")));
+        tabs_->setCurrentWidget(run_);
+        break;
+      case PathKind::kProfile:
+        CheckProfile(p, registry_);  // vical profile check: throws naming the file and the key or name
+        run_->SetProfile(path);
+        tabs_->setCurrentWidget(run_);
+        break;
+      case PathKind::kComparison:
+        comparison_->SetComparison(std::make_unique<ComparisonData>(LoadComparison(dir)));
+        tabs_->setCurrentWidget(comparison_);
+        break;
+      case PathKind::kResults:
+        comparison_->SetComparison(std::make_unique<ComparisonData>(LoadResultsFolder(dir)));
+        tabs_->setCurrentWidget(comparison_);
+        break;
+      case PathKind::kDiscovery:
+        discovery_->SetDiscovery(std::make_unique<DiscoveryData>(LoadDiscovery(dir)));
+        tabs_->setCurrentWidget(discovery_);
+        break;
+    }
+    ShowError({});
+    statusBar()->showMessage(QStringLiteral("opened %1 (%2)").arg(path, PathKindName(kind)));
+    return true;
+  } catch (const std::exception& e) {  // vical::Error, and the JSON or YAML library's underneath
+    ShowError(QString::fromStdString(e.what()));
+    return false;
+  }
+}
+
+QStringList MainWindow::PanelNames() { return {QStringLiteral("run"), QStringLiteral("comparison"), QStringLiteral("discovery")}; }
+
+bool MainWindow::ShowPanel(const QString& name) {
+  if (name == QLatin1String("run")) tabs_->setCurrentWidget(run_);
+  else if (name == QLatin1String("comparison")) tabs_->setCurrentWidget(comparison_);
+  else if (name == QLatin1String("discovery")) tabs_->setCurrentWidget(discovery_);
+  else return false;
+  return true;
+}
+
+void MainWindow::closeEvent(QCloseEvent* event) {
+  // A running job stops at its next checkpoint and writes nothing; the window closes after it.
+  if (run_->Running()) statusBar()->showMessage(QStringLiteral("stopping the run\u2026"));
+  run_->StopAndWait();
+  event->accept();
+}
+
+}  // namespace vical::ui

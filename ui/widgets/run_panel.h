@@ -1,0 +1,55 @@
+#pragma once
+// The run panel: the dataset, an optional profile and the output folder; Calibrate, Compare and
+// Discover start the same run as the CLI on a worker thread (RunJob), with the stage and its
+// progress, the warnings as they arrive and Cancel. The error of a failed run is shown here; the
+// window stays usable.
+#include <QWidget>
+#include <memory>
+
+#include "ui/models/run_job.h"
+
+class QLabel;
+class QLineEdit;
+class QListWidget;
+class QProgressBar;
+class QPushButton;
+
+namespace vical::ui {
+
+class RunPanel : public QWidget {
+  Q_OBJECT
+ public:
+  RunPanel(PluginRegistry* registry, QWidget* parent = nullptr);
+  ~RunPanel() override;
+  void SetDataset(const QString& path);
+  void SetProfile(const QString& path);
+  void SetOutput(const QString& path);
+  // Starts a run; false (with the reason in ErrorText) where it cannot start.
+  bool Start(RunRequest::Kind kind);
+  void Cancel();
+  bool Running() const { return job_ && job_->Running(); }
+  // Cancels a running job and waits until its thread ended (closing the window).
+  void StopAndWait();
+  RunJob* Job() { return job_.get(); }
+  QString ErrorText() const;
+  QString StageText() const;
+  int WarningCount() const;
+
+ signals:
+  void RunFinished(QString out_dir, int kind);
+  void RunEnded();  // finished, failed or cancelled
+
+ private:
+  void SetRunning(bool running);
+  void ShowError(const QString& message);
+
+  PluginRegistry* registry_;
+  std::unique_ptr<RunJob> job_;
+  QLineEdit *data_, *profile_, *out_;
+  QPushButton *calibrate_, *compare_, *discover_, *cancel_;
+  QProgressBar* progress_;
+  QLabel *stage_, *error_, *command_;
+  QListWidget* warnings_;
+};
+
+}  // namespace vical::ui
