@@ -11,14 +11,14 @@ find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets Test)
 set(CMAKE_AUTOMOC ON)
 
 add_library(vical_ui_models STATIC
-  models/comparison_model.cc models/discovery_model.cc models/run_job.cc models/opened_path.cc)
+  models/comparison_model.cc models/discovery_model.cc models/run_job.cc models/opened_path.cc models/frames_model.cc)
 target_include_directories(vical_ui_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vical_ui_models PUBLIC Qt5::Core Qt5::Gui vical_pipeline vical_cli Threads::Threads)
 target_compile_options(vical_ui_models PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_library(vical_ui_widgets STATIC
   widgets/plot_widget.cc widgets/comparison_panel.cc widgets/discovery_panel.cc widgets/run_panel.cc
-  widgets/main_window.cc)
+  widgets/main_window.cc widgets/frames_panel.cc)
 target_link_libraries(vical_ui_widgets PUBLIC vical_ui_models Qt5::Widgets)
 target_compile_options(vical_ui_widgets PRIVATE -Wall -Wextra -Wno-unused-parameter)
 

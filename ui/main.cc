@@ -16,6 +16,7 @@
 #include "plugins/all_plugins.h"
 #include "ui/widgets/comparison_panel.h"
 #include "ui/widgets/discovery_panel.h"
+#include "ui/widgets/frames_panel.h"
 #include "ui/widgets/main_window.h"
 #include "ui/widgets/plot_widget.h"
 
@@ -107,6 +108,10 @@ int main(int argc, char** argv) {
     info["table_rows"] = window.Comparison()->Fits()->rowCount();
     info["parameter_rows"] = window.Comparison()->Parameters()->rowCount();
     info["plots"] = static_cast<int>(window.Comparison()->Plots().size());
+  } else if (window.CurrentPanel() == window.Frames()) {
+    info["table_rows"] = window.Frames()->Frames()->rowCount();
+    info["frame_corners"] = window.Frames()->View()->CornerCount();
+    info["frame_has_image"] = window.Frames()->View()->HasImage();
   } else if (window.CurrentPanel() == window.Discovery()) {
     info["table_rows"] = window.Discovery()->Steps()->rowCount();
     info["candidate_rows"] = window.Discovery()->Candidates()->rowCount();

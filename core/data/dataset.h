@@ -98,6 +98,14 @@ struct DataExclusion {
   bool Concerns(const std::string& camera_name) const { return camera.empty() || camera == camera_name; }
 };
 
+// A frame the profile left out by hand (data.exclude_frames): gone from its camera's stream, kept
+// here for the frame ledger.
+struct ExcludedFrame {
+  std::string camera;
+  int64_t t_ns = 0;  // camera clock
+  int corners = 0;
+};
+
 struct Dataset {
   std::string source;  // folder or file it came from (for messages)
   ImuStream imu;                    // the reference IMU: the pose spline is its frame
@@ -107,6 +115,7 @@ struct Dataset {
   std::vector<ChannelStats> channels;  // message streams it came from (empty for files)
   double load_wall_s = 0;              // time the data source took to load it, detection included
   std::vector<DataExclusion> exclusions;  // from screening, in time order
+  std::vector<ExcludedFrame> excluded_frames;  // by the profile (data.exclude_frames)
   // What loading left out and every fit must report (e.g. the part of a recording before a
   // backwards time jump); each names the file or topic and the time range.
   std::vector<std::string> notes;

@@ -19,17 +19,23 @@ Profile WithImuModel(const Profile& profile, const std::string& imu_model, const
   return p;
 }
 
-double RelativeNeg2LogLikelihood(const CalibrationReport& report, int* num_noise_levels) {
-  double value = 2.0 * report.solver.final_cost;
-  int levels = 0;
-  if (report.noise_levels_used) {
-    for (const auto& n : report.noise_levels) {
-      value += n.components * std::log((n.estimated * n.estimated) / (n.assumed * n.assumed));
-      ++levels;
+double RelativeNeg2LogLikelihood(double final_cost, const std::vector<CalibrationReport::NoiseLevel>& levels, bool used,
+                                 int* num_noise_levels) {
+  double value = 2.0 * final_cost;
+  int n = 0;
+  if (used) {
+    for (const auto& l : levels) {
+      value += l.components * std::log((l.estimated * l.estimated) / (l.assumed * l.assumed));
+      ++n;
     }
   }
-  if (num_noise_levels) *num_noise_levels = levels;
+  if (num_noise_levels) *num_noise_levels = n;
   return value;
+}
+
+double RelativeNeg2LogLikelihood(const CalibrationReport& report, int* num_noise_levels) {
+  return RelativeNeg2LogLikelihood(report.solver.final_cost, report.noise_levels, report.noise_levels_used,
+                                   num_noise_levels);
 }
 
 ModelComparison CompareModels(const Dataset& dataset, const Profile& profile, const std::vector<std::string>& models,

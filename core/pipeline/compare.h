@@ -29,6 +29,10 @@ struct ModelComparisonRow {
 // -2 ln L of a fit relative to its profile's noise levels (ModelComparisonRow::neg2_log_likelihood),
 // and the number of noise levels it estimated.
 double RelativeNeg2LogLikelihood(const CalibrationReport& report, int* num_noise_levels = nullptr);
+// The same from its parts: the final cost at the fit's weights and its noise levels (used: the
+// weights came from them).
+double RelativeNeg2LogLikelihood(double final_cost, const std::vector<CalibrationReport::NoiseLevel>& levels, bool used,
+                                 int* num_noise_levels = nullptr);
 
 struct ModelComparison {
   std::vector<ModelComparisonRow> rows;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <sstream>
 
 #include "core/estimator/calibration_problem.h"
@@ -87,6 +88,36 @@ std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& gr
 
 }  // namespace
 
+void ExcludeFrames(const Profile& profile, Dataset* d) {
+  const std::string where = (profile.path.empty() ? std::string("profile") : profile.path) + ": data.exclude_frames";
+  for (const auto& [camera, stamps] : profile.data.exclude_frames) {
+    auto cam = std::find_if(d->cameras.begin(), d->cameras.end(), [&](const CameraStream& c) { return c.name == camera; });
+    if (cam == d->cameras.end()) {
+      std::string known;
+      for (const auto& c : d->cameras) known += (known.empty() ? "" : ", ") + c.name;
+      VICAL_THROW(where << ": no camera '" << camera << "' in " << d->source << " (its cameras: " << known << ")");
+    }
+    const std::set<int64_t> drop(stamps.begin(), stamps.end());
+    std::set<int64_t> found;
+    std::vector<CameraFrame> kept;
+    for (CameraFrame& f : cam->frames) {
+      if (drop.count(f.t_ns)) {
+        found.insert(f.t_ns);
+        d->excluded_frames.push_back({camera, f.t_ns, static_cast<int>(f.corners.size())});
+      } else {
+        kept.push_back(std::move(f));
+      }
+    }
+    for (int64_t t : drop)
+      if (!found.count(t))
+        VICAL_THROW(where << "." << camera << ": " << t << " is not the timestamp of a frame of '" << camera
+                          << "' with the target in " << d->source);
+    cam->frames = std::move(kept);
+    if (!drop.empty())
+      d->notes.push_back(std::to_string(drop.size()) + " frames of '" + camera + "' excluded by the profile (" + where + ")");
+  }
+}
+
 Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb,
                     const LoadOptions& options) {
   const ScopedStopCheck stop_scope(cb.stop);
@@ -115,6 +146,7 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   req.stop = cb.stop;
   ThrowIfStopped(cb.stop, "before loading " + req.path);
   Dataset d = source->Load(req);
+  ExcludeFrames(profile, &d);
   if (!options.cameras_only) ScreenDataset(profile.screening, &d);
   d.load_wall_s = std::chrono::duration<double>(Clock::now() - t_start).count();
   return d;
@@ -955,7 +987,11 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
 CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profile,
                                    const PluginRegistry& registry, const RunCallbacks& cb, bool with_plots) {
   std::unique_ptr<FittedCalibration> fit = FitCalibration(dataset, profile, registry, cb);
-  if (with_plots) fit->report.plots = CalibrationPlots(dataset, *fit);
+  if (with_plots) {
+    fit->report.plots = CalibrationPlots(dataset, *fit);
+    fit->report.frames = MakeFrameLedger(dataset, *fit);
+    fit->report.profile_yaml = ProfileToYaml(WithAbsolutePaths(profile));
+  }
   return std::move(fit->report);
 }
 

@@ -39,7 +39,12 @@ struct LoadOptions {
                               // no IMU, intrinsics optional, no screening (it concerns the IMU)
 };
 
-// Loads the profile's dataset with its data source plugin.
+// Removes the frames the profile excludes by hand (data.exclude_frames) from their camera's stream
+// and lists them in excluded_frames (with a note every fit reports). Throws naming the profile's
+// key for a camera or timestamp the dataset does not have.
+void ExcludeFrames(const Profile& profile, Dataset* dataset);
+
+// Loads the profile's dataset with its data source plugin (then ExcludeFrames and screening).
 Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, const RunCallbacks& cb,
                     const LoadOptions& options = {});
 

@@ -8,6 +8,7 @@
 #include "core/diagnostics/residual_analysis.h"
 #include "core/io/svg_plot.h"
 #include "core/pipeline/controller.h"
+#include "core/pipeline/frame_ledger.h"
 
 namespace vical {
 
@@ -22,5 +23,8 @@ struct FitPlotOptions {
 std::vector<PlotSection> CalibrationPlots(const Dataset& dataset, const FittedCalibration& fit,
                                           const ResidualAnalysis* analysis = nullptr,
                                           const FitPlotOptions& options = {});
+
+// The frame ledger of the fit's reference camera (frame_ledger.h).
+FrameLedger MakeFrameLedger(const Dataset& dataset, const FittedCalibration& fit);
 
 }  // namespace vical

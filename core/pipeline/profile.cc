@@ -125,7 +125,7 @@ Profile LoadProfile(const std::string& path) {
 
   if (const YAML::Node n = root["data"]) {
     RejectUnknownKeys(doc, n, {"source", "path", "camera", "cameras", "imus", "camchain", "imu", "target", "topics",
-                               "time_window", "detection_cache"},
+                               "time_window", "detection_cache", "exclude_frames"},
                       "'data'");
     if (n["source"]) p.data.source = ReadString(doc, n["source"], "data.source");
     if (n["path"]) p.data.path = resolve(ReadString(doc, n["path"], "data.path"));
@@ -164,6 +164,29 @@ Profile LoadProfile(const std::string& path) {
       if (!t.IsMap()) VICAL_THROW(Where(doc, t) << ": 'data.topics' must map sensor names to topics (imu0: /imu0)");
       for (const auto& kv : t)
         p.data.topics[KeyOf(doc, kv.first)] = ReadString(doc, kv.second, "data.topics." + KeyOf(doc, kv.first));
+    }
+    if (const YAML::Node x = n["exclude_frames"]) {
+      if (!x.IsMap())
+        VICAL_THROW(Where(doc, x) << ": 'data.exclude_frames' must map camera names to lists of frame timestamps [ns] "
+                                     "(cam0: [1403636580863555584])");
+      for (const auto& kv : x) {
+        const std::string camera = KeyOf(doc, kv.first), what = "data.exclude_frames." + camera;
+        if (!kv.second.IsSequence()) VICAL_THROW(Where(doc, kv.second) << ": '" << what << "' must be a list of timestamps [ns]");
+        std::vector<int64_t>& list = p.data.exclude_frames[camera];
+        for (const auto& t : kv.second) {
+          const std::string text = ReadString(doc, t, what);
+          size_t used = 0;
+          long long v = 0;
+          try {
+            v = std::stoll(text, &used);
+          } catch (const std::exception&) {
+            used = 0;
+          }
+          if (used != text.size() || text.empty())
+            VICAL_THROW(Where(doc, t) << ": '" << what << "': '" << text << "' is not a timestamp in integer nanoseconds");
+          list.push_back(v);
+        }
+      }
     }
     if (const YAML::Node w = n["time_window"]) {
       const auto v = ReadDoubles(doc, w, "data.time_window", 2);
@@ -444,6 +467,15 @@ std::string ProfileToYaml(const Profile& p) {
     for (const auto& [sensor, topic] : p.data.topics) out << YAML::Key << sensor << YAML::Value << topic;
     out << YAML::EndMap;
   }
+  if (!p.data.exclude_frames.empty()) {
+    out << YAML::Key << "exclude_frames" << YAML::Value << YAML::BeginMap;
+    for (const auto& [camera, list] : p.data.exclude_frames) {
+      out << YAML::Key << camera << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (int64_t t : list) out << t;
+      out << YAML::EndSeq;
+    }
+    out << YAML::EndMap;
+  }
   if (!p.data.time_window.all())
     out << YAML::Key << "time_window" << YAML::Value << YAML::Flow << YAML::BeginSeq << p.data.time_window.from_s
         << p.data.time_window.to_s << YAML::EndSeq;
@@ -570,6 +602,20 @@ std::string ProfileToYaml(const Profile& p) {
   out << YAML::EndSeq << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
+}
+
+}  // namespace vical
+
+namespace vical {
+
+Profile WithAbsolutePaths(const Profile& profile) {
+  Profile p = profile;
+  auto absolute = [](std::string* path) {
+    if (!path->empty()) *path = std::filesystem::absolute(*path).lexically_normal().string();
+  };
+  for (std::string* s : {&p.data.path, &p.data.camchain, &p.data.imu, &p.data.target, &p.data.detection_cache}) absolute(s);
+  for (std::string& s : p.plugin_path) absolute(&s);
+  return p;
 }
 
 }  // namespace vical

@@ -35,6 +35,10 @@ struct DataSection {
   std::map<std::string, std::string> topics;
   TimeWindow time_window;      // [from, to] s from the recording's start, like Kalibr's --bag-from-to
   std::string detection_cache; // folder for cached detections; empty: <output>/detections
+  // Frames left out by hand, per camera: their timestamps [ns, camera clock] as in the dataset
+  // (the workbench's frame ledger writes them). LoadDataset removes them and lists them in
+  // Dataset::excluded_frames; a timestamp that is no frame of the camera is an error.
+  std::map<std::string, std::vector<int64_t>> exclude_frames;
   void Check() const;
 };
 
@@ -122,5 +126,8 @@ struct Profile {
 Profile LoadProfile(const std::string& path);
 // The effective profile as YAML (every value, including defaults).
 std::string ProfileToYaml(const Profile& profile);
+// The profile with every path (data, Kalibr files, detection cache, plugin path) made absolute, so
+// that its YAML runs from any folder.
+Profile WithAbsolutePaths(const Profile& profile);
 
 }  // namespace vical

@@ -57,6 +57,51 @@ TEST_F(ProfileTest, EffectiveYamlReadsBackToItself) {
   EXPECT_EQ(ProfileToYaml(LoadProfile(WriteProfile(effective))), effective);
 }
 
+// Frames excluded by hand (the workbench writes them): read, echoed, and removed by ExcludeFrames,
+// which refuses a camera or a timestamp the dataset does not have, naming the key.
+TEST_F(ProfileTest, ExcludedFramesAreReadEchoedAndRemoved) {
+  const Profile p = LoadProfile(WriteProfile(
+      "schema_version: 1\ndata:\n  exclude_frames:\n    cam0: [1403636580863555584, 20]\n"));
+  ASSERT_EQ(p.data.exclude_frames.at("cam0").size(), 2u);
+  EXPECT_EQ(p.data.exclude_frames.at("cam0")[0], 1403636580863555584LL);
+  EXPECT_EQ(LoadProfile(WriteProfile(ProfileToYaml(p))).data.exclude_frames, p.data.exclude_frames);
+  EXPECT_THAT(Error("schema_version: 1\ndata:\n  exclude_frames:\n    cam0: [12.5]\n"),
+              HasSubstr("data.exclude_frames.cam0': '12.5' is not a timestamp"));
+  EXPECT_THAT(Error("schema_version: 1\ndata:\n  exclude_frames: [1, 2]\n"), HasSubstr("must map camera names"));
+
+  Dataset d;
+  d.source = "/data/rig";
+  d.cameras.resize(1);
+  d.cameras[0].name = "cam0";
+  for (int64_t t : {10, 20, 30}) d.cameras[0].frames.push_back({t, std::vector<CornerObservation>(t / 10)});
+  Profile q;
+  q.data.exclude_frames["cam0"] = {20};
+  Dataset e = d;
+  ExcludeFrames(q, &e);
+  ASSERT_EQ(e.cameras[0].frames.size(), 2u);
+  EXPECT_EQ(e.cameras[0].frames[1].t_ns, 30);
+  ASSERT_EQ(e.excluded_frames.size(), 1u);
+  EXPECT_EQ(e.excluded_frames[0].t_ns, 20);
+  EXPECT_EQ(e.excluded_frames[0].corners, 2);
+  EXPECT_EQ(e.notes.size(), 1u);
+  q.data.exclude_frames["cam0"] = {25};
+  e = d;
+  try {
+    ExcludeFrames(q, &e);
+    ADD_FAILURE() << "accepted a timestamp that is no frame";
+  } catch (const vical::Error& x) {
+    EXPECT_THAT(x.what(), HasSubstr("data.exclude_frames.cam0: 25 is not the timestamp of a frame"));
+  }
+  q.data.exclude_frames = {{"cam7", {10}}};
+  e = d;
+  try {
+    ExcludeFrames(q, &e);
+    ADD_FAILURE() << "accepted an unknown camera";
+  } catch (const vical::Error& x) {
+    EXPECT_THAT(x.what(), HasSubstr("no camera 'cam7' in /data/rig (its cameras: cam0)"));
+  }
+}
+
 TEST_F(ProfileTest, UnknownKeyNamesFileLineKeyAndValidKeys) {
   const std::string e = Error("schema_version: 1\nsolver:\n  max_iterations: 3\n  max_iter: 4\n");
   EXPECT_THAT(e, HasSubstr((dir_.path() / "p.yaml").string() + ":4: unknown key 'max_iter' in 'solver'"));

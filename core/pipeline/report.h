@@ -12,6 +12,7 @@
 #include "core/estimator/models.h"
 #include "core/io/json_writer.h"
 #include "core/io/kalibr_yaml.h"
+#include "core/pipeline/frame_ledger.h"
 #include "core/io/svg_plot.h"
 #include "core/solver/solver.h"
 
@@ -132,6 +133,11 @@ struct CalibrationReport {
   // The fit's plots (fit_plots.h), written to plots.json and drawn in report.html; empty where the
   // run made none (e.g. the models discovery fits on its way).
   std::vector<PlotSection> plots;
+  // The profile the run was given, as YAML with absolute paths (profile.yaml beside results.json:
+  // the run again is `vical calibrate --profile profile.yaml`); empty: not written.
+  std::string profile_yaml;
+  // The reference camera's frame ledger (frames.json, corner-residuals.csv), made with the plots.
+  std::optional<FrameLedger> frames;
 };
 
 // JSON fragments shared by results.json, comparison.json and truth.json: the T_cam_imu,

@@ -39,7 +39,28 @@ ResultsFile ReadResultsJson(const std::string& path) {
   f.parameters = ReadParameters(r, doc, "");
   f.residuals = ReadNumbers(r, r.Key(doc, "", "residuals"), "/residuals");
 
+  if (doc.contains("noise_levels")) {
+    const json& nl = doc["noise_levels"];
+    if (!nl.is_object()) r.Fail("/noise_levels", "expected an object");
+    for (const auto& [kind, v] : nl.items()) {
+      const std::string at = "/noise_levels/" + kind;
+      if (kind == "used_for_sigmas") {
+        f.noise_levels_used = r.Bool(v, at);
+        continue;
+      }
+      CalibrationReport::NoiseLevel n;
+      n.kind = kind;
+      n.unit = r.String(r.Key(v, at, "unit"), at + "/unit");
+      n.assumed = r.Number(r.Key(v, at, "assumed"), at + "/assumed");
+      n.estimated = r.Number(r.Key(v, at, "estimated"), at + "/estimated");
+      n.components = r.Number(r.Key(v, at, "components"), at + "/components");
+      n.redundancy = r.Number(r.Key(v, at, "redundancy"), at + "/redundancy");
+      f.noise_levels.push_back(std::move(n));
+    }
+  }
   const json& solver = r.Key(doc, "", "solver");
+  if (solver.is_object() && solver.contains("num_parameters"))
+    f.num_parameters = r.Int(solver["num_parameters"], "/solver/num_parameters");
   f.solver_iterations = r.Int(r.Key(solver, "/solver", "iterations"), "/solver/iterations");
   f.solver_initial_cost = r.Number(r.Key(solver, "/solver", "initial_cost"), "/solver/initial_cost");
   f.solver_final_cost = r.Number(r.Key(solver, "/solver", "final_cost"), "/solver/final_cost");

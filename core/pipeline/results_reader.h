@@ -31,6 +31,11 @@ struct ResultsFile {
   ImuIntrinsics intrinsics;
   std::vector<ParameterEstimate> parameters;
   std::map<std::string, double> residuals;  // the "residuals" object's numbers by key
+  // The noise levels estimated from the fit (CalibrationReport::noise_levels) and whether the
+  // sigmas used them; absent in files written before they were recorded.
+  std::vector<CalibrationReport::NoiseLevel> noise_levels;
+  bool noise_levels_used = false;
+  int num_parameters = 0;  // solver.num_parameters (0 where absent)
   int solver_iterations = 0;
   double solver_initial_cost = 0, solver_final_cost = 0, solver_wall_s = 0;
   bool solver_converged = false;

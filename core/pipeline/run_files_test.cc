@@ -6,6 +6,7 @@
 
 #include "core/pipeline/compare.h"
 #include "core/pipeline/discovery_report.h"
+#include "core/pipeline/frame_ledger.h"
 #include "core/util/error.h"
 #include "tests/support/temp_dir.h"
 
@@ -182,6 +183,53 @@ TEST(RunFiles, BadFilesNameTheFileAndTheKey) {
   expect_error("{\"steps\": []}", "/causes", false);
   expect_error("{\"models\": [{\"imu_model\": \"basic\"}]}", "/models/0/effects", true);
   expect_error("[]", "expected an object", true);
+}
+
+TEST(RunFiles, FrameLedgerReadsBackWhatTheWriterWrote) {
+  testing::TempDir dir;
+  FrameLedger l;
+  l.camera = "cam0";
+  l.sigma_px = 0.5;
+  l.images = 10, l.images_without_target = 2;
+  FrameRecord used;
+  used.t_ns = 1403636580863555584LL;
+  used.corners = 2;
+  used.used = true;
+  used.reprojection_px_rms = 0.4071234567891234;
+  used.has_pose = true;
+  used.T_target_imu = Pose(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix(),
+                           Eigen::Vector3d(0.1, -0.2, 0.9));
+  FrameRecord unused;
+  unused.t_ns = used.t_ns + 50000000;
+  unused.corners = 6;
+  unused.reason = "too few corners";
+  l.frames = {used, unused};
+  l.corners = {{used.t_ns, 3, 100.25, 200.5, 0.125, -0.25}, {used.t_ns, 4, 110.75, 201.5, -0.5, 0.0625}};
+  WriteFrameLedger(l, dir.path().string());
+  const FrameLedger r = ReadFrameLedger(dir.path().string(), true);
+  EXPECT_EQ(r.camera, "cam0");
+  EXPECT_EQ(r.images_without_target, 2);
+  ASSERT_EQ(r.frames.size(), 2u);
+  EXPECT_EQ(r.frames[0].t_ns, used.t_ns);
+  EXPECT_TRUE(r.frames[0].used);
+  EXPECT_EQ(r.frames[0].reprojection_px_rms, used.reprojection_px_rms);
+  ASSERT_TRUE(r.frames[0].has_pose);
+  EXPECT_LT((r.frames[0].T_target_imu.R - used.T_target_imu.R).norm(), 1e-12);
+  EXPECT_EQ(r.frames[0].T_target_imu.t, used.T_target_imu.t);
+  EXPECT_FALSE(r.frames[1].has_pose);
+  EXPECT_EQ(r.frames[1].reason, "too few corners");
+  ASSERT_EQ(r.corners.size(), 2u);
+  EXPECT_EQ(r.corners[1].point_id, 4);
+  EXPECT_EQ(r.corners[1].u, 110.75);
+  EXPECT_EQ(r.corners[1].dv, 0.0625);
+  EXPECT_TRUE(ReadFrameLedger(dir.path().string()).corners.empty());
+  std::ofstream((dir.path() / "corner-residuals.csv").string(), std::ios::app) << "1,2,3\n";
+  try {
+    ReadFrameLedger(dir.path().string(), true);
+    ADD_FAILURE() << "accepted a short line";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("corner-residuals.csv:4"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

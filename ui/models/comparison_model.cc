@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <set>
 
+#include "core/pipeline/compare.h"
 #include "core/pipeline/plots_json.h"
 #include "core/pipeline/results_reader.h"
 #include "core/util/error.h"
@@ -27,6 +28,7 @@ ComparisonData LoadComparison(const std::string& dir) {
     fit.folder = (root / f.imu_model).string();
     const fs::path plots = root / f.imu_model / "plots.json";
     if (fs::exists(plots)) fit.plots = ReadPlotsJson(plots.string());
+    fit.label = f.imu_model;
     fit.fit = std::move(f);
     d.fits.push_back(std::move(fit));
   }
@@ -54,7 +56,18 @@ ComparisonData LoadResultsFolder(const std::string& dir) {
   f.reprojection_px_rms = residual("reprojection_px_rms");
   f.gyro_rad_s_rms = residual("gyro_rad_s_rms");
   f.accel_m_s2_rms = residual("accel_m_s2_rms");
-  f.aic = f.bic = NAN;
+  // The same likelihood and criteria as vical compare's (compare.h), from the file's parts.
+  f.num_parameters = r.num_parameters;
+  for (const auto& n : r.noise_levels) f.num_measurements += static_cast<long long>(n.components);
+  int levels = 0;
+  f.neg2_log_likelihood = RelativeNeg2LogLikelihood(r.solver_final_cost, r.noise_levels, r.noise_levels_used, &levels);
+  if (f.num_parameters > 0 && f.num_measurements > 0) {
+    const int k = f.num_parameters + levels;
+    f.aic = f.neg2_log_likelihood + 2.0 * k;
+    f.bic = f.neg2_log_likelihood + k * std::log(static_cast<double>(f.num_measurements));
+  } else {
+    f.aic = f.bic = NAN;
+  }
   f.T_cam_imu = r.T_cam_imu;
   f.timeshift_cam_imu_s = r.timeshift_cam_imu_s;
   f.sigma_translation_m = r.sigma_translation_m;
@@ -62,11 +75,20 @@ ComparisonData LoadResultsFolder(const std::string& dir) {
   f.sigma_timeshift_s = r.sigma_timeshift_s;
   f.parameters = r.parameters;
   fit.folder = dir;
+  fit.label = f.imu_model;
   if (fs::exists(root / "plots.json")) fit.plots = ReadPlotsJson((root / "plots.json").string());
   ComparisonData d;
   d.dir = dir;
   d.fits.push_back(std::move(fit));
   return d;
+}
+
+void AddResultsFolder(ComparisonData* data, const std::string& dir, const std::string& label) {
+  ComparisonData one = LoadResultsFolder(dir);
+  ComparisonFit& fit = one.fits.front();
+  fit.label = label;
+  fit.same_data = data->fits.empty();
+  data->fits.push_back(std::move(fit));
 }
 
 std::string FitColour(size_t row) {
@@ -138,7 +160,7 @@ QVariant FitTableModel::data(const QModelIndex& index, int role) const {
       case kNeg2LogLikelihood: return f.neg2_log_likelihood;
       case kAic: return f.aic;
       case kBic: return f.bic;
-      case kDeltaBic: return f.bic - best_bic;
+      case kDeltaBic: return data_->fits[index.row()].same_data ? f.bic - best_bic : NAN;
       case kReprojectionRms: return f.reprojection_px_rms;
       case kGyroRms: return f.gyro_rad_s_rms;
       case kAccelRms: return f.accel_m_s2_rms;
@@ -152,7 +174,7 @@ QVariant FitTableModel::data(const QModelIndex& index, int role) const {
   if (role == Qt::DecorationRole && c == kModel) return QColor(QString::fromStdString(FitColour(index.row())));
   if (role == Qt::UserRole) {
     if (c == kConverged) return f.converged;
-    if (c == kModel) return QString::fromStdString(f.imu_model);
+    if (c == kModel) return QString::fromStdString(data_->fits[index.row()].label);
     return number(c);
   }
   if (role == Qt::FontRole && static_cast<size_t>(index.row()) == data_->best) {
@@ -162,9 +184,11 @@ QVariant FitTableModel::data(const QModelIndex& index, int role) const {
   }
   if (role == Qt::ToolTipRole && static_cast<size_t>(index.row()) == data_->best)
     return QStringLiteral("the fit with the lowest BIC");
+  if (role == Qt::ToolTipRole && !data_->fits[index.row()].same_data)
+    return QStringLiteral("fitted to other data (frames left out): its cost and BIC are not comparable with the others'");
   if (role != Qt::DisplayRole) return {};
   switch (c) {
-    case kModel: return QString::fromStdString(f.imu_model);
+    case kModel: return QString::fromStdString(data_->fits[index.row()].label);
     case kEffects: {
       QStringList e;
       for (const auto& x : f.effects) e << QString::fromStdString(x);
@@ -175,7 +199,7 @@ QVariant FitTableModel::data(const QModelIndex& index, int role) const {
     case kNeg2LogLikelihood:
     case kAic:
     case kBic: return QString::number(number(c), 'f', 1);
-    case kDeltaBic: return QString::number(number(c), 'f', 1);
+    case kDeltaBic: return std::isfinite(number(c)) ? QString::number(number(c), 'f', 1) : QStringLiteral("-");
     case kReprojectionRms:
     case kGyroRms:
     case kAccelRms: return Number(number(c), 4);
@@ -286,7 +310,7 @@ QVariant ParameterTableModel::headerData(int section, Qt::Orientation orientatio
   if (!data_) return {};
   if (orientation == Qt::Horizontal) {
     if (section < 0 || section >= columnCount()) return {};
-    if (role == Qt::DisplayRole) return QString::fromStdString(data_->fits[section].fit.imu_model);
+    if (role == Qt::DisplayRole) return QString::fromStdString(data_->fits[section].label);
     if (role == Qt::ToolTipRole)
       return QStringLiteral("value \u00b1 1-sigma; highlighted where it differs from the best fit's (lowest BIC) by "
                             "more than sqrt(sigma\u00b2 + sigma_best\u00b2)");
@@ -342,7 +366,7 @@ std::optional<Plot> OverlayPlot(const ComparisonData& data, const std::vector<bo
   if (shown.empty()) return std::nullopt;
   Plot out = *shown.front().second;
   if (shown.size() == 1) {
-    out.caption += " Fit: " + data.fits[shown.front().first].fit.imu_model + ".";
+    out.caption += " Fit: " + data.fits[shown.front().first].label + ".";
     return out;
   }
   out.series.clear();
@@ -350,7 +374,7 @@ std::optional<Plot> OverlayPlot(const ComparisonData& data, const std::vector<bo
   std::string legend = " Colours: ";
   for (size_t k = 0; k < shown.size(); ++k) {
     const auto& [i, p] = shown[k];
-    const std::string& model = data.fits[i].fit.imu_model;
+    const std::string& model = data.fits[i].label;
     legend += (k ? ", " : "") + model + " " + FitColour(i);
     for (PlotSeries s : p->series) {
       s.color = FitColour(i);

@@ -16,6 +16,9 @@ namespace vical::ui {
 // One fit of the comparison with its plots (its results folder's plots.json; empty where absent).
 struct ComparisonFit {
   ComparedFit fit;
+  std::string label;        // the row's name: the IMU model, or what a refit changed ("basic, 12 frames fewer")
+  bool same_data = true;    // fitted to the comparison's data (a refit without some frames is not:
+                            // its cost and BIC are not comparable, its DeltaBIC is not shown)
   std::string folder;                // its results folder
   std::vector<PlotSection> plots;
 };
@@ -32,6 +35,8 @@ ComparisonData LoadComparison(const std::string& dir);
 // A single calibration's folder (results.json, plots.json) as a comparison of one fit (k, AIC and
 // BIC are not in results.json: NaN and 0).
 ComparisonData LoadResultsFolder(const std::string& dir);
+// Appends the fit of results folder `dir` as a row named `label`, fitted to other data (a refit).
+void AddResultsFolder(ComparisonData* data, const std::string& dir, const std::string& label);
 
 // The colour a fit is drawn in, by its row (the same in the table and every plot).
 std::string FitColour(size_t row);

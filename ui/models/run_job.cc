@@ -33,9 +33,9 @@ void ExecuteRun(const RunRequest& request, PluginRegistry* registry, const RunCa
   const Profile profile = ProfileForRun(args, registry);
   LoadOptions load;
   load.output_dir = out_dir;
-  cb.progress({"load", 0.0, profile.data.path});
+  if (cb.progress) cb.progress({"load", 0.0, profile.data.path});
   const Dataset dataset = LoadDataset(profile, *registry, cb, load);
-  cb.progress({"load", 1.0, ""});
+  if (cb.progress) cb.progress({"load", 1.0, ""});
   switch (request.kind) {
     case RunRequest::Kind::kCalibrate: {
       const CalibrationReport report = CalibrateDataset(dataset, profile, *registry, cb, /*with_plots=*/true);

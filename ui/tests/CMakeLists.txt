@@ -9,9 +9,9 @@ set_tests_properties(ui_fixture PROPERTIES FIXTURES_SETUP ui_data LABELS ui TIME
 
 
 add_executable(vical_ui_model_tests view_models_test.cc)
-target_link_libraries(vical_ui_model_tests PRIVATE vical_ui_models vical_all_plugins GTest::gtest)
+target_link_libraries(vical_ui_model_tests PRIVATE vical_ui_models vical_all_plugins GTest::gtest yaml-cpp)
 target_compile_definitions(vical_ui_model_tests PRIVATE VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  VICAL_UI_FIXTURE="${VICAL_UI_FIXTURE}")
+  VICAL_UI_FIXTURE="${VICAL_UI_FIXTURE}" VICAL_BINARY="$<TARGET_FILE:vical>")
 gtest_discover_tests(vical_ui_model_tests DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS ui FIXTURES_REQUIRED ui_data)
 

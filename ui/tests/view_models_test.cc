@@ -15,10 +15,14 @@
 #include <fstream>
 
 #include "core/pipeline/plots_json.h"
+#include "core/pipeline/profile.h"
+#include "core/pipeline/results_reader.h"
+#include <yaml-cpp/yaml.h>
 #include "core/util/error.h"
 #include "plugins/all_plugins.h"
 #include "ui/models/comparison_model.h"
 #include "ui/models/discovery_model.h"
+#include "ui/models/frames_model.h"
 #include "ui/models/opened_path.h"
 #include "ui/models/run_job.h"
 
@@ -248,6 +252,120 @@ TEST_F(ViewModels, PathsAreRecognisedOrRefusedByName) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find((tmp / "comparison.json").string()), std::string::npos) << e.what();
   }
+  fs::remove_all(tmp);
+}
+
+// A results folder opened alone gets the same -2 ln L, AIC and BIC as vical compare gave it
+// (computed here from results.json's noise levels, there from the report).
+TEST_F(ViewModels, AResultsFolderHasTheComparisonsCriteria) {
+  const ComparisonData all = LoadComparison(Fixture("compare"));
+  for (const ComparisonFit& f : all.fits) {
+    const ComparisonData one = LoadResultsFolder(f.folder);
+    ASSERT_EQ(one.fits.size(), 1u);
+    const ComparedFit& a = one.fits[0].fit;
+    EXPECT_EQ(a.num_parameters, f.fit.num_parameters) << f.label;
+    EXPECT_EQ(a.num_measurements, f.fit.num_measurements) << f.label;
+    EXPECT_NEAR(a.neg2_log_likelihood, f.fit.neg2_log_likelihood, 1e-9 * std::abs(f.fit.neg2_log_likelihood)) << f.label;
+    EXPECT_NEAR(a.bic, f.fit.bic, 1e-9 * std::abs(f.fit.bic)) << f.label;
+    EXPECT_NEAR(a.aic, f.fit.aic, 1e-9 * std::abs(f.fit.aic)) << f.label;
+  }
+}
+
+// The frames model shows the ledger as written; marking by threshold marks exactly the used frames
+// above it.
+TEST_F(ViewModels, FramesModelShowsTheLedgerAndMarksByThreshold) {
+  const FramesData data = LoadFrames(Fixture("compare/basic"));
+  const QJsonObject doc = ReadJson(Fixture("compare/basic/frames.json"));
+  const QJsonArray frames = doc["frames"].toArray();
+  FrameTableModel model;
+  model.SetData(&data);
+  ASSERT_EQ(model.rowCount(), frames.size());
+  ASSERT_GT(model.rowCount(), 100);
+  EXPECT_EQ(data.width, 752);
+  int used = 0;
+  std::vector<double> rms;
+  for (int r = 0; r < model.rowCount(); ++r) {
+    const QJsonObject f = frames[r].toObject();
+    EXPECT_EQ(model.data(model.index(r, FrameTableModel::kTime), Qt::UserRole).toLongLong(), f["t_ns"].toVariant().toLongLong());
+    EXPECT_EQ(model.data(model.index(r, FrameTableModel::kCorners), Qt::UserRole).toInt(), f["corners"].toInt());
+    EXPECT_EQ(model.data(model.index(r, FrameTableModel::kUsed), Qt::UserRole).toBool(), f["used"].toBool());
+    ExpectSame(model.data(model.index(r, FrameTableModel::kReprojection), Qt::UserRole).toDouble(), f["reprojection_px_rms"], "rms");
+    EXPECT_EQ(model.data(model.index(r, FrameTableModel::kReason), Qt::UserRole).toString(), f["reason"].toString());
+    if (f["used"].toBool()) {
+      ++used;
+      rms.push_back(f["reprojection_px_rms"].toDouble());
+      EXPECT_EQ(FrameCorners(data, data.ledger.frames[r].t_ns).size(), static_cast<size_t>(f["corners"].toInt()));
+    } else {
+      EXPECT_FALSE(f["reason"].toString().isEmpty());
+    }
+  }
+  ASSERT_GT(used, 100);
+  std::sort(rms.begin(), rms.end());
+  const double threshold = rms[rms.size() - 6];  // the 5 frames above it
+  EXPECT_EQ(model.MarkAbove(threshold), 5);
+  EXPECT_EQ(model.ExcludedTimestamps().size(), 5u);
+  model.ClearMarks();
+  EXPECT_TRUE(model.ExcludedTimestamps().empty());
+  // Frames the fit did not use cannot be marked.
+  for (int r = 0; r < model.rowCount(); ++r)
+    if (!data.ledger.frames[r].used) {
+      model.SetMarked(r, true);
+      EXPECT_EQ(model.MarkedCount(), 0);
+      break;
+    }
+}
+
+// Frames left out in the workbench give the result of `vical calibrate` with the same frames
+// excluded in a profile written by hand (here with yaml-cpp from the run's profile.yaml).
+TEST_F(ViewModels, ExcludingFramesEqualsCalibrateWithThoseFramesExcluded) {
+  const FramesData data = LoadFrames(Fixture("compare/basic"));
+  ASSERT_FALSE(data.profile_path.empty());
+  FrameTableModel model;
+  model.SetData(&data);
+  std::vector<double> rms;
+  for (const auto& f : data.ledger.frames)
+    if (f.used) rms.push_back(f.reprojection_px_rms);
+  std::sort(rms.begin(), rms.end());
+  ASSERT_EQ(model.MarkAbove(rms[rms.size() - 9]), 8);
+  const std::vector<int64_t> excluded = model.ExcludedTimestamps();
+  const fs::path tmp = fs::temp_directory_path() / ("vical-ui-exclude-" + std::to_string(::getpid()));
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  // The workbench's way: its profile, run by its job code.
+  const std::string gui_profile = (tmp / "gui.yaml").string();
+  WriteExclusionProfile(data, excluded, gui_profile);
+  PluginRegistry registry;
+  RegisterAllPlugins(&registry);
+  RunRequest request;
+  request.kind = RunRequest::Kind::kCalibrate;
+  request.profile = gui_profile;
+  fs::create_directories(tmp / "gui");
+  ExecuteRun(request, &registry, {}, (tmp / "gui").string());
+  // By hand: the run's profile with data.exclude_frames added, and the vical executable.
+  YAML::Node doc = YAML::LoadFile(data.profile_path);
+  for (int64_t t : excluded) doc["data"]["exclude_frames"][data.ledger.camera].push_back(std::to_string(t));
+  const std::string hand_profile = (tmp / "hand.yaml").string();
+  std::ofstream(hand_profile) << doc;
+  const std::string cmd = std::string(VICAL_BINARY) + " calibrate --quiet --profile " + hand_profile + " --out " +
+                          (tmp / "cli").string() + " > " + (tmp / "cli.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const ResultsFile a = ReadResultsJson((tmp / "gui" / "results.json").string());
+  const ResultsFile b = ReadResultsJson((tmp / "cli" / "results.json").string());
+  const ResultsFile before = ReadResultsJson(Fixture("compare/basic/results.json"));
+  EXPECT_EQ(a.frames_used, before.frames_used - 8);
+  EXPECT_EQ(b.frames_used, a.frames_used);
+  // The same computation on the same data: the same numbers (to rounding in the last digits).
+  EXPECT_LT((a.T_cam_imu - b.T_cam_imu).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(a.timeshift_cam_imu_s, b.timeshift_cam_imu_s, 1e-15);
+  EXPECT_NEAR(a.solver_final_cost, b.solver_final_cost, 1e-9 * b.solver_final_cost);
+  // The ledger of the refit lists the frames as excluded by the profile.
+  const FrameLedger l = ReadFrameLedger((tmp / "gui").string());
+  int by_profile = 0;
+  for (const auto& f : l.frames) by_profile += f.reason.rfind("excluded by the profile", 0) == 0;
+  EXPECT_EQ(by_profile, 8);
+  // And a frame left out moved the estimate by less than its sigma would allow for 8 of ~580 frames.
+  EXPECT_LT((a.T_cam_imu.topRightCorner<3, 1>() - before.T_cam_imu.topRightCorner<3, 1>()).norm(),
+            3 * before.sigma_translation_m.norm());
   fs::remove_all(tmp);
 }
 

@@ -8,6 +8,7 @@
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QProcess>
+#include <QPushButton>
 #include <QSignalSpy>
 #include <QTableView>
 #include <QtTest>
@@ -19,6 +20,7 @@
 #include "plugins/all_plugins.h"
 #include "ui/widgets/comparison_panel.h"
 #include "ui/widgets/discovery_panel.h"
+#include "ui/widgets/frames_panel.h"
 #include "ui/widgets/main_window.h"
 #include "ui/widgets/plot_widget.h"
 #include "ui/widgets/run_panel.h"
@@ -121,6 +123,57 @@ class WorkbenchTest : public QObject {
     }
     QVERIFY(same_as_after);
     QVERIFY(differs_from_before);
+  }
+
+  // Clicking a frame shows its corners; marking frames above a threshold and refitting adds a row
+  // to the comparison, the three fits stay.
+  void FramesAreShownAndARefitWithoutSomeIsANewComparisonRow() {
+    MainWindow w(&registry_);
+    w.resize(1400, 900);
+    w.show();
+    QVERIFY2(w.Open(Fixture("compare")), qPrintable(w.ErrorText()));
+    QVERIFY(w.ShowPanel("frames"));
+    vical::ui::FramesPanel* frames = w.Frames();
+    QVERIFY(frames->Data());
+    QVERIFY(frames->Frames()->rowCount() > 100);
+    // Click the 11th frame: the view shows its corners.
+    QTableView* table = frames->FrameTable();
+    const QModelIndex row = frames->Frames()->index(10, vical::ui::FrameTableModel::kCorners);
+    table->scrollTo(row);
+    QTest::mouseClick(table->viewport(), Qt::LeftButton, {}, table->visualRect(row).center());
+    QCOMPARE(frames->SelectedFrame(), 10);
+    const auto& f = frames->Data()->ledger.frames[10];
+    QCOMPARE(frames->View()->CornerCount(), f.used ? f.corners : 0);
+    QVERIFY(frames->Chart()->CurrentPlot());
+    // A threshold that marks the three worst frames.
+    std::vector<double> rms;
+    for (const auto& x : frames->Data()->ledger.frames)
+      if (x.used) rms.push_back(x.reprojection_px_rms);
+    std::sort(rms.begin(), rms.end());
+    QCOMPARE(frames->Frames()->MarkAbove(rms[rms.size() - 4]), 3);
+    QSignalSpy ended(w.Run(), &vical::ui::RunPanel::RunEnded);
+    const fs::path fit_dir(frames->Data()->dir);
+    const fs::path refit = fit_dir.parent_path() / (fit_dir.filename().string() + "-without-3-frames");
+    fs::remove_all(refit);
+    fs::remove(refit.string() + ".yaml");
+    emit frames->RefitRequested(QString(), 0);  // no profile: nothing runs, a message says why
+    QVERIFY(!w.ErrorText().isEmpty());
+    QVERIFY(ended.count() == 0);
+    QPushButton* refit_button = nullptr;
+    for (QPushButton* b : frames->findChildren<QPushButton*>())
+      if (b->text().startsWith("Refit")) refit_button = b;
+    QVERIFY(refit_button && refit_button->isEnabled());
+    QTest::mouseClick(refit_button, Qt::LeftButton);
+    QVERIFY(ended.wait(120000));
+    QVERIFY2(w.Run()->ErrorText().isEmpty(), qPrintable(w.Run()->ErrorText()));
+    QCOMPARE(w.Comparison()->Fits()->rowCount(), 4);
+    const QString label = w.Comparison()->Fits()->data(w.Comparison()->Fits()->index(3, 0), Qt::UserRole).toString();
+    QVERIFY2(label.contains("without 3 frames"), qPrintable(label));
+    QVERIFY(std::isnan(w.Comparison()->Fits()->data(w.Comparison()->Fits()->index(3, vical::ui::FitTableModel::kDeltaBic),
+                                                    Qt::UserRole).toDouble()));
+    QVERIFY(fs::exists(refit / "results.json"));
+    fs::remove_all(refit);
+    fs::remove(refit.string() + ".yaml");
   }
 
   // Cancel during a EuRoC calibration: control returns within 2 s and no results folder is written.
@@ -242,8 +295,22 @@ class WorkbenchTest : public QObject {
                                            .object()["steps"]
                                            .toArray()
                                            .size());
+    int frames = 0;
+    {
+      QFile f(Fixture("compare/basic/frames.json"));
+      QVERIFY(f.open(QIODevice::ReadOnly));
+      frames = QJsonDocument::fromJson(f.readAll()).object()["frames"].toArray().size();
+    }
+    // The comparison opens the best fit's frames (its lowest BIC: size-effect on this device).
+    int best_frames = 0;
+    {
+      QFile f(Fixture("compare/size-effect/frames.json"));
+      QVERIFY(f.open(QIODevice::ReadOnly));
+      best_frames = QJsonDocument::fromJson(f.readAll()).object()["frames"].toArray().size();
+    }
+    QVERIFY(frames > 0);
     for (const Shot& s : {Shot{Fixture("compare"), "comparison", 3}, Shot{Fixture("discover"), "discovery", steps},
-                          Shot{Fixture("device"), "run", -1}}) {
+                          Shot{Fixture("compare"), "frames", best_frames}, Shot{Fixture("device"), "run", -1}}) {
       const QString png = QDir(QStringLiteral(VICAL_SCREENSHOT_DIR)).filePath("sim-size-effect-" + s.panel + ".png");
       QFile::remove(png);
       QProcess p;
@@ -267,10 +334,9 @@ class WorkbenchTest : public QObject {
       const QJsonObject o = QJsonDocument::fromJson(info.readAll()).object();
       QCOMPARE(o["panel"].toString(), s.panel);
       QCOMPARE(o["error"].toString(), QString());
-      if (s.rows >= 0) {
-        QCOMPARE(o["table_rows"].toInt(), s.rows);
-        QVERIFY(o["plots"].toInt() > 0);
-      }
+      if (s.rows >= 0) QCOMPARE(o["table_rows"].toInt(), s.rows);
+      if (s.panel == "comparison" || s.panel == "discovery") QVERIFY(o["plots"].toInt() > 0);
+      if (s.panel == "frames") QVERIFY(o["frame_corners"].toInt() > 0);
     }
   }
 };

@@ -57,7 +57,8 @@ void ComparisonPanel::SetComparison(std::unique_ptr<ComparisonData> data) {
   section_->blockSignals(true);
   section_->clear();
   if (data_) {
-    title_->setText(QStringLiteral("%1 fits on the same data, from %2. The lowest BIC is bold; \u0394BIC is to it.")
+    title_->setText(QStringLiteral("%1 fits, from %2. The lowest BIC is bold; \u0394BIC is to it (not shown for refits "
+                                   "on other data).")
                         .arg(data_->fits.size())
                         .arg(QString::fromStdString(data_->dir)));
     QStringList sections;
@@ -68,6 +69,17 @@ void ComparisonPanel::SetComparison(std::unique_ptr<ComparisonData> data) {
   section_->blockSignals(false);
   fits_.SetData(data_.get());  // rebuilds the plots (VisibilityChanged)
   parameters_.SetData(data_.get());
+}
+
+void ComparisonPanel::AddFit(const std::string& dir, const std::string& label) {
+  auto data = data_ ? std::make_unique<ComparisonData>(*data_) : std::make_unique<ComparisonData>();
+  if (data->dir.empty()) data->dir = dir;
+  AddResultsFolder(data.get(), dir, label);
+  const std::vector<bool> visible = fits_.Visible();
+  const QString section = section_->currentText();
+  SetComparison(std::move(data));
+  for (size_t i = 0; i < visible.size(); ++i) fits_.SetVisible(static_cast<int>(i), visible[i]);
+  SelectSection(section);
 }
 
 QStringList ComparisonPanel::Sections() const {

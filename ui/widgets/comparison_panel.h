@@ -22,6 +22,9 @@ class ComparisonPanel : public QWidget {
  public:
   explicit ComparisonPanel(QWidget* parent = nullptr);
   void SetComparison(std::unique_ptr<ComparisonData> data);  // nullptr: nothing opened
+  // Adds a refit's results folder as a new row (the rows shown stay); throws vical::Error naming
+  // the file where it cannot be read.
+  void AddFit(const std::string& dir, const std::string& label);
   const ComparisonData* Data() const { return data_.get(); }
   FitTableModel* Fits() { return &fits_; }
   ParameterTableModel* Parameters() { return &parameters_; }

@@ -15,6 +15,7 @@
 #include "ui/models/opened_path.h"
 #include "ui/widgets/comparison_panel.h"
 #include "ui/widgets/discovery_panel.h"
+#include "ui/widgets/frames_panel.h"
 #include "ui/widgets/run_panel.h"
 
 namespace vical::ui {
@@ -33,9 +34,11 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   run_ = new RunPanel(registry_, tabs_);
   comparison_ = new ComparisonPanel(tabs_);
   discovery_ = new DiscoveryPanel(tabs_);
+  frames_ = new FramesPanel(tabs_);
   tabs_->addTab(run_, QStringLiteral("Run"));
   tabs_->addTab(comparison_, QStringLiteral("Model comparison"));
   tabs_->addTab(discovery_, QStringLiteral("Discovery"));
+  tabs_->addTab(frames_, QStringLiteral("Frames"));
   layout->addWidget(tabs_, 1);
   setCentralWidget(central);
   QMenu* file = menuBar()->addMenu(QStringLiteral("&File"));
@@ -49,8 +52,50 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   });
   file->addSeparator();
   file->addAction(QStringLiteral("Quit"), this, [this] { close(); });
-  connect(run_, &RunPanel::RunFinished, this, [this](QString out, int) { Open(out); });
+  connect(run_, &RunPanel::RunFinished, this, [this](QString out, int) {
+    if (pending_refit_.isEmpty()) {
+      Open(out);
+      return;
+    }
+    const QString label = pending_refit_;
+    pending_refit_.clear();
+    try {
+      comparison_->AddFit(out.toStdString(), label.toStdString());
+      tabs_->setCurrentWidget(comparison_);
+      ShowError({});
+    } catch (const std::exception& e) {
+      ShowError(QString::fromStdString(e.what()));
+    }
+  });
+  connect(run_, &RunPanel::RunEnded, this, [this] {
+    if (!run_->Running() && !run_->ErrorText().isEmpty()) pending_refit_.clear();
+  });
+  connect(frames_, &FramesPanel::RefitRequested, this, [this](QString profile, int excluded) {
+    const QString model = frames_->Data() ? QFileInfo(QString::fromStdString(frames_->Data()->dir)).fileName() : QString();
+    Refit(profile, QStringLiteral("%1 without %2 frames").arg(model).arg(excluded));
+  });
   statusBar()->showMessage(QStringLiteral("Open a dataset, a profile or a vical output folder (File > Open)."));
+}
+
+bool MainWindow::Refit(const QString& profile, const QString& label) {
+  if (run_->Running()) {
+    ShowError(QStringLiteral("a run is going: wait for it or cancel it first"));
+    return false;
+  }
+  QString out = profile;
+  if (out.endsWith(QStringLiteral(".yaml"))) out.chop(5);
+  for (int i = 2; QFileInfo::exists(out); ++i) out = profile.left(profile.size() - 5) + QStringLiteral("-%1").arg(i);
+  run_->SetDataset({});
+  run_->SetProfile(profile);
+  run_->SetOutput(out);
+  pending_refit_ = label;
+  if (!run_->Start(RunRequest::Kind::kCalibrate)) {
+    pending_refit_.clear();
+    ShowError(run_->ErrorText());
+    return false;
+  }
+  tabs_->setCurrentWidget(run_);
+  return true;
 }
 
 QString MainWindow::ErrorText() const { return error_->isVisible() || !error_->text().isEmpty() ? error_->text() : QString(); }
@@ -82,12 +127,18 @@ bool MainWindow::Open(const QString& path) {
         run_->SetProfile(path);
         tabs_->setCurrentWidget(run_);
         break;
-      case PathKind::kComparison:
-        comparison_->SetComparison(std::make_unique<ComparisonData>(LoadComparison(dir)));
+      case PathKind::kComparison: {
+        auto data = std::make_unique<ComparisonData>(LoadComparison(dir));
+        // The frames of the best fit (its results folder).
+        const std::string best = data->fits.empty() ? std::string() : data->fits[data->best].folder;
+        comparison_->SetComparison(std::move(data));
+        OpenFrames(best);
         tabs_->setCurrentWidget(comparison_);
         break;
+      }
       case PathKind::kResults:
         comparison_->SetComparison(std::make_unique<ComparisonData>(LoadResultsFolder(dir)));
+        OpenFrames(dir);
         tabs_->setCurrentWidget(comparison_);
         break;
       case PathKind::kDiscovery:
@@ -104,12 +155,24 @@ bool MainWindow::Open(const QString& path) {
   }
 }
 
-QStringList MainWindow::PanelNames() { return {QStringLiteral("run"), QStringLiteral("comparison"), QStringLiteral("discovery")}; }
+void MainWindow::OpenFrames(const std::string& dir) {
+  // Folders written before frame ledgers existed have none: the panel says so.
+  if (dir.empty() || !std::filesystem::exists(std::filesystem::path(dir) / "frames.json")) {
+    frames_->SetFrames(nullptr);
+    return;
+  }
+  frames_->SetFrames(std::make_unique<FramesData>(LoadFrames(dir)));
+}
+
+QStringList MainWindow::PanelNames() {
+  return {QStringLiteral("run"), QStringLiteral("comparison"), QStringLiteral("discovery"), QStringLiteral("frames")};
+}
 
 bool MainWindow::ShowPanel(const QString& name) {
   if (name == QLatin1String("run")) tabs_->setCurrentWidget(run_);
   else if (name == QLatin1String("comparison")) tabs_->setCurrentWidget(comparison_);
   else if (name == QLatin1String("discovery")) tabs_->setCurrentWidget(discovery_);
+  else if (name == QLatin1String("frames")) tabs_->setCurrentWidget(frames_);
   else return false;
   return true;
 }

@@ -13,6 +13,7 @@ namespace vical::ui {
 
 class ComparisonPanel;
 class DiscoveryPanel;
+class FramesPanel;
 class RunPanel;
 
 class MainWindow : public QMainWindow {
@@ -30,6 +31,10 @@ class MainWindow : public QMainWindow {
   ComparisonPanel* Comparison() { return comparison_; }
   DiscoveryPanel* Discovery() { return discovery_; }
   RunPanel* Run() { return run_; }
+  FramesPanel* Frames() { return frames_; }
+  // Runs the calibration of `profile` (frames left out) into a new folder beside the fit's; once
+  // done it is a new row of the comparison, named `label`. False where it cannot start.
+  bool Refit(const QString& profile, const QString& label);
   QWidget* CurrentPanel() const;
 
  protected:
@@ -37,13 +42,16 @@ class MainWindow : public QMainWindow {
 
  private:
   void ShowError(const QString& message);
+  void OpenFrames(const std::string& dir);  // the frames panel of a results folder
 
   PluginRegistry* registry_;
   QTabWidget* tabs_;
   RunPanel* run_;
   ComparisonPanel* comparison_;
   DiscoveryPanel* discovery_;
+  FramesPanel* frames_;
   QLabel* error_;
+  QString pending_refit_;  // the label of the refit running, "" for other runs
 };
 
 }  // namespace vical::ui
