@@ -8,18 +8,28 @@ if(NOT VICAL_GUI)
   return()
 endif()
 find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets Test)
+# Debian's VTK 9.1 is built against Qt 5 (../shared/platform.md); its package config refers to MPI::MPI_C
+# (VTK::mpi), which exists only once MPI was looked for (OpenMPI comes with libvtk9-dev).
+enable_language(C)  # FindMPI looks for MPI_C with the C compiler
+find_package(MPI REQUIRED COMPONENTS C)
+find_package(VTK 9.1 REQUIRED COMPONENTS GUISupportQt RenderingOpenGL2 RenderingCore RenderingAnnotation
+             RenderingFreeType InteractionStyle FiltersSources FiltersGeneral CommonCore CommonDataModel
+             CommonTransforms)
 set(CMAKE_AUTOMOC ON)
 
 add_library(vical_ui_models STATIC
-  models/comparison_model.cc models/discovery_model.cc models/run_job.cc models/opened_path.cc models/frames_model.cc)
+  models/comparison_model.cc models/discovery_model.cc models/run_job.cc models/opened_path.cc models/frames_model.cc
+  models/scene_model.cc)
 target_include_directories(vical_ui_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vical_ui_models PUBLIC Qt5::Core Qt5::Gui vical_pipeline vical_cli Threads::Threads)
 target_compile_options(vical_ui_models PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_library(vical_ui_widgets STATIC
   widgets/plot_widget.cc widgets/comparison_panel.cc widgets/discovery_panel.cc widgets/run_panel.cc
-  widgets/main_window.cc widgets/frames_panel.cc)
-target_link_libraries(vical_ui_widgets PUBLIC vical_ui_models Qt5::Widgets)
+  widgets/main_window.cc widgets/frames_panel.cc widgets/scene_panel.cc)
+target_link_libraries(vical_ui_widgets PUBLIC vical_ui_models Qt5::Widgets ${VTK_LIBRARIES})
+# VTK's object factories (OpenGL2 rendering, FreeType text) register where the widgets create them.
+vtk_module_autoinit(TARGETS vical_ui_widgets MODULES ${VTK_LIBRARIES})
 target_compile_options(vical_ui_widgets PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_executable(vical-gui main.cc)

@@ -1,8 +1,11 @@
 // vical-gui: the desktop workbench. Interactive by default; with --screenshot it renders one panel
 // of what --open names into a PNG and exits (the documentation's pictures and the screenshot tests).
 //
-//   vical-gui [--open PATH] [--panel NAME] [--screenshot FILE.png] [--size WxH] [--plugin-path DIRS]
+//   vical-gui [--open PATH] [--panel NAME] [--screenshot FILE.png] [--size WxH] [--camera-azimuth DEG]
+//             [--plugin-path DIRS]
 #include <QApplication>
+#include <QSurfaceFormat>
+#include <QVTKOpenGLNativeWidget.h>
 #include <QFile>
 #include <QJsonDocument>
 #include <QJsonObject>
@@ -19,6 +22,7 @@
 #include "ui/widgets/frames_panel.h"
 #include "ui/widgets/main_window.h"
 #include "ui/widgets/plot_widget.h"
+#include "ui/widgets/scene_panel.h"
 
 namespace {
 
@@ -29,6 +33,7 @@ void Usage() {
                "  --panel NAME       the panel to show: %s\n"
                "  --screenshot FILE  render the window into FILE (PNG) and exit; FILE.json says what it shows\n"
                "  --size WxH         window size (default 1400x900)\n"
+               "  --camera-azimuth D turn the 3D view's camera by D degrees about its up axis\n"
                "  --plugin-path DIRS ':'-separated folders whose lib*.so plugins are loaded (also VICAL_PLUGIN_PATH)\n",
                vical::ui::MainWindow::PanelNames().join(", ").toStdString().c_str());
 }
@@ -36,8 +41,11 @@ void Usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The 3D view's OpenGL context (VTK's), set before the application exists.
+  QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
   QApplication app(argc, argv);
   QString open, panel, screenshot, plugin_path = qEnvironmentVariable("VICAL_PLUGIN_PATH");
+  double azimuth = 0;
   int width = 1400, height = 900;
   const QStringList args = app.arguments();
   for (int i = 1; i < args.size(); ++i) {
@@ -53,6 +61,14 @@ int main(int argc, char** argv) {
     else if (a == "--panel") panel = value();
     else if (a == "--screenshot") screenshot = value();
     else if (a == "--plugin-path") plugin_path = value();
+    else if (a == "--camera-azimuth") {
+      bool ok = false;
+      azimuth = value().toDouble(&ok);
+      if (!ok) {
+        std::fprintf(stderr, "vical-gui: --camera-azimuth: expected degrees\n");
+        return 2;
+      }
+    }
     else if (a == "--size") {
       const QStringList wh = value().split('x');
       if (wh.size() != 2 || wh[0].toInt() < 200 || wh[1].toInt() < 200) {
@@ -93,6 +109,8 @@ int main(int argc, char** argv) {
   // Scripted mode: lay out, render, save, say what was drawn, exit.
   window.show();
   for (int i = 0; i < 5; ++i) app.processEvents();
+  if (azimuth != 0) window.Scene3d()->Azimuth(azimuth);
+  for (int i = 0; i < 5; ++i) app.processEvents();
   const QPixmap pixmap = window.grab();
   if (!pixmap.save(screenshot, "PNG")) {
     std::fprintf(stderr, "vical-gui: %s: cannot be written\n", screenshot.toStdString().c_str());
@@ -112,6 +130,12 @@ int main(int argc, char** argv) {
     info["table_rows"] = window.Frames()->Frames()->rowCount();
     info["frame_corners"] = window.Frames()->View()->CornerCount();
     info["frame_has_image"] = window.Frames()->View()->HasImage();
+  } else if (window.CurrentPanel() == window.Scene3d()) {
+    info["actors"] = window.Scene3d()->ActorCount();
+    info["target_points"] = static_cast<int>(window.Scene3d()->CurrentScene().target_points.size());
+    info["trajectory_points"] = static_cast<int>(window.Scene3d()->CurrentScene().trajectory.size());
+    info["frames"] = static_cast<int>(window.Scene3d()->CurrentScene().frames.size());
+    info["axes"] = static_cast<int>(window.Scene3d()->CurrentScene().axes.size());
   } else if (window.CurrentPanel() == window.Discovery()) {
     info["table_rows"] = window.Discovery()->Steps()->rowCount();
     info["candidate_rows"] = window.Discovery()->Candidates()->rowCount();

@@ -25,6 +25,7 @@
 #include "ui/models/frames_model.h"
 #include "ui/models/opened_path.h"
 #include "ui/models/run_job.h"
+#include "ui/models/scene_model.h"
 
 namespace vical::ui {
 namespace {
@@ -367,6 +368,43 @@ TEST_F(ViewModels, ExcludingFramesEqualsCalibrateWithThoseFramesExcluded) {
   EXPECT_LT((a.T_cam_imu.topRightCorner<3, 1>() - before.T_cam_imu.topRightCorner<3, 1>()).norm(),
             3 * before.sigma_translation_m.norm());
   fs::remove_all(tmp);
+}
+
+// The 3D scene of the comparison: the target's 144 points, the trajectory at every frame with a
+// pose, the IMU and camera frames with a ghost per other fit, the size-effect fit's three axes.
+TEST_F(ViewModels, SceneHasTheTargetTrajectoryFramesAndAxes) {
+  const ComparisonData comparison = LoadComparison(Fixture("compare"));
+  const FramesData frames = LoadFrames(comparison.fits[comparison.best].folder);
+  PluginRegistry registry;
+  RegisterAllPlugins(&registry);
+  const Scene s = BuildScene(comparison, frames, registry);
+  EXPECT_EQ(s.target_points.size(), 144u) << s.target_note;  // aprilgrid 6 x 6 tags, 4 corners each
+  size_t with_pose = 0;
+  for (const auto& f : frames.ledger.frames) with_pose += f.has_pose;
+  EXPECT_EQ(s.trajectory.size(), with_pose);
+  ASSERT_EQ(s.frames.size(), 1 + comparison.fits.size());
+  // The camera is where T_cam_imu puts it: T_target_cam = T_target_imu T_cam_imu^-1.
+  const Pose T_cam_imu = Pose::FromMatrix(comparison.fits[comparison.best].fit.T_cam_imu);
+  const Pose expected = s.frames[0].T_target_frame * T_cam_imu.Inverse();
+  EXPECT_LT((s.frames[1].T_target_frame.t - expected.t).norm(), 1e-12);
+  EXPECT_EQ(comparison.fits[comparison.best].fit.imu_model, "size-effect");
+  ASSERT_EQ(s.axes.size(), 3u);
+  // The y axis' accelerometer sits at 5 r_y from the IMU origin (enlarged).
+  const ParameterEstimate* ry = nullptr;
+  for (const auto& p : comparison.fits[comparison.best].fit.parameters)
+    if (p.name == "imu.ry_i") ry = &p;
+  ASSERT_TRUE(ry);
+  EXPECT_NEAR((s.axes[1].center_target - s.frames[0].T_target_frame.t).norm(), 5 * ry->value.norm(), 1e-12);
+  EXPECT_NEAR(s.axes[1].radii.x(), std::max(0.0005, 15 * ry->sigma.x()), 1e-15);
+  // Coloured by residual: used frames carry their RMS, the others none.
+  SceneOptions by_residual;
+  by_residual.colour = TrajectoryColour::kResidual;
+  const Scene r = BuildScene(comparison, frames, registry, by_residual);
+  size_t finite = 0;
+  for (double v : r.trajectory_scalar) finite += std::isfinite(v);
+  size_t used_with_pose = 0;
+  for (const auto& f : frames.ledger.frames) used_with_pose += f.has_pose && f.used;
+  EXPECT_EQ(finite, used_with_pose);
 }
 
 // Cancelled at its first progress event, a job stops, says so, and leaves no output folder.

@@ -309,15 +309,22 @@ class WorkbenchTest : public QObject {
       best_frames = QJsonDocument::fromJson(f.readAll()).object()["frames"].toArray().size();
     }
     QVERIFY(frames > 0);
+    std::vector<QImage> views;  // the 3D view from two camera poses
     for (const Shot& s : {Shot{Fixture("compare"), "comparison", 3}, Shot{Fixture("discover"), "discovery", steps},
-                          Shot{Fixture("compare"), "frames", best_frames}, Shot{Fixture("device"), "run", -1}}) {
+                          Shot{Fixture("compare"), "frames", best_frames}, Shot{Fixture("compare"), "3d", -1},
+                          Shot{Fixture("compare"), "3d-turned", -1}, Shot{Fixture("compare"), "3d-again", -1},
+                          Shot{Fixture("device"), "run", -1}}) {
       const QString png = QDir(QStringLiteral(VICAL_SCREENSHOT_DIR)).filePath("sim-size-effect-" + s.panel + ".png");
       QFile::remove(png);
       QProcess p;
       QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
       env.insert("QT_QPA_PLATFORM", "xcb");  // a real X server (Xvfb), as the VTK view will need
       p.setProcessEnvironment(env);
-      p.start(xvfb, {"-a", VICAL_GUI_BINARY, "--open", s.open, "--panel", s.panel, "--screenshot", png, "--size", "1400x900"});
+      const bool turned = s.panel == "3d-turned";
+      QStringList args = {"-a", VICAL_GUI_BINARY, "--open", s.open, "--panel", s.panel.startsWith("3d") ? QStringLiteral("3d") : s.panel,
+                          "--screenshot", png, "--size", "1400x900"};
+      if (turned) args << "--camera-azimuth" << "60";
+      p.start(xvfb, args);
       QVERIFY(p.waitForFinished(120000));
       QVERIFY2(p.exitCode() == 0, qPrintable(p.readAllStandardError()));
       QImage image(png);
@@ -332,12 +339,35 @@ class WorkbenchTest : public QObject {
       QFile info(png + ".json");
       QVERIFY(info.open(QIODevice::ReadOnly));
       const QJsonObject o = QJsonDocument::fromJson(info.readAll()).object();
-      QCOMPARE(o["panel"].toString(), s.panel);
+      QCOMPARE(o["panel"].toString(), s.panel.startsWith("3d") ? QStringLiteral("3d") : s.panel);
       QCOMPARE(o["error"].toString(), QString());
       if (s.rows >= 0) QCOMPARE(o["table_rows"].toInt(), s.rows);
       if (s.panel == "comparison" || s.panel == "discovery") QVERIFY(o["plots"].toInt() > 0);
       if (s.panel == "frames") QVERIFY(o["frame_corners"].toInt() > 0);
+      if (s.panel.startsWith("3d")) {
+        QCOMPARE(o["target_points"].toInt(), 144);
+        QCOMPARE(o["frames"].toInt(), 4);  // the IMU, the best fit's camera, two ghosts
+        QCOMPARE(o["axes"].toInt(), 3);
+        QVERIFY(o["trajectory_points"].toInt() > 100);
+        views.push_back(image);
+      }
     }
+    // The VTK view differs between the two camera poses, and not between two renderings of the
+    // same pose (so the difference is the pose's, not noise). The scene is sparse (points and
+    // lines on white): about 1 % of the window's pixels change.
+    QCOMPARE(views.size(), size_t(3));
+    auto changed = [&](const QImage& a, const QImage& b) {
+      long n = 0;
+      for (int y = 0; y < a.height(); ++y)
+        for (int x = 0; x < a.width(); ++x) n += a.pixel(x, y) != b.pixel(x, y);
+      return n;
+    };
+    const long turned = changed(views[0], views[1]), again = changed(views[0], views[2]);
+    const long total = static_cast<long>(views[0].width()) * views[0].height();
+    qInfo("3D view: %ld pixels (%.2f %%) differ between the two camera poses, %ld between two renderings of one",
+          turned, 100.0 * turned / total, again);
+    QVERIFY(turned > total / 500);
+    QVERIFY(again * 20 < turned);
   }
 };
 

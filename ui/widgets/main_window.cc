@@ -17,6 +17,7 @@
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
 #include "ui/widgets/run_panel.h"
+#include "ui/widgets/scene_panel.h"
 
 namespace vical::ui {
 
@@ -35,10 +36,12 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   comparison_ = new ComparisonPanel(tabs_);
   discovery_ = new DiscoveryPanel(tabs_);
   frames_ = new FramesPanel(tabs_);
+  scene_ = new ScenePanel(tabs_);
   tabs_->addTab(run_, QStringLiteral("Run"));
   tabs_->addTab(comparison_, QStringLiteral("Model comparison"));
   tabs_->addTab(discovery_, QStringLiteral("Discovery"));
   tabs_->addTab(frames_, QStringLiteral("Frames"));
+  tabs_->addTab(scene_, QStringLiteral("3D"));
   layout->addWidget(tabs_, 1);
   setCentralWidget(central);
   QMenu* file = menuBar()->addMenu(QStringLiteral("&File"));
@@ -61,6 +64,7 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
     pending_refit_.clear();
     try {
       comparison_->AddFit(out.toStdString(), label.toStdString());
+      UpdateScene();
       tabs_->setCurrentWidget(comparison_);
       ShowError({});
     } catch (const std::exception& e) {
@@ -133,12 +137,14 @@ bool MainWindow::Open(const QString& path) {
         const std::string best = data->fits.empty() ? std::string() : data->fits[data->best].folder;
         comparison_->SetComparison(std::move(data));
         OpenFrames(best);
+        UpdateScene();
         tabs_->setCurrentWidget(comparison_);
         break;
       }
       case PathKind::kResults:
         comparison_->SetComparison(std::make_unique<ComparisonData>(LoadResultsFolder(dir)));
         OpenFrames(dir);
+        UpdateScene();
         tabs_->setCurrentWidget(comparison_);
         break;
       case PathKind::kDiscovery:
@@ -164,8 +170,29 @@ void MainWindow::OpenFrames(const std::string& dir) {
   frames_->SetFrames(std::make_unique<FramesData>(LoadFrames(dir)));
 }
 
+void MainWindow::UpdateScene() {
+  if (!comparison_->Data() || !frames_->Data()) {
+    scene_->SetSource(nullptr, nullptr, registry_);
+    return;
+  }
+  // A copy without the plots: the scene needs the fits' estimates only.
+  auto fits = std::make_shared<ComparisonData>();
+  fits->dir = comparison_->Data()->dir;
+  fits->best = comparison_->Data()->best;
+  for (const ComparisonFit& f : comparison_->Data()->fits) {
+    ComparisonFit c;
+    c.fit = f.fit;
+    c.label = f.label;
+    c.folder = f.folder;
+    c.same_data = f.same_data;
+    fits->fits.push_back(std::move(c));
+  }
+  scene_->SetSource(fits, std::make_shared<FramesData>(*frames_->Data()), registry_);
+}
+
 QStringList MainWindow::PanelNames() {
-  return {QStringLiteral("run"), QStringLiteral("comparison"), QStringLiteral("discovery"), QStringLiteral("frames")};
+  return {QStringLiteral("run"), QStringLiteral("comparison"), QStringLiteral("discovery"), QStringLiteral("frames"),
+          QStringLiteral("3d")};
 }
 
 bool MainWindow::ShowPanel(const QString& name) {
@@ -173,6 +200,7 @@ bool MainWindow::ShowPanel(const QString& name) {
   else if (name == QLatin1String("comparison")) tabs_->setCurrentWidget(comparison_);
   else if (name == QLatin1String("discovery")) tabs_->setCurrentWidget(discovery_);
   else if (name == QLatin1String("frames")) tabs_->setCurrentWidget(frames_);
+  else if (name == QLatin1String("3d")) tabs_->setCurrentWidget(scene_);
   else return false;
   return true;
 }

@@ -15,6 +15,7 @@ class ComparisonPanel;
 class DiscoveryPanel;
 class FramesPanel;
 class RunPanel;
+class ScenePanel;
 
 class MainWindow : public QMainWindow {
   Q_OBJECT
@@ -32,6 +33,7 @@ class MainWindow : public QMainWindow {
   DiscoveryPanel* Discovery() { return discovery_; }
   RunPanel* Run() { return run_; }
   FramesPanel* Frames() { return frames_; }
+  ScenePanel* Scene3d() { return scene_; }
   // Runs the calibration of `profile` (frames left out) into a new folder beside the fit's; once
   // done it is a new row of the comparison, named `label`. False where it cannot start.
   bool Refit(const QString& profile, const QString& label);
@@ -43,6 +45,7 @@ class MainWindow : public QMainWindow {
  private:
   void ShowError(const QString& message);
   void OpenFrames(const std::string& dir);  // the frames panel of a results folder
+  void UpdateScene();                       // the 3D view of what the comparison and frames panels show
 
   PluginRegistry* registry_;
   QTabWidget* tabs_;
@@ -50,6 +53,7 @@ class MainWindow : public QMainWindow {
   ComparisonPanel* comparison_;
   DiscoveryPanel* discovery_;
   FramesPanel* frames_;
+  ScenePanel* scene_;
   QLabel* error_;
   QString pending_refit_;  // the label of the refit running, "" for other runs
 };

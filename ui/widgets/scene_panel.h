@@ -1,0 +1,52 @@
+#pragma once
+// The 3D view (VTK): the target, the IMU trajectory coloured by time or by the frame's
+// reprojection error, the IMU and camera frames, the accelerometer axis positions of a size-effect
+// fit with their sigma ellipsoids, and a ghost camera frame per compared fit. Orbit (left drag),
+// pan (middle or shift-left), zoom (wheel or right drag), Reset view.
+#include <QWidget>
+#include <memory>
+
+#include "ui/models/scene_model.h"
+
+class QComboBox;
+class QLabel;
+class QVTKOpenGLNativeWidget;
+class vtkRenderer;
+class vtkGenericOpenGLRenderWindow;
+
+namespace vical::ui {
+
+class ScenePanel : public QWidget {
+  Q_OBJECT
+ public:
+  explicit ScenePanel(QWidget* parent = nullptr);
+  ~ScenePanel() override;
+  // What to draw: the scene of a comparison on a fit's frames (kept for re-colouring).
+  void SetSource(std::shared_ptr<const ComparisonData> comparison, std::shared_ptr<const FramesData> frames,
+                 const PluginRegistry* registry);
+  const Scene& CurrentScene() const { return scene_; }
+  bool HasScene() const { return comparison_ && frames_; }
+  void SetColouring(TrajectoryColour colour);
+  void ResetView();
+  // Turns the camera about the view's up axis (the scripted mode's --camera-azimuth).
+  void Azimuth(double degrees);
+  int ActorCount() const;
+
+ private:
+  void Rebuild();
+
+  std::shared_ptr<const ComparisonData> comparison_;
+  std::shared_ptr<const FramesData> frames_;
+  const PluginRegistry* registry_ = nullptr;
+  SceneOptions options_;
+  Scene scene_;
+  QVTKOpenGLNativeWidget* view_;
+  vtkGenericOpenGLRenderWindow* window_;  // owned by VTK's reference count (held in the .cc)
+  vtkRenderer* renderer_;
+  QComboBox* colouring_;
+  QLabel* caption_;
+  struct Vtk;
+  std::unique_ptr<Vtk> vtk_;
+};
+
+}  // namespace vical::ui
