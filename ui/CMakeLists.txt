@@ -19,14 +19,15 @@ set(CMAKE_AUTOMOC ON)
 
 add_library(vical_ui_models STATIC
   models/comparison_model.cc models/discovery_model.cc models/run_job.cc models/opened_path.cc models/frames_model.cc
-  models/scene_model.cc)
+  models/scene_model.cc models/profile_editor.cc)
 target_include_directories(vical_ui_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vical_ui_models PUBLIC Qt5::Core Qt5::Gui vical_pipeline vical_cli Threads::Threads)
 target_compile_options(vical_ui_models PRIVATE -Wall -Wextra -Wno-unused-parameter)
 
 add_library(vical_ui_widgets STATIC
   widgets/plot_widget.cc widgets/comparison_panel.cc widgets/discovery_panel.cc widgets/run_panel.cc
-  widgets/main_window.cc widgets/frames_panel.cc widgets/scene_panel.cc)
+  widgets/main_window.cc widgets/frames_panel.cc widgets/scene_panel.cc
+  widgets/profile_panel.cc)
 target_link_libraries(vical_ui_widgets PUBLIC vical_ui_models Qt5::Widgets ${VTK_LIBRARIES})
 # VTK's object factories (OpenGL2 rendering, FreeType text) register where the widgets create them.
 vtk_module_autoinit(TARGETS vical_ui_widgets MODULES ${VTK_LIBRARIES})
@@ -40,4 +41,13 @@ install(TARGETS vical-gui RUNTIME DESTINATION bin)
 
 if(BUILD_TESTING)
   add_subdirectory(tests)
+endif()
+
+if(VICAL_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(vical_bench_gui bench/gui_bench.cc)
+  target_link_libraries(vical_bench_gui PRIVATE vical_ui_widgets vical_all_plugins benchmark::benchmark)
+  add_dependencies(vical_bench_gui vical)
+  target_compile_definitions(vical_bench_gui PRIVATE VICAL_BINARY="$<TARGET_FILE:vical>" VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             VICAL_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
 endif()

@@ -9,6 +9,7 @@
 #include <QFile>
 #include <QJsonDocument>
 #include <QJsonObject>
+#include <QListWidget>
 #include <QTableView>
 #include <QTimer>
 #include <cstdio>
@@ -22,6 +23,7 @@
 #include "ui/widgets/frames_panel.h"
 #include "ui/widgets/main_window.h"
 #include "ui/widgets/plot_widget.h"
+#include "ui/widgets/profile_panel.h"
 #include "ui/widgets/scene_panel.h"
 
 namespace {
@@ -130,6 +132,10 @@ int main(int argc, char** argv) {
     info["table_rows"] = window.Frames()->Frames()->rowCount();
     info["frame_corners"] = window.Frames()->View()->CornerCount();
     info["frame_has_image"] = window.Frames()->View()->HasImage();
+  } else if (window.CurrentPanel() == window.ProfileEditorPanel()) {
+    info["valid"] = window.ProfileEditorPanel()->Valid();
+    info["validation"] = window.ProfileEditorPanel()->ValidationText();
+    info["effects_offered"] = window.ProfileEditorPanel()->EffectList()->count();
   } else if (window.CurrentPanel() == window.Scene3d()) {
     info["actors"] = window.Scene3d()->ActorCount();
     info["target_points"] = static_cast<int>(window.Scene3d()->CurrentScene().target_points.size());

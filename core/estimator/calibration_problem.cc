@@ -27,7 +27,7 @@ void CalibrationOptions::Check() const {
   if (!(pose_knots_per_second > 0) || !(bias_knots_per_second > 0))
     VICAL_THROW("knots_per_second must be positive");
   if (!(timeshift_padding_s > 0)) VICAL_THROW("timeshift_padding_s must be positive");
-  if (!(camera.sigma_px > 0)) VICAL_THROW("camera.sigma_px must be positive");
+  if (!(camera.sigma_px > 0)) VICAL_THROW("reprojection_sigma_px (the corner noise) must be positive, got " << camera.sigma_px);
   for (const auto& [name, sigma] : camera_sigma_px)
     if (!(sigma > 0)) VICAL_THROW("the corner noise of camera '" << name << "' must be positive");
   for (const auto& [kind, scale] : imu_noise_scale)

@@ -292,6 +292,11 @@ Profile LoadProfile(const std::string& path) {
         p.estimation.fixed_groups.insert(g);
       }
     }
+    try {
+      p.estimation.Check();
+    } catch (const Error& e) {
+      VICAL_THROW(Where(doc, n) << ": estimation: " << e.what());
+    }
   }
   if (const YAML::Node n = root["init"]) {
     RejectUnknownKeys(doc, n, {"T_cam_imu", "timeshift_cam_imu", "max_time_offset_s", "min_corners", "max_pnp_rms_px", "gravity_magnitude",

@@ -184,6 +184,7 @@ QVariant FitTableModel::data(const QModelIndex& index, int role) const {
   }
   if (role == Qt::ToolTipRole && static_cast<size_t>(index.row()) == data_->best)
     return QStringLiteral("the fit with the lowest BIC");
+  if (role == Qt::ToolTipRole && index.column() == kEffects) return data(index, Qt::DisplayRole);
   if (role == Qt::ToolTipRole && !data_->fits[index.row()].same_data)
     return QStringLiteral("fitted to other data (frames left out): its cost and BIC are not comparable with the others'");
   if (role != Qt::DisplayRole) return {};
@@ -372,17 +373,25 @@ std::optional<Plot> OverlayPlot(const ComparisonData& data, const std::vector<bo
   out.series.clear();
   out.heatmap.reset();  // a heat map cannot be overlaid: each fit's is in its own results folder
   std::string legend = " Colours: ";
+  // A series of the measurements (labelled "measured ...") is the same for every fit of the same
+  // data: drawn once, in grey, from the first fit shown.
   for (size_t k = 0; k < shown.size(); ++k) {
     const auto& [i, p] = shown[k];
     const std::string& model = data.fits[i].label;
     legend += (k ? ", " : "") + model + " " + FitColour(i);
     for (PlotSeries s : p->series) {
+      if (s.label.rfind("measured", 0) == 0) {
+        if (k > 0 && data.fits[i].same_data) continue;
+        s.color = "#9a9a9a";
+        out.series.push_back(std::move(s));
+        continue;
+      }
       s.color = FitColour(i);
       if (!s.label.empty()) s.label = model + ": " + s.label;
       out.series.push_back(std::move(s));
     }
   }
-  out.caption += legend + " (the fit's colour in the table).";
+  out.caption += legend + " (the fit's colour in the table); measurements in grey.";
   return out;
 }
 

@@ -24,6 +24,7 @@
 #include "ui/models/discovery_model.h"
 #include "ui/models/frames_model.h"
 #include "ui/models/opened_path.h"
+#include "ui/models/profile_editor.h"
 #include "ui/models/run_job.h"
 #include "ui/models/scene_model.h"
 
@@ -168,6 +169,13 @@ TEST_F(ViewModels, OverlayDrawsExactlyTheVisibleFits) {
   ASSERT_EQ(one->series.size(), own[1]);
   EXPECT_FALSE(OverlayPlot(data, {false, false, false}, name));
   EXPECT_NE(all->caption.find(data.fits[2].fit.imu_model), std::string::npos);
+  // The measurements are the same for every fit: drawn once.
+  const auto pm = OverlayPlot(data, {true, true, true}, "gyroscope-predicted-vs-measured");
+  ASSERT_TRUE(pm);
+  int measured = 0, predicted = 0;
+  for (const auto& s : pm->series) measured += s.label.rfind("measured", 0) == 0, predicted += s.label.rfind("measured", 0) != 0;
+  EXPECT_EQ(measured, 3);       // x, y, z once
+  EXPECT_EQ(predicted, 3 * 3);  // each fit's prediction of x, y and z
 }
 
 TEST_F(ViewModels, DiscoveryModelReproducesDiscoveryJson) {
@@ -405,6 +413,61 @@ TEST_F(ViewModels, SceneHasTheTargetTrajectoryFramesAndAxes) {
   size_t used_with_pose = 0;
   for (const auto& f : frames.ledger.frames) used_with_pose += f.has_pose && f.used;
   EXPECT_EQ(finite, used_with_pose);
+}
+
+// The profile editor's choices come from the registry; what it saves is what one writes by hand
+// for the same choices, `vical profile check` accepts it, and a wrong choice is named.
+TEST_F(ViewModels, ProfileEditorSavesWhatOneWritesByHand) {
+  PluginRegistry registry;
+  RegisterAllPlugins(&registry);
+  ProfileEditor e(&registry);
+  std::vector<std::string> models;
+  for (const auto& c : e.Choices(PluginKind::kImuModel)) {
+    models.push_back(c.name);
+    EXPECT_FALSE(c.description.empty()) << c.name;
+  }
+  EXPECT_EQ(models, registry.Names(PluginKind::kImuModel));
+  e.imu_model = "size-effect";
+  bool offers_displacement = false;
+  for (const auto& x : e.AvailableEffects()) offers_displacement |= x.name == "accel-axis-displacement";
+  EXPECT_TRUE(offers_displacement);
+  e.data_path = Fixture("device");
+  e.imu_model = "intrinsic";
+  e.effects = {"time-offset", "gyro-scale-misalignment"};
+  e.reprojection_sigma_px = 0.5;
+  const std::string hand = "schema_version: 1\ndata:\n  source: asl\n  path: " + Fixture("device") +
+                           "\n  camera: cam0\nmodel:\n  imu_model: intrinsic\n  camera_error: corner\n"
+                           "  effects: [time-offset, gyro-scale-misalignment]\nestimation:\n  reprojection_sigma_px: 0.5\n";
+  EXPECT_EQ(e.Yaml(), hand);
+  EXPECT_EQ(e.Validate(), "");
+  const fs::path tmp = fs::temp_directory_path() / ("vical-ui-editor-" + std::to_string(::getpid()));
+  fs::create_directories(tmp);
+  e.Save((tmp / "saved.yaml").string());
+  std::ofstream((tmp / "hand.yaml").string()) << hand;
+  const std::string check = std::string(VICAL_BINARY) + " profile check " + (tmp / "saved.yaml").string() + " > " +
+                            (tmp / "check.txt").string() + " 2>&1";
+  EXPECT_EQ(std::system(check.c_str()), 0) << check;
+  EXPECT_EQ(ProfileToYaml(LoadProfile((tmp / "saved.yaml").string())), ProfileToYaml(LoadProfile((tmp / "hand.yaml").string())));
+  // Opened again, it shows the same choices.
+  ProfileEditor again(&registry);
+  again.Load((tmp / "saved.yaml").string());
+  EXPECT_EQ(again.imu_model, "intrinsic");
+  EXPECT_EQ(again.effects, e.effects);
+  EXPECT_EQ(again.reprojection_sigma_px, 0.5);
+  EXPECT_EQ(again.Validate(), "");
+  // Wrong choices are named with what would be valid.
+  e.effects = {"time-offset", "accel-axis-displacement"};
+  EXPECT_NE(e.Validate().find("accel-axis-displacement"), std::string::npos) << e.Validate();
+  EXPECT_NE(e.Validate().find("model.effects"), std::string::npos) << e.Validate();
+  EXPECT_THROW(e.Save((tmp / "bad.yaml").string()), Error);
+  EXPECT_FALSE(fs::exists(tmp / "bad.yaml"));
+  e.effects = {"time-offset"};
+  e.imu_model = "no-such-model";
+  EXPECT_NE(e.Validate().find("size-effect"), std::string::npos) << e.Validate();
+  e.imu_model = "basic";
+  e.reprojection_sigma_px = -1;
+  EXPECT_NE(e.Validate().find("reprojection_sigma_px"), std::string::npos) << e.Validate();
+  fs::remove_all(tmp);
 }
 
 // Cancelled at its first progress event, a job stops, says so, and leaves no output folder.

@@ -9,6 +9,8 @@
 #include <QJsonObject>
 #include <QProcess>
 #include <QPushButton>
+#include <QComboBox>
+#include <QListWidget>
 #include <QSignalSpy>
 #include <QTableView>
 #include <QtTest>
@@ -22,6 +24,7 @@
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
 #include "ui/widgets/main_window.h"
+#include "ui/widgets/profile_panel.h"
 #include "ui/widgets/plot_widget.h"
 #include "ui/widgets/run_panel.h"
 
@@ -176,6 +179,32 @@ class WorkbenchTest : public QObject {
     fs::remove(refit.string() + ".yaml");
   }
 
+  // Choosing an IMU model offers its effects; checking one keeps the profile valid; a model
+  // without it drops it.
+  void TheProfileEditorOffersTheChosenModelsEffects() {
+    MainWindow w(&registry_);
+    w.show();
+    QVERIFY(w.ShowPanel("profile"));
+    vical::ui::ProfilePanel* panel = w.ProfileEditorPanel();
+    QVERIFY(panel->Valid());
+    auto offered = [&](const QString& effect) -> QListWidgetItem* {
+      for (int i = 0; i < panel->EffectList()->count(); ++i)
+        if (panel->EffectList()->item(i)->text() == effect) return panel->EffectList()->item(i);
+      return nullptr;
+    };
+    QVERIFY(!offered("accel-axis-displacement"));
+    panel->ImuModelBox()->setCurrentIndex(panel->ImuModelBox()->findText("size-effect"));
+    QListWidgetItem* item = offered("accel-axis-displacement");
+    QVERIFY(item);
+    item->setCheckState(Qt::Checked);
+    QVERIFY2(panel->Valid(), qPrintable(panel->ValidationText()));
+    QVERIFY(QString::fromStdString(panel->Editor().Yaml()).contains("accel-axis-displacement"));
+    panel->ImuModelBox()->setCurrentIndex(panel->ImuModelBox()->findText("basic"));
+    QVERIFY(!offered("accel-axis-displacement"));
+    QVERIFY(!QString::fromStdString(panel->Editor().Yaml()).contains("accel-axis-displacement"));
+    QVERIFY(panel->Valid());
+  }
+
   // Cancel during a EuRoC calibration: control returns within 2 s and no results folder is written.
   void CancelDuringAnEurocCalibration() {
     const QString euroc = QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april");
@@ -310,11 +339,27 @@ class WorkbenchTest : public QObject {
     }
     QVERIFY(frames > 0);
     std::vector<QImage> views;  // the 3D view from two camera poses
-    for (const Shot& s : {Shot{Fixture("compare"), "comparison", 3}, Shot{Fixture("discover"), "discovery", steps},
-                          Shot{Fixture("compare"), "frames", best_frames}, Shot{Fixture("compare"), "3d", -1},
-                          Shot{Fixture("compare"), "3d-turned", -1}, Shot{Fixture("compare"), "3d-again", -1},
-                          Shot{Fixture("device"), "run", -1}}) {
-      const QString png = QDir(QStringLiteral(VICAL_SCREENSHOT_DIR)).filePath("sim-size-effect-" + s.panel + ".png");
+    std::vector<Shot> shots = {Shot{Fixture("compare"), "comparison", 3}, Shot{Fixture("discover"), "discovery", steps},
+                               Shot{Fixture("compare"), "frames", best_frames}, Shot{Fixture("compare"), "3d", -1},
+                               Shot{Fixture("compare"), "3d-turned", -1}, Shot{Fixture("compare"), "3d-again", -1},
+                               Shot{Fixture("device"), "run", -1}, Shot{Fixture("device"), "profile", -1}};
+    // EuRoC's, where the fixture could make them: every panel on real data.
+    const bool euroc = QFileInfo::exists(Fixture("euroc-discover/discovery.json"));
+    if (euroc) {
+      QFile d(Fixture("euroc-discover/discovery.json"));
+      QVERIFY(d.open(QIODevice::ReadOnly));
+      const int euroc_steps = QJsonDocument::fromJson(d.readAll()).object()["steps"].toArray().size();
+      for (const Shot& e : {Shot{Fixture("euroc-compare"), "comparison", 3}, Shot{Fixture("euroc-discover"), "discovery", euroc_steps},
+                            Shot{Fixture("euroc-compare"), "frames", -1}, Shot{Fixture("euroc-compare"), "3d", -1},
+                            Shot{QStringLiteral(VICAL_SOURCE_DIR "/profiles/euroc.yaml"), "profile", -1},
+                            Shot{QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april"), "run", -1}})
+        shots.push_back(e);
+    } else {
+      qInfo("no EuRoC fixture (../shared/data absent): its screenshots are skipped");
+    }
+    for (const Shot& s : shots) {
+      const bool real = s.open.contains("euroc");
+      const QString png = QDir(QStringLiteral(VICAL_SCREENSHOT_DIR)).filePath((real ? "euroc-" : "sim-size-effect-") + s.panel + ".png");
       QFile::remove(png);
       QProcess p;
       QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
@@ -344,7 +389,12 @@ class WorkbenchTest : public QObject {
       if (s.rows >= 0) QCOMPARE(o["table_rows"].toInt(), s.rows);
       if (s.panel == "comparison" || s.panel == "discovery") QVERIFY(o["plots"].toInt() > 0);
       if (s.panel == "frames") QVERIFY(o["frame_corners"].toInt() > 0);
-      if (s.panel.startsWith("3d")) {
+      if (s.panel == "profile") QVERIFY2(o["valid"].toBool(), qPrintable(o["validation"].toString()));
+      if (s.panel.startsWith("3d") && real) {
+        QCOMPARE(o["target_points"].toInt(), 144);  // EuRoC's aprilgrid: 6 x 6 tags
+        QVERIFY(o["trajectory_points"].toInt() > 100);
+      }
+      if (s.panel.startsWith("3d") && !real) {
         QCOMPARE(o["target_points"].toInt(), 144);
         QCOMPARE(o["frames"].toInt(), 4);  // the IMU, the best fit's camera, two ghosts
         QCOMPARE(o["axes"].toInt(), 3);
@@ -355,7 +405,7 @@ class WorkbenchTest : public QObject {
     // The VTK view differs between the two camera poses, and not between two renderings of the
     // same pose (so the difference is the pose's, not noise). The scene is sparse (points and
     // lines on white): about 1 % of the window's pixels change.
-    QCOMPARE(views.size(), size_t(3));
+    QCOMPARE(views.size(), size_t(3));  // the simulated device's three
     auto changed = [&](const QImage& a, const QImage& b) {
       long n = 0;
       for (int y = 0; y < a.height(); ++y)

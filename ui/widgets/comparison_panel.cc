@@ -5,6 +5,7 @@
 #include <QHeaderView>
 #include <QLabel>
 #include <QScrollArea>
+#include <QScrollBar>
 #include <QSplitter>
 #include <QTableView>
 #include <QVBoxLayout>
@@ -22,7 +23,7 @@ ComparisonPanel::ComparisonPanel(QWidget* parent) : QWidget(parent) {
   fit_view_ = new QTableView(split);
   fit_view_->setModel(&fits_);
   fit_view_->setSelectionBehavior(QAbstractItemView::SelectRows);
-  fit_view_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+  fit_view_->horizontalHeader()->setSectionResizeMode(QHeaderView::Interactive);
   fit_view_->verticalHeader()->hide();
   parameter_view_ = new QTableView(split);
   parameter_view_->setModel(&parameters_);
@@ -69,6 +70,12 @@ void ComparisonPanel::SetComparison(std::unique_ptr<ComparisonData> data) {
   section_->blockSignals(false);
   fits_.SetData(data_.get());  // rebuilds the plots (VisibilityChanged)
   parameters_.SetData(data_.get());
+  // Every fit's row in view; the effects column at a readable width (its tooltip has them all).
+  fit_view_->resizeColumnsToContents();
+  fit_view_->setColumnWidth(FitTableModel::kEffects, std::min(fit_view_->columnWidth(FitTableModel::kEffects), 280));
+  const int rows = fits_.rowCount();
+  fit_view_->setMinimumHeight(fit_view_->horizontalHeader()->height() + std::max(1, rows) * fit_view_->verticalHeader()->defaultSectionSize() +
+                              fit_view_->horizontalScrollBar()->sizeHint().height() + 6);
 }
 
 void ComparisonPanel::AddFit(const std::string& dir, const std::string& label) {

@@ -16,6 +16,7 @@
 #include "ui/widgets/comparison_panel.h"
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
+#include "ui/widgets/profile_panel.h"
 #include "ui/widgets/run_panel.h"
 #include "ui/widgets/scene_panel.h"
 
@@ -32,11 +33,13 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   error_->hide();
   layout->addWidget(error_);
   tabs_ = new QTabWidget(central);
+  profile_ = new ProfilePanel(registry_, tabs_);
   run_ = new RunPanel(registry_, tabs_);
   comparison_ = new ComparisonPanel(tabs_);
   discovery_ = new DiscoveryPanel(tabs_);
   frames_ = new FramesPanel(tabs_);
   scene_ = new ScenePanel(tabs_);
+  tabs_->addTab(profile_, QStringLiteral("Profile"));
   tabs_->addTab(run_, QStringLiteral("Run"));
   tabs_->addTab(comparison_, QStringLiteral("Model comparison"));
   tabs_->addTab(discovery_, QStringLiteral("Discovery"));
@@ -73,6 +76,10 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   });
   connect(run_, &RunPanel::RunEnded, this, [this] {
     if (!run_->Running() && !run_->ErrorText().isEmpty()) pending_refit_.clear();
+  });
+  connect(profile_, &ProfilePanel::UseForRun, this, [this](QString path) {
+    run_->SetProfile(path);
+    tabs_->setCurrentWidget(run_);
   });
   connect(frames_, &FramesPanel::RefitRequested, this, [this](QString profile, int excluded) {
     const QString model = frames_->Data() ? QFileInfo(QString::fromStdString(frames_->Data()->dir)).fileName() : QString();
@@ -128,6 +135,7 @@ bool MainWindow::Open(const QString& path) {
         break;
       case PathKind::kProfile:
         CheckProfile(p, registry_);  // vical profile check: throws naming the file and the key or name
+        profile_->Load(path);
         run_->SetProfile(path);
         tabs_->setCurrentWidget(run_);
         break;
@@ -191,12 +199,13 @@ void MainWindow::UpdateScene() {
 }
 
 QStringList MainWindow::PanelNames() {
-  return {QStringLiteral("run"), QStringLiteral("comparison"), QStringLiteral("discovery"), QStringLiteral("frames"),
-          QStringLiteral("3d")};
+  return {QStringLiteral("profile"), QStringLiteral("run"),    QStringLiteral("comparison"),
+          QStringLiteral("discovery"), QStringLiteral("frames"), QStringLiteral("3d")};
 }
 
 bool MainWindow::ShowPanel(const QString& name) {
-  if (name == QLatin1String("run")) tabs_->setCurrentWidget(run_);
+  if (name == QLatin1String("profile")) tabs_->setCurrentWidget(profile_);
+  else if (name == QLatin1String("run")) tabs_->setCurrentWidget(run_);
   else if (name == QLatin1String("comparison")) tabs_->setCurrentWidget(comparison_);
   else if (name == QLatin1String("discovery")) tabs_->setCurrentWidget(discovery_);
   else if (name == QLatin1String("frames")) tabs_->setCurrentWidget(frames_);

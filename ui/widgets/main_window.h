@@ -14,6 +14,7 @@ namespace vical::ui {
 class ComparisonPanel;
 class DiscoveryPanel;
 class FramesPanel;
+class ProfilePanel;
 class RunPanel;
 class ScenePanel;
 
@@ -34,6 +35,7 @@ class MainWindow : public QMainWindow {
   RunPanel* Run() { return run_; }
   FramesPanel* Frames() { return frames_; }
   ScenePanel* Scene3d() { return scene_; }
+  ProfilePanel* ProfileEditorPanel() { return profile_; }
   // Runs the calibration of `profile` (frames left out) into a new folder beside the fit's; once
   // done it is a new row of the comparison, named `label`. False where it cannot start.
   bool Refit(const QString& profile, const QString& label);
@@ -54,6 +56,7 @@ class MainWindow : public QMainWindow {
   DiscoveryPanel* discovery_;
   FramesPanel* frames_;
   ScenePanel* scene_;
+  ProfilePanel* profile_;
   QLabel* error_;
   QString pending_refit_;  // the label of the refit running, "" for other runs
 };
