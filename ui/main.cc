@@ -21,6 +21,7 @@
 #include "ui/widgets/comparison_panel.h"
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
+#include "ui/widgets/ingest_panel.h"
 #include "ui/widgets/main_window.h"
 #include "ui/widgets/plot_widget.h"
 #include "ui/widgets/profile_panel.h"
@@ -132,6 +133,9 @@ int main(int argc, char** argv) {
     info["table_rows"] = window.Frames()->Frames()->rowCount();
     info["frame_corners"] = window.Frames()->View()->CornerCount();
     info["frame_has_image"] = window.Frames()->View()->HasImage();
+  } else if (window.CurrentPanel() == window.Ingest()) {
+    info["available"] = window.Ingest()->Available();
+    info["table_rows"] = window.Ingest()->Channels()->rowCount();
   } else if (window.CurrentPanel() == window.ProfileEditorPanel()) {
     info["valid"] = window.ProfileEditorPanel()->Valid();
     info["validation"] = window.ProfileEditorPanel()->ValidationText();

@@ -23,6 +23,14 @@
 #include "ui/widgets/comparison_panel.h"
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
+#include "ui/widgets/ingest_panel.h"
+#ifdef VICAL_UI_HAVE_LCM
+#include <lcm/lcm-cpp.hpp>
+#include <thread>
+
+#include "plugins/lcm/publish.h"
+#include "ui/models/ingest_job.h"
+#endif
 #include "ui/widgets/main_window.h"
 #include "ui/widgets/profile_panel.h"
 #include "ui/widgets/plot_widget.h"
@@ -205,6 +213,73 @@ class WorkbenchTest : public QObject {
     QVERIFY(panel->Valid());
   }
 
+  // Live ingest over LCM (memq://, one process): the simulated device published into the panel's
+  // session shows per-channel rates and a live estimate against the targets; Stop and calibrate
+  // records the log and calibrates it (a results folder, opened as a comparison of one fit).
+  void LiveIngestShowsTheStreamAndCalibratesTheLog() {
+#ifndef VICAL_UI_HAVE_LCM
+    QSKIP("this build has no LCM plugin");
+#else
+    const fs::path tmp = fs::temp_directory_path() / ("vical-ui-ingest-" + std::to_string(QCoreApplication::applicationPid()));
+    fs::remove_all(tmp);
+    fs::create_directories(tmp);
+    const std::string device = Fixture("device").toStdString();
+    const std::string profile = (tmp / "ingest.yaml").string();
+    std::ofstream(profile) << "schema_version: 1\ndata:\n  camchain: " << device << "/camchain.yaml\n  imu: " << device
+                           << "/imu.yaml\n  target: " << device << "/target.yaml\ningest:\n  url: \"memq://\"\n"
+                           << "  estimate_every_s: 2\n  min_data_s: 3\n  target_sigma_translation_mm: 1\n"
+                           << "  target_sigma_rotation_deg: 0.1\n  target_sigma_timeshift_ms: 0.1\n";
+    MainWindow w(&registry_);
+    w.resize(1400, 900);
+    w.show();
+    QVERIFY(w.ShowPanel("ingest"));
+    vical::ui::IngestPanel* panel = w.Ingest();
+    panel->SetProfile(QString::fromStdString(profile));
+    panel->SetOutput(QString::fromStdString((tmp / "session").string()));
+    QVERIFY2(panel->Start(), qPrintable(panel->ErrorText()));
+    QTRY_VERIFY_WITH_TIMEOUT(panel->Job()->Listening(), 10000);
+    vical::PublishStats sent;
+    std::thread publisher([&] {
+      vical::PublishOptions o;
+      o.speed = 10;
+      sent = vical::PublishAslFolder(device, registry_, o, [&](const std::string& ch, int64_t, const void* data, int size) {
+        panel->Job()->Lcm()->publish(ch, data, static_cast<unsigned>(size));
+      });
+    });
+    while (!publisher.joinable()) QTest::qWait(10);
+    // The window stays responsive while the stream arrives: the status shows up as it comes.
+    QTRY_VERIFY_WITH_TIMEOUT(panel->Channels()->rowCount() >= 2, 20000);
+    publisher.join();
+    const long expected = sent.imu + sent.images + sent.corners;
+    QTRY_VERIFY_WITH_TIMEOUT(panel->Job()->LatestStatus().logged_messages >= expected, 30000);
+    QTRY_VERIFY_WITH_TIMEOUT(!panel->Bars()->Bars().empty(), 60000);
+    for (const auto& b : panel->Bars()->Bars()) {
+      QVERIFY2(std::isfinite(b.value) && b.value > 0, b.label.c_str());
+      QVERIFY(b.target > 0);
+    }
+    double rate = 0;
+    for (int r = 0; r < panel->Channels()->rowCount(); ++r)
+      rate = std::max(rate, panel->Channels()->data(panel->Channels()->index(r, vical::ui::ChannelTableModel::kRate), Qt::UserRole).toDouble());
+    qInfo("ingest: %ld messages, fastest channel %.1f Hz, live translation sigma %.3g mm", expected, rate,
+          panel->Bars()->Bars()[0].value);
+    QVERIFY(rate > 100);  // the IMU's 200 Hz
+    QSignalSpy ran(w.Run(), &vical::ui::RunPanel::RunEnded);
+    QPushButton* stop_calibrate = nullptr;
+    for (QPushButton* b : panel->findChildren<QPushButton*>())
+      if (b->text() == "Stop and calibrate") stop_calibrate = b;
+    QVERIFY(stop_calibrate);
+    QSignalSpy ended(panel, &vical::ui::IngestPanel::Ended);
+    QTest::mouseClick(stop_calibrate, Qt::LeftButton);
+    QVERIFY2(ended.wait(30000) || ended.count() == 1, qPrintable(panel->StateText()));
+    QVERIFY2(ran.wait(120000) || ran.count() == 1,
+             qPrintable(panel->StateText() + " | " + w.ErrorText() + " | " + w.Run()->StageText() + " | " + w.Run()->ErrorText()));
+    QVERIFY2(w.Run()->ErrorText().isEmpty(), qPrintable(w.Run()->ErrorText()));
+    QVERIFY(fs::exists(tmp / "session" / "calibration" / "results.json"));
+    QCOMPARE(w.Comparison()->Fits()->rowCount(), 1);
+    fs::remove_all(tmp);
+#endif
+  }
+
   // Cancel during a EuRoC calibration: control returns within 2 s and no results folder is written.
   void CancelDuringAnEurocCalibration() {
     const QString euroc = QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april");
@@ -342,7 +417,7 @@ class WorkbenchTest : public QObject {
     std::vector<Shot> shots = {Shot{Fixture("compare"), "comparison", 3}, Shot{Fixture("discover"), "discovery", steps},
                                Shot{Fixture("compare"), "frames", best_frames}, Shot{Fixture("compare"), "3d", -1},
                                Shot{Fixture("compare"), "3d-turned", -1}, Shot{Fixture("compare"), "3d-again", -1},
-                               Shot{Fixture("device"), "run", -1}, Shot{Fixture("device"), "profile", -1}};
+                               Shot{Fixture("device"), "run", -1}, Shot{Fixture("device"), "profile", -1}, Shot{Fixture("device"), "ingest", -1}};
     // EuRoC's, where the fixture could make them: every panel on real data.
     const bool euroc = QFileInfo::exists(Fixture("euroc-discover/discovery.json"));
     if (euroc) {

@@ -16,6 +16,7 @@
 #include "ui/widgets/comparison_panel.h"
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
+#include "ui/widgets/ingest_panel.h"
 #include "ui/widgets/profile_panel.h"
 #include "ui/widgets/run_panel.h"
 #include "ui/widgets/scene_panel.h"
@@ -39,12 +40,14 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   discovery_ = new DiscoveryPanel(tabs_);
   frames_ = new FramesPanel(tabs_);
   scene_ = new ScenePanel(tabs_);
+  ingest_ = new IngestPanel(registry_, tabs_);
   tabs_->addTab(profile_, QStringLiteral("Profile"));
   tabs_->addTab(run_, QStringLiteral("Run"));
   tabs_->addTab(comparison_, QStringLiteral("Model comparison"));
   tabs_->addTab(discovery_, QStringLiteral("Discovery"));
   tabs_->addTab(frames_, QStringLiteral("Frames"));
   tabs_->addTab(scene_, QStringLiteral("3D"));
+  tabs_->addTab(ingest_, QStringLiteral("Live ingest"));
   layout->addWidget(tabs_, 1);
   setCentralWidget(central);
   QMenu* file = menuBar()->addMenu(QStringLiteral("&File"));
@@ -76,6 +79,13 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   });
   connect(run_, &RunPanel::RunEnded, this, [this] {
     if (!run_->Running() && !run_->ErrorText().isEmpty()) pending_refit_.clear();
+  });
+  connect(ingest_, &IngestPanel::CalibrateLog, this, [this](QString log, QString profile, QString out) {
+    run_->SetDataset(log);
+    run_->SetProfile(profile);
+    run_->SetOutput(out);
+    if (run_->Start(RunRequest::Kind::kCalibrate)) tabs_->setCurrentWidget(run_);
+    else ShowError(run_->ErrorText());
   });
   connect(profile_, &ProfilePanel::UseForRun, this, [this](QString path) {
     run_->SetProfile(path);
@@ -137,6 +147,7 @@ bool MainWindow::Open(const QString& path) {
         CheckProfile(p, registry_);  // vical profile check: throws naming the file and the key or name
         profile_->Load(path);
         run_->SetProfile(path);
+        ingest_->SetProfile(path);
         tabs_->setCurrentWidget(run_);
         break;
       case PathKind::kComparison: {
@@ -200,7 +211,7 @@ void MainWindow::UpdateScene() {
 
 QStringList MainWindow::PanelNames() {
   return {QStringLiteral("profile"), QStringLiteral("run"),    QStringLiteral("comparison"),
-          QStringLiteral("discovery"), QStringLiteral("frames"), QStringLiteral("3d")};
+          QStringLiteral("discovery"), QStringLiteral("frames"), QStringLiteral("3d"), QStringLiteral("ingest")};
 }
 
 bool MainWindow::ShowPanel(const QString& name) {
@@ -210,6 +221,7 @@ bool MainWindow::ShowPanel(const QString& name) {
   else if (name == QLatin1String("discovery")) tabs_->setCurrentWidget(discovery_);
   else if (name == QLatin1String("frames")) tabs_->setCurrentWidget(frames_);
   else if (name == QLatin1String("3d")) tabs_->setCurrentWidget(scene_);
+  else if (name == QLatin1String("ingest")) tabs_->setCurrentWidget(ingest_);
   else return false;
   return true;
 }
@@ -218,6 +230,7 @@ void MainWindow::closeEvent(QCloseEvent* event) {
   // A running job stops at its next checkpoint and writes nothing; the window closes after it.
   if (run_->Running()) statusBar()->showMessage(QStringLiteral("stopping the run\u2026"));
   run_->StopAndWait();
+  ingest_->Stop(false);
   event->accept();
 }
 

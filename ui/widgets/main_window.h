@@ -14,6 +14,7 @@ namespace vical::ui {
 class ComparisonPanel;
 class DiscoveryPanel;
 class FramesPanel;
+class IngestPanel;
 class ProfilePanel;
 class RunPanel;
 class ScenePanel;
@@ -36,6 +37,7 @@ class MainWindow : public QMainWindow {
   FramesPanel* Frames() { return frames_; }
   ScenePanel* Scene3d() { return scene_; }
   ProfilePanel* ProfileEditorPanel() { return profile_; }
+  IngestPanel* Ingest() { return ingest_; }
   // Runs the calibration of `profile` (frames left out) into a new folder beside the fit's; once
   // done it is a new row of the comparison, named `label`. False where it cannot start.
   bool Refit(const QString& profile, const QString& label);
@@ -57,6 +59,7 @@ class MainWindow : public QMainWindow {
   FramesPanel* frames_;
   ScenePanel* scene_;
   ProfilePanel* profile_;
+  IngestPanel* ingest_;
   QLabel* error_;
   QString pending_refit_;  // the label of the refit running, "" for other runs
 };

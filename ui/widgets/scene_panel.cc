@@ -61,6 +61,7 @@ vtkSmartPointer<vtkMatrix4x4> Matrix(const Pose& T) {
 
 ScenePanel::ScenePanel(QWidget* parent) : QWidget(parent), vtk_(std::make_unique<Vtk>()) {
   auto* layout = new QVBoxLayout(this);
+  layout_ = layout;
   auto* controls = new QHBoxLayout;
   controls->addWidget(new QLabel(QStringLiteral("Trajectory coloured by"), this));
   colouring_ = new QComboBox(this);
@@ -71,15 +72,10 @@ ScenePanel::ScenePanel(QWidget* parent) : QWidget(parent), vtk_(std::make_unique
   controls->addWidget(reset);
   controls->addStretch(1);
   layout->addLayout(controls);
-  view_ = new QVTKOpenGLNativeWidget(this);
   window_ = vtk_->window;
   renderer_ = vtk_->renderer;
-  view_->setRenderWindow(vtk_->window);
   vtk_->window->AddRenderer(vtk_->renderer);
   vtk_->renderer->SetBackground(1, 1, 1);
-  vtkNew<vtkInteractorStyleTrackballCamera> style;
-  if (vtk_->window->GetInteractor()) vtk_->window->GetInteractor()->SetInteractorStyle(style);
-  layout->addWidget(view_, 1);
   caption_ = new QLabel(QStringLiteral("No scene: open a comparison or results folder (its frames.json carries the trajectory)."), this);
   caption_->setWordWrap(true);
   layout->addWidget(caption_);
@@ -89,6 +85,23 @@ ScenePanel::ScenePanel(QWidget* parent) : QWidget(parent), vtk_(std::make_unique
 }
 
 ScenePanel::~ScenePanel() = default;
+
+void ScenePanel::showEvent(QShowEvent* event) {
+  if (!view_) {
+    view_ = new QVTKOpenGLNativeWidget(this);
+    view_->setRenderWindow(vtk_->window);
+    vtkNew<vtkInteractorStyleTrackballCamera> style;
+    if (vtk_->window->GetInteractor()) vtk_->window->GetInteractor()->SetInteractorStyle(style);
+    layout_->insertWidget(1, view_, 1);
+  }
+  QWidget::showEvent(event);
+}
+
+void ScenePanel::Render() {
+  if (!view_) return;
+  vtk_->window->Render();
+  view_->update();
+}
 
 void ScenePanel::SetSource(std::shared_ptr<const ComparisonData> comparison, std::shared_ptr<const FramesData> frames,
                            const PluginRegistry* registry) {
@@ -123,15 +136,13 @@ void ScenePanel::ResetView() {
   camera->OrthogonalizeViewUp();
   vtk_->renderer->ResetCamera();
   vtk_->renderer->ResetCameraClippingRange();
-  vtk_->window->Render();
-  view_->update();
+  Render();
 }
 
 void ScenePanel::Azimuth(double degrees) {
   vtk_->renderer->GetActiveCamera()->Azimuth(degrees);
   vtk_->renderer->ResetCameraClippingRange();
-  vtk_->window->Render();
-  view_->update();
+  Render();
 }
 
 void ScenePanel::Rebuild() {
@@ -139,7 +150,7 @@ void ScenePanel::Rebuild() {
   r->RemoveAllViewProps();
   scene_ = Scene{};
   if (!comparison_ || !frames_ || !registry_) {
-    vtk_->window->Render();
+    Render();
     return;
   }
   scene_ = BuildScene(*comparison_, *frames_, *registry_, options_);
@@ -259,8 +270,7 @@ void ScenePanel::Rebuild() {
     actor->GetProperty()->SetOpacity(0.6);
     r->AddActor(actor);
   }
-  vtk_->window->Render();
-  view_->update();
+  Render();
 }
 
 }  // namespace vical::ui

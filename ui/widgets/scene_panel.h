@@ -10,6 +10,7 @@
 
 class QComboBox;
 class QLabel;
+class QVBoxLayout;
 class QVTKOpenGLNativeWidget;
 class vtkRenderer;
 class vtkGenericOpenGLRenderWindow;
@@ -32,15 +33,22 @@ class ScenePanel : public QWidget {
   void Azimuth(double degrees);
   int ActorCount() const;
 
+ protected:
+  // The OpenGL view is made when the panel is first shown: a window whose 3D tab is never opened
+  // needs no GL context (the offscreen platform has none).
+  void showEvent(QShowEvent* event) override;
+
  private:
   void Rebuild();
+  void Render();
 
   std::shared_ptr<const ComparisonData> comparison_;
   std::shared_ptr<const FramesData> frames_;
   const PluginRegistry* registry_ = nullptr;
   SceneOptions options_;
   Scene scene_;
-  QVTKOpenGLNativeWidget* view_;
+  QVTKOpenGLNativeWidget* view_ = nullptr;
+  QVBoxLayout* layout_;
   vtkGenericOpenGLRenderWindow* window_;  // owned by VTK's reference count (held in the .cc)
   vtkRenderer* renderer_;
   QComboBox* colouring_;
