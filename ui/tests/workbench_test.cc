@@ -427,7 +427,8 @@ class WorkbenchTest : public QObject {
       for (const Shot& e : {Shot{Fixture("euroc-compare"), "comparison", 3}, Shot{Fixture("euroc-discover"), "discovery", euroc_steps},
                             Shot{Fixture("euroc-compare"), "frames", -1}, Shot{Fixture("euroc-compare"), "3d", -1},
                             Shot{QStringLiteral(VICAL_SOURCE_DIR "/profiles/euroc.yaml"), "profile", -1},
-                            Shot{QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april"), "run", -1}})
+                            Shot{QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april"), "run", -1},
+                            Shot{QStringLiteral(VICAL_SOURCE_DIR "/profiles/euroc.yaml"), "ingest", -1}})
         shots.push_back(e);
     } else {
       qInfo("no EuRoC fixture (../shared/data absent): its screenshots are skipped");
