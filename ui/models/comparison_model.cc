@@ -8,6 +8,8 @@
 #include <set>
 
 #include "core/pipeline/compare.h"
+#include "core/pipeline/profile.h"
+#include "core/util/atomic_file.h"
 #include "core/pipeline/plots_json.h"
 #include "core/pipeline/results_reader.h"
 #include "core/util/error.h"
@@ -83,12 +85,29 @@ ComparisonData LoadResultsFolder(const std::string& dir) {
   return d;
 }
 
-void AddResultsFolder(ComparisonData* data, const std::string& dir, const std::string& label) {
+void AddResultsFolder(ComparisonData* data, const std::string& dir, const std::string& label, bool same_data) {
   ComparisonData one = LoadResultsFolder(dir);
   ComparisonFit& fit = one.fits.front();
   fit.label = label;
-  fit.same_data = data->fits.empty();
+  fit.same_data = same_data || data->fits.empty();
+  const bool compared = fit.same_data;
   data->fits.push_back(std::move(fit));
+  if (compared)
+    for (size_t i = 0; i < data->fits.size(); ++i)
+      if (data->fits[i].same_data && data->fits[i].fit.bic < data->fits[data->best].fit.bic) data->best = i;
+}
+
+void WriteAddedModelProfile(const ComparisonData& data, const std::string& imu_model, const PluginRegistry& registry,
+                            const std::string& path) {
+  if (data.fits.empty()) VICAL_THROW("no comparison to add a model to");
+  const ComparisonFit& best = data.fits[data.best];
+  const fs::path profile = fs::path(best.folder) / "profile.yaml";
+  if (!fs::exists(profile))
+    VICAL_THROW(best.folder << ": no profile.yaml (written by vical since the workbench exists): the data cannot be fitted again");
+  Profile p = WithImuModel(LoadProfile(profile.string()), imu_model, registry);
+  p.init.T_cam_imu = Pose::FromMatrix(best.fit.T_cam_imu);
+  p.init.timeshift_cam_imu_s = best.fit.timeshift_cam_imu_s;
+  WriteFileAtomically(path, ProfileToYaml(WithAbsolutePaths(p)));
 }
 
 std::string FitColour(size_t row) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/io/svg_plot.h"
+#include "core/pipeline/registry.h"
 #include "core/pipeline/run_files.h"
 
 namespace vical::ui {
@@ -35,8 +36,17 @@ ComparisonData LoadComparison(const std::string& dir);
 // A single calibration's folder (results.json, plots.json) as a comparison of one fit (k, AIC and
 // BIC are not in results.json: NaN and 0).
 ComparisonData LoadResultsFolder(const std::string& dir);
-// Appends the fit of results folder `dir` as a row named `label`, fitted to other data (a refit).
-void AddResultsFolder(ComparisonData* data, const std::string& dir, const std::string& label);
+// Appends the fit of results folder `dir` as a row named `label`: a refit on other data (frames
+// left out; `same_data` false: its BIC is not compared) or another model on the same data.
+void AddResultsFolder(ComparisonData* data, const std::string& dir, const std::string& label, bool same_data = false);
+
+// The profile that fits `imu_model` (every effect of it) on the comparison's data, warm-started
+// from the best fit: its run's profile.yaml with the model replaced and init.T_cam_imu and
+// init.timeshift_cam_imu set to the best fit's estimate (so the initialisation starts there
+// instead of aligning rotations and cross-correlating). Written to `path`; throws vical::Error
+// where the best fit's folder has no profile.yaml or the model is unknown.
+void WriteAddedModelProfile(const ComparisonData& data, const std::string& imu_model, const PluginRegistry& registry,
+                            const std::string& path);
 
 // The colour a fit is drawn in, by its row (the same in the table and every plot).
 std::string FitColour(size_t row);

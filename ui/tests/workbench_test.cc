@@ -280,6 +280,45 @@ class WorkbenchTest : public QObject {
 #endif
   }
 
+  // "Fit and add" fits another model on the same data in the background, warm-started from the
+  // best fit; it becomes a row compared with the others (its BIC and DeltaBIC), at the optimum the
+  // comparison reached for that model from its own start.
+  void AddingAModelFitsItOnTheSameDataAsANewRow() {
+    MainWindow w(&registry_);
+    w.resize(1400, 900);
+    w.show();
+    QVERIFY2(w.Open(Fixture("compare/basic")), qPrintable(w.ErrorText()));
+    QCOMPARE(w.Comparison()->Fits()->rowCount(), 1);
+    const fs::path added = fs::path(Fixture("compare/basic").toStdString() + "-intrinsic");
+    fs::remove_all(added);
+    fs::remove(added.string() + ".yaml");
+    QSignalSpy ended(w.Run(), &vical::ui::RunPanel::RunEnded);
+    QVERIFY2(w.AddModel("intrinsic"), qPrintable(w.ErrorText()));
+    QVERIFY(ended.wait(120000));
+    QVERIFY2(w.Run()->ErrorText().isEmpty(), qPrintable(w.Run()->ErrorText()));
+    auto* fits = w.Comparison()->Fits();
+    QCOMPARE(fits->rowCount(), 2);
+    QCOMPARE(fits->data(fits->index(1, 0), Qt::UserRole).toString(), QStringLiteral("intrinsic"));
+    const double bic_basic = fits->data(fits->index(0, vical::ui::FitTableModel::kBic), Qt::UserRole).toDouble();
+    const double bic_intrinsic = fits->data(fits->index(1, vical::ui::FitTableModel::kBic), Qt::UserRole).toDouble();
+    // The device's 2.7 % gyroscope scale error: intrinsic is far better by BIC, and both rows compare.
+    QVERIFY(bic_intrinsic < bic_basic - 100);
+    QVERIFY(std::isfinite(fits->data(fits->index(0, vical::ui::FitTableModel::kDeltaBic), Qt::UserRole).toDouble()));
+    QCOMPARE(w.Comparison()->Data()->best, size_t(1));
+    // The same optimum as the comparison's own intrinsic fit, to well within its sigma.
+    const vical::ui::ComparisonData reference = vical::ui::LoadComparison(Fixture("compare").toStdString());
+    const auto& a = w.Comparison()->Data()->fits[1].fit;
+    const vical::ComparedFit* b = nullptr;
+    for (const auto& f : reference.fits)
+      if (f.fit.imu_model == "intrinsic") b = &f.fit;
+    QVERIFY(b);
+    for (int k = 0; k < 3; ++k)
+      QVERIFY2(std::abs(a.T_cam_imu(k, 3) - b->T_cam_imu(k, 3)) < 0.1 * b->sigma_translation_m[k], qPrintable(QString::number(k)));
+    QVERIFY(std::abs(a.timeshift_cam_imu_s - b->timeshift_cam_imu_s) < 0.1 * b->sigma_timeshift_s);
+    fs::remove_all(added);
+    fs::remove(added.string() + ".yaml");
+  }
+
   // Cancel during a EuRoC calibration: control returns within 2 s and no results folder is written.
   void CancelDuringAnEurocCalibration() {
     const QString euroc = QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april");

@@ -4,6 +4,7 @@
 #include <QHBoxLayout>
 #include <QHeaderView>
 #include <QLabel>
+#include <QPushButton>
 #include <QScrollArea>
 #include <QScrollBar>
 #include <QSplitter>
@@ -18,7 +19,19 @@ ComparisonPanel::ComparisonPanel(QWidget* parent) : QWidget(parent) {
   auto* layout = new QVBoxLayout(this);
   title_ = new QLabel(QStringLiteral("No comparison opened: File > Open a folder written by vical compare, or run one."), this);
   title_->setWordWrap(true);
-  layout->addWidget(title_);
+  auto* top = new QHBoxLayout;
+  top->addWidget(title_, 1);
+  top->addWidget(new QLabel(QStringLiteral("Fit and add"), this));
+  add_model_ = new QComboBox(this);
+  add_model_->setToolTip(QStringLiteral("Fits this IMU model (all its effects) on the same data in the background, "
+                                        "starting from the best fit's T_cam_imu and time offset, and adds it as a row"));
+  top->addWidget(add_model_);
+  auto* add = new QPushButton(QStringLiteral("Add"), this);
+  top->addWidget(add);
+  connect(add, &QPushButton::clicked, this, [this] {
+    if (data_ && add_model_->currentIndex() >= 0) emit AddModelRequested(add_model_->currentText());
+  });
+  layout->addLayout(top);
   auto* split = new QSplitter(Qt::Vertical, this);
   fit_view_ = new QTableView(split);
   fit_view_->setModel(&fits_);
@@ -78,10 +91,15 @@ void ComparisonPanel::SetComparison(std::unique_ptr<ComparisonData> data) {
                               fit_view_->horizontalScrollBar()->sizeHint().height() + 6);
 }
 
-void ComparisonPanel::AddFit(const std::string& dir, const std::string& label) {
+void ComparisonPanel::SetModelChoices(const QStringList& models) {
+  add_model_->clear();
+  add_model_->addItems(models);
+}
+
+void ComparisonPanel::AddFit(const std::string& dir, const std::string& label, bool same_data) {
   auto data = data_ ? std::make_unique<ComparisonData>(*data_) : std::make_unique<ComparisonData>();
   if (data->dir.empty()) data->dir = dir;
-  AddResultsFolder(data.get(), dir, label);
+  AddResultsFolder(data.get(), dir, label, same_data);
   const std::vector<bool> visible = fits_.Visible();
   const QString section = section_->currentText();
   SetComparison(std::move(data));

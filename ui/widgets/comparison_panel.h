@@ -24,7 +24,15 @@ class ComparisonPanel : public QWidget {
   void SetComparison(std::unique_ptr<ComparisonData> data);  // nullptr: nothing opened
   // Adds a refit's results folder as a new row (the rows shown stay); throws vical::Error naming
   // the file where it cannot be read.
-  void AddFit(const std::string& dir, const std::string& label);
+  void AddFit(const std::string& dir, const std::string& label, bool same_data = false);
+  // The IMU models "Fit and add" offers (the registry's).
+  void SetModelChoices(const QStringList& models);
+
+ signals:
+  // The user asked to fit `model` on the comparison's data and add it as a row.
+  void AddModelRequested(QString model);
+
+ public:
   const ComparisonData* Data() const { return data_.get(); }
   FitTableModel* Fits() { return &fits_; }
   ParameterTableModel* Parameters() { return &parameters_; }
@@ -44,6 +52,7 @@ class ComparisonPanel : public QWidget {
   QTableView* fit_view_;
   QTableView* parameter_view_;
   QComboBox* section_;
+  QComboBox* add_model_;
   QVBoxLayout* plot_layout_;
   std::vector<PlotWidget*> plots_;
 };

@@ -66,10 +66,12 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
       Open(out);
       return;
     }
-    const QString label = pending_refit_;
+    const QString label = pending_refit_, sub = pending_subfolder_;
     pending_refit_.clear();
+    pending_subfolder_.clear();
     try {
-      comparison_->AddFit(out.toStdString(), label.toStdString());
+      comparison_->AddFit(sub.isEmpty() ? out.toStdString() : (out + "/" + sub).toStdString(), label.toStdString(),
+                          pending_same_data_);
       UpdateScene();
       tabs_->setCurrentWidget(comparison_);
       ShowError({});
@@ -91,6 +93,12 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
     run_->SetProfile(path);
     tabs_->setCurrentWidget(run_);
   });
+  {
+    QStringList models;
+    for (const auto& m : registry_->Names(PluginKind::kImuModel)) models << QString::fromStdString(m);
+    comparison_->SetModelChoices(models);
+  }
+  connect(comparison_, &ComparisonPanel::AddModelRequested, this, [this](QString model) { AddModel(model); });
   connect(frames_, &FramesPanel::RefitRequested, this, [this](QString profile, int excluded) {
     const QString model = frames_->Data() ? QFileInfo(QString::fromStdString(frames_->Data()->dir)).fileName() : QString();
     Refit(profile, QStringLiteral("%1 without %2 frames").arg(model).arg(excluded));
@@ -110,12 +118,48 @@ bool MainWindow::Refit(const QString& profile, const QString& label) {
   run_->SetProfile(profile);
   run_->SetOutput(out);
   pending_refit_ = label;
+  pending_subfolder_.clear();
+  pending_same_data_ = false;
   if (!run_->Start(RunRequest::Kind::kCalibrate)) {
     pending_refit_.clear();
     ShowError(run_->ErrorText());
     return false;
   }
   tabs_->setCurrentWidget(run_);
+  return true;
+}
+
+bool MainWindow::AddModel(const QString& imu_model) {
+  if (run_->Running()) {
+    ShowError(QStringLiteral("a run is going: wait for it or cancel it first"));
+    return false;
+  }
+  const ComparisonData* data = comparison_->Data();
+  if (!data || data->fits.empty()) {
+    ShowError(QStringLiteral("no comparison to add a model to"));
+    return false;
+  }
+  // Beside the comparison: <dir>-<model>.yaml and the run's folder <dir>-<model>/<model>.
+  QString base = QString::fromStdString(data->dir) + "-" + imu_model;
+  for (int i = 2; QFileInfo::exists(base); ++i) base = QString::fromStdString(data->dir) + QStringLiteral("-%1-%2").arg(imu_model).arg(i);
+  try {
+    WriteAddedModelProfile(*data, imu_model.toStdString(), *registry_, (base + ".yaml").toStdString());
+  } catch (const std::exception& e) {
+    ShowError(QString::fromStdString(e.what()));
+    return false;
+  }
+  run_->SetDataset({});
+  run_->SetProfile(base + ".yaml");
+  run_->SetOutput(base);
+  pending_refit_ = imu_model;
+  pending_subfolder_ = imu_model;
+  pending_same_data_ = true;
+  if (!run_->StartCompare({imu_model.toStdString()})) {
+    pending_refit_.clear();
+    ShowError(run_->ErrorText());
+    return false;
+  }
+  statusBar()->showMessage(QStringLiteral("fitting %1 in the background; it becomes a row once done").arg(imu_model));
   return true;
 }
 

@@ -41,6 +41,9 @@ class MainWindow : public QMainWindow {
   // Runs the calibration of `profile` (frames left out) into a new folder beside the fit's; once
   // done it is a new row of the comparison, named `label`. False where it cannot start.
   bool Refit(const QString& profile, const QString& label);
+  // Fits `imu_model` on the comparison's data (warm-started from its best fit) in the background;
+  // once done it is a new row, compared with the others. False where it cannot start.
+  bool AddModel(const QString& imu_model);
   QWidget* CurrentPanel() const;
 
  protected:
@@ -61,7 +64,10 @@ class MainWindow : public QMainWindow {
   ProfilePanel* profile_;
   IngestPanel* ingest_;
   QLabel* error_;
-  QString pending_refit_;  // the label of the refit running, "" for other runs
+  // What the run going will be once done: a new row of the comparison (label, its results folder
+  // inside the run's output, fitted to the same data); an empty label: other runs (opened).
+  QString pending_refit_, pending_subfolder_;
+  bool pending_same_data_ = false;
 };
 
 }  // namespace vical::ui

@@ -93,9 +93,21 @@ void RunPanel::SetRunning(bool running) {
 void RunPanel::ShowError(const QString& message) { error_->setText(message); }
 
 bool RunPanel::Start(RunRequest::Kind kind) {
-  if (Running()) return false;
   RunRequest request;
   request.kind = kind;
+  return StartRequest(request);
+}
+
+bool RunPanel::StartCompare(const std::vector<std::string>& models) {
+  RunRequest request;
+  request.kind = RunRequest::Kind::kCompare;
+  request.models = models;
+  return StartRequest(request);
+}
+
+bool RunPanel::StartRequest(RunRequest request) {
+  if (Running()) return false;
+  const RunRequest::Kind kind = request.kind;
   request.data = data_->text().trimmed().toStdString();
   request.profile = profile_->text().trimmed().toStdString();
   request.out = out_->text().trimmed().toStdString();

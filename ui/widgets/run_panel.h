@@ -26,6 +26,8 @@ class RunPanel : public QWidget {
   void SetOutput(const QString& path);
   // Starts a run; false (with the reason in ErrorText) where it cannot start.
   bool Start(RunRequest::Kind kind);
+  // A comparison of `models` (the Compare button runs basic, intrinsic and size-effect).
+  bool StartCompare(const std::vector<std::string>& models);
   void Cancel();
   bool Running() const { return job_ && job_->Running(); }
   // Cancels a running job and waits until its thread ended (closing the window).
@@ -40,6 +42,7 @@ class RunPanel : public QWidget {
   void RunEnded();  // finished, failed or cancelled
 
  private:
+  bool StartRequest(RunRequest request);
   void SetRunning(bool running);
   void ShowError(const QString& message);
 
