@@ -141,31 +141,25 @@ int FitTableModel::rowCount(const QModelIndex& parent) const {
 int FitTableModel::columnCount(const QModelIndex& parent) const { return parent.isValid() ? 0 : kColumnCount; }
 
 QVariant FitTableModel::headerData(int section, Qt::Orientation orientation, int role) const {
-  if (orientation != Qt::Horizontal) return {};
-  static const char* kHeaders[] = {"model", "effects", "k", "final cost", "-2 ln L", "AIC", "BIC", "\u0394BIC",
-                                   "reprojection RMS [px]", "gyro RMS [rad/s]", "accel RMS [m/s\u00b2]",
-                                   "T_cam_imu translation [mm]", "time offset [ms]", "converged", "time [s]"};
-  static const char* kTips[] = {
-      "The IMU model of the fit; the check box draws it in the plots (in its colour).",
-      "The effects estimated in this fit.",
-      "Estimated parameters (tangent dimensions, splines included).",
-      "1/2 the sum of squared whitened residuals at the optimum, at the fit's own noise weights.",
-      "-2 ln L relative to the profile's noise levels: 2 cost + sum_k n_k ln(sigma_k^2/sigma_k0^2) where the fit "
-      "estimated its noise levels (it compares models; the cost alone does not).",
-      "-2 ln L + 2 k (k with the estimated noise levels).",
-      "-2 ln L + k ln n, n the number of scalar residuals.",
-      "BIC minus the lowest BIC of the comparison: below -10 strongly favours the lower.",
-      "RMS of the corner reprojection errors.",
-      "RMS of the gyroscope residuals.",
-      "RMS of the accelerometer residuals.",
-      "Translation of T_cam_imu (x, y, z) with its 1-sigma.",
-      "timeshift_cam_imu (t_imu = t_cam + timeshift) with its 1-sigma.",
-      "Whether the solver converged.",
-      "The fit's wall time."};
-  if (section < 0 || section >= kColumnCount) return {};
-  if (role == Qt::DisplayRole) return QString::fromUtf8(kHeaders[section]);
-  if (role == Qt::ToolTipRole) return QString::fromUtf8(kTips[section]);
-  return {};
+  static const ColumnHeader kColumns[] = {
+      {"model", "The IMU model of the fit; the check box draws it in the plots (in its colour)."},
+      {"effects", "The effects estimated in this fit."},
+      {"k", "Estimated parameters (tangent dimensions, splines included)."},
+      {"final cost", "1/2 the sum of squared whitened residuals at the optimum, at the fit's own noise weights."},
+      {"-2 ln L", "-2 ln L relative to the profile's noise levels: 2 cost + sum_k n_k ln(sigma_k^2/sigma_k0^2) where the fit "
+       "estimated its noise levels (it compares models; the cost alone does not)."},
+      {"AIC", "-2 ln L + 2 k (k with the estimated noise levels)."},
+      {"BIC", "-2 ln L + k ln n, n the number of scalar residuals."},
+      {"\u0394BIC", "BIC minus the lowest BIC of the comparison: below -10 strongly favours the lower."},
+      {"reprojection RMS [px]", "RMS of the corner reprojection errors."},
+      {"gyro RMS [rad/s]", "RMS of the gyroscope residuals."},
+      {"accel RMS [m/s\u00b2]", "RMS of the accelerometer residuals."},
+      {"T_cam_imu translation [mm]", "Translation of T_cam_imu (x, y, z) with its 1-sigma."},
+      {"time offset [ms]", "timeshift_cam_imu (t_imu = t_cam + timeshift) with its 1-sigma."},
+      {"converged", "Whether the solver converged."},
+      {"time [s]", "The fit's wall time."}};
+  static_assert(sizeof(kColumns) / sizeof(kColumns[0]) == kColumnCount, "a header per column");
+  return HeaderOf(kColumns, section, orientation, role);
 }
 
 QVariant FitTableModel::data(const QModelIndex& index, int role) const {

@@ -64,22 +64,19 @@ int StepTableModel::rowCount(const QModelIndex& parent) const {
 int StepTableModel::columnCount(const QModelIndex& parent) const { return parent.isValid() ? 0 : kColumnCount; }
 
 QVariant StepTableModel::headerData(int section, Qt::Orientation orientation, int role) const {
-  if (orientation != Qt::Horizontal || section < 0 || section >= kColumnCount) return {};
-  static const char* kHeaders[] = {"step", "IMU model", "effects", "k", "cost", "BIC", "accepted", "measured \u0394cost",
-                                   "measured \u0394BIC", "decision"};
-  static const char* kTips[] = {"The step (from 1).",
-                                "The IMU model tested at this step.",
-                                "Its estimated effects.",
-                                "Its estimated parameters.",
-                                "1/2 the sum of squared whitened residuals.",
-                                "2 cost + k ln n.",
-                                "The effect accepted at this step (none: the loop stopped).",
-                                "Cost after the refit minus before (negative: better).",
-                                "BIC after the refit minus before (negative: better).",
-                                "Why the effect was accepted, or why the loop stopped."};
-  if (role == Qt::DisplayRole) return QString::fromUtf8(kHeaders[section]);
-  if (role == Qt::ToolTipRole) return QString::fromUtf8(kTips[section]);
-  return {};
+  static const ColumnHeader kColumns[] = {
+      {"step", "The step (from 1)."},
+      {"IMU model", "The IMU model tested at this step."},
+      {"effects", "Its estimated effects."},
+      {"k", "Its estimated parameters."},
+      {"cost", "1/2 the sum of squared whitened residuals."},
+      {"BIC", "2 cost + k ln n."},
+      {"accepted", "The effect accepted at this step (none: the loop stopped)."},
+      {"measured \u0394cost", "Cost after the refit minus before (negative: better)."},
+      {"measured \u0394BIC", "BIC after the refit minus before (negative: better)."},
+      {"decision", "Why the effect was accepted, or why the loop stopped."}};
+  static_assert(sizeof(kColumns) / sizeof(kColumns[0]) == kColumnCount, "a header per column");
+  return HeaderOf(kColumns, section, orientation, role);
 }
 
 QVariant StepTableModel::data(const QModelIndex& index, int role) const {
@@ -142,19 +139,16 @@ int CandidateTableModel::rowCount(const QModelIndex& parent) const {
 int CandidateTableModel::columnCount(const QModelIndex& parent) const { return parent.isValid() ? 0 : kColumnCount; }
 
 QVariant CandidateTableModel::headerData(int section, Qt::Orientation orientation, int role) const {
-  if (orientation != Qt::Horizontal || section < 0 || section >= kColumnCount) return {};
-  static const char* kHeaders[] = {"candidate", "statistic", "dof", "p-value", "log10 p (Holm)", "predicted gain", "accepted"};
-  static const char* kTips[] = {
-      "An effect that could be added to the step's model.",
-      "Score statistic: chi-squared with dof degrees of freedom where the effect is absent.",
-      "Degrees of freedom: the effect's parameters.",
-      "P(chi2_dof >= statistic).",
-      "log10 of the p-value after Holm's correction over the step's candidates.",
-      "The cost decrease one Gauss-Newton step predicts (statistic / 2).",
-      "Whether this candidate was accepted."};
-  if (role == Qt::DisplayRole) return QString::fromUtf8(kHeaders[section]);
-  if (role == Qt::ToolTipRole) return QString::fromUtf8(kTips[section]);
-  return {};
+  static const ColumnHeader kColumns[] = {
+      {"candidate", "An effect that could be added to the step's model."},
+      {"statistic", "Score statistic: chi-squared with dof degrees of freedom where the effect is absent."},
+      {"dof", "Degrees of freedom: the effect's parameters."},
+      {"p-value", "P(chi2_dof >= statistic)."},
+      {"log10 p (Holm)", "log10 of the p-value after Holm's correction over the step's candidates."},
+      {"predicted gain", "The cost decrease one Gauss-Newton step predicts (statistic / 2)."},
+      {"accepted", "Whether this candidate was accepted."}};
+  static_assert(sizeof(kColumns) / sizeof(kColumns[0]) == kColumnCount, "a header per column");
+  return HeaderOf(kColumns, section, orientation, role);
 }
 
 QVariant CandidateTableModel::data(const QModelIndex& index, int role) const {

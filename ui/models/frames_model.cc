@@ -109,18 +109,16 @@ int FrameTableModel::rowCount(const QModelIndex& parent) const {
 int FrameTableModel::columnCount(const QModelIndex& parent) const { return parent.isValid() ? 0 : kColumnCount; }
 
 QVariant FrameTableModel::headerData(int section, Qt::Orientation orientation, int role) const {
-  if (orientation != Qt::Horizontal || section < 0 || section >= kColumnCount) return {};
-  static const char* kHeaders[] = {"#", "time [s]", "corners", "used", "reprojection RMS [px]", "exclude", "why not used"};
-  static const char* kTips[] = {"The frame's place in the ledger.",
-                                "Camera time from the first frame with the target.",
-                                "Corners detected.",
-                                "Whether the fit used the frame.",
-                                "RMS of its corners' reprojection errors (used frames).",
-                                "Marked to be left out of the refit (by hand, or above the threshold).",
-                                "Why the fit did not use it."};
-  if (role == Qt::DisplayRole) return QString::fromUtf8(kHeaders[section]);
-  if (role == Qt::ToolTipRole) return QString::fromUtf8(kTips[section]);
-  return {};
+  static const ColumnHeader kColumns[] = {
+      {"#", "The frame's place in the ledger."},
+      {"time [s]", "Camera time from the first frame with the target."},
+      {"corners", "Corners detected."},
+      {"used", "Whether the fit used the frame."},
+      {"reprojection RMS [px]", "RMS of its corners' reprojection errors (used frames)."},
+      {"exclude", "Marked to be left out of the refit (by hand, or above the threshold)."},
+      {"why not used", "Why the fit did not use it."}};
+  static_assert(sizeof(kColumns) / sizeof(kColumns[0]) == kColumnCount, "a header per column");
+  return HeaderOf(kColumns, section, orientation, role);
 }
 
 QVariant FrameTableModel::data(const QModelIndex& index, int role) const {

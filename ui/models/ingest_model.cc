@@ -27,23 +27,20 @@ int ChannelTableModel::rowCount(const QModelIndex& parent) const {
 int ChannelTableModel::columnCount(const QModelIndex& parent) const { return parent.isValid() ? 0 : kColumnCount; }
 
 QVariant ChannelTableModel::headerData(int section, Qt::Orientation orientation, int role) const {
-  if (orientation != Qt::Horizontal || section < 0 || section >= kColumnCount) return {};
-  static const char* kHeaders[] = {"channel", "received", "accepted", "rate [Hz]", "oversized", "malformed",
-                                   "duplicates", "out of order", "lost", "gaps", "largest gap [s]"};
-  static const char* kTips[] = {"The LCM channel.",
-                                "Messages received.",
-                                "Messages accepted into the recording.",
-                                "Accepted messages per second of their timestamps.",
-                                "Dropped: larger than ingest.max_message_mib.",
-                                "Dropped: could not be decoded.",
-                                "Dropped: a timestamp received twice.",
-                                "Dropped: older than the channel's last.",
-                                "Sequence numbers skipped (messages the network lost).",
-                                "Time steps above 5 times the channel's usual period.",
-                                "The longest of those."};
-  if (role == Qt::DisplayRole) return QString::fromUtf8(kHeaders[section]);
-  if (role == Qt::ToolTipRole) return QString::fromUtf8(kTips[section]);
-  return {};
+  static const ColumnHeader kColumns[] = {
+      {"channel", "The LCM channel."},
+      {"received", "Messages received."},
+      {"accepted", "Messages accepted into the recording."},
+      {"rate [Hz]", "Accepted messages per second of their timestamps."},
+      {"oversized", "Dropped: larger than ingest.max_message_mib."},
+      {"malformed", "Dropped: could not be decoded."},
+      {"duplicates", "Dropped: a timestamp received twice."},
+      {"out of order", "Dropped: older than the channel's last."},
+      {"lost", "Sequence numbers skipped (messages the network lost)."},
+      {"gaps", "Time steps above 5 times the channel's usual period."},
+      {"largest gap [s]", "The longest of those."}};
+  static_assert(sizeof(kColumns) / sizeof(kColumns[0]) == kColumnCount, "a header per column");
+  return HeaderOf(kColumns, section, orientation, role);
 }
 
 QVariant ChannelTableModel::data(const QModelIndex& index, int role) const {
