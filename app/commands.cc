@@ -17,6 +17,7 @@
 #include "core/pipeline/batch.h"
 #include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
+#include "core/pipeline/detection_run.h"
 #include "core/pipeline/discovery.h"
 #include "core/pipeline/discovery_report.h"
 #include "core/pipeline/plots_json.h"
@@ -262,62 +263,15 @@ int CompareCommand(const Args& a, PluginRegistry& registry) {
   return 0;
 }
 
-// coverage.json, coverage.txt and plots.json of every camera of `dataset` (with its model as it is)
-// into `out`; the analyses, and the text in `text`.
-std::vector<CameraCoverage> WriteCoverage(const Dataset& dataset, const std::filesystem::path& out, std::string* text) {
-  std::filesystem::create_directories(out);
-  JsonWriter w;
-  w.BeginObject();
-  w.Key("dataset").Value(dataset.source);
-  w.Key("target").Value(dataset.target->Describe());
-  w.Key("cameras").BeginArray();
-  std::vector<CameraCoverage> coverages;
-  std::vector<PlotSection> plots;
-  for (const CameraStream& cam : dataset.cameras) {
-    const CameraCoverage& coverage = coverages.emplace_back(AnalyzeCoverage(cam, *dataset.target));
-    WriteCoverageJson(w, coverage);
-    *text += FormatCoverage(coverage);
-    if (cam.detection)
-      *text += "  " + std::to_string(cam.detection->skipped) + " of " + std::to_string(cam.detection->images) +
-               " images unusable; detections cached in " + cam.detection->cache_dir + "\n";
-    plots.push_back({"Camera " + coverage.camera, "", CoveragePlots(coverage)});
-  }
-  w.EndArray();
-  w.EndObject();
-  w.WriteFile((out / "coverage.json").string());
-  WriteFileAtomically((out / "coverage.txt").string(), *text);
-  WritePlotsJson(plots, (out / "plots.json").string());
-  return coverages;
-}
-
 // The registered detection outputs' options (--overlays N, --video, ...) came with the command's.
 int DetectCommand(const Args& a, PluginRegistry& registry) {
-  const auto outputs = registry.DetectionOutputs();
   const Profile profile = ProfileForRun(a, &registry);
   const std::filesystem::path out(a.Get("--out"));
-  std::vector<std::unique_ptr<DetectionOutput>> active;
-  for (const auto& [name, output] : outputs)
-    if (auto o = output.create(a.options, out.string())) active.push_back(std::move(o));
   ProgressPrinter printer(a.Has("--quiet"));
   const RunCallbacks cb = PrinterCallbacks(&printer);
-  LoadOptions load;
-  load.output_dir = out.string();
-  load.redetect = true;
-  bool sees_images = false;  // outputs that only write at the end need no images
-  for (const auto& o : active) sees_images = sees_images || o->WantsImages();
-  if (sees_images)
-    load.on_image = [&](const std::string& camera, size_t index, int64_t t_ns, const ImageView& image,
-                        const TargetDetection& detection) {
-      for (const auto& o : active) o->OnImage(camera, index, t_ns, image, detection);
-    };
-  const Dataset dataset = LoadDataset(profile, registry, cb, load);
-  std::string text;
-  const std::vector<CameraCoverage> coverages = WriteCoverage(dataset, out, &text);  // also for the outputs
-  WriteHtmlReport(out.string());
-  std::string written;
-  for (const auto& o : active) written += ", " + o->Finish(dataset, coverages, cb.warn);
+  const DetectionRunResult r = RunDetection(profile, registry, cb, out.string(), a.options);
   std::printf("%s\ndetection written to %s (detections/<camera>/corners.csv, coverage.json, coverage.txt, report.html%s)\n",
-              text.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str(), written.c_str());
+              r.summary.c_str(), std::filesystem::absolute(out).lexically_normal().string().c_str(), r.outputs.c_str());
   return 0;
 }
 
@@ -339,7 +293,7 @@ int CalibrateCamerasCommand(const Args& a, PluginRegistry& registry) {
   // The coverage of the target over each image, with the calibrated cameras' PnP poses.
   for (size_t c = 0; c < dataset.cameras.size(); ++c) dataset.cameras[c].model = result.cameras[c].model;
   std::string text;
-  WriteCoverage(dataset, out, &text);
+  WriteCoverageOutputs(dataset, out.string(), &text);
   WriteHtmlReport(out.string());
   std::printf("%s\n%s\nresults written to %s (camchain.yaml, cameras.json, summary.txt, rejected-corners.csv, "
               "coverage.json, report.html)\n",

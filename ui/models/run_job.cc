@@ -4,6 +4,7 @@
 
 #include "core/cli/command_line.h"
 #include "core/pipeline/compare.h"
+#include "core/pipeline/detection_run.h"
 #include "core/pipeline/discovery.h"
 #include "core/pipeline/discovery_report.h"
 #include "core/pipeline/report_html.h"
@@ -15,7 +16,7 @@ namespace fs = std::filesystem;
 
 std::string RunRequest::CommandLine() const {
   std::string c = "vical ";
-  c += kind == Kind::kCalibrate ? "calibrate" : kind == Kind::kCompare ? "compare" : "discover";
+  c += kind == Kind::kCalibrate ? "calibrate" : kind == Kind::kCompare ? "compare" : kind == Kind::kDiscover ? "discover" : "detect";
   if (!data.empty()) c += " --data " + data;
   c += " --out " + out;
   if (!profile.empty()) c += " --profile " + profile;
@@ -31,6 +32,10 @@ void ExecuteRun(const RunRequest& request, PluginRegistry* registry, const RunCa
   if (!request.data.empty()) args.options["--data"] = request.data;
   if (!request.profile.empty()) args.options["--profile"] = request.profile;
   const Profile profile = ProfileForRun(args, registry);
+  if (request.kind == RunRequest::Kind::kDetect) {
+    RunDetection(profile, *registry, cb, out_dir);  // coverage, the detection cache, the report
+    return;
+  }
   LoadOptions load;
   load.output_dir = out_dir;
   if (cb.progress) cb.progress({"load", 0.0, profile.data.path});
@@ -55,6 +60,8 @@ void ExecuteRun(const RunRequest& request, PluginRegistry* registry, const RunCa
       WriteDiscoveryOutputs(r, out_dir);
       break;
     }
+    case RunRequest::Kind::kDetect:
+      break;  // above: it loads the data itself (detecting again)
   }
 }
 

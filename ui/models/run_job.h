@@ -1,6 +1,6 @@
 #pragma once
-// A run of the pipeline on a worker thread, as the workbench starts it: calibrate, compare or
-// discover a dataset into a new output folder, exactly as `vical calibrate|compare|discover` would
+// A run of the pipeline on a worker thread, as the workbench starts it: calibrate, compare,
+// discover or detect a dataset into a new output folder, exactly as `vical calibrate|compare|discover|detect` would
 // (same profile handling, same files). Its progress, warnings and discovery steps arrive as Qt
 // signals (queued to the receiver's thread); Cancel stops it at the next stage, solver iteration,
 // image or discovery step boundary. The results are written into "<out>.incomplete" and renamed to
@@ -17,7 +17,7 @@
 namespace vical::ui {
 
 struct RunRequest {
-  enum class Kind { kCalibrate, kCompare, kDiscover };
+  enum class Kind { kCalibrate, kCompare, kDiscover, kDetect };
   Kind kind = Kind::kCalibrate;
   std::string data;     // a dataset folder, .bag or .lcmlog
   std::string profile;  // optional: a profile YAML (its data.path is replaced by `data` where given)

@@ -470,6 +470,31 @@ TEST_F(ViewModels, ProfileEditorSavesWhatOneWritesByHand) {
   fs::remove_all(tmp);
 }
 
+// The workbench's detect writes what `vical detect` writes (coverage.json byte for byte).
+TEST_F(ViewModels, DetectWritesWhatTheCommandLineWrites) {
+  PluginRegistry registry;
+  RegisterAllPlugins(&registry);
+  const fs::path tmp = fs::temp_directory_path() / ("vical-ui-detect-" + std::to_string(::getpid()));
+  fs::remove_all(tmp);
+  fs::create_directories(tmp / "gui");
+  RunRequest request;
+  request.kind = RunRequest::Kind::kDetect;
+  request.data = Fixture("device");
+  ExecuteRun(request, &registry, {}, (tmp / "gui").string());
+  const std::string cmd = std::string(VICAL_BINARY) + " detect --quiet --data " + Fixture("device") + " --out " +
+                          (tmp / "cli").string() + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto text = [](const fs::path& p) {
+    std::ifstream in(p);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  const std::string a = text(tmp / "gui" / "coverage.json"), b = text(tmp / "cli" / "coverage.json");
+  EXPECT_FALSE(a.empty());
+  EXPECT_EQ(a, b);
+  EXPECT_TRUE(fs::exists(tmp / "gui" / "report.html"));
+  fs::remove_all(tmp);
+}
+
 // Cancelled at its first progress event, a job stops, says so, and leaves no output folder.
 TEST_F(ViewModels, CancelledJobWritesNothing) {
   PluginRegistry registry;

@@ -61,7 +61,12 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   });
   file->addSeparator();
   file->addAction(QStringLiteral("Quit"), this, [this] { close(); });
-  connect(run_, &RunPanel::RunFinished, this, [this](QString out, int) {
+  connect(run_, &RunPanel::RunFinished, this, [this](QString out, int kind) {
+    if (kind == static_cast<int>(RunRequest::Kind::kDetect)) {
+      // No panel shows coverage yet: its report does.
+      statusBar()->showMessage(QStringLiteral("detection written to %1 (coverage.json, report.html)").arg(out));
+      return;
+    }
     if (pending_refit_.isEmpty()) {
       Open(out);
       return;

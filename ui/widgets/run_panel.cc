@@ -44,12 +44,14 @@ RunPanel::RunPanel(PluginRegistry* registry, QWidget* parent) : QWidget(parent),
   calibrate_ = new QPushButton(QStringLiteral("Calibrate"), this);
   compare_ = new QPushButton(QStringLiteral("Compare models"), this);
   discover_ = new QPushButton(QStringLiteral("Discover"), this);
+  detect_ = new QPushButton(QStringLiteral("Detect"), this);
   cancel_ = new QPushButton(QStringLiteral("Cancel"), this);
+  detect_->setToolTip(QStringLiteral("vical detect: the target in every image again, the coverage of each camera"));
   calibrate_->setToolTip(QStringLiteral("vical calibrate: the profile's model"));
   compare_->setToolTip(QStringLiteral("vical compare: basic, intrinsic and size-effect, each with all its effects"));
   discover_->setToolTip(QStringLiteral("vical discover: from the profile's model, add what the data show"));
   cancel_->setToolTip(QStringLiteral("Stops at the next stage, solver iteration or image; writes no results"));
-  for (QPushButton* b : {calibrate_, compare_, discover_, cancel_}) buttons->addWidget(b);
+  for (QPushButton* b : {calibrate_, compare_, discover_, detect_, cancel_}) buttons->addWidget(b);
   buttons->addStretch(1);
   layout->addLayout(buttons);
   command_ = new QLabel(this);
@@ -72,6 +74,7 @@ RunPanel::RunPanel(PluginRegistry* registry, QWidget* parent) : QWidget(parent),
   connect(calibrate_, &QPushButton::clicked, this, [this] { Start(RunRequest::Kind::kCalibrate); });
   connect(compare_, &QPushButton::clicked, this, [this] { Start(RunRequest::Kind::kCompare); });
   connect(discover_, &QPushButton::clicked, this, [this] { Start(RunRequest::Kind::kDiscover); });
+  connect(detect_, &QPushButton::clicked, this, [this] { Start(RunRequest::Kind::kDetect); });
   connect(cancel_, &QPushButton::clicked, this, [this] { Cancel(); });
   SetRunning(false);
 }
@@ -86,7 +89,7 @@ QString RunPanel::StageText() const { return stage_->text(); }
 int RunPanel::WarningCount() const { return warnings_->count(); }
 
 void RunPanel::SetRunning(bool running) {
-  for (QPushButton* b : {calibrate_, compare_, discover_}) b->setEnabled(!running);
+  for (QPushButton* b : {calibrate_, compare_, discover_, detect_}) b->setEnabled(!running);
   cancel_->setEnabled(running);
 }
 

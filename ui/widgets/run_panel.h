@@ -49,7 +49,7 @@ class RunPanel : public QWidget {
   PluginRegistry* registry_;
   std::unique_ptr<RunJob> job_;
   QLineEdit *data_, *profile_, *out_;
-  QPushButton *calibrate_, *compare_, *discover_, *cancel_;
+  QPushButton *calibrate_, *compare_, *discover_, *detect_, *cancel_;
   QProgressBar* progress_;
   QLabel *stage_, *error_, *command_;
   QListWidget* warnings_;
