@@ -1,5 +1,5 @@
 vical_add_library(pipeline
-  SOURCES registry.cc command.cc camera_calibration.cc rig.cc batch.cc fleet.cc plugin_abi.cc profile.cc controller.cc report.cc compare.cc discovery.cc discovery_report.cc results_reader.cc run_files.cc frame_ledger.cc detection_run.cc json_reader.cc plots_json.cc fit_plots.cc report_html.cc
+  SOURCES registry.cc command.cc camera_calibration.cc rig.cc batch.cc fleet.cc plugin_abi.cc profile.cc controller.cc report.cc compare.cc discovery.cc discovery_report.cc results_reader.cc run_files.cc frame_ledger.cc imu_residuals.cc detection_run.cc json_reader.cc plots_json.cc fit_plots.cc report_html.cc
           model_space.cc
           extended_model.cc
           effect_checks.cc

@@ -988,7 +988,14 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
                                    const PluginRegistry& registry, const RunCallbacks& cb, bool with_plots) {
   std::unique_ptr<FittedCalibration> fit = FitCalibration(dataset, profile, registry, cb);
   if (with_plots) {
-    fit->report.plots = CalibrationPlots(dataset, *fit);
+    const ResidualAnalysis analysis = AnalyzeResiduals(*fit->problem, dataset.imu);
+    fit->report.plots = CalibrationPlots(dataset, *fit, &analysis);
+    for (const ResidualAnalysis::Series& s : analysis.series) {
+      if (s.sensor != "gyroscope" && s.sensor != "accelerometer") continue;
+      ImuResidualSeries r{s.sensor, s.sigma, s.t_s, {}};
+      for (const Eigen::Vector3d& w : s.whitened) r.residual.push_back(s.sigma * w);
+      fit->report.imu_residuals.push_back(std::move(r));
+    }
     fit->report.frames = MakeFrameLedger(dataset, *fit);
     fit->report.profile_yaml = ProfileToYaml(WithAbsolutePaths(profile));
   }

@@ -498,14 +498,15 @@ void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_
   // Each file is written atomically, and results.json last, an older one removed first: where a
   // results.json is, the files beside it are from its run (a run killed on the way leaves none).
   std::filesystem::remove(dir / "results.json", ec);
-  for (const char* stale : {"report.html", "plots.json", "frames.json", "corner-residuals.csv", "profile.yaml"})
+  for (const char* stale : {"report.html", "plots.json", "frames.json", "corner-residuals.csv", "profile.yaml",
+                            "imu-residuals.csv"})
     std::filesystem::remove(dir / stale, ec);
   // Temporaries of an earlier run killed while writing these files ("results.json.tmp.<pid>.<n>").
   for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
     for (const char* ours : {"results.json", "camchain-imucam.yaml", "imu.yaml", "summary.txt",
                              "failed-camchain-imucam.yaml", "failed-imu.yaml", "plots.json", "report.html",
-                             "frames.json", "corner-residuals.csv", "profile.yaml"})
+                             "frames.json", "corner-residuals.csv", "profile.yaml", "imu-residuals.csv"})
       if (name.rfind(std::string(ours) + ".tmp.", 0) == 0) std::filesystem::remove(e.path(), ec);
   }
   // A failed calibration keeps its numbers for inspection, under names no tool takes for a result.
@@ -521,6 +522,7 @@ void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_
   WriteFileAtomically((dir / "summary.txt").string(), FormatSummary(r));
   if (!r.plots.empty()) WritePlotsJson(r.plots, (dir / "plots.json").string());
   if (r.frames) WriteFrameLedger(*r.frames, out_dir);
+  if (!r.imu_residuals.empty()) WriteImuResiduals(r.imu_residuals, (dir / "imu-residuals.csv").string());
   if (!r.profile_yaml.empty()) WriteFileAtomically((dir / "profile.yaml").string(), r.profile_yaml);
   WriteResultsJson(r, (dir / "results.json").string());
   // The report is drawn from the files just written, as `vical report` draws it.

@@ -13,6 +13,7 @@
 #include "core/io/json_writer.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/pipeline/frame_ledger.h"
+#include "core/pipeline/imu_residuals.h"
 #include "core/io/svg_plot.h"
 #include "core/solver/solver.h"
 
@@ -138,6 +139,8 @@ struct CalibrationReport {
   std::string profile_yaml;
   // The reference camera's frame ledger (frames.json, corner-residuals.csv), made with the plots.
   std::optional<FrameLedger> frames;
+  // Every IMU sample's residual (imu-residuals.csv), made with the plots; empty: not written.
+  std::vector<ImuResidualSeries> imu_residuals;
 };
 
 // JSON fragments shared by results.json, comparison.json and truth.json: the T_cam_imu,

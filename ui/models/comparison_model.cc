@@ -8,6 +8,7 @@
 #include <set>
 
 #include "core/pipeline/compare.h"
+#include "core/pipeline/imu_residuals.h"
 #include "core/pipeline/profile.h"
 #include "core/util/atomic_file.h"
 #include "core/pipeline/plots_json.h"
@@ -406,6 +407,74 @@ std::optional<Plot> OverlayPlot(const ComparisonData& data, const std::vector<bo
   }
   out.caption += legend + " (the fit's colour in the table); measurements in grey.";
   return out;
+}
+
+// ---- the difference of two fits ----
+
+std::vector<ResidualDifference> ResidualDifferences(const ComparisonData& data, size_t a, size_t b) {
+  if (a >= data.fits.size() || b >= data.fits.size()) VICAL_THROW("no fit " << std::max(a, b) << " in the comparison");
+  auto load = [&](size_t i) {
+    const fs::path p = fs::path(data.fits[i].folder) / "imu-residuals.csv";
+    if (!fs::exists(p)) VICAL_THROW(data.fits[i].folder << ": no imu-residuals.csv (written by vical since the workbench can subtract fits)");
+    return ReadImuResiduals(p.string());
+  };
+  const std::vector<ImuResidualSeries> ra = load(a), rb = load(b);
+  std::vector<ResidualDifference> out;
+  for (const ImuResidualSeries& x : ra) {
+    const ImuResidualSeries* y = nullptr;
+    for (const auto& s : rb)
+      if (s.sensor == x.sensor) y = &s;
+    if (!y) continue;
+    ResidualDifference d{x.sensor, {}, {}, x.sigma};
+    // The samples both have, in time order (1 us tolerance: the times are the same samples').
+    for (size_t i = 0, j = 0; i < x.t_s.size() && j < y->t_s.size();) {
+      if (std::abs(x.t_s[i] - y->t_s[j]) < 1e-6) {
+        d.t_s.push_back(x.t_s[i]);
+        d.difference.push_back(x.residual[i] - y->residual[j]);
+        ++i, ++j;
+      } else if (x.t_s[i] < y->t_s[j]) {
+        ++i;
+      } else {
+        ++j;
+      }
+    }
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+std::vector<Plot> ResidualDifferencePlots(const ComparisonData& data, size_t a, size_t b) {
+  std::vector<Plot> plots;
+  const std::string la = data.fits.at(a).label, lb = data.fits.at(b).label;
+  for (const ResidualDifference& d : ResidualDifferences(data, a, b)) {
+    const char* unit = d.sensor == "gyroscope" ? "rad/s" : "m/s^2";
+    for (int k = 0; k < 3; ++k) {
+      Plot p;
+      const std::string axis(1, "xyz"[k]);
+      p.name = "difference-" + d.sensor + "-" + axis;
+      p.options.title = d.sensor + " " + axis + ": residual of " + la + " minus " + lb;
+      p.options.x_label = "time [s]";
+      p.options.y_label = unit;
+      p.options.symmetric_y = true;
+      std::vector<double> y(d.t_s.size());
+      for (size_t i = 0; i < y.size(); ++i) y[i] = d.difference[i][k];
+      PlotSeries band{"+-3 sigma of " + la + "'s noise", {}, {}, {}, "#9a9a9a", SeriesStyle::kBand};
+      if (!d.t_s.empty()) {
+        band.x = {d.t_s.front(), d.t_s.back()};
+        band.y = {-3 * d.sigma_a, -3 * d.sigma_a};
+        band.y_hi = {3 * d.sigma_a, 3 * d.sigma_a};
+      }
+      PlotSeries diff{la + " - " + lb, {}, {}, {}, FitColour(a), SeriesStyle::kLine};
+      EnvelopeDecimate(d.t_s, y, 1000, &diff.x, &diff.y);
+      p.series = {band, diff};
+      p.caption = "Every sample's residual of " + la + " minus that of " + lb +
+                  " on the same samples: the difference of the two models' predictions (drawn as each 1/1000 of "
+                  "the recording's minimum and maximum). Inside the grey band (+-3 sigma of the noise) the two "
+                  "predict alike; a pattern outside it is what one model explains and the other does not.";
+      plots.push_back(std::move(p));
+    }
+  }
+  return plots;
 }
 
 }  // namespace vical::ui

@@ -126,4 +126,19 @@ std::vector<PlotEntry> PlotEntries(const ComparisonData& data);
 // and the caption says which colour is which fit. nullopt where no visible fit has the plot.
 std::optional<Plot> OverlayPlot(const ComparisonData& data, const std::vector<bool>& visible, const std::string& name);
 
+// Fit a's IMU residuals minus fit b's, every sample both have (fits of the same data share their
+// samples): the difference of their predictions, per sensor. From each fit's imu-residuals.csv;
+// throws vical::Error naming a fit whose folder has none.
+struct ResidualDifference {
+  std::string sensor;
+  std::vector<double> t_s;
+  std::vector<Eigen::Vector3d> difference;  // residual_a - residual_b = predicted_a - predicted_b
+  double sigma_a = NAN;                     // fit a's noise model, for scale
+};
+std::vector<ResidualDifference> ResidualDifferences(const ComparisonData& data, size_t a, size_t b);
+// The same as plots, one per sensor and axis (decimated for drawing, every spike kept), with fit
+// a's +-3 sigma noise band for scale.
+std::vector<Plot> ResidualDifferencePlots(const ComparisonData& data, size_t a, size_t b);
+inline const char* kDifferenceSection = "Difference of two fits";
+
 }  // namespace vical::ui

@@ -264,6 +264,46 @@ TEST_F(ViewModels, PathsAreRecognisedOrRefusedByName) {
   fs::remove_all(tmp);
 }
 
+// Two fits' residuals subtracted sample by sample: the difference of their predictions. basic
+// cannot model the device's 2.7 % gyroscope scale error, so its gyroscope prediction differs from
+// size-effect's far more than intrinsic's (which models it) does.
+TEST_F(ViewModels, ResidualDifferenceIsTheDifferenceOfThePredictions) {
+  const ComparisonData data = LoadComparison(Fixture("compare"));
+  ASSERT_EQ(data.fits[0].fit.imu_model, "basic");
+  ASSERT_EQ(data.fits[1].fit.imu_model, "intrinsic");
+  ASSERT_EQ(data.fits[2].fit.imu_model, "size-effect");
+  auto rms = [&](size_t a, size_t b, const std::string& sensor) -> double {
+    for (const auto& d : ResidualDifferences(data, a, b))
+      if (d.sensor == sensor) {
+        double sq = 0;
+        for (const auto& v : d.difference) sq += v.squaredNorm();
+        return std::sqrt(sq / (3.0 * d.difference.size()));
+      }
+    return NAN;
+  };
+  const double basic = rms(0, 2, "gyroscope"), intrinsic = rms(1, 2, "gyroscope");
+  std::printf("gyroscope prediction RMS difference to size-effect: basic %.3g, intrinsic %.3g rad/s\n", basic, intrinsic);
+  EXPECT_GT(basic, 5 * intrinsic);
+  // Sample 100 of the gyroscope, read from the two files by hand.
+  auto line = [&](const std::string& folder, int index) {
+    std::ifstream in(folder + "/imu-residuals.csv");
+    std::string l;
+    int k = -1;
+    while (std::getline(in, l))
+      if (l.rfind("gyroscope,", 0) == 0 && ++k == index) return l;
+    return std::string();
+  };
+  double ta, xa, ya, za, tb, xb, yb, zb;
+  ASSERT_EQ(std::sscanf(line(data.fits[0].folder, 100).c_str(), "gyroscope,%lf,%lf,%lf,%lf", &ta, &xa, &ya, &za), 4);
+  ASSERT_EQ(std::sscanf(line(data.fits[2].folder, 100).c_str(), "gyroscope,%lf,%lf,%lf,%lf", &tb, &xb, &yb, &zb), 4);
+  ASSERT_EQ(ta, tb);
+  const auto diffs = ResidualDifferences(data, 0, 2);
+  const ResidualDifference& g = diffs[0].sensor == "gyroscope" ? diffs[0] : diffs[1];
+  EXPECT_EQ(g.t_s[100], ta);
+  EXPECT_EQ(g.difference[100], Eigen::Vector3d(xa - xb, ya - yb, za - zb));
+  EXPECT_EQ(ResidualDifferencePlots(data, 0, 2).size(), 6u);  // two sensors, three axes
+}
+
 // A results folder opened alone gets the same -2 ln L, AIC and BIC as vical compare gave it
 // (computed here from results.json's noise levels, there from the report).
 TEST_F(ViewModels, AResultsFolderHasTheComparisonsCriteria) {

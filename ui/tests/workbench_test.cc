@@ -102,6 +102,13 @@ class WorkbenchTest : public QObject {
     int again = 0;
     for (auto* p : panel->Plots()) again += SeriesOf(p, first);
     QCOMPARE(again, before);
+    // The difference of two fits: six plots (two sensors, three axes), each with the difference.
+    panel->SelectDifference(0, 2);
+    QCOMPARE(static_cast<int>(panel->Plots().size()), 6);
+    for (auto* p : panel->Plots()) {
+      QVERIFY(p->CurrentPlot());
+      QVERIFY(p->CurrentPlot()->series.size() == 2 && p->CurrentPlot()->series[1].x.size() > 100);
+    }
   }
 
   // Clicking a step shows its candidates and the plots of its model and of the next one.
@@ -227,8 +234,8 @@ class WorkbenchTest : public QObject {
     const std::string profile = (tmp / "ingest.yaml").string();
     std::ofstream(profile) << "schema_version: 1\ndata:\n  camchain: " << device << "/camchain.yaml\n  imu: " << device
                            << "/imu.yaml\n  target: " << device << "/target.yaml\ningest:\n  url: \"memq://\"\n"
-                           << "  estimate_every_s: 2\n  min_data_s: 3\n  target_sigma_translation_mm: 1\n"
-                           << "  target_sigma_rotation_deg: 0.1\n  target_sigma_timeshift_ms: 0.1\n";
+                           << "  estimate_every_s: 2\n  min_data_s: 3\n  target_sigma_translation_mm: 0.001\n"
+                           << "  target_sigma_rotation_deg: 0.0001\n  target_sigma_timeshift_ms: 0.0001\n";
     MainWindow w(&registry_);
     w.resize(1400, 900);
     w.show();
@@ -253,6 +260,7 @@ class WorkbenchTest : public QObject {
     const long expected = sent.imu + sent.images + sent.corners;
     QTRY_VERIFY_WITH_TIMEOUT(panel->Job()->LatestStatus().logged_messages >= expected, 30000);
     QTRY_VERIFY_WITH_TIMEOUT(!panel->Bars()->Bars().empty(), 60000);
+    QVERIFY2(panel->Running(), "targets this small are never met: the session runs until stopped");
     for (const auto& b : panel->Bars()->Bars()) {
       QVERIFY2(std::isfinite(b.value) && b.value > 0, b.label.c_str());
       QVERIFY(b.target > 0);

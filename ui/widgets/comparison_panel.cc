@@ -11,6 +11,7 @@
 #include <QTableView>
 #include <QVBoxLayout>
 
+#include "core/util/error.h"
 #include "ui/widgets/plot_widget.h"
 
 namespace vical::ui {
@@ -49,6 +50,13 @@ ComparisonPanel::ComparisonPanel(QWidget* parent) : QWidget(parent) {
   section_ = new QComboBox(plots_box);
   section_->setToolTip(QStringLiteral("The sensor whose plots are shown; every checked fit is drawn in its colour."));
   row->addWidget(section_, 1);
+  diff_a_ = new QComboBox(plots_box);
+  diff_b_ = new QComboBox(plots_box);
+  diff_a_->setToolTip(QStringLiteral("The difference section: this fit's residuals ..."));
+  diff_b_->setToolTip(QStringLiteral("... minus this fit's, sample by sample"));
+  row->addWidget(diff_a_);
+  row->addWidget(new QLabel(QStringLiteral("minus"), plots_box));
+  row->addWidget(diff_b_);
   plots_layout->addLayout(row);
   auto* scroll = new QScrollArea(plots_box);
   scroll->setWidgetResizable(true);
@@ -62,6 +70,10 @@ ComparisonPanel::ComparisonPanel(QWidget* parent) : QWidget(parent) {
   layout->addWidget(split, 1);
   connect(&fits_, &FitTableModel::VisibilityChanged, this, [this] { RebuildPlots(); });
   connect(section_, QOverload<int>::of(&QComboBox::currentIndexChanged), this, [this] { RebuildPlots(); });
+  for (QComboBox* c : {diff_a_, diff_b_})
+    connect(c, QOverload<int>::of(&QComboBox::currentIndexChanged), this, [this] {
+      if (section_->currentText() == QString::fromUtf8(kDifferenceSection)) RebuildPlots();
+    });
 }
 
 void ComparisonPanel::SetComparison(std::unique_ptr<ComparisonData> data) {
@@ -79,8 +91,21 @@ void ComparisonPanel::SetComparison(std::unique_ptr<ComparisonData> data) {
     for (const auto& e : PlotEntries(*data_))
       if (!sections.contains(QString::fromStdString(e.section))) sections << QString::fromStdString(e.section);
     section_->addItems(sections);
+    if (data_->fits.size() >= 2) section_->addItem(QString::fromUtf8(kDifferenceSection));
   }
   section_->blockSignals(false);
+  for (QComboBox* c : {diff_a_, diff_b_}) {
+    c->blockSignals(true);
+    c->clear();
+    if (data_)
+      for (const auto& f : data_->fits) c->addItem(QString::fromStdString(f.label));
+    c->blockSignals(false);
+  }
+  if (data_ && data_->fits.size() >= 2) {
+    // By default the first fit against the best (or the second, where the first is the best).
+    diff_a_->setCurrentIndex(data_->best == 0 ? 1 : 0);
+    diff_b_->setCurrentIndex(static_cast<int>(data_->best));
+  }
   fits_.SetData(data_.get());  // rebuilds the plots (VisibilityChanged)
   parameters_.SetData(data_.get());
   // Every fit's row in view; the effects column at a readable width (its tooltip has them all).
@@ -118,11 +143,38 @@ void ComparisonPanel::SelectSection(const QString& title) {
   if (i >= 0) section_->setCurrentIndex(i);
 }
 
+void ComparisonPanel::SelectDifference(int a, int b) {
+  diff_a_->setCurrentIndex(a);
+  diff_b_->setCurrentIndex(b);
+  SelectSection(QString::fromUtf8(kDifferenceSection));
+  RebuildPlots();
+}
+
 void ComparisonPanel::RebuildPlots() {
   for (PlotWidget* w : plots_) delete w;
   plots_.clear();
   if (!data_) return;
   const std::string section = section_->currentText().toStdString();
+  const bool difference = section == kDifferenceSection;
+  diff_a_->setVisible(difference);
+  diff_b_->setVisible(difference);
+  if (difference) {
+    std::vector<Plot> plots;
+    try {
+      plots = ResidualDifferencePlots(*data_, static_cast<size_t>(std::max(0, diff_a_->currentIndex())),
+                                      static_cast<size_t>(std::max(0, diff_b_->currentIndex())));
+    } catch (const Error& e) {
+      title_->setText(QString::fromStdString(e.what()));
+    }
+    for (Plot& p : plots) {
+      auto* w = new PlotWidget(plot_layout_->parentWidget());
+      w->setMinimumHeight(260);
+      w->SetPlot(std::move(p));
+      plot_layout_->addWidget(w);
+      plots_.push_back(w);
+    }
+    return;
+  }
   for (const auto& e : PlotEntries(*data_)) {
     if (e.section != section) continue;
     auto* w = new PlotWidget(plot_layout_->parentWidget());

@@ -40,6 +40,8 @@ class ComparisonPanel : public QWidget {
   // The plots of the selected section, in order.
   const std::vector<PlotWidget*>& Plots() const { return plots_; }
   void SelectSection(const QString& title);
+  // The difference section's two fits (rows).
+  void SelectDifference(int a, int b);
   QStringList Sections() const;
 
  private:
@@ -53,6 +55,7 @@ class ComparisonPanel : public QWidget {
   QTableView* parameter_view_;
   QComboBox* section_;
   QComboBox* add_model_;
+  QComboBox *diff_a_, *diff_b_;  // the two fits of the difference section
   QVBoxLayout* plot_layout_;
   std::vector<PlotWidget*> plots_;
 };

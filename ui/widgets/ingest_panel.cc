@@ -149,15 +149,17 @@ bool IngestPanel::Start() {
   error_->clear();
   hints_->clear();
   if (job_) job_->Wait();
+  last_log_.clear();
   job_ = std::make_unique<IngestJob>(registry_, profile_->text().trimmed().toStdString(), out_->text().trimmed().toStdString());
   connect(job_.get(), &IngestJob::StatusChanged, this, [this] { ShowStatus(); });
   connect(job_.get(), &IngestJob::Finished, this, [this](QString log, QString reason) {
     job_->Wait();
     ShowStatus();
     state_->setText(QStringLiteral("stopped (%1); recorded: %2").arg(reason, log));
+    last_log_ = log;
     start_->setEnabled(true);
     stop_->setEnabled(false);
-    stop_calibrate_->setEnabled(false);
+    stop_calibrate_->setEnabled(true);  // calibrates the recording
     if (calibrate_after_)
       emit CalibrateLog(log, profile_->text().trimmed(), out_->text().trimmed() + QStringLiteral("/calibration"));
     calibrate_after_ = false;
@@ -192,7 +194,11 @@ bool IngestPanel::Start() {
 
 void IngestPanel::Stop(bool calibrate) {
 #ifdef VICAL_UI_HAVE_LCM
-  if (!Running()) return;
+  if (!Running()) {
+    if (calibrate && !last_log_.isEmpty())
+      emit CalibrateLog(last_log_, profile_->text().trimmed(), out_->text().trimmed() + QStringLiteral("/calibration"));
+    return;
+  }
   calibrate_after_ = calibrate;
   state_->setText(QStringLiteral("stopping: the log is completed"));
   job_->Stop();

@@ -46,7 +46,8 @@ class IngestPanel : public QWidget {
   void SetProfile(const QString& path);
   void SetOutput(const QString& path);
   bool Start();  // false with the message in ErrorText
-  // Ends the reception; with `calibrate`, CalibrateLog follows once the log is complete.
+  // Ends the reception; with `calibrate`, CalibrateLog follows once the log is complete (at once
+  // where the session already ended, e.g. with its sigma targets met).
   void Stop(bool calibrate);
   bool Running() const;
   IngestJob* Job() { return job_.get(); }
@@ -66,6 +67,7 @@ class IngestPanel : public QWidget {
   PluginRegistry* registry_;
   std::unique_ptr<IngestJob> job_;
   bool calibrate_after_ = false;
+  QString last_log_;  // the last session's recording (calibrated by "Stop and calibrate" once stopped)
   ChannelTableModel channels_;
   QLineEdit *profile_, *out_;
   QPushButton *start_, *stop_, *stop_calibrate_;
