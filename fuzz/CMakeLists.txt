@@ -7,10 +7,12 @@ set(_harness_sources
   harnesses/registry.cc
   harnesses/text_readers.cc
   harnesses/results_json.cc
+  harnesses/run_files.cc
   harnesses/image_detect.cc
   harnesses/image_decode.cc)
 set(_harnesses asl_imu_csv asl_image_list_csv asl_corners_csv kalibr_camchain kalibr_imu kalibr_target profile
-               batch_manifest results_json plots_json image_detect image_decode)
+               batch_manifest results_json plots_json comparison_json discovery_json frame_ledger imu_residuals
+               image_detect image_decode)
 if(VICAL_HAVE_LCM)
   list(APPEND _harness_sources harnesses/lcm_harnesses.cc)
   list(APPEND _harnesses lcm_log lcm_message)

@@ -23,6 +23,10 @@ void ProfileYaml(const uint8_t* data, size_t size);
 void BatchManifestYaml(const uint8_t* data, size_t size);
 void ResultsJson(const uint8_t* data, size_t size);
 void PlotsJson(const uint8_t* data, size_t size);
+void ComparisonJson(const uint8_t* data, size_t size);
+void DiscoveryJson(const uint8_t* data, size_t size);
+void FrameLedgerJson(const uint8_t* data, size_t size);
+void ImuResidualsCsv(const uint8_t* data, size_t size);
 void ImageDetect(const uint8_t* data, size_t size);
 void ImageDecode(const uint8_t* data, size_t size);
 #if VICAL_FUZZ_LCM
@@ -45,6 +49,10 @@ const std::vector<Harness>& Harnesses() {
       {"batch_manifest", "vical batch manifest YAML (LoadBatchManifest)", BatchManifestYaml},
       {"results_json", "results.json as vical report and the workbench read it (ReadResultsJson)", ResultsJson},
       {"plots_json", "plots.json as vical report reads it, every accepted plot drawn (ReadPlotsJson, RenderSvg)", PlotsJson},
+      {"comparison_json", "comparison.json as the workbench reads it (ReadComparisonJson)", ComparisonJson},
+      {"discovery_json", "discovery.json as the workbench reads it (ReadDiscoveryJson)", DiscoveryJson},
+      {"frame_ledger", "a frame ledger frames.json (ReadFrameLedger)", FrameLedgerJson},
+      {"imu_residuals", "imu-residuals.csv (ReadImuResiduals)", ImuResidualsCsv},
       {"image_detect", "an image file (PNG, JPEG, ...) decoded and detected (AprilGrid, checkerboard)", ImageDetect},
       {"image_decode", "encoded image bytes (PNG, JPEG, PGM/PPM) decoded by vical's codec in every mode", ImageDecode},
 #if VICAL_FUZZ_LCM

@@ -90,7 +90,9 @@ std::map<std::string, ResidualStats> ResidualStatistics(const EstimatorGraph& gr
 
 void ExcludeFrames(const Profile& profile, Dataset* d) {
   const std::string where = (profile.path.empty() ? std::string("profile") : profile.path) + ": data.exclude_frames";
-  for (const auto& [camera, stamps] : profile.data.exclude_frames) {
+  for (const auto& entry : profile.data.exclude_frames) {
+    const std::string& camera = entry.first;  // a plain reference: lambdas capture it (clang 14 refuses bindings)
+    const std::vector<int64_t>& stamps = entry.second;
     auto cam = std::find_if(d->cameras.begin(), d->cameras.end(), [&](const CameraStream& c) { return c.name == camera; });
     if (cam == d->cameras.end()) {
       std::string known;
