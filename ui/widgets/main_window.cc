@@ -188,8 +188,14 @@ bool MainWindow::Open(const QString& path) {
     switch (kind) {
       case PathKind::kDataset:
         run_->SetDataset(path);
-        if (!path.isEmpty())
-          run_->SetOutput(QFileInfo(path).absoluteDir().filePath(QFileInfo(path).completeBaseName() + QStringLiteral("-vical")));
+        if (!path.isEmpty()) {
+          // A new folder beside the data: <name>-vical, or -vical-2, -3, ... where that exists.
+          const QFileInfo info(path);
+          QString out = info.absoluteDir().filePath(info.completeBaseName() + QStringLiteral("-vical"));
+          for (int i = 2; QFileInfo::exists(out); ++i)
+            out = info.absoluteDir().filePath(info.completeBaseName() + QStringLiteral("-vical-%1").arg(i));
+          run_->SetOutput(out);
+        }
         tabs_->setCurrentWidget(run_);
         break;
       case PathKind::kProfile:
