@@ -94,6 +94,8 @@ printf '%s\n' "${harnesses[@]}" | xargs -P "$jobs" -I{} bash -c 'run_one {}'
 
 report=build-fuzz/fuzz-report.txt
 failed=0
+# Not a pipeline: `failed` must be set in this shell (a `{ ...; } | tee` runs in a subshell, and a
+# defect found then passed unnoticed).
 {
   printf '%-20s %8s %12s %10s %8s %8s %7s  %s\n' harness seconds executions exec/s cov ft corpus defects
   for h in "${harnesses[@]}"; do
@@ -109,7 +111,8 @@ failed=0
     printf '%-20s %8s %12s %10s %8s %8s %7s  %s\n' "$h" "$seconds" "${execs:-?}" "${rate:-?}" "${cov:-?}" "${ft:-?}" \
       "$files" "$([ "$crashes" -gt 0 ] && echo "$crashes in build-fuzz/crashes/$h" || echo none)"
   done
-} | tee "$report"
+} > "$report"
+cat "$report"
 if [ "$failed" = 1 ]; then
   echo "fuzz.sh: a harness found a defect or did not run; see build-fuzz/logs/ and build-fuzz/crashes/" >&2
   exit 1

@@ -77,6 +77,11 @@ void PngError(png_structp png, png_const_charp message) {
 }
 void PngWarning(png_structp, png_const_charp) {}
 
+// Images larger than this are refused before their pixels are allocated: 134 Mpixel (128 MiB
+// per 8-bit channel), far beyond any calibration camera; a header claiming more is damaged or
+// hostile (a 344-byte JPEG claimed 65474 x 38672, 7.6 GB in colour).
+constexpr uint64_t kMaxPixels = uint64_t{1} << 27;
+
 cv::Mat DecodePng(const uint8_t* data, size_t size, std::string* problem) {
   std::string error;
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &error, PngError, PngWarning);
@@ -109,6 +114,7 @@ cv::Mat DecodePng(const uint8_t* data, size_t size, std::string* problem) {
   const int out_depth = png_get_bit_depth(png, info);
   const png_uint_32 width = png_get_image_width(png, info), height = png_get_image_height(png, info);
   if (channels != 1 && channels != 3 && channels != 4) png_error(png, "unsupported channel layout");
+  if (static_cast<uint64_t>(width) * height > kMaxPixels) png_error(png, "too many pixels (more than 2^27)");
   image->create(static_cast<int>(height), static_cast<int>(width), CV_MAKETYPE(out_depth == 16 ? CV_16U : CV_8U, channels));
   rows->resize(height);
   for (png_uint_32 r = 0; r < height; ++r) (*rows)[r] = image->ptr<png_byte>(static_cast<int>(r));
@@ -161,6 +167,11 @@ cv::Mat DecodeJpeg(const uint8_t* data, size_t size, std::string* problem) {
   jpeg_create_decompress(&cinfo);
   jpeg_mem_src(&cinfo, const_cast<unsigned char*>(data), static_cast<unsigned long>(size));
   jpeg_read_header(&cinfo, TRUE);
+  // Before decompressing: a progressive image's coefficients are allocated for the whole image.
+  if (static_cast<uint64_t>(cinfo.image_width) * cinfo.image_height > kMaxPixels) {
+    std::snprintf(err.message, sizeof err.message, "%u x %u pixels is too large", cinfo.image_width, cinfo.image_height);
+    std::longjmp(err.jump, 1);
+  }
   const bool grey = cinfo.num_components == 1;
   cinfo.out_color_space = grey ? JCS_GRAYSCALE : JCS_EXT_BGR;
   jpeg_start_decompress(&cinfo);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -126,6 +127,26 @@ TEST(ImageCodec, BadBytesGiveAReasonAndNoImage) {
   const std::vector<uint8_t> pgm = {'P', '5', ' ', '4', ' ', '4', ' ', '2', '5', '5', '\n', 1, 2};
   EXPECT_TRUE(DecodeImageBytes(pgm, ImageMode::kUnchanged, &problem).empty());
   EXPECT_NE(problem.find("truncated"), std::string::npos) << problem;
+}
+
+// A header claiming more pixels than any camera has is refused before they are allocated (the
+// fuzz regression: a 344-byte JPEG claiming 65474 x 38672; a PNG claiming 60000 x 60000).
+TEST(ImageCodec, HugeClaimedSizesAreRefusedBeforeAllocating) {
+  std::ifstream in(std::string(VICAL_SOURCE_DIR) + "/fuzz/regressions/image_decode/jpeg-claiming-2.5-gigapixels.jpg",
+                   std::ios::binary);
+  const std::vector<uint8_t> jpeg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(jpeg.size(), 344u);
+  std::string problem;
+  EXPECT_TRUE(DecodeImageBytes(jpeg.data(), jpeg.size(), ImageMode::kGrey8, &problem).empty());
+  EXPECT_NE(problem.find("38672 x 65474 pixels is too large"), std::string::npos) << problem;
+  // A PNG whose header says 60000 x 60000 (the rest of a valid 1 x 1 file).
+  std::vector<uint8_t> png = EncodePng(cv::Mat(1, 1, CV_8UC1, cv::Scalar(7)));
+  for (int i = 0; i < 2; ++i) {  // IHDR's width and height at bytes 16 and 20, big-endian
+    png[16 + 4 * i] = 0, png[17 + 4 * i] = 0, png[18 + 4 * i] = 0xEA, png[19 + 4 * i] = 0x60;
+  }
+  problem.clear();
+  EXPECT_TRUE(DecodeImageBytes(png.data(), png.size(), ImageMode::kGrey8, &problem).empty());
+  EXPECT_FALSE(problem.empty());
 }
 
 TEST(ImageCodec, FilesAreWrittenByExtensionAndErrorsNameThem) {
