@@ -122,11 +122,21 @@ void ComparisonPanel::SetModelChoices(const QStringList& models) {
 }
 
 void ComparisonPanel::AddFit(const std::string& dir, const std::string& label, bool same_data) {
-  auto data = data_ ? std::make_unique<ComparisonData>(*data_) : std::make_unique<ComparisonData>();
-  if (data->dir.empty()) data->dir = dir;
-  AddResultsFolder(data.get(), dir, label, same_data);
   const std::vector<bool> visible = fits_.Visible();
   const QString section = section_->currentText();
+  // In place: the fits shown (with their plots) are not copied. The models let go of the data
+  // while it changes; a folder that cannot be read leaves the comparison as it was.
+  std::unique_ptr<ComparisonData> data = data_ ? std::move(data_) : std::make_unique<ComparisonData>();
+  SetComparison(nullptr);
+  if (data->dir.empty()) data->dir = dir;
+  try {
+    AddResultsFolder(data.get(), dir, label, same_data);  // reads the folder before it appends
+  } catch (...) {
+    if (!data->fits.empty()) SetComparison(std::move(data));
+    for (size_t i = 0; i < visible.size(); ++i) fits_.SetVisible(static_cast<int>(i), visible[i]);
+    SelectSection(section);
+    throw;
+  }
   SetComparison(std::move(data));
   for (size_t i = 0; i < visible.size(); ++i) fits_.SetVisible(static_cast<int>(i), visible[i]);
   SelectSection(section);

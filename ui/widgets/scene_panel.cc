@@ -72,8 +72,6 @@ ScenePanel::ScenePanel(QWidget* parent) : QWidget(parent), vtk_(std::make_unique
   controls->addWidget(reset);
   controls->addStretch(1);
   layout->addLayout(controls);
-  window_ = vtk_->window;
-  renderer_ = vtk_->renderer;
   vtk_->window->AddRenderer(vtk_->renderer);
   vtk_->renderer->SetBackground(1, 1, 1);
   caption_ = new QLabel(QStringLiteral("No scene: open a comparison or results folder (its frames.json carries the trajectory)."), this);

@@ -12,8 +12,6 @@ class QComboBox;
 class QLabel;
 class QVBoxLayout;
 class QVTKOpenGLNativeWidget;
-class vtkRenderer;
-class vtkGenericOpenGLRenderWindow;
 
 namespace vical::ui {
 
@@ -49,8 +47,6 @@ class ScenePanel : public QWidget {
   Scene scene_;
   QVTKOpenGLNativeWidget* view_ = nullptr;
   QVBoxLayout* layout_;
-  vtkGenericOpenGLRenderWindow* window_;  // owned by VTK's reference count (held in the .cc)
-  vtkRenderer* renderer_;
   QComboBox* colouring_;
   QLabel* caption_;
   struct Vtk;
