@@ -435,6 +435,12 @@ TEST_F(ViewModels, SceneHasTheTargetTrajectoryFramesAndAxes) {
   const Pose T_cam_imu = Pose::FromMatrix(comparison.fits[comparison.best].fit.T_cam_imu);
   const Pose expected = s.frames[0].T_target_frame * T_cam_imu.Inverse();
   EXPECT_LT((s.frames[1].T_target_frame.t - expected.t).norm(), 1e-12);
+  // Independently of that formula: the frame was used, so the camera saw the target there; every
+  // target point lies in front of it (positive depth in the camera frame).
+  const Pose T_cam_target = s.frames[1].T_target_frame.Inverse();
+  int in_front = 0;
+  for (const auto& p : s.target_points) in_front += (T_cam_target * p).z() > 0;
+  EXPECT_EQ(in_front, static_cast<int>(s.target_points.size()));
   EXPECT_EQ(comparison.fits[comparison.best].fit.imu_model, "size-effect");
   ASSERT_EQ(s.axes.size(), 3u);
   // The y axis' accelerometer sits at 5 r_y from the IMU origin (enlarged).
