@@ -11,7 +11,7 @@ set(_harness_sources
   harnesses/image_detect.cc
   harnesses/image_decode.cc)
 set(_harnesses asl_imu_csv asl_image_list_csv asl_corners_csv kalibr_camchain kalibr_imu kalibr_target profile
-               batch_manifest results_json plots_json comparison_json discovery_json frame_ledger imu_residuals
+               batch_manifest results_json plots_json comparison_json discovery_json coverage_json frame_ledger imu_residuals
                image_detect image_decode)
 if(VICAL_HAVE_LCM)
   list(APPEND _harness_sources harnesses/lcm_harnesses.cc)

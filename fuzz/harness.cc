@@ -25,6 +25,7 @@ void ResultsJson(const uint8_t* data, size_t size);
 void PlotsJson(const uint8_t* data, size_t size);
 void ComparisonJson(const uint8_t* data, size_t size);
 void DiscoveryJson(const uint8_t* data, size_t size);
+void CoverageJson(const uint8_t* data, size_t size);
 void FrameLedgerJson(const uint8_t* data, size_t size);
 void ImuResidualsCsv(const uint8_t* data, size_t size);
 void ImageDetect(const uint8_t* data, size_t size);
@@ -51,6 +52,7 @@ const std::vector<Harness>& Harnesses() {
       {"plots_json", "plots.json as vical report reads it, every accepted plot drawn (ReadPlotsJson, RenderSvg)", PlotsJson},
       {"comparison_json", "comparison.json as the workbench reads it (ReadComparisonJson)", ComparisonJson},
       {"discovery_json", "discovery.json as the workbench reads it (ReadDiscoveryJson)", DiscoveryJson},
+      {"coverage_json", "coverage.json as the workbench reads it (ReadCoverageJson)", CoverageJson},
       {"frame_ledger", "a frame ledger frames.json (ReadFrameLedger)", FrameLedgerJson},
       {"imu_residuals", "imu-residuals.csv (ReadImuResiduals)", ImuResidualsCsv},
       {"image_detect", "an image file (PNG, JPEG, ...) decoded and detected (AprilGrid, checkerboard)", ImageDetect},

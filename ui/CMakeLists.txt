@@ -19,7 +19,7 @@ set(CMAKE_AUTOMOC ON)
 
 add_library(vical_ui_models STATIC
   models/comparison_model.cc models/discovery_model.cc models/run_job.cc models/opened_path.cc models/frames_model.cc
-  models/scene_model.cc models/profile_editor.cc models/ingest_model.cc)
+  models/scene_model.cc models/profile_editor.cc models/ingest_model.cc models/coverage_model.cc)
 target_include_directories(vical_ui_models PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(vical_ui_models PUBLIC Qt5::Core Qt5::Gui vical_pipeline vical_cli Threads::Threads)
 target_compile_options(vical_ui_models PRIVATE -Wall -Wextra -Wno-unused-parameter)
@@ -33,7 +33,7 @@ endif()
 add_library(vical_ui_widgets STATIC
   widgets/plot_widget.cc widgets/comparison_panel.cc widgets/discovery_panel.cc widgets/run_panel.cc
   widgets/main_window.cc widgets/frames_panel.cc widgets/scene_panel.cc
-  widgets/profile_panel.cc widgets/ingest_panel.cc)
+  widgets/profile_panel.cc widgets/ingest_panel.cc widgets/coverage_panel.cc)
 target_link_libraries(vical_ui_widgets PUBLIC vical_ui_models Qt5::Widgets ${VTK_LIBRARIES})
 # VTK's object factories (OpenGL2 rendering, FreeType text) register where the widgets create them.
 vtk_module_autoinit(TARGETS vical_ui_widgets MODULES ${VTK_LIBRARIES})

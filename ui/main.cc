@@ -19,6 +19,7 @@
 #include "core/util/error.h"
 #include "plugins/all_plugins.h"
 #include "ui/widgets/comparison_panel.h"
+#include "ui/widgets/coverage_panel.h"
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
 #include "ui/widgets/ingest_panel.h"
@@ -146,6 +147,10 @@ int main(int argc, char** argv) {
     info["trajectory_points"] = static_cast<int>(window.Scene3d()->CurrentScene().trajectory.size());
     info["frames"] = static_cast<int>(window.Scene3d()->CurrentScene().frames.size());
     info["axes"] = static_cast<int>(window.Scene3d()->CurrentScene().axes.size());
+  } else if (window.CurrentPanel() == window.Coverage()) {
+    info["table_rows"] = window.Coverage()->Cameras()->rowCount();
+    info["plots"] = static_cast<int>(window.Coverage()->Plots().size());
+    info["overlays"] = window.Coverage()->OverlayCount();
   } else if (window.CurrentPanel() == window.Discovery()) {
     info["table_rows"] = window.Discovery()->Steps()->rowCount();
     info["candidate_rows"] = window.Discovery()->Candidates()->rowCount();

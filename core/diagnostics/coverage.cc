@@ -32,6 +32,42 @@ double Quantile(std::vector<double> v, double q) {
 
 }  // namespace
 
+CornerHeatMap::CornerHeatMap(std::string camera_name, int w, int h, int cell)
+    : camera(std::move(camera_name)), width(w), height(h), cell_px(cell) {
+  if (w < 1 || h < 1 || cell < 1)
+    VICAL_THROW("camera '" << camera << "': a heat map needs a positive image size and cell (got " << w << " x " << h
+                           << ", cell " << cell << " px)");
+  cols = (width + cell_px - 1) / cell_px;
+  rows = (height + cell_px - 1) / cell_px;
+  counts.assign(static_cast<size_t>(cols) * rows, 0);
+}
+
+void CornerHeatMap::Add(const CameraFrame& f) {
+  ++frames;
+  if (f.corners.empty()) return;
+  ++frames_with_target;
+  for (const auto& k : f.corners) {
+    const double u = k.uv.x() + 0.5, v = k.uv.y() + 0.5;  // pixel centres are at integers
+    if (!(u >= 0 && v >= 0 && u < width && v < height)) continue;
+    ++corners;
+    ++counts[static_cast<size_t>(v / cell_px) * cols + static_cast<size_t>(u / cell_px)];
+  }
+}
+
+Plot CornerHeatMapPlot(const CornerHeatMap& m, const std::string& caption) {
+  Heatmap h;
+  h.cols = m.cols, h.rows = m.rows;
+  h.values.assign(m.counts.begin(), m.counts.end());
+  for (double& v : h.values)
+    if (v == 0) v = NAN;
+  h.x0 = 0, h.x1 = m.cols * m.cell_px, h.y0 = 0, h.y1 = m.rows * m.cell_px;
+  h.value_label = "corners";
+  PlotOptions o{m.camera + ": where the corners fell", "u [px]", "v [px]"};
+  o.width = 640;
+  o.height = std::clamp(static_cast<int>(75 + 470.0 * h.y1 / std::max(1.0, h.x1)), 200, 700);
+  return Plot{m.camera + "-coverage", {}, o, caption, std::move(h)};
+}
+
 void CoverageOptions::Check() const {
   if (heat_cell_px < 1 || coverage_cols < 1 || coverage_rows < 1 || min_corners_per_region < 1)
     VICAL_THROW("coverage: cell size, region grid and minimum corners must be positive");
@@ -50,10 +86,7 @@ CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target,
   c.camera = camera.name;
   c.width = camera.model->width();
   c.height = camera.model->height();
-  c.heat_cell_px = o.heat_cell_px;
-  c.heat_cols = (c.width + o.heat_cell_px - 1) / o.heat_cell_px;
-  c.heat_rows = (c.height + o.heat_cell_px - 1) / o.heat_cell_px;
-  c.heat.assign(static_cast<size_t>(c.heat_cols) * c.heat_rows, 0);
+  CornerHeatMap heat(c.camera, c.width, c.height, o.heat_cell_px);
   std::vector<int> regions(static_cast<size_t>(o.coverage_cols) * o.coverage_rows, 0);
   long border[4] = {0, 0, 0, 0};
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
@@ -61,13 +94,12 @@ CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target,
   c.frames = static_cast<int>(camera.frames.size());
   for (size_t fi = 0; fi < camera.frames.size(); ++fi) {
     const CameraFrame& f = camera.frames[fi];
+    heat.Add(f);
     if (f.corners.empty()) continue;
     ++c.frames_with_target;
     for (const auto& k : f.corners) {
-      const double u = k.uv.x() + 0.5, v = k.uv.y() + 0.5;  // pixel centres are at integers
-      if (u < 0 || v < 0 || u >= c.width || v >= c.height) continue;
-      ++c.corners;
-      ++c.heat[static_cast<size_t>(v / o.heat_cell_px) * c.heat_cols + static_cast<size_t>(u / o.heat_cell_px)];
+      const double u = k.uv.x() + 0.5, v = k.uv.y() + 0.5;  // as CornerHeatMap::Add counts them
+      if (!(u >= 0 && v >= 0 && u < c.width && v < c.height)) continue;
       ++regions[static_cast<size_t>(v * o.coverage_rows / c.height) * o.coverage_cols +
                 static_cast<size_t>(u * o.coverage_cols / c.width)];
       border[0] += u < o.border_fraction * c.width;
@@ -92,6 +124,11 @@ CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target,
       c.view_angle_deg.push_back(std::acos(cos_angle) * 180.0 / M_PI);
     }
   }
+  c.corners = heat.corners;
+  c.heat_cell_px = heat.cell_px;
+  c.heat_cols = heat.cols;
+  c.heat_rows = heat.rows;
+  c.heat = std::move(heat.counts);
   c.regions = static_cast<int>(regions.size());
   c.regions_covered = static_cast<int>(std::count_if(regions.begin(), regions.end(),
                                                      [&](int n) { return n >= o.min_corners_per_region; }));
@@ -200,14 +237,11 @@ std::string FormatCoverage(const CameraCoverage& c) {
 std::vector<Plot> CoveragePlots(const CameraCoverage& c) {
   std::vector<Plot> plots;
   if (c.heat_cols > 0 && c.heat_rows > 0) {
-    Heatmap h;
-    h.cols = c.heat_cols, h.rows = c.heat_rows;
-    h.values.assign(c.heat.begin(), c.heat.end());
-    h.x0 = 0, h.x1 = c.heat_cols * c.heat_cell_px, h.y0 = 0, h.y1 = c.heat_rows * c.heat_cell_px;
-    h.value_label = "corners";
-    PlotOptions o{c.camera + ": where the corners fell", "u [px]", "v [px]"};
-    o.width = 640;
-    o.height = std::clamp(static_cast<int>(75 + 470.0 * h.y1 / std::max(1.0, h.x1)), 200, 700);
+    CornerHeatMap m;
+    m.camera = c.camera;
+    m.width = c.width, m.height = c.height;
+    m.cell_px = c.heat_cell_px, m.cols = c.heat_cols, m.rows = c.heat_rows;
+    m.counts = c.heat;
     char caption[300];
     std::snprintf(caption, sizeof caption,
                   "Detected corners per %d x %d px cell over the image (grey: none). %d of %d regions of the "
@@ -215,10 +249,7 @@ std::vector<Plot> CoveragePlots(const CameraCoverage& c) {
                   "top %.1f %%, bottom %.1f %% of them.",
                   c.heat_cell_px, c.heat_cell_px, c.regions_covered, c.regions, 100 * c.covered_fraction,
                   100 * c.border_share[0], 100 * c.border_share[1], 100 * c.border_share[2], 100 * c.border_share[3]);
-    Plot p{c.camera + "-coverage", {}, o, caption, h};
-    for (double& v : p.heatmap->values)
-      if (v == 0) v = NAN;
-    plots.push_back(std::move(p));
+    plots.push_back(CornerHeatMapPlot(m, caption));
   }
   auto histogram = [&](const Histogram& hist, const std::string& name, const std::string& what, const std::string& unit) {
     PlotSeries s;

@@ -21,6 +21,27 @@ struct CoverageOptions {
   void Check() const;
 };
 
+// Where a camera's corners fell: detected corners per heat_cell_px square cell of the image, added
+// frame by frame. The heat map of coverage.json (AnalyzeCoverage fills one) and the one live ingest
+// shows filling as frames arrive are this same count.
+struct CornerHeatMap {
+  std::string camera;
+  int width = 0, height = 0;
+  int cell_px = 16, cols = 0, rows = 0;
+  std::vector<int> counts;  // row-major, rows x cols
+  long corners = 0;         // inside the image (those outside are not counted)
+  int frames = 0, frames_with_target = 0;
+
+  CornerHeatMap() = default;
+  CornerHeatMap(std::string camera, int width, int height, int cell_px);  // throws on sizes < 1
+  // Counts the frame's corners. A corner's cell is that of its pixel (pixel centres at integers).
+  void Add(const CameraFrame& frame);
+};
+
+// The heat map as a plot (cells without corners grey), with `caption`.
+struct Plot;
+Plot CornerHeatMapPlot(const CornerHeatMap& map, const std::string& caption);
+
 struct Histogram {
   double lo = 0, step = 1;
   std::vector<int> counts;
@@ -51,7 +72,6 @@ CameraCoverage AnalyzeCoverage(const CameraStream& camera, const Target& target,
 
 // The coverage as plots: the heat map of corners over the image, the histograms of distance and
 // view angle.
-struct Plot;
 std::vector<Plot> CoveragePlots(const CameraCoverage& coverage);
 
 // JSON object (for coverage.json) and a text summary.

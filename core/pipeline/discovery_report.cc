@@ -63,104 +63,116 @@ void WriteModel(JsonWriter& w, const ModelSnapshot& s) {
   w.EndObject();
 }
 
+void WriteStep(JsonWriter& w, const DiscoveryStep& st) {
+  w.BeginObject();
+  w.Key("model");
+  WriteModel(w, st.model);
+  w.Key("cost").Value(st.model.cost);
+  w.Key("bic").Value(st.model.bic);
+  w.Key("num_parameters").Value(st.model.num_parameters);
+  w.Key("residuals");
+  WriteResidualsJson(w, st.model.residuals);
+  w.Key("T_cam_imu").Value(Eigen::MatrixXd(st.model.T_cam_imu.Matrix()));
+  w.Key("timeshift_cam_imu").Value(st.model.timeshift_cam_imu_s);
+  w.Key("sigma");
+  WriteSigma(w, st.model);
+  w.Key("candidates").BeginArray();
+  for (const ScoreTestResult& c : st.candidates) {
+    w.BeginObject();
+    w.Key("effect").Value(c.effect);
+    w.Key("statistic").Value(c.statistic);
+    w.Key("dof").Value(c.dof);
+    w.Key("p_value").Value(std::pow(10.0, c.log10_p));
+    w.Key("log10_p_value").Value(c.log10_p);
+    w.Key("log10_p_adjusted").Value(c.log10_p_adjusted);
+    w.Key("predicted_gain").Value(c.predicted_gain);
+    w.Key("predicted_step").BeginObject();
+    for (const auto& [v, d] : c.predicted_step) w.Key(v).Value(Eigen::MatrixXd(d));
+    w.EndObject();
+    w.Key("predicted_step_sigma").BeginObject();
+    for (const auto& [v, d] : c.step_sigma) w.Key(v).Value(Eigen::MatrixXd(d));
+    w.EndObject();
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("accepted");
+  if (st.accepted.empty()) w.Null();
+  else w.Value(st.accepted);
+  w.Key("decision").Value(st.decision);
+  w.Key("ambiguous_with").BeginArray();
+  for (const auto& a : st.ambiguous) {
+    w.BeginObject();
+    w.Key("effect").Value(a.effect);
+    w.Key("canonical_correlation").Value(a.overlap);
+    w.Key("statistic").Value(a.statistic);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("refused_candidates").BeginArray();
+  for (const auto& x : st.refused_candidates) {
+    w.BeginObject();
+    w.Key("effect").Value(x.effect);
+    w.Key("reason").Value(x.reason);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("consistency_checks").BeginObject();
+  for (const auto& [effect, checks] : st.prechecks) {
+    w.Key(effect);
+    WriteConsistencyChecks(w, checks);
+  }
+  w.EndObject();
+  if (st.has_gain) {
+    w.Key("acceptance_checks").BeginObject();
+    w.Key("passed").Value(st.acceptance.passed);
+    w.Key("predicted_gain").Value(st.acceptance.predicted_gain);
+    w.Key("measured_gain").Value(st.acceptance.measured_gain);
+    w.Key("gain_agrees").Value(st.acceptance.gain_agrees);
+    w.Key("bic_improves").Value(st.acceptance.bic_improves);
+    w.Key("consistency");
+    WriteConsistencyChecks(w, st.acceptance.consistency);
+    w.Key("reason").Value(st.acceptance.reason);
+    w.EndObject();
+  }
+  w.Key("residual_analysis");
+  WriteResidualAnalysisJson(w, st.analysis);
+  if (st.has_gain) {
+    w.Key("measured_gain").BeginObject();
+    w.Key("delta_cost").Value(st.delta_cost);
+    w.Key("delta_bic").Value(st.delta_bic);
+    w.Key("rms_before");
+    WriteResidualsJson(w, st.model.residuals);
+    w.Key("rms_after");
+    WriteResidualsJson(w, st.after.residuals);
+    w.Key("sigma_before");
+    WriteSigma(w, st.model);
+    w.Key("sigma_after");
+    WriteSigma(w, st.after);
+    w.EndObject();
+  }
+  w.Key("wall_s").BeginObject();
+  for (const auto& [stage, t] : st.wall_s) w.Key(stage).Value(t);
+  w.EndObject();
+  w.EndObject();
+}
+
 }  // namespace
+
+std::string DiscoveryStepJson(const DiscoveryStep& step) {
+  JsonWriter w;
+  WriteStep(w, step);
+  return w.str();
+}
+
+PlotSection DiscoveryStepPlots(const DiscoveryStep& step, int k) {
+  return {"Step " + std::to_string(k + 1), "The residuals of the model tested at this step.", ResidualPlots(step.analysis)};
+}
 
 void WriteDiscoveryJson(const DiscoveryResult& r, const std::string& path) {
   JsonWriter w;
   w.BeginObject();
   w.Key("steps").BeginArray();
-  for (const DiscoveryStep& st : r.steps) {
-    w.BeginObject();
-    w.Key("model");
-    WriteModel(w, st.model);
-    w.Key("cost").Value(st.model.cost);
-    w.Key("bic").Value(st.model.bic);
-    w.Key("num_parameters").Value(st.model.num_parameters);
-    w.Key("residuals");
-    WriteResidualsJson(w, st.model.residuals);
-    w.Key("T_cam_imu").Value(Eigen::MatrixXd(st.model.T_cam_imu.Matrix()));
-    w.Key("timeshift_cam_imu").Value(st.model.timeshift_cam_imu_s);
-    w.Key("sigma");
-    WriteSigma(w, st.model);
-    w.Key("candidates").BeginArray();
-    for (const ScoreTestResult& c : st.candidates) {
-      w.BeginObject();
-      w.Key("effect").Value(c.effect);
-      w.Key("statistic").Value(c.statistic);
-      w.Key("dof").Value(c.dof);
-      w.Key("p_value").Value(std::pow(10.0, c.log10_p));
-      w.Key("log10_p_value").Value(c.log10_p);
-      w.Key("log10_p_adjusted").Value(c.log10_p_adjusted);
-      w.Key("predicted_gain").Value(c.predicted_gain);
-      w.Key("predicted_step").BeginObject();
-      for (const auto& [v, d] : c.predicted_step) w.Key(v).Value(Eigen::MatrixXd(d));
-      w.EndObject();
-      w.Key("predicted_step_sigma").BeginObject();
-      for (const auto& [v, d] : c.step_sigma) w.Key(v).Value(Eigen::MatrixXd(d));
-      w.EndObject();
-      w.EndObject();
-    }
-    w.EndArray();
-    w.Key("accepted");
-    if (st.accepted.empty()) w.Null();
-    else w.Value(st.accepted);
-    w.Key("decision").Value(st.decision);
-    w.Key("ambiguous_with").BeginArray();
-    for (const auto& a : st.ambiguous) {
-      w.BeginObject();
-      w.Key("effect").Value(a.effect);
-      w.Key("canonical_correlation").Value(a.overlap);
-      w.Key("statistic").Value(a.statistic);
-      w.EndObject();
-    }
-    w.EndArray();
-    w.Key("refused_candidates").BeginArray();
-    for (const auto& x : st.refused_candidates) {
-      w.BeginObject();
-      w.Key("effect").Value(x.effect);
-      w.Key("reason").Value(x.reason);
-      w.EndObject();
-    }
-    w.EndArray();
-    w.Key("consistency_checks").BeginObject();
-    for (const auto& [effect, checks] : st.prechecks) {
-      w.Key(effect);
-      WriteConsistencyChecks(w, checks);
-    }
-    w.EndObject();
-    if (st.has_gain) {
-      w.Key("acceptance_checks").BeginObject();
-      w.Key("passed").Value(st.acceptance.passed);
-      w.Key("predicted_gain").Value(st.acceptance.predicted_gain);
-      w.Key("measured_gain").Value(st.acceptance.measured_gain);
-      w.Key("gain_agrees").Value(st.acceptance.gain_agrees);
-      w.Key("bic_improves").Value(st.acceptance.bic_improves);
-      w.Key("consistency");
-      WriteConsistencyChecks(w, st.acceptance.consistency);
-      w.Key("reason").Value(st.acceptance.reason);
-      w.EndObject();
-    }
-    w.Key("residual_analysis");
-    WriteResidualAnalysisJson(w, st.analysis);
-    if (st.has_gain) {
-      w.Key("measured_gain").BeginObject();
-      w.Key("delta_cost").Value(st.delta_cost);
-      w.Key("delta_bic").Value(st.delta_bic);
-      w.Key("rms_before");
-      WriteResidualsJson(w, st.model.residuals);
-      w.Key("rms_after");
-      WriteResidualsJson(w, st.after.residuals);
-      w.Key("sigma_before");
-      WriteSigma(w, st.model);
-      w.Key("sigma_after");
-      WriteSigma(w, st.after);
-      w.EndObject();
-    }
-    w.Key("wall_s").BeginObject();
-    for (const auto& [stage, t] : st.wall_s) w.Key(stage).Value(t);
-    w.EndObject();
-    w.EndObject();
-  }
+  for (const DiscoveryStep& st : r.steps) WriteStep(w, st);
   w.EndArray();
   w.Key("causes").Value(r.causes);
   w.Key("unexplained").BeginArray();
@@ -346,8 +358,7 @@ void WriteDiscoveryOutputs(const DiscoveryResult& r, const std::string& out_dir)
   if (!r.steps.empty()) WriteResidualPlots(r.steps.front().analysis, plots.string(), "start");
   WriteResidualPlots(r.final_analysis, plots.string(), "final");
   for (size_t k = 0; k < r.steps.size(); ++k)
-    WritePlotsJson({{"Step " + std::to_string(k + 1), "The residuals of the model tested at this step.",
-                     ResidualPlots(r.steps[k].analysis)}},
+    WritePlotsJson({DiscoveryStepPlots(r.steps[k], static_cast<int>(k))},
                    (plots / ("step-" + std::to_string(k + 1) + ".json")).string());
   WritePlotsJson({{"The final model", "The residuals once the causes found are modelled.",
                    ResidualPlots(r.final_analysis)}},

@@ -3,12 +3,18 @@
 // DiscoveryResult (the run itself is in discovery.h).
 #include <string>
 
+#include "core/io/svg_plot.h"
 #include "core/pipeline/discovery.h"
 
 namespace vical {
 
 // discovery.json as in ../shared/formats.md.
 void WriteDiscoveryJson(const DiscoveryResult& result, const std::string& path);
+// One step as a "steps" entry of discovery.json (what a live run passes on as each step is decided;
+// ReadDiscoveryStepJson reads it back).
+std::string DiscoveryStepJson(const DiscoveryStep& step);
+// The residual plots of step k's model (k from 0): what plots/step-<k+1>.json holds.
+PlotSection DiscoveryStepPlots(const DiscoveryStep& step, int k);
 // An engineer's account of the run: what was found, in which order, the evidence, the gain.
 std::string FormatDiscoverySummary(const DiscoveryResult& result);
 // What `vical discover` writes into `out_dir`: discovery.json, discovery.txt, final/ (the final

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/diagnostics/coverage.h"
 #include "core/pipeline/report.h"
 
 namespace vical {
@@ -78,5 +79,15 @@ struct DiscoveryFile {
 };
 
 DiscoveryFile ReadDiscoveryJson(const std::string& path);
+// One step as DiscoveryStepJson (discovery_report.h) writes it; `what` names it in errors.
+DiscoveryFileStep ReadDiscoveryStepJson(const std::string& text, const std::string& what);
+
+// coverage.json (`vical detect`): every camera's coverage as AnalyzeCoverage found it, without the
+// per-frame distances and angles (the file keeps their histograms). Throws naming the file and key.
+struct CoverageFile {
+  std::string dataset, target;
+  std::vector<CameraCoverage> cameras;
+};
+CoverageFile ReadCoverageJson(const std::string& path);
 
 }  // namespace vical

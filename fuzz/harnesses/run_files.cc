@@ -1,5 +1,5 @@
 // Harnesses for the files the workbench opens besides results.json: comparison.json,
-// discovery.json, a frame ledger (frames.json) and imu-residuals.csv.
+// discovery.json, a frame ledger (frames.json), imu-residuals.csv and coverage.json.
 #include <cmath>
 #include <filesystem>
 
@@ -45,6 +45,19 @@ void ImuResidualsCsv(const uint8_t* data, size_t size) {
   if (!ExpectCleanError([&] { s = ReadImuResiduals(path); }, {path})) return;
   for (const auto& x : s)
     if (x.t_s.size() != x.residual.size()) Defect("a series with times and residuals of different lengths was accepted");
+}
+
+void CoverageJson(const uint8_t* data, size_t size) {
+  const std::string path = WriteScratch("coverage.json", data, size);
+  CoverageFile f;
+  if (!ExpectCleanError([&] { f = ReadCoverageJson(path); }, {path})) return;
+  for (const CameraCoverage& c : f.cameras) {
+    if (static_cast<size_t>(c.heat_cols) * static_cast<size_t>(c.heat_rows) != c.heat.size())
+      Defect("a heat map whose counts do not fill cols x rows was accepted");
+    for (int n : c.heat)
+      if (n < 0) Defect("a negative heat-map count was accepted");
+    CoveragePlots(c);  // what the coverage panel draws of it
+  }
 }
 
 }  // namespace vical::fuzz

@@ -47,6 +47,7 @@ struct IngestSession::State {
   mutable std::mutex data_mutex;
   std::vector<ImuSample> imu;
   std::vector<std::vector<CameraFrame>> frames;  // per camera, in completion order
+  std::vector<CornerHeatMap> coverage;           // per camera: where its corners fell so far
   long images_detected = 0, frames_with_target = 0, not_detected_live = 0, images_unusable = 0;
   std::string last_image_problem;
   std::optional<LiveEstimate> latest;
@@ -110,6 +111,7 @@ void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Inges
   } else if (m.kind == SensorMessage::Kind::kCorners) {
     std::lock_guard<std::mutex> lock(s->data_mutex);
     s->frames_with_target += m.corners.corners.empty() ? 0 : 1;
+    s->coverage[cam->second].Add(m.corners);
     s->frames[cam->second].push_back(std::move(m.corners));
   } else {
     std::lock_guard<std::mutex> lock(s->queue_mutex);
@@ -146,6 +148,7 @@ void DetectionWorker(IngestSession::State* s) {
       s->last_image_problem = item.second.label + ": " + r.problem;
     }
     s->frames_with_target += f.corners.empty() ? 0 : 1;
+    s->coverage[item.first].Add(f);
     s->frames[item.first].push_back(std::move(f));
   }
 }
@@ -171,6 +174,7 @@ IngestSession::IngestSession(const Profile& profile, const PluginRegistry& regis
     s_->detectors.push_back(registry.CreateTargetDetector(s_->rig.target));
   }
   s_->frames.resize(s_->rig.cameras.size());
+  for (const KalibrCamera& kc : s_->rig.cameras) s_->coverage.emplace_back(kc.name, kc.width, kc.height, CoverageOptions().heat_cell_px);
   fs::create_directories(out_dir);
   // Beside the log, the YAML files make the folder a complete recording (source lcm-log).
   fs::copy_file(s_->rig.camchain_path, fs::path(out_dir) / "camchain.yaml", fs::copy_options::overwrite_existing);
@@ -201,6 +205,7 @@ IngestStatus IngestSession::Status() const {
   st.images_unusable = s_->images_unusable;
   st.last_image_problem = s_->last_image_problem;
   st.estimate = s_->latest;
+  st.coverage = s_->coverage;
   return st;
 }
 

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/data/dataset.h"
+#include "core/diagnostics/coverage.h"
 #include "core/pipeline/profile.h"
 #include "core/pipeline/registry.h"
 
@@ -52,6 +53,9 @@ struct IngestStatus {
   long images_unusable = 0;           // undecodable, wrongly sized or unsupported encoding
   std::string last_image_problem;     // what was wrong with the latest of those
   std::optional<LiveEstimate> estimate;
+  // Per camera (the camchain's order): where the corners of the frames detected so far fell, the
+  // same count as `vical detect`'s coverage.json heat map.
+  std::vector<CornerHeatMap> coverage;
 };
 
 struct IngestResult {

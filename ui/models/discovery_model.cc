@@ -36,14 +36,30 @@ std::vector<PlotSection> PlotsIfPresent(const fs::path& path) {
 
 }  // namespace
 
+DiscoveryData LiveDiscovery(const std::string& dir) {
+  DiscoveryData d;
+  d.dir = dir;
+  d.live = true;
+  return d;
+}
+
+void AppendLiveStep(DiscoveryData* data, const LiveDiscoveryStep& step) {
+  data->file.steps.push_back(step.step);
+  data->live_plots.push_back(step.plots);
+  if (!step.step.accepted.empty()) data->file.causes.push_back(step.step.accepted);
+}
+
 std::vector<PlotSection> StepPlotsBefore(const DiscoveryData& data, int step) {
   if (step < 0 || step >= static_cast<int>(data.file.steps.size())) return {};
+  if (data.live) return step < static_cast<int>(data.live_plots.size()) ? data.live_plots[step] : std::vector<PlotSection>{};
   return PlotsIfPresent(fs::path(data.dir) / "plots" / ("step-" + std::to_string(step + 1) + ".json"));
 }
 
 std::vector<PlotSection> StepPlotsAfter(const DiscoveryData& data, int step) {
   const int n = static_cast<int>(data.file.steps.size());
   if (step < 0 || step >= n) return {};
+  if (data.live)  // the next step's model, once it has been tested
+    return step + 1 < static_cast<int>(data.live_plots.size()) ? data.live_plots[step + 1] : std::vector<PlotSection>{};
   const fs::path plots = fs::path(data.dir) / "plots";
   return PlotsIfPresent(step + 1 < n ? plots / ("step-" + std::to_string(step + 2) + ".json") : plots / "final.json");
 }
@@ -57,6 +73,13 @@ void StepTableModel::SetData(const DiscoveryData* data) {
   data_ = data;
   endResetModel();
 }
+
+void StepTableModel::BeginAppend() {
+  const int n = data_ ? static_cast<int>(data_->file.steps.size()) : 0;
+  beginInsertRows({}, n, n);
+}
+
+void StepTableModel::EndAppend() { endInsertRows(); }
 
 int StepTableModel::rowCount(const QModelIndex& parent) const {
   return parent.isValid() || !data_ ? 0 : static_cast<int>(data_->file.steps.size());

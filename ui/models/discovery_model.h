@@ -14,14 +14,31 @@ struct DiscoveryData {
   std::string dir;
   DiscoveryFile file;
   std::string summary;  // discovery.txt: the engineer's account ("" where absent)
+  // A run still going: its steps arrive one by one (AppendLiveStep) with their plots here, not
+  // in files. Once it finishes, the workbench opens its folder (the final model's certification
+  // may still refine the last step's model there).
+  bool live = false;
+  std::vector<std::vector<PlotSection>> live_plots;  // per step: its model's residual plots
 };
+
+// A step of a running discovery as it is decided: the step as discovery.json lists it (written by
+// DiscoveryStepJson, read back by ReadDiscoveryStepJson: the same code as the file) and its
+// model's residual plots (DiscoveryStepPlots: what plots/step-<k>.json will hold).
+struct LiveDiscoveryStep {
+  DiscoveryFileStep step;
+  std::vector<PlotSection> plots;
+};
+
+// The live view of a run writing into `dir`: no steps yet.
+DiscoveryData LiveDiscovery(const std::string& dir);
+void AppendLiveStep(DiscoveryData* data, const LiveDiscoveryStep& step);
 
 // Reads <dir>/discovery.json and discovery.txt; throws vical::Error naming the file and key.
 DiscoveryData LoadDiscovery(const std::string& dir);
 
 // The residual plots of step k's model (plots/step-<k+1>.json) and of the model after it (the
 // next step's, or plots/final.json after the last step). Empty where the folder has none (written
-// before the per-step plots existed).
+// before the per-step plots existed), and after the latest step of a live run.
 std::vector<PlotSection> StepPlotsBefore(const DiscoveryData& data, int step);
 std::vector<PlotSection> StepPlotsAfter(const DiscoveryData& data, int step);
 
@@ -33,6 +50,9 @@ class StepTableModel : public QAbstractTableModel {
   enum Column { kStep, kModel, kEffects, kParameters, kCost, kBic, kAccepted, kDeltaCost, kDeltaBic, kDecision, kColumnCount };
   explicit StepTableModel(QObject* parent = nullptr);
   void SetData(const DiscoveryData* data);
+  // Around appending a step to the data (a live run): the views insert its row.
+  void BeginAppend();
+  void EndAppend();
   int rowCount(const QModelIndex& parent = {}) const override;
   int columnCount(const QModelIndex& parent = {}) const override;
   QVariant data(const QModelIndex& index, int role) const override;

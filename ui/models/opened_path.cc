@@ -18,15 +18,17 @@ PathKind ClassifyPath(const std::string& path) {
     if (p.filename() == "comparison.json") return PathKind::kComparison;
     if (p.filename() == "discovery.json") return PathKind::kDiscovery;
     if (p.filename() == "results.json") return PathKind::kResults;
+    if (p.filename() == "coverage.json") return PathKind::kCoverage;
   } else if (fs::is_directory(p)) {
     if (fs::exists(p / "comparison.json")) return PathKind::kComparison;
     if (fs::exists(p / "discovery.json")) return PathKind::kDiscovery;
     if (fs::exists(p / "results.json")) return PathKind::kResults;
+    if (fs::exists(p / "coverage.json")) return PathKind::kCoverage;
     if (fs::exists(p / "mav0") || fs::exists(p / "imu0.csv")) return PathKind::kDataset;
   }
   VICAL_THROW(path << ": not a dataset, profile or vical output folder (expected a folder with mav0/ or imu0.csv, a "
-                      ".bag, an .lcmlog, a profile .yaml, or a folder with comparison.json, discovery.json or "
-                      "results.json)");
+                      ".bag, an .lcmlog, a profile .yaml, or a folder with comparison.json, discovery.json, "
+                      "results.json or coverage.json)");
 }
 
 const char* PathKindName(PathKind kind) {
@@ -36,6 +38,7 @@ const char* PathKindName(PathKind kind) {
     case PathKind::kComparison: return "comparison";
     case PathKind::kDiscovery: return "discovery";
     case PathKind::kResults: return "results";
+    case PathKind::kCoverage: return "coverage";
   }
   return "?";
 }

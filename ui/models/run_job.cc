@@ -8,6 +8,7 @@
 #include "core/pipeline/discovery.h"
 #include "core/pipeline/discovery_report.h"
 #include "core/pipeline/report_html.h"
+#include "core/pipeline/run_files.h"
 #include "core/util/error.h"
 
 namespace vical::ui {
@@ -24,6 +25,8 @@ std::string RunRequest::CommandLine() const {
     c += " --models ";
     for (size_t i = 0; i < models.size(); ++i) c += (i ? "," : "") + models[i];
   }
+  if (kind == Kind::kDetect)
+    for (const auto& [option, value] : detect_options) c += " " + option + (value.empty() ? "" : " " + value);
   return c;
 }
 
@@ -33,7 +36,11 @@ void ExecuteRun(const RunRequest& request, PluginRegistry* registry, const RunCa
   if (!request.profile.empty()) args.options["--profile"] = request.profile;
   const Profile profile = ProfileForRun(args, registry);
   if (request.kind == RunRequest::Kind::kDetect) {
-    RunDetection(profile, *registry, cb, out_dir);  // coverage, the detection cache, the report
+    // A flag's value is "1" as the command line passes it.
+    std::map<std::string, std::string> options = request.detect_options;
+    for (auto& [option, value] : options)
+      if (value.empty()) value = "1";
+    RunDetection(profile, *registry, cb, out_dir, options);  // coverage, the detection cache, outputs, report
     return;
   }
   LoadOptions load;
@@ -66,7 +73,9 @@ void ExecuteRun(const RunRequest& request, PluginRegistry* registry, const RunCa
 }
 
 RunJob::RunJob(PluginRegistry* registry, RunRequest request, QObject* parent)
-    : QObject(parent), registry_(registry), request_(std::move(request)) {}
+    : QObject(parent), registry_(registry), request_(std::move(request)) {
+  qRegisterMetaType<std::shared_ptr<const LiveDiscoveryStep>>();
+}
 
 RunJob::~RunJob() {
   Cancel();
@@ -99,7 +108,11 @@ void RunJob::Work() {
   cb.warn = [this](const std::string& w) { emit Warning(QString::fromStdString(w)); };
   int steps = 0;
   cb.discovery_step = [this, &steps](const DiscoveryStep& s) {
+    auto live = std::make_shared<LiveDiscoveryStep>();
+    live->step = ReadDiscoveryStepJson(DiscoveryStepJson(s), "discovery step " + std::to_string(steps + 1));
+    live->plots = {DiscoveryStepPlots(s, steps)};
     emit DiscoveryStepDone(++steps, QString::fromStdString(s.accepted), QString::fromStdString(s.decision));
+    emit DiscoveryStepReady(std::move(live));
   };
   auto discard = [&] {
     std::error_code ec;

@@ -8,11 +8,14 @@
 #include <QObject>
 #include <QString>
 #include <atomic>
+#include <map>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "core/pipeline/controller.h"
+#include "ui/models/discovery_model.h"
 
 namespace vical::ui {
 
@@ -23,6 +26,9 @@ struct RunRequest {
   std::string profile;  // optional: a profile YAML (its data.path is replaced by `data` where given)
   std::string out;      // the output folder to create; it must not exist yet
   std::vector<std::string> models = {"basic", "intrinsic", "size-effect"};  // kCompare
+  // kDetect: the registered detection outputs' options as the command line gives them
+  // ({"--overlays", "5"}, a flag with no value: {"--video", ""}); empty: coverage and heat map only.
+  std::map<std::string, std::string> detect_options;
   // The CLI command that does the same ("vical compare --data D --out O --profile P").
   std::string CommandLine() const;
 };
@@ -49,6 +55,8 @@ class RunJob : public QObject {
   void Progress(QString stage, double fraction, QString message);
   void Warning(QString text);
   void DiscoveryStepDone(int step, QString accepted, QString decision);
+  // The same step in full, for the discovery panel to show while the run goes on.
+  void DiscoveryStepReady(std::shared_ptr<const vical::ui::LiveDiscoveryStep> step);
   void Finished(QString out_dir);
   void Failed(QString message);
   void Cancelled();
@@ -64,3 +72,5 @@ class RunJob : public QObject {
 };
 
 }  // namespace vical::ui
+
+Q_DECLARE_METATYPE(std::shared_ptr<const vical::ui::LiveDiscoveryStep>)

@@ -14,13 +14,16 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/pipeline/discovery_report.h"
 #include "core/pipeline/plots_json.h"
+#include "core/pipeline/run_files.h"
 #include "core/pipeline/profile.h"
 #include "core/pipeline/results_reader.h"
 #include <yaml-cpp/yaml.h>
 #include "core/util/error.h"
 #include "plugins/all_plugins.h"
 #include "ui/models/comparison_model.h"
+#include "ui/models/coverage_model.h"
 #include "ui/models/discovery_model.h"
 #include "ui/models/frames_model.h"
 #include "ui/models/opened_path.h"
@@ -539,6 +542,164 @@ TEST_F(ViewModels, DetectWritesWhatTheCommandLineWrites) {
   EXPECT_EQ(a, b);
   EXPECT_TRUE(fs::exists(tmp / "gui" / "report.html"));
   fs::remove_all(tmp);
+}
+
+// The coverage panel's model shows what `vical detect` wrote: the table reproduces coverage.json
+// (read by Qt's parser), the heat map and histograms are plots.json's, the overlays are the files
+// the run drew. The workbench's own Detect with the same option (--overlays 10) writes the same.
+TEST_F(ViewModels, CoverageModelReproducesCoverageJsonAndTheOverlays) {
+  const std::string cli = Fixture("rendered-detect");
+  const CoverageData data = LoadCoverage(cli);
+  const QJsonObject doc = ReadJson(cli + "/coverage.json");
+  const QJsonArray cameras = doc["cameras"].toArray();
+  CoverageTableModel table;
+  table.SetData(&data);
+  ASSERT_EQ(table.rowCount(), cameras.size());
+  ASSERT_EQ(table.rowCount(), 1);
+  const std::vector<PlotSection> written = ReadPlotsJson(cli + "/plots.json");
+  for (int r = 0; r < table.rowCount(); ++r) {
+    const QJsonObject c = cameras[r].toObject();
+    auto cell = [&](int col) { return table.data(table.index(r, col), Qt::UserRole); };
+    EXPECT_EQ(cell(CoverageTableModel::kCamera).toString(), c["camera"].toString());
+    EXPECT_EQ(cell(CoverageTableModel::kFrames).toInt(), c["frames"].toInt());
+    EXPECT_EQ(cell(CoverageTableModel::kWithTarget).toInt(), c["frames_with_target"].toInt());
+    EXPECT_EQ(cell(CoverageTableModel::kWithPose).toInt(), c["frames_with_pose"].toInt());
+    EXPECT_EQ(cell(CoverageTableModel::kCorners).toLongLong(), static_cast<qlonglong>(c["corners"].toDouble()));
+    ExpectSame(cell(CoverageTableModel::kCovered).toDouble(), c["covered_fraction"], "covered_fraction");
+    ExpectSame(cell(CoverageTableModel::kLeft).toDouble(), c["border_share"].toObject()["left"], "left");
+    ExpectSame(cell(CoverageTableModel::kBottom).toDouble(), c["border_share"].toObject()["bottom"], "bottom");
+    EXPECT_EQ(cell(CoverageTableModel::kHints).toInt(), c["hints"].toArray().size());
+    EXPECT_GT(c["frames_with_target"].toInt(), 40);  // 4 s at 20 Hz, the board in view
+    // The heat map: the file's counts, and the total is the corners.
+    const QJsonArray heat = c["heat_map"].toObject()["corners"].toArray();
+    const std::vector<Plot> shown = CameraCoveragePlots(data, r);
+    ASSERT_FALSE(shown.empty());
+    ASSERT_TRUE(shown[0].heatmap);
+    ASSERT_EQ(static_cast<int>(shown[0].heatmap->values.size()), heat.size());
+    double total = 0;
+    for (int k = 0; k < heat.size(); ++k) {
+      const double v = shown[0].heatmap->values[k];
+      EXPECT_EQ(std::isnan(v) ? 0 : v, heat[k].toDouble()) << "cell " << k;
+      total += heat[k].toDouble();
+    }
+    EXPECT_EQ(total, c["corners"].toDouble());
+    // The same plots as plots.json's section of this camera (what report.html draws).
+    ASSERT_EQ(shown.size(), written[r].plots.size());
+    for (size_t k = 0; k < shown.size(); ++k) {
+      EXPECT_EQ(shown[k].name, written[r].plots[k].name);
+      EXPECT_EQ(shown[k].caption, written[r].plots[k].caption);
+      ASSERT_EQ(shown[k].series.size(), written[r].plots[k].series.size());
+      for (size_t j = 0; j < shown[k].series.size(); ++j) EXPECT_EQ(shown[k].series[j].y, written[r].plots[k].series[j].y);
+    }
+    // Overlays: every 10th image, in time order.
+    const std::string camera = c["camera"].toString().toStdString();
+    ASSERT_TRUE(data.overlays.count(camera));
+    const auto& overlays = data.overlays.at(camera);
+    size_t on_disk = 0;
+    for (const auto& e : fs::directory_iterator(cli + "/overlays/" + camera)) on_disk += e.path().extension() == ".png";
+    EXPECT_EQ(overlays.size(), on_disk);
+    EXPECT_EQ(static_cast<int>(overlays.size()), (c["frames"].toInt() + 9) / 10);
+    for (size_t k = 1; k < overlays.size(); ++k)
+      EXPECT_LT(std::stoll(fs::path(overlays[k - 1]).stem().string()), std::stoll(fs::path(overlays[k]).stem().string()));
+  }
+  EXPECT_NE(data.summary.find("corners"), std::string::npos);
+
+  // The workbench's Detect with the same outputs option writes the same coverage and overlays.
+  PluginRegistry registry;
+  RegisterAllPlugins(&registry);
+  const fs::path gui = fs::temp_directory_path() / ("vical-ui-detect-overlays-" + std::to_string(::getpid()));
+  fs::remove_all(gui);
+  fs::create_directories(gui);
+  RunRequest request;
+  request.kind = RunRequest::Kind::kDetect;
+  request.data = Fixture("rendered");
+  request.detect_options = {{"--overlays", "10"}};
+  EXPECT_NE(request.CommandLine().find(" --overlays 10"), std::string::npos) << request.CommandLine();
+  ExecuteRun(request, &registry, {}, gui.string());
+  auto text = [](const fs::path& p) {
+    std::ifstream in(p);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  // coverage.json names the dataset it read: the same folder both times.
+  EXPECT_EQ(text(gui / "coverage.json"), text(fs::path(cli) / "coverage.json"));
+  const CoverageData mine = LoadCoverage(gui.string());
+  ASSERT_EQ(mine.overlays.size(), data.overlays.size());
+  for (const auto& [camera, files] : data.overlays) {
+    ASSERT_EQ(mine.overlays.at(camera).size(), files.size()) << camera;
+    for (size_t k = 0; k < files.size(); ++k)
+      EXPECT_EQ(fs::path(mine.overlays.at(camera)[k]).filename(), fs::path(files[k]).filename());
+  }
+  fs::remove_all(gui);
+}
+
+// A discovery step as the live panel gets it (DiscoveryStepJson read back) equals the step that
+// discovery.json lists: the steps the final certification leaves alone field by field, their
+// plots those of plots/step-<k>.json.
+TEST_F(ViewModels, LiveDiscoveryStepsAreTheStepsTheFileLists) {
+  PluginRegistry registry;
+  RegisterAllPlugins(&registry);
+  const fs::path out = fs::temp_directory_path() / ("vical-ui-live-discovery-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  fs::create_directories(out);
+  RunRequest request;
+  request.kind = RunRequest::Kind::kDiscover;
+  request.data = Fixture("device");
+  DiscoveryData live = LiveDiscovery(out.string());
+  RunCallbacks cb;
+  std::vector<size_t> rows_when_received;
+  cb.discovery_step = [&](const DiscoveryStep& s) {
+    LiveDiscoveryStep step;
+    step.step = ReadDiscoveryStepJson(DiscoveryStepJson(s), "step");
+    step.plots = {DiscoveryStepPlots(s, static_cast<int>(live.file.steps.size()))};
+    AppendLiveStep(&live, step);
+    rows_when_received.push_back(live.file.steps.size());
+  };
+  ExecuteRun(request, &registry, cb, out.string());
+  const DiscoveryData file = LoadDiscovery(out.string());
+  ASSERT_EQ(live.file.steps.size(), file.file.steps.size());
+  ASSERT_GE(file.file.steps.size(), 3u);  // two effects and the step that stops
+  for (size_t k = 0; k < rows_when_received.size(); ++k) EXPECT_EQ(rows_when_received[k], k + 1);
+  for (size_t k = 0; k < file.file.steps.size(); ++k) {
+    const DiscoveryFileStep& a = live.file.steps[k];
+    const DiscoveryFileStep& b = file.file.steps[k];
+    EXPECT_EQ(a.accepted, b.accepted) << k;
+    EXPECT_EQ(a.decision, b.decision) << k;
+    ASSERT_EQ(a.candidates.size(), b.candidates.size()) << k;
+    for (size_t j = 0; j < a.candidates.size(); ++j) {
+      EXPECT_EQ(a.candidates[j].effect, b.candidates[j].effect);
+      EXPECT_EQ(a.candidates[j].statistic, b.candidates[j].statistic);
+      EXPECT_EQ(a.candidates[j].log10_p_adjusted, b.candidates[j].log10_p_adjusted);
+      EXPECT_EQ(a.candidates[j].predicted_gain, b.candidates[j].predicted_gain);
+    }
+    // The last step's model and the gain measured before it are certified at the end (exact
+    // information): those may move; the others are the file's exactly.
+    if (k + 2 < file.file.steps.size()) {
+      EXPECT_EQ(a.cost, b.cost) << k;
+      EXPECT_EQ(a.bic, b.bic) << k;
+      EXPECT_EQ(a.delta_bic, b.delta_bic) << k;
+      EXPECT_EQ(a.T_cam_imu, b.T_cam_imu) << k;
+    }
+    const auto before = StepPlotsBefore(live, static_cast<int>(k));
+    const auto written = StepPlotsBefore(file, static_cast<int>(k));
+    ASSERT_EQ(before.size(), written.size());
+    ASSERT_EQ(before[0].plots.size(), written[0].plots.size());
+    for (size_t j = 0; j < before[0].plots.size(); ++j) {
+      EXPECT_EQ(before[0].plots[j].name, written[0].plots[j].name);
+      ASSERT_EQ(before[0].plots[j].series.size(), written[0].plots[j].series.size());
+      for (size_t i = 0; i < before[0].plots[j].series.size(); ++i) {
+        const auto& y = before[0].plots[j].series[i].y;
+        const auto& y_file = written[0].plots[j].series[i].y;
+        ASSERT_EQ(y.size(), y_file.size()) << before[0].plots[j].name;
+        // plots.json keeps 6 significant digits: the rounding moves a value by at most 5e-6 of it.
+        for (size_t m = 0; m < y.size(); ++m)
+          if (!(std::isnan(y[m]) && std::isnan(y_file[m])))
+            ASSERT_LE(std::abs(y[m] - y_file[m]), 5e-6 * std::abs(y[m])) << before[0].plots[j].name << " point " << m;
+      }
+    }
+    // Live, a step's "after" is the next step's model once that was tested; the last has none yet.
+    EXPECT_EQ(StepPlotsAfter(live, static_cast<int>(k)).empty(), k + 1 == file.file.steps.size());
+  }
+  fs::remove_all(out);
 }
 
 // Cancelled at its first progress event, a job stops, says so, and leaves no output folder.

@@ -9,6 +9,8 @@
 #include <QJsonObject>
 #include <QProcess>
 #include <QPushButton>
+#include <QSlider>
+#include <QLabel>
 #include <QComboBox>
 #include <QListWidget>
 #include <QSignalSpy>
@@ -20,7 +22,10 @@
 #include <set>
 
 #include "plugins/all_plugins.h"
+#include "core/pipeline/run_files.h"
+#include "ui/models/run_job.h"
 #include "ui/widgets/comparison_panel.h"
+#include "ui/widgets/coverage_panel.h"
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
 #include "ui/widgets/ingest_panel.h"
@@ -220,6 +225,118 @@ class WorkbenchTest : public QObject {
     QVERIFY(panel->Valid());
   }
 
+  // A discovery started from the run panel fills the discovery panel step by step while it runs
+  // (each step's row, candidates and before-plots as soon as it is decided, the newest selected);
+  // once it finishes, the panel shows the folder it wrote, with the same steps.
+  void DiscoveryPanelFillsStepByStepDuringTheRun() {
+    MainWindow w(&registry_);
+    w.resize(1400, 900);
+    w.show();
+    const QString data = CopyDataset("vical-ui-live-discovery");
+    QVERIFY(w.Open(data));
+    const QString out = data + "-discover";
+    fs::remove_all(out.toStdString());
+    w.Run()->SetOutput(out);
+    struct Seen {
+      int rows, selected, candidates;
+      bool running, live, before_plots;
+    };
+    std::vector<Seen> seen;
+    auto* panel = w.Discovery();
+    // Connected after the window's own connection: runs once the panel has taken the step.
+    connect(w.Run(), &vical::ui::RunPanel::DiscoveryStepReady, this, [&](std::shared_ptr<const vical::ui::LiveDiscoveryStep>) {
+      seen.push_back({panel->Steps()->rowCount(), panel->SelectedStep(), panel->Candidates()->rowCount(), w.Run()->Running(),
+                      panel->Data() && panel->Data()->live, !panel->Before().empty()});
+    });
+    QSignalSpy ended(w.Run(), &vical::ui::RunPanel::RunEnded);
+    QVERIFY(w.Run()->Start(vical::ui::RunRequest::Kind::kDiscover));
+    QVERIFY(panel->Data() && panel->Data()->live);
+    QCOMPARE(panel->Steps()->rowCount(), 0);
+    QVERIFY(ended.wait(300000) || ended.count() == 1);
+    QVERIFY2(w.Run()->ErrorText().isEmpty(), qPrintable(w.Run()->ErrorText()));
+    QVERIFY(!seen.empty());
+    for (size_t k = 0; k < seen.size(); ++k) {
+      QCOMPARE(seen[k].rows, static_cast<int>(k) + 1);  // one row per step, as it was decided
+      QCOMPARE(seen[k].selected, static_cast<int>(k));  // the newest selected
+      QVERIFY(seen[k].running);                         // while the run was still going
+      QVERIFY(seen[k].live);
+      QVERIFY2(seen[k].before_plots, qPrintable(QStringLiteral("step %1 has no plots").arg(k + 1)));
+      QVERIFY(seen[k].candidates > 0);
+    }
+    // Finished: the folder written, opened in the same panel with the same steps.
+    QVERIFY(!panel->Data()->live);
+    QCOMPARE(QString::fromStdString(panel->Data()->dir), out);
+    QCOMPARE(panel->Steps()->rowCount(), static_cast<int>(seen.size()));
+    QCOMPARE(w.CurrentPanel(), static_cast<QWidget*>(panel));
+    qInfo("discovery: %zu steps shown live, causes %s", seen.size(),
+          qPrintable(QString::fromStdString(panel->Data()->file.causes.empty() ? "none" : panel->Data()->file.causes[0])));
+    fs::remove_all(out.toStdString());
+    fs::remove_all(data.toStdString());
+  }
+
+  // A cancelled discovery keeps the steps it had shown, says the run wrote nothing.
+  void CancelledDiscoveryKeepsTheStepsShown() {
+    MainWindow w(&registry_);
+    w.show();
+    const QString data = CopyDataset("vical-ui-cancel-discovery");
+    QVERIFY(w.Open(data));
+    const QString out = data + "-discover";
+    fs::remove_all(out.toStdString());
+    w.Run()->SetOutput(out);
+    connect(w.Run(), &vical::ui::RunPanel::DiscoveryStepReady, this,
+            [&](std::shared_ptr<const vical::ui::LiveDiscoveryStep>) { w.Run()->Cancel(); });
+    QSignalSpy ended(w.Run(), &vical::ui::RunPanel::RunEnded);
+    QVERIFY(w.Run()->Start(vical::ui::RunRequest::Kind::kDiscover));
+    QVERIFY(ended.wait(300000) || ended.count() == 1);
+    QVERIFY(w.Discovery()->Data() && w.Discovery()->Data()->live);
+    QCOMPARE(w.Discovery()->Steps()->rowCount(), 1);
+    QString title;
+    for (QLabel* l : w.Discovery()->findChildren<QLabel*>())
+      if (l->text().contains("ended without results")) title = l->text();
+    QVERIFY2(!title.isEmpty(), "the discovery panel says the run ended without results");
+    QVERIFY(!QFileInfo::exists(out));
+    fs::remove_all(data.toStdString());
+  }
+
+  // The coverage panel on a `vical detect` folder: its camera row, heat map and histograms, the
+  // overlays the run drew; Detect from the run panel with --overlays opens its own output there.
+  void CoveragePanelShowsDetectOutputsAndDetectWithOverlaysOpensThere() {
+    MainWindow w(&registry_);
+    w.resize(1400, 900);
+    w.show();
+    QVERIFY2(w.Open(Fixture("rendered-detect")), qPrintable(w.ErrorText()));
+    auto* panel = w.Coverage();
+    QCOMPARE(w.CurrentPanel(), static_cast<QWidget*>(panel));
+    QCOMPARE(panel->Cameras()->rowCount(), 1);
+    QVERIFY(panel->Plots().size() >= 2);
+    QVERIFY(panel->Plots()[0]->CurrentPlot() && panel->Plots()[0]->CurrentPlot()->heatmap);
+    const int overlays = panel->OverlayCount();
+    QVERIFY(overlays > 2);
+    const QString first = panel->OverlayPath();
+    QVERIFY(QFileInfo::exists(first));
+    auto* slider = panel->findChild<QSlider*>();
+    QVERIFY(slider);
+    slider->setValue(overlays - 1);
+    QVERIFY(panel->OverlayPath() != first);
+    QVERIFY(QFileInfo::exists(panel->OverlayPath()));
+
+    // Detect with "--overlays 20" set in the run panel.
+    const QString out = QString::fromStdString((fs::temp_directory_path() / ("vical-ui-detect-" + std::to_string(QCoreApplication::applicationPid()))).string());
+    fs::remove_all(out.toStdString());
+    w.Run()->SetDataset(Fixture("rendered"));
+    w.Run()->SetOutput(out);
+    w.Run()->SetDetectOption("--overlays", "20");
+    QSignalSpy ended(w.Run(), &vical::ui::RunPanel::RunEnded);
+    QVERIFY(w.Run()->Start(vical::ui::RunRequest::Kind::kDetect));
+    QVERIFY(ended.wait(120000) || ended.count() == 1);
+    QVERIFY2(w.Run()->ErrorText().isEmpty(), qPrintable(w.Run()->ErrorText()));
+    QCOMPARE(w.CurrentPanel(), static_cast<QWidget*>(panel));
+    QCOMPARE(QString::fromStdString(panel->Data()->dir), out);
+    const int frames = panel->Data()->file.cameras[0].frames;
+    QCOMPARE(panel->OverlayCount(), (frames + 19) / 20);
+    fs::remove_all(out.toStdString());
+  }
+
   // Live ingest over LCM (memq://, one process): the simulated device published into the panel's
   // session shows per-channel rates and a live estimate against the targets; Stop and calibrate
   // records the log and calibrates it (a results folder, opened as a comparison of one fit).
@@ -271,6 +388,28 @@ class WorkbenchTest : public QObject {
     qInfo("ingest: %ld messages, fastest channel %.1f Hz, live translation sigma %.3g mm", expected, rate,
           panel->Bars()->Bars()[0].value);
     QVERIFY(rate > 100);  // the IMU's 200 Hz
+    // The coverage heat map filled as the frames arrived: once everything is logged it is the heat
+    // map `vical detect` finds on the same recording, cell by cell.
+    {
+      const vical::IngestStatus st = panel->Job()->LatestStatus();
+      QCOMPARE(st.coverage.size(), size_t(1));
+      QCOMPARE(panel->HeatMaps().size(), size_t(1));
+      QVERIFY(panel->HeatMaps()[0]->CurrentPlot() && panel->HeatMaps()[0]->CurrentPlot()->heatmap);
+      const fs::path detected = tmp / "detect";
+      vical::ui::RunRequest detect;
+      detect.kind = vical::ui::RunRequest::Kind::kDetect;
+      detect.data = device;
+      fs::create_directories(detected);
+      vical::ui::ExecuteRun(detect, &registry_, {}, detected.string());
+      const vical::CoverageFile offline = vical::ReadCoverageJson((detected / "coverage.json").string());
+      QCOMPARE(offline.cameras.size(), size_t(1));
+      QCOMPARE(st.coverage[0].cols, offline.cameras[0].heat_cols);
+      QCOMPARE(st.coverage[0].rows, offline.cameras[0].heat_rows);
+      QCOMPARE(st.coverage[0].corners, offline.cameras[0].corners);
+      QVERIFY(st.coverage[0].counts == offline.cameras[0].heat);
+      qInfo("ingest heat map: %ld corners in %d frames, the same cells as vical detect's", st.coverage[0].corners,
+            st.coverage[0].frames_with_target);
+    }
     QSignalSpy ran(w.Run(), &vical::ui::RunPanel::RunEnded);
     QPushButton* stop_calibrate = nullptr;
     for (QPushButton* b : panel->findChildren<QPushButton*>())
@@ -399,6 +538,22 @@ class WorkbenchTest : public QObject {
     std::ofstream((tmp / "corrupt" / "results.json").string()) << good.substr(0, good.size() / 2);
     QVERIFY(!w.Open(QString::fromStdString((tmp / "corrupt").string())));
     QVERIFY2(w.ErrorText().contains("results.json") && w.ErrorText().contains("not valid JSON"), qPrintable(w.ErrorText()));
+    // A coverage.json whose heat map does not fill its grid (a count removed by hand).
+    fs::create_directories(tmp / "bad-coverage");
+    {
+      std::ifstream c(Fixture("rendered-detect/coverage.json").toStdString());
+      std::string text((std::istreambuf_iterator<char>(c)), std::istreambuf_iterator<char>());
+      const size_t at = text.find("\"corners\": [");
+      QVERIFY(at != std::string::npos);
+      const size_t first = text.find_first_of("0123456789", at + 12);
+      const size_t comma = text.find(',', first);
+      text.erase(first, comma - first + 1);  // the first count and its comma
+      std::ofstream((tmp / "bad-coverage" / "coverage.json").string()) << text;
+    }
+    QVERIFY(!w.Open(QString::fromStdString((tmp / "bad-coverage").string())));
+    QVERIFY2(w.ErrorText().contains("coverage.json") && w.ErrorText().contains("/cameras/0/heat_map/corners") &&
+                 w.ErrorText().contains("cols x rows"),
+             qPrintable(w.ErrorText()));
     // A profile naming an IMU model that is not registered.
     std::ofstream((tmp / "profile.yaml").string()) << "schema_version: 1\nmodel:\n  imu_model: no-such-model\n";
     QVERIFY(!w.Open(QString::fromStdString((tmp / "profile.yaml").string())));
@@ -464,7 +619,8 @@ class WorkbenchTest : public QObject {
     std::vector<Shot> shots = {Shot{Fixture("compare"), "comparison", 3}, Shot{Fixture("discover"), "discovery", steps},
                                Shot{Fixture("compare"), "frames", best_frames}, Shot{Fixture("compare"), "3d", -1},
                                Shot{Fixture("compare"), "3d-turned", -1}, Shot{Fixture("compare"), "3d-again", -1},
-                               Shot{Fixture("device"), "run", -1}, Shot{Fixture("device"), "profile", -1}, Shot{Fixture("device"), "ingest", -1}};
+                               Shot{Fixture("device"), "run", -1}, Shot{Fixture("device"), "profile", -1}, Shot{Fixture("device"), "ingest", -1},
+                               Shot{Fixture("rendered-detect"), "coverage", 1}};
     // EuRoC's, where the fixture could make them: every panel on real data.
     const bool euroc = QFileInfo::exists(Fixture("euroc-discover/discovery.json"));
     if (euroc) {
@@ -475,14 +631,16 @@ class WorkbenchTest : public QObject {
                             Shot{Fixture("euroc-compare"), "frames", -1}, Shot{Fixture("euroc-compare"), "3d", -1},
                             Shot{QStringLiteral(VICAL_SOURCE_DIR "/profiles/euroc.yaml"), "profile", -1},
                             Shot{QStringLiteral(VICAL_SHARED_DATA "/euroc-imu-april"), "run", -1},
-                            Shot{QStringLiteral(VICAL_SOURCE_DIR "/profiles/euroc.yaml"), "ingest", -1}})
+                            Shot{QStringLiteral(VICAL_SOURCE_DIR "/profiles/euroc.yaml"), "ingest", -1},
+                            Shot{Fixture("euroc-detect"), "coverage", 1}})
         shots.push_back(e);
     } else {
       qInfo("no EuRoC fixture (../shared/data absent): its screenshots are skipped");
     }
     for (const Shot& s : shots) {
       const bool real = s.open.contains("euroc");
-      const QString png = QDir(QStringLiteral(VICAL_SCREENSHOT_DIR)).filePath((real ? "euroc-" : "sim-size-effect-") + s.panel + ".png");
+      const QString png = QDir(QStringLiteral(VICAL_SCREENSHOT_DIR))
+                            .filePath((real ? "euroc-" : s.open.contains("rendered") ? "sim-rendered-" : "sim-size-effect-") + s.panel + ".png");
       QFile::remove(png);
       QProcess p;
       QProcessEnvironment env = QProcessEnvironment::systemEnvironment();
@@ -510,7 +668,8 @@ class WorkbenchTest : public QObject {
       QCOMPARE(o["panel"].toString(), s.panel.startsWith("3d") ? QStringLiteral("3d") : s.panel);
       QCOMPARE(o["error"].toString(), QString());
       if (s.rows >= 0) QCOMPARE(o["table_rows"].toInt(), s.rows);
-      if (s.panel == "comparison" || s.panel == "discovery") QVERIFY(o["plots"].toInt() > 0);
+      if (s.panel == "comparison" || s.panel == "discovery" || s.panel == "coverage") QVERIFY(o["plots"].toInt() > 0);
+      if (s.panel == "coverage" && !real) QVERIFY(o["overlays"].toInt() > 0);
       if (s.panel == "frames") QVERIFY(o["frame_corners"].toInt() > 0);
       if (s.panel == "profile") QVERIFY2(o["valid"].toBool(), qPrintable(o["validation"].toString()));
       if (s.panel.startsWith("3d") && real) {

@@ -73,15 +73,51 @@ void DiscoveryPanel::SetDiscovery(std::unique_ptr<DiscoveryData> data) {
   steps_.SetData(data_.get());
   candidates_.SetData(data_.get());
   summary_->setPlainText(data_ ? QString::fromStdString(data_->summary) : QString());
-  if (data_) {
-    QStringList causes;
-    for (const auto& c : data_->file.causes) causes << QString::fromStdString(c);
+  UpdateTitle();
+  SelectStep(data_ && !data_->file.steps.empty() ? 0 : -1);
+}
+
+void DiscoveryPanel::UpdateTitle() {
+  if (!data_) return;
+  QStringList causes;
+  for (const auto& c : data_->file.causes) causes << QString::fromStdString(c);
+  const QString found = causes.isEmpty() ? QStringLiteral("none") : causes.join(", ");
+  if (data_->live)
+    title_->setText(QStringLiteral("Running into %1: %2 steps decided so far. Accepted so far: %3. "
+                                   "The plots after the latest step appear once the next step is tested.")
+                        .arg(QString::fromStdString(data_->dir))
+                        .arg(data_->file.steps.size())
+                        .arg(found));
+  else
     title_->setText(QStringLiteral("%1 steps from %2. Causes found: %3.")
                         .arg(data_->file.steps.size())
                         .arg(QString::fromStdString(data_->dir))
-                        .arg(causes.isEmpty() ? QStringLiteral("none") : causes.join(", ")));
-  }
-  SelectStep(data_ && !data_->file.steps.empty() ? 0 : -1);
+                        .arg(found));
+}
+
+void DiscoveryPanel::BeginLive(const QString& dir) {
+  SetDiscovery(std::make_unique<DiscoveryData>(LiveDiscovery(dir.toStdString())));
+  summary_->setPlainText(QStringLiteral("The diagnosis text is written when the run ends."));
+}
+
+void DiscoveryPanel::AddLiveStep(std::shared_ptr<const LiveDiscoveryStep> step) {
+  if (!data_ || !data_->live || !step) return;
+  const int latest = static_cast<int>(data_->file.steps.size()) - 1;
+  const int selected = candidates_.Step();
+  steps_.BeginAppend();
+  AppendLiveStep(data_.get(), *step);
+  steps_.EndAppend();
+  UpdateTitle();
+  // Follow the run unless an earlier step was picked; that one's "after" may have just arrived.
+  SelectStep(selected == latest ? latest + 1 : selected);
+}
+
+void DiscoveryPanel::EndLive(const QString& why) {
+  if (!data_ || !data_->live) return;
+  title_->setText(QStringLiteral("The run into %1 ended without results (%2): the %3 steps it had decided are shown; "
+                                 "nothing was written.")
+                      .arg(QString::fromStdString(data_->dir), why)
+                      .arg(data_->file.steps.size()));
 }
 
 void DiscoveryPanel::SelectStep(int step) {

@@ -23,6 +23,12 @@ class DiscoveryPanel : public QWidget {
  public:
   explicit DiscoveryPanel(QWidget* parent = nullptr);
   void SetDiscovery(std::unique_ptr<DiscoveryData> data);
+  // A discovery run writing into `dir` has started: its steps are shown as they are decided
+  // (AddLiveStep), the latest selected unless one picked an earlier step.
+  void BeginLive(const QString& dir);
+  void AddLiveStep(std::shared_ptr<const LiveDiscoveryStep> step);
+  // The live run ended without results (cancelled or failed): its steps stay, marked as such.
+  void EndLive(const QString& why);
   const DiscoveryData* Data() const { return data_.get(); }
   StepTableModel* Steps() { return &steps_; }
   CandidateTableModel* Candidates() { return &candidates_; }
@@ -35,6 +41,7 @@ class DiscoveryPanel : public QWidget {
 
  private:
   void RebuildPlots();
+  void UpdateTitle();
 
   std::unique_ptr<DiscoveryData> data_;
   std::vector<PlotSection> before_plots_, after_plots_;

@@ -13,6 +13,8 @@
 #include <cmath>
 
 #include "core/util/error.h"
+#include "ui/models/coverage_model.h"
+#include "ui/widgets/plot_widget.h"
 #ifdef VICAL_UI_HAVE_LCM
 #include "ui/models/ingest_job.h"
 #endif
@@ -96,7 +98,11 @@ IngestPanel::IngestPanel(PluginRegistry* registry, QWidget* parent) : QWidget(pa
   table_->setModel(&channels_);
   table_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
   table_->verticalHeader()->hide();
-  layout->addWidget(table_, 1);
+  auto* middle = new QHBoxLayout;
+  middle->addWidget(table_, 3);
+  heat_layout_ = new QHBoxLayout;
+  middle->addLayout(heat_layout_, 2);
+  layout->addLayout(middle, 1);
   layout->addWidget(new QLabel(QStringLiteral("Live sigmas against the targets"), this));
   bars_ = new SigmaBarsWidget(this);
   bars_->setMinimumHeight(110);
@@ -148,6 +154,8 @@ bool IngestPanel::Start() {
   if (Running()) return false;
   error_->clear();
   hints_->clear();
+  for (PlotWidget* w : heat_maps_) delete w;  // a new session's cameras start empty
+  heat_maps_.clear();
   if (job_) job_->Wait();
   last_log_.clear();
   job_ = std::make_unique<IngestJob>(registry_, profile_->text().trimmed().toStdString(), out_->text().trimmed().toStdString());
@@ -209,6 +217,16 @@ void IngestPanel::ShowStatus() {
 #ifdef VICAL_UI_HAVE_LCM
   const IngestStatus s = job_->LatestStatus();
   channels_.SetChannels(s.channels);
+  // The heat maps: one widget per camera, made with the first status that has them.
+  for (size_t c = 0; c < s.coverage.size(); ++c) {
+    if (c >= heat_maps_.size()) {
+      auto* w = new PlotWidget(this);
+      w->setMinimumSize(320, 240);
+      heat_layout_->addWidget(w);
+      heat_maps_.push_back(w);
+    }
+    heat_maps_[c]->SetPlot(LiveCoveragePlot(s.coverage[c]));
+  }
   if (job_->Running())
     state_->setText(QStringLiteral("receiving: %1 s, %2 messages logged (%3 MiB), %4 frames with the target, %5 images "
                                    "not detected live")

@@ -1,13 +1,15 @@
 #pragma once
 // The live-ingest panel: the same session as `vical ingest` (LCM plugin) on a worker thread. Per
 // channel the rate, drops by cause, lost sequence numbers and gaps; the live sigmas of T_cam_imu and
-// the time offset as bars against the profile's targets, with the motion hints; Stop and calibrate
+// the time offset as bars against the profile's targets, with the motion hints; each camera's
+// coverage heat map (where its corners fell) filling as frames are detected; Stop and calibrate
 // ends the reception and calibrates the recorded log (a new results folder).
 #include <QWidget>
 #include <memory>
 
 #include "ui/models/ingest_model.h"
 
+class QHBoxLayout;
 class QLabel;
 class QLineEdit;
 class QListWidget;
@@ -21,6 +23,7 @@ class PluginRegistry;
 namespace vical::ui {
 
 class IngestJob;
+class PlotWidget;
 
 // Bars of the live sigmas against their targets (a tick at the target; green once below it).
 class SigmaBarsWidget : public QWidget {
@@ -53,6 +56,8 @@ class IngestPanel : public QWidget {
   IngestJob* Job() { return job_.get(); }
   ChannelTableModel* Channels() { return &channels_; }
   SigmaBarsWidget* Bars() { return bars_; }
+  // One per camera of the rig, updated with every status.
+  const std::vector<PlotWidget*>& HeatMaps() const { return heat_maps_; }
   QString ErrorText() const;
   QString StateText() const;
   static bool Available();  // whether this build has the LCM plugin
@@ -73,6 +78,8 @@ class IngestPanel : public QWidget {
   QPushButton *start_, *stop_, *stop_calibrate_;
   QLabel *state_, *error_;
   QTableView* table_;
+  QHBoxLayout* heat_layout_;
+  std::vector<PlotWidget*> heat_maps_;
   SigmaBarsWidget* bars_;
   QListWidget* hints_;
 };

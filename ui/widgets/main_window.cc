@@ -14,6 +14,7 @@
 #include "core/util/error.h"
 #include "ui/models/opened_path.h"
 #include "ui/widgets/comparison_panel.h"
+#include "ui/widgets/coverage_panel.h"
 #include "ui/widgets/discovery_panel.h"
 #include "ui/widgets/frames_panel.h"
 #include "ui/widgets/ingest_panel.h"
@@ -41,12 +42,14 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   frames_ = new FramesPanel(tabs_);
   scene_ = new ScenePanel(tabs_);
   ingest_ = new IngestPanel(registry_, tabs_);
+  coverage_ = new CoveragePanel(tabs_);
   tabs_->addTab(profile_, QStringLiteral("Profile"));
   tabs_->addTab(run_, QStringLiteral("Run"));
   tabs_->addTab(comparison_, QStringLiteral("Model comparison"));
   tabs_->addTab(discovery_, QStringLiteral("Discovery"));
   tabs_->addTab(frames_, QStringLiteral("Frames"));
   tabs_->addTab(scene_, QStringLiteral("3D"));
+  tabs_->addTab(coverage_, QStringLiteral("Coverage"));
   tabs_->addTab(ingest_, QStringLiteral("Live ingest"));
   layout->addWidget(tabs_, 1);
   setCentralWidget(central);
@@ -62,11 +65,6 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
   file->addSeparator();
   file->addAction(QStringLiteral("Quit"), this, [this] { close(); });
   connect(run_, &RunPanel::RunFinished, this, [this](QString out, int kind) {
-    if (kind == static_cast<int>(RunRequest::Kind::kDetect)) {
-      // No panel shows coverage yet: its report does.
-      statusBar()->showMessage(QStringLiteral("detection written to %1 (coverage.json, report.html)").arg(out));
-      return;
-    }
     if (pending_refit_.isEmpty()) {
       Open(out);
       return;
@@ -84,7 +82,15 @@ MainWindow::MainWindow(PluginRegistry* registry, QWidget* parent) : QMainWindow(
       ShowError(QString::fromStdString(e.what()));
     }
   });
+  // A discovery run shows its steps in the discovery panel as they are decided.
+  connect(run_, &RunPanel::RunStarted, this, [this](QString out, int kind) {
+    if (kind == static_cast<int>(RunRequest::Kind::kDiscover)) discovery_->BeginLive(out);
+  });
+  connect(run_, &RunPanel::DiscoveryStepReady, discovery_, &DiscoveryPanel::AddLiveStep);
   connect(run_, &RunPanel::RunEnded, this, [this] {
+    // Finished runs were opened (RunFinished) and are no longer live.
+    if (discovery_->Data() && discovery_->Data()->live)
+      discovery_->EndLive(run_->ErrorText().isEmpty() ? run_->StageText() : run_->ErrorText());
     if (!run_->Running() && !run_->ErrorText().isEmpty()) pending_refit_.clear();
   });
   connect(ingest_, &IngestPanel::CalibrateLog, this, [this](QString log, QString profile, QString out) {
@@ -225,6 +231,10 @@ bool MainWindow::Open(const QString& path) {
         discovery_->SetDiscovery(std::make_unique<DiscoveryData>(LoadDiscovery(dir)));
         tabs_->setCurrentWidget(discovery_);
         break;
+      case PathKind::kCoverage:
+        coverage_->SetCoverage(std::make_unique<CoverageData>(LoadCoverage(dir)));
+        tabs_->setCurrentWidget(coverage_);
+        break;
     }
     ShowError({});
     statusBar()->showMessage(QStringLiteral("opened %1 (%2)").arg(path, PathKindName(kind)));
@@ -266,7 +276,8 @@ void MainWindow::UpdateScene() {
 
 QStringList MainWindow::PanelNames() {
   return {QStringLiteral("profile"), QStringLiteral("run"),    QStringLiteral("comparison"),
-          QStringLiteral("discovery"), QStringLiteral("frames"), QStringLiteral("3d"), QStringLiteral("ingest")};
+          QStringLiteral("discovery"), QStringLiteral("frames"), QStringLiteral("3d"), QStringLiteral("coverage"),
+          QStringLiteral("ingest")};
 }
 
 bool MainWindow::ShowPanel(const QString& name) {
@@ -276,6 +287,7 @@ bool MainWindow::ShowPanel(const QString& name) {
   else if (name == QLatin1String("discovery")) tabs_->setCurrentWidget(discovery_);
   else if (name == QLatin1String("frames")) tabs_->setCurrentWidget(frames_);
   else if (name == QLatin1String("3d")) tabs_->setCurrentWidget(scene_);
+  else if (name == QLatin1String("coverage")) tabs_->setCurrentWidget(coverage_);
   else if (name == QLatin1String("ingest")) tabs_->setCurrentWidget(ingest_);
   else return false;
   return true;

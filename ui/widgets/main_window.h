@@ -1,6 +1,6 @@
 #pragma once
 // The workbench's window: File > Open (a dataset, profile or output folder), the panels as tabs
-// (run, comparison, discovery) and an error line. Errors never end the program: they are shown
+// (profile, run, comparison, discovery, frames, 3D, coverage, live ingest) and an error line. Errors never end the program: they are shown
 // and the window stays usable.
 #include <QMainWindow>
 
@@ -12,6 +12,7 @@ class QTabWidget;
 namespace vical::ui {
 
 class ComparisonPanel;
+class CoveragePanel;
 class DiscoveryPanel;
 class FramesPanel;
 class IngestPanel;
@@ -38,6 +39,7 @@ class MainWindow : public QMainWindow {
   ScenePanel* Scene3d() { return scene_; }
   ProfilePanel* ProfileEditorPanel() { return profile_; }
   IngestPanel* Ingest() { return ingest_; }
+  CoveragePanel* Coverage() { return coverage_; }
   // Runs the calibration of `profile` (frames left out) into a new folder beside the fit's; once
   // done it is a new row of the comparison, named `label`. False where it cannot start.
   bool Refit(const QString& profile, const QString& label);
@@ -63,6 +65,7 @@ class MainWindow : public QMainWindow {
   ScenePanel* scene_;
   ProfilePanel* profile_;
   IngestPanel* ingest_;
+  CoveragePanel* coverage_;
   QLabel* error_;
   // What the run going will be once done: a new row of the comparison (label, its results folder
   // inside the run's output, fitted to the same data); an empty label: other runs (opened).

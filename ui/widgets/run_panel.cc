@@ -1,5 +1,6 @@
 #include "ui/widgets/run_panel.h"
 
+#include <QCheckBox>
 #include <QDir>
 #include <QFileDialog>
 #include <QFormLayout>
@@ -39,6 +40,30 @@ RunPanel::RunPanel(PluginRegistry* registry, QWidget* parent) : QWidget(parent),
   form->addRow(QStringLiteral("Dataset"), with_browse(data_, true));
   form->addRow(QStringLiteral("Profile"), with_browse(profile_, false));
   form->addRow(QStringLiteral("Output"), with_browse(out_, true));
+  // Detect's extra outputs, as the registered detection outputs offer them ("--overlays N" a
+  // number, "--video" a check box): the same options as `vical detect`.
+  auto* detect_row = new QHBoxLayout;
+  for (const auto& [name, output] : registry_->DetectionOutputs())
+    for (const CommandOption& o : output.options) {
+      const QString option = QString::fromStdString(o.name);
+      const QString tip = QString::fromStdString(name + ": " + o.help);
+      if (o.value.empty()) {
+        auto* box = new QCheckBox(option, this);
+        box->setToolTip(tip);
+        detect_row->addWidget(box);
+        detect_flags_[option] = box;
+      } else {
+        detect_row->addWidget(new QLabel(option, this));
+        auto* edit = new QLineEdit(this);
+        edit->setPlaceholderText(QString::fromStdString(o.value));
+        edit->setToolTip(tip);
+        edit->setMaximumWidth(80);
+        detect_row->addWidget(edit);
+        detect_values_[option] = edit;
+      }
+    }
+  detect_row->addStretch(1);
+  form->addRow(QStringLiteral("Detect outputs"), detect_row);
   layout->addLayout(form);
   auto* buttons = new QHBoxLayout;
   calibrate_ = new QPushButton(QStringLiteral("Calibrate"), this);
@@ -95,6 +120,11 @@ void RunPanel::SetRunning(bool running) {
 
 void RunPanel::ShowError(const QString& message) { error_->setText(message); }
 
+void RunPanel::SetDetectOption(const QString& option, const QString& value) {
+  if (auto it = detect_flags_.find(option); it != detect_flags_.end()) it->second->setChecked(!value.isEmpty());
+  if (auto it = detect_values_.find(option); it != detect_values_.end()) it->second->setText(value);
+}
+
 bool RunPanel::Start(RunRequest::Kind kind) {
   RunRequest request;
   request.kind = kind;
@@ -114,6 +144,12 @@ bool RunPanel::StartRequest(RunRequest request) {
   request.data = data_->text().trimmed().toStdString();
   request.profile = profile_->text().trimmed().toStdString();
   request.out = out_->text().trimmed().toStdString();
+  if (kind == RunRequest::Kind::kDetect) {
+    for (const auto& [option, box] : detect_flags_)
+      if (box->isChecked()) request.detect_options[option.toStdString()] = "";
+    for (const auto& [option, edit] : detect_values_)
+      if (!edit->text().trimmed().isEmpty()) request.detect_options[option.toStdString()] = edit->text().trimmed().toStdString();
+  }
   error_->clear();
   warnings_->clear();
   if (request.data.empty() && request.profile.empty()) {
@@ -131,6 +167,7 @@ bool RunPanel::StartRequest(RunRequest request) {
   connect(job, &RunJob::DiscoveryStepDone, this, [this](int step, QString accepted, QString decision) {
     warnings_->addItem(QStringLiteral("discovery step %1: %2").arg(step).arg(accepted.isEmpty() ? decision : QStringLiteral("accepted ") + accepted));
   });
+  connect(job, &RunJob::DiscoveryStepReady, this, &RunPanel::DiscoveryStepReady);
   connect(job, &RunJob::Finished, this, [this, kind](QString out) {
     job_->Wait();
     SetRunning(false);
@@ -162,6 +199,7 @@ bool RunPanel::StartRequest(RunRequest request) {
   command_->setText(QStringLiteral("same as: ") + QString::fromStdString(request.CommandLine()));
   stage_->setText(QStringLiteral("starting"));
   SetRunning(true);
+  emit RunStarted(QString::fromStdString(request.out), static_cast<int>(kind));
   return true;
 }
 

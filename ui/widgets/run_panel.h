@@ -4,10 +4,12 @@
 // progress, the warnings as they arrive and Cancel. The error of a failed run is shown here; the
 // window stays usable.
 #include <QWidget>
+#include <map>
 #include <memory>
 
 #include "ui/models/run_job.h"
 
+class QCheckBox;
 class QLabel;
 class QLineEdit;
 class QListWidget;
@@ -24,6 +26,9 @@ class RunPanel : public QWidget {
   void SetDataset(const QString& path);
   void SetProfile(const QString& path);
   void SetOutput(const QString& path);
+  // A detection output's option for Detect: a flag is on for a non-empty value ("--video", "1"),
+  // an option with a value takes it ("--overlays", "5"; "" for none).
+  void SetDetectOption(const QString& option, const QString& value);
   // Starts a run; false (with the reason in ErrorText) where it cannot start.
   bool Start(RunRequest::Kind kind);
   // A comparison of `models` (the Compare button runs basic, intrinsic and size-effect).
@@ -38,7 +43,10 @@ class RunPanel : public QWidget {
   int WarningCount() const;
 
  signals:
+  void RunStarted(QString out_dir, int kind);
   void RunFinished(QString out_dir, int kind);
+  // A running discovery's step, as soon as it is decided.
+  void DiscoveryStepReady(std::shared_ptr<const vical::ui::LiveDiscoveryStep> step);
   void RunEnded();  // finished, failed or cancelled
 
  private:
@@ -53,6 +61,8 @@ class RunPanel : public QWidget {
   QProgressBar* progress_;
   QLabel *stage_, *error_, *command_;
   QListWidget* warnings_;
+  std::map<QString, QCheckBox*> detect_flags_;
+  std::map<QString, QLineEdit*> detect_values_;
 };
 
 }  // namespace vical::ui
