@@ -87,6 +87,15 @@ if(VICAL_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
+# The plugin SDK (docs/sensor-plugins.md): what an out-of-tree plugin compiles against, vical's
+# headers and those of the libraries its API shows (Eigen, Ceres, yaml-cpp). A plugin links none of
+# vical's libraries: their symbols resolve from the executable that loads it (ENABLE_EXPORTS).
+add_library(vical_plugin_sdk INTERFACE)
+target_include_directories(vical_plugin_sdk INTERFACE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include>)
+target_link_libraries(vical_plugin_sdk INTERFACE Eigen3::Eigen Ceres::ceres yaml-cpp)
+set_target_properties(vical_plugin_sdk PROPERTIES EXPORT_NAME plugin_sdk)
+install(TARGETS vical_plugin_sdk EXPORT vicalTargets)
+
 # Installation: libraries, headers and a CMake package (find_package(vical), targets vical::*).
 include(CMakePackageConfigHelpers)
 install(DIRECTORY core plugins DESTINATION include FILES_MATCHING PATTERN "*.h"

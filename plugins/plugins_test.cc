@@ -353,6 +353,58 @@ TEST_F(AslTest, LoadsAWellFormedFolder) {
   EXPECT_EQ(d.cameras[0].model->name(), "pinhole-radtan");
 }
 
+// A sensor plugin for the tests of the ASL source's sensor streams: one temperature per sample.
+class Thermometer final : public SensorModel {
+ public:
+  std::string name() const override { return "thermometer"; }
+  std::vector<std::string> fields() const override { return {"T [degC]"}; }
+  void Configure(const SensorConfig& c) override { sigma_ = c.Number("noise_density"); }
+  std::vector<double> NoiseSigma() const override { return {sigma_}; }
+  int AddFactors(const SensorStream&, const SensorVariables&, EstimatorGraph*) override { return 0; }
+  std::vector<double> Predict(const SensorKinematics&) const override { return {20.0}; }
+
+ private:
+  double sigma_ = 0;
+};
+
+TEST_F(AslTest, ReadsTheStreamsOfRegisteredSensorsAndNamesTheirProblems) {
+  registry_->AddSensor("thermometer", "test sensor", "temp", [] { return std::make_unique<Thermometer>(); });
+  Write("mav0/temp0/sensor.yaml", "sensor_type: thermometer\nnoise_density: 0.1\nR: [[1, 0], [0, 1]]\n");
+  Write("mav0/temp0/data.csv", "#timestamp [ns],T [degC]\n1000,20.5\n3000,20.7\n");
+  // EuRoC's own sensor.yaml files are no plugin's and are passed over quietly.
+  Write("mav0/leica0/sensor.yaml", "sensor_type: position\n");
+  std::vector<std::string> warnings;
+  DataSourceRequest req = Request();
+  req.warn = [&](const std::string& w) { warnings.push_back(w); };
+  Dataset d = AslDataSource(registry_.get()).Load(req);
+  ASSERT_EQ(d.sensors.size(), 1u);
+  EXPECT_EQ(d.sensors[0].name, "temp0");
+  EXPECT_EQ(d.sensors[0].type, "thermometer");
+  EXPECT_EQ(d.sensors[0].fields, std::vector<std::string>{"T [degC]"});
+  ASSERT_EQ(d.sensors[0].samples.size(), 2u);
+  EXPECT_EQ(d.sensors[0].samples[1].t_ns, 3000);
+  EXPECT_DOUBLE_EQ(d.sensors[0].samples[1].values[0], 20.7);
+  EXPECT_EQ(d.sensors[0].config.Numbers("R", 4), (std::vector<double>{1, 0, 0, 1}));  // a matrix, row by row
+  EXPECT_TRUE(warnings.empty());
+  // A type no plugin registers: a warning naming the file, the line and the sensors known.
+  Write("mav0/baro0/sensor.yaml", "# a barometer\nsensor_type: barometer\n");
+  d = AslDataSource(registry_.get()).Load(req);
+  EXPECT_EQ(d.sensors.size(), 1u);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_THAT(warnings[0], HasSubstr(Path("mav0/baro0/sensor.yaml") + ":2: sensor_type 'barometer' is no registered sensor (known: thermometer)"));
+  std::filesystem::remove_all(dir_.path() / "mav0/baro0");
+  // Stamps out of order, a short row, a missing key, a folder not named for the sensor's prefix.
+  Write("mav0/temp0/data.csv", "#t\n1000,20.5\n900,20.7\n");
+  EXPECT_THAT(LoadError(), HasSubstr(Path("mav0/temp0/data.csv") + ":3: timestamp 900 ns is not after the previous sample's (line 2)"));
+  Write("mav0/temp0/data.csv", "#t\n1000\n");
+  EXPECT_THAT(LoadError(), HasSubstr(Path("mav0/temp0/data.csv") + ":2: expected 2 fields"));
+  Write("mav0/temp0/sensor.yaml", "sensor_type: thermometer\n");
+  EXPECT_THAT(LoadError(), HasSubstr(Path("mav0/temp0/sensor.yaml") + ": no key 'noise_density' (keys: sensor_type)"));
+  std::filesystem::rename(dir_.path() / "mav0/temp0", dir_.path() / "mav0/thermo");
+  Write("mav0/thermo/sensor.yaml", "sensor_type: thermometer\nnoise_density: 0.1\n");
+  EXPECT_THAT(LoadError(), HasSubstr("a stream of sensor 'thermometer' is named temp<n> (temp0, temp1, ...), not 'thermo'"));
+}
+
 TEST_F(AslTest, TruncatedImuRowNamesFileAndLine) {
   Write("mav0/imu0/data.csv", "#header\n1000,0.1,0.2,0.3,9.8,0,0\n2000,0.1,0.2\n");
   const std::string e = LoadError();

@@ -35,13 +35,17 @@ vical_add_test(vical_integration_tests
           integration/plugin_abi_test.cc integration/kill_test.cc integration/degenerate_data_test.cc
           integration/camera_calibration_test.cc integration/rig_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
-add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin vical)
+add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin vical
+                 bad_sensor_plugin_1 bad_sensor_plugin_2 bad_sensor_plugin_3)
 target_link_libraries(vical_integration_tests PRIVATE opencv_core opencv_imgcodecs opencv_calib3d)
 target_include_directories(vical_integration_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(vical_integration_tests PRIVATE
   VICAL_EXAMPLE_PLUGIN_DIR="${CMAKE_BINARY_DIR}/examples/plugin/example_plugin_dir"
   VICAL_WRONG_VERSION_PLUGIN="$<TARGET_FILE:wrong_version_plugin>"
   VICAL_NOT_A_PLUGIN="$<TARGET_FILE:not_a_plugin>"
+  VICAL_BAD_SENSOR_PLUGIN_1="$<TARGET_FILE:bad_sensor_plugin_1>"
+  VICAL_BAD_SENSOR_PLUGIN_2="$<TARGET_FILE:bad_sensor_plugin_2>"
+  VICAL_BAD_SENSOR_PLUGIN_3="$<TARGET_FILE:bad_sensor_plugin_3>"
   VICAL_BINARY="$<TARGET_FILE:vical>")
 # Plugins resolve vical's symbols from the executable that loads them.
 set_target_properties(vical_integration_tests PROPERTIES ENABLE_EXPORTS ON)
@@ -94,3 +98,11 @@ add_test(NAME cluster.slurm
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cluster/slurm_test.sh $<TARGET_FILE:vical> ${PROJECT_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/slurm_test)
 set_tests_properties(cluster.slurm PROPERTIES SKIP_RETURN_CODE 77 LABELS integration RUN_SERIAL TRUE TIMEOUT 1200)
+
+# The sensor-plugin SDK: vical installed into a prefix, the magnetometer plugin (examples/magnetometer)
+# built out of tree against it and run by the installed vical (tests/sdk/magnetometer_plugin.sh).
+# It installs the whole build, so it runs once everything is built.
+add_test(NAME sdk.magnetometer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk/magnetometer_plugin.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/sdk_magnetometer)
+set_tests_properties(sdk.magnetometer PROPERTIES LABELS integration TIMEOUT 900)

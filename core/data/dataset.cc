@@ -15,6 +15,43 @@ double ChannelStats::rate_hz() const {
   return accepted > 1 && span > 0 ? (accepted - 1) / span : 0.0;
 }
 
+namespace {
+
+std::string KnownKeys(const SensorConfig& c) {
+  std::string keys;
+  for (const auto& [k, v] : c.values) keys += (keys.empty() ? "" : ", ") + k;
+  return keys.empty() ? "none" : keys;
+}
+
+}  // namespace
+
+std::string SensorConfig::Where(const std::string& key) const {
+  const auto it = values.find(key);
+  return it == values.end() || it->second.line <= 0 ? path : path + ":" + std::to_string(it->second.line);
+}
+
+std::vector<double> SensorConfig::Numbers(const std::string& key, int size) const {
+  const auto it = values.find(key);
+  if (it == values.end()) VICAL_THROW(path << ": no key '" << key << "' (keys: " << KnownKeys(*this) << ")");
+  const Value& v = it->second;
+  if (v.is_text) VICAL_THROW(Where(key) << ": " << key << ": expected a number or a list of numbers, got '" << v.text << "'");
+  if (size >= 0 && static_cast<int>(v.numbers.size()) != size)
+    VICAL_THROW(Where(key) << ": " << key << ": expected " << size << (size == 1 ? " number" : " numbers") << ", got "
+                           << v.numbers.size());
+  for (double x : v.numbers)
+    if (!std::isfinite(x)) VICAL_THROW(Where(key) << ": " << key << ": not a finite number");
+  return v.numbers;
+}
+
+double SensorConfig::Number(const std::string& key) const { return Numbers(key, 1)[0]; }
+
+std::string SensorConfig::Text(const std::string& key) const {
+  const auto it = values.find(key);
+  if (it == values.end()) VICAL_THROW(path << ": no key '" << key << "' (keys: " << KnownKeys(*this) << ")");
+  if (!it->second.is_text) VICAL_THROW(Where(key) << ": " << key << ": expected a string");
+  return it->second.text;
+}
+
 bool TimeWindow::Contains(int64_t t_ns, int64_t t0_ns) const {
   const double t = NsToSeconds(t_ns - t0_ns);
   return t >= from_s && (to_s < 0 || t <= to_s);

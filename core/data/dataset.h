@@ -2,6 +2,7 @@
 // Measurements as loaded from a data source: time-sorted, int64 ns, one stream per sensor.
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -106,11 +107,57 @@ struct ExcludedFrame {
   int corners = 0;
 };
 
+// The configuration of a sensor stream a sensor plugin reads (core/estimator/sensor_model.h): the
+// keys of its YAML file (mav0/<name>/sensor.yaml in the ASL layout) as numbers or text. A nested
+// list of numbers (a matrix) is flattened row by row. Errors name the file, line and key.
+struct SensorConfig {
+  std::string path;  // the file it came from (for messages)
+  struct Value {
+    std::vector<double> numbers;  // a number or a (nested) list of numbers
+    std::string text;             // a string value
+    bool is_text = false;
+    int line = 0;                 // 1-based line of the key in `path`
+  };
+  std::map<std::string, Value> values;
+
+  bool Has(const std::string& key) const { return values.count(key) > 0; }
+  // Throws naming the file and key where it is absent, and the file, line and key where it is not a
+  // number (a list of `size` numbers); `size` < 0: any length.
+  double Number(const std::string& key) const;
+  std::vector<double> Numbers(const std::string& key, int size = -1) const;
+  std::string Text(const std::string& key) const;
+  double NumberOr(const std::string& key, double fallback) const { return Has(key) ? Number(key) : fallback; }
+  std::vector<double> NumbersOr(const std::string& key, const std::vector<double>& fallback) const {
+    return Has(key) ? Numbers(key, static_cast<int>(fallback.size())) : fallback;
+  }
+  // "path:line" of a key ("path" where absent), for a plugin's own messages.
+  std::string Where(const std::string& key) const;
+};
+
+// One sample of a sensor stream: its time on the sensor's clock and one value per field.
+struct SensorSample {
+  int64_t t_ns = 0;
+  std::vector<double> values;
+};
+
+// A measurement stream of a sensor plugin (a magnetometer, a wheel encoder, ...): which plugin
+// models it (its registered name, the YAML's sensor_type), the per-sample layout the plugin
+// declares, its configuration and its samples in time order. Its clock: t_imu = t_ns + the
+// stream's time offset (<name>.time_offset, estimated).
+struct SensorStream {
+  std::string name;                 // "mag0": its variables are named "mag0.<leaf>"
+  std::string type;                 // the sensor plugin: "magnetometer"
+  std::vector<std::string> fields;  // the columns after the timestamp, with units ("m_x [uT]")
+  SensorConfig config;
+  std::vector<SensorSample> samples;
+};
+
 struct Dataset {
   std::string source;  // folder or file it came from (for messages)
   ImuStream imu;                    // the reference IMU: the pose spline is its frame
   std::vector<ImuStream> more_imus;  // a rig's further IMUs (imu1, ...), each on its own clock
   std::vector<CameraStream> cameras;
+  std::vector<SensorStream> sensors;  // streams of sensor plugins (magnetometers, ...)
   TargetPtr target;
   std::vector<ChannelStats> channels;  // message streams it came from (empty for files)
   double load_wall_s = 0;              // time the data source took to load it, detection included

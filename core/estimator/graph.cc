@@ -1,5 +1,7 @@
 #include "core/estimator/graph.h"
 
+#include <algorithm>
+
 #include <unordered_set>
 
 #include "core/util/error.h"
@@ -10,6 +12,24 @@ namespace vical {
 double* EstimatorGraph::Allocate(int size, double fill) {
   storage_.emplace_back(static_cast<size_t>(size), fill);
   return storage_.back().data();
+}
+
+double* EstimatorGraph::AddCalibrationVariable(const std::string& name, const std::string& group, int size,
+                                               ManifoldKind manifold, const std::string& unit, const double* init,
+                                               bool estimated) {
+  double* data = Allocate(size);
+  std::copy(init, init + size, data);
+  Variable v;
+  v.name = name;
+  v.group = group;
+  v.data = data;
+  v.size = size;
+  v.manifold = manifold;
+  v.calibration = true;
+  v.unit = unit;
+  AddVariable(std::move(v));
+  if (!estimated) config_.fixed_groups.insert(group);
+  return data;
 }
 
 int EstimatorGraph::AddVariable(Variable v) {

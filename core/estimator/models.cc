@@ -1,6 +1,9 @@
 #include "core/estimator/models.h"
 
+#include "core/estimator/sensor_model.h"
+
 #include <algorithm>
+#include <set>
 
 #include "core/util/error.h"
 
@@ -49,6 +52,63 @@ std::pair<std::string, std::string> SplitEffectName(const std::string& effect) {
 
 bool CameraError::Estimated(const std::string& effect) const {
   return std::find(estimated_.begin(), estimated_.end(), effect) != estimated_.end();
+}
+
+std::vector<std::string> SensorModel::effects() const {
+  std::vector<std::string> names;
+  for (const EffectInfo& e : DescribeEffects()) names.push_back(e.name);
+  return names;
+}
+
+void SensorModel::SetEstimatedEffects(const std::vector<std::string>& effects_in) {
+  CheckEffectNames("sensor", name(), effects(), effects_in);
+  estimated_ = effects_in;
+}
+
+bool SensorModel::Estimated(const std::string& effect) const {
+  return std::find(estimated_.begin(), estimated_.end(), effect) != estimated_.end();
+}
+
+int AddSensorStream(SensorModel* model, const SensorStream& stream, PoseSpline* pose, double* gravity_target,
+                    double padding_s, const std::string& effect_prefix, EstimatorGraph* graph) {
+  SensorVariables vars;
+  vars.effect_prefix = effect_prefix;
+  vars.pose = pose;
+  vars.gravity_target = gravity_target;
+  vars.prefix = stream.name + ".";
+  vars.time_offset_center_s = stream.config.NumberOr("time_offset", 0.0);
+  vars.time_offset_padding_s = padding_s;
+  vars.time_offset = graph->Allocate(1, vars.time_offset_center_s);
+  Variable d;
+  d.name = vars.prefix + "time_offset";
+  d.group = d.name;
+  d.data = vars.time_offset;
+  d.size = 1;
+  d.calibration = true;
+  d.unit = "s";
+  d.has_bounds = true;
+  d.lower = vars.time_offset_center_s - padding_s;
+  d.upper = vars.time_offset_center_s + padding_s;
+  graph->AddVariable(d);
+  const size_t first_variable = graph->variables().size(), first_factor = graph->factors().size();
+  const int used = model->AddFactors(stream, vars, graph);
+  for (size_t i = first_variable; i < graph->variables().size(); ++i) {
+    const std::string& name = graph->variables()[i].name;
+    if (name.compare(0, vars.prefix.size(), vars.prefix) != 0)
+      VICAL_THROW("sensor '" << model->name() << "' added the variable '" << name << "' to stream '" << stream.name
+                             << "': a sensor's variables are named " << vars.prefix << "<leaf>");
+  }
+  std::set<const double*> blocks;
+  for (const Variable& v : graph->variables()) blocks.insert(v.data);
+  for (size_t i = first_factor; i < graph->factors().size(); ++i) {
+    const Factor& f = graph->factors()[i];
+    for (size_t b = 0; b < f.blocks.size(); ++b)
+      if (!blocks.count(f.blocks[b]))
+        VICAL_THROW("sensor '" << model->name() << "': its factor '" << f.kind << "' of stream '" << stream.name
+                               << "' has a parameter block (" << b + 1 << " of " << f.blocks.size()
+                               << ") that is no variable of the graph: declare it with EstimatorGraph::AddVariable");
+  }
+  return used;
 }
 
 }  // namespace vical

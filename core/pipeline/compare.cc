@@ -1,5 +1,7 @@
 #include "core/pipeline/compare.h"
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -16,6 +18,17 @@ Profile WithImuModel(const Profile& profile, const std::string& imu_model, const
   Profile p = profile;
   p.model.imu_model = imu_model;
   p.model.imu_effects = registry.CreateImuModel(imu_model)->effects();
+  // The profile's effects of the sensor plugins' streams stay: the comparison is of IMU models.
+  std::vector<std::string> sensor_effects;
+  for (const auto& name : registry.Names(PluginKind::kSensor))
+    for (const auto& e : registry.CreateSensor(name)->effects()) sensor_effects.push_back(e);
+  for (const auto& list : {profile.model.imu_effects, profile.model.sensor_effects})
+    for (const auto& e : list) {
+      const std::string base = SplitEffectName(e).second;
+      if (std::find(sensor_effects.begin(), sensor_effects.end(), base) != sensor_effects.end() &&
+          std::find(p.model.imu_effects.begin(), p.model.imu_effects.end(), e) == p.model.imu_effects.end())
+        p.model.imu_effects.push_back(e);
+    }
   return p;
 }
 

@@ -188,16 +188,28 @@ Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
   Profile p = profile;
   const auto camera_effects = registry.CreateCameraError(profile.model.camera_error)->effects();
   const auto imu_effects = registry.CreateImuModel(profile.model.imu_model)->effects();
+  std::vector<std::string> sensor_effects;  // of every registered sensor plugin
+  for (const auto& name : registry.Names(PluginKind::kSensor))
+    for (const auto& e : registry.CreateSensor(name)->effects()) sensor_effects.push_back(e);
   std::vector<std::string> imu;
   for (const auto& e : profile.model.imu_effects) {
     // A rig's further camera's effect carries its name ("cam1.rolling-shutter"); IMU effects have none.
     const auto [camera, base] = SplitEffectName(e);
     const bool is_camera = std::find(camera_effects.begin(), camera_effects.end(), base) != camera_effects.end();
     const bool is_imu = camera.empty() && std::find(imu_effects.begin(), imu_effects.end(), e) != imu_effects.end();
+    // A sensor plugin's effect, for all its streams or for one ("mag1.mag-soft-iron").
+    const bool is_sensor = !is_camera && !is_imu &&
+                           std::find(sensor_effects.begin(), sensor_effects.end(), base) != sensor_effects.end();
+    if (is_sensor) {
+      if (std::find(p.model.sensor_effects.begin(), p.model.sensor_effects.end(), e) == p.model.sensor_effects.end())
+        p.model.sensor_effects.push_back(e);
+      continue;
+    }
     if (!is_camera && !is_imu) {
       std::string known = "time-offset";
       for (const auto& k : imu_effects) known += ", " + k;
       for (const auto& k : camera_effects) known += ", " + k;
+      for (const auto& k : sensor_effects) known += ", " + k;
       VICAL_THROW((profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where)
                   << ": model.effects: neither IMU model '" << profile.model.imu_model << "' nor camera error '"
                   << profile.model.camera_error << "' has an effect '" << e << "' (known: " << known << ")");
@@ -356,6 +368,10 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
   }
   FillRigCameras(*problem, cov, &report);
   FillRigImus(*problem, cov, fit->more_imu_models, &report);
+  for (SensorResult& sr : report.sensors) {
+    if (const Variable* v = problem->graph().Find(sr.name + ".time_offset")) sr.time_offset_s = *v->data;
+    sr.sigma_time_offset_s = VariableSigma(problem->graph(), cov, sr.name + ".time_offset", 1)[0];
+  }
 
   // Output camchain: the input cameras with the result of every calibrated one.
   report.camchain.clear();
@@ -415,6 +431,65 @@ void ReleaseProblem(FittedCalibration* fit) {
   fit->problem.reset();
 }
 
+namespace {
+
+// The streams of sensor plugins (Dataset::sensors) on the fit's pose spline, each with its model
+// (its effects: the profile's plain ones the sensor has, and those named for the stream). A plugin's
+// error names its library.
+void AddSensorStreams(const Dataset& dataset, const Profile& profile, const PluginRegistry& registry,
+                      FittedCalibration* fit) {
+  fit->sensor_models.clear();
+  fit->report.sensors.clear();
+  CalibrationProblem& problem = *fit->problem;
+  for (const SensorStream& s : dataset.sensors) {
+    const std::string origin = registry.Origin(PluginKind::kSensor, s.type);
+    try {
+      auto model = registry.CreateSensor(s.type);
+      const std::vector<std::string> offered = model->effects();
+      std::vector<std::string> effects;
+      for (const auto& e : profile.model.sensor_effects) {
+        const auto [stream, base] = SplitEffectName(e);
+        const bool offers = std::find(offered.begin(), offered.end(), base) != offered.end();
+        if (offers && (stream.empty() || stream == s.name) &&
+            std::find(effects.begin(), effects.end(), base) == effects.end())
+          effects.push_back(base);
+      }
+      SetEffects(profile, effects, model.get());
+      model->Configure(s.config);
+      SensorResult r;
+      r.name = s.name;
+      r.type = s.type;
+      r.origin = origin;
+      r.effects = effects;
+      r.fields = s.fields;
+      // The fields' common unit, from their "[unit]".
+      for (size_t i = 0; i < s.fields.size(); ++i) {
+        const size_t a = s.fields[i].rfind('['), b = s.fields[i].rfind(']');
+        const std::string unit = a != std::string::npos && b > a ? s.fields[i].substr(a + 1, b - a - 1) : std::string();
+        if (i == 0) r.unit = unit;
+        else if (unit != r.unit) r.unit.clear();
+      }
+      r.samples_total = static_cast<int>(s.samples.size());
+      // The first stream of its type has the effects' plain names.
+      const bool first = s.name == registry.SensorStreamPrefix(s.type) + "0";
+      r.samples_used = AddSensorStream(model.get(), s, problem.mutable_pose(), problem.variables().gravity_target,
+                                       profile.estimation.timeshift_padding_s, first ? "" : s.name + ".",
+                                       &problem.graph());
+      if (r.samples_used == 0)
+        VICAL_THROW("stream '" << s.name << "' (" << s.config.path << "): none of its " << s.samples.size()
+                               << " samples lies inside the IMU's time range");
+      fit->report.sensors.push_back(std::move(r));
+      fit->sensor_models.push_back(std::move(model));
+    } catch (const Error& e) {
+      const std::string message = e.what();
+      if (origin.empty() || origin == "built-in" || message.find(origin) != std::string::npos) throw;
+      VICAL_THROW(origin << ": " << message);
+    }
+  }
+}
+
+}  // namespace
+
 std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, const Profile& profile_in,
                                                     const PluginRegistry& registry, const RunCallbacks& cb,
                                                     const FittedCalibration* warm_start) {
@@ -432,6 +507,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
   if (profile.model.time_offset) report.effects.push_back("time-offset");
   for (const auto& e : profile.model.imu_effects) report.effects.push_back(e);
   for (const auto& e : profile.model.camera_effects) report.effects.push_back(e);
+  for (const auto& e : profile.model.sensor_effects) report.effects.push_back(e);
 
   // The rig's cameras (data.cameras; one camera: data.camera), the first the reference.
   fit->rig = RigCameraIndices(dataset, profile);
@@ -527,6 +603,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     }
     fit->problem = std::make_unique<CalibrationProblem>(dataset, setups, profile.estimation, fit->imu_model.get(),
                                                         fit->camera_error.get(), imus);
+    AddSensorStreams(dataset, profile, registry, fit.get());
     if (warm_start && warm_start->problem) {
       CopyEstimate(warm_start->problem->graph(), &fit->problem->graph());
     } else if (warm_start) {

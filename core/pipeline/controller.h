@@ -72,6 +72,9 @@ struct FittedCalibration {
   std::unique_ptr<ImuModel> imu_model;
   std::vector<std::unique_ptr<ImuModel>> more_imu_models;  // a rig's further IMUs' (data.imus), in order
   std::unique_ptr<CameraError> camera_error;
+  // The models of the dataset's sensor streams (Dataset::sensors), in order; they hold their
+  // parameter blocks' layout, so they live as long as the problem.
+  std::vector<std::unique_ptr<SensorModel>> sensor_models;
   std::unique_ptr<CalibrationProblem> problem;
   CovarianceResult covariance;  // of the calibration variables, after OptimiseCalibration
   size_t build_warnings = 0;    // report.warnings made before the optimisation (initialisation, data)

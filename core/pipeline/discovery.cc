@@ -89,10 +89,11 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
                                             ExtendedModel* cache, std::vector<std::string>* notes) {
   const RunCallbacks quiet;  // the starting fit already gave this data's warnings
   const std::set<std::string> camera_effects = CameraErrorEffects(registry, fit.profile);
+  const std::set<std::string> sensor_effects = SensorPluginEffects(registry);
   auto build = [&](const std::vector<std::string>& effects) {
     std::set<std::string> imu = current_imu;
     OtherEffects other = OtherEffectsOf(fit.profile);
-    for (const auto& e : effects) AddEffect(e, camera_effects, &imu, &other);
+    for (const auto& e : effects) AddEffect(e, camera_effects, &imu, &other, sensor_effects);
     return BuildCalibration(dataset, ProfileWith(fit.profile, extended_model, other, imu, registry, /*most_general=*/true),
                             registry, quiet, &fit);
   };
@@ -113,6 +114,8 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
         if (std::find(all.begin(), all.end(), name + "." + e) == all.end()) all.push_back(name + "." + e);
     for (const auto& e : FurtherCameraEffects(dataset, fit.rig, RigClocks(dataset, fit.rig, fit.profile), camera_effects))
       if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
+    for (const EffectInfo& e : SensorStreamEffects(dataset, registry))
+      if (std::find(all.begin(), all.end(), e.name) == all.end()) all.push_back(e.name);
     if (std::find(all.begin(), all.end(), kTimeOffset) == all.end()) all.push_back(kTimeOffset);
     cache->imu_model = extended_model;
     cache->problem = build(all);
@@ -231,6 +234,7 @@ class DiscoveryRun {
         e.parameters = info.parameters + " of " + profile_.data.imus[i];
         out_.effect_info[e.name] = e;
       }
+    for (const EffectInfo& e : SensorStreamEffects(dataset_, registry_)) out_.effect_info[e.name] = e;
     for (const auto& c : options_.candidates)
       if (!out_.effect_info.count(c)) {
         std::string known;
@@ -376,7 +380,7 @@ class DiscoveryRun {
       std::set<std::string> imu;
       OtherEffects other = OtherEffectsOf(start_profile_);
       for (const auto& e : start_profile_.model.imu_effects) imu.insert(e);
-      for (const auto& e : keep) AddEffect(e, camera_effects, &imu, &other);
+      for (const auto& e : keep) AddEffect(e, camera_effects, &imu, &other, SensorPluginEffects(registry_));
       const std::string model = ModelWith(registry_, imu, /*fewest=*/true);
       VICAL_CHECK(!model.empty());
       auto next =
@@ -517,6 +521,9 @@ class DiscoveryRun {
     for (const std::string& e :
          FurtherCameraEffects(dataset_, fit_->rig, RigClocks(dataset_, fit_->rig, fit_->profile), camera_effects))
       if (!current_other.camera.count(e)) candidates.push_back(e);
+    // The sensor plugins' streams' effects ("mag-soft-iron", "mag1.mag-soft-iron").
+    for (const EffectInfo& e : SensorStreamEffects(dataset_, registry_))
+      if (!current_other.sensor.count(e.name)) candidates.push_back(e.name);
     // A rig's further IMUs: the effects of the most general IMU model each lacks ("imu1.<effect>").
     for (const auto& [name, effects] : current_other.further_imus)
       for (const std::string& e : ModelEffects(registry_, ModelWith(registry_, effects, /*fewest=*/false)))
@@ -577,7 +584,7 @@ class DiscoveryRun {
       const ScoreTestResult* c = significant[k];
       std::set<std::string> imu = current_imu;
       OtherEffects other = current_other;
-      AddEffect(c->effect, camera_effects, &imu, &other);
+      AddEffect(c->effect, camera_effects, &imu, &other, SensorPluginEffects(registry_));
       const std::string model = ModelWith(registry_, imu, /*fewest=*/true);
       VICAL_CHECK(!model.empty());
       // Intermediate refits stop at options.refit_function_tolerance; the final model is iterated to

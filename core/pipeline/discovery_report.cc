@@ -298,9 +298,14 @@ std::string FormatDiscoverySummary(const DiscoveryResult& r) {
       std::snprintf(buf, sizeof buf, "  measured gain: cost %.1f -> %.1f (%.1f), BIC %.1f -> %.1f\n", st.model.cost,
                     st.after.cost, st.delta_cost, st.model.bic, st.after.bic);
       os << buf;
-      for (const char* kind : {"reprojection", "gyroscope", "accelerometer"}) {
-        const double b = Rms(st.model, kind), a = Rms(st.after, kind);
-        std::snprintf(buf, sizeof buf, "    %-13s RMS %.6g -> %.6g (%s)\n", kind, b, a, Percent(b, a).c_str());
+      // The reference camera's and IMU's, then every other kind (a rig's further sensors', a sensor
+      // plugin's stream's: "mag0.magnetometer").
+      std::vector<std::string> kinds = {"reprojection", "gyroscope", "accelerometer"};
+      for (const auto& [kind, stats] : st.model.residuals)
+        if (std::find(kinds.begin(), kinds.end(), kind) == kinds.end()) kinds.push_back(kind);
+      for (const std::string& kind : kinds) {
+        const double b = Rms(st.model, kind.c_str()), a = Rms(st.after, kind.c_str());
+        std::snprintf(buf, sizeof buf, "    %-13s RMS %.6g -> %.6g (%s)\n", kind.c_str(), b, a, Percent(b, a).c_str());
         os << buf;
       }
       std::snprintf(buf, sizeof buf, "    translation sigma [mm] %.3f %.3f %.3f -> %.3f %.3f %.3f\n",

@@ -27,7 +27,8 @@ std::string ModelWith(const PluginRegistry& registry, const std::set<std::string
 }
 
 OtherEffects OtherEffectsOf(const Profile& p) {
-  OtherEffects o{p.model.time_offset, {p.model.camera_effects.begin(), p.model.camera_effects.end()}, {}};
+  OtherEffects o{p.model.time_offset, {p.model.camera_effects.begin(), p.model.camera_effects.end()}, {},
+                 {p.model.sensor_effects.begin(), p.model.sensor_effects.end()}};
   for (size_t i = 1; i < p.data.imus.size(); ++i) {
     auto& effects = o.further_imus[p.data.imus[i]];
     if (const auto it = p.model.imus.find(p.data.imus[i]); it != p.model.imus.end())
@@ -50,9 +51,10 @@ std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const P
 }
 
 void AddEffect(const std::string& effect, const std::set<std::string>& camera_effects, std::set<std::string>* imu,
-               OtherEffects* other) {
+               OtherEffects* other, const std::set<std::string>& sensor_effects) {
   std::string further, further_effect;
   if (effect == kTimeOffset) other->time_offset = true;
+  else if (sensor_effects.count(SplitEffectName(effect).second)) other->sensor.insert(effect);  // "mag1.<effect>" too
   else if (FurtherImuEffect(effect, *other, &further, &further_effect)) other->further_imus[further].insert(further_effect);
   else if (camera_effects.count(SplitEffectName(effect).second)) other->camera.insert(effect);  // "cam1.<effect>" too
   else imu->insert(effect);
@@ -71,7 +73,28 @@ Profile ProfileWith(const Profile& base, const std::string& imu_model, const Oth
   p.estimation.estimate_timeshift = other.time_offset;
   p.model.imu_effects.assign(imu_effects.begin(), imu_effects.end());
   p.model.camera_effects.assign(other.camera.begin(), other.camera.end());
+  p.model.sensor_effects.assign(other.sensor.begin(), other.sensor.end());
   return p;
+}
+
+std::set<std::string> SensorPluginEffects(const PluginRegistry& registry) {
+  std::set<std::string> out;
+  for (const auto& name : registry.Names(PluginKind::kSensor))
+    for (const auto& e : registry.CreateSensor(name)->effects()) out.insert(e);
+  return out;
+}
+
+std::vector<EffectInfo> SensorStreamEffects(const Dataset& dataset, const PluginRegistry& registry) {
+  std::vector<EffectInfo> out;
+  for (const SensorStream& s : dataset.sensors) {
+    const bool first = s.name == registry.SensorStreamPrefix(s.type) + "0";
+    for (EffectInfo e : registry.CreateSensor(s.type)->DescribeEffects()) {
+      if (!first) e.name = s.name + "." + e.name;
+      e.parameters += " of " + s.name;
+      out.push_back(std::move(e));
+    }
+  }
+  return out;
 }
 
 }  // namespace vical

@@ -5,7 +5,9 @@
 #include <map>
 #include <set>
 #include <string>
+#include <vector>
 
+#include "core/data/dataset.h"
 #include "core/pipeline/profile.h"
 #include "core/pipeline/registry.h"
 
@@ -32,6 +34,7 @@ struct OtherEffects {
   bool time_offset = false;
   std::set<std::string> camera;
   std::map<std::string, std::set<std::string>> further_imus;
+  std::set<std::string> sensor;  // of sensor plugins' streams (model.sensor_effects)
 };
 OtherEffects OtherEffectsOf(const Profile& p);
 
@@ -40,9 +43,16 @@ OtherEffects OtherEffectsOf(const Profile& p);
 bool FurtherImuEffect(const std::string& effect, const OtherEffects& other, std::string* imu, std::string* imu_effect);
 
 // Adds `effect` to the model's effects: the time offset, the camera error's (`camera_effects`), a
-// further IMU's, or the reference IMU model's.
+// further IMU's, a sensor plugin's (`sensor_effects`, plain names; "mag1.<effect>" too), or the
+// reference IMU model's.
 void AddEffect(const std::string& effect, const std::set<std::string>& camera_effects, std::set<std::string>* imu,
-               OtherEffects* other);
+               OtherEffects* other, const std::set<std::string>& sensor_effects = {});
+
+// Every registered sensor plugin's effects, by their plain names.
+std::set<std::string> SensorPluginEffects(const PluginRegistry& registry);
+// The effects of `dataset`'s sensor streams as profiles and discovery name them: plain for the first
+// stream of its sensor type, "<stream>.<effect>" for the others (the groups of their variables).
+std::vector<EffectInfo> SensorStreamEffects(const Dataset& dataset, const PluginRegistry& registry);
 
 // `base` with the reference IMU model and the effects given; each further IMU gets the registered
 // model with the fewest (or, with `most_general`, the most) effects that has its effects.

@@ -20,7 +20,13 @@ void LoadPluginLibrary(const std::string& path, PluginRegistry* registry) {
                           << "' (is it a vical plugin?)");
   }
   registry->set_current_origin(path);
-  const int rc = entry(registry, kPluginApiVersion);
+  int rc = 0;
+  try {
+    rc = entry(registry, kPluginApiVersion);  // a registration the registry refuses throws, naming `path`
+  } catch (...) {
+    registry->set_current_origin("built-in");
+    throw;
+  }
   registry->set_current_origin("built-in");
   if (rc != 0)
     VICAL_THROW("plugin " << path << ": refused plugin API version " << kPluginApiVersion

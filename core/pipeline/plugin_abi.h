@@ -18,8 +18,13 @@ namespace vical {
 // other kinds (PluginRegistry::AddCommand, AddDetectionOutput); the registry's layout changed, so a
 // plugin built for 3 is refused even if it registers neither. 5: a Dataset carries the screening's
 // exclusions and the load notes, ImuNoise the measurement ranges, Variable a `held` flag (layouts
-// a data source or model plugin sees changed).
-constexpr int kPluginApiVersion = 5;
+// a data source or model plugin sees changed). 6: sensor plugins (PluginRegistry::AddSensor,
+// core/estimator/sensor_model.h); a Dataset carries sensor streams, the registry's layout changed.
+//
+// The policy: the version goes up by one with every change of a type or function a plugin can see
+// (registry, plugin interfaces, the data and graph types they take), and vical loads only plugins
+// built for its own version; a plugin is rebuilt against the new headers, most often unchanged.
+constexpr int kPluginApiVersion = 6;
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

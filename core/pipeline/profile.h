@@ -51,6 +51,9 @@ struct ModelSection {
   // camera-intrinsics). The loader lists every effect but time-offset in imu_effects;
   // ResolveEffects (controller.h) moves the camera error's own here.
   std::vector<std::string> camera_effects;
+  // Effects of sensor plugins' streams (mag-soft-iron, or mag1.mag-soft-iron for one stream);
+  // ResolveEffects moves them here.
+  std::vector<std::string> sensor_effects;
   std::string effects_where;   // "file:line" of model.effects, for messages
   // Cameras of a rig that share one time offset (and drift), e.g. hardware-triggered ones: each
   // list one clock; {"all"} as a list: every camera of the rig. Other cameras have their own.

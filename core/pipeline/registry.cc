@@ -1,5 +1,6 @@
 #include "core/pipeline/registry.h"
 
+#include <cctype>
 #include <sstream>
 
 #include "core/util/error.h"
@@ -16,6 +17,7 @@ const char* PluginKindName(PluginKind kind) {
     case PluginKind::kTargetDetector: return "target detector";
     case PluginKind::kDetectionOutput: return "detection output";
     case PluginKind::kCommand: return "command";
+    case PluginKind::kSensor: return "sensor";
   }
   return "?";
 }
@@ -63,6 +65,43 @@ void PluginRegistry::AddCommand(Command command) {
   if (!command.run) VICAL_THROW("command '" << command.name << "' has nothing to run (" << origin_ << ")");
   Record(PluginKind::kCommand, command.name, command.description);
   commands_.push_back(std::move(command));
+}
+
+void PluginRegistry::AddSensor(const std::string& n, const std::string& d, const std::string& prefix, SensorFactory f) {
+  if (!f) VICAL_THROW("sensor '" << n << "' has no factory (" << origin_ << ")");
+  if (prefix.empty() || !std::isalpha(static_cast<unsigned char>(prefix[0])) ||
+      prefix.find_first_not_of("abcdefghijklmnopqrstuvwxyz_") != std::string::npos)
+    VICAL_THROW("sensor '" << n << "' (" << origin_ << "): its stream prefix '" << prefix
+                           << "' must be lower-case letters (streams are named <prefix>0, <prefix>1, ...)");
+  // The built-in streams: IMUs (imu0, imu1, ...) and cameras (cam0, ...).
+  for (const char* builtin : {"imu", "cam"})
+    if (prefix == builtin)
+      VICAL_THROW("sensor '" << n << "' (" << origin_ << "): its stream prefix '" << prefix
+                             << "' clashes with the built-in streams " << builtin << "0, " << builtin << "1, ...");
+  for (const auto& [other, sensor] : sensors_)
+    if (sensor.stream_prefix == prefix)
+      VICAL_THROW("sensor '" << n << "' (" << origin_ << "): its stream prefix '" << prefix << "' is sensor '" << other
+                             << "''s already (" << Origin(PluginKind::kSensor, other) << ")");
+  Record(PluginKind::kSensor, n, d);
+  sensors_[n] = {prefix, std::move(f)};
+}
+
+std::unique_ptr<SensorModel> PluginRegistry::CreateSensor(const std::string& name) const {
+  const auto it = sensors_.find(name);
+  if (it == sensors_.end()) Unknown(PluginKind::kSensor, name);
+  return it->second.create();
+}
+
+std::string PluginRegistry::SensorStreamPrefix(const std::string& name) const {
+  const auto it = sensors_.find(name);
+  if (it == sensors_.end()) Unknown(PluginKind::kSensor, name);
+  return it->second.stream_prefix;
+}
+
+std::string PluginRegistry::Origin(PluginKind kind, const std::string& name) const {
+  for (const auto& i : infos_)
+    if (i.kind == kind && i.name == name) return i.origin;
+  return {};
 }
 
 const Command& PluginRegistry::GetCommand(const std::string& name) const {

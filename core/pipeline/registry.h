@@ -13,6 +13,7 @@
 #include "core/diagnostics/detection_output.h"
 #include "core/pipeline/command.h"
 #include "core/estimator/models.h"
+#include "core/estimator/sensor_model.h"
 #include "core/io/kalibr_yaml.h"
 #include "core/sensors/camera_model.h"
 #include "core/sensors/detector.h"
@@ -28,7 +29,8 @@ enum class PluginKind {
   kDataSource,
   kTargetDetector,
   kDetectionOutput,
-  kCommand
+  kCommand,
+  kSensor
 };
 const char* PluginKindName(PluginKind kind);
 
@@ -57,6 +59,7 @@ class PluginRegistry {
   using TargetFactory = std::function<TargetPtr(const KalibrTarget&)>;
   using DataSourceFactory = std::function<std::unique_ptr<DataSource>()>;
   using TargetDetectorFactory = std::function<std::unique_ptr<TargetDetector>(const TargetPtr&)>;
+  using SensorFactory = std::function<std::unique_ptr<SensorModel>()>;
 
   void AddImuModel(const std::string& name, const std::string& description, ImuModelFactory f);
   void AddCameraError(const std::string& name, const std::string& description, CameraErrorFactory f);
@@ -68,6 +71,11 @@ class PluginRegistry {
   void AddTargetDetector(const std::string& target_name, const std::string& description, TargetDetectorFactory f);
   void AddDetectionOutput(const std::string& name, const std::string& description, DetectionOutputPlugin output);
   void AddCommand(Command command);
+  // A sensor plugin (core/estimator/sensor_model.h), keyed by the sensor_type its streams' YAML
+  // names; its streams are named <stream_prefix><n> ("mag" -> mag0, mag1). The built-in streams'
+  // names (imu, cam) and another sensor's prefix are refused, naming the plugin's origin.
+  void AddSensor(const std::string& name, const std::string& description, const std::string& stream_prefix,
+                 SensorFactory f);
 
   // Each throws vical::Error "unknown <kind> 'x' (known: a, b, c)" for a name not registered.
   std::unique_ptr<ImuModel> CreateImuModel(const std::string& name) const;
@@ -77,6 +85,10 @@ class PluginRegistry {
   std::unique_ptr<DataSource> CreateDataSource(const std::string& name) const;
   std::unique_ptr<TargetDetector> CreateTargetDetector(const TargetPtr& target) const;
   const Command& GetCommand(const std::string& name) const;
+  std::unique_ptr<SensorModel> CreateSensor(const std::string& name) const;
+  std::string SensorStreamPrefix(const std::string& name) const;
+  // Where a plugin came from ("built-in" or its library's path); "" for a name not registered.
+  std::string Origin(PluginKind kind, const std::string& name) const;
 
   // In registration order.
   std::vector<Command> Commands() const;
@@ -100,6 +112,11 @@ class PluginRegistry {
   std::map<std::string, TargetDetectorFactory> detectors_;
   std::vector<std::pair<std::string, DetectionOutputPlugin>> detection_outputs_;
   std::vector<Command> commands_;
+  struct Sensor {
+    std::string stream_prefix;
+    SensorFactory create;
+  };
+  std::map<std::string, Sensor> sensors_;
   std::vector<PluginInfo> infos_;
   std::string origin_ = "built-in";
 };

@@ -223,6 +223,37 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   WriteInitializationJson(w, r.init);
   if (r.cameras.size() > 1) WriteRigCamerasJson(w, r.cameras);
   if (!r.imus.empty()) WriteRigImusJson(w, r.imus);
+  if (!r.sensors.empty()) {
+    // Each sensor plugin's stream: what modelled it and how much of it was used; its parameters
+    // are in "parameters" as "<name>.<leaf>".
+    w.Key("sensors").BeginObject();
+    for (const SensorResult& s : r.sensors) {
+      w.Key(s.name).BeginObject();
+      w.Key("type").Value(s.type);
+      w.Key("origin").Value(s.origin);
+      w.Key("effects").Value(s.effects);
+      w.Key("fields").Value(s.fields);
+      w.Key("time_offset").Value(s.time_offset_s);
+      w.Key("sigma_time_offset_s").Value(s.sigma_time_offset_s);
+      w.Key("samples_total").Value(s.samples_total);
+      w.Key("samples_used").Value(s.samples_used);
+      // Its factors' residuals by kind ("mag0.magnetometer"), in its unit.
+      w.Key("unit").Value(s.unit);
+      w.Key("residuals").BeginObject();
+      for (const auto& [kind, st] : r.residuals) {
+        if (kind.rfind(s.name + ".", 0) != 0) continue;
+        w.Key(kind).BeginObject();
+        w.Key("rms").Value(st.rms);
+        w.Key("mean_norm").Value(st.mean_norm);
+        w.Key("normalized_rms").Value(st.normalized_rms);
+        w.Key("count").Value(st.count);
+        w.EndObject();
+      }
+      w.EndObject();
+      w.EndObject();
+    }
+    w.EndObject();
+  }
   w.Key("data").BeginObject();
   w.Key("dataset").Value(r.dataset);
   w.Key("frames_total").Value(r.frames_total);
@@ -395,11 +426,33 @@ std::string FormatSummary(const CalibrationReport& r) {
   }
   os << "residuals (rms / mean norm / normalised rms):\n";
   for (const auto& [kind, st] : r.residuals) {
-    const std::string leaf = SplitEffectName(kind).second;  // "cam1.reprojection", "imu1.gyroscope"
+    const auto [sensor, leaf] = SplitEffectName(kind);  // "cam1.reprojection", "imu1.gyroscope", "mag0.magnetometer"
     const char* unit = leaf == "reprojection" ? "px" : (leaf == "gyroscope" ? "rad/s" : "m/s^2");
+    for (const SensorResult& x : r.sensors)
+      if (x.name == sensor) unit = x.unit.c_str();
     std::snprintf(buf, sizeof buf, "  %-14s %10.5g / %10.5g %-6s  %.3f  (%d measurements)\n", kind.c_str(), st.rms,
                   st.mean_norm, unit, st.normalized_rms, st.count);
     os << buf;
+  }
+  for (const SensorResult& x : r.sensors) {
+    std::snprintf(buf, sizeof buf, "sensor %s (%s, %s): %d of %d samples used, time offset %.6f s (sigma %.6f s)  [t_imu = t_%s + offset]\n",
+                  x.name.c_str(), x.type.c_str(), x.origin.c_str(), x.samples_used, x.samples_total, x.time_offset_s,
+                  x.sigma_time_offset_s, x.name.c_str());
+    os << buf;
+    for (const ParameterEstimate& p : r.parameters) {
+      if (p.name.rfind(x.name + ".", 0) != 0 || p.name == x.name + ".time_offset") continue;
+      os << "  " << p.name << " [" << p.unit << "]:";
+      for (int i = 0; i < p.value.size(); ++i) {
+        std::snprintf(buf, sizeof buf, " %.6g", p.value[i]);
+        os << buf;
+      }
+      os << "  sigma";
+      for (int i = 0; i < p.sigma.size(); ++i) {
+        std::snprintf(buf, sizeof buf, " %.2g", p.sigma[i]);
+        os << buf;
+      }
+      os << "\n";
+    }
   }
   if (!r.noise_levels.empty()) {
     os << "noise levels from the data (variance components)" << (r.noise_levels_used ? ", used for the sigmas" : "")

@@ -77,6 +77,17 @@ struct RigImuResult {
   ResidualStats gyroscope, accelerometer;
 };
 
+// A sensor plugin's stream in a calibration (CalibrationReport::sensors, results.json's "sensors").
+// Its parameters are in CalibrationReport::parameters ("<name>.<leaf>", with sigmas).
+struct SensorResult {
+  std::string name, type;  // "mag0", "magnetometer"
+  std::string origin;      // the plugin's library ("built-in" for vical's own)
+  std::vector<std::string> effects, fields;
+  std::string unit;        // of its residuals: its fields' common unit ("uT"; "" where they differ)
+  double time_offset_s = 0, sigma_time_offset_s = NAN;  // t_imu = t_sensor + time_offset
+  int samples_total = 0, samples_used = 0;
+};
+
 struct CalibrationReport {
   // A failed calibration is reported, never passed off as a result: `valid` is false and the
   // reasons say why (ValidateCalibration); its camchain is written under another name.
@@ -103,6 +114,7 @@ struct CalibrationReport {
   // A rig's further IMUs, in the profile's order (results.json's "imus"); the top-level IMU fields
   // are the reference IMU's.
   std::vector<RigImuResult> imus;
+  std::vector<SensorResult> sensors;  // streams of sensor plugins, in the dataset's order
   // Share of the corner residuals' RMS that is systematic over the image: the RMS of the mean
   // residual in each cell of an 8x6 grid against the RMS of all (noise alone: sqrt(48 / corners)).
   double reprojection_systematic_share = 0;

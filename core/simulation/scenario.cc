@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <tuple>
 
+#include "core/io/sensor_io.h"
 #include "core/io/yaml_util.h"
 #include "core/util/error.h"
 
@@ -33,7 +34,7 @@ Scenario LoadScenario(const std::string& path) {
   s.path = path;
   RejectUnknownKeys(doc, root,
                     {"schema_version", "duration_s", "seed", "imu", "more_imus", "camera", "more_cameras", "target", "truth",
-                     "trajectory"},
+                     "trajectory", "sensors"},
                     "the scenario");
   const int version = ReadInt(doc, Require(doc, root, "schema_version", "the scenario"), "schema_version");
   if (version != 1) VICAL_THROW(Where(doc, root["schema_version"]) << ": scenario schema_version " << version << " is not supported (1)");
@@ -233,6 +234,21 @@ Scenario LoadScenario(const std::string& path) {
     VICAL_THROW(path << ": the renderer supports neither a rolling shutter (truth.line_delay), a scaled target "
                         "(truth.target_scale) nor a camchain other than the true camera (camera.camchain_*); "
                         "simulate corners instead (camera.render_images: false)");
+  if (const YAML::Node sensors = root["sensors"]) {
+    if (!sensors.IsSequence()) VICAL_THROW(Where(doc, sensors) << ": 'sensors' must be a list of sensor streams");
+    for (const auto& n : sensors) {
+      const std::string what = "sensors[" + std::to_string(s.sensors.size()) + "]";
+      RejectUnknownKeys(doc, n, {"type", "rate_hz", "config", "truth"}, "'" + what + "'");
+      ScenarioSensor x;
+      x.type = ReadString(doc, Require(doc, n, "type", "'" + what + "'"), what + ".type");
+      if (n["rate_hz"]) x.rate_hz = ReadDouble(doc, n["rate_hz"], what + ".rate_hz");
+      if (!(x.rate_hz > 0)) VICAL_THROW(Where(doc, n) << ": " << what << ".rate_hz must be positive");
+      if (n["config"]) x.config = SensorConfigFromYaml(doc, n["config"], what + ".config");
+      if (n["truth"]) x.truth = SensorConfigFromYaml(doc, n["truth"], what + ".truth");
+      x.config.path = x.truth.path = path;
+      s.sensors.push_back(std::move(x));
+    }
+  }
   if (!(s.duration_s > 2)) VICAL_THROW(path << ": duration_s must be more than 2 s");
   if (!(s.imu_rate_hz > 0) || !(s.camera_rate_hz > 0)) VICAL_THROW(path << ": rates must be positive");
   return s;

@@ -54,6 +54,16 @@ struct ScenarioImu {
   double time_offset_s = 0;  // its clock: t_imu0 = t_i + time_offset
 };
 
+// A stream of a sensor plugin (`sensors:`): which plugin, its rate, the configuration written to
+// its sensor.yaml (what the estimator is told: noise, ...) and the truth its samples are simulated
+// with (the same keys the plugin reads; its values override `config`'s, and `time_offset` is the
+// stream's clock: t_imu = t_sensor + time_offset). Named <the plugin's stream prefix><n>.
+struct ScenarioSensor {
+  std::string type;
+  double rate_hz = 100;
+  SensorConfig config, truth;
+};
+
 struct Scenario {
   std::string path;
   double duration_s = 60;
@@ -81,6 +91,7 @@ struct Scenario {
   Pose T_cam_imu;
   std::vector<ScenarioCamera> more_cameras;  // a rig: cameras beside the first (`more_cameras:`)
   std::vector<ScenarioImu> more_imus;        // a rig: IMUs beside the first (`more_imus:`)
+  std::vector<ScenarioSensor> sensors;       // streams of sensor plugins (`sensors:`)
   // Camera-side effects of the truth (../shared/formats.md), neutral by default:
   double timeshift_drift = 0;  // [s/s] t_imu = t_cam + timeshift_cam_imu + drift (t_cam - t_cam_first)
   double line_delay_s = 0;     // [s/row] rolling shutter: row v exposed at t_cam + line_delay (v - height/2)

@@ -15,6 +15,7 @@
 #include "core/estimator/initializer.h"
 #include "core/io/asl_writer.h"
 #include "core/io/csv.h"
+#include "core/io/sensor_io.h"
 #include "core/io/image_codec.h"
 #include "core/io/json_writer.h"
 #include "core/pipeline/report.h"
@@ -318,6 +319,51 @@ Dataset Simulate(const Scenario& sc, const PluginRegistry& registry, int trial, 
     tr.more_imus.push_back(std::move(t));
   }
 
+  // The sensor plugins' streams: each sampled on its own clock (t_imu = t_sensor + time_offset) at
+  // its rate over the same stretch, from the plugin's own Predict with its truth, plus white noise
+  // of the configured sigma.
+  std::map<std::string, int> streams_of_type;
+  for (const ScenarioSensor& ss : sc.sensors) {
+    auto model = registry.CreateSensor(ss.type);
+    SensorConfig truth = ss.config;
+    for (const auto& [key, value] : ss.truth.values) truth.values[key] = value;
+    if (!truth.Has("update_rate")) truth.values["update_rate"].numbers = {ss.rate_hz};
+    model->Configure(truth);
+    const std::vector<double> sigma = model->NoiseSigma();
+    SensorStream stream;
+    stream.type = ss.type;
+    stream.name = registry.SensorStreamPrefix(ss.type) + std::to_string(streams_of_type[ss.type]++);
+    stream.fields = model->fields();
+    if (sigma.size() != stream.fields.size())
+      VICAL_THROW("sensor '" << ss.type << "': NoiseSigma() gives " << sigma.size() << " values for " << stream.fields.size()
+                             << " fields");
+    stream.config = ss.config;
+    if (!stream.config.Has("update_rate")) stream.config.values["update_rate"].numbers = {ss.rate_hz};
+    const double offset = truth.NumberOr("time_offset", 0.0);
+    const int64_t dt_ns = static_cast<int64_t>(std::llround(1e9 / ss.rate_hz));
+    for (int64_t t_ns = t0_ns; NsToSeconds(t_ns - t0_ns) <= sc.duration_s; t_ns += dt_ns) {
+      const double t_imu_s = NsToSeconds(t_ns - t0_ns) + offset;
+      if (t_imu_s < 0 || t_imu_s > sc.duration_s) continue;  // outside the simulated motion
+      const ImuKinematics kin = traj.Kinematics(t_imu_s, sc.gravity_target);
+      SensorKinematics k;
+      k.T_target_imu = Pose(kin.R_target_imu, traj.T_target_imu(t_imu_s).t);
+      k.omega_imu = kin.omega_imu;
+      k.omega_dot_imu = kin.omega_dot_imu;
+      k.a_target = kin.a_target;
+      k.g_target = kin.g_target;
+      SensorSample x;
+      x.t_ns = t_ns;
+      x.values = model->Predict(k);
+      if (x.values.size() != stream.fields.size())
+        VICAL_THROW("sensor '" << ss.type << "': Predict gives " << x.values.size() << " values for " << stream.fields.size()
+                               << " fields");
+      for (size_t i = 0; i < x.values.size(); ++i) x.values[i] += sigma[i] * normal(rng);
+      stream.samples.push_back(std::move(x));
+    }
+    tr.sensors.push_back({stream.name, stream.type, truth, static_cast<int>(stream.samples.size())});
+    d.sensors.push_back(std::move(stream));
+  }
+
   tr.scenario = sc.path;
   tr.trial = trial;
   tr.seed = seed;
@@ -389,6 +435,24 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
       w.Key("mean_gyro_bias").Value(Eigen::MatrixXd(m.mean_gyro_bias));
       w.Key("mean_accel_bias").Value(Eigen::MatrixXd(m.mean_accel_bias));
       w.Key("samples").Value(m.samples);
+      w.EndObject();
+    }
+    w.EndObject();
+  }
+  if (!t.sensors.empty()) {
+    w.Key("sensors").BeginObject();
+    for (const auto& m : t.sensors) {
+      w.Key(m.name).BeginObject();
+      w.Key("type").Value(m.type);
+      w.Key("samples").Value(m.samples);
+      w.Key("truth").BeginObject();
+      for (const auto& [key, v] : m.values.values) {
+        w.Key(key);
+        if (v.is_text) w.Value(v.text);
+        else if (v.numbers.size() == 1) w.Value(v.numbers[0]);
+        else w.Value(Eigen::MatrixXd(Eigen::Map<const Eigen::VectorXd>(v.numbers.data(), v.numbers.size())));
+      }
+      w.EndObject();
       w.EndObject();
     }
     w.EndObject();
@@ -466,6 +530,8 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
   for (const ScenarioCamera& more : sc.more_cameras) camchain.push_back(more.camera);
   for (KalibrCamera& c : camchain) c.rostopic = "/" + c.name + "/image_raw";
   WriteAslDataset(d, camchain, imu, sc.target, dir);
+  for (const SensorStream& s : d.sensors)
+    WriteSensorStream(s, (std::filesystem::path(dir) / "mav0" / s.name).string());
   WriteTruthJson(truth, (std::filesystem::path(dir) / "truth.json").string());
   if (!sc.render_images) return;
   VICAL_CHECK(d.cameras.size() == 1 + truth.more_cameras.size());

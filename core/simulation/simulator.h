@@ -109,6 +109,14 @@ struct SimulationTruth {
   std::vector<std::vector<Pose>> T_cam_target_exposure;
   std::vector<CameraTruth> more_cameras;  // a rig's further cameras (truth.json "cameras")
   std::vector<ImuTruth> more_imus;        // a rig's further IMUs (truth.json "imus")
+  // The sensor plugins' streams (truth.json "sensors"): name, plugin, the truth values it was
+  // simulated with (the scenario's config with its truth over it).
+  struct SensorTruth {
+    std::string name, type;
+    SensorConfig values;
+    int samples = 0;
+  };
+  std::vector<SensorTruth> sensors;
 };
 
 // Simulates trial `trial` (noise seed = scenario.seed + trial, time offset entry trial mod n).

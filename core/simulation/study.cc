@@ -148,6 +148,33 @@ void CompareRigToTruth(const CalibrationReport& r, const SimulationTruth& t, std
   }
 }
 
+void CompareSensorsToTruth(const CalibrationReport& r, const SimulationTruth& t, const PluginRegistry& registry,
+                           std::vector<std::string>* names, std::vector<double>* errors, std::vector<double>* sigmas) {
+  names->clear();
+  errors->clear();
+  sigmas->clear();
+  for (const SimulationTruth::SensorTruth& st : t.sensors) {
+    auto model = registry.CreateSensor(st.type);
+    model->Configure(st.values);
+    std::map<std::string, std::vector<double>> truth = model->ConfiguredValues();
+    truth["time_offset"] = {st.values.NumberOr("time_offset", 0.0)};
+    for (const ParameterEstimate& p : r.parameters) {
+      if (p.name.rfind(st.name + ".", 0) != 0) continue;
+      const auto it = truth.find(p.name.substr(st.name.size() + 1));
+      if (it == truth.end() || static_cast<int>(it->second.size()) != p.value.size()) continue;
+      const Eigen::Map<const Eigen::VectorXd> x(it->second.data(), it->second.size());
+      Eigen::VectorXd e;
+      if (p.value.size() == 4 && p.sigma.size() == 3) {  // a rotation as its quaternion (x, y, z, w)
+        const Eigen::Quaterniond q(p.value[3], p.value[0], p.value[1], p.value[2]), q_true(x[3], x[0], x[1], x[2]);
+        e = LogSO3(q.normalized().toRotationMatrix() * q_true.normalized().toRotationMatrix().transpose());
+      } else {
+        e = p.value - x;
+      }
+      AddScalars(p, e, names, errors, sigmas);
+    }
+  }
+}
+
 TrialResult RunStudyTrial(const Scenario& sc, const Profile& profile, const PluginRegistry& registry, int i) {
   TrialResult tr;
   tr.trial = i;
@@ -166,6 +193,10 @@ TrialResult RunStudyTrial(const Scenario& sc, const Profile& profile, const Plug
       tr.errors.insert(tr.errors.end(), e.begin(), e.end());
       tr.sigmas.insert(tr.sigmas.end(), s.begin(), s.end());
     }
+    CompareSensorsToTruth(r, truth, registry, &n, &e, &s);
+    tr.names.insert(tr.names.end(), n.begin(), n.end());
+    tr.errors.insert(tr.errors.end(), e.begin(), e.end());
+    tr.sigmas.insert(tr.sigmas.end(), s.begin(), s.end());
     tr.ok = r.solver.converged && r.covariance_ok;
     if (!tr.ok) tr.error = r.solver.converged ? "covariance failed" : "did not converge: " + r.solver.termination;
   } catch (const std::exception& e) {
@@ -211,7 +242,16 @@ StudyResult SummarizeStudy(std::vector<TrialResult> trial_results, int trials) {
     // A further IMU's intrinsics ("imu1.ry_i[0]") in the units of the reference's ("imu.ry_i").
     const bool further_imu = nm.size() > 4 && nm.rfind("imu", 0) == 0 && std::isdigit(static_cast<unsigned char>(nm[3]));
     const std::string unit_name = further_imu ? "imu." + nm.substr(nm.find('.') + 1) : nm;
-    if (rig && leaf.rfind("t_", 0) == 0) row.unit = "mm", row.scale = 1e3;
+    // A sensor plugin's stream ("mag0.hard_iron[0]"): letters and a number that are no camera's or
+    // IMU's, in the plugin's own units (its time offset in ms).
+    const size_t dot = nm.find('.');
+    const size_t digits = dot == std::string::npos ? 0 : nm.find_first_of("0123456789");
+    const bool sensor = !rig && !further_imu && dot != std::string::npos && digits > 0 && digits < dot &&
+                        nm.find_first_not_of("0123456789", digits) == dot && nm.rfind("cam", 0) != 0 &&
+                        nm.rfind("imu", 0) != 0;
+    if (sensor && nm.find(".time_offset[") != std::string::npos) row.unit = "ms", row.scale = 1e3;
+    else if (sensor) row.unit = "own", row.scale = 1;  // the unit results.json gives the parameter
+    else if (rig && leaf.rfind("t_", 0) == 0) row.unit = "mm", row.scale = 1e3;
     else if (rig && leaf.rfind("rot_", 0) == 0) row.unit = "deg", row.scale = 180.0 / M_PI;
     else if (rig) row.unit = "ms", row.scale = 1e3;
     else if (p < 3) row.unit = "mm", row.scale = 1e3;

@@ -55,6 +55,13 @@ void CompareImuIntrinsics(const CalibrationReport& report, const SimulationTruth
 void CompareRigToTruth(const CalibrationReport& report, const SimulationTruth& truth, std::vector<std::string>* names,
                        std::vector<double>* errors, std::vector<double>* sigmas);
 
+// The sensor plugins' streams against the truth: each one's time offset ("mag0.time_offset[0]") and
+// every estimated variable the plugin's configuration with the truth gives a value for
+// (SensorModel::ConfiguredValues: "mag0.hard_iron[0]" ...; a rotation's error as the rotation
+// vector of R_estimate R_true^T, left perturbation).
+void CompareSensorsToTruth(const CalibrationReport& report, const SimulationTruth& truth, const PluginRegistry& registry,
+                           std::vector<std::string>* names, std::vector<double>* errors, std::vector<double>* sigmas);
+
 StudyResult RunStudy(const Scenario& scenario, const Profile& profile, const PluginRegistry& registry, int trials,
                      const std::function<void(const TrialResult&)>& on_trial);
 // One trial of RunStudy: simulated with seed scenario.seed + trial, calibrated, compared to the truth.

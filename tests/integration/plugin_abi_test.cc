@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "core/pipeline/controller.h"
 #include "core/pipeline/plugin_abi.h"
+#include "core/simulation/simulator.h"
 #include "core/util/error.h"
 #include "plugins/register_builtins.h"
 
@@ -57,6 +59,58 @@ TEST(PluginAbi, NamesMissingFilesAndLibrariesWithoutEntryPoint) {
     }
     return std::string();
   }(), HasSubstr("'/nonexistent-dir' is not a directory"));
+}
+
+std::string LoadError(const std::string& path, PluginRegistry* r) {
+  try {
+    LoadPluginLibrary(path, r);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// Sensor plugins (examples/plugin/bad_sensor_plugin.cc) vical refuses, each with the plugin's file.
+TEST(PluginAbi, RefusesASensorWhoseStreamsClashWithTheBuiltInOnes) {
+  PluginRegistry r;
+  RegisterBuiltinPlugins(&r);
+  const std::string e = LoadError(VICAL_BAD_SENSOR_PLUGIN_1, &r);
+  EXPECT_THAT(e, HasSubstr(VICAL_BAD_SENSOR_PLUGIN_1));
+  EXPECT_THAT(e, HasSubstr("its stream prefix 'imu' clashes with the built-in streams imu0, imu1"));
+  EXPECT_FALSE(r.Has(PluginKind::kSensor, "bad-scalar"));
+  // The registry is usable after the refusal, and loads plugins as the built-in origin again.
+  EXPECT_EQ(r.Origin(PluginKind::kImuModel, "basic"), "built-in");
+}
+
+TEST(PluginAbi, RefusesASensorBuiltForAnotherApiVersion) {
+  PluginRegistry r;
+  const std::string e = LoadError(VICAL_BAD_SENSOR_PLUGIN_3, &r);
+  EXPECT_THAT(e, HasSubstr(std::string("plugin ") + VICAL_BAD_SENSOR_PLUGIN_3 + ": refused plugin API version " +
+                           std::to_string(kPluginApiVersion)));
+  EXPECT_FALSE(r.Has(PluginKind::kSensor, "bad-scalar"));
+}
+
+TEST(PluginAbi, RefusesASensorFactorOnAParameterBlockThatIsNoVariable) {
+  PluginRegistry r;
+  RegisterBuiltinPlugins(&r);
+  ASSERT_EQ(LoadError(VICAL_BAD_SENSOR_PLUGIN_2, &r), "");
+  Scenario sc = LoadScenario(std::string(VICAL_SOURCE_DIR) + "/profiles/scenarios/paper-2013.yaml");
+  sc.duration_s = 8;
+  ScenarioSensor s;
+  s.type = "bad-scalar";
+  s.rate_hz = 10;
+  sc.sensors.push_back(s);
+  const Dataset d = Simulate(sc, r, 0, nullptr);
+  ASSERT_EQ(d.sensors.size(), 1u);
+  EXPECT_EQ(d.sensors[0].name, "scalar0");
+  try {
+    CalibrateDataset(d, Profile(), r, {});
+    FAIL() << "a factor on an undeclared block was accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(VICAL_BAD_SENSOR_PLUGIN_2));
+    EXPECT_THAT(e.what(), HasSubstr("its factor 'scalar0.scalar' of stream 'scalar0' has a parameter block (1 of 1) that is "
+                                    "no variable of the graph"));
+  }
 }
 
 }  // namespace

@@ -39,5 +39,12 @@ ImageProducer ImageFileProducer(const std::vector<AslImage>& list, const std::st
 // with `runs`, data.csv's n-th run with corners.csv's n-th.
 std::vector<CameraFrame> ReadAslCameraFrames(const std::string& data_csv, const std::string& corners_csv,
                                              const Target& target, std::vector<ClockRun>* runs = nullptr);
+// The streams of sensor plugins in <mav0>: every <mav0>/<name>/sensor.yaml whose sensor_type is a
+// registered sensor, with its data.csv in the layout the sensor declares, in name order. A stream's
+// folder must be named <the sensor's stream prefix><n> ("mag0"). A sensor_type that is neither
+// registered nor one of EuRoC's own (imu, camera, ...) is reported through `warn` (a plugin not
+// loaded?) and not read. Samples outside `window` (from t0_ns) are left out.
+std::vector<SensorStream> ReadAslSensorStreams(const std::string& mav0, const PluginRegistry& registry,
+                                               const TimeWindow& window, int64_t t0_ns, const WarningCallback& warn);
 
 }  // namespace vical
