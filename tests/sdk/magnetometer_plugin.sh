@@ -61,6 +61,21 @@ print("calibration: mag0 within 4 sigma of the truth (hard iron, field, clock), 
 PY
 grep -q "mag0.hard_iron" "$work/cal/report.html" || { echo "FAIL: the report does not show mag0.hard_iron"; exit 1; }
 
+# The workbench, where it was built: the comparison panel's parameter table has a row per estimated
+# parameter component, the magnetometer's included.
+if [ -x "$work/prefix/bin/vical-gui" ]; then
+  QT_QPA_PLATFORM=offscreen "$work/prefix/bin/vical-gui" "${plugins[@]}" --open "$work/cal" --panel comparison \
+    --screenshot "$work/cal-comparison.png" >/dev/null 2>&1
+  python3 - "$work/cal/results.json" "$work/cal-comparison.png.json" <<'PY'
+import json, sys
+r, shown = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+components = sum(len(p["sigma"]) for p in r["parameters"])
+assert shown["error"] == "" and shown["parameter_rows"] == components, (shown, components)
+print("workbench: %d parameter rows, %d of them the magnetometer's" %
+      (components, sum(len(p["sigma"]) for p in r["parameters"] if p["name"].startswith("mag0."))))
+PY
+fi
+
 "$vical" study "${plugins[@]}" --scenario "$work/magnetometer/nine-axis.yaml" --profile "$work/magnetometer/profile.yaml" \
   --trials 20 --out "$work/study" >/dev/null 2>&1
 python3 - "$work/study/study.json" <<'PY'
