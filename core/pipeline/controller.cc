@@ -172,8 +172,11 @@ void SetEffects(const Profile& profile, const std::vector<std::string>& effects,
 Profile CheckProfile(const std::string& file, PluginRegistry* registry) {
   const Profile p = LoadProfile(file);
   for (const auto& dir : p.plugin_path) LoadPluginPath(dir, registry);
-  CreateImuModel(p, *registry);
-  registry->CreateCameraError(p.model.camera_error);
+  // model.effects as a calibration takes them: the IMU model's, the camera error's and the sensor
+  // plugins' (an effect none of them has is named with the known ones).
+  const Profile resolved = ResolveEffects(p, *registry);
+  CreateImuModel(resolved, *registry);
+  CreateCameraError(resolved, *registry);
   registry->CreateDataSource(p.data.source);
   return p;
 }
@@ -211,8 +214,9 @@ Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
       for (const auto& k : camera_effects) known += ", " + k;
       for (const auto& k : sensor_effects) known += ", " + k;
       VICAL_THROW((profile.model.effects_where.empty() ? std::string("profile") : profile.model.effects_where)
-                  << ": model.effects: neither IMU model '" << profile.model.imu_model << "' nor camera error '"
-                  << profile.model.camera_error << "' has an effect '" << e << "' (known: " << known << ")");
+                  << ": model.effects: neither IMU model '" << profile.model.imu_model << "', camera error '"
+                  << profile.model.camera_error << "' nor any sensor plugin has an effect '" << e << "' (known: "
+                  << known << ")");
     }
     if (!is_camera) imu.push_back(e);
     else if (std::find(p.model.camera_effects.begin(), p.model.camera_effects.end(), e) == p.model.camera_effects.end())

@@ -185,6 +185,22 @@ TEST_F(ProfileTest, CameraSideEffectsGoToTheCameraErrorAndUnknownOnesListEveryKn
   }
 }
 
+// `vical profile check` takes model.effects as a calibration does: a camera-side effect passes (it
+// was refused as "IMU model 'basic' has no effect" before), an unknown one is named with the known.
+TEST_F(ProfileTest, ProfileCheckTakesCameraSideEffectsAndNamesUnknownOnes) {
+  PluginRegistry registry;
+  RegisterBuiltinPlugins(&registry);
+  EXPECT_NO_THROW(CheckProfile(WriteProfile("schema_version: 1\nmodel:\n  effects: [time-offset, rolling-shutter]\n"),
+                               &registry));
+  try {
+    CheckProfile(WriteProfile("schema_version: 1\nmodel:\n  effects: [mag-hard-iron]\n"), &registry);
+    FAIL();
+  } catch (const vical::Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("p.yaml:3"));
+    EXPECT_THAT(e.what(), HasSubstr("nor any sensor plugin has an effect 'mag-hard-iron'"));
+  }
+}
+
 // A rig (issue 14): data.cameras and model.tie_time_offsets in their forms, read back from the
 // effective YAML, and their errors with file and line.
 TEST_F(ProfileTest, RigCamerasAndTiedTimeOffsets) {
