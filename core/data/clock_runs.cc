@@ -8,7 +8,16 @@
 
 namespace vical {
 
-double ClockRun::duration_s() const { return NsToSeconds(last_ns - first_ns); }
+namespace {
+// Stamps come from files and messages and may be anywhere in int64_t: differences and sums of them
+// are taken in 128 bits (or as doubles, for seconds), never overflowing.
+using Wide = __int128;
+double SecondsBetween(int64_t from_ns, int64_t to_ns) {
+  return (static_cast<double>(to_ns) - static_cast<double>(from_ns)) * 1e-9;
+}
+}  // namespace
+
+double ClockRun::duration_s() const { return SecondsBetween(first_ns, last_ns); }
 
 std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t, const std::vector<int>& lines,
                                            int64_t tolerance_ns, int confirm) {
@@ -17,7 +26,7 @@ std::vector<ClockRun> SplitAtBackwardSteps(const std::vector<int64_t>& t, const 
   std::vector<ClockRun> runs;
   auto jumps_at = [&](size_t i) {
     const int64_t latest = runs.back().last_ns;
-    if (!(t[i] < latest - tolerance_ns)) return false;
+    if (!(static_cast<Wide>(t[i]) < static_cast<Wide>(latest) - tolerance_ns)) return false;
     for (size_t k = i + 1; k < t.size() && k <= i + static_cast<size_t>(confirm); ++k)
       if (!(t[k] < latest)) return false;
     return true;
@@ -49,9 +58,10 @@ std::vector<ClockRun> SplitMessageStream(const std::vector<int64_t>& t, const st
 
 namespace {
 
-int64_t Overlap(const ClockRun& a, const ClockRun& b, int64_t b_shift) {
-  const int64_t lo = std::max(a.first_ns, b.first_ns + b_shift), hi = std::min(a.last_ns, b.last_ns + b_shift);
-  return std::max<int64_t>(0, hi - lo);
+Wide Overlap(const ClockRun& a, const ClockRun& b, int64_t b_shift) {
+  const Wide lo = std::max<Wide>(a.first_ns, static_cast<Wide>(b.first_ns) + b_shift);
+  const Wide hi = std::min<Wide>(a.last_ns, static_cast<Wide>(b.last_ns) + b_shift);
+  return std::max<Wide>(0, hi - lo);
 }
 
 size_t BestOverlap(const ClockRun& imu, const std::vector<ClockRun>& runs, int64_t shift) {
@@ -77,7 +87,7 @@ std::string Note(const std::string& where, const std::vector<ClockRun>& runs, si
   for (size_t j = 1; j < runs.size(); ++j) {
     char buf[160];
     std::snprintf(buf, sizeof buf, "%s%.6g s at %s%d", steps.empty() ? "" : ", ",
-                  NsToSeconds(runs[j - 1].last_ns - runs[j].first_ns), runs[j].first_line > 0 ? "line " : "message ",
+                  SecondsBetween(runs[j].first_ns, runs[j - 1].last_ns), runs[j].first_line > 0 ? "line " : "message ",
                   runs[j].first_line > 0 ? runs[j].first_line : static_cast<int>(runs[j].begin));
     steps += buf;
   }
@@ -95,9 +105,9 @@ ClockRunChoice ChooseClockRuns(const std::vector<ClockRun>& imu, const std::stri
                                const std::vector<int64_t>& camera_shift_ns) {
   VICAL_CHECK(!imu.empty() && cameras.size() == camera_where.size() && cameras.size() == camera_shift_ns.size());
   ClockRunChoice c;
-  int64_t best_score = -1;
+  Wide best_score = -1;
   for (size_t i = 0; i < imu.size(); ++i) {
-    int64_t score = 0;
+    Wide score = 0;
     for (size_t k = 0; k < cameras.size(); ++k)
       if (!cameras[k].empty()) score += Overlap(imu[i], cameras[k][BestOverlap(imu[i], cameras[k], camera_shift_ns[k])], camera_shift_ns[k]);
     // Ties (no camera overlaps at all, say) go to the longer run.

@@ -73,9 +73,41 @@ int ReadInt(const YamlDoc& doc, const YAML::Node& node, const std::string& what)
   }
 }
 
+namespace {
+
+// Whether `s` is well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF).
+bool IsUtf8(const std::string& s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    int n = 0;
+    unsigned cp = 0;
+    if (c < 0x80) n = 0, cp = c;
+    else if (c >= 0xc2 && c <= 0xdf) n = 1, cp = c & 0x1f;
+    else if (c >= 0xe0 && c <= 0xef) n = 2, cp = c & 0x0f;
+    else if (c >= 0xf0 && c <= 0xf4) n = 3, cp = c & 0x07;
+    else return false;
+    if (n > 0 && i + static_cast<size_t>(n) >= s.size()) return false;  // a truncated sequence
+    for (int k = 1; k <= n; ++k) {
+      const unsigned char d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xc0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3f);
+    }
+    if ((n == 2 && (cp < 0x800 || (cp >= 0xd800 && cp <= 0xdfff))) || (n == 3 && (cp < 0x10000 || cp > 0x10ffff)))
+      return false;
+    i += n + 1;
+  }
+  return true;
+}
+
+}  // namespace
+
 std::string ReadString(const YamlDoc& doc, const YAML::Node& node, const std::string& what) {
   if (!node.IsScalar()) VICAL_THROW(Where(doc, node) << ": '" << what << "' must be a string");
-  return node.as<std::string>();
+  std::string text = node.as<std::string>();
+  // YAML is UTF-8 text; other bytes could not be written back (vical profile check, the outputs).
+  if (!IsUtf8(text)) VICAL_THROW(Where(doc, node) << ": '" << what << "' is not valid UTF-8 text");
+  return text;
 }
 
 bool ReadBool(const YamlDoc& doc, const YAML::Node& node, const std::string& what) {
