@@ -15,7 +15,7 @@ namespace vical {
 namespace {
 
 // Appends the numbers of a scalar or a (nested) sequence; false where something is not a number.
-bool Flatten(const YamlDoc& doc, const YAML::Node& node, std::vector<double>* out, int depth) {
+bool Flatten(const YAML::Node& node, std::vector<double>* out, int depth) {
   if (depth > 4) return false;
   if (node.IsScalar()) {
     try {
@@ -27,7 +27,7 @@ bool Flatten(const YamlDoc& doc, const YAML::Node& node, std::vector<double>* ou
   }
   if (!node.IsSequence()) return false;
   for (const auto& item : node)
-    if (!Flatten(doc, item, out, depth + 1)) return false;
+    if (!Flatten(item, out, depth + 1)) return false;
   return true;
 }
 
@@ -51,7 +51,7 @@ SensorConfig SensorConfigFromYaml(const YamlDoc& doc, const YAML::Node& map, con
         v.text = kv.second.as<std::string>();
       }
     } else if (kv.second.IsSequence()) {
-      if (!Flatten(doc, kv.second, &v.numbers, 0))
+      if (!Flatten(kv.second, &v.numbers, 0))
         VICAL_THROW(Where(doc, kv.first) << ": " << key << ": a list must hold numbers only (a matrix as rows of numbers)");
     } else {
       v.is_text = true;  // null: an empty value

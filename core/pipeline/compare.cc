@@ -1,7 +1,6 @@
 #include "core/pipeline/compare.h"
 
 #include <algorithm>
-
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -9,6 +8,7 @@
 #include <filesystem>
 
 #include "core/io/json_writer.h"
+#include "core/pipeline/model_space.h"
 #include "core/pipeline/report_html.h"
 #include "core/util/atomic_file.h"
 
@@ -19,13 +19,11 @@ Profile WithImuModel(const Profile& profile, const std::string& imu_model, const
   p.model.imu_model = imu_model;
   p.model.imu_effects = registry.CreateImuModel(imu_model)->effects();
   // The profile's effects of the sensor plugins' streams stay: the comparison is of IMU models.
-  std::vector<std::string> sensor_effects;
-  for (const auto& name : registry.Names(PluginKind::kSensor))
-    for (const auto& e : registry.CreateSensor(name)->effects()) sensor_effects.push_back(e);
+  const std::set<std::string> sensor_effects = SensorPluginEffects(registry);
   for (const auto& list : {profile.model.imu_effects, profile.model.sensor_effects})
     for (const auto& e : list) {
       const std::string base = SplitEffectName(e).second;
-      if (std::find(sensor_effects.begin(), sensor_effects.end(), base) != sensor_effects.end() &&
+      if (sensor_effects.count(base) &&
           std::find(p.model.imu_effects.begin(), p.model.imu_effects.end(), e) == p.model.imu_effects.end())
         p.model.imu_effects.push_back(e);
     }

@@ -10,9 +10,11 @@
 #include <sstream>
 
 #include "core/estimator/calibration_problem.h"
+#include "core/pipeline/model_space.h"
 #include "core/estimator/imu_alignment.h"
 #include "core/diagnostics/pose_statistics.h"
 #include "core/pipeline/fit_plots.h"
+#include "core/pipeline/model_space.h"
 #include "core/pipeline/plugin_abi.h"
 #include "core/pipeline/rig.h"
 #include "core/solver/fixed_information.h"
@@ -191,9 +193,7 @@ Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
   Profile p = profile;
   const auto camera_effects = registry.CreateCameraError(profile.model.camera_error)->effects();
   const auto imu_effects = registry.CreateImuModel(profile.model.imu_model)->effects();
-  std::vector<std::string> sensor_effects;  // of every registered sensor plugin
-  for (const auto& name : registry.Names(PluginKind::kSensor))
-    for (const auto& e : registry.CreateSensor(name)->effects()) sensor_effects.push_back(e);
+  const std::set<std::string> sensor_effects = SensorPluginEffects(registry);
   std::vector<std::string> imu;
   for (const auto& e : profile.model.imu_effects) {
     // A rig's further camera's effect carries its name ("cam1.rolling-shutter"); IMU effects have none.
@@ -201,8 +201,7 @@ Profile ResolveEffects(const Profile& profile, const PluginRegistry& registry) {
     const bool is_camera = std::find(camera_effects.begin(), camera_effects.end(), base) != camera_effects.end();
     const bool is_imu = camera.empty() && std::find(imu_effects.begin(), imu_effects.end(), e) != imu_effects.end();
     // A sensor plugin's effect, for all its streams or for one ("mag1.mag-soft-iron").
-    const bool is_sensor = !is_camera && !is_imu &&
-                           std::find(sensor_effects.begin(), sensor_effects.end(), base) != sensor_effects.end();
+    const bool is_sensor = !is_camera && !is_imu && sensor_effects.count(base) > 0;
     if (is_sensor) {
       if (std::find(p.model.sensor_effects.begin(), p.model.sensor_effects.end(), e) == p.model.sensor_effects.end())
         p.model.sensor_effects.push_back(e);

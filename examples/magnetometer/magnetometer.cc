@@ -67,7 +67,7 @@ class Magnetometer final : public vical::SensorModel {
 
   int AddFactors(const vical::SensorStream& stream, const vical::SensorVariables& vars, EstimatorGraph* graph) override {
     if (!has_field_) B_target_ = FieldFromData(stream, vars);
-    const Eigen::Matrix<double, 5, 1> s(soft_iron_(0, 0), soft_iron_(1, 1), soft_iron_(0, 1), soft_iron_(0, 2), soft_iron_(1, 2));
+    const Eigen::Matrix<double, 5, 1> s = SoftIronParameters();
     const Eigen::Quaterniond q(R_mag_imu_);
     const std::string& ep = vars.effect_prefix;
     // Each effect's variables in its group, held at the configured values unless it is estimated.
@@ -99,7 +99,7 @@ class Magnetometer final : public vical::SensorModel {
   std::vector<double> Predict(const vical::SensorKinematics& k) const override {
     // The factor's own function, at phi = 0 about R_ref = R_target_imu.
     const double phi[3] = {0, 0, 0};
-    const Eigen::Matrix<double, 5, 1> s(soft_iron_(0, 0), soft_iron_(1, 1), soft_iron_(0, 1), soft_iron_(0, 2), soft_iron_(1, 2));
+    const Eigen::Matrix<double, 5, 1> s = SoftIronParameters();
     const Eigen::Quaterniond q(R_mag_imu_);
     const Eigen::Vector3d m =
         PredictField<double>(k.T_target_imu.R, phi, B_target_.data(), hard_iron_.data(), s.data(), q.coeffs().data());
@@ -108,15 +108,21 @@ class Magnetometer final : public vical::SensorModel {
 
   std::map<std::string, std::vector<double>> ConfiguredValues() const override {
     const Eigen::Quaterniond q = Eigen::Quaterniond(R_mag_imu_).normalized();
+    const Eigen::Matrix<double, 5, 1> s = SoftIronParameters();
     std::map<std::string, std::vector<double>> v = {
         {"hard_iron", {hard_iron_.x(), hard_iron_.y(), hard_iron_.z()}},
-        {"soft_iron", {soft_iron_(0, 0), soft_iron_(1, 1), soft_iron_(0, 1), soft_iron_(0, 2), soft_iron_(1, 2)}},
+        {"soft_iron", {s.data(), s.data() + 5}},
         {"R_mag_imu", {q.x(), q.y(), q.z(), q.w()}}};
     if (has_field_) v["B_target"] = {B_target_.x(), B_target_.y(), B_target_.z()};
     return v;
   }
 
  private:
+  // S_m's five parameters in the variable's order (magnetometer_error.h).
+  Eigen::Matrix<double, 5, 1> SoftIronParameters() const {
+    return {soft_iron_(0, 0), soft_iron_(1, 1), soft_iron_(0, 1), soft_iron_(0, 2), soft_iron_(1, 2)};
+  }
+
   // The field in the target frame from the samples, with the configured hard iron, soft iron and
   // alignment: the mean of R_target_imu(t + d) R_mag_imu^T S^-1 (m - b) over the samples on the spline.
   Eigen::Vector3d FieldFromData(const vical::SensorStream& stream, const vical::SensorVariables& vars) const {

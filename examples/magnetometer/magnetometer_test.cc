@@ -86,6 +86,30 @@ TEST(Magnetometer, PredictIsTheFactorsFunction) {
   EXPECT_EQ(model->NoiseSigma(), std::vector<double>(3, 0.5));  // 0.05 uT/sqrt(Hz) at 100 Hz
 }
 
+// The simulator's samples against the model written out a second way, in plain Eigen from the
+// configured matrices (not through PredictField): m = S R_mag_imu R_target_imu^T B + b.
+TEST(Magnetometer, PredictIsTheWrittenModel) {
+  auto model = CreateMagnetometer();
+  model->Configure(Config({{"noise_density", {0.05}},
+                           {"update_rate", {100}},
+                           {"B_target", {21.8, 42.7, -3.1}},
+                           {"hard_iron", {12.0, -7.5, 20.0}},
+                           {"soft_iron", {1.06, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 0.99}},
+                           {"R_mag_imu", {0, 1, 0, 1, 0, 0, 0, 0, -1}}}));
+  Eigen::Matrix3d S, R_mag_imu;
+  S << 1.06, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 0.99;
+  R_mag_imu << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+  for (int k = 0; k < 5; ++k) {
+    vical::SensorKinematics kin;
+    kin.T_target_imu.R = Eigen::AngleAxisd(0.4 * k + 0.1, Eigen::Vector3d(1, k, 2 - k).normalized()).toRotationMatrix();
+    const Eigen::Vector3d expected =
+        S * R_mag_imu * kin.T_target_imu.R.transpose() * Eigen::Vector3d(21.8, 42.7, -3.1) + Eigen::Vector3d(12.0, -7.5, 20.0);
+    const std::vector<double> m = model->Predict(kin);
+    // The same products in another order, in double: they agree to rounding (|m| ~ 50 uT, eps 2e-16).
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(m[i], expected[i], 1e-10) << "pose " << k << " axis " << i;
+  }
+}
+
 TEST(Magnetometer, BadConfigurationsNameTheFileAndKey) {
   auto model = CreateMagnetometer();
   auto message = [&](const vical::SensorConfig& c) {
