@@ -59,7 +59,7 @@ const std::vector<Harness>& Harnesses() {
       {"image_decode", "encoded image bytes (PNG, JPEG, PGM/PPM) decoded by vical's codec in every mode", ImageDecode},
 #if VICAL_FUZZ_LCM
       {"lcm_log", "an LCM log through the lcm-log data source", LcmLog},
-      {"lcm_message", "one live LCM message (imu_t, corners_t, image_t) as ingest decodes it", LcmMessage},
+      {"lcm_message", "one live LCM message (imu_t, corners_t, image_t, sensor_t) as ingest decodes it", LcmMessage},
 #endif
 #if VICAL_FUZZ_ROSBAG
       {"rosbag", "a ROS1 bag through the rosbag data source", RosBag},

@@ -16,6 +16,7 @@
 #include "plugins/register_builtins.h"
 #include "plugins/targets/grid_targets.h"
 #include "tests/support/temp_dir.h"
+#include "tests/support/thermometer_sensor.h"
 
 namespace vical {
 namespace {
@@ -353,22 +354,8 @@ TEST_F(AslTest, LoadsAWellFormedFolder) {
   EXPECT_EQ(d.cameras[0].model->name(), "pinhole-radtan");
 }
 
-// A sensor plugin for the tests of the ASL source's sensor streams: one temperature per sample.
-class Thermometer final : public SensorModel {
- public:
-  std::string name() const override { return "thermometer"; }
-  std::vector<std::string> fields() const override { return {"T [degC]"}; }
-  void Configure(const SensorConfig& c) override { sigma_ = c.Number("noise_density"); }
-  std::vector<double> NoiseSigma() const override { return {sigma_}; }
-  int AddFactors(const SensorStream&, const SensorVariables&, EstimatorGraph*) override { return 0; }
-  std::vector<double> Predict(const SensorKinematics&) const override { return {20.0}; }
-
- private:
-  double sigma_ = 0;
-};
-
 TEST_F(AslTest, ReadsTheStreamsOfRegisteredSensorsAndNamesTheirProblems) {
-  registry_->AddSensor("thermometer", "test sensor", "temp", [] { return std::make_unique<Thermometer>(); });
+  testing::AddThermometer(registry_.get());
   Write("mav0/temp0/sensor.yaml", "sensor_type: thermometer\nnoise_density: 0.1\nR: [[1, 0], [0, 1]]\n");
   Write("mav0/temp0/data.csv", "#timestamp [ns],T [degC]\n1000,20.5\n3000,20.7\n");
   // EuRoC's own sensor.yaml files are no plugin's and are passed over quietly.

@@ -6,7 +6,8 @@
 #   core  compiler, CMake, Ninja, ccache, Eigen, Ceres + SuiteSparse, yaml-cpp, OpenCV, AprilTag,
 #         ROS1 bag storage and sensor_msgs (Debian's, no ROS installation), GoogleTest/GoogleMock,
 #         Google Benchmark, CLI11 (command-line parsing), nlohmann-json (reading JSON), Python 3
-#         (the tests that check JSON files with it)
+#         (the tests that check JSON files with it) and ROS's Python rosbag and sensor_msgs (the SDK
+#         test writes a bag with them, a writer that is not vical's)
 #   gui   Qt 5, VTK 9 with its Qt module, Xvfb (for VICAL_GUI=ON and UI tests)
 #   lcm   LCM library, lcm-gen, GLib (needed by lcm.pc), iproute2 (the multicast test's namespace)
 #   fuzz  clang 14 with its runtime (libFuzzer, AddressSanitizer, UndefinedBehaviorSanitizer)
@@ -20,7 +21,7 @@ set -euo pipefail
 core=(build-essential cmake ninja-build pkg-config ccache libeigen3-dev libceres-dev
       libsuitesparse-dev libopencv-dev libpng-dev libjpeg62-turbo-dev libyaml-cpp-dev libapriltag-dev librosbag-storage-dev
       libsensor-msgs-dev libroscpp-core-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
-      nlohmann-json3-dev python3)
+      nlohmann-json3-dev python3 python3-rosbag python3-sensor-msgs)
 gui=(qtbase5-dev libqt5opengl5-dev libgl-dev libvtk9-dev libvtk9-qt-dev xvfb xauth)
 lcm=(liblcm-dev liblcm-bin libglib2.0-dev iproute2)
 fuzz=(clang-14 libclang-rt-14-dev)

@@ -1,12 +1,13 @@
 // vical-gui: the desktop workbench. Interactive by default; with --screenshot it renders one panel
 // of what --open names into a PNG and exits (the documentation's pictures and the screenshot tests).
 //
-//   vical-gui [--open PATH] [--panel NAME] [--screenshot FILE.png] [--size WxH] [--camera-azimuth DEG]
-//             [--plugin-path DIRS]
+//   vical-gui [--open PATH] [--panel NAME] [--section TITLE] [--screenshot FILE.png] [--size WxH]
+//             [--camera-azimuth DEG] [--plugin-path DIRS]
 #include <QApplication>
 #include <QSurfaceFormat>
 #include <QVTKOpenGLNativeWidget.h>
 #include <QFile>
+#include <QJsonArray>
 #include <QJsonDocument>
 #include <QJsonObject>
 #include <QListWidget>
@@ -35,6 +36,7 @@ void Usage() {
                "usage: vical-gui [--open PATH] [--panel NAME] [--screenshot FILE.png] [--size WxH] [--plugin-path DIRS]\n"
                "  --open PATH        a dataset folder, .bag, .lcmlog, profile .yaml or vical output folder\n"
                "  --panel NAME       the panel to show: %s\n"
+               "  --section TITLE    the comparison panel's plot section to show (e.g. \"Sensor mag0 (magnetometer)\")\n"
                "  --screenshot FILE  render the window into FILE (PNG) and exit; FILE.json says what it shows\n"
                "  --size WxH         window size (default 1400x900)\n"
                "  --camera-azimuth D turn the 3D view's camera by D degrees about its up axis\n"
@@ -48,7 +50,7 @@ int main(int argc, char** argv) {
   // The 3D view's OpenGL context (VTK's), set before the application exists.
   QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
   QApplication app(argc, argv);
-  QString open, panel, screenshot, plugin_path = qEnvironmentVariable("VICAL_PLUGIN_PATH");
+  QString open, panel, section, screenshot, plugin_path = qEnvironmentVariable("VICAL_PLUGIN_PATH");
   double azimuth = 0;
   int width = 1400, height = 900;
   const QStringList args = app.arguments();
@@ -63,6 +65,7 @@ int main(int argc, char** argv) {
     };
     if (a == "--open") open = value();
     else if (a == "--panel") panel = value();
+    else if (a == "--section") section = value();
     else if (a == "--screenshot") screenshot = value();
     else if (a == "--plugin-path") plugin_path = value();
     else if (a == "--camera-azimuth") {
@@ -106,6 +109,14 @@ int main(int argc, char** argv) {
                  vical::ui::MainWindow::PanelNames().join(", ").toStdString().c_str());
     return 2;
   }
+  if (!section.isEmpty()) {
+    if (!window.Comparison()->Sections().contains(section)) {
+      std::fprintf(stderr, "vical-gui: --section: the comparison has no section '%s' (it has: %s)\n",
+                   section.toStdString().c_str(), window.Comparison()->Sections().join(", ").toStdString().c_str());
+      return 2;
+    }
+    window.Comparison()->SelectSection(section);
+  }
   if (screenshot.isEmpty()) {
     window.show();
     return app.exec();
@@ -130,6 +141,10 @@ int main(int argc, char** argv) {
     info["table_rows"] = window.Comparison()->Fits()->rowCount();
     info["parameter_rows"] = window.Comparison()->Parameters()->rowCount();
     info["plots"] = static_cast<int>(window.Comparison()->Plots().size());
+    info["sections"] = QJsonArray::fromStringList(window.Comparison()->Sections());
+    QStringList names;
+    for (const auto* p : window.Comparison()->Plots()) names << QString::fromStdString(p->CurrentPlot() ? p->CurrentPlot()->name : "");
+    info["plot_names"] = QJsonArray::fromStringList(names);
   } else if (window.CurrentPanel() == window.Frames()) {
     info["table_rows"] = window.Frames()->Frames()->rowCount();
     info["frame_corners"] = window.Frames()->View()->CornerCount();

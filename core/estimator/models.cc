@@ -69,6 +69,10 @@ bool SensorModel::Estimated(const std::string& effect) const {
   return std::find(estimated_.begin(), estimated_.end(), effect) != estimated_.end();
 }
 
+std::vector<double> SensorModel::DecodeRosMessage(const std::string& type, RosMessageReader* body) const {
+  VICAL_THROW(body->what() << ": sensor '" << name() << "' decodes no ROS message type '" << type << "'");
+}
+
 int AddSensorStream(SensorModel* model, const SensorStream& stream, PoseSpline* pose, double* gravity_target,
                     double padding_s, const std::string& effect_prefix, EstimatorGraph* graph) {
   SensorVariables vars;

@@ -22,6 +22,7 @@
 #include "core/estimator/models.h"
 #include "core/estimator/pose_spline.h"
 #include "core/geometry/pose.h"
+#include "core/io/ros_message_reader.h"
 
 namespace vical {
 
@@ -78,6 +79,16 @@ class SensorModel {
   // variables' own coordinates (a rotation as its quaternion x, y, z, w): configured with a
   // simulation's truth, what `vical study` compares the estimates "<name>.<leaf>" with.
   virtual std::map<std::string, std::vector<double>> ConfiguredValues() const { return {}; }
+
+  // Data-source hooks. In an ASL folder a stream is mav0/<name>/data.csv in the layout of fields();
+  // on an LCM channel a vical_lcm.sensor_t message per sample, its values in that order; both need
+  // nothing of the plugin. A ROS1 bag's topic holds the plugin's own message type:
+  // RosMessageTypes() lists the types it decodes ("sensor_msgs/MagneticField"; none: the sensor is
+  // not read from bags), DecodeRosMessage one message's values (one per field) from its serialised
+  // fields after the std_msgs/Header, which vical has read (its stamp is the sample's time). A
+  // message that does not decode throws vical::Error (the reader's errors name the message).
+  virtual std::vector<std::string> RosMessageTypes() const { return {}; }
+  virtual std::vector<double> DecodeRosMessage(const std::string& type, RosMessageReader* body) const;
 
  protected:
   std::vector<std::string> estimated_;

@@ -7,6 +7,7 @@
 
 #include "core/diagnostics/coverage.h"
 #include "core/diagnostics/residual_report.h"
+#include "core/solver/solver.h"
 #include "core/util/error.h"
 #include "core/util/time.h"
 
@@ -112,6 +113,79 @@ Plot SampleIntervalPlot(const ImuStream& imu, int64_t t0_ns) {
   return p;
 }
 
+// A sensor plugin's stream: its factors' whitened residuals per field over time, with the +-3 band
+// of the configured noise, one plot per factor kind of the stream ("mag0.magnetometer").
+void AddSensorStreamSections(const Dataset& dataset, const EstimatorGraph& graph, int64_t t0_ns,
+                             std::vector<PlotSection>* sections) {
+  static const char* kColours[] = {"#d62728", "#2ca02c", "#1f77b4", "#9467bd", "#ff7f0e", "#8c564b"};
+  for (const SensorStream& stream : dataset.sensors) {
+    std::vector<std::string> kinds;
+    for (const Factor& f : graph.factors())
+      if (f.kind.rfind(stream.name + ".", 0) == 0 && std::find(kinds.begin(), kinds.end(), f.kind) == kinds.end())
+        kinds.push_back(f.kind);
+    PlotSection section;
+    section.title = "Sensor " + stream.name + " (" + stream.type + ")";
+    std::string text;
+    for (const std::string& kind : kinds) {
+      const auto residuals = EvaluateResiduals(graph, kind);
+      const auto& factors = graph.factors();
+      const size_t dim = stream.fields.size();
+      std::vector<double> t;
+      std::vector<std::vector<double>> r(dim);
+      std::vector<double> sum_sq(dim, 0);
+      for (size_t i = 0; i < factors.size(); ++i) {
+        if (factors[i].kind != kind || residuals[i].size() != dim) continue;
+        t.push_back(NsToSeconds(factors[i].t_ns - t0_ns));
+        for (size_t k = 0; k < dim; ++k) {
+          r[k].push_back(residuals[i][k]);
+          sum_sq[k] += residuals[i][k] * residuals[i][k];
+        }
+      }
+      if (t.empty()) continue;
+      std::vector<size_t> order(t.size());
+      for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+      std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return t[a] < t[b]; });
+      Plot p;
+      p.name = kind + "-residuals";
+      p.options = {kind + ": whitened residuals", "time [s]", "residual / sigma"};
+      p.options.symmetric_y = true;
+      PlotSeries band;
+      band.style = SeriesStyle::kBand;
+      band.color = "#7f7f7f";
+      band.label = "+-3 sigma";
+      band.x = {t[order.front()], t[order.back()]};
+      band.y = {-3, -3};
+      band.y_hi = {3, 3};
+      p.series.push_back(band);
+      std::vector<double> ts;
+      for (size_t i : order) ts.push_back(t[i]);
+      char rms[200];
+      std::string per_field;
+      for (size_t k = 0; k < dim; ++k) {
+        std::vector<double> y;
+        for (size_t i : order) y.push_back(r[k][i]);
+        PlotSeries line;
+        line.label = stream.fields[k].substr(0, stream.fields[k].find(" ["));  // whitened: no unit
+        line.color = kColours[k % (sizeof kColours / sizeof *kColours)];
+        EnvelopeDecimate(ts, y, 1000, &line.x, &line.y);
+        p.series.push_back(std::move(line));
+        std::snprintf(rms, sizeof rms, "%s%s %.3f", per_field.empty() ? "" : ", ", stream.fields[k].c_str(),
+                      std::sqrt(sum_sq[k] / static_cast<double>(t.size())));
+        per_field += rms;
+      }
+      p.caption = "Predicted minus measured, per field, divided by the noise the stream's configuration gives (drawn "
+                  "as each 1/1000 of the recording's minimum and maximum), and the +-3 sigma band: a model that "
+                  "explains the stream leaves white noise of RMS 1 inside it; structure over time is what it misses.";
+      section.plots.push_back(std::move(p));
+      text += (text.empty() ? "" : " ") + std::to_string(t.size()) + " samples in " + kind +
+              "; normalised RMS per field: " + per_field + ".";
+    }
+    if (section.plots.empty()) continue;
+    section.text = text;
+    sections->push_back(std::move(section));
+  }
+}
+
 }  // namespace
 
 void FitPlotOptions::Check() const {
@@ -157,6 +231,7 @@ std::vector<PlotSection> CalibrationPlots(const Dataset& dataset, const FittedCa
   }
   if (dataset.imu.samples.size() > 1)
     sections.push_back({"IMU timing", "", {SampleIntervalPlot(dataset.imu, t0_ns)}});
+  AddSensorStreamSections(dataset, graph, t0_ns, &sections);
 
   // The camera: reprojection errors.
   const CameraStream& cam = dataset.cameras[fit.camera_index];

@@ -20,11 +20,12 @@ namespace vical {
 // exclusions and the load notes, ImuNoise the measurement ranges, Variable a `held` flag (layouts
 // a data source or model plugin sees changed). 6: sensor plugins (PluginRegistry::AddSensor,
 // core/estimator/sensor_model.h); a Dataset carries sensor streams, the registry's layout changed.
+// 7: sensor plugins decode bag topics (SensorModel::RosMessageTypes, DecodeRosMessage).
 //
 // The policy: the version goes up by one with every change of a type or function a plugin can see
 // (registry, plugin interfaces, the data and graph types they take), and vical loads only plugins
 // built for its own version; a plugin is rebuilt against the new headers, most often unchanged.
-constexpr int kPluginApiVersion = 6;
+constexpr int kPluginApiVersion = 7;
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

@@ -117,6 +117,16 @@ class Magnetometer final : public vical::SensorModel {
     return v;
   }
 
+  // In a bag, the stream is a topic of sensor_msgs/MagneticField: after the header, the field
+  // (geometry_msgs/Vector3, in tesla) and its covariance (float64[9], not used: the noise is the
+  // configured one).
+  std::vector<std::string> RosMessageTypes() const override { return {"sensor_msgs/MagneticField"}; }
+
+  std::vector<double> DecodeRosMessage(const std::string&, vical::RosMessageReader* body) const override {
+    const double x = body->Float64(), y = body->Float64(), z = body->Float64();
+    return {x * 1e6, y * 1e6, z * 1e6};  // T -> uT
+  }
+
  private:
   // S_m's five parameters in the variable's order (magnetometer_error.h).
   Eigen::Matrix<double, 5, 1> SoftIronParameters() const {

@@ -128,5 +128,43 @@ TEST(Magnetometer, BadConfigurationsNameTheFileAndKey) {
   EXPECT_NE(short_list.find("hard_iron: expected 3 numbers, got 2"), std::string::npos) << short_list;
 }
 
+// A sensor_msgs/MagneticField as ROS1 serialises it: header (seq, stamp, frame_id), the field in
+// tesla, its covariance; little-endian, strings with a uint32 length.
+std::vector<uint8_t> MagneticFieldMessage(uint32_t sec, uint32_t nsec, const std::string& frame, const double field[3]) {
+  std::vector<uint8_t> out;
+  auto put = [&](const void* p, size_t n) { out.insert(out.end(), static_cast<const uint8_t*>(p), static_cast<const uint8_t*>(p) + n); };
+  const uint32_t seq = 7, len = static_cast<uint32_t>(frame.size());
+  put(&seq, 4), put(&sec, 4), put(&nsec, 4), put(&len, 4), put(frame.data(), frame.size());
+  put(field, 24);
+  const double covariance[9] = {};
+  put(covariance, sizeof covariance);
+  return out;
+}
+
+TEST(Magnetometer, DecodesMagneticFieldMessagesInMicrotesla) {
+  auto model = CreateMagnetometer();
+  ASSERT_EQ(model->RosMessageTypes(), std::vector<std::string>{"sensor_msgs/MagneticField"});
+  const double field[3] = {21.5e-6, -3.25e-6, 43e-6};
+  const auto bytes = MagneticFieldMessage(1403715273, 262142976, "mag0", field);
+  vical::RosMessageReader reader(bytes.data(), bytes.size(), "test.bag: topic /mag0, message 1");
+  EXPECT_EQ(reader.HeaderStampNs(), 1403715273262142976LL);
+  const std::vector<double> v = model->DecodeRosMessage("sensor_msgs/MagneticField", &reader);
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_NEAR(v[0], 21.5, 1e-12);
+  EXPECT_NEAR(v[1], -3.25, 1e-12);
+  EXPECT_NEAR(v[2], 43, 1e-12);
+  // Cut inside the field: the reader names the message and where it ran short.
+  vical::RosMessageReader cut(bytes.data(), 4 + 8 + 4 + 4 + 12, "test.bag: topic /mag0, message 2");
+  cut.HeaderStampNs();
+  try {
+    model->DecodeRosMessage("sensor_msgs/MagneticField", &cut);
+    ADD_FAILURE() << "a cut message decoded";
+  } catch (const vical::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("test.bag: topic /mag0, message 2: the message ends at byte 32, a float64 at byte 28 needs 8"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace vical_magnetometer

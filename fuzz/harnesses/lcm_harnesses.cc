@@ -1,5 +1,8 @@
 // Harnesses for LCM: a log file through the lcm-log data source, and one live message as ingest
-// decodes it (imu_t on the IMU's channel; corners_t or image_t on a camera's), images detected.
+// decodes it (imu_t on the IMU's channel; corners_t or image_t on a camera's; sensor_t on a sensor
+// stream's), images detected.
+#include <cmath>
+
 #include "fuzz/harness.h"
 #include "fuzz/harnesses/checks.h"
 #include "fuzz/harnesses/dataset_checks.h"
@@ -16,6 +19,13 @@ void LcmMessage(const uint8_t* data, size_t size) {
   if (size == 0) return;
   const bool imu_channel = data[0] % 2 == 0;
   SensorMessage m = DecodeSensorMessage(data + 1, size - 1, imu_channel, *FuzzAprilgrid(), "cam0");
+  // The same bytes as a sensor plugin's sample (sensor_t) of as many fields as the first byte says.
+  vical_lcm::sensor_t sample{};
+  if (DecodeSensorSampleMessage(data + 1, size - 1, data[0] % 8, &sample)) {
+    if (sample.values.size() != static_cast<size_t>(data[0] % 8)) Defect("a sensor_t with the wrong count was accepted");
+    for (double v : sample.values)
+      if (!std::isfinite(v)) Defect("a sensor_t value that is not finite was accepted");
+  }
   ChannelMonitor monitor(16u << 20);
   if (m.kind == SensorMessage::Kind::kMalformed) return;
   monitor.Check(imu_channel ? "imu0" : "cam0", m.t_ns, m.seq);

@@ -1,6 +1,6 @@
 # LCM at the edge: the message types (lcm-gen at build time), the lcm-log data source, live ingest
 # the publisher and their commands. Nothing else links LCM.
-set(VICAL_LCM_TYPES imu_t image_t corners_t)
+set(VICAL_LCM_TYPES imu_t image_t corners_t sensor_t)
 set(VICAL_LCM_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set(_headers "")
 set(_sources "")

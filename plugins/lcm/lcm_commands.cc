@@ -186,8 +186,11 @@ int PublishCommand(const Args& a, PluginRegistry& registry) {
     }, &g_interrupted, [&](const ProgressEvent& e) { printer(e); });
     std::signal(SIGINT, previous_int);
   }
-  std::printf("published %ld IMU samples, %ld images, %ld corner sets (%.1f s of data)\n", stats.imu, stats.images,
-              stats.corners, stats.duration_s);
+  std::printf("published %ld IMU samples, %ld images, %ld corner sets, %ld sensor samples (%.1f s of data)\n", stats.imu,
+              stats.images, stats.corners, stats.sensor_samples, stats.duration_s);
+  if (stats.sensor_samples > 0)
+    std::printf("sensor streams are read from a log with their configuration beside it: mav0/<name>/sensor.yaml as "
+                "<name>.yaml next to imu.yaml\n");
   return 0;
 }
 

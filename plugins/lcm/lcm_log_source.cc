@@ -15,6 +15,7 @@
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/data_sources/image_stream.h"
 #include "plugins/data_sources/kalibr_rig.h"
+#include "plugins/data_sources/sensor_streams.h"
 #include "plugins/lcm/channel_monitor.h"
 #include "plugins/lcm/messages.h"
 
@@ -52,6 +53,10 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
   const std::string imu_channel = ChannelOf(request, d.imu.name);
   std::map<std::string, size_t> camera_of_channel;
   for (size_t c = 0; c < rig.cameras.size(); ++c) camera_of_channel[ChannelOf(request, rig.cameras[c].name)] = c;
+  // Streams of sensor plugins: <prefix><n>.yaml beside imu.yaml, each on its channel as sensor_t.
+  d.sensors = SensorStreamsBeside(fs::path(rig.imu_path).parent_path().string(), *registry_, request.warn);
+  std::map<std::string, size_t> sensor_of_channel;
+  for (size_t k = 0; k < d.sensors.size(); ++k) sensor_of_channel[ChannelOf(request, d.sensors[k].name)] = k;
 
   // Pass 1: the IMU, corners sent by the publisher, and every channel's accounting. Image pixels
   // are only sized here; they are decoded in the detection pass below. Every decodable message is
@@ -61,22 +66,35 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
   struct Arrival {
     int64_t t_ns, seq;
     SensorMessage::Kind kind;
-    size_t item;  // index into imu_all or corners_all[camera]; images: unused
+    size_t item;  // index into imu_all, corners_all[camera] or sensor_all[stream]; images: unused
   };
   std::map<std::string, std::vector<Arrival>> arrivals;
   std::vector<ImuSample> imu_all;
   std::vector<std::vector<CameraFrame>> corners_all(rig.cameras.size());
+  std::vector<std::vector<SensorSample>> sensor_all(d.sensors.size());
   std::set<std::string> other_channels;
   {
     auto log = OpenLog(request.path, request.max_message_bytes);
     while (const LcmLogEvent* ev = log->Next()) {
       const std::string& ch = ev->channel;
       const auto cam = camera_of_channel.find(ch);
-      if (ch != imu_channel && cam == camera_of_channel.end()) {
+      const auto sensor = sensor_of_channel.find(ch);
+      if (ch != imu_channel && cam == camera_of_channel.end() && sensor == sensor_of_channel.end()) {
         other_channels.insert(ch);
         continue;
       }
       if (monitor.CheckSize(ch, ev->size) != ChannelMonitor::Verdict::kAccept) continue;
+      if (sensor != sensor_of_channel.end()) {
+        vical_lcm::sensor_t m{};
+        if (!DecodeSensorSampleMessage(ev->data.data(), ev->size, d.sensors[sensor->second].fields.size(), &m)) {
+          monitor.Malformed(ch);
+          continue;
+        }
+        auto& all = sensor_all[sensor->second];
+        arrivals[ch].push_back({m.t_ns, m.seq, SensorMessage::Kind::kSensorSample, all.size()});
+        all.push_back(ToSensorSample(m));
+        continue;
+      }
       SensorMessage m = DecodeSensorMessage(ev->data.data(), ev->size, ch == imu_channel, *d.target, ch);
       if (m.kind == SensorMessage::Kind::kMalformed) {
         monitor.Malformed(ch);
@@ -137,6 +155,8 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
       const Arrival& a = list[k];
       if (monitor.Check(ch, a.t_ns, a.seq) != ChannelMonitor::Verdict::kAccept) continue;
       if (a.kind == SensorMessage::Kind::kImu) d.imu.samples.push_back(imu_all[a.item]);
+      else if (a.kind == SensorMessage::Kind::kSensorSample)
+        d.sensors[sensor_of_channel.at(ch)].samples.push_back(std::move(sensor_all[sensor_of_channel.at(ch)][a.item]));
       else if (a.kind == SensorMessage::Kind::kCorners)
         published_corners[cam->second].push_back(std::move(corners_all[cam->second][a.item]));
       else ++images_on[cam->second];
@@ -151,6 +171,12 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
                                 }()));
   const int64_t t0 = d.imu.samples.front().t_ns;
   KeepWindow(request.window, &d.imu.samples);
+  for (SensorStream& s : d.sensors) {
+    if (s.samples.empty())
+      VICAL_THROW(request.path << ": no messages (vical_lcm.sensor_t, " << s.fields.size() << " value(s) each) on channel '"
+                               << ChannelOf(request, s.name) << "' of sensor stream '" << s.name << "'");
+    KeepSensorWindow(request.window, t0, &s.samples);
+  }
 
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
     const KalibrCamera& kc = rig.cameras[c];

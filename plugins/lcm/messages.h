@@ -11,6 +11,7 @@
 #include "vical_lcm/corners_t.hpp"
 #include "vical_lcm/image_t.hpp"
 #include "vical_lcm/imu_t.hpp"
+#include "vical_lcm/sensor_t.hpp"
 
 namespace vical {
 
@@ -81,6 +82,21 @@ inline bool DecodeCornersMessage(const void* data, size_t size, vical_lcm::corne
   return lcm_detail::GeneratedDecode(data, size, m);
 }
 
+// A sensor plugin's sample: `fields` values, every one finite.
+inline bool DecodeSensorSampleMessage(const void* data, size_t size, size_t fields, vical_lcm::sensor_t* m) {
+  const auto* p = static_cast<const uint8_t*>(data);
+  constexpr size_t kCountAt = 8 + 8 + 8;  // fingerprint, t_ns, seq
+  if (size < kCountAt + 4) return false;
+  const int32_t count = lcm_detail::Int32At(p + kCountAt);
+  if (count < 0 || static_cast<size_t>(count) != fields || static_cast<size_t>(count) * 8 != size - kCountAt - 4) return false;
+  if (!lcm_detail::GeneratedDecode(data, size, m)) return false;
+  for (double v : m->values)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+inline SensorSample ToSensorSample(const vical_lcm::sensor_t& m) { return {m.t_ns, m.values}; }
+
 inline bool DecodeImageMessage(const void* data, size_t size, vical_lcm::image_t* m) {
   const auto* p = static_cast<const uint8_t*>(data);
   constexpr size_t kEncodingAt = 8 + 8 + 8 + 4 + 4;  // fingerprint, t_ns, seq, width, height
@@ -99,7 +115,7 @@ inline bool DecodeImageMessage(const void* data, size_t size, vical_lcm::image_t
 // holds a corner that is not a point of `target` at a finite position (the ASL reader refuses such
 // a row with its line).
 struct SensorMessage {
-  enum class Kind { kMalformed, kImu, kCorners, kImage };
+  enum class Kind { kMalformed, kImu, kCorners, kImage, kSensorSample };  // kSensorSample: a sensor_t (not decoded here)
   Kind kind = Kind::kMalformed;
   int64_t t_ns = 0, seq = 0;
   ImuSample imu;         // kImu

@@ -15,6 +15,7 @@
 #include "vical_lcm/corners_t.hpp"
 #include "vical_lcm/image_t.hpp"
 #include "vical_lcm/imu_t.hpp"
+#include "vical_lcm/sensor_t.hpp"
 
 namespace vical {
 namespace fs = std::filesystem;
@@ -65,13 +66,19 @@ PublishStats PublishAslFolder(const std::string& folder, const PluginRegistry& r
     }
     cams.push_back(std::move(c));
   }
+  // The streams of sensor plugins (mav0/<name>/sensor.yaml of a registered sensor_type).
+  const std::vector<SensorStream> sensors =
+      ReadAslSensorStreams((root / "mav0").string(), registry, TimeWindow(), INT64_MAX, {});
   struct Item {
     int64_t t_ns;
-    int camera;  // -1: IMU
+    int camera;  // -1: IMU; <= -2: sensor stream -2 - camera
     size_t index;
   };
   std::vector<Item> items;
   for (size_t i = 0; i < imu.size(); ++i) items.push_back({imu[i].t_ns, -1, i});
+  for (size_t k = 0; k < sensors.size(); ++k)
+    for (size_t i = 0; i < sensors[k].samples.size(); ++i)
+      items.push_back({sensors[k].samples[i].t_ns, -2 - static_cast<int>(k), i});
   for (size_t c = 0; c < cams.size(); ++c) {
     const size_t n = cams[c].corners.empty() ? cams[c].images.size() : cams[c].corners.size();
     for (size_t i = 0; i < n; ++i)
@@ -88,7 +95,17 @@ PublishStats PublishAslFolder(const std::string& folder, const PluginRegistry& r
     const Item& item = items[k];
     if (options.speed > 0)
       std::this_thread::sleep_until(start + std::chrono::nanoseconds(static_cast<int64_t>((item.t_ns - t_first) / options.speed)));
-    if (item.camera < 0) {
+    if (item.camera <= -2) {
+      const SensorStream& stream = sensors[static_cast<size_t>(-2 - item.camera)];
+      const SensorSample& s = stream.samples[item.index];
+      vical_lcm::sensor_t m{};
+      m.t_ns = s.t_ns;
+      m.seq = static_cast<int64_t>(item.index);
+      m.count = static_cast<int32_t>(s.values.size());
+      m.values = s.values;
+      Send(send, Channel(options, stream.name), m);
+      ++stats.sensor_samples;
+    } else if (item.camera < 0) {
       const ImuSample& s = imu[item.index];
       vical_lcm::imu_t m{};
       m.t_ns = s.t_ns;

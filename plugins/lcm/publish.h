@@ -1,5 +1,5 @@
 #pragma once
-// Replays a dataset folder (asl: IMU, and images or corners.csv) as vical_lcm messages in time
+// Replays a dataset folder (asl: IMU, images or corners.csv, sensor plugins' streams) as vical_lcm messages in time
 // order: to a live LCM URL (paced at `speed` times real time), or straight into an LCM log file.
 // For trying `vical ingest` without a rig, for tests, and for turning folders into logs.
 #include <atomic>
@@ -22,6 +22,7 @@ struct PublishOptions {
 
 struct PublishStats {
   long imu = 0, images = 0, corners = 0;
+  long sensor_samples = 0;  // of sensor plugins' streams (mav0/<name>/sensor.yaml), as sensor_t
   double duration_s = 0;  // of the data
 };
 

@@ -21,8 +21,10 @@
 #include "plugins/lcm/register_lcm.h"
 #include "plugins/register_builtins.h"
 #include "tests/support/temp_dir.h"
+#include "tests/support/thermometer_sensor.h"
 #include "vical_lcm/corners_t.hpp"
 #include "vical_lcm/imu_t.hpp"
+#include "vical_lcm/sensor_t.hpp"
 
 namespace vical {
 namespace {
@@ -270,6 +272,81 @@ TEST_F(LcmTest, BadMessagesAreCountedAndChangeNothing) {
   EXPECT_TRUE(a.T_cam_imu.Matrix() == b.T_cam_imu.Matrix());
   EXPECT_EQ(a.timeshift_cam_imu_s, b.timeshift_cam_imu_s);
   EXPECT_FALSE(b.channels.empty()) << "the report carries the channel accounting";
+}
+
+// A sensor plugin's stream (mav0/temp0) published from the folder as sensor_t on its channel is read
+// back from the log to the folder's samples exactly, configured by temp0.yaml beside imu.yaml; a
+// sensor_t with the wrong number of values is counted malformed on the channel; a log without the
+// stream's messages is refused naming the channel.
+TEST_F(LcmTest, ASensorStreamTravelsThroughTheLogAsSensorMessages) {
+  testing::AddThermometer(&registry_);
+  const fs::path sim = Simulated(6, /*images=*/false);
+  fs::create_directories(sim / "mav0/temp0");
+  std::ofstream(sim / "mav0/temp0/sensor.yaml") << "sensor_type: thermometer\nnoise_density: 0.1\n";
+  {
+    std::ofstream csv(sim / "mav0/temp0/data.csv");
+    csv << "#timestamp [ns],T [degC]\n";
+    for (int k = 0; k < 50; ++k) csv << 1000000000000LL + k * 100000000LL << "," << 20 + 0.01 * k << "\n";
+  }
+  fs::copy_file(sim / "mav0/temp0/sensor.yaml", sim / "temp0.yaml");  // beside imu.yaml (the profile's)
+  const Profile profile = IngestProfile(sim);
+  const std::string path = (dir_.path() / "sensor.lcmlog").string();
+  PublishStats sent;
+  {
+    lcm::LogFile log(path, "w");
+    long n = 0;
+    PublishOptions o;
+    o.speed = 0;
+    auto write = [&](const std::string& ch, int64_t t_ns, const void* data, int size) {
+      lcm::LogEvent ev{n++, t_ns / 1000, ch, size, const_cast<void*>(data)};
+      log.writeEvent(&ev);
+    };
+    sent = PublishAslFolder(sim.string(), registry_, o, write);
+    vical_lcm::sensor_t bad{};
+    bad.t_ns = 1000000000000LL + 60 * 100000000LL;
+    bad.seq = 50;
+    bad.count = 2;
+    bad.values = {1, 2};  // the thermometer has one field
+    std::vector<uint8_t> buf(static_cast<size_t>(bad.getEncodedSize()));
+    bad.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    write("temp0", bad.t_ns, buf.data(), static_cast<int>(buf.size()));
+  }
+  EXPECT_EQ(sent.sensor_samples, 50);
+  const Dataset folder = Load(profile, "asl", sim.string());
+  const Dataset log = Load(profile, "lcm-log", path);
+  ASSERT_EQ(folder.sensors.size(), 1u);
+  ASSERT_EQ(log.sensors.size(), 1u);
+  EXPECT_EQ(log.sensors[0].name, "temp0");
+  EXPECT_EQ(log.sensors[0].type, "thermometer");
+  ASSERT_EQ(log.sensors[0].samples.size(), folder.sensors[0].samples.size());
+  for (size_t i = 0; i < log.sensors[0].samples.size(); ++i) {
+    EXPECT_EQ(log.sensors[0].samples[i].t_ns, folder.sensors[0].samples[i].t_ns);
+    EXPECT_EQ(log.sensors[0].samples[i].values, folder.sensors[0].samples[i].values);
+  }
+  std::map<std::string, ChannelStats> channels;
+  for (const auto& c : log.channels) channels[c.channel] = c;
+  EXPECT_EQ(channels["temp0"].accepted, 50);
+  EXPECT_EQ(channels["temp0"].malformed, 1);
+
+  // A log holding no sensor_t on the stream's channel (published before the stream existed).
+  fs::rename(sim / "mav0/temp0", dir_.path() / "temp0-away");
+  const std::string bare = (dir_.path() / "bare.lcmlog").string();
+  {
+    lcm::LogFile out(bare, "w");
+    long n = 0;
+    PublishOptions o;
+    o.speed = 0;
+    PublishAslFolder(sim.string(), registry_, o, [&](const std::string& ch, int64_t t_ns, const void* data, int size) {
+      lcm::LogEvent ev{n++, t_ns / 1000, ch, size, const_cast<void*>(data)};
+      out.writeEvent(&ev);
+    });
+  }
+  try {
+    Load(profile, "lcm-log", bare);
+    ADD_FAILURE() << "a log without the stream's messages loaded";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(bare + ": no messages (vical_lcm.sensor_t, 1 value(s) each) on channel 'temp0' of sensor stream 'temp0'"));
+  }
 }
 
 // The recorder's clock steps back by 3 s at 8 s into a 15-s log, in the IMU's and the corners'

@@ -13,6 +13,7 @@
 #include "core/util/time.h"
 #include "plugins/data_sources/detection_cache.h"
 #include "plugins/data_sources/kalibr_rig.h"
+#include "plugins/data_sources/sensor_streams.h"
 
 namespace vical {
 namespace fs = std::filesystem;
@@ -42,40 +43,13 @@ std::vector<SensorStream> ReadAslSensorStreams(const std::string& mav0, const Pl
   for (const auto& e : fs::directory_iterator(mav0, ec))
     if (e.is_directory() && fs::exists(e.path() / "sensor.yaml")) dirs.push_back(e.path());
   std::sort(dirs.begin(), dirs.end());
-  // EuRoC's own sensor types, which no sensor plugin reads.
-  static const std::set<std::string> kEuroc = {"imu", "camera", "visual-inertial", "position", "pose"};
   for (const fs::path& dir : dirs) {
-    const std::string yaml = (dir / "sensor.yaml").string();
-    SensorConfig config = ReadSensorConfig(yaml);
-    if (!config.Has("sensor_type")) continue;
-    const std::string type = config.Text("sensor_type");
-    if (!registry.Has(PluginKind::kSensor, type)) {
-      if (!kEuroc.count(type) && warn) {
-        std::string known;
-        for (const auto& n : registry.Names(PluginKind::kSensor)) known += (known.empty() ? "" : ", ") + n;
-        warn(config.Where("sensor_type") + ": sensor_type '" + type + "' is no registered sensor (known: " +
-             (known.empty() ? "none" : known) + "): " + dir.filename().string() + " is not read (its plugin not on the plugin path?)");
-      }
-      continue;
-    }
-    SensorStream s;
-    s.name = dir.filename().string();
-    s.type = type;
-    const std::string prefix = registry.SensorStreamPrefix(type);
-    if (s.name.size() <= prefix.size() || s.name.compare(0, prefix.size(), prefix) != 0 ||
-        s.name.find_first_not_of("0123456789", prefix.size()) != std::string::npos)
-      VICAL_THROW(dir.string() << ": a stream of sensor '" << type << "' is named " << prefix << "<n> (" << prefix
-                               << "0, " << prefix << "1, ...), not '" << s.name << "'");
-    const auto model = registry.CreateSensor(type);
-    s.fields = model->fields();
-    s.config = std::move(config);
-    model->Configure(s.config);  // a bad value is refused here, naming the file and key
-    s.samples = ReadSensorCsv((dir / "data.csv").string(), s.fields);
-    if (!window.all() && t0_ns != INT64_MAX)
-      s.samples.erase(std::remove_if(s.samples.begin(), s.samples.end(),
-                                     [&](const SensorSample& x) { return !window.Contains(x.t_ns, t0_ns); }),
-                      s.samples.end());
-    out.push_back(std::move(s));
+    std::optional<SensorStream> s = OpenSensorStream(dir.filename().string(), ReadSensorConfig((dir / "sensor.yaml").string()),
+                                                     registry, dir.string(), warn);
+    if (!s) continue;
+    s->samples = ReadSensorCsv((dir / "data.csv").string(), s->fields);
+    if (t0_ns != INT64_MAX) KeepSensorWindow(window, t0_ns, &s->samples);
+    out.push_back(std::move(*s));
   }
   return out;
 }

@@ -7,6 +7,7 @@
 #include <sensor_msgs/Imu.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -22,6 +23,7 @@
 #include "plugins/data_sources/image_stream.h"
 #include "plugins/data_sources/rosbag/bag_structure.h"
 #include "plugins/data_sources/kalibr_rig.h"
+#include "plugins/data_sources/sensor_streams.h"
 
 namespace vical {
 namespace fs = std::filesystem;
@@ -52,9 +54,6 @@ size_t SortAndDropRepeats(std::vector<T>* items) {
   return before - items->size();
 }
 
-// The topic of `sensor`: the profile's data.topics, else the YAML file's rostopic key, else the name
-// kalibr_bagcreater (and `vical convert`) gives it (/imu0, /cam0/image_raw[/compressed]) if the bag
-// has it.
 // The sensor_msgs/Imu messages of `topic` between `from` and `to`, in bag order.
 std::vector<ImuSample> ReadImuTopic(rosbag::Bag& bag, const std::string& topic, const ros::Time& from, const ros::Time& to) {
   std::vector<ImuSample> out;
@@ -71,14 +70,45 @@ std::vector<ImuSample> ReadImuTopic(rosbag::Bag& bag, const std::string& topic, 
   return out;
 }
 
+// The messages of a sensor plugin's `topic` between `from` and `to`: each one's serialised bytes
+// after its std_msgs/Header decoded by the plugin, the header's stamp its time.
+std::vector<SensorSample> ReadSensorTopic(rosbag::Bag& bag, const std::string& topic, const ros::Time& from,
+                                          const ros::Time& to, const SensorModel& model, size_t fields,
+                                          const std::string& bag_path) {
+  std::vector<SensorSample> out;
+  rosbag::View view(bag, rosbag::TopicQuery(topic), from, to);
+  std::vector<uint8_t> bytes;
+  size_t count = 0;
+  for (const rosbag::MessageInstance& m : view) {
+    ++count;
+    bytes.resize(m.size());
+    ros::serialization::OStream os(bytes.data(), static_cast<uint32_t>(bytes.size()));
+    m.write(os);
+    RosMessageReader reader(bytes.data(), bytes.size(),
+                            bag_path + ": topic " + topic + ", message " + std::to_string(count) + " (" + m.getDataType() + ")");
+    SensorSample s;
+    s.t_ns = reader.HeaderStampNs();
+    s.values = model.DecodeRosMessage(m.getDataType(), &reader);
+    if (s.values.size() != fields)
+      VICAL_THROW(reader.what() << ": sensor '" << model.name() << "' decoded " << s.values.size() << " values, its fields are "
+                                << fields);
+    for (double v : s.values)
+      if (!std::isfinite(v)) VICAL_THROW(reader.what() << ": a value is not finite");
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+// The topic of `sensor`: the profile's data.topics, else the YAML file's rostopic key, else the name
+// kalibr_bagcreater (and `vical convert`) gives it (/imu0, /cam0/image_raw[/compressed]; a sensor
+// plugin's stream /mag0) if the bag has it.
 std::string TopicOf(const DataSourceRequest& request, const std::string& sensor, const std::string& yaml_topic,
-                    const std::string& yaml_path, const std::map<std::string, std::string>& types) {
+                    const std::string& yaml_path, const std::map<std::string, std::string>& types, bool camera = false) {
   const auto it = request.topics.find(sensor);
   if (it != request.topics.end()) return it->second;
   if (!yaml_topic.empty()) return yaml_topic;
-  for (const std::string& t : sensor.rfind("imu", 0) == 0
-                                  ? std::vector<std::string>{"/" + sensor}
-                                  : std::vector<std::string>{"/" + sensor + "/image_raw", "/" + sensor + "/image_raw/compressed"})
+  for (const std::string& t : camera ? std::vector<std::string>{"/" + sensor + "/image_raw", "/" + sensor + "/image_raw/compressed"}
+                                     : std::vector<std::string>{"/" + sensor})
     if (types.count(t)) return t;
   VICAL_THROW("no topic for '" << sensor << "': set data.topics." << sensor << " in the profile or rostopic in "
                                << yaml_path);
@@ -186,6 +216,30 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
                    "' repeat an earlier stamp and were dropped");
     d.more_imus.push_back(std::move(more));
   }
+  // Streams of sensor plugins: <prefix><n>.yaml beside imu.yaml, each on the topic of data.topics,
+  // the YAML's rostopic or /<name>, in a message type its plugin decodes.
+  if (!request.cameras_only) {
+    const std::string yaml_dir = fs::path(rig.imu_path).parent_path().string();
+    for (SensorStream& s : SensorStreamsBeside(yaml_dir, *registry_, request.warn)) {
+      const std::string yaml = (fs::path(yaml_dir.empty() ? "." : yaml_dir) / (s.name + ".yaml")).string();
+      const auto model = registry_->CreateSensor(s.type);
+      const std::vector<std::string> ros_types = model->RosMessageTypes();
+      if (ros_types.empty())
+        VICAL_THROW(yaml << ": sensor '" << s.type << "' reads no bag topics (its plugin decodes no ROS message type); "
+                         << "record " << s.name << " in an ASL folder (mav0/" << s.name << "/data.csv) or an LCM log");
+      const std::string topic = TopicOf(request, s.name, s.config.Has("rostopic") ? s.config.Text("rostopic") : "", yaml, types);
+      RequireTopic(types, request.path, topic, ros_types);
+      model->Configure(s.config);
+      s.samples = ReadSensorTopic(bag, topic, from, to, *model, s.fields.size(), request.path);
+      if (s.samples.empty())
+        VICAL_THROW(request.path << ": topic '" << topic << "' of sensor stream '" << s.name << "' has no messages"
+                                 << (request.window.all() ? "" : " in the time window"));
+      if (const size_t dropped = SortSensorSamples(&s.samples); dropped > 0 && request.warn)
+        request.warn(request.path + ": " + std::to_string(dropped) + " messages on '" + topic +
+                     "' repeat an earlier stamp and were dropped");
+      d.sensors.push_back(std::move(s));
+    }
+  }
   // Bag order is arrival order. Stamps that jump back (SplitMessageStream) are a clock that jumped
   // (ChooseClockRuns, once the cameras are read); other steps back are messages that arrived out of
   // order: within the part kept, measurements are ordered by their stamps, duplicates dropped.
@@ -200,7 +254,7 @@ Dataset LoadBag(const DataSourceRequest& request, const PluginRegistry* registry
 
   for (const KalibrCamera& kc : rig.cameras) {
     CameraStream cam = MakeCameraStream(rig, kc, *registry_);
-    const std::string topic = TopicOf(request, kc.name, kc.rostopic, rig.camchain_path, types);
+    const std::string topic = TopicOf(request, kc.name, kc.rostopic, rig.camchain_path, types, /*camera=*/true);
     RequireTopic(types, request.path, topic, {kImageType, kCompressedType});
     const auto detector = registry_->CreateTargetDetector(d.target);
     const DetectionKey key{FileSignature(request.path) + " " + topic, d.target->Describe(), detector->Describe(),

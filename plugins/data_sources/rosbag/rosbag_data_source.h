@@ -1,9 +1,11 @@
 #pragma once
 // Data source "rosbag": a ROS1 bag (read with Debian's librosbag-storage, no ROS installation
 // needed) holding sensor_msgs/Imu and sensor_msgs/Image (mono8, mono16, rgb8, bgr8) or
-// sensor_msgs/CompressedImage messages. Topics come from the profile's data.topics or the
-// `rostopic` keys of Kalibr's imu.yaml and camchain.yaml, which are read from beside the bag unless
-// the profile names them. Measurement times are the messages' header stamps. A time window counts
+// sensor_msgs/CompressedImage messages, and the streams of sensor plugins configured by a
+// <prefix><n>.yaml beside imu.yaml ("mag0.yaml", plugins/data_sources/sensor_streams.h) in the
+// message types their plugins decode (SensorModel::RosMessageTypes). Topics come from the
+// profile's data.topics or the `rostopic` keys of Kalibr's imu.yaml and camchain.yaml (and of the
+// sensor YAMLs; default /mag0), which are read from beside the bag unless the profile names them. Measurement times are the messages' header stamps. A time window counts
 // from the bag's start, as Kalibr's --bag-from-to does. Images are decoded and detected in one
 // streaming pass (see image_stream.h); nothing but the corners is kept.
 #include <cstdint>
