@@ -4,6 +4,7 @@ vical_add_library(plugins
           imu_models/basic/basic_imu_model.cc
           imu_models/intrinsic/intrinsic_imu_model.cc
           camera_errors/corner/corner_camera_error.cc
+          camera_errors/direct/target_texture.cc camera_errors/direct/formation_render.cc
           camera_models/pinhole/pinhole_camera.cc
           camera_models/central/central_camera.cc
           targets/grid_targets.cc

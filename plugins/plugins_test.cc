@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <opencv2/ccalib/omnidir.hpp>
 #include <fstream>
+#include <random>
 
 #include "core/data/clock_runs.h"
 #include "core/pipeline/registry.h"
@@ -275,6 +276,38 @@ TEST(CheckerboardTarget, PointIds) {
   const CheckerboardTarget t(6, 7, 0.02, 0.03);
   EXPECT_EQ(t.num_points(), 42);
   EXPECT_LE((t.Point(7 * 2 + 3) - Eigen::Vector3d(3 * 0.03, 2 * 0.02, 0)).norm(), 1e-15);
+}
+
+// DarkRegions is the pattern Reflectance draws: at 200,000 random points over and around each board
+// (off the rectangles' edges by more than 1e-9 m) a point is black exactly where one rectangle holds
+// it, and no two rectangles overlap.
+TEST(Targets, DarkRegionsAreThePrintedPattern) {
+  const AprilGridTarget grid(6, 6, 0.088, 0.3);
+  const CheckerboardTarget board(6, 7, 0.02, 0.03);
+  std::mt19937 rng(5);
+  for (const Target* t : {static_cast<const Target*>(&grid), static_cast<const Target*>(&board)}) {
+    const auto rects = t->DarkRegions();
+    ASSERT_FALSE(rects.empty()) << t->name();
+    double x_max = 0, y_max = 0;
+    for (const auto& r : rects) x_max = std::max(x_max, r.x1), y_max = std::max(y_max, r.y1);
+    std::uniform_real_distribution<double> ux(-0.1, x_max + 0.1), uy(-0.1, y_max + 0.1);
+    int black = 0;
+    for (int k = 0; k < 200000; ++k) {
+      const double x = ux(rng), y = uy(rng);
+      int inside = 0;
+      bool near_edge = false;
+      for (const auto& r : rects) {
+        const double d = std::min({std::abs(x - r.x0), std::abs(x - r.x1), std::abs(y - r.y0), std::abs(y - r.y1)});
+        if (d < 1e-9) near_edge = true;
+        inside += x > r.x0 && x < r.x1 && y > r.y0 && y < r.y1;
+      }
+      if (near_edge) continue;
+      ASSERT_LE(inside, 1) << t->name() << " at " << x << ", " << y;
+      ASSERT_EQ(t->Reflectance(x, y), inside ? 0.0 : 1.0) << t->name() << " at " << x << ", " << y;
+      black += inside;
+    }
+    EXPECT_GT(black, 20000) << t->name();  // the test saw the pattern, not only the margin
+  }
 }
 
 TEST(PluginRegistry, UnknownNamesListTheKnownOnes) {

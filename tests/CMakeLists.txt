@@ -26,6 +26,7 @@ target_include_directories(vical_unit_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS
 
 vical_add_test(vical_functor_tests
   SOURCES ${PROJECT_SOURCE_DIR}/core/estimator/functors/functors_test.cc
+          ${PROJECT_SOURCE_DIR}/plugins/camera_errors/direct/direct_test.cc
   LINK ${VICAL_TEST_LINK} LABELS unit)
 
 add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examples/plugin)

@@ -28,6 +28,14 @@ class Target {
     (void)y;
     return -1.0;
   }
+  // The same pattern as disjoint axis-aligned rectangles of black (reflectance 0 inside, 1
+  // elsewhere): what the direct camera error renders, box-filtered exactly over a pixel's footprint
+  // (plugins/camera_errors/direct). Empty: the pattern is not made of rectangles (a dot grid), and
+  // the direct error refuses the target.
+  struct DarkRect {
+    double x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // [m], x0 < x1, y0 < y1
+  };
+  virtual std::vector<DarkRect> DarkRegions() const { return {}; }
 };
 
 using TargetPtr = std::shared_ptr<const Target>;

@@ -33,6 +33,15 @@ double CheckerboardTarget::Reflectance(double x, double y) const {
   return ((a + b) % 2 + 2) % 2 == 0 ? 0.0 : 1.0;
 }
 
+std::vector<Target::DarkRect> CheckerboardTarget::DarkRegions() const {
+  std::vector<DarkRect> out;
+  for (int b = -1; b <= rows_ - 1; ++b)
+    for (int a = -1; a <= cols_ - 1; ++a)
+      if (((a + b) % 2 + 2) % 2 == 0)
+        out.push_back({a * col_spacing_m_, b * row_spacing_m_, (a + 1) * col_spacing_m_, (b + 1) * row_spacing_m_});
+  return out;
+}
+
 std::string CheckerboardTarget::Describe() const {
   std::ostringstream os;
   os << "checkerboard " << rows_ << "x" << cols_ << " corners, spacing " << row_spacing_m_ << " x "
@@ -96,6 +105,33 @@ double AprilGridTarget::Reflectance(double x, double y) const {
   // Target frame -> tag image: the printed tag's image rows run against the target's y axis.
   const int col = i - 2, row = 7 - j;
   return Tag36h11Bits()[r * tag_cols_ + c][row * 6 + col] ? 1.0 : 0.0;
+}
+
+std::vector<Target::DarkRect> AprilGridTarget::DarkRegions() const {
+  const double s = tag_size_m_, pitch = s * (1.0 + tag_spacing_), cell = s / 10;
+  std::vector<DarkRect> out;
+  if (tag_spacing_ > 0)
+    for (int r = -1; r < tag_rows_; ++r)
+      for (int c = -1; c < tag_cols_; ++c) out.push_back({c * pitch + s, r * pitch + s, (c + 1) * pitch, (r + 1) * pitch});
+  for (int r = 0; r < tag_rows_; ++r)
+    for (int c = 0; c < tag_cols_; ++c) {
+      const auto& bits = Tag36h11Bits()[r * tag_cols_ + c];
+      for (int j = 0; j < 10; ++j) {
+        // Cell (i, j) of the tag's 10 x 10, i along x, j along y, as Reflectance reads it.
+        auto black = [&](int i) { return i < 2 || i > 7 || j < 2 || j > 7 || !bits[(7 - j) * 6 + (i - 2)]; };
+        for (int i = 0; i < 10;) {
+          if (!black(i)) {
+            ++i;
+            continue;
+          }
+          int end = i;
+          while (end < 10 && black(end)) ++end;
+          out.push_back({c * pitch + i * cell, r * pitch + j * cell, c * pitch + end * cell, r * pitch + (j + 1) * cell});
+          i = end;
+        }
+      }
+    }
+  return out;
 }
 
 std::string AprilGridTarget::Describe() const {

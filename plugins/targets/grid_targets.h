@@ -17,6 +17,7 @@ class CheckerboardTarget final : public Target {
   std::string Describe() const override;
   // Squares of the board; the square diagonally outside corner 0 is black.
   double Reflectance(double x, double y) const override;
+  std::vector<DarkRect> DarkRegions() const override;  // the black squares
 
  private:
   int rows_, cols_;
@@ -41,6 +42,8 @@ class AprilGridTarget final : public Target {
   // Kalibr's printed grid: tag36h11 codes with a two-bit black border, tag t at grid position
   // (t / tagCols, t mod tagCols), and black squares of side tagSpacing * tagSize at every tag corner.
   double Reflectance(double x, double y) const override;
+  // The corner squares, and per tag each row's runs of black cells (border and data bits).
+  std::vector<DarkRect> DarkRegions() const override;
 
  private:
   int tag_rows_, tag_cols_;

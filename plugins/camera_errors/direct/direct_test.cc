@@ -1,0 +1,256 @@
+// The direct camera error's image formation: the box-filtered target texture against point samples
+// of Target::Reflectance, the prediction's derivatives against central differences, and whole
+// rendered images against core/simulation/render.h, a renderer written independently (point
+// samples per pixel, Gaussian defocus).
+#include <ceres/dynamic_autodiff_cost_function.h>
+#include <ceres/rotation.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/simulation/render.h"
+#include "plugins/camera_errors/direct/formation_render.h"
+#include "plugins/camera_errors/direct/image_formation.h"
+#include "plugins/camera_errors/direct/target_texture.h"
+#include "plugins/camera_models/pinhole/pinhole_camera.h"
+#include "plugins/targets/grid_targets.h"
+#include "tests/support/jacobian_check.h"
+
+namespace vical::direct {
+namespace {
+
+const AprilGridTarget kGrid(6, 6, 0.088, 0.3);
+const CheckerboardTarget kBoard(6, 7, 0.04, 0.04);
+
+// The black fraction of a box by the midpoint rule on n x n point samples of Reflectance.
+double SampledDarkness(const Target& t, double x, double y, double hx, double hy, int n) {
+  double black = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i)
+      black += 1.0 - t.Reflectance(x - hx + (i + 0.5) * 2 * hx / n, y - hy + (j + 0.5) * 2 * hy / n);
+  return black / (n * n);
+}
+
+// Against 400 x 400 point samples the box average is within the samples' own error: a straight
+// edge through the box is off by at most half a sample row, 1/800 of the box; an AprilGrid cell's
+// corner adds as much per edge. 0.004 bounds four such edges.
+TEST(TargetTexture, DarknessIsTheBoxAverageOfTheReflectance) {
+  std::mt19937 rng(11);
+  for (const Target* t : {static_cast<const Target*>(&kGrid), static_cast<const Target*>(&kBoard)}) {
+    const TargetTexture texture(*t);
+    std::uniform_real_distribution<double> ux(texture.x_min() - 0.01, texture.x_max() + 0.01),
+        uy(texture.y_min() - 0.01, texture.y_max() + 0.01), uh(0.0002, 0.006);
+    double worst = 0;
+    int partial = 0;
+    for (int k = 0; k < 300; ++k) {
+      const double x = ux(rng), y = uy(rng), hx = uh(rng), hy = uh(rng);
+      const double d = texture.Darkness(x, y, hx, hy);
+      worst = std::max(worst, std::abs(d - SampledDarkness(*t, x, y, hx, hy, 400)));
+      partial += d > 0.01 && d < 0.99;
+    }
+    EXPECT_LT(worst, 0.004) << t->name();
+    EXPECT_GT(partial, 30) << t->name() << ": too few boxes on an edge to test";
+  }
+}
+
+TEST(TargetTexture, TargetsWithoutRectanglesAreRefusedByName) {
+  class Dots final : public Target {
+   public:
+    std::string name() const override { return "dot-grid"; }
+    int point_rows() const override { return 2; }
+    int point_cols() const override { return 2; }
+    Eigen::Vector3d Point(int id) const override { return {double(id % 2), double(id / 2), 0}; }
+    std::string Describe() const override { return "dots 2x2"; }
+  };
+  try {
+    TargetTexture texture{Dots()};
+    FAIL() << "a target without dark regions was taken";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("target 'dot-grid' (dots 2x2) is not made of black rectangles"), std::string::npos)
+        << e.what();
+  }
+}
+
+// A few pixels' predicted grey levels as one cost function of every parameter the formation takes:
+// N poses (rotation vector and translation of T_target_cam each), illumination, rho_b, o, the PSF's
+// square-root weights and the vignetting.
+struct PixelsCost {
+  std::vector<PixelSample> pixels;
+  FormationOptions options;
+  const TargetTexture* texture;
+  IlluminationFrame frame;
+  template <typename T>
+  bool operator()(T const* const* p, T* residuals) const {
+    const int N = options.blur_poses;
+    std::vector<std::array<T, 9>> R(N);
+    std::vector<const T*> R_ptr, t_ptr;
+    for (int n = 0; n < N; ++n) {
+      ceres::AngleAxisToRotationMatrix(p[2 * n], ceres::RowMajorAdapter3x3(R[n].data()));
+      R_ptr.push_back(R[n].data());
+      t_ptr.push_back(p[2 * n + 1]);
+    }
+    const int b = 2 * N;
+    for (size_t k = 0; k < pixels.size(); ++k)
+      if (!PredictIntensity<T>(pixels[k], options, *texture, frame, R_ptr.data(), t_ptr.data(), p[b], p[b + 1][0],
+                               p[b + 2][0], p[b + 3], p[b + 4], &residuals[k]))
+        return false;
+    return true;
+  }
+};
+
+// The camera looking at the AprilGrid from 0.8 m, tilted.
+Pose GridView(double tilt_x = 0.25, double tilt_y = -0.2) {
+  return TargetFacingCamera(kGrid, {0.02, -0.01, 0.8}, {tilt_x, tilt_y, 0.1}).Inverse();  // T_target_cam
+}
+
+std::shared_ptr<PinholeCamera> Camera() {
+  return std::make_shared<PinholeCamera>(std::vector<double>{460, 460, 376, 240}, "radtan",
+                                         std::vector<double>{-0.28, 0.07, 0.0002, 0.00002}, 752, 480);
+}
+
+TEST(ImageFormation, DerivativesMatchCentralDifferences) {
+  const TargetTexture texture(kGrid);
+  const auto camera = Camera();
+  PixelsCost cost{{}, {}, &texture, IlluminationFrame::Of(texture)};
+  cost.options.psf_size = 3;
+  cost.options.psf_step_px = 0.7;
+  cost.options.blur_poses = 3;
+  // Poses over an exposure: the view turning and sliding a little.
+  std::vector<std::vector<double>> params;
+  for (int n = 0; n < 3; ++n) {
+    Pose T = GridView(0.25 + 0.004 * n, -0.2 - 0.003 * n);
+    T.t += Eigen::Vector3d(0.001 * n, -0.0005 * n, 0);
+    Eigen::Vector3d aa;
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> Rr = T.R;
+    ceres::RotationMatrixToAngleAxis(ceres::RowMajorAdapter3x3(Rr.data()), aa.data());
+    params.push_back({aa.x(), aa.y(), aa.z()});
+    params.push_back({T.t.x(), T.t.y(), T.t.z()});
+  }
+  params.push_back({190, 8, -5, -12, 4, 3});                            // illumination
+  params.push_back({0.08});                                              // rho_b
+  params.push_back({12});                                                // o
+  params.push_back({0.5, 0.8, 0.45, 0.9, 1.0, 0.85, 0.4, 0.75, 0.5});  // sqrt weights
+  params.push_back({-0.1, 0.02});                                        // vignetting
+  // Pixels near edges of the pattern (where the derivatives are not zero), from a rendered view.
+  const Pose middle = GridView(0.254, -0.203);
+  const auto image = RenderFormation(*camera, texture, {middle}, FormationParameters(), FormationOptions());
+  std::mt19937 rng(3);
+  for (int tries = 0; cost.pixels.size() < 12 && tries < 100000; ++tries) {
+    const int u = 1 + static_cast<int>(rng() % 750), v = 1 + static_cast<int>(rng() % 478);
+    const float g = image[v * 752 + u] - image[v * 752 + u - 1];
+    if (std::abs(g) < 30) continue;
+    PixelSample px;
+    px.u = u, px.v = v;
+    ASSERT_TRUE(PixelRays(*camera, u, v, &px));
+    ASSERT_TRUE(FootprintHalfSide(px, middle, cost.options.psf_step_px, &px.half_footprint_m));
+    px.radius2 = ImageRadius2(u, v, 752, 480);
+    cost.pixels.push_back(px);
+  }
+  ASSERT_EQ(cost.pixels.size(), 12u);
+  auto* f = new ceres::DynamicAutoDiffCostFunction<PixelsCost, 8>(new PixelsCost(cost));
+  for (const auto& p : params) f->AddParameterBlock(static_cast<int>(p.size()));
+  f->SetNumResiduals(static_cast<int>(cost.pixels.size()));
+  std::unique_ptr<ceres::CostFunction> owned(f);
+  // A small step: the texture is piecewise linear, and a step across a kink would not be a
+  // derivative (1e-8 m at 0.8 m leaves 1e-6 of rounding against grey levels of 200).
+  testing::ExpectJacobiansMatchNumeric(*owned, params, 1e-5, 1e-8);
+  // And the derivatives are not all zero where it matters: every pose moves some pixel.
+  const auto J = testing::AnalyticJacobians(*owned, params);
+  for (int n = 0; n < 6; ++n) EXPECT_GT(J[n].cwiseAbs().maxCoeff(), 1.0) << "block " << n;
+}
+
+struct RenderComparison {
+  long edge_pixels = 0;
+  double mean = 0, rms = 0, worst_flat = 0;
+};
+
+// Our image against theirs: over edge pixels (not the level of all four neighbours in theirs) the
+// mean and RMS difference, elsewhere the largest; `margin` pixels at the border left out.
+RenderComparison Compare(const std::vector<float>& ours, const RenderedImage& theirs, int margin) {
+  RenderComparison c;
+  double sum = 0, sum_sq = 0;
+  for (int v = margin; v < theirs.height - margin; ++v)
+    for (int u = margin; u < theirs.width - margin; ++u) {
+      const size_t i = static_cast<size_t>(v) * theirs.width + u;
+      const double d = ours[i] - theirs.pixels[i];
+      bool flat = true;
+      for (size_t j : {i - 1, i + 1, i - theirs.width, i + theirs.width}) flat = flat && theirs.pixels[j] == theirs.pixels[i];
+      if (flat) {
+        c.worst_flat = std::max(c.worst_flat, std::abs(d));
+        continue;
+      }
+      ++c.edge_pixels;
+      sum += d;
+      sum_sq += d * d;
+    }
+  c.mean = sum / std::max(1L, c.edge_pixels);
+  c.rms = std::sqrt(sum_sq / std::max(1L, c.edge_pixels));
+  return c;
+}
+
+// One view rendered both ways, black 20 and white 230: ours with `o` and the PSF's square-root
+// weights `psf` (empty: flat), render.h's with 16 x 16 samples per pixel and `blur_sigma_px`.
+std::pair<std::vector<float>, RenderedImage> RenderBoth(const Pose& T_target_cam, const FormationOptions& o,
+                                                       const std::vector<double>& psf, double blur_sigma_px) {
+  const TargetTexture texture(kGrid);
+  const auto camera = Camera();
+  FormationParameters p;
+  p.illumination[0] = 210;
+  p.reflectance_black = 0;
+  p.response_offset = 20;
+  p.psf_sqrt_weights = psf;
+  RenderOptions r;
+  r.supersampling = 16;
+  r.blur_sigma_px = blur_sigma_px;
+  r.black = 20, r.white = 230, r.background = 128;
+  return {RenderFormation(*camera, texture, {T_target_cam}, p, o, 128), RenderTarget(*camera, kGrid, T_target_cam.Inverse(), r)};
+}
+
+// The same view rendered by the direct error's formation (boxes of 1/4 px, 4 x 4 per pixel, a flat
+// kernel: the pixel's area) and by core/simulation/render.h (16 x 16 point samples of Reflectance
+// per pixel, 8-bit output), both black 20 and white 230, no blur. Where they may differ: the point
+// samples' coverage of an edge is off by up to half a sample row (1/32 of 210 levels, RMS about
+// 210 / 16^1.5 = 3.3 levels at worst over edge pixels), the 8-bit rounding (RMS 0.29), and the box
+// being a square of the pixel's area rather than its parallelogram (edges a little softer or
+// sharper, no shift). So: the images agree exactly inside squares, the mean difference over edge
+// pixels is near zero (no edge moved), and their RMS difference stays below 2 levels.
+TEST(FormationRender, AgreesWithTheIndependentRenderer) {
+  FormationOptions o;
+  o.psf_size = 4;
+  o.psf_step_px = 0.25;
+  const auto [ours, theirs] = RenderBoth(GridView(), o, {}, 0);
+  ASSERT_EQ(theirs.pixels.size(), ours.size());
+  const RenderComparison c = Compare(ours, theirs, 1);
+  ASSERT_GT(c.edge_pixels, 5000);
+  RecordProperty("edge_pixels", static_cast<int>(c.edge_pixels));
+  RecordProperty("mean_difference", std::to_string(c.mean));
+  RecordProperty("rms_difference", std::to_string(c.rms));  // measured 0.73 (mean -0.006, 46,871 edge pixels)
+  EXPECT_LE(c.worst_flat, 0.5 + 1e-3);  // 8-bit rounding only
+  EXPECT_LT(std::abs(c.mean), 0.3) << "rms " << c.rms;
+  EXPECT_LT(c.rms, 2.0) << "mean " << c.mean;
+}
+
+// Defocus: render.h blurs its pixel-area image with a Gaussian sampled at whole pixels (sigma 1
+// px, radius 3); the same kernel in the direct formation is J = 7 boxes of one pixel at spacing 1
+// with W_ij = g_i g_j. The PSF path (weights' order, their normalisation, offsets) must then give
+// render.h's image to the same few tenths of a level as without blur.
+TEST(FormationRender, ItsPsfIsTheIndependentRenderersDefocus) {
+  FormationOptions o;
+  o.psf_size = 7;
+  o.psf_step_px = 1.0;
+  std::vector<double> g(7), psf;
+  for (int i = 0; i < 7; ++i) g[i] = std::exp(-0.5 * (i - 3) * (i - 3));
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 7; ++i) psf.push_back(std::sqrt(g[i] * g[j]));
+  const auto [ours, theirs] = RenderBoth(GridView(0.1, 0.35), o, psf, 1.0);
+  const RenderComparison c = Compare(ours, theirs, 4);  // render.h clamps at the border
+  ASSERT_GT(c.edge_pixels, 20000);
+  RecordProperty("rms_difference", std::to_string(c.rms));
+  EXPECT_LE(c.worst_flat, 0.5 + 1e-3);
+  EXPECT_LT(std::abs(c.mean), 0.3) << "rms " << c.rms;
+  EXPECT_LT(c.rms, 2.0) << "mean " << c.mean;
+}
+
+}  // namespace
+}  // namespace vical::direct

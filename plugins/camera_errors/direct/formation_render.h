@@ -1,0 +1,37 @@
+#pragma once
+// Whole images rendered with the direct error's own image formation (image_formation.h): for the
+// simulator's images of a direct calibration, the report's rendered frames, and the tests. (The
+// tests check it against core/simulation/render.h, an independent renderer: point samples of
+// Target::Reflectance, Gaussian defocus.)
+#include <vector>
+
+#include "core/geometry/pose.h"
+#include "core/sensors/camera_model.h"
+#include "plugins/camera_errors/direct/image_formation.h"
+
+namespace vical::direct {
+
+// The photometric parameters' values (the estimator's blocks, image_formation.h's order).
+struct FormationParameters {
+  double illumination[kIlluminationSize] = {200, 0, 0, 0, 0, 0};
+  double reflectance_black = 0.1;
+  double response_offset = 10;
+  std::vector<double> psf_sqrt_weights;  // J x J; empty: all 1 (a box of J mu pixels)
+  double vignetting[kVignettingSize] = {0, 0};
+};
+
+// h for a pixel seen at T_target_cam: half the side of the square with the area of the target
+// patch one mu x mu sub-sample covers there. False where the pixel's ray misses the target plane.
+bool FootprintHalfSide(const PixelSample& px, const Pose& T_target_cam, double psf_step_px, float* half_side_m);
+
+// (distance of (u, v) from the image centre / half the diagonal)^2 for an image of w x h pixels.
+float ImageRadius2(double u, double v, int width, int height);
+
+// Every pixel of `camera` (its resolution) through PredictIntensity with the target at the poses
+// `T_target_cam` (N = their number, spaced over the exposure), footprints from the middle pose;
+// `background` where a pixel's ray misses the target plane. Row-major grey levels, not clipped.
+std::vector<float> RenderFormation(const CameraModel& camera, const TargetTexture& texture,
+                                   const std::vector<Pose>& T_target_cam, const FormationParameters& parameters,
+                                   const FormationOptions& options, double background = 128);
+
+}  // namespace vical::direct

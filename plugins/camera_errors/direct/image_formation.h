@@ -1,0 +1,128 @@
+#pragma once
+// Image formation of the direct camera error (2017 paper, section II-F, eqs. 11-23): the grey level
+// a pixel records, predicted from the target's poses during the exposure and the photometric
+// parameters. Written once, templated on the scalar: the cost functor, the simulator's renderer
+// and the tests all evaluate this function.
+//
+//   B(p) = o + V(p) / (N sum_ij W_ij) * sum_n sum_ij W_ij alpha(X_ijn) rho(X_ijn)
+//
+// - Geometry (eqs. 12-15, for any central camera): the ray of sub-sample (i, j) of pixel p,
+//   r_ij = r(p) + mu (i - (J-1)/2) dr/du + mu (j - (J-1)/2) dr/dv (the camera model's lens, not an
+//   undistorted image: rays are the camera plugin's Unproject, linearised over the pixel), meets
+//   the target plane z = 0 at X_ijn = t + s R r_ij, s = -t_z / (R r_ij)_z, with (R, t) =
+//   T_target_cam at pose n of N spaced evenly over the exposure (eq. 21; the poses come from the
+//   spline at t + d + t_e (n / (N-1) - 1/2), the exposure centred on the stamp).
+// - Reflectance (eqs. 17-18): white 1, black rho_b (estimated), box-filtered over the sub-sample's
+//   footprint on the target (a square of half side h, fixed per pixel when it is selected;
+//   target_texture.h).
+// - Illumination (eq. 19): alpha = a0 + a1 x + a2 y + a3 x^2 + a4 y^2 + a5 x y, with (x, y) the
+//   target point relative to the pattern's centre in units of its half extent (the paper's
+//   polynomial in better-conditioned units).
+// - PSF (eq. 20): a J x J kernel at spacing mu [px], W_ij = w_ij^2 from the estimated square roots
+//   w (positive weights, eq. 22's parametrisation). The kernel enters divided by its sum, so its
+//   scale is not a parameter (the paper normalises to max W = 1 instead, which the report shows;
+//   the brightness it leaves is carried by a0 either way).
+// - Exposure (eq. 21): the mean over the N poses. The paper's factor t_e / N would make the image
+//   black at the initial t_e = 0; brightness is a0's, t_e only spreads the poses.
+// - Vignetting (effect "vignetting"; neutral 0): V = 1 + v0 r^2 + v1 r^4, r the distance from the
+//   image centre over the half diagonal.
+// - Response (eq. 23): linear, slope 1 (any slope is a0's), offset o.
+#include <Eigen/Core>
+
+#include "core/util/error.h"
+#include "plugins/camera_errors/direct/target_texture.h"
+
+namespace vical::direct {
+
+constexpr int kIlluminationSize = 6;
+constexpr int kVignettingSize = 2;
+
+struct FormationOptions {
+  int psf_size = 5;          // J: the kernel has J x J samples
+  double psf_step_px = 0.5;  // mu: their spacing [px]
+  int blur_poses = 5;        // N: poses over the exposure; 1: no motion blur
+  void Check() const {
+    if (psf_size < 1 || psf_size > 15) VICAL_THROW("direct: psf_size " << psf_size << " must be 1 to 15");
+    if (!(psf_step_px > 0 && psf_step_px <= 2)) VICAL_THROW("direct: psf_step_px " << psf_step_px << " must be in (0, 2]");
+    if (blur_poses < 1 || blur_poses > 32) VICAL_THROW("direct: blur_poses " << blur_poses << " must be 1 to 32");
+  }
+  int psf_weights() const { return psf_size * psf_size; }
+};
+
+// Where a target point is in the illumination polynomial's units.
+struct IlluminationFrame {
+  double cx = 0, cy = 0;  // the pattern's centre [m]
+  double half_extent = 1;  // [m]
+  static IlluminationFrame Of(const TargetTexture& t) {
+    return {0.5 * (t.x_min() + t.x_max()), 0.5 * (t.y_min() + t.y_max()),
+            0.5 * std::max(t.x_max() - t.x_min(), t.y_max() - t.y_min())};
+  }
+};
+
+// One pixel the error uses: 36 bytes, all that is kept of an image (the recording is never held).
+struct PixelSample {
+  float u = 0, v = 0;     // centre [px]
+  float measured = 0;     // grey level
+  float ray[3] = {0, 0, 1}, ray_du[3] = {0, 0, 0}, ray_dv[3] = {0, 0, 0};  // camera frame, per px
+  float half_footprint_m = 0;  // h: half side of a sub-sample's box on the target
+  float radius2 = 0;           // (distance from the image centre / half diagonal)^2, for V
+};
+
+// The ray through pixel (u, v) and its derivatives, from the camera model; false where the model
+// cannot unproject there or one pixel away.
+template <typename Camera>
+bool PixelRays(const Camera& camera, double u, double v, PixelSample* px) {
+  Eigen::Vector3d r, ru0, ru1, rv0, rv1;
+  if (!camera.Unproject({u, v}, &r) || !camera.Unproject({u - 0.5, v}, &ru0) || !camera.Unproject({u + 0.5, v}, &ru1) ||
+      !camera.Unproject({u, v - 0.5}, &rv0) || !camera.Unproject({u, v + 0.5}, &rv1))
+    return false;
+  for (int k = 0; k < 3; ++k) {
+    px->ray[k] = static_cast<float>(r[k]);
+    px->ray_du[k] = static_cast<float>(ru1[k] - ru0[k]);
+    px->ray_dv[k] = static_cast<float>(rv1[k] - rv0[k]);
+  }
+  return true;
+}
+
+// The predicted grey level of `px` (the equation above). `R_target_cam[n]` (9 values, row-major)
+// and `t_target_cam[n]` (3) for n < N; illumination a (6), rho_b, o, the J x J square-root weights
+// (row j, column i), vignetting v (2). False where a sub-sample's ray does not meet the target plane
+// in front of the camera.
+template <typename T>
+bool PredictIntensity(const PixelSample& px, const FormationOptions& o, const TargetTexture& texture,
+                      const IlluminationFrame& frame, const T* const* R_target_cam, const T* const* t_target_cam,
+                      const T* illumination, const T& reflectance_black, const T& response_offset,
+                      const T* psf_sqrt_weights, const T* vignetting, T* intensity) {
+  const int J = o.psf_size;
+  const double h = px.half_footprint_m, centre = 0.5 * (J - 1);
+  T weight_sum(0.0);
+  for (int k = 0; k < J * J; ++k) weight_sum += psf_sqrt_weights[k] * psf_sqrt_weights[k];
+  T exposure(0.0);
+  for (int n = 0; n < o.blur_poses; ++n) {
+    const T* R = R_target_cam[n];
+    const T* t = t_target_cam[n];
+    for (int j = 0; j < J; ++j)
+      for (int i = 0; i < J; ++i) {
+        const double du = o.psf_step_px * (i - centre), dv = o.psf_step_px * (j - centre);
+        double r[3];
+        for (int k = 0; k < 3; ++k) r[k] = px.ray[k] + du * px.ray_du[k] + dv * px.ray_dv[k];
+        const T dz = R[6] * r[0] + R[7] * r[1] + R[8] * r[2];
+        const T s = -t[2] / dz;
+        if (!(RealPart(s) > 0)) return false;
+        const T x = t[0] + s * (R[0] * r[0] + R[1] * r[1] + R[2] * r[2]);
+        const T y = t[1] + s * (R[3] * r[0] + R[4] * r[1] + R[5] * r[2]);
+        const T rho = 1.0 - (1.0 - reflectance_black) * texture.Darkness(x, y, h, h);
+        const T xn = (x - frame.cx) / frame.half_extent, yn = (y - frame.cy) / frame.half_extent;
+        const T alpha = illumination[0] + illumination[1] * xn + illumination[2] * yn + illumination[3] * xn * xn +
+                        illumination[4] * yn * yn + illumination[5] * xn * yn;
+        const T& w = psf_sqrt_weights[j * J + i];
+        exposure += w * w * alpha * rho;
+      }
+  }
+  const double r2 = px.radius2;
+  const T gain = 1.0 + vignetting[0] * r2 + vignetting[1] * r2 * r2;
+  *intensity = response_offset + gain * exposure / (static_cast<double>(o.blur_poses) * weight_sum);
+  return true;
+}
+
+}  // namespace vical::direct
