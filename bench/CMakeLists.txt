@@ -39,3 +39,6 @@ target_compile_definitions(vical_bench_batch PRIVATE VICAL_BINARY="$<TARGET_FILE
 add_executable(vical_bench_rig rig_bench.cc)
 target_link_libraries(vical_bench_rig PRIVATE vical_plugins vical_simulation benchmark::benchmark)
 target_compile_definitions(vical_bench_rig PRIVATE VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(vical_bench_direct direct_bench.cc)
+target_link_libraries(vical_bench_direct PRIVATE vical_plugins vical_simulation benchmark::benchmark)

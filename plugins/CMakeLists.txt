@@ -5,12 +5,13 @@ vical_add_library(plugins
           imu_models/intrinsic/intrinsic_imu_model.cc
           camera_errors/corner/corner_camera_error.cc
           camera_errors/direct/target_texture.cc camera_errors/direct/formation_render.cc
+          camera_errors/direct/direct_frame_error.cc
           camera_models/pinhole/pinhole_camera.cc
           camera_models/central/central_camera.cc
           targets/grid_targets.cc
           detectors/grey_image.cc detectors/aprilgrid_detector.cc detectors/checkerboard_detector.cc
           detectors/image_output.cc detectors/detection_outputs.cc
-          data_sources/image_stream.cc data_sources/detection_cache.cc data_sources/kalibr_rig.cc data_sources/sensor_streams.cc
+          data_sources/image_stream.cc data_sources/detection_cache.cc data_sources/kalibr_rig.cc data_sources/sensor_streams.cc data_sources/pixel_capture.cc
           data_sources/asl/asl_data_source.cc data_sources/kalibr_folder/kalibr_folder_data_source.cc
   PUBLIC_LINK vical_cli vical_pipeline vical_estimator vical_io vical_diagnostics
   PRIVATE_LINK yaml-cpp apriltag::apriltag opencv_core opencv_imgproc opencv_calib3d)

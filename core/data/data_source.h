@@ -16,6 +16,23 @@ namespace vical {
 using ImageCallback = std::function<void(const std::string& camera, size_t index, int64_t t_ns,
                                          const ImageView& image, const TargetDetection& detection)>;
 
+// Which pixels of each image the detection pass keeps (the direct camera error's measurements,
+// 2017 paper eq. 24): in images where the target was found, those inside the detected corners'
+// hull (widened to the board's printed border) whose grey-level gradient exceeds the threshold,
+// and their neighbours within `margin_px` (the edges move a little as the estimate does);
+// saturated pixels are left out. An AprilGrid filling a 752x480 image has some 80,000 such pixels
+// with a margin of 2; every one costs J*J*N samples per evaluation, so beyond `max_pixels` an
+// evenly spread subset is kept (a diagonal lattice of pixels, every edge still sampled).
+struct PixelCaptureOptions {
+  bool enabled = false;
+  double gradient_threshold = 12;  // tau [levels/px of an 8-bit image; x257 for 16-bit images]
+  int margin_px = 1;
+  double saturation = 254;         // levels at or above this (8-bit; x257 for 16-bit) are not used
+  double hull_growth = 0.12;       // the hull widened by this fraction of its size about its centre
+  int max_pixels = 8000;           // per image
+  void Check() const;
+};
+
 struct DataSourceRequest {
   std::string path;  // folder or file
   // Kalibr's YAML files; empty: the source's default place (the folder's top, or beside the bag).
@@ -39,6 +56,7 @@ struct DataSourceRequest {
   bool redetect = false;  // ignore an existing cache
   size_t max_message_bytes = 16u << 20;  // message streams (LCM): larger messages are dropped
   ImageCallback on_image;
+  PixelCaptureOptions pixel_capture;  // direct camera error: images are not cached then
   ProgressCallback progress;
   WarningCallback warn;
   StopCheck stop;  // read between images of the detection pass: vical::Stopped, no cache written

@@ -1,4 +1,5 @@
 #include "core/data/dataset.h"
+#include "core/data/data_source.h"
 
 #include <cmath>
 
@@ -61,6 +62,14 @@ void TimeWindow::Check() const {
   if (from_s < 0) VICAL_THROW("time window: start " << from_s << " s is negative");
   if (to_s >= 0 && to_s <= from_s)
     VICAL_THROW("time window: end " << to_s << " s is not after its start " << from_s << " s");
+}
+
+void PixelCaptureOptions::Check() const {
+  if (!(gradient_threshold > 0)) VICAL_THROW("pixel capture: gradient_threshold " << gradient_threshold << " must be positive");
+  if (margin_px < 0 || margin_px > 10) VICAL_THROW("pixel capture: margin_px " << margin_px << " must be 0 to 10");
+  if (!(saturation > 0)) VICAL_THROW("pixel capture: saturation " << saturation << " must be positive");
+  if (!(hull_growth >= 0 && hull_growth < 1)) VICAL_THROW("pixel capture: hull_growth " << hull_growth << " must be in [0, 1)");
+  if (max_pixels < 1) VICAL_THROW("pixel capture: max_pixels must be at least 1");
 }
 
 void CheckDataset(const Dataset& d, const DatasetCheckOptions& options) {

@@ -46,9 +46,17 @@ struct CornerObservation {
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();  // [px]
 };
 
+// A pixel kept of an image for the direct camera error (its grey level where the image's gradient
+// is large, plugins/data_sources/pixel_capture.h): 8 bytes, all that is kept of the image.
+struct FramePixel {
+  uint16_t u = 0, v = 0;  // column, row
+  float level = 0;        // grey level as decoded (0-255 for 8-bit images, 0-65535 for 16-bit)
+};
+
 struct CameraFrame {
   int64_t t_ns = 0;  // camera clock
   std::vector<CornerObservation> corners;
+  std::vector<FramePixel> pixels;  // only when the data source was asked to capture them
 };
 
 // How a camera's detections were obtained, when they came from images.

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
 #include <mutex>
 
@@ -33,6 +34,7 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
   bool any_shifted = false;
   int block = 0;
   f->terms_.reserve(spec.terms.size());
+  std::vector<int> seg_first(spec.terms.size());
   for (size_t j = 0; j < spec.terms.size(); ++j) {
     Term t;
     const SplineTerm& st = spec.terms[j];
@@ -46,18 +48,18 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
       any_shifted = true;
       lo += spec.offset_center_s - spec.offset_padding_s;
       hi += spec.offset_center_s + spec.offset_padding_s;
+      if (spec.exposure_time) {
+        t.exposure_fraction = st.exposure_fraction;
+        lo += std::min(0.0, st.exposure_fraction) * spec.exposure_max_s;
+        hi += std::max(0.0, st.exposure_fraction) * spec.exposure_max_s;
+      }
     }
     int seg_lo, seg_hi;
     double u;
     if (!s->Locate(lo, &seg_lo, &u) || !s->Locate(hi, &seg_hi, &u)) return nullptr;
     t.first_segment = seg_lo;
     t.num_knots = seg_hi - seg_lo + s->order();
-    t.first_block = block;
-    for (int k = 0; k < t.num_knots; ++k) {
-      f->mutable_parameter_block_sizes()->push_back(s->dim());
-      f->blocks_.push_back(s->knot(seg_lo + k));
-    }
-    block += t.num_knots;
+    seg_first[j] = seg_lo;
     VICAL_CHECK(st.components.empty() || st.components.size() == st.derivatives.size());
     Layout layout;
     layout.shifted = st.shifted;
@@ -77,6 +79,26 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
     t.layout = Layout::Intern(std::move(layout));
     f->terms_.push_back(t);
   }
+  // The knots: terms of one spline share its blocks (Ceres refuses a parameter block twice in one
+  // residual block), one contiguous run from the first knot any of them reaches to the last.
+  std::vector<bool> placed(f->terms_.size(), false);
+  for (size_t j = 0; j < f->terms_.size(); ++j) {
+    if (placed[j]) continue;
+    UniformBSpline* s = f->terms_[j].spline;
+    int lo = seg_first[j], hi = seg_first[j] + f->terms_[j].num_knots;
+    for (size_t i = j; i < f->terms_.size(); ++i)
+      if (f->terms_[i].spline == s) lo = std::min(lo, seg_first[i]), hi = std::max(hi, seg_first[i] + f->terms_[i].num_knots);
+    for (size_t i = j; i < f->terms_.size(); ++i)
+      if (f->terms_[i].spline == s) {
+        f->terms_[i].first_block = block + seg_first[i] - lo;
+        placed[i] = true;
+      }
+    for (int k = lo; k < hi; ++k) {
+      f->mutable_parameter_block_sizes()->push_back(s->dim());
+      f->blocks_.push_back(s->knot(k));
+    }
+    block += hi - lo;
+  }
   f->first_static_block_ = block;
   for (size_t i = 0; i < spec.static_blocks.size(); ++i) {
     VICAL_CHECK(inner_sizes[spec.terms.size() + i] == spec.static_blocks[i].second);
@@ -94,6 +116,12 @@ std::unique_ptr<SplineFactor> SplineFactor::Create(SplineFactorSpec spec) {
       f->drift_dt_s_ = spec.drift_dt_s;
       f->mutable_parameter_block_sizes()->push_back(1);
       f->blocks_.push_back(spec.time_drift);
+      ++block;
+    }
+    if (spec.exposure_time) {
+      f->exposure_block_ = block;
+      f->mutable_parameter_block_sizes()->push_back(1);
+      f->blocks_.push_back(spec.exposure_time);
     }
   }
   for (int s : inner_sizes) f->inner_cols_ += s;
@@ -111,6 +139,7 @@ bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<s
                                   std::vector<int>* local_segment) const {
   const double d = (offset_block_ >= 0 ? parameters[offset_block_][0] : 0.0) +
                    (drift_block_ >= 0 ? parameters[drift_block_][0] * drift_dt_s_ : 0.0);
+  const double te = exposure_block_ >= 0 ? parameters[exposure_block_][0] : 0.0;
   const size_t n_terms = terms_.size();
   states->resize(n_terms);
   rates->resize(n_terms);
@@ -123,7 +152,7 @@ bool SplineFactor::EvaluateStates(double const* const* parameters, std::vector<s
     const int k = s.order();
     int seg;
     double u;
-    if (!s.Locate(t.t_rel_s + (layout.shifted ? d : 0.0), &seg, &u)) return false;
+    if (!s.Locate(t.t_rel_s + (layout.shifted ? d + t.exposure_fraction * te : 0.0), &seg, &u)) return false;
     const int local = seg - t.first_segment;
     if (local < 0 || local + k > t.num_knots) return false;  // offset left the padded interval
     (*local_segment)[j] = local;
@@ -249,6 +278,8 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
   // drift's is requested.
   const bool need_drift = drift_block_ >= 0 && jacobians[drift_block_];
   const bool need_offset = offset_block_ >= 0 && (jacobians[offset_block_] || need_drift);
+  double* J_exposure = exposure_block_ >= 0 ? jacobians[exposure_block_] : nullptr;
+  if (J_exposure) std::fill(J_exposure, J_exposure + R, 0.0);
   double* J_shift = nullptr;
   if (need_offset) {
     J_shift = jacobians[offset_block_];
@@ -258,25 +289,29 @@ bool SplineFactor::Evaluate(double const* const* parameters, double* residuals, 
     }
     std::fill(J_shift, J_shift + R, 0.0);
   }
+  // Knot blocks may be shared by terms of one spline: cleared once, then each term adds its part.
+  for (int b = 0; b < first_static_block_; ++b)
+    if (jacobians[b]) std::fill(jacobians[b], jacobians[b] + static_cast<size_t>(R) * parameter_block_sizes()[b], 0.0);
   for (size_t j = 0; j < n_terms; ++j) {
     const Term& t = terms_[j];
     const Layout& layout = *t.layout;
     const UniformBSpline& s = *t.spline;
     const int k = s.order(), D = s.dim();
     const auto Jj = J.middleCols(col_of[j], t.state_size);
-    for (int b = 0; b < t.num_knots; ++b) {
-      double* out = jacobians[t.first_block + b];
+    for (int i = 0; i < k; ++i) {  // the knots of the current support
+      double* out = jacobians[t.first_block + local_segment[j] + i];
       if (!out) continue;
       Eigen::Map<RowMajorMatrix> Jk(out, R, D);
-      Jk.setZero();
-      const int i = b - local_segment[j];
-      if (i < 0 || i >= k) continue;  // padding knot outside the current support
       for (size_t e = 0; e < layout.entries.size(); ++e)
         Jk.col(layout.entries[e].component) += weights[j][layout.entries[e].derivative * k + i] * Jj.col(e);
     }
     if (need_offset && layout.shifted) {
       Eigen::Map<Eigen::VectorXd> Jd(J_shift, R);
       Jd.noalias() += Jj * Eigen::Map<const Eigen::VectorXd>(rates[j].data(), t.state_size);
+    }
+    if (J_exposure && layout.shifted && t.exposure_fraction != 0) {
+      Eigen::Map<Eigen::VectorXd> Je(J_exposure, R);
+      Je.noalias() += t.exposure_fraction * (Jj * Eigen::Map<const Eigen::VectorXd>(rates[j].data(), t.state_size));
     }
   }
   if (need_drift)

@@ -18,6 +18,11 @@
 // shift must stay inside the padded interval (the evaluation fails outside it, and the drift's
 // bounds keep it inside).
 //
+// Exposure time (the direct camera error, 2017 paper eq. 21): with an exposure block t_e, shifted
+// term j is evaluated at t + d + f_j t_e, f_j its `exposure_fraction` (the poses over an exposure
+// centred on the stamp: f in [-1/2, 1/2]); the Jacobian with respect to t_e is sum_j f_j times
+// term j's part of that with respect to d. The padded interval covers t_e in [0, exposure_max_s].
+//
 // Residual compression: a factor with many residual rows R (all corners of a frame) but few inner
 // columns C (the evaluated states and static blocks) is reported to Ceres as C+1 rows. With the
 // thin QR decomposition [J_states J_static] = Q R_c of the inner Jacobian, the rows are
@@ -29,8 +34,10 @@
 // residuals for diagnostics.
 //
 // Parameter blocks of the resulting cost function, in order:
-//   [knots of term 0] [knots of term 1] ... [static blocks] [time offset, if any term is shifted]
-//   [time drift, if given]
+//   [knots of term 0's spline] [knots of the next term's spline, if another] ... [static blocks]
+//   [time offset, if any term is shifted] [time drift, if given] [exposure time, if given]
+// Terms of one spline (the poses over an exposure) share its knots: one run of blocks from the
+// first knot any of them can reach to the last (Ceres takes a parameter block once per residual).
 // Inner cost function parameter blocks, in order:
 //   [state of term 0] [state of term 1] ... [static blocks]
 // where the state of a term is its spline's derivatives `derivatives[0], derivatives[1], ...`,
@@ -53,6 +60,7 @@ struct SplineTerm {
   std::vector<int> derivatives;  // e.g. {0, 1}: value and first derivative
   bool shifted = false;          // evaluated at t + time offset
   std::vector<std::vector<int>> components;  // optional, per derivative: the components used
+  double exposure_fraction = 0;  // shifted terms with an exposure block: at t + d + this * t_e
 };
 
 struct SplineFactorSpec {
@@ -63,6 +71,8 @@ struct SplineFactorSpec {
   double offset_padding_s = 0;    // half-width of the padded interval
   double* time_drift = nullptr;   // optional drift r [s/s] (only with a time offset)
   double drift_dt_s = 0;          // coefficient of r: camera time since the first camera stamp
+  double* exposure_time = nullptr;  // optional exposure t_e [s] (only with a time offset)
+  double exposure_max_s = 0;        // the largest t_e the padded interval must allow
   std::unique_ptr<ceres::CostFunction> inner;
   bool compress = true;  // compress when the inner cost has more rows than columns + 1
 };
@@ -104,6 +114,7 @@ class SplineFactor final : public ceres::CostFunction {
     UniformBSpline* spline = nullptr;
     const Layout* layout = nullptr;
     double t_rel_s = 0;  // time relative to the spline's t0
+    double exposure_fraction = 0;
     int first_segment = 0, num_knots = 0, first_block = 0;
     int state_size = 0;
   };
@@ -117,7 +128,7 @@ class SplineFactor final : public ceres::CostFunction {
                        std::vector<const double*>* out) const;
   std::vector<Term> terms_;
   std::vector<std::pair<double*, int>> static_blocks_;
-  int first_static_block_ = 0, offset_block_ = -1, drift_block_ = -1;
+  int first_static_block_ = 0, offset_block_ = -1, drift_block_ = -1, exposure_block_ = -1;
   double drift_dt_s_ = 0;
   std::unique_ptr<ceres::CostFunction> inner_;
   std::vector<double*> blocks_;

@@ -1,4 +1,5 @@
 #include "plugins/data_sources/image_stream.h"
+#include "plugins/data_sources/pixel_capture.h"
 
 #include <algorithm>
 #include <atomic>
@@ -144,6 +145,15 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
         const EncodedImage& image = run[k];
         const size_t index = first + k;
         ImageDetection r = DetectEncodedImage(image, detector, options.width, options.height, tracker.get());
+        if (r.problem.empty() && options.pixel_capture.enabled && r.detection.accepted) {
+          try {
+            cv::Mat grey = r.image;
+            if (grey.channels() == 3) cv::cvtColor(r.image, grey, cv::COLOR_BGR2GRAY);
+            r.frame.pixels = CapturePixels(grey, r.frame, options.pixel_capture);
+          } catch (const std::exception& e) {
+            r.problem = e.what();
+          }
+        }
         if (r.problem.empty() && options.on_image) {
           try {
             options.on_image(options.camera, index, image.t_ns, ViewOf(r.image), r.detection);
@@ -223,7 +233,8 @@ std::vector<CameraFrame> DetectCameraImages(const DataSourceRequest& request, co
                                 ? std::string()
                                 : (fs::path(request.detection_cache_dir) / camera).string();
   std::vector<CameraFrame> frames;
-  if (!cache.empty() && !request.redetect && !request.on_image) {
+  // The cache holds corners only: a pass that keeps pixels reads the images again.
+  if (!cache.empty() && !request.redetect && !request.on_image && !request.pixel_capture.enabled) {
     std::string why;
     if (ReadDetectionCache(cache, key, &frames, stats, &why)) {
       if (request.progress)
@@ -241,6 +252,8 @@ std::vector<CameraFrame> DetectCameraImages(const DataSourceRequest& request, co
   options.height = height;
   options.expected_images = expected_images;
   options.on_image = request.on_image;
+  options.pixel_capture = request.pixel_capture;
+  if (options.pixel_capture.enabled) options.pixel_capture.Check();
   options.progress = request.progress;
   options.stop = request.stop;
   StreamDetection d = DetectImageStream(next, detector, options);

@@ -54,6 +54,7 @@ struct StreamDetectionOptions {
   int run_length = 16;
   size_t expected_images = 0; // for the progress fraction (0: unknown)
   ImageCallback on_image;
+  PixelCaptureOptions pixel_capture;  // the direct error's pixels of frames with the target
   ProgressCallback progress;
   StopCheck stop;  // read before every image; once true the pass ends with vical::Stopped
 };

@@ -414,6 +414,83 @@ TEST_F(RosbagTest, EveryImageEncodingGivesTheSameDetections) {
   ExpectSameFrames(ref, mono16.dataset.cameras.at(0).frames, 0.05);
 }
 
+// The direct error's pixels, kept in the detection pass (PixelCaptureOptions): in every frame with
+// the target, thousands of pixels (about max_pixels), each on a gradient above tau or within the
+// margin of one, none saturated, all inside the image; none in frames without it; 8 bytes each
+// (stated per frame). A mono16 bag of the same images keeps the same pixels at 257 times the levels.
+TEST_F(RosbagTest, DirectPixelsAreKeptInTheDetectionPassAndThe16BitImagesGiveTheSame) {
+  auto load = [&](const fs::path& path, const std::string& source) {
+    DataSourceRequest req;
+    req.path = path.string();
+    req.window = {0, 2};
+    req.pixel_capture.enabled = true;
+    return registry_.CreateDataSource(source)->Load(req);
+  };
+  const Dataset folder = load(asl(), "asl");
+  const auto& frames = folder.cameras.at(0).frames;
+  EXPECT_TRUE(folder.cameras.at(0).detection && folder.cameras.at(0).detection->problems.empty());
+  ASSERT_GE(frames.size(), 20u);
+  const PixelCaptureOptions o;
+  size_t with_target = 0, pixels = 0;
+  for (const CameraFrame& f : frames) {
+    if (f.corners.size() < 4) {
+      EXPECT_TRUE(f.pixels.empty());
+      continue;
+    }
+    ++with_target;
+    pixels += f.pixels.size();
+    EXPECT_GT(f.pixels.size(), 1000u);
+    // The lattice keeps k-th pixels of those that pass: at most max_pixels, give or take the
+    // lattice's unevenness (a quarter).
+    EXPECT_LT(f.pixels.size(), 1.25 * o.max_pixels);
+    // Against the image itself: each pixel's own gradient, or one within the margin, is above tau.
+    const AslImage* listed = nullptr;
+    static const auto list = ReadAslImageList((asl() / "mav0" / "cam0" / "data.csv").string());
+    for (const AslImage& im : list)
+      if (im.t_ns == f.t_ns) listed = &im;
+    ASSERT_TRUE(listed);
+    const cv::Mat img = cv::imread((asl() / "mav0" / "cam0" / "data" / listed->file).string(), cv::IMREAD_GRAYSCALE);
+    auto gradient = [&](int u, int v) {
+      if (u < 1 || v < 1 || u + 1 >= img.cols || v + 1 >= img.rows) return 0.0;
+      const double gx = 0.5 * (img.at<uint8_t>(v, u + 1) - img.at<uint8_t>(v, u - 1));
+      const double gy = 0.5 * (img.at<uint8_t>(v + 1, u) - img.at<uint8_t>(v - 1, u));
+      return std::sqrt(gx * gx + gy * gy);
+    };
+    for (const FramePixel& p : f.pixels) {
+      ASSERT_LT(p.u, img.cols);
+      ASSERT_LT(p.v, img.rows);
+      ASSERT_EQ(p.level, img.at<uint8_t>(p.v, p.u));
+      ASSERT_LT(p.level, o.saturation);
+      bool near_edge = false;
+      for (int dv = -o.margin_px; dv <= o.margin_px && !near_edge; ++dv)
+        for (int du = -o.margin_px; du <= o.margin_px && !near_edge; ++du)
+          near_edge = gradient(p.u + du, p.v + dv) > o.gradient_threshold;
+      ASSERT_TRUE(near_edge) << p.u << ", " << p.v;
+    }
+  }
+  ASSERT_GT(with_target, 10u);
+  RecordProperty("pixels_per_frame", static_cast<int>(pixels / with_target));
+  RecordProperty("bytes_per_frame", static_cast<int>(pixels / with_target * sizeof(FramePixel)));
+  EXPECT_EQ(sizeof(FramePixel), 8u);
+  // The same images as mono16 in a bag.
+  const Dataset sixteen = load(Bag("mono16"), "rosbag");
+  const auto& frames16 = sixteen.cameras.at(0).frames;
+  ASSERT_EQ(frames16.size(), frames.size());
+  size_t same = 0, total = 0;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    std::map<std::pair<int, int>, float> a;
+    for (const FramePixel& p : frames[k].pixels) a[{p.u, p.v}] = p.level;
+    total += a.size();
+    for (const FramePixel& p : frames16[k].pixels) {
+      const auto it = a.find({p.u, p.v});
+      if (it != a.end() && p.level == it->second * 257) ++same;
+    }
+  }
+  // The hull comes from the detected corners, which move by hundredths of a pixel between the
+  // two (ExpectSameFrames' 0.05 px): a pixel on the hull's edge may fall either way.
+  EXPECT_GT(same, 0.995 * total) << same << " of " << total;
+}
+
 // The recorder's clock steps back by 3 s at 5 s into the 8-s bag (header stamps only: the messages
 // still arrive in order): the part before the step (5 s) is kept in every stream, named in a note,
 // with the measurements the unjumped bag has there; the 3 s after it are not joined or interleaved.

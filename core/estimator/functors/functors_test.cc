@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <random>
+#include <set>
 
 #include "core/estimator/functors/accelerometer_error.h"
 #include "core/estimator/functors/bias_random_walk_error.h"
@@ -411,6 +412,64 @@ TEST(SplineFactor, DriftShiftsByItsCoefficientAndItsJacobianMatchesNumeric) {
   for (size_t i = 0; i < r.size(); ++i) EXPECT_NEAR(r[i], r_ref[i], 1e-9);
   const size_t nb = J.size();
   EXPECT_LE((J[nb - 1] - 7.5 * J[nb - 2]).norm(), 1e-9 * J[nb - 1].norm());
+}
+
+// Two poses of one spline, as the direct error's poses over an exposure: a smooth function of both.
+struct TwoPosesError {
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* r) const {
+    for (int i = 0; i < 6; ++i) r[i] = a[i] - 2.0 * b[i] + a[i] * b[(i + 1) % 6];
+    return true;
+  }
+};
+
+// Exposure time: terms at t + d - t_e/2 and t + d + t_e/2 (fractions -1/2, 1/2). The Jacobian with
+// respect to t_e matches central differences; the factor equals the same inner cost on terms placed
+// at those times by hand; and the padding lets t_e grow to exposure_max_s, no further.
+TEST(SplineFactor, ExposureSpreadsTheTermsAndItsJacobianMatchesNumeric) {
+  TestSplines s;
+  double d = 0.0013, te = 0.004;
+  auto make = [&](double f0, double f1, int64_t t0, int64_t t1, double* exposure) {
+    SplineFactorSpec spec;
+    spec.terms = {{&s.pose, t0, {0}, true}, {&s.pose, t1, {0}, true}};
+    spec.terms[0].exposure_fraction = f0;
+    spec.terms[1].exposure_fraction = f1;
+    spec.time_offset = &d;
+    spec.offset_padding_s = 0.01;
+    spec.exposure_time = exposure;
+    spec.exposure_max_s = 0.02;
+    spec.compress = false;
+    spec.inner.reset(new ceres::AutoDiffCostFunction<TwoPosesError, 6, 6, 6>(new TwoPosesError));
+    return SplineFactor::Create(std::move(spec));
+  };
+  auto f = make(-0.5, 0.5, 120'000'000, 120'000'000, &te);
+  ASSERT_TRUE(f);
+  // Both terms read the one spline: its knots are blocks once (Ceres refuses a block twice).
+  const std::set<double*> unique(f->blocks().begin(), f->blocks().end());
+  EXPECT_EQ(unique.size(), f->blocks().size());
+  ExpectJacobiansMatchNumeric(*f, Params(*f), 1e-5);
+  // By hand: the terms at t -+ t_e/2, no exposure block.
+  auto by_hand = make(0, 0, 120'000'000 - 2'000'000, 120'000'000 + 2'000'000, nullptr);
+  ASSERT_TRUE(by_hand);
+  std::vector<double> r, r_hand;
+  testing::AnalyticJacobians(*f, Params(*f), &r);
+  testing::AnalyticJacobians(*by_hand, Params(*by_hand), &r_hand);
+  ASSERT_EQ(r.size(), r_hand.size());
+  for (size_t i = 0; i < r.size(); ++i) EXPECT_NEAR(r[i], r_hand[i], 1e-12);
+  // Its rows with respect to t_e are not zero: the exposure is observable through the spread.
+  const auto J = testing::AnalyticJacobians(*f, Params(*f));
+  EXPECT_GT(J.back().norm(), 1e-3);
+  // With d near the edge of its padding (0.01 around 0), t_e = exposure_max_s still evaluates;
+  // t_e = 0.05 s puts the second term 25 ms later, past the knots the factor holds.
+  auto params = Params(*f);
+  params[params.size() - 2][0] = 0.0099;
+  std::vector<const double*> ptr;
+  for (auto& p : params) ptr.push_back(p.data());
+  std::vector<double> out(f->num_residuals());
+  params.back()[0] = 0.02;
+  EXPECT_TRUE(f->Evaluate(ptr.data(), out.data(), nullptr));
+  params.back()[0] = 0.05;
+  EXPECT_FALSE(f->Evaluate(ptr.data(), out.data(), nullptr));
 }
 
 std::shared_ptr<PinholeCamera> TestCamera(const std::string& distortion) {

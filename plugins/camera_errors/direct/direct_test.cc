@@ -10,6 +10,9 @@
 #include <random>
 
 #include "core/simulation/render.h"
+#include "core/estimator/functors/corner_reprojection_error.h"
+#include "core/estimator/spline_factor.h"
+#include "plugins/camera_errors/direct/direct_frame_error.h"
 #include "plugins/camera_errors/direct/formation_render.h"
 #include "plugins/camera_errors/direct/image_formation.h"
 #include "plugins/camera_errors/direct/target_texture.h"
@@ -109,13 +112,19 @@ std::shared_ptr<PinholeCamera> Camera() {
                                          std::vector<double>{-0.28, 0.07, 0.0002, 0.00002}, 752, 480);
 }
 
+// The small formation the frame tests use: a 3 x 3 kernel at 0.7 px, 3 poses over the exposure.
+FormationOptions SmallFormation() {
+  FormationOptions o;
+  o.psf_size = 3;
+  o.psf_step_px = 0.7;
+  o.blur_poses = 3;
+  return o;
+}
+
 TEST(ImageFormation, DerivativesMatchCentralDifferences) {
   const TargetTexture texture(kGrid);
   const auto camera = Camera();
-  PixelsCost cost{{}, {}, &texture, IlluminationFrame::Of(texture)};
-  cost.options.psf_size = 3;
-  cost.options.psf_step_px = 0.7;
-  cost.options.blur_poses = 3;
+  PixelsCost cost{{}, SmallFormation(), &texture, IlluminationFrame::Of(texture)};
   // Poses over an exposure: the view turning and sliding a little.
   std::vector<std::vector<double>> params;
   for (int n = 0; n < 3; ++n) {
@@ -142,7 +151,7 @@ TEST(ImageFormation, DerivativesMatchCentralDifferences) {
     if (std::abs(g) < 30) continue;
     PixelSample px;
     px.u = u, px.v = v;
-    ASSERT_TRUE(PixelRays(*camera, u, v, &px));
+    ASSERT_TRUE(SampleRays(*camera, u, v, &px));
     ASSERT_TRUE(FootprintHalfSide(px, middle, cost.options.psf_step_px, &px.half_footprint_m));
     px.radius2 = ImageRadius2(u, v, 752, 480);
     cost.pixels.push_back(px);
@@ -158,6 +167,183 @@ TEST(ImageFormation, DerivativesMatchCentralDifferences) {
   // And the derivatives are not all zero where it matters: every pose moves some pixel.
   const auto J = testing::AnalyticJacobians(*owned, params);
   for (int n = 0; n < 6; ++n) EXPECT_GT(J[n].cwiseAbs().maxCoeff(), 1.0) << "block " << n;
+}
+
+// The frame error's written-out derivatives against PredictIntensity differentiated by jets (itself
+// checked against central differences above), on the same pose chain (T_target_imu = (R_ref
+// Exp(phi), p), T_cam_imu from q and t).
+struct ReferenceFrameCost {
+  std::vector<PixelSample> pixels;
+  FormationOptions options;
+  const TargetTexture* texture;
+  IlluminationFrame frame;
+  Eigen::Matrix3d R_ref;
+  double sigma;
+  template <typename T>
+  bool operator()(T const* const* p, T* residuals) const {
+    const int N = options.blur_poses;
+    std::vector<std::array<T, 9>> R(N);
+    std::vector<std::array<T, 3>> t(N);
+    std::vector<const T*> R_ptr, t_ptr;
+    for (int n = 0; n < N; ++n) {
+      Mat3<T> R_ct;
+      Vec3<T> t_ct;
+      CamFromTarget<T>(R_ref, p[n], p[n] + 3, p[N], p[N + 1], &R_ct, &t_ct);
+      const Mat3<T> R_tc = R_ct.transpose();
+      const Vec3<T> t_tc = -(R_tc * t_ct);
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) R[n][3 * a + b] = R_tc(a, b);
+        t[n][a] = t_tc[a];
+      }
+      R_ptr.push_back(R[n].data());
+      t_ptr.push_back(t[n].data());
+    }
+    for (size_t k = 0; k < pixels.size(); ++k) {
+      T b;
+      if (!PredictIntensity<T>(pixels[k], options, *texture, frame, R_ptr.data(), t_ptr.data(), p[N + 2], p[N + 3][0],
+                               p[N + 4][0], p[N + 5], p[N + 6], &b))
+        return false;
+      residuals[k] = (b - static_cast<double>(pixels[k].measured)) / sigma;
+    }
+    return true;
+  }
+};
+
+// Pixels of a view near the pattern's edges, with their measured levels from a render of `view`.
+std::vector<PixelSample> EdgePixels(const Pose& view, const FormationOptions& o, int count, uint32_t seed) {
+  const TargetTexture texture(kGrid);
+  const auto camera = Camera();
+  const auto image = RenderFormation(*camera, texture, {view}, FormationParameters(), FormationOptions());
+  std::mt19937 rng(seed);
+  std::vector<PixelSample> out;
+  for (int tries = 0; static_cast<int>(out.size()) < count && tries < 200000; ++tries) {
+    const int u = 1 + static_cast<int>(rng() % 750), v = 1 + static_cast<int>(rng() % 478);
+    if (std::abs(image[v * 752 + u] - image[v * 752 + u - 1]) < 30) continue;
+    PixelSample px;
+    px.u = u, px.v = v;
+    px.measured = image[v * 752 + u] + 3.0f;
+    if (!SampleRays(*camera, u, v, &px) || !FootprintHalfSide(px, view, o.psf_step_px, &px.half_footprint_m)) continue;
+    px.radius2 = ImageRadius2(u, v, 752, 480);
+    out.push_back(px);
+  }
+  return out;
+}
+
+// A frame's parameter blocks at a view of the grid: N poses about T_target_imu = view (T_cam_imu
+// near identity), the photometric blocks away from their neutral values.
+std::vector<std::vector<double>> FrameParameters(const FormationOptions& o) {
+  std::vector<std::vector<double>> p;
+  for (int n = 0; n < o.blur_poses; ++n) p.push_back({0.003 * n, -0.002 * n, 0.001, 0.0008 * n, -0.0004 * n, 0.002});
+  p.push_back({0.01, -0.02, 0.005, 0.9997});  // q_cam_imu (x, y, z, w), not quite unit
+  p.push_back({0.01, -0.005, 0.02});
+  p.push_back({190, 8, -5, -12, 4, 3});
+  p.push_back({0.08});
+  p.push_back({12});
+  std::vector<double> w;
+  for (int k = 0; k < o.psf_weights(); ++k) w.push_back(0.4 + 0.6 * std::exp(-0.3 * std::abs(k - o.psf_weights() / 2)));
+  p.push_back(w);
+  p.push_back({-0.1, 0.02});
+  return p;
+}
+
+TEST(DirectFrameError, WrittenOutDerivativesAreThoseOfTheFormation) {
+  const FormationOptions o = SmallFormation();
+  const Pose view = GridView();
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  const std::vector<PixelSample> pixels = EdgePixels(view, o, 20, 8);
+  ASSERT_EQ(pixels.size(), 20u);
+  const DirectFrameError ours(pixels, o, texture, view.R, 2.0);
+  auto* ref = new ceres::DynamicAutoDiffCostFunction<ReferenceFrameCost, 8>(
+      new ReferenceFrameCost{pixels, o, texture.get(), IlluminationFrame::Of(*texture), view.R, 2.0});
+  const auto params = FrameParameters(o);
+  for (const auto& b : params) ref->AddParameterBlock(static_cast<int>(b.size()));
+  ref->SetNumResiduals(static_cast<int>(pixels.size()));
+  std::unique_ptr<ceres::CostFunction> reference(ref);
+  ASSERT_EQ(ours.parameter_block_sizes(), reference->parameter_block_sizes());
+  std::vector<double> r_ours, r_ref;
+  const auto J_ours = testing::AnalyticJacobians(ours, params, &r_ours);
+  const auto J_ref = testing::AnalyticJacobians(*reference, params, &r_ref);
+  for (size_t k = 0; k < r_ours.size(); ++k) EXPECT_NEAR(r_ours[k], r_ref[k], 1e-9 * (1 + std::abs(r_ref[k])));
+  for (size_t b = 0; b < params.size(); ++b) {
+    const double scale = 1.0 + J_ref[b].cwiseAbs().maxCoeff();
+    EXPECT_LE((J_ours[b] - J_ref[b]).cwiseAbs().maxCoeff(), 1e-9 * scale) << "block " << b;
+    EXPECT_GT(J_ref[b].cwiseAbs().maxCoeff(), 0.0) << "block " << b << " has no effect";
+  }
+  // And directly against central differences.
+  testing::ExpectJacobiansMatchNumeric(ours, params, 1e-5, 1e-8);
+}
+
+// The frame's error as the estimator holds it: a SplineFactor over the IMU pose spline with N terms
+// spread over the exposure (fractions n / (N-1) - 1/2), the time offset and the exposure time, its
+// rows reduced by QR to the inner columns + 1 (eqs. 25-27). Reduced and unreduced give the same
+// cost, gradient and Gauss-Newton matrix; the reduced one has as many rows whatever the view.
+TEST(DirectFrameError, QrReducedFrameHasTheCostGradientAndGaussNewtonMatrixOfTheFullOne) {
+  const FormationOptions o = SmallFormation();
+  const Pose view = GridView();
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  std::vector<PixelSample> pixels = EdgePixels(view, o, 300, 9);
+  ASSERT_EQ(pixels.size(), 300u);
+  // T_target_imu(t) = (R_ref Exp(phi(t)), p(t)) near the view, moving slowly.
+  UniformBSpline pose(4, 6, 0, 10'000'000, 40);
+  for (int i = 0; i < pose.num_knots(); ++i) {
+    double* c = pose.knot(i);
+    const double f = 0.01 * i;
+    c[0] = 0.02 * f, c[1] = -0.015 * f, c[2] = 0.01 * f;
+    c[3] = view.t.x() + 0.01 * f, c[4] = view.t.y() - 0.005 * f, c[5] = view.t.z();
+  }
+  auto params = FrameParameters(o);  // its poses are replaced by the spline's knots
+  std::vector<double> q = params[o.blur_poses], t = params[o.blur_poses + 1];
+  std::vector<std::vector<double>> photometric(params.begin() + o.blur_poses + 2, params.end());
+  double d = 0.002, te = 0.003;
+  auto make = [&](bool compress) {
+    SplineFactorSpec spec;
+    for (int n = 0; n < o.blur_poses; ++n) {
+      SplineTerm term{&pose, 150'000'000, {0}, true};
+      term.exposure_fraction = double(n) / (o.blur_poses - 1) - 0.5;
+      spec.terms.push_back(term);
+    }
+    spec.static_blocks = {{q.data(), 4}, {t.data(), 3}};
+    for (auto& b : photometric) spec.static_blocks.push_back({b.data(), static_cast<int>(b.size())});
+    spec.time_offset = &d;
+    spec.offset_padding_s = 0.02;
+    spec.exposure_time = &te;
+    spec.exposure_max_s = 0.02;
+    spec.compress = compress;
+    spec.inner.reset(new DirectFrameError(pixels, o, texture, view.R, 2.0));
+    return SplineFactor::Create(std::move(spec));
+  };
+  auto full = make(false), reduced = make(true);
+  ASSERT_TRUE(full && reduced);
+  ASSERT_TRUE(reduced->compressed());
+  const int inner_cols = 6 * o.blur_poses + 4 + 3 + 6 + 1 + 1 + o.psf_weights() + 2;
+  EXPECT_EQ(reduced->num_residuals(), inner_cols + 1);
+  std::vector<std::vector<double>> p;
+  for (size_t b = 0; b < full->blocks().size(); ++b)
+    p.emplace_back(full->blocks()[b], full->blocks()[b] + full->parameter_block_sizes()[b]);
+  std::vector<double> rf, rc;
+  const auto Jf = testing::AnalyticJacobians(*full, p, &rf);
+  const auto Jc = testing::AnalyticJacobians(*reduced, p, &rc);
+  auto stack = [](const std::vector<testing::RowMajor>& J) {
+    int cols = 0;
+    for (const auto& b : J) cols += static_cast<int>(b.cols());
+    Eigen::MatrixXd S(J[0].rows(), cols);
+    for (int c = 0, b = 0; b < static_cast<int>(J.size()); c += static_cast<int>(J[b].cols()), ++b) S.middleCols(c, J[b].cols()) = J[b];
+    return S;
+  };
+  const Eigen::Map<Eigen::VectorXd> vf(rf.data(), rf.size()), vc(rc.data(), rc.size());
+  const Eigen::MatrixXd Sf = stack(Jf), Sc = stack(Jc);
+  EXPECT_NEAR(vf.squaredNorm(), vc.squaredNorm(), 1e-10 * vf.squaredNorm());
+  EXPECT_LE((Sf.transpose() * vf - Sc.transpose() * vc).norm(), 1e-8 * (Sf.transpose() * vf).norm());
+  const Eigen::MatrixXd Hf = Sf.transpose() * Sf, Hc = Sc.transpose() * Sc;
+  EXPECT_LE((Hf - Hc).norm(), 1e-9 * Hf.norm());
+  // The exposure time is seen by the frame (its column is not zero), and the factor's derivatives,
+  // exposure included, match central differences (on 20 of the pixels: with 300 x 27 samples a
+  // step of 1e-8 m now and then straddles a kink of the piecewise-linear texture).
+  EXPECT_GT(Jf.back().norm(), 0.0);
+  pixels.resize(20);
+  auto small = make(false);
+  ASSERT_TRUE(small);
+  testing::ExpectJacobiansMatchNumeric(*small, p, 1e-5, 1e-7);  // 1e-8: rounding of sums of 27 samples shows
 }
 
 struct RenderComparison {

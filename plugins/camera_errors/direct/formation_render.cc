@@ -56,7 +56,7 @@ std::vector<float> RenderFormation(const CameraModel& camera, const TargetTextur
     for (int u = 0; u < w; ++u) {
       PixelSample px;
       px.u = static_cast<float>(u), px.v = static_cast<float>(v);
-      if (!PixelRays(camera, u, v, &px) || !FootprintHalfSide(px, middle, o.psf_step_px, &px.half_footprint_m)) continue;
+      if (!SampleRays(camera, u, v, &px) || !FootprintHalfSide(px, middle, o.psf_step_px, &px.half_footprint_m)) continue;
       px.radius2 = ImageRadius2(u, v, w, h);
       double b = 0;
       if (PredictIntensity<double>(px, o, texture, frame, R_ptr.data(), t_ptr.data(), p.illumination, p.reflectance_black,

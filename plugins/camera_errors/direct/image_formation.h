@@ -71,7 +71,7 @@ struct PixelSample {
 // The ray through pixel (u, v) and its derivatives, from the camera model; false where the model
 // cannot unproject there or one pixel away.
 template <typename Camera>
-bool PixelRays(const Camera& camera, double u, double v, PixelSample* px) {
+bool SampleRays(const Camera& camera, double u, double v, PixelSample* px) {
   Eigen::Vector3d r, ru0, ru1, rv0, rv1;
   if (!camera.Unproject({u, v}, &r) || !camera.Unproject({u - 0.5, v}, &ru0) || !camera.Unproject({u + 0.5, v}, &ru1) ||
       !camera.Unproject({u, v - 0.5}, &rv0) || !camera.Unproject({u, v + 0.5}, &rv1))

@@ -1,0 +1,161 @@
+#include "plugins/camera_errors/direct/direct_frame_error.h"
+
+#include <ceres/jet.h>
+
+#include <array>
+
+#include "core/estimator/functors/corner_reprojection_error.h"
+
+namespace vical::direct {
+namespace {
+
+constexpr int kChain = 13;  // a pose's [phi, p] (6), q_cam_imu (4), t_cam_imu (3)
+
+// T_target_cam at one pose and its derivatives with respect to the 13 chain inputs.
+struct PoseChain {
+  double R[9], t[3];          // R_target_cam row-major, t_target_cam
+  double dR[9][kChain], dt[3][kChain];
+};
+
+PoseChain TargetFromCam(const Eigen::Matrix3d& R_ref, const double* pose, const double* q, const double* t_cam_imu) {
+  using Jet = ceres::Jet<double, kChain>;
+  Jet phi[3], p[3], qj[4], tj[3];
+  for (int k = 0; k < 3; ++k) phi[k] = Jet(pose[k], k), p[k] = Jet(pose[3 + k], 3 + k);
+  for (int k = 0; k < 4; ++k) qj[k] = Jet(q[k], 6 + k);
+  for (int k = 0; k < 3; ++k) tj[k] = Jet(t_cam_imu[k], 10 + k);
+  Mat3<Jet> R_cam_target;
+  Vec3<Jet> t_cam_target;
+  CamFromTarget<Jet>(R_ref, phi, p, qj, tj, &R_cam_target, &t_cam_target);
+  const Mat3<Jet> R = R_cam_target.transpose();
+  const Vec3<Jet> t = -(R * t_cam_target);
+  PoseChain c;
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      c.R[3 * a + b] = R(a, b).a;
+      for (int k = 0; k < kChain; ++k) c.dR[3 * a + b][k] = R(a, b).v[k];
+    }
+    c.t[a] = t[a].a;
+    for (int k = 0; k < kChain; ++k) c.dt[a][k] = t[a].v[k];
+  }
+  return c;
+}
+
+}  // namespace
+
+DirectFrameError::DirectFrameError(std::vector<PixelSample> pixels, const FormationOptions& options,
+                                   std::shared_ptr<const TargetTexture> texture, const Eigen::Matrix3d& R_ref, double sigma)
+    : pixels_(std::move(pixels)), options_(options), texture_(std::move(texture)), R_ref_(R_ref), inv_sigma_(1.0 / sigma) {
+  options_.Check();
+  VICAL_CHECK(texture_ && sigma > 0 && !pixels_.empty());
+  frame_ = IlluminationFrame::Of(*texture_);
+  auto* sizes = mutable_parameter_block_sizes();
+  for (int n = 0; n < options_.blur_poses; ++n) sizes->push_back(6);
+  for (int s : {4, 3, kIlluminationSize, 1, 1, options_.psf_weights(), kVignettingSize}) sizes->push_back(s);
+  set_num_residuals(static_cast<int>(pixels_.size()));
+}
+
+bool DirectFrameError::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const int N = options_.blur_poses, J = options_.psf_size, JJ = J * J;
+  const double* q = parameters[N];
+  const double* t_cam_imu = parameters[N + 1];
+  const double* a = parameters[N + 2];
+  const double rho_b = parameters[N + 3][0], offset = parameters[N + 4][0];
+  const double* w = parameters[N + 5];
+  const double* v = parameters[N + 6];
+  std::vector<PoseChain> chain(N);
+  for (int n = 0; n < N; ++n) chain[n] = TargetFromCam(R_ref_, parameters[n], q, t_cam_imu);
+  bool need_pose = false;
+  if (jacobians)
+    for (int b = 0; b < N + 2; ++b) need_pose = need_pose || jacobians[b];
+  double S = 0;
+  for (int k = 0; k < JJ; ++k) S += w[k] * w[k];
+  const double L = frame_.half_extent, centre = 0.5 * (J - 1);
+  using Jet2 = ceres::Jet<double, 2>;
+
+  std::vector<double> G(JJ), dRt(static_cast<size_t>(N) * 12);
+  for (size_t m = 0; m < pixels_.size(); ++m) {
+    const PixelSample& px = pixels_[m];
+    const double h = px.half_footprint_m;
+    double E = 0, dE_drho = 0, dE_da[kIlluminationSize] = {0, 0, 0, 0, 0, 0};
+    std::fill(G.begin(), G.end(), 0.0);
+    if (need_pose) std::fill(dRt.begin(), dRt.end(), 0.0);
+    for (int n = 0; n < N; ++n) {
+      const PoseChain& c = chain[n];
+      double* dn = need_pose ? &dRt[12 * n] : nullptr;
+      for (int j = 0; j < J; ++j)
+        for (int i = 0; i < J; ++i) {
+          const double du = options_.psf_step_px * (i - centre), dv = options_.psf_step_px * (j - centre);
+          double r[3], d[3];
+          for (int k = 0; k < 3; ++k) r[k] = px.ray[k] + du * px.ray_du[k] + dv * px.ray_dv[k];
+          for (int k = 0; k < 3; ++k) d[k] = c.R[3 * k] * r[0] + c.R[3 * k + 1] * r[1] + c.R[3 * k + 2] * r[2];
+          const double s = -c.t[2] / d[2];
+          if (!(s > 0)) return false;
+          const double x = c.t[0] + s * d[0], y = c.t[1] + s * d[1];
+          const Jet2 D = texture_->Darkness(Jet2(x, 0), Jet2(y, 1), h, h);
+          const double rho = 1.0 - (1.0 - rho_b) * D.a;
+          const double rho_x = -(1.0 - rho_b) * D.v[0], rho_y = -(1.0 - rho_b) * D.v[1];
+          const double xn = (x - frame_.cx) / L, yn = (y - frame_.cy) / L;
+          const double basis[kIlluminationSize] = {1, xn, yn, xn * xn, yn * yn, xn * yn};
+          double alpha = 0;
+          for (int k = 0; k < kIlluminationSize; ++k) alpha += a[k] * basis[k];
+          const double alpha_x = (a[1] + 2 * a[3] * xn + a[5] * yn) / L, alpha_y = (a[2] + 2 * a[4] * yn + a[5] * xn) / L;
+          const double g = alpha * rho;
+          const double W = w[j * J + i] * w[j * J + i];
+          E += W * g;
+          G[j * J + i] += g;
+          if (!jacobians) continue;
+          for (int k = 0; k < kIlluminationSize; ++k) dE_da[k] += W * rho * basis[k];
+          dE_drho += W * alpha * D.a;
+          if (!dn) continue;
+          // x = t_x + s d_x, y = t_y + s d_y, s = -t_z / d_z, d = R r.
+          const double gx = W * (alpha_x * rho + alpha * rho_x), gy = W * (alpha_y * rho + alpha * rho_y);
+          const double cd[3] = {gx * s, gy * s, -s * (gx * d[0] + gy * d[1]) / d[2]};
+          for (int ra = 0; ra < 3; ++ra)
+            for (int rb = 0; rb < 3; ++rb) dn[3 * ra + rb] += cd[ra] * r[rb];
+          dn[9] += gx;
+          dn[10] += gy;
+          dn[11] += -(gx * d[0] + gy * d[1]) / d[2];
+        }
+    }
+    const double r2 = px.radius2, gain = 1.0 + v[0] * r2 + v[1] * r2 * r2;
+    const double K = gain / (N * S);
+    residuals[m] = (offset + K * E - px.measured) * inv_sigma_;
+    if (!jacobians) continue;
+    const double k = inv_sigma_;
+    if (need_pose) {
+      // Through T_target_cam's 12 entries to each pose and the extrinsics.
+      double chain_total[kChain];
+      std::fill(chain_total, chain_total + kChain, 0.0);
+      for (int n = 0; n < N; ++n) {
+        double total[kChain];
+        std::fill(total, total + kChain, 0.0);
+        for (int e = 0; e < 12; ++e) {
+          const double g = K * dRt[12 * n + e];
+          if (g == 0) continue;
+          const double* de = e < 9 ? chain[n].dR[e] : chain[n].dt[e - 9];
+          for (int col = 0; col < kChain; ++col) total[col] += g * de[col];
+        }
+        if (jacobians[n])
+          for (int col = 0; col < 6; ++col) jacobians[n][m * 6 + col] = k * total[col];
+        for (int col = 6; col < kChain; ++col) chain_total[col] += total[col];
+      }
+      if (jacobians[N])
+        for (int col = 0; col < 4; ++col) jacobians[N][m * 4 + col] = k * chain_total[6 + col];
+      if (jacobians[N + 1])
+        for (int col = 0; col < 3; ++col) jacobians[N + 1][m * 3 + col] = k * chain_total[10 + col];
+    }
+    if (jacobians[N + 2])
+      for (int c = 0; c < kIlluminationSize; ++c) jacobians[N + 2][m * kIlluminationSize + c] = k * K * dE_da[c];
+    if (jacobians[N + 3]) jacobians[N + 3][m] = k * K * dE_drho;
+    if (jacobians[N + 4]) jacobians[N + 4][m] = k;
+    if (jacobians[N + 5])
+      for (int c = 0; c < JJ; ++c) jacobians[N + 5][m * JJ + c] = k * 2 * w[c] * K * (G[c] - E / S);
+    if (jacobians[N + 6]) {
+      jacobians[N + 6][m * 2] = k * r2 * E / (N * S);
+      jacobians[N + 6][m * 2 + 1] = k * r2 * r2 * E / (N * S);
+    }
+  }
+  return true;
+}
+
+}  // namespace vical::direct
