@@ -27,6 +27,7 @@ using namespace vical::direct;
 
 struct Frame {
   std::shared_ptr<TargetTexture> texture;
+  std::shared_ptr<RayTable> rays;
   std::vector<PixelSample> pixels;
   Pose view;
 };
@@ -38,18 +39,18 @@ Frame MakeFrame(const FormationOptions& o) {
   Frame f;
   f.texture = std::make_shared<TargetTexture>(grid);
   const PinholeCamera camera({460, 460, 376, 240}, "radtan", {-0.28, 0.07, 0.0002, 0.00002}, 752, 480);
+  f.rays = std::make_shared<RayTable>(camera);
   f.view = TargetFacingCamera(grid, {0.02, -0.01, 0.8}, {0.25, -0.2, 0.1}).Inverse();
-  const auto image = RenderFormation(camera, *f.texture, {f.view}, FormationParameters(), FormationOptions());
+  const auto image = RenderFormation(*f.rays, *f.texture, {f.view}, FormationParameters(), FormationOptions());
   for (int v = 1; v < 479; ++v)
     for (int u = 1; u < 751; ++u) {
       const size_t i = static_cast<size_t>(v) * 752 + u;
       const double gx = 0.5 * (image[i + 1] - image[i - 1]), gy = 0.5 * (image[i + 752] - image[i - 752]);
       if (gx * gx + gy * gy < 400) continue;
       PixelSample px;
-      px.u = u, px.v = v;
+      px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
       px.measured = image[i];
-      if (!SampleRays(camera, u, v, &px) || !FootprintHalfSide(px, f.view, o.psf_step_px, &px.half_footprint_m)) continue;
-      px.radius2 = ImageRadius2(u, v, 752, 480);
+      if (!FootprintHalfSide(*f.rays, u, v, f.view, o.psf_step_px, &px.half_footprint_m)) continue;
       f.pixels.push_back(px);
     }
   // The capture's budget (PixelCaptureOptions::max_pixels, 8000): the same diagonal lattice.
@@ -81,7 +82,7 @@ void BM_DirectFrameError(benchmark::State& state) {
   o.blur_poses = static_cast<int>(state.range(1));
   const bool jacobians = state.range(2) != 0;
   const Frame f = MakeFrame(o);
-  const DirectFrameError cost(f.pixels, o, f.texture, f.view.R, 2.0);
+  const DirectFrameError cost(f.pixels, f.rays, o, f.texture, f.view.R, 2.0);
   auto params = Parameters(o, f.view);
   std::vector<const double*> ptr;
   for (auto& b : params) ptr.push_back(b.data());
@@ -107,6 +108,7 @@ void BM_DirectFrameError(benchmark::State& state) {
   state.counters["pixels"] = static_cast<double>(f.pixels.size());
   state.counters["samples_per_pixel"] = o.psf_weights() * o.blur_poses;
   state.counters["bytes_per_frame"] = static_cast<double>(f.pixels.size() * sizeof(PixelSample));
+  state.counters["ray_table_bytes"] = static_cast<double>(f.rays->bytes());  // once per camera
   // 200 frames x 10 evaluations, one core: seconds of the 10 s chunk's budget.
   state.counters["chunk_s_per_10_iterations"] = 2000 * per_frame_s;
 }
@@ -143,7 +145,7 @@ void BM_DirectFrameFactorReduced(benchmark::State& state) {
   spec.offset_padding_s = 0.02;
   spec.exposure_time = &te;
   spec.exposure_max_s = 0.02;
-  spec.inner.reset(new DirectFrameError(f.pixels, o, f.texture, f.view.R, 2.0));
+  spec.inner.reset(new DirectFrameError(f.pixels, f.rays, o, f.texture, f.view.R, 2.0));
   auto factor = SplineFactor::Create(std::move(spec));
   std::vector<std::vector<double>> J;
   std::vector<double*> jptr;

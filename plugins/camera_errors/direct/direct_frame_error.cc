@@ -42,11 +42,14 @@ PoseChain TargetFromCam(const Eigen::Matrix3d& R_ref, const double* pose, const 
 
 }  // namespace
 
-DirectFrameError::DirectFrameError(std::vector<PixelSample> pixels, const FormationOptions& options,
-                                   std::shared_ptr<const TargetTexture> texture, const Eigen::Matrix3d& R_ref, double sigma)
-    : pixels_(std::move(pixels)), options_(options), texture_(std::move(texture)), R_ref_(R_ref), inv_sigma_(1.0 / sigma) {
+DirectFrameError::DirectFrameError(std::vector<PixelSample> pixels, std::shared_ptr<const RayTable> rays,
+                                   const FormationOptions& options, std::shared_ptr<const TargetTexture> texture,
+                                   const Eigen::Matrix3d& R_ref, double sigma)
+    : pixels_(std::move(pixels)), rays_(std::move(rays)), options_(options), texture_(std::move(texture)), R_ref_(R_ref),
+      inv_sigma_(1.0 / sigma) {
   options_.Check();
-  VICAL_CHECK(texture_ && sigma > 0 && !pixels_.empty());
+  VICAL_CHECK(rays_ && texture_ && sigma > 0 && !pixels_.empty());
+  for (const PixelSample& px : pixels_) VICAL_CHECK(rays_->ok(px.u, px.v));
   frame_ = IlluminationFrame::Of(*texture_);
   auto* sizes = mutable_parameter_block_sizes();
   for (int n = 0; n < options_.blur_poses; ++n) sizes->push_back(6);
@@ -76,6 +79,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
   for (size_t m = 0; m < pixels_.size(); ++m) {
     const PixelSample& px = pixels_[m];
     const double h = px.half_footprint_m;
+    const float* ray = rays_->rays(px.u, px.v);
     double E = 0, dE_drho = 0, dE_da[kIlluminationSize] = {0, 0, 0, 0, 0, 0};
     std::fill(G.begin(), G.end(), 0.0);
     if (need_pose) std::fill(dRt.begin(), dRt.end(), 0.0);
@@ -86,7 +90,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
         for (int i = 0; i < J; ++i) {
           const double du = options_.psf_step_px * (i - centre), dv = options_.psf_step_px * (j - centre);
           double r[3], d[3];
-          for (int k = 0; k < 3; ++k) r[k] = px.ray[k] + du * px.ray_du[k] + dv * px.ray_dv[k];
+          for (int k = 0; k < 3; ++k) r[k] = ray[k] + du * ray[3 + k] + dv * ray[6 + k];
           for (int k = 0; k < 3; ++k) d[k] = c.R[3 * k] * r[0] + c.R[3 * k + 1] * r[1] + c.R[3 * k + 2] * r[2];
           const double s = -c.t[2] / d[2];
           if (!(s > 0)) return false;
@@ -117,7 +121,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           dn[11] += -(gx * d[0] + gy * d[1]) / d[2];
         }
     }
-    const double r2 = px.radius2, gain = 1.0 + v[0] * r2 + v[1] * r2 * r2;
+    const double r2 = rays_->radius2(px.u, px.v), gain = 1.0 + v[0] * r2 + v[1] * r2 * r2;
     const double K = gain / (N * S);
     residuals[m] = (offset + K * E - px.measured) * inv_sigma_;
     if (!jacobians) continue;

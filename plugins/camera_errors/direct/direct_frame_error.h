@@ -29,7 +29,8 @@ namespace vical::direct {
 class DirectFrameError final : public ceres::CostFunction {
  public:
   // `R_ref`: the pose spline's reference rotation (T_target_imu = (R_ref Exp(phi), p)).
-  DirectFrameError(std::vector<PixelSample> pixels, const FormationOptions& options,
+  // `rays`: the camera's ray table, shared by its frames.
+  DirectFrameError(std::vector<PixelSample> pixels, std::shared_ptr<const RayTable> rays, const FormationOptions& options,
                    std::shared_ptr<const TargetTexture> texture, const Eigen::Matrix3d& R_ref, double sigma);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
@@ -39,6 +40,7 @@ class DirectFrameError final : public ceres::CostFunction {
 
  private:
   std::vector<PixelSample> pixels_;
+  std::shared_ptr<const RayTable> rays_;
   FormationOptions options_;
   std::shared_ptr<const TargetTexture> texture_;
   IlluminationFrame frame_;

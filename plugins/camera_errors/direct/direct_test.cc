@@ -81,6 +81,7 @@ TEST(TargetTexture, TargetsWithoutRectanglesAreRefusedByName) {
 struct PixelsCost {
   std::vector<PixelSample> pixels;
   FormationOptions options;
+  const RayTable* rays;
   const TargetTexture* texture;
   IlluminationFrame frame;
   template <typename T>
@@ -95,7 +96,7 @@ struct PixelsCost {
     }
     const int b = 2 * N;
     for (size_t k = 0; k < pixels.size(); ++k)
-      if (!PredictIntensity<T>(pixels[k], options, *texture, frame, R_ptr.data(), t_ptr.data(), p[b], p[b + 1][0],
+      if (!PredictIntensity<T>(pixels[k], *rays, options, *texture, frame, R_ptr.data(), t_ptr.data(), p[b], p[b + 1][0],
                                p[b + 2][0], p[b + 3], p[b + 4], &residuals[k]))
         return false;
     return true;
@@ -112,6 +113,12 @@ std::shared_ptr<PinholeCamera> Camera() {
                                          std::vector<double>{-0.28, 0.07, 0.0002, 0.00002}, 752, 480);
 }
 
+// Its rays, computed once.
+std::shared_ptr<const RayTable> Rays() {
+  static const std::shared_ptr<const RayTable> table = std::make_shared<RayTable>(*Camera());
+  return table;
+}
+
 // The small formation the frame tests use: a 3 x 3 kernel at 0.7 px, 3 poses over the exposure.
 FormationOptions SmallFormation() {
   FormationOptions o;
@@ -123,8 +130,7 @@ FormationOptions SmallFormation() {
 
 TEST(ImageFormation, DerivativesMatchCentralDifferences) {
   const TargetTexture texture(kGrid);
-  const auto camera = Camera();
-  PixelsCost cost{{}, SmallFormation(), &texture, IlluminationFrame::Of(texture)};
+  PixelsCost cost{{}, SmallFormation(), Rays().get(), &texture, IlluminationFrame::Of(texture)};
   // Poses over an exposure: the view turning and sliding a little.
   std::vector<std::vector<double>> params;
   for (int n = 0; n < 3; ++n) {
@@ -143,17 +149,15 @@ TEST(ImageFormation, DerivativesMatchCentralDifferences) {
   params.push_back({-0.1, 0.02});                                        // vignetting
   // Pixels near edges of the pattern (where the derivatives are not zero), from a rendered view.
   const Pose middle = GridView(0.254, -0.203);
-  const auto image = RenderFormation(*camera, texture, {middle}, FormationParameters(), FormationOptions());
+  const auto image = RenderFormation(*Rays(), texture, {middle}, FormationParameters(), FormationOptions());
   std::mt19937 rng(3);
   for (int tries = 0; cost.pixels.size() < 12 && tries < 100000; ++tries) {
     const int u = 1 + static_cast<int>(rng() % 750), v = 1 + static_cast<int>(rng() % 478);
     const float g = image[v * 752 + u] - image[v * 752 + u - 1];
     if (std::abs(g) < 30) continue;
     PixelSample px;
-    px.u = u, px.v = v;
-    ASSERT_TRUE(SampleRays(*camera, u, v, &px));
-    ASSERT_TRUE(FootprintHalfSide(px, middle, cost.options.psf_step_px, &px.half_footprint_m));
-    px.radius2 = ImageRadius2(u, v, 752, 480);
+    px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
+    ASSERT_TRUE(FootprintHalfSide(*Rays(), u, v, middle, cost.options.psf_step_px, &px.half_footprint_m));
     cost.pixels.push_back(px);
   }
   ASSERT_EQ(cost.pixels.size(), 12u);
@@ -175,6 +179,7 @@ TEST(ImageFormation, DerivativesMatchCentralDifferences) {
 struct ReferenceFrameCost {
   std::vector<PixelSample> pixels;
   FormationOptions options;
+  const RayTable* rays;
   const TargetTexture* texture;
   IlluminationFrame frame;
   Eigen::Matrix3d R_ref;
@@ -200,7 +205,7 @@ struct ReferenceFrameCost {
     }
     for (size_t k = 0; k < pixels.size(); ++k) {
       T b;
-      if (!PredictIntensity<T>(pixels[k], options, *texture, frame, R_ptr.data(), t_ptr.data(), p[N + 2], p[N + 3][0],
+      if (!PredictIntensity<T>(pixels[k], *rays, options, *texture, frame, R_ptr.data(), t_ptr.data(), p[N + 2], p[N + 3][0],
                                p[N + 4][0], p[N + 5], p[N + 6], &b))
         return false;
       residuals[k] = (b - static_cast<double>(pixels[k].measured)) / sigma;
@@ -212,18 +217,16 @@ struct ReferenceFrameCost {
 // Pixels of a view near the pattern's edges, with their measured levels from a render of `view`.
 std::vector<PixelSample> EdgePixels(const Pose& view, const FormationOptions& o, int count, uint32_t seed) {
   const TargetTexture texture(kGrid);
-  const auto camera = Camera();
-  const auto image = RenderFormation(*camera, texture, {view}, FormationParameters(), FormationOptions());
+  const auto image = RenderFormation(*Rays(), texture, {view}, FormationParameters(), FormationOptions());
   std::mt19937 rng(seed);
   std::vector<PixelSample> out;
   for (int tries = 0; static_cast<int>(out.size()) < count && tries < 200000; ++tries) {
     const int u = 1 + static_cast<int>(rng() % 750), v = 1 + static_cast<int>(rng() % 478);
     if (std::abs(image[v * 752 + u] - image[v * 752 + u - 1]) < 30) continue;
     PixelSample px;
-    px.u = u, px.v = v;
+    px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
     px.measured = image[v * 752 + u] + 3.0f;
-    if (!SampleRays(*camera, u, v, &px) || !FootprintHalfSide(px, view, o.psf_step_px, &px.half_footprint_m)) continue;
-    px.radius2 = ImageRadius2(u, v, 752, 480);
+    if (!FootprintHalfSide(*Rays(), u, v, view, o.psf_step_px, &px.half_footprint_m)) continue;
     out.push_back(px);
   }
   return out;
@@ -252,9 +255,9 @@ TEST(DirectFrameError, WrittenOutDerivativesAreThoseOfTheFormation) {
   auto texture = std::make_shared<TargetTexture>(kGrid);
   const std::vector<PixelSample> pixels = EdgePixels(view, o, 20, 8);
   ASSERT_EQ(pixels.size(), 20u);
-  const DirectFrameError ours(pixels, o, texture, view.R, 2.0);
+  const DirectFrameError ours(pixels, Rays(), o, texture, view.R, 2.0);
   auto* ref = new ceres::DynamicAutoDiffCostFunction<ReferenceFrameCost, 8>(
-      new ReferenceFrameCost{pixels, o, texture.get(), IlluminationFrame::Of(*texture), view.R, 2.0});
+      new ReferenceFrameCost{pixels, o, Rays().get(), texture.get(), IlluminationFrame::Of(*texture), view.R, 2.0});
   const auto params = FrameParameters(o);
   for (const auto& b : params) ref->AddParameterBlock(static_cast<int>(b.size()));
   ref->SetNumResiduals(static_cast<int>(pixels.size()));
@@ -309,7 +312,7 @@ TEST(DirectFrameError, QrReducedFrameHasTheCostGradientAndGaussNewtonMatrixOfThe
     spec.exposure_time = &te;
     spec.exposure_max_s = 0.02;
     spec.compress = compress;
-    spec.inner.reset(new DirectFrameError(pixels, o, texture, view.R, 2.0));
+    spec.inner.reset(new DirectFrameError(pixels, Rays(), o, texture, view.R, 2.0));
     return SplineFactor::Create(std::move(spec));
   };
   auto full = make(false), reduced = make(true);
@@ -390,7 +393,7 @@ std::pair<std::vector<float>, RenderedImage> RenderBoth(const Pose& T_target_cam
   r.supersampling = 16;
   r.blur_sigma_px = blur_sigma_px;
   r.black = 20, r.white = 230, r.background = 128;
-  return {RenderFormation(*camera, texture, {T_target_cam}, p, o, 128), RenderTarget(*camera, kGrid, T_target_cam.Inverse(), r)};
+  return {RenderFormation(*Rays(), texture, {T_target_cam}, p, o, 128), RenderTarget(*camera, kGrid, T_target_cam.Inverse(), r)};
 }
 
 // The same view rendered by the direct error's formation (boxes of 1/4 px, 4 x 4 per pixel, a flat

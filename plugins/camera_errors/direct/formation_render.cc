@@ -5,7 +5,10 @@
 
 namespace vical::direct {
 
-bool FootprintHalfSide(const PixelSample& px, const Pose& T_target_cam, double psf_step_px, float* half_side_m) {
+bool FootprintHalfSide(const RayTable& table, int u, int v, const Pose& T_target_cam, double psf_step_px,
+                       float* half_side_m) {
+  if (!table.ok(u, v)) return false;
+  const float* ray = table.rays(u, v);
   // The target point of a ray, and its derivative along the ray's pixel derivatives.
   auto meet = [&](const Eigen::Vector3d& r, Eigen::Vector2d* p) {
     const Eigen::Vector3d d = T_target_cam.R * r;
@@ -14,8 +17,7 @@ bool FootprintHalfSide(const PixelSample& px, const Pose& T_target_cam, double p
     *p = (T_target_cam.t + s * d).head<2>();
     return true;
   };
-  const Eigen::Vector3d r(px.ray[0], px.ray[1], px.ray[2]), du(px.ray_du[0], px.ray_du[1], px.ray_du[2]),
-      dv(px.ray_dv[0], px.ray_dv[1], px.ray_dv[2]);
+  const Eigen::Vector3d r(ray[0], ray[1], ray[2]), du(ray[3], ray[4], ray[5]), dv(ray[6], ray[7], ray[8]);
   Eigen::Vector2d p0, pu, pv;
   if (!meet(r, &p0) || !meet(r + du, &pu) || !meet(r + dv, &pv)) return false;
   const Eigen::Vector2d a = pu - p0, b = pv - p0;  // one pixel along u and v, on the target
@@ -24,13 +26,7 @@ bool FootprintHalfSide(const PixelSample& px, const Pose& T_target_cam, double p
   return *half_side_m > 0;
 }
 
-float ImageRadius2(double u, double v, int width, int height) {
-  const double cu = 0.5 * (width - 1), cv = 0.5 * (height - 1);
-  const double half_diagonal2 = 0.25 * (double(width) * width + double(height) * height);
-  return static_cast<float>(((u - cu) * (u - cu) + (v - cv) * (v - cv)) / half_diagonal2);
-}
-
-std::vector<float> RenderFormation(const CameraModel& camera, const TargetTexture& texture,
+std::vector<float> RenderFormation(const RayTable& table, const TargetTexture& texture,
                                    const std::vector<Pose>& T_target_cam, const FormationParameters& p,
                                    const FormationOptions& options, double background) {
   options.Check();
@@ -50,16 +46,15 @@ std::vector<float> RenderFormation(const CameraModel& camera, const TargetTextur
   }
   const Pose& middle = T_target_cam[T_target_cam.size() / 2];
   const IlluminationFrame frame = IlluminationFrame::Of(texture);
-  const int w = camera.width(), h = camera.height();
+  const int w = table.width(), h = table.height();
   std::vector<float> image(static_cast<size_t>(w) * h, static_cast<float>(background));
   for (int v = 0; v < h; ++v)
     for (int u = 0; u < w; ++u) {
       PixelSample px;
-      px.u = static_cast<float>(u), px.v = static_cast<float>(v);
-      if (!SampleRays(camera, u, v, &px) || !FootprintHalfSide(px, middle, o.psf_step_px, &px.half_footprint_m)) continue;
-      px.radius2 = ImageRadius2(u, v, w, h);
+      px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
+      if (!FootprintHalfSide(table, u, v, middle, o.psf_step_px, &px.half_footprint_m)) continue;
       double b = 0;
-      if (PredictIntensity<double>(px, o, texture, frame, R_ptr.data(), t_ptr.data(), p.illumination, p.reflectance_black,
+      if (PredictIntensity<double>(px, table, o, texture, frame, R_ptr.data(), t_ptr.data(), p.illumination, p.reflectance_black,
                                    p.response_offset, weights.data(), p.vignetting, &b))
         image[static_cast<size_t>(v) * w + u] = static_cast<float>(b);
     }

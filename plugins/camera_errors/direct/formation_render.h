@@ -20,17 +20,16 @@ struct FormationParameters {
   double vignetting[kVignettingSize] = {0, 0};
 };
 
-// h for a pixel seen at T_target_cam: half the side of the square with the area of the target
-// patch one mu x mu sub-sample covers there. False where the pixel's ray misses the target plane.
-bool FootprintHalfSide(const PixelSample& px, const Pose& T_target_cam, double psf_step_px, float* half_side_m);
+// h for pixel (u, v) seen at T_target_cam: half the side of the square with the area of the
+// target patch one mu x mu sub-sample covers there. False where the pixel's ray misses the target
+// plane or the table has no ray there.
+bool FootprintHalfSide(const RayTable& table, int u, int v, const Pose& T_target_cam, double psf_step_px,
+                       float* half_side_m);
 
-// (distance of (u, v) from the image centre / half the diagonal)^2 for an image of w x h pixels.
-float ImageRadius2(double u, double v, int width, int height);
-
-// Every pixel of `camera` (its resolution) through PredictIntensity with the target at the poses
+// Every pixel of the table's camera through PredictIntensity with the target at the poses
 // `T_target_cam` (N = their number, spaced over the exposure), footprints from the middle pose;
 // `background` where a pixel's ray misses the target plane. Row-major grey levels, not clipped.
-std::vector<float> RenderFormation(const CameraModel& camera, const TargetTexture& texture,
+std::vector<float> RenderFormation(const RayTable& rays, const TargetTexture& texture,
                                    const std::vector<Pose>& T_target_cam, const FormationParameters& parameters,
                                    const FormationOptions& options, double background = 128);
 

@@ -28,6 +28,8 @@
 //   image centre over the half diagonal.
 // - Response (eq. 23): linear, slope 1 (any slope is a0's), offset o.
 #include <Eigen/Core>
+#include <cstdint>
+#include <vector>
 
 #include "core/util/error.h"
 #include "plugins/camera_errors/direct/target_texture.h"
@@ -59,42 +61,71 @@ struct IlluminationFrame {
   }
 };
 
-// One pixel the error uses: 36 bytes, all that is kept of an image (the recording is never held).
-struct PixelSample {
-  float u = 0, v = 0;     // centre [px]
-  float measured = 0;     // grey level
-  float ray[3] = {0, 0, 1}, ray_du[3] = {0, 0, 0}, ray_dv[3] = {0, 0, 0};  // camera frame, per px
-  float half_footprint_m = 0;  // h: half side of a sub-sample's box on the target
-  float radius2 = 0;           // (distance from the image centre / half diagonal)^2, for V
+// The rays of every pixel of one camera, computed once from its model (Unproject at the pixel
+// centre and half a pixel either side): the ray through the centre and its derivatives along u and
+// v, 36 bytes per pixel shared by every frame, so that a frame keeps only its pixels' positions and
+// levels. The lens is smooth on a pixel's scale, so the sub-samples' rays are linear in the offset.
+class RayTable {
+ public:
+  template <typename Camera>
+  explicit RayTable(const Camera& camera) : width_(camera.width()), height_(camera.height()) {
+    VICAL_CHECK(width_ > 0 && height_ > 0 && width_ <= 65535 && height_ <= 65535);
+    data_.assign(static_cast<size_t>(width_) * height_ * 9, 0.0f);
+    ok_.assign(static_cast<size_t>(width_) * height_, 0);
+    for (int v = 0; v < height_; ++v)
+      for (int u = 0; u < width_; ++u) {
+        Eigen::Vector3d r, ru0, ru1, rv0, rv1;
+        if (!camera.Unproject({double(u), double(v)}, &r) || !camera.Unproject({u - 0.5, double(v)}, &ru0) ||
+            !camera.Unproject({u + 0.5, double(v)}, &ru1) || !camera.Unproject({double(u), v - 0.5}, &rv0) ||
+            !camera.Unproject({double(u), v + 0.5}, &rv1))
+          continue;
+        float* d = &data_[(static_cast<size_t>(v) * width_ + u) * 9];
+        for (int k = 0; k < 3; ++k) {
+          d[k] = static_cast<float>(r[k]);
+          d[3 + k] = static_cast<float>(ru1[k] - ru0[k]);
+          d[6 + k] = static_cast<float>(rv1[k] - rv0[k]);
+        }
+        ok_[static_cast<size_t>(v) * width_ + u] = 1;
+      }
+  }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  // Whether the model unprojects pixel (u, v) and its neighbourhood.
+  bool ok(int u, int v) const { return u >= 0 && v >= 0 && u < width_ && v < height_ && ok_[static_cast<size_t>(v) * width_ + u]; }
+  // Its ray, d ray / du and d ray / dv (3 floats each, camera frame). Precondition: ok(u, v).
+  const float* rays(int u, int v) const { return &data_[(static_cast<size_t>(v) * width_ + u) * 9]; }
+  // (distance from the image centre / half the diagonal)^2, the vignetting's r^2.
+  double radius2(int u, int v) const {
+    const double cu = 0.5 * (width_ - 1), cv = 0.5 * (height_ - 1);
+    return ((u - cu) * (u - cu) + (v - cv) * (v - cv)) / (0.25 * (double(width_) * width_ + double(height_) * height_));
+  }
+  size_t bytes() const { return data_.size() * sizeof(float) + ok_.size(); }
+
+ private:
+  int width_, height_;
+  std::vector<float> data_;   // 9 per pixel, row-major
+  std::vector<uint8_t> ok_;
 };
 
-// The ray through pixel (u, v) and its derivatives, from the camera model; false where the model
-// cannot unproject there or one pixel away.
-template <typename Camera>
-bool SampleRays(const Camera& camera, double u, double v, PixelSample* px) {
-  Eigen::Vector3d r, ru0, ru1, rv0, rv1;
-  if (!camera.Unproject({u, v}, &r) || !camera.Unproject({u - 0.5, v}, &ru0) || !camera.Unproject({u + 0.5, v}, &ru1) ||
-      !camera.Unproject({u, v - 0.5}, &rv0) || !camera.Unproject({u, v + 0.5}, &rv1))
-    return false;
-  for (int k = 0; k < 3; ++k) {
-    px->ray[k] = static_cast<float>(r[k]);
-    px->ray_du[k] = static_cast<float>(ru1[k] - ru0[k]);
-    px->ray_dv[k] = static_cast<float>(rv1[k] - rv0[k]);
-  }
-  return true;
-}
+// One pixel the error uses: 12 bytes, all that is kept of an image (the recording is never held).
+struct PixelSample {
+  uint16_t u = 0, v = 0;       // column, row (its rays: RayTable)
+  float measured = 0;          // grey level
+  float half_footprint_m = 0;  // h: half side of a sub-sample's box on the target
+};
 
-// The predicted grey level of `px` (the equation above). `R_target_cam[n]` (9 values, row-major)
+// The predicted grey level of `px` (the equation above), its rays from `table`. `R_target_cam[n]` (9 values, row-major)
 // and `t_target_cam[n]` (3) for n < N; illumination a (6), rho_b, o, the J x J square-root weights
 // (row j, column i), vignetting v (2). False where a sub-sample's ray does not meet the target plane
 // in front of the camera.
 template <typename T>
-bool PredictIntensity(const PixelSample& px, const FormationOptions& o, const TargetTexture& texture,
-                      const IlluminationFrame& frame, const T* const* R_target_cam, const T* const* t_target_cam,
+bool PredictIntensity(const PixelSample& px, const RayTable& table, const FormationOptions& o,
+                      const TargetTexture& texture, const IlluminationFrame& frame, const T* const* R_target_cam, const T* const* t_target_cam,
                       const T* illumination, const T& reflectance_black, const T& response_offset,
                       const T* psf_sqrt_weights, const T* vignetting, T* intensity) {
   const int J = o.psf_size;
   const double h = px.half_footprint_m, centre = 0.5 * (J - 1);
+  const float* ray = table.rays(px.u, px.v);
   T weight_sum(0.0);
   for (int k = 0; k < J * J; ++k) weight_sum += psf_sqrt_weights[k] * psf_sqrt_weights[k];
   T exposure(0.0);
@@ -105,7 +136,7 @@ bool PredictIntensity(const PixelSample& px, const FormationOptions& o, const Ta
       for (int i = 0; i < J; ++i) {
         const double du = o.psf_step_px * (i - centre), dv = o.psf_step_px * (j - centre);
         double r[3];
-        for (int k = 0; k < 3; ++k) r[k] = px.ray[k] + du * px.ray_du[k] + dv * px.ray_dv[k];
+        for (int k = 0; k < 3; ++k) r[k] = ray[k] + du * ray[3 + k] + dv * ray[6 + k];
         const T dz = R[6] * r[0] + R[7] * r[1] + R[8] * r[2];
         const T s = -t[2] / dz;
         if (!(RealPart(s) > 0)) return false;
@@ -119,7 +150,7 @@ bool PredictIntensity(const PixelSample& px, const FormationOptions& o, const Ta
         exposure += w * w * alpha * rho;
       }
   }
-  const double r2 = px.radius2;
+  const double r2 = table.radius2(px.u, px.v);
   const T gain = 1.0 + vignetting[0] * r2 + vignetting[1] * r2 * r2;
   *intensity = response_offset + gain * exposure / (static_cast<double>(o.blur_poses) * weight_sum);
   return true;
