@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <opencv2/core.hpp>
 #include <random>
 
 #include "core/simulation/render.h"
@@ -15,6 +16,8 @@
 #include "plugins/camera_errors/direct/direct_frame_error.h"
 #include "plugins/camera_errors/direct/formation_render.h"
 #include "plugins/camera_errors/direct/image_formation.h"
+#include "plugins/camera_errors/direct/psf_estimation.h"
+#include "plugins/data_sources/pixel_capture.h"
 #include "plugins/camera_errors/direct/target_texture.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/targets/grid_targets.h"
@@ -439,6 +442,209 @@ TEST(FormationRender, ItsPsfIsTheIndependentRenderersDefocus) {
   EXPECT_LE(c.worst_flat, 0.5 + 1e-3);
   EXPECT_LT(std::abs(c.mean), 0.3) << "rms " << c.rms;
   EXPECT_LT(c.rms, 2.0) << "mean " << c.mean;
+}
+
+// Six views of the grid taken at rest, 0.65 to 0.9 m away, tilted differently and turned about the
+// optical axis by 0 to 75 degrees: a grid's edges run along two directions only, and a 2-D kernel is
+// seen through the directions of the edges it blurs (one direction shows only its projection).
+std::vector<Pose> StaticViews() {
+  std::vector<Pose> views;
+  const double tilts[6][2] = {{0.25, -0.2}, {-0.3, 0.15}, {0.1, 0.35}, {-0.15, -0.3}, {0.35, 0.05}, {0.0, 0.0}};
+  for (int k = 0; k < 6; ++k) {
+    const Pose facing = TargetFacingCamera(kGrid, {0.01 * k - 0.02, 0.01, 0.65 + 0.05 * k}, {tilts[k][0], tilts[k][1], 0});
+    const Pose roll(ExpSO3<double>(Eigen::Vector3d(0, 0, k * 15 * M_PI / 180)), Eigen::Vector3d::Zero());
+    views.push_back((roll * facing).Inverse());  // T_target_cam
+  }
+  return views;
+}
+
+// The pixels the detection pass keeps of an 8-bit image of `view` (its corners: the target's
+// points projected), with their footprints at `view`.
+std::vector<PixelSample> CapturedPixels(const cv::Mat& grey, const Pose& view, const FormationOptions& o,
+                                        int max_pixels = PixelCaptureOptions().max_pixels) {
+  const auto camera = Camera();
+  CameraFrame frame;
+  const Pose T_cam_target = view.Inverse();
+  for (int id = 0; id < kGrid.num_points(); ++id) {
+    Eigen::Vector2d uv;
+    if (camera->Project(T_cam_target * kGrid.Point(id), &uv) && uv.x() > 0 && uv.y() > 0 && uv.x() < 751 && uv.y() < 479)
+      frame.corners.push_back({id, uv});
+  }
+  std::vector<PixelSample> out;
+  PixelCaptureOptions capture;
+  capture.max_pixels = max_pixels;
+  for (const FramePixel& p : CapturePixels(grey, frame, capture)) {
+    PixelSample px;
+    px.u = p.u, px.v = p.v, px.measured = p.level;
+    if (FootprintHalfSide(*Rays(), p.u, p.v, view, o.psf_step_px, &px.half_footprint_m)) out.push_back(px);
+  }
+  return out;
+}
+
+cv::Mat ToEightBit(const std::vector<float>& image, double noise, std::mt19937* rng) {
+  std::normal_distribution<double> n(0, noise);
+  cv::Mat out(480, 752, CV_8U);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 752; ++u) out.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(image[v * 752 + u] + n(*rng));
+  return out;
+}
+
+// Initial poses as the corners' PnP would give them: 0.3 mm and 0.3 mrad off.
+Pose Perturbed(const Pose& T, int k) {
+  return Pose(T.R * ExpSO3<double>(Eigen::Vector3d(3e-4, -2e-4 * k, 1e-4)), T.t + Eigen::Vector3d(3e-4, -3e-4, 2e-4 * k));
+}
+
+// The paper's start (II-H) in grey levels: a0 = 128, the other illumination terms, rho_b and o 0;
+// the estimator's default kernel; `o`'s kernel size.
+PsfEstimationOptions PaperStart(const FormationOptions& o, FormationParameters* start) {
+  *start = FormationParameters();
+  start->illumination[0] = 128;
+  start->reflectance_black = 0;
+  start->response_offset = 0;
+  PsfEstimationOptions po;
+  po.formation = o;
+  return po;
+}
+
+// Eq. 22 on six static views rendered by the formation with a known 5 x 5 kernel, grey-level noise
+// 2 (and 8-bit rounding): every weight of the max-normalised kernel within 4 of its sigmas of the
+// truth, starting from a0 = 128, rho_b = o = 0 (the paper's II-H start, in grey levels) and the
+// estimator's default narrow kernel.
+TEST(PsfEstimation, RecoversTheRenderedKernelFromStaticFramesWithinItsSigmas) {
+  FormationOptions o;
+  o.psf_size = 5;
+  o.psf_step_px = 0.5;
+  o.blur_poses = 1;
+  FormationParameters truth;
+  const double a[6] = {180, 10, -6, -8, 3, 2};
+  std::copy(a, a + 6, truth.illumination);
+  truth.reflectance_black = 0.12;
+  truth.response_offset = 15;
+  // An elliptical kernel turned by 30 degrees: not separable, centred (a kernel's centroid is the
+  // geometry's, held at the pixel centre).
+  std::vector<double> W;
+  for (int j = 0; j < 5; ++j)
+    for (int i = 0; i < 5; ++i) {
+      const double di = 0.5 * (i - 2), dj = 0.5 * (j - 2);
+      const double a = std::cos(M_PI / 6) * di + std::sin(M_PI / 6) * dj, b = -std::sin(M_PI / 6) * di + std::cos(M_PI / 6) * dj;
+      W.push_back(std::exp(-0.5 * (a * a / (0.75 * 0.75) + b * b / (0.45 * 0.45))));
+    }
+  const double W_max = *std::max_element(W.begin(), W.end());
+  for (double x : W) truth.psf_sqrt_weights.push_back(std::sqrt(x));
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  std::mt19937 rng(21);
+  std::vector<StaticFrame> frames;
+  for (const Pose& view : StaticViews()) {
+    const cv::Mat grey = ToEightBit(RenderFormation(*Rays(), *texture, {view}, truth, o, 128), 2.0, &rng);
+    frames.push_back({CapturedPixels(grey, view, o), Perturbed(view, static_cast<int>(frames.size()))});
+    ASSERT_GT(frames.back().pixels.size(), 2000u);
+  }
+  FormationParameters start;
+  PsfEstimationOptions po = PaperStart(o, &start);
+  po.sigma = 2.0;
+  const PsfEstimate e = EstimatePsf(frames, Rays(), texture, start, po);
+  double worst = 0, worst_z = 0;
+  for (int k = 0; k < 25; ++k) {
+    const double err = e.kernel[k] - W[k] / W_max;
+    if (k == 12) continue;  // the centre: held (sigma 0), 1 in both
+    ASSERT_GT(e.kernel_sigma[k], 0) << k;
+    worst = std::max(worst, std::abs(err));
+    worst_z = std::max(worst_z, std::abs(err) / e.kernel_sigma[k]);
+    EXPECT_LE(std::abs(err), 4 * e.kernel_sigma[k]) << "weight " << k << ": " << e.kernel[k] << " vs " << W[k] / W_max;
+  }
+  RecordProperty("largest_kernel_error", std::to_string(worst));
+  RecordProperty("largest_kernel_z", std::to_string(worst_z));
+  RecordProperty("rms", std::to_string(e.rms));
+  // The residuals are the noise: 2 levels and the 8-bit rounding's 0.29.
+  EXPECT_NEAR(e.rms, std::sqrt(4 + 1.0 / 12), 0.1);
+  EXPECT_NEAR(e.parameters.reflectance_black, 0.12, 0.01);
+}
+
+TEST(PsfEstimation, NoStaticFramesIsAClearError) {
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  PsfEstimationOptions po;
+  try {
+    EstimatePsf({}, Rays(), texture, FormationParameters(), po);
+    FAIL() << "a PSF was estimated from nothing";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("psf estimation: no static frames (the PSF is estimated from images taken at rest"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// The same estimate from render.h's images (independent: point samples, a Gaussian defocus of
+// sigma 1 px sampled at whole pixels, which in this formation is W_ij = g_i g_j at mu = 1 px,
+// J = 7; FormationRender.ItsPsfIsTheIndependentRenderersDefocus), 3,000 pixels per view. render.h
+// scales its black level by the vignetting too (1 - 0.3 r^2 on 20 and 230), which this formation
+// reads as o = 0, a0 = 230, rho_b = 20/230: the vignetting also separates o from rho_b, which a
+// uniform light leaves tied. The kernel found is render.h's to within the difference of the two
+// renderers (0.5 levels RMS at edges, FormationRender tests) plus the noise.
+TEST(PsfEstimation, FindsTheIndependentRenderersDefocus) {
+  FormationOptions o;
+  o.psf_size = 7;
+  o.psf_step_px = 1.0;
+  o.blur_poses = 1;
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  const auto camera = Camera();
+  std::mt19937 rng(22);
+  std::vector<StaticFrame> frames;
+  for (const Pose& view : StaticViews()) {
+    RenderOptions r;
+    r.supersampling = 8;
+    r.blur_sigma_px = 1.0;
+    r.noise_sigma = 2.0;
+    r.black = 20, r.white = 230;
+    r.vignetting = 0.3;
+    r.seed = rng();
+    const RenderedImage img = RenderTarget(*camera, kGrid, view.Inverse(), r);
+    const cv::Mat grey(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data()));
+    frames.push_back({CapturedPixels(grey.clone(), view, o, 3000), Perturbed(view, static_cast<int>(frames.size()))});
+  }
+  FormationParameters start;
+  PsfEstimationOptions po = PaperStart(o, &start);
+  po.estimate_vignetting = true;
+  const PsfEstimate e = EstimatePsf(frames, Rays(), texture, start, po);
+  double worst = 0, worst_z = 0;
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 7; ++i) {
+      const double truth = std::exp(-0.5 * ((i - 3) * (i - 3) + (j - 3) * (j - 3)));
+      const double err = e.kernel[j * 7 + i] - truth;
+      worst = std::max(worst, std::abs(err));
+      worst_z = std::max(worst_z, std::abs(err) / e.kernel_sigma[j * 7 + i]);
+    }
+  // The width of the blur, the kernel's second moment per axis: sum W (i - 3)^2 / sum W.
+  auto width = [](const std::vector<double>& W, bool along_x) {
+    double s = 0, m = 0;
+    for (int j = 0; j < 7; ++j)
+      for (int i = 0; i < 7; ++i) {
+        const double d = along_x ? i - 3 : j - 3;
+        s += W[j * 7 + i];
+        m += W[j * 7 + i] * d * d;
+      }
+    return std::sqrt(m / s);
+  };
+  std::vector<double> truth;
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 7; ++i) truth.push_back(std::exp(-0.5 * ((i - 3) * (i - 3) + (j - 3) * (j - 3))));
+  const double wx = width(e.kernel, true), wy = width(e.kernel, false), w0 = width(truth, true);
+  RecordProperty("largest_kernel_error", std::to_string(worst));
+  RecordProperty("largest_kernel_z", std::to_string(worst_z));
+  RecordProperty("rms", std::to_string(e.rms));
+  RecordProperty("width_x", std::to_string(wx));
+  RecordProperty("width_y", std::to_string(wy));
+  RecordProperty("width_true", std::to_string(w0));
+  // The fit is as good as the truth's (the residuals are the noise, 2 levels with rounding, and the
+  // renderers' difference): its RMS within 0.05 levels of sqrt(4 + 1/12 + 0.5^2 * edge share).
+  EXPECT_LT(e.rms, 2.2);
+  // The blur's width: render.h's 8 x 8 point samples change the pixel box's variance by 1/64 of
+  // 1/12 (px^2), nothing at this scale; 3 % of the width is the noise's and the weights' scatter
+  // (their sigmas, about 0.006 of the peak, over the 49 weights).
+  EXPECT_NEAR(wx, w0, 0.03 * w0);
+  EXPECT_NEAR(wy, w0, 0.03 * w0);
+  // Weight by weight the two renderers' difference shows (several sigmas, measured 0.039 of the
+  // peak at most): no weight further than 0.1 of the peak from render.h's.
+  EXPECT_LT(worst, 0.1);
 }
 
 }  // namespace
