@@ -137,7 +137,7 @@ void BM_DirectFrameFactorReduced(benchmark::State& state) {
   SplineFactorSpec spec;
   for (int n = 0; n < o.blur_poses; ++n) {
     SplineTerm t{&pose, 150'000'000, {0}, true};
-    t.exposure_fraction = double(n) / (o.blur_poses - 1) - 0.5;
+    t.exposure_fraction = ExposureFraction(n, o.blur_poses);
     spec.terms.push_back(t);
   }
   for (auto& b : fixed) spec.static_blocks.push_back({b.data(), static_cast<int>(b.size())});

@@ -2,7 +2,7 @@
 // The direct camera error of one image (2017 paper, eq. 10): the grey levels of its selected
 // pixels predicted by image_formation.h, minus the measured ones, over sigma_R. The inner cost of a
 // SplineFactor whose N shifted terms are the IMU poses over the exposure (exposure fractions
-// n / (N-1) - 1/2), so the factor compresses the frame's rows by QR to a fixed size (eqs. 25-27,
+// ExposureFraction(n, N)), so the factor compresses the frame's rows by QR to a fixed size (eqs. 25-27,
 // SplineFactor's compression).
 //
 // Inner parameter blocks, in order:

@@ -3,6 +3,7 @@
 // rendered images against core/simulation/render.h, a renderer written independently (point
 // samples per pixel, Gaussian defocus).
 #include <ceres/dynamic_autodiff_cost_function.h>
+#include <ceres/ceres.h>
 #include <ceres/rotation.h>
 #include <gtest/gtest.h>
 
@@ -13,6 +14,8 @@
 #include "core/simulation/render.h"
 #include "core/estimator/functors/corner_reprojection_error.h"
 #include "core/estimator/spline_factor.h"
+#include "core/geometry/so3.h"
+#include "core/spline/uniform_bspline.h"
 #include "plugins/camera_errors/direct/direct_frame_error.h"
 #include "plugins/camera_errors/direct/formation_render.h"
 #include "plugins/camera_errors/direct/image_formation.h"
@@ -280,7 +283,7 @@ TEST(DirectFrameError, WrittenOutDerivativesAreThoseOfTheFormation) {
 }
 
 // The frame's error as the estimator holds it: a SplineFactor over the IMU pose spline with N terms
-// spread over the exposure (fractions n / (N-1) - 1/2), the time offset and the exposure time, its
+// spread over the exposure (fractions ExposureFraction(n, N)), the time offset and the exposure time, its
 // rows reduced by QR to the inner columns + 1 (eqs. 25-27). Reduced and unreduced give the same
 // cost, gradient and Gauss-Newton matrix; the reduced one has as many rows whatever the view.
 TEST(DirectFrameError, QrReducedFrameHasTheCostGradientAndGaussNewtonMatrixOfTheFullOne) {
@@ -305,7 +308,7 @@ TEST(DirectFrameError, QrReducedFrameHasTheCostGradientAndGaussNewtonMatrixOfThe
     SplineFactorSpec spec;
     for (int n = 0; n < o.blur_poses; ++n) {
       SplineTerm term{&pose, 150'000'000, {0}, true};
-      term.exposure_fraction = double(n) / (o.blur_poses - 1) - 0.5;
+      term.exposure_fraction = ExposureFraction(n, o.blur_poses);
       spec.terms.push_back(term);
     }
     spec.static_blocks = {{q.data(), 4}, {t.data(), 3}};
@@ -349,7 +352,7 @@ TEST(DirectFrameError, QrReducedFrameHasTheCostGradientAndGaussNewtonMatrixOfThe
   pixels.resize(20);
   auto small = make(false);
   ASSERT_TRUE(small);
-  testing::ExpectJacobiansMatchNumeric(*small, p, 1e-5, 1e-7);  // 1e-8: rounding of sums of 27 samples shows
+  testing::ExpectJacobiansMatchNumeric(*small, p, 1e-5, 3e-7);  // rounding of the sums: 1.5e-5 at 1e-7, 3.5e-5 at 3e-8
 }
 
 struct RenderComparison {
@@ -645,6 +648,99 @@ TEST(PsfEstimation, FindsTheIndependentRenderersDefocus) {
   // Weight by weight the two renderers' difference shows (several sigmas, measured 0.039 of the
   // peak at most): no weight further than 0.1 of the peak from render.h's.
   EXPECT_LT(worst, 0.1);
+}
+
+// Motion blur: the exposure time from the blur of one frame. render.h (independent) renders the
+// grid moving at constant velocity (body rate 1.6 rad/s, 0.3 m/s: about 2.2 px of blur) over a 3 ms
+// exposure, averaged over 24 instants; the direct error, N = 9
+// poses over t_e from a spline holding the true motion, recovers t_e from the blur alone with the
+// poses, the offset and the kernel held, starting at 1 ms. (At t_e = 0 the exposure's first-order
+// effect vanishes for an exposure centred on its stamp: the blur grows with t_e^2, so Gauss-Newton
+// cannot start there; the paper's exposure starts at t_0 and its first order is a shift of the
+// time offset.)
+TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
+  const Pose start = GridView();
+  const Eigen::Vector3d omega(0.8, -1.3, 0.5), velocity(0.2, -0.15, 0.15);  // rad/s (camera axes), m/s
+  auto at = [&](double t) { return Pose(start.R * ExpSO3<double>(omega * t), start.t + velocity * t); };
+  // T_target_cam(t) = (R_ref Exp(phi(t)), p(t)) with phi = omega t, p linear: a cubic spline is exact.
+  UniformBSpline pose(4, 6, 0, 10'000'000, 22);
+  std::vector<int64_t> times;
+  Eigen::MatrixXd values(6, 181);
+  for (int k = 0; k <= 180; ++k) {
+    const double t = 1e-3 * k;
+    times.push_back(1'000'000LL * k);
+    values.col(k) << omega * t, start.t + velocity * t;
+  }
+  FitSpline(times, values, 1e-12, &pose);
+  const int64_t t_frame = 100'000'000;
+  const double te = 0.003;
+  // The exposure as the mean of 24 sharp render.h images at instants spread evenly over it (each
+  // 8 x 8 point samples per pixel), then the noise. (render.h's own RenderTargetDuringExposure
+  // gives each of a pixel's samples one instant in sample order, so within a pixel position and time
+  // go together; with 2 px of blur that image differed from the time integral by 12.6 levels RMS.)
+  RenderOptions r;
+  r.supersampling = 8;
+  r.black = 20, r.white = 230;
+  std::vector<double> sum(752 * 480, 0.0);
+  const PixelRays render_rays = ComputePixelRays(*Camera());
+  for (int k = 0; k < 24; ++k) {
+    const RenderedImage sharp = RenderTarget(render_rays, kGrid, at(0.1 + te * ((k + 0.5) / 24 - 0.5)).Inverse(), r);
+    for (size_t i = 0; i < sum.size(); ++i) sum[i] += sharp.pixels[i] / 24.0;
+  }
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 2.0);
+  RenderedImage img;
+  img.width = 752, img.height = 480;
+  for (double v : sum) img.pixels.push_back(cv::saturate_cast<uint8_t>(v + noise(rng)));
+  FormationOptions o;
+  o.psf_size = 2;  // four boxes of half a pixel: the pixel's area, a flat kernel
+  o.psf_step_px = 0.5;
+  o.blur_poses = 9;
+  const cv::Mat grey(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data()));
+  std::vector<PixelSample> pixels = CapturedPixels(grey.clone(), at(0.1), o);
+  ASSERT_GT(pixels.size(), 3000u);
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  double q[4] = {0, 0, 0, 1}, t_cam_imu[3] = {0, 0, 0};
+  double illumination[6] = {210, 0, 0, 0, 0, 0}, rho_b = 0, offset = 20, w[4] = {1, 1, 1, 1}, vignetting[2] = {0, 0};
+  double d = 0, exposure = 0.001;
+  SplineFactorSpec spec;
+  for (int n = 0; n < o.blur_poses; ++n) {
+    SplineTerm term{&pose, t_frame, {0}, true};
+    term.exposure_fraction = ExposureFraction(n, o.blur_poses);
+    spec.terms.push_back(term);
+  }
+  spec.static_blocks = {{q, 4}, {t_cam_imu, 3}, {illumination, 6}, {&rho_b, 1}, {&offset, 1}, {w, 4}, {vignetting, 2}};
+  spec.time_offset = &d;
+  spec.offset_padding_s = 0.01;
+  spec.exposure_time = &exposure;
+  spec.exposure_max_s = 0.02;
+  spec.inner.reset(new DirectFrameError(pixels, Rays(), o, texture, start.R, 2.0));
+  auto factor = SplineFactor::Create(std::move(spec));
+  ASSERT_TRUE(factor);
+  const std::vector<double*> blocks = factor->blocks();
+  ceres::Problem problem;
+  problem.AddResidualBlock(factor.release(), nullptr, blocks);
+  for (double* b : blocks)
+    if (b != illumination && b != &offset && b != &exposure) problem.SetParameterBlockConstant(b);
+  problem.SetParameterLowerBound(&exposure, 0, 0.0);
+  problem.SetParameterUpperBound(&exposure, 0, 0.02);
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 50;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.message;
+  ceres::Covariance::Options co;
+  ceres::Covariance cov(co);
+  const std::vector<std::pair<const double*, const double*>> pairs = {{&exposure, &exposure}};
+  ASSERT_TRUE(cov.Compute(pairs, &problem));
+  double var = 0;
+  cov.GetCovarianceBlock(&exposure, &exposure, &var);
+  const double sigma = std::sqrt(var);
+  RecordProperty("exposure_ms", std::to_string(exposure * 1e3));
+  RecordProperty("sigma_ms", std::to_string(sigma * 1e3));
+  RecordProperty("rms", std::to_string(std::sqrt(2 * summary.final_cost / pixels.size()) * 2.0));
+  EXPECT_NEAR(exposure, te, 0.02e-3) << "sigma " << sigma * 1e3 << " ms";  // the 0.02 ms
 }
 
 }  // namespace

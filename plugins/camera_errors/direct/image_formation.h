@@ -11,7 +11,10 @@
 //   undistorted image: rays are the camera plugin's Unproject, linearised over the pixel), meets
 //   the target plane z = 0 at X_ijn = t + s R r_ij, s = -t_z / (R r_ij)_z, with (R, t) =
 //   T_target_cam at pose n of N spaced evenly over the exposure (eq. 21; the poses come from the
-//   spline at t + d + t_e (n / (N-1) - 1/2), the exposure centred on the stamp).
+//   spline at t + d + t_e ExposureFraction(n, N), the exposure centred on the stamp). The poses are
+//   the midpoints of N equal parts of the exposure: eq. 21's t_0 + n t_e / (N-1) puts them at both
+//   ends too, a blur wider by sqrt((N+1)/(N-1)) for the same t_e (12 % at N = 9, measured: t_e
+//   came out 2.67 ms for a true 3 ms), which the estimate then takes out of t_e.
 // - Reflectance (eqs. 17-18): white 1, black rho_b (estimated), box-filtered over the sub-sample's
 //   footprint on the target (a square of half side h, fixed per pixel when it is selected;
 //   target_texture.h).
@@ -50,6 +53,10 @@ struct FormationOptions {
   }
   int psf_weights() const { return psf_size * psf_size; }
 };
+
+// The time of pose n of N over an exposure t_e, as a fraction of t_e from its centre: the midpoint
+// of its N-th part, (n + 1/2) / N - 1/2.
+inline double ExposureFraction(int n, int N) { return (n + 0.5) / N - 0.5; }
 
 // Where a target point is in the illumination polynomial's units.
 struct IlluminationFrame {
