@@ -21,7 +21,8 @@ namespace vical {
 // a data source or model plugin sees changed). 6: sensor plugins (PluginRegistry::AddSensor,
 // core/estimator/sensor_model.h); a Dataset carries sensor streams, the registry's layout changed.
 // 7: sensor plugins decode bag topics (SensorModel::RosMessageTypes, DecodeRosMessage); a target
-// gives its pattern as dark rectangles (Target::DarkRegions, for the direct camera error).
+// gives its pattern as dark rectangles (Target::DarkRegions, for the direct camera error); a
+// CameraFrame carries the pixels a data source keeps (DataSourceRequest::pixel_capture).
 //
 // The policy: the version goes up by one with every change of a type or function a plugin can see
 // (registry, plugin interfaces, the data and graph types they take), and vical loads only plugins

@@ -98,6 +98,20 @@ RenderedImage RenderTargetDuringExposure(const PixelRays& pixel_rays, const Targ
   const int poses = static_cast<int>(T_target_cam.size());
   const int n = o.supersampling;
   std::vector<double> img(static_cast<size_t>(w) * h, o.background);
+  // The lattice rule's multiplier: the odd number nearest 0.618 n^2 that shares no factor with n^2.
+  size_t scramble = 1;
+  {
+    const size_t nn = static_cast<size_t>(n * n);
+    auto gcd = [](size_t p, size_t q) {
+      while (q) p %= q, std::swap(p, q);
+      return p;
+    };
+    for (size_t k = static_cast<size_t>(0.618 * nn); k > 0 && nn > 1; --k)
+      if (gcd(k, nn) == 1) {
+        scramble = k;
+        break;
+      }
+  }
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const size_t i00 = static_cast<size_t>(y) * W + x, i10 = i00 + 1, i01 = i00 + W, i11 = i01 + 1;
@@ -109,9 +123,14 @@ RenderedImage RenderTargetDuringExposure(const PixelRays& pixel_rays, const Targ
           const double fx = (a + 0.5) / n, fy = (b + 0.5) / n;
           const Eigen::Vector3d ray_cam = (1 - fx) * (1 - fy) * rays[i00] + fx * (1 - fy) * rays[i10] +
                                           (1 - fx) * fy * rays[i01] + fx * fy * rays[i11];
-          // The pose this sample sees: stratified over the exposure, offset per pixel so that the
-          // instant does not follow the sample's position in the pixel.
-          const Pose& T = T_target_cam[static_cast<size_t>((b * n + a + 7 * x + 13 * y) % poses)];
+          // The pose this sample sees: each of the n^2 samples one instant (stratified over the
+          // exposure), the instant scrambled against the sample's place in the pixel by a lattice
+          // rule (sample s sees instant k s mod n^2, k coprime to n^2 near 0.618 n^2), and offset
+          // per pixel. In sample order instead, a pixel's top rows saw the exposure's start and
+          // its bottom rows its end: with 2 px of motion blur the image was 12.6 grey levels RMS
+          // from the time integral (plugins/camera_errors/direct/direct_test.cc).
+          const size_t s = static_cast<size_t>(b * n + a);
+          const Pose& T = T_target_cam[(s * scramble % static_cast<size_t>(n * n) + 7 * x + 13 * y) % poses];
           const Eigen::Vector3d& origin = T.t;  // camera centre in the target frame
           const Eigen::Vector3d d = T.R * ray_cam;
           if (std::abs(d.z()) < 1e-12) continue;

@@ -50,8 +50,9 @@ RenderedImage RenderTarget(const PixelRays& rays, const Target& target, const Po
 RenderedImage RenderTarget(const CameraModel& camera, const Target& target, const Pose& T_cam_target,
                            const RenderOptions& options = {});
 // Motion blur: T_cam_target at evenly spaced instants over the exposure (at least one). Sample s of
-// a pixel's n x n sees pose (s + pixel offset) mod count, so with count = n^2 every pixel sees every
-// pose once.
+// a pixel's n x n sees pose (k s mod n^2 + pixel offset) mod count, k a lattice rule's multiplier
+// that scrambles the instant against the sample's place in the pixel; with count = n^2 every pixel
+// sees every pose once.
 RenderedImage RenderTargetDuringExposure(const PixelRays& rays, const Target& target,
                                          const std::vector<Pose>& T_cam_target_over_exposure,
                                          const RenderOptions& options = {});

@@ -687,6 +687,20 @@ TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
     const RenderedImage sharp = RenderTarget(render_rays, kGrid, at(0.1 + te * ((k + 0.5) / 24 - 0.5)).Inverse(), r);
     for (size_t i = 0; i < sum.size(); ++i) sum[i] += sharp.pixels[i] / 24.0;
   }
+  // render.h's own motion blur, 64 instants over the 8 x 8 samples of each pixel, is that time
+  // integral to within its point sampling (the sharp comparison above: about 2.3 levels RMS on edges).
+  {
+    std::vector<Pose> during;
+    for (int k = 0; k < 64; ++k) during.push_back(at(0.1 + te * ((k + 0.5) / 64 - 0.5)).Inverse());
+    const RenderedImage blurred = RenderTargetDuringExposure(render_rays, kGrid, during, r);
+    double ss = 0;
+    long edge = 0;
+    for (size_t i = 0; i < sum.size(); ++i)
+      if (sum[i] > 25 && sum[i] < 225) ss += (blurred.pixels[i] - sum[i]) * (blurred.pixels[i] - sum[i]), ++edge;
+    const double rms = std::sqrt(ss / std::max(1L, edge));
+    RecordProperty("render_h_blur_rms", std::to_string(rms));
+    EXPECT_LT(rms, 4.0) << "render.h's motion blur is not the exposure's time integral";
+  }
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0, 2.0);
   RenderedImage img;
