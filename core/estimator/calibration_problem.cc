@@ -109,15 +109,7 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, const std::vector
   // without the camera's prefix.
   auto add = [&](const std::string& prefix, const std::string& group, double* data, int size, ManifoldKind m,
                  const char* unit) -> Variable& {
-    Variable v;
-    v.name = prefix + group;
-    v.group = group;
-    v.data = data;
-    v.size = size;
-    v.manifold = m;
-    v.calibration = true;
-    v.unit = unit;
-    return graph_.mutable_variables()[graph_.AddVariable(v)];
+    return graph_.AddCalibrationVariableAt(prefix + group, group, data, size, m, unit);
   };
   double* gravity = nullptr;  // allocated after the first camera's variables, as before rigs
   for (size_t k = 0; k < rig.size(); ++k) {

@@ -19,6 +19,13 @@ double* EstimatorGraph::AddCalibrationVariable(const std::string& name, const st
                                                bool estimated) {
   double* data = Allocate(size);
   std::copy(init, init + size, data);
+  AddCalibrationVariableAt(name, group, data, size, manifold, unit);
+  if (!estimated) config_.fixed_groups.insert(group);
+  return data;
+}
+
+Variable& EstimatorGraph::AddCalibrationVariableAt(const std::string& name, const std::string& group, double* data,
+                                                   int size, ManifoldKind manifold, const std::string& unit) {
   Variable v;
   v.name = name;
   v.group = group;
@@ -27,9 +34,7 @@ double* EstimatorGraph::AddCalibrationVariable(const std::string& name, const st
   v.manifold = manifold;
   v.calibration = true;
   v.unit = unit;
-  AddVariable(std::move(v));
-  if (!estimated) config_.fixed_groups.insert(group);
-  return data;
+  return variables_[AddVariable(std::move(v))];
 }
 
 int EstimatorGraph::AddVariable(Variable v) {

@@ -65,9 +65,13 @@ class EstimatorGraph {
   double* Allocate(int size, double fill = 0.0);
   // Registers a variable; returns its index. Names must be unique.
   int AddVariable(Variable v);
-  // A calibration parameter (reported with its sigma): storage for `size` values copied from
-  // `init`, registered as variable `name` of `group` with its unit; the group is held (fixed_groups)
-  // unless `estimated`. Returns the storage.
+  // A calibration parameter (reported with its sigma) on storage the caller holds (or Allocate
+  // gave): `size` values at `data`, registered as variable `name` of `group` with its unit. Returns
+  // the variable (valid until the next variable is added), e.g. to give it bounds.
+  Variable& AddCalibrationVariableAt(const std::string& name, const std::string& group, double* data, int size,
+                                     ManifoldKind manifold, const std::string& unit);
+  // The same on new storage for `size` values copied from `init`; the group is held
+  // (fixed_groups) unless `estimated`. Returns the storage.
   double* AddCalibrationVariable(const std::string& name, const std::string& group, int size, ManifoldKind manifold,
                                  const std::string& unit, const double* init, bool estimated = true);
   // Registers every knot of a spline as a variable of `group` (name "group[i]").

@@ -155,8 +155,10 @@ Dataset LcmLogDataSource::Load(const DataSourceRequest& request) const {
       const Arrival& a = list[k];
       if (monitor.Check(ch, a.t_ns, a.seq) != ChannelMonitor::Verdict::kAccept) continue;
       if (a.kind == SensorMessage::Kind::kImu) d.imu.samples.push_back(imu_all[a.item]);
-      else if (a.kind == SensorMessage::Kind::kSensorSample)
-        d.sensors[sensor_of_channel.at(ch)].samples.push_back(std::move(sensor_all[sensor_of_channel.at(ch)][a.item]));
+      else if (a.kind == SensorMessage::Kind::kSensorSample) {
+        const size_t k = sensor_of_channel.at(ch);
+        d.sensors[k].samples.push_back(std::move(sensor_all[k][a.item]));
+      }
       else if (a.kind == SensorMessage::Kind::kCorners)
         published_corners[cam->second].push_back(std::move(corners_all[cam->second][a.item]));
       else ++images_on[cam->second];

@@ -95,14 +95,14 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           const double s = -c.t[2] / d[2];
           if (!(s > 0)) return false;
           const double x = c.t[0] + s * d[0], y = c.t[1] + s * d[1];
-          const Jet2 D = texture_->Darkness(Jet2(x, 0), Jet2(y, 1), h, h);
+          // The texture's gradient only where the pose's Jacobian is asked for (cost-only
+          // evaluations, every step the solver tries, need the value alone).
+          const Jet2 D = dn ? texture_->Darkness(Jet2(x, 0), Jet2(y, 1), h, h) : Jet2(texture_->Darkness(x, y, h, h));
           const double rho = 1.0 - (1.0 - rho_b) * D.a;
-          const double rho_x = -(1.0 - rho_b) * D.v[0], rho_y = -(1.0 - rho_b) * D.v[1];
           const double xn = (x - frame_.cx) / L, yn = (y - frame_.cy) / L;
           const double basis[kIlluminationSize] = {1, xn, yn, xn * xn, yn * yn, xn * yn};
           double alpha = 0;
           for (int k = 0; k < kIlluminationSize; ++k) alpha += a[k] * basis[k];
-          const double alpha_x = (a[1] + 2 * a[3] * xn + a[5] * yn) / L, alpha_y = (a[2] + 2 * a[4] * yn + a[5] * xn) / L;
           const double g = alpha * rho;
           const double W = w[j * J + i] * w[j * J + i];
           E += W * g;
@@ -112,6 +112,8 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           dE_drho += W * alpha * D.a;
           if (!dn) continue;
           // x = t_x + s d_x, y = t_y + s d_y, s = -t_z / d_z, d = R r.
+          const double rho_x = -(1.0 - rho_b) * D.v[0], rho_y = -(1.0 - rho_b) * D.v[1];
+          const double alpha_x = (a[1] + 2 * a[3] * xn + a[5] * yn) / L, alpha_y = (a[2] + 2 * a[4] * yn + a[5] * xn) / L;
           const double gx = W * (alpha_x * rho + alpha * rho_x), gy = W * (alpha_y * rho + alpha * rho_y);
           const double cd[3] = {gx * s, gy * s, -s * (gx * d[0] + gy * d[1]) / d[2]};
           for (int ra = 0; ra < 3; ++ra)

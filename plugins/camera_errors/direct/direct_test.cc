@@ -755,6 +755,7 @@ TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
   RecordProperty("sigma_ms", std::to_string(sigma * 1e3));
   RecordProperty("rms", std::to_string(std::sqrt(2 * summary.final_cost / pixels.size()) * 2.0));
   EXPECT_NEAR(exposure, te, 0.02e-3) << "sigma " << sigma * 1e3 << " ms";  // the 0.02 ms
+  EXPECT_LE(std::abs(exposure - te), 4 * sigma) << "and within its own sigmas";
 }
 
 }  // namespace
