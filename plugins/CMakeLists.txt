@@ -6,6 +6,7 @@ vical_add_library(plugins
           camera_errors/corner/corner_camera_error.cc
           camera_errors/direct/target_texture.cc camera_errors/direct/formation_render.cc
           camera_errors/direct/direct_frame_error.cc camera_errors/direct/psf_estimation.cc
+          camera_errors/direct/direct_camera_error.cc
           camera_models/pinhole/pinhole_camera.cc
           camera_models/central/central_camera.cc
           targets/grid_targets.cc

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "plugins/camera_errors/corner/corner_camera_error.h"
+#include "plugins/camera_errors/direct/direct_camera_error.h"
 #include "plugins/camera_models/central/central_camera.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
@@ -32,6 +33,10 @@ void RegisterBuiltinPlugins(PluginRegistry* r) {
                  [] { return std::make_unique<IntrinsicImuModel>(true); });
   r->AddCameraError("corner", "reprojection of detected target corners (2013 paper, eq. 11a)",
                     [] { return std::make_unique<CornerCameraError>(); });
+  r->AddCameraError("direct",
+                    "image grey levels rendered along the trajectory with motion blur, PSF and illumination "
+                    "(2017 paper, eqs. 10-27); starts from the corner calibration",
+                    [] { return std::make_unique<DirectCameraError>(); });
   for (const std::string dist : {"radtan", "equidistant", "fov", "none"}) {
     r->AddCameraModel("pinhole-" + dist, "pinhole projection, " + dist + " distortion",
                       [dist](const KalibrCamera& c) -> CameraModelPtr {

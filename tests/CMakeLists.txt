@@ -34,7 +34,7 @@ vical_add_test(vical_integration_tests
   SOURCES integration/simulation_test.cc integration/discovery_test.cc integration/euroc_test.cc
           integration/image_sources_test.cc integration/checkerboard_test.cc
           integration/plugin_abi_test.cc integration/kill_test.cc integration/degenerate_data_test.cc
-          integration/camera_calibration_test.cc integration/rig_test.cc
+          integration/camera_calibration_test.cc integration/rig_test.cc integration/direct_calibration_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
 add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin vical
                  bad_sensor_plugin_1 bad_sensor_plugin_2 bad_sensor_plugin_3)

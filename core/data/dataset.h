@@ -50,7 +50,7 @@ struct CornerObservation {
 // is large, plugins/data_sources/pixel_capture.h): 8 bytes, all that is kept of the image.
 struct FramePixel {
   uint16_t u = 0, v = 0;  // column, row
-  float level = 0;        // grey level as decoded (0-255 for 8-bit images, 0-65535 for 16-bit)
+  float level = 0;        // grey level on the 8-bit scale (a 16-bit image's level / 257)
 };
 
 struct CameraFrame {

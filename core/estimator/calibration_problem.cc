@@ -244,7 +244,7 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, const std::vector
     }
     CameraErrorOptions camera_options = options.camera;
     camera_options.sigma_px = options.CameraSigmaPx(cam.name);
-    camera_options.kind = cameras_[k].vars.camera_prefix + "reprojection";
+    camera_options.kind = cameras_[k].vars.camera_prefix + camera_error->factor_kind();
     cameras_[k].frames_used = camera_error->AddFactors(*frames, *dataset.target, cameras_[k].vars, camera_options,
                                                        &graph_, &cameras_[k].frames_skipped);
   }

@@ -116,3 +116,37 @@ int AddSensorStream(SensorModel* model, const SensorStream& stream, PoseSpline* 
 }
 
 }  // namespace vical
+
+namespace vical {
+
+void DirectErrorOptions::Check() const {
+  if (psf_size < 1 || psf_size > 15) VICAL_THROW("direct.psf_size " << psf_size << " must be 1 to 15");
+  if (!(psf_step_px > 0 && psf_step_px <= 2)) VICAL_THROW("direct.psf_step_px " << psf_step_px << " must be in (0, 2]");
+  if (blur_poses < 1 || blur_poses > 32) VICAL_THROW("direct.blur_poses " << blur_poses << " must be 1 to 32");
+  if (!(sigma_levels > 0)) VICAL_THROW("direct.sigma_levels must be positive, got " << sigma_levels);
+  if (!(huber_sigmas >= 0)) VICAL_THROW("direct.huber_sigmas must be >= 0 (0: no robust loss), got " << huber_sigmas);
+  if (!(exposure_max_s > 0 && exposure_max_s <= 0.2))
+    VICAL_THROW("direct.exposure_max_s must be in (0, 0.2] s, got " << exposure_max_s);
+  if (!(exposure_time_s >= 0 && exposure_time_s <= exposure_max_s))
+    VICAL_THROW("direct.exposure_time_s " << exposure_time_s << " must be in [0, direct.exposure_max_s = " << exposure_max_s
+                                          << "] s");
+  if (!psf.empty()) {
+    if (static_cast<int>(psf.size()) != psf_size * psf_size)
+      VICAL_THROW("direct.psf has " << psf.size() << " values; psf_size " << psf_size << " needs " << psf_size * psf_size
+                                    << " (row-major)");
+    double sum = 0;
+    for (double w : psf) {
+      if (!(w >= 0)) VICAL_THROW("direct.psf: weights must be >= 0, got " << w);
+      sum += w;
+    }
+    if (!(sum > 0)) VICAL_THROW("direct.psf: the weights are all zero");
+  }
+  if (!(psf_sigma_px >= 0)) VICAL_THROW("direct.psf_sigma_px must be >= 0, got " << psf_sigma_px);
+  if (!(static_max_speed_px_s > 0)) VICAL_THROW("direct.static_max_speed_px_s must be positive");
+  if (max_static_frames < 0) VICAL_THROW("direct.max_static_frames must be >= 0");
+  PixelCaptureOptions c = capture;
+  c.enabled = true;
+  c.Check();
+}
+
+}  // namespace vical

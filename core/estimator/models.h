@@ -6,11 +6,13 @@
 // interface).
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "core/data/data_source.h"
 #include "core/data/dataset.h"
 #include "core/estimator/graph.h"
 #include "core/estimator/pose_spline.h"
@@ -118,9 +120,38 @@ class ImuModel {
   std::vector<std::string> estimated_;
 };
 
+// The direct photometric camera error's settings (profile section `direct`;
+// plugins/camera_errors/direct): plain values, the core links no image formation.
+struct DirectErrorOptions {
+  int psf_size = 5;           // J: the kernel has J x J samples
+  double psf_step_px = 0.5;   // mu: their spacing [px]
+  int blur_poses = 5;         // N: poses over the exposure (motion blur)
+  double sigma_levels = 2.0;  // grey-level noise of one pixel (8-bit levels), estimated from the fit
+  // Pixels whose residual exceeds this many sigmas count with a Huber loss (hot or dead pixels, an
+  // occluding finger, a reflection); 0: plain least squares.
+  double huber_sigmas = 3.0;
+  // The exposure time [s]: held at this value, or with the effect exposure-time estimated from it
+  // (0 then starts at 1 ms: the blur grows with t_e^2, so t_e = 0 has no gradient).
+  double exposure_time_s = 0;
+  double exposure_max_s = 0.02;  // the largest exposure time the factors' time padding allows
+  // The PSF: a given kernel W (psf_size^2 values, row-major, any scale); empty: estimated from the
+  // recording's static frames, or without any, the pixel's box blurred by a Gaussian of
+  // psf_sigma_px (with a warning).
+  std::vector<double> psf;
+  double psf_sigma_px = 0.5;
+  // A frame counts as static when no target corner moves faster than this in the image (from the
+  // corner calibration's trajectory); at most max_static_frames of them, spread over the recording,
+  // estimate the PSF.
+  double static_max_speed_px_s = 20;
+  int max_static_frames = 6;
+  PixelCaptureOptions capture;  // which pixels the detection pass keeps (enabled by the error)
+  void Check() const;
+};
+
 struct CameraErrorOptions {
   double sigma_px = 1.0;           // isotropic corner noise [px]
   std::string kind = "reprojection";  // kind of the factors (a rig's further cameras: "cam1.reprojection")
+  DirectErrorOptions direct;
 };
 
 // A rig's further sensors' effects carry the sensor's name: "cam1.rolling-shutter",
@@ -149,6 +180,22 @@ class CameraError {
   virtual int AddFactors(const CameraStream& camera, const Target& target,
                          const CalibrationVariables& vars, const CameraErrorOptions& options,
                          EstimatorGraph* graph, int* skipped_frames) = 0;
+  // The kind of its factors, as named in the residual statistics and noise levels (a rig's further
+  // cameras': "<camera>.<kind>").
+  virtual std::string factor_kind() const { return "reprojection"; }
+  // Whether it needs the images' pixels (DataSourceRequest::pixel_capture).
+  virtual bool uses_pixels() const { return false; }
+  // The camera error whose calibration this one starts from (the 2017 paper's II-H: the direct
+  // error from the corners' optimum); empty: none. BuildCalibration then first fits that one's
+  // calibration, calls Prepare for every camera of the rig with its result and starts from it.
+  virtual std::string starts_from() const { return ""; }
+  // What the error learns from the starting calibration of rig camera `camera` (its fitted
+  // variables), before AddFactors: the direct error's PSF from the static frames. `warn` reaches
+  // the report.
+  virtual void Prepare(const CameraStream& camera, const Target& target, const CalibrationVariables& fitted,
+                       const CameraErrorOptions& options, const std::function<void(const std::string&)>& warn) {
+    (void)camera, (void)target, (void)fitted, (void)options, (void)warn;
+  }
 
  protected:
   std::vector<std::string> estimated_;

@@ -144,6 +144,11 @@ Dataset LoadDataset(const Profile& profile, const PluginRegistry& registry, cons
   req.max_message_bytes = static_cast<size_t>(profile.ingest.max_message_mib * 1024 * 1024);
   req.on_image = options.on_image;
   req.cameras_only = options.cameras_only;
+  // An error on the images' grey levels (the direct error) needs their pixels kept.
+  if (!options.cameras_only && registry.CreateCameraError(profile.model.camera_error)->uses_pixels()) {
+    req.pixel_capture = profile.estimation.camera.direct.capture;
+    req.pixel_capture.enabled = true;
+  }
   if (profile.data.imus.size() > 1) req.more_imus.assign(profile.data.imus.begin() + 1, profile.data.imus.end());
   req.progress = cb.progress;
   req.warn = cb.warn;
@@ -530,6 +535,41 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
 
   fit->imu_model = CreateImuModel(profile, registry);
   fit->camera_error = CreateCameraError(profile, registry);
+  // An error that starts from another's optimum (the direct error from the corners', 2017 paper
+  // II-H): that calibration first, with the effects of this profile it has (its own initialisation,
+  // frame rejection and noise levels), then this one from its estimate, its initial values and
+  // the noise levels it found.
+  std::unique_ptr<FittedCalibration> start;
+  if (!warm_start && !fit->camera_error->starts_from().empty()) {
+    Profile sp = profile;
+    sp.model.camera_error = fit->camera_error->starts_from();
+    const auto offered = registry.CreateCameraError(sp.model.camera_error)->effects();
+    sp.model.camera_effects.clear();
+    for (const std::string& e : profile.model.camera_effects)
+      if (std::find(offered.begin(), offered.end(), SplitEffectName(e).second) != offered.end())
+        sp.model.camera_effects.push_back(e);
+    start = FitCalibration(dataset, sp, registry, cb);
+    if (!start->report.valid) {
+      std::string reasons;
+      for (const std::string& r : start->report.invalid_reasons) reasons += "; " + r;
+      warn("the " + sp.model.camera_error + " calibration the " + profile.model.camera_error +
+           " error starts from failed its checks" + reasons);
+    }
+    fit->profile.estimation.gyro_noise_scale = start->profile.estimation.gyro_noise_scale;
+    fit->profile.estimation.accel_noise_scale = start->profile.estimation.accel_noise_scale;
+    fit->profile.estimation.imu_noise_scale = start->profile.estimation.imu_noise_scale;
+    CalibrationReport::StartFit s;
+    s.camera_error = sp.model.camera_error;
+    s.T_cam_imu = start->report.T_cam_imu;
+    s.timeshift_cam_imu_s = start->report.timeshift_cam_imu_s;
+    s.sigma_translation_m = start->report.sigma_translation_m;
+    s.sigma_rotation_rad = start->report.sigma_rotation_rad;
+    s.sigma_timeshift_s = start->report.sigma_timeshift_s;
+    s.wall_s = start->report.total_wall_s;
+    report.start_fit = s;
+    report.stage_wall_s[sp.model.camera_error + " start"] = s.wall_s;
+    warm_start = start.get();
+  }
   // A rig's further IMUs (data.imus after the reference), each with its model (model.imus).
   const std::vector<const ImuStream*> more_imus = RigFurtherImus(dataset, profile);
   fit->more_imu_models.clear();
@@ -540,6 +580,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     // were shown when it was made.
     report.init = warm_start->report.init;
     report.cameras = warm_start->report.cameras;
+    if (!start) report.start_fit = warm_start->report.start_fit;
     report.imus = warm_start->report.imus;
     fit->init_warnings = warm_start->init_warnings;
     report.warnings.insert(report.warnings.end(), fit->init_warnings.begin(), fit->init_warnings.end());
@@ -604,6 +645,17 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
       const RigImuResult& r = report.imus[j];
       imus.push_back({more_imus[j], fit->more_imu_models[j].get(), r.init_T_i_b, r.init_time_offset_s, r.init_gyro_bias});
     }
+    if (start)
+      for (size_t k = 0; k < fit->rig.size(); ++k) {
+        CameraErrorOptions o = profile.estimation.camera;
+        o.sigma_px = profile.estimation.CameraSigmaPx(dataset.cameras[fit->rig[k]].name);
+        // What it says is part of the initialisation: a refit from this fit says it again.
+        fit->camera_error->Prepare(dataset.cameras[fit->rig[k]], *dataset.target,
+                                   start->problem->camera_variables(static_cast<int>(k)), o, [&](const std::string& w) {
+                                     fit->init_warnings.push_back(w);
+                                     warn(w);
+                                   });
+      }
     fit->problem = std::make_unique<CalibrationProblem>(dataset, setups, profile.estimation, fit->imu_model.get(),
                                                         fit->camera_error.get(), imus);
     AddSensorStreams(dataset, profile, registry, fit.get());
@@ -955,6 +1007,7 @@ bool AssumedNoise(const Dataset& dataset, const Profile& profile, const std::str
                   std::string* unit) {
   const ImuNoise& noise = dataset.imu.noise;
   if (kind == "reprojection") *unit = "px", *sigma = profile.estimation.camera.sigma_px;
+  else if (kind == "direct") *unit = "levels", *sigma = profile.estimation.camera.direct.sigma_levels;
   else if (const std::string camera = FurtherCameraOfKind(kind); !camera.empty())
     *unit = "px", *sigma = profile.estimation.CameraSigmaPx(camera);
   else if (const ImuStream* imu = FurtherImuOfKind(dataset, kind)) {
@@ -1008,6 +1061,7 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
       const double ratio = n.estimated / n.assumed;
       if (std::abs(ratio - 1) > 0.05) agree = false;
       if (n.kind == "reprojection") p.estimation.camera.sigma_px *= ratio;
+      else if (n.kind == "direct") p.estimation.camera.direct.sigma_levels *= ratio;
       else if (const std::string camera = FurtherCameraOfKind(n.kind); !camera.empty())
         p.estimation.camera_sigma_px[camera] *= ratio;
       else if (FurtherImuOfKind(dataset, n.kind))

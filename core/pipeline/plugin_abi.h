@@ -23,11 +23,14 @@ namespace vical {
 // 7: sensor plugins decode bag topics (SensorModel::RosMessageTypes, DecodeRosMessage); a target
 // gives its pattern as dark rectangles (Target::DarkRegions, for the direct camera error); a
 // CameraFrame carries the pixels a data source keeps (DataSourceRequest::pixel_capture).
+// 8: CameraError says its factor kind, whether it needs pixels and which error it starts from, and
+// is prepared from that start (factor_kind, uses_pixels, starts_from, Prepare); CameraErrorOptions
+// carries the direct error's settings; FramePixel levels are on the 8-bit scale.
 //
 // The policy: the version goes up by one with every change of a type or function a plugin can see
 // (registry, plugin interfaces, the data and graph types they take), and vical loads only plugins
 // built for its own version; a plugin is rebuilt against the new headers, most often unchanged.
-constexpr int kPluginApiVersion = 7;
+constexpr int kPluginApiVersion = 8;
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

@@ -85,6 +85,7 @@ void Profile::Check() const {
   validation.Check();
   screening.Check();
   ingest.Check();
+  estimation.camera.direct.Check();
   discovery.Check();
   camera_calibration.Check();
 }
@@ -109,7 +110,7 @@ Profile LoadProfile(const std::string& path) {
   const YAML::Node& root = doc.root;
   if (!root.IsMap()) VICAL_THROW(path << ": a profile must be a YAML map");
   RejectUnknownKeys(doc, root, {"schema_version", "data", "model", "estimation", "init", "solver", "validation", "screening", "ingest",
-                                "discovery", "camera_calibration", "plugins"},
+                                "discovery", "camera_calibration", "direct", "plugins"},
                     "the profile");
   p.schema_version = ReadInt(doc, Require(doc, root, "schema_version", "the profile"), "schema_version");
   if (p.schema_version != kProfileSchemaVersion)
@@ -389,6 +390,30 @@ Profile LoadProfile(const std::string& path) {
       VICAL_THROW(Where(doc, n) << ": " << e.what());
     }
   }
+  if (const YAML::Node n = root["direct"]) {
+    DirectErrorOptions& o = p.estimation.camera.direct;
+    RejectUnknownKeys(doc, n, {"psf_size", "psf_step_px", "blur_poses", "sigma_levels", "huber_sigmas", "exposure_time_s",
+                               "exposure_max_s", "psf", "psf_sigma_px", "static_max_speed_px_s", "max_static_frames",
+                               "gradient_threshold", "margin_px", "saturation", "hull_growth", "max_pixels"},
+                      "'direct'");
+    for (const auto& [key, field] : {std::pair<const char*, int*>{"psf_size", &o.psf_size}, {"blur_poses", &o.blur_poses},
+                                     {"max_static_frames", &o.max_static_frames}, {"margin_px", &o.capture.margin_px},
+                                     {"max_pixels", &o.capture.max_pixels}})
+      if (n[key]) *field = ReadInt(doc, n[key], std::string("direct.") + key);
+    for (const auto& [key, field] :
+         {std::pair<const char*, double*>{"psf_step_px", &o.psf_step_px}, {"sigma_levels", &o.sigma_levels},
+          {"huber_sigmas", &o.huber_sigmas}, {"exposure_time_s", &o.exposure_time_s},
+          {"exposure_max_s", &o.exposure_max_s}, {"psf_sigma_px", &o.psf_sigma_px},
+          {"static_max_speed_px_s", &o.static_max_speed_px_s}, {"gradient_threshold", &o.capture.gradient_threshold},
+          {"saturation", &o.capture.saturation}, {"hull_growth", &o.capture.hull_growth}})
+      if (n[key]) *field = ReadDouble(doc, n[key], std::string("direct.") + key);
+    if (n["psf"]) o.psf = ReadDoubles(doc, n["psf"], "direct.psf");
+    try {
+      o.Check();
+    } catch (const Error& e) {
+      VICAL_THROW(Where(doc, n) << ": " << e.what());
+    }
+  }
   if (const YAML::Node n = root["ingest"]) {
     RejectUnknownKeys(doc, n, {"url", "max_message_mib", "duration_s", "estimate_every_s", "min_data_s", "sync_every_s",
                                "target_sigma_translation_mm", "target_sigma_rotation_deg", "target_sigma_timeshift_ms"},
@@ -579,6 +604,20 @@ std::string ProfileToYaml(const Profile& p) {
                                    {"saturation_margin_s", sc.saturation_margin_s}})
     out << YAML::Key << key << YAML::Value << value;
   out << YAML::EndMap;
+  const DirectErrorOptions& dr = p.estimation.camera.direct;
+  out << YAML::Key << "direct" << YAML::Value << YAML::BeginMap;
+  for (const auto& [key, value] : {std::pair<const char*, int>{"psf_size", dr.psf_size}, {"blur_poses", dr.blur_poses},
+                                   {"max_static_frames", dr.max_static_frames}, {"margin_px", dr.capture.margin_px},
+                                   {"max_pixels", dr.capture.max_pixels}})
+    out << YAML::Key << key << YAML::Value << value;
+  for (const auto& [key, value] :
+       {std::pair<const char*, double>{"psf_step_px", dr.psf_step_px}, {"sigma_levels", dr.sigma_levels},
+        {"huber_sigmas", dr.huber_sigmas}, {"exposure_time_s", dr.exposure_time_s},
+        {"exposure_max_s", dr.exposure_max_s}, {"psf_sigma_px", dr.psf_sigma_px},
+        {"static_max_speed_px_s", dr.static_max_speed_px_s}, {"gradient_threshold", dr.capture.gradient_threshold},
+        {"saturation", dr.capture.saturation}, {"hull_growth", dr.capture.hull_growth}})
+    out << YAML::Key << key << YAML::Value << value;
+  out << YAML::Key << "psf" << YAML::Value << YAML::Flow << dr.psf << YAML::EndMap;
   const IngestSection& g = p.ingest;
   out << YAML::Key << "ingest" << YAML::Value << YAML::BeginMap << YAML::Key << "url" << YAML::Value << g.url;
   for (const auto& [key, value] : {std::pair<const char*, double>{"max_message_mib", g.max_message_mib},

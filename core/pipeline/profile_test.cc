@@ -57,6 +57,25 @@ TEST_F(ProfileTest, EffectiveYamlReadsBackToItself) {
   EXPECT_EQ(ProfileToYaml(LoadProfile(WriteProfile(effective))), effective);
 }
 
+// The direct camera error's section: read, echoed, and its bad values refused naming the key.
+TEST_F(ProfileTest, DirectSectionIsReadEchoedAndChecked) {
+  const Profile p = LoadProfile(WriteProfile(
+      "schema_version: 1\nmodel:\n  camera_error: direct\ndirect:\n  psf_size: 3\n  psf: [0, 1, 0, 1, 4, 1, 0, 1, 0]\n"
+      "  exposure_time_s: 0.004\n  max_pixels: 3000\n"));
+  const DirectErrorOptions& d = p.estimation.camera.direct;
+  EXPECT_EQ(d.psf_size, 3);
+  EXPECT_EQ(d.psf.size(), 9u);
+  EXPECT_DOUBLE_EQ(d.exposure_time_s, 0.004);
+  EXPECT_EQ(d.capture.max_pixels, 3000);
+  const Profile back = LoadProfile(WriteProfile(ProfileToYaml(p)));
+  EXPECT_EQ(back.estimation.camera.direct.psf, d.psf);
+  EXPECT_EQ(ProfileToYaml(back), ProfileToYaml(p));
+  EXPECT_THAT(Error("schema_version: 1\ndirect:\n  psf_size: 3\n  psf: [1, 2]\n"),
+              HasSubstr("direct.psf has 2 values; psf_size 3 needs 9"));
+  EXPECT_THAT(Error("schema_version: 1\ndirect:\n  exposure_time_s: 0.5\n"), HasSubstr("direct.exposure_time_s"));
+  EXPECT_THAT(Error("schema_version: 1\ndirect:\n  blur: 3\n"), HasSubstr("blur_poses"));
+}
+
 // Frames excluded by hand (the workbench writes them): read, echoed, and removed by ExcludeFrames,
 // which refuses a camera or a timestamp the dataset does not have, naming the key.
 TEST_F(ProfileTest, ExcludedFramesAreReadEchoedAndRemoved) {

@@ -208,6 +208,18 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
     w.EndObject();
   }
   w.EndObject();
+  if (r.start_fit) {
+    const CalibrationReport::StartFit& s = *r.start_fit;
+    w.Key("start_fit").BeginObject();
+    w.Key("camera_error").Value(s.camera_error);
+    w.Key("T_cam_imu").Value(Eigen::MatrixXd(s.T_cam_imu.Matrix()));
+    w.Key("timeshift_cam_imu").Value(s.timeshift_cam_imu_s);
+    w.Key("sigma_translation_m").Value(Eigen::MatrixXd(s.sigma_translation_m));
+    w.Key("sigma_rotation_rad").Value(Eigen::MatrixXd(s.sigma_rotation_rad));
+    w.Key("sigma_timeshift_s").Value(s.sigma_timeshift_s);
+    w.Key("wall_s").Value(s.wall_s);
+    w.EndObject();
+  }
   w.Key("solver").BeginObject();
   w.Key("iterations").Value(r.solver.iterations);
   w.Key("wall_s").Value(r.solver.wall_s);
@@ -427,7 +439,7 @@ std::string FormatSummary(const CalibrationReport& r) {
   os << "residuals (rms / mean norm / normalised rms):\n";
   for (const auto& [kind, st] : r.residuals) {
     const auto [sensor, leaf] = SplitEffectName(kind);  // "cam1.reprojection", "imu1.gyroscope", "mag0.magnetometer"
-    const char* unit = leaf == "reprojection" ? "px" : (leaf == "gyroscope" ? "rad/s" : "m/s^2");
+    const char* unit = leaf == "reprojection" ? "px" : leaf == "direct" ? "levels" : leaf == "gyroscope" ? "rad/s" : "m/s^2";
     for (const SensorResult& x : r.sensors)
       if (x.name == sensor) unit = x.unit.c_str();
     std::snprintf(buf, sizeof buf, "  %-14s %10.5g / %10.5g %-6s  %.3f  (%d measurements)\n", kind.c_str(), st.rms,

@@ -130,6 +130,19 @@ struct CalibrationReport {
   bool noise_levels_used = false;
   SolverSummary solver;
   double evaluated_cost = 0;  // 1/2 sum of squared whitened residuals, evaluated for the report
+  // The calibration this one started from, where its camera error starts from another's optimum
+  // (the direct error from the corners', 2017 paper II-H): that error's result on the same data,
+  // side by side with this one (results.json "start_fit").
+  struct StartFit {
+    std::string camera_error;
+    Pose T_cam_imu;
+    double timeshift_cam_imu_s = 0;
+    Eigen::Vector3d sigma_translation_m = Eigen::Vector3d::Constant(NAN);
+    Eigen::Vector3d sigma_rotation_rad = Eigen::Vector3d::Constant(NAN);
+    double sigma_timeshift_s = NAN;
+    double wall_s = 0;
+  };
+  std::optional<StartFit> start_fit;
   std::map<std::string, double> stage_wall_s;
   std::map<std::string, double> stage_peak_rss_mib;  // process peak RSS at the end of each stage
   double total_wall_s = 0;

@@ -42,7 +42,7 @@ std::vector<FramePixel> CapturePixels(const cv::Mat& grey, const CameraFrame& fr
     const float* level = image.ptr<float>(v);
     for (int u = 1; u + 1 < image.cols; ++u) {
       if (!s[u] || level[u] >= saturated) continue;
-      out.push_back({static_cast<uint16_t>(u), static_cast<uint16_t>(v), level[u]});
+      out.push_back({static_cast<uint16_t>(u), static_cast<uint16_t>(v), static_cast<float>(level[u] / scale)});
     }
   }
   if (static_cast<int>(out.size()) > o.max_pixels) {

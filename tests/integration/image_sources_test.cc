@@ -417,7 +417,8 @@ TEST_F(RosbagTest, EveryImageEncodingGivesTheSameDetections) {
 // The direct error's pixels, kept in the detection pass (PixelCaptureOptions): in every frame with
 // the target, thousands of pixels (about max_pixels), each on a gradient above tau or within the
 // margin of one, none saturated, all inside the image; none in frames without it; 8 bytes each
-// (stated per frame). A mono16 bag of the same images keeps the same pixels at 257 times the levels.
+// (stated per frame). A mono16 bag of the same images keeps the same pixels at the same levels (the
+// 8-bit scale: its levels over 257).
 TEST_F(RosbagTest, DirectPixelsAreKeptInTheDetectionPassAndThe16BitImagesGiveTheSame) {
   auto load = [&](const fs::path& path, const std::string& source) {
     DataSourceRequest req;
@@ -483,7 +484,7 @@ TEST_F(RosbagTest, DirectPixelsAreKeptInTheDetectionPassAndThe16BitImagesGiveThe
     total += a.size();
     for (const FramePixel& p : frames16[k].pixels) {
       const auto it = a.find({p.u, p.v});
-      if (it != a.end() && p.level == it->second * 257) ++same;
+      if (it != a.end() && std::abs(p.level - it->second) < 1e-4f) ++same;
     }
   }
   // The hull comes from the detected corners, which move by hundredths of a pixel between the

@@ -3,6 +3,7 @@
 #include <ceres/jet.h>
 
 #include <array>
+#include <cmath>
 
 #include "core/estimator/functors/corner_reprojection_error.h"
 
@@ -44,11 +45,11 @@ PoseChain TargetFromCam(const Eigen::Matrix3d& R_ref, const double* pose, const 
 
 DirectFrameError::DirectFrameError(std::vector<PixelSample> pixels, std::shared_ptr<const RayTable> rays,
                                    const FormationOptions& options, std::shared_ptr<const TargetTexture> texture,
-                                   const Eigen::Matrix3d& R_ref, double sigma)
+                                   const Eigen::Matrix3d& R_ref, double sigma, double huber_k)
     : pixels_(std::move(pixels)), rays_(std::move(rays)), options_(options), texture_(std::move(texture)), R_ref_(R_ref),
-      inv_sigma_(1.0 / sigma) {
+      inv_sigma_(1.0 / sigma), huber_k_(huber_k) {
   options_.Check();
-  VICAL_CHECK(rays_ && texture_ && sigma > 0 && !pixels_.empty());
+  VICAL_CHECK(rays_ && texture_ && sigma > 0 && huber_k >= 0 && !pixels_.empty());
   for (const PixelSample& px : pixels_) VICAL_CHECK(rays_->ok(px.u, px.v));
   frame_ = IlluminationFrame::Of(*texture_);
   auto* sizes = mutable_parameter_block_sizes();
@@ -125,9 +126,16 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
     }
     const double r2 = rays_->radius2(px.u, px.v), gain = 1.0 + v[0] * r2 + v[1] * r2 * r2;
     const double K = gain / (N * S);
-    residuals[m] = (offset + K * E - px.measured) * inv_sigma_;
+    const double e = (offset + K * E - px.measured) * inv_sigma_;
+    double k = inv_sigma_;  // d residual / d grey level
+    if (huber_k_ > 0 && std::abs(e) > huber_k_) {
+      const double psi = std::sqrt(2 * huber_k_ * std::abs(e) - huber_k_ * huber_k_);
+      residuals[m] = e > 0 ? psi : -psi;
+      k *= huber_k_ / psi;
+    } else {
+      residuals[m] = e;
+    }
     if (!jacobians) continue;
-    const double k = inv_sigma_;
     if (need_pose) {
       // Through T_target_cam's 12 entries to each pose and the extrinsics.
       double chain_total[kChain];

@@ -30,13 +30,20 @@ class DirectFrameError final : public ceres::CostFunction {
  public:
   // `R_ref`: the pose spline's reference rotation (T_target_imu = (R_ref Exp(phi), p)).
   // `rays`: the camera's ray table, shared by its frames.
+  // `huber_k` > 0: a pixel's whitened residual e beyond k counts with Huber's loss, as the least-
+  // squares residual psi(e) = sign(e) sqrt(2 k |e| - k^2) (so psi^2 is the loss; d psi / d e =
+  // k / |psi|): hot or dead pixels and occlusions pull with bounded force, and the frame's rows
+  // stay a least-squares problem, which the QR reduction needs.
   DirectFrameError(std::vector<PixelSample> pixels, std::shared_ptr<const RayTable> rays, const FormationOptions& options,
-                   std::shared_ptr<const TargetTexture> texture, const Eigen::Matrix3d& R_ref, double sigma);
+                   std::shared_ptr<const TargetTexture> texture, const Eigen::Matrix3d& R_ref, double sigma,
+                   double huber_k = 0);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
   const std::vector<PixelSample>& pixels() const { return pixels_; }
   const FormationOptions& options() const { return options_; }
+  double sigma() const { return 1.0 / inv_sigma_; }
+  double huber_k() const { return huber_k_; }
 
  private:
   std::vector<PixelSample> pixels_;
@@ -46,6 +53,7 @@ class DirectFrameError final : public ceres::CostFunction {
   IlluminationFrame frame_;
   Eigen::Matrix3d R_ref_;
   double inv_sigma_;
+  double huber_k_;
 };
 
 }  // namespace vical::direct

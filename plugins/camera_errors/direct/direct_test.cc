@@ -282,6 +282,36 @@ TEST(DirectFrameError, WrittenOutDerivativesAreThoseOfTheFormation) {
   testing::ExpectJacobiansMatchNumeric(ours, params, 1e-5, 1e-8);
 }
 
+// Hot pixels: with a Huber threshold k, a pixel's residual beyond k sigmas is psi with psi^2 =
+// 2 k |e| - k^2 (Huber's loss of the plain residual e), those within it unchanged, and the written-out
+// derivatives still those of the residuals (central differences).
+TEST(DirectFrameError, HuberResidualsOfHotPixelsAndTheirDerivatives) {
+  const FormationOptions o = SmallFormation();
+  const Pose view = GridView();
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  std::vector<PixelSample> pixels = EdgePixels(view, o, 20, 8);
+  for (size_t m = 0; m < pixels.size(); m += 4) pixels[m].measured += 60;  // hot
+  const double k = 3;
+  const DirectFrameError plain(pixels, Rays(), o, texture, view.R, 2.0);
+  const DirectFrameError robust(pixels, Rays(), o, texture, view.R, 2.0, k);
+  const auto params = FrameParameters(o);
+  std::vector<double> e, psi;
+  testing::AnalyticJacobians(plain, params, &e);
+  testing::AnalyticJacobians(robust, params, &psi);
+  int outlying = 0;
+  for (size_t m = 0; m < e.size(); ++m) {
+    if (std::abs(e[m]) <= k) {
+      EXPECT_DOUBLE_EQ(psi[m], e[m]);
+      continue;
+    }
+    ++outlying;
+    EXPECT_NEAR(psi[m] * psi[m], 2 * k * std::abs(e[m]) - k * k, 1e-9 * e[m] * e[m]);
+    EXPECT_EQ(psi[m] > 0, e[m] > 0);
+  }
+  EXPECT_GE(outlying, 5);
+  testing::ExpectJacobiansMatchNumeric(robust, params, 1e-5, 1e-8);
+}
+
 // The frame's error as the estimator holds it: a SplineFactor over the IMU pose spline with N terms
 // spread over the exposure (fractions ExposureFraction(n, N)), the time offset and the exposure time, its
 // rows reduced by QR to the inner columns + 1 (eqs. 25-27). Reduced and unreduced give the same

@@ -1,0 +1,397 @@
+// The direct camera error's plugin: its variables, its factors and the PSF from static frames.
+#include "plugins/camera_errors/direct/direct_camera_error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "core/estimator/spline_factor.h"
+#include "core/util/error.h"
+#include "core/util/time.h"
+#include "plugins/camera_errors/direct/direct_frame_error.h"
+#include "plugins/camera_errors/direct/formation_render.h"
+#include "plugins/camera_errors/direct/psf_estimation.h"
+
+namespace vical {
+
+using direct::FormationOptions;
+using direct::PixelSample;
+using direct::RayTable;
+using direct::TargetTexture;
+
+namespace {
+
+// Beyond this angle between the line of sight to the target's centre and the target's normal a
+// frame is not used: a sub-sample's footprint on the target is then a long sliver, which the
+// texture's square box (target_texture.h) no longer stands for.
+constexpr double kMaxViewAngleDeg = 75;
+// Frames with fewer pixels than this carry too little to be worth a factor.
+constexpr size_t kMinPixels = 50;
+
+// T_target_cam at camera time t_ns from the variables (the time offset included, the drift not:
+// it is a few microseconds over a recording).
+bool FramePose(const CalibrationVariables& v, int64_t t_ns, Pose* T_target_cam) {
+  const UniformBSpline& s = v.pose->spline;
+  const double t_rel = v.pose->RelativeSeconds(t_ns) + *v.timeshift_cam_imu;
+  if (!(t_rel >= 0 && t_rel < NsToSeconds(s.end_ns() - s.t0_ns()))) return false;
+  const Eigen::Quaterniond q(v.q_cam_imu[3], v.q_cam_imu[0], v.q_cam_imu[1], v.q_cam_imu[2]);
+  const Pose T_cam_imu(q.normalized().toRotationMatrix(), Eigen::Map<const Eigen::Vector3d>(v.t_cam_imu));
+  *T_target_cam = v.pose->T_target_imu(t_rel) * T_cam_imu.Inverse();
+  return true;
+}
+
+// The angle [deg] between the line of sight to the target's centre and its normal.
+double ViewAngleDeg(const Pose& T_target_cam, const direct::IlluminationFrame& centre) {
+  const Eigen::Vector3d p_cam = T_target_cam.Inverse() * Eigen::Vector3d(centre.cx, centre.cy, 0);
+  const Eigen::Vector3d normal_cam = T_target_cam.R.transpose().col(2);
+  return std::acos(std::min(1.0, std::abs(normal_cam.dot(p_cam.normalized())))) * 180 / M_PI;
+}
+
+// A frame's kept pixels as the error's samples, each with its footprint at the pose.
+std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, const Pose& T_target_cam, double mu) {
+  std::vector<PixelSample> out;
+  out.reserve(f.pixels.size());
+  for (const FramePixel& p : f.pixels) {
+    PixelSample s;
+    s.u = p.u, s.v = p.v, s.measured = p.level;
+    if (!direct::FootprintHalfSide(rays, p.u, p.v, T_target_cam, mu, &s.half_footprint_m)) continue;
+    out.push_back(s);
+  }
+  out.shrink_to_fit();
+  return out;
+}
+
+// The default kernel: a pixel's box blurred by a Gaussian of sigma [px] (defocus), sampled at the
+// kernel's J x J points; square roots, max 1.
+std::vector<double> DefaultKernelSqrt(const DirectErrorOptions& d) {
+  const int J = d.psf_size;
+  auto profile = [&](double x) {
+    if (d.psf_sigma_px <= 0) return std::abs(x) < 0.5 - 1e-9 ? 1.0 : std::abs(x) < 0.5 + 1e-9 ? 0.5 : 0.0;
+    const double s = std::sqrt(2.0) * d.psf_sigma_px;
+    return 0.5 * (std::erf((x + 0.5) / s) - std::erf((x - 0.5) / s));
+  };
+  std::vector<double> W;
+  for (int j = 0; j < J; ++j)
+    for (int i = 0; i < J; ++i)
+      W.push_back(profile(d.psf_step_px * (i - 0.5 * (J - 1))) * profile(d.psf_step_px * (j - 0.5 * (J - 1))));
+  const double top = *std::max_element(W.begin(), W.end());
+  for (double& w : W) w = std::sqrt(w / top);
+  return W;
+}
+
+// Starting photometric values from the levels the frames kept: white and black as high and low
+// percentiles, no offset.
+void PhotometricStart(const CameraStream& camera, double* white, double* black) {
+  std::vector<float> levels;
+  for (const CameraFrame& f : camera.frames)
+    for (size_t k = 0; k < f.pixels.size(); k += 7) levels.push_back(f.pixels[k].level);
+  if (levels.size() < 10) {
+    *white = 200, *black = 20;
+    return;
+  }
+  auto at = [&](double q) {
+    const size_t k = static_cast<size_t>(q * (levels.size() - 1));
+    std::nth_element(levels.begin(), levels.begin() + k, levels.end());
+    return static_cast<double>(levels[k]);
+  };
+  *black = at(0.02);
+  *white = std::max(at(0.98), *black + 1);
+}
+
+}  // namespace
+
+std::vector<EffectInfo> DirectCameraError::DescribeEffects() const {
+  return {
+      {"time-drift", "rate error timeshift_drift of the camera clock against the IMU clock [s/s] (1)",
+       "timeshift_drift = 0",
+       "the time offset seen by the IMU residuals grows linearly over the recording"},
+      {"exposure-time", "exposure time exposure_time [s] (1), from the motion blur (2017 paper, eq. 21)",
+       "exposure_time = direct.exposure_time_s (0: no motion blur)",
+       "grey-level residuals along the target's edges, of opposite signs either side, growing with the image speed"},
+      {"vignetting", "radial fall-off vignetting [1] (2): V = 1 + v0 r^2 + v1 r^4", "vignetting = 0",
+       "grey-level residuals on the white print that grow towards the image corners, the same in every frame"},
+      {"response-offset", "the camera response's offset response_offset [levels] (1, eq. 23)", "response_offset = 0",
+       "grey-level residuals proportional to (1 - brightness) where the light varies over the target"},
+  };
+}
+
+const DirectCameraError::Prepared* DirectCameraError::prepared(const std::string& camera) const {
+  const auto it = prepared_.find(camera);
+  return it == prepared_.end() ? nullptr : &it->second;
+}
+
+std::shared_ptr<const RayTable> DirectCameraError::Rays(const CameraStream& camera) {
+  auto& table = rays_[camera.model.get()];
+  if (!table) table = std::make_shared<RayTable>(*camera.model);
+  return table;
+}
+
+void DirectCameraError::Prepare(const CameraStream& camera, const Target& target, const CalibrationVariables& fitted,
+                                const CameraErrorOptions& options, const std::function<void(const std::string&)>& warn) {
+  const DirectErrorOptions& d = options.direct;
+  d.Check();
+  Prepared p;
+  const auto rays = Rays(camera);
+  const auto texture = std::make_shared<TargetTexture>(target);
+  const direct::IlluminationFrame centre = direct::IlluminationFrame::Of(*texture);
+  // Each frame's image speed: the fastest corner over +-5 ms of the fitted trajectory.
+  struct Candidate {
+    size_t index;
+    double speed_px_s;
+  };
+  std::vector<Candidate> candidates;
+  int grazing = 0, with_pixels = 0;
+  for (size_t i = 0; i < camera.frames.size(); ++i) {
+    const CameraFrame& f = camera.frames[i];
+    if (f.pixels.empty() || f.corners.size() < 4) continue;
+    ++with_pixels;
+    Pose T0, T1, T;
+    if (!FramePose(fitted, f.t_ns - 5'000'000, &T0) || !FramePose(fitted, f.t_ns + 5'000'000, &T1) ||
+        !FramePose(fitted, f.t_ns, &T))
+      continue;
+    if (ViewAngleDeg(T, centre) > kMaxViewAngleDeg) {
+      ++grazing;
+      continue;
+    }
+    double fastest = 0;
+    for (const CornerObservation& c : f.corners) {
+      const Eigen::Vector3d X = target.Point(c.point_id);
+      Eigen::Vector2d a, b;
+      if (!camera.model->Project(T0.Inverse() * X, &a) || !camera.model->Project(T1.Inverse() * X, &b)) continue;
+      fastest = std::max(fastest, (b - a).norm() / 0.01);
+    }
+    candidates.push_back({i, fastest});
+  }
+  if (grazing > 0) {
+    std::ostringstream w;
+    w << "camera '" << camera.name << "': " << grazing << " of its " << with_pixels
+      << " frames with pixels see the target at more than " << kMaxViewAngleDeg
+      << " degrees from its normal and are not used by the direct error";
+    warn(w.str());
+  }
+  std::sort(candidates.begin(), candidates.end(),
+            [](const Candidate& a, const Candidate& b) { return a.speed_px_s < b.speed_px_s; });
+  std::vector<size_t> chosen;
+  for (const Candidate& c : candidates) {
+    if (static_cast<int>(chosen.size()) >= d.max_static_frames || c.speed_px_s > d.static_max_speed_px_s) break;
+    const int64_t t = camera.frames[c.index].t_ns;
+    const bool apart = std::all_of(chosen.begin(), chosen.end(), [&](size_t k) {
+      return std::abs(camera.frames[k].t_ns - t) >= 1'000'000'000;  // other moments, other views
+    });
+    if (apart) chosen.push_back(c.index);
+  }
+  double white = 200, black = 20;
+  PhotometricStart(camera, &white, &black);
+  if (!d.psf.empty()) {
+    const double top = *std::max_element(d.psf.begin(), d.psf.end());
+    for (double w : d.psf) p.psf_sqrt_weights.push_back(std::sqrt(w / top));
+    p.psf_source = "profile";
+  } else if (!chosen.empty()) {
+    std::vector<direct::StaticFrame> frames;
+    for (size_t k : chosen) {
+      Pose T;
+      FramePose(fitted, camera.frames[k].t_ns, &T);
+      direct::StaticFrame s{Samples(camera.frames[k], *rays, T, d.psf_step_px), T};
+      if (s.pixels.size() >= kMinPixels) frames.push_back(std::move(s));
+    }
+    direct::PsfEstimationOptions po;
+    po.formation.psf_size = d.psf_size;
+    po.formation.psf_step_px = d.psf_step_px;
+    po.sigma = d.sigma_levels;
+    direct::FormationParameters start;
+    start.illumination[0] = white;
+    start.reflectance_black = black / white;
+    start.response_offset = 0;
+    try {
+      const direct::PsfEstimate e = direct::EstimatePsf(frames, rays, texture, start, po);
+      for (double w : e.kernel) p.psf_sqrt_weights.push_back(std::sqrt(std::max(0.0, w)));
+      p.psf_source = "static frames";
+      p.static_frames = static_cast<int>(frames.size());
+      p.psf_rms_levels = e.rms;
+      p.photometric = true;
+      std::copy(e.parameters.illumination, e.parameters.illumination + 6, p.illumination);
+      p.reflectance_black = e.parameters.reflectance_black;
+      p.response_offset = e.parameters.response_offset;
+    } catch (const Error& e) {
+      warn("camera '" + camera.name + "': the PSF could not be estimated from its static frames (" + e.what() +
+           "); the default kernel is used");
+    }
+  }
+  if (p.psf_sqrt_weights.empty()) {
+    p.psf_sqrt_weights = DefaultKernelSqrt(d);
+    p.psf_source = "default";
+    std::ostringstream w;
+    w.precision(3);
+    w << "camera '" << camera.name << "': no static frames to estimate the PSF from (none of its frames' target moves "
+      << "slower than direct.static_max_speed_px_s = " << d.static_max_speed_px_s << " px/s in the image";
+    if (!candidates.empty()) w << "; the slowest moves at " << candidates.front().speed_px_s << " px/s";
+    w << "): the direct error uses the default kernel, a pixel blurred by a Gaussian of direct.psf_sigma_px = "
+      << d.psf_sigma_px << " px. Record a few seconds holding the rig still in front of the target, or give the kernel "
+      << "as direct.psf";
+    warn(w.str());
+  }
+  if (!p.photometric) {
+    p.photometric = true;
+    p.illumination[0] = white;
+    p.reflectance_black = black / white;
+  }
+  prepared_[camera.name] = p;
+}
+
+int DirectCameraError::AddFactors(const CameraStream& camera, const Target& target, const CalibrationVariables& vars,
+                                  const CameraErrorOptions& options, EstimatorGraph* graph, int* skipped_frames) {
+  const DirectErrorOptions& d = options.direct;
+  d.Check();
+  *skipped_frames = 0;
+  int with_pixels = 0, with_corners = 0;
+  for (const CameraFrame& f : camera.frames) {
+    with_pixels += !f.pixels.empty();
+    with_corners += !f.corners.empty();
+  }
+  if (with_pixels == 0)
+    VICAL_THROW("camera '" << camera.name << "': the direct camera error fits the images' grey levels, and none of its "
+                           << camera.frames.size() << " frames kept any pixels ("
+                           << (with_corners > 0 ? std::to_string(with_corners) +
+                                                      " have detected corners: the data source gave corners without "
+                                                      "images (a corners.csv or a detection cache), or the images "
+                                                      "showed too little of the target"
+                                                : std::string("none shows the target"))
+                           << "); give a recording with its images, or use model.camera_error: corner");
+  for (const CameraFrame& f : camera.frames)
+    for (const FramePixel& p : f.pixels)
+      if (p.u >= camera.model->width() || p.v >= camera.model->height())
+        VICAL_THROW("camera '" << camera.name << "': the frame at " << f.t_ns << " ns has pixel (" << p.u << ", " << p.v
+                               << ") outside the camchain's resolution " << camera.model->width() << "x"
+                               << camera.model->height() << ": the images' size differs from the camchain's");
+  const auto rays = Rays(camera);
+  const auto texture = std::make_shared<TargetTexture>(target);
+  const direct::IlluminationFrame centre = direct::IlluminationFrame::Of(*texture);
+  if (!prepared(camera.name)) {
+    // A refit warm-started from a direct fit: the kernel and photometric values are copied from it
+    // after the build; these starts only make the variables.
+    Prepared p;
+    p.psf_sqrt_weights = d.psf.empty() ? DefaultKernelSqrt(d) : std::vector<double>();
+    if (!d.psf.empty()) {
+      const double top = *std::max_element(d.psf.begin(), d.psf.end());
+      for (double w : d.psf) p.psf_sqrt_weights.push_back(std::sqrt(w / top));
+    }
+    double white = 200, black = 20;
+    PhotometricStart(camera, &white, &black);
+    p.illumination[0] = white;
+    p.reflectance_black = black / white;
+    prepared_[camera.name] = p;
+  }
+  const Prepared& start = prepared_.at(camera.name);
+
+  const std::string& cam = vars.camera_prefix;
+  const bool estimate_exposure = Estimated(cam + "exposure-time");
+  FormationOptions fo;
+  fo.psf_size = d.psf_size;
+  fo.psf_step_px = d.psf_step_px;
+  const double exposure_start = d.exposure_time_s > 0 ? d.exposure_time_s : estimate_exposure ? 1e-3 : 0.0;
+  fo.blur_poses = exposure_start > 0 || estimate_exposure ? d.blur_poses : 1;  // no blur: one pose suffices
+  auto add = [&](const std::string& name, const std::string& group, const std::vector<double>& init,
+                 const std::string& unit, bool estimated) -> double* {
+    if (const Variable* v = graph->Find(name)) {
+      VICAL_CHECK(v->size == static_cast<int>(init.size()));
+      return v->data;
+    }
+    return graph->AddCalibrationVariable(name, group, static_cast<int>(init.size()), ManifoldKind::kEuclidean, unit,
+                                         init.data(), estimated);
+  };
+  double* illumination = add(cam + "illumination", cam + "illumination",
+                             std::vector<double>(start.illumination, start.illumination + 6), "levels", true);
+  double* rho_b = add("reflectance_black", "reflectance-black", {start.reflectance_black}, "1", true);
+  double* offset = add(cam + "response_offset", cam + "response-offset", {start.response_offset}, "levels",
+                       Estimated(cam + "response-offset"));
+  double* psf = add(cam + "psf", cam + "psf", start.psf_sqrt_weights, "1", false);
+  double* vignetting = add(cam + "vignetting", cam + "vignetting", {0.0, 0.0}, "1", Estimated(cam + "vignetting"));
+  double* exposure = nullptr;
+  if (fo.blur_poses > 1) {
+    const bool added = graph->Find(cam + "exposure_time") == nullptr;
+    exposure = add(cam + "exposure_time", cam + "exposure-time", {exposure_start}, "s", estimate_exposure);
+    if (added) {
+      Variable& v = graph->mutable_variables().back();
+      v.has_bounds = true;
+      v.lower = 0;
+      v.upper = d.exposure_max_s;
+    }
+  }
+  // The clock's drift, as the corner error has it.
+  double* drift = nullptr;
+  int64_t t_first_ns = vars.clock_first_ns;
+  if (t_first_ns == std::numeric_limits<int64_t>::min()) {
+    t_first_ns = camera.frames.empty() ? 0 : camera.frames.front().t_ns;
+    for (const CameraFrame& f : camera.frames) t_first_ns = std::min(t_first_ns, f.t_ns);
+  }
+  if (Estimated(vars.clock_prefix + "time-drift")) {
+    const bool added = graph->Find(vars.clock_prefix + "timeshift_drift") == nullptr;
+    drift = add(vars.clock_prefix + "timeshift_drift", vars.clock_prefix + "time-drift", {0.0}, "s/s", true);
+    if (added) {
+      const double span_s = camera.frames.empty() ? 1.0 : NsToSeconds(camera.frames.back().t_ns - t_first_ns);
+      const double bound = 0.5 * vars.timeshift_padding_s / std::max(span_s, 1.0);
+      Variable& v = graph->mutable_variables().back();
+      v.has_bounds = true;
+      v.lower = -bound;
+      v.upper = bound;
+    }
+  }
+
+  int used = 0, grazing = 0, outside = 0, too_few = 0;
+  for (const CameraFrame& frame : camera.frames) {
+    if (frame.pixels.empty()) continue;
+    Pose T_target_cam;
+    if (!FramePose(vars, frame.t_ns, &T_target_cam)) {
+      ++outside;
+      continue;
+    }
+    if (ViewAngleDeg(T_target_cam, centre) > kMaxViewAngleDeg) {
+      ++grazing;
+      continue;
+    }
+    std::vector<PixelSample> samples = Samples(frame, *rays, T_target_cam, d.psf_step_px);
+    if (samples.size() < kMinPixels) {
+      ++too_few;
+      continue;
+    }
+    const int n = static_cast<int>(samples.size());
+    SplineFactorSpec spec;
+    for (int k = 0; k < fo.blur_poses; ++k) {
+      SplineTerm term{&vars.pose->spline, frame.t_ns, {0}, true, {}};
+      term.exposure_fraction = direct::ExposureFraction(k, fo.blur_poses);
+      spec.terms.push_back(term);
+    }
+    spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3},   {illumination, direct::kIlluminationSize},
+                          {rho_b, 1},          {offset, 1},           {psf, fo.psf_weights()},
+                          {vignetting, direct::kVignettingSize}};
+    spec.time_offset = vars.timeshift_cam_imu;
+    spec.offset_center_s = vars.timeshift_center_s;
+    spec.offset_padding_s = vars.timeshift_padding_s;
+    if (drift) {
+      spec.time_drift = drift;
+      spec.drift_dt_s = NsToSeconds(frame.t_ns - t_first_ns);
+    }
+    if (exposure) {
+      spec.exposure_time = exposure;
+      spec.exposure_max_s = d.exposure_max_s;
+    }
+    spec.inner = std::make_unique<direct::DirectFrameError>(std::move(samples), rays, fo, texture, vars.pose->R_ref,
+                                                            d.sigma_levels, d.huber_sigmas);
+    if (!AddSplineFactor(std::move(spec), options.kind, n, 1, d.sigma_levels, graph)) {
+      ++*skipped_frames;
+      continue;
+    }
+    ++used;
+  }
+  *skipped_frames += outside;
+  if (used == 0)
+    VICAL_THROW("camera '" << camera.name << "': no frame is left for the direct error (" << with_pixels
+                           << " frames kept pixels: " << grazing << " see the target at more than " << kMaxViewAngleDeg
+                           << " degrees from its normal (a grazing view), " << too_few << " have fewer than "
+                           << kMinPixels << " pixels on the target, " << *skipped_frames
+                           << " lie outside the trajectory)");
+  return used;
+}
+
+}  // namespace vical
