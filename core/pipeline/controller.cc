@@ -568,6 +568,11 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     s.wall_s = start->report.total_wall_s;
     report.start_fit = s;
     report.stage_wall_s[sp.model.camera_error + " start"] = s.wall_s;
+    // The direct error's cost is piecewise quadratic (the box-filtered texture has kinks where a
+    // box's side crosses an edge of the print): below a relative decrease of about 1e-6 its
+    // Gauss-Newton steps are noise, and Levenberg-Marquardt was seen to spend 30 iterations
+    // rejecting them at the optimum (and report no convergence). Its fits stop there.
+    if (fit->camera_error->uses_pixels()) fit->profile.solver.function_tolerance = std::max(fit->profile.solver.function_tolerance, 1e-6);
     warm_start = start.get();
   }
   // A rig's further IMUs (data.imus after the reference), each with its model (model.imus).

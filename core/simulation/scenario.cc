@@ -124,7 +124,7 @@ Scenario LoadScenario(const std::string& path) {
   const YAML::Node cam = Require(doc, root, "camera", "the scenario");
   RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",
                                "resolution", "pixel_noise_px", "render_images", "render_blur_px", "exposure_s",
-                               "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting",
+                               "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting", "render_hot_pixels",
                                "camchain_intrinsics", "camchain_distortion_coeffs"},
                     "'camera'");
   if (cam["rate_hz"]) s.camera_rate_hz = ReadDouble(doc, cam["rate_hz"], "camera.rate_hz");
@@ -140,6 +140,9 @@ Scenario LoadScenario(const std::string& path) {
     s.render_light_gradient = Eigen::Vector2d(g[0], g[1]);
   }
   if (cam["render_vignetting"]) s.render_vignetting = ReadDouble(doc, cam["render_vignetting"], "camera.render_vignetting");
+  if (cam["render_hot_pixels"]) s.render_hot_pixels = ReadDouble(doc, cam["render_hot_pixels"], "camera.render_hot_pixels");
+  if (!(s.render_hot_pixels >= 0 && s.render_hot_pixels < 0.1))
+    VICAL_THROW(Where(doc, cam) << ": camera.render_hot_pixels is a fraction of the pixels, from 0 to 0.1");
   if (s.exposure_s < 0 || s.render_supersampling < 1 || s.render_noise < 0 || s.render_blur_px < 0)
     VICAL_THROW(Where(doc, cam) << ": camera.exposure_s, render_blur_px and render_noise must not be negative, "
                                    "render_supersampling at least 1");
@@ -211,7 +214,7 @@ Scenario LoadScenario(const std::string& path) {
 
   if (const YAML::Node tr = root["trajectory"]) {
     RejectUnknownKeys(doc, tr, {"distance_m", "translation_amplitude_m", "rotation_amplitude_deg", "frequencies_hz", "seed",
-                                "vary_per_trial", "poses_csv", "spline_knots_per_second"},
+                                "vary_per_trial", "poses_csv", "spline_knots_per_second", "rests", "rest_ramp_s"},
                       "'trajectory'");
     auto& t = s.trajectory;
     if (tr["poses_csv"]) {
@@ -226,6 +229,24 @@ Scenario LoadScenario(const std::string& path) {
     if (tr["frequencies_hz"]) t.frequencies_hz = ReadDoubles(doc, tr["frequencies_hz"], "trajectory.frequencies_hz");
     if (tr["seed"]) t.seed = static_cast<uint64_t>(ReadInt(doc, tr["seed"], "trajectory.seed"));
     if (tr["vary_per_trial"]) t.vary_per_trial = ReadBool(doc, tr["vary_per_trial"], "trajectory.vary_per_trial");
+    if (tr["rest_ramp_s"]) t.rest_ramp_s = ReadDouble(doc, tr["rest_ramp_s"], "trajectory.rest_ramp_s");
+    if (const YAML::Node r = tr["rests"]) {
+      if (!r.IsSequence()) VICAL_THROW(Where(doc, r) << ": trajectory.rests must be a list of [at_s, duration_s]");
+      for (size_t k = 0; k < r.size(); ++k) {
+        const auto v = ReadDoubles(doc, r[k], "trajectory.rests[" + std::to_string(k) + "]", 2);
+        t.rests.push_back({v[0], v[1]});
+      }
+    }
+    if (!(t.rest_ramp_s > 0)) VICAL_THROW(Where(doc, tr) << ": trajectory.rest_ramp_s must be positive");
+    double end = -1e300;
+    for (const auto& rest : t.rests) {
+      if (!(rest.duration_s > 0) || rest.at_s - t.rest_ramp_s < end)
+        VICAL_THROW(Where(doc, tr["rests"]) << ": trajectory.rests: each rest needs a positive duration and must begin "
+                                               "after the previous one's ramp (rest_ramp_s) ended");
+      end = rest.at_s + rest.duration_s + t.rest_ramp_s;
+    }
+    if (!t.rests.empty() && !t.poses_csv.empty())
+      VICAL_THROW(Where(doc, tr) << ": trajectory.rests need the sinusoid trajectory, not a poses_csv");
   }
   if (s.trajectory.vary_per_trial && !s.trajectory.poses_csv.empty())
     VICAL_THROW(path << ": trajectory.vary_per_trial needs the sinusoid trajectory; it cannot vary a poses_csv");

@@ -30,6 +30,16 @@ struct TrajectoryOptions {
   // Trial i of a study uses phase seed `seed + i`: a different motion per trial (repeatability over
   // recordings, as in Table IV of the 2017 paper) instead of new noise on one motion.
   bool vary_per_trial = false;
+  // Rests: the motion pauses for `duration_s` from `at_s` (seconds of the recording), slowing down
+  // and starting again over ramp_s either side (a quintic smooth step, so that acceleration and
+  // angular acceleration stay continuous): a rig held still, whose images have no motion blur
+  // (the direct error's PSF is estimated from them). Each rest holds the pose the motion had
+  // reached: different rests, different views. The sinusoid trajectory only.
+  struct Rest {
+    double at_s = 0, duration_s = 0;
+  };
+  std::vector<Rest> rests;
+  double rest_ramp_s = 0.4;
 };
 
 // A rig's further camera (cam1, cam2, ... in order): its true extrinsics and clock, its lens the
@@ -84,6 +94,9 @@ struct Scenario {
   double render_noise = 2.0;         // grey levels
   Eigen::Vector2d render_light_gradient = Eigen::Vector2d::Zero();  // RenderOptions::light_gradient_x/y
   double render_vignetting = 0;
+  // Hot pixels: this fraction of the sensor's pixels (the same ones in every image, chosen by the
+  // scenario's seed) read full white whatever they see.
+  double render_hot_pixels = 0;
   // The intrinsics written to camchain.yaml (and given to the estimator): a stale calibration.
   // Empty: the true ones (camera.intrinsics, camera.distortion_coeffs).
   std::vector<double> camchain_intrinsics, camchain_distortion_coeffs;

@@ -45,10 +45,42 @@ SinusoidTrajectory::SinusoidTrajectory(const TrajectoryOptions& o, const Pose& T
   const Pose T_target_imu0 = T_target_cam0 * T_cam_imu;
   R_base_ = T_target_imu0.R;
   p0_ = T_target_imu0.t;
+  rests_ = o.rests;
+  ramp_s_ = o.rest_ramp_s;
 }
 
-SinusoidTrajectory::State SinusoidTrajectory::Evaluate(double t) const {
+// tau' = 1 - h(t), h the rests' profile: 0 in motion, 1 at rest, a quintic smooth step S(x) =
+// 10 x^3 - 15 x^4 + 6 x^5 over ramp_s before and after each rest; tau = t - integral of h.
+void SinusoidTrajectory::Warp(double t, double* tau, double* tau_dot, double* tau_ddot) const {
+  const double r = ramp_s_;
+  auto S = [](double x) { return x * x * x * (10 - 15 * x + 6 * x * x); };
+  auto S_dot = [](double x) { return 30 * x * x * (1 - x) * (1 - x); };
+  auto S_int = [](double x) { return x * x * x * x * (2.5 - 3 * x + x * x); };  // integral of S over [0, x]
+  double H = 0, h = 0, h_dot = 0;
+  for (const auto& rest : rests_) {
+    const double a = rest.at_s - r, b = rest.at_s, c = rest.at_s + rest.duration_s, e = c + r;
+    if (t <= a) break;
+    if (t < b) {
+      const double x = (t - a) / r;
+      H += r * S_int(x), h = S(x), h_dot = S_dot(x) / r;
+    } else if (t < c) {
+      H += r * S_int(1.0) + (t - b), h = 1, h_dot = 0;
+    } else if (t < e) {
+      const double x = (t - c) / r;  // 1 - S(x) falling: its integral is x - S_int(x)
+      H += r * S_int(1.0) + (c - b) + r * (x - S_int(x)), h = 1 - S(x), h_dot = -S_dot(x) / r;
+    } else {
+      H += r + (c - b);  // the rest and both ramps (r S_int(1) = r / 2 each)
+    }
+  }
+  *tau = t - H;
+  *tau_dot = 1 - h;
+  *tau_ddot = -h_dot;
+}
+
+SinusoidTrajectory::State SinusoidTrajectory::Evaluate(double t_s) const {
   State s;
+  double t = t_s, w = 1, w_dot = 0;  // the motion's time and its derivatives (rests)
+  if (!rests_.empty()) Warp(t_s, &t, &w, &w_dot);
   Eigen::Matrix<double, 6, 1> v = Eigen::Matrix<double, 6, 1>::Zero(), d = v, dd = v;
   for (int axis = 0; axis < 6; ++axis)
     for (const auto& c : components_[axis]) {
@@ -57,6 +89,9 @@ SinusoidTrajectory::State SinusoidTrajectory::Evaluate(double t) const {
       d[axis] += c.amplitude * c.omega * std::cos(arg);
       dd[axis] -= c.amplitude * c.omega * c.omega * std::sin(arg);
     }
+  // x(tau(t)): x' = x_tau tau', x'' = x_tautau tau'^2 + x_tau tau''.
+  dd = dd * (w * w) + d * w_dot;
+  d *= w;
   s.phi = v.head<3>();
   s.phi_dot = d.head<3>();
   s.phi_ddot = dd.head<3>();
@@ -493,6 +528,15 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
   o.vignetting = sc.render_vignetting;
   const bool motion_blur = !T_cam_target_exposure.empty();
   VICAL_CHECK(!motion_blur || T_cam_target_exposure.size() == stream.frames.size());
+  // The sensor's hot pixels: the same in every image of this camera.
+  std::vector<size_t> hot;
+  if (sc.render_hot_pixels > 0) {
+    const size_t n = static_cast<size_t>(stream.model->width()) * stream.model->height();
+    std::mt19937_64 rng(sc.seed * 7777 + c);
+    std::uniform_int_distribution<size_t> pick(0, n - 1);
+    const size_t count = static_cast<size_t>(std::llround(sc.render_hot_pixels * n));
+    while (hot.size() < count) hot.push_back(pick(rng));
+  }
   std::atomic<size_t> next{0};
   std::mutex failure_mutex;
   std::string failure;
@@ -501,8 +545,9 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
     for (size_t i = next++; i < stream.frames.size(); i = next++) {
       mine.seed = seed + i;
       try {
-        const RenderedImage img = motion_blur ? RenderTargetDuringExposure(rays, *d.target, T_cam_target_exposure[i], mine)
-                                              : RenderTarget(rays, *d.target, T_cam_target[i], mine);
+        RenderedImage img = motion_blur ? RenderTargetDuringExposure(rays, *d.target, T_cam_target_exposure[i], mine)
+                                        : RenderTarget(rays, *d.target, T_cam_target[i], mine);
+        for (size_t k : hot) img.pixels[k] = 255;
         const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
         const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
         WriteImageFile(path, m);

@@ -43,6 +43,10 @@ class SinusoidTrajectory final : public Trajectory {
     double amplitude, omega, phase;  // a sin(w t + phase)
   };
   std::array<std::vector<Sinusoid>, 6> components_;  // phi x, y, z, p x, y, z
+  // The motion's own time tau(t) with its first two derivatives: t itself but for the rests.
+  void Warp(double t, double* tau, double* tau_dot, double* tau_ddot) const;
+  std::vector<TrajectoryOptions::Rest> rests_;
+  double ramp_s_ = 0.4;
   Eigen::Matrix3d R_base_;
   Eigen::Vector3d p0_;
 };

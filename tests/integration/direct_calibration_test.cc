@@ -5,14 +5,24 @@
 // formation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 
+#include "core/estimator/initializer.h"
 #include "core/geometry/so3.h"
 #include "core/io/asl_writer.h"
 #include "core/pipeline/controller.h"
 #include "core/simulation/simulator.h"
+#include "plugins/camera_errors/direct/formation_render.h"
+#include "plugins/camera_errors/direct/psf_estimation.h"
+#include "plugins/camera_models/pinhole/pinhole_camera.h"
+#include "plugins/data_sources/pixel_capture.h"
+#include "plugins/detectors/aprilgrid_detector.h"
 #include "plugins/register_builtins.h"
+#include "plugins/targets/grid_targets.h"
 #include "tests/support/temp_dir.h"
 
 namespace vical {
@@ -24,17 +34,23 @@ class DirectCalibrationTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     RegisterBuiltinPlugins(&registry_);
-    // checkerboard-blur.yaml's camera and motion, 8 s: 3 ms of motion blur, 0.7 px of defocus,
-    // vignetting and 2 levels of noise. Its light falling off across the image (fixed to the
-    // camera, not to the target) is left out: eq. 19's light lives on the target, and this test
-    // is about the geometry and the blur.
+    // checkerboard-blur.yaml's camera and motion, 8 s with two rests of 1.2 s (the PSF's static
+    // frames, two views): 3 ms of motion blur, 0.7 px of defocus, vignetting and 2 levels of
+    // noise. Its light falling off across the image (fixed to the camera, not to the target) is
+    // left out: eq. 19's light lives on the target, and this test is about the geometry and the
+    // blur. The same recording again with 0.1 % hot pixels (same seeds: only they differ).
     scenario_ = LoadScenario(kProfiles + "scenarios/checkerboard-blur.yaml");
     scenario_.duration_s = 8;
     scenario_.render_light_gradient.setZero();
-    static testing::TempDir dir;
+    scenario_.trajectory.rests = {{1.5, 1.2}, {5.0, 1.2}};
+    static testing::TempDir dir, hot;
     dir_ = &dir;
+    hot_dir_ = &hot;
     const Dataset d = Simulate(scenario_, registry_, 0, &truth_);
     WriteSimulation(scenario_, d, truth_, dir.path().string());
+    Scenario with_hot = scenario_;
+    with_hot.render_hot_pixels = 0.001;
+    WriteSimulation(with_hot, d, truth_, hot.path().string());
   }
 
   static Profile DirectProfile() {
@@ -44,63 +60,63 @@ class DirectCalibrationTest : public ::testing::Test {
     p.model.imu_effects = {"exposure-time", "vignetting"};
     DirectErrorOptions& d = p.estimation.camera.direct;
     d.psf_size = 5;
-    d.psf_step_px = 0.75;
-    d.psf_sigma_px = scenario_.render_blur_px;  // the kernel given: the recording has no static frames
+    d.psf_step_px = 0.75;  // the kernel reaches +-1.9 px: 0.7 px of defocus on a pixel's box
     d.capture.max_pixels = 1500;
     return p;
+  }
+
+  // Calibrates `profile`, checking what every direct fit must have.
+  static std::unique_ptr<FittedCalibration> Fit(const Profile& p, std::vector<std::string>* warnings) {
+    RunCallbacks cb;
+    cb.warn = [warnings](const std::string& w) { warnings->push_back(w); };
+    const Dataset d = LoadDataset(p, registry_, cb);
+    size_t pixels = 0, frames = 0;
+    for (const CameraFrame& f : d.cameras.at(0).frames)
+      if (!f.pixels.empty()) pixels += f.pixels.size(), ++frames;
+    EXPECT_GT(frames, 80u) << "the data source was to keep the pixels of the frames with the target";
+    auto fit = FitCalibration(d, p, registry_, cb);
+    const CalibrationReport& r = fit->report;
+    EXPECT_TRUE(r.solver.converged) << r.solver.message;
+    EXPECT_EQ(r.camera_error, "direct");
+    EXPECT_TRUE(r.start_fit && r.start_fit->camera_error == "corner") << "the direct error starts from the corners";
+    EXPECT_TRUE(r.residuals.count("direct"));
+    EXPECT_TRUE(r.noise_levels_used);
+    return fit;
   }
 
   static PluginRegistry registry_;
   static Scenario scenario_;
   static SimulationTruth truth_;
   static testing::TempDir* dir_;
+  static testing::TempDir* hot_dir_;
 };
 PluginRegistry DirectCalibrationTest::registry_;
 Scenario DirectCalibrationTest::scenario_;
 SimulationTruth DirectCalibrationTest::truth_;
 testing::TempDir* DirectCalibrationTest::dir_ = nullptr;
+testing::TempDir* DirectCalibrationTest::hot_dir_ = nullptr;
 
 // The extrinsics and the time offset within 4 of the estimator's sigmas (with the noise levels
 // estimated from the fit: render.h's point samples are not the box-filtered texture, which shows
-// as grey-level residuals of about twice the noise on the edges). The exposure
-// time within 10 % of the truth: the profile's kernel, a pixel blurred by a Gaussian, is truncated
-// at +-1.9 px and its tails (a tenth of the defocus's mass per axis) are taken up by the motion blur;
-// on one frame with the kernel exact the direct tests recover t_e to 0.02 ms.
+// as grey-level residuals of about 1.5 times the noise on the edges), the PSF from the rests'
+// frames. The exposure time within 5 % of the truth: its sigma (microseconds) is that of
+// independent pixels, but render.h's errors (3 x 3 point samples per pixel, each at one of 9
+// instants) are alike along an edge; measured 3.019 ms for 3 ms on a 12 s recording.
 TEST_F(DirectCalibrationTest, FromRenderedBlurredImagesWithinItsSigmas) {
-  const Profile p = DirectProfile();
   std::vector<std::string> warnings;
-  RunCallbacks cb;
-  cb.warn = [&](const std::string& w) { warnings.push_back(w); };
-  const Dataset d = LoadDataset(p, registry_, cb);
-  size_t pixels = 0, frames = 0;
-  for (const CameraFrame& f : d.cameras.at(0).frames)
-    if (!f.pixels.empty()) pixels += f.pixels.size(), ++frames;
-  ASSERT_GT(frames, 80u) << "the data source was to keep the pixels of the frames with the target";
-  RecordProperty("pixels_per_frame", std::to_string(pixels / frames));
-  auto fit = FitCalibration(d, p, registry_, cb);
+  auto fit = Fit(DirectProfile(), &warnings);
   const CalibrationReport& r = fit->report;
-  ASSERT_TRUE(r.solver.converged) << r.solver.message;
-  EXPECT_EQ(r.camera_error, "direct");
-  ASSERT_TRUE(r.start_fit) << "the direct error starts from the corner calibration";
-  EXPECT_EQ(r.start_fit->camera_error, "corner");
-  ASSERT_TRUE(r.residuals.count("direct"));
-  EXPECT_GT(r.frames_used, 80);
-  bool warned = false;
-  for (const auto& w : warnings) warned = warned || w.find("no static frames") != std::string::npos;
-  EXPECT_TRUE(warned) << "the kernel is not estimated here: a warning must say so";
-
-  ASSERT_TRUE(r.noise_levels_used);
-  const double level = 1;  // the sigmas are those of the estimated noise levels
+  for (const auto& w : warnings) EXPECT_EQ(w.find("no static frames"), std::string::npos) << w;
   const Pose err = truth_.T_cam_imu.Inverse() * r.T_cam_imu;
   const Eigen::Vector3d dt = r.T_cam_imu.t - truth_.T_cam_imu.t;
   const Eigen::Vector3d drot = LogSO3(err.R);
   for (int i = 0; i < 3; ++i) {
-    EXPECT_LE(std::abs(dt[i]), 4 * level * r.sigma_translation_m[i])
-        << "translation " << i << ": " << dt[i] * 1e3 << " mm, sigma " << level * r.sigma_translation_m[i] * 1e3;
-    EXPECT_LE(std::abs(drot[i]), 4 * level * r.sigma_rotation_rad[i]) << "rotation " << i;
+    EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i])
+        << "translation " << i << ": " << dt[i] * 1e3 << " mm, sigma " << r.sigma_translation_m[i] * 1e3;
+    EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
   }
   const double dshift = r.timeshift_cam_imu_s - truth_.timeshift_cam_imu_s;
-  EXPECT_LE(std::abs(dshift), 4 * level * r.sigma_timeshift_s) << dshift * 1e3 << " ms";
+  EXPECT_LE(std::abs(dshift), 4 * r.sigma_timeshift_s) << dshift * 1e3 << " ms";
   double exposure = NAN;
   for (const ParameterEstimate& e : r.parameters)
     if (e.name == "exposure_time") exposure = e.value[0];
@@ -108,7 +124,27 @@ TEST_F(DirectCalibrationTest, FromRenderedBlurredImagesWithinItsSigmas) {
   RecordProperty("translation_error_mm", std::to_string(dt.norm() * 1e3));
   const Eigen::Vector3d dt_corner = r.start_fit->T_cam_imu.t - truth_.T_cam_imu.t;
   RecordProperty("corner_translation_error_mm", std::to_string(dt_corner.norm() * 1e3));
-  EXPECT_NEAR(exposure, scenario_.exposure_s, 0.1 * scenario_.exposure_s);
+  RecordProperty("direct_noise_levels", std::to_string(r.residuals.at("direct").rms));
+  EXPECT_NEAR(exposure, scenario_.exposure_s, 0.05 * scenario_.exposure_s);
+}
+
+// Hot pixels (the criterion): 0.1 % of the sensor's pixels stuck at white in every image
+// move the extrinsics by less than their sigma (the Huber loss bounds each pixel's pull).
+TEST_F(DirectCalibrationTest, HotPixelsMoveTheExtrinsicsByLessThanTheirSigma) {
+  std::vector<std::string> warnings;
+  auto clean = Fit(DirectProfile(), &warnings);
+  Profile p = DirectProfile();
+  p.data.path = hot_dir_->path().string();
+  auto hot = Fit(p, &warnings);
+  const CalibrationReport &a = clean->report, &b = hot->report;
+  const Eigen::Vector3d dt = b.T_cam_imu.t - a.T_cam_imu.t;
+  const Eigen::Vector3d drot = LogSO3((a.T_cam_imu.Inverse() * b.T_cam_imu).R);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(std::abs(dt[i]), a.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
+    EXPECT_LT(std::abs(drot[i]), a.sigma_rotation_rad[i]) << "rotation " << i;
+  }
+  RecordProperty("hot_translation_change_mm", std::to_string(dt.norm() * 1e3));
+  RecordProperty("hot_rotation_change_deg", std::to_string(drot.norm() * 180 / M_PI));
 }
 
 // A folder of detected corners (corners.csv, no images) has nothing for the direct error to fit:
@@ -133,6 +169,116 @@ TEST_F(DirectCalibrationTest, CornersWithoutImagesAreRefusedByName) {
     EXPECT_NE(m.find("corners without images"), std::string::npos) << m;
   }
 }
+
+// Real images rendered by the model: EuRoC's frames (MT9V034, 752x480) with EuRoC's intrinsics,
+// each frame's pose from its detected corners, and the PSF, illumination, reflectance and offset
+// fitted to its kept pixels (EstimatePsf on the one frame: no motion blur in the model, so any blur
+// a frame has goes into the kernel). An edge displaced by d shows d times its grey-level gradient:
+// about each frame's own pose the corners scatter by pnp_rms (detection, the lens model's and the
+// print's imperfections), so the RMS gradient over the kept pixels times pnp_rms / sqrt(2), with
+// the image's noise (from its flat white paper), is the level of residuals a rendering at this
+// geometry leaves. Measured on the three frames: 1.26 to 1.32 times that level (12.9 levels against
+// 10.3 on euroc_0.png; the linear response, the print's white margin and the lens model are what
+// the model has that the corners do not see); the test allows 1.5 times. Before the pixels were
+// held to the printed pattern (SeesPattern) the room below the board counted and euroc_0.png was
+// at 17.6. VICAL_DIRECT_RESIDUALS=DIR writes each image, its rendering and their difference side
+// by side to DIR/<name>_residuals.png (and a part enlarged, _zoom.png).
+class DirectRealImages : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(DirectRealImages, FrameIsRenderedByTheModel) {
+  const std::string name = GetParam();
+  const std::string path = std::string(VICAL_SOURCE_DIR) + "/../shared/data/images/aprilgrid/" + name + ".png";
+  if (!std::filesystem::exists(path))
+    GTEST_SKIP() << "real data not found at " << path << " (../shared/data next to the source tree); skipping";
+  cv::Mat grey = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  ASSERT_EQ(grey.cols, 752);
+  const auto grid = std::make_shared<AprilGridTarget>(6, 6, 0.088, 0.3);
+  const PinholeCamera camera({458.654, 457.296, 367.215, 248.375}, "radtan",
+                             {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05}, 752, 480);
+  AprilGridDetector detector(grid);
+  const ImageView view{grey.cols, grey.rows, 1, 1, grey.step, grey.data};
+  const TargetDetection td = detector.Detect(view);
+  ASSERT_TRUE(td.accepted) << td.reason;
+  CameraFrame frame;
+  for (size_t k = 0; k < td.ids.size(); ++k) frame.corners.push_back({td.ids[k], td.uv[k]});
+  Pose T_target_cam;
+  double pnp_rms = 0;
+  ASSERT_TRUE(EstimateFramePose(camera, *grid, frame, 5.0, &T_target_cam, &pnp_rms));
+  auto rays = std::make_shared<direct::RayTable>(camera);
+  auto texture = std::make_shared<direct::TargetTexture>(*grid);
+  direct::PsfEstimationOptions po;
+  po.formation.psf_size = 5;
+  po.formation.psf_step_px = 0.5;
+  direct::StaticFrame sf{{}, T_target_cam};
+  for (const FramePixel& p : CapturePixels(grey, frame, PixelCaptureOptions())) {
+    direct::PixelSample s;
+    s.u = p.u, s.v = p.v, s.measured = p.level;
+    if (direct::FootprintHalfSide(*rays, p.u, p.v, T_target_cam, po.formation.psf_step_px, &s.half_footprint_m) &&
+        direct::SeesPattern(*rays, *texture, p.u, p.v, T_target_cam, s.half_footprint_m, po.formation.psf_step_px, 3))
+      sf.pixels.push_back(s);
+  }
+  ASSERT_GT(sf.pixels.size(), 3000u);
+  direct::FormationParameters start;
+  start.illumination[0] = 200, start.reflectance_black = 0.1, start.response_offset = 0;
+  const direct::PsfEstimate e = direct::EstimatePsf({sf}, rays, texture, start, po);
+  // The image's noise: neighbouring differences on the white paper between the tags (pixels the
+  // capture did not keep, bright, inside the board).
+  std::vector<double> diffs;
+  std::vector<uint8_t> kept(752 * 480, 0);
+  for (const auto& px : sf.pixels) kept[px.v * 752 + px.u] = 1;
+  for (int v = 40; v < 440; ++v)
+    for (int u = 40; u < 711; ++u) {
+      const int a = grey.at<uint8_t>(v, u), b = grey.at<uint8_t>(v, u + 1);
+      if (!kept[v * 752 + u] && !kept[v * 752 + u + 1] && a > 100 && b > 100 && std::abs(a - b) < 30)
+        diffs.push_back(std::abs(a - b));
+    }
+  ASSERT_GT(diffs.size(), 1000u);
+  std::nth_element(diffs.begin(), diffs.begin() + diffs.size() / 2, diffs.end());
+  const double noise = std::max(1.0, diffs[diffs.size() / 2] / 0.6745 / std::sqrt(2.0));
+  RecordProperty("pixels", std::to_string(sf.pixels.size()));
+  RecordProperty("residual_rms_levels", std::to_string(e.rms));
+  RecordProperty("image_noise_levels", std::to_string(noise));
+  RecordProperty("reflectance_black", std::to_string(e.parameters.reflectance_black));
+  RecordProperty("illumination_a0", std::to_string(e.parameters.illumination[0]));
+  double g2 = 0;
+  for (const auto& px : sf.pixels) {
+    const int u = std::clamp<int>(px.u, 1, 750), v = std::clamp<int>(px.v, 1, 478);
+    const double gu = 0.5 * (grey.at<uint8_t>(v, u + 1) - grey.at<uint8_t>(v, u - 1));
+    const double gv = 0.5 * (grey.at<uint8_t>(v + 1, u) - grey.at<uint8_t>(v - 1, u));
+    g2 += gu * gu + gv * gv;
+  }
+  const double g_rms = std::sqrt(g2 / sf.pixels.size());
+  const double expected = std::hypot(noise, g_rms * pnp_rms / std::sqrt(2.0));
+  RecordProperty("pnp_rms_px", std::to_string(pnp_rms));
+  RecordProperty("gradient_rms_levels_px", std::to_string(g_rms));
+  RecordProperty("expected_rms_levels", std::to_string(expected));
+  EXPECT_LT(e.rms, 1.5 * expected) << "the model explains the image's edges far worse than the corners' geometry allows";
+  if (const char* out = std::getenv("VICAL_DIRECT_RESIDUALS")) {
+    direct::FormationOptions fo = po.formation;
+    fo.blur_poses = 1;
+    const std::vector<float> rendered = direct::RenderFormation(*rays, *texture, e.T_target_cam, e.parameters, fo, 128);
+    cv::Mat side(480, 752 * 3, CV_8U, cv::Scalar(128));
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 752; ++u) {
+        const double r = rendered[v * 752 + u];
+        side.at<uint8_t>(v, u) = grey.at<uint8_t>(v, u);
+        side.at<uint8_t>(v, 752 + u) = cv::saturate_cast<uint8_t>(r);
+        // The difference where the model is fitted (the kept pixels), 4x amplified about grey.
+        if (kept[v * 752 + u]) side.at<uint8_t>(v, 1504 + u) = cv::saturate_cast<uint8_t>(128 + 4 * (grey.at<uint8_t>(v, u) - r));
+      }
+    cv::imwrite(std::string(out) + "/" + name + "_residuals.png", side);
+    // A part of the board, three times enlarged.
+    const int u0 = 200, v0 = 150, w = 200, h = 150, z = 3;
+    cv::Mat zoom(h * z, 3 * w * z, CV_8U);
+    for (int y = 0; y < h * z; ++y)
+      for (int x = 0; x < 3 * w * z; ++x)
+        zoom.at<uint8_t>(y, x) = side.at<uint8_t>(v0 + y / z, (x / (w * z)) * 752 + u0 + (x % (w * z)) / z);
+    cv::imwrite(std::string(out) + "/" + name + "_residuals_zoom.png", zoom);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Euroc, DirectRealImages,
+                         ::testing::Values("euroc_0", "euroc_cam_april_cam0", "euroc_cam_april_1"));
 
 }  // namespace
 }  // namespace vical

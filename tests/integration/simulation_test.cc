@@ -122,6 +122,36 @@ TEST_F(SimulationTest, EveryCameraModelsIntrinsicsAreRecoveredWithinFourSigma) {
 // calibration, the whitened residuals are the simulated noise, with unit variance. With N
 // components the sample variance has a standard deviation of sqrt(2/N); the bounds allow 5 of
 // those plus 0.01 for the spline's approximation of the sinusoidal trajectory.
+// Rests (trajectory.rests): the motion pauses with continuous acceleration, holds its pose, and
+// goes on where it stopped; the analytic derivatives stay those of the pose (central differences,
+// step 1e-5 s: the truncation error is below 1e-8 for these amplitudes and frequencies).
+TEST(SinusoidTrajectory, RestsHoldThePoseWithExactDerivatives) {
+  TrajectoryOptions o;
+  o.rests = {{2.0, 1.5}, {5.0, 1.0}};
+  o.rest_ramp_s = 0.4;
+  TrajectoryOptions moving = o;
+  moving.rests.clear();
+  const Pose T_cam_imu;
+  const SinusoidTrajectory rests(o, T_cam_imu, Eigen::Vector3d::Zero()), plain(moving, T_cam_imu, Eigen::Vector3d::Zero());
+  for (double t : {0.5, 1.5}) EXPECT_TRUE((rests.T_target_imu(t).t - plain.T_target_imu(t).t).isZero(0)) << t;
+  const auto held = rests.Evaluate(2.0);
+  for (double t : {2.0, 2.7, 3.49}) {
+    const auto s = rests.Evaluate(t);
+    EXPECT_TRUE(s.phi_dot.isZero(1e-15) && s.p_dot.isZero(1e-15) && s.p_ddot.isZero(1e-15)) << t;
+    EXPECT_TRUE((s.p - held.p).isZero(1e-15) && (s.phi - held.phi).isZero(1e-15)) << t;
+  }
+  // After the first rest the motion is 1.5 s (the rest) + 0.4 s (both half ramps) behind.
+  for (double t : {4.0, 4.5}) EXPECT_LT((rests.T_target_imu(t).t - plain.T_target_imu(t - 1.9).t).norm(), 1e-12) << t;
+  const double h = 1e-5;
+  for (double t = 1.5; t < 6.5; t += 0.0371) {
+    const auto a = rests.Evaluate(t - h), b = rests.Evaluate(t + h), s = rests.Evaluate(t);
+    EXPECT_LT(((b.p - a.p) / (2 * h) - s.p_dot).norm(), 1e-8) << t;
+    EXPECT_LT(((b.phi - a.phi) / (2 * h) - s.phi_dot).norm(), 1e-8) << t;
+    EXPECT_LT(((b.p_dot - a.p_dot) / (2 * h) - s.p_ddot).norm(), 1e-7) << t;
+    EXPECT_LT(((b.phi_dot - a.phi_dot) / (2 * h) - s.phi_ddot).norm(), 1e-7) << t;
+  }
+}
+
 void ExpectResidualsAtTheTruthArePureNoise(Scenario sc, Profile profile, const PluginRegistry& registry) {
   sc.duration_s = 20;
   sc.noise.gyroscope_random_walk = 1e-12;  // constant biases, known to the test

@@ -28,6 +28,8 @@ namespace {
 constexpr double kMaxViewAngleDeg = 75;
 // Frames with fewer pixels than this carry too little to be worth a factor.
 constexpr size_t kMinPixels = 50;
+// Pixels are used up to this far [px] beyond the printed pattern (its blurred edges).
+constexpr double kPatternMarginPx = 3;
 
 // T_target_cam at camera time t_ns from the variables (the time offset included, the drift not:
 // it is a few microseconds over a recording).
@@ -49,13 +51,16 @@ double ViewAngleDeg(const Pose& T_target_cam, const direct::IlluminationFrame& c
 }
 
 // A frame's kept pixels as the error's samples, each with its footprint at the pose.
-std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, const Pose& T_target_cam, double mu) {
+// Pixels beyond the pattern are left out (SeesPattern).
+std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, const TargetTexture& texture,
+                                 const Pose& T_target_cam, double mu) {
   std::vector<PixelSample> out;
   out.reserve(f.pixels.size());
   for (const FramePixel& p : f.pixels) {
     PixelSample s;
     s.u = p.u, s.v = p.v, s.measured = p.level;
     if (!direct::FootprintHalfSide(rays, p.u, p.v, T_target_cam, mu, &s.half_footprint_m)) continue;
+    if (!direct::SeesPattern(rays, texture, p.u, p.v, T_target_cam, s.half_footprint_m, mu, kPatternMarginPx)) continue;
     out.push_back(s);
   }
   out.shrink_to_fit();
@@ -192,7 +197,7 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
     for (size_t k : chosen) {
       Pose T;
       FramePose(fitted, camera.frames[k].t_ns, &T);
-      direct::StaticFrame s{Samples(camera.frames[k], *rays, T, d.psf_step_px), T};
+      direct::StaticFrame s{Samples(camera.frames[k], *rays, *texture, T, d.psf_step_px), T};
       if (s.pixels.size() >= kMinPixels) frames.push_back(std::move(s));
     }
     direct::PsfEstimationOptions po;
@@ -350,7 +355,7 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
       ++grazing;
       continue;
     }
-    std::vector<PixelSample> samples = Samples(frame, *rays, T_target_cam, d.psf_step_px);
+    std::vector<PixelSample> samples = Samples(frame, *rays, *texture, T_target_cam, d.psf_step_px);
     if (samples.size() < kMinPixels) {
       ++too_few;
       continue;

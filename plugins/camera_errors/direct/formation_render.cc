@@ -26,6 +26,19 @@ bool FootprintHalfSide(const RayTable& table, int u, int v, const Pose& T_target
   return *half_side_m > 0;
 }
 
+bool SeesPattern(const RayTable& table, const TargetTexture& texture, int u, int v, const Pose& T_target_cam,
+                 double half_side_m, double psf_step_px, double margin_px) {
+  if (!table.ok(u, v)) return false;
+  const float* ray = table.rays(u, v);
+  const Eigen::Vector3d d = T_target_cam.R * Eigen::Vector3d(ray[0], ray[1], ray[2]);
+  const double s = -T_target_cam.t.z() / d.z();
+  if (!(s > 0)) return false;
+  const Eigen::Vector2d x = (T_target_cam.t + s * d).head<2>();
+  const double m = margin_px * 2 * half_side_m / psf_step_px;  // a pixel's side on the target: 2 h / mu
+  return x.x() >= texture.x_min() - m && x.x() <= texture.x_max() + m && x.y() >= texture.y_min() - m &&
+         x.y() <= texture.y_max() + m;
+}
+
 std::vector<float> RenderFormation(const RayTable& table, const TargetTexture& texture,
                                    const std::vector<Pose>& T_target_cam, const FormationParameters& p,
                                    const FormationOptions& options, double background) {

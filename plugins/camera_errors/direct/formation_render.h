@@ -26,6 +26,14 @@ struct FormationParameters {
 bool FootprintHalfSide(const RayTable& table, int u, int v, const Pose& T_target_cam, double psf_step_px,
                        float* half_side_m);
 
+// Whether pixel (u, v), seen at T_target_cam with sub-sample footprint half side h (FootprintHalfSide),
+// looks at the printed pattern or within `margin_px` pixels of it (its blurred edge): beyond, a real
+// board ends at an unknown white margin and then the room, which the texture (white to infinity)
+// does not know. Seen on EuRoC's frames: a capture hull reaching 12 % past the corners took in the
+// room below the board, and the residual RMS of a fitted frame rose from 12.5 to 17.6 levels.
+bool SeesPattern(const RayTable& table, const TargetTexture& texture, int u, int v, const Pose& T_target_cam,
+                 double half_side_m, double psf_step_px, double margin_px);
+
 // Every pixel of the table's camera through PredictIntensity with the target at the poses
 // `T_target_cam` (N = their number, spaced over the exposure), footprints from the middle pose;
 // `background` where a pixel's ray misses the target plane. Row-major grey levels, not clipped.
