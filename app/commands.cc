@@ -92,7 +92,7 @@ int SimulateCommand(const Args& a, PluginRegistry& registry) {
   SimulationTruth truth;
   const int trial = a.GetInt("--trial", 0);
   const Dataset d = Simulate(sc, registry, trial, &truth);
-  WriteSimulation(sc, d, truth, a.Get("--out"));
+  WriteSimulation(sc, d, truth, a.Get("--out"), &registry);
   std::printf("simulated %.1f s: %d IMU samples, %d frames (%d with the target, %d corners), "
               "mean angular rate %.1f deg/s, mean acceleration %.2f m/s^2\n",
               sc.duration_s, truth.imu_samples, truth.frames, truth.frames_with_target, truth.corners,

@@ -42,3 +42,11 @@ target_compile_definitions(vical_bench_rig PRIVATE VICAL_SOURCE_DIR="${PROJECT_S
 
 add_executable(vical_bench_direct direct_bench.cc)
 target_link_libraries(vical_bench_direct PRIVATE vical_plugins vical_simulation benchmark::benchmark)
+
+add_executable(vical_bench_direct_calibration direct_calibration_bench.cc)
+target_link_libraries(vical_bench_direct_calibration PRIVATE vical_plugins vical_simulation)
+target_compile_definitions(vical_bench_direct_calibration PRIVATE VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(vical_bench_direct_exposure direct_exposure_study.cc)
+target_link_libraries(vical_bench_direct_exposure PRIVATE vical_plugins vical_simulation)
+target_compile_definitions(vical_bench_direct_exposure PRIVATE VICAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -5,6 +5,7 @@
 
 #include "plugins/camera_errors/corner/corner_camera_error.h"
 #include "plugins/camera_errors/direct/direct_camera_error.h"
+#include "plugins/camera_errors/direct/formation_render.h"
 #include "plugins/camera_models/central/central_camera.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
 #include "plugins/data_sources/asl/asl_data_source.h"
@@ -37,6 +38,15 @@ void RegisterBuiltinPlugins(PluginRegistry* r) {
                     "image grey levels rendered along the trajectory with motion blur, PSF and illumination "
                     "(2017 paper, eqs. 10-27); starts from the corner calibration",
                     [] { return std::make_unique<DirectCameraError>(); });
+  r->AddImageRenderer("direct",
+                      "the direct camera error's image formation: box-filtered print, 7x7 defocus kernel at 0.5 px, "
+                      "the exposure's poses, light on the target",
+                      [](const CameraModelPtr& camera, const TargetPtr& target) -> std::unique_ptr<ImageRenderer> {
+                        direct::FormationOptions o;
+                        o.psf_size = 7;
+                        o.psf_step_px = 0.5;
+                        return std::make_unique<direct::FormationImageRenderer>(*camera, *target, o);
+                      });
   for (const std::string dist : {"radtan", "equidistant", "fov", "none"}) {
     r->AddCameraModel("pinhole-" + dist, "pinhole projection, " + dist + " distortion",
                       [dist](const KalibrCamera& c) -> CameraModelPtr {

@@ -29,7 +29,10 @@ struct PixelCaptureOptions {
   int margin_px = 1;
   double saturation = 254;         // levels at or above this (8-bit; x257 for 16-bit) are not used
   double hull_growth = 0.12;       // the hull widened by this fraction of its size about its centre
-  int max_pixels = 8000;           // per image
+  // Per image. 2000: a 10 s chunk (200 frames of 752x480) calibrates in 37 s on a 2-core machine
+  // (vical_bench_direct_calibration), 8000 took 170 s for no better extrinsics (their sigma is the
+  // IMU's there).
+  int max_pixels = 2000;
   void Check() const;
 };
 

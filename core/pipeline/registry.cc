@@ -18,6 +18,7 @@ const char* PluginKindName(PluginKind kind) {
     case PluginKind::kDetectionOutput: return "detection output";
     case PluginKind::kCommand: return "command";
     case PluginKind::kSensor: return "sensor";
+    case PluginKind::kImageRenderer: return "image renderer";
   }
   return "?";
 }
@@ -84,6 +85,18 @@ void PluginRegistry::AddSensor(const std::string& n, const std::string& d, const
                              << "''s already (" << Origin(PluginKind::kSensor, other) << ")");
   Record(PluginKind::kSensor, n, d);
   sensors_[n] = {prefix, std::move(f)};
+}
+
+void PluginRegistry::AddImageRenderer(const std::string& n, const std::string& d, ImageRendererFactory f) {
+  Record(PluginKind::kImageRenderer, n, d);
+  renderers_[n] = std::move(f);
+}
+
+std::unique_ptr<ImageRenderer> PluginRegistry::CreateImageRenderer(const std::string& name, const CameraModelPtr& camera,
+                                                                   const TargetPtr& target) const {
+  const auto it = renderers_.find(name);
+  if (it == renderers_.end()) Unknown(PluginKind::kImageRenderer, name);
+  return it->second(camera, target);
 }
 
 std::unique_ptr<SensorModel> PluginRegistry::CreateSensor(const std::string& name) const {

@@ -17,6 +17,7 @@
 #include "core/io/kalibr_yaml.h"
 #include "core/sensors/camera_model.h"
 #include "core/sensors/detector.h"
+#include "core/sensors/image_renderer.h"
 #include "core/sensors/target.h"
 
 namespace vical {
@@ -30,7 +31,8 @@ enum class PluginKind {
   kTargetDetector,
   kDetectionOutput,
   kCommand,
-  kSensor
+  kSensor,
+  kImageRenderer
 };
 const char* PluginKindName(PluginKind kind);
 
@@ -60,6 +62,9 @@ class PluginRegistry {
   using DataSourceFactory = std::function<std::unique_ptr<DataSource>()>;
   using TargetDetectorFactory = std::function<std::unique_ptr<TargetDetector>(const TargetPtr&)>;
   using SensorFactory = std::function<std::unique_ptr<SensorModel>()>;
+  // A renderer for one camera and target (it may precompute per camera, and is then called from
+  // several threads at once).
+  using ImageRendererFactory = std::function<std::unique_ptr<ImageRenderer>(const CameraModelPtr&, const TargetPtr&)>;
 
   void AddImuModel(const std::string& name, const std::string& description, ImuModelFactory f);
   void AddCameraError(const std::string& name, const std::string& description, CameraErrorFactory f);
@@ -76,6 +81,9 @@ class PluginRegistry {
   // names (imu, cam) and another sensor's prefix are refused, naming the plugin's origin.
   void AddSensor(const std::string& name, const std::string& description, const std::string& stream_prefix,
                  SensorFactory f);
+  // An image renderer for the simulator (core/sensors/image_renderer.h), by the name a scenario's
+  // camera.renderer gives.
+  void AddImageRenderer(const std::string& name, const std::string& description, ImageRendererFactory f);
 
   // Each throws vical::Error "unknown <kind> 'x' (known: a, b, c)" for a name not registered.
   std::unique_ptr<ImuModel> CreateImuModel(const std::string& name) const;
@@ -86,6 +94,8 @@ class PluginRegistry {
   std::unique_ptr<TargetDetector> CreateTargetDetector(const TargetPtr& target) const;
   const Command& GetCommand(const std::string& name) const;
   std::unique_ptr<SensorModel> CreateSensor(const std::string& name) const;
+  std::unique_ptr<ImageRenderer> CreateImageRenderer(const std::string& name, const CameraModelPtr& camera,
+                                                     const TargetPtr& target) const;
   std::string SensorStreamPrefix(const std::string& name) const;
   // Where a plugin came from ("built-in" or its library's path); "" for a name not registered.
   std::string Origin(PluginKind kind, const std::string& name) const;
@@ -117,6 +127,7 @@ class PluginRegistry {
     SensorFactory create;
   };
   std::map<std::string, Sensor> sensors_;
+  std::map<std::string, ImageRendererFactory> renderers_;
   std::vector<PluginInfo> infos_;
   std::string origin_ = "built-in";
 };

@@ -124,7 +124,7 @@ Scenario LoadScenario(const std::string& path) {
   const YAML::Node cam = Require(doc, root, "camera", "the scenario");
   RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",
                                "resolution", "pixel_noise_px", "render_images", "render_blur_px", "exposure_s",
-                               "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting", "render_hot_pixels",
+                               "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting", "render_hot_pixels", "renderer",
                                "camchain_intrinsics", "camchain_distortion_coeffs"},
                     "'camera'");
   if (cam["rate_hz"]) s.camera_rate_hz = ReadDouble(doc, cam["rate_hz"], "camera.rate_hz");
@@ -140,6 +140,7 @@ Scenario LoadScenario(const std::string& path) {
     s.render_light_gradient = Eigen::Vector2d(g[0], g[1]);
   }
   if (cam["render_vignetting"]) s.render_vignetting = ReadDouble(doc, cam["render_vignetting"], "camera.render_vignetting");
+  if (cam["renderer"]) s.renderer = ReadString(doc, cam["renderer"], "camera.renderer");
   if (cam["render_hot_pixels"]) s.render_hot_pixels = ReadDouble(doc, cam["render_hot_pixels"], "camera.render_hot_pixels");
   if (!(s.render_hot_pixels >= 0 && s.render_hot_pixels < 0.1))
     VICAL_THROW(Where(doc, cam) << ": camera.render_hot_pixels is a fraction of the pixels, from 0 to 0.1");

@@ -97,6 +97,9 @@ struct Scenario {
   // Hot pixels: this fraction of the sensor's pixels (the same ones in every image, chosen by the
   // scenario's seed) read full white whatever they see.
   double render_hot_pixels = 0;
+  // The renderer (PluginRegistry::AddImageRenderer): empty, render.h's supersampled one; "direct",
+  // the direct camera error's image formation.
+  std::string renderer;
   // The intrinsics written to camchain.yaml (and given to the estimator): a stale calibration.
   // Empty: the true ones (camera.intrinsics, camera.distortion_coeffs).
   std::vector<double> camchain_intrinsics, camchain_distortion_coeffs;

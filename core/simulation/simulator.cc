@@ -512,7 +512,7 @@ namespace {
 // thread count.
 void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const std::vector<Pose>& T_cam_target,
                         const std::vector<std::vector<Pose>>& T_cam_target_exposure, uint64_t seed,
-                        const std::string& dir) {
+                        const std::string& dir, const ImageRenderer* renderer) {
   const auto& stream = d.cameras.at(c);
   VICAL_CHECK(T_cam_target.size() == stream.frames.size());
   const std::filesystem::path cam_dir = std::filesystem::path(dir) / "mav0" / stream.name;
@@ -526,6 +526,11 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
   o.light_gradient_x = sc.render_light_gradient.x();
   o.light_gradient_y = sc.render_light_gradient.y();
   o.vignetting = sc.render_vignetting;
+  RenderSettings settings;
+  settings.black = o.black, settings.white = o.white, settings.background = o.background;
+  settings.blur_sigma_px = o.blur_sigma_px;
+  settings.light_gradient_x = o.light_gradient_x, settings.light_gradient_y = o.light_gradient_y;
+  settings.vignetting = o.vignetting;
   const bool motion_blur = !T_cam_target_exposure.empty();
   VICAL_CHECK(!motion_blur || T_cam_target_exposure.size() == stream.frames.size());
   // The sensor's hot pixels: the same in every image of this camera.
@@ -545,8 +550,22 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
     for (size_t i = next++; i < stream.frames.size(); i = next++) {
       mine.seed = seed + i;
       try {
-        RenderedImage img = motion_blur ? RenderTargetDuringExposure(rays, *d.target, T_cam_target_exposure[i], mine)
-                                        : RenderTarget(rays, *d.target, T_cam_target[i], mine);
+        RenderedImage img;
+        if (renderer) {
+          // A plugin's image formation, then the same noise as render.h's.
+          const std::vector<float> levels =
+              renderer->Render(motion_blur ? T_cam_target_exposure[i] : std::vector<Pose>{T_cam_target[i]}, settings);
+          img.width = stream.model->width(), img.height = stream.model->height();
+          VICAL_CHECK(levels.size() == static_cast<size_t>(img.width) * img.height);
+          std::mt19937_64 rng(mine.seed);
+          std::normal_distribution<double> noise(0, sc.render_noise > 0 ? sc.render_noise : 1);
+          img.pixels.resize(levels.size());
+          for (size_t k = 0; k < levels.size(); ++k)
+            img.pixels[k] = cv::saturate_cast<uint8_t>(levels[k] + (sc.render_noise > 0 ? noise(rng) : 0.0));
+        } else {
+          img = motion_blur ? RenderTargetDuringExposure(rays, *d.target, T_cam_target_exposure[i], mine)
+                            : RenderTarget(rays, *d.target, T_cam_target[i], mine);
+        }
         for (size_t k : hot) img.pixels[k] = 255;
         const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
         const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
@@ -567,7 +586,8 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
 
 }  // namespace
 
-void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth& truth, const std::string& dir) {
+void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth& truth, const std::string& dir,
+                     const PluginRegistry* registry) {
   KalibrImu imu;
   imu.noise = d.imu.noise;
   imu.rostopic = "/imu0";
@@ -584,7 +604,12 @@ void WriteSimulation(const Scenario& sc, const Dataset& d, const SimulationTruth
     const std::vector<Pose>& poses = c == 0 ? truth.T_cam_target : truth.more_cameras[c - 1].T_cam_target;
     const std::vector<std::vector<Pose>>& exposure =
         c == 0 ? truth.T_cam_target_exposure : truth.more_cameras[c - 1].T_cam_target_exposure;
-    RenderCameraImages(sc, d, c, poses, exposure, truth.seed * 100003 + c * 7919, dir);
+    std::unique_ptr<ImageRenderer> renderer;
+    if (!sc.renderer.empty()) {
+      if (!registry) VICAL_THROW(sc.path << ": camera.renderer '" << sc.renderer << "' needs the plugin registry");
+      renderer = registry->CreateImageRenderer(sc.renderer, d.cameras[c].model, d.target);
+    }
+    RenderCameraImages(sc, d, c, poses, exposure, truth.seed * 100003 + c * 7919, dir, renderer.get());
   }
 }
 

@@ -126,9 +126,10 @@ struct SimulationTruth {
 // Simulates trial `trial` (noise seed = scenario.seed + trial, time offset entry trial mod n).
 Dataset Simulate(const Scenario& scenario, const PluginRegistry& registry, int trial, SimulationTruth* truth);
 
-// Writes the dataset folder of ../shared/formats.md and truth.json beside its data.
+// Writes the dataset folder of ../shared/formats.md and truth.json beside its data. A scenario
+// whose camera.renderer names a plugin's renderer needs the registry holding it.
 void WriteSimulation(const Scenario& scenario, const Dataset& dataset, const SimulationTruth& truth,
-                     const std::string& dir);
+                     const std::string& dir, const PluginRegistry* registry = nullptr);
 void WriteTruthJson(const SimulationTruth& truth, const std::string& path);
 
 }  // namespace vical

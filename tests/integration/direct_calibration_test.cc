@@ -147,6 +147,87 @@ TEST_F(DirectCalibrationTest, HotPixelsMoveTheExtrinsicsByLessThanTheirSigma) {
   RecordProperty("hot_rotation_change_deg", std::to_string(drot.norm() * 180 / M_PI));
 }
 
+// The direct error on images of its own image formation (the simulator's renderer "direct": the
+// box-filtered print, a 7 x 7 kernel at 0.5 px for the 0.7 px defocus, 4 poses over the exposure,
+// then the same noise). Given the rendering's kernel, with the estimator's kernel size, spacing and
+// poses the same, the model is exact: the exposure time, extrinsics and time offset must lie within
+// 4 of its sigmas, the exposure within the 0.02 ms. Then the same recording with the kernel
+// estimated from the rests' frames: the kernel against the rendering's (both max 1: the largest
+// difference of a weight, and the ratio of their RMS radii), and what its error does to t_e.
+TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma) {
+  Scenario sc = scenario_;
+  sc.renderer = "direct";
+  sc.render_supersampling = 2;  // 4 instants over the exposure
+  SimulationTruth truth;
+  const Dataset sim = Simulate(sc, registry_, 0, &truth);
+  testing::TempDir dir;
+  WriteSimulation(sc, sim, truth, dir.path().string(), &registry_);
+  Profile p = DirectProfile();
+  p.data.path = dir.path().string();
+  p.estimation.camera.direct.psf_size = 7;
+  p.estimation.camera.direct.psf_step_px = 0.5;
+  p.estimation.camera.direct.blur_poses = 4;
+  const std::vector<double> kernel_sqrt = direct::DefocusKernelSqrt(7, 0.5, sc.render_blur_px);
+  Profile given = p;
+  for (double w : kernel_sqrt) given.estimation.camera.direct.psf.push_back(w * w);
+  auto exposure_of = [](const CalibrationReport& r, double* sigma) -> double {
+    *sigma = NAN;
+    for (const ParameterEstimate& e : r.parameters)
+      if (e.name == "exposure_time") {
+        *sigma = e.sigma[0];
+        return e.value[0];
+      }
+    return NAN;
+  };
+  std::vector<std::string> warnings;
+  {
+    auto fit = Fit(given, &warnings);
+    const CalibrationReport& r = fit->report;
+    const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
+    const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
+      EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
+    }
+    EXPECT_LE(std::abs(r.timeshift_cam_imu_s - truth.timeshift_cam_imu_s), 4 * r.sigma_timeshift_s);
+    double sigma = NAN;
+    const double exposure = exposure_of(r, &sigma);
+    RecordProperty("exposure_ms", std::to_string(exposure * 1e3));
+    RecordProperty("exposure_sigma_ms", std::to_string(sigma * 1e3));
+    RecordProperty("direct_rms_levels", std::to_string(r.residuals.at("direct").rms));
+    EXPECT_LE(std::abs(exposure - sc.exposure_s), 4 * sigma) << exposure * 1e3 << " ms, sigma " << sigma * 1e3;
+    EXPECT_NEAR(exposure, sc.exposure_s, 0.02e-3) << "the issue's 0.02 ms";
+  }
+  auto fit = Fit(p, &warnings);
+  const Variable* psf = fit->problem->graph().Find("psf");
+  ASSERT_TRUE(psf && psf->size == 49);
+  std::vector<double> W(psf->data, psf->data + 49), W_true;
+  for (double w : kernel_sqrt) W_true.push_back(w * w);
+  const double top = *std::max_element(W.begin(), W.end());
+  double largest = 0, m2 = 0, m2_true = 0, s = 0, s_true = 0;
+  for (int j = 0; j < 7; ++j)
+    for (int i = 0; i < 7; ++i) {
+      const int k = j * 7 + i;
+      W[k] = W[k] * W[k] / (top * top);  // the variable holds square roots
+      largest = std::max(largest, std::abs(W[k] - W_true[k]));
+      const double r2 = 0.25 * ((i - 3) * (i - 3) + (j - 3) * (j - 3));
+      m2 += W[k] * r2, s += W[k], m2_true += W_true[k] * r2, s_true += W_true[k];
+    }
+  const double radius_ratio = std::sqrt((m2 / s) / (m2_true / s_true));
+  double sigma = NAN;
+  const double exposure = exposure_of(fit->report, &sigma);
+  RecordProperty("psf_largest_weight_error", std::to_string(largest));
+  RecordProperty("psf_radius_ratio", std::to_string(radius_ratio));
+  RecordProperty("exposure_with_estimated_psf_ms", std::to_string(exposure * 1e3));
+  // Measured: the radius within 0.2 %, but single weights up to 0.25 off (two static views see
+  // the board's edges in few directions, so the kernel's shape across them is weakly determined),
+  // and t_e 3.047 ms (+1.6 %, against 3.006 ms with the rendering's kernel). The kernel must be the
+  // rendering's to 10 % in radius (what of the blur it misses the motion blur takes up), and t_e
+  // within 3 %.
+  EXPECT_NEAR(radius_ratio, 1.0, 0.1);
+  EXPECT_NEAR(exposure, sc.exposure_s, 0.03 * sc.exposure_s);
+}
+
 // A folder of detected corners (corners.csv, no images) has nothing for the direct error to fit:
 // a clear error naming the camera and what is missing, before any fit.
 TEST_F(DirectCalibrationTest, CornersWithoutImagesAreRefusedByName) {

@@ -67,22 +67,9 @@ std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, con
   return out;
 }
 
-// The default kernel: a pixel's box blurred by a Gaussian of sigma [px] (defocus), sampled at the
-// kernel's J x J points; square roots, max 1.
+// The default kernel (without static frames): a pixel blurred by a Gaussian of psf_sigma_px.
 std::vector<double> DefaultKernelSqrt(const DirectErrorOptions& d) {
-  const int J = d.psf_size;
-  auto profile = [&](double x) {
-    if (d.psf_sigma_px <= 0) return std::abs(x) < 0.5 - 1e-9 ? 1.0 : std::abs(x) < 0.5 + 1e-9 ? 0.5 : 0.0;
-    const double s = std::sqrt(2.0) * d.psf_sigma_px;
-    return 0.5 * (std::erf((x + 0.5) / s) - std::erf((x - 0.5) / s));
-  };
-  std::vector<double> W;
-  for (int j = 0; j < J; ++j)
-    for (int i = 0; i < J; ++i)
-      W.push_back(profile(d.psf_step_px * (i - 0.5 * (J - 1))) * profile(d.psf_step_px * (j - 0.5 * (J - 1))));
-  const double top = *std::max_element(W.begin(), W.end());
-  for (double& w : W) w = std::sqrt(w / top);
-  return W;
+  return direct::DefocusKernelSqrt(d.psf_size, d.psf_step_px, d.psf_sigma_px);
 }
 
 // Starting photometric values from the levels the frames kept: white and black as high and low

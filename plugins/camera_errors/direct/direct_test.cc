@@ -494,7 +494,7 @@ std::vector<Pose> StaticViews() {
 // The pixels the detection pass keeps of an 8-bit image of `view` (its corners: the target's
 // points projected), with their footprints at `view`.
 std::vector<PixelSample> CapturedPixels(const cv::Mat& grey, const Pose& view, const FormationOptions& o,
-                                        int max_pixels = PixelCaptureOptions().max_pixels) {
+                                        int max_pixels = 8000) {
   const auto camera = Camera();
   CameraFrame frame;
   const Pose T_cam_target = view.Inverse();

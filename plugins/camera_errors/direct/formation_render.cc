@@ -1,5 +1,8 @@
 #include "plugins/camera_errors/direct/formation_render.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <array>
 #include <cmath>
 
@@ -61,17 +64,65 @@ std::vector<float> RenderFormation(const RayTable& table, const TargetTexture& t
   const IlluminationFrame frame = IlluminationFrame::Of(texture);
   const int w = table.width(), h = table.height();
   std::vector<float> image(static_cast<size_t>(w) * h, static_cast<float>(background));
+  // Far from the pattern (beyond the kernel's reach and the motion over the exposure, taken as at
+  // most `far_px`) the print is plain white: one sample at the middle pose gives the same.
+  FormationOptions plain = o;
+  plain.psf_size = 1, plain.blur_poses = 1;
+  const double one = 1.0;
+  const double* middle_R = R_ptr[T_target_cam.size() / 2];
+  const double* middle_t = t_ptr[T_target_cam.size() / 2];
+  const double far_px = 0.5 * o.psf_size * o.psf_step_px + 12;
   for (int v = 0; v < h; ++v)
     for (int u = 0; u < w; ++u) {
       PixelSample px;
       px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
       if (!FootprintHalfSide(table, u, v, middle, o.psf_step_px, &px.half_footprint_m)) continue;
       double b = 0;
-      if (PredictIntensity<double>(px, table, o, texture, frame, R_ptr.data(), t_ptr.data(), p.illumination, p.reflectance_black,
-                                   p.response_offset, weights.data(), p.vignetting, &b))
-        image[static_cast<size_t>(v) * w + u] = static_cast<float>(b);
+      const bool near = SeesPattern(table, texture, u, v, middle, px.half_footprint_m, o.psf_step_px, far_px);
+      const bool ok = near ? PredictIntensity<double>(px, table, o, texture, frame, R_ptr.data(), t_ptr.data(), p.illumination,
+                                                      p.reflectance_black, p.response_offset, weights.data(), p.vignetting, &b)
+                           : PredictIntensity<double>(px, table, plain, texture, frame, &middle_R, &middle_t, p.illumination,
+                                                      p.reflectance_black, p.response_offset, &one, p.vignetting, &b);
+      if (ok) image[static_cast<size_t>(v) * w + u] = static_cast<float>(b);
     }
   return image;
+}
+
+std::vector<double> DefocusKernelSqrt(int J, double mu, double sigma_px) {
+  auto profile = [&](double x) {
+    if (sigma_px <= 0) return std::abs(x) < 0.5 - 1e-9 ? 1.0 : std::abs(x) < 0.5 + 1e-9 ? 0.5 : 0.0;
+    const double s = std::sqrt(2.0) * sigma_px;
+    return 0.5 * (std::erf((x + 0.5) / s) - std::erf((x - 0.5) / s));
+  };
+  std::vector<double> W;
+  for (int j = 0; j < J; ++j)
+    for (int i = 0; i < J; ++i) W.push_back(profile(mu * (i - 0.5 * (J - 1))) * profile(mu * (j - 0.5 * (J - 1))));
+  const double top = *std::max_element(W.begin(), W.end());
+  for (double& w : W) w = std::sqrt(w / top);
+  return W;
+}
+
+FormationImageRenderer::FormationImageRenderer(const CameraModel& camera, const Target& target, const FormationOptions& options)
+    : rays_(std::make_shared<RayTable>(camera)), texture_(std::make_shared<TargetTexture>(target)), options_(options) {
+  options_.Check();
+}
+
+std::vector<float> FormationImageRenderer::Render(const std::vector<Pose>& T_cam_target, const RenderSettings& s) const {
+  FormationParameters p;
+  // The light on the target: its gradients across the pattern's half extent (x, y in [-1, 1]).
+  p.illumination[0] = s.white;
+  p.illumination[1] = 0.5 * s.light_gradient_x * s.white;
+  p.illumination[2] = 0.5 * s.light_gradient_y * s.white;
+  p.reflectance_black = s.black / s.white;
+  p.response_offset = 0;
+  p.psf_sqrt_weights = DefocusKernelSqrt(options_.psf_size, options_.psf_step_px, s.blur_sigma_px);
+  p.vignetting[0] = -s.vignetting;
+  std::vector<Pose> T_target_cam;
+  for (const Pose& T : T_cam_target) T_target_cam.push_back(T.Inverse());
+  FormationOptions o = options_;
+  o.blur_poses = static_cast<int>(std::min<size_t>(T_target_cam.size(), 32));
+  if (T_target_cam.size() > 32) VICAL_THROW("direct render: " << T_target_cam.size() << " poses over the exposure (at most 32)");
+  return RenderFormation(*rays_, *texture_, T_target_cam, p, o, s.background);
 }
 
 }  // namespace vical::direct

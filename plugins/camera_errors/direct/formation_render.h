@@ -3,10 +3,12 @@
 // simulator's images of a direct calibration, the report's rendered frames, and the tests. (The
 // tests check it against core/simulation/render.h, an independent renderer: point samples of
 // Target::Reflectance, Gaussian defocus.)
+#include <memory>
 #include <vector>
 
 #include "core/geometry/pose.h"
 #include "core/sensors/camera_model.h"
+#include "core/sensors/image_renderer.h"
 #include "plugins/camera_errors/direct/image_formation.h"
 
 namespace vical::direct {
@@ -40,5 +42,25 @@ bool SeesPattern(const RayTable& table, const TargetTexture& texture, int u, int
 std::vector<float> RenderFormation(const RayTable& rays, const TargetTexture& texture,
                                    const std::vector<Pose>& T_target_cam, const FormationParameters& parameters,
                                    const FormationOptions& options, double background = 128);
+
+// A J x J defocus kernel's square-root weights at spacing mu: a pixel's box blurred by a Gaussian
+// of sigma [px] (0: the box alone), sampled at the kernel's points, max 1.
+std::vector<double> DefocusKernelSqrt(int J, double mu, double sigma_px);
+
+// The simulator's renderer "direct" (core/sensors/image_renderer.h): RenderFormation with the
+// scenario's settings as the direct error's parameters: white as a0, the light gradients across
+// the pattern (a light on the target, not on the camera as in render.h), black / white as rho_b,
+// no offset, the defocus as DefocusKernelSqrt, vignetting -v r^2. Its own kernel size and spacing
+// (`options`; blur_poses is the number of poses given).
+class FormationImageRenderer final : public ImageRenderer {
+ public:
+  FormationImageRenderer(const CameraModel& camera, const Target& target, const FormationOptions& options);
+  std::vector<float> Render(const std::vector<Pose>& T_cam_target_over_exposure, const RenderSettings& settings) const override;
+
+ private:
+  std::shared_ptr<const RayTable> rays_;
+  std::shared_ptr<const TargetTexture> texture_;
+  FormationOptions options_;
+};
 
 }  // namespace vical::direct

@@ -1,0 +1,121 @@
+// The exposure time from the motion blur, the 2017 paper's protocol (issue 13): recordings at
+// 1, 2 and 3 ms of exposure, each cut into 10 chunks of 10 s, each chunk calibrated with the direct
+// error (effects exposure-time and vignetting, the PSF from the chunk's rest). Per exposure: the
+// mean estimate and its error, the spread of the ten estimates and the mean sigma they reported
+// (consistent sigmas: spread ~ sigma), and the extrinsics' and time offset's errors of the direct
+// and the corner calibration of the same chunks (the corner one is the direct error's start).
+// The images come from core/simulation/render.h (checkerboard-blur.yaml's camera and motion, its
+// camera-fixed light gradient left out), not from the direct error's own image formation.
+//   build/bench/vical_bench_direct_exposure [--chunks N] [--exposures-ms 1,2,3]
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/geometry/so3.h"
+#include "core/pipeline/controller.h"
+#include "core/simulation/simulator.h"
+#include "core/util/memory.h"
+#include "plugins/register_builtins.h"
+#include "tests/support/temp_dir.h"
+
+using namespace vical;
+
+namespace {
+
+struct Stats {
+  std::vector<double> v;
+  double mean() const {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? NAN : s / v.size();
+  }
+  double stddev() const {
+    if (v.size() < 2) return NAN;
+    const double m = mean();
+    double s = 0;
+    for (double x : v) s += (x - m) * (x - m);
+    return std::sqrt(s / (v.size() - 1));
+  }
+  double rms() const {
+    double s = 0;
+    for (double x : v) s += x * x;
+    return v.empty() ? NAN : std::sqrt(s / v.size());
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int chunks = 10;
+  std::vector<double> exposures_ms = {1, 2, 3};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--chunks")) {
+      chunks = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--exposures-ms")) {
+      exposures_ms.clear();
+      std::stringstream ss(argv[i + 1]);
+      for (std::string x; std::getline(ss, x, ',');) exposures_ms.push_back(std::atof(x.c_str()));
+    } else {
+      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3]\n", argv[0]);
+      return 2;
+    }
+  }
+  ReturnLargeBlocksToTheSystem();
+  PluginRegistry registry;
+  RegisterBuiltinPlugins(&registry);
+  std::printf("exposure | chunks | mean estimate | error of the mean | spread | mean sigma | "
+              "translation error RMS direct / corner [mm] | rotation [deg] | time offset [ms]\n");
+  for (double exposure_ms : exposures_ms) {
+    Scenario sc = LoadScenario(std::string(VICAL_SOURCE_DIR) + "/profiles/scenarios/checkerboard-blur.yaml");
+    sc.duration_s = 10.0 * chunks + 1;
+    sc.exposure_s = exposure_ms * 1e-3;
+    sc.render_light_gradient.setZero();
+    sc.trajectory.rests.clear();
+    for (int k = 0; k < chunks; ++k) sc.trajectory.rests.push_back({10.0 * k + 4.0, 1.2});  // one per chunk
+    testing::TempDir dir;
+    SimulationTruth truth;
+    {
+      const Dataset d = Simulate(sc, registry, 0, &truth);
+      WriteSimulation(sc, d, truth, dir.path().string());
+    }
+    Stats te, sigma, dt_direct, dt_corner, dr_direct, dr_corner, dd_direct, dd_corner;
+    for (int k = 0; k < chunks; ++k) {
+      Profile p;
+      p.data.path = dir.path().string();
+      p.data.time_window = {10.0 * k, 10.0 * (k + 1)};
+      p.model.camera_error = "direct";
+      p.model.imu_effects = {"exposure-time", "vignetting"};
+      p.estimation.camera.direct.psf_step_px = 0.75;
+      p.estimation.camera.direct.capture.max_pixels = 2000;
+      try {
+        const Dataset d = LoadDataset(p, registry, {});
+        const auto fit = FitCalibration(d, p, registry, {});
+        const CalibrationReport& r = fit->report;
+        for (const ParameterEstimate& e : r.parameters)
+          if (e.name == "exposure_time") te.v.push_back(e.value[0] * 1e3), sigma.v.push_back(e.sigma[0] * 1e3);
+        dt_direct.v.push_back((r.T_cam_imu.t - truth.T_cam_imu.t).norm() * 1e3);
+        dr_direct.v.push_back(RotationAngle((truth.T_cam_imu.Inverse() * r.T_cam_imu).R) * 180 / M_PI);
+        dd_direct.v.push_back((r.timeshift_cam_imu_s - truth.timeshift_cam_imu_s) * 1e3);
+        if (r.start_fit) {
+          dt_corner.v.push_back((r.start_fit->T_cam_imu.t - truth.T_cam_imu.t).norm() * 1e3);
+          dr_corner.v.push_back(RotationAngle((truth.T_cam_imu.Inverse() * r.start_fit->T_cam_imu).R) * 180 / M_PI);
+          dd_corner.v.push_back((r.start_fit->timeshift_cam_imu_s - truth.timeshift_cam_imu_s) * 1e3);
+        }
+        std::fprintf(stderr, "%.0f ms chunk %d: t_e %.4f ms (sigma %.4f), |dt| %.3f mm direct, %.3f mm corner, %s\n",
+                     exposure_ms, k, te.v.back(), sigma.v.back(), dt_direct.v.back(),
+                     dt_corner.v.empty() ? NAN : dt_corner.v.back(), r.solver.converged ? "converged" : "NOT converged");
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "%.0f ms chunk %d failed: %s\n", exposure_ms, k, e.what());
+      }
+    }
+    std::printf("%.1f ms | %zu | %.4f ms | %+.4f ms | %.4f ms | %.4f ms | %.3f / %.3f | %.4f / %.4f | %.4f / %.4f\n",
+                exposure_ms, te.v.size(), te.mean(), te.mean() - exposure_ms, te.stddev(), sigma.mean(), dt_direct.rms(),
+                dt_corner.rms(), dr_direct.rms(), dr_corner.rms(), dd_direct.rms(), dd_corner.rms());
+    std::fflush(stdout);
+  }
+  return 0;
+}
