@@ -18,15 +18,19 @@ Profile WithImuModel(const Profile& profile, const std::string& imu_model, const
   Profile p = profile;
   p.model.imu_model = imu_model;
   p.model.imu_effects = registry.CreateImuModel(imu_model)->effects();
-  // The profile's effects of the sensor plugins' streams stay: the comparison is of IMU models.
+  // The profile's effects of the sensor plugins' streams and of the camera error stay (the
+  // direct error's exposure-time, the corners' rolling-shutter): the comparison is of IMU models.
   const std::set<std::string> sensor_effects = SensorPluginEffects(registry);
-  for (const auto& list : {profile.model.imu_effects, profile.model.sensor_effects})
+  const std::vector<std::string> camera = registry.CreateCameraError(profile.model.camera_error)->effects();
+  const std::set<std::string> camera_effects(camera.begin(), camera.end());
+  for (const auto& list : {profile.model.imu_effects, profile.model.sensor_effects, profile.model.camera_effects})
     for (const auto& e : list) {
       const std::string base = SplitEffectName(e).second;
-      if (sensor_effects.count(base) &&
+      if ((sensor_effects.count(base) || camera_effects.count(base)) &&
           std::find(p.model.imu_effects.begin(), p.model.imu_effects.end(), e) == p.model.imu_effects.end())
         p.model.imu_effects.push_back(e);
     }
+  p.model.camera_effects.clear();  // ResolveEffects sorts them out again
   return p;
 }
 

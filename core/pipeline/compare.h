@@ -39,7 +39,7 @@ struct ModelComparison {
 };
 
 // `profile` with the IMU model replaced by `imu_model`, every effect of that model estimated (the
-// effects the profile asks of sensor plugins' streams kept).
+// effects the profile asks of the camera error and of sensor plugins' streams kept).
 Profile WithImuModel(const Profile& profile, const std::string& imu_model, const PluginRegistry& registry);
 
 // Calibrates `dataset` once per model; each run uses `profile` with the model replaced and every

@@ -25,7 +25,8 @@ namespace vical {
 // CameraFrame carries the pixels a data source keeps (DataSourceRequest::pixel_capture).
 // 8: CameraError says its factor kind, whether it needs pixels and which error it starts from, and
 // is prepared from that start (factor_kind, uses_pixels, starts_from, Prepare); CameraErrorOptions
-// carries the direct error's settings; FramePixel levels are on the 8-bit scale.
+// carries the direct error's settings; FramePixel levels are on the 8-bit scale; the registry holds
+// image renderers for the simulator (AddImageRenderer, PluginKind::kImageRenderer).
 //
 // The policy: the version goes up by one with every change of a type or function a plugin can see
 // (registry, plugin interfaces, the data and graph types they take), and vical loads only plugins

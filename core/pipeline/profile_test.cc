@@ -1,5 +1,6 @@
 #include "core/pipeline/profile.h"
 
+#include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/simulation/scenario.h"
 #include "plugins/register_builtins.h"
@@ -74,6 +75,23 @@ TEST_F(ProfileTest, DirectSectionIsReadEchoedAndChecked) {
               HasSubstr("direct.psf has 2 values; psf_size 3 needs 9"));
   EXPECT_THAT(Error("schema_version: 1\ndirect:\n  exposure_time_s: 0.5\n"), HasSubstr("direct.exposure_time_s"));
   EXPECT_THAT(Error("schema_version: 1\ndirect:\n  blur: 3\n"), HasSubstr("blur_poses"));
+}
+
+// `vical compare` replaces the IMU model and its effects; the camera error's effects stay (the
+// direct error's exposure time was dropped from every compared fit before).
+TEST_F(ProfileTest, ComparedModelsKeepTheCameraErrorsEffects) {
+  PluginRegistry registry;
+  RegisterBuiltinPlugins(&registry);
+  Profile p;
+  p.model.camera_error = "direct";
+  p.model.imu_effects = {"exposure-time", "vignetting"};
+  const Profile q = ResolveEffects(WithImuModel(p, "intrinsic", registry), registry);
+  EXPECT_EQ(q.model.camera_effects, (std::vector<std::string>{"exposure-time", "vignetting"}));
+  EXPECT_EQ(q.model.imu_effects, registry.CreateImuModel("intrinsic")->effects());
+  Profile r;
+  r.model.imu_effects = {"rolling-shutter"};
+  EXPECT_EQ(ResolveEffects(WithImuModel(r, "size-effect", registry), registry).model.camera_effects,
+            (std::vector<std::string>{"rolling-shutter"}));
 }
 
 // Frames excluded by hand (the workbench writes them): read, echoed, and removed by ExcludeFrames,
