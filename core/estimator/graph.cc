@@ -24,6 +24,17 @@ double* EstimatorGraph::AddCalibrationVariable(const std::string& name, const st
   return data;
 }
 
+double* EstimatorGraph::FindOrAddCalibrationVariable(const std::string& name, const std::string& group,
+                                                     const std::vector<double>& init, const std::string& unit,
+                                                     bool estimated) {
+  if (const Variable* v = Find(name)) {
+    VICAL_CHECK(v->size == static_cast<int>(init.size()));
+    return v->data;
+  }
+  return AddCalibrationVariable(name, group, static_cast<int>(init.size()), ManifoldKind::kEuclidean, unit, init.data(),
+                                estimated);
+}
+
 Variable& EstimatorGraph::AddCalibrationVariableAt(const std::string& name, const std::string& group, double* data,
                                                    int size, ManifoldKind manifold, const std::string& unit) {
   Variable v;

@@ -74,6 +74,11 @@ class EstimatorGraph {
   // (fixed_groups) unless `estimated`. Returns the storage.
   double* AddCalibrationVariable(const std::string& name, const std::string& group, int size, ManifoldKind manifold,
                                  const std::string& unit, const double* init, bool estimated = true);
+  // A plugin's Euclidean calibration variable shared between cameras or sensors: the storage of
+  // the one of that name already registered (by an earlier camera of the rig: the target's scale,
+  // a clock's drift; its size must be init's), else AddCalibrationVariable's.
+  double* FindOrAddCalibrationVariable(const std::string& name, const std::string& group, const std::vector<double>& init,
+                                       const std::string& unit, bool estimated);
   // Registers every knot of a spline as a variable of `group` (name "group[i]").
   void AddSplineVariables(const std::string& group, UniformBSpline* spline);
   void AddFactor(Factor f) { factors_.push_back(std::move(f)); }

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "core/util/error.h"
+#include "core/util/time.h"
 
 namespace vical {
 
@@ -118,6 +119,28 @@ int AddSensorStream(SensorModel* model, const SensorStream& stream, PoseSpline* 
 }  // namespace vical
 
 namespace vical {
+
+int64_t DriftOriginNs(const CameraStream& camera, const CalibrationVariables& vars) {
+  if (vars.clock_first_ns != std::numeric_limits<int64_t>::min()) return vars.clock_first_ns;
+  int64_t t = camera.frames.empty() ? 0 : camera.frames.front().t_ns;
+  for (const CameraFrame& f : camera.frames) t = std::min(t, f.t_ns);
+  return t;
+}
+
+double* AddTimeDriftVariable(const CameraStream& camera, const CalibrationVariables& vars, EstimatorGraph* graph) {
+  const std::string name = vars.clock_prefix + "timeshift_drift";
+  if (const Variable* v = graph->Find(name)) return v->data;
+  const double zero = 0;
+  double* data = graph->AddCalibrationVariable(name, vars.clock_prefix + "time-drift", 1, ManifoldKind::kEuclidean, "s/s",
+                                               &zero, true);
+  const double span_s = camera.frames.empty() ? 1.0 : NsToSeconds(camera.frames.back().t_ns - DriftOriginNs(camera, vars));
+  const double bound = 0.5 * vars.timeshift_padding_s / std::max(span_s, 1.0);
+  Variable& v = graph->mutable_variables().back();
+  v.has_bounds = true;
+  v.lower = -bound;
+  v.upper = bound;
+  return data;
+}
 
 void DirectErrorOptions::Check() const {
   if (psf_size < 1 || psf_size > 15) VICAL_THROW("direct.psf_size " << psf_size << " must be 1 to 15");

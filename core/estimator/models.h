@@ -159,6 +159,14 @@ struct CameraErrorOptions {
 // have none. Splits such a name into (sensor, effect); ("", effect) without one.
 std::pair<std::string, std::string> SplitEffectName(const std::string& effect);
 
+// Effect time-drift of a camera's clock (../shared/formats.md), for every camera error: the time its
+// drift counts from (CalibrationVariables::clock_first_ns, or without it the stream's first stamp),
+// and its variable <clock>timeshift_drift [s/s], added by the clock's first camera (a later one
+// on the same clock reuses it) and bounded so that the drifting offset stays within half the time
+// offset's padded interval over the stream's span.
+int64_t DriftOriginNs(const CameraStream& camera, const CalibrationVariables& vars);
+double* AddTimeDriftVariable(const CameraStream& camera, const CalibrationVariables& vars, EstimatorGraph* graph);
+
 class CameraError {
  public:
   virtual ~CameraError() = default;

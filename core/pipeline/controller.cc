@@ -12,6 +12,7 @@
 #include "core/estimator/calibration_problem.h"
 #include "core/pipeline/model_space.h"
 #include "core/estimator/imu_alignment.h"
+#include "core/geometry/so3.h"
 #include "core/diagnostics/pose_statistics.h"
 #include "core/pipeline/fit_plots.h"
 #include "core/pipeline/model_space.h"
@@ -919,6 +920,9 @@ double SystematicReprojectionShare(const Dataset& dataset, const FittedCalibrati
   return total > 0 ? std::sqrt(systematic / total) : 0;
 }
 
+// How far a refinement may move from the calibration it started from, in that one's sigmas.
+constexpr double kMaxDepartureFromStartSigmas = 5;
+
 void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
   const ValidationSection& v = profile.validation;
   r->invalid_reasons.clear();
@@ -974,6 +978,30 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
                   "time offset (%.4f s) and camera-IMU rotation cannot be trusted",
                   r->init.xcorr_peak, v.min_xcorr_peak, r->init.timeshift_cam_imu_s);
     r->invalid_reasons.push_back(buf);
+  }
+  // A refinement that starts from another error's optimum (the direct error from the corners')
+  // must stay near it: both see the same motion and IMU data, so their estimates differ by less
+  // than the starting one's sigma when both fit. Far beyond it the refinement found another
+  // minimum (seen once in 30 simulated chunks: 31 mm off with the direct error, the corners 0.7 mm).
+  if (r->start_fit) {
+    const CalibrationReport::StartFit& s = *r->start_fit;
+    const Eigen::Vector3d dt = r->T_cam_imu.t - s.T_cam_imu.t;
+    const Eigen::Vector3d drot = LogSO3(Eigen::Matrix3d(s.T_cam_imu.R.transpose() * r->T_cam_imu.R));
+    double worst = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (s.sigma_translation_m[i] > 0) worst = std::max(worst, std::abs(dt[i]) / s.sigma_translation_m[i]);
+      if (s.sigma_rotation_rad[i] > 0) worst = std::max(worst, std::abs(drot[i]) / s.sigma_rotation_rad[i]);
+    }
+    if (s.sigma_timeshift_s > 0)
+      worst = std::max(worst, std::abs(r->timeshift_cam_imu_s - s.timeshift_cam_imu_s) / s.sigma_timeshift_s);
+    if (worst > kMaxDepartureFromStartSigmas) {
+      std::snprintf(buf, sizeof buf,
+                    "the %s calibration moved %.1f of the starting %s calibration's sigmas from its result (%.2f mm, "
+                    "%.3f deg, %.3f ms; at most %.0f is plausible): it converged to another minimum",
+                    r->camera_error.c_str(), worst, s.camera_error.c_str(), dt.norm() * 1e3, drot.norm() * 180 / M_PI,
+                    (r->timeshift_cam_imu_s - s.timeshift_cam_imu_s) * 1e3, kMaxDepartureFromStartSigmas);
+      r->invalid_reasons.push_back(buf);
+    }
   }
   const size_t rejected = r->init.rejected_frames.size();
   const size_t with_pose = rejected + r->init.frame_poses.size();

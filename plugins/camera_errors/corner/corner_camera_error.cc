@@ -41,31 +41,6 @@ struct CameraEffectVariables {
   double* drift = nullptr;
 };
 
-// A camera-side variable, registered in the graph; one of that name already there (the target's
-// scale, a clock shared with an earlier camera of the rig) is reused.
-double* AddEffectVariable(EstimatorGraph* graph, const std::string& name, const std::string& effect,
-                          const std::vector<double>& init, const std::string& unit, bool estimated,
-                          bool* added = nullptr) {
-  if (added) *added = false;
-  if (const Variable* v = graph->Find(name)) {
-    VICAL_CHECK(v->size == static_cast<int>(init.size()));
-    return v->data;
-  }
-  if (added) *added = true;
-  double* data = graph->Allocate(static_cast<int>(init.size()));
-  std::copy(init.begin(), init.end(), data);
-  Variable v;
-  v.name = name;
-  v.group = effect;
-  v.data = data;
-  v.size = static_cast<int>(init.size());
-  v.calibration = true;
-  v.unit = unit;
-  graph->AddVariable(v);
-  if (!estimated) graph->config().fixed_groups.insert(effect);
-  return data;
-}
-
 }  // namespace
 
 int CornerCameraError::AddFactors(const CameraStream& camera, const Target& target,
@@ -82,35 +57,17 @@ int CornerCameraError::AddFactors(const CameraStream& camera, const Target& targ
   const bool with_effects = rolling_shutter || Estimated("target-scale") || intrinsics;
   CameraEffectVariables ev;
   if (with_effects) {
-    ev.target_scale = AddEffectVariable(graph, "target_scale", "target-scale", {1.0}, "1", Estimated("target-scale"));
-    ev.line_delay = AddEffectVariable(graph, cam + "line_delay", cam + "rolling-shutter", {0.0}, "s/row", rolling_shutter);
-    ev.intrinsics = AddEffectVariable(graph, cam + "camera.intrinsics", cam + "camera-intrinsics",
+    ev.target_scale = graph->FindOrAddCalibrationVariable("target_scale", "target-scale", {1.0}, "1", Estimated("target-scale"));
+    ev.line_delay = graph->FindOrAddCalibrationVariable(cam + "line_delay", cam + "rolling-shutter", {0.0}, "s/row", rolling_shutter);
+    ev.intrinsics = graph->FindOrAddCalibrationVariable(cam + "camera.intrinsics", cam + "camera-intrinsics",
                                       camera.model->intrinsics(), "px", intrinsics);
     if (!camera.model->distortion().empty())
-      ev.distortion = AddEffectVariable(graph, cam + "camera.distortion_coeffs", cam + "camera-intrinsics",
+      ev.distortion = graph->FindOrAddCalibrationVariable(cam + "camera.distortion_coeffs", cam + "camera-intrinsics",
                                         camera.model->distortion(), "1", intrinsics);
   }
   // Where the drift's time starts: the first camera timestamp of the cameras on this clock.
-  int64_t t_first_ns = vars.clock_first_ns;
-  if (t_first_ns == std::numeric_limits<int64_t>::min()) {
-    t_first_ns = camera.frames.empty() ? 0 : camera.frames.front().t_ns;
-    for (const CameraFrame& f : camera.frames) t_first_ns = std::min(t_first_ns, f.t_ns);
-  }
-  if (drift) {
-    bool added = false;
-    ev.drift = AddEffectVariable(graph, vars.clock_prefix + "timeshift_drift", vars.clock_prefix + "time-drift", {0.0},
-                                 "s/s", true, &added);
-    if (added) {
-      // The drifting offset must stay inside the time offset's padded interval: half of it for the
-      // drift, over the stream's span.
-      const double span_s = camera.frames.empty() ? 1.0 : NsToSeconds(camera.frames.back().t_ns - t_first_ns);
-      const double drift_bound = 0.5 * vars.timeshift_padding_s / std::max(span_s, 1.0);
-      Variable& v = graph->mutable_variables().back();
-      v.has_bounds = true;
-      v.lower = -drift_bound;
-      v.upper = drift_bound;
-    }
-  }
+  const int64_t t_first_ns = DriftOriginNs(camera, vars);
+  if (drift) ev.drift = AddTimeDriftVariable(camera, vars, graph);
   for (const CameraFrame& frame : camera.frames) {
     if (frame.corners.empty()) continue;
     std::vector<Eigen::Vector3d> p_target;

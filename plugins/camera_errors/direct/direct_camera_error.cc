@@ -283,14 +283,9 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
   fo.psf_step_px = d.psf_step_px;
   const double exposure_start = d.exposure_time_s > 0 ? d.exposure_time_s : estimate_exposure ? 1e-3 : 0.0;
   fo.blur_poses = exposure_start > 0 || estimate_exposure ? d.blur_poses : 1;  // no blur: one pose suffices
-  auto add = [&](const std::string& name, const std::string& group, const std::vector<double>& init,
-                 const std::string& unit, bool estimated) -> double* {
-    if (const Variable* v = graph->Find(name)) {
-      VICAL_CHECK(v->size == static_cast<int>(init.size()));
-      return v->data;
-    }
-    return graph->AddCalibrationVariable(name, group, static_cast<int>(init.size()), ManifoldKind::kEuclidean, unit,
-                                         init.data(), estimated);
+  auto add = [graph](const std::string& name, const std::string& group, const std::vector<double>& init,
+                      const std::string& unit, bool estimated) {
+    return graph->FindOrAddCalibrationVariable(name, group, init, unit, estimated);
   };
   double* illumination = add(cam + "illumination", cam + "illumination",
                              std::vector<double>(start.illumination, start.illumination + 6), "levels", true);
@@ -311,24 +306,8 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
     }
   }
   // The clock's drift, as the corner error has it.
-  double* drift = nullptr;
-  int64_t t_first_ns = vars.clock_first_ns;
-  if (t_first_ns == std::numeric_limits<int64_t>::min()) {
-    t_first_ns = camera.frames.empty() ? 0 : camera.frames.front().t_ns;
-    for (const CameraFrame& f : camera.frames) t_first_ns = std::min(t_first_ns, f.t_ns);
-  }
-  if (Estimated(vars.clock_prefix + "time-drift")) {
-    const bool added = graph->Find(vars.clock_prefix + "timeshift_drift") == nullptr;
-    drift = add(vars.clock_prefix + "timeshift_drift", vars.clock_prefix + "time-drift", {0.0}, "s/s", true);
-    if (added) {
-      const double span_s = camera.frames.empty() ? 1.0 : NsToSeconds(camera.frames.back().t_ns - t_first_ns);
-      const double bound = 0.5 * vars.timeshift_padding_s / std::max(span_s, 1.0);
-      Variable& v = graph->mutable_variables().back();
-      v.has_bounds = true;
-      v.lower = -bound;
-      v.upper = bound;
-    }
-  }
+  const int64_t t_first_ns = DriftOriginNs(camera, vars);
+  double* drift = Estimated(vars.clock_prefix + "time-drift") ? AddTimeDriftVariable(camera, vars, graph) : nullptr;
 
   int used = 0, grazing = 0, outside = 0, too_few = 0;
   for (const CameraFrame& frame : camera.frames) {
