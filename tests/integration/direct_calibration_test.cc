@@ -291,7 +291,9 @@ TEST_P(DirectRealImages, FrameIsRenderedByTheModel) {
   po.formation.psf_size = 5;
   po.formation.psf_step_px = 0.5;
   direct::StaticFrame sf{{}, T_target_cam};
-  for (const FramePixel& p : CapturePixels(grey, frame, PixelCaptureOptions())) {
+  PixelCaptureOptions capture;
+  capture.max_pixels = 8000;  // one frame: more of its edges than a calibration's default keeps
+  for (const FramePixel& p : CapturePixels(grey, frame, capture)) {
     direct::PixelSample s;
     s.u = p.u, s.v = p.v, s.measured = p.level;
     if (direct::FootprintHalfSide(*rays, p.u, p.v, T_target_cam, po.formation.psf_step_px, &s.half_footprint_m) &&
