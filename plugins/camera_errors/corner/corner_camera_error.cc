@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include "core/estimator/functors/camera_effects_corner_error.h"
 #include "core/estimator/functors/corner_reprojection_error.h"

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <sstream>
 
 #include "core/estimator/spline_factor.h"
@@ -91,6 +90,25 @@ void PhotometricStart(const CameraStream& camera, double* white, double* black) 
   *white = std::max(at(0.98), *black + 1);
 }
 
+// What the error starts from without a starting fit to learn from (and Prepare before it learns):
+// the profile's kernel, else the default one, and photometric values from the kept levels.
+DirectCameraError::Prepared Unfitted(const CameraStream& camera, const DirectErrorOptions& d) {
+  DirectCameraError::Prepared p;
+  if (!d.psf.empty()) {
+    const double top = *std::max_element(d.psf.begin(), d.psf.end());
+    for (double w : d.psf) p.psf_sqrt_weights.push_back(std::sqrt(w / top));
+    p.psf_source = "profile";
+  } else {
+    p.psf_sqrt_weights = DefaultKernelSqrt(d);
+    p.psf_source = "default";
+  }
+  double white = 200, black = 20;
+  PhotometricStart(camera, &white, &black);
+  p.illumination[0] = white;
+  p.reflectance_black = black / white;
+  return p;
+}
+
 }  // namespace
 
 std::vector<EffectInfo> DirectCameraError::DescribeEffects() const {
@@ -123,7 +141,7 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
                                 const CameraErrorOptions& options, const std::function<void(const std::string&)>& warn) {
   const DirectErrorOptions& d = options.direct;
   d.Check();
-  Prepared p;
+  Prepared p = Unfitted(camera, d);
   const auto rays = Rays(camera);
   const auto texture = std::make_shared<TargetTexture>(target);
   const direct::IlluminationFrame centre = direct::IlluminationFrame::Of(*texture);
@@ -173,13 +191,7 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
     });
     if (apart) chosen.push_back(c.index);
   }
-  double white = 200, black = 20;
-  PhotometricStart(camera, &white, &black);
-  if (!d.psf.empty()) {
-    const double top = *std::max_element(d.psf.begin(), d.psf.end());
-    for (double w : d.psf) p.psf_sqrt_weights.push_back(std::sqrt(w / top));
-    p.psf_source = "profile";
-  } else if (!chosen.empty()) {
+  if (d.psf.empty() && !chosen.empty()) {
     std::vector<direct::StaticFrame> frames;
     for (size_t k : chosen) {
       Pose T;
@@ -192,16 +204,16 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
     po.formation.psf_step_px = d.psf_step_px;
     po.sigma = d.sigma_levels;
     direct::FormationParameters start;
-    start.illumination[0] = white;
-    start.reflectance_black = black / white;
+    start.illumination[0] = p.illumination[0];
+    start.reflectance_black = p.reflectance_black;
     start.response_offset = 0;
     try {
       const direct::PsfEstimate e = direct::EstimatePsf(frames, rays, texture, start, po);
+      p.psf_sqrt_weights.clear();
       for (double w : e.kernel) p.psf_sqrt_weights.push_back(std::sqrt(std::max(0.0, w)));
       p.psf_source = "static frames";
       p.static_frames = static_cast<int>(frames.size());
       p.psf_rms_levels = e.rms;
-      p.photometric = true;
       std::copy(e.parameters.illumination, e.parameters.illumination + 6, p.illumination);
       p.reflectance_black = e.parameters.reflectance_black;
       p.response_offset = e.parameters.response_offset;
@@ -210,9 +222,7 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
            "); the default kernel is used");
     }
   }
-  if (p.psf_sqrt_weights.empty()) {
-    p.psf_sqrt_weights = DefaultKernelSqrt(d);
-    p.psf_source = "default";
+  if (d.psf.empty() && chosen.empty()) {
     std::ostringstream w;
     w.precision(3);
     w << "camera '" << camera.name << "': no static frames to estimate the PSF from (none of its frames' target moves "
@@ -222,11 +232,6 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
       << d.psf_sigma_px << " px. Record a few seconds holding the rig still in front of the target, or give the kernel "
       << "as direct.psf";
     warn(w.str());
-  }
-  if (!p.photometric) {
-    p.photometric = true;
-    p.illumination[0] = white;
-    p.reflectance_black = black / white;
   }
   prepared_[camera.name] = p;
 }
@@ -259,21 +264,9 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
   const auto rays = Rays(camera);
   const auto texture = std::make_shared<TargetTexture>(target);
   const direct::IlluminationFrame centre = direct::IlluminationFrame::Of(*texture);
-  if (!prepared(camera.name)) {
-    // A refit warm-started from a direct fit: the kernel and photometric values are copied from it
-    // after the build; these starts only make the variables.
-    Prepared p;
-    p.psf_sqrt_weights = d.psf.empty() ? DefaultKernelSqrt(d) : std::vector<double>();
-    if (!d.psf.empty()) {
-      const double top = *std::max_element(d.psf.begin(), d.psf.end());
-      for (double w : d.psf) p.psf_sqrt_weights.push_back(std::sqrt(w / top));
-    }
-    double white = 200, black = 20;
-    PhotometricStart(camera, &white, &black);
-    p.illumination[0] = white;
-    p.reflectance_black = black / white;
-    prepared_[camera.name] = p;
-  }
+  // A refit warm-started from a direct fit has copied the kernel and photometric values from it
+  // after the build: these starts only make the variables.
+  if (!prepared(camera.name)) prepared_[camera.name] = Unfitted(camera, d);
   const Prepared& start = prepared_.at(camera.name);
 
   const std::string& cam = vars.camera_prefix;

@@ -44,7 +44,6 @@ class DirectCameraError final : public CameraError {
     std::string psf_source;                // "static frames", "profile", "default"
     int static_frames = 0;
     double psf_rms_levels = 0;             // the static frames' grey-level RMS after the PSF fit
-    bool photometric = false;              // illumination, reflectance, offset below are set
     double illumination[6] = {0, 0, 0, 0, 0, 0};
     double reflectance_black = 0, response_offset = 0;
   };
