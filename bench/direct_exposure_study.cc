@@ -6,7 +6,13 @@
 // and the corner calibration of the same chunks (the corner one is the direct error's start).
 // The images come from core/simulation/render.h (checkerboard-blur.yaml's camera and motion, its
 // camera-fixed light gradient left out), not from the direct error's own image formation.
-//   build/bench/vical_bench_direct_exposure [--chunks N] [--exposures-ms 1,2,3]
+// --joint-psf adds the effect psf: the kernel estimated with every frame, not held at the rest's
+// estimate.
+//   build/bench/vical_bench_direct_exposure [--chunks N] [--exposures-ms 1,2,3] [--joint-psf]
+//                                           [--psf-size J] [--psf-step-px MU]   (default 5, 0.75)
+//                                           [--renderer direct] [--supersampling N]
+// --renderer direct renders with the direct error's own image formation instead of render.h;
+// --supersampling N: N x N samples per pixel and N^2 instants over the exposure (the scenario: 3).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -52,15 +58,34 @@ struct Stats {
 int main(int argc, char** argv) {
   int chunks = 10;
   std::vector<double> exposures_ms = {1, 2, 3};
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--chunks")) {
+  bool joint_psf = false;
+  int psf_size = 5;
+  double psf_step_px = 0.75;
+  std::string renderer;  // empty: render.h
+  int supersampling = 0;  // 0: the scenario's
+  for (int i = 1; i < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--joint-psf")) {
+      joint_psf = true;
+      --i;
+    } else if (i + 1 >= argc) {
+      std::fprintf(stderr, "%s: %s needs a value\n", argv[0], argv[i]);
+      return 2;
+    } else if (!std::strcmp(argv[i], "--renderer")) {
+      renderer = argv[i + 1];
+    } else if (!std::strcmp(argv[i], "--supersampling")) {
+      supersampling = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--psf-size")) {
+      psf_size = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--psf-step-px")) {
+      psf_step_px = std::atof(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--chunks")) {
       chunks = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--exposures-ms")) {
       exposures_ms.clear();
       std::stringstream ss(argv[i + 1]);
       for (std::string x; std::getline(ss, x, ',');) exposures_ms.push_back(std::atof(x.c_str()));
     } else {
-      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N]\n", argv[0]);
       return 2;
     }
   }
@@ -74,13 +99,15 @@ int main(int argc, char** argv) {
     sc.duration_s = 10.0 * chunks + 1;
     sc.exposure_s = exposure_ms * 1e-3;
     sc.render_light_gradient.setZero();
+    sc.renderer = renderer;
+    if (supersampling > 0) sc.render_supersampling = supersampling;
     sc.trajectory.rests.clear();
     for (int k = 0; k < chunks; ++k) sc.trajectory.rests.push_back({10.0 * k + 4.0, 1.2});  // one per chunk
     testing::TempDir dir;
     SimulationTruth truth;
     {
       const Dataset d = Simulate(sc, registry, 0, &truth);
-      WriteSimulation(sc, d, truth, dir.path().string());
+      WriteSimulation(sc, d, truth, dir.path().string(), &registry);
     }
     Stats te, sigma, dt_direct, dt_corner, dr_direct, dr_corner, dd_direct, dd_corner;
     for (int k = 0; k < chunks; ++k) {
@@ -89,7 +116,9 @@ int main(int argc, char** argv) {
       p.data.time_window = {10.0 * k, 10.0 * (k + 1)};
       p.model.camera_error = "direct";
       p.model.imu_effects = {"exposure-time", "vignetting"};
-      p.estimation.camera.direct.psf_step_px = 0.75;
+      if (joint_psf) p.model.imu_effects.push_back("psf");
+      p.estimation.camera.direct.psf_size = psf_size;
+      p.estimation.camera.direct.psf_step_px = psf_step_px;
       p.estimation.camera.direct.capture.max_pixels = 2000;
       try {
         const Dataset d = LoadDataset(p, registry, {});

@@ -7,8 +7,10 @@
 #include <opencv2/ccalib/omnidir.hpp>
 #include <fstream>
 #include <random>
+#include <set>
 
 #include "core/data/clock_runs.h"
+#include "core/pipeline/model_space.h"
 #include "core/pipeline/registry.h"
 #include "core/util/error.h"
 #include "plugins/camera_models/central/central_camera.h"
@@ -308,6 +310,31 @@ TEST(Targets, DarkRegionsAreThePrintedPattern) {
     }
     EXPECT_GT(black, 20000) << t->name();  // the test saw the pattern, not only the margin
   }
+}
+
+// The direct error's exposure time at t_e = 0 has a zero score (the blur grows with t_e^2):
+// discovery leaves it out of its candidates, saying why; from a nominal exposure it is testable.
+// The corner error's effects are all testable.
+TEST(PluginRegistry, ExposureTimeIsScoreTestableOnlyFromANominalExposure) {
+  PluginRegistry registry;
+  RegisterBuiltinPlugins(&registry);
+  Profile p;
+  p.model.camera_error = "direct";
+  std::vector<std::string> why;
+  std::set<std::string> testable = ScoreTestableCameraEffects(registry, p, &why);
+  EXPECT_FALSE(testable.count("exposure-time"));
+  EXPECT_TRUE(testable.count("vignetting") && testable.count("psf") && testable.count("time-drift"));
+  ASSERT_EQ(why.size(), 1u);
+  EXPECT_THAT(why[0], HasSubstr("exposure-time: at its neutral value t_e = 0 the score is zero"));
+  EXPECT_THAT(why[0], HasSubstr("direct.exposure_time_s"));
+  p.estimation.camera.direct.exposure_time_s = 0.003;
+  why.clear();
+  testable = ScoreTestableCameraEffects(registry, p, &why);
+  EXPECT_TRUE(testable.count("exposure-time"));
+  EXPECT_TRUE(why.empty());
+  p.model.camera_error = "corner";
+  const auto all = registry.CreateCameraError("corner")->effects();
+  EXPECT_EQ(ScoreTestableCameraEffects(registry, p), std::set<std::string>(all.begin(), all.end()));
 }
 
 TEST(PluginRegistry, UnknownNamesListTheKnownOnes) {

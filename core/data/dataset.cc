@@ -2,6 +2,7 @@
 #include "core/data/data_source.h"
 
 #include <cmath>
+#include <string>
 
 #include "core/util/error.h"
 #include "core/util/time.h"
@@ -98,8 +99,12 @@ void CheckDataset(const Dataset& d, const DatasetCheckOptions& options) {
     if (usable < options.min_frames_with_target)
       VICAL_THROW(d.source << ": camera '" << cam.name << "' has only " << usable
                            << " frames with at least " << options.min_corners_per_frame
-                           << " target corners; at least " << options.min_frames_with_target
-                           << " are needed");
+                           << " target corners; at least " << options.min_frames_with_target << " are needed"
+                           << (cam.detection && cam.detection->skipped > 0 && !cam.detection->problems.empty()
+                                   ? " (" + std::to_string(cam.detection->skipped) + " of its " +
+                                         std::to_string(cam.detection->images) + " images could not be used, the first: " +
+                                         cam.detection->problems.front() + ")"
+                                   : std::string()));
     const int64_t cam_begin = cam.frames.front().t_ns, cam_end = cam.frames.back().t_ns;
     const double shift = cam.timeshift_cam_imu_s.value_or(0.0);
     const int64_t begin = cam_begin + SecondsToNs(shift), end = cam_end + SecondsToNs(shift);

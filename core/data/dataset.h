@@ -69,6 +69,10 @@ struct DetectionStats {
   int tracked = 0;          // of those, frames found by following the previous frames
   double wall_s = 0;        // time spent decoding and detecting (0 when read from the cache)
   std::vector<std::string> problems;  // what made frames unusable, each naming its file or topic
+  // Pixel capture (the direct camera error): of the pixels selected near the target's edges, those
+  // at or above the saturation level (not kept), and the frames with any.
+  long pixels_selected = 0, pixels_saturated = 0;
+  int frames_saturated = 0;
 };
 
 struct CameraStream {

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -40,6 +41,10 @@ struct Variable {
   // Held at its value because no factor uses it (a spline knot whose support lies inside data the
   // screening excluded); not estimated, whatever the fix/free configuration says.
   bool held = false;
+  // How reports show a calibration parameter when not as stored (the direct error's PSF: its
+  // square-root weights as the kernel they make): maps the value and its sigmas in place. Null: as
+  // stored.
+  std::function<void(Eigen::VectorXd* value, Eigen::VectorXd* sigma)> reported_as;
 };
 
 struct Factor {

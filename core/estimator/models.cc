@@ -167,6 +167,8 @@ void DirectErrorOptions::Check() const {
   if (!(psf_sigma_px >= 0)) VICAL_THROW("direct.psf_sigma_px must be >= 0, got " << psf_sigma_px);
   if (!(static_max_speed_px_s > 0)) VICAL_THROW("direct.static_max_speed_px_s must be positive");
   if (max_static_frames < 0) VICAL_THROW("direct.max_static_frames must be >= 0");
+  if (!(max_view_angle_deg > 0 && max_view_angle_deg <= 89))
+    VICAL_THROW("direct.max_view_angle_deg must be in (0, 89] degrees, got " << max_view_angle_deg);
   PixelCaptureOptions c = capture;
   c.enabled = true;
   c.Check();

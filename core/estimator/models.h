@@ -144,6 +144,9 @@ struct DirectErrorOptions {
   // estimate the PSF.
   double static_max_speed_px_s = 20;
   int max_static_frames = 6;
+  // Frames that see the target farther than this from its normal [deg] are left out (a warning):
+  // a sub-sample's footprint is then a long sliver, which the texture's square box does not stand for.
+  double max_view_angle_deg = 75;
   PixelCaptureOptions capture;  // which pixels the detection pass keeps (enabled by the error)
   void Check() const;
 };
@@ -166,6 +169,26 @@ std::pair<std::string, std::string> SplitEffectName(const std::string& effect);
 // offset's padded interval over the stream's span.
 int64_t DriftOriginNs(const CameraStream& camera, const CalibrationVariables& vars);
 double* AddTimeDriftVariable(const CameraStream& camera, const CalibrationVariables& vars, EstimatorGraph* graph);
+
+// What a camera error shows of its fit beyond the residual statistics (CameraError::Findings).
+struct CameraErrorFigure {
+  std::string name;     // file stem, unique for the camera ("frame-1403715278262142976")
+  std::string caption;  // what the panels show
+  int width = 0, height = 0;
+  std::vector<uint8_t> grey;  // row-major 8-bit grey, width x height
+};
+// A pixel whose residual lies beyond the error's robust threshold in most of the frames that use it:
+// a hot or dead pixel, or dirt on the lens.
+struct OutlyingPixel {
+  int u = 0, v = 0;
+  int frames_used = 0, frames_outlying = 0;
+  double mean_residual = 0;  // over the frames that use it, in the error's unit (grey levels)
+};
+struct CameraErrorFindings {
+  std::vector<CameraErrorFigure> figures;
+  std::vector<OutlyingPixel> outlying_pixels;
+  std::string outlying_rule;  // how they were found, for people; empty: the error has no such test
+};
 
 class CameraError {
  public:
@@ -197,12 +220,27 @@ class CameraError {
   // error from the corners' optimum); empty: none. BuildCalibration then first fits that one's
   // calibration, calls Prepare for every camera of the rig with its result and starts from it.
   virtual std::string starts_from() const { return ""; }
+  // Why a score test at the effect's neutral value cannot see `effect` with these options (the
+  // direct error's exposure-time at t_e = 0: the blur grows with t_e^2, so the score is zero);
+  // empty: it can. Discovery leaves such effects out of its candidates and says why.
+  virtual std::string NotScoreTestable(const std::string& effect, const CameraErrorOptions& options) const {
+    (void)effect, (void)options;
+    return "";
+  }
   // What the error learns from the starting calibration of rig camera `camera` (its fitted
   // variables), before AddFactors: the direct error's PSF from the static frames. `warn` reaches
   // the report.
   virtual void Prepare(const CameraStream& camera, const Target& target, const CalibrationVariables& fitted,
                        const CameraErrorOptions& options, const std::function<void(const std::string&)>& warn) {
     (void)camera, (void)target, (void)fitted, (void)options, (void)warn;
+  }
+  // What it shows of the fit of rig camera `camera` whose factors are in `graph` (of kind
+  // options.kind), at the graph's current values: the direct error's image | rendering |
+  // difference for a few frames and its outlying pixels. Default: nothing.
+  virtual CameraErrorFindings Findings(const CameraStream& camera, const Target& target, const CalibrationVariables& vars,
+                                       const EstimatorGraph& graph, const CameraErrorOptions& options) const {
+    (void)camera, (void)target, (void)vars, (void)graph, (void)options;
+    return {};
   }
 
  protected:

@@ -94,6 +94,7 @@ class SplineFactor final : public ceres::CostFunction {
   // The inner (uncompressed) residuals, num_raw_residuals() values.
   bool EvaluateRaw(double const* const* parameters, double* residuals) const;
   int num_raw_residuals() const { return inner_->num_residuals(); }
+  const ceres::CostFunction& inner() const { return *inner_; }
   bool compressed() const { return compressed_; }
 
  private:

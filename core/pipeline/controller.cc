@@ -349,6 +349,7 @@ void FillReport(const Dataset& dataset, FittedCalibration* fit, const Covariance
     pe.sigma = Eigen::VectorXd::Constant(tangent, NAN);
     if (cov.ok) pe.sigma = cov.blocks.at(v.name).diagonal().cwiseMax(0.0).cwiseSqrt();
     pe.unit = v.unit;  // set by the plugin that created the variable (EstimatorGraph::AddVariable checks it)
+    if (v.reported_as) v.reported_as(&pe.value, &pe.sigma);
     if (v.name == "T_cam_imu.translation") report.sigma_translation_m = pe.sigma;
     if (v.name == "T_cam_imu.rotation") report.sigma_rotation_rad = pe.sigma;
     if (v.name == "timeshift_cam_imu") report.sigma_timeshift_s = pe.sigma[0];
@@ -1159,6 +1160,7 @@ CalibrationReport CalibrateDataset(const Dataset& dataset, const Profile& profil
   if (with_plots) {
     const ResidualAnalysis analysis = AnalyzeResiduals(*fit->problem, dataset.imu);
     fit->report.plots = CalibrationPlots(dataset, *fit, &analysis);
+    fit->report.camera_findings = CameraErrorFindingsOf(dataset, *fit);
     for (const ResidualAnalysis::Series& s : analysis.series) {
       if (s.sensor != "gyroscope" && s.sensor != "accelerometer") continue;
       ImuResidualSeries r{s.sensor, s.sigma, s.t_s, {}};

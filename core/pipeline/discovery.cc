@@ -107,12 +107,15 @@ std::vector<ScoreTestResult> TestCandidates(const Dataset& dataset, const Fitted
     std::vector<std::string> all = candidates;
     for (const auto& e : ModelEffects(registry, extended_model))
       if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
-    for (const auto& e : camera_effects)
+    // The camera error's effects a score test can see (an effect held away from its neutral value
+    // in the extended model would move every other candidate's linearisation point).
+    const std::set<std::string> testable = ScoreTestableCameraEffects(registry, fit.profile);
+    for (const auto& e : testable)
       if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
     for (const auto& [name, effects] : OtherEffectsOf(fit.profile).further_imus)
       for (const auto& e : ModelEffects(registry, ModelWith(registry, effects, /*fewest=*/false)))
         if (std::find(all.begin(), all.end(), name + "." + e) == all.end()) all.push_back(name + "." + e);
-    for (const auto& e : FurtherCameraEffects(dataset, fit.rig, RigClocks(dataset, fit.rig, fit.profile), camera_effects))
+    for (const auto& e : FurtherCameraEffects(dataset, fit.rig, RigClocks(dataset, fit.rig, fit.profile), testable))
       if (std::find(all.begin(), all.end(), e) == all.end()) all.push_back(e);
     for (const EffectInfo& e : SensorStreamEffects(dataset, registry))
       if (std::find(all.begin(), all.end(), e.name) == all.end()) all.push_back(e.name);
@@ -235,6 +238,10 @@ class DiscoveryRun {
         out_.effect_info[e.name] = e;
       }
     for (const EffectInfo& e : SensorStreamEffects(dataset_, registry_)) out_.effect_info[e.name] = e;
+    std::vector<std::string> untestable;
+    ScoreTestableCameraEffects(registry_, profile_, &untestable);
+    if (cb_.warn)
+      for (const std::string& why : untestable) cb_.warn("discovery leaves out " + why);
     for (const auto& c : options_.candidates)
       if (!out_.effect_info.count(c)) {
         std::string known;
@@ -466,6 +473,7 @@ class DiscoveryRun {
     // noise levels were estimated again at the final model (NoiseAtFinalModel), with the older
     // sigmas, and would not match final/results.json.
     out_.final_report.plots = CalibrationPlots(dataset_, *fit_);
+    out_.final_report.camera_findings = CameraErrorFindingsOf(dataset_, *fit_);
     out_.wall_s = Since(t0_);
     Progress(1.0, "done");
     return std::move(out_);
@@ -514,10 +522,10 @@ class DiscoveryRun {
       for (const std::string& e : ModelEffects(registry_, extended))
         if (!current_imu.count(e)) candidates.push_back(e);
     const OtherEffects current_other = OtherEffectsOf(fit_->profile);
-    for (const std::string& e : CameraErrorEffects(registry_, fit_->profile))
+    const std::set<std::string> camera_effects = ScoreTestableCameraEffects(registry_, fit_->profile);
+    for (const std::string& e : camera_effects)
       if (!current_other.camera.count(e)) candidates.push_back(e);
     // A rig's further cameras' own effects ("cam1.<effect>").
-    const std::set<std::string> camera_effects = CameraErrorEffects(registry_, fit_->profile);
     for (const std::string& e :
          FurtherCameraEffects(dataset_, fit_->rig, RigClocks(dataset_, fit_->rig, fit_->profile), camera_effects))
       if (!current_other.camera.count(e)) candidates.push_back(e);

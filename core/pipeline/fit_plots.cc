@@ -195,6 +195,20 @@ void FitPlotOptions::Check() const {
   if (!(bias_step_s > 0)) VICAL_THROW("fit plots: bias_step_s must be positive");
 }
 
+std::vector<CalibrationReport::CameraFindings> CameraErrorFindingsOf(const Dataset& dataset, const FittedCalibration& fit) {
+  std::vector<CalibrationReport::CameraFindings> out;
+  if (!fit.camera_error || !fit.problem) return out;
+  for (int k = 0; k < fit.problem->num_cameras() && k < static_cast<int>(fit.rig.size()); ++k) {
+    const CameraStream& camera = dataset.cameras.at(fit.rig[k]);
+    const CalibrationVariables& vars = fit.problem->camera_variables(k);
+    CameraErrorOptions options = fit.profile.estimation.camera;
+    options.kind = vars.camera_prefix + fit.camera_error->factor_kind();
+    CameraErrorFindings f = fit.camera_error->Findings(camera, *dataset.target, vars, fit.problem->graph(), options);
+    if (!f.figures.empty() || !f.outlying_rule.empty()) out.push_back({camera.name, std::move(f)});
+  }
+  return out;
+}
+
 std::vector<PlotSection> CalibrationPlots(const Dataset& dataset, const FittedCalibration& fit,
                                           const ResidualAnalysis* analysis, const FitPlotOptions& o) {
   o.Check();

@@ -24,6 +24,9 @@ std::vector<PlotSection> CalibrationPlots(const Dataset& dataset, const FittedCa
                                           const ResidualAnalysis* analysis = nullptr,
                                           const FitPlotOptions& options = {});
 
+// What the fit's camera error shows of each rig camera (CameraError::Findings), for the report.
+std::vector<CalibrationReport::CameraFindings> CameraErrorFindingsOf(const Dataset& dataset, const FittedCalibration& fit);
+
 // The frame ledger of the fit's reference camera (frame_ledger.h).
 FrameLedger MakeFrameLedger(const Dataset& dataset, const FittedCalibration& fit);
 

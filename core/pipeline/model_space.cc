@@ -50,6 +50,18 @@ std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const P
   return {e.begin(), e.end()};
 }
 
+std::set<std::string> ScoreTestableCameraEffects(const PluginRegistry& registry, const Profile& p,
+                                                 std::vector<std::string>* why) {
+  const auto error = registry.CreateCameraError(p.model.camera_error);
+  std::set<std::string> out;
+  for (const std::string& e : error->effects()) {
+    const std::string reason = error->NotScoreTestable(e, p.estimation.camera);
+    if (reason.empty()) out.insert(e);
+    else if (why) why->push_back(reason);
+  }
+  return out;
+}
+
 void AddEffect(const std::string& effect, const std::set<std::string>& camera_effects, std::set<std::string>* imu,
                OtherEffects* other, const std::set<std::string>& sensor_effects) {
   std::string further, further_effect;

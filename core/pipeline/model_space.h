@@ -21,6 +21,10 @@ EffectInfo TimeOffsetInfo();
 std::set<std::string> ModelEffects(const PluginRegistry& registry, const std::string& model);
 // The effects the profile's camera error can estimate.
 std::set<std::string> CameraErrorEffects(const PluginRegistry& registry, const Profile& p);
+// Those of them a score test at their neutral value can see with the profile's options
+// (CameraError::NotScoreTestable); `why`, if given, gets the reason for each of the others.
+std::set<std::string> ScoreTestableCameraEffects(const PluginRegistry& registry, const Profile& p,
+                                                 std::vector<std::string>* why = nullptr);
 
 // The registered IMU model with the fewest (fewest = true) or most effects that has all of `need`;
 // ties go to the first name. Empty if none has them.

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/geometry/so3.h"
+#include "core/io/image_codec.h"
 #include "core/io/json_writer.h"
 #include "core/util/error.h"
 
@@ -180,6 +181,11 @@ void WriteRigImusJson(JsonWriter& w, const std::vector<RigImuResult>& imus) {
 
 }  // namespace
 
+// Where a camera error's figure is written, relative to the output folder.
+static std::string FigureFile(const std::string& camera, const CameraErrorFigure& f) {
+  return "figures/" + camera + "-" + f.name + ".png";
+}
+
 void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
   w.BeginObject();
   w.Key("valid").Value(r.valid);
@@ -218,6 +224,34 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
     w.Key("sigma_rotation_rad").Value(Eigen::MatrixXd(s.sigma_rotation_rad));
     w.Key("sigma_timeshift_s").Value(s.sigma_timeshift_s);
     w.Key("wall_s").Value(s.wall_s);
+    w.EndObject();
+  }
+  if (!r.camera_findings.empty()) {
+    w.Key("camera_error_findings").BeginObject();
+    for (const CalibrationReport::CameraFindings& c : r.camera_findings) {
+      w.Key(c.camera).BeginObject();
+      w.Key("outlying_rule").Value(c.findings.outlying_rule);
+      w.Key("outlying_pixels").BeginArray();
+      for (const OutlyingPixel& p : c.findings.outlying_pixels) {
+        w.BeginObject();
+        w.Key("u").Value(p.u);
+        w.Key("v").Value(p.v);
+        w.Key("frames_used").Value(p.frames_used);
+        w.Key("frames_outlying").Value(p.frames_outlying);
+        w.Key("mean_residual").Value(p.mean_residual);
+        w.EndObject();
+      }
+      w.EndArray();
+      w.Key("figures").BeginArray();
+      for (const CameraErrorFigure& f : c.findings.figures) {
+        w.BeginObject();
+        w.Key("file").Value(FigureFile(c.camera, f));
+        w.Key("caption").Value(f.caption);
+        w.EndObject();
+      }
+      w.EndArray();
+      w.EndObject();
+    }
     w.EndObject();
   }
   w.Key("solver").BeginObject();
@@ -589,6 +623,15 @@ void WriteCalibrationOutputs(const CalibrationReport& r, const std::string& out_
   if (r.frames) WriteFrameLedger(*r.frames, out_dir);
   if (!r.imu_residuals.empty()) WriteImuResiduals(r.imu_residuals, (dir / "imu-residuals.csv").string());
   if (!r.profile_yaml.empty()) WriteFileAtomically((dir / "profile.yaml").string(), r.profile_yaml);
+  std::filesystem::remove_all(dir / "figures", ec);
+  for (const CalibrationReport::CameraFindings& c : r.camera_findings)
+    for (const CameraErrorFigure& f : c.findings.figures) {
+      std::filesystem::create_directories(dir / "figures", ec);
+      if (ec) VICAL_THROW((dir / "figures").string() << ": cannot create the figures folder: " << ec.message());
+      const cv::Mat image(f.height, f.width, CV_8UC1, const_cast<uint8_t*>(f.grey.data()));
+      const std::vector<uint8_t> png = EncodePng(image);
+      WriteFileAtomically((dir / FigureFile(c.camera, f)).string(), std::string(png.begin(), png.end()));
+    }
   WriteResultsJson(r, (dir / "results.json").string());
   // The report is drawn from the files just written, as `vical report` draws it.
   WriteHtmlReport(out_dir);

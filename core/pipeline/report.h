@@ -166,6 +166,13 @@ struct CalibrationReport {
   std::optional<FrameLedger> frames;
   // Every IMU sample's residual (imu-residuals.csv), made with the plots; empty: not written.
   std::vector<ImuResidualSeries> imu_residuals;
+  // What the camera error shows of each rig camera's fit (CameraError::Findings), made with the
+  // plots: results.json "camera_error_findings", the figures as figures/<camera>-<name>.png.
+  struct CameraFindings {
+    std::string camera;
+    CameraErrorFindings findings;
+  };
+  std::vector<CameraFindings> camera_findings;
 };
 
 // JSON fragments shared by results.json, comparison.json and truth.json: the T_cam_imu,

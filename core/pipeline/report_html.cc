@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 
@@ -212,6 +214,61 @@ void RigImusTable(Page& page, const std::vector<RigImuResult>& imus, const std::
 }
 
 // `prefix` goes before every heading (a model's name in a comparison).
+// RFC 4648 base64, for images inlined as data: URLs (the report fetches nothing).
+std::string Base64(const std::string& bytes) {
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const uint32_t a = static_cast<uint8_t>(bytes[i]);
+    const uint32_t b = i + 1 < bytes.size() ? static_cast<uint8_t>(bytes[i + 1]) : 0;
+    const uint32_t c = i + 2 < bytes.size() ? static_cast<uint8_t>(bytes[i + 2]) : 0;
+    const uint32_t n = (a << 16) | (b << 8) | c;
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += i + 1 < bytes.size() ? kAlphabet[(n >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kAlphabet[n & 63] : '=';
+  }
+  return out;
+}
+
+// results.json "camera_error_findings": per camera its figures (PNG files beside results.json,
+// inlined) and its outlying pixels.
+void CameraErrorFindingsSection(Page& page, const fs::path& dir, const json& doc, const std::string& prefix) {
+  auto& b = page.body();
+  page.Section(prefix + "Camera error: frames and outlying pixels");
+  for (const auto& [camera, c] : doc["camera_error_findings"].items()) {
+    if (!c.is_object()) continue;
+    b << "<h3>" << XmlEscape(camera) << "</h3>\n";
+    if (c.contains("figures") && c["figures"].is_array())
+      for (const json& fig : c["figures"]) {
+        const std::string file = fig.value("file", "");
+        std::ifstream in(dir / file, std::ios::binary);
+        const std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        b << "<figure>";
+        if (png.empty()) b << "<p class=\"warn\">" << XmlEscape(file) << " is missing</p>";
+        else b << "<img alt=\"" << XmlEscape(file) << "\" src=\"data:image/png;base64," << Base64(png) << "\">";
+        b << "<figcaption>" << XmlEscape(fig.value("caption", "")) << "</figcaption></figure>\n";
+      }
+    const json& pixels = c.value("outlying_pixels", json::array());
+    b << "<p>Outlying pixels (" << XmlEscape(c.value("outlying_rule", "")) << "): " << pixels.size() << (pixels.empty() ? "." : ":")
+      << "</p>\n";
+    if (!pixels.empty()) {
+      b << "<table class=\"outlying\"><tr><th class=\"n\">u</th><th class=\"n\">v</th><th class=\"n\">frames using it</th>"
+           "<th class=\"n\">outlying in</th><th class=\"n\">mean residual [levels]</th></tr>\n";
+      for (size_t i = 0; i < pixels.size() && i < 50; ++i) {
+        const std::string at = "/camera_error_findings/" + camera + "/outlying_pixels/" + std::to_string(i) + "/";
+        b << "<tr>";
+        for (const char* key : {"u", "v", "frames_used", "frames_outlying"})
+          b << "<td class=\"n\">" << Num(pixels[i].value(key, 0.0), at + key, 10) << "</td>";
+        b << "<td class=\"n\">" << Num(pixels[i].value("mean_residual", 0.0), at + "mean_residual", 3) << "</td></tr>\n";
+      }
+      b << "</table>\n";
+      if (pixels.size() > 50) b << "<p>The first 50 of " << pixels.size() << "; all are in results.json.</p>\n";
+    }
+  }
+}
+
 void CalibrationBody(Page& page, const fs::path& dir, const std::string& source, bool with_plots,
                      const std::string& prefix = "") {
   const JsonFile file(dir, "results.json");
@@ -312,6 +369,9 @@ void CalibrationBody(Page& page, const fs::path& dir, const std::string& source,
     }
     b << "</table>\n";
   }
+
+  if (doc.contains("camera_error_findings") && doc["camera_error_findings"].is_object())
+    CameraErrorFindingsSection(page, dir, doc, prefix);
 
   page.Section(prefix + "Warnings");
   if (f.warnings.empty()) b << "<p>None.</p>\n";

@@ -125,6 +125,7 @@ Scenario LoadScenario(const std::string& path) {
   RejectUnknownKeys(doc, cam, {"rate_hz", "camera_model", "intrinsics", "distortion_model", "distortion_coeffs",
                                "resolution", "pixel_noise_px", "render_images", "render_blur_px", "exposure_s",
                                "render_supersampling", "render_noise", "render_light_gradient", "render_vignetting", "render_hot_pixels", "renderer",
+                               "render_white", "render_black", "render_hot_level",
                                "camchain_intrinsics", "camchain_distortion_coeffs"},
                     "'camera'");
   if (cam["rate_hz"]) s.camera_rate_hz = ReadDouble(doc, cam["rate_hz"], "camera.rate_hz");
@@ -140,6 +141,13 @@ Scenario LoadScenario(const std::string& path) {
     s.render_light_gradient = Eigen::Vector2d(g[0], g[1]);
   }
   if (cam["render_vignetting"]) s.render_vignetting = ReadDouble(doc, cam["render_vignetting"], "camera.render_vignetting");
+  if (cam["render_hot_level"]) s.render_hot_level = ReadDouble(doc, cam["render_hot_level"], "camera.render_hot_level");
+  if (!(s.render_hot_level >= 0 && s.render_hot_level <= 255))
+    VICAL_THROW(Where(doc, cam) << ": camera.render_hot_level is a grey level from 0 to 255");
+  if (cam["render_white"]) s.render_white = ReadDouble(doc, cam["render_white"], "camera.render_white");
+  if (cam["render_black"]) s.render_black = ReadDouble(doc, cam["render_black"], "camera.render_black");
+  if (!(s.render_black >= 0 && s.render_white > s.render_black && s.render_white < 1000))
+    VICAL_THROW(Where(doc, cam) << ": camera.render_black and render_white are grey levels with 0 <= black < white < 1000");
   if (cam["renderer"]) s.renderer = ReadString(doc, cam["renderer"], "camera.renderer");
   if (cam["render_hot_pixels"]) s.render_hot_pixels = ReadDouble(doc, cam["render_hot_pixels"], "camera.render_hot_pixels");
   if (!(s.render_hot_pixels >= 0 && s.render_hot_pixels < 0.1))

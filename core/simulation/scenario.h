@@ -94,9 +94,13 @@ struct Scenario {
   double render_noise = 2.0;         // grey levels
   Eigen::Vector2d render_light_gradient = Eigen::Vector2d::Zero();  // RenderOptions::light_gradient_x/y
   double render_vignetting = 0;
+  // The print's grey levels in full light (above 255: an overexposed camera, whose white clips).
+  double render_white = 230, render_black = 20;
   // Hot pixels: this fraction of the sensor's pixels (the same ones in every image, chosen by the
-  // scenario's seed) read full white whatever they see.
+  // scenario's seed: HotPixels) read render_hot_level whatever they see (255: full white, which
+  // a saturation threshold catches; below it only a robust loss does).
   double render_hot_pixels = 0;
+  double render_hot_level = 255;
   // The renderer (PluginRegistry::AddImageRenderer): empty, render.h's supersampled one; "direct",
   // the direct camera error's image formation.
   std::string renderer;

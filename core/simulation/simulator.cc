@@ -505,6 +505,17 @@ void WriteTruthJson(const SimulationTruth& t, const std::string& path) {
   w.WriteFile(path);
 }
 
+std::vector<size_t> HotPixels(const Scenario& sc, size_t c, int width, int height) {
+  std::vector<size_t> hot;
+  if (!(sc.render_hot_pixels > 0)) return hot;
+  const size_t n = static_cast<size_t>(width) * height;
+  std::mt19937_64 rng(sc.seed * 7777 + c);
+  std::uniform_int_distribution<size_t> pick(0, n - 1);
+  const size_t count = static_cast<size_t>(std::llround(sc.render_hot_pixels * n));
+  while (hot.size() < count) hot.push_back(pick(rng));
+  return hot;
+}
+
 namespace {
 
 // Images instead of corners for camera `c`: one PNG per listed frame, named as in data.csv, each
@@ -526,6 +537,7 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
   o.light_gradient_x = sc.render_light_gradient.x();
   o.light_gradient_y = sc.render_light_gradient.y();
   o.vignetting = sc.render_vignetting;
+  o.white = sc.render_white, o.black = sc.render_black;
   RenderSettings settings;
   settings.black = o.black, settings.white = o.white, settings.background = o.background;
   settings.blur_sigma_px = o.blur_sigma_px;
@@ -534,14 +546,8 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
   const bool motion_blur = !T_cam_target_exposure.empty();
   VICAL_CHECK(!motion_blur || T_cam_target_exposure.size() == stream.frames.size());
   // The sensor's hot pixels: the same in every image of this camera.
-  std::vector<size_t> hot;
-  if (sc.render_hot_pixels > 0) {
-    const size_t n = static_cast<size_t>(stream.model->width()) * stream.model->height();
-    std::mt19937_64 rng(sc.seed * 7777 + c);
-    std::uniform_int_distribution<size_t> pick(0, n - 1);
-    const size_t count = static_cast<size_t>(std::llround(sc.render_hot_pixels * n));
-    while (hot.size() < count) hot.push_back(pick(rng));
-  }
+  const std::vector<size_t> hot = HotPixels(sc, c, stream.model->width(), stream.model->height());
+  const uint8_t hot_level = static_cast<uint8_t>(std::lround(sc.render_hot_level));
   std::atomic<size_t> next{0};
   std::mutex failure_mutex;
   std::string failure;
@@ -566,7 +572,7 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
           img = motion_blur ? RenderTargetDuringExposure(rays, *d.target, T_cam_target_exposure[i], mine)
                             : RenderTarget(rays, *d.target, T_cam_target[i], mine);
         }
-        for (size_t k : hot) img.pixels[k] = 255;
+        for (size_t k : hot) img.pixels[k] = hot_level;
         const std::string path = (cam_dir / "data" / (std::to_string(stream.frames[i].t_ns) + ".png")).string();
         const cv::Mat m(img.height, img.width, CV_8UC1, const_cast<uint8_t*>(img.pixels.data()));
         WriteImageFile(path, m);

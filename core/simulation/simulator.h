@@ -131,5 +131,8 @@ Dataset Simulate(const Scenario& scenario, const PluginRegistry& registry, int t
 void WriteSimulation(const Scenario& scenario, const Dataset& dataset, const SimulationTruth& truth,
                      const std::string& dir, const PluginRegistry* registry = nullptr);
 void WriteTruthJson(const SimulationTruth& truth, const std::string& path);
+// The hot pixels of camera `c` (row-major indices into its width x height image; empty without
+// camera.render_hot_pixels), the same in every image and every run of the scenario.
+std::vector<size_t> HotPixels(const Scenario& scenario, size_t c, int width, int height);
 
 }  // namespace vical

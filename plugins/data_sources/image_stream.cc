@@ -149,7 +149,7 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
           try {
             cv::Mat grey = r.image;
             if (grey.channels() == 3) cv::cvtColor(r.image, grey, cv::COLOR_BGR2GRAY);
-            r.frame.pixels = CapturePixels(grey, r.frame, options.pixel_capture);
+            r.frame.pixels = CapturePixels(grey, r.frame, options.pixel_capture, &r.saturated_pixels);
           } catch (const std::exception& e) {
             r.problem = e.what();
           }
@@ -172,6 +172,9 @@ StreamDetection DetectImageStream(const ImageProducer& next, const TargetDetecto
             out.frames_with_foreign_ids += det.max_foreign_id >= 0 ? 1 : 0;
             out.stats.with_target += det.accepted ? 1 : 0;
             out.stats.tracked += det.accepted && det.tracked ? 1 : 0;
+            out.stats.pixels_selected += static_cast<long>(r.frame.pixels.size()) + r.saturated_pixels;
+            out.stats.pixels_saturated += r.saturated_pixels;
+            out.stats.frames_saturated += r.saturated_pixels > 0 ? 1 : 0;
           }
           done.push_back({index, std::move(r.frame)});
         }

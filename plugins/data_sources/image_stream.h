@@ -35,6 +35,7 @@ struct ImageDetection {
   TargetDetection detection;  // what the detector said
   CameraFrame frame;          // the image's time with the accepted corners
   std::string problem;        // why the image could not be used (empty: it was detected)
+  long saturated_pixels = 0;  // pixel capture: selected pixels left out as saturated
 };
 // With `tracker` the image is the next one of its sequence and the tracker follows the target.
 ImageDetection DetectEncodedImage(const EncodedImage& image, const TargetDetector& detector, int width, int height,

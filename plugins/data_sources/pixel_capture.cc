@@ -6,8 +6,10 @@
 
 namespace vical {
 
-std::vector<FramePixel> CapturePixels(const cv::Mat& grey, const CameraFrame& frame, const PixelCaptureOptions& o) {
+std::vector<FramePixel> CapturePixels(const cv::Mat& grey, const CameraFrame& frame, const PixelCaptureOptions& o,
+                                      long* saturated_count) {
   std::vector<FramePixel> out;
+  if (saturated_count) *saturated_count = 0;
   if (frame.corners.size() < 4 || grey.empty()) return out;
   VICAL_CHECK(grey.channels() == 1 && (grey.depth() == CV_8U || grey.depth() == CV_16U));
   const double scale = grey.depth() == CV_16U ? 257.0 : 1.0;  // thresholds are given for 8 bits
@@ -41,7 +43,11 @@ std::vector<FramePixel> CapturePixels(const cv::Mat& grey, const CameraFrame& fr
     const uint8_t* s = selected.ptr<uint8_t>(v);
     const float* level = image.ptr<float>(v);
     for (int u = 1; u + 1 < image.cols; ++u) {
-      if (!s[u] || level[u] >= saturated) continue;
+      if (!s[u]) continue;
+      if (level[u] >= saturated) {
+        if (saturated_count) ++*saturated_count;
+        continue;
+      }
       out.push_back({static_cast<uint16_t>(u), static_cast<uint16_t>(v), static_cast<float>(level[u] / scale)});
     }
   }

@@ -11,7 +11,9 @@ namespace vical {
 
 // The pixels of the grey image `grey` (8 or 16 bit, one channel) to keep for a frame whose detected
 // corners are `frame.corners`: none where fewer than 4 corners were found; about
-// options.max_pixels at most (an evenly spread subset where more pass).
-std::vector<FramePixel> CapturePixels(const cv::Mat& grey, const CameraFrame& frame, const PixelCaptureOptions& options);
+// options.max_pixels at most (an evenly spread subset where more pass). Pixels at or above
+// options.saturation are not kept; `saturated`, if given, gets how many of the selected ones were.
+std::vector<FramePixel> CapturePixels(const cv::Mat& grey, const CameraFrame& frame, const PixelCaptureOptions& options,
+                                      long* saturated = nullptr);
 
 }  // namespace vical

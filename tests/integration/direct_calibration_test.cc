@@ -9,13 +9,22 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <set>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/estimator/initializer.h"
 #include "core/geometry/so3.h"
 #include "core/io/asl_writer.h"
+#include "core/estimator/spline_factor.h"
 #include "core/pipeline/controller.h"
+#include "core/pipeline/fit_plots.h"
+#include "core/pipeline/report.h"
 #include "core/simulation/simulator.h"
+#include "plugins/camera_errors/direct/direct_camera_error.h"
+#include "plugins/camera_errors/direct/direct_frame_error.h"
 #include "plugins/camera_errors/direct/formation_render.h"
 #include "plugins/camera_errors/direct/psf_estimation.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
@@ -38,7 +47,8 @@ class DirectCalibrationTest : public ::testing::Test {
     // frames, two views): 3 ms of motion blur, 0.7 px of defocus, vignetting and 2 levels of
     // noise. Its light falling off across the image (fixed to the camera, not to the target) is
     // left out: eq. 19's light lives on the target, and this test is about the geometry and the
-    // blur. The same recording again with 0.1 % hot pixels (same seeds: only they differ).
+    // blur. The same recording again with 0.1 % hot pixels stuck at 200 levels (same seeds: only
+    // they differ; below the saturation level, so the pixel capture keeps those it selects).
     scenario_ = LoadScenario(kProfiles + "scenarios/checkerboard-blur.yaml");
     scenario_.duration_s = 8;
     scenario_.render_light_gradient.setZero();
@@ -48,9 +58,10 @@ class DirectCalibrationTest : public ::testing::Test {
     hot_dir_ = &hot;
     const Dataset d = Simulate(scenario_, registry_, 0, &truth_);
     WriteSimulation(scenario_, d, truth_, dir.path().string());
-    Scenario with_hot = scenario_;
-    with_hot.render_hot_pixels = 0.001;
-    WriteSimulation(with_hot, d, truth_, hot.path().string());
+    hot_scenario_ = scenario_;
+    hot_scenario_.render_hot_pixels = 0.001;
+    hot_scenario_.render_hot_level = 200;
+    WriteSimulation(hot_scenario_, d, truth_, hot.path().string());
   }
 
   static Profile DirectProfile() {
@@ -85,13 +96,14 @@ class DirectCalibrationTest : public ::testing::Test {
   }
 
   static PluginRegistry registry_;
-  static Scenario scenario_;
+  static Scenario scenario_, hot_scenario_;
   static SimulationTruth truth_;
   static testing::TempDir* dir_;
   static testing::TempDir* hot_dir_;
 };
 PluginRegistry DirectCalibrationTest::registry_;
 Scenario DirectCalibrationTest::scenario_;
+Scenario DirectCalibrationTest::hot_scenario_;
 SimulationTruth DirectCalibrationTest::truth_;
 testing::TempDir* DirectCalibrationTest::dir_ = nullptr;
 testing::TempDir* DirectCalibrationTest::hot_dir_ = nullptr;
@@ -128,8 +140,10 @@ TEST_F(DirectCalibrationTest, FromRenderedBlurredImagesWithinItsSigmas) {
   EXPECT_NEAR(exposure, scenario_.exposure_s, 0.05 * scenario_.exposure_s);
 }
 
-// Hot pixels (the criterion): 0.1 % of the sensor's pixels stuck at white in every image
-// move the extrinsics by less than their sigma (the Huber loss bounds each pixel's pull).
+// Hot pixels (the criterion): 0.1 % of the sensor's pixels stuck at 200 levels in every
+// image move the extrinsics by less than their sigma (the Huber loss bounds each pixel's pull; at
+// 255 the saturation threshold would leave them out before any loss). Then the report's
+// findings: the pixels listed as outlying are the hot ones, and the figures of three frames.
 TEST_F(DirectCalibrationTest, HotPixelsMoveTheExtrinsicsByLessThanTheirSigma) {
   std::vector<std::string> warnings;
   auto clean = Fit(DirectProfile(), &warnings);
@@ -145,6 +159,56 @@ TEST_F(DirectCalibrationTest, HotPixelsMoveTheExtrinsicsByLessThanTheirSigma) {
   }
   RecordProperty("hot_translation_change_mm", std::to_string(dt.norm() * 1e3));
   RecordProperty("hot_rotation_change_deg", std::to_string(drot.norm() * 180 / M_PI));
+
+  const Dataset d = LoadDataset(p, registry_, {});
+  const auto findings = CameraErrorFindingsOf(d, *hot);
+  ASSERT_EQ(findings.size(), 1u);
+  const CameraErrorFindings& f = findings[0].findings;
+  const CameraModel& model = *d.cameras.at(0).model;
+  const std::vector<size_t> truth = HotPixels(hot_scenario_, 0, model.width(), model.height());
+  const std::set<size_t> hot_set(truth.begin(), truth.end());
+  size_t listed_hot = 0;
+  for (const OutlyingPixel& o : f.outlying_pixels) listed_hot += hot_set.count(static_cast<size_t>(o.v) * model.width() + o.u);
+  // Of the hot pixels, those the error used in at least kMinUses frames (the others it cannot tell
+  // from noise): how many of them were listed.
+  std::map<size_t, int> uses;
+  for (const Factor& factor : hot->problem->graph().factors()) {
+    const auto* sf = dynamic_cast<const SplineFactor*>(factor.cost.get());
+    const auto* fe = sf ? dynamic_cast<const direct::DirectFrameError*>(&sf->inner()) : nullptr;
+    if (!fe) continue;
+    for (const direct::PixelSample& px : fe->pixels())
+      if (hot_set.count(static_cast<size_t>(px.v) * model.width() + px.u)) ++uses[static_cast<size_t>(px.v) * model.width() + px.u];
+  }
+  int findable = 0;
+  for (const auto& [pixel, n] : uses) findable += n >= DirectCameraError::kMinUses ? 1 : 0;
+  RecordProperty("hot_pixels", static_cast<int>(truth.size()));
+  RecordProperty("hot_pixels_findable", findable);
+  RecordProperty("outlying_listed", static_cast<int>(f.outlying_pixels.size()));
+  RecordProperty("outlying_listed_hot", static_cast<int>(listed_hot));
+  ASSERT_GT(findable, 20) << "the recording was to show hot pixels to the error";
+  EXPECT_GE(listed_hot, 0.9 * findable) << "hot pixels found";
+  EXPECT_GE(listed_hot, 0.9 * f.outlying_pixels.size()) << "listed pixels that are not hot";
+  // Three frames' panels (image | rendering | difference), in results.json and report.html.
+  ASSERT_EQ(f.figures.size(), static_cast<size_t>(DirectCameraError::kFigureFrames));
+  for (const CameraErrorFigure& fig : f.figures) {
+    EXPECT_EQ(fig.grey.size(), static_cast<size_t>(fig.width) * fig.height);
+    EXPECT_GT(fig.width, 3 * 100) << "three panels of the board";
+  }
+  CalibrationReport report = hot->report;
+  report.camera_findings = findings;
+  testing::TempDir out;
+  WriteCalibrationOutputs(report, out.path().string());
+  std::ifstream in(out.path() / "results.json");
+  const std::string results((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(results.find("\"camera_error_findings\""), std::string::npos);
+  for (const CameraErrorFigure& fig : f.figures)
+    EXPECT_TRUE(std::filesystem::exists(out.path() / "figures" / ("cam0-" + fig.name + ".png"))) << fig.name;
+  std::ifstream html_in(out.path() / "report.html");
+  const std::string html((std::istreambuf_iterator<char>(html_in)), std::istreambuf_iterator<char>());
+  size_t images = 0;
+  for (size_t at = html.find("data:image/png;base64,"); at != std::string::npos; at = html.find("data:image/png;base64,", at + 1)) ++images;
+  EXPECT_EQ(images, f.figures.size());
+  EXPECT_NE(html.find("Outlying pixels"), std::string::npos);
 }
 
 // The direct error on images of its own image formation (the simulator's renderer "direct": the
@@ -226,6 +290,155 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
   // within 3 %.
   EXPECT_NEAR(radius_ratio, 1.0, 0.1);
   EXPECT_NEAR(exposure, sc.exposure_s, 0.03 * sc.exposure_s);
+}
+
+// A recording without rests: no frame is static (the slowest corner moves at hundreds of px/s), so
+// the PSF cannot come from static frames. By default the direct error then says so and uses the
+// default kernel; with the effect psf it estimates the kernel with the moving frames instead
+// (their blur's directions differ from frame to frame, the defocus does not), which is then in
+// results.json's parameters as the kernel (max 1) with sigmas.
+TEST_F(DirectCalibrationTest, WithoutRestsTheDefaultKernelWithAWarningOrTheKernelFromTheMovingFrames) {
+  Scenario sc = scenario_;
+  sc.trajectory.rests.clear();
+  sc.duration_s = 6;
+  SimulationTruth truth;
+  const Dataset sim = Simulate(sc, registry_, 0, &truth);
+  testing::TempDir dir;
+  WriteSimulation(sc, sim, truth, dir.path().string());
+  Profile p = DirectProfile();
+  p.data.path = dir.path().string();
+  std::vector<std::string> warnings;
+  auto fit = Fit(p, &warnings);
+  bool told = false;
+  for (const auto& w : warnings)
+    told |= w.find("no static frames to estimate the PSF") != std::string::npos &&
+            w.find("direct.psf_sigma_px") != std::string::npos && w.find("direct.psf") != std::string::npos;
+  EXPECT_TRUE(told) << "the default kernel was used without the warning";
+  for (const ParameterEstimate& e : fit->report.parameters) EXPECT_NE(e.name, "psf") << "a held kernel is not listed";
+
+  p.model.imu_effects.push_back("psf");
+  warnings.clear();
+  fit = Fit(p, &warnings);
+  const CalibrationReport& r = fit->report;
+  const ParameterEstimate* psf = nullptr;
+  double exposure = NAN;
+  for (const ParameterEstimate& e : r.parameters) {
+    if (e.name == "psf") psf = &e;
+    if (e.name == "exposure_time") exposure = e.value[0];
+  }
+  ASSERT_TRUE(psf) << "the estimated kernel is in the parameters";
+  ASSERT_EQ(psf->value.size(), 25);
+  EXPECT_NEAR(psf->value.maxCoeff(), 1.0, 1e-12) << "reported normalised to max 1";
+  EXPECT_GE(psf->value.minCoeff(), 0.0);
+  for (int k = 0; k < 25; ++k) EXPECT_TRUE(psf->sigma[k] > 0 && psf->sigma[k] < 0.5) << k << ": " << psf->sigma[k];
+  const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
+  const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
+    EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
+  }
+  RecordProperty("exposure_ms", std::to_string(exposure * 1e3));
+  // The same 5 % as FromRenderedBlurredImagesWithinItsSigmas, which has static frames.
+  EXPECT_NEAR(exposure, sc.exposure_s, 0.05 * sc.exposure_s);
+}
+
+// Frames that see the target only at a grazing angle: the direct error leaves them out, and with
+// none left it says so, naming the setting (direct.max_view_angle_deg, here 1 degree: every frame
+// of the recording is farther from the target's normal than that).
+TEST_F(DirectCalibrationTest, TargetSeenOnlyAtAGrazingAngleIsAClearError) {
+  Profile p = DirectProfile();
+  p.estimation.camera.direct.max_view_angle_deg = 1;
+  RunCallbacks cb;
+  std::vector<std::string> warnings;
+  cb.warn = [&](const std::string& w) { warnings.push_back(w); };
+  const Dataset d = LoadDataset(p, registry_, cb);
+  try {
+    FitCalibration(d, p, registry_, cb);
+    FAIL() << "calibrated from grazing views only";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("no frame is left for the direct error"), std::string::npos) << m;
+    EXPECT_NE(m.find("direct.max_view_angle_deg = 1 degrees from its normal (a grazing view)"), std::string::npos) << m;
+  }
+  bool warned = false;
+  for (const auto& w : warnings) warned |= w.find("direct.max_view_angle_deg") != std::string::npos;
+  EXPECT_TRUE(warned) << "the grazing frames were left out without a warning";
+}
+
+// An overexposed camera: the print's white at 290 levels clips to 255 over the whole board, so
+// the pixels along the edges' white sides are saturated. They are not used (a clipped level says
+// nothing of the blur), the direct error says how many, and the calibration from what is left
+// stays within 4 sigmas of the truth.
+TEST_F(DirectCalibrationTest, SaturatedImagesAreWarnedAboutAndTheirClippedPixelsLeftOut) {
+  Scenario sc = scenario_;
+  sc.render_white = 290;
+  SimulationTruth truth;
+  const Dataset sim = Simulate(sc, registry_, 0, &truth);
+  testing::TempDir dir;
+  WriteSimulation(sc, sim, truth, dir.path().string());
+  Profile p = DirectProfile();
+  p.data.path = dir.path().string();
+  std::vector<std::string> warnings;
+  RunCallbacks cb;
+  cb.warn = [&](const std::string& w) { warnings.push_back(w); };
+  const Dataset d = LoadDataset(p, registry_, cb);
+  ASSERT_TRUE(d.cameras.at(0).detection);
+  const DetectionStats& stats = *d.cameras.at(0).detection;
+  EXPECT_GT(stats.pixels_saturated, stats.pixels_selected / 10) << "the scene was to be overexposed";
+  for (const CameraFrame& f : d.cameras.at(0).frames)
+    for (const FramePixel& px : f.pixels) ASSERT_LT(px.level, p.estimation.camera.direct.capture.saturation);
+  auto fit = Fit(p, &warnings);
+  bool warned = false;
+  for (const auto& w : warnings)
+    warned |= w.find("are saturated (at or above direct.saturation = 254 levels)") != std::string::npos;
+  EXPECT_TRUE(warned) << "no warning about the saturated pixels";
+  const CalibrationReport& r = fit->report;
+  const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
+  const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
+    EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
+  }
+  EXPECT_LE(std::abs(r.timeshift_cam_imu_s - truth.timeshift_cam_imu_s), 4 * r.sigma_timeshift_s);
+  RecordProperty("saturated_fraction", std::to_string(double(stats.pixels_saturated) / stats.pixels_selected));
+}
+
+// Images of another size than the camchain's (a camchain from the camera's other mode): every
+// image is refused naming its file and both sizes, and the calibration fails saying why, before
+// any fit.
+TEST_F(DirectCalibrationTest, ImagesOfAnotherSizeThanTheCamchainAreAClearError) {
+  testing::TempDir dir;
+  std::filesystem::copy(dir_->path(), dir.path(), std::filesystem::copy_options::recursive |
+                                                      std::filesystem::copy_options::overwrite_existing);
+  const std::filesystem::path camchain = dir.path() / "camchain.yaml";
+  ASSERT_TRUE(std::filesystem::exists(camchain));
+  std::string text;
+  {
+    std::ifstream in(camchain);
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const size_t at = text.find("752, 480");
+  ASSERT_NE(at, std::string::npos) << text;
+  text.replace(at, 8, "640, 480");
+  std::ofstream(camchain) << text;
+  Profile p = DirectProfile();
+  p.data.path = dir.path().string();
+  std::vector<std::string> warnings;
+  RunCallbacks cb;
+  cb.warn = [&](const std::string& w) { warnings.push_back(w); };
+  std::string all;
+  try {
+    const Dataset d = LoadDataset(p, registry_, cb);
+    FitCalibration(d, p, registry_, cb);
+    FAIL() << "calibrated from images of another size";
+  } catch (const Error& e) {
+    all = e.what();
+  }
+  EXPECT_NE(all.find("images could not be used, the first: "), std::string::npos) << all;
+  EXPECT_NE(all.find(".png: 752x480, the camchain says 640x480"), std::string::npos) << "the error says why: " << all;
+  bool named = false;
+  for (const auto& w : warnings) named |= w.find(".png: 752x480, the camchain says 640x480 (frame skipped)") != std::string::npos;
+  EXPECT_TRUE(named) << "each skipped image is named in a warning";
 }
 
 // A folder of detected corners (corners.csv, no images) has nothing for the direct error to fit:

@@ -4,12 +4,16 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <unordered_map>
+
+#include <ceres/dynamic_autodiff_cost_function.h>
 
 #include "core/estimator/spline_factor.h"
 #include "core/util/error.h"
 #include "core/util/time.h"
 #include "plugins/camera_errors/direct/direct_frame_error.h"
 #include "plugins/camera_errors/direct/formation_render.h"
+#include "plugins/camera_errors/direct/psf_gauge.h"
 #include "plugins/camera_errors/direct/psf_estimation.h"
 
 namespace vical {
@@ -21,12 +25,10 @@ using direct::TargetTexture;
 
 namespace {
 
-// Beyond this angle between the line of sight to the target's centre and the target's normal a
-// frame is not used: a sub-sample's footprint on the target is then a long sliver, which the
-// texture's square box (target_texture.h) no longer stands for.
-constexpr double kMaxViewAngleDeg = 75;
 // Frames with fewer pixels than this carry too little to be worth a factor.
 constexpr size_t kMinPixels = 50;
+// More than this fraction of the pixels selected along the edges saturated: a warning.
+constexpr double kSaturatedWarnFraction = 0.02;
 // Pixels are used up to this far [px] beyond the printed pattern (its blurred edges).
 constexpr double kPatternMarginPx = 3;
 
@@ -121,9 +123,20 @@ std::vector<EffectInfo> DirectCameraError::DescribeEffects() const {
        "grey-level residuals along the target's edges, of opposite signs either side, growing with the image speed"},
       {"vignetting", "radial fall-off vignetting [1] (2): V = 1 + v0 r^2 + v1 r^4", "vignetting = 0",
        "grey-level residuals on the white print that grow towards the image corners, the same in every frame"},
+      {"psf", "the point spread function psf [1] (J x J, reported as the kernel normalised to max 1) estimated with "
+              "every frame, the moving ones too (their blur's directions tell the kernel from the motion)",
+       "psf held at the static frames' estimate (else direct.psf, else the default kernel)",
+       "grey-level residuals along the edges in every frame, at rest too, the same across an edge whatever its direction"},
       {"response-offset", "the camera response's offset response_offset [levels] (1, eq. 23)", "response_offset = 0",
        "grey-level residuals proportional to (1 - brightness) where the light varies over the target"},
   };
+}
+
+std::string DirectCameraError::NotScoreTestable(const std::string& effect, const CameraErrorOptions& options) const {
+  if (effect != "exposure-time" || options.direct.exposure_time_s > 0) return "";
+  return "exposure-time: at its neutral value t_e = 0 the score is zero (the motion blur grows with t_e^2), so no "
+         "score test can see it; give the camera's nominal exposure as direct.exposure_time_s (discovery then tests "
+         "whether the blur says otherwise), or name the effect in model.imu_effects";
 }
 
 const DirectCameraError::Prepared* DirectCameraError::prepared(const std::string& camera) const {
@@ -142,6 +155,21 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
   const DirectErrorOptions& d = options.direct;
   d.Check();
   Prepared p = Unfitted(camera, d);
+  // Saturated pixels are not kept (pixel_capture.h): a clipped white says nothing of the light or
+  // the blur. Where many are, the board is overexposed and what is left is the edges' dark sides.
+  if (camera.detection && camera.detection->pixels_selected > 0) {
+    const DetectionStats& s = *camera.detection;
+    const double fraction = static_cast<double>(s.pixels_saturated) / static_cast<double>(s.pixels_selected);
+    if (fraction > kSaturatedWarnFraction) {
+      std::ostringstream w;
+      w.precision(3);
+      w << "camera '" << camera.name << "': " << 100 * fraction << " % of the pixels along the target's edges ("
+        << s.pixels_saturated << " in " << s.frames_saturated << " frames) are saturated (at or above direct.saturation = "
+        << d.capture.saturation << " levels) and are not used by the direct error: the print is overexposed; record "
+        << "with a shorter exposure or less gain";
+      warn(w.str());
+    }
+  }
   const auto rays = Rays(camera);
   const auto texture = std::make_shared<TargetTexture>(target);
   const direct::IlluminationFrame centre = direct::IlluminationFrame::Of(*texture);
@@ -160,7 +188,7 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
     if (!FramePose(fitted, f.t_ns - 5'000'000, &T0) || !FramePose(fitted, f.t_ns + 5'000'000, &T1) ||
         !FramePose(fitted, f.t_ns, &T))
       continue;
-    if (ViewAngleDeg(T, centre) > kMaxViewAngleDeg) {
+    if (ViewAngleDeg(T, centre) > d.max_view_angle_deg) {
       ++grazing;
       continue;
     }
@@ -176,8 +204,8 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
   if (grazing > 0) {
     std::ostringstream w;
     w << "camera '" << camera.name << "': " << grazing << " of its " << with_pixels
-      << " frames with pixels see the target at more than " << kMaxViewAngleDeg
-      << " degrees from its normal and are not used by the direct error";
+      << " frames with pixels see the target at more than " << d.max_view_angle_deg
+      << " degrees from its normal (direct.max_view_angle_deg) and are not used by the direct error";
     warn(w.str());
   }
   std::sort(candidates.begin(), candidates.end(),
@@ -285,7 +313,33 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
   double* rho_b = add("reflectance_black", "reflectance-black", {start.reflectance_black}, "1", true);
   double* offset = add(cam + "response_offset", cam + "response-offset", {start.response_offset}, "levels",
                        Estimated(cam + "response-offset"));
-  double* psf = add(cam + "psf", cam + "psf", start.psf_sqrt_weights, "1", false);
+  const bool estimate_psf = Estimated(cam + "psf") && fo.psf_weights() > 1;
+  const bool psf_added = graph->Find(cam + "psf") == nullptr;
+  double* psf = add(cam + "psf", cam + "psf", start.psf_sqrt_weights, "1", estimate_psf);
+  if (psf_added) {
+    graph->mutable_variables().back().reported_as = [](Eigen::VectorXd* w, Eigen::VectorXd* sigma) {
+      // W = w^2 / max w^2 and its sigma 2 |w| sigma_w / max w^2 (the normaliser taken as exact).
+      const double top = w->cwiseAbs2().maxCoeff();
+      if (!(top > 0)) return;
+      *sigma = (2 * w->cwiseAbs().cwiseProduct(*sigma)) / top;
+      *w = w->cwiseAbs2() / top;
+    };
+    if (estimate_psf) {
+      // The kernel's scale and centroid, which the images do not tell (psf_gauge.h).
+      double start_sum = 0;
+      for (double x : start.psf_sqrt_weights) start_sum += x * x;
+      auto* gauge = new ceres::DynamicAutoDiffCostFunction<direct::PsfGauge, 16>(
+          new direct::PsfGauge{fo.psf_size, fo.psf_step_px, start_sum, 1e-3, 1e-3});
+      gauge->AddParameterBlock(fo.psf_weights());
+      gauge->SetNumResiduals(direct::PsfGauge::kResiduals);
+      Factor f;
+      f.kind = cam + "psf_gauge";
+      f.cost.reset(gauge);
+      f.blocks = {psf};
+      f.num_measurements = 0;
+      graph->AddFactor(std::move(f));
+    }
+  }
   double* vignetting = add(cam + "vignetting", cam + "vignetting", {0.0, 0.0}, "1", Estimated(cam + "vignetting"));
   double* exposure = nullptr;
   if (fo.blur_poses > 1) {
@@ -310,7 +364,7 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
       ++outside;
       continue;
     }
-    if (ViewAngleDeg(T_target_cam, centre) > kMaxViewAngleDeg) {
+    if (ViewAngleDeg(T_target_cam, centre) > d.max_view_angle_deg) {
       ++grazing;
       continue;
     }
@@ -351,11 +405,162 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
   *skipped_frames += outside;
   if (used == 0)
     VICAL_THROW("camera '" << camera.name << "': no frame is left for the direct error (" << with_pixels
-                           << " frames kept pixels: " << grazing << " see the target at more than " << kMaxViewAngleDeg
-                           << " degrees from its normal (a grazing view), " << too_few << " have fewer than "
+                           << " frames kept pixels: " << grazing << " see the target at more than direct.max_view_angle_deg = "
+                           << d.max_view_angle_deg << " degrees from its normal (a grazing view), " << too_few << " have fewer than "
                            << kMinPixels << " pixels on the target, " << *skipped_frames
                            << " lie outside the trajectory)");
   return used;
+}
+
+namespace {
+
+// A whitened residual e from the frame error's least-squares residual psi (the Huber form of
+// direct_frame_error.h: psi^2 = 2 k |e| - k^2 beyond k).
+double Unpsi(double psi, double k) {
+  if (!(k > 0) || std::abs(psi) <= k) return psi;
+  return std::copysign((psi * psi + k * k) / (2 * k), psi);
+}
+
+// The value of calibration variable `name` (size n), or `fallback` without one.
+std::vector<double> ValueOf(const EstimatorGraph& graph, const std::string& name, std::vector<double> fallback) {
+  if (const Variable* v = graph.Find(name)) return std::vector<double>(v->data, v->data + v->size);
+  return fallback;
+}
+
+}  // namespace
+
+CameraErrorFindings DirectCameraError::Findings(const CameraStream& camera, const Target& target,
+                                                const CalibrationVariables& vars, const EstimatorGraph& graph,
+                                                const CameraErrorOptions& options) const {
+  const DirectErrorOptions& d = options.direct;
+  CameraErrorFindings out;
+  struct FrameResiduals {
+    int64_t t_ns;
+    const direct::DirectFrameError* error;
+    std::vector<double> psi;
+  };
+  std::vector<FrameResiduals> frames;
+  for (const Factor& f : graph.factors()) {
+    if (f.kind != options.kind) continue;
+    const auto* factor = dynamic_cast<const SplineFactor*>(f.cost.get());
+    const auto* error = factor ? dynamic_cast<const direct::DirectFrameError*>(&factor->inner()) : nullptr;
+    if (!error) continue;
+    FrameResiduals r{f.t_ns, error, std::vector<double>(factor->num_raw_residuals())};
+    if (factor->EvaluateRaw(f.blocks.data(), r.psi.data())) frames.push_back(std::move(r));
+  }
+  if (frames.empty()) return out;
+
+  // Outlying pixels: by position over every frame that uses them.
+  const double k = d.huber_sigmas > 0 ? d.huber_sigmas : 3.0;
+  std::unordered_map<uint32_t, OutlyingPixel> by_pixel;
+  for (const FrameResiduals& f : frames) {
+    const auto& pixels = f.error->pixels();
+    for (size_t i = 0; i < pixels.size(); ++i) {
+      OutlyingPixel& o = by_pixel[(static_cast<uint32_t>(pixels[i].v) << 16) | pixels[i].u];
+      o.u = pixels[i].u, o.v = pixels[i].v;
+      ++o.frames_used;
+      o.frames_outlying += std::abs(f.psi[i]) > k ? 1 : 0;
+      o.mean_residual += Unpsi(f.psi[i], d.huber_sigmas) * f.error->sigma();
+    }
+  }
+  for (auto& [key, o] : by_pixel) {
+    (void)key;
+    if (o.frames_used < kMinUses || o.frames_outlying < 0.8 * o.frames_used) continue;
+    o.mean_residual /= o.frames_used;
+    out.outlying_pixels.push_back(o);
+  }
+  std::sort(out.outlying_pixels.begin(), out.outlying_pixels.end(), [](const OutlyingPixel& a, const OutlyingPixel& b) {
+    return a.frames_outlying != b.frames_outlying ? a.frames_outlying > b.frames_outlying
+                                                  : std::make_pair(a.v, a.u) < std::make_pair(b.v, b.u);
+  });
+  std::ostringstream rule;
+  rule << "pixels used by at least " << kMinUses << " frames whose residual lies beyond " << k
+       << " sigmas (the Huber threshold, direct.huber_sigmas) in at least 80 % of them: hot or dead pixels, dirt";
+  out.outlying_rule = rule.str();
+
+  // Figures: the frames' image speeds (the target's centre over +-5 ms), slowest, middling, fastest.
+  const auto texture = std::make_shared<TargetTexture>(target);
+  const direct::IlluminationFrame centre = direct::IlluminationFrame::Of(*texture);
+  const Eigen::Vector3d centre_target(centre.cx, centre.cy, 0);
+  std::vector<std::pair<double, size_t>> speeds;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    Pose T0, T1;
+    Eigen::Vector2d a, b;
+    if (FramePose(vars, frames[i].t_ns - 5'000'000, &T0) && FramePose(vars, frames[i].t_ns + 5'000'000, &T1) &&
+        camera.model->Project(T0.Inverse() * centre_target, &a) && camera.model->Project(T1.Inverse() * centre_target, &b))
+      speeds.push_back({(b - a).norm() / 0.01, i});
+  }
+  std::sort(speeds.begin(), speeds.end());
+  std::vector<std::pair<double, size_t>> chosen;
+  for (int q = 0; q < kFigureFrames && !speeds.empty(); ++q) {
+    const auto& pick = speeds[static_cast<size_t>(std::llround(q * (speeds.size() - 1.0) / std::max(1, kFigureFrames - 1)))];
+    if (chosen.empty() || chosen.back().second != pick.second) chosen.push_back(pick);
+  }
+  const std::string& cam = vars.camera_prefix;
+  direct::FormationParameters parameters;
+  const std::vector<double> illumination = ValueOf(graph, cam + "illumination", std::vector<double>(6, 0.0));
+  std::copy(illumination.begin(), illumination.end(), parameters.illumination);
+  parameters.reflectance_black = ValueOf(graph, "reflectance_black", {0.1})[0];
+  parameters.response_offset = ValueOf(graph, cam + "response_offset", {0.0})[0];
+  parameters.psf_sqrt_weights = ValueOf(graph, cam + "psf", {});
+  const std::vector<double> vignetting = ValueOf(graph, cam + "vignetting", {0.0, 0.0});
+  std::copy(vignetting.begin(), vignetting.end(), parameters.vignetting);
+  const double exposure_s = ValueOf(graph, cam + "exposure_time", {0.0})[0];
+  const RayTable rays(*camera.model);
+  const int W = camera.model->width(), H = camera.model->height();
+  for (const auto& [speed, index] : chosen) {
+    const FrameResiduals& f = frames[index];
+    const FormationOptions& fo = f.error->options();
+    std::vector<Pose> poses;
+    for (int n = 0; n < fo.blur_poses; ++n) {
+      Pose T;
+      const int64_t dt = static_cast<int64_t>(std::llround(direct::ExposureFraction(n, fo.blur_poses) * exposure_s * 1e9));
+      if (FramePose(vars, f.t_ns + dt, &T)) poses.push_back(T);
+    }
+    if (static_cast<int>(poses.size()) != fo.blur_poses) continue;
+    FormationOptions render_options = fo;
+    const std::vector<float> rendering = direct::RenderFormation(rays, *texture, poses, parameters, render_options);
+    // The crop: the kept pixels' bounding box and 8 px around it.
+    int u0 = W, v0 = H, u1 = 0, v1 = 0;
+    for (const PixelSample& p : f.error->pixels())
+      u0 = std::min<int>(u0, p.u), v0 = std::min<int>(v0, p.v), u1 = std::max<int>(u1, p.u), v1 = std::max<int>(v1, p.v);
+    u0 = std::max(0, u0 - 8), v0 = std::max(0, v0 - 8), u1 = std::min(W - 1, u1 + 8), v1 = std::min(H - 1, v1 + 8);
+    const int cw = u1 - u0 + 1, ch = v1 - v0 + 1, gap = 4;
+    CameraErrorFigure fig;
+    fig.width = 3 * cw + 2 * gap;
+    fig.height = ch;
+    fig.grey.assign(static_cast<size_t>(fig.width) * fig.height, 255);
+    auto put = [&](int panel, int u, int v, double level) {
+      fig.grey[static_cast<size_t>(v - v0) * fig.width + panel * (cw + gap) + (u - u0)] =
+          static_cast<uint8_t>(std::clamp(std::lround(level), 0L, 255L));
+    };
+    for (int v = v0; v <= v1; ++v)
+      for (int u = u0; u <= u1; ++u) {
+        put(0, u, v, 128);
+        put(1, u, v, rendering[static_cast<size_t>(v) * W + u]);
+        put(2, u, v, 128);
+      }
+    double sq = 0;
+    const auto& pixels = f.error->pixels();
+    for (size_t i = 0; i < pixels.size(); ++i) {
+      const double e = Unpsi(f.psi[i], d.huber_sigmas) * f.error->sigma();  // predicted - measured [levels]
+      put(0, pixels[i].u, pixels[i].v, pixels[i].measured);
+      put(2, pixels[i].u, pixels[i].v, 128 - 4 * e);
+      sq += e * e;
+    }
+    std::ostringstream name, caption;
+    name << "frame-" << f.t_ns;
+    caption.precision(3);
+    caption << "camera '" << camera.name << "', frame " << f.t_ns << " ns (the target moves at " << speed
+            << " px/s in the image): left, the " << pixels.size() << " pixels the direct error uses (mid grey: not kept); "
+            << "middle, the model's rendering at the estimate (exposure " << exposure_s * 1e3 << " ms, " << fo.blur_poses
+            << " poses); right, image minus rendering x4 at those pixels (mid grey: 0), RMS "
+            << std::sqrt(sq / std::max<size_t>(1, pixels.size())) << " levels";
+    fig.name = name.str();
+    fig.caption = caption.str();
+    out.figures.push_back(std::move(fig));
+  }
+  return out;
 }
 
 }  // namespace vical

@@ -13,7 +13,9 @@
 //   vignetting [1] (2)            effect vignetting; neutral 0
 //   response_offset [levels]      effect response-offset; neutral 0 (with uniform light it trades
 //                                 off with reflectance_black)
-//   psf [1] (J*J)                 the kernel's square-root weights, held at the static frames'
+//   psf [1] (J*J)                 the kernel's square-root weights (reported as the kernel, max 1):
+//                                 with effect psf estimated with every frame (psf_gauge.h holds
+//                                 its scale and centroid), else held at the static frames'
 //                                 estimate (or direct.psf, or the default kernel)
 // and the corner error's time-drift.
 #include <map>
@@ -33,10 +35,18 @@ class DirectCameraError final : public CameraError {
   std::string factor_kind() const override { return "direct"; }
   bool uses_pixels() const override { return true; }
   std::string starts_from() const override { return "corner"; }
+  std::string NotScoreTestable(const std::string& effect, const CameraErrorOptions& options) const override;
   void Prepare(const CameraStream& camera, const Target& target, const CalibrationVariables& fitted,
                const CameraErrorOptions& options, const std::function<void(const std::string&)>& warn) override;
   int AddFactors(const CameraStream& camera, const Target& target, const CalibrationVariables& vars,
                  const CameraErrorOptions& options, EstimatorGraph* graph, int* skipped_frames) override;
+  // Image | rendering | difference of kFigureFrames frames (the slowest, a middling and the fastest
+  // in the image) and the outlying pixels: used by at least kMinUses frames and beyond the Huber
+  // threshold (direct.huber_sigmas, else 3 sigmas) in at least 80 % of them.
+  CameraErrorFindings Findings(const CameraStream& camera, const Target& target, const CalibrationVariables& vars,
+                               const EstimatorGraph& graph, const CameraErrorOptions& options) const override;
+  static constexpr int kFigureFrames = 3;
+  static constexpr int kMinUses = 5;
 
   // What Prepare found for a camera (by name).
   struct Prepared {

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <random>
 
@@ -20,6 +21,7 @@
 #include "plugins/camera_errors/direct/formation_render.h"
 #include "plugins/camera_errors/direct/image_formation.h"
 #include "plugins/camera_errors/direct/psf_estimation.h"
+#include "plugins/camera_errors/direct/psf_gauge.h"
 #include "plugins/data_sources/pixel_capture.h"
 #include "plugins/camera_errors/direct/target_texture.h"
 #include "plugins/camera_models/pinhole/pinhole_camera.h"
@@ -604,6 +606,42 @@ TEST(PsfEstimation, NoStaticFramesIsAClearError) {
               std::string::npos)
         << e.what();
   }
+}
+
+// The kernel's gauge prior (psf_gauge.h): zero for a centred kernel of the starting sum, the
+// centroid in pixels and the relative scale error divided by their sigmas otherwise, and its
+// derivatives those of central differences.
+TEST(PsfGauge, HoldsTheScaleAndCentroidWithItsDerivatives) {
+  const int J = 5;
+  const double mu = 0.75;
+  std::vector<double> w = DefocusKernelSqrt(J, mu, 0.7);
+  double sum = 0;
+  for (double x : w) sum += x * x;
+  const PsfGauge gauge{J, mu, sum, 1e-3, 1e-3};
+  double r[PsfGauge::kResiduals];
+  ASSERT_TRUE(gauge(w.data(), r));
+  for (double x : r) EXPECT_NEAR(x, 0, 1e-9) << "a centred kernel of the starting sum";
+  // Scaled by 1.01 (W by 1.0201): the scale residual is 0.0201 / 1e-3; the centroid stays.
+  std::vector<double> scaled = w;
+  for (double& x : scaled) x *= 1.01;
+  ASSERT_TRUE(gauge(scaled.data(), r));
+  EXPECT_NEAR(r[0], 20.1, 1e-9);
+  EXPECT_NEAR(r[1], 0, 1e-9);
+  // Weight moved to the right-hand column: the centroid's x in pixels over its sigma.
+  std::vector<double> shifted = w;
+  shifted[2 * J + (J - 1)] += 0.5;  // W there grows from w^2 to (w + 0.5)^2
+  ASSERT_TRUE(gauge(shifted.data(), r));
+  double total = 0, mx = 0;
+  for (int j = 0; j < J; ++j)
+    for (int i = 0; i < J; ++i) total += shifted[j * J + i] * shifted[j * J + i], mx += shifted[j * J + i] * shifted[j * J + i] * mu * (i - 2);
+  EXPECT_NEAR(r[1], mx / total / 1e-3, 1e-6);
+  EXPECT_GT(r[1], 0);
+  EXPECT_NEAR(r[2], 0, 1e-9) << "the kernel is still symmetric in y";
+  auto* cost = new ceres::DynamicAutoDiffCostFunction<PsfGauge, 16>(new PsfGauge(gauge));
+  cost->AddParameterBlock(J * J);
+  cost->SetNumResiduals(PsfGauge::kResiduals);
+  std::unique_ptr<ceres::CostFunction> owned(cost);
+  testing::ExpectJacobiansMatchNumeric(*owned, {shifted}, 1e-6);
 }
 
 // The same estimate from render.h's images (independent: point samples, a Gaussian defocus of

@@ -11,36 +11,9 @@
 
 #include "core/util/error.h"
 #include "plugins/camera_errors/direct/direct_frame_error.h"
+#include "plugins/camera_errors/direct/psf_gauge.h"
 
 namespace vical::direct {
-namespace {
-
-// The kernel's centroid at the pixel centre: sum W_ij (i - c, j - c) / sum W_ij = 0. A kernel
-// shifted by a pixel is an image shifted by a pixel, which the poses would take up (the geometry,
-// not the PSF, says where an edge is): without this the kernel wanders off centre.
-struct KernelCentroid {
-  int J;
-  double weight;
-  template <typename T>
-  bool operator()(T const* const* p, T* r) const {
-    const T* w = p[0];
-    T sum(0.0), mx(0.0), my(0.0);
-    const double c = 0.5 * (J - 1);
-    for (int j = 0; j < J; ++j)
-      for (int i = 0; i < J; ++i) {
-        const T W = w[j * J + i] * w[j * J + i];
-        sum += W;
-        mx += W * (i - c);
-        my += W * (j - c);
-      }
-    r[0] = weight * mx / sum;
-    r[1] = weight * my / sum;
-    return true;
-  }
-};
-
-}  // namespace
-
 void PsfEstimationOptions::Check() const {
   FormationOptions f = formation;
   f.blur_poses = 1;
@@ -93,9 +66,11 @@ PsfEstimate EstimatePsf(const std::vector<StaticFrame>& frames, std::shared_ptr<
     residuals += static_cast<long>(frames[k].pixels.size());
   }
   if (JJ > 1) {
-    auto* centroid = new ceres::DynamicAutoDiffCostFunction<KernelCentroid, 16>(new KernelCentroid{J, 1e2});
+    // The centroid held (to 0.01 kernel steps); the scale by the held centre weight.
+    auto* centroid = new ceres::DynamicAutoDiffCostFunction<direct::PsfGauge, 16>(
+        new direct::PsfGauge{J, fo.psf_step_px, 1.0, 0.0, 0.01 * fo.psf_step_px});
     centroid->AddParameterBlock(JJ);
-    centroid->SetNumResiduals(2);
+    centroid->SetNumResiduals(direct::PsfGauge::kResiduals);
     problem.AddResidualBlock(centroid, nullptr, w.data());
   }
   problem.SetParameterBlockConstant(q);
