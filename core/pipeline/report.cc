@@ -87,6 +87,13 @@ void WriteResidualsJson(JsonWriter& w, const std::map<std::string, ResidualStats
   w.Key("accel_normalized_rms").Value(a.normalized_rms);
   w.Key("corners").Value(rp.count);
   w.Key("imu_samples").Value(g.count);
+  // The direct camera error's grey-level residuals, where it was the camera error.
+  if (const auto it = residuals.find("direct"); it != residuals.end()) {
+    w.Key("direct_levels_rms").Value(it->second.rms);
+    w.Key("direct_levels_mean").Value(it->second.mean_norm);
+    w.Key("direct_normalized_rms").Value(it->second.normalized_rms);
+    w.Key("pixels").Value(it->second.count);
+  }
   w.EndObject();
 }
 

@@ -343,6 +343,12 @@ void CalibrationBody(Page& page, const fs::path& dir, const std::string& source,
   const struct {
     const char *name, *key, *unit;
   } sensors[] = {{"reprojection", "reprojection", "px"}, {"gyroscope", "gyro", "rad/s"}, {"accelerometer", "accel", "m/s^2"}};
+  if (doc.contains("residuals") && doc["residuals"].contains("direct_levels_rms")) {
+    const std::string at = "/residuals/direct_levels_";
+    b << "<tr><td>direct (grey levels)</td><td class=\"n\">" << Num(At(r, doc, at + "rms"), at + "rms", 4)
+      << "</td><td class=\"n\">" << Num(At(r, doc, at + "mean"), at + "mean", 4) << "</td><td class=\"n\">"
+      << Num(At(r, doc, "/residuals/direct_normalized_rms"), "/residuals/direct_normalized_rms", 4) << "</td><td>levels</td></tr>\n";
+  }
   for (const auto& s : sensors) {
     const std::string unit_key = std::string(s.key) == "reprojection" ? "px" : std::string(s.key) == "gyro" ? "rad_s" : "m_s2";
     const std::string rms = "/residuals/" + std::string(s.key) + "_" + unit_key + "_rms";

@@ -95,6 +95,28 @@ class DirectCalibrationTest : public ::testing::Test {
     return fit;
   }
 
+  // The extrinsics and the time offset of `r` within 4 of its sigmas of the truth.
+  static void ExpectWithinFourSigma(const CalibrationReport& r, const SimulationTruth& truth) {
+    const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
+    const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i])
+          << "translation " << i << ": " << dt[i] * 1e3 << " mm, sigma " << r.sigma_translation_m[i] * 1e3;
+      EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
+    }
+    const double dshift = r.timeshift_cam_imu_s - truth.timeshift_cam_imu_s;
+    EXPECT_LE(std::abs(dshift), 4 * r.sigma_timeshift_s) << dshift * 1e3 << " ms";
+  }
+
+  // Simulates and writes `sc` into `dir`; DirectProfile() for it.
+  static Profile Recorded(const Scenario& sc, const testing::TempDir& dir, SimulationTruth* truth) {
+    const Dataset sim = Simulate(sc, registry_, 0, truth);
+    WriteSimulation(sc, sim, *truth, dir.path().string(), &registry_);
+    Profile p = DirectProfile();
+    p.data.path = dir.path().string();
+    return p;
+  }
+
   static PluginRegistry registry_;
   static Scenario scenario_, hot_scenario_;
   static SimulationTruth truth_;
@@ -119,16 +141,8 @@ TEST_F(DirectCalibrationTest, FromRenderedBlurredImagesWithinItsSigmas) {
   auto fit = Fit(DirectProfile(), &warnings);
   const CalibrationReport& r = fit->report;
   for (const auto& w : warnings) EXPECT_EQ(w.find("no static frames"), std::string::npos) << w;
-  const Pose err = truth_.T_cam_imu.Inverse() * r.T_cam_imu;
+  ExpectWithinFourSigma(r, truth_);
   const Eigen::Vector3d dt = r.T_cam_imu.t - truth_.T_cam_imu.t;
-  const Eigen::Vector3d drot = LogSO3(err.R);
-  for (int i = 0; i < 3; ++i) {
-    EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i])
-        << "translation " << i << ": " << dt[i] * 1e3 << " mm, sigma " << r.sigma_translation_m[i] * 1e3;
-    EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
-  }
-  const double dshift = r.timeshift_cam_imu_s - truth_.timeshift_cam_imu_s;
-  EXPECT_LE(std::abs(dshift), 4 * r.sigma_timeshift_s) << dshift * 1e3 << " ms";
   double exposure = NAN;
   for (const ParameterEstimate& e : r.parameters)
     if (e.name == "exposure_time") exposure = e.value[0];
@@ -223,11 +237,8 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
   sc.renderer = "direct";
   sc.render_supersampling = 2;  // 4 instants over the exposure
   SimulationTruth truth;
-  const Dataset sim = Simulate(sc, registry_, 0, &truth);
   testing::TempDir dir;
-  WriteSimulation(sc, sim, truth, dir.path().string(), &registry_);
-  Profile p = DirectProfile();
-  p.data.path = dir.path().string();
+  Profile p = Recorded(sc, dir, &truth);
   p.estimation.camera.direct.psf_size = 7;
   p.estimation.camera.direct.psf_step_px = 0.5;
   p.estimation.camera.direct.blur_poses = 4;
@@ -247,13 +258,7 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
   {
     auto fit = Fit(given, &warnings);
     const CalibrationReport& r = fit->report;
-    const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
-    const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
-    for (int i = 0; i < 3; ++i) {
-      EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
-      EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
-    }
-    EXPECT_LE(std::abs(r.timeshift_cam_imu_s - truth.timeshift_cam_imu_s), 4 * r.sigma_timeshift_s);
+    ExpectWithinFourSigma(r, truth);
     double sigma = NAN;
     const double exposure = exposure_of(r, &sigma);
     RecordProperty("exposure_ms", std::to_string(exposure * 1e3));
@@ -302,11 +307,8 @@ TEST_F(DirectCalibrationTest, WithoutRestsTheDefaultKernelWithAWarningOrTheKerne
   sc.trajectory.rests.clear();
   sc.duration_s = 6;
   SimulationTruth truth;
-  const Dataset sim = Simulate(sc, registry_, 0, &truth);
   testing::TempDir dir;
-  WriteSimulation(sc, sim, truth, dir.path().string());
-  Profile p = DirectProfile();
-  p.data.path = dir.path().string();
+  Profile p = Recorded(sc, dir, &truth);
   std::vector<std::string> warnings;
   auto fit = Fit(p, &warnings);
   bool told = false;
@@ -331,12 +333,7 @@ TEST_F(DirectCalibrationTest, WithoutRestsTheDefaultKernelWithAWarningOrTheKerne
   EXPECT_NEAR(psf->value.maxCoeff(), 1.0, 1e-12) << "reported normalised to max 1";
   EXPECT_GE(psf->value.minCoeff(), 0.0);
   for (int k = 0; k < 25; ++k) EXPECT_TRUE(psf->sigma[k] > 0 && psf->sigma[k] < 0.5) << k << ": " << psf->sigma[k];
-  const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
-  const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
-  for (int i = 0; i < 3; ++i) {
-    EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
-    EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
-  }
+  ExpectWithinFourSigma(r, truth);
   RecordProperty("exposure_ms", std::to_string(exposure * 1e3));
   // The same 5 % as FromRenderedBlurredImagesWithinItsSigmas, which has static frames.
   EXPECT_NEAR(exposure, sc.exposure_s, 0.05 * sc.exposure_s);
@@ -373,11 +370,8 @@ TEST_F(DirectCalibrationTest, SaturatedImagesAreWarnedAboutAndTheirClippedPixels
   Scenario sc = scenario_;
   sc.render_white = 290;
   SimulationTruth truth;
-  const Dataset sim = Simulate(sc, registry_, 0, &truth);
   testing::TempDir dir;
-  WriteSimulation(sc, sim, truth, dir.path().string());
-  Profile p = DirectProfile();
-  p.data.path = dir.path().string();
+  Profile p = Recorded(sc, dir, &truth);
   std::vector<std::string> warnings;
   RunCallbacks cb;
   cb.warn = [&](const std::string& w) { warnings.push_back(w); };
@@ -392,14 +386,7 @@ TEST_F(DirectCalibrationTest, SaturatedImagesAreWarnedAboutAndTheirClippedPixels
   for (const auto& w : warnings)
     warned |= w.find("are saturated (at or above direct.saturation = 254 levels)") != std::string::npos;
   EXPECT_TRUE(warned) << "no warning about the saturated pixels";
-  const CalibrationReport& r = fit->report;
-  const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
-  const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
-  for (int i = 0; i < 3; ++i) {
-    EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
-    EXPECT_LE(std::abs(drot[i]), 4 * r.sigma_rotation_rad[i]) << "rotation " << i;
-  }
-  EXPECT_LE(std::abs(r.timeshift_cam_imu_s - truth.timeshift_cam_imu_s), 4 * r.sigma_timeshift_s);
+  ExpectWithinFourSigma(fit->report, truth);
   RecordProperty("saturated_fraction", std::to_string(double(stats.pixels_saturated) / stats.pixels_selected));
 }
 
@@ -448,11 +435,8 @@ TEST_F(DirectCalibrationTest, CornersWithoutImagesAreRefusedByName) {
   sc.render_images = false;
   sc.duration_s = 4;
   SimulationTruth truth;
-  const Dataset sim = Simulate(sc, registry_, 0, &truth);
   testing::TempDir dir;
-  WriteSimulation(sc, sim, truth, dir.path().string());
-  Profile p = DirectProfile();
-  p.data.path = dir.path().string();
+  Profile p = Recorded(sc, dir, &truth);
   const Dataset d = LoadDataset(p, registry_, {});
   try {
     FitCalibration(d, p, registry_, {});
