@@ -51,6 +51,23 @@ double ViewAngleDeg(const Pose& T_target_cam, const direct::IlluminationFrame& c
   return std::acos(std::min(1.0, std::abs(normal_cam.dot(p_cam.normalized())))) * 180 / M_PI;
 }
 
+// How fast target points `p_target` move in the image at camera time t_ns [px/s]: the fastest of
+// them between -5 and +5 ms on the trajectory. False where the trajectory or the lens cannot say.
+bool ImageSpeedPxS(const CalibrationVariables& v, const CameraModel& model, int64_t t_ns,
+                   const std::vector<Eigen::Vector3d>& p_target, double* speed) {
+  Pose T0, T1;
+  if (!FramePose(v, t_ns - 5'000'000, &T0) || !FramePose(v, t_ns + 5'000'000, &T1)) return false;
+  bool any = false;
+  *speed = 0;
+  for (const Eigen::Vector3d& X : p_target) {
+    Eigen::Vector2d a, b;
+    if (!model.Project(T0.Inverse() * X, &a) || !model.Project(T1.Inverse() * X, &b)) continue;
+    *speed = std::max(*speed, (b - a).norm() / 0.01);
+    any = true;
+  }
+  return any;
+}
+
 // A frame's kept pixels as the error's samples, each with its footprint at the pose.
 // Pixels beyond the pattern are left out (SeesPattern).
 std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, const TargetTexture& texture,
@@ -144,7 +161,7 @@ const DirectCameraError::Prepared* DirectCameraError::prepared(const std::string
   return it == prepared_.end() ? nullptr : &it->second;
 }
 
-std::shared_ptr<const RayTable> DirectCameraError::Rays(const CameraStream& camera) {
+std::shared_ptr<const RayTable> DirectCameraError::Rays(const CameraStream& camera) const {
   auto& table = rays_[camera.model.get()];
   if (!table) table = std::make_shared<RayTable>(*camera.model);
   return table;
@@ -184,21 +201,16 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
     const CameraFrame& f = camera.frames[i];
     if (f.pixels.empty() || f.corners.size() < 4) continue;
     ++with_pixels;
-    Pose T0, T1, T;
-    if (!FramePose(fitted, f.t_ns - 5'000'000, &T0) || !FramePose(fitted, f.t_ns + 5'000'000, &T1) ||
-        !FramePose(fitted, f.t_ns, &T))
-      continue;
+    Pose T;
+    if (!FramePose(fitted, f.t_ns, &T)) continue;
     if (ViewAngleDeg(T, centre) > d.max_view_angle_deg) {
       ++grazing;
       continue;
     }
+    std::vector<Eigen::Vector3d> corners;
+    for (const CornerObservation& c : f.corners) corners.push_back(target.Point(c.point_id));
     double fastest = 0;
-    for (const CornerObservation& c : f.corners) {
-      const Eigen::Vector3d X = target.Point(c.point_id);
-      Eigen::Vector2d a, b;
-      if (!camera.model->Project(T0.Inverse() * X, &a) || !camera.model->Project(T1.Inverse() * X, &b)) continue;
-      fastest = std::max(fastest, (b - a).norm() / 0.01);
-    }
+    if (!ImageSpeedPxS(fitted, *camera.model, f.t_ns, corners, &fastest)) continue;
     candidates.push_back({i, fastest});
   }
   if (grazing > 0) {
@@ -481,15 +493,11 @@ CameraErrorFindings DirectCameraError::Findings(const CameraStream& camera, cons
   // Figures: the frames' image speeds (the target's centre over +-5 ms), slowest, middling, fastest.
   const auto texture = std::make_shared<TargetTexture>(target);
   const direct::IlluminationFrame centre = direct::IlluminationFrame::Of(*texture);
-  const Eigen::Vector3d centre_target(centre.cx, centre.cy, 0);
+  const std::vector<Eigen::Vector3d> centre_target = {Eigen::Vector3d(centre.cx, centre.cy, 0)};
   std::vector<std::pair<double, size_t>> speeds;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    Pose T0, T1;
-    Eigen::Vector2d a, b;
-    if (FramePose(vars, frames[i].t_ns - 5'000'000, &T0) && FramePose(vars, frames[i].t_ns + 5'000'000, &T1) &&
-        camera.model->Project(T0.Inverse() * centre_target, &a) && camera.model->Project(T1.Inverse() * centre_target, &b))
-      speeds.push_back({(b - a).norm() / 0.01, i});
-  }
+  for (size_t i = 0; i < frames.size(); ++i)
+    if (double speed = 0; ImageSpeedPxS(vars, *camera.model, frames[i].t_ns, centre_target, &speed))
+      speeds.push_back({speed, i});
   std::sort(speeds.begin(), speeds.end());
   std::vector<std::pair<double, size_t>> chosen;
   for (int q = 0; q < kFigureFrames && !speeds.empty(); ++q) {
@@ -506,7 +514,7 @@ CameraErrorFindings DirectCameraError::Findings(const CameraStream& camera, cons
   const std::vector<double> vignetting = ValueOf(graph, cam + "vignetting", {0.0, 0.0});
   std::copy(vignetting.begin(), vignetting.end(), parameters.vignetting);
   const double exposure_s = ValueOf(graph, cam + "exposure_time", {0.0})[0];
-  const RayTable rays(*camera.model);
+  const auto rays = Rays(camera);
   const int W = camera.model->width(), H = camera.model->height();
   for (const auto& [speed, index] : chosen) {
     const FrameResiduals& f = frames[index];
@@ -518,8 +526,7 @@ CameraErrorFindings DirectCameraError::Findings(const CameraStream& camera, cons
       if (FramePose(vars, f.t_ns + dt, &T)) poses.push_back(T);
     }
     if (static_cast<int>(poses.size()) != fo.blur_poses) continue;
-    FormationOptions render_options = fo;
-    const std::vector<float> rendering = direct::RenderFormation(rays, *texture, poses, parameters, render_options);
+    const std::vector<float> rendering = direct::RenderFormation(*rays, *texture, poses, parameters, fo);
     // The crop: the kept pixels' bounding box and 8 px around it.
     int u0 = W, v0 = H, u1 = 0, v1 = 0;
     for (const PixelSample& p : f.error->pixels())

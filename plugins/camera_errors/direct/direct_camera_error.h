@@ -60,9 +60,10 @@ class DirectCameraError final : public CameraError {
   const Prepared* prepared(const std::string& camera) const;
 
  private:
-  std::shared_ptr<const direct::RayTable> Rays(const CameraStream& camera);
+  // The camera's ray table, made once (Findings, const, uses it too).
+  std::shared_ptr<const direct::RayTable> Rays(const CameraStream& camera) const;
   std::map<std::string, Prepared> prepared_;
-  std::map<const CameraModel*, std::shared_ptr<const direct::RayTable>> rays_;
+  mutable std::map<const CameraModel*, std::shared_ptr<const direct::RayTable>> rays_;
 };
 
 }  // namespace vical
