@@ -73,6 +73,7 @@ std::vector<std::vector<double>> Parameters(const FormationOptions& o, const Pos
   p.push_back({10});
   p.push_back(std::vector<double>(o.psf_weights(), 1.0));
   p.push_back({0, 0});
+  p.push_back({1});  // a linear response
   return p;
 }
 

@@ -27,7 +27,7 @@ target_include_directories(vical_unit_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS
 vical_add_test(vical_functor_tests
   SOURCES ${PROJECT_SOURCE_DIR}/core/estimator/functors/functors_test.cc
           ${PROJECT_SOURCE_DIR}/plugins/camera_errors/direct/direct_test.cc
-  LINK ${VICAL_TEST_LINK} LABELS unit)
+  LINK ${VICAL_TEST_LINK} opencv_imgproc LABELS unit)
 
 add_subdirectory(${PROJECT_SOURCE_DIR}/examples/plugin ${CMAKE_BINARY_DIR}/examples/plugin)
 vical_add_test(vical_integration_tests
@@ -35,6 +35,7 @@ vical_add_test(vical_integration_tests
           integration/image_sources_test.cc integration/checkerboard_test.cc
           integration/plugin_abi_test.cc integration/kill_test.cc integration/degenerate_data_test.cc
           integration/camera_calibration_test.cc integration/rig_test.cc integration/direct_calibration_test.cc
+          integration/direct_real_images_test.cc
   LINK ${VICAL_TEST_LINK} LABELS integration)
 add_dependencies(vical_integration_tests example_plugin wrong_version_plugin not_a_plugin vical
                  bad_sensor_plugin_1 bad_sensor_plugin_2 bad_sensor_plugin_3)

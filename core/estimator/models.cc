@@ -3,6 +3,7 @@
 #include "core/estimator/sensor_model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "core/util/error.h"
@@ -157,13 +158,17 @@ void DirectErrorOptions::Check() const {
     if (static_cast<int>(psf.size()) != psf_size * psf_size)
       VICAL_THROW("direct.psf has " << psf.size() << " values; psf_size " << psf_size << " needs " << psf_size * psf_size
                                     << " (row-major)");
-    double sum = 0;
+    double sum = 0, top = 0;
     for (double w : psf) {
-      if (!(w >= 0)) VICAL_THROW("direct.psf: weights must be >= 0, got " << w);
-      sum += w;
+      if (!std::isfinite(w)) VICAL_THROW("direct.psf: weights must be finite, got " << w);
+      if (!(w >= 0) && !psf_signed)
+        VICAL_THROW("direct.psf: weights must be >= 0, got " << w << " (negative ones need direct.psf_signed: true)");
+      sum += w, top = std::max(top, w);
     }
-    if (!(sum > 0)) VICAL_THROW("direct.psf: the weights are all zero");
+    if (!(sum > 0) || !(top > 0)) VICAL_THROW("direct.psf: the weights must have a positive sum and largest weight");
   }
+  if (!(response_gamma >= 0.2 && response_gamma <= 5))
+    VICAL_THROW("direct.response_gamma must be in [0.2, 5] (1: linear, about 2.2: sRGB), got " << response_gamma);
   if (!(psf_sigma_px >= 0)) VICAL_THROW("direct.psf_sigma_px must be >= 0, got " << psf_sigma_px);
   if (!(static_max_speed_px_s > 0)) VICAL_THROW("direct.static_max_speed_px_s must be positive");
   if (max_static_frames < 0) VICAL_THROW("direct.max_static_frames must be >= 0");

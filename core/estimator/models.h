@@ -139,6 +139,12 @@ struct DirectErrorOptions {
   // psf_sigma_px (with a warning).
   std::vector<double> psf;
   double psf_sigma_px = 0.5;
+  // Kernel weights of either sign (W = w, not w^2): for cameras whose image processing sharpens
+  // (phones, webcams: edges undershoot and overshoot), which no positive kernel renders.
+  bool psf_signed = false;
+  // The response's gamma, I = o + 255 (L / 255)^(1 / gamma): held at this value, or with the effect
+  // response-gamma estimated from it. 1: linear (machine-vision cameras); about 2.2: sRGB.
+  double response_gamma = 1.0;
   // A frame counts as static when no target corner moves faster than this in the image (from the
   // corner calibration's trajectory); at most max_static_frames of them, spread over the recording,
   // estimate the PSF.

@@ -30,11 +30,12 @@ namespace vical {
 // 9: CameraError says which effects a score test cannot see (NotScoreTestable) and shows findings
 // of its fit (Findings: figures, outlying pixels); a Variable may be reported transformed
 // (reported_as); DetectionStats counts saturated pixels; DirectErrorOptions::max_view_angle_deg.
+// 10: DirectErrorOptions::psf_signed and response_gamma (a signed kernel, a gamma response).
 //
 // The policy: the version goes up by one with every change of a type or function a plugin can see
 // (registry, plugin interfaces, the data and graph types they take), and vical loads only plugins
 // built for its own version; a plugin is rebuilt against the new headers, most often unchanged.
-constexpr int kPluginApiVersion = 9;
+constexpr int kPluginApiVersion = 10;
 constexpr const char* kPluginEntryPoint = "vical_plugin_register";
 using PluginEntryPoint = int (*)(PluginRegistry*, int);
 

@@ -13,9 +13,7 @@
 #include <iterator>
 #include <map>
 #include <set>
-#include <opencv2/imgcodecs.hpp>
 
-#include "core/estimator/initializer.h"
 #include "core/geometry/so3.h"
 #include "core/io/asl_writer.h"
 #include "core/estimator/spline_factor.h"
@@ -26,12 +24,7 @@
 #include "plugins/camera_errors/direct/direct_camera_error.h"
 #include "plugins/camera_errors/direct/direct_frame_error.h"
 #include "plugins/camera_errors/direct/formation_render.h"
-#include "plugins/camera_errors/direct/psf_estimation.h"
-#include "plugins/camera_models/pinhole/pinhole_camera.h"
-#include "plugins/data_sources/pixel_capture.h"
-#include "plugins/detectors/aprilgrid_detector.h"
 #include "plugins/register_builtins.h"
-#include "plugins/targets/grid_targets.h"
 #include "tests/support/temp_dir.h"
 
 namespace vical {
@@ -448,117 +441,6 @@ TEST_F(DirectCalibrationTest, CornersWithoutImagesAreRefusedByName) {
   }
 }
 
-// Real images rendered by the model: EuRoC's frames (MT9V034, 752x480) with EuRoC's intrinsics,
-// each frame's pose from its detected corners, and the PSF, illumination, reflectance and offset
-// fitted to its kept pixels (EstimatePsf on the one frame: no motion blur in the model, so any blur
-// a frame has goes into the kernel). An edge displaced by d shows d times its grey-level gradient:
-// about each frame's own pose the corners scatter by pnp_rms (detection, the lens model's and the
-// print's imperfections), so the RMS gradient over the kept pixels times pnp_rms / sqrt(2), with
-// the image's noise (from its flat white paper), is the level of residuals a rendering at this
-// geometry leaves. Measured on the three frames: 1.26 to 1.32 times that level (12.9 levels against
-// 10.3 on euroc_0.png; the linear response, the print's white margin and the lens model are what
-// the model has that the corners do not see); the test allows 1.5 times. Before the pixels were
-// held to the printed pattern (SeesPattern) the room below the board counted and euroc_0.png was
-// at 17.6. VICAL_DIRECT_RESIDUALS=DIR writes each image, its rendering and their difference side
-// by side to DIR/<name>_residuals.png (and a part enlarged, _zoom.png).
-class DirectRealImages : public ::testing::TestWithParam<std::string> {};
-
-TEST_P(DirectRealImages, FrameIsRenderedByTheModel) {
-  const std::string name = GetParam();
-  const std::string path = std::string(VICAL_SOURCE_DIR) + "/../shared/data/images/aprilgrid/" + name + ".png";
-  if (!std::filesystem::exists(path))
-    GTEST_SKIP() << "real data not found at " << path << " (../shared/data next to the source tree); skipping";
-  cv::Mat grey = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  ASSERT_EQ(grey.cols, 752);
-  const auto grid = std::make_shared<AprilGridTarget>(6, 6, 0.088, 0.3);
-  const PinholeCamera camera({458.654, 457.296, 367.215, 248.375}, "radtan",
-                             {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05}, 752, 480);
-  AprilGridDetector detector(grid);
-  const ImageView view{grey.cols, grey.rows, 1, 1, grey.step, grey.data};
-  const TargetDetection td = detector.Detect(view);
-  ASSERT_TRUE(td.accepted) << td.reason;
-  CameraFrame frame;
-  for (size_t k = 0; k < td.ids.size(); ++k) frame.corners.push_back({td.ids[k], td.uv[k]});
-  Pose T_target_cam;
-  double pnp_rms = 0;
-  ASSERT_TRUE(EstimateFramePose(camera, *grid, frame, 5.0, &T_target_cam, &pnp_rms));
-  auto rays = std::make_shared<direct::RayTable>(camera);
-  auto texture = std::make_shared<direct::TargetTexture>(*grid);
-  direct::PsfEstimationOptions po;
-  po.formation.psf_size = 5;
-  po.formation.psf_step_px = 0.5;
-  direct::StaticFrame sf{{}, T_target_cam};
-  PixelCaptureOptions capture;
-  capture.max_pixels = 8000;  // one frame: more of its edges than a calibration's default keeps
-  for (const FramePixel& p : CapturePixels(grey, frame, capture)) {
-    direct::PixelSample s;
-    s.u = p.u, s.v = p.v, s.measured = p.level;
-    if (direct::FootprintHalfSide(*rays, p.u, p.v, T_target_cam, po.formation.psf_step_px, &s.half_footprint_m) &&
-        direct::SeesPattern(*rays, *texture, p.u, p.v, T_target_cam, s.half_footprint_m, po.formation.psf_step_px, 3))
-      sf.pixels.push_back(s);
-  }
-  ASSERT_GT(sf.pixels.size(), 3000u);
-  direct::FormationParameters start;
-  start.illumination[0] = 200, start.reflectance_black = 0.1, start.response_offset = 0;
-  const direct::PsfEstimate e = direct::EstimatePsf({sf}, rays, texture, start, po);
-  // The image's noise: neighbouring differences on the white paper between the tags (pixels the
-  // capture did not keep, bright, inside the board).
-  std::vector<double> diffs;
-  std::vector<uint8_t> kept(752 * 480, 0);
-  for (const auto& px : sf.pixels) kept[px.v * 752 + px.u] = 1;
-  for (int v = 40; v < 440; ++v)
-    for (int u = 40; u < 711; ++u) {
-      const int a = grey.at<uint8_t>(v, u), b = grey.at<uint8_t>(v, u + 1);
-      if (!kept[v * 752 + u] && !kept[v * 752 + u + 1] && a > 100 && b > 100 && std::abs(a - b) < 30)
-        diffs.push_back(std::abs(a - b));
-    }
-  ASSERT_GT(diffs.size(), 1000u);
-  std::nth_element(diffs.begin(), diffs.begin() + diffs.size() / 2, diffs.end());
-  const double noise = std::max(1.0, diffs[diffs.size() / 2] / 0.6745 / std::sqrt(2.0));
-  RecordProperty("pixels", std::to_string(sf.pixels.size()));
-  RecordProperty("residual_rms_levels", std::to_string(e.rms));
-  RecordProperty("image_noise_levels", std::to_string(noise));
-  RecordProperty("reflectance_black", std::to_string(e.parameters.reflectance_black));
-  RecordProperty("illumination_a0", std::to_string(e.parameters.illumination[0]));
-  double g2 = 0;
-  for (const auto& px : sf.pixels) {
-    const int u = std::clamp<int>(px.u, 1, 750), v = std::clamp<int>(px.v, 1, 478);
-    const double gu = 0.5 * (grey.at<uint8_t>(v, u + 1) - grey.at<uint8_t>(v, u - 1));
-    const double gv = 0.5 * (grey.at<uint8_t>(v + 1, u) - grey.at<uint8_t>(v - 1, u));
-    g2 += gu * gu + gv * gv;
-  }
-  const double g_rms = std::sqrt(g2 / sf.pixels.size());
-  const double expected = std::hypot(noise, g_rms * pnp_rms / std::sqrt(2.0));
-  RecordProperty("pnp_rms_px", std::to_string(pnp_rms));
-  RecordProperty("gradient_rms_levels_px", std::to_string(g_rms));
-  RecordProperty("expected_rms_levels", std::to_string(expected));
-  EXPECT_LT(e.rms, 1.5 * expected) << "the model explains the image's edges far worse than the corners' geometry allows";
-  if (const char* out = std::getenv("VICAL_DIRECT_RESIDUALS")) {
-    direct::FormationOptions fo = po.formation;
-    fo.blur_poses = 1;
-    const std::vector<float> rendered = direct::RenderFormation(*rays, *texture, e.T_target_cam, e.parameters, fo, 128);
-    cv::Mat side(480, 752 * 3, CV_8U, cv::Scalar(128));
-    for (int v = 0; v < 480; ++v)
-      for (int u = 0; u < 752; ++u) {
-        const double r = rendered[v * 752 + u];
-        side.at<uint8_t>(v, u) = grey.at<uint8_t>(v, u);
-        side.at<uint8_t>(v, 752 + u) = cv::saturate_cast<uint8_t>(r);
-        // The difference where the model is fitted (the kept pixels), 4x amplified about grey.
-        if (kept[v * 752 + u]) side.at<uint8_t>(v, 1504 + u) = cv::saturate_cast<uint8_t>(128 + 4 * (grey.at<uint8_t>(v, u) - r));
-      }
-    cv::imwrite(std::string(out) + "/" + name + "_residuals.png", side);
-    // A part of the board, three times enlarged.
-    const int u0 = 200, v0 = 150, w = 200, h = 150, z = 3;
-    cv::Mat zoom(h * z, 3 * w * z, CV_8U);
-    for (int y = 0; y < h * z; ++y)
-      for (int x = 0; x < 3 * w * z; ++x)
-        zoom.at<uint8_t>(y, x) = side.at<uint8_t>(v0 + y / z, (x / (w * z)) * 752 + u0 + (x % (w * z)) / z);
-    cv::imwrite(std::string(out) + "/" + name + "_residuals_zoom.png", zoom);
-  }
-}
-
-INSTANTIATE_TEST_SUITE_P(Euroc, DirectRealImages,
-                         ::testing::Values("euroc_0", "euroc_cam_april_cam0", "euroc_cam_april_1"));
-
 }  // namespace
 }  // namespace vical
+

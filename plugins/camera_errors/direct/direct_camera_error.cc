@@ -85,9 +85,11 @@ std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, con
   return out;
 }
 
-// The default kernel (without static frames): a pixel blurred by a Gaussian of psf_sigma_px.
-std::vector<double> DefaultKernelSqrt(const DirectErrorOptions& d) {
-  return direct::DefocusKernelSqrt(d.psf_size, d.psf_step_px, d.psf_sigma_px);
+// The default kernel's parameters (without static frames): a pixel blurred by a Gaussian of
+// psf_sigma_px.
+std::vector<double> DefaultKernelParameters(const DirectErrorOptions& d) {
+  const std::vector<double> sqrt_W = direct::DefocusKernelSqrt(d.psf_size, d.psf_step_px, d.psf_sigma_px);
+  return direct::KernelParameters(direct::KernelWeights(sqrt_W, false), d.psf_signed);
 }
 
 // Starting photometric values from the levels the frames kept: white and black as high and low
@@ -114,11 +116,10 @@ void PhotometricStart(const CameraStream& camera, double* white, double* black) 
 DirectCameraError::Prepared Unfitted(const CameraStream& camera, const DirectErrorOptions& d) {
   DirectCameraError::Prepared p;
   if (!d.psf.empty()) {
-    const double top = *std::max_element(d.psf.begin(), d.psf.end());
-    for (double w : d.psf) p.psf_sqrt_weights.push_back(std::sqrt(w / top));
+    p.psf_parameters = direct::KernelParameters(d.psf, d.psf_signed);
     p.psf_source = "profile";
   } else {
-    p.psf_sqrt_weights = DefaultKernelSqrt(d);
+    p.psf_parameters = DefaultKernelParameters(d);
     p.psf_source = "default";
   }
   double white = 200, black = 20;
@@ -146,6 +147,12 @@ std::vector<EffectInfo> DirectCameraError::DescribeEffects() const {
        "grey-level residuals along the edges in every frame, at rest too, the same across an edge whatever its direction"},
       {"response-offset", "the camera response's offset response_offset [levels] (1, eq. 23)", "response_offset = 0",
        "grey-level residuals proportional to (1 - brightness) where the light varies over the target"},
+      {"response-gamma",
+       "the camera response's gamma response_gamma [1] (1): I = o + 255 (L / 255)^(1 / gamma), images encoded for "
+       "display (phones, webcams: sRGB, about 2.2)",
+       "response_gamma = direct.response_gamma (1: linear)",
+       "grey-level residuals of one sign on the bright side of every edge and the other on the dark side: the white "
+       "print looks dilated"},
   };
 }
 
@@ -241,16 +248,17 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
     }
     direct::PsfEstimationOptions po;
     po.formation.psf_size = d.psf_size;
+    po.formation.signed_psf = d.psf_signed;
     po.formation.psf_step_px = d.psf_step_px;
     po.sigma = d.sigma_levels;
     direct::FormationParameters start;
     start.illumination[0] = p.illumination[0];
     start.reflectance_black = p.reflectance_black;
     start.response_offset = 0;
+    start.response_gamma = d.response_gamma;
     try {
       const direct::PsfEstimate e = direct::EstimatePsf(frames, rays, texture, start, po);
-      p.psf_sqrt_weights.clear();
-      for (double w : e.kernel) p.psf_sqrt_weights.push_back(std::sqrt(std::max(0.0, w)));
+      p.psf_parameters = direct::KernelParameters(e.kernel, d.psf_signed);
       p.psf_source = "static frames";
       p.static_frames = static_cast<int>(frames.size());
       p.psf_rms_levels = e.rms;
@@ -314,6 +322,7 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
   FormationOptions fo;
   fo.psf_size = d.psf_size;
   fo.psf_step_px = d.psf_step_px;
+  fo.signed_psf = d.psf_signed;
   const double exposure_start = d.exposure_time_s > 0 ? d.exposure_time_s : estimate_exposure ? 1e-3 : 0.0;
   fo.blur_poses = exposure_start > 0 || estimate_exposure ? d.blur_poses : 1;  // no blur: one pose suffices
   auto add = [graph](const std::string& name, const std::string& group, const std::vector<double>& init,
@@ -327,21 +336,24 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
                        Estimated(cam + "response-offset"));
   const bool estimate_psf = Estimated(cam + "psf") && fo.psf_weights() > 1;
   const bool psf_added = graph->Find(cam + "psf") == nullptr;
-  double* psf = add(cam + "psf", cam + "psf", start.psf_sqrt_weights, "1", estimate_psf);
+  double* psf = add(cam + "psf", cam + "psf", start.psf_parameters, "1", estimate_psf);
   if (psf_added) {
-    graph->mutable_variables().back().reported_as = [](Eigen::VectorXd* w, Eigen::VectorXd* sigma) {
-      // W = w^2 / max w^2 and its sigma 2 |w| sigma_w / max w^2 (the normaliser taken as exact).
-      const double top = w->cwiseAbs2().maxCoeff();
+    graph->mutable_variables().back().reported_as = [signed_psf = d.psf_signed](Eigen::VectorXd* w, Eigen::VectorXd* sigma) {
+      // W / max W and its sigma |dW/dw| sigma_w / max W (the normaliser taken as exact): for
+      // W = w^2 that is 2 |w| sigma_w / max w^2, for a signed kernel sigma_w / max w.
+      const std::vector<double> W = direct::KernelWeights(std::vector<double>(w->data(), w->data() + w->size()), signed_psf);
+      double top = 0;
+      for (int k = 0; k < w->size(); ++k) top = std::max(top, direct::KernelWeight((*w)[k], signed_psf));
       if (!(top > 0)) return;
-      *sigma = (2 * w->cwiseAbs().cwiseProduct(*sigma)) / top;
-      *w = w->cwiseAbs2() / top;
+      for (int k = 0; k < w->size(); ++k) (*sigma)[k] *= std::abs(direct::KernelWeightSlope((*w)[k], signed_psf)) / top;
+      *w = Eigen::Map<const Eigen::VectorXd>(W.data(), static_cast<Eigen::Index>(W.size()));
     };
     if (estimate_psf) {
       // The kernel's scale and centroid, which the images do not tell (psf_gauge.h).
       double start_sum = 0;
-      for (double x : start.psf_sqrt_weights) start_sum += x * x;
+      for (double x : start.psf_parameters) start_sum += direct::KernelWeight(x, fo.signed_psf);
       auto* gauge = new ceres::DynamicAutoDiffCostFunction<direct::PsfGauge, 16>(
-          new direct::PsfGauge{fo.psf_size, fo.psf_step_px, start_sum, 1e-3, 1e-3});
+          new direct::PsfGauge{fo.psf_size, fo.psf_step_px, start_sum, 1e-3, 1e-3, fo.signed_psf});
       gauge->AddParameterBlock(fo.psf_weights());
       gauge->SetNumResiduals(direct::PsfGauge::kResiduals);
       Factor f;
@@ -353,6 +365,14 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
     }
   }
   double* vignetting = add(cam + "vignetting", cam + "vignetting", {0.0, 0.0}, "1", Estimated(cam + "vignetting"));
+  const bool gamma_added = graph->Find(cam + "response_gamma") == nullptr;
+  double* gamma = add(cam + "response_gamma", cam + "response-gamma", {d.response_gamma}, "1", Estimated(cam + "response-gamma"));
+  if (gamma_added) {
+    Variable& v = graph->mutable_variables().back();
+    v.has_bounds = true;
+    v.lower = 0.2;
+    v.upper = 5;
+  }
   double* exposure = nullptr;
   if (fo.blur_poses > 1) {
     const bool added = graph->Find(cam + "exposure_time") == nullptr;
@@ -394,7 +414,7 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
     }
     spec.static_blocks = {{vars.q_cam_imu, 4}, {vars.t_cam_imu, 3},   {illumination, direct::kIlluminationSize},
                           {rho_b, 1},          {offset, 1},           {psf, fo.psf_weights()},
-                          {vignetting, direct::kVignettingSize}};
+                          {vignetting, direct::kVignettingSize}, {gamma, 1}};
     spec.time_offset = vars.timeshift_cam_imu;
     spec.offset_center_s = vars.timeshift_center_s;
     spec.offset_padding_s = vars.timeshift_padding_s;
@@ -510,9 +530,10 @@ CameraErrorFindings DirectCameraError::Findings(const CameraStream& camera, cons
   std::copy(illumination.begin(), illumination.end(), parameters.illumination);
   parameters.reflectance_black = ValueOf(graph, "reflectance_black", {0.1})[0];
   parameters.response_offset = ValueOf(graph, cam + "response_offset", {0.0})[0];
-  parameters.psf_sqrt_weights = ValueOf(graph, cam + "psf", {});
+  parameters.psf_parameters = ValueOf(graph, cam + "psf", {});
   const std::vector<double> vignetting = ValueOf(graph, cam + "vignetting", {0.0, 0.0});
   std::copy(vignetting.begin(), vignetting.end(), parameters.vignetting);
+  parameters.response_gamma = ValueOf(graph, cam + "response_gamma", {1.0})[0];
   const double exposure_s = ValueOf(graph, cam + "exposure_time", {0.0})[0];
   const auto rays = Rays(camera);
   const int W = camera.model->width(), H = camera.model->height();

@@ -13,7 +13,10 @@
 //   vignetting [1] (2)            effect vignetting; neutral 0
 //   response_offset [levels]      effect response-offset; neutral 0 (with uniform light it trades
 //                                 off with reflectance_black)
-//   psf [1] (J*J)                 the kernel's square-root weights (reported as the kernel, max 1):
+//   response_gamma [1]            effect response-gamma; else held at direct.response_gamma (1:
+//                                 linear; sRGB-encoded images about 2.2)
+//   psf [1] (J*J)                 the kernel's square-root weights, or with direct.psf_signed its
+//                                 weights (reported as the kernel, max 1):
 //                                 with effect psf estimated with every frame (psf_gauge.h holds
 //                                 its scale and centroid), else held at the static frames'
 //                                 estimate (or direct.psf, or the default kernel)
@@ -50,7 +53,7 @@ class DirectCameraError final : public CameraError {
 
   // What Prepare found for a camera (by name).
   struct Prepared {
-    std::vector<double> psf_sqrt_weights;  // J x J
+    std::vector<double> psf_parameters;  // J x J
     std::string psf_source;                // "static frames", "profile", "default"
     int static_frames = 0;
     double psf_rms_levels = 0;             // the static frames' grey-level RMS after the PSF fit

@@ -54,7 +54,7 @@ DirectFrameError::DirectFrameError(std::vector<PixelSample> pixels, std::shared_
   frame_ = IlluminationFrame::Of(*texture_);
   auto* sizes = mutable_parameter_block_sizes();
   for (int n = 0; n < options_.blur_poses; ++n) sizes->push_back(6);
-  for (int s : {4, 3, kIlluminationSize, 1, 1, options_.psf_weights(), kVignettingSize}) sizes->push_back(s);
+  for (int s : {4, 3, kIlluminationSize, 1, 1, options_.psf_weights(), kVignettingSize, 1}) sizes->push_back(s);
   set_num_residuals(static_cast<int>(pixels_.size()));
 }
 
@@ -66,13 +66,14 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
   const double rho_b = parameters[N + 3][0], offset = parameters[N + 4][0];
   const double* w = parameters[N + 5];
   const double* v = parameters[N + 6];
+  const double gamma = parameters[N + 7][0];
   std::vector<PoseChain> chain(N);
   for (int n = 0; n < N; ++n) chain[n] = TargetFromCam(R_ref_, parameters[n], q, t_cam_imu);
   bool need_pose = false;
   if (jacobians)
     for (int b = 0; b < N + 2; ++b) need_pose = need_pose || jacobians[b];
   double S = 0;
-  for (int k = 0; k < JJ; ++k) S += w[k] * w[k];
+  for (int k = 0; k < JJ; ++k) S += KernelWeight(w[k], options_.signed_psf);
   const double L = frame_.half_extent, centre = 0.5 * (J - 1);
   using Jet2 = ceres::Jet<double, 2>;
 
@@ -105,7 +106,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           double alpha = 0;
           for (int k = 0; k < kIlluminationSize; ++k) alpha += a[k] * basis[k];
           const double g = alpha * rho;
-          const double W = w[j * J + i] * w[j * J + i];
+          const double W = KernelWeight(w[j * J + i], options_.signed_psf);
           E += W * g;
           G[j * J + i] += g;
           if (!jacobians) continue;
@@ -126,7 +127,19 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
     }
     const double r2 = rays_->radius2(px.u, px.v), gain = 1.0 + v[0] * r2 + v[1] * r2 * r2;
     const double K = gain / (N * S);
-    const double e = (offset + K * E - px.measured) * inv_sigma_;
+    // The response curve (ResponseCurve) of the linear prediction L = K E, and its slopes.
+    const double L = K * E;
+    double response = L, dR_dL = 1, dR_dgamma = 0;
+    if (L > kResponseFloor) {
+      if (gamma != 1.0) {
+        response = kResponseFullScale * std::pow(L / kResponseFullScale, 1.0 / gamma);
+        dR_dL = response / (gamma * L);
+      }
+      dR_dgamma = -response * std::log(L / kResponseFullScale) / (gamma * gamma);
+    } else if (gamma != 1.0) {
+      response = kResponseFloor, dR_dL = 0;
+    }
+    const double e = (offset + response - px.measured) * inv_sigma_;
     double k = inv_sigma_;  // d residual / d grey level
     if (huber_k_ > 0 && std::abs(e) > huber_k_) {
       const double psi = std::sqrt(2 * huber_k_ * std::abs(e) - huber_k_ * huber_k_);
@@ -136,6 +149,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
       residuals[m] = e;
     }
     if (!jacobians) continue;
+    const double kd = k * dR_dL;  // d residual / d linear prediction
     if (need_pose) {
       // Through T_target_cam's 12 entries to each pose and the extrinsics.
       double chain_total[kChain];
@@ -150,24 +164,25 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           for (int col = 0; col < kChain; ++col) total[col] += g * de[col];
         }
         if (jacobians[n])
-          for (int col = 0; col < 6; ++col) jacobians[n][m * 6 + col] = k * total[col];
+          for (int col = 0; col < 6; ++col) jacobians[n][m * 6 + col] = kd * total[col];
         for (int col = 6; col < kChain; ++col) chain_total[col] += total[col];
       }
       if (jacobians[N])
-        for (int col = 0; col < 4; ++col) jacobians[N][m * 4 + col] = k * chain_total[6 + col];
+        for (int col = 0; col < 4; ++col) jacobians[N][m * 4 + col] = kd * chain_total[6 + col];
       if (jacobians[N + 1])
-        for (int col = 0; col < 3; ++col) jacobians[N + 1][m * 3 + col] = k * chain_total[10 + col];
+        for (int col = 0; col < 3; ++col) jacobians[N + 1][m * 3 + col] = kd * chain_total[10 + col];
     }
     if (jacobians[N + 2])
-      for (int c = 0; c < kIlluminationSize; ++c) jacobians[N + 2][m * kIlluminationSize + c] = k * K * dE_da[c];
-    if (jacobians[N + 3]) jacobians[N + 3][m] = k * K * dE_drho;
+      for (int c = 0; c < kIlluminationSize; ++c) jacobians[N + 2][m * kIlluminationSize + c] = kd * K * dE_da[c];
+    if (jacobians[N + 3]) jacobians[N + 3][m] = kd * K * dE_drho;
     if (jacobians[N + 4]) jacobians[N + 4][m] = k;
     if (jacobians[N + 5])
-      for (int c = 0; c < JJ; ++c) jacobians[N + 5][m * JJ + c] = k * 2 * w[c] * K * (G[c] - E / S);
+      for (int c = 0; c < JJ; ++c) jacobians[N + 5][m * JJ + c] = kd * KernelWeightSlope(w[c], options_.signed_psf) * K * (G[c] - E / S);
     if (jacobians[N + 6]) {
-      jacobians[N + 6][m * 2] = k * r2 * E / (N * S);
-      jacobians[N + 6][m * 2 + 1] = k * r2 * r2 * E / (N * S);
+      jacobians[N + 6][m * 2] = kd * r2 * E / (N * S);
+      jacobians[N + 6][m * 2 + 1] = kd * r2 * r2 * E / (N * S);
     }
+    if (jacobians[N + 7]) jacobians[N + 7][m] = k * dR_dgamma;
   }
   return true;
 }

@@ -8,8 +8,8 @@
 // Inner parameter blocks, in order:
 //   pose_0 ... pose_{N-1}   [phi, p] of the IMU pose spline at each instant (6 each)
 //   q_cam_imu (4, Eigen x, y, z, w), t_cam_imu (3)
-//   illumination (6), reflectance_black (1), response_offset (1), psf square-root weights (J*J),
-//   vignetting (2)
+//   illumination (6), reflectance_black (1), response_offset (1), psf parameters (J*J: square roots
+//   of the weights, or the weights of a signed kernel), vignetting (2), response_gamma (1)
 //
 // Derivatives are written out (the chain rule through the ray-plane intersection, the box-filtered
 // texture and the photometric terms, with the small pose chain differentiated by jets): a frame

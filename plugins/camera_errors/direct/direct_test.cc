@@ -10,6 +10,7 @@
 #include <cmath>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 
 #include "core/simulation/render.h"
@@ -105,7 +106,7 @@ struct PixelsCost {
     const int b = 2 * N;
     for (size_t k = 0; k < pixels.size(); ++k)
       if (!PredictIntensity<T>(pixels[k], *rays, options, *texture, frame, R_ptr.data(), t_ptr.data(), p[b], p[b + 1][0],
-                               p[b + 2][0], p[b + 3], p[b + 4], &residuals[k]))
+                               p[b + 2][0], p[b + 3], p[b + 4], p[b + 5][0], &residuals[k]))
         return false;
     return true;
   }
@@ -155,6 +156,7 @@ TEST(ImageFormation, DerivativesMatchCentralDifferences) {
   params.push_back({12});                                                // o
   params.push_back({0.5, 0.8, 0.45, 0.9, 1.0, 0.85, 0.4, 0.75, 0.5});  // sqrt weights
   params.push_back({-0.1, 0.02});                                        // vignetting
+  params.push_back({1.8});                                               // response gamma
   // Pixels near edges of the pattern (where the derivatives are not zero), from a rendered view.
   const Pose middle = GridView(0.254, -0.203);
   const auto image = RenderFormation(*Rays(), texture, {middle}, FormationParameters(), FormationOptions());
@@ -214,7 +216,7 @@ struct ReferenceFrameCost {
     for (size_t k = 0; k < pixels.size(); ++k) {
       T b;
       if (!PredictIntensity<T>(pixels[k], *rays, options, *texture, frame, R_ptr.data(), t_ptr.data(), p[N + 2], p[N + 3][0],
-                               p[N + 4][0], p[N + 5], p[N + 6], &b))
+                               p[N + 4][0], p[N + 5], p[N + 6], p[N + 7][0], &b))
         return false;
       residuals[k] = (b - static_cast<double>(pixels[k].measured)) / sigma;
     }
@@ -254,11 +256,23 @@ std::vector<std::vector<double>> FrameParameters(const FormationOptions& o) {
   for (int k = 0; k < o.psf_weights(); ++k) w.push_back(0.4 + 0.6 * std::exp(-0.3 * std::abs(k - o.psf_weights() / 2)));
   p.push_back(w);
   p.push_back({-0.1, 0.02});
+  p.push_back({1.6});  // a gamma response
   return p;
 }
 
+void ExpectWrittenOutDerivativesOfTheFormation(const FormationOptions& o);
+
+// Both kernel parametrisations: W = w^2, and a signed kernel (W = w, one weight negative).
 TEST(DirectFrameError, WrittenOutDerivativesAreThoseOfTheFormation) {
-  const FormationOptions o = SmallFormation();
+  for (const bool signed_psf : {false, true}) {
+    SCOPED_TRACE(signed_psf ? "signed kernel" : "W = w^2");
+    FormationOptions o = SmallFormation();
+    o.signed_psf = signed_psf;
+    ExpectWrittenOutDerivativesOfTheFormation(o);
+  }
+}
+
+void ExpectWrittenOutDerivativesOfTheFormation(const FormationOptions& o) {
   const Pose view = GridView();
   auto texture = std::make_shared<TargetTexture>(kGrid);
   const std::vector<PixelSample> pixels = EdgePixels(view, o, 20, 8);
@@ -266,7 +280,8 @@ TEST(DirectFrameError, WrittenOutDerivativesAreThoseOfTheFormation) {
   const DirectFrameError ours(pixels, Rays(), o, texture, view.R, 2.0);
   auto* ref = new ceres::DynamicAutoDiffCostFunction<ReferenceFrameCost, 8>(
       new ReferenceFrameCost{pixels, o, Rays().get(), texture.get(), IlluminationFrame::Of(*texture), view.R, 2.0});
-  const auto params = FrameParameters(o);
+  auto params = FrameParameters(o);
+  if (o.signed_psf) params[o.blur_poses + 5][1] = -0.3;  // a negative lobe
   for (const auto& b : params) ref->AddParameterBlock(static_cast<int>(b.size()));
   ref->SetNumResiduals(static_cast<int>(pixels.size()));
   std::unique_ptr<ceres::CostFunction> reference(ref);
@@ -356,7 +371,7 @@ TEST(DirectFrameError, QrReducedFrameHasTheCostGradientAndGaussNewtonMatrixOfThe
   auto full = make(false), reduced = make(true);
   ASSERT_TRUE(full && reduced);
   ASSERT_TRUE(reduced->compressed());
-  const int inner_cols = 6 * o.blur_poses + 4 + 3 + 6 + 1 + 1 + o.psf_weights() + 2;
+  const int inner_cols = 6 * o.blur_poses + 4 + 3 + 6 + 1 + 1 + o.psf_weights() + 2 + 1;
   EXPECT_EQ(reduced->num_residuals(), inner_cols + 1);
   std::vector<std::vector<double>> p;
   for (size_t b = 0; b < full->blocks().size(); ++b)
@@ -426,7 +441,7 @@ std::pair<std::vector<float>, RenderedImage> RenderBoth(const Pose& T_target_cam
   p.illumination[0] = 210;
   p.reflectance_black = 0;
   p.response_offset = 20;
-  p.psf_sqrt_weights = psf;
+  p.psf_parameters = psf;
   RenderOptions r;
   r.supersampling = 16;
   r.blur_sigma_px = blur_sigma_px;
@@ -565,7 +580,7 @@ TEST(PsfEstimation, RecoversTheRenderedKernelFromStaticFramesWithinItsSigmas) {
       W.push_back(std::exp(-0.5 * (a * a / (0.75 * 0.75) + b * b / (0.45 * 0.45))));
     }
   const double W_max = *std::max_element(W.begin(), W.end());
-  for (double x : W) truth.psf_sqrt_weights.push_back(std::sqrt(x));
+  for (double x : W) truth.psf_parameters.push_back(std::sqrt(x));
   auto texture = std::make_shared<TargetTexture>(kGrid);
   std::mt19937 rng(21);
   std::vector<StaticFrame> frames;
@@ -642,6 +657,197 @@ TEST(PsfGauge, HoldsTheScaleAndCentroidWithItsDerivatives) {
   cost->SetNumResiduals(PsfGauge::kResiduals);
   std::unique_ptr<ceres::CostFunction> owned(cost);
   testing::ExpectJacobiansMatchNumeric(*owned, {shifted}, 1e-6);
+}
+
+// A signed kernel's gauge: W = w itself, so a negative weight pulls the centroid the other way.
+TEST(PsfGauge, SignedKernelsCentroidAndDerivatives) {
+  const int J = 3;
+  const double mu = 1.0;
+  std::vector<double> w = {-0.05, -0.1, -0.05, -0.1, 1.0, -0.1, -0.05, -0.1, -0.05};  // sum 0.4
+  const PsfGauge gauge{J, mu, 0.4, 1e-3, 1e-3, true};
+  double r[PsfGauge::kResiduals];
+  ASSERT_TRUE(gauge(w.data(), r));
+  for (double x : r) EXPECT_NEAR(x, 0, 1e-9) << "a centred kernel of the starting sum";
+  // More negative weight on the right: the sum drops to 0.3, the centroid moves left to
+  // (right column -0.3, left column -0.2) -0.1 / 0.3 px.
+  w[5] = -0.2;
+  ASSERT_TRUE(gauge(w.data(), r));
+  EXPECT_NEAR(r[0], (0.3 - 0.4) / (0.4 * 1e-3), 1e-6);
+  EXPECT_NEAR(r[1], -0.1 / 0.3 / 1e-3, 1e-6);
+  EXPECT_NEAR(r[2], 0, 1e-9);
+  auto* cost = new ceres::DynamicAutoDiffCostFunction<PsfGauge, 16>(new PsfGauge(gauge));
+  cost->AddParameterBlock(J * J);
+  cost->SetNumResiduals(PsfGauge::kResiduals);
+  std::unique_ptr<ceres::CostFunction> owned(cost);
+  testing::ExpectJacobiansMatchNumeric(*owned, {w}, 1e-6);
+}
+
+// A sharpened image, as a phone's or a webcam's processing makes it: render.h's (independent)
+// static views, defocus sigma 0.7 px, then an unsharp mask I + a (I - G_s * I) by OpenCV (a = 1,
+// s = 1 px), then noise 2 and 8-bit rounding. Its edges undershoot and overshoot, which no positive
+// kernel renders. The effective kernel is (1 + a) g - a G_s * g for render.h's defocus g, both on
+// the pixel grid: at mu = 1 px this formation's kernel is exactly such a kernel (a pixel's box at
+// each weight), and 9 x 9 holds it to 0.5 % of its peak. A signed kernel finds it and leaves the
+// noise; the positive one (W = w^2) cannot and leaves edge residuals.
+TEST(PsfEstimation, SignedKernelFindsTheSharpenedImagesKernel) {
+  const int J = 9;
+  const double blur = 0.7, a = 1.0, s = 1.0;
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  const auto camera = Camera();
+  std::mt19937 rng(23);
+  std::vector<cv::Mat> images;
+  std::vector<Pose> views = StaticViews();
+  for (const Pose& view : views) {
+    RenderOptions r;
+    r.supersampling = 8;
+    r.blur_sigma_px = blur;
+    r.noise_sigma = 0;
+    r.black = 40, r.white = 200;
+    r.vignetting = 0.3;
+    r.seed = rng();
+    const RenderedImage img = RenderTarget(*camera, kGrid, view.Inverse(), r);
+    cv::Mat I;
+    cv::Mat(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data())).convertTo(I, CV_32F);
+    cv::Mat blurred;
+    cv::GaussianBlur(I, blurred, cv::Size(0, 0), s);
+    const cv::Mat sharpened = (1 + a) * I - a * blurred;
+    std::normal_distribution<double> noise(0, 2.0);
+    cv::Mat out(480, 752, CV_8U);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 752; ++u) out.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(sharpened.at<float>(v, u) + noise(rng));
+    images.push_back(out);
+  }
+  // The effective kernel: the same operations on render.h's defocus kernel.
+  cv::Mat g(31, 31, CV_32F, cv::Scalar(0));
+  const int radius = static_cast<int>(std::ceil(3 * blur));  // render.h's GaussianBlur's
+  for (int j = -radius; j <= radius; ++j)
+    for (int i = -radius; i <= radius; ++i)
+      g.at<float>(15 + j, 15 + i) = static_cast<float>(std::exp(-0.5 * (i * i + j * j) / (blur * blur)));
+  cv::Mat g_blurred;
+  cv::GaussianBlur(g, g_blurred, cv::Size(0, 0), s);
+  const cv::Mat effective = (1 + a) * g - a * g_blurred;
+  std::vector<double> truth;
+  for (int j = 0; j < J; ++j)
+    for (int i = 0; i < J; ++i) truth.push_back(effective.at<float>(15 + j - J / 2, 15 + i - J / 2));
+  const double top = *std::max_element(truth.begin(), truth.end());
+  for (double& x : truth) x /= top;
+  double truth_min = *std::min_element(truth.begin(), truth.end());
+  ASSERT_LT(truth_min, -0.02) << "the mask makes negative lobes";
+  double rms[2] = {0, 0};
+  for (const bool signed_psf : {false, true}) {
+    FormationOptions o;
+    o.psf_size = J;
+    o.psf_step_px = 1.0;
+    o.blur_poses = 1;
+    o.signed_psf = signed_psf;
+    std::vector<StaticFrame> frames;
+    for (size_t k = 0; k < views.size(); ++k)
+      frames.push_back({CapturedPixels(images[k], views[k], o, 3000), Perturbed(views[k], static_cast<int>(k))});
+    FormationParameters start;
+    PsfEstimationOptions po = PaperStart(o, &start);
+    po.estimate_vignetting = true;
+    const PsfEstimate e = EstimatePsf(frames, Rays(), texture, start, po);
+    rms[signed_psf] = e.rms;
+    if (!signed_psf) continue;
+    double worst = 0, e_min = 0;
+    for (int k = 0; k < J * J; ++k) worst = std::max(worst, std::abs(e.kernel[k] - truth[k])), e_min = std::min(e_min, e.kernel[k]);
+    RecordProperty("largest_kernel_error", std::to_string(worst));
+    RecordProperty("kernel_min", std::to_string(e_min));
+    RecordProperty("truth_min", std::to_string(truth_min));
+    // As in FindsTheIndependentRenderersDefocus: no weight further than 0.1 of the peak from the
+    // effective kernel (the renderers' difference and the noise), and the negative lobe found.
+    EXPECT_LT(worst, 0.1);
+    EXPECT_NEAR(e_min, truth_min, 0.05);
+  }
+  RecordProperty("rms_positive_kernel", std::to_string(rms[0]));
+  RecordProperty("rms_signed_kernel", std::to_string(rms[1]));
+  // The signed kernel's residuals are the noise: 2 levels and the final rounding, and what the
+  // mask M = (1 + a) delta - a G_s passes of render.h's own rounding (1/12 level^2) and of its
+  // difference from this formation at edges, amplified by M's white-noise gain |M|_2 (M sums to
+  // 1). That difference, at 8 x 8 samples per pixel and a defocus like this one, is 0.73 levels RMS
+  // (FindsTheIndependentRenderersDefocus below: its residuals 2.149 against the noise's 2.021).
+  // The positive kernel's residuals are not the noise.
+  cv::Mat delta(31, 31, CV_32F, cv::Scalar(0)), delta_blurred;
+  delta.at<float>(15, 15) = 1;
+  cv::GaussianBlur(delta, delta_blurred, cv::Size(0, 0), s);
+  const cv::Mat mask = (1 + a) * delta - a * delta_blurred;
+  const double gain2 = mask.dot(mask);
+  const double floor = std::sqrt(4 + 1.0 / 12 + gain2 * (1.0 / 12 + 0.73 * 0.73));
+  RecordProperty("noise_floor", std::to_string(floor));
+  RecordProperty("mask_gain", std::to_string(std::sqrt(gain2)));
+  EXPECT_LT(rms[1], floor);
+  EXPECT_GT(rms[0], 3 * rms[1]);
+}
+
+// An image encoded for display (sRGB-like: I = 255 (L / 255)^(1 / 2.2) of the linear L), as
+// phones and webcams deliver them: render.h's (independent) static views, defocus 1 px, black 20
+// and white 230 in linear light, encoded by OpenCV's lookup table, then noise 2 and 8-bit rounding.
+// A linear response reads the encoded edges as moved towards the dark side (the white print
+// dilated) and leaves residuals of opposite signs either side of every edge; with the response's
+// gamma estimated (starting linear, gamma 1) the fit finds 2.2 within 4 of its sigmas, the kernel
+// render.h's, and leaves the noise.
+TEST(PsfEstimation, ResponseGammaOfADisplayEncodedImage) {
+  const double gamma = 2.2;
+  auto texture = std::make_shared<TargetTexture>(kGrid);
+  const auto camera = Camera();
+  cv::Mat lut(1, 256, CV_8U);
+  for (int k = 0; k < 256; ++k) lut.at<uint8_t>(k) = cv::saturate_cast<uint8_t>(255 * std::pow(k / 255.0, 1 / gamma));
+  std::mt19937 rng(24);
+  std::vector<Pose> views = StaticViews();
+  views.resize(4);
+  std::vector<cv::Mat> images;
+  for (const Pose& view : views) {
+    RenderOptions r;
+    r.supersampling = 8;
+    r.blur_sigma_px = 1.0;
+    r.noise_sigma = 0;
+    r.black = 20, r.white = 230;
+    r.seed = rng();
+    const RenderedImage img = RenderTarget(*camera, kGrid, view.Inverse(), r);
+    cv::Mat encoded;
+    cv::LUT(cv::Mat(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data())), lut, encoded);
+    std::normal_distribution<double> noise(0, 2.0);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 752; ++u) encoded.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(encoded.at<uint8_t>(v, u) + noise(rng));
+    images.push_back(encoded);
+  }
+  FormationOptions o;
+  o.psf_size = 7;
+  o.psf_step_px = 1.0;
+  o.blur_poses = 1;
+  double rms[2] = {0, 0};
+  for (const bool estimate_gamma : {false, true}) {
+    std::vector<StaticFrame> frames;
+    for (size_t k = 0; k < views.size(); ++k)
+      frames.push_back({CapturedPixels(images[k], views[k], o, 3000), Perturbed(views[k], static_cast<int>(k))});
+    FormationParameters start;
+    PsfEstimationOptions po = PaperStart(o, &start);
+    po.estimate_response_gamma = estimate_gamma;
+    po.estimate_response_offset = false;  // an encoded image has none (the camera took its black level off)
+    const PsfEstimate e = EstimatePsf(frames, Rays(), texture, start, po);
+    rms[estimate_gamma] = e.rms;
+    if (!estimate_gamma) continue;
+    RecordProperty("gamma", std::to_string(e.parameters.response_gamma));
+    RecordProperty("gamma_sigma", std::to_string(e.response_gamma_sigma));
+    RecordProperty("offset", std::to_string(e.parameters.response_offset));
+    RecordProperty("a0", std::to_string(e.parameters.illumination[0]));
+    RecordProperty("rho_b", std::to_string(e.parameters.reflectance_black));
+    ASSERT_GT(e.response_gamma_sigma, 0);
+    EXPECT_NEAR(e.parameters.response_gamma, gamma, 4 * e.response_gamma_sigma);
+    double worst = 0;
+    for (int j = 0; j < 7; ++j)
+      for (int i = 0; i < 7; ++i)
+        worst = std::max(worst, std::abs(e.kernel[j * 7 + i] - std::exp(-0.5 * ((i - 3) * (i - 3) + (j - 3) * (j - 3)))));
+    RecordProperty("largest_kernel_error", std::to_string(worst));
+    EXPECT_LT(worst, 0.1) << "as in FindsTheIndependentRenderersDefocus";
+  }
+  RecordProperty("rms_linear", std::to_string(rms[0]));
+  RecordProperty("rms_gamma", std::to_string(rms[1]));
+  // The noise (2 levels, rounding) and render.h's difference from this formation at edges (0.73
+  // levels RMS, FindsTheIndependentRenderersDefocus), the latter steepened by the encoding's slope
+  // where it is largest on the edges (at the black level: (1 / 2.2) (20 / 255)^(1 / 2.2 - 1) = 1.9).
+  EXPECT_LT(rms[1], std::sqrt(4 + 1.0 / 12 + 1.9 * 1.9 * (1.0 / 12 + 0.73 * 0.73)));
+  EXPECT_GT(rms[0], 2 * rms[1]);
 }
 
 // The same estimate from render.h's images (independent: point samples, a Gaussian defocus of
@@ -783,7 +989,7 @@ TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
   ASSERT_GT(pixels.size(), 3000u);
   auto texture = std::make_shared<TargetTexture>(kGrid);
   double q[4] = {0, 0, 0, 1}, t_cam_imu[3] = {0, 0, 0};
-  double illumination[6] = {210, 0, 0, 0, 0, 0}, rho_b = 0, offset = 20, w[4] = {1, 1, 1, 1}, vignetting[2] = {0, 0};
+  double illumination[6] = {210, 0, 0, 0, 0, 0}, rho_b = 0, offset = 20, w[4] = {1, 1, 1, 1}, vignetting[2] = {0, 0}, gamma = 1;
   double d = 0, exposure = 0.001;
   SplineFactorSpec spec;
   for (int n = 0; n < o.blur_poses; ++n) {
@@ -791,7 +997,7 @@ TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
     term.exposure_fraction = ExposureFraction(n, o.blur_poses);
     spec.terms.push_back(term);
   }
-  spec.static_blocks = {{q, 4}, {t_cam_imu, 3}, {illumination, 6}, {&rho_b, 1}, {&offset, 1}, {w, 4}, {vignetting, 2}};
+  spec.static_blocks = {{q, 4}, {t_cam_imu, 3}, {illumination, 6}, {&rho_b, 1}, {&offset, 1}, {w, 4}, {vignetting, 2}, {&gamma, 1}};
   spec.time_offset = &d;
   spec.offset_padding_s = 0.01;
   spec.exposure_time = &exposure;

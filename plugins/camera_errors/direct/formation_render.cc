@@ -49,7 +49,7 @@ std::vector<float> RenderFormation(const RayTable& table, const TargetTexture& t
   if (T_target_cam.empty()) VICAL_THROW("direct render: no pose to render");
   FormationOptions o = options;
   o.blur_poses = static_cast<int>(T_target_cam.size());
-  std::vector<double> weights = p.psf_sqrt_weights;
+  std::vector<double> weights = p.psf_parameters;
   if (weights.empty()) weights.assign(o.psf_weights(), 1.0);
   if (static_cast<int>(weights.size()) != o.psf_weights())
     VICAL_THROW("direct render: " << weights.size() << " PSF weights for a " << o.psf_size << " x " << o.psf_size << " kernel");
@@ -80,9 +80,9 @@ std::vector<float> RenderFormation(const RayTable& table, const TargetTexture& t
       double b = 0;
       const bool near = SeesPattern(table, texture, u, v, middle, px.half_footprint_m, o.psf_step_px, far_px);
       const bool ok = near ? PredictIntensity<double>(px, table, o, texture, frame, R_ptr.data(), t_ptr.data(), p.illumination,
-                                                      p.reflectance_black, p.response_offset, weights.data(), p.vignetting, &b)
+                                                      p.reflectance_black, p.response_offset, weights.data(), p.vignetting, p.response_gamma, &b)
                            : PredictIntensity<double>(px, table, plain, texture, frame, &middle_R, &middle_t, p.illumination,
-                                                      p.reflectance_black, p.response_offset, &one, p.vignetting, &b);
+                                                      p.reflectance_black, p.response_offset, &one, p.vignetting, p.response_gamma, &b);
       if (ok) image[static_cast<size_t>(v) * w + u] = static_cast<float>(b);
     }
   return image;
@@ -115,7 +115,7 @@ std::vector<float> FormationImageRenderer::Render(const std::vector<Pose>& T_cam
   p.illumination[2] = 0.5 * s.light_gradient_y * s.white;
   p.reflectance_black = s.black / s.white;
   p.response_offset = 0;
-  p.psf_sqrt_weights = DefocusKernelSqrt(options_.psf_size, options_.psf_step_px, s.blur_sigma_px);
+  p.psf_parameters = DefocusKernelSqrt(options_.psf_size, options_.psf_step_px, s.blur_sigma_px);
   p.vignetting[0] = -s.vignetting;
   std::vector<Pose> T_target_cam;
   for (const Pose& T : T_cam_target) T_target_cam.push_back(T.Inverse());

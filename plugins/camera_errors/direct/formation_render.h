@@ -18,8 +18,9 @@ struct FormationParameters {
   double illumination[kIlluminationSize] = {200, 0, 0, 0, 0, 0};
   double reflectance_black = 0.1;
   double response_offset = 10;
-  std::vector<double> psf_sqrt_weights;  // J x J; empty: all 1 (a box of J mu pixels)
+  std::vector<double> psf_parameters;  // J x J; empty: all 1 (a box of J mu pixels)
   double vignetting[kVignettingSize] = {0, 0};
+  double response_gamma = 1;  // 1: a linear response
 };
 
 // h for pixel (u, v) seen at T_target_cam: half the side of the square with the area of the

@@ -22,15 +22,23 @@
 //   target point relative to the pattern's centre in units of its half extent (the paper's
 //   polynomial in better-conditioned units).
 // - PSF (eq. 20): a J x J kernel at spacing mu [px], W_ij = w_ij^2 from the estimated square roots
-//   w (positive weights, eq. 22's parametrisation). The kernel enters divided by its sum, so its
-//   scale is not a parameter (the paper normalises to max W = 1 instead, which the report shows;
-//   the brightness it leaves is carried by a0 either way).
+//   w (positive weights, eq. 22's parametrisation), or with `signed_psf` W_ij = w_ij: weights of
+//   either sign, for images a camera's processing sharpened (a phone's, a webcam's: edges that
+//   undershoot on the dark side and overshoot on the bright one, which no positive kernel makes).
+//   The kernel enters divided by its sum, so its scale is not a parameter (the paper normalises to
+//   max W = 1 instead, which the report shows; the brightness it leaves is carried by a0 either way).
 // - Exposure (eq. 21): the mean over the N poses. The paper's factor t_e / N would make the image
 //   black at the initial t_e = 0; brightness is a0's, t_e only spreads the poses.
 // - Vignetting (effect "vignetting"; neutral 0): V = 1 + v0 r^2 + v1 r^4, r the distance from the
 //   image centre over the half diagonal.
-// - Response (eq. 23): linear, slope 1 (any slope is a0's), offset o.
+// - Response (eq. 23 and beyond): I = o + S (L / S)^(1 / gamma), L the linear prediction above, S
+//   = 255 levels (a 16-bit image's levels are on the 8-bit scale), offset o. gamma = 1 (the
+//   paper's): linear, slope 1 (any slope is a0's). Effect "response-gamma": images a camera encoded
+//   for display (a phone's, a webcam's: sRGB, about 2.2), whose bright regions look dilated to a
+//   linear model (an edge's 50 % crossing moves towards the dark side).
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -41,11 +49,24 @@ namespace vical::direct {
 
 constexpr int kIlluminationSize = 6;
 constexpr int kVignettingSize = 2;
+constexpr double kResponseFullScale = 255.0;  // S [levels]
+// Linear predictions at or below this [levels] are taken at it by a gamma curve (no power of a
+// negative number; a real image's black is far above it), and left as they are at gamma = 1.
+constexpr double kResponseFloor = 1e-3;
+
+// The response curve S (L / S)^(1 / gamma) of a linear prediction L [levels] (offset excluded).
+template <typename T>
+T ResponseCurve(const T& L, const T& gamma) {
+  using std::pow;
+  if (!(RealPart(L) > kResponseFloor)) return RealPart(gamma) == 1.0 ? L : T(kResponseFloor);
+  return kResponseFullScale * pow(L / kResponseFullScale, 1.0 / gamma);
+}
 
 struct FormationOptions {
   int psf_size = 5;          // J: the kernel has J x J samples
   double psf_step_px = 0.5;  // mu: their spacing [px]
   int blur_poses = 5;        // N: poses over the exposure; 1: no motion blur
+  bool signed_psf = false;   // W = w (either sign) instead of w^2
   void Check() const {
     if (psf_size < 1 || psf_size > 15) VICAL_THROW("direct: psf_size " << psf_size << " must be 1 to 15");
     if (!(psf_step_px > 0 && psf_step_px <= 2)) VICAL_THROW("direct: psf_step_px " << psf_step_px << " must be in (0, 2]");
@@ -53,6 +74,33 @@ struct FormationOptions {
   }
   int psf_weights() const { return psf_size * psf_size; }
 };
+
+// A kernel weight W from its parameter w, and dW/dw.
+template <typename T>
+T KernelWeight(const T& w, bool signed_psf) {
+  return signed_psf ? w : w * w;
+}
+inline double KernelWeightSlope(double w, bool signed_psf) { return signed_psf ? 1.0 : 2.0 * w; }
+
+// The parameters w of a kernel W (any scale; taken to max W = 1): square roots, or W itself for a
+// signed kernel (an unsigned kernel's negative weights become 0).
+inline std::vector<double> KernelParameters(const std::vector<double>& W, bool signed_psf) {
+  double top = 0;
+  for (double x : W) top = std::max(top, x);
+  std::vector<double> w;
+  for (double x : W) w.push_back(top > 0 ? (signed_psf ? x / top : std::sqrt(std::max(0.0, x / top))) : 1.0);
+  return w;
+}
+
+// The kernel W of parameters w, normalised to max W = 1 (the paper's and the report's form).
+inline std::vector<double> KernelWeights(const std::vector<double>& w, bool signed_psf) {
+  std::vector<double> W;
+  double top = 0;
+  for (double x : w) W.push_back(KernelWeight(x, signed_psf)), top = std::max(top, W.back());
+  if (top > 0)
+    for (double& x : W) x /= top;
+  return W;
+}
 
 // The time of pose n of N over an exposure t_e, as a fraction of t_e from its centre: the midpoint
 // of its N-th part, (n + 1/2) / N - 1/2.
@@ -122,19 +170,19 @@ struct PixelSample {
 };
 
 // The predicted grey level of `px` (the equation above), its rays from `table`. `R_target_cam[n]` (9 values, row-major)
-// and `t_target_cam[n]` (3) for n < N; illumination a (6), rho_b, o, the J x J square-root weights
-// (row j, column i), vignetting v (2). False where a sub-sample's ray does not meet the target plane
+// and `t_target_cam[n]` (3) for n < N; illumination a (6), rho_b, o, the J x J kernel parameters w
+// (row j, column i), vignetting v (2), the response's gamma. False where a sub-sample's ray does not meet the target plane
 // in front of the camera.
 template <typename T>
 bool PredictIntensity(const PixelSample& px, const RayTable& table, const FormationOptions& o,
                       const TargetTexture& texture, const IlluminationFrame& frame, const T* const* R_target_cam, const T* const* t_target_cam,
                       const T* illumination, const T& reflectance_black, const T& response_offset,
-                      const T* psf_sqrt_weights, const T* vignetting, T* intensity) {
+                      const T* psf_parameters, const T* vignetting, const T& response_gamma, T* intensity) {
   const int J = o.psf_size;
   const double h = px.half_footprint_m, centre = 0.5 * (J - 1);
   const float* ray = table.rays(px.u, px.v);
   T weight_sum(0.0);
-  for (int k = 0; k < J * J; ++k) weight_sum += psf_sqrt_weights[k] * psf_sqrt_weights[k];
+  for (int k = 0; k < J * J; ++k) weight_sum += KernelWeight(psf_parameters[k], o.signed_psf);
   T exposure(0.0);
   for (int n = 0; n < o.blur_poses; ++n) {
     const T* R = R_target_cam[n];
@@ -153,13 +201,13 @@ bool PredictIntensity(const PixelSample& px, const RayTable& table, const Format
         const T xn = (x - frame.cx) / frame.half_extent, yn = (y - frame.cy) / frame.half_extent;
         const T alpha = illumination[0] + illumination[1] * xn + illumination[2] * yn + illumination[3] * xn * xn +
                         illumination[4] * yn * yn + illumination[5] * xn * yn;
-        const T& w = psf_sqrt_weights[j * J + i];
-        exposure += w * w * alpha * rho;
+        exposure += KernelWeight(psf_parameters[j * J + i], o.signed_psf) * alpha * rho;
       }
   }
   const double r2 = table.radius2(px.u, px.v);
   const T gain = 1.0 + vignetting[0] * r2 + vignetting[1] * r2 * r2;
-  *intensity = response_offset + gain * exposure / (static_cast<double>(o.blur_poses) * weight_sum);
+  const T linear = gain * exposure / (static_cast<double>(o.blur_poses) * weight_sum);
+  *intensity = response_offset + ResponseCurve(linear, response_gamma);
   return true;
 }
 

@@ -40,17 +40,19 @@ PsfEstimate EstimatePsf(const std::vector<StaticFrame>& frames, std::shared_ptr<
   // The paper starts flat; over a kernel of several pixels a flat start is a heavy blur, from which
   // the fit was seen to settle on a ring (neighbours high, centre low) with residuals twice the
   // noise; from 0.7 px it crawled for 100 iterations on render.h's sigma-1 defocus.
-  std::vector<double> w = initial.psf_sqrt_weights;
+  std::vector<double> w = initial.psf_parameters;
   const double kStartSigma = 1.0;  // [px]
   if (w.empty())
     for (int j = 0; j < J; ++j)
       for (int i = 0; i < J; ++i) {
         const double di = fo.psf_step_px * (i - 0.5 * (J - 1)), dj = fo.psf_step_px * (j - 0.5 * (J - 1));
-        w.push_back(std::exp(-(di * di + dj * dj) / (4 * kStartSigma * kStartSigma)));  // sqrt of exp(-r^2 / (2 sigma^2))
+        const double W = std::exp(-(di * di + dj * dj) / (2 * kStartSigma * kStartSigma));
+        w.push_back(fo.signed_psf ? W : std::sqrt(W));
       }
   if (static_cast<int>(w.size()) != JJ) VICAL_THROW("psf estimation: " << w.size() << " initial weights for " << JJ);
   w[centre] = 1.0;  // the scale the centre holds
   std::vector<double> vignetting(initial.vignetting, initial.vignetting + kVignettingSize);
+  double gamma = initial.response_gamma;
   double q[4] = {0, 0, 0, 1}, t_cam_imu[3] = {0, 0, 0};  // T_cam_imu = identity: the poses are T_target_cam
   std::vector<std::array<double, 6>> poses(frames.size());
   ceres::Problem::Options po;
@@ -62,13 +64,13 @@ PsfEstimate EstimatePsf(const std::vector<StaticFrame>& frames, std::shared_ptr<
     poses[k] = {0, 0, 0, frames[k].T_target_cam.t.x(), frames[k].T_target_cam.t.y(), frames[k].T_target_cam.t.z()};
     problem.AddResidualBlock(new DirectFrameError(frames[k].pixels, rays, fo, texture, frames[k].T_target_cam.R, options.sigma),
                              nullptr, {poses[k].data(), q, t_cam_imu, illumination.data(), &rho_b, &offset, w.data(),
-                                       vignetting.data()});
+                                       vignetting.data(), &gamma});
     residuals += static_cast<long>(frames[k].pixels.size());
   }
   if (JJ > 1) {
     // The centroid held (to 0.01 kernel steps); the scale by the held centre weight.
     auto* centroid = new ceres::DynamicAutoDiffCostFunction<direct::PsfGauge, 16>(
-        new direct::PsfGauge{J, fo.psf_step_px, 1.0, 0.0, 0.01 * fo.psf_step_px});
+        new direct::PsfGauge{J, fo.psf_step_px, 1.0, 0.0, 0.01 * fo.psf_step_px, fo.signed_psf});
     centroid->AddParameterBlock(JJ);
     centroid->SetNumResiduals(direct::PsfGauge::kResiduals);
     problem.AddResidualBlock(centroid, nullptr, w.data());
@@ -76,6 +78,9 @@ PsfEstimate EstimatePsf(const std::vector<StaticFrame>& frames, std::shared_ptr<
   problem.SetParameterBlockConstant(q);
   problem.SetParameterBlockConstant(t_cam_imu);
   if (!options.estimate_vignetting) problem.SetParameterBlockConstant(vignetting.data());
+  if (!options.estimate_response_offset) problem.SetParameterBlockConstant(&offset);
+  if (!options.estimate_response_gamma) problem.SetParameterBlockConstant(&gamma);
+  else problem.SetParameterLowerBound(&gamma, 0, 0.2);
   if (JJ > 1) problem.SetManifold(w.data(), new ceres::SubsetManifold(JJ, {centre}));
   else problem.SetParameterBlockConstant(w.data());
   ceres::Solver::Options so;
@@ -103,28 +108,39 @@ PsfEstimate EstimatePsf(const std::vector<StaticFrame>& frames, std::shared_ptr<
   std::copy(illumination.begin(), illumination.end(), out.parameters.illumination);
   out.parameters.reflectance_black = rho_b;
   out.parameters.response_offset = offset;
-  out.parameters.psf_sqrt_weights = w;
+  out.parameters.psf_parameters = w;
   std::copy(vignetting.begin(), vignetting.end(), out.parameters.vignetting);
+  out.parameters.response_gamma = gamma;
   for (size_t k = 0; k < frames.size(); ++k) {
     const Eigen::Vector3d phi(poses[k][0], poses[k][1], poses[k][2]);
     out.T_target_cam.push_back(Pose(frames[k].T_target_cam.R * ExpSO3<double>(phi), {poses[k][3], poses[k][4], poses[k][5]}));
   }
   double W_max = 0;
-  for (double x : w) W_max = std::max(W_max, x * x);
-  for (double x : w) out.kernel.push_back(x * x / W_max);
-  // Sigmas of W = w^2 / max: 2 |w| sigma(w) / max (the normalising weight taken as exact; it is
-  // the held centre where the kernel peaks there).
+  for (double x : w) W_max = std::max(W_max, KernelWeight(x, fo.signed_psf));
+  out.kernel = KernelWeights(w, fo.signed_psf);
+  // Sigmas of W / max: |dW/dw| sigma(w) / max (the normalising weight taken as exact; it is the
+  // held centre where the kernel peaks there).
   out.kernel_sigma.assign(JJ, 0.0);
-  if (JJ > 1) {
+  if (JJ > 1 || options.estimate_response_gamma) {
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::DENSE_SVD;
     co.null_space_rank = -1;
     ceres::Covariance cov(co);
-    const std::vector<std::pair<const double*, const double*>> block = {{w.data(), w.data()}};
-    if (cov.Compute(block, &problem)) {
-      std::vector<double> C(static_cast<size_t>(JJ) * JJ);
-      cov.GetCovarianceBlock(w.data(), w.data(), C.data());
-      for (int k = 0; k < JJ; ++k) out.kernel_sigma[k] = 2 * std::abs(w[k]) * std::sqrt(std::max(0.0, C[k * JJ + k])) / W_max;
+    std::vector<std::pair<const double*, const double*>> blocks;
+    if (JJ > 1) blocks.push_back({w.data(), w.data()});
+    if (options.estimate_response_gamma) blocks.push_back({&gamma, &gamma});
+    if (cov.Compute(blocks, &problem)) {
+      if (JJ > 1) {
+        std::vector<double> C(static_cast<size_t>(JJ) * JJ);
+        cov.GetCovarianceBlock(w.data(), w.data(), C.data());
+        for (int k = 0; k < JJ; ++k)
+          out.kernel_sigma[k] = std::abs(KernelWeightSlope(w[k], fo.signed_psf)) * std::sqrt(std::max(0.0, C[k * JJ + k])) / W_max;
+      }
+      if (options.estimate_response_gamma) {
+        double c = 0;
+        cov.GetCovarianceBlock(&gamma, &gamma, &c);
+        out.response_gamma_sigma = std::sqrt(std::max(0.0, c));
+      }
     }
   }
   return out;

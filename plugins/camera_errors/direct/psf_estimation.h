@@ -1,6 +1,7 @@
 #pragma once
 // The point spread function from static images of the target (2017 paper, eq. 22): the J x J
-// kernel's square-root weights, the photometric parameters and each image's pose, estimated
+// kernel's parameters (its weights' square roots, or with formation.signed_psf the weights
+// themselves), the photometric parameters and each image's pose, estimated
 // together from images taken at rest (no motion blur: N = 1, the exposure time unobservable). The
 // kernel's scale is not observable (it enters divided by its sum): its centre weight is held at 1
 // and the result is reported normalised to max W = 1, as the paper does. Nor is its centroid: a
@@ -23,7 +24,8 @@ struct StaticFrame {
 struct PsfEstimate {
   std::vector<double> kernel;        // W, J x J row-major, normalised to max 1
   std::vector<double> kernel_sigma;  // their standard deviations (same normalisation)
-  FormationParameters parameters;    // the estimated photometric parameters (psf_sqrt_weights: as estimated)
+  double response_gamma_sigma = 0;   // with estimate_response_gamma (else 0)
+  FormationParameters parameters;    // the estimated photometric parameters (psf_parameters: as estimated)
   std::vector<Pose> T_target_cam;    // per frame
   double rms = 0;                    // of the grey-level residuals at the end
   int iterations = 0;
@@ -34,6 +36,8 @@ struct PsfEstimationOptions {
   double sigma = 2.0;              // grey-level noise, for the kernel's sigmas
   int max_iterations = 100;
   bool estimate_vignetting = false;
+  bool estimate_response_gamma = false;  // else held at the initial parameters' response_gamma
+  bool estimate_response_offset = true;  // else held at the initial parameters' response_offset
   void Check() const;
 };
 

@@ -1,6 +1,6 @@
 #pragma once
 // What the images cannot say about the J x J kernel (image_formation.h), held by a prior:
-//  - its scale: the weights W = w^2 enter divided by their sum, so c w predicts the same image for
+//  - its scale: the weights W (w^2, or w for a signed kernel) enter divided by their sum, so c w predicts the same image for
 //    any c. Residual (sum W - S0) / (S0 sigma_scale), S0 the starting sum.
 //  - its centroid: a kernel shifted by a pixel is the image shifted by a pixel, which the poses (in
 //    a calibration: the camera's rotation) take up; the geometry, not the PSF, says where an edge
@@ -8,6 +8,8 @@
 //    centre [px].
 // sigma_scale = 0 leaves the scale residual at zero (a caller that holds a weight instead).
 #include <cmath>
+
+#include "plugins/camera_errors/direct/image_formation.h"
 
 namespace vical::direct {
 
@@ -17,6 +19,7 @@ struct PsfGauge {
   double start_sum = 1;          // S0
   double sigma_scale = 1e-3;     // [1], relative
   double sigma_centroid_px = 1e-3;
+  bool signed_psf = false;       // W = w instead of w^2 (image_formation.h)
 
   static constexpr int kResiduals = 3;
 
@@ -26,7 +29,7 @@ struct PsfGauge {
     const double c = 0.5 * (J - 1);
     for (int j = 0; j < J; ++j)
       for (int i = 0; i < J; ++i) {
-        const T W = w[j * J + i] * w[j * J + i];
+        const T W = KernelWeight(w[j * J + i], signed_psf);
         sum += W;
         mx += W * (psf_step_px * (i - c));
         my += W * (psf_step_px * (j - c));
