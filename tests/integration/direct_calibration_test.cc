@@ -18,6 +18,8 @@
 #include "core/io/asl_writer.h"
 #include "core/estimator/spline_factor.h"
 #include "core/pipeline/controller.h"
+#include "core/pipeline/discovery.h"
+#include "core/pipeline/discovery_report.h"
 #include "core/pipeline/fit_plots.h"
 #include "core/pipeline/report.h"
 #include "core/simulation/simulator.h"
@@ -423,6 +425,31 @@ TEST_F(DirectCalibrationTest, ImagesOfAnotherSizeThanTheCamchainAreAClearError) 
 
 // A folder of detected corners (corners.csv, no images) has nothing for the direct error to fit:
 // a clear error naming the camera and what is missing, before any fit.
+// Discovery with the direct error: the recording's vignetting (render.h's 1 - 0.25 r^2, black and
+// white alike) hidden from the model, and the camera error's own effects vignetting and
+// response-gamma as the candidates. Vignetting is named and nothing else: render.h's response is
+// linear, so the gamma's score must stay insignificant.
+TEST_F(DirectCalibrationTest, DiscoveryNamesTheHiddenVignettingAndNotAGamma) {
+  Profile p = DirectProfile();
+  p.model.imu_effects = {"exposure-time"};
+  const Dataset d = LoadDataset(p, registry_, {});
+  DiscoveryOptions options;
+  options.candidates = {"vignetting", "response-gamma"};
+  const DiscoveryResult r = Discover(d, p, registry_, options, {});
+  const std::string summary = FormatDiscoverySummary(r);
+  ASSERT_EQ(r.causes, std::vector<std::string>{"vignetting"}) << summary;
+  EXPECT_EQ(r.final_report.camera_error, "direct") << summary;
+  for (const ParameterEstimate& e : r.final_report.parameters)
+    if (e.name == "vignetting") {
+      RecordProperty("vignetting", std::to_string(e.value[0]) + " +- " + std::to_string(e.sigma[0]) + ", " +
+                                       std::to_string(e.value[1]) + " +- " + std::to_string(e.sigma[1]));
+      // The fall-off at the half diagonal, 1 + v0 + v1: render.h's 0.75, within 4 sigma (sigma of
+      // the sum at most sigma_v0 + sigma_v1, whatever their correlation).
+      EXPECT_NEAR(1 + e.value[0] + e.value[1], 1 - scenario_.render_vignetting, 4 * (e.sigma[0] + e.sigma[1])) << summary;
+    }
+  ExpectWithinFourSigma(r.final_report, truth_);
+}
+
 TEST_F(DirectCalibrationTest, CornersWithoutImagesAreRefusedByName) {
   Scenario sc = scenario_;
   sc.render_images = false;
