@@ -341,12 +341,12 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
     graph->mutable_variables().back().reported_as = [signed_psf = d.psf_signed](Eigen::VectorXd* w, Eigen::VectorXd* sigma) {
       // W / max W and its sigma |dW/dw| sigma_w / max W (the normaliser taken as exact): for
       // W = w^2 that is 2 |w| sigma_w / max w^2, for a signed kernel sigma_w / max w.
-      const std::vector<double> W = direct::KernelWeights(std::vector<double>(w->data(), w->data() + w->size()), signed_psf);
-      double top = 0;
-      for (int k = 0; k < w->size(); ++k) top = std::max(top, direct::KernelWeight((*w)[k], signed_psf));
+      Eigen::VectorXd W(w->size());
+      for (int k = 0; k < w->size(); ++k) W[k] = direct::KernelWeight((*w)[k], signed_psf);
+      const double top = W.maxCoeff();
       if (!(top > 0)) return;
       for (int k = 0; k < w->size(); ++k) (*sigma)[k] *= std::abs(direct::KernelWeightSlope((*w)[k], signed_psf)) / top;
-      *w = Eigen::Map<const Eigen::VectorXd>(W.data(), static_cast<Eigen::Index>(W.size()));
+      *w = W / top;
     };
     if (estimate_psf) {
       // The kernel's scale and centroid, which the images do not tell (psf_gauge.h).

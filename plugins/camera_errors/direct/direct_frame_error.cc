@@ -127,18 +127,10 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
     }
     const double r2 = rays_->radius2(px.u, px.v), gain = 1.0 + v[0] * r2 + v[1] * r2 * r2;
     const double K = gain / (N * S);
-    // The response curve (ResponseCurve) of the linear prediction L = K E, and its slopes.
+    // The response curve of the linear prediction L = K E (below the floor: L itself at gamma 1,
+    // else the floor, a constant).
     const double L = K * E;
-    double response = L, dR_dL = 1, dR_dgamma = 0;
-    if (L > kResponseFloor) {
-      if (gamma != 1.0) {
-        response = kResponseFullScale * std::pow(L / kResponseFullScale, 1.0 / gamma);
-        dR_dL = response / (gamma * L);
-      }
-      dR_dgamma = -response * std::log(L / kResponseFullScale) / (gamma * gamma);
-    } else if (gamma != 1.0) {
-      response = kResponseFloor, dR_dL = 0;
-    }
+    const double response = ResponseCurve(L, gamma);
     const double e = (offset + response - px.measured) * inv_sigma_;
     double k = inv_sigma_;  // d residual / d grey level
     if (huber_k_ > 0 && std::abs(e) > huber_k_) {
@@ -149,6 +141,8 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
       residuals[m] = e;
     }
     if (!jacobians) continue;
+    const bool above_floor = L > kResponseFloor;
+    const double dR_dL = above_floor ? response / (gamma * L) : gamma == 1.0 ? 1.0 : 0.0;
     const double kd = k * dR_dL;  // d residual / d linear prediction
     if (need_pose) {
       // Through T_target_cam's 12 entries to each pose and the extrinsics.
@@ -182,7 +176,8 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
       jacobians[N + 6][m * 2] = kd * r2 * E / (N * S);
       jacobians[N + 6][m * 2 + 1] = kd * r2 * r2 * E / (N * S);
     }
-    if (jacobians[N + 7]) jacobians[N + 7][m] = k * dR_dgamma;
+    if (jacobians[N + 7])
+      jacobians[N + 7][m] = above_floor ? -k * response * std::log(L / kResponseFullScale) / (gamma * gamma) : 0.0;
   }
   return true;
 }
