@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -682,6 +683,28 @@ TEST(PsfGauge, SignedKernelsCentroidAndDerivatives) {
   testing::ExpectJacobiansMatchNumeric(*owned, {w}, 1e-6);
 }
 
+// render.h's (independent) images of `views` at `r` (noise off, each view's seed drawn from
+// `rng`), each passed through a camera's processing `process` (8-bit image in, any depth out),
+// then grey-level noise 2 and 8-bit rounding.
+std::vector<cv::Mat> ProcessedIndependentViews(const std::vector<Pose>& views, RenderOptions r,
+                                               const std::function<cv::Mat(const cv::Mat&)>& process, std::mt19937* rng) {
+  const auto camera = Camera();
+  r.noise_sigma = 0;
+  std::vector<cv::Mat> images;
+  for (const Pose& view : views) {
+    r.seed = (*rng)();
+    const RenderedImage img = RenderTarget(*camera, kGrid, view.Inverse(), r);
+    cv::Mat processed;
+    process(cv::Mat(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data()))).convertTo(processed, CV_32F);
+    std::normal_distribution<double> noise(0, 2.0);
+    cv::Mat out(480, 752, CV_8U);
+    for (int v = 0; v < 480; ++v)
+      for (int u = 0; u < 752; ++u) out.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(processed.at<float>(v, u) + noise(*rng));
+    images.push_back(out);
+  }
+  return images;
+}
+
 // A sharpened image, as a phone's or a webcam's processing makes it: render.h's (independent)
 // static views, defocus sigma 0.7 px, then an unsharp mask I + a (I - G_s * I) by OpenCV (a = 1,
 // s = 1 px), then noise 2 and 8-bit rounding. Its edges undershoot and overshoot, which no positive
@@ -693,30 +716,20 @@ TEST(PsfEstimation, SignedKernelFindsTheSharpenedImagesKernel) {
   const int J = 9;
   const double blur = 0.7, a = 1.0, s = 1.0;
   auto texture = std::make_shared<TargetTexture>(kGrid);
-  const auto camera = Camera();
   std::mt19937 rng(23);
-  std::vector<cv::Mat> images;
-  std::vector<Pose> views = StaticViews();
-  for (const Pose& view : views) {
-    RenderOptions r;
-    r.supersampling = 8;
-    r.blur_sigma_px = blur;
-    r.noise_sigma = 0;
-    r.black = 40, r.white = 200;
-    r.vignetting = 0.3;
-    r.seed = rng();
-    const RenderedImage img = RenderTarget(*camera, kGrid, view.Inverse(), r);
-    cv::Mat I;
-    cv::Mat(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data())).convertTo(I, CV_32F);
-    cv::Mat blurred;
+  const std::vector<Pose> views = StaticViews();
+  RenderOptions r;
+  r.supersampling = 8;
+  r.blur_sigma_px = blur;
+  r.black = 40, r.white = 200;
+  r.vignetting = 0.3;
+  auto unsharp_mask = [&](const cv::Mat& image) {
+    cv::Mat I, blurred;
+    image.convertTo(I, CV_32F);
     cv::GaussianBlur(I, blurred, cv::Size(0, 0), s);
-    const cv::Mat sharpened = (1 + a) * I - a * blurred;
-    std::normal_distribution<double> noise(0, 2.0);
-    cv::Mat out(480, 752, CV_8U);
-    for (int v = 0; v < 480; ++v)
-      for (int u = 0; u < 752; ++u) out.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(sharpened.at<float>(v, u) + noise(rng));
-    images.push_back(out);
-  }
+    return cv::Mat((1 + a) * I - a * blurred);
+  };
+  const std::vector<cv::Mat> images = ProcessedIndependentViews(views, r, unsharp_mask, &rng);
   // The effective kernel: the same operations on render.h's defocus kernel.
   cv::Mat g(31, 31, CV_32F, cv::Scalar(0));
   const int radius = static_cast<int>(std::ceil(3 * blur));  // render.h's GaussianBlur's
@@ -789,28 +802,21 @@ TEST(PsfEstimation, SignedKernelFindsTheSharpenedImagesKernel) {
 TEST(PsfEstimation, ResponseGammaOfADisplayEncodedImage) {
   const double gamma = 2.2;
   auto texture = std::make_shared<TargetTexture>(kGrid);
-  const auto camera = Camera();
   cv::Mat lut(1, 256, CV_8U);
   for (int k = 0; k < 256; ++k) lut.at<uint8_t>(k) = cv::saturate_cast<uint8_t>(255 * std::pow(k / 255.0, 1 / gamma));
   std::mt19937 rng(24);
   std::vector<Pose> views = StaticViews();
   views.resize(4);
-  std::vector<cv::Mat> images;
-  for (const Pose& view : views) {
-    RenderOptions r;
-    r.supersampling = 8;
-    r.blur_sigma_px = 1.0;
-    r.noise_sigma = 0;
-    r.black = 20, r.white = 230;
-    r.seed = rng();
-    const RenderedImage img = RenderTarget(*camera, kGrid, view.Inverse(), r);
+  RenderOptions r;
+  r.supersampling = 8;
+  r.blur_sigma_px = 1.0;
+  r.black = 20, r.white = 230;
+  auto encode = [&](const cv::Mat& image) {
     cv::Mat encoded;
-    cv::LUT(cv::Mat(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data())), lut, encoded);
-    std::normal_distribution<double> noise(0, 2.0);
-    for (int v = 0; v < 480; ++v)
-      for (int u = 0; u < 752; ++u) encoded.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(encoded.at<uint8_t>(v, u) + noise(rng));
-    images.push_back(encoded);
-  }
+    cv::LUT(image, lut, encoded);
+    return encoded;
+  };
+  const std::vector<cv::Mat> images = ProcessedIndependentViews(views, r, encode, &rng);
   FormationOptions o;
   o.psf_size = 7;
   o.psf_step_px = 1.0;
