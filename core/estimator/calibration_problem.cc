@@ -30,6 +30,8 @@ void CalibrationOptions::Check() const {
   if (!(camera.sigma_px > 0)) VICAL_THROW("reprojection_sigma_px (the corner noise) must be positive, got " << camera.sigma_px);
   for (const auto& [name, sigma] : camera_sigma_px)
     if (!(sigma > 0)) VICAL_THROW("the corner noise of camera '" << name << "' must be positive");
+  for (const auto& [name, sigma] : camera_sigma_levels)
+    if (!(sigma > 0)) VICAL_THROW("the grey-level noise of camera '" << name << "' must be positive");
   for (const auto& [kind, scale] : imu_noise_scale)
     if (!(scale > 0)) VICAL_THROW("the noise scale of '" << kind << "' must be positive");
   if (!(gyro_noise_scale > 0) || !(accel_noise_scale > 0)) VICAL_THROW("the IMU noise scales must be positive");
@@ -43,6 +45,11 @@ double CalibrationOptions::ImuNoiseScale(const std::string& kind) const {
 double CalibrationOptions::CameraSigmaPx(const std::string& camera_name) const {
   const auto it = camera_sigma_px.find(camera_name);
   return it != camera_sigma_px.end() ? it->second : camera.sigma_px;
+}
+
+double CalibrationOptions::CameraSigmaLevels(const std::string& camera_name) const {
+  const auto it = camera_sigma_levels.find(camera_name);
+  return it != camera_sigma_levels.end() ? it->second : camera.direct.sigma_levels;
 }
 
 CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index, const InitialEstimate& init,
@@ -244,6 +251,7 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, const std::vector
     }
     CameraErrorOptions camera_options = options.camera;
     camera_options.sigma_px = options.CameraSigmaPx(cam.name);
+    camera_options.direct.sigma_levels = options.CameraSigmaLevels(cam.name);
     camera_options.kind = cameras_[k].vars.camera_prefix + camera_error->factor_kind();
     cameras_[k].frames_used = camera_error->AddFactors(*frames, *dataset.target, cameras_[k].vars, camera_options,
                                                        &graph_, &cameras_[k].frames_skipped);

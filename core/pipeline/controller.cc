@@ -656,6 +656,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
       for (size_t k = 0; k < fit->rig.size(); ++k) {
         CameraErrorOptions o = profile.estimation.camera;
         o.sigma_px = profile.estimation.CameraSigmaPx(dataset.cameras[fit->rig[k]].name);
+        o.direct.sigma_levels = profile.estimation.CameraSigmaLevels(dataset.cameras[fit->rig[k]].name);
         // What it says is part of the initialisation: a refit from this fit says it again.
         fit->camera_error->Prepare(dataset.cameras[fit->rig[k]], *dataset.target,
                                    start->problem->camera_variables(static_cast<int>(k)), o, [&](const std::string& w) {
@@ -1020,11 +1021,11 @@ void ValidateCalibration(const Profile& profile, CalibrationReport* r) {
 constexpr int kNoiseProbes = 6;
 
 namespace {
-// The camera of a rig's further camera's corner factors ("cam1.reprojection": "cam1"); empty for
-// other kinds.
-std::string FurtherCameraOfKind(const std::string& kind) {
-  const auto [camera, leaf] = SplitEffectName(kind);  // factor kinds are named as effects are
-  return leaf == "reprojection" ? camera : std::string();
+// The camera of a rig's further camera's factors of camera error `leaf` ("cam1.reprojection":
+// "cam1"); empty for other kinds.
+std::string FurtherCameraOfKind(const std::string& kind, const char* leaf = "reprojection") {
+  const auto [camera, kind_leaf] = SplitEffectName(kind);  // factor kinds are named as effects are
+  return kind_leaf == leaf ? camera : std::string();
 }
 
 // The further IMU whose gyroscope or accelerometer factors are of `kind` ("imu1.gyroscope"); null for
@@ -1044,6 +1045,8 @@ bool AssumedNoise(const Dataset& dataset, const Profile& profile, const std::str
   else if (kind == "direct") *unit = "levels", *sigma = profile.estimation.camera.direct.sigma_levels;
   else if (const std::string camera = FurtherCameraOfKind(kind); !camera.empty())
     *unit = "px", *sigma = profile.estimation.CameraSigmaPx(camera);
+  else if (const std::string camera = FurtherCameraOfKind(kind, "direct"); !camera.empty())
+    *unit = "levels", *sigma = profile.estimation.CameraSigmaLevels(camera);
   else if (const ImuStream* imu = FurtherImuOfKind(dataset, kind)) {
     const bool gyro = SplitEffectName(kind).second == "gyroscope";
     *unit = gyro ? "rad/s" : "m/s^2";
@@ -1090,6 +1093,7 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
     for (size_t k = 1; k < fit->rig.size(); ++k) {
       const std::string& name = dataset.cameras[fit->rig[k]].name;
       p.estimation.camera_sigma_px[name] = p.estimation.CameraSigmaPx(name);
+      p.estimation.camera_sigma_levels[name] = p.estimation.CameraSigmaLevels(name);
     }
     for (const auto& n : levels) {
       const double ratio = n.estimated / n.assumed;
@@ -1098,6 +1102,8 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
       else if (n.kind == "direct") p.estimation.camera.direct.sigma_levels *= ratio;
       else if (const std::string camera = FurtherCameraOfKind(n.kind); !camera.empty())
         p.estimation.camera_sigma_px[camera] *= ratio;
+      else if (const std::string camera = FurtherCameraOfKind(n.kind, "direct"); !camera.empty())
+        p.estimation.camera_sigma_levels[camera] *= ratio;
       else if (FurtherImuOfKind(dataset, n.kind))
         p.estimation.imu_noise_scale[n.kind] = p.estimation.ImuNoiseScale(n.kind) * ratio;
       else if (n.kind == "gyroscope") p.estimation.gyro_noise_scale *= ratio;

@@ -200,7 +200,7 @@ Scenario LoadScenario(const std::string& path) {
     for (const auto& m : more) {
       const std::string what = "more_cameras[" + std::to_string(s.more_cameras.size()) + "]";
       RejectUnknownKeys(doc, m, {"T_cam_imu", "timeshift_from_first_s", "line_delay", "camera_model", "intrinsics",
-                                 "distortion_model", "distortion_coeffs", "resolution"},
+                                 "distortion_model", "distortion_coeffs", "resolution", "render_noise"},
                         "'" + what + "'");
       ScenarioCamera c;
       c.camera = s.camera;
@@ -211,6 +211,10 @@ Scenario LoadScenario(const std::string& path) {
       if (m["line_delay"]) {
         c.line_delay_s = ReadDouble(doc, m["line_delay"], what + ".line_delay");
         if (std::abs(*c.line_delay_s) >= 1e-3) VICAL_THROW(Where(doc, m["line_delay"]) << ": '" << what << ".line_delay' must be below 1 ms/row");
+      }
+      if (m["render_noise"]) {
+        c.render_noise = ReadDouble(doc, m["render_noise"], what + ".render_noise");
+        if (*c.render_noise < 0) VICAL_THROW(Where(doc, m["render_noise"]) << ": '" << what << ".render_noise' must not be negative");
       }
       if (m["camera_model"]) c.camera.camera_model = ReadString(doc, m["camera_model"], what + ".camera_model");
       if (m["intrinsics"]) c.camera.intrinsics = ReadDoubles(doc, m["intrinsics"], what + ".intrinsics");

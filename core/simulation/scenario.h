@@ -50,6 +50,7 @@ struct ScenarioCamera {
   // Its time offset minus the first camera's: 0 for cameras triggered together (same stamps).
   double timeshift_from_first_s = 0;
   std::optional<double> line_delay_s;  // its rolling shutter [s/row]; default: truth.line_delay
+  std::optional<double> render_noise;  // its images' noise [grey levels]; default: camera.render_noise
 };
 
 // A rig's further IMU (imu1, imu2, ... in order), rigidly mounted on the first: the same rate,

@@ -533,7 +533,8 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
   RenderOptions o;
   o.supersampling = sc.render_supersampling;
   o.blur_sigma_px = sc.render_blur_px;
-  o.noise_sigma = sc.render_noise;
+  const double noise_sigma = c == 0 ? sc.render_noise : sc.more_cameras.at(c - 1).render_noise.value_or(sc.render_noise);
+  o.noise_sigma = noise_sigma;
   o.light_gradient_x = sc.render_light_gradient.x();
   o.light_gradient_y = sc.render_light_gradient.y();
   o.vignetting = sc.render_vignetting;
@@ -564,10 +565,10 @@ void RenderCameraImages(const Scenario& sc, const Dataset& d, size_t c, const st
           img.width = stream.model->width(), img.height = stream.model->height();
           VICAL_CHECK(levels.size() == static_cast<size_t>(img.width) * img.height);
           std::mt19937_64 rng(mine.seed);
-          std::normal_distribution<double> noise(0, sc.render_noise > 0 ? sc.render_noise : 1);
+          std::normal_distribution<double> noise(0, noise_sigma > 0 ? noise_sigma : 1);
           img.pixels.resize(levels.size());
           for (size_t k = 0; k < levels.size(); ++k)
-            img.pixels[k] = cv::saturate_cast<uint8_t>(levels[k] + (sc.render_noise > 0 ? noise(rng) : 0.0));
+            img.pixels[k] = cv::saturate_cast<uint8_t>(levels[k] + (noise_sigma > 0 ? noise(rng) : 0.0));
         } else {
           img = motion_blur ? RenderTargetDuringExposure(rays, *d.target, T_cam_target_exposure[i], mine)
                             : RenderTarget(rays, *d.target, T_cam_target[i], mine);

@@ -93,7 +93,7 @@ class DirectCalibrationTest : public ::testing::Test {
   // The extrinsics and the time offset of `r` within 4 of its sigmas of the truth.
   static void ExpectWithinFourSigma(const CalibrationReport& r, const SimulationTruth& truth) {
     const Eigen::Vector3d dt = r.T_cam_imu.t - truth.T_cam_imu.t;
-    const Eigen::Vector3d drot = LogSO3((truth.T_cam_imu.Inverse() * r.T_cam_imu).R);
+    const Eigen::Vector3d drot = LogSO3(Eigen::Matrix3d(r.T_cam_imu.R * truth.T_cam_imu.R.transpose()));  // as the sigmas: left, camera axes
     for (int i = 0; i < 3; ++i) {
       EXPECT_LE(std::abs(dt[i]), 4 * r.sigma_translation_m[i])
           << "translation " << i << ": " << dt[i] * 1e3 << " mm, sigma " << r.sigma_translation_m[i] * 1e3;
@@ -161,7 +161,7 @@ TEST_F(DirectCalibrationTest, HotPixelsMoveTheExtrinsicsByLessThanTheirSigma) {
   auto hot = Fit(p, &warnings);
   const CalibrationReport &a = clean->report, &b = hot->report;
   const Eigen::Vector3d dt = b.T_cam_imu.t - a.T_cam_imu.t;
-  const Eigen::Vector3d drot = LogSO3((a.T_cam_imu.Inverse() * b.T_cam_imu).R);
+  const Eigen::Vector3d drot = LogSO3(Eigen::Matrix3d(b.T_cam_imu.R * a.T_cam_imu.R.transpose()));
   for (int i = 0; i < 3; ++i) {
     EXPECT_LT(std::abs(dt[i]), a.sigma_translation_m[i]) << "translation " << i << ": " << dt[i] * 1e3 << " mm";
     EXPECT_LT(std::abs(drot[i]), a.sigma_rotation_rad[i]) << "rotation " << i;
@@ -290,6 +290,63 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
   // within 3 %.
   EXPECT_NEAR(radius_ratio, 1.0, 0.1);
   EXPECT_NEAR(exposure, sc.exposure_s, 0.03 * sc.exposure_s);
+}
+
+// A stereo rig with the direct error on both cameras, whose sensors differ in noise: 2 grey levels
+// on cam0, 5 on cam1 (cam1 11 cm beside cam0, turned by about 1 degree). Each camera's grey-level
+// noise is estimated from its own residuals and weights its own pixels (a rig's further cameras
+// had the first's), and both cameras' extrinsics are within 4 sigma. The images come from the
+// direct error's own formation with the kernel given, so that what remains in the residuals is the
+// noise: each estimate is then sqrt(sigma^2 + 1/12) (the 8-bit rounding) up to its sampling error
+// (0.2 % over about 10^5 pixels) and the Huber loss's and the kernel's share, which the single
+// camera's own-formation test above bounds: 3 %.
+TEST_F(DirectCalibrationTest, RigEachCameraGetsItsOwnGreyLevelNoise) {
+  Scenario sc = scenario_;
+  sc.renderer = "direct";
+  sc.render_supersampling = 2;
+  ScenarioCamera cam1;
+  cam1.camera = sc.camera;
+  cam1.camera.name = "cam1";
+  const Pose T_cam1_cam0(ExpSO3(Eigen::Vector3d(0.01, -0.015, 0.008)), Eigen::Vector3d(-0.110, 0.001, -0.0005));
+  cam1.T_cam_imu = T_cam1_cam0 * sc.T_cam_imu;
+  cam1.render_noise = 5.0;
+  sc.more_cameras = {cam1};
+  SimulationTruth truth;
+  testing::TempDir dir;
+  Profile p = Recorded(sc, dir, &truth);
+  p.data.cameras = {"cam0", "cam1"};
+  p.model.imu_effects.insert(p.model.imu_effects.end(), {"cam1.exposure-time", "cam1.vignetting"});  // effects per camera
+  DirectErrorOptions& d = p.estimation.camera.direct;
+  d.psf_size = 7;
+  d.psf_step_px = 0.5;
+  d.blur_poses = 4;
+  for (double w : direct::DefocusKernelSqrt(7, 0.5, sc.render_blur_px)) d.psf.push_back(w * w);
+  std::vector<std::string> warnings;
+  auto fit = Fit(p, &warnings);
+  const CalibrationReport& r = fit->report;
+  ASSERT_EQ(r.cameras.size(), 2u);
+  ASSERT_TRUE(r.covariance_ok) << r.covariance_message;
+  std::map<std::string, const CalibrationReport::NoiseLevel*> levels;
+  for (const auto& n : r.noise_levels) levels[n.kind] = &n;
+  const double truths[2] = {sc.render_noise, *cam1.render_noise};
+  const char* kinds[2] = {"direct", "cam1.direct"};
+  const Pose extrinsics[2] = {truth.T_cam_imu, truth.more_cameras.at(0).T_cam_imu};
+  for (int k = 0; k < 2; ++k) {
+    SCOPED_TRACE(kinds[k]);
+    ASSERT_TRUE(levels.count(kinds[k])) << "no noise level estimated for " << kinds[k];
+    const CalibrationReport::NoiseLevel& n = *levels[kinds[k]];
+    EXPECT_EQ(n.unit, "levels");
+    const double expected = std::sqrt(truths[k] * truths[k] + 1.0 / 12);
+    RecordProperty(std::string(kinds[k]) + "_noise_levels", std::to_string(n.estimated));
+    EXPECT_NEAR(n.estimated, expected, 0.03 * expected);
+    const RigCameraResult& c = r.cameras[k];
+    const Eigen::Vector3d dt = c.T_cam_imu.t - extrinsics[k].t;
+    const Eigen::Vector3d drot = LogSO3(Eigen::Matrix3d(c.T_cam_imu.R * extrinsics[k].R.transpose()));
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LE(std::abs(dt[i]), 4 * c.sigma_translation_m[i]) << "translation " << i;
+      EXPECT_LE(std::abs(drot[i]), 4 * c.sigma_rotation_rad[i]) << "rotation " << i;
+    }
+  }
 }
 
 // A recording without rests: no frame is static (the slowest corner moves at hundreds of px/s), so
