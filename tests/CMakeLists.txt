@@ -16,6 +16,7 @@ vical_add_test(vical_unit_tests
           ${PROJECT_SOURCE_DIR}/core/diagnostics/statistics_test.cc
           ${PROJECT_SOURCE_DIR}/core/solver/block_cholesky_test.cc
           ${PROJECT_SOURCE_DIR}/core/solver/solver_test.cc
+          ${PROJECT_SOURCE_DIR}/core/solver/fixed_information_test.cc
           ${PROJECT_SOURCE_DIR}/core/diagnostics/residual_report_test.cc
           ${PROJECT_SOURCE_DIR}/core/util/atomic_file_test.cc
           ${PROJECT_SOURCE_DIR}/core/io/image_codec_test.cc

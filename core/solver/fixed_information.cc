@@ -632,12 +632,31 @@ std::vector<SplitTestResult> SplitScoreTests(const EstimatorGraph& graph, const 
   return out;
 }
 
+namespace {
+// A Rademacher sign (+1 or -1) drawn from (factor, row, probe) alone: the probes do not depend on
+// the thread count or on the order the factors are visited in.
+double ProbeSign(uint64_t factor, uint64_t row, uint64_t probe) {
+  uint64_t x = factor * 0x9E3779B97F4A7C15ull ^ (row + 1) * 0xBF58476D1CE4E5B9ull ^ (probe + 1) * 0x94D049BB133111EBull;
+  x ^= x >> 30;  // splitmix64's finaliser
+  x *= 0xBF58476D1CE4E5B9ull;
+  x ^= x >> 27;
+  x *= 0x94D049BB133111EBull;
+  x ^= x >> 31;
+  return (x & 1) ? 1.0 : -1.0;
+}
+}  // namespace
+
 std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& graph, const InformationFactor& factor,
                                                         int probes, int num_threads) {
   VICAL_CHECK(probes >= 2);
   const InformationFactor::Impl& F = factor.impl();
-  // One pass over the factors, nothing stored: z^T H^-1 H_k z = sum over the factors f of kind k of
-  // (J_f y) . (J_f z), y = H^-1 z.
+  // tr(H^-1 H_k) = tr(J_k H^-1 J_k^T): the trace of kind k's block of the hat matrix, symmetric with
+  // eigenvalues in [0, 1]. Its Hutchinson estimate with probes w in kind k's residual space,
+  // w^T J_k H^-1 J_k^T w = u^T H^-1 u with u = J_k^T w, has variance 2 ||J_k H^-1 J_k^T||_F^2 / probes,
+  // at most 2 tr / probes. (Probes z in the parameter space, z^T H^-1 H_k z, carry the variance of
+  // the unsymmetric product H^-1 H_k: beside the direct error's 2 10^5 grey levels it measured a
+  // few hundred components on an IMU kind of 4 10^3, enough to decide a BIC comparison by chance.)
+  // One pass over the factors builds u for every kind and probe, one solve gives H^-1 u.
   const FactorEvaluator ev(graph, num_threads);
   std::vector<int> offset;  // per evaluator block: its first coordinate in the factor
   for (const FactorEvaluator::Block& b : ev.blocks()) {
@@ -658,32 +677,11 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
     kind_of[fi] = static_cast<int>(it - kinds.begin());
     out[f.kind].components += static_cast<double>(f.num_measurements) * f.measurement_dim;
   }
-  const size_t K = kinds.size();
-  // Rademacher probes, drawn coordinate by coordinate in time order (the free variables by
-  // Variable::order_key, then graph order), whatever order the factor keeps them in.
-  std::vector<int> time_coordinates;
-  {
-    std::vector<const FactorEvaluator::Block*> by_time;
-    for (const auto& b : ev.blocks()) by_time.push_back(&b);
-    std::stable_sort(by_time.begin(), by_time.end(), [](const auto* a, const auto* b) {
-      return a->variable->order_key < b->variable->order_key ||
-             (a->variable->order_key == b->variable->order_key && a->variable < b->variable);
-    });
-    for (const auto* b : by_time)
-      for (int i = 0; i < b->tangent; ++i) time_coordinates.push_back(offset[b - ev.blocks().data()] + i);
-  }
-  VICAL_CHECK_MSG(static_cast<int>(time_coordinates.size()) == F.n, "the information factor has variables the graph does not estimate");
-  std::mt19937_64 rng(12345);
-  std::bernoulli_distribution coin(0.5);
-  Eigen::MatrixXd Z(F.n, probes);
-  for (int p = 0; p < probes; ++p)
-    for (int i : time_coordinates) Z(i, p) = coin(rng) ? 1.0 : -1.0;
+  const int K = static_cast<int>(kinds.size());
   ThrowIfStopRequested("while estimating the noise levels");
-  const Eigen::MatrixXd Y = F.SolveMany(Z);
   const int T = ev.num_parts();
-  std::vector<Eigen::MatrixXd> traces(T, Eigen::MatrixXd::Zero(K, probes));  // per part: kind x probe
+  std::vector<Eigen::MatrixXd> U(T, Eigen::MatrixXd::Zero(F.n, K * probes));  // per part: column k probes + p
   std::vector<Eigen::VectorXd> squares(T, Eigen::VectorXd::Zero(K));
-  std::vector<Eigen::MatrixXd> Zf(T), Yf(T);
   std::string error;
   const bool ok = ev.ForEach(
       [&](int t, const FactorEvaluator::Linearized& f) {
@@ -691,25 +689,27 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
         if (k < 0) return;
         squares[t][k] += Eigen::Map<const Eigen::VectorXd>(f.r, f.rows).squaredNorm();
         if (f.cols == 0) return;
-        Zf[t].resize(f.cols, probes);
-        Yf[t].resize(f.cols, probes);
+        Eigen::MatrixXd W(f.rows, probes);
+        for (int p = 0; p < probes; ++p)
+          for (int i = 0; i < f.rows; ++i) W(i, p) = ProbeSign(f.factor, i, p);
+        const Eigen::Map<const RowMajor> J(f.J, f.rows, f.cols);
+        const Eigen::MatrixXd JtW = J.transpose() * W;
         for (int i = 0; i < f.num_blocks; ++i) {
           const int tangent = ev.blocks()[f.block[i]].tangent, o = offset[f.block[i]];
-          Zf[t].middleRows(f.column[i], tangent) = Z.middleRows(o, tangent);
-          Yf[t].middleRows(f.column[i], tangent) = Y.middleRows(o, tangent);
+          U[t].block(o, k * probes, tangent, probes) += JtW.middleRows(f.column[i], tangent);
         }
-        const Eigen::Map<const RowMajor> J(f.J, f.rows, f.cols);
-        const Eigen::MatrixXd JZ = J * Zf[t], JY = J * Yf[t];
-        traces[t].row(k) += (JZ.array() * JY.array()).colwise().sum().matrix();
       },
       &error);
   VICAL_CHECK_MSG(ok, error);
   for (int t = 1; t < T; ++t) {
-    traces[0] += traces[t];
+    U[0] += U[t];
     squares[0] += squares[t];
   }
-  for (size_t k = 0; k < K; ++k) {
-    const Eigen::VectorXd x = traces[0].row(k).transpose();
+  U.resize(1);
+  const Eigen::MatrixXd Y = F.SolveMany(U[0]);
+  for (int k = 0; k < K; ++k) {
+    Eigen::VectorXd x(probes);
+    for (int p = 0; p < probes; ++p) x[p] = U[0].col(k * probes + p).dot(Y.col(k * probes + p));
     const double mean = x.mean();
     const double var = (x.array() - mean).square().sum() / (probes - 1);
     KindRedundancy& r = out[kinds[k]];
