@@ -84,15 +84,18 @@ double Rms(const CalibrationReport& r, const char* kind) {
 std::string FormatComparisonTable(const ModelComparison& c) {
   std::ostringstream os;
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%-12s %12s %14s %9s %10s %10s %7s %14s %14s %22s %18s %9s\n", "model", "final cost",
-                "-2 ln L", "reproj px", "gyro rad/s", "acc m/s^2", "params", "AIC", "BIC", "sigma t [mm]", "sigma rot [deg]",
+  std::snprintf(buf, sizeof buf, "%-12s %12s %14s %16s %10s %10s %7s %14s %14s %22s %18s %9s\n", "model", "final cost",
+                "-2 ln L", "camera RMS", "gyro rad/s", "acc m/s^2", "params", "AIC", "BIC", "sigma t [mm]", "sigma rot [deg]",
                 "sigma d [ms]");
   os << buf;
   for (const auto& row : c.rows) {
     const auto& r = row.report;
+    // The camera error's residual in its own unit: corners in pixels, the direct error in grey levels.
+    const bool direct = r.residuals.count("direct") > 0;
     std::snprintf(buf, sizeof buf,
-                  "%-12s %12.1f %14.1f %9.4f %10.6f %10.6f %7d %14.1f %14.1f %6.3f %6.3f %6.3f   %5.4f %5.4f %5.4f %9.5f\n",
-                  row.imu_model.c_str(), r.solver.final_cost, row.neg2_log_likelihood, Rms(r, "reprojection"), Rms(r, "gyroscope"),
+                  "%-12s %12.1f %14.1f %9.4f %-6s %10.6f %10.6f %7d %14.1f %14.1f %6.3f %6.3f %6.3f   %5.4f %5.4f %5.4f %9.5f\n",
+                  row.imu_model.c_str(), r.solver.final_cost, row.neg2_log_likelihood,
+                  Rms(r, direct ? "direct" : "reprojection"), direct ? "levels" : "px", Rms(r, "gyroscope"),
                   Rms(r, "accelerometer"), row.num_parameters, row.aic, row.bic, r.sigma_translation_m.x() * 1e3,
                   r.sigma_translation_m.y() * 1e3, r.sigma_translation_m.z() * 1e3,
                   r.sigma_rotation_rad.x() * 180 / M_PI, r.sigma_rotation_rad.y() * 180 / M_PI,
@@ -133,6 +136,7 @@ void WriteComparisonJson(const ModelComparison& c, const std::string& path) {
     w.Key("converged").Value(r.solver.converged);
     w.Key("residual_rms").BeginObject();
     w.Key("reprojection_px").Value(Rms(r, "reprojection"));
+    if (r.residuals.count("direct")) w.Key("direct_levels").Value(Rms(r, "direct"));
     w.Key("gyro_rad_s").Value(Rms(r, "gyroscope"));
     w.Key("accel_m_s2").Value(Rms(r, "accelerometer"));
     w.EndObject();

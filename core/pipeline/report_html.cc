@@ -493,7 +493,7 @@ void CompareBody(Page& page, const fs::path& dir) {
        "ln(sigma_k^2 / sigma_k0^2) where each model was weighted with the noise levels estimated from its own "
        "residuals (sigma_k0 the profile's; the levels then count in k); AIC = -2 ln L + 2 k, BIC = -2 ln L + k ln n. "
        "Lower is better; a BIC lower by more than 10 is strong evidence.</p>\n<table class=\"comparison\"><tr><th>model</th><th class=\"n\">final cost</th><th class=\"n\">k</th>"
-       "<th class=\"n\">AIC</th><th class=\"n\">BIC</th><th class=\"n\">reproj RMS [px]</th>"
+       "<th class=\"n\">AIC</th><th class=\"n\">BIC</th><th class=\"n\">camera RMS [px or levels]</th>"
        "<th class=\"n\">gyro RMS [rad/s]</th><th class=\"n\">accel RMS [m/s^2]</th><th class=\"n\">sigma t [mm]</th>"
        "<th class=\"n\">sigma rot [deg]</th><th class=\"n\">sigma shift [ms]</th><th class=\"n\">BIC - lowest</th></tr>\n";
   std::vector<std::pair<std::string, std::vector<PlotSection>>> plots;
@@ -505,7 +505,14 @@ void CompareBody(Page& page, const fs::path& dir) {
     b << "<tr><td><a href=\"#model-" << Anchor(name) << "\">" << XmlEscape(name) << "</a></td>";
     for (const auto& [key, digits] : std::vector<std::pair<std::string, int>>{{"/final_cost", 8}, {"/num_parameters", 6}, {"/aic", 8}, {"/bic", 8}})
       b << "<td class=\"n\">" << Num(At(r, doc, at + key), at + key, digits) << "</td>";
-    for (const char* key : {"/residual_rms/reprojection_px", "/residual_rms/gyro_rad_s", "/residual_rms/accel_m_s2"})
+    // The camera error's residual: the corners' [px], or the direct error's [grey levels].
+    const std::string direct_key = at + "/residual_rms/direct_levels";
+    if (doc.contains(json::json_pointer(direct_key)))
+      b << "<td class=\"n\">" << Num(At(r, doc, direct_key), direct_key, 4) << " levels</td>";
+    else
+      b << "<td class=\"n\">" << Num(At(r, doc, at + "/residual_rms/reprojection_px"), at + "/residual_rms/reprojection_px", 4)
+        << " px</td>";
+    for (const char* key : {"/residual_rms/gyro_rad_s", "/residual_rms/accel_m_s2"})
       b << "<td class=\"n\">" << Num(At(r, doc, at + key), at + key, 4) << "</td>";
     for (const auto& [key, scale] : std::vector<std::pair<std::string, double>>{
              {"/sigma/T_cam_imu_translation_m", 1e3}, {"/sigma/T_cam_imu_rotation_rad", 180 / M_PI}}) {

@@ -78,6 +78,7 @@ ComparisonFile ReadComparisonJson(const std::string& path) {
     const std::string rms_at = at + "/residual_rms";
     const json& rms = r.Key(m, at, "residual_rms");
     fit.reprojection_px_rms = r.Number(r.Key(rms, rms_at, "reprojection_px"), rms_at + "/reprojection_px");
+    fit.direct_levels_rms = OptionalNumber(r, rms, rms_at, "direct_levels");
     fit.gyro_rad_s_rms = r.Number(r.Key(rms, rms_at, "gyro_rad_s"), rms_at + "/gyro_rad_s");
     fit.accel_m_s2_rms = r.Number(r.Key(rms, rms_at, "accel_m_s2"), rms_at + "/accel_m_s2");
     fit.num_parameters = r.Int(r.Key(m, at, "num_parameters"), at + "/num_parameters");

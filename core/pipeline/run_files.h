@@ -22,6 +22,7 @@ struct ComparedFit {
   double final_cost = 0;
   bool converged = false;
   double reprojection_px_rms = NAN, gyro_rad_s_rms = NAN, accel_m_s2_rms = NAN;
+  double direct_levels_rms = NAN;  // the direct camera error's grey-level residual, where it was the camera error
   int num_parameters = 0;
   long long num_measurements = 0;
   double neg2_log_likelihood = NAN;  // -2 ln L relative to the profile's noise (compare.h); NaN in older files

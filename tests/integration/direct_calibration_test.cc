@@ -17,11 +17,13 @@
 #include "core/geometry/so3.h"
 #include "core/io/asl_writer.h"
 #include "core/estimator/spline_factor.h"
+#include "core/pipeline/compare.h"
 #include "core/pipeline/controller.h"
 #include "core/pipeline/discovery.h"
 #include "core/pipeline/discovery_report.h"
 #include "core/pipeline/fit_plots.h"
 #include "core/pipeline/report.h"
+#include "core/pipeline/run_files.h"
 #include "core/simulation/simulator.h"
 #include "plugins/camera_errors/direct/direct_camera_error.h"
 #include "plugins/camera_errors/direct/direct_frame_error.h"
@@ -480,8 +482,6 @@ TEST_F(DirectCalibrationTest, ImagesOfAnotherSizeThanTheCamchainAreAClearError) 
   EXPECT_TRUE(named) << "each skipped image is named in a warning";
 }
 
-// A folder of detected corners (corners.csv, no images) has nothing for the direct error to fit:
-// a clear error naming the camera and what is missing, before any fit.
 // Discovery with the direct error: the recording's vignetting (render.h's 1 - 0.25 r^2, black and
 // white alike) hidden from the model, and the camera error's own effects vignetting and
 // response-gamma as the candidates. Vignetting is named and nothing else: render.h's response is
@@ -507,6 +507,52 @@ TEST_F(DirectCalibrationTest, DiscoveryNamesTheHiddenVignettingAndNotAGamma) {
   ExpectWithinFourSigma(r.final_report, truth_);
 }
 
+// vical compare with the direct error: the recording's IMU is ideal (basic), so the intrinsic
+// model's 24 further parameters find nothing to fit, and its BIC must be the higher one (it gains
+// about chi^2_24 ~ 24 in -2 ln L and pays 24 ln n ~ 290 for n ~ 2 10^5 residuals). Each fit keeps
+// the camera error and its effects (exposure-time, vignetting), and the outputs carry its
+// grey-level residual: comparison.json's residual_rms.direct_levels, comparison.txt's camera
+// column in levels, report.html's table.
+TEST_F(DirectCalibrationTest, CompareKeepsTheDirectErrorAndRanksTheModelsByBic) {
+  const Profile p = DirectProfile();
+  const Dataset d = LoadDataset(p, registry_, {});
+  const ModelComparison c = CompareModels(d, p, {"basic", "intrinsic"}, registry_, {});
+  ASSERT_EQ(c.rows.size(), 2u);
+  for (const ModelComparisonRow& row : c.rows) {
+    SCOPED_TRACE(row.imu_model);
+    const CalibrationReport& r = row.report;
+    EXPECT_TRUE(r.solver.converged) << r.solver.message;
+    EXPECT_EQ(r.camera_error, "direct");
+    ASSERT_TRUE(r.residuals.count("direct"));
+    std::set<std::string> names;
+    for (const ParameterEstimate& e : r.parameters) names.insert(e.name);
+    EXPECT_TRUE(names.count("exposure_time") && names.count("vignetting")) << "the camera error's effects were kept";
+    ExpectWithinFourSigma(r, truth_);
+  }
+  EXPECT_GT(c.rows[1].num_parameters - c.rows[0].num_parameters, 20);
+  RecordProperty("bic_basic", std::to_string(c.rows[0].bic));
+  RecordProperty("bic_intrinsic", std::to_string(c.rows[1].bic));
+  EXPECT_LT(c.rows[0].bic, c.rows[1].bic);
+
+  testing::TempDir out;
+  WriteComparisonOutputs(c, out.path().string());
+  const ComparisonFile f = ReadComparisonJson((out.path() / "comparison.json").string());
+  ASSERT_EQ(f.models.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(f.models[i].camera_error, "direct");
+    EXPECT_NEAR(f.models[i].direct_levels_rms, c.rows[i].report.residuals.at("direct").rms, 1e-9);
+    EXPECT_TRUE(std::isnan(f.models[i].reprojection_px_rms)) << "no corner residuals in a direct fit";
+  }
+  std::ifstream txt(out.path() / "comparison.txt");
+  const std::string table((std::istreambuf_iterator<char>(txt)), std::istreambuf_iterator<char>());
+  EXPECT_NE(table.find(" levels "), std::string::npos) << table;
+  std::ifstream html(out.path() / "report.html");
+  const std::string page((std::istreambuf_iterator<char>(html)), std::istreambuf_iterator<char>());
+  EXPECT_NE(page.find("residual_rms/direct_levels"), std::string::npos);
+}
+
+// A folder of detected corners (corners.csv, no images) has nothing for the direct error to fit:
+// a clear error naming the camera and what is missing, before any fit.
 TEST_F(DirectCalibrationTest, CornersWithoutImagesAreRefusedByName) {
   Scenario sc = scenario_;
   sc.render_images = false;

@@ -57,6 +57,7 @@ ComparisonData LoadResultsFolder(const std::string& dir) {
     return it == r.residuals.end() ? NAN : it->second;
   };
   f.reprojection_px_rms = residual("reprojection_px_rms");
+  f.direct_levels_rms = residual("direct_levels_rms");
   f.gyro_rad_s_rms = residual("gyro_rad_s_rms");
   f.accel_m_s2_rms = residual("accel_m_s2_rms");
   // The same likelihood and criteria as vical compare's (compare.h), from the file's parts.
@@ -152,7 +153,8 @@ QVariant FitTableModel::headerData(int section, Qt::Orientation orientation, int
       {"AIC", "-2 ln L + 2 k (k with the estimated noise levels)."},
       {"BIC", "-2 ln L + k ln n, n the number of scalar residuals."},
       {"\u0394BIC", "BIC minus the lowest BIC of the comparison: below -10 strongly favours the lower."},
-      {"reprojection RMS [px]", "RMS of the corner reprojection errors."},
+      {"camera RMS", "RMS of the camera error's residuals: the corners' reprojection errors [px], or the direct error's grey "
+       "levels."},
       {"gyro RMS [rad/s]", "RMS of the gyroscope residuals."},
       {"accel RMS [m/s\u00b2]", "RMS of the accelerometer residuals."},
       {"T_cam_imu translation [mm]", "Translation of T_cam_imu (x, y, z) with its 1-sigma."},
@@ -175,7 +177,7 @@ QVariant FitTableModel::data(const QModelIndex& index, int role) const {
       case kAic: return f.aic;
       case kBic: return f.bic;
       case kDeltaBic: return data_->fits[index.row()].same_data ? f.bic - best_bic : NAN;
-      case kReprojectionRms: return f.reprojection_px_rms;
+      case kCameraRms: return std::isnan(f.reprojection_px_rms) ? f.direct_levels_rms : f.reprojection_px_rms;
       case kGyroRms: return f.gyro_rad_s_rms;
       case kAccelRms: return f.accel_m_s2_rms;
       case kTimeOffset: return f.timeshift_cam_imu_s;
@@ -215,7 +217,9 @@ QVariant FitTableModel::data(const QModelIndex& index, int role) const {
     case kAic:
     case kBic: return QString::number(number(c), 'f', 1);
     case kDeltaBic: return std::isfinite(number(c)) ? QString::number(number(c), 'f', 1) : QStringLiteral("-");
-    case kReprojectionRms:
+    case kCameraRms:
+      if (std::isnan(number(c))) return Number(number(c), 4);
+      return Number(number(c), 4) + (std::isnan(f.reprojection_px_rms) ? QStringLiteral(" levels") : QStringLiteral(" px"));
     case kGyroRms:
     case kAccelRms: return Number(number(c), 4);
     case kTranslation: {

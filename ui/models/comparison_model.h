@@ -58,7 +58,7 @@ class FitTableModel : public QAbstractTableModel {
   Q_OBJECT
  public:
   enum Column {
-    kModel, kEffects, kParameters, kFinalCost, kNeg2LogLikelihood, kAic, kBic, kDeltaBic, kReprojectionRms, kGyroRms, kAccelRms,
+    kModel, kEffects, kParameters, kFinalCost, kNeg2LogLikelihood, kAic, kBic, kDeltaBic, kCameraRms, kGyroRms, kAccelRms,
     kTranslation, kTimeOffset, kConverged, kWallTime, kColumnCount
   };
   explicit FitTableModel(QObject* parent = nullptr);

@@ -89,7 +89,7 @@ TEST_F(ViewModels, ComparisonModelReproducesComparisonJson) {
     ExpectSame(cell(r, FitTableModel::kBic).toDouble(), m["bic"], at + "bic");
     EXPECT_EQ(cell(r, FitTableModel::kDeltaBic).toDouble(), m["bic"].toDouble() - best_bic) << at;
     const QJsonObject rms = m["residual_rms"].toObject();
-    ExpectSame(cell(r, FitTableModel::kReprojectionRms).toDouble(), rms["reprojection_px"], at + "reprojection");
+    ExpectSame(cell(r, FitTableModel::kCameraRms).toDouble(), rms["reprojection_px"], at + "reprojection");
     ExpectSame(cell(r, FitTableModel::kGyroRms).toDouble(), rms["gyro_rad_s"], at + "gyro");
     ExpectSame(cell(r, FitTableModel::kAccelRms).toDouble(), rms["accel_m_s2"], at + "accel");
     ExpectSame(cell(r, FitTableModel::kTimeOffset).toDouble(), m["timeshift_cam_imu"], at + "timeshift");
