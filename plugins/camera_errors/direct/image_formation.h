@@ -14,7 +14,12 @@
 //   spline at t + d + t_e ExposureFraction(n, N), the exposure centred on the stamp). The poses are
 //   the midpoints of N equal parts of the exposure: eq. 21's t_0 + n t_e / (N-1) puts them at both
 //   ends too, a blur wider by sqrt((N+1)/(N-1)) for the same t_e (12 % at N = 9, measured: t_e
-//   came out 2.67 ms for a true 3 ms), which the estimate then takes out of t_e.
+//   came out 2.67 ms for a true 3 ms), which the estimate then takes out of t_e. The midpoints'
+//   spread is short of the continuous exposure's second moment (t_e^2 (1 - 1/N^2) / 12, not
+//   t_e^2 / 12), but widening them to it was measured worse (2.980 ms for 3 ms on render.h's
+//   24-instant blur, ExposureTimeFromTheMotionBlurOfOneFrame; 4.4 sigma): the midpoint rule is exact
+//   where an edge's profile is linear over each pose's share of the motion, which the pixel's box
+//   makes it when the poses are closer than a pixel.
 // - Reflectance (eqs. 17-18): white 1, black rho_b (estimated), box-filtered over the sub-sample's
 //   footprint on the target (a square of half side h, fixed per pixel when it is selected;
 //   target_texture.h).
