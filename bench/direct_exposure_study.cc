@@ -10,9 +10,10 @@
 // estimate.
 //   build/bench/vical_bench_direct_exposure [--chunks N] [--exposures-ms 1,2,3] [--joint-psf]
 //                                           [--psf-size J] [--psf-step-px MU]   (default 5, 0.75)
-//                                           [--renderer direct] [--supersampling N]
+//                                           [--renderer direct] [--supersampling N] [--max-iterations N]
 // --renderer direct renders with the direct error's own image formation instead of render.h;
 // --supersampling N: N x N samples per pixel and N^2 instants over the exposure (the scenario: 3).
+// --max-iterations N: the solver's limit (the profile's default: 50).
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -63,6 +64,7 @@ int main(int argc, char** argv) {
   double psf_step_px = 0.75;
   std::string renderer;  // empty: render.h
   int supersampling = 0;  // 0: the scenario's
+  int max_iterations = 0;  // 0: the profile's
   for (int i = 1; i < argc; i += 2) {
     if (!std::strcmp(argv[i], "--joint-psf")) {
       joint_psf = true;
@@ -72,6 +74,8 @@ int main(int argc, char** argv) {
       return 2;
     } else if (!std::strcmp(argv[i], "--renderer")) {
       renderer = argv[i + 1];
+    } else if (!std::strcmp(argv[i], "--max-iterations")) {
+      max_iterations = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--supersampling")) {
       supersampling = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--psf-size")) {
@@ -85,7 +89,7 @@ int main(int argc, char** argv) {
       std::stringstream ss(argv[i + 1]);
       for (std::string x; std::getline(ss, x, ',');) exposures_ms.push_back(std::atof(x.c_str()));
     } else {
-      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N] [--max-iterations N]\n", argv[0]);
       return 2;
     }
   }
@@ -120,6 +124,7 @@ int main(int argc, char** argv) {
       p.estimation.camera.direct.psf_size = psf_size;
       p.estimation.camera.direct.psf_step_px = psf_step_px;
       p.estimation.camera.direct.capture.max_pixels = 2000;
+      if (max_iterations > 0) p.solver.max_iterations = max_iterations;
       try {
         const Dataset d = LoadDataset(p, registry, {});
         const auto fit = FitCalibration(d, p, registry, {});
