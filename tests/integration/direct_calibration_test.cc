@@ -325,6 +325,7 @@ TEST_F(DirectCalibrationTest, RigEachCameraGetsItsOwnGreyLevelNoise) {
   for (double w : direct::DefocusKernelSqrt(7, 0.5, sc.render_blur_px)) d.psf.push_back(w * w);
   std::vector<std::string> warnings;
   auto fit = Fit(p, &warnings);
+  for (const auto& w : warnings) EXPECT_EQ(w.find("without motion blur"), std::string::npos) << w;
   const CalibrationReport& r = fit->report;
   ASSERT_EQ(r.cameras.size(), 2u);
   ASSERT_TRUE(r.covariance_ok) << r.covariance_message;
@@ -349,6 +350,20 @@ TEST_F(DirectCalibrationTest, RigEachCameraGetsItsOwnGreyLevelNoise) {
       EXPECT_LE(std::abs(drot[i]), 4 * c.sigma_rotation_rad[i]) << "rotation " << i;
     }
   }
+  // The effects listed for the first camera only: cam1's images would be modelled without motion
+  // blur (its residual then read 6.3 levels for 5 of noise), and the build says so.
+  Profile first_only = p;
+  first_only.model.imu_effects = {"exposure-time", "vignetting"};
+  std::vector<std::string> said;
+  RunCallbacks cb;
+  cb.warn = [&said](const std::string& w) { said.push_back(w); };
+  const Dataset data = LoadDataset(first_only, registry_, {});
+  BuildCalibration(data, first_only, registry_, cb);
+  bool told = false;
+  for (const auto& w : said)
+    told |= w.find("camera 'cam1': the effect exposure-time is estimated for the first camera only") != std::string::npos &&
+            w.find("cam1.exposure-time") != std::string::npos;
+  EXPECT_TRUE(told) << "no warning that cam1 has no motion blur";
 }
 
 // A recording without rests: no frame is static (the slowest corner moves at hundreds of px/s), so

@@ -179,6 +179,12 @@ void DirectCameraError::Prepare(const CameraStream& camera, const Target& target
   const DirectErrorOptions& d = options.direct;
   d.Check();
   Prepared p = Unfitted(camera, d);
+  // A rig's camera effects carry the camera's name: the first camera's exposure-time is not this one's.
+  const std::string& cam = fitted.camera_prefix;
+  if (!cam.empty() && Estimated("exposure-time") && !Estimated(cam + "exposure-time") && !(d.exposure_time_s > 0))
+    warn("camera '" + camera.name + "': the effect exposure-time is estimated for the first camera only, so this " +
+         "camera's images are modelled without motion blur; add the effect " + cam + "exposure-time (and the " +
+         "first camera's other effects as " + cam + "<effect>) or give direct.exposure_time_s");
   // Saturated pixels are not kept (pixel_capture.h): a clipped white says nothing of the light or
   // the blur. Where many are, the board is overexposed and what is left is the edges' dark sides.
   if (camera.detection && camera.detection->pixels_selected > 0) {
