@@ -239,9 +239,9 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
   p.estimation.camera.direct.psf_size = 7;
   p.estimation.camera.direct.psf_step_px = 0.5;
   p.estimation.camera.direct.blur_poses = 4;
-  const std::vector<double> kernel_sqrt = direct::DefocusKernelSqrt(7, 0.5, sc.render_blur_px);
+  const std::vector<double> W_true = direct::DefocusKernel(7, 0.5, sc.render_blur_px);
   Profile given = p;
-  for (double w : kernel_sqrt) given.estimation.camera.direct.psf.push_back(w * w);
+  given.estimation.camera.direct.psf = W_true;
   auto exposure_of = [](const CalibrationReport& r, double* sigma) -> double {
     *sigma = NAN;
     for (const ParameterEstimate& e : r.parameters)
@@ -267,14 +267,12 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
   auto fit = Fit(p, &warnings);
   const Variable* psf = fit->problem->graph().Find("psf");
   ASSERT_TRUE(psf && psf->size == 49);
-  std::vector<double> W(psf->data, psf->data + 49), W_true;
-  for (double w : kernel_sqrt) W_true.push_back(w * w);
-  const double top = *std::max_element(W.begin(), W.end());
+  // The variable holds square roots; the kernel normalised to max 1.
+  const std::vector<double> W = direct::KernelWeights(std::vector<double>(psf->data, psf->data + 49), false);
   double largest = 0, m2 = 0, m2_true = 0, s = 0, s_true = 0;
   for (int j = 0; j < 7; ++j)
     for (int i = 0; i < 7; ++i) {
       const int k = j * 7 + i;
-      W[k] = W[k] * W[k] / (top * top);  // the variable holds square roots
       largest = std::max(largest, std::abs(W[k] - W_true[k]));
       const double r2 = 0.25 * ((i - 3) * (i - 3) + (j - 3) * (j - 3));
       m2 += W[k] * r2, s += W[k], m2_true += W_true[k] * r2, s_true += W_true[k];
@@ -322,7 +320,7 @@ TEST_F(DirectCalibrationTest, RigEachCameraGetsItsOwnGreyLevelNoise) {
   d.psf_size = 7;
   d.psf_step_px = 0.5;
   d.blur_poses = 4;
-  for (double w : direct::DefocusKernelSqrt(7, 0.5, sc.render_blur_px)) d.psf.push_back(w * w);
+  d.psf = direct::DefocusKernel(7, 0.5, sc.render_blur_px);
   std::vector<std::string> warnings;
   auto fit = Fit(p, &warnings);
   for (const auto& w : warnings) EXPECT_EQ(w.find("without motion blur"), std::string::npos) << w;

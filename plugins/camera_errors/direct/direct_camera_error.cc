@@ -88,8 +88,7 @@ std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, con
 // The default kernel's parameters (without static frames): a pixel blurred by a Gaussian of
 // psf_sigma_px.
 std::vector<double> DefaultKernelParameters(const DirectErrorOptions& d) {
-  const std::vector<double> sqrt_W = direct::DefocusKernelSqrt(d.psf_size, d.psf_step_px, d.psf_sigma_px);
-  return direct::KernelParameters(direct::KernelWeights(sqrt_W, false), d.psf_signed);
+  return direct::KernelParameters(direct::DefocusKernel(d.psf_size, d.psf_step_px, d.psf_sigma_px), d.psf_signed);
 }
 
 // Starting photometric values from the levels the frames kept: white and black as high and low

@@ -630,7 +630,7 @@ TEST(PsfEstimation, NoStaticFramesIsAClearError) {
 TEST(PsfGauge, HoldsTheScaleAndCentroidWithItsDerivatives) {
   const int J = 5;
   const double mu = 0.75;
-  std::vector<double> w = DefocusKernelSqrt(J, mu, 0.7);
+  std::vector<double> w = KernelParameters(DefocusKernel(J, mu, 0.7), false);  // square roots
   double sum = 0;
   for (double x : w) sum += x * x;
   const PsfGauge gauge{J, mu, sum, 1e-3, 1e-3};
@@ -705,6 +705,16 @@ std::vector<cv::Mat> ProcessedIndependentViews(const std::vector<Pose>& views, R
   return images;
 }
 
+// The static frames of `images` (of `views`) for EstimatePsf: their pixels as `o` captures them
+// (at most 3000 each), each from a perturbed view.
+std::vector<StaticFrame> StaticFramesOf(const std::vector<cv::Mat>& images, const std::vector<Pose>& views,
+                                        const FormationOptions& o) {
+  std::vector<StaticFrame> frames;
+  for (size_t k = 0; k < views.size(); ++k)
+    frames.push_back({CapturedPixels(images[k], views[k], o, 3000), Perturbed(views[k], static_cast<int>(k))});
+  return frames;
+}
+
 // A sharpened image, as a phone's or a webcam's processing makes it: render.h's (independent)
 // static views, defocus sigma 0.7 px, then an unsharp mask I + a (I - G_s * I) by OpenCV (a = 1,
 // s = 1 px), then noise 2 and 8-bit rounding. Its edges undershoot and overshoot, which no positive
@@ -753,9 +763,7 @@ TEST(PsfEstimation, SignedKernelFindsTheSharpenedImagesKernel) {
     o.psf_step_px = 1.0;
     o.blur_poses = 1;
     o.signed_psf = signed_psf;
-    std::vector<StaticFrame> frames;
-    for (size_t k = 0; k < views.size(); ++k)
-      frames.push_back({CapturedPixels(images[k], views[k], o, 3000), Perturbed(views[k], static_cast<int>(k))});
+    const std::vector<StaticFrame> frames = StaticFramesOf(images, views, o);
     FormationParameters start;
     PsfEstimationOptions po = PaperStart(o, &start);
     po.estimate_vignetting = true;
@@ -823,9 +831,7 @@ TEST(PsfEstimation, ResponseGammaOfADisplayEncodedImage) {
   o.blur_poses = 1;
   double rms[2] = {0, 0};
   for (const bool estimate_gamma : {false, true}) {
-    std::vector<StaticFrame> frames;
-    for (size_t k = 0; k < views.size(); ++k)
-      frames.push_back({CapturedPixels(images[k], views[k], o, 3000), Perturbed(views[k], static_cast<int>(k))});
+    const std::vector<StaticFrame> frames = StaticFramesOf(images, views, o);
     FormationParameters start;
     PsfEstimationOptions po = PaperStart(o, &start);
     po.estimate_response_gamma = estimate_gamma;

@@ -88,7 +88,7 @@ std::vector<float> RenderFormation(const RayTable& table, const TargetTexture& t
   return image;
 }
 
-std::vector<double> DefocusKernelSqrt(int J, double mu, double sigma_px) {
+std::vector<double> DefocusKernel(int J, double mu, double sigma_px) {
   auto profile = [&](double x) {
     if (sigma_px <= 0) return std::abs(x) < 0.5 - 1e-9 ? 1.0 : std::abs(x) < 0.5 + 1e-9 ? 0.5 : 0.0;
     const double s = std::sqrt(2.0) * sigma_px;
@@ -98,7 +98,7 @@ std::vector<double> DefocusKernelSqrt(int J, double mu, double sigma_px) {
   for (int j = 0; j < J; ++j)
     for (int i = 0; i < J; ++i) W.push_back(profile(mu * (i - 0.5 * (J - 1))) * profile(mu * (j - 0.5 * (J - 1))));
   const double top = *std::max_element(W.begin(), W.end());
-  for (double& w : W) w = std::sqrt(w / top);
+  for (double& w : W) w /= top;
   return W;
 }
 
@@ -115,7 +115,7 @@ std::vector<float> FormationImageRenderer::Render(const std::vector<Pose>& T_cam
   p.illumination[2] = 0.5 * s.light_gradient_y * s.white;
   p.reflectance_black = s.black / s.white;
   p.response_offset = 0;
-  p.psf_parameters = DefocusKernelSqrt(options_.psf_size, options_.psf_step_px, s.blur_sigma_px);
+  p.psf_parameters = KernelParameters(DefocusKernel(options_.psf_size, options_.psf_step_px, s.blur_sigma_px), options_.signed_psf);
   p.vignetting[0] = -s.vignetting;
   std::vector<Pose> T_target_cam;
   for (const Pose& T : T_cam_target) T_target_cam.push_back(T.Inverse());

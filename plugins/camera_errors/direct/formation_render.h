@@ -44,14 +44,14 @@ std::vector<float> RenderFormation(const RayTable& rays, const TargetTexture& te
                                    const std::vector<Pose>& T_target_cam, const FormationParameters& parameters,
                                    const FormationOptions& options, double background = 128);
 
-// A J x J defocus kernel's square-root weights at spacing mu: a pixel's box blurred by a Gaussian
-// of sigma [px] (0: the box alone), sampled at the kernel's points, max 1.
-std::vector<double> DefocusKernelSqrt(int J, double mu, double sigma_px);
+// A J x J defocus kernel's weights W at spacing mu: a pixel's box blurred by a Gaussian of sigma
+// [px] (0: the box alone), sampled at the kernel's points, max 1 (as parameters: KernelParameters).
+std::vector<double> DefocusKernel(int J, double mu, double sigma_px);
 
 // The simulator's renderer "direct" (core/sensors/image_renderer.h): RenderFormation with the
 // scenario's settings as the direct error's parameters: white as a0, the light gradients across
 // the pattern (a light on the target, not on the camera as in render.h), black / white as rho_b,
-// no offset, the defocus as DefocusKernelSqrt, vignetting -v r^2. Its own kernel size and spacing
+// no offset, the defocus as DefocusKernel, vignetting -v r^2. Its own kernel size and spacing
 // (`options`; blur_poses is the number of poses given).
 class FormationImageRenderer final : public ImageRenderer {
  public:
