@@ -72,8 +72,14 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
   bool need_pose = false;
   if (jacobians)
     for (int b = 0; b < N + 2; ++b) need_pose = need_pose || jacobians[b];
+  // The kernel's weights and their slopes dW/dw, once per evaluation (not per pixel and pose).
+  std::vector<double> Wk(JJ), slope(JJ);
   double S = 0;
-  for (int k = 0; k < JJ; ++k) S += KernelWeight(w[k], options_.signed_psf);
+  for (int k = 0; k < JJ; ++k) {
+    Wk[k] = KernelWeight(w[k], options_.signed_psf);
+    slope[k] = KernelWeightSlope(w[k], options_.signed_psf);
+    S += Wk[k];
+  }
   const double L = frame_.half_extent, centre = 0.5 * (J - 1);
   using Jet2 = ceres::Jet<double, 2>;
 
@@ -106,7 +112,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           double alpha = 0;
           for (int k = 0; k < kIlluminationSize; ++k) alpha += a[k] * basis[k];
           const double g = alpha * rho;
-          const double W = KernelWeight(w[j * J + i], options_.signed_psf);
+          const double W = Wk[j * J + i];
           E += W * g;
           G[j * J + i] += g;
           if (!jacobians) continue;
@@ -171,7 +177,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
     if (jacobians[N + 3]) jacobians[N + 3][m] = kd * K * dE_drho;
     if (jacobians[N + 4]) jacobians[N + 4][m] = k;
     if (jacobians[N + 5])
-      for (int c = 0; c < JJ; ++c) jacobians[N + 5][m * JJ + c] = kd * KernelWeightSlope(w[c], options_.signed_psf) * K * (G[c] - E / S);
+      for (int c = 0; c < JJ; ++c) jacobians[N + 5][m * JJ + c] = kd * slope[c] * K * (G[c] - E / S);
     if (jacobians[N + 6]) {
       jacobians[N + 6][m * 2] = kd * r2 * E / (N * S);
       jacobians[N + 6][m * 2 + 1] = kd * r2 * r2 * E / (N * S);
