@@ -52,6 +52,13 @@ double CalibrationOptions::CameraSigmaLevels(const std::string& camera_name) con
   return it != camera_sigma_levels.end() ? it->second : camera.direct.sigma_levels;
 }
 
+CameraErrorOptions CalibrationOptions::CameraOptions(const std::string& camera_name) const {
+  CameraErrorOptions o = camera;
+  o.sigma_px = CameraSigmaPx(camera_name);
+  o.direct.sigma_levels = CameraSigmaLevels(camera_name);
+  return o;
+}
+
 CalibrationProblem::CalibrationProblem(const Dataset& dataset, int camera_index, const InitialEstimate& init,
                                        const CalibrationOptions& options, ImuModel* imu_model,
                                        CameraError* camera_error)
@@ -249,9 +256,7 @@ CalibrationProblem::CalibrationProblem(const Dataset& dataset, const std::vector
         if (!rejected[i] && !inside(frames_out, cam.frames[i].t_ns + shift_ns(k))) kept.frames.push_back(cam.frames[i]);
       frames = &kept;
     }
-    CameraErrorOptions camera_options = options.camera;
-    camera_options.sigma_px = options.CameraSigmaPx(cam.name);
-    camera_options.direct.sigma_levels = options.CameraSigmaLevels(cam.name);
+    CameraErrorOptions camera_options = options.CameraOptions(cam.name);
     camera_options.kind = cameras_[k].vars.camera_prefix + camera_error->factor_kind();
     cameras_[k].frames_used = camera_error->AddFactors(*frames, *dataset.target, cameras_[k].vars, camera_options,
                                                        &graph_, &cameras_[k].frames_skipped);

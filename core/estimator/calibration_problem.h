@@ -44,6 +44,8 @@ struct CalibrationOptions {
   // camera.direct.sigma_levels): each camera's sensor has its own.
   std::map<std::string, double> camera_sigma_levels;
   double CameraSigmaLevels(const std::string& camera_name) const;
+  // `camera` with that camera's corner and grey-level noise.
+  CameraErrorOptions CameraOptions(const std::string& camera_name) const;
   // The white-noise densities of a rig's further IMUs are their YAML's times these, by factor kind
   // ("imu1.gyroscope", "imu1.accelerometer"; missing: 1), as gyro_noise_scale for the reference.
   std::map<std::string, double> imu_noise_scale;

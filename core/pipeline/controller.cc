@@ -654,9 +654,7 @@ std::unique_ptr<FittedCalibration> BuildCalibration(const Dataset& dataset, cons
     }
     if (start)
       for (size_t k = 0; k < fit->rig.size(); ++k) {
-        CameraErrorOptions o = profile.estimation.camera;
-        o.sigma_px = profile.estimation.CameraSigmaPx(dataset.cameras[fit->rig[k]].name);
-        o.direct.sigma_levels = profile.estimation.CameraSigmaLevels(dataset.cameras[fit->rig[k]].name);
+        const CameraErrorOptions o = profile.estimation.CameraOptions(dataset.cameras[fit->rig[k]].name);
         // What it says is part of the initialisation: a refit from this fit says it again.
         fit->camera_error->Prepare(dataset.cameras[fit->rig[k]], *dataset.target,
                                    start->problem->camera_variables(static_cast<int>(k)), o, [&](const std::string& w) {
