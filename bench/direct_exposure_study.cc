@@ -14,6 +14,9 @@
 // --renderer direct renders with the direct error's own image formation instead of render.h;
 // --supersampling N: N x N samples per pixel and N^2 instants over the exposure (the scenario: 3).
 // --max-iterations N: the solver's limit (the profile's default: 50).
+// --blur-poses N: the direct error's poses over the exposure (the profile's default: 5).
+// --only-chunk K: calibrate chunk K alone (the recording still has all chunks, so the same images).
+// --verbose: every solver iteration's cost and every stage on stderr.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -65,9 +68,15 @@ int main(int argc, char** argv) {
   std::string renderer;  // empty: render.h
   int supersampling = 0;  // 0: the scenario's
   int max_iterations = 0;  // 0: the profile's
+  int only_chunk = -1;
+  int blur_poses = 0;  // 0: the profile's
+  bool verbose = false;
   for (int i = 1; i < argc; i += 2) {
     if (!std::strcmp(argv[i], "--joint-psf")) {
       joint_psf = true;
+      --i;
+    } else if (!std::strcmp(argv[i], "--verbose")) {
+      verbose = true;
       --i;
     } else if (i + 1 >= argc) {
       std::fprintf(stderr, "%s: %s needs a value\n", argv[0], argv[i]);
@@ -76,6 +85,10 @@ int main(int argc, char** argv) {
       renderer = argv[i + 1];
     } else if (!std::strcmp(argv[i], "--max-iterations")) {
       max_iterations = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--blur-poses")) {
+      blur_poses = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--only-chunk")) {
+      only_chunk = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--supersampling")) {
       supersampling = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--psf-size")) {
@@ -89,7 +102,7 @@ int main(int argc, char** argv) {
       std::stringstream ss(argv[i + 1]);
       for (std::string x; std::getline(ss, x, ',');) exposures_ms.push_back(std::atof(x.c_str()));
     } else {
-      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N] [--max-iterations N]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N] [--max-iterations N] [--blur-poses N] [--only-chunk K] [--verbose]\n", argv[0]);
       return 2;
     }
   }
@@ -114,7 +127,15 @@ int main(int argc, char** argv) {
       WriteSimulation(sc, d, truth, dir.path().string(), &registry);
     }
     Stats te, sigma, dt_direct, dt_corner, dr_direct, dr_corner, dd_direct, dd_corner;
+    RunCallbacks cb;
+    if (verbose) {
+      cb.iteration = [](const IterationEvent& e) {
+        std::fprintf(stderr, "  %s iteration %d: cost %.6e\n", e.solver.c_str(), e.iteration, e.cost);
+      };
+      cb.warn = [](const std::string& w) { std::fprintf(stderr, "  warning: %s\n", w.c_str()); };
+    }
     for (int k = 0; k < chunks; ++k) {
+      if (only_chunk >= 0 && k != only_chunk) continue;
       Profile p;
       p.data.path = dir.path().string();
       p.data.time_window = {10.0 * k, 10.0 * (k + 1)};
@@ -125,9 +146,10 @@ int main(int argc, char** argv) {
       p.estimation.camera.direct.psf_step_px = psf_step_px;
       p.estimation.camera.direct.capture.max_pixels = 2000;
       if (max_iterations > 0) p.solver.max_iterations = max_iterations;
+      if (blur_poses > 0) p.estimation.camera.direct.blur_poses = blur_poses;
       try {
         const Dataset d = LoadDataset(p, registry, {});
-        const auto fit = FitCalibration(d, p, registry, {});
+        const auto fit = FitCalibration(d, p, registry, cb);
         const CalibrationReport& r = fit->report;
         for (const ParameterEstimate& e : r.parameters)
           if (e.name == "exposure_time") te.v.push_back(e.value[0] * 1e3), sigma.v.push_back(e.sigma[0] * 1e3);

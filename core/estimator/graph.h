@@ -41,6 +41,11 @@ struct Variable {
   // Held at its value because no factor uses it (a spline knot whose support lies inside data the
   // screening excluded); not estimated, whatever the fix/free configuration says.
   bool held = false;
+  // The factors use the squares of its entries (W = w^2: the direct error's kernel weights,
+  // positive by construction). Gauss-Newton's J^T J leaves out the curvature the square adds,
+  // 2 dC/dW per entry, which is all the curvature there is where w is near 0 (there J = 2 w dr/dW
+  // vanishes): the normal equations add its size (normal_equations.h).
+  bool squared = false;
   // How reports show a calibration parameter when not as stored (the direct error's PSF: its
   // square-root weights as the kernel they make): maps the value and its sigmas in place. Null: as
   // stored.

@@ -407,6 +407,15 @@ bool NormalEquations::Linearize(std::string* error) {
       for (size_t i = 0; i < len; ++i) dst[i] += src[i];
     }
   }
+  // The curvature of squared entries (header): d^2 C / dw^2 = (J^T J)_ii + 2 dC/dW, and
+  // g_i = 2 w_i dC/dW, so 2 |dC/dW| = |g_i / w_i|.
+  for (const Block& b : blocks) {
+    if (!b.variable->squared || b.manifold) continue;
+    for (int i = 0; i < b.tangent; ++i) {
+      const double w = b.variable->data[i];
+      if (w != 0) L.Diagonal(b.offset + i) += std::abs(s.gradient[b.offset + i] / w);
+    }
+  }
   s.diagonal.resize(s.n);
   for (int i = 0; i < s.n; ++i) s.diagonal[i] = std::max(1e-6, L.Diagonal(i));
   s.holds_matrix = true;

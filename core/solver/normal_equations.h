@@ -96,7 +96,14 @@ class NormalEquations {
   const std::vector<Block>& blocks() const;
 
   // H, g and the cost 1/2 |r|^2 at the graph's current estimate (every factor, whatever it
-  // touches, counts in the cost). False, with `error` naming the factor's kind, if a factor cannot
+  // touches, counts in the cost). H is J^T J, plus, for a variable whose entries enter squared
+  // (Variable::squared, W = w^2), the size of the curvature the square adds, |2 dC/dW| =
+  // |g_i / w_i|, on each entry's diagonal. Near w = 0, J^T J for w is about 0 and its step large
+  // and meaningless (the direct error's joint fits rejected every step there): where dC/dW > 0
+  // (a kernel weight the images want negative) the added term is the true curvature and the step
+  // Newton's, which takes w towards 0; where dC/dW < 0 the square makes w = 0 a maximum along w,
+  // and the term's size (as saddle-free Newton takes it) turns the step into one that at most
+  // doubles w, until J^T J takes over. Where g_i = 0 (an optimum inside W > 0) H is J^T J. False, with `error` naming the factor's kind, if a factor cannot
   // be evaluated there. Deterministic for a given number of threads: every thread accumulates a
   // contiguous part of the factors in time order, and the columns that several threads touch are
   // summed in thread order.

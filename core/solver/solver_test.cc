@@ -70,5 +70,77 @@ TEST(LevenbergMarquardt, RejectsOvershootingStepsAndEndsAtTheOptimumWithItsCovar
   }
 }
 
+// r_1 = 10 (x - 1) and r_2 = w^2 + b. With b = 1 the cost falls as W = w^2 falls, so w's optimum
+// is 0, at the edge of what W = w^2 can be (a kernel weight the images would have negative). From
+// w = 1e-3, J^T J for w is 4e-6 and Gauss-Newton's step for it -500: the true cost rises with the
+// step's square, and no damping short of a step w cannot see (lambda ~ 1e6) lowers it, while the
+// decrease such a step predicts is below the tolerance. With b = -1 the optimum w = 1 is inside,
+// and from near 0 Gauss-Newton overshoots the other way. Marked squared, the solver adds the size
+// of the curvature the square contributes, |2 dC/dW| = |2 (w^2 + b)| (normal_equations.h).
+struct SquaredParameter {
+  EstimatorGraph graph;
+  double *x = nullptr, *w = nullptr;
+  SquaredParameter(bool squared, double b) {
+    x = graph.Allocate(1, 0.0);
+    w = graph.Allocate(1, 1e-3);
+    for (auto [name, data] : {std::pair<const char*, double*>{"x", x}, {"w", w}}) {
+      Variable v;
+      v.name = v.group = name;
+      v.data = data;
+      v.size = 1;
+      v.squared = data == w && squared;
+      graph.AddVariable(v);
+    }
+    Factor f;
+    f.kind = "both";
+    f.cost = std::make_shared<TwoResiduals>(b);
+    f.blocks = {x, w};
+    graph.AddFactor(std::move(f));
+  }
+  class TwoResiduals final : public ceres::SizedCostFunction<2, 1, 1> {
+   public:
+    explicit TwoResiduals(double b) : b_(b) {}
+    bool Evaluate(double const* const* p, double* r, double** J) const override {
+      const double x = p[0][0], w = p[1][0];
+      r[0] = 10 * (x - 1);
+      r[1] = w * w + b_;
+      if (J && J[0]) J[0][0] = 10, J[0][1] = 0;
+      if (J && J[1]) J[1][0] = 0, J[1][1] = 2 * w;
+      return true;
+    }
+
+   private:
+    double b_;
+  };
+};
+
+TEST(LevenbergMarquardt, ASquaredParameterNearZeroGetsTheCurvatureOfItsSquare) {
+  SolverOptions o;
+  o.function_tolerance = 1e-6;  // the direct error's (controller.cc)
+  {
+    SquaredParameter p(false, 1.0);
+    const SolverSummary s = Solve(&p.graph, o, nullptr);
+    EXPECT_FALSE(s.converged && std::abs(*p.w) < 1e-4) << "J^T J alone converged: the test shows nothing";
+  }
+  {
+    SCOPED_TRACE("optimum at the edge, w = 0");
+    SquaredParameter p(true, 1.0);
+    const SolverSummary s = Solve(&p.graph, o, nullptr);
+    ASSERT_TRUE(s.converged) << s.message;
+    EXPECT_LE(s.iterations, 5);  // Newton's steps take w to about 2 w^3
+    EXPECT_NEAR(*p.x, 1.0, 1e-6);
+    EXPECT_LT(std::abs(*p.w), 1e-4);
+  }
+  {
+    SCOPED_TRACE("optimum inside, w = 1");
+    SquaredParameter p(true, -1.0);
+    const SolverSummary s = Solve(&p.graph, o, nullptr);
+    ASSERT_TRUE(s.converged) << s.message;
+    EXPECT_LE(s.iterations, 20);  // w at most doubles per step from 1e-3 (10 steps), then Gauss-Newton
+    EXPECT_NEAR(*p.x, 1.0, 1e-6);
+    EXPECT_NEAR(std::abs(*p.w), 1.0, 1e-3);
+  }
+}
+
 }  // namespace
 }  // namespace vical

@@ -343,6 +343,7 @@ int DirectCameraError::AddFactors(const CameraStream& camera, const Target& targ
   const bool psf_added = graph->Find(cam + "psf") == nullptr;
   double* psf = add(cam + "psf", cam + "psf", start.psf_parameters, "1", estimate_psf);
   if (psf_added) {
+    graph->mutable_variables().back().squared = !d.psf_signed;  // W = w^2 (image_formation.h)
     graph->mutable_variables().back().reported_as = [signed_psf = d.psf_signed](Eigen::VectorXd* w, Eigen::VectorXd* sigma) {
       // W / max W and its sigma |dW/dw| sigma_w / max W (the normaliser taken as exact): for
       // W = w^2 that is 2 |w| sigma_w / max w^2, for a signed kernel sigma_w / max w.
