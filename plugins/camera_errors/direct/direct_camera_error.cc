@@ -77,8 +77,10 @@ std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, con
   for (const FramePixel& p : f.pixels) {
     PixelSample s;
     s.u = p.u, s.v = p.v, s.measured = p.level;
-    if (!direct::FootprintHalfSide(rays, p.u, p.v, T_target_cam, mu, &s.half_footprint_m)) continue;
-    if (!direct::SeesPattern(rays, texture, p.u, p.v, T_target_cam, s.half_footprint_m, mu, kPatternMarginPx)) continue;
+    if (!direct::FootprintHalfWidths(rays, p.u, p.v, T_target_cam, mu, &s.half_footprint_x_m, &s.half_footprint_y_m)) continue;
+    if (!direct::SeesPattern(rays, texture, p.u, p.v, T_target_cam, s.half_footprint_x_m, s.half_footprint_y_m, mu,
+                             kPatternMarginPx))
+      continue;
     out.push_back(s);
   }
   out.shrink_to_fit();

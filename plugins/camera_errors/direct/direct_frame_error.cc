@@ -86,7 +86,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
   std::vector<double> G(JJ), dRt(static_cast<size_t>(N) * 12);
   for (size_t m = 0; m < pixels_.size(); ++m) {
     const PixelSample& px = pixels_[m];
-    const double h = px.half_footprint_m;
+    const double hx = px.half_footprint_x_m, hy = px.half_footprint_y_m;
     const float* ray = rays_->rays(px.u, px.v);
     double E = 0, dE_drho = 0, dE_da[kIlluminationSize] = {0, 0, 0, 0, 0, 0};
     std::fill(G.begin(), G.end(), 0.0);
@@ -105,7 +105,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           const double x = c.t[0] + s * d[0], y = c.t[1] + s * d[1];
           // The texture's gradient only where the pose's Jacobian is asked for (cost-only
           // evaluations, every step the solver tries, need the value alone).
-          const Jet2 D = dn ? texture_->Darkness(Jet2(x, 0), Jet2(y, 1), h, h) : Jet2(texture_->Darkness(x, y, h, h));
+          const Jet2 D = dn ? texture_->Darkness(Jet2(x, 0), Jet2(y, 1), hx, hy) : Jet2(texture_->Darkness(x, y, hx, hy));
           const double rho = 1.0 - (1.0 - rho_b) * D.a;
           const double xn = (x - frame_.cx) / L, yn = (y - frame_.cy) / L;
           const double basis[kIlluminationSize] = {1, xn, yn, xn * xn, yn * yn, xn * yn};

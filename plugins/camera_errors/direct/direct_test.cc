@@ -168,7 +168,7 @@ TEST(ImageFormation, DerivativesMatchCentralDifferences) {
     if (std::abs(g) < 30) continue;
     PixelSample px;
     px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
-    ASSERT_TRUE(FootprintHalfSide(*Rays(), u, v, middle, cost.options.psf_step_px, &px.half_footprint_m));
+    ASSERT_TRUE(FootprintHalfWidths(*Rays(), u, v, middle, cost.options.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m));
     cost.pixels.push_back(px);
   }
   ASSERT_EQ(cost.pixels.size(), 12u);
@@ -237,7 +237,7 @@ std::vector<PixelSample> EdgePixels(const Pose& view, const FormationOptions& o,
     PixelSample px;
     px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
     px.measured = image[v * 752 + u] + 3.0f;
-    if (!FootprintHalfSide(*Rays(), u, v, view, o.psf_step_px, &px.half_footprint_m)) continue;
+    if (!FootprintHalfWidths(*Rays(), u, v, view, o.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m)) continue;
     out.push_back(px);
   }
   return out;
@@ -455,8 +455,7 @@ std::pair<std::vector<float>, RenderedImage> RenderBoth(const Pose& T_target_cam
 // per pixel, 8-bit output), both black 20 and white 230, no blur. Where they may differ: the point
 // samples' coverage of an edge is off by up to half a sample row (1/32 of 210 levels, RMS about
 // 210 / 16^1.5 = 3.3 levels at worst over edge pixels), the 8-bit rounding (RMS 0.29), and the box
-// being a square of the pixel's area rather than its parallelogram (edges a little softer or
-// sharper, no shift). So: the images agree exactly inside squares, the mean difference over edge
+// being a box rather than the pixel's parallelogram (edges a little softer or sharper, no shift). So: the images agree exactly inside squares, the mean difference over edge
 // pixels is near zero (no edge moved), and their RMS difference stays below 2 levels.
 TEST(FormationRender, AgreesWithTheIndependentRenderer) {
   FormationOptions o;
@@ -472,6 +471,29 @@ TEST(FormationRender, AgreesWithTheIndependentRenderer) {
   EXPECT_LE(c.worst_flat, 0.5 + 1e-3);  // 8-bit rounding only
   EXPECT_LT(std::abs(c.mean), 0.3) << "rms " << c.rms;
   EXPECT_LT(c.rms, 2.0) << "mean " << c.mean;
+}
+
+// A view 46 degrees from the target's normal, each pixel one box (J = 1, mu = 1: the pixel's own
+// footprint, where its shape matters most), against render.h's 16 x 16 point samples per pixel.
+// The footprint is foreshortened: on the target a parallelogram 1 / cos = 1.45 times longer along
+// the tilt, sheared against the print's axes. A square box of its area (what FootprintHalfWidths
+// replaced) blurs edges across the tilt 1.2 times too much and along it 0.83 times too little:
+// measured 6.41 levels RMS over edge pixels. With the box's half-widths from the footprint's second
+// moments along the print's axes (its edges' directions): 4.77. What remains is the profile of an
+// edge seen through a sheared parallelogram (a trapezoid; the box's is a ramp of the same
+// variance), and at the squares' corners the box's own corners (the flat pixels' worst: 2.8
+// levels, not the 8-bit rounding alone). The bound asks for at least 15 % less than the square's.
+TEST(FormationRender, ATiltedViewsFootprintBlursEachEdgeAsThePixelDoes) {
+  FormationOptions o;
+  o.psf_size = 1;
+  o.psf_step_px = 1.0;
+  const auto [ours, theirs] = RenderBoth(GridView(0.75, 0.35), o, {}, 0);
+  const RenderComparison c = Compare(ours, theirs, 1);
+  ASSERT_GT(c.edge_pixels, 5000);
+  RecordProperty("rms_difference", std::to_string(c.rms));
+  RecordProperty("mean_difference", std::to_string(c.mean));
+  EXPECT_LT(std::abs(c.mean), 0.3) << "rms " << c.rms;  // no edge moved
+  EXPECT_LT(c.rms, 0.85 * 6.41) << "mean " << c.mean;
 }
 
 // Defocus: render.h blurs its pixel-area image with a Gaussian sampled at whole pixels (sigma 1
@@ -527,7 +549,7 @@ std::vector<PixelSample> CapturedPixels(const cv::Mat& grey, const Pose& view, c
   for (const FramePixel& p : CapturePixels(grey, frame, capture)) {
     PixelSample px;
     px.u = p.u, px.v = p.v, px.measured = p.level;
-    if (FootprintHalfSide(*Rays(), p.u, p.v, view, o.psf_step_px, &px.half_footprint_m)) out.push_back(px);
+    if (FootprintHalfWidths(*Rays(), p.u, p.v, view, o.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m)) out.push_back(px);
   }
   return out;
 }

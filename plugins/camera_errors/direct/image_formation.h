@@ -19,10 +19,14 @@
 //   t_e^2 / 12), but widening them to it was measured worse (2.980 ms for 3 ms on render.h's
 //   24-instant blur, ExposureTimeFromTheMotionBlurOfOneFrame; 4.4 sigma): the midpoint rule is exact
 //   where an edge's profile is linear over each pose's share of the motion, which the pixel's box
-//   makes it when the poses are closer than a pixel.
+//   makes it when the poses are closer than a pixel. Where the blur is well below the defocus (1 ms
+//   in the exposure protocol) the estimate follows the second moment instead: N = 9 for 5 lowered
+//   t_e by 1.2 % on render.h's 100-instant images, the deficit's sqrt(0.96 / 0.988) predicting
+//   1.4 %; there more poses (direct.blur_poses) are the remedy, at their cost.
 // - Reflectance (eqs. 17-18): white 1, black rho_b (estimated), box-filtered over the sub-sample's
-//   footprint on the target (a square of half side h, fixed per pixel when it is selected;
-//   target_texture.h).
+//   footprint on the target (a box of half-widths h_x, h_y along the print's axes with the
+//   footprint's second moments, fixed per pixel when it is selected: FootprintHalfWidths in
+//   formation_render.h, target_texture.h).
 // - Illumination (eq. 19): alpha = a0 + a1 x + a2 y + a3 x^2 + a4 y^2 + a5 x y, with (x, y) the
 //   target point relative to the pattern's centre in units of its half extent (the paper's
 //   polynomial in better-conditioned units).
@@ -167,11 +171,12 @@ class RayTable {
   std::vector<uint8_t> ok_;
 };
 
-// One pixel the error uses: 12 bytes, all that is kept of an image (the recording is never held).
+// One pixel the error uses: 16 bytes, all that is kept of an image (the recording is never held).
 struct PixelSample {
-  uint16_t u = 0, v = 0;       // column, row (its rays: RayTable)
-  float measured = 0;          // grey level
-  float half_footprint_m = 0;  // h: half side of a sub-sample's box on the target
+  uint16_t u = 0, v = 0;         // column, row (its rays: RayTable)
+  float measured = 0;            // grey level
+  float half_footprint_x_m = 0;  // (h_x, h_y): half-widths of a sub-sample's box on the target
+  float half_footprint_y_m = 0;  // (FootprintHalfWidths, formation_render.h)
 };
 
 // The predicted grey level of `px` (the equation above), its rays from `table`. `R_target_cam[n]` (9 values, row-major)
@@ -184,7 +189,7 @@ bool PredictIntensity(const PixelSample& px, const RayTable& table, const Format
                       const T* illumination, const T& reflectance_black, const T& response_offset,
                       const T* psf_parameters, const T* vignetting, const T& response_gamma, T* intensity) {
   const int J = o.psf_size;
-  const double h = px.half_footprint_m, centre = 0.5 * (J - 1);
+  const double hx = px.half_footprint_x_m, hy = px.half_footprint_y_m, centre = 0.5 * (J - 1);
   const float* ray = table.rays(px.u, px.v);
   T weight_sum(0.0);
   for (int k = 0; k < J * J; ++k) weight_sum += KernelWeight(psf_parameters[k], o.signed_psf);
@@ -202,7 +207,7 @@ bool PredictIntensity(const PixelSample& px, const RayTable& table, const Format
         if (!(RealPart(s) > 0)) return false;
         const T x = t[0] + s * (R[0] * r[0] + R[1] * r[1] + R[2] * r[2]);
         const T y = t[1] + s * (R[3] * r[0] + R[4] * r[1] + R[5] * r[2]);
-        const T rho = 1.0 - (1.0 - reflectance_black) * texture.Darkness(x, y, h, h);
+        const T rho = 1.0 - (1.0 - reflectance_black) * texture.Darkness(x, y, hx, hy);
         const T xn = (x - frame.cx) / frame.half_extent, yn = (y - frame.cy) / frame.half_extent;
         const T alpha = illumination[0] + illumination[1] * xn + illumination[2] * yn + illumination[3] * xn * xn +
                         illumination[4] * yn * yn + illumination[5] * xn * yn;
