@@ -103,8 +103,11 @@ class NormalEquations {
   // (a kernel weight the images want negative) the added term is the true curvature and the step
   // Newton's, which takes w towards 0; where dC/dW < 0 the square makes w = 0 a maximum along w,
   // and the term's size (as saddle-free Newton takes it) turns the step into one that at most
-  // doubles w, until J^T J takes over. Where g_i = 0 (an optimum inside W > 0) H is J^T J. False, with `error` naming the factor's kind, if a factor cannot
-  // be evaluated there. Deterministic for a given number of threads: every thread accumulates a
+  // doubles w, until J^T J takes over. Where g_i = 0 (an optimum inside W > 0) H is J^T J; a
+  // weight that ends at the edge (w ~ 0) keeps its positive term, so the covariance holds it as
+  // determined by that curvature instead of failing as singular. (The Ceres backend, solver
+  // backend "ceres", has only J^T J.) False, with `error` naming the factor's kind, if a factor
+  // cannot be evaluated there. Deterministic for a given number of threads: every thread accumulates a
   // contiguous part of the factors in time order, and the columns that several threads touch are
   // summed in thread order.
   bool Linearize(std::string* error);
