@@ -37,14 +37,8 @@ class LinearResidual final : public ceres::SizedCostFunction<1, 3> {
 
 TEST(ResidualRedundancy, TracesOfAWeakAndAStrongKindWithinTheirStandardErrors) {
   EstimatorGraph graph;
-  double* x = graph.Allocate(3, 0.0);
-  Variable v;
-  v.name = v.group = "x";
-  v.data = x;
-  v.size = 3;
-  v.calibration = true;
-  v.unit = "1";
-  graph.AddVariable(v);
+  const double start[3] = {0, 0, 0};
+  double* x = graph.AddCalibrationVariable("x", "x", 3, ManifoldKind::kEuclidean, "1", start);
   std::mt19937 rng(5);
   std::normal_distribution<double> n01;
   Eigen::Matrix3d H_many = Eigen::Matrix3d::Zero(), H_few = Eigen::Matrix3d::Zero();

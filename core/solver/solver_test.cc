@@ -34,14 +34,8 @@ struct OneParameter {
   EstimatorGraph graph;
   double* x = nullptr;
   explicit OneParameter(double limit) {
-    x = graph.Allocate(1, 0.0);
-    Variable v;
-    v.name = v.group = "x";
-    v.data = x;
-    v.size = 1;
-    v.calibration = true;
-    v.unit = "m";
-    graph.AddVariable(v);
+    const double start = 0.0;
+    x = graph.AddCalibrationVariable("x", "x", 1, ManifoldKind::kEuclidean, "m", &start);
     Factor f;
     f.kind = "atan";
     f.cost = std::make_shared<AtanResidual>(limit);
@@ -81,16 +75,10 @@ struct SquaredParameter {
   EstimatorGraph graph;
   double *x = nullptr, *w = nullptr;
   SquaredParameter(bool squared, double b) {
-    x = graph.Allocate(1, 0.0);
-    w = graph.Allocate(1, 1e-3);
-    for (auto [name, data] : {std::pair<const char*, double*>{"x", x}, {"w", w}}) {
-      Variable v;
-      v.name = v.group = name;
-      v.data = data;
-      v.size = 1;
-      v.squared = data == w && squared;
-      graph.AddVariable(v);
-    }
+    const double x0 = 0.0, w0 = 1e-3;
+    x = graph.AddCalibrationVariable("x", "x", 1, ManifoldKind::kEuclidean, "1", &x0);
+    w = graph.AddCalibrationVariable("w", "w", 1, ManifoldKind::kEuclidean, "1", &w0);
+    graph.mutable_variables().back().squared = squared;
     Factor f;
     f.kind = "both";
     f.cost = std::make_shared<TwoResiduals>(b);
