@@ -50,7 +50,7 @@ Frame MakeFrame(const FormationOptions& o) {
       PixelSample px;
       px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
       px.measured = image[i];
-      if (!FootprintHalfWidths(*f.rays, u, v, f.view, o.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m)) continue;
+      if (!FootprintHalfWidths(*f.rays, f.view, o.psf_step_px, &px)) continue;
       f.pixels.push_back(px);
     }
   // The capture's budget (PixelCaptureOptions::max_pixels, 8000): the same diagonal lattice.

@@ -71,8 +71,8 @@ FrameFit FitFrame(const cv::Mat& grey, const CameraModel& camera, const Target& 
   for (const FramePixel& p : CapturePixels(grey, frame, capture)) {
     direct::PixelSample s;
     s.u = p.u, s.v = p.v, s.measured = p.level;
-    if (direct::FootprintHalfWidths(*rays, p.u, p.v, T_target_cam, psf_step_px, &s.half_footprint_x_m, &s.half_footprint_y_m) &&
-        direct::SeesPattern(*rays, *texture, p.u, p.v, T_target_cam, s.half_footprint_x_m, s.half_footprint_y_m, psf_step_px, 3))
+    if (direct::FootprintHalfWidths(*rays, T_target_cam, psf_step_px, &s) &&
+        direct::SeesPattern(*rays, *texture, s, T_target_cam, psf_step_px, 3))
       sf.pixels.push_back(s);
   }
   FrameFit fit;

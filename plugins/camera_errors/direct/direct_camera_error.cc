@@ -77,10 +77,8 @@ std::vector<PixelSample> Samples(const CameraFrame& f, const RayTable& rays, con
   for (const FramePixel& p : f.pixels) {
     PixelSample s;
     s.u = p.u, s.v = p.v, s.measured = p.level;
-    if (!direct::FootprintHalfWidths(rays, p.u, p.v, T_target_cam, mu, &s.half_footprint_x_m, &s.half_footprint_y_m)) continue;
-    if (!direct::SeesPattern(rays, texture, p.u, p.v, T_target_cam, s.half_footprint_x_m, s.half_footprint_y_m, mu,
-                             kPatternMarginPx))
-      continue;
+    if (!direct::FootprintHalfWidths(rays, T_target_cam, mu, &s)) continue;
+    if (!direct::SeesPattern(rays, texture, s, T_target_cam, mu, kPatternMarginPx)) continue;
     out.push_back(s);
   }
   out.shrink_to_fit();

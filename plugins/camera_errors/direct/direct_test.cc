@@ -168,7 +168,7 @@ TEST(ImageFormation, DerivativesMatchCentralDifferences) {
     if (std::abs(g) < 30) continue;
     PixelSample px;
     px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
-    ASSERT_TRUE(FootprintHalfWidths(*Rays(), u, v, middle, cost.options.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m));
+    ASSERT_TRUE(FootprintHalfWidths(*Rays(), middle, cost.options.psf_step_px, &px));
     cost.pixels.push_back(px);
   }
   ASSERT_EQ(cost.pixels.size(), 12u);
@@ -237,7 +237,7 @@ std::vector<PixelSample> EdgePixels(const Pose& view, const FormationOptions& o,
     PixelSample px;
     px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
     px.measured = image[v * 752 + u] + 3.0f;
-    if (!FootprintHalfWidths(*Rays(), u, v, view, o.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m)) continue;
+    if (!FootprintHalfWidths(*Rays(), view, o.psf_step_px, &px)) continue;
     out.push_back(px);
   }
   return out;
@@ -455,8 +455,9 @@ std::pair<std::vector<float>, RenderedImage> RenderBoth(const Pose& T_target_cam
 // per pixel, 8-bit output), both black 20 and white 230, no blur. Where they may differ: the point
 // samples' coverage of an edge is off by up to half a sample row (1/32 of 210 levels, RMS about
 // 210 / 16^1.5 = 3.3 levels at worst over edge pixels), the 8-bit rounding (RMS 0.29), and the box
-// being a box rather than the pixel's parallelogram (edges a little softer or sharper, no shift). So: the images agree exactly inside squares, the mean difference over edge
-// pixels is near zero (no edge moved), and their RMS difference stays below 2 levels.
+// being a box rather than the pixel's parallelogram (edges a little softer or sharper, no shift).
+// So: the images agree exactly inside squares, the mean difference over edge pixels is near zero
+// (no edge moved), and their RMS difference stays below 2 levels.
 TEST(FormationRender, AgreesWithTheIndependentRenderer) {
   FormationOptions o;
   o.psf_size = 4;
@@ -549,7 +550,7 @@ std::vector<PixelSample> CapturedPixels(const cv::Mat& grey, const Pose& view, c
   for (const FramePixel& p : CapturePixels(grey, frame, capture)) {
     PixelSample px;
     px.u = p.u, px.v = p.v, px.measured = p.level;
-    if (FootprintHalfWidths(*Rays(), p.u, p.v, view, o.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m)) out.push_back(px);
+    if (FootprintHalfWidths(*Rays(), view, o.psf_step_px, &px)) out.push_back(px);
   }
   return out;
 }

@@ -8,10 +8,9 @@
 
 namespace vical::direct {
 
-bool FootprintHalfWidths(const RayTable& table, int u, int v, const Pose& T_target_cam, double psf_step_px,
-                         float* half_x_m, float* half_y_m) {
-  if (!table.ok(u, v)) return false;
-  const float* ray = table.rays(u, v);
+bool FootprintHalfWidths(const RayTable& table, const Pose& T_target_cam, double psf_step_px, PixelSample* px) {
+  if (!table.ok(px->u, px->v)) return false;
+  const float* ray = table.rays(px->u, px->v);
   // The target point of a ray, and its derivative along the ray's pixel derivatives.
   auto meet = [&](const Eigen::Vector3d& r, Eigen::Vector2d* p) {
     const Eigen::Vector3d d = T_target_cam.R * r;
@@ -24,21 +23,22 @@ bool FootprintHalfWidths(const RayTable& table, int u, int v, const Pose& T_targ
   Eigen::Vector2d p0, pu, pv;
   if (!meet(r, &p0) || !meet(r + du, &pu) || !meet(r + dv, &pv)) return false;
   const Eigen::Vector2d a = pu - p0, b = pv - p0;  // one pixel along u and v, on the target
-  *half_x_m = static_cast<float>(0.5 * psf_step_px * std::hypot(a.x(), b.x()));
-  *half_y_m = static_cast<float>(0.5 * psf_step_px * std::hypot(a.y(), b.y()));
-  return *half_x_m > 0 && *half_y_m > 0;
+  px->half_footprint_x_m = static_cast<float>(0.5 * psf_step_px * std::hypot(a.x(), b.x()));
+  px->half_footprint_y_m = static_cast<float>(0.5 * psf_step_px * std::hypot(a.y(), b.y()));
+  return px->half_footprint_x_m > 0 && px->half_footprint_y_m > 0;
 }
 
-bool SeesPattern(const RayTable& table, const TargetTexture& texture, int u, int v, const Pose& T_target_cam,
-                 double half_x_m, double half_y_m, double psf_step_px, double margin_px) {
-  if (!table.ok(u, v)) return false;
-  const float* ray = table.rays(u, v);
+bool SeesPattern(const RayTable& table, const TargetTexture& texture, const PixelSample& px, const Pose& T_target_cam,
+                 double psf_step_px, double margin_px) {
+  if (!table.ok(px.u, px.v)) return false;
+  const float* ray = table.rays(px.u, px.v);
   const Eigen::Vector3d d = T_target_cam.R * Eigen::Vector3d(ray[0], ray[1], ray[2]);
   const double s = -T_target_cam.t.z() / d.z();
   if (!(s > 0)) return false;
   const Eigen::Vector2d x = (T_target_cam.t + s * d).head<2>();
   // A pixel's extent on the target along x and y: 2 h / mu.
-  const double mx = margin_px * 2 * half_x_m / psf_step_px, my = margin_px * 2 * half_y_m / psf_step_px;
+  const double mx = margin_px * 2 * px.half_footprint_x_m / psf_step_px;
+  const double my = margin_px * 2 * px.half_footprint_y_m / psf_step_px;
   return x.x() >= texture.x_min() - mx && x.x() <= texture.x_max() + mx && x.y() >= texture.y_min() - my &&
          x.y() <= texture.y_max() + my;
 }
@@ -77,10 +77,9 @@ std::vector<float> RenderFormation(const RayTable& table, const TargetTexture& t
     for (int u = 0; u < w; ++u) {
       PixelSample px;
       px.u = static_cast<uint16_t>(u), px.v = static_cast<uint16_t>(v);
-      if (!FootprintHalfWidths(table, u, v, middle, o.psf_step_px, &px.half_footprint_x_m, &px.half_footprint_y_m)) continue;
+      if (!FootprintHalfWidths(table, middle, o.psf_step_px, &px)) continue;
       double b = 0;
-      const bool near =
-          SeesPattern(table, texture, u, v, middle, px.half_footprint_x_m, px.half_footprint_y_m, o.psf_step_px, far_px);
+      const bool near = SeesPattern(table, texture, px, middle, o.psf_step_px, far_px);
       const bool ok = near ? PredictIntensity<double>(px, table, o, texture, frame, R_ptr.data(), t_ptr.data(), p.illumination,
                                                       p.reflectance_black, p.response_offset, weights.data(), p.vignetting, p.response_gamma, &b)
                            : PredictIntensity<double>(px, table, plain, texture, frame, &middle_R, &middle_t, p.illumination,

@@ -23,7 +23,7 @@ struct FormationParameters {
   double response_gamma = 1;  // 1: a linear response
 };
 
-// (h_x, h_y) for pixel (u, v) seen at T_target_cam: the half-widths along the target's x and y of
+// (h_x, h_y) of `px` (at its u, v) seen at T_target_cam, into px->half_footprint_x_m and _y_m: the half-widths along the target's x and y of
 // the box whose second moments along those axes are those of the patch one mu x mu sub-sample
 // covers there. That patch is the parallelogram mu (s a + t b), s, t in [-1/2, 1/2], with a and b
 // one pixel along u and v on the target; its variance along x is mu^2 (a_x^2 + b_x^2) / 12 and a
@@ -34,16 +34,15 @@ struct FormationParameters {
 // each: for a view 40 degrees from the target's normal a variance error of 0.02 px^2 at mu = 1,
 // more than the motion blur of 1 ms holds.) False where the pixel's ray misses the target plane or
 // the table has no ray there.
-bool FootprintHalfWidths(const RayTable& table, int u, int v, const Pose& T_target_cam, double psf_step_px,
-                         float* half_x_m, float* half_y_m);
+bool FootprintHalfWidths(const RayTable& table, const Pose& T_target_cam, double psf_step_px, PixelSample* px);
 
-// Whether pixel (u, v), seen at T_target_cam with sub-sample footprint half-widths (FootprintHalfWidths),
+// Whether `px`, seen at T_target_cam with its sub-sample footprint's half-widths (FootprintHalfWidths),
 // looks at the printed pattern or within `margin_px` pixels of it (its blurred edge): beyond, a real
 // board ends at an unknown white margin and then the room, which the texture (white to infinity)
 // does not know. Seen on EuRoC's frames: a capture hull reaching 12 % past the corners took in the
 // room below the board, and the residual RMS of a fitted frame rose from 12.5 to 17.6 levels.
-bool SeesPattern(const RayTable& table, const TargetTexture& texture, int u, int v, const Pose& T_target_cam,
-                 double half_x_m, double half_y_m, double psf_step_px, double margin_px);
+bool SeesPattern(const RayTable& table, const TargetTexture& texture, const PixelSample& px, const Pose& T_target_cam,
+                 double psf_step_px, double margin_px);
 
 // Every pixel of the table's camera through PredictIntensity with the target at the poses
 // `T_target_cam` (N = their number, spaced over the exposure), footprints from the middle pose;
