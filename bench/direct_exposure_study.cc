@@ -15,6 +15,8 @@
 // --supersampling N: N x N samples per pixel and N^2 instants over the exposure (the scenario: 3).
 // --max-iterations N: the solver's limit (the profile's default: 50).
 // --blur-poses N: the direct error's poses over the exposure (the profile's default: 5).
+// --imu-noise-scale S: the IMU's noise densities and random walks times S (0.1: a tactical-grade
+//   IMU, whose extrinsics the camera error limits rather than the IMU).
 // --only-chunk K: calibrate chunk K alone (the recording still has all chunks, so the same images).
 // --verbose: every solver iteration's cost and every stage on stderr.
 #include <cmath>
@@ -28,6 +30,7 @@
 #include "core/geometry/so3.h"
 #include "core/pipeline/controller.h"
 #include "core/simulation/simulator.h"
+#include "core/solver/fixed_information.h"
 #include "core/util/memory.h"
 #include "plugins/register_builtins.h"
 #include "tests/support/temp_dir.h"
@@ -70,6 +73,7 @@ int main(int argc, char** argv) {
   int max_iterations = 0;  // 0: the profile's
   int only_chunk = -1;
   int blur_poses = 0;  // 0: the profile's
+  double imu_noise_scale = 1;
   bool verbose = false;
   for (int i = 1; i < argc; i += 2) {
     if (!std::strcmp(argv[i], "--joint-psf")) {
@@ -87,6 +91,8 @@ int main(int argc, char** argv) {
       max_iterations = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--blur-poses")) {
       blur_poses = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--imu-noise-scale")) {
+      imu_noise_scale = std::atof(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--only-chunk")) {
       only_chunk = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--supersampling")) {
@@ -102,20 +108,24 @@ int main(int argc, char** argv) {
       std::stringstream ss(argv[i + 1]);
       for (std::string x; std::getline(ss, x, ',');) exposures_ms.push_back(std::atof(x.c_str()));
     } else {
-      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N] [--max-iterations N] [--blur-poses N] [--only-chunk K] [--verbose]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N] [--max-iterations N] [--blur-poses N] [--imu-noise-scale S] [--only-chunk K] [--verbose]\n", argv[0]);
       return 2;
     }
   }
   ReturnLargeBlocksToTheSystem();
   PluginRegistry registry;
   RegisterBuiltinPlugins(&registry);
-  std::printf("exposure | chunks | mean estimate | error of the mean | spread | mean sigma | "
+  std::printf("exposure | chunks | mean estimate | error of the mean | spread | mean sigma (clustered) | "
               "translation error RMS direct / corner [mm] | rotation [deg] | time offset [ms]\n");
   for (double exposure_ms : exposures_ms) {
     Scenario sc = LoadScenario(std::string(VICAL_SOURCE_DIR) + "/profiles/scenarios/checkerboard-blur.yaml");
     sc.duration_s = 10.0 * chunks + 1;
     sc.exposure_s = exposure_ms * 1e-3;
     sc.render_light_gradient.setZero();
+    sc.noise.accelerometer_noise_density *= imu_noise_scale;
+    sc.noise.accelerometer_random_walk *= imu_noise_scale;
+    sc.noise.gyroscope_noise_density *= imu_noise_scale;
+    sc.noise.gyroscope_random_walk *= imu_noise_scale;
     sc.renderer = renderer;
     if (supersampling > 0) sc.render_supersampling = supersampling;
     sc.trajectory.rests.clear();
@@ -126,7 +136,10 @@ int main(int argc, char** argv) {
       const Dataset d = Simulate(sc, registry, 0, &truth);
       WriteSimulation(sc, d, truth, dir.path().string(), &registry);
     }
-    Stats te, sigma, dt_direct, dt_corner, dr_direct, dr_corner, dd_direct, dd_corner;
+    // The sigmas' counterparts of the errors: |sigma| of the translation and rotation (the RMS of
+    // |error| estimates it), the time offset's sigma.
+    Stats st_direct, st_corner, sr_direct, sr_corner, sd_direct, sd_corner;
+    Stats te, sigma, sigma_frame, sigma_view, dt_direct, dt_corner, dr_direct, dr_corner, dd_direct, dd_corner;
     RunCallbacks cb;
     if (verbose) {
       cb.iteration = [](const IterationEvent& e) {
@@ -156,21 +169,57 @@ int main(int argc, char** argv) {
         dt_direct.v.push_back((r.T_cam_imu.t - truth.T_cam_imu.t).norm() * 1e3);
         dr_direct.v.push_back(RotationAngle((truth.T_cam_imu.Inverse() * r.T_cam_imu).R) * 180 / M_PI);
         dd_direct.v.push_back((r.timeshift_cam_imu_s - truth.timeshift_cam_imu_s) * 1e3);
+        st_direct.v.push_back(r.sigma_translation_m.norm() * 1e3);
+        sr_direct.v.push_back(r.sigma_rotation_rad.norm() * 180 / M_PI);
+        sd_direct.v.push_back(r.sigma_timeshift_s * 1e3);
         if (r.start_fit) {
+          st_corner.v.push_back(r.start_fit->sigma_translation_m.norm() * 1e3);
+          sr_corner.v.push_back(r.start_fit->sigma_rotation_rad.norm() * 180 / M_PI);
+          sd_corner.v.push_back(r.start_fit->sigma_timeshift_s * 1e3);
           dt_corner.v.push_back((r.start_fit->T_cam_imu.t - truth.T_cam_imu.t).norm() * 1e3);
           dr_corner.v.push_back(RotationAngle((truth.T_cam_imu.Inverse() * r.start_fit->T_cam_imu).R) * 180 / M_PI);
           dd_corner.v.push_back((r.start_fit->timeshift_cam_imu_s - truth.timeshift_cam_imu_s) * 1e3);
         }
-        std::fprintf(stderr, "%.0f ms chunk %d: t_e %.4f ms (sigma %.4f), |dt| %.3f mm direct, %.3f mm corner, %s\n",
-                     exposure_ms, k, te.v.back(), sigma.v.back(), dt_direct.v.back(),
-                     dt_corner.v.empty() ? NAN : dt_corner.v.back(), r.solver.converged ? "converged" : "NOT converged");
+        // The clustered (sandwich) sigmas of the exposure: clusters of one frame period (the frame
+        // and the IMU samples around it) and of 0.25 s (five neighbouring views).
+        const EstimatorGraph& graph = fit->problem->graph();
+        const CovarianceResult cov = ComputeCovariance(graph, /*keep_factor=*/true);
+        double clustered[2] = {NAN, NAN};
+        std::string te_name;
+        for (const auto& [name, o] : cov.offsets)
+          if (name.size() >= 13 && name.compare(name.size() - 13, 13, "exposure_time") == 0) te_name = name;
+        // And of the translation (sqrt of the trace), against the model's.
+        double translation_sigma[3] = {NAN, NAN, NAN};  // model, 50 ms, 250 ms [mm]
+        const auto t_at = cov.offsets.find("T_cam_imu.translation");
+        if (cov.ok && cov.factor && !te_name.empty() && t_at != cov.offsets.end()) {
+          const int o = cov.offsets.at(te_name), ot = t_at->second;
+          translation_sigma[0] = std::sqrt(cov.joint.block(ot, ot, 3, 3).trace()) * 1e3;
+          const int64_t windows_ns[2] = {50000000, 250000000};
+          for (int w = 0; w < 2; ++w) {
+            const Eigen::MatrixXd C = ClusteredCovariance(graph, *cov.factor, windows_ns[w], 2).joint;
+            clustered[w] = std::sqrt(C(o, o)) * 1e3;
+            translation_sigma[w + 1] = std::sqrt(C.block(ot, ot, 3, 3).trace()) * 1e3;
+          }
+          sigma_frame.v.push_back(clustered[0]);
+          sigma_view.v.push_back(clustered[1]);
+        }
+        std::fprintf(stderr,
+                     "%.0f ms chunk %d: t_e %.4f ms (sigma %.4f, clustered 50 ms %.4f, 250 ms %.4f), |dt| %.3f mm direct, "
+                     "%.3f mm corner (translation sigma %.3f, clustered %.3f, %.3f mm), %s\n",
+                     exposure_ms, k, te.v.back(), sigma.v.back(), clustered[0], clustered[1], dt_direct.v.back(),
+                     dt_corner.v.empty() ? NAN : dt_corner.v.back(), translation_sigma[0], translation_sigma[1],
+                     translation_sigma[2], r.solver.converged ? "converged" : "NOT converged");
       } catch (const std::exception& e) {
         std::fprintf(stderr, "%.0f ms chunk %d failed: %s\n", exposure_ms, k, e.what());
       }
     }
-    std::printf("%.1f ms | %zu | %.4f ms | %+.4f ms | %.4f ms | %.4f ms | %.3f / %.3f | %.4f / %.4f | %.4f / %.4f\n",
-                exposure_ms, te.v.size(), te.mean(), te.mean() - exposure_ms, te.stddev(), sigma.mean(), dt_direct.rms(),
+    std::printf("%.1f ms | %zu | %.4f ms | %+.4f ms | %.4f ms | %.4f ms (clustered 50 ms %.4f, 250 ms %.4f) | %.3f / %.3f | "
+                "%.4f / %.4f | %.4f / %.4f\n",
+                exposure_ms, te.v.size(), te.mean(), te.mean() - exposure_ms, te.stddev(), sigma.mean(),
+                sigma_frame.mean(), sigma_view.mean(), dt_direct.rms(),
                 dt_corner.rms(), dr_direct.rms(), dr_corner.rms(), dd_direct.rms(), dd_corner.rms());
+    std::printf("  sigmas (RMS) | | | | | | %.3f / %.3f | %.4f / %.4f | %.4f / %.4f\n", st_direct.rms(), st_corner.rms(),
+                sr_direct.rms(), sr_corner.rms(), sd_direct.rms(), sd_corner.rms());
     std::fflush(stdout);
   }
   return 0;

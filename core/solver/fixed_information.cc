@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <set>
+#include <thread>
 #include <unordered_map>
 
 #include "core/geometry/manifolds.h"
@@ -717,6 +718,98 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
     r.absorbed = mean;
     r.absorbed_se = std::sqrt(var / probes);
   }
+  return out;
+}
+
+ClusteredCovarianceResult ClusteredCovariance(const EstimatorGraph& graph, const InformationFactor& factor,
+                                              int64_t window_ns, int num_threads) {
+  VICAL_CHECK(window_ns >= 0);
+  const InformationFactor::Impl& F = factor.impl();
+  VICAL_CHECK_MSG(F.graph == &graph && F.key == EstimateKey(graph),
+                  "the clustered covariance needs the information factor of this graph at its current estimate");
+  const Eigen::MatrixXd& X = F.CalibrationColumns();  // H^-1 E
+  const int m = F.num_calibration;
+  const FactorEvaluator ev(graph, num_threads);
+  std::vector<int> offset;  // per evaluator block: its first coordinate in the factor
+  for (const FactorEvaluator::Block& b : ev.blocks()) {
+    const auto it = F.blocks.find(b.variable->name);
+    VICAL_CHECK_MSG(it != F.blocks.end() && it->second.tangent == b.tangent,
+                    "variable '" << b.variable->name << "' is not in the information factor");
+    offset.push_back(it->second.offset);
+  }
+  const auto& factors = graph.factors();
+  auto cluster_of = [&](size_t fi) -> int64_t {
+    const int64_t t = factors[fi].t_ns;
+    if (window_ns == 0) return static_cast<int64_t>(fi);
+    return t >= 0 ? t / window_ns : -((-t + window_ns - 1) / window_ns);
+  };
+  // Per cluster: its score s_c and H_c X by rows of H (a cluster can straddle two parts).
+  struct Cluster {
+    Eigen::VectorXd score;
+    std::map<int, Eigen::MatrixXd> HX;  // first row -> rows (tangent x m)
+    void Add(const Cluster& o) {
+      score += o.score;
+      for (const auto& [row, M] : o.HX) {
+        auto [it, added] = HX.try_emplace(row, M);
+        if (!added) it->second += M;
+      }
+    }
+  };
+  const int T = ev.num_parts();
+  std::vector<std::map<int64_t, Cluster>> parts(T);
+  std::string error;
+  const bool ok = ev.ForEach(
+      [&](int t, const FactorEvaluator::Linearized& f) {
+        if (factors[f.factor].measurement_dim == 0 || f.cols == 0) return;
+        const Eigen::Map<const RowMajor> J(f.J, f.rows, f.cols);
+        Eigen::MatrixXd Xf(f.cols, m);  // X's rows of the factor's columns
+        for (int i = 0; i < f.num_blocks; ++i) {
+          const int tangent = ev.blocks()[f.block[i]].tangent;
+          Xf.middleRows(f.column[i], tangent) = X.middleRows(offset[f.block[i]], tangent);
+        }
+        const Eigen::MatrixXd A = J * Xf;  // rows x m
+        Cluster& c = parts[t][cluster_of(f.factor)];
+        if (c.score.size() == 0) c.score = Eigen::VectorXd::Zero(m);
+        c.score.noalias() += A.transpose() * Eigen::Map<const Eigen::VectorXd>(f.r, f.rows);
+        const Eigen::MatrixXd HX = J.transpose() * A;  // cols x m
+        for (int i = 0; i < f.num_blocks; ++i) {
+          const int tangent = ev.blocks()[f.block[i]].tangent;
+          auto [it, added] = c.HX.try_emplace(offset[f.block[i]], HX.middleRows(f.column[i], tangent));
+          if (!added) it->second += HX.middleRows(f.column[i], tangent);
+        }
+      },
+      &error);
+  VICAL_CHECK_MSG(ok, error);
+  std::vector<const Cluster*> clusters;
+  for (int t = 1; t < T; ++t)
+    for (const auto& [id, c] : parts[t]) {
+      auto [it, added] = parts[0].try_emplace(id, c);
+      if (!added) it->second.Add(c);
+    }
+  for (const auto& [id, c] : parts[0]) clusters.push_back(&c);
+  ClusteredCovarianceResult out;
+  out.clusters = static_cast<int>(clusters.size());
+  out.scores = Eigen::MatrixXd::Zero(m, m);
+  for (const Cluster* c : clusters) out.scores.selfadjointView<Eigen::Lower>().rankUpdate(c->score);
+  out.scores.triangularView<Eigen::StrictlyUpper>() = out.scores.transpose();
+  // The absorbed part, |L^-1 H_c X|^2 per cluster, on threads.
+  const int threads = ThreadsFor(clusters.size(), num_threads);
+  std::vector<Eigen::MatrixXd> absorbed(threads, Eigen::MatrixXd::Zero(m, m));
+  auto run = [&](int t) {
+    Eigen::MatrixXd W(F.n, m);
+    for (size_t k = t; k < clusters.size(); k += threads) {
+      W.setZero();
+      for (const auto& [row, M] : clusters[k]->HX) W.middleRows(row, M.rows()) = M;
+      const Eigen::MatrixXd Y = F.SolveLower(W);
+      absorbed[t].noalias() += Y.transpose() * Y;
+    }
+  };
+  std::vector<std::thread> workers;
+  for (int t = 1; t < threads; ++t) workers.emplace_back(run, t);
+  run(0);
+  for (auto& w : workers) w.join();
+  out.joint = out.scores;
+  for (const Eigen::MatrixXd& a : absorbed) out.joint += a;
   return out;
 }
 

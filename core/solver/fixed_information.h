@@ -122,4 +122,30 @@ struct KindRedundancy {
 std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& graph, const InformationFactor& factor,
                                                         int probes, int num_threads);
 
+// The cluster-robust ("sandwich") covariance of the calibration variables at the estimate where
+// `factor` was formed (ComputeCovariance with keep_factor, of this graph at its current estimate).
+// The measurement factors are grouped into clusters by time: every factor its own cluster with
+// `window_ns` 0, else those with the same floor(t_ns / window_ns); priors (measurement_dim 0) carry
+// no noise and belong to none. With X = H^-1 E (E the calibration variables' columns), H_c = J_c^T J_c
+// and g_c = J_c^T r_c cluster c's information and gradient,
+//   C = sum_c s_c s_c^T + sum_c (H_c X)^T H^-1 (H_c X),   s_c = X^T g_c.
+// The first sum is the sandwich H^-1 B H^-1 with B the scatter of the clusters' scores. At a fit
+// the residuals are r = (I - P) e, P = J H^-1 J^T: the fit has absorbed part of each cluster's
+// noise, so that where the noise model is right E[s_c s_c^T] = X^T H_c X - (H_c X)^T H^-1 (H_c X);
+// the second sum puts that part back, and for a linear problem E[C] = X^T H X = E^T H^-1 E, the
+// model's covariance, exactly. (The spline's knots absorb much of the residuals near them: without
+// it the clustered sigma of a lever arm fell to 0.6 of the model's on correct noise.) Where a misfit
+// that the noise model does not know is alike within a cluster (an edge rendered a little wrong in
+// every pixel of a frame, the neighbouring frames of one view), the clusters' scores scatter more
+// than H says and C shows it. The absorbed part costs one forward substitution with m columns per
+// cluster: windows of a frame period rather than single factors for graphs with many IMU samples.
+// Coordinates are those of the factor's calibration columns (CovarianceResult::offsets).
+struct ClusteredCovarianceResult {
+  Eigen::MatrixXd joint;     // C
+  Eigen::MatrixXd scores;    // its first sum alone (the plain sandwich)
+  int clusters = 0;
+};
+ClusteredCovarianceResult ClusteredCovariance(const EstimatorGraph& graph, const InformationFactor& factor,
+                                              int64_t window_ns, int num_threads);
+
 }  // namespace vical
