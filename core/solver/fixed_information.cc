@@ -647,6 +647,22 @@ double ProbeSign(uint64_t factor, uint64_t row, uint64_t probe) {
 }
 }  // namespace
 
+namespace {
+// Per block of an evaluator: its first coordinate in the information factor `F` (which must hold
+// every free variable of the evaluator's graph).
+std::vector<int> FactorOffsets(const FactorEvaluator& ev, const InformationFactor::Impl& F) {
+  std::vector<int> offset;
+  for (const FactorEvaluator::Block& b : ev.blocks()) {
+    const auto it = F.blocks.find(b.variable->name);
+    VICAL_CHECK_MSG(it != F.blocks.end() && it->second.tangent == b.tangent,
+                    "variable '" << b.variable->name << "' is not in the information factor");
+    offset.push_back(it->second.offset);
+  }
+  return offset;
+}
+
+}  // namespace
+
 std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& graph, const InformationFactor& factor,
                                                         int probes, int num_threads) {
   VICAL_CHECK(probes >= 2);
@@ -659,13 +675,7 @@ std::map<std::string, KindRedundancy> ResidualRedundancy(const EstimatorGraph& g
   // few hundred components on an IMU kind of 4 10^3, enough to decide a BIC comparison by chance.)
   // One pass over the factors builds u for every kind and probe, one solve gives H^-1 u.
   const FactorEvaluator ev(graph, num_threads);
-  std::vector<int> offset;  // per evaluator block: its first coordinate in the factor
-  for (const FactorEvaluator::Block& b : ev.blocks()) {
-    const auto it = F.blocks.find(b.variable->name);
-    VICAL_CHECK_MSG(it != F.blocks.end() && it->second.tangent == b.tangent,
-                    "variable '" << b.variable->name << "' is not in the information factor");
-    offset.push_back(it->second.offset);
-  }
+  const std::vector<int> offset = FactorOffsets(ev, F);
   // The measurement kinds, each factor's index into them (-1: a prior).
   std::map<std::string, KindRedundancy> out;
   std::vector<std::string> kinds;
@@ -730,13 +740,7 @@ ClusteredCovarianceResult ClusteredCovariance(const EstimatorGraph& graph, const
   const Eigen::MatrixXd& X = F.CalibrationColumns();  // H^-1 E
   const int m = F.num_calibration;
   const FactorEvaluator ev(graph, num_threads);
-  std::vector<int> offset;  // per evaluator block: its first coordinate in the factor
-  for (const FactorEvaluator::Block& b : ev.blocks()) {
-    const auto it = F.blocks.find(b.variable->name);
-    VICAL_CHECK_MSG(it != F.blocks.end() && it->second.tangent == b.tangent,
-                    "variable '" << b.variable->name << "' is not in the information factor");
-    offset.push_back(it->second.offset);
-  }
+  const std::vector<int> offset = FactorOffsets(ev, F);
   const auto& factors = graph.factors();
   auto cluster_of = [&](size_t fi) -> int64_t {
     const int64_t t = factors[fi].t_ns;
