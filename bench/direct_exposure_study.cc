@@ -19,6 +19,7 @@
 //   IMU, whose extrinsics the camera error limits rather than the IMU).
 // --only-chunk K: calibrate chunk K alone (the recording still has all chunks, so the same images).
 // --verbose: every solver iteration's cost and every stage on stderr.
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -196,7 +197,12 @@ int main(int argc, char** argv) {
           translation_sigma[0] = std::sqrt(cov.joint.block(ot, ot, 3, 3).trace()) * 1e3;
           const int64_t windows_ns[2] = {50000000, 250000000};
           for (int w = 0; w < 2; ++w) {
-            const Eigen::MatrixXd C = ClusteredCovariance(graph, *cov.factor, windows_ns[w], 2).joint;
+            const auto t0 = std::chrono::steady_clock::now();
+            const ClusteredCovarianceResult cc = ClusteredCovariance(graph, *cov.factor, windows_ns[w], 2);
+            const Eigen::MatrixXd& C = cc.joint;
+            std::fprintf(stderr, "  clustered covariance, %d clusters of %.0f ms, %d calibration coordinates: %.2f s\n",
+                         cc.clusters, windows_ns[w] * 1e-6, static_cast<int>(C.rows()),
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
             clustered[w] = std::sqrt(C(o, o)) * 1e3;
             translation_sigma[w + 1] = std::sqrt(C.block(ot, ot, 3, 3).trace()) * 1e3;
           }
