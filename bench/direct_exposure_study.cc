@@ -211,10 +211,12 @@ int main(int argc, char** argv) {
         }
         std::fprintf(stderr,
                      "%.0f ms chunk %d: t_e %.4f ms (sigma %.4f, clustered 50 ms %.4f, 250 ms %.4f), |dt| %.3f mm direct, "
-                     "%.3f mm corner (translation sigma %.3f, clustered %.3f, %.3f mm), %s\n",
+                     "%.3f mm corner (translation sigma %.3f, clustered %.3f, %.3f mm), time offset error %+.2f us "
+                     "direct, %+.2f us corner, %s\n",
                      exposure_ms, k, te.v.back(), sigma.v.back(), clustered[0], clustered[1], dt_direct.v.back(),
                      dt_corner.v.empty() ? NAN : dt_corner.v.back(), translation_sigma[0], translation_sigma[1],
-                     translation_sigma[2], r.solver.converged ? "converged" : "NOT converged");
+                     translation_sigma[2], dd_direct.v.back() * 1e3, dd_corner.v.empty() ? NAN : dd_corner.v.back() * 1e3,
+                     r.solver.converged ? "converged" : "NOT converged");
       } catch (const std::exception& e) {
         std::fprintf(stderr, "%.0f ms chunk %d failed: %s\n", exposure_ms, k, e.what());
       }
