@@ -183,17 +183,15 @@ int main(int argc, char** argv) {
         }
         // The clustered (sandwich) sigmas of the exposure: clusters of one frame period (the frame
         // and the IMU samples around it) and of 0.25 s (five neighbouring views).
+        // The fit keeps its last factorisation (at its estimate) where it estimated the noise levels.
         const EstimatorGraph& graph = fit->problem->graph();
-        const CovarianceResult cov = ComputeCovariance(graph, /*keep_factor=*/true);
+        const CovarianceResult cov = fit->covariance.factor ? fit->covariance : ComputeCovariance(graph, /*keep_factor=*/true);
         double clustered[2] = {NAN, NAN};
-        std::string te_name;
-        for (const auto& [name, o] : cov.offsets)
-          if (name.size() >= 13 && name.compare(name.size() - 13, 13, "exposure_time") == 0) te_name = name;
         // And of the translation (sqrt of the trace), against the model's.
         double translation_sigma[3] = {NAN, NAN, NAN};  // model, 50 ms, 250 ms [mm]
-        const auto t_at = cov.offsets.find("T_cam_imu.translation");
-        if (cov.ok && cov.factor && !te_name.empty() && t_at != cov.offsets.end()) {
-          const int o = cov.offsets.at(te_name), ot = t_at->second;
+        const auto te_at = cov.offsets.find("exposure_time"), t_at = cov.offsets.find("T_cam_imu.translation");
+        if (cov.ok && cov.factor && te_at != cov.offsets.end() && t_at != cov.offsets.end()) {
+          const int o = te_at->second, ot = t_at->second;
           translation_sigma[0] = std::sqrt(cov.joint.block(ot, ot, 3, 3).trace()) * 1e3;
           const int64_t windows_ns[2] = {50000000, 250000000};
           for (int w = 0; w < 2; ++w) {

@@ -645,9 +645,7 @@ double ProbeSign(uint64_t factor, uint64_t row, uint64_t probe) {
   x ^= x >> 31;
   return (x & 1) ? 1.0 : -1.0;
 }
-}  // namespace
 
-namespace {
 // Per block of an evaluator: its first coordinate in the information factor `F` (which must hold
 // every free variable of the evaluator's graph).
 std::vector<int> FactorOffsets(const FactorEvaluator& ev, const InformationFactor::Impl& F) {
@@ -659,6 +657,13 @@ std::vector<int> FactorOffsets(const FactorEvaluator& ev, const InformationFacto
     offset.push_back(it->second.offset);
   }
   return offset;
+}
+
+// m[key] += v, inserting v where the key is new.
+template <typename Map, typename Value>
+void AddTo(Map* m, const typename Map::key_type& key, const Value& v) {
+  auto [it, added] = m->try_emplace(key, v);
+  if (!added) it->second += v;
 }
 
 }  // namespace
@@ -751,12 +756,10 @@ ClusteredCovarianceResult ClusteredCovariance(const EstimatorGraph& graph, const
   struct Cluster {
     Eigen::VectorXd score;
     std::map<int, Eigen::MatrixXd> HX;  // first row -> rows (tangent x m)
-    void Add(const Cluster& o) {
+    Cluster& operator+=(const Cluster& o) {
       score += o.score;
-      for (const auto& [row, M] : o.HX) {
-        auto [it, added] = HX.try_emplace(row, M);
-        if (!added) it->second += M;
-      }
+      for (const auto& [row, M] : o.HX) AddTo(&HX, row, M);
+      return *this;
     }
   };
   const int T = ev.num_parts();
@@ -778,18 +781,14 @@ ClusteredCovarianceResult ClusteredCovariance(const EstimatorGraph& graph, const
         const Eigen::MatrixXd HX = J.transpose() * A;  // cols x m
         for (int i = 0; i < f.num_blocks; ++i) {
           const int tangent = ev.blocks()[f.block[i]].tangent;
-          auto [it, added] = c.HX.try_emplace(offset[f.block[i]], HX.middleRows(f.column[i], tangent));
-          if (!added) it->second += HX.middleRows(f.column[i], tangent);
+          AddTo(&c.HX, offset[f.block[i]], Eigen::MatrixXd(HX.middleRows(f.column[i], tangent)));
         }
       },
       &error);
   VICAL_CHECK_MSG(ok, error);
   std::vector<const Cluster*> clusters;
   for (int t = 1; t < T; ++t)
-    for (const auto& [id, c] : parts[t]) {
-      auto [it, added] = parts[0].try_emplace(id, c);
-      if (!added) it->second.Add(c);
-    }
+    for (const auto& [id, c] : parts[t]) AddTo(&parts[0], id, c);
   for (const auto& [id, c] : parts[0]) clusters.push_back(&c);
   ClusteredCovarianceResult out;
   out.clusters = static_cast<int>(clusters.size());
