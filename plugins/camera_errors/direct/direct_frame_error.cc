@@ -81,48 +81,87 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
     S += Wk[k];
   }
   const double L = frame_.half_extent, centre = 0.5 * (J - 1);
-  using Jet2 = ceres::Jet<double, 2>;
+  // The texture's derivatives with respect to the point (x, y) and the smeared box's half-widths.
+  using Jet4 = ceres::Jet<double, 4>;
 
-  std::vector<double> G(JJ), dRt(static_cast<size_t>(N) * 12);
+  // Per sub-sample point k = n JJ + j J + i of a pixel: where its ray meets the target (x, y), the
+  // ray's scale s and direction d = R r there, and dE/dx, dE/dy gathered over every use of the
+  // point (its own texture and the smeared boxes of the neighbouring poses).
+  const size_t points = static_cast<size_t>(N) * JJ;
+  std::vector<double> G(JJ), dRt(static_cast<size_t>(N) * 12), rays(3 * JJ);
+  std::vector<double> X(points), Y(points), Sc(points), Dir(3 * points), Ex(points), Ey(points);
   for (size_t m = 0; m < pixels_.size(); ++m) {
     const PixelSample& px = pixels_[m];
     const double hx = px.half_footprint_x_m, hy = px.half_footprint_y_m;
     const float* ray = rays_->rays(px.u, px.v);
-    double E = 0, dE_drho = 0, dE_da[kIlluminationSize] = {0, 0, 0, 0, 0, 0};
-    std::fill(G.begin(), G.end(), 0.0);
-    if (need_pose) std::fill(dRt.begin(), dRt.end(), 0.0);
+    for (int j = 0; j < J; ++j)
+      for (int i = 0; i < J; ++i) {
+        const double du = options_.psf_step_px * (i - centre), dv = options_.psf_step_px * (j - centre);
+        for (int k = 0; k < 3; ++k) rays[3 * (j * J + i) + k] = ray[k] + du * ray[3 + k] + dv * ray[6 + k];
+      }
     for (int n = 0; n < N; ++n) {
       const PoseChain& c = chain[n];
-      double* dn = need_pose ? &dRt[12 * n] : nullptr;
-      for (int j = 0; j < J; ++j)
-        for (int i = 0; i < J; ++i) {
-          const double du = options_.psf_step_px * (i - centre), dv = options_.psf_step_px * (j - centre);
-          double r[3], d[3];
-          for (int k = 0; k < 3; ++k) r[k] = ray[k] + du * ray[3 + k] + dv * ray[6 + k];
-          for (int k = 0; k < 3; ++k) d[k] = c.R[3 * k] * r[0] + c.R[3 * k + 1] * r[1] + c.R[3 * k + 2] * r[2];
-          const double s = -c.t[2] / d[2];
-          if (!(s > 0)) return false;
-          const double x = c.t[0] + s * d[0], y = c.t[1] + s * d[1];
-          // The texture's gradient only where the pose's Jacobian is asked for (cost-only
-          // evaluations, every step the solver tries, need the value alone).
-          const Jet2 D = dn ? texture_->Darkness(Jet2(x, 0), Jet2(y, 1), hx, hy) : Jet2(texture_->Darkness(x, y, hx, hy));
-          const double rho = 1.0 - (1.0 - rho_b) * D.a;
-          const double xn = (x - frame_.cx) / L, yn = (y - frame_.cy) / L;
-          const double basis[kIlluminationSize] = {1, xn, yn, xn * xn, yn * yn, xn * yn};
-          double alpha = 0;
-          for (int k = 0; k < kIlluminationSize; ++k) alpha += a[k] * basis[k];
-          const double g = alpha * rho;
-          const double W = Wk[j * J + i];
-          E += W * g;
-          G[j * J + i] += g;
-          if (!jacobians) continue;
-          for (int k = 0; k < kIlluminationSize; ++k) dE_da[k] += W * rho * basis[k];
-          dE_drho += W * alpha * D.a;
-          if (!dn) continue;
+      for (int k = 0; k < JJ; ++k) {
+        const double* r = &rays[3 * k];
+        double* d = &Dir[3 * (n * JJ + k)];
+        for (int e = 0; e < 3; ++e) d[e] = c.R[3 * e] * r[0] + c.R[3 * e + 1] * r[1] + c.R[3 * e + 2] * r[2];
+        const double s = -c.t[2] / d[2];
+        if (!(s > 0)) return false;
+        Sc[n * JJ + k] = s;
+        X[n * JJ + k] = c.t[0] + s * d[0];
+        Y[n * JJ + k] = c.t[1] + s * d[1];
+      }
+    }
+    double E = 0, dE_drho = 0, dE_da[kIlluminationSize] = {0, 0, 0, 0, 0, 0};
+    std::fill(G.begin(), G.end(), 0.0);
+    if (need_pose) {
+      std::fill(dRt.begin(), dRt.end(), 0.0);
+      std::fill(Ex.begin(), Ex.end(), 0.0);
+      std::fill(Ey.begin(), Ey.end(), 0.0);
+    }
+    for (int n = 0; n < N; ++n) {
+      const PoseShare share = PoseShare::Of(n, N);
+      for (int k = 0; k < JJ; ++k) {
+        const size_t p = n * JJ + k, hi = share.hi * JJ + k, lo = share.lo * JJ + k;
+        const double x = X[p], y = Y[p];
+        const double mx = share.scale * (X[hi] - X[lo]), my = share.scale * (Y[hi] - Y[lo]);
+        const double hxn = SmearedHalfWidth(hx, mx), hyn = SmearedHalfWidth(hy, my);
+        // The texture's gradient only where the pose's Jacobian is asked for (cost-only
+        // evaluations, every step the solver tries, need the value alone).
+        const Jet4 D = need_pose ? texture_->Darkness(Jet4(x, 0), Jet4(y, 1), Jet4(hxn, 2), Jet4(hyn, 3))
+                                 : Jet4(texture_->Darkness(x, y, hxn, hyn));
+        const double rho = 1.0 - (1.0 - rho_b) * D.a;
+        const double xn = (x - frame_.cx) / L, yn = (y - frame_.cy) / L;
+        const double basis[kIlluminationSize] = {1, xn, yn, xn * xn, yn * yn, xn * yn};
+        double alpha = 0;
+        for (int e = 0; e < kIlluminationSize; ++e) alpha += a[e] * basis[e];
+        const double g = alpha * rho;
+        const double W = Wk[k];
+        E += W * g;
+        G[k] += g;
+        if (!jacobians) continue;
+        for (int e = 0; e < kIlluminationSize; ++e) dE_da[e] += W * rho * basis[e];
+        dE_drho += W * alpha * D.a;
+        if (!need_pose) continue;
+        const double alpha_x = (a[1] + 2 * a[3] * xn + a[5] * yn) / L, alpha_y = (a[2] + 2 * a[4] * yn + a[5] * xn) / L;
+        Ex[p] += W * (alpha_x * rho - alpha * (1.0 - rho_b) * D.v[0]);
+        Ey[p] += W * (alpha_y * rho - alpha * (1.0 - rho_b) * D.v[1]);
+        // The smeared box: h' = sqrt(h^2 + share^2 / 4), share = scale (X_hi - X_lo).
+        const double ex = -W * alpha * (1.0 - rho_b) * D.v[2] * 0.25 * mx / hxn * share.scale;
+        const double ey = -W * alpha * (1.0 - rho_b) * D.v[3] * 0.25 * my / hyn * share.scale;
+        Ex[hi] += ex, Ex[lo] -= ex;
+        Ey[hi] += ey, Ey[lo] -= ey;
+      }
+    }
+    if (need_pose)
+      for (int n = 0; n < N; ++n) {
+        double* dn = &dRt[12 * n];
+        for (int k = 0; k < JJ; ++k) {
           // x = t_x + s d_x, y = t_y + s d_y, s = -t_z / d_z, d = R r.
-          const double rho_x = -(1.0 - rho_b) * D.v[0], rho_y = -(1.0 - rho_b) * D.v[1];
-          const double alpha_x = (a[1] + 2 * a[3] * xn + a[5] * yn) / L, alpha_y = (a[2] + 2 * a[4] * yn + a[5] * xn) / L;
-          const double gx = W * (alpha_x * rho + alpha * rho_x), gy = W * (alpha_y * rho + alpha * rho_y);
+          const size_t p = n * JJ + k;
+          const double gx = Ex[p], gy = Ey[p], s = Sc[p];
+          const double* d = &Dir[3 * p];
+          const double* r = &rays[3 * k];
           const double cd[3] = {gx * s, gy * s, -s * (gx * d[0] + gy * d[1]) / d[2]};
           for (int ra = 0; ra < 3; ++ra)
             for (int rb = 0; rb < 3; ++rb) dn[3 * ra + rb] += cd[ra] * r[rb];
@@ -130,7 +169,7 @@ bool DirectFrameError::Evaluate(double const* const* parameters, double* residua
           dn[10] += gy;
           dn[11] += -(gx * d[0] + gy * d[1]) / d[2];
         }
-    }
+      }
     const double r2 = rays_->radius2(px.u, px.v), gain = 1.0 + v[0] * r2 + v[1] * r2 * r2;
     const double K = gain / (N * S);
     // The response curve of the linear prediction L = K E (below the floor: L itself at gamma 1,

@@ -12,7 +12,8 @@
 //   of the weights, or the weights of a signed kernel), vignetting (2), response_gamma (1)
 //
 // Derivatives are written out (the chain rule through the ray-plane intersection, the box-filtered
-// texture and the photometric terms, with the small pose chain differentiated by jets): a frame
+// texture, its smear over each pose's share of the motion, which ties a pose's samples to the
+// neighbouring poses, and the photometric terms, with the small pose chain differentiated by jets): a frame
 // has thousands of pixels of J*J*N samples each, far too many for jets of every parameter. The
 // test checks them against PredictIntensity differentiated by jets, itself checked against central
 // differences.

@@ -961,12 +961,14 @@ TEST(PsfEstimation, FindsTheIndependentRenderersDefocus) {
 
 // Motion blur: the exposure time from the blur of one frame. render.h (independent) renders the
 // grid moving at constant velocity (body rate 1.6 rad/s, 0.3 m/s: about 2.2 px of blur) over a 3 ms
-// exposure, averaged over 24 instants; the direct error, N = 9
-// poses over t_e from a spline holding the true motion, recovers t_e from the blur alone with the
-// poses, the offset and the kernel held, starting at 1 ms. (At t_e = 0 the exposure's first-order
-// effect vanishes for an exposure centred on its stamp: the blur grows with t_e^2, so Gauss-Newton
-// cannot start there; the paper's exposure starts at t_0 and its first order is a shift of the
-// time offset.)
+// exposure, averaged over 24 instants; the direct error, N poses over t_e from a spline holding the
+// true motion, recovers t_e from the blur alone with the poses, the offset and the kernel held,
+// starting at 1 ms. (At t_e = 0 the exposure's first-order effect vanishes for an exposure centred
+// on its stamp: the blur grows with t_e^2, so Gauss-Newton cannot start there; the paper's exposure
+// starts at t_0 and its first order is a shift of the time offset.) With each pose's box smeared
+// over its share of the motion (image_formation.h) the estimate does not depend on N: 5 poses
+// give what 17 give to a small part of the noise's sigma (the midpoints alone, measured: 3.024,
+// 2.996, 2.988 and 2.985 ms at N = 5, 9, 17, 32).
 TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
   const Pose start = GridView();
   const Eigen::Vector3d omega(0.8, -1.3, 0.5), velocity(0.2, -0.15, 0.15);  // rad/s (camera axes), m/s
@@ -1015,56 +1017,66 @@ TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
   RenderedImage img;
   img.width = 752, img.height = 480;
   for (double v : sum) img.pixels.push_back(cv::saturate_cast<uint8_t>(v + noise(rng)));
-  FormationOptions o;
-  o.psf_size = 2;  // four boxes of half a pixel: the pixel's area, a flat kernel
-  o.psf_step_px = 0.5;
-  o.blur_poses = 9;
   const cv::Mat grey(480, 752, CV_8U, const_cast<uint8_t*>(img.pixels.data()));
-  std::vector<PixelSample> pixels = CapturedPixels(grey.clone(), at(0.1), o);
-  ASSERT_GT(pixels.size(), 3000u);
   auto texture = std::make_shared<TargetTexture>(kGrid);
-  double q[4] = {0, 0, 0, 1}, t_cam_imu[3] = {0, 0, 0};
-  double illumination[6] = {210, 0, 0, 0, 0, 0}, rho_b = 0, offset = 20, w[4] = {1, 1, 1, 1}, vignetting[2] = {0, 0}, gamma = 1;
-  double d = 0, exposure = 0.001;
-  SplineFactorSpec spec;
-  for (int n = 0; n < o.blur_poses; ++n) {
-    SplineTerm term{&pose, t_frame, {0}, true};
-    term.exposure_fraction = ExposureFraction(n, o.blur_poses);
-    spec.terms.push_back(term);
-  }
-  spec.static_blocks = {{q, 4}, {t_cam_imu, 3}, {illumination, 6}, {&rho_b, 1}, {&offset, 1}, {w, 4}, {vignetting, 2}, {&gamma, 1}};
-  spec.time_offset = &d;
-  spec.offset_padding_s = 0.01;
-  spec.exposure_time = &exposure;
-  spec.exposure_max_s = 0.02;
-  spec.inner.reset(new DirectFrameError(pixels, Rays(), o, texture, start.R, 2.0));
-  auto factor = SplineFactor::Create(std::move(spec));
-  ASSERT_TRUE(factor);
-  const std::vector<double*> blocks = factor->blocks();
-  ceres::Problem problem;
-  problem.AddResidualBlock(factor.release(), nullptr, blocks);
-  for (double* b : blocks)
-    if (b != illumination && b != &offset && b != &exposure) problem.SetParameterBlockConstant(b);
-  problem.SetParameterLowerBound(&exposure, 0, 0.0);
-  problem.SetParameterUpperBound(&exposure, 0, 0.02);
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = 50;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.message;
-  ceres::Covariance::Options co;
-  ceres::Covariance cov(co);
-  const std::vector<std::pair<const double*, const double*>> pairs = {{&exposure, &exposure}};
-  ASSERT_TRUE(cov.Compute(pairs, &problem));
-  double var = 0;
-  cov.GetCovarianceBlock(&exposure, &exposure, &var);
-  const double sigma = std::sqrt(var);
+  // t_e and its sigma from N poses.
+  auto fit = [&](int N) -> std::pair<double, double> {
+    FormationOptions o;
+    o.psf_size = 2;  // four boxes of half a pixel: the pixel's area, a flat kernel
+    o.psf_step_px = 0.5;
+    o.blur_poses = N;
+    std::vector<PixelSample> pixels = CapturedPixels(grey.clone(), at(0.1), o);
+    EXPECT_GT(pixels.size(), 3000u);
+    double q[4] = {0, 0, 0, 1}, t_cam_imu[3] = {0, 0, 0};
+    double illumination[6] = {210, 0, 0, 0, 0, 0}, rho_b = 0, offset = 20, w[4] = {1, 1, 1, 1}, vignetting[2] = {0, 0}, gamma = 1;
+    double d = 0, exposure = 0.001;
+    SplineFactorSpec spec;
+    for (int n = 0; n < N; ++n) {
+      SplineTerm term{&pose, t_frame, {0}, true};
+      term.exposure_fraction = ExposureFraction(n, N);
+      spec.terms.push_back(term);
+    }
+    spec.static_blocks = {{q, 4}, {t_cam_imu, 3}, {illumination, 6}, {&rho_b, 1}, {&offset, 1}, {w, 4}, {vignetting, 2}, {&gamma, 1}};
+    spec.time_offset = &d;
+    spec.offset_padding_s = 0.01;
+    spec.exposure_time = &exposure;
+    spec.exposure_max_s = 0.02;
+    spec.inner.reset(new DirectFrameError(pixels, Rays(), o, texture, start.R, 2.0));
+    auto factor = SplineFactor::Create(std::move(spec));
+    if (!factor) ADD_FAILURE() << "no factor";
+    if (!factor) return {0.0, 0.0};
+    const std::vector<double*> blocks = factor->blocks();
+    ceres::Problem problem;
+    problem.AddResidualBlock(factor.release(), nullptr, blocks);
+    for (double* b : blocks)
+      if (b != illumination && b != &offset && b != &exposure) problem.SetParameterBlockConstant(b);
+    problem.SetParameterLowerBound(&exposure, 0, 0.0);
+    problem.SetParameterUpperBound(&exposure, 0, 0.02);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = 50;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    EXPECT_TRUE(summary.IsSolutionUsable()) << summary.message;
+    ceres::Covariance::Options co;
+    ceres::Covariance cov(co);
+    const std::vector<std::pair<const double*, const double*>> pairs = {{&exposure, &exposure}};
+    double var = 0;
+    if (cov.Compute(pairs, &problem)) cov.GetCovarianceBlock(&exposure, &exposure, &var);
+    EXPECT_GT(var, 0.0) << "no covariance at N = " << N;
+    RecordProperty("rms_" + std::to_string(N), std::to_string(std::sqrt(2 * summary.final_cost / pixels.size()) * 2.0));
+    return {exposure, std::sqrt(var)};
+  };
+  const auto [exposure, sigma] = fit(5);
+  const auto [exposure_17, sigma_17] = fit(17);
   RecordProperty("exposure_ms", std::to_string(exposure * 1e3));
   RecordProperty("sigma_ms", std::to_string(sigma * 1e3));
-  RecordProperty("rms", std::to_string(std::sqrt(2 * summary.final_cost / pixels.size()) * 2.0));
+  RecordProperty("exposure_17_ms", std::to_string(exposure_17 * 1e3));
   EXPECT_NEAR(exposure, te, 0.02e-3) << "sigma " << sigma * 1e3 << " ms";  // the 0.02 ms
   EXPECT_LE(std::abs(exposure - te), 4 * sigma) << "and within its own sigmas";
+  // The poses' number is a quadrature of the exposure, not a model: 17 change 5's estimate by less
+  // than a quarter of its sigma.
+  EXPECT_LE(std::abs(exposure_17 - exposure), 0.25 * sigma) << "N = 17: " << exposure_17 * 1e3 << " ms";
 }
 
 }  // namespace

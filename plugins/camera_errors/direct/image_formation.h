@@ -4,7 +4,7 @@
 // parameters. Written once, templated on the scalar: the cost functor, the simulator's renderer
 // and the tests all evaluate this function.
 //
-//   B(p) = o + V(p) / (N sum_ij W_ij) * sum_n sum_ij W_ij alpha(X_ijn) rho(X_ijn)
+//   B(p) = o + V(p) / (N sum_ij W_ij) * sum_n sum_ij W_ij alpha(X_ijn) rho(X_ijn; h_ijn)
 //
 // - Geometry (eqs. 12-15, for any central camera): the ray of sub-sample (i, j) of pixel p,
 //   r_ij = r(p) + mu (i - (J-1)/2) dr/du + mu (j - (J-1)/2) dr/dv (the camera model's lens, not an
@@ -14,19 +14,20 @@
 //   spline at t + d + t_e ExposureFraction(n, N), the exposure centred on the stamp). The poses are
 //   the midpoints of N equal parts of the exposure: eq. 21's t_0 + n t_e / (N-1) puts them at both
 //   ends too, a blur wider by sqrt((N+1)/(N-1)) for the same t_e (12 % at N = 9, measured: t_e
-//   came out 2.67 ms for a true 3 ms), which the estimate then takes out of t_e. The midpoints'
-//   spread is short of the continuous exposure's second moment (t_e^2 (1 - 1/N^2) / 12, not
-//   t_e^2 / 12), but widening them to it was measured worse (2.980 ms for 3 ms on render.h's
-//   24-instant blur, ExposureTimeFromTheMotionBlurOfOneFrame; 4.4 sigma): the midpoint rule is exact
-//   where an edge's profile is linear over each pose's share of the motion, which the pixel's box
-//   makes it when the poses are closer than a pixel. Where the blur is well below the defocus (1 ms
-//   in the exposure protocol) the estimate follows the second moment instead: N = 9 for 5 lowered
-//   t_e by 1.2 % on render.h's 100-instant images, the deficit's sqrt(0.96 / 0.988) predicting
-//   1.4 %; there more poses (direct.blur_poses) are the remedy, at their cost.
+//   came out 2.67 ms for a true 3 ms), which the estimate then takes out of t_e.
+// - Motion within a pose's share: each pose stands for the motion over its part t_e / N of the
+//   exposure, so its sample's box on the target is smeared over that motion (PoseShare: the point's
+//   travel between the neighbouring poses; SmearedHalfWidth: the box with the smeared box's second
+//   moment along each of the print's axes). The poses' spread and their shares' smear then add up to
+//   the exposure's second moment (t_e^2 / 12 times the speed squared) for any N, where the
+//   midpoints alone fall short by 1/N^2, and the estimate no longer depends on N: on one sharp
+//   frame (ExposureTimeFromTheMotionBlurOfOneFrame, render.h's 24-instant blur of 3 ms) t_e read
+//   2.9838 and 2.9846 ms at N = 5 and 17 with the smear, 3.024, 2.996, 2.988 and 2.985 ms at N =
+//   5, 9, 17 and 32 without it (the same limit, reached by the midpoints as 1/N^2).
 // - Reflectance (eqs. 17-18): white 1, black rho_b (estimated), box-filtered over the sub-sample's
 //   footprint on the target (a box of half-widths h_x, h_y along the print's axes with the
 //   footprint's second moments, fixed per pixel when it is selected: FootprintHalfWidths in
-//   formation_render.h, target_texture.h).
+//   formation_render.h, target_texture.h), smeared as above.
 // - Illumination (eq. 19): alpha = a0 + a1 x + a2 y + a3 x^2 + a4 y^2 + a5 x y, with (x, y) the
 //   target point relative to the pattern's centre in units of its half extent (the paper's
 //   polynomial in better-conditioned units).
@@ -179,6 +180,27 @@ struct PixelSample {
   float half_footprint_y_m = 0;  // (FootprintHalfWidths, formation_render.h)
 };
 
+// Pose n's share of the motion: the sub-sample's point on the target moves over the n-th of the N
+// equal parts of the exposure by about (X_hi - X_lo) / (hi - lo), from its points at the poses
+// before and after (one-sided at the ends; N = 1 has no motion: scale 0).
+struct PoseShare {
+  int lo, hi;
+  double scale;
+  static PoseShare Of(int n, int N) {
+    if (N == 1) return {0, 0, 0.0};
+    const int lo = std::max(n - 1, 0), hi = std::min(n + 1, N - 1);
+    return {lo, hi, 1.0 / (hi - lo)};
+  }
+};
+
+// The half-width of a box with the second moment of a box of half-width h smeared uniformly over
+// a motion `share` along its axis: h^2 / 3 + share^2 / 12 = h'^2 / 3.
+template <typename T>
+T SmearedHalfWidth(double h, const T& share) {
+  using std::sqrt;
+  return sqrt(h * h + 0.25 * share * share);
+}
+
 // The predicted grey level of `px` (the equation above), its rays from `table`. `R_target_cam[n]` (9 values, row-major)
 // and `t_target_cam[n]` (3) for n < N; illumination a (6), rho_b, o, the J x J kernel parameters w
 // (row j, column i), vignetting v (2), the response's gamma. False where a sub-sample's ray does not meet the target plane
@@ -188,13 +210,14 @@ bool PredictIntensity(const PixelSample& px, const RayTable& table, const Format
                       const TargetTexture& texture, const IlluminationFrame& frame, const T* const* R_target_cam, const T* const* t_target_cam,
                       const T* illumination, const T& reflectance_black, const T& response_offset,
                       const T* psf_parameters, const T* vignetting, const T& response_gamma, T* intensity) {
-  const int J = o.psf_size;
+  const int J = o.psf_size, JJ = J * J, N = o.blur_poses;
   const double hx = px.half_footprint_x_m, hy = px.half_footprint_y_m, centre = 0.5 * (J - 1);
   const float* ray = table.rays(px.u, px.v);
   T weight_sum(0.0);
-  for (int k = 0; k < J * J; ++k) weight_sum += KernelWeight(psf_parameters[k], o.signed_psf);
-  T exposure(0.0);
-  for (int n = 0; n < o.blur_poses; ++n) {
+  for (int k = 0; k < JJ; ++k) weight_sum += KernelWeight(psf_parameters[k], o.signed_psf);
+  // Where each sub-sample's ray meets the target at each pose (k = n JJ + j J + i).
+  std::vector<T> X(static_cast<size_t>(N) * JJ), Y(X.size());
+  for (int n = 0; n < N; ++n) {
     const T* R = R_target_cam[n];
     const T* t = t_target_cam[n];
     for (int j = 0; j < J; ++j)
@@ -205,18 +228,28 @@ bool PredictIntensity(const PixelSample& px, const RayTable& table, const Format
         const T dz = R[6] * r[0] + R[7] * r[1] + R[8] * r[2];
         const T s = -t[2] / dz;
         if (!(RealPart(s) > 0)) return false;
-        const T x = t[0] + s * (R[0] * r[0] + R[1] * r[1] + R[2] * r[2]);
-        const T y = t[1] + s * (R[3] * r[0] + R[4] * r[1] + R[5] * r[2]);
-        const T rho = 1.0 - (1.0 - reflectance_black) * texture.Darkness(x, y, hx, hy);
-        const T xn = (x - frame.cx) / frame.half_extent, yn = (y - frame.cy) / frame.half_extent;
-        const T alpha = illumination[0] + illumination[1] * xn + illumination[2] * yn + illumination[3] * xn * xn +
-                        illumination[4] * yn * yn + illumination[5] * xn * yn;
-        exposure += KernelWeight(psf_parameters[j * J + i], o.signed_psf) * alpha * rho;
+        X[n * JJ + j * J + i] = t[0] + s * (R[0] * r[0] + R[1] * r[1] + R[2] * r[2]);
+        Y[n * JJ + j * J + i] = t[1] + s * (R[3] * r[0] + R[4] * r[1] + R[5] * r[2]);
       }
+  }
+  T exposure(0.0);
+  for (int n = 0; n < N; ++n) {
+    const PoseShare share = PoseShare::Of(n, N);
+    for (int k = 0; k < JJ; ++k) {
+      const T& x = X[n * JJ + k];
+      const T& y = Y[n * JJ + k];
+      const T hxn = SmearedHalfWidth(hx, T(share.scale * (X[share.hi * JJ + k] - X[share.lo * JJ + k])));
+      const T hyn = SmearedHalfWidth(hy, T(share.scale * (Y[share.hi * JJ + k] - Y[share.lo * JJ + k])));
+      const T rho = 1.0 - (1.0 - reflectance_black) * texture.Darkness(x, y, hxn, hyn);
+      const T xn = (x - frame.cx) / frame.half_extent, yn = (y - frame.cy) / frame.half_extent;
+      const T alpha = illumination[0] + illumination[1] * xn + illumination[2] * yn + illumination[3] * xn * xn +
+                      illumination[4] * yn * yn + illumination[5] * xn * yn;
+      exposure += KernelWeight(psf_parameters[k], o.signed_psf) * alpha * rho;
+    }
   }
   const double r2 = table.radius2(px.u, px.v);
   const T gain = 1.0 + vignetting[0] * r2 + vignetting[1] * r2 * r2;
-  const T linear = gain * exposure / (static_cast<double>(o.blur_poses) * weight_sum);
+  const T linear = gain * exposure / (static_cast<double>(N) * weight_sum);
   *intensity = response_offset + ResponseCurve(linear, response_gamma);
   return true;
 }

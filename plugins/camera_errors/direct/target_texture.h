@@ -29,11 +29,13 @@ class TargetTexture {
   explicit TargetTexture(const Target& target);
 
   // The black fraction of the box [x - hx, x + hx] x [y - hy, y + hy] (target frame, metres), in
-  // [0, 1]; 0 outside the pattern. hx, hy > 0.
-  template <typename T>
-  T Darkness(const T& x, const T& y, double hx, double hy) const {
-    const double xs = RealPart(x), ys = RealPart(y);
-    const double bx0 = xs - hx, bx1 = xs + hx, by0 = ys - hy, by1 = ys + hy;
+  // [0, 1]; 0 outside the pattern. hx, hy > 0: numbers, or of the type of x and y (the box's
+  // derivatives with respect to its half-widths too).
+  template <typename T, typename H>
+  T Darkness(const T& x, const T& y, const H& half_x, const H& half_y) const {
+    const T hx(half_x), hy(half_y);
+    const double xs = RealPart(x), ys = RealPart(y), hxs = RealPart(half_x), hys = RealPart(half_y);
+    const double bx0 = xs - hxs, bx1 = xs + hxs, by0 = ys - hys, by1 = ys + hys;
     T covered(0.0);
     if (bx1 <= x0_ || by1 <= y0_ || bx0 >= x0_ + cols_ * cell_ || by0 >= y0_ + rows_ * cell_) return covered;
     const int c0 = Col(bx0), c1 = Col(bx1), r0 = Row(by0), r1 = Row(by1);
