@@ -140,7 +140,7 @@ int main(int argc, char** argv) {
     // The sigmas' counterparts of the errors: |sigma| of the translation and rotation (the RMS of
     // |error| estimates it), the time offset's sigma.
     Stats st_direct, st_corner, sr_direct, sr_corner, sd_direct, sd_corner;
-    Stats te, sigma, sigma_frame, sigma_view, dt_direct, dt_corner, dr_direct, dr_corner, dd_direct, dd_corner;
+    Stats te, sigma, sigma_frame, sigma_view, offset_sigma_view, dt_direct, dt_corner, dr_direct, dr_corner, dd_direct, dd_corner;
     RunCallbacks cb;
     if (verbose) {
       cb.iteration = [](const IterationEvent& e) {
@@ -181,40 +181,47 @@ int main(int argc, char** argv) {
           dr_corner.v.push_back(RotationAngle((truth.T_cam_imu.Inverse() * r.start_fit->T_cam_imu).R) * 180 / M_PI);
           dd_corner.v.push_back((r.start_fit->timeshift_cam_imu_s - truth.timeshift_cam_imu_s) * 1e3);
         }
-        // The clustered (sandwich) sigmas of the exposure: clusters of one frame period (the frame
-        // and the IMU samples around it) and of 0.25 s (five neighbouring views).
+        // The clustered (sandwich) sigmas: of 0.25 s (five neighbouring views) from the report
+        // (direct.clustered_sigma_window_s, results.json's sigma_clustered), and of one frame
+        // period (the frame and the IMU samples around it) computed here.
         // The fit keeps its last factorisation (at its estimate) where it estimated the noise levels.
         const EstimatorGraph& graph = fit->problem->graph();
         const CovarianceResult cov = fit->covariance.factor ? fit->covariance : ComputeCovariance(graph, /*keep_factor=*/true);
-        double clustered[2] = {NAN, NAN};
-        // And of the translation (sqrt of the trace), against the model's.
-        double translation_sigma[3] = {NAN, NAN, NAN};  // model, 50 ms, 250 ms [mm]
-        const auto te_at = cov.offsets.find("exposure_time"), t_at = cov.offsets.find("T_cam_imu.translation");
-        if (cov.ok && cov.factor && te_at != cov.offsets.end() && t_at != cov.offsets.end()) {
-          const int o = te_at->second, ot = t_at->second;
-          translation_sigma[0] = std::sqrt(cov.joint.block(ot, ot, 3, 3).trace()) * 1e3;
-          const int64_t windows_ns[2] = {50000000, 250000000};
-          for (int w = 0; w < 2; ++w) {
-            const auto t0 = std::chrono::steady_clock::now();
-            const ClusteredCovarianceResult cc = ClusteredCovariance(graph, *cov.factor, windows_ns[w], 2);
-            const Eigen::MatrixXd& C = cc.joint;
-            std::fprintf(stderr, "  clustered covariance, %d clusters of %.0f ms, %d calibration coordinates: %.2f s\n",
-                         cc.clusters, windows_ns[w] * 1e-6, static_cast<int>(C.rows()),
-                         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-            clustered[w] = std::sqrt(C(o, o)) * 1e3;
-            translation_sigma[w + 1] = std::sqrt(C.block(ot, ot, 3, 3).trace()) * 1e3;
-          }
-          sigma_frame.v.push_back(clustered[0]);
-          sigma_view.v.push_back(clustered[1]);
+        // Of the exposure [ms], the translation (sqrt of the trace) [mm], the time offset [us]: the
+        // model's, 50 ms, 250 ms.
+        double exposure_sigma[3] = {sigma.v.empty() ? NAN : sigma.v.back(), NAN, NAN};
+        double translation_sigma[3] = {r.sigma_translation_m.norm() * 1e3, NAN, NAN};
+        double offset_sigma[3] = {r.sigma_timeshift_s * 1e6, NAN, NAN};
+        for (const ParameterEstimate& e : r.parameters) {
+          if (e.sigma_clustered.size() == 0) continue;
+          if (e.name == "exposure_time") exposure_sigma[2] = e.sigma_clustered[0] * 1e3;
+          if (e.name == "T_cam_imu.translation") translation_sigma[2] = e.sigma_clustered.norm() * 1e3;
+          if (e.name == "timeshift_cam_imu") offset_sigma[2] = e.sigma_clustered[0] * 1e6;
         }
+        const auto te_at = cov.offsets.find("exposure_time"), t_at = cov.offsets.find("T_cam_imu.translation"),
+                   d_at = cov.offsets.find("timeshift_cam_imu");
+        if (cov.ok && cov.factor && te_at != cov.offsets.end() && t_at != cov.offsets.end() && d_at != cov.offsets.end()) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const ClusteredCovarianceResult cc = ClusteredCovariance(graph, *cov.factor, 50000000, 2);
+          const Eigen::MatrixXd& C = cc.joint;
+          std::fprintf(stderr, "  clustered covariance, %d clusters of 50 ms, %d calibration coordinates: %.2f s (250 ms, in the fit: %.2f s)\n",
+                       cc.clusters, static_cast<int>(C.rows()),
+                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), r.clustered.wall_s);
+          exposure_sigma[1] = std::sqrt(C(te_at->second, te_at->second)) * 1e3;
+          translation_sigma[1] = std::sqrt(C.block(t_at->second, t_at->second, 3, 3).trace()) * 1e3;
+          offset_sigma[1] = std::sqrt(C(d_at->second, d_at->second)) * 1e6;
+        }
+        sigma_frame.v.push_back(exposure_sigma[1]);
+        sigma_view.v.push_back(exposure_sigma[2]);
+        offset_sigma_view.v.push_back(offset_sigma[2]);
         std::fprintf(stderr,
                      "%.0f ms chunk %d: t_e %.4f ms (sigma %.4f, clustered 50 ms %.4f, 250 ms %.4f), |dt| %.3f mm direct, "
                      "%.3f mm corner (translation sigma %.3f, clustered %.3f, %.3f mm), time offset error %+.2f us "
-                     "direct, %+.2f us corner, %s\n",
-                     exposure_ms, k, te.v.back(), sigma.v.back(), clustered[0], clustered[1], dt_direct.v.back(),
+                     "direct, %+.2f us corner (sigma %.2f, clustered %.2f, %.2f us), %s\n",
+                     exposure_ms, k, te.v.back(), exposure_sigma[0], exposure_sigma[1], exposure_sigma[2], dt_direct.v.back(),
                      dt_corner.v.empty() ? NAN : dt_corner.v.back(), translation_sigma[0], translation_sigma[1],
                      translation_sigma[2], dd_direct.v.back() * 1e3, dd_corner.v.empty() ? NAN : dd_corner.v.back() * 1e3,
-                     r.solver.converged ? "converged" : "NOT converged");
+                     offset_sigma[0], offset_sigma[1], offset_sigma[2], r.solver.converged ? "converged" : "NOT converged");
       } catch (const std::exception& e) {
         std::fprintf(stderr, "%.0f ms chunk %d failed: %s\n", exposure_ms, k, e.what());
       }
@@ -224,8 +231,9 @@ int main(int argc, char** argv) {
                 exposure_ms, te.v.size(), te.mean(), te.mean() - exposure_ms, te.stddev(), sigma.mean(),
                 sigma_frame.mean(), sigma_view.mean(), dt_direct.rms(),
                 dt_corner.rms(), dr_direct.rms(), dr_corner.rms(), dd_direct.rms(), dd_corner.rms());
-    std::printf("  sigmas (RMS) | | | | | | %.3f / %.3f | %.4f / %.4f | %.4f / %.4f\n", st_direct.rms(), st_corner.rms(),
-                sr_direct.rms(), sr_corner.rms(), sd_direct.rms(), sd_corner.rms());
+    std::printf("  sigmas (RMS) | | | | | | %.3f / %.3f | %.4f / %.4f | %.4f / %.4f (direct clustered 250 ms %.4f)\n",
+                st_direct.rms(), st_corner.rms(), sr_direct.rms(), sr_corner.rms(), sd_direct.rms(), sd_corner.rms(),
+                offset_sigma_view.rms() * 1e-3);
     std::fflush(stdout);
   }
   return 0;

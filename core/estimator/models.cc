@@ -170,6 +170,8 @@ void DirectErrorOptions::Check() const {
   if (!(response_gamma >= 0.2 && response_gamma <= 5))
     VICAL_THROW("direct.response_gamma must be in [0.2, 5] (1: linear, about 2.2: sRGB), got " << response_gamma);
   if (!(psf_sigma_px >= 0)) VICAL_THROW("direct.psf_sigma_px must be >= 0, got " << psf_sigma_px);
+  if (!(clustered_sigma_window_s >= 0 && clustered_sigma_window_s <= 60))
+    VICAL_THROW("direct.clustered_sigma_window_s must be in [0, 60] s (0: no clustered sigmas), got " << clustered_sigma_window_s);
   if (!(static_max_speed_px_s > 0)) VICAL_THROW("direct.static_max_speed_px_s must be positive");
   if (max_static_frames < 0) VICAL_THROW("direct.max_static_frames must be >= 0");
   if (!(max_view_angle_deg > 0 && max_view_angle_deg <= 89))

@@ -154,6 +154,11 @@ struct DirectErrorOptions {
   // a sub-sample's footprint is then a long sliver, which the texture's square box does not stand for.
   double max_view_angle_deg = 75;
   PixelCaptureOptions capture;  // which pixels the detection pass keeps (enabled by the error)
+  // The sigmas the misfit alike within this window does not fool (results.json's sigma_clustered:
+  // ClusteredCovariance with clusters of this length, core/solver/fixed_information.h): the
+  // formation renders an edge a little wrong in every pixel along it and in the neighbouring frames
+  // of one view, which the model's sigmas take as independent. 0: not computed.
+  double clustered_sigma_window_s = 0.25;
   void Check() const;
 };
 

@@ -1127,6 +1127,36 @@ std::unique_ptr<FittedCalibration> FitWithEstimatedNoise(const Dataset& dataset,
   return fit;
 }
 
+// The direct error's clustered sigmas (DirectErrorOptions::clustered_sigma_window_s) from the exact
+// factorisation at the final estimate (the noise levels' fit keeps it; else one more).
+void AddClusteredSigmas(FittedCalibration* fit, const RunCallbacks& cb) {
+  const Profile& profile = fit->profile;
+  const double window_s = profile.estimation.camera.direct.clustered_sigma_window_s;
+  if (profile.model.camera_error != "direct" || !(window_s > 0) || !fit->covariance_exact || !fit->covariance.ok) return;
+  CalibrationReport& report = fit->report;
+  const auto t0 = Clock::now();
+  StageTimer t(&report, cb, "clustered covariance");
+  const EstimatorGraph& graph = fit->problem->graph();
+  CovarianceResult recomputed;
+  if (!fit->covariance.factor) recomputed = ComputeCovariance(graph, /*keep_factor=*/true);
+  const CovarianceResult& cov = fit->covariance.factor ? fit->covariance : recomputed;
+  if (!cov.ok || !cov.factor) return;
+  const ClusteredCovarianceResult c =
+      ClusteredCovariance(graph, *cov.factor, std::llround(window_s * 1e9), profile.solver.num_threads);
+  for (ParameterEstimate& pe : report.parameters) {
+    const auto at = cov.offsets.find(pe.name);
+    const Variable* v = graph.Find(pe.name);
+    if (at == cov.offsets.end() || !v || cov.tangent_sizes.at(pe.name) != pe.sigma.size()) continue;
+    Eigen::VectorXd sigma = c.joint.diagonal().segment(at->second, pe.sigma.size()).cwiseMax(0.0).cwiseSqrt();
+    if (v->reported_as) {
+      Eigen::VectorXd value = Eigen::Map<const Eigen::VectorXd>(v->data, v->size);
+      v->reported_as(&value, &sigma);
+    }
+    pe.sigma_clustered = sigma;
+  }
+  report.clustered = {window_s, c.clusters, std::chrono::duration<double>(Clock::now() - t0).count()};
+}
+
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,
                                                   const PluginRegistry& registry, const RunCallbacks& cb,
                                                   const FittedCalibration* warm_start,
@@ -1137,6 +1167,7 @@ std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const 
   OptimiseCalibration(dataset, fit.get(), cb, covariance_from);
   if (!warm_start) fit = RefitWithoutOutlyingFrames(dataset, std::move(fit), registry, cb);
   if (profile.estimation.estimate_noise && !warm_start) fit = FitWithEstimatedNoise(dataset, std::move(fit), registry, cb, profile);
+  AddClusteredSigmas(fit.get(), cb);
   fit->report.reprojection_systematic_share = SystematicReprojectionShare(dataset, *fit);
   if (fit->report.reprojection_systematic_share > profile.validation.warn_systematic_share) {
     char buf[300];

@@ -78,6 +78,7 @@ std::vector<ParameterEstimate> ReadParameters(const JsonReader& r, const json& o
     e.value = r.Vector(r.Key(p, p_at, "value"), p_at + "/value");
     e.sigma = r.Vector(r.Key(p, p_at, "sigma"), p_at + "/sigma");
     e.unit = r.String(r.Key(p, p_at, "unit"), p_at + "/unit");
+    if (p.contains("sigma_clustered")) e.sigma_clustered = r.Vector(p["sigma_clustered"], p_at + "/sigma_clustered");
     out.push_back(std::move(e));
   }
   return out;

@@ -395,7 +395,7 @@ Profile LoadProfile(const std::string& path) {
     RejectUnknownKeys(doc, n, {"psf_size", "psf_step_px", "blur_poses", "sigma_levels", "huber_sigmas", "exposure_time_s",
                                "exposure_max_s", "psf", "psf_sigma_px", "static_max_speed_px_s", "max_static_frames",
                                "max_view_angle_deg", "gradient_threshold", "margin_px", "saturation", "hull_growth", "max_pixels",
-                               "psf_signed", "response_gamma"},
+                               "psf_signed", "response_gamma", "clustered_sigma_window_s"},
                       "'direct'");
     for (const auto& [key, field] : {std::pair<const char*, int*>{"psf_size", &o.psf_size}, {"blur_poses", &o.blur_poses},
                                      {"max_static_frames", &o.max_static_frames}, {"margin_px", &o.capture.margin_px},
@@ -406,7 +406,7 @@ Profile LoadProfile(const std::string& path) {
           {"huber_sigmas", &o.huber_sigmas}, {"exposure_time_s", &o.exposure_time_s},
           {"exposure_max_s", &o.exposure_max_s}, {"psf_sigma_px", &o.psf_sigma_px}, {"response_gamma", &o.response_gamma},
           {"static_max_speed_px_s", &o.static_max_speed_px_s}, {"max_view_angle_deg", &o.max_view_angle_deg},
-          {"gradient_threshold", &o.capture.gradient_threshold},
+          {"clustered_sigma_window_s", &o.clustered_sigma_window_s}, {"gradient_threshold", &o.capture.gradient_threshold},
           {"saturation", &o.capture.saturation}, {"hull_growth", &o.capture.hull_growth}})
       if (n[key]) *field = ReadDouble(doc, n[key], std::string("direct.") + key);
     if (n["psf"]) o.psf = ReadDoubles(doc, n["psf"], "direct.psf");
@@ -618,7 +618,7 @@ std::string ProfileToYaml(const Profile& p) {
         {"huber_sigmas", dr.huber_sigmas}, {"exposure_time_s", dr.exposure_time_s},
         {"exposure_max_s", dr.exposure_max_s}, {"psf_sigma_px", dr.psf_sigma_px}, {"response_gamma", dr.response_gamma},
         {"static_max_speed_px_s", dr.static_max_speed_px_s}, {"max_view_angle_deg", dr.max_view_angle_deg},
-        {"gradient_threshold", dr.capture.gradient_threshold},
+        {"clustered_sigma_window_s", dr.clustered_sigma_window_s}, {"gradient_threshold", dr.capture.gradient_threshold},
         {"saturation", dr.capture.saturation}, {"hull_growth", dr.capture.hull_growth}})
     out << YAML::Key << key << YAML::Value << value;
   out << YAML::Key << "psf_signed" << YAML::Value << dr.psf_signed;

@@ -62,12 +62,13 @@ TEST_F(ProfileTest, EffectiveYamlReadsBackToItself) {
 TEST_F(ProfileTest, DirectSectionIsReadEchoedAndChecked) {
   const Profile p = LoadProfile(WriteProfile(
       "schema_version: 1\nmodel:\n  camera_error: direct\ndirect:\n  psf_size: 3\n  psf: [0, 1, 0, 1, 4, 1, 0, 1, 0]\n"
-      "  exposure_time_s: 0.004\n  max_pixels: 3000\n"));
+      "  exposure_time_s: 0.004\n  max_pixels: 3000\n  clustered_sigma_window_s: 0.5\n"));
   const DirectErrorOptions& d = p.estimation.camera.direct;
   EXPECT_EQ(d.psf_size, 3);
   EXPECT_EQ(d.psf.size(), 9u);
   EXPECT_DOUBLE_EQ(d.exposure_time_s, 0.004);
   EXPECT_EQ(d.capture.max_pixels, 3000);
+  EXPECT_DOUBLE_EQ(d.clustered_sigma_window_s, 0.5);
   const Profile back = LoadProfile(WriteProfile(ProfileToYaml(p)));
   EXPECT_EQ(back.estimation.camera.direct.psf, d.psf);
   EXPECT_EQ(ProfileToYaml(back), ProfileToYaml(p));
@@ -75,6 +76,7 @@ TEST_F(ProfileTest, DirectSectionIsReadEchoedAndChecked) {
               HasSubstr("direct.psf has 2 values; psf_size 3 needs 9"));
   EXPECT_THAT(Error("schema_version: 1\ndirect:\n  exposure_time_s: 0.5\n"), HasSubstr("direct.exposure_time_s"));
   EXPECT_THAT(Error("schema_version: 1\ndirect:\n  blur: 3\n"), HasSubstr("blur_poses"));
+  EXPECT_THAT(Error("schema_version: 1\ndirect:\n  clustered_sigma_window_s: -1\n"), HasSubstr("direct.clustered_sigma_window_s"));
 }
 
 // `vical compare` replaces the IMU model and its effects; the camera error's effects stay (the

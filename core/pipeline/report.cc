@@ -63,6 +63,7 @@ void WriteParametersJson(JsonWriter& w, const std::vector<ParameterEstimate>& pa
     w.Key("name").Value(p.name);
     w.Key("value").Value(Eigen::MatrixXd(p.value));
     w.Key("sigma").Value(Eigen::MatrixXd(p.sigma));
+    if (p.sigma_clustered.size() > 0) w.Key("sigma_clustered").Value(Eigen::MatrixXd(p.sigma_clustered));
     w.Key("unit").Value(p.unit);
     w.EndObject();
   }
@@ -221,6 +222,13 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
     w.EndObject();
   }
   w.EndObject();
+  if (r.clustered.window_s > 0) {
+    w.Key("clustered_covariance").BeginObject();
+    w.Key("window_s").Value(r.clustered.window_s);
+    w.Key("clusters").Value(r.clustered.clusters);
+    w.Key("wall_s").Value(r.clustered.wall_s);
+    w.EndObject();
+  }
   if (r.start_fit) {
     const CalibrationReport::StartFit& s = *r.start_fit;
     w.Key("start_fit").BeginObject();
@@ -514,6 +522,21 @@ std::string FormatSummary(const CalibrationReport& r) {
       std::snprintf(buf, sizeof buf, "  %-14s %10.4g %-6s  (assumed %.4g, ratio %.3f)\n", n.kind.c_str(), n.estimated,
                     n.unit.c_str(), n.assumed, n.estimated / n.assumed);
       os << buf;
+    }
+  }
+  if (r.clustered.window_s > 0) {
+    std::snprintf(buf, sizeof buf,
+                  "clustered sigmas (a misfit alike within %.3g s, %d clusters), each with its ratio to the model's:\n",
+                  r.clustered.window_s, r.clustered.clusters);
+    os << buf;
+    for (const ParameterEstimate& p : r.parameters) {
+      if (p.sigma_clustered.size() != p.sigma.size()) continue;
+      os << "  " << p.name << " [" << p.unit << "]:";
+      for (int i = 0; i < p.sigma.size(); ++i) {
+        std::snprintf(buf, sizeof buf, " %.2g (%.2f)", p.sigma_clustered[i], p.sigma_clustered[i] / p.sigma[i]);
+        os << buf;
+      }
+      os << "\n";
     }
   }
   std::snprintf(buf, sizeof buf,

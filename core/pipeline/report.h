@@ -24,6 +24,8 @@ struct ParameterEstimate {
   Eigen::VectorXd value;  // ambient value (quaternion x,y,z,w for rotations)
   Eigen::VectorXd sigma;  // 1-sigma per tangent coordinate (radians for rotations)
   std::string unit;
+  // The clustered (cluster-robust) 1-sigma, where computed (CalibrationReport::clustered); empty else.
+  Eigen::VectorXd sigma_clustered;
 };
 
 struct ResidualStats {
@@ -128,6 +130,13 @@ struct CalibrationReport {
   };
   std::vector<NoiseLevel> noise_levels;
   bool noise_levels_used = false;
+  // The clustered covariance behind ParameterEstimate::sigma_clustered (clusters of window_s of
+  // the recording; 0: not computed) and what it cost.
+  struct Clustered {
+    double window_s = 0;
+    int clusters = 0;
+    double wall_s = 0;
+  } clustered;
   SolverSummary solver;
   double evaluated_cost = 0;  // 1/2 sum of squared whitened residuals, evaluated for the report
   // The calibration this one started from, where its camera error starts from another's optimum

@@ -263,6 +263,22 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
     RecordProperty("direct_rms_levels", std::to_string(r.residuals.at("direct").rms));
     EXPECT_LE(std::abs(exposure - sc.exposure_s), 4 * sigma) << exposure * 1e3 << " ms, sigma " << sigma * 1e3;
     EXPECT_NEAR(exposure, sc.exposure_s, 0.02e-3) << "the issue's 0.02 ms";
+    // Where the noise model is right (the error's own formation, noise of the assumed level) the
+    // clustered sigmas are the model's in expectation (ClusteredCovariance): here within 4 standard
+    // errors of a variance estimated from K clusters, sqrt(2 / K), half that on a sigma.
+    ASSERT_GE(r.clustered.clusters, 16);
+    EXPECT_DOUBLE_EQ(r.clustered.window_s, 0.25);
+    const double tolerance = 4 * 0.5 * std::sqrt(2.0 / r.clustered.clusters);
+    int checked = 0;
+    for (const ParameterEstimate& e : r.parameters) {
+      if (e.name != "exposure_time" && e.name != "T_cam_imu.translation" && e.name != "timeshift_cam_imu") continue;
+      ASSERT_EQ(e.sigma_clustered.size(), e.sigma.size()) << e.name << " has no clustered sigma";
+      for (int i = 0; i < e.sigma.size(); ++i, ++checked) {
+        RecordProperty("clustered_ratio_" + e.name + "_" + std::to_string(i), std::to_string(e.sigma_clustered[i] / e.sigma[i]));
+        EXPECT_NEAR(e.sigma_clustered[i] / e.sigma[i], 1.0, tolerance) << e.name << " " << i;
+      }
+    }
+    EXPECT_EQ(checked, 5);
   }
   auto fit = Fit(p, &warnings);
   const Variable* psf = fit->problem->graph().Find("psf");
