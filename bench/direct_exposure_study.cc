@@ -17,6 +17,7 @@
 // --blur-poses N: the direct error's poses over the exposure (the profile's default: 5).
 // --imu-noise-scale S: the IMU's noise densities and random walks times S (0.1: a tactical-grade
 //   IMU, whose extrinsics the camera error limits rather than the IMU).
+// --cluster-ms W: the window of the second clustered sigma computed here (default 50: a frame period).
 // --only-chunk K: calibrate chunk K alone (the recording still has all chunks, so the same images).
 // --verbose: every solver iteration's cost and every stage on stderr.
 #include <chrono>
@@ -74,6 +75,7 @@ int main(int argc, char** argv) {
   int max_iterations = 0;  // 0: the profile's
   int only_chunk = -1;
   int blur_poses = 0;  // 0: the profile's
+  double cluster_ms = 50;
   double imu_noise_scale = 1;
   bool verbose = false;
   for (int i = 1; i < argc; i += 2) {
@@ -94,6 +96,8 @@ int main(int argc, char** argv) {
       blur_poses = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--imu-noise-scale")) {
       imu_noise_scale = std::atof(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--cluster-ms")) {
+      cluster_ms = std::atof(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--only-chunk")) {
       only_chunk = std::atoi(argv[i + 1]);
     } else if (!std::strcmp(argv[i], "--supersampling")) {
@@ -109,7 +113,7 @@ int main(int argc, char** argv) {
       std::stringstream ss(argv[i + 1]);
       for (std::string x; std::getline(ss, x, ',');) exposures_ms.push_back(std::atof(x.c_str()));
     } else {
-      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N] [--max-iterations N] [--blur-poses N] [--imu-noise-scale S] [--only-chunk K] [--verbose]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--chunks N] [--exposures-ms 1,2,3] [--joint-psf] [--psf-size J] [--psf-step-px MU] [--renderer direct] [--supersampling N] [--max-iterations N] [--blur-poses N] [--imu-noise-scale S] [--cluster-ms W] [--only-chunk K] [--verbose]\n", argv[0]);
       return 2;
     }
   }
@@ -202,10 +206,10 @@ int main(int argc, char** argv) {
                    d_at = cov.offsets.find("timeshift_cam_imu");
         if (cov.ok && cov.factor && te_at != cov.offsets.end() && t_at != cov.offsets.end() && d_at != cov.offsets.end()) {
           const auto t0 = std::chrono::steady_clock::now();
-          const ClusteredCovarianceResult cc = ClusteredCovariance(graph, *cov.factor, 50000000, 2);
+          const ClusteredCovarianceResult cc = ClusteredCovariance(graph, *cov.factor, std::llround(cluster_ms * 1e6), 2);
           const Eigen::MatrixXd& C = cc.joint;
-          std::fprintf(stderr, "  clustered covariance, %d clusters of 50 ms, %d calibration coordinates: %.2f s (250 ms, in the fit: %.2f s)\n",
-                       cc.clusters, static_cast<int>(C.rows()),
+          std::fprintf(stderr, "  clustered covariance, %d clusters of %.0f ms, %d calibration coordinates: %.2f s (250 ms, in the fit: %.2f s)\n",
+                       cc.clusters, cluster_ms, static_cast<int>(C.rows()),
                        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), r.clustered.wall_s);
           exposure_sigma[1] = std::sqrt(C(te_at->second, te_at->second)) * 1e3;
           translation_sigma[1] = std::sqrt(C.block(t_at->second, t_at->second, 3, 3).trace()) * 1e3;
@@ -215,10 +219,10 @@ int main(int argc, char** argv) {
         sigma_view.v.push_back(exposure_sigma[2]);
         offset_sigma_view.v.push_back(offset_sigma[2]);
         std::fprintf(stderr,
-                     "%.0f ms chunk %d: t_e %.4f ms (sigma %.4f, clustered 50 ms %.4f, 250 ms %.4f), |dt| %.3f mm direct, "
+                     "%.0f ms chunk %d: t_e %.4f ms (sigma %.4f, clustered %.0f ms %.4f, 250 ms %.4f), |dt| %.3f mm direct, "
                      "%.3f mm corner (translation sigma %.3f, clustered %.3f, %.3f mm), time offset error %+.2f us "
                      "direct, %+.2f us corner (sigma %.2f, clustered %.2f, %.2f us), %s\n",
-                     exposure_ms, k, te.v.back(), exposure_sigma[0], exposure_sigma[1], exposure_sigma[2], dt_direct.v.back(),
+                     exposure_ms, k, te.v.back(), exposure_sigma[0], cluster_ms, exposure_sigma[1], exposure_sigma[2], dt_direct.v.back(),
                      dt_corner.v.empty() ? NAN : dt_corner.v.back(), translation_sigma[0], translation_sigma[1],
                      translation_sigma[2], dd_direct.v.back() * 1e3, dd_corner.v.empty() ? NAN : dd_corner.v.back() * 1e3,
                      offset_sigma[0], offset_sigma[1], offset_sigma[2], r.solver.converged ? "converged" : "NOT converged");
@@ -226,9 +230,9 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%.0f ms chunk %d failed: %s\n", exposure_ms, k, e.what());
       }
     }
-    std::printf("%.1f ms | %zu | %.4f ms | %+.4f ms | %.4f ms | %.4f ms (clustered 50 ms %.4f, 250 ms %.4f) | %.3f / %.3f | "
+    std::printf("%.1f ms | %zu | %.4f ms | %+.4f ms | %.4f ms | %.4f ms (clustered %.0f ms %.4f, 250 ms %.4f) | %.3f / %.3f | "
                 "%.4f / %.4f | %.4f / %.4f\n",
-                exposure_ms, te.v.size(), te.mean(), te.mean() - exposure_ms, te.stddev(), sigma.mean(),
+                exposure_ms, te.v.size(), te.mean(), te.mean() - exposure_ms, te.stddev(), sigma.mean(), cluster_ms,
                 sigma_frame.mean(), sigma_view.mean(), dt_direct.rms(),
                 dt_corner.rms(), dr_direct.rms(), dr_corner.rms(), dd_direct.rms(), dd_corner.rms());
     std::printf("  sigmas (RMS) | | | | | | %.3f / %.3f | %.4f / %.4f | %.4f / %.4f (direct clustered 250 ms %.4f)\n",

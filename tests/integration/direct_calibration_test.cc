@@ -301,7 +301,7 @@ TEST_F(DirectCalibrationTest, OnItsOwnImageFormationEveryQuantityWithinFourSigma
   RecordProperty("exposure_with_estimated_psf_ms", std::to_string(exposure * 1e3));
   // Measured: the radius within 0.2 %, but single weights up to 0.25 off (two static views see
   // the board's edges in few directions, so the kernel's shape across them is weakly determined),
-  // and t_e 3.047 ms (+1.6 %, against 3.006 ms with the rendering's kernel). The kernel must be the
+  // and t_e 3.050 ms (+1.7 %, against 3.008 ms with the rendering's kernel). The kernel must be the
   // rendering's to 10 % in radius (what of the blur it misses the motion blur takes up), and t_e
   // within 3 %.
   EXPECT_NEAR(radius_ratio, 1.0, 0.1);
