@@ -210,7 +210,8 @@ int main(int argc, char** argv) {
           const Eigen::MatrixXd& C = cc.joint;
           std::fprintf(stderr, "  clustered covariance, %d clusters of %.0f ms, %d calibration coordinates: %.2f s (250 ms, in the fit: %.2f s)\n",
                        cc.clusters, cluster_ms, static_cast<int>(C.rows()),
-                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), r.clustered.wall_s);
+                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                       r.stage_wall_s.count("clustered covariance") ? r.stage_wall_s.at("clustered covariance") : NAN);
           exposure_sigma[1] = std::sqrt(C(te_at->second, te_at->second)) * 1e3;
           translation_sigma[1] = std::sqrt(C.block(t_at->second, t_at->second, 3, 3).trace()) * 1e3;
           offset_sigma[1] = std::sqrt(C(d_at->second, d_at->second)) * 1e6;

@@ -1134,8 +1134,7 @@ void AddClusteredSigmas(FittedCalibration* fit, const RunCallbacks& cb) {
   const double window_s = profile.estimation.camera.direct.clustered_sigma_window_s;
   if (profile.model.camera_error != "direct" || !(window_s > 0) || !fit->covariance_exact || !fit->covariance.ok) return;
   CalibrationReport& report = fit->report;
-  const auto t0 = Clock::now();
-  StageTimer t(&report, cb, "clustered covariance");
+  StageTimer t(&report, cb, "clustered covariance");  // its cost: stage_wall_s["clustered covariance"]
   const EstimatorGraph& graph = fit->problem->graph();
   CovarianceResult recomputed;
   if (!fit->covariance.factor) recomputed = ComputeCovariance(graph, /*keep_factor=*/true);
@@ -1154,7 +1153,7 @@ void AddClusteredSigmas(FittedCalibration* fit, const RunCallbacks& cb) {
     }
     pe.sigma_clustered = sigma;
   }
-  report.clustered = {window_s, c.clusters, std::chrono::duration<double>(Clock::now() - t0).count()};
+  report.clustered = {window_s, c.clusters};
 }
 
 std::unique_ptr<FittedCalibration> FitCalibration(const Dataset& dataset, const Profile& profile,

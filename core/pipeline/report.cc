@@ -226,7 +226,6 @@ void WriteResultsJsonObject(JsonWriter& w, const CalibrationReport& r) {
     w.Key("clustered_covariance").BeginObject();
     w.Key("window_s").Value(r.clustered.window_s);
     w.Key("clusters").Value(r.clustered.clusters);
-    w.Key("wall_s").Value(r.clustered.wall_s);
     w.EndObject();
   }
   if (r.start_fit) {

@@ -131,11 +131,10 @@ struct CalibrationReport {
   std::vector<NoiseLevel> noise_levels;
   bool noise_levels_used = false;
   // The clustered covariance behind ParameterEstimate::sigma_clustered (clusters of window_s of
-  // the recording; 0: not computed) and what it cost.
+  // the recording; 0: not computed; its cost is the stage "clustered covariance").
   struct Clustered {
     double window_s = 0;
     int clusters = 0;
-    double wall_s = 0;
   } clustered;
   SolverSummary solver;
   double evaluated_cost = 0;  // 1/2 sum of squared whitened residuals, evaluated for the report

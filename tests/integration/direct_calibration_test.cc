@@ -149,6 +149,29 @@ TEST_F(DirectCalibrationTest, FromRenderedBlurredImagesWithinItsSigmas) {
   RecordProperty("corner_translation_error_mm", std::to_string(dt_corner.norm() * 1e3));
   RecordProperty("direct_noise_levels", std::to_string(r.residuals.at("direct").rms));
   EXPECT_NEAR(exposure, scenario_.exposure_s, 0.05 * scenario_.exposure_s);
+  // render.h's images are not the error's formation (point samples, a Gaussian defocus): the misfit
+  // (3.2 levels RMS against 2 of noise) is alike along edges and over neighbouring frames. The
+  // clustered sigma of the exposure, which only the images determine, must show it: above the
+  // model's by more than 4 standard errors of a sigma from K clusters (0.5 sqrt(2 / K) each;
+  // measured 2.6 times the model's at K = 29). The translation, which the IMU limits (its noise
+  // as simulated), stays the model's within the same 4 standard errors (measured 0.86 to 0.92).
+  ASSERT_GE(r.clustered.clusters, 16);
+  RecordProperty("clusters", std::to_string(r.clustered.clusters));
+  const double four_se = 4 * 0.5 * std::sqrt(2.0 / r.clustered.clusters);
+  int checked = 0;
+  for (const ParameterEstimate& e : r.parameters) {
+    if (e.name != "exposure_time" && e.name != "T_cam_imu.translation") continue;
+    ASSERT_EQ(e.sigma_clustered.size(), e.sigma.size()) << e.name;
+    for (int i = 0; i < e.sigma.size(); ++i, ++checked) {
+      const double ratio = e.sigma_clustered[i] / e.sigma[i];
+      RecordProperty("clustered_ratio_" + e.name + "_" + std::to_string(i), std::to_string(ratio));
+      if (e.name == "exposure_time")
+        EXPECT_GT(ratio, 1 + four_se) << "the clustered sigma does not see the formation's misfit";
+      else
+        EXPECT_NEAR(ratio, 1.0, four_se) << e.name << " " << i;
+    }
+  }
+  EXPECT_EQ(checked, 4);
 }
 
 // Hot pixels (the criterion): 0.1 % of the sensor's pixels stuck at 200 levels in every

@@ -1043,8 +1043,10 @@ TEST(DirectFrameError, ExposureTimeFromTheMotionBlurOfOneFrame) {
     spec.exposure_max_s = 0.02;
     spec.inner.reset(new DirectFrameError(pixels, Rays(), o, texture, start.R, 2.0));
     auto factor = SplineFactor::Create(std::move(spec));
-    if (!factor) ADD_FAILURE() << "no factor";
-    if (!factor) return {0.0, 0.0};
+    if (!factor) {
+      ADD_FAILURE() << "no factor at N = " << N;
+      return {0.0, 0.0};
+    }
     const std::vector<double*> blocks = factor->blocks();
     ceres::Problem problem;
     problem.AddResidualBlock(factor.release(), nullptr, blocks);
